@@ -63,15 +63,16 @@ class Triangulation:
         (dag mode), ``walk_steps`` (walk mode), ``exact_fallbacks``, ``duplicates``.
     """
 
-    def __init__(self, points, triangles, neighbors, duplicates, stats, locate_mode, seed):
+    def __init__(self, points, triangles, duplicates, stats, locate_mode, seed, state):
         self.points = points
         self.triangles = triangles
-        self.neighbors = neighbors
         self.duplicates = duplicates
         self.stats = stats
         self.locate_mode = locate_mode
         self.seed = seed
+        self._state = state          # the kernel's mesh, kept for insert()
         self._hull = None
+        self._neighbors = None
 
     # ------------------------------------------------------------------ derived
     @property
@@ -81,6 +82,12 @@ class Triangulation:
     @property
     def n_triangles(self) -> int:
         return int(self.triangles.shape[0])
+
+    @property
+    def neighbors(self) -> np.ndarray:
+        if self._neighbors is None:
+            self._neighbors = _kernel.neighbors_of(self._state)
+        return self._neighbors
 
     @property
     def hull(self) -> np.ndarray:
@@ -175,6 +182,9 @@ def _build(xy: np.ndarray, locate: str, seed: int, existing: Triangulation | Non
     if n < 3:
         raise DegenerateInputError(f"need at least 3 distinct points, got {n} point(s)")
     result = _kernel.delaunay(xy, locate == "dag", seed, existing)
+    if existing is not None:
+        # the build continued from (and now owns) the existing mesh
+        existing._state = None
     n_distinct = int(np.count_nonzero(result.duplicates == np.arange(n)))
     if result.triangles.shape[0] == 0:
         if n_distinct < 3:
@@ -184,5 +194,5 @@ def _build(xy: np.ndarray, locate: str, seed: int, existing: Triangulation | Non
             f"all {n_distinct} distinct points are collinear; no triangle can be formed")
     stats = dict(result.stats)
     stats["duplicates"] = n - n_distinct
-    return Triangulation(xy, result.triangles, result.neighbors, result.duplicates,
-                         stats, locate, seed)
+    return Triangulation(xy, result.triangles, result.duplicates, stats, locate, seed,
+                         result.state)
