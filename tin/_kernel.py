@@ -555,11 +555,11 @@ def _partition_real_first(V, H, n_slots, leaf, dag, node_slot):
 
 
 @nb.njit(cache=True)
-def _resolve_duplicates(V, m, dup_of, n_old):
+def _resolve_duplicates(V, n_corners, dup_of, node_v, n_node_corners):
     """Keep the first input row of each XY group; return duplicates[row] -> kept row.
 
-    ``dup_of[r]`` is the vertex r was found equal to (or -1). Rows below ``n_old`` are
-    already resolved from an earlier build.
+    ``dup_of[r]`` is the vertex r was found equal to (or -1). The mesh corners (and DAG
+    nodes) are renumbered to the kept rows, and ``dup_of`` is normalised to point at them.
     """
     n = dup_of.shape[0]
     keep = np.arange(n).astype(np.int32)
@@ -573,8 +573,12 @@ def _resolve_duplicates(V, m, dup_of, n_old):
             changed = True
             break
     if changed:
-        for c in range(3 * m):
-            V[c] = keep[V[c]]
+        for c in range(n_corners):
+            if V[c] >= 0:
+                V[c] = keep[V[c]]
+        for c in range(n_node_corners):
+            if node_v[c] >= 0:
+                node_v[c] = keep[node_v[c]]
     out = np.empty(n, np.int32)
     for r in range(n):
         g = dup_of[r]
@@ -842,7 +846,8 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
     m = _partition_real_first(state.V, state.H, n_slots, state.leaf, dag, state.node_slot)
     state.m = m
     state.start = 0 if dag else min(start, n_slots - 1)
-    duplicates = _resolve_duplicates(state.V, m, state.dup_of, n_old)
+    duplicates = _resolve_duplicates(state.V, 3 * n_slots, state.dup_of, state.node_v,
+                                     3 * n_nodes)
     triangles = state.V[:3 * m].reshape(m, 3)
     triangles.flags.writeable = False
     stats = {"triangles_created": int(counters[C_CREATED]), "flips": int(counters[C_FLIPS])}
