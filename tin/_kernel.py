@@ -42,6 +42,9 @@ OK = 0
 ERR_WALK = 1        # a walk and the exhaustive fallback both failed to locate a point
 ERR_DAG = 2         # a DAG descent found no child containing the point
 
+# ints per DAG node in node_child: children 0..2, separator vertices 3..4
+LINK = 5
+
 # Indices into the int64 counters array.
 C_CREATED, C_FLIPS, C_STEPS, C_NODES, C_DUPS, C_FALLBACKS = range(6)
 N_COUNTERS = 6
@@ -132,16 +135,21 @@ def _grow_int32(arr, need):
 
 @nb.njit(cache=True)
 def _grow_nodes(node_v, node_child, node_slot, need):
-    """Grow the DAG node arrays (3 vertices and 3 children per node) to hold ``need`` nodes."""
+    """Grow the DAG node arrays to hold ``need`` nodes.
+
+    Per node: 3 vertices (``node_v``), the slot of the live triangle while it is a leaf
+    (``node_slot``) and ``LINK`` ints of ``node_child``: up to 3 children, then the two
+    vertices of the separator used to choose among them (see :func:`_descend`).
+    """
     if need <= node_slot.shape[0]:
         return node_v, node_child, node_slot
     cap = max(need, 2 * node_slot.shape[0] + 16)
     nv = np.empty(3 * cap, np.int32)
-    nc = np.full(3 * cap, -1, np.int32)
+    nc = np.full(LINK * cap, -1, np.int32)
     ns = np.empty(cap, np.int32)
     k = node_slot.shape[0]
     nv[:3 * k] = node_v
-    nc[:3 * k] = node_child
+    nc[:LINK * k] = node_child
     ns[:k] = node_slot
     return nv, nc, ns
 
@@ -154,9 +162,8 @@ def _new_node(V, t, node_v, node_child, node_slot, leaf, n_nodes):
     node_v[3 * k] = V[3 * t]
     node_v[3 * k + 1] = V[3 * t + 1]
     node_v[3 * k + 2] = V[3 * t + 2]
-    node_child[3 * k] = -1
-    node_child[3 * k + 1] = -1
-    node_child[3 * k + 2] = -1
+    for j in range(LINK):
+        node_child[LINK * k + j] = -1
     node_slot[k] = t
     leaf[t] = k
     return k
@@ -263,21 +270,49 @@ def _walk(xy, V, H, t, r, limit, counters):
 
 @nb.njit(cache=True)
 def _descend(xy, node_v, node_child, node_slot, r):
-    """Descend the history DAG from the root to the leaf containing r; return its slot."""
+    """Descend the history DAG from the root to the leaf containing r; return its slot.
+
+    An inner node has two children split by the line through its separator (s, t) -
+    child 0 on its left or on it, child 1 on its right - or three children around the
+    point r' that split it: (a, b, r'), (b, c, r'), (c, a, r') for its vertices (a, b, c).
+    Either way one level costs one or two orientation tests.
+    """
     node = 0
-    while node_child[3 * node] >= 0:
-        nxt = -1
-        for i in range(3):
-            c = node_child[3 * node + i]
-            if c < 0:
-                break
-            if _contains(xy, node_v[3 * c], node_v[3 * c + 1], node_v[3 * c + 2], r):
-                nxt = c
-                break
-        if nxt < 0:
-            return -1
-        node = nxt
-    return node_slot[node]
+    while True:
+        k = LINK * node
+        c0 = node_child[k]
+        if c0 < 0:
+            return node_slot[node]
+        c2 = node_child[k + 2]
+        if c2 < 0:
+            if orient_sym(xy, node_child[k + 3], node_child[k + 4], r) >= 0:
+                node = c0
+            else:
+                node = node_child[k + 1]
+        else:
+            centre = node_child[k + 3]
+            if orient_sym(xy, centre, node_v[3 * node + 1], r) <= 0:
+                # right of centre -> b: sector (a, b) or (c, a)
+                node = c0 if orient_sym(xy, centre, node_v[3 * node], r) >= 0 else c2
+            elif orient_sym(xy, centre, node_v[3 * node + 2], r) <= 0:
+                node = node_child[k + 1]
+            else:
+                node = c2
+
+
+@nb.njit(cache=True, inline="always")
+def _set_two_children(node_child, node, left, right, s, t):
+    k = LINK * node
+    node_child[k] = left
+    node_child[k + 1] = right
+    node_child[k + 3] = s
+    node_child[k + 4] = t
+
+
+@nb.njit(cache=True, inline="always")
+def t3_of(n_slots):
+    """First corner of the first new slot of a split (the triangle (u, r, w))."""
+    return 3 * n_slots
 
 
 # ----------------------------------------------------------------------------- updates
@@ -426,8 +461,9 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
                 for k in range(3):
                     slot = t if k == 0 else n_slots + k - 1
                     nid = _new_node(V, slot, node_v, node_child, node_slot, leaf, n_nodes)
-                    node_child[3 * old + k] = nid
+                    node_child[LINK * old + k] = nid
                     n_nodes += 1
+                node_child[LINK * old + 3] = r
         else:
             tb = _tri(H[c])
             old_a = leaf[t] if dag else 0
@@ -445,10 +481,9 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
                 nb_ = _new_node(V, tb, node_v, node_child, node_slot, leaf, n_nodes + 2)
                 n4 = _new_node(V, n_slots + 1, node_v, node_child, node_slot, leaf,
                                n_nodes + 3)
-                node_child[3 * old_a] = na
-                node_child[3 * old_a + 1] = n3
-                node_child[3 * old_b] = nb_
-                node_child[3 * old_b + 1] = n4
+                # (r, v, w) lies right of r -> w, (r, u, z) right of r -> z
+                _set_two_children(node_child, old_a, na, n3, V[t3_of(n_slots) + 2], r)
+                _set_two_children(node_child, old_b, nb_, n4, V[t3_of(n_slots) + 5], r)
                 n_nodes += 4
         n_slots += 2
         # ---- legalize (explicit stack instead of recursion)
@@ -471,10 +506,9 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
                 old_b = leaf[tb]
                 na = _new_node(V, ta, node_v, node_child, node_slot, leaf, n_nodes)
                 nb_ = _new_node(V, tb, node_v, node_child, node_slot, leaf, n_nodes + 1)
-                node_child[3 * old_a] = na
-                node_child[3 * old_a + 1] = nb_
-                node_child[3 * old_b] = na
-                node_child[3 * old_b + 1] = nb_
+                # (p, q, v) lies left of p -> q; after the flip V[b] = p and V[a] = q
+                _set_two_children(node_child, old_a, na, nb_, V[b], V[a])
+                _set_two_children(node_child, old_b, na, nb_, V[b], V[a])
                 n_nodes += 2
             if sp + 2 > stack.shape[0]:
                 stack = _grow_int32(stack, sp + 2)
@@ -555,7 +589,25 @@ def _partition_real_first(V, H, n_slots, leaf, dag, node_slot):
 
 
 @nb.njit(cache=True)
-def _resolve_duplicates(V, n_corners, dup_of, node_v, n_node_corners):
+def _renumber(V, n_corners, node_v, node_child, n_nodes, new_id):
+    """Replace every real vertex id v in the mesh and the DAG by ``new_id[v]``."""
+    for c in range(n_corners):
+        v = V[c]
+        if v >= 0:
+            V[c] = new_id[v]
+    for k in range(n_nodes):
+        for j in range(3):
+            v = node_v[3 * k + j]
+            if v >= 0:
+                node_v[3 * k + j] = new_id[v]
+        for j in (3, 4):
+            v = node_child[LINK * k + j]
+            if v >= 0:
+                node_child[LINK * k + j] = new_id[v]
+
+
+@nb.njit(cache=True)
+def _resolve_duplicates(V, n_corners, dup_of, node_v, node_child, n_nodes):
     """Keep the first input row of each XY group; return duplicates[row] -> kept row.
 
     ``dup_of[r]`` is the vertex r was found equal to (or -1). The mesh corners (and DAG
@@ -573,12 +625,7 @@ def _resolve_duplicates(V, n_corners, dup_of, node_v, n_node_corners):
             changed = True
             break
     if changed:
-        for c in range(n_corners):
-            if V[c] >= 0:
-                V[c] = keep[V[c]]
-        for c in range(n_node_corners):
-            if node_v[c] >= 0:
-                node_v[c] = keep[node_v[c]]
+        _renumber(V, n_corners, node_v, node_child, n_nodes, keep)
     out = np.empty(n, np.int32)
     for r in range(n):
         g = dup_of[r]
@@ -736,7 +783,7 @@ def _fresh_state(xy, dag):
     if dag:
         node_cap = 9 * n + 16
         node_v = np.empty(3 * node_cap, np.int32)
-        node_child = np.full(3 * node_cap, -1, np.int32)
+        node_child = np.full(LINK * node_cap, -1, np.int32)
         node_slot = np.empty(node_cap, np.int32)
         leaf = np.empty(cap, np.int32)
         node_v[:3] = V[:3]
@@ -769,16 +816,9 @@ def _extend_state(state: MeshState, n_total: int):
 
 
 @nb.njit(cache=True)
-def _to_input_ids(V, n_corners, perm, dup_int, dup_ext, node_v, n_node_corners):
+def _to_input_ids(V, n_corners, perm, dup_int, dup_ext, node_v, node_child, n_nodes):
     """Map internal vertex ids (positions in insertion order) back to input rows."""
-    for c in range(n_corners):
-        v = V[c]
-        if v >= 0:
-            V[c] = perm[v]
-    for c in range(n_node_corners):
-        v = node_v[c]
-        if v >= 0:
-            node_v[c] = perm[v]
+    _renumber(V, n_corners, node_v, node_child, n_nodes, perm)
     for r in range(dup_int.shape[0]):
         g = dup_int[r]
         if g >= 0:
@@ -840,14 +880,14 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
         del work_xy
         dup_ext = np.full(n, -1, np.int32)
         _to_input_ids(state.V, 3 * n_slots, perm, dup_int, dup_ext, state.node_v,
-                      3 * n_nodes)
+                      state.node_child, n_nodes)
         state.dup_of = dup_ext
         del perm
     m = _partition_real_first(state.V, state.H, n_slots, state.leaf, dag, state.node_slot)
     state.m = m
     state.start = 0 if dag else min(start, n_slots - 1)
     duplicates = _resolve_duplicates(state.V, 3 * n_slots, state.dup_of, state.node_v,
-                                     3 * n_nodes)
+                                     state.node_child, n_nodes)
     triangles = state.V[:3 * m].reshape(m, 3)
     triangles.flags.writeable = False
     stats = {"triangles_created": int(counters[C_CREATED]), "flips": int(counters[C_FLIPS])}
