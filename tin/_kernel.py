@@ -76,7 +76,7 @@ def _lex_less(xy, a, b):
     return ya < yb or (ya == yb and xy[a, 0] < xy[b, 0])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def orient_sym(xy, a, b, c):
     """Sign (+1 CCW, -1 CW, 0 collinear) of vertices a, b, c, symbolic ones included."""
     if a >= 0 and b >= 0 and c >= 0:
@@ -86,6 +86,12 @@ def orient_sym(xy, a, b, c):
         if o < 0.0:
             return -1
         return 0
+    return _orient_symbolic(xy, a, b, c)
+
+
+@nb.njit(cache=True)
+def _orient_symbolic(xy, a, b, c):
+    """orient_sym when at least one of a, b, c is p-1 or p-2 (the rules above)."""
     n_sym = (a < 0) + (b < 0) + (c < 0)
     if n_sym == 1:
         # rotate (orientation is invariant under rotation) so the symbolic one is last
@@ -108,7 +114,7 @@ def orient_sym(xy, a, b, c):
     return 1 if (s == P_MINUS_2 and t == P_MINUS_1) else -1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _is_illegal(xy, u, v, p, q):
     """Should edge u-v be flipped? Triangles (u, v, p) and (v, u, q) are CCW; p is real."""
     if u >= 0 and v >= 0:
@@ -116,7 +122,13 @@ def _is_illegal(xy, u, v, p, q):
             return False          # a symbolic vertex lies outside every real circle
         return incircle(xy[u, 0], xy[u, 1], xy[v, 0], xy[v, 1],
                         xy[p, 0], xy[p, 1], xy[q, 0], xy[q, 1]) > 0.0
-    # the edge touches p-1 or p-2: flippable only if the quadrilateral is strictly convex
+    return _is_illegal_symbolic(xy, u, v, p, q)
+
+
+@nb.njit(cache=True)
+def _is_illegal_symbolic(xy, u, v, p, q):
+    """_is_illegal for an edge that touches p-1 or p-2."""
+    # flippable only if the quadrilateral is strictly convex
     if orient_sym(xy, p, u, q) <= 0 or orient_sym(xy, p, q, v) <= 0:
         return False
     return min(p, q) > min(u, v)
@@ -523,39 +535,43 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
 
 
 # ----------------------------------------------------------------------------- finishing
+@nb.njit(cache=True, inline="always")
+def _swapped_corner(h, i, j):
+    """Corner h after slots i and j exchange contents."""
+    if h < 0:
+        return h
+    t = _tri(h)
+    if t == i:
+        return h + 3 * (j - i)
+    if t == j:
+        return h + 3 * (i - j)
+    return h
+
+
 @nb.njit(cache=True)
 def _swap_slots(V, H, i, j, leaf, dag):
     """Exchange the contents of triangle slots i and j, keeping all twin links valid."""
     if i == j:
         return
-    hi = np.empty(3, np.int32)
-    hj = np.empty(3, np.int32)
-    for k in range(3):
-        # where each twin will live after the swap
-        h = H[3 * i + k]
-        if h >= 0 and h // 3 == j:
-            h = 3 * i + h % 3
-        elif h >= 0 and h // 3 == i:
-            h = 3 * j + h % 3
-        hi[k] = h
-        h = H[3 * j + k]
-        if h >= 0 and h // 3 == i:
-            h = 3 * j + h % 3
-        elif h >= 0 and h // 3 == j:
-            h = 3 * i + h % 3
-        hj[k] = h
+    # where each twin lives after the swap (a twin inside i or j moves with it)
+    hi0 = _swapped_corner(H[3 * i], i, j)
+    hi1 = _swapped_corner(H[3 * i + 1], i, j)
+    hi2 = _swapped_corner(H[3 * i + 2], i, j)
+    hj0 = _swapped_corner(H[3 * j], i, j)
+    hj1 = _swapped_corner(H[3 * j + 1], i, j)
+    hj2 = _swapped_corner(H[3 * j + 2], i, j)
     for k in range(3):
         vi = V[3 * i + k]
         V[3 * i + k] = V[3 * j + k]
         V[3 * j + k] = vi
-    for k in range(3):
-        H[3 * j + k] = hi[k]
-        H[3 * i + k] = hj[k]
-    for k in range(3):
-        if hi[k] >= 0:
-            H[hi[k]] = 3 * j + k
-        if hj[k] >= 0:
-            H[hj[k]] = 3 * i + k
+    H[3 * j], H[3 * j + 1], H[3 * j + 2] = hi0, hi1, hi2
+    H[3 * i], H[3 * i + 1], H[3 * i + 2] = hj0, hj1, hj2
+    for k, h in ((0, hi0), (1, hi1), (2, hi2)):
+        if h >= 0:
+            H[h] = 3 * j + k
+    for k, h in ((0, hj0), (1, hj1), (2, hj2)):
+        if h >= 0:
+            H[h] = 3 * i + k
     if dag:
         li = leaf[i]
         leaf[i] = leaf[j]
@@ -563,29 +579,30 @@ def _swap_slots(V, H, i, j, leaf, dag):
 
 
 @nb.njit(cache=True)
-def _is_real(V, t):
-    return V[3 * t] >= 0 and V[3 * t + 1] >= 0 and V[3 * t + 2] >= 0
-
-
-@nb.njit(cache=True)
 def _partition_real_first(V, H, n_slots, leaf, dag, node_slot):
-    """Move triangles with only real vertices to slots [0, m); return m."""
-    i = 0
-    j = n_slots - 1
-    while True:
-        while i <= j and _is_real(V, i):
-            i += 1
-        while j > i and not _is_real(V, j):
-            j -= 1
-        if i >= j:
-            break
+    """Move triangles with only real vertices to slots [0, m); return m.
+
+    Triangles touching p-1 or p-2 are few (they wrap the hull), so this is one scan to
+    count them and a few swaps to move them past the real ones.
+    """
+    n_sym = 0
+    for t in range(n_slots):
+        if V[3 * t] < 0 or V[3 * t + 1] < 0 or V[3 * t + 2] < 0:
+            n_sym += 1
+    m = n_slots - n_sym
+    j = m                               # next slot at or after m to inspect
+    for i in range(m):
+        if V[3 * i] >= 0 and V[3 * i + 1] >= 0 and V[3 * i + 2] >= 0:
+            continue
+        # slot i (symbolic) must go out; find a real slot beyond m to bring in
+        while V[3 * j] < 0 or V[3 * j + 1] < 0 or V[3 * j + 2] < 0:
+            j += 1
         _swap_slots(V, H, i, j, leaf, dag)
-        i += 1
-        j -= 1
+        j += 1
     if dag:
         for t in range(n_slots):
             node_slot[leaf[t]] = t
-    return i
+    return m
 
 
 @nb.njit(cache=True)
@@ -760,6 +777,24 @@ class MeshState:
         self.n_nodes, self.dup_of, self.start = n_nodes, dup_of, start
 
 
+@nb.njit(cache=True)
+def _gather_rows(xy, rows):
+    out = np.empty((rows.shape[0], 2), np.float64)
+    for i in range(rows.shape[0]):
+        out[i, 0] = xy[rows[i], 0]
+        out[i, 1] = xy[rows[i], 1]
+    return out
+
+
+@nb.njit(cache=True)
+def first_non_finite_row(xy):
+    """Index of the first row of an (n, 2) array holding NaN or inf, or -1."""
+    for i in range(xy.shape[0]):
+        if not (np.isfinite(xy[i, 0]) and np.isfinite(xy[i, 1])):
+            return i
+    return -1
+
+
 def _lex_max_row(xy: np.ndarray) -> int:
     """Row of the lexicographically highest point (largest y, ties: largest x, first row)."""
     ymax = xy[:, 1].max()
@@ -849,7 +884,7 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
         del rows
         perm = np.concatenate([np.array([state.p0], np.int32), order])
         del order
-        work_xy = xy[perm]                       # internal id i is input row perm[i]
+        work_xy = _gather_rows(xy, perm)         # internal id i is input row perm[i]
         seq = np.arange(1, n, dtype=np.int32)
         state.V[0] = 0                           # p0 is internal id 0
         if dag:

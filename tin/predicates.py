@@ -892,7 +892,7 @@ def incircle_exact(ax, ay, bx, by, cx, cy, dx, dy):
     return _unscale(_expansion_value(acc, n_acc), -4 * k)
 
 
-@numba.njit(_IC_SIG, cache=True)
+@numba.njit(_IC_SIG, cache=True, inline="always")
 def incircle(ax, ay, bx, by, cx, cy, dx, dy):
     """In-circle test with exact sign.
 

@@ -31,9 +31,8 @@ def _as_xy(points, what="points") -> np.ndarray:
         xy = np.ascontiguousarray(arr[:, :2], dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{what} must be numeric: {exc}") from None
-    finite = np.isfinite(xy).all(axis=1)
-    if not finite.all():
-        row = int(np.flatnonzero(~finite)[0])
+    row = _kernel.first_non_finite_row(xy) if xy.shape[0] else -1
+    if row >= 0:
         raise ValueError(
             f"{what} row {row} is not finite: x={xy[row, 0]!r}, y={xy[row, 1]!r} "
             "(NaN and inf cannot be triangulated)"
