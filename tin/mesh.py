@@ -1,0 +1,145 @@
+"""Mesh export of a TIN: a :class:`trimesh.Trimesh`, binary PLY and Wavefront OBJ files.
+
+Coordinates and ``offset``
+--------------------------
+``offset`` picks what is written as vertex coordinates:
+
+* ``None`` (default): the coordinates as they are, at full float64 precision.
+* ``"origin"``: minus the TIN's local origin ``(x0, y0, 0)`` (small numbers, convenient for
+  viewers and game engines that use float32).
+* ``(ox, oy, oz)``: minus that offset.
+
+The offset subtracted is recorded in the file (a ``comment tin_offset ox oy oz`` line in
+the PLY header, a ``# tin_offset ox oy oz`` line at the top of the OBJ) and in
+``Trimesh.metadata["offset"]``; add it back to get the true coordinates.
+
+PLY files are binary little-endian with float64 ``x y z`` and these extra properties:
+vertex ``elevation`` (the true z, offset or not), face ``slope`` (degrees) and ``aspect``
+(degrees clockwise from north, NaN on flat faces). trimesh's own PLY writer stores vertices
+as float32, which rounds projected coordinates to centimetres or worse (636001.76 becomes
+636001.75), so the PLY is written here directly; trimesh and other PLY readers load it.
+OBJ files hold positions and faces only, written by trimesh with enough decimals to
+reproduce every float64 coordinate.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from tin.raster import atomic_output
+
+__all__ = ["EXPORT_FORMATS", "export", "resolve_offset", "to_trimesh"]
+
+EXPORT_FORMATS = (".ply", ".obj")
+
+
+def resolve_offset(tin, offset) -> np.ndarray:
+    """The (3,) float64 offset subtracted from vertex coordinates for ``offset``."""
+    if offset is None:
+        return np.zeros(3)
+    if isinstance(offset, str):
+        if offset != "origin":
+            raise ValueError(f"offset must be None, 'origin' or (ox, oy, oz), got {offset!r}")
+        return np.array([tin.origin[0], tin.origin[1], 0.0])
+    arr = np.asarray(offset, dtype=np.float64)
+    if arr.shape != (3,) or not np.isfinite(arr).all():
+        raise ValueError(f"offset must be None, 'origin' or three finite numbers, got {offset!r}")
+    return arr
+
+
+def _face_attributes(tin) -> dict:
+    return {"slope": tin.slope("degrees"), "aspect": tin.aspect()}
+
+
+def to_trimesh(tin, offset=None):
+    """The TIN as a :class:`trimesh.Trimesh` (vertices untouched, faces CCW so normals are up).
+
+    ``vertex_attributes["elevation"]`` holds z and ``face_attributes`` hold ``slope`` and
+    ``aspect`` in degrees; ``metadata`` records ``offset`` and ``crs`` (WKT or None).
+    """
+    import trimesh
+
+    shift = resolve_offset(tin, offset)
+    mesh = trimesh.Trimesh(
+        vertices=tin.vertices - shift,
+        faces=tin.triangles,
+        vertex_attributes={"elevation": tin.vertices[:, 2].copy()},
+        face_attributes=_face_attributes(tin),
+        process=False,
+        validate=False,
+    )
+    mesh.metadata["offset"] = tuple(float(v) for v in shift)
+    mesh.metadata["crs"] = tin.crs.to_wkt() if tin.crs is not None else None
+    return mesh
+
+
+def export(tin, path, offset=None) -> Path:
+    """Write the TIN to ``path`` (``.ply`` or ``.obj``, chosen by suffix); return the path.
+
+    The file is written to a temporary file in the same folder and renamed when complete.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in EXPORT_FORMATS:
+        raise ValueError(f"cannot export {str(path)!r}: the suffix must be one of "
+                         f"{EXPORT_FORMATS}, got {path.suffix!r}")
+    shift = resolve_offset(tin, offset)
+    with atomic_output(path) as tmp:
+        if suffix == ".ply":
+            _write_ply(tin, tmp, shift)
+        else:
+            _write_obj(tin, tmp, shift)
+    return path
+
+
+def _offset_text(shift) -> str:
+    return " ".join(repr(float(v)) for v in shift)
+
+
+def _write_ply(tin, path, shift):
+    verts = np.empty(len(tin.vertices), dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"),
+                                               ("elevation", "<f8")])
+    shifted = tin.vertices - shift
+    verts["x"], verts["y"], verts["z"] = shifted[:, 0], shifted[:, 1], shifted[:, 2]
+    verts["elevation"] = tin.vertices[:, 2]
+    faces = np.empty(len(tin.triangles), dtype=[("n", "u1"), ("vertex_indices", "<i4", (3,)),
+                                                ("slope", "<f8"), ("aspect", "<f8")])
+    attrs = _face_attributes(tin)
+    faces["n"] = 3
+    faces["vertex_indices"] = tin.triangles
+    faces["slope"], faces["aspect"] = attrs["slope"], attrs["aspect"]
+    header = ["ply", "format binary_little_endian 1.0", "comment written by tin",
+              f"comment tin_offset {_offset_text(shift)}"]
+    if tin.crs is not None:
+        header.append(f"comment crs {tin.crs.to_wkt()}")
+    header += [f"element vertex {len(verts)}", "property double x", "property double y",
+               "property double z", "property double elevation",
+               f"element face {len(faces)}", "property list uchar int vertex_indices",
+               "property double slope", "property double aspect", "end_header"]
+    with open(path, "wb") as f:
+        f.write(("\n".join(header) + "\n").encode("ascii"))
+        f.write(verts.tobytes())
+        f.write(faces.tobytes())
+
+
+def _decimals_for_full_precision(values) -> int:
+    """Fixed decimals that reproduce every float64 in ``values`` (17 significant digits for
+    the smallest non-zero magnitude, at most 20 decimals)."""
+    mags = np.abs(values[values != 0])
+    if mags.size == 0:
+        return 1
+    smallest_exponent = math.floor(math.log10(float(mags.min())))
+    return int(min(20, max(1, 16 - smallest_exponent)))
+
+
+def _write_obj(tin, path, shift):
+    from trimesh.exchange.obj import export_obj
+
+    mesh = to_trimesh(tin, offset=tuple(shift))
+    text = export_obj(mesh, include_normals=False, include_color=False, include_texture=False,
+                      digits=_decimals_for_full_precision(mesh.vertices),
+                      header=f"tin_offset {_offset_text(shift)}")
+    with open(path, "w", encoding="ascii") as f:
+        f.write(text)

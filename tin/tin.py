@@ -1,0 +1,445 @@
+"""`TIN`: a 2.5D triangulated irregular network, the XY Delaunay triangulation lifted by z.
+
+Conventions
+-----------
+* Vertices are the distinct XY positions of the input (XY duplicates merged into one
+  vertex, see ``duplicates``); ``triangles`` index them and are counter-clockwise seen from
+  above, so face normals point up (positive z).
+* XY and z should share a unit (metres, or feet as in many US LiDAR tiles): slope is only
+  meaningful then. Every length (``resolution``, ``max_edge``, bounds) is in CRS units.
+* Precision: all geometry is computed in *local* coordinates, relative to ``origin`` (the
+  floor of the minimum x and y). For projected coordinates such as UTM, subtracting this
+  integer origin is exact, so interpolation and slopes keep full float64 precision.
+* Slope, aspect and hillshade follow GDAL's ``gdaldem`` conventions; see :mod:`tin.terrain`.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from affine import Affine
+
+from tin import _interpolate, _rasterize, mesh, terrain
+from tin.raster import Bounds, Raster, as_crs
+
+__all__ = ["Area", "TIN", "DUPLICATE_POLICIES"]
+
+DUPLICATE_POLICIES = ("first", "last", "lowest", "highest", "mean")
+INTERPOLATION_METHODS = ("linear", "nearest")
+BANDS = ("elevation", "slope", "aspect", "hillshade")
+SLOPE_METHODS = ("tin", "horn")
+_PER = ("face", "vertex")
+_MAX_CELLS = 2_000_000_000  # int32 triangle index per cell plus float64 value: ~24 GB
+
+
+class Area(NamedTuple):
+    """Total area of a TIN: ``planimetric`` (projected on XY) and ``surface`` (3D)."""
+    planimetric: float
+    surface: float
+
+
+def _choice(value, allowed, what):
+    if value not in allowed:
+        raise ValueError(f"{what} must be one of {allowed}, got {value!r}")
+    return value
+
+
+def resolve_duplicates(z, duplicates, policy):
+    """z kept for each input row, given ``duplicates[i]`` = the row kept for row ``i``.
+
+    Only the rows that keep a group (``duplicates[i] == i``) matter in the result; their z
+    is chosen from the group by ``policy`` (``first``/``last`` by input order, ``lowest``,
+    ``highest``, ``mean``).
+    """
+    _choice(policy, DUPLICATE_POLICIES, "duplicates")
+    rows = np.arange(z.shape[0])
+    merged = duplicates != rows
+    out = z.copy()
+    if not merged.any():
+        return out
+    in_group = merged.copy()
+    in_group[duplicates[merged]] = True
+    members = np.flatnonzero(in_group)
+    members = members[np.argsort(duplicates[members], kind="stable")]  # by group, row order
+    keeper = duplicates[members]
+    starts = np.flatnonzero(np.r_[True, keeper[1:] != keeper[:-1]])
+    values = z[members]
+    if policy == "first":
+        chosen = values[starts]
+    elif policy == "last":
+        chosen = values[np.r_[starts[1:], len(members)] - 1]
+    elif policy == "lowest":
+        chosen = np.minimum.reduceat(values, starts)
+    elif policy == "highest":
+        chosen = np.maximum.reduceat(values, starts)
+    else:
+        chosen = np.add.reduceat(values, starts) / np.diff(np.r_[starts, len(members)])
+    out[keeper[starts]] = chosen
+    return out
+
+
+class TIN:
+    """A 2.5D TIN over a :class:`tin.Triangulation`.
+
+    Parameters
+    ----------
+    triangulation : tin.Triangulation
+        The XY Delaunay triangulation (from :func:`tin.triangulate`).
+    z : array-like, shape (n,)
+        Elevation of every input row of the triangulation (duplicates included).
+    crs : optional
+        Anything rasterio accepts (``"EPSG:2994"``, WKT, :class:`pyproj.CRS`, ...); carried
+        to every raster and mesh written.
+    duplicates : {"first", "last", "lowest", "highest", "mean"}
+        Which z a vertex takes when several input rows share its XY: the first or last row
+        in input order, the lowest or highest z, or their mean.
+
+    Attributes
+    ----------
+    vertices : (v, 3) float64
+        x, y, z of each vertex, in input coordinates.
+    triangles : (m, 3) int32
+        CCW vertex indices; row ``t`` is triangle ``t`` of the triangulation.
+    vertex_rows : (v,) int
+        The input row each vertex came from (the row the triangulation kept). Vertices are
+        numbered in the order the triangles first use them, for memory locality, so this
+        is not sorted: ``xyz[tin.vertex_rows]`` are the input rows of the vertices.
+    origin : (float, float)
+        Local origin used for all computation.
+    duplicates_merged : int
+        Number of input rows merged into another row with the same XY.
+    crs : rasterio.crs.CRS or None
+    """
+
+    def __init__(self, triangulation, z, crs=None, *, duplicates="first"):
+        _choice(duplicates, DUPLICATE_POLICIES, "duplicates")
+        points = np.asarray(triangulation.points, dtype=np.float64)
+        z = self._check_z(z, points.shape[0])
+        kept = np.asarray(triangulation.duplicates)
+        z_kept = resolve_duplicates(z, kept, duplicates)
+        tri = np.asarray(triangulation.triangles)
+
+        # Vertices are numbered in order of first use by the triangles (see
+        # _rasterize.first_reference_order): nearby triangles then read nearby memory.
+        to_vertex = _rasterize.first_reference_order(np.ascontiguousarray(tri),
+                                                     points.shape[0])
+        n_used = int(to_vertex.max()) + 1
+        self.vertex_rows = np.empty(n_used, dtype=np.int64)
+        used = to_vertex >= 0
+        self.vertex_rows[to_vertex[used]] = np.flatnonzero(used)
+
+        self.triangulation = triangulation
+        self.triangles = np.ascontiguousarray(to_vertex[tri], dtype=np.int32)
+        self.neighbors = np.ascontiguousarray(triangulation.neighbors, dtype=np.int32)
+        xy = points[self.vertex_rows]
+        self.vertices = np.column_stack([xy, z_kept[self.vertex_rows]])
+        self.origin = (float(np.floor(xy[:, 0].min())), float(np.floor(xy[:, 1].min())))
+        self._x = np.ascontiguousarray(xy[:, 0] - self.origin[0])
+        self._y = np.ascontiguousarray(xy[:, 1] - self.origin[1])
+        self._z = np.ascontiguousarray(self.vertices[:, 2])
+        self.duplicates_merged = int(np.count_nonzero(kept != np.arange(kept.size)))
+        self.duplicate_policy = duplicates
+        self.crs = as_crs(crs)
+        self._cache = {}
+
+    @classmethod
+    def from_points(cls, xyz, *, crs=None, duplicates="first"):
+        """Triangulate the XY of ``xyz`` (n, 3) and lift it by its z column."""
+        from tin.triangulation import triangulate
+
+        arr = np.asarray(xyz)
+        if arr.ndim != 2 or arr.shape[1] != 3:
+            raise ValueError(f"xyz must have shape (n, 3); got {arr.shape}")
+        _choice(duplicates, DUPLICATE_POLICIES, "duplicates")
+        return cls(triangulate(arr[:, :2]), arr[:, 2], crs=crs, duplicates=duplicates)
+
+    @staticmethod
+    def _check_z(z, n):
+        try:
+            z = np.asarray(z, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"z must be numeric: {exc}") from None
+        if z.shape != (n,):
+            raise ValueError(f"z must have shape ({n},), one value per triangulation point; "
+                             f"got {z.shape}")
+        bad = ~np.isfinite(z)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"z of row {row} is not finite ({float(z[row])!r}); "
+                             f"{int(bad.sum())} row(s) in all")
+        return z
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_vertices(self) -> int:
+        return int(self.vertices.shape[0])
+
+    @property
+    def n_triangles(self) -> int:
+        return int(self.triangles.shape[0])
+
+    def __repr__(self) -> str:
+        crs = self.crs.to_string() if self.crs is not None else None
+        return (f"TIN(vertices={self.n_vertices}, triangles={self.n_triangles}, "
+                f"duplicates_merged={self.duplicates_merged} ({self.duplicate_policy!r}), "
+                f"crs={crs!r})")
+
+    # ------------------------------------------------------------------ geometry
+    def _cached(self, key, compute):
+        if key not in self._cache:
+            self._cache[key] = compute()
+        return self._cache[key]
+
+    def _gradients(self):
+        """Facet gradients ``(dz/dx, dz/dy)``, computed in local coordinates."""
+        return self._cached("gradients", lambda: terrain.facet_gradients(
+            self._x, self._y, self._z, self.triangles))
+
+    def _face_cross(self):
+        """Un-normalised face normals ``(b - a) x (c - a)``; their length is twice the area."""
+        def compute():
+            t = self.triangles
+            p = np.column_stack([self._x, self._y, self._z])
+            return np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+        return self._cached("cross", compute)
+
+    @property
+    def face_normals(self) -> np.ndarray:
+        """(m, 3) unit normal of each face, pointing up (z > 0)."""
+        cross = self._face_cross()
+        return cross / np.linalg.norm(cross, axis=1, keepdims=True)
+
+    @property
+    def vertex_normals(self) -> np.ndarray:
+        """(v, 3) unit vertex normals: the area-weighted mean of the incident face normals."""
+        cross = self._face_cross()
+        acc = np.zeros((self.n_vertices, 3))
+        for k in range(3):
+            for c in range(3):
+                acc[:, c] += np.bincount(self.triangles[:, k], weights=cross[:, c],
+                                         minlength=self.n_vertices)
+        return acc / np.linalg.norm(acc, axis=1, keepdims=True)
+
+    def _gradient_per(self, per):
+        _choice(per, _PER, "per")
+        if per == "face":
+            return self._gradients()
+        n = self.vertex_normals  # the plane with this normal has gradient (-nx/nz, -ny/nz)
+        return -n[:, 0] / n[:, 2], -n[:, 1] / n[:, 2]
+
+    def slope(self, units="degrees", *, per="face") -> np.ndarray:
+        """Slope of each face (``per="face"``) or vertex (``per="vertex"``, from the vertex
+        normal), in ``"degrees"`` (0-90) or ``"percent"`` (100 * rise / run)."""
+        terrain.check_units(units)
+        return terrain.slope_from_gradient(*self._gradient_per(per), units)
+
+    def aspect(self, *, per="face", flat=np.nan) -> np.ndarray:
+        """Downhill direction of each face or vertex, degrees clockwise from north in
+        ``[0, 360)`` (GDAL's convention). Flat faces get ``flat`` (NaN by default; ``gdaldem``
+        uses -9999, or 0 with ``-zero_for_flat``)."""
+        return terrain.aspect_from_gradient(*self._gradient_per(per), flat=flat)
+
+    @property
+    def area(self) -> Area:
+        """Total planimetric (XY) and surface (3D) area, in squared CRS units."""
+        cross = self._face_cross()
+        return Area(float(cross[:, 2].sum() / 2.0),
+                    float(np.linalg.norm(cross, axis=1).sum() / 2.0))
+
+    def edge_lengths(self) -> np.ndarray:
+        """(m, 3) XY length of the edge opposite each vertex of each triangle."""
+        def compute():
+            t = self.triangles
+            out = np.empty(t.shape, dtype=np.float64)
+            for k in range(3):
+                a, b = t[:, (k + 1) % 3], t[:, (k + 2) % 3]
+                out[:, k] = np.hypot(self._x[b] - self._x[a], self._y[b] - self._y[a])
+            return out
+        return self._cached("edge_lengths", compute)
+
+    # ------------------------------------------------------------------ interpolation
+    def interpolate(self, x, y, method="linear", *, strict=False) -> np.ndarray:
+        """Elevation of the TIN at points ``(x, y)`` (array-likes of one shape, or scalars).
+
+        ``method="linear"`` evaluates the facet under each point (reproduces any plane
+        exactly up to rounding); ``"nearest"`` takes the z of the nearest vertex in XY.
+        Points outside the convex hull give NaN, or raise ``ValueError`` if ``strict``.
+        """
+        _choice(method, INTERPOLATION_METHODS, "method")
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        if x.shape != y.shape:
+            raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
+        where = np.ascontiguousarray(self.triangulation.locate(x, y).ravel(), dtype=np.int64)
+        outside = where < 0
+        if strict and outside.any():
+            k = int(np.flatnonzero(outside)[0])
+            raise ValueError(f"{int(outside.sum())} of {where.size} point(s) are outside the "
+                             f"TIN's convex hull, the first at index {k}: "
+                             f"x={float(x.ravel()[k])!r}, y={float(y.ravel()[k])!r}")
+        qx = np.ascontiguousarray(x.ravel() - self.origin[0])
+        qy = np.ascontiguousarray(y.ravel() - self.origin[1])
+        out = np.empty(where.size, dtype=np.float64)
+        if method == "linear":
+            gx, gy = self._gradients()
+            _interpolate.linear(self._x, self._y, self._z, self.triangles, gx, gy,
+                                where, qx, qy, out)
+        else:
+            start, adj = self._adjacency()
+            _interpolate.nearest(self._x, self._y, self._z, self.triangles, start, adj,
+                                 where, qx, qy, out)
+        return out.reshape(x.shape)
+
+    def _adjacency(self):
+        """Vertex adjacency of the triangulation in CSR form ``(start, neighbours)``."""
+        def compute():
+            t = self.triangles
+            a = np.concatenate([t[:, 0], t[:, 1], t[:, 2]])
+            b = np.concatenate([t[:, 1], t[:, 2], t[:, 0]])
+            src = np.concatenate([a, b]).astype(np.int64)  # both directions of every edge
+            dst = np.concatenate([b, a]).astype(np.int64)
+            key = np.unique(src * self.n_vertices + dst)
+            src, dst = key // self.n_vertices, key % self.n_vertices
+            start = np.zeros(self.n_vertices + 1, dtype=np.int64)
+            np.cumsum(np.bincount(src, minlength=self.n_vertices), out=start[1:])
+            return start, np.ascontiguousarray(dst)
+        return self._cached("adjacency", compute)
+
+    # ------------------------------------------------------------------ rasters
+    def rasterize(self, resolution, *, bounds=None, band="elevation", max_edge=None,
+                  nodata=np.nan, slope_method="tin", units="degrees", azimuth=315.0,
+                  altitude=45.0, z_factor=1.0) -> Raster:
+        """Sample the TIN on a north-up grid, at cell centres.
+
+        Parameters
+        ----------
+        resolution : float or (float, float)
+            Cell size, or ``(xres, yres)``, in CRS units.
+        bounds : (left, bottom, right, top), optional
+            Outer edges of the grid; each side must be a whole number of cells. By default
+            the grid covers the hull's bounding box, with edges on multiples of the cell size.
+        band : {"elevation", "slope", "aspect", "hillshade"}
+        max_edge : float, optional
+            Triangles with an XY edge longer than this are not rasterized (LAStools
+            ``-kill``, PDAL ``max_triangle_edge_length``); their cells are nodata.
+        nodata : float
+            Value of cells with no data: outside the hull, in a removed triangle, flat cells
+            of the ``aspect`` band (as ``gdaldem aspect``), and with ``slope_method="horn"``
+            cells whose 3x3 window is incomplete.
+        slope_method : {"tin", "horn"}
+            Gradient used by the slope, aspect and hillshade bands: ``"tin"`` takes the facet
+            under the cell centre; ``"horn"`` applies Horn's 3x3 method to the elevation grid
+            (the formulas of ``gdaldem slope/aspect/hillshade`` on that grid, in float64
+            where gdaldem sums in float32).
+        units : {"degrees", "percent"}
+            Units of the slope band.
+        azimuth, altitude : float
+            Sun position for the hillshade band, in degrees (``gdaldem`` defaults).
+        z_factor : float
+            Vertical exaggeration applied to gradients for slope and hillshade (``gdaldem
+            -z``; the reciprocal of ``gdaldem slope -s``).
+
+        Cell centres exactly on an edge shared by two triangles belong to the one on their
+        +x side (above, for a horizontal edge); centres on the hull boundary are inside.
+        The scan runs on numba's threads (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``),
+        in bands of rows; the result does not depend on the number of threads.
+        """
+        _choice(band, BANDS, "band")
+        _choice(slope_method, SLOPE_METHODS, "slope_method")
+        terrain.check_units(units)
+        if not np.isfinite(z_factor):
+            raise ValueError(f"z_factor must be a finite number, got {z_factor!r}")
+        xres, yres = self._resolution(resolution)
+        grid = self._grid_bounds(bounds, xres, yres)
+        nrows = int(round((grid.top - grid.bottom) / yres))
+        ncols = int(round((grid.right - grid.left) / xres))
+        if nrows * ncols > _MAX_CELLS:
+            raise ValueError(f"a {nrows} x {ncols} grid ({nrows * ncols} cells) is too large "
+                             f"to rasterize (limit {_MAX_CELLS}); use a coarser resolution")
+
+        owner, elevation = self._scan(grid, xres, yres, nrows, ncols, self._keep(max_edge))
+        if band == "elevation":
+            data = elevation
+        else:
+            if slope_method == "tin":
+                fgx, fgy = self._gradients()
+                gx = np.where(owner >= 0, fgx[owner], np.nan)
+                gy = np.where(owner >= 0, fgy[owner], np.nan)
+            else:
+                gx, gy = terrain.horn_gradient(elevation, xres, yres)
+            data = self._band_from_gradient(band, gx, gy, units, azimuth, altitude, z_factor)
+        data = np.where(np.isnan(data), nodata, data)
+        transform = Affine(xres, 0.0, grid.left, 0.0, -yres, grid.top)
+        return Raster(data, transform, crs=self.crs, nodata=nodata, band=band)
+
+    @staticmethod
+    def _band_from_gradient(band, gx, gy, units, azimuth, altitude, z_factor):
+        if band == "slope":
+            return terrain.slope_from_gradient(gx * z_factor, gy * z_factor, units)
+        if band == "aspect":
+            return terrain.aspect_from_gradient(gx, gy, flat=np.nan)
+        return terrain.hillshade_from_gradient(gx * z_factor, gy * z_factor, azimuth, altitude)
+
+    @staticmethod
+    def _resolution(resolution):
+        """``(xres, yres)`` from a number or a pair, both positive and finite."""
+        try:
+            res = np.atleast_1d(np.asarray(resolution, dtype=np.float64))
+        except (TypeError, ValueError):
+            res = None
+        if res is not None and res.shape == (1,):
+            res = np.repeat(res, 2)
+        if res is None or res.shape != (2,) or not (np.isfinite(res).all() and (res > 0).all()):
+            raise ValueError(f"resolution must be a positive number or (xres, yres), "
+                             f"got {resolution!r}")
+        return float(res[0]), float(res[1])
+
+    def _grid_bounds(self, bounds, xres, yres) -> Bounds:
+        if bounds is None:
+            lo = self.vertices[:, :2].min(axis=0)
+            hi = self.vertices[:, :2].max(axis=0)
+            return Bounds(np.floor(lo[0] / xres) * xres, np.floor(lo[1] / yres) * yres,
+                          np.ceil(hi[0] / xres) * xres, np.ceil(hi[1] / yres) * yres)
+        try:
+            left, bottom, right, top = (float(v) for v in bounds)
+        except (TypeError, ValueError):
+            raise ValueError(f"bounds must be (left, bottom, right, top), got {bounds!r}") from None
+        if not (left < right and bottom < top):
+            raise ValueError(f"bounds must have left < right and bottom < top, got {bounds!r}")
+        for name, span, res in (("width", right - left, xres), ("height", top - bottom, yres)):
+            cells = span / res
+            if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
+                raise ValueError(f"bounds {name} {span!r} is not a whole number of cells of "
+                                 f"size {res!r} ({cells:.6f} cells)")
+        return Bounds(left, bottom, right, top)
+
+    def _keep(self, max_edge):
+        if max_edge is None:
+            return np.ones(self.n_triangles, dtype=bool)
+        if not (np.isfinite(max_edge) and max_edge > 0):
+            raise ValueError(f"max_edge must be a positive number, got {max_edge!r}")
+        return self.edge_lengths().max(axis=1) <= max_edge
+
+    def _scan(self, grid, xres, yres, nrows, ncols, keep):
+        """Triangle owning each cell centre (-1 for none) and the elevation there (NaN)."""
+        owner = np.full((nrows, ncols), -1, dtype=np.int32)
+        elevation = np.full((nrows, ncols), np.nan)
+        _rasterize.scan_triangles(
+            self._x, self._y, self._z, self.triangles, self.neighbors, keep,
+            grid.left - self.origin[0], grid.top - self.origin[1], xres, yres, owner, elevation,
+            max(1, min(numba.get_num_threads(), nrows)))
+        return owner, elevation
+
+    # ------------------------------------------------------------------ meshes
+    def to_trimesh(self, offset=None):
+        """The TIN as a :class:`trimesh.Trimesh`; see :mod:`tin.mesh` for ``offset``."""
+        return mesh.to_trimesh(self, offset=offset)
+
+    def export(self, path, offset=None):
+        """Write a binary ``.ply`` (with elevation, slope and aspect) or an ``.obj``.
+
+        ``offset=None`` writes coordinates at full precision; ``"origin"`` or ``(ox, oy, oz)``
+        shifts them and records the offset in the file (see :mod:`tin.mesh`).
+        """
+        return mesh.export(self, path, offset=offset)
