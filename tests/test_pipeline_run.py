@@ -1,0 +1,233 @@
+"""Running pipelines: every example end to end, and all-or-nothing outputs on failure."""
+import shutil
+import signal
+from pathlib import Path
+
+import numpy as np
+import pyproj
+import pytest
+import rasterio
+
+from tin import filters, io
+from tin.pipeline import load_pipeline, run_pipeline, stages as stage_impl
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "pipelines"
+SAMPLE = ROOT / "data_samples" / "autzen_trim.laz"
+
+
+def run_example(name, out_dir, *overrides):
+    pipe = load_pipeline(EXAMPLES / name, overrides=[f"pipeline.output_dir={out_dir}", *overrides])
+    return run_pipeline(pipe)
+
+
+def pyproj_crs(rio_crs):
+    return pyproj.CRS.from_wkt(rio_crs.to_wkt())
+
+
+@pytest.fixture(scope="module")
+def lidar_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("lidar")
+    return out, run_example("lidar_to_dem.toml", out)
+
+
+def test_lidar_to_dem_outputs(lidar_run):
+    out, result = lidar_run
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["dem.tif", "hillshade.tif", "quicklook.png", "slope.tif", "tin.ply"]
+    assert [o.path.name for o in result.outputs] == ["dem.tif", "slope.tif", "hillshade.tif",
+                                                     "tin.ply", "quicklook.png"]
+    assert all(o.size == o.path.stat().st_size > 0 for o in result.outputs)
+    c = result.counts
+    assert c["points_in"] == 110_000 and c["points_read"] == 26_107
+    removed = c["removed:2"]
+    assert 0 < removed < 2_000 and c["points_kept"] == 26_107 - removed
+    assert c["vertices"] == c["points_kept"] - c["duplicates"]
+    assert [s.stage.ref for s in result.stages][:3] == ["read.las", "filter.statistical",
+                                                        "triangulate"]
+    assert all(s.seconds >= 0 for s in result.stages)
+
+
+def test_lidar_dem_is_the_tin_of_the_filtered_ground_points(lidar_run):
+    """The pipeline wires reader -> filter -> TIN -> raster exactly as the Python API does."""
+    from tin.tin import TIN
+
+    out, _ = lidar_run
+    cloud = io.read_las(SAMPLE, classes=[2])
+    cloud = filters.apply(cloud, filters.statistical_outliers(cloud.xyz, 12, 3.0))
+    expected = TIN.from_points(cloud.xyz, crs=cloud.crs, duplicates="lowest").rasterize(
+        5.0, max_edge=60.0).data.astype(np.float32)
+    with rasterio.open(out / "dem.tif") as src:
+        dem = src.read(1)
+        assert src.res == (5.0, 5.0) and src.dtypes[0] == "float32"
+        assert pyproj_crs(src.crs).equals(cloud.crs)
+    np.testing.assert_array_equal(dem, expected)
+    valid = ~np.isnan(dem)
+    assert 0.5 < valid.mean() < 0.9
+    assert dem[valid].min() >= cloud.z.min() - 1e-3 and dem[valid].max() <= cloud.z.max() + 1e-3
+
+
+def test_lidar_slope_hillshade_mesh_and_png(lidar_run):
+    import matplotlib.image
+    import trimesh
+
+    out, result = lidar_run
+    with rasterio.open(out / "slope.tif") as src:
+        slope = src.read(1)
+    valid = ~np.isnan(slope)
+    assert slope[valid].min() >= 0 and slope[valid].max() < 90
+    with rasterio.open(out / "hillshade.tif") as src:
+        assert src.dtypes[0] == "uint8" and src.nodata == 0
+        shade = src.read(1)
+    np.testing.assert_array_equal(shade > 0, valid)
+    mesh = trimesh.load(out / "tin.ply", process=False)
+    assert len(mesh.vertices) == result.counts["vertices"]
+    assert len(mesh.faces) == result.counts["triangles"]
+    image = matplotlib.image.imread(out / "quicklook.png")
+    assert image.ndim == 3 and image.shape[2] == 4 and image.shape[1] > 600
+
+
+def test_xyz_to_mesh(tmp_path):
+    import trimesh
+
+    result = run_example("xyz_to_mesh.toml", tmp_path)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["autzen_ground.obj", "autzen_ground.ply", "autzen_ground_thinned.laz"]
+    points = io.read_las(tmp_path / "autzen_ground_thinned.laz", classes="all")
+    assert points.crs.to_epsg() == 2994
+    assert len(points) == result.counts["points_kept"] < 9_395
+    ply = trimesh.load(tmp_path / "autzen_ground.ply", process=False)
+    first_line = (tmp_path / "autzen_ground.obj").read_text().split("\n", 1)[0]
+    assert first_line.startswith("# tin_offset ")       # offset = "origin" in the example
+    assert len(ply.vertices) == result.counts["vertices"]
+    np.testing.assert_allclose(np.sort(ply.vertices[:, 2]), np.sort(points.z), atol=0.005)
+
+
+def test_dem_to_tin(tmp_path):
+    import trimesh
+
+    result = run_example("dem_to_tin.toml", tmp_path)
+    with rasterio.open(ROOT / "data_samples" / "autzen_dem_10ft.tif") as src:
+        dem = src.read(1)
+    assert result.counts["points_read"] == int(np.count_nonzero(~np.isnan(dem)))
+    mesh = trimesh.load(tmp_path / "autzen_dem_tin.ply", process=False)
+    assert len(mesh.vertices) == result.counts["points_read"]
+    np.testing.assert_allclose(np.sort(mesh.vertices[:, 2]), np.sort(dem[~np.isnan(dem)]),
+                               rtol=0, atol=1e-4)
+    assert (tmp_path / "slope_horn.tif").stat().st_size > 0
+    assert (tmp_path / "quicklook.png").stat().st_size > 0
+
+
+# ---------------------------------------------------------------------------- failures
+SMALL = """
+[pipeline]
+output_dir = "out"
+resolution = 10.0
+
+[[stages]]
+type = "read.las"
+path = "sample.laz"
+bbox = [636400, 849000, 636700, 849300]
+
+[[stages]]
+type = "triangulate"
+
+[[stages]]
+name = "dem"
+type = "write.raster"
+path = "dem.tif"
+
+[[stages]]
+name = "mesh"
+type = "write.mesh"
+path = "tin.ply"
+
+[[stages]]
+name = "look"
+type = "write.png"
+path = "look.png"
+"""
+
+
+@pytest.fixture
+def small(tmp_path):
+    shutil.copy(SAMPLE, tmp_path / "sample.laz")
+    (tmp_path / "p.toml").write_text(SMALL)
+    return tmp_path
+
+
+def snapshot(folder: Path) -> dict:
+    return {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sorted(folder.iterdir())}
+
+
+def test_failure_in_a_late_stage_leaves_nothing(small, monkeypatch):
+    def broken(stage, state):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setitem(stage_impl.RUNNERS, "write.png", broken)
+    with pytest.raises(OSError, match="No space left"):
+        run_pipeline(load_pipeline(small / "p.toml"))
+    assert not (small / "out").exists()   # folder created for temporary files, then removed
+    assert sorted(p.name for p in small.iterdir()) == ["p.toml", "sample.laz"]
+
+
+def test_interrupt_keeps_earlier_outputs_untouched(small, monkeypatch):
+    run_pipeline(load_pipeline(small / "p.toml"))
+    before = snapshot(small / "out")
+    assert sorted(before) == ["dem.tif", "look.png", "tin.ply"]
+    original = stage_impl.RUNNERS["write.png"]
+
+    def interrupted(stage, state):
+        original(stage, state)                 # every output is staged by now...
+        signal.raise_signal(signal.SIGINT)     # ...and a real Ctrl-C arrives before commit
+
+    monkeypatch.setitem(stage_impl.RUNNERS, "write.png", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_pipeline(load_pipeline(small / "p.toml", overrides=["pipeline.resolution=5"]))
+    assert snapshot(small / "out") == before   # same bytes, not even rewritten
+
+
+def test_interrupt_while_reading(small, monkeypatch):
+    real = io.read_las
+
+    def read_then_interrupt(*args, **kwargs):
+        def progress(done, total):
+            if done:
+                raise KeyboardInterrupt
+        kwargs["progress"] = progress
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(io, "read_las", read_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        run_pipeline(load_pipeline(small / "p.toml"))
+    assert not (small / "out").exists()
+
+
+def test_too_few_points_after_filters_is_a_clear_error(small):
+    from tin.pipeline import PipelineError
+
+    pipe = load_pipeline(small / "p.toml", overrides=["read.las.bbox=[0, 0, 1, 1]"])
+    with pytest.raises(PipelineError, match=r"stage 2 \(triangulate\): only 0 point\(s\) left"):
+        run_pipeline(pipe)
+    assert not (small / "out").exists()
+
+
+def test_write_las_writes_the_points_as_they_are_at_that_stage(small):
+    text = SMALL.replace('[[stages]]\ntype = "triangulate"', '''[[stages]]
+type = "filter.thin"
+cell_size = 20.0
+
+[[stages]]
+name = "thinned"
+type = "write.las"
+path = "thinned.las"
+
+[[stages]]
+type = "triangulate"''')
+    (small / "q.toml").write_text(text)
+    result = run_pipeline(load_pipeline(small / "q.toml"))
+    written = io.read_las(small / "out" / "thinned.las", classes="all")
+    assert len(written) == result.counts["points_kept"]
+    direct = io.read_las(small / "sample.laz", bbox=(636400, 849000, 636700, 849300))
+    kept = filters.thin_grid(direct.xyz, 20.0).index
+    np.testing.assert_array_equal(written.records, direct.records[kept])

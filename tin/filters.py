@@ -1,0 +1,166 @@
+"""Point filters: grid thinning, outlier removal and voxel downsampling.
+
+Each filter takes an ``(n, 3)`` array (or a :class:`~tin.io.PointCloud`, see
+:func:`apply`) and returns a :class:`FilterResult`: the rows kept, and so how many were
+removed. Filters that move points (voxel downsampling) also return the new coordinates.
+
+Outlier removal and voxel downsampling use open3d, imported only when they run. The
+points are handed to open3d relative to their minimum corner, so large projected
+coordinates keep their precision.
+
+    >>> res = thin_grid(xyz, cell_size=2.0, mode="lowest")
+    >>> res.removed, str(res)
+    (1234, 'thin (grid 2 lowest): removed 1,234 of 26,107 points (4.7%)')
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["FilterResult", "thin_grid", "statistical_outliers", "radius_outliers",
+           "voxel_downsample", "apply", "THIN_MODES"]
+
+THIN_MODES = ("lowest", "highest", "random")
+
+
+@dataclass(frozen=True)
+class FilterResult:
+    """What a filter kept.
+
+    ``index`` holds the kept input rows in ascending order. ``xyz`` is ``None`` when the
+    kept points are unchanged, else the new coordinates (one row per ``index`` entry).
+    """
+
+    name: str
+    n_in: int
+    index: np.ndarray
+    xyz: np.ndarray | None = None
+
+    @property
+    def kept(self) -> int:
+        return int(self.index.shape[0])
+
+    @property
+    def removed(self) -> int:
+        return self.n_in - self.kept
+
+    def __str__(self) -> str:
+        share = 100.0 * self.removed / self.n_in if self.n_in else 0.0
+        return f"{self.name}: removed {self.removed:,} of {self.n_in:,} points ({share:.1f}%)"
+
+
+def _points(xyz) -> np.ndarray:
+    arr = np.asarray(xyz, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"points must have shape (n, 3); got {arr.shape}")
+    return arr
+
+
+def _positive(name: str, value) -> float:
+    value = float(value)
+    if not value > 0 or not np.isfinite(value):
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+    return value
+
+
+# ---------------------------------------------------------------------------- thinning
+def thin_grid(xyz, cell_size: float, mode: str = "lowest", *, seed: int = 0) -> FilterResult:
+    """Keep one point per square XY cell of ``cell_size``: the lowest, highest or a random one.
+
+    Cells are aligned to multiples of ``cell_size``. Ties keep the earliest row. ``seed``
+    makes ``random`` reproducible.
+    """
+    pts = _points(xyz)
+    cell = _positive("cell_size", cell_size)
+    if mode not in THIN_MODES:
+        raise ValueError(f"mode must be one of {THIN_MODES}, got {mode!r}")
+    n = pts.shape[0]
+    name = f"thin (grid {cell:g} {mode})"
+    if n == 0:
+        return FilterResult(name, 0, np.zeros(0, dtype=np.int64))
+    ix = np.floor(pts[:, 0] / cell).astype(np.int64)
+    iy = np.floor(pts[:, 1] / cell).astype(np.int64)
+    ix -= ix.min()
+    iy -= iy.min()
+    key = ix * (int(iy.max()) + 1) + iy
+    if mode == "lowest":
+        score = pts[:, 2]
+    elif mode == "highest":
+        score = -pts[:, 2]
+    else:
+        score = np.random.default_rng(seed).random(n)
+    order = np.lexsort((np.arange(n), score, key))
+    sorted_key = key[order]
+    first = np.r_[True, sorted_key[1:] != sorted_key[:-1]]
+    return FilterResult(name, n, np.sort(order[first]))
+
+
+# ---------------------------------------------------------------------------- open3d
+def _o3d_cloud(pts: np.ndarray):
+    import open3d as o3d
+
+    origin = pts.min(axis=0) if pts.shape[0] else np.zeros(3)
+    cloud = o3d.geometry.PointCloud()
+    cloud.points = o3d.utility.Vector3dVector(pts - origin)
+    return cloud, origin
+
+
+def statistical_outliers(xyz, neighbors: int = 20, std_ratio: float = 2.0) -> FilterResult:
+    """Remove points whose mean distance to their ``neighbors`` nearest points is more than
+    ``std_ratio`` standard deviations above the average (open3d ``remove_statistical_outlier``)."""
+    pts = _points(xyz)
+    neighbors = int(neighbors)
+    if neighbors < 1:
+        raise ValueError(f"neighbors must be at least 1, got {neighbors}")
+    std_ratio = _positive("std_ratio", std_ratio)
+    name = f"statistical outliers ({neighbors} neighbours, {std_ratio:g} sd)"
+    if pts.shape[0] <= neighbors:
+        return FilterResult(name, pts.shape[0], np.arange(pts.shape[0]))
+    cloud, _ = _o3d_cloud(pts)
+    _, index = cloud.remove_statistical_outlier(nb_neighbors=neighbors, std_ratio=std_ratio)
+    return FilterResult(name, pts.shape[0], np.sort(np.asarray(index, dtype=np.int64)))
+
+
+def radius_outliers(xyz, radius: float, min_points: int = 2) -> FilterResult:
+    """Remove points with fewer than ``min_points`` other points within ``radius`` (3D)
+    (open3d ``remove_radius_outlier``)."""
+    pts = _points(xyz)
+    radius = _positive("radius", radius)
+    min_points = int(min_points)
+    if min_points < 1:
+        raise ValueError(f"min_points must be at least 1, got {min_points}")
+    name = f"radius outliers ({min_points} points within {radius:g})"
+    if pts.shape[0] == 0:
+        return FilterResult(name, 0, np.zeros(0, dtype=np.int64))
+    cloud, _ = _o3d_cloud(pts)
+    # open3d counts the point itself among those within the radius.
+    _, index = cloud.remove_radius_outlier(nb_points=min_points + 1, radius=radius)
+    return FilterResult(name, pts.shape[0], np.sort(np.asarray(index, dtype=np.int64)))
+
+
+def voxel_downsample(xyz, voxel_size: float) -> FilterResult:
+    """One point per cubic voxel of ``voxel_size``: the centroid of the voxel's points
+    (open3d ``voxel_down_sample``). ``index`` gives, per voxel, its first input row, whose
+    attributes the new point carries."""
+    pts = _points(xyz)
+    size = _positive("voxel_size", voxel_size)
+    name = f"voxel downsample ({size:g})"
+    if pts.shape[0] == 0:
+        return FilterResult(name, 0, np.zeros(0, dtype=np.int64))
+    cloud, origin = _o3d_cloud(pts)
+    lo = np.zeros(3)
+    hi = pts.max(axis=0) - origin
+    down, _, traces = cloud.voxel_down_sample_and_trace(size, lo, hi)
+    first = np.fromiter((min(t) for t in traces), dtype=np.int64, count=len(traces))
+    centroids = np.asarray(down.points) + origin
+    order = np.argsort(first)
+    return FilterResult(name, pts.shape[0], first[order], xyz=centroids[order])
+
+
+# ---------------------------------------------------------------------------- clouds
+def apply(cloud, result: FilterResult):
+    """The :class:`~tin.io.PointCloud` of the rows ``result`` kept (attributes follow)."""
+    if result.n_in != len(cloud):
+        raise ValueError(f"the filter ran on {result.n_in} points but the cloud has {len(cloud)}")
+    return cloud.take(result.index, xyz=result.xyz)

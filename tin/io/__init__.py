@@ -1,0 +1,58 @@
+"""Readers and writers of points: LAS/LAZ, text XYZ/CSV, GeoTIFF DEMs and NumPy arrays.
+
+Every reader returns a :class:`PointCloud` (``xyz`` float64 array, ``crs``, ``units``,
+``stats``) and raises :class:`ReadError` with the file name and the problem::
+
+    >>> from tin import io
+    >>> cloud = io.read_las("data_samples/autzen_trim.laz")          # ground by default
+    >>> cloud = io.read_text("points.csv", columns={"z": "elev"})
+    >>> cloud = io.read_raster_points("dem.tif")                      # cell centres
+    >>> cloud = io.from_array(xyz, crs="EPSG:2994")
+    >>> cloud = io.read("anything.laz")                               # by file suffix
+
+Readers announce data problems (no CRS, default classes, XY/Z unit mismatch) as
+:class:`TinWarning` warnings.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from tin.io.las import GROUND_CLASS, NOISE_CLASSES, LasInfo, las_info, read_las, write_las
+from tin.io.points import PointCloud, ReadError, ReadStats, TinWarning, as_crs, from_array
+from tin.io.raster_points import read_raster_points
+from tin.io.text import TextFormat, detect_format, read_text
+from tin.io.units import Units, units_of
+
+__all__ = [
+    "GROUND_CLASS", "NOISE_CLASSES", "LasInfo", "PointCloud", "ReadError", "ReadStats",
+    "TextFormat", "TinWarning", "Units", "as_crs", "detect_format", "format_of", "from_array",
+    "las_info", "read", "read_las", "read_raster_points", "read_text", "units_of", "write_las",
+]
+
+SUFFIXES = {
+    "las": (".las", ".laz"),
+    "text": (".xyz", ".csv", ".txt", ".pts", ".tsv"),
+    "raster": (".tif", ".tiff", ".vrt", ".img"),
+}
+
+
+def format_of(path) -> str | None:
+    """``"las"``, ``"text"`` or ``"raster"`` from the file suffix, or ``None``."""
+    suffix = Path(path).suffix.lower()
+    for name, suffixes in SUFFIXES.items():
+        if suffix in suffixes:
+            return name
+    return None
+
+
+def read(path, **options) -> PointCloud:
+    """Read ``path`` with the reader its suffix calls for; ``options`` go to that reader."""
+    kind = format_of(path)
+    if kind == "las":
+        return read_las(path, **options)
+    if kind == "text":
+        return read_text(path, **options)
+    if kind == "raster":
+        return read_raster_points(path, **options)
+    known = ", ".join(s for group in SUFFIXES.values() for s in group)
+    raise ReadError(path, f"unknown file type {Path(path).suffix!r} (known: {known})")

@@ -1,0 +1,434 @@
+"""LAS/LAZ points through laspy (lazrs backend, parallel LAZ decoding).
+
+:func:`read_las` reads the file chunk by chunk and filters each chunk before keeping
+it, so that only the points you keep are ever held in memory. :func:`write_las` writes
+a :class:`~tin.io.points.PointCloud` back, keeping every point attribute of LAS input.
+:func:`las_info` summarises a file for ``tin info``.
+"""
+from __future__ import annotations
+
+import copy
+import warnings
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+
+from tin.io.points import PointCloud, ReadError, ReadStats, TinWarning, as_crs
+from tin.io.units import Units, linear_unit_from_epsg, units_of
+
+__all__ = ["read_las", "write_las", "las_info", "LasInfo", "NOISE_CLASSES", "GROUND_CLASS",
+           "RETURNS"]
+
+GROUND_CLASS = 2
+NOISE_CLASSES = (7, 18)  # low noise (7), high noise (18, LAS 1.4)
+RETURNS = ("all", "first", "last")
+DEFAULT_CHUNK = 500_000
+
+Progress = Callable[[int, int], None]  # (points done, points total)
+
+
+def _open(path: Path):
+    import laspy
+
+    _check_file(path)
+    backends = laspy.LazBackend.detect_available()
+    backend = laspy.LazBackend.LazrsParallel if laspy.LazBackend.LazrsParallel in backends else None
+    try:
+        return laspy.open(str(path), laz_backend=backend)
+    except Exception as exc:  # laspy raises many types for a bad header
+        raise ReadError(path, f"not a readable LAS/LAZ file ({_reason(exc)})") from None
+
+
+def _check_file(path: Path) -> None:
+    if not path.exists():
+        raise ReadError(path, "no such file")
+    if not path.is_file():
+        raise ReadError(path, "not a file")
+    if path.stat().st_size == 0:
+        raise ReadError(path, "file is empty (0 bytes)")
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0]
+
+
+def _vertical_from_geokeys(header) -> tuple[str, float | None, str] | None:
+    """Vertical unit from GeoTIFF VerticalUnitsGeoKey (4099), if the file has one."""
+    for vlr in header.vlrs:
+        for key in getattr(vlr, "geo_keys", ()):
+            if key.id == 4099 and key.tiff_tag_location == 0:
+                unit = linear_unit_from_epsg(int(key.value_offset))
+                if unit is None:
+                    return f"EPSG unit {key.value_offset}", None, "GeoTIFF keys"
+                return unit[0], unit[1], "GeoTIFF keys"
+    return None
+
+
+def header_crs(header, path: Path):
+    """The CRS recorded in a LAS header (WKT VLR preferred, else GeoTIFF keys), or ``None``."""
+    try:
+        return header.parse_crs(prefer_wkt=True)
+    except Exception as exc:  # a malformed CRS VLR should not make the points unreadable
+        warnings.warn(f"{path}: the CRS in the header cannot be parsed ({_reason(exc)}); "
+                      "treating the file as having no CRS", TinWarning, stacklevel=3)
+        return None
+
+
+def _resolve_crs(header, path: Path, crs_option):
+    file_crs = header_crs(header, path)
+    if crs_option is not None:
+        given = as_crs(crs_option)
+        if file_crs is not None and not file_crs.equals(given, ignore_axis_order=True):
+            warnings.warn(f"{path}: the crs option ({given.name}) replaces the file's CRS "
+                          f"({file_crs.name})", TinWarning, stacklevel=3)
+        return given
+    if file_crs is None:
+        warnings.warn(f"{path}: the header records no CRS; outputs will have none "
+                      "(set the crs option to assign one)", TinWarning, stacklevel=3)
+    return file_crs
+
+
+def _class_list(classes) -> tuple[int, ...] | str:
+    if isinstance(classes, str):
+        if classes not in ("auto", "all"):
+            raise ValueError(f"classes must be 'auto', 'all' or a list of class codes, got {classes!r}")
+        return classes
+    out = tuple(int(c) for c in classes)
+    if not out:
+        raise ValueError("classes must not be an empty list")
+    return out
+
+
+def read_las(path, *, classes: str | Iterable[int] = "auto", returns: str = "all",
+             exclude_noise: bool = True, exclude_withheld: bool = True,
+             bbox: tuple[float, float, float, float] | None = None,
+             z_range: tuple[float, float] | None = None, z_factor: float = 1.0, crs=None,
+             chunk_size: int = DEFAULT_CHUNK, check_bounds: bool = True,
+             progress: Progress | None = None) -> PointCloud:
+    """Read a LAS/LAZ file (point formats 0-10, LAS 1.2-1.4) into a :class:`PointCloud`.
+
+    Filters, applied to each chunk as it is read, in this order:
+
+    * ``exclude_noise``: drop classes 7 (low noise) and 18 (high noise).
+    * ``exclude_withheld``: drop points with the withheld flag.
+    * ``returns``: ``"all"``, ``"first"`` (return number <= 1) or ``"last"`` (return
+      number >= number of returns; files that write 0 for both count as single returns).
+    * ``bbox``: keep ``xmin <= x <= xmax`` and ``ymin <= y <= ymax``, in file units.
+    * ``z_range``: keep ``zmin <= z <= zmax``, in file units (before ``z_factor``).
+    * ``classes``: a list of class codes to keep; ``"all"``; or ``"auto"`` (default):
+      ground (class 2) when the file has class-2 points, otherwise all points, with a
+      :class:`TinWarning` saying so.
+
+    ``z`` is multiplied by ``z_factor`` after filtering (use it when Z is in another
+    unit than XY). ``crs`` assigns or replaces the CRS from the header.
+
+    Raises :class:`ReadError` for a missing, empty, truncated or corrupt file. Points
+    outside the header's bounds count as corrupt data (damaged LAZ decodes to garbage
+    without an error); ``check_bounds=False`` accepts them, for files with stale bounds.
+    """
+    path = Path(path)
+    classes = _class_list(classes)
+    if returns not in RETURNS:
+        raise ValueError(f"returns must be one of {RETURNS}, got {returns!r}")
+    if chunk_size < 1:
+        raise ValueError("chunk_size must be positive")
+    with _open(path) as reader:
+        header = reader.header
+        total = int(header.point_count)
+        file_crs = _resolve_crs(header, path, crs)
+        stats = ReadStats(points_in_file=total)
+        removed = Counter()
+        kept_parts: list[np.ndarray] = []   # records passing every filter so far
+        other_parts: list[np.ndarray] = []  # "auto" only: non-ground records, until ground is seen
+        seen_ground = False
+        done = 0
+        limits = _int_bounds(header)
+        if progress:
+            progress(0, total)
+        try:
+            for chunk in reader.chunk_iterator(chunk_size):
+                n = len(chunk)
+                if n == 0:
+                    break
+                if check_bounds:
+                    _check_bounds(chunk.array, limits, path, done)
+                keep = _chunk_mask(chunk, removed, returns, exclude_noise, exclude_withheld,
+                                   bbox, z_range)
+                cls = np.asarray(chunk.classification)
+                if classes == "auto":
+                    ground = cls == GROUND_CLASS
+                    if not seen_ground and ground.any():
+                        seen_ground = True
+                        removed["not ground (class 2)"] += sum(len(p) for p in other_parts)
+                        other_parts.clear()
+                    if seen_ground:
+                        removed["not ground (class 2)"] += int(np.count_nonzero(keep & ~ground))
+                        keep &= ground
+                        kept_parts.append(chunk.array[keep])
+                    else:
+                        other_parts.append(chunk.array[keep])
+                elif classes != "all":
+                    wanted = np.isin(cls, classes)
+                    removed[f"class not in {list(classes)}"] += int(np.count_nonzero(keep & ~wanted))
+                    keep &= wanted
+                    kept_parts.append(chunk.array[keep])
+                else:
+                    kept_parts.append(chunk.array[keep])
+                done += n
+                if progress:
+                    progress(done, total)
+        except ReadError:
+            raise
+        except Exception as exc:
+            raise ReadError(path, f"corrupt or truncated point data after {done:,} of "
+                            f"{total:,} points ({_reason(exc)})") from None
+        if done != total:
+            raise ReadError(path, f"truncated: the header declares {total:,} points but only "
+                            f"{done:,} could be read")
+        if classes == "auto":
+            if seen_ground:
+                stats.notes.append("classes: ground (class 2), the default for a file with ground points")
+            else:
+                kept_parts = other_parts
+                stats.notes.append("classes: all (the file has no class-2 ground points)")
+                warnings.warn(f"{path}: no ground (class 2) points in the file, so all classes are "
+                              "used; set classes to choose", TinWarning, stacklevel=2)
+        records = _concat(kept_parts, header)
+        xyz = _scaled_xyz(records, header)
+        xyz[:, 2] *= z_factor
+        stats.removed = {k: v for k, v in removed.items()}
+        units = units_of(file_crs, vertical=_vertical_from_geokeys(header), z_factor=z_factor)
+        _warn_units(units, path)
+        return PointCloud(xyz=xyz, crs=file_crs, units=units, source=str(path), stats=stats,
+                          records=records, las_header=copy.deepcopy(header))
+
+
+def _warn_units(units: Units, path: Path) -> None:
+    problem = units.mismatch()
+    if problem:
+        warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=3)
+
+
+def _chunk_mask(chunk, removed: Counter, returns, exclude_noise, exclude_withheld, bbox, z_range):
+    n = len(chunk)
+    keep = np.ones(n, dtype=bool)
+
+    def apply(name: str, mask: np.ndarray) -> None:
+        nonlocal keep
+        removed[name] += int(np.count_nonzero(keep & ~mask))
+        keep &= mask
+
+    if exclude_noise:
+        cls = np.asarray(chunk.classification)
+        apply("noise (class 7, 18)", ~np.isin(cls, NOISE_CLASSES))
+    if exclude_withheld:
+        apply("withheld", ~np.asarray(chunk.withheld, dtype=bool))
+    if returns != "all":
+        rn = np.asarray(chunk.return_number)
+        if returns == "first":
+            apply("not first return", rn <= 1)
+        else:
+            apply("not last return", rn >= np.asarray(chunk.number_of_returns))
+    if bbox is not None:
+        x = np.asarray(chunk.x)
+        y = np.asarray(chunk.y)
+        xmin, ymin, xmax, ymax = bbox
+        apply("outside bbox", (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
+    if z_range is not None:
+        z = np.asarray(chunk.z)
+        apply("outside z_range", (z >= z_range[0]) & (z <= z_range[1]))
+    return keep
+
+
+def _int_bounds(header) -> tuple[np.ndarray, np.ndarray]:
+    """Header bounds as raw integer coordinates, widened by one step for rounding."""
+    lo = np.floor((np.asarray(header.mins) - header.offsets) / header.scales) - 1
+    hi = np.ceil((np.asarray(header.maxs) - header.offsets) / header.scales) + 1
+    return lo, hi
+
+
+def _check_bounds(array: np.ndarray, bounds, path: Path, done: int) -> None:
+    """Raise if a point lies outside the header bounds: the sign of corrupt point data
+    (a LAZ decoder fed damaged bytes returns garbage rather than failing)."""
+    lo, hi = bounds
+    for k, name in enumerate(("X", "Y", "Z")):
+        values = array[name]
+        bad = (values < lo[k]) | (values > hi[k])
+        if bad.any():
+            row = done + int(np.flatnonzero(bad)[0])
+            raise ReadError(path, f"corrupt point data: point {row:,} lies outside the bounds "
+                            f"in the header ({name.lower()}); if the header bounds are just "
+                            "stale, read with check_bounds=False")
+
+
+def _concat(parts: list[np.ndarray], header) -> np.ndarray:
+    if parts:
+        return np.concatenate(parts)
+    return np.zeros(0, dtype=header.point_format.dtype())
+
+
+def _scaled_xyz(records: np.ndarray, header) -> np.ndarray:
+    xyz = np.empty((records.shape[0], 3), dtype=np.float64)
+    for k, name in enumerate(("X", "Y", "Z")):
+        xyz[:, k] = records[name] * header.scales[k] + header.offsets[k]
+    return xyz
+
+
+# ---------------------------------------------------------------------------- writing
+def write_las(cloud: PointCloud, path) -> Path:
+    """Write ``cloud`` as LAS (``.las``) or LAZ (``.laz``, lazrs) at ``path``.
+
+    Clouds read from LAS/LAZ keep their point format, version, scales, offsets, VLRs
+    and every attribute; coordinates are taken from ``cloud.xyz`` (so ``z_factor`` and
+    filters that move points are reflected). Other clouds are written as LAS 1.4 point
+    format 6, unclassified, with the CRS as a WKT VLR.
+    """
+    import laspy
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".las", ".laz"):
+        raise ValueError(f"{path}: a LAS/LAZ file name must end in .las or .laz")
+    if cloud.records is not None and cloud.las_header is not None:
+        header = copy.deepcopy(cloud.las_header)
+        header.point_count = 0
+        las = laspy.LasData(header, points=laspy.PackedPointRecord(cloud.records.copy(),
+                                                                   header.point_format))
+    else:
+        header = laspy.LasHeader(point_format=6, version="1.4")
+        header.offsets, header.scales = _offsets_scales(cloud)
+        las = laspy.LasData(header)
+    if cloud.crs is not None and not _same_crs(header, cloud.crs):
+        _set_crs(header, cloud.crs)
+    if len(cloud):
+        _check_fits(cloud.xyz, header, path)
+    las.x = cloud.xyz[:, 0]
+    las.y = cloud.xyz[:, 1]
+    las.z = cloud.xyz[:, 2]
+    las.update_header()
+    las.write(str(path), do_compress=(suffix == ".laz"))
+    return path
+
+
+def _offsets_scales(cloud: PointCloud):
+    scale = 1e-7 if cloud.units.geographic else 1e-3
+    if len(cloud) == 0:
+        return np.zeros(3), np.full(3, scale)
+    lo = cloud.xyz.min(axis=0)
+    hi = cloud.xyz.max(axis=0)
+    offsets = np.floor(lo)
+    span = float(np.max(hi - offsets))
+    while span / scale > 2**31 - 2:
+        scale *= 10
+    return offsets, np.full(3, scale)
+
+
+def _check_fits(xyz: np.ndarray, header, path: Path) -> None:
+    ints = (xyz - header.offsets) / header.scales
+    if np.abs(ints).max() > 2**31 - 1:
+        raise ValueError(f"{path}: coordinates do not fit the LAS scale/offset of the input "
+                         f"(scales {header.scales.tolist()}, offsets {header.offsets.tolist()})")
+
+
+def _same_crs(header, crs) -> bool:
+    try:
+        current = header.parse_crs(prefer_wkt=True)
+    except Exception:
+        return False
+    return current is not None and current.equals(crs, ignore_axis_order=True)
+
+
+def _set_crs(header, crs) -> None:
+    import laspy
+
+    try:
+        header.add_crs(crs)
+    except Exception:
+        # GeoTIFF keys cannot express every CRS (LAS < 1.4, formats < 6): fall back to WKT.
+        header.vlrs.append(laspy.vlrs.known.WktCoordinateSystemVlr(crs.to_wkt()))
+
+
+# ---------------------------------------------------------------------------- info
+@dataclass
+class LasInfo:
+    """What ``tin info`` prints for a LAS/LAZ file."""
+
+    path: str
+    version: str
+    point_format: int
+    compressed: bool
+    points: int
+    bounds: tuple[float, float, float, float, float, float]
+    scales: tuple[float, float, float]
+    offsets: tuple[float, float, float]
+    crs: object
+    units: Units
+    software: str
+    classes: dict[int, int] = field(default_factory=dict)
+    returns: dict[int, int] = field(default_factory=dict)
+    withheld: int = 0
+    file_size: int = 0
+
+    @property
+    def area(self) -> float:
+        xmin, ymin, _, xmax, ymax, _ = self.bounds
+        return max(xmax - xmin, 0.0) * max(ymax - ymin, 0.0)
+
+    def density(self, cls: int | None = None) -> float:
+        """Points (of class ``cls``, or all) per square unit of the XY bounding box."""
+        count = self.points if cls is None else self.classes.get(cls, 0)
+        return count / self.area if self.area > 0 else float("nan")
+
+
+def las_info(path, *, progress: Progress | None = None) -> LasInfo:
+    """Header facts plus class and return histograms (reads every point, chunk by chunk)."""
+    path = Path(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TinWarning)
+        with _open(path) as reader:
+            header = reader.header
+            crs = header_crs(header, path)
+            total = int(header.point_count)
+            classes: Counter = Counter()
+            returns: Counter = Counter()
+            withheld = 0
+            done = 0
+            try:
+                limits = _int_bounds(header)
+                for chunk in reader.chunk_iterator(DEFAULT_CHUNK):
+                    if len(chunk) == 0:
+                        break
+                    _check_bounds(chunk.array, limits, path, done)
+                    c, k = np.unique(np.asarray(chunk.classification), return_counts=True)
+                    classes.update(dict(zip(c.tolist(), k.tolist())))
+                    r, k = np.unique(np.asarray(chunk.return_number), return_counts=True)
+                    returns.update(dict(zip(r.tolist(), k.tolist())))
+                    withheld += int(np.count_nonzero(np.asarray(chunk.withheld)))
+                    done += len(chunk)
+                    if progress:
+                        progress(done, total)
+            except ReadError:
+                raise
+            except Exception as exc:
+                raise ReadError(path, f"corrupt or truncated point data after {done:,} of "
+                                f"{total:,} points ({_reason(exc)})") from None
+            if done != total:
+                raise ReadError(path, f"truncated: the header declares {total:,} points but "
+                                f"only {done:,} could be read")
+    mins, maxs = header.mins, header.maxs
+    return LasInfo(
+        path=str(path), version=str(header.version), point_format=int(header.point_format.id),
+        compressed=path.suffix.lower() == ".laz" or bool(getattr(header, "are_points_compressed", False)),
+        points=total,
+        bounds=(float(mins[0]), float(mins[1]), float(mins[2]),
+                float(maxs[0]), float(maxs[1]), float(maxs[2])),
+        scales=tuple(float(s) for s in header.scales),
+        offsets=tuple(float(o) for o in header.offsets),
+        crs=crs, units=units_of(crs, vertical=_vertical_from_geokeys(header)),
+        software=str(header.generating_software).strip("\x00 "),
+        classes=dict(sorted(classes.items())), returns=dict(sorted(returns.items())),
+        withheld=withheld, file_size=path.stat().st_size)

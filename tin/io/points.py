@@ -1,0 +1,161 @@
+"""The point set every reader returns: :class:`PointCloud`, plus :func:`from_array`.
+
+A ``PointCloud`` is deliberately plain: an ``(n, 3)`` float64 ``xyz`` array, the CRS
+(a :class:`pyproj.CRS` or ``None``), the units of the coordinates, and what the reader
+did (``stats``). Clouds read from LAS/LAZ also keep the raw point records, so that the
+filtered points can be written back as LAS/LAZ with every attribute intact.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from tin.io.units import Units, units_of
+
+__all__ = ["PointCloud", "ReadStats", "ReadError", "TinWarning", "from_array", "as_crs"]
+
+
+class ReadError(Exception):
+    """A file cannot be read as points. The message names the file and the problem."""
+
+    def __init__(self, path, problem: str):
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")
+
+
+class TinWarning(UserWarning):
+    """Something the user should know about the data (no CRS, default classes, units)."""
+
+
+@dataclass
+class ReadStats:
+    """What a reader did: points in the file and points removed by each reader filter.
+
+    ``removed`` is ordered in the order the reader's filters are applied; each count is
+    of points that were still present when that filter ran.
+    """
+
+    points_in_file: int
+    removed: dict[str, int] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def points_kept(self) -> int:
+        return self.points_in_file - sum(self.removed.values())
+
+
+@dataclass
+class PointCloud:
+    """Points as an ``(n, 3)`` float64 array with their CRS, units and provenance.
+
+    Attributes
+    ----------
+    xyz : (n, 3) float64
+        Coordinates; ``z`` is already multiplied by the reader's ``z_factor``.
+    crs : pyproj.CRS or None
+    units : Units
+        Horizontal and vertical units (see :class:`tin.io.units.Units`).
+    source : str
+        The file read, or ``"<array>"``.
+    stats : ReadStats
+    records : numpy structured array or None
+        Raw LAS point records aligned with ``xyz`` (LAS/LAZ input only).
+    las_header : laspy.LasHeader or None
+        Header of the LAS/LAZ file the records came from.
+    """
+
+    xyz: np.ndarray
+    crs: Any = None
+    units: Units = field(default_factory=Units)
+    source: str = "<array>"
+    stats: ReadStats | None = None
+    records: np.ndarray | None = None
+    las_header: Any = None
+
+    def __post_init__(self):
+        if self.stats is None:
+            self.stats = ReadStats(points_in_file=len(self.xyz))
+
+    def __len__(self) -> int:
+        return int(self.xyz.shape[0])
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.xyz[:, 0]
+
+    @property
+    def y(self) -> np.ndarray:
+        return self.xyz[:, 1]
+
+    @property
+    def z(self) -> np.ndarray:
+        return self.xyz[:, 2]
+
+    def bounds(self) -> tuple[float, float, float, float, float, float]:
+        """``(xmin, ymin, zmin, xmax, ymax, zmax)``; raises ``ValueError`` if empty."""
+        if len(self) == 0:
+            raise ValueError("an empty point cloud has no bounds")
+        lo = self.xyz.min(axis=0)
+        hi = self.xyz.max(axis=0)
+        return (float(lo[0]), float(lo[1]), float(lo[2]), float(hi[0]), float(hi[1]), float(hi[2]))
+
+    def field(self, name: str) -> np.ndarray:
+        """A LAS dimension of each point (``"classification"``, ``"intensity"``, ...).
+
+        Only clouds read from LAS/LAZ have them; others raise ``KeyError``.
+        """
+        if self.records is None or self.las_header is None:
+            raise KeyError(f"{name!r}: points from {self.source} have no LAS attributes")
+        import laspy
+
+        record = laspy.PackedPointRecord(self.records, self.las_header.point_format)
+        try:
+            return np.asarray(record[name])
+        except ValueError:
+            raise KeyError(f"{name!r} is not a dimension of point format "
+                           f"{self.las_header.point_format.id}") from None
+
+    def take(self, index, xyz: np.ndarray | None = None) -> "PointCloud":
+        """A new cloud of the rows in ``index`` (records follow); ``xyz`` replaces coordinates."""
+        index = np.asarray(index)
+        new_xyz = self.xyz[index] if xyz is None else np.ascontiguousarray(xyz, dtype=np.float64)
+        if new_xyz.shape[0] != (index.sum() if index.dtype == bool else index.shape[0]):
+            raise ValueError("replacement xyz must have one row per selected point")
+        records = None if self.records is None else self.records[index]
+        return replace(self, xyz=new_xyz, records=records)
+
+    def __repr__(self) -> str:
+        crs = "None" if self.crs is None else repr(self.crs.name)
+        return f"PointCloud(points={len(self)}, crs={crs}, source={self.source!r})"
+
+
+def as_crs(crs):
+    """``None`` or anything pyproj accepts (``"EPSG:2994"``, WKT, a CRS) as a ``pyproj.CRS``."""
+    if crs is None:
+        return None
+    import pyproj
+
+    try:
+        return pyproj.CRS.from_user_input(crs)
+    except pyproj.exceptions.CRSError as exc:
+        raise ValueError(f"not a CRS that pyproj understands: {crs!r} ({exc})") from None
+
+
+def from_array(xyz, *, crs=None, z_factor: float = 1.0) -> PointCloud:
+    """Wrap an ``(n, 3)`` array (x, y, z) as a :class:`PointCloud`.
+
+    Rows must be finite. ``z`` is multiplied by ``z_factor``. The array is copied.
+    """
+    arr = np.array(xyz, dtype=np.float64, copy=True)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"points must have shape (n, 3); got {arr.shape}")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"points row {row} is not finite: {arr[row].tolist()}")
+    arr[:, 2] *= z_factor
+    crs = as_crs(crs)
+    return PointCloud(xyz=arr, crs=crs, units=units_of(crs, z_factor=z_factor), source="<array>")

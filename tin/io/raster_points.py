@@ -1,0 +1,117 @@
+"""GeoTIFF (any rasterio raster) DEM to points at cell centres, nodata skipped.
+
+Use it to re-triangulate a raster DEM, or to convert it to a mesh. The raster must be
+georeferenced: a file without a CRS is refused unless ``crs`` is given, and a file
+without a geotransform is always refused (its "coordinates" would be pixel indices).
+"""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from tin.io.points import PointCloud, ReadError, ReadStats, TinWarning, as_crs
+from tin.io.units import units_of
+
+__all__ = ["read_raster_points"]
+
+Progress = Callable[[int, int], None]
+_UNIT_ALIASES = {"m": "metre", "meter": "metre", "meters": "metre", "metre": "metre",
+                 "metres": "metre", "ft": "foot", "foot": "foot", "feet": "foot",
+                 "us-ft": "US survey foot", "ftus": "US survey foot"}
+_UNIT_FACTORS = {"metre": 1.0, "foot": 0.3048, "US survey foot": 1200 / 3937}
+
+
+def _band_unit(src, band: int):
+    unit = (src.units[band - 1] or "").strip() if src.units else ""
+    name = _UNIT_ALIASES.get(unit.lower())
+    if name is None:
+        return None
+    return name, _UNIT_FACTORS[name], "raster band"
+
+
+def read_raster_points(path, *, band: int = 1, crs=None, z_factor: float = 1.0,
+                       bbox: tuple[float, float, float, float] | None = None,
+                       z_range: tuple[float, float] | None = None,
+                       progress: Progress | None = None) -> PointCloud:
+    """One point per valid cell of ``band``: x, y at the cell centre, z the cell value.
+
+    Cells equal to the band's nodata value, masked cells and NaN cells are skipped.
+    Reading goes block row by block row. ``bbox`` and ``z_range`` filter in file units
+    (before ``z_factor``). ``crs`` assigns a CRS to a file that has none (or replaces it).
+    """
+    import rasterio
+    from rasterio.errors import RasterioIOError
+    from rasterio.windows import Window
+
+    path = Path(path)
+    if not path.exists():
+        raise ReadError(path, "no such file")
+    if path.stat().st_size == 0:
+        raise ReadError(path, "file is empty (0 bytes)")
+    try:
+        src = rasterio.open(path)
+    except RasterioIOError as exc:
+        raise ReadError(path, f"not a readable raster ({str(exc).splitlines()[0]})") from None
+    with src:
+        if not 1 <= band <= src.count:
+            raise ReadError(path, f"band {band} does not exist (the file has {src.count} band(s))")
+        if src.transform.is_identity and not src.gcps[0]:
+            raise ReadError(path, "has no geotransform (it is not georeferenced), so cell "
+                            "positions are unknown")
+        if crs is not None:
+            the_crs = as_crs(crs)
+        elif src.crs is not None:
+            the_crs = as_crs(src.crs.to_wkt())
+        else:
+            raise ReadError(path, "has no CRS; set the crs option (for example crs = "
+                            "\"EPSG:32610\") to say what the coordinates are")
+        t = src.transform
+        height, width = src.height, src.width
+        cols = np.arange(width, dtype=np.float64) + 0.5
+        parts = []
+        cells = 0
+        step = max(1, min(height, (4_000_000 // max(width, 1)) or 1))
+        try:
+            for row0 in range(0, height, step):
+                rows = min(step, height - row0)
+                data = src.read(band, window=Window(0, row0, width, rows), masked=True)
+                valid = ~np.ma.getmaskarray(data)
+                values = np.ma.getdata(data).astype(np.float64, copy=False)
+                valid &= np.isfinite(values)
+                r, c = np.nonzero(valid)
+                rr = r.astype(np.float64) + row0 + 0.5
+                cc = cols[c]
+                x = t.a * cc + t.b * rr + t.c
+                y = t.d * cc + t.e * rr + t.f
+                parts.append(np.column_stack([x, y, values[r, c]]))
+                cells += rows * width
+                if progress:
+                    progress(cells, height * width)
+        except rasterio.errors.RasterioError as exc:
+            raise ReadError(path, f"corrupt raster data ({str(exc).splitlines()[0]})") from None
+        vertical = _band_unit(src, band)
+    xyz = np.concatenate(parts) if parts else np.zeros((0, 3))
+    stats = ReadStats(points_in_file=height * width)
+    stats.removed["nodata cells"] = height * width - xyz.shape[0]
+    keep = np.ones(xyz.shape[0], dtype=bool)
+    if bbox is not None:
+        inside = ((xyz[:, 0] >= bbox[0]) & (xyz[:, 0] <= bbox[2])
+                  & (xyz[:, 1] >= bbox[1]) & (xyz[:, 1] <= bbox[3]))
+        stats.removed["outside bbox"] = int(np.count_nonzero(~inside))
+        keep &= inside
+    if z_range is not None:
+        inside = (xyz[:, 2] >= z_range[0]) & (xyz[:, 2] <= z_range[1])
+        stats.removed["outside z_range"] = int(np.count_nonzero(keep & ~inside))
+        keep &= inside
+    xyz = np.ascontiguousarray(xyz[keep])
+    xyz[:, 2] *= z_factor
+    stats.notes.append(f"raster {width} x {height} cells, band {band}")
+    units = units_of(the_crs, vertical=vertical, z_factor=z_factor)
+    problem = units.mismatch()
+    if problem:
+        warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=2)
+    return PointCloud(xyz=xyz, crs=the_crs, units=units, source=str(path), stats=stats)
+

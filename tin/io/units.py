@@ -1,0 +1,124 @@
+"""Horizontal and vertical units of point coordinates, and the XY/Z mismatch check.
+
+Slope, aspect and hillshade are only right when XY and Z are in the same unit. Files
+often do not say what Z is in; :class:`Units` records what is known and where it came
+from, and :meth:`Units.mismatch` says when a ``z_factor`` is needed.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+__all__ = ["Units", "units_of", "linear_unit_from_epsg"]
+
+_REL_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Units:
+    """Units of a point set.
+
+    ``*_factor`` is metres per unit (``None`` when unknown or angular).
+    ``vertical_source`` says where the vertical unit came from: ``"vertical CRS"``,
+    ``"GeoTIFF keys"``, ``"raster band"``, ``"assumed same as XY"`` or ``"unknown"``.
+    ``z_factor`` is the factor the reader already applied to Z.
+    """
+
+    horizontal: str | None = None
+    horizontal_factor: float | None = None
+    vertical: str | None = None
+    vertical_factor: float | None = None
+    vertical_source: str = "unknown"
+    z_factor: float = 1.0
+    geographic: bool = False
+
+    def suggested_z_factor(self) -> float | None:
+        """Factor that brings recorded Z units to XY units, or ``None`` if none is needed/known."""
+        if self.vertical_source in ("unknown", "assumed same as XY"):
+            return None
+        h, v = self.horizontal_factor, self.vertical_factor
+        if not h or not v or abs(v / h - 1.0) <= _REL_TOL:
+            return None
+        return v / h
+
+    def mismatch(self) -> str | None:
+        """A sentence explaining a unit problem for slope, or ``None`` when consistent."""
+        if self.geographic:
+            return ("XY are in degrees (geographic CRS): slope, aspect and hillshade need "
+                    "projected coordinates in the same unit as Z; reproject the points first")
+        want = self.suggested_z_factor()
+        if want is None:
+            return None
+        if abs(self.z_factor / want - 1.0) <= 1e-6:
+            return None
+        return (f"XY are in {self.horizontal} but Z is in {self.vertical} ({self.vertical_source}); "
+                f"slope would be off by a factor {want:.6g}. Set z_factor = {want:.6g} "
+                f"to convert Z to {self.horizontal}")
+
+    def describe(self) -> str:
+        """One line for humans: ``XY: foot, Z: foot (assumed same as XY)``."""
+        xy = self.horizontal or "unknown"
+        z = self.vertical or "unknown"
+        text = f"XY: {xy}, Z: {z}"
+        if self.vertical_source not in ("unknown",):
+            text += f" ({self.vertical_source})"
+        if self.z_factor != 1.0:
+            text += f", Z multiplied by z_factor {self.z_factor:g}"
+        return text
+
+
+@lru_cache(maxsize=None)
+def linear_unit_from_epsg(code: int) -> tuple[str, float] | None:
+    """``(name, metres per unit)`` for an EPSG linear unit code such as 9002 (foot)."""
+    from pyproj.database import get_units_map
+
+    for unit in get_units_map(auth_name="EPSG", category="linear").values():
+        if unit.code == str(code):
+            return unit.name, float(unit.conv_factor)
+    return None
+
+
+def _axis_unit(crs) -> tuple[str | None, float | None]:
+    axes = crs.axis_info
+    if not axes:
+        return None, None
+    ax = axes[0]
+    factor = ax.unit_conversion_factor if ax.unit_name not in ("degree", "radian", "grad") else None
+    return ax.unit_name, factor
+
+
+def units_of(crs, *, vertical: tuple[str, float | None, str] | None = None,
+             z_factor: float = 1.0) -> Units:
+    """Units for a pyproj CRS (or ``None``).
+
+    ``vertical`` is ``(name, metres per unit, source)`` when the file states the Z unit
+    outside the CRS (GeoTIFF vertical keys, raster band units). Otherwise a compound CRS
+    gives it, or Z is assumed to be in the XY unit.
+    """
+    if crs is None:
+        if vertical is not None:
+            return Units(vertical=vertical[0], vertical_factor=vertical[1],
+                         vertical_source=vertical[2], z_factor=z_factor)
+        return Units(z_factor=z_factor)
+    horizontal_crs = crs
+    vertical_crs = None
+    if crs.is_compound:
+        for sub in crs.sub_crs_list:
+            if sub.is_vertical:
+                vertical_crs = sub
+            else:
+                horizontal_crs = sub
+    h_name, h_factor = _axis_unit(horizontal_crs)
+    geographic = bool(horizontal_crs.is_geographic)
+    if vertical_crs is not None:
+        v_name, v_factor = _axis_unit(vertical_crs)
+        v_source = "vertical CRS"
+    elif vertical is not None:
+        v_name, v_factor, v_source = vertical
+    elif not geographic and h_name is not None:
+        v_name, v_factor, v_source = h_name, h_factor, "assumed same as XY"
+    else:
+        v_name, v_factor, v_source = None, None, "unknown"
+    return Units(horizontal=h_name, horizontal_factor=h_factor, vertical=v_name,
+                 vertical_factor=v_factor, vertical_source=v_source, z_factor=z_factor,
+                 geographic=geographic)

@@ -1,0 +1,70 @@
+"""PNG quicklook: hillshade tinted by slope colours, with a colour bar (matplotlib, Agg).
+
+Uses matplotlib's object API (``Figure`` + ``FigureCanvasAgg``), so it never touches
+pyplot's global state or the user's backend.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["render_quicklook"]
+
+_UNIT_ABBREV = {"metre": "m", "foot": "ft", "US survey foot": "US ft"}
+
+
+def render_quicklook(hillshade, slope, path, *, title: str | None = None,
+                     slope_max: float | None = None, cmap: str = "magma_r", dpi: int = 150,
+                     unit: str | None = None, crs_name: str | None = None) -> Path:
+    """Write a PNG of ``hillshade`` (values 1-255) shaded with ``slope`` (degrees) colours.
+
+    Both are :class:`tin.Raster` objects on the same grid. The colour scale runs from 0 to
+    ``slope_max`` (default: the 98th percentile of slope). Cells without data are
+    transparent. ``unit`` (such as ``"foot"``) labels the axes; ``crs_name`` is shown
+    top right.
+    """
+    from matplotlib import colormaps
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+
+    if hillshade.shape != slope.shape:
+        raise ValueError(f"hillshade {hillshade.shape} and slope {slope.shape} grids differ")
+    valid = hillshade.valid & slope.valid
+    shade = np.where(valid, hillshade.data, np.nan) / 255.0
+    steep = np.where(valid, slope.data, np.nan)
+    if slope_max is None:
+        slope_max = float(np.nanpercentile(steep, 98)) if valid.any() else 1.0
+        slope_max = slope_max if slope_max > 0 else 1.0
+    norm = Normalize(vmin=0.0, vmax=slope_max, clip=True)
+    colours = colormaps[cmap]
+    rgb = colours(norm(np.nan_to_num(steep)))[..., :3]
+    rgb *= (0.25 + 0.75 * np.nan_to_num(shade))[..., None]   # darken by the hillshade
+    image = np.dstack([rgb, valid.astype(float)])
+
+    rows, cols = hillshade.shape
+    aspect = rows / cols if cols else 1.0
+    width = 8.0
+    height = float(np.clip(width * aspect * 0.85 + 1.2, 3.0, 14.0))
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    left, bottom, right, top = hillshade.bounds
+    ax.imshow(image, extent=(left, right, bottom, top), interpolation="nearest", origin="upper")
+    ax.set_aspect("equal")
+    ax.ticklabel_format(useOffset=False, style="plain")
+    label = _UNIT_ABBREV.get(unit, unit) if unit else None
+    ax.set_xlabel(f"x ({label})" if label else "x")
+    ax.set_ylabel(f"y ({label})" if label else "y")
+    if title:
+        ax.set_title(title, loc="left")
+    if crs_name:
+        ax.set_title(crs_name, loc="right", fontsize="small", color="0.35")
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=colours), ax=ax, shrink=0.8,
+                       extend="max")
+    bar.set_label("slope (degrees)")
+    path = Path(path)
+    fig.savefig(path, dpi=dpi, format="png")
+    return path

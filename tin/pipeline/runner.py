@@ -1,0 +1,114 @@
+"""Running a validated pipeline: stages in order, timings, warnings, all-or-nothing outputs."""
+from __future__ import annotations
+
+import time
+import warnings
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from tin.io import TinWarning
+from tin.pipeline.errors import PipelineError
+from tin.pipeline.model import Pipeline, Stage
+from tin.pipeline.outputs import OutputStaging
+from tin.pipeline.stages import RUNNERS, RunState
+from tin.progress import Progress
+
+__all__ = ["StageResult", "OutputFile", "RunResult", "run_pipeline"]
+
+
+@dataclass(frozen=True)
+class StageResult:
+    stage: Stage
+    seconds: float
+    summary: str
+
+
+@dataclass(frozen=True)
+class OutputFile:
+    stage: Stage
+    path: Path
+    size: int
+
+
+@dataclass
+class RunResult:
+    """What a run did; ``counts`` has points_in, points_read, points_kept, duplicates,
+    vertices, triangles (those that apply)."""
+
+    pipeline: Pipeline
+    stages: list[StageResult] = field(default_factory=list)
+    outputs: list[OutputFile] = field(default_factory=list)
+    counts: dict[str, int] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)        # TinWarning messages
+    other_warnings: list[str] = field(default_factory=list)  # from libraries (numba, rasterio...)
+    crs_name: str | None = None
+    units: str | None = None
+    seconds: float = 0.0
+    commit_seconds: float = 0.0
+
+
+def run_pipeline(pipeline: Pipeline, *, progress: Progress | None = None,
+                 on_warning: Callable[[str], None] | None = None) -> RunResult:
+    """Run every stage; rename the outputs into place only if all of them succeed.
+
+    On any exception (including ``KeyboardInterrupt``) the temporary files are deleted
+    and the exception propagates; no final output is created or changed. ``on_warning``
+    receives each :class:`~tin.io.TinWarning` message as it happens.
+    """
+    progress = progress or Progress(enabled=False)
+    staging = OutputStaging()
+    state = RunState(staging=staging, progress=progress,
+                     rasters_total=sum(1 if s.type == "write.raster" else 2
+                                       for s in pipeline.stages
+                                       if s.type in ("write.raster", "write.png")))
+    result = RunResult(pipeline=pipeline)
+    start = time.perf_counter()
+    try:
+        with progress:
+            for stage in pipeline.stages:
+                began = time.perf_counter()
+                with _warnings_to(result, on_warning):
+                    try:
+                        summary = RUNNERS[stage.type](stage, state)
+                    except PipelineError as exc:  # name the pipeline file too
+                        raise PipelineError(f"{pipeline.source}: {exc.stage}", exc.message) from None
+                result.stages.append(StageResult(stage, time.perf_counter() - began, summary))
+        began = time.perf_counter()
+        staging.commit()
+        result.commit_seconds = time.perf_counter() - began
+    except BaseException:
+        staging.discard()
+        raise
+    result.seconds = time.perf_counter() - start
+    result.counts = dict(state.counts)
+    if state.cloud is not None:
+        result.counts["points_kept"] = len(state.cloud)
+    result.outputs = [OutputFile(stage, path, path.stat().st_size) for stage, path in state.outputs]
+    if state.cloud is not None:
+        result.crs_name = state.cloud.crs.name if state.cloud.crs is not None else None
+        result.units = state.cloud.units.describe()
+    return result
+
+
+@contextmanager
+def _warnings_to(result: RunResult, on_warning: Callable[[str], None] | None):
+    """Record warnings: TinWarnings go to ``result.warnings`` and ``on_warning`` as they
+    happen; other libraries' warnings to ``result.other_warnings``."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield
+        finally:
+            for w in caught:
+                if issubclass(w.category, TinWarning):
+                    text = str(w.message)
+                    if text not in result.warnings:
+                        result.warnings.append(text)
+                        if on_warning is not None:
+                            on_warning(text)
+                else:
+                    text = f"{w.category.__name__}: {w.message}"
+                    if text not in result.other_warnings:
+                        result.other_warnings.append(text)

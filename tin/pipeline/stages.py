@@ -1,0 +1,230 @@
+"""What each stage type does when it runs.
+
+Each function takes the validated :class:`~tin.pipeline.model.Stage` and the
+:class:`RunState` (points, TIN, staged outputs, progress) and returns a one-line summary
+for the report. Writers never write a final path: they write the temporary path the
+:class:`~tin.pipeline.outputs.OutputStaging` gives them.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from tin import filters, io
+from tin.pipeline.errors import PipelineError
+from tin.pipeline.model import Stage
+from tin.pipeline.outputs import OutputStaging
+from tin.progress import Progress
+
+__all__ = ["RunState", "RUNNERS"]
+
+
+@dataclass
+class RunState:
+    staging: OutputStaging
+    progress: Progress
+    cloud: io.PointCloud | None = None
+    tin: object | None = None
+    rasters_total: int = 0
+    advance_raster: Callable[[], None] | None = None
+    counts: dict[str, int] = field(default_factory=dict)
+    outputs: list[tuple[Stage, Path]] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------- readers
+def _reader_kwargs(stage: Stage, names: tuple[str, ...]) -> dict:
+    return {k: stage.options[k] for k in names if stage.options.get(k) is not None}
+
+
+def read_las_stage(stage: Stage, state: RunState) -> str:
+    o = stage.options
+    kwargs = _reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor", "chunk_size"))
+    classes = o["classes"] if isinstance(o["classes"], str) else list(o["classes"])
+    cloud = io.read_las(o["path"], classes=classes, returns=o["returns"],
+                        exclude_noise=o["exclude_noise"], exclude_withheld=o["exclude_withheld"],
+                        check_bounds=o["check_bounds"],
+                        progress=state.progress.callback("reading"), **kwargs)
+    return _after_read(cloud, state)
+
+
+def read_text_stage(stage: Stage, state: RunState) -> str:
+    o = stage.options
+    delimiter = None if o["delimiter"] == " " else o["delimiter"]
+    cloud = io.read_text(o["path"], delimiter=delimiter, header=o["header"], columns=o["columns"],
+                         comment=o["comment"] or None, progress=state.progress.callback("reading"),
+                         **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")))
+    return _after_read(cloud, state)
+
+
+def read_raster_stage(stage: Stage, state: RunState) -> str:
+    o = stage.options
+    cloud = io.read_raster_points(o["path"], band=o["band"],
+                                  progress=state.progress.callback("reading"),
+                                  **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")))
+    return _after_read(cloud, state)
+
+
+def _after_read(cloud: io.PointCloud, state: RunState) -> str:
+    state.cloud = cloud
+    stats = cloud.stats
+    state.counts["points_in"] = stats.points_in_file
+    state.counts["points_read"] = len(cloud)
+    removed = [f"{name} {count:,}" for name, count in stats.removed.items() if count]
+    text = f"{stats.points_in_file:,} in {Path(cloud.source).name}, kept {len(cloud):,}"
+    if removed:
+        text += f" (removed: {', '.join(removed)})"
+    return text
+
+
+# ---------------------------------------------------------------------------- filters
+def _filter(run: Callable[..., filters.FilterResult], stage: Stage, state: RunState,
+            **kwargs) -> str:
+    cloud = state.cloud
+    try:
+        result = run(cloud.xyz, **kwargs)
+    except ImportError as exc:
+        raise PipelineError(stage.label, f"needs open3d ({exc}); install tin[filters]") from None
+    state.cloud = filters.apply(cloud, result)
+    state.counts[f"removed:{stage.number}"] = result.removed
+    return str(result)
+
+
+def thin_stage(stage: Stage, state: RunState) -> str:
+    o = stage.options
+    return _filter(filters.thin_grid, stage, state, cell_size=o["cell_size"], mode=o["mode"],
+                   seed=o["seed"])
+
+
+def statistical_stage(stage: Stage, state: RunState) -> str:
+    o = stage.options
+    return _filter(filters.statistical_outliers, stage, state, neighbors=o["neighbors"],
+                   std_ratio=o["std_ratio"])
+
+
+def radius_stage(stage: Stage, state: RunState) -> str:
+    o = stage.options
+    return _filter(filters.radius_outliers, stage, state, radius=o["radius"],
+                   min_points=o["min_points"])
+
+
+def voxel_stage(stage: Stage, state: RunState) -> str:
+    return _filter(filters.voxel_downsample, stage, state, voxel_size=stage.options["voxel_size"])
+
+
+# ---------------------------------------------------------------------------- TIN
+def triangulate_stage(stage: Stage, state: RunState) -> str:
+    from tin.errors import DegenerateInputError
+    from tin.tin import TIN
+
+    cloud = state.cloud
+    if len(cloud) < 3:
+        raise PipelineError(stage.label, f"only {len(cloud)} point(s) left after reading and "
+                            "filtering; a TIN needs at least 3 (check classes, returns, bbox, "
+                            "z_range and the filters)")
+    with state.progress.spinner("triangulating"):
+        try:
+            tin = TIN.from_points(cloud.xyz, crs=cloud.crs, duplicates=stage.options["duplicates"])
+        except DegenerateInputError as exc:
+            raise PipelineError(stage.label, f"cannot triangulate the points: {exc}") from None
+    state.tin = tin
+    state.counts.update(points_kept=len(cloud), duplicates=tin.duplicates_merged,
+                        vertices=tin.n_vertices, triangles=tin.n_triangles)
+    return (f"{tin.n_vertices:,} vertices, {tin.n_triangles:,} triangles, "
+            f"{tin.duplicates_merged:,} duplicates merged ({stage.options['duplicates']})")
+
+
+# ---------------------------------------------------------------------------- writers
+def _rasterize(stage: Stage, state: RunState, band: str, **kwargs):
+    o = stage.options
+    if state.advance_raster is None:
+        state.advance_raster = state.progress.task("rasterizing", max(state.rasters_total, 1))
+    try:
+        raster = state.tin.rasterize(o["resolution"], band=band, max_edge=o.get("max_edge"),
+                                     **kwargs)
+    except ValueError as exc:
+        raise PipelineError(stage.label, str(exc)) from None
+    state.advance_raster()
+    return raster
+
+
+_UNIT_ABBREV = {"metre": "m", "foot": "ft", "US survey foot": "US ft", "degree": "°"}
+
+
+def _length(value: float, state: RunState) -> str:
+    unit = state.cloud.units.horizontal if state.cloud is not None else None
+    return f"{value:g} {_UNIT_ABBREV.get(unit, unit)}" if unit else f"{value:g}"
+
+
+def _coverage(raster) -> str:
+    rows, cols = raster.shape
+    share = 100.0 * raster.valid.mean() if rows and cols else 0.0
+    return f"{cols} x {rows} cells, {share:.0f}% with data"
+
+
+def write_raster_stage(stage: Stage, state: RunState) -> str:
+    o = stage.options
+    raster = _rasterize(stage, state, o["band"], bounds=o["bounds"],
+                        nodata=o["nodata"], slope_method=o["slope_method"], units=o["units"],
+                        azimuth=o["azimuth"], altitude=o["altitude"])
+    tmp = state.staging.temp_path(o["path"])
+    try:
+        raster.to_geotiff(tmp, dtype=o["dtype"])
+    except ValueError as exc:
+        raise PipelineError(stage.label, str(exc)) from None
+    state.outputs.append((stage, o["path"]))
+    return f"{o['band']} at {_length(o['resolution'], state)}: {_coverage(raster)} -> {o['path'].name}"
+
+
+def write_mesh_stage(stage: Stage, state: RunState) -> str:
+    o = stage.options
+    offset = None if o["offset"] == "none" else o["offset"]
+    tmp = state.staging.temp_path(o["path"])
+    state.tin.export(tmp, offset=offset)
+    state.outputs.append((stage, o["path"]))
+    return f"{state.tin.n_triangles:,} triangles -> {o['path'].name}"
+
+
+def write_las_stage(stage: Stage, state: RunState) -> str:
+    o = stage.options
+    tmp = state.staging.temp_path(o["path"])
+    try:
+        io.write_las(state.cloud, tmp)
+    except ValueError as exc:
+        raise PipelineError(stage.label, str(exc)) from None
+    state.outputs.append((stage, o["path"]))
+    return f"{len(state.cloud):,} points -> {o['path'].name}"
+
+
+def write_png_stage(stage: Stage, state: RunState) -> str:
+    from tin.pipeline.quicklook import render_quicklook
+
+    o = stage.options
+    shade = _rasterize(stage, state, "hillshade", nodata=math.nan)
+    slope = _rasterize(stage, state, "slope", nodata=math.nan, units="degrees")
+    cloud = state.cloud
+    title = o["title"] if o["title"] is not None else Path(cloud.source).name
+    tmp = state.staging.temp_path(o["path"])
+    render_quicklook(shade, slope, tmp, title=title, slope_max=o["slope_max"], cmap=o["cmap"],
+                     dpi=o["dpi"], unit=cloud.units.horizontal,
+                     crs_name=cloud.crs.name if cloud.crs is not None else None)
+    state.outputs.append((stage, o["path"]))
+    return (f"hillshade + slope at {_length(o['resolution'], state)}: {_coverage(shade)} "
+            f"-> {o['path'].name}")
+
+
+RUNNERS: dict[str, Callable[[Stage, RunState], str]] = {
+    "read.las": read_las_stage,
+    "read.text": read_text_stage,
+    "read.raster": read_raster_stage,
+    "filter.thin": thin_stage,
+    "filter.statistical": statistical_stage,
+    "filter.radius": radius_stage,
+    "filter.voxel": voxel_stage,
+    "triangulate": triangulate_stage,
+    "write.raster": write_raster_stage,
+    "write.mesh": write_mesh_stage,
+    "write.las": write_las_stage,
+    "write.png": write_png_stage,
+}

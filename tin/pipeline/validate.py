@@ -1,0 +1,367 @@
+"""Validation of a whole pipeline before any work starts.
+
+:func:`build_pipeline` checks the document's structure, applies ``--set`` overrides,
+checks every stage's type, keys and values, the order of stages, that inputs exist and
+that outputs can be written. It collects every problem and raises one
+:class:`~tin.pipeline.errors.ConfigError` holding them all, naming file, stage and key,
+with a "did you mean" for near misses. Nothing is read or written.
+"""
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable
+
+from tin.pipeline.config import Document, Override
+from tin.pipeline.errors import ConfigError, Problem
+from tin.pipeline.model import Pipeline, Stage
+from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES, StageSpec
+from tin.pipeline.suggest import closest, did_you_mean
+
+__all__ = ["build_pipeline"]
+
+NOISE = (7, 18)
+OPEN3D_STAGES = ("filter.statistical", "filter.radius", "filter.voxel")
+
+
+class _Collector:
+    def __init__(self, source: str):
+        self.source = source
+        self.problems: list[Problem] = []
+
+    def add(self, stage: str | None, key: str | None, message: str) -> None:
+        self.problems.append(Problem(self.source, stage, key, message))
+
+
+def build_pipeline(doc: Document, overrides: Iterable[Override] = (), *,
+                   cwd: Path | None = None) -> Pipeline:
+    """Validate ``doc`` with ``overrides`` applied; return the :class:`Pipeline` or raise."""
+    cwd = Path.cwd() if cwd is None else Path(cwd)
+    out = _Collector(doc.source)
+    for key in doc.extra_keys:
+        out.add(None, key, "unknown top-level key (a pipeline has [pipeline] and [[stages]])"
+                + did_you_mean(key, ("pipeline", "stages")))
+    settings = _structure_settings(doc, out)
+    raw_stages = _structure_stages(doc, out)
+    _apply_overrides(doc, settings, raw_stages, list(overrides), out)
+    settings = _check_settings(doc, settings, cwd, out)
+    stages = [_check_stage(doc, i, raw, settings, cwd, out) for i, raw in enumerate(raw_stages)]
+    known = [s for s in stages if s is not None]
+    _check_names(known, out)
+    if len(known) == len(stages) and stages:  # order is only meaningful with every type known
+        _check_order(known, out)
+    _check_files(known, out)
+    if out.problems:
+        raise ConfigError(out.problems)
+    return Pipeline(source=doc.source, base_dir=doc.base_dir, settings=settings, stages=known)
+
+
+# ---------------------------------------------------------------------------- structure
+def _structure_settings(doc: Document, out: _Collector) -> dict:
+    if not isinstance(doc.settings, dict):
+        out.add("[pipeline]", None, f"must be a table, got {doc.settings!r}")
+        return {}
+    return dict(doc.settings)
+
+
+def _structure_stages(doc: Document, out: _Collector) -> list[dict]:
+    stages = doc.stages
+    if not isinstance(stages, list):
+        out.add(None, "stages", "must be an array of tables ([[stages]])")
+        return []
+    if not stages:
+        out.add(None, "stages", "the pipeline has no stages; add [[stages]] tables "
+                "(read -> filters -> triangulate -> writers)")
+    result = []
+    for i, raw in enumerate(stages, start=1):
+        if not isinstance(raw, dict):
+            out.add(f"stage {i}", None, f"must be a table with a type, got {raw!r}")
+            result.append({})
+        else:
+            result.append(dict(raw))
+    return result
+
+
+def _stage_ref(raw: dict) -> str | None:
+    name = raw.get("name")
+    if isinstance(name, str) and name:
+        return name
+    kind = raw.get("type")
+    return kind if isinstance(kind, str) else None
+
+
+def _apply_overrides(doc: Document, settings: dict, raw_stages: list[dict],
+                     overrides: list[Override], out: _Collector) -> None:
+    refs = [_stage_ref(raw) for raw in raw_stages]
+    for ov in overrides:
+        where = f"--set {ov.text}"
+        if ov.ref == "pipeline":
+            settings[ov.key] = ov.value
+            doc.from_cli.add((None, ov.key))
+            continue
+        if ov.ref.isdigit():
+            index = int(ov.ref) - 1
+            if not 0 <= index < len(raw_stages):
+                out.add(where, None, f"there is no stage {ov.ref} (the pipeline has "
+                        f"{len(raw_stages)} stages)")
+                continue
+        else:
+            matches = [i for i, r in enumerate(refs) if r == ov.ref]
+            if not matches:
+                by_type = [i for i, raw in enumerate(raw_stages) if raw.get("type") == ov.ref]
+                matches = by_type
+            if not matches:
+                names = [r for r in refs if r] + ["pipeline"]
+                out.add(where, None, f"no stage is called {ov.ref!r} (stages: "
+                        f"{', '.join(r for r in refs if r)})" + did_you_mean(ov.ref, names))
+                continue
+            if len(matches) > 1:
+                out.add(where, None, f"{len(matches)} stages match {ov.ref!r}; use the stage "
+                        f"name or number ({', '.join(str(i + 1) for i in matches)})")
+                continue
+            index = matches[0]
+        raw_stages[index][ov.key] = ov.value
+        doc.from_cli.add((index, ov.key))
+
+
+def _resolve(value: str, base: Path) -> Path:
+    path = Path(value).expanduser()
+    return Path(os.path.abspath(path if path.is_absolute() else base / path))
+
+
+def _note(doc: Document, index: int | None, key: str) -> str:
+    return " (set with --set)" if (index, key) in doc.from_cli else ""
+
+
+# ---------------------------------------------------------------------------- settings
+def _check_settings(doc: Document, settings: dict, cwd: Path, out: _Collector) -> dict:
+    where = "[pipeline]"
+    result = {}
+    for key, value in settings.items():
+        if key not in PIPELINE_OPTIONS:
+            out.add(where, key, "unknown setting" + _note(doc, None, key)
+                    + did_you_mean(key, PIPELINE_OPTIONS))
+            continue
+        checked, problem = PIPELINE_OPTIONS[key].check(value)
+        if problem:
+            out.add(where, key, problem + _note(doc, None, key))
+        else:
+            result[key] = checked
+    for key, opt in PIPELINE_OPTIONS.items():
+        result.setdefault(key, opt.default)
+    base = cwd if (None, "output_dir") in doc.from_cli else doc.base_dir
+    result["output_dir"] = _resolve(result["output_dir"], base)
+    return result
+
+
+# ---------------------------------------------------------------------------- stages
+def _check_stage(doc: Document, i: int, raw: dict, settings: dict, cwd: Path,
+                 out: _Collector) -> Stage | None:
+    number = i + 1
+    kind = raw.get("type")
+    name = raw.get("name")
+    label = f'stage {number} "{name}"' if isinstance(name, str) and name else f"stage {number}"
+    if kind is None:
+        if raw:
+            out.add(label, "type", "missing: every stage needs a type, one of "
+                    + ", ".join(STAGES))
+        return None
+    if not isinstance(kind, str) or kind not in STAGES:
+        out.add(label, "type", f"unknown stage type {kind!r}" + _note(doc, i, "type")
+                + (did_you_mean(kind, STAGES) if isinstance(kind, str) else "")
+                + f" (types: {', '.join(STAGES)})")
+        return None
+    spec = STAGES[kind]
+    label = f"{label} ({kind})"
+    options: dict[str, Any] = {}
+    bad: set[str] = set()
+    for key, value in raw.items():
+        if key == "type":
+            continue
+        if key not in spec.options:
+            out.add(label, key, f"not an option of {kind}" + _note(doc, i, key)
+                    + _key_hint(key, spec))
+            continue
+        checked, problem = spec.options[key].check(value)
+        if problem:
+            out.add(label, key, problem + _note(doc, i, key))
+            bad.add(key)
+        else:
+            options[key] = checked
+    for key, opt in spec.options.items():
+        if key in options:
+            continue
+        if key in bad:  # already reported; keep a harmless value so later checks can run
+            options[key] = None if opt.default in (REQUIRED, INHERITED) else opt.default
+            continue
+        if opt.default is REQUIRED:
+            out.add(label, key, f"missing: {kind} needs {key} ({opt.help})")
+        elif opt.default is INHERITED:
+            inherited = settings.get(key)
+            if inherited is None and key == "resolution":
+                out.add(label, key, "missing: set resolution on this stage or in [pipeline]")
+            options[key] = inherited
+        else:
+            options[key] = opt.default
+    _resolve_paths(doc, i, spec, options, settings, cwd)
+    _check_combinations(label, kind, options, out)
+    return Stage(number=number, type=kind, spec=spec, options=options)
+
+
+def _key_hint(key: str, spec: StageSpec) -> str:
+    near = closest(key, spec.options)
+    if near:
+        return f'; did you mean "{near}"?'
+    owners = [t for t, s in STAGES.items() if key in s.options and key != "name"]
+    if owners:
+        return f" (it is an option of {', '.join(owners)})"
+    return f" (options: {', '.join(k for k in spec.options)})"
+
+
+def _resolve_paths(doc: Document, i: int, spec: StageSpec, options: dict, settings: dict,
+                   cwd: Path) -> None:
+    for key, opt in spec.options.items():
+        value = options.get(key)
+        if opt.path is None or not isinstance(value, str):
+            continue
+        if opt.path == "input":
+            options[key] = _resolve(value, cwd if (i, key) in doc.from_cli else doc.base_dir)
+        else:
+            options[key] = _resolve(value, settings["output_dir"])
+
+
+def _check_combinations(label: str, kind: str, options: dict, out: _Collector) -> None:
+    if kind in OPEN3D_STAGES and importlib.util.find_spec("open3d") is None:
+        out.add(label, "type", f"{kind} needs open3d, which is not installed "
+                "(pip install 'tin[filters]'; on Debian also apt-get install libusb-1.0-0)")
+    if kind == "read.las":
+        wanted = options.get("classes")
+        if isinstance(wanted, tuple) and options.get("exclude_noise") is True:
+            noise = sorted(set(wanted) & set(NOISE))
+            if noise:
+                out.add(label, "classes", f"keeps noise class {noise} but exclude_noise is "
+                        "true; set exclude_noise = false to keep noise points")
+    if kind == "write.png" and isinstance(options.get("cmap"), str):
+        from matplotlib import colormaps
+
+        if options["cmap"] not in colormaps:
+            out.add(label, "cmap", f"{options['cmap']!r} is not a matplotlib colour map"
+                    + did_you_mean(options["cmap"], list(colormaps)))
+    if kind == "write.raster":
+        dtype = options.get("dtype", "float32")
+        nodata = options.get("nodata")
+        if isinstance(dtype, str) and not dtype.startswith("float") and isinstance(nodata, float):
+            if math.isnan(nodata):
+                out.add(label, "nodata", f"is nan, which {dtype} cannot hold; set an integer "
+                        "nodata such as -9999 (or 0 for unsigned types)")
+            elif not nodata.is_integer():
+                out.add(label, "nodata", f"{nodata:g} is not an integer, which {dtype} needs")
+        bounds, res = options.get("bounds"), options.get("resolution")
+        if isinstance(bounds, tuple) and isinstance(res, float):
+            for what, span in (("width", bounds[2] - bounds[0]), ("height", bounds[3] - bounds[1])):
+                cells = span / res
+                if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
+                    out.add(label, "bounds", f"{what} {span:g} is not a whole number of cells "
+                            f"of resolution {res:g} ({cells:.4f} cells)")
+
+
+# ---------------------------------------------------------------------------- pipeline
+def _check_names(stages: list[Stage], out: _Collector) -> None:
+    seen: dict[str, Stage] = {}
+    for stage in stages:
+        name = stage.name
+        if name is not None:
+            if name == "pipeline":
+                out.add(stage.label, "name", '"pipeline" is reserved for the [pipeline] settings')
+            elif name.isdigit():
+                out.add(stage.label, "name", "must not be a number (numbers refer to stage positions)")
+            elif name in STAGES and name != stage.type:
+                out.add(stage.label, "name", f"{name!r} is a stage type; choose another name")
+            if name in seen:
+                out.add(stage.label, "name", f"stages {seen[name].number} and {stage.number} "
+                        f"are both called {name!r}; names must be unique")
+            seen.setdefault(name, stage)
+
+
+def _check_order(stages: list[Stage], out: _Collector) -> None:
+    readers = [s for s in stages if s.category == "read"]
+    if not readers:
+        out.add(None, "stages", "the pipeline has no read stage (read.las, read.text or read.raster)")
+    elif stages[0].category != "read":
+        out.add(stages[0].label, "type", "the first stage must be a read stage")
+    for extra in readers[1:]:
+        out.add(extra.label, "type", f"a pipeline reads one input; stage {readers[0].number} "
+                "already reads")
+    tri = [s for s in stages if s.category == "triangulate"]
+    for extra in tri[1:]:
+        out.add(extra.label, "type", f"the points are already triangulated by stage {tri[0].number}")
+    tri_at = tri[0].number if tri else None
+    for stage in stages:
+        if stage.category == "filter" and tri_at is not None and stage.number > tri_at:
+            out.add(stage.label, "type", f"filters must come before triangulate (stage {tri_at})")
+        if stage.spec.needs == "tin" and (tri_at is None or stage.number < tri_at):
+            out.add(stage.label, "type", "needs a TIN: put a triangulate stage before it")
+    if not any(s.category == "write" for s in stages):
+        out.add(None, "stages", "the pipeline writes nothing; add a write.* stage "
+                "(write.raster, write.mesh, write.las, write.png)")
+
+
+def _check_files(stages: list[Stage], out: _Collector) -> None:
+    inputs = {}
+    for stage in stages:
+        for key, opt in stage.spec.options.items():
+            path = stage.options.get(key)
+            if opt.path is None or not isinstance(path, Path):
+                continue
+            if opt.suffixes and path.suffix.lower() not in opt.suffixes:
+                out.add(stage.label, key, f"{path.name!r} must end in "
+                        f"{' or '.join(opt.suffixes)}")
+            if opt.path == "input":
+                problem = _input_problem(path)
+                if problem:
+                    out.add(stage.label, key, problem)
+                inputs[path] = stage
+    written: dict[Path, Stage] = {}
+    for stage in stages:
+        if stage.category != "write" or not isinstance(stage.options.get("path"), Path):
+            continue
+        path = stage.options["path"]
+        problem = _output_problem(path)
+        if problem:
+            out.add(stage.label, "path", problem)
+        if path in written:
+            out.add(stage.label, "path", f"{path} is also written by {written[path].label}")
+        written.setdefault(path, stage)
+        if path in inputs:
+            out.add(stage.label, "path", f"{path} is the input of {inputs[path].label}; "
+                    "it would be overwritten")
+
+
+def _input_problem(path: Path) -> str | None:
+    if not path.exists():
+        near = closest(path.name, os.listdir(path.parent)) if path.parent.is_dir() else None
+        hint = f'; did you mean "{path.parent / near}"?' if near else ""
+        return f"input file {path} does not exist{hint}"
+    if not path.is_file():
+        return f"input {path} is not a file"
+    if not os.access(path, os.R_OK):
+        return f"input file {path} is not readable"
+    return None
+
+
+def _output_problem(path: Path) -> str | None:
+    if path.is_dir():
+        return f"output {path} is a folder"
+    folder = path.parent
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        return f"cannot create output folder {folder}: {existing} is a file"
+    if not os.access(existing, os.W_OK | os.X_OK):
+        if existing == folder:
+            return f"output folder {folder} is not writable"
+        return f"cannot create output folder {folder}: {existing} is not writable"
+    return None

@@ -1,0 +1,89 @@
+"""Progress bars for long steps (rich), silent when quiet or when stderr is not a terminal.
+
+    >>> with Progress() as progress:
+    ...     cloud = read_las(path, progress=progress.callback("reading"))
+    ...     with progress.spinner("triangulating"):
+    ...         tin = TIN.from_points(cloud.xyz)
+    ...     advance = progress.task("rasterizing", total=3)   # call advance() per raster
+
+Readers take a plain ``callback(done, total)``; this module adapts it to rich.
+"""
+from __future__ import annotations
+
+import sys
+from contextlib import contextmanager
+from typing import Callable, Iterator
+
+__all__ = ["Progress", "progress_enabled"]
+
+
+def progress_enabled(quiet: bool = False, stream=None) -> bool:
+    """Bars are shown unless ``quiet`` or the stream (stderr) is not a terminal."""
+    stream = sys.stderr if stream is None else stream
+    return not quiet and hasattr(stream, "isatty") and stream.isatty()
+
+
+class Progress:
+    """A set of progress bars on stderr; every method is a no-op when disabled."""
+
+    def __init__(self, enabled: bool | None = None, *, console=None):
+        self.enabled = progress_enabled() if enabled is None else bool(enabled)
+        self._console = console
+        self._rich = None
+
+    def __enter__(self) -> "Progress":
+        if self.enabled:
+            from rich.console import Console
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress as RichProgress,
+                                       SpinnerColumn, TextColumn, TimeElapsedColumn)
+
+            console = self._console or Console(stderr=True)
+            self._rich = RichProgress(SpinnerColumn(), TextColumn("{task.description:<14}"),
+                                      BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                                      console=console, transient=False)
+            self._rich.__enter__()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._rich is not None:
+            self._rich.__exit__(*exc)
+            self._rich = None
+
+    def callback(self, description: str) -> Callable[[int, int], None] | None:
+        """A ``callback(done, total)`` that drives a new bar, or ``None`` when disabled."""
+        if self._rich is None:
+            return None
+        rich = self._rich
+        task = rich.add_task(description, total=None)
+
+        def update(done: int, total: int) -> None:
+            rich.update(task, completed=done, total=total)
+
+        return update
+
+    @contextmanager
+    def spinner(self, description: str) -> Iterator[None]:
+        """An indeterminate bar for a step that reports no progress of its own."""
+        if self._rich is None:
+            yield
+            return
+        task = self._rich.add_task(description, total=None)
+        try:
+            yield
+        finally:
+            self._rich.update(task, total=1, completed=1)
+
+    def task(self, description: str, total: int) -> Callable[[], None]:
+        """A bar of ``total`` steps; returns ``advance()`` (a no-op when disabled)."""
+        if self._rich is None:
+            return lambda: None
+        rich = self._rich
+        task = rich.add_task(description, total=total)
+        return lambda: rich.advance(task)
+
+    def print(self, text: str) -> None:
+        """Print a line above the bars (or straight to stderr when disabled)."""
+        if self._rich is not None:
+            self._rich.console.print(text, markup=False, highlight=False)
+        else:
+            print(text, file=sys.stderr)
