@@ -42,8 +42,11 @@ OK = 0
 ERR_WALK = 1        # a walk and the exhaustive fallback both failed to locate a point
 ERR_DAG = 2         # a DAG descent found no child containing the point
 
-# ints per DAG node in node_child: children 0..2, separator vertices 3..4
-LINK = 5
+# One DAG node is LINK ints of ``node_child``: children at 0..2, the separator's two
+# vertices at 3..4 and the node's triangle (its three vertices) at 5..7. One record of
+# 32 bytes, so a descent reads one cache line per level.
+LINK = 8
+NODE_V = 5
 
 # Indices into the int64 counters array.
 C_CREATED, C_FLIPS, C_STEPS, C_NODES, C_DUPS, C_FALLBACKS = range(6)
@@ -146,36 +149,33 @@ def _grow_int32(arr, need):
 
 
 @nb.njit(cache=True)
-def _grow_nodes(node_v, node_child, node_slot, need):
+def _grow_nodes(node_child, node_slot, need):
     """Grow the DAG node arrays to hold ``need`` nodes.
 
-    Per node: 3 vertices (``node_v``), the slot of the live triangle while it is a leaf
-    (``node_slot``) and ``LINK`` ints of ``node_child``: up to 3 children, then the two
-    vertices of the separator used to choose among them (see :func:`_descend`).
+    Per node: ``LINK`` ints of ``node_child`` (see LINK) and, in ``node_slot``, the slot
+    of the live triangle while the node is a leaf.
     """
     if need <= node_slot.shape[0]:
-        return node_v, node_child, node_slot
+        return node_child, node_slot
     cap = max(need, 2 * node_slot.shape[0] + 16)
-    nv = np.empty(3 * cap, np.int32)
     nc = np.full(LINK * cap, -1, np.int32)
     ns = np.empty(cap, np.int32)
     k = node_slot.shape[0]
-    nv[:3 * k] = node_v
     nc[:LINK * k] = node_child
     ns[:k] = node_slot
-    return nv, nc, ns
+    return nc, ns
 
 
 # ----------------------------------------------------------------------------- state
 @nb.njit(cache=True)
-def _new_node(V, t, node_v, node_child, node_slot, leaf, n_nodes):
+def _new_node(V, t, node_child, node_slot, leaf, n_nodes):
     """Record triangle slot t's current vertices as a new DAG leaf; return its id."""
     k = n_nodes
-    node_v[3 * k] = V[3 * t]
-    node_v[3 * k + 1] = V[3 * t + 1]
-    node_v[3 * k + 2] = V[3 * t + 2]
-    for j in range(LINK):
+    for j in range(NODE_V):
         node_child[LINK * k + j] = -1
+    node_child[LINK * k + NODE_V] = V[3 * t]
+    node_child[LINK * k + NODE_V + 1] = V[3 * t + 1]
+    node_child[LINK * k + NODE_V + 2] = V[3 * t + 2]
     node_slot[k] = t
     leaf[t] = k
     return k
@@ -281,7 +281,7 @@ def _walk(xy, V, H, t, r, limit, counters):
 
 
 @nb.njit(cache=True)
-def _descend(xy, node_v, node_child, node_slot, r):
+def _descend(xy, node_child, node_slot, r):
     """Descend the history DAG from the root to the leaf containing r; return its slot.
 
     An inner node has two children split by the line through its separator (s, t) -
@@ -303,10 +303,10 @@ def _descend(xy, node_v, node_child, node_slot, r):
                 node = node_child[k + 1]
         else:
             centre = node_child[k + 3]
-            if orient_sym(xy, centre, node_v[3 * node + 1], r) <= 0:
+            if orient_sym(xy, centre, node_child[k + NODE_V + 1], r) <= 0:
                 # right of centre -> b: sector (a, b) or (c, a)
-                node = c0 if orient_sym(xy, centre, node_v[3 * node], r) >= 0 else c2
-            elif orient_sym(xy, centre, node_v[3 * node + 2], r) <= 0:
+                node = c0 if orient_sym(xy, centre, node_child[k + NODE_V], r) >= 0 else c2
+            elif orient_sym(xy, centre, node_child[k + NODE_V + 2], r) <= 0:
                 node = node_child[k + 1]
             else:
                 node = c2
@@ -428,11 +428,11 @@ def _flip(V, H, a):
 
 # ----------------------------------------------------------------------------- insertion
 @nb.njit(cache=True)
-def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, leaf,
+def _insert_all(xy, order, V, H, n_slots, dag, node_child, node_slot, leaf,
                 n_nodes, dup_of, counters, start, seed):
     """Insert the points ``order`` one at a time; see the module docstring.
 
-    Returns (status, bad_row, n_slots, n_nodes, node_v, node_child, node_slot, start).
+    Returns (status, bad_row, n_slots, n_nodes, node_child, node_slot, start).
     """
     stack = np.empty(64, np.int32)
     n_flips = 0
@@ -441,9 +441,9 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
         r = order[i]
         # ---- locate
         if dag:
-            t = _descend(xy, node_v, node_child, node_slot, r)
+            t = _descend(xy, node_child, node_slot, r)
             if t < 0:
-                return ERR_DAG, r, n_slots, n_nodes, node_v, node_child, node_slot, start
+                return ERR_DAG, r, n_slots, n_nodes, node_child, node_slot, start
             kind, c = _classify(xy, V, t, r)
         else:
             t, kind, c = _walk(xy, V, H, t, r, 4 * n_slots + 64, counters)
@@ -451,7 +451,7 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
                 counters[C_FALLBACKS] += 1
                 t = _scan_for(xy, V, n_slots, r)
                 if t < 0:
-                    return ERR_WALK, r, n_slots, n_nodes, node_v, node_child, node_slot, start
+                    return ERR_WALK, r, n_slots, n_nodes, node_child, node_slot, start
                 kind, c = _classify(xy, V, t, r)
         if kind == 2:
             dup_of[r] = V[c]
@@ -459,7 +459,7 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
             continue
         # ---- split
         if dag:
-            node_v, node_child, node_slot = _grow_nodes(node_v, node_child, node_slot,
+            node_child, node_slot = _grow_nodes(node_child, node_slot,
                                                         n_nodes + 4)
         if kind == 0:
             e0, f0, g0 = _split_triangle(V, H, t, r, n_slots)
@@ -472,7 +472,7 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
                 old = leaf[t]
                 for k in range(3):
                     slot = t if k == 0 else n_slots + k - 1
-                    nid = _new_node(V, slot, node_v, node_child, node_slot, leaf, n_nodes)
+                    nid = _new_node(V, slot, node_child, node_slot, leaf, n_nodes)
                     node_child[LINK * old + k] = nid
                     n_nodes += 1
                 node_child[LINK * old + 3] = r
@@ -488,10 +488,10 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
             sp = 4
             counters[C_CREATED] += 4
             if dag:
-                na = _new_node(V, t, node_v, node_child, node_slot, leaf, n_nodes)
-                n3 = _new_node(V, n_slots, node_v, node_child, node_slot, leaf, n_nodes + 1)
-                nb_ = _new_node(V, tb, node_v, node_child, node_slot, leaf, n_nodes + 2)
-                n4 = _new_node(V, n_slots + 1, node_v, node_child, node_slot, leaf,
+                na = _new_node(V, t, node_child, node_slot, leaf, n_nodes)
+                n3 = _new_node(V, n_slots, node_child, node_slot, leaf, n_nodes + 1)
+                nb_ = _new_node(V, tb, node_child, node_slot, leaf, n_nodes + 2)
+                n4 = _new_node(V, n_slots + 1, node_child, node_slot, leaf,
                                n_nodes + 3)
                 # (r, v, w) lies right of r -> w, (r, u, z) right of r -> z
                 _set_two_children(node_child, old_a, na, n3, V[t3_of(n_slots) + 2], r)
@@ -512,12 +512,12 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
             _flip(V, H, a)
             n_flips += 1
             if dag:
-                node_v, node_child, node_slot = _grow_nodes(node_v, node_child, node_slot,
+                node_child, node_slot = _grow_nodes(node_child, node_slot,
                                                             n_nodes + 2)
                 old_a = leaf[ta]
                 old_b = leaf[tb]
-                na = _new_node(V, ta, node_v, node_child, node_slot, leaf, n_nodes)
-                nb_ = _new_node(V, tb, node_v, node_child, node_slot, leaf, n_nodes + 1)
+                na = _new_node(V, ta, node_child, node_slot, leaf, n_nodes)
+                nb_ = _new_node(V, tb, node_child, node_slot, leaf, n_nodes + 1)
                 # (p, q, v) lies left of p -> q; after the flip V[b] = p and V[a] = q
                 _set_two_children(node_child, old_a, na, nb_, V[b], V[a])
                 _set_two_children(node_child, old_b, na, nb_, V[b], V[a])
@@ -531,7 +531,7 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_v, node_child, node_slot, le
     counters[C_NODES] = n_nodes
     counters[C_FLIPS] += n_flips
     counters[C_CREATED] += 2 * n_flips
-    return OK, -1, n_slots, n_nodes, node_v, node_child, node_slot, start
+    return OK, -1, n_slots, n_nodes, node_child, node_slot, start
 
 
 # ----------------------------------------------------------------------------- finishing
@@ -606,25 +606,21 @@ def _partition_real_first(V, H, n_slots, leaf, dag, node_slot):
 
 
 @nb.njit(cache=True)
-def _renumber(V, n_corners, node_v, node_child, n_nodes, new_id):
+def _renumber(V, n_corners, node_child, n_nodes, new_id):
     """Replace every real vertex id v in the mesh and the DAG by ``new_id[v]``."""
     for c in range(n_corners):
         v = V[c]
         if v >= 0:
             V[c] = new_id[v]
     for k in range(n_nodes):
-        for j in range(3):
-            v = node_v[3 * k + j]
-            if v >= 0:
-                node_v[3 * k + j] = new_id[v]
-        for j in (3, 4):
+        for j in range(3, LINK):
             v = node_child[LINK * k + j]
             if v >= 0:
                 node_child[LINK * k + j] = new_id[v]
 
 
 @nb.njit(cache=True)
-def _resolve_duplicates(V, n_corners, dup_of, node_v, node_child, n_nodes):
+def _resolve_duplicates(V, n_corners, dup_of, node_child, n_nodes):
     """Keep the first input row of each XY group; return duplicates[row] -> kept row.
 
     ``dup_of[r]`` is the vertex r was found equal to (or -1). The mesh corners (and DAG
@@ -642,7 +638,7 @@ def _resolve_duplicates(V, n_corners, dup_of, node_v, node_child, n_nodes):
             changed = True
             break
     if changed:
-        _renumber(V, n_corners, node_v, node_child, n_nodes, keep)
+        _renumber(V, n_corners, node_child, n_nodes, keep)
     out = np.empty(n, np.int32)
     for r in range(n):
         g = dup_of[r]
@@ -768,12 +764,11 @@ def locate_many(points, triangles, neighbors, qx, qy):
 class MeshState:
     """Everything needed to continue inserting into a finished triangulation."""
 
-    def __init__(self, V, H, n_slots, m, p0, dag, node_v, node_child, node_slot, leaf,
+    def __init__(self, V, H, n_slots, m, p0, dag, node_child, node_slot, leaf,
                  n_nodes, dup_of, start):
         self.V, self.H, self.n_slots, self.m, self.p0 = V, H, n_slots, m, p0
         self.dag = dag
-        self.node_v, self.node_child, self.node_slot, self.leaf = (node_v, node_child,
-                                                                   node_slot, leaf)
+        self.node_child, self.node_slot, self.leaf = node_child, node_slot, leaf
         self.n_nodes, self.dup_of, self.start = n_nodes, dup_of, start
 
 
@@ -804,7 +799,7 @@ def _lex_max_row(xy: np.ndarray) -> int:
 
 def _empty_dag():
     e = np.empty(0, np.int32)
-    return e, e, e, e
+    return e, e, e
 
 
 def _fresh_state(xy, dag):
@@ -817,20 +812,18 @@ def _fresh_state(xy, dag):
     H[0], H[1], H[2] = -1, -1, -1
     if dag:
         node_cap = 9 * n + 16
-        node_v = np.empty(3 * node_cap, np.int32)
         node_child = np.full(LINK * node_cap, -1, np.int32)
         node_slot = np.empty(node_cap, np.int32)
         leaf = np.empty(cap, np.int32)
-        node_v[:3] = V[:3]
+        node_child[NODE_V:NODE_V + 3] = V[:3]
         node_slot[0] = 0
         leaf[0] = 0
         n_nodes = 1
     else:
-        node_v, node_child, node_slot, leaf = _empty_dag()
+        node_child, node_slot, leaf = _empty_dag()
         n_nodes = 0
     dup_of = np.full(n, -1, np.int32)
-    return MeshState(V, H, 1, 0, p0, dag, node_v, node_child, node_slot, leaf, n_nodes,
-                     dup_of, 0)
+    return MeshState(V, H, 1, 0, p0, dag, node_child, node_slot, leaf, n_nodes, dup_of, 0)
 
 
 def _extend_state(state: MeshState, n_total: int):
@@ -851,9 +844,9 @@ def _extend_state(state: MeshState, n_total: int):
 
 
 @nb.njit(cache=True)
-def _to_input_ids(V, n_corners, perm, dup_int, dup_ext, node_v, node_child, n_nodes):
+def _to_input_ids(V, n_corners, perm, dup_int, dup_ext, node_child, n_nodes):
     """Map internal vertex ids (positions in insertion order) back to input rows."""
-    _renumber(V, n_corners, node_v, node_child, n_nodes, perm)
+    _renumber(V, n_corners, node_child, n_nodes, perm)
     for r in range(dup_int.shape[0]):
         g = dup_int[r]
         if g >= 0:
@@ -888,7 +881,7 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
         seq = np.arange(1, n, dtype=np.int32)
         state.V[0] = 0                           # p0 is internal id 0
         if dag:
-            state.node_v[0] = 0
+            state.node_child[NODE_V] = 0
         dup_int = state.dup_of
         counters[C_CREATED] = 1                  # the outer triangle p0 p-1 p-2
     else:
@@ -900,8 +893,8 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
         perm = None
         work_xy = xy
         dup_int = state.dup_of
-    status, bad, n_slots, n_nodes, node_v, node_child, node_slot, start = _insert_all(
-        work_xy, seq, state.V, state.H, state.n_slots, dag, state.node_v, state.node_child,
+    status, bad, n_slots, n_nodes, node_child, node_slot, start = _insert_all(
+        work_xy, seq, state.V, state.H, state.n_slots, dag, state.node_child,
         state.node_slot, state.leaf, state.n_nodes, dup_int, counters, state.start, seed)
     del seq
     if status != OK:
@@ -910,19 +903,19 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
         raise RuntimeError(f"internal error: point location ({what}) failed for row {row}; "
                            "please report this input")
     state.n_slots, state.n_nodes = n_slots, n_nodes
-    state.node_v, state.node_child, state.node_slot = node_v, node_child, node_slot
+    state.node_child, state.node_slot = node_child, node_slot
     if perm is not None:
         del work_xy
         dup_ext = np.full(n, -1, np.int32)
-        _to_input_ids(state.V, 3 * n_slots, perm, dup_int, dup_ext, state.node_v,
-                      state.node_child, n_nodes)
+        _to_input_ids(state.V, 3 * n_slots, perm, dup_int, dup_ext, state.node_child,
+                      n_nodes)
         state.dup_of = dup_ext
         del perm
     m = _partition_real_first(state.V, state.H, n_slots, state.leaf, dag, state.node_slot)
     state.m = m
     state.start = 0 if dag else min(start, n_slots - 1)
-    duplicates = _resolve_duplicates(state.V, 3 * n_slots, state.dup_of, state.node_v,
-                                     state.node_child, n_nodes)
+    duplicates = _resolve_duplicates(state.V, 3 * n_slots, state.dup_of, state.node_child,
+                                     n_nodes)
     triangles = state.V[:3 * m].reshape(m, 3)
     triangles.flags.writeable = False
     stats = {"triangles_created": int(counters[C_CREATED]), "flips": int(counters[C_FLIPS])}
