@@ -86,6 +86,7 @@ def test_every_edge_locally_delaunay_exactly(name, mode):
     tri = tin.triangulate(pts, locate=mode, seed=7)
     counts = check_delaunay(tri)
     assert counts["interior_edges_checked"] > 0
+    assert tri.stats["locate_fallbacks"] == 0      # every point found without the guard
 
 
 def test_grid_hull_counts_collinear_boundary_points():

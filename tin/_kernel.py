@@ -184,15 +184,20 @@ def _new_node(V, t, node_child, node_slot, leaf, n_nodes):
 # ----------------------------------------------------------------------------- location
 @nb.njit(cache=True)
 def _classify(xy, V, t, r):
-    """Where is point r in triangle t (known to contain it)?
+    """Where is point r with respect to triangle t?
 
     Returns (kind, corner): kind 0 = strictly inside; 1 = on the edge named by corner;
-    2 = equal to the vertex ``V[corner]``.
+    2 = equal to the vertex ``V[corner]``; -1 = not in the triangle at all.
     """
     base = 3 * t
-    z0 = orient_sym(xy, V[base], V[base + 1], r) == 0
-    z1 = orient_sym(xy, V[base + 1], V[base + 2], r) == 0
-    z2 = orient_sym(xy, V[base + 2], V[base], r) == 0
+    o0 = orient_sym(xy, V[base], V[base + 1], r)
+    o1 = orient_sym(xy, V[base + 1], V[base + 2], r)
+    o2 = orient_sym(xy, V[base + 2], V[base], r)
+    if o0 < 0 or o1 < 0 or o2 < 0:
+        return -1, base
+    z0 = o0 == 0
+    z1 = o1 == 0
+    z2 = o2 == 0
     nz = z0 + z1 + z2
     if nz == 0:
         return 0, base
@@ -261,7 +266,10 @@ def _walk(xy, V, H, t, r, limit, counters):
             if o < 0:
                 h = H[c]
                 if h < 0:
-                    break          # cannot happen for points inside the outer triangle
+                    # cannot happen for points inside the outer triangle; let the caller
+                    # fall back to an exhaustive search rather than guess
+                    counters[C_STEPS] += steps
+                    return -1, 0, 0
                 came = h
                 t = _tri(h)
                 moved = True
@@ -442,9 +450,14 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_child, node_slot, leaf,
         # ---- locate
         if dag:
             t = _descend(xy, node_child, node_slot, r)
-            if t < 0:
-                return ERR_DAG, r, n_slots, n_nodes, node_child, node_slot, start
             kind, c = _classify(xy, V, t, r)
+            if kind < 0:
+                # never expected (the DAG's regions are exact); search rather than guess
+                counters[C_FALLBACKS] += 1
+                t = _scan_for(xy, V, n_slots, r)
+                if t < 0:
+                    return ERR_DAG, r, n_slots, n_nodes, node_child, node_slot, start
+                kind, c = _classify(xy, V, t, r)
         else:
             t, kind, c = _walk(xy, V, H, t, r, 4 * n_slots + 64, counters)
             if t < 0:
@@ -919,14 +932,14 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
     triangles = state.V[:3 * m].reshape(m, 3)
     triangles.flags.writeable = False
     stats = {"triangles_created": int(counters[C_CREATED]), "flips": int(counters[C_FLIPS])}
+    stats["locate_fallbacks"] = int(counters[C_FALLBACKS])
     if dag:
         stats["dag_nodes"] = int(n_nodes)
     else:
         stats["walk_steps"] = int(counters[C_STEPS])
-        stats["walk_fallbacks"] = int(counters[C_FALLBACKS])
     if n_old:
         # counters accumulate over the build and every later insert()
-        for k in ("triangles_created", "flips", "walk_steps", "walk_fallbacks"):
+        for k in ("triangles_created", "flips", "walk_steps", "locate_fallbacks"):
             if k in stats:
                 stats[k] += existing.stats.get(k, 0)
     return SimpleNamespace(triangles=triangles, duplicates=duplicates, stats=stats,

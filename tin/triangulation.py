@@ -61,9 +61,10 @@ class Triangulation:
         Counters, accumulated over the build and every later :meth:`insert`:
         ``triangles_created`` (the seed's Lemma 2 quantity: the outer triangle, 3 per
         split, 4 per edge split, 2 per flip; triangles touching p-1/p-2 included),
-        ``flips``, ``dag_nodes`` (dag mode), ``walk_steps`` and ``walk_fallbacks``
-        (walk mode; a fallback is an exhaustive search after a walk hit its step bound,
-        never expected), ``duplicates`` (input rows merged into an earlier row).
+        ``flips``, ``dag_nodes`` (dag mode), ``walk_steps`` (walk mode),
+        ``locate_fallbacks`` (exhaustive searches after a walk hit its step bound or a
+        DAG leaf did not hold the point; never expected, kept as a guard) and
+        ``duplicates`` (input rows merged into an earlier row).
     """
 
     def __init__(self, points, triangles, duplicates, stats, locate_mode, seed, state):
