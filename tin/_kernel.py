@@ -118,13 +118,14 @@ def _orient_symbolic(xy, a, b, c):
 
 
 @nb.njit(cache=True, inline="always")
-def _is_illegal(xy, u, v, p, q):
-    """Should edge u-v be flipped? Triangles (u, v, p) and (v, u, q) are CCW; p is real."""
+def _is_illegal(xy, u, v, p, q, px, py):
+    """Should edge u-v be flipped? Triangles (u, v, p) and (v, u, q) are CCW; p is real
+    and (px, py) are its coordinates."""
     if u >= 0 and v >= 0:
         if q < 0:
             return False          # a symbolic vertex lies outside every real circle
         return incircle(xy[u, 0], xy[u, 1], xy[v, 0], xy[v, 1],
-                        xy[p, 0], xy[p, 1], xy[q, 0], xy[q, 1]) > 0.0
+                        px, py, xy[q, 0], xy[q, 1]) > 0.0
     return _is_illegal_symbolic(xy, u, v, p, q)
 
 
@@ -248,21 +249,29 @@ def _walk(xy, V, H, t, r, limit, counters):
     """
     came = -1
     steps = 0
+    rx = xy[r, 0]
+    ry = xy[r, 1]
     while steps < limit:
         steps += 1
         base = 3 * t
+        # test the edges after the entry edge (whose far side is where we came from)
         k0 = 0 if came < 0 else came - base + 1
+        n_edges = 3 if came < 0 else 2
         moved = False
         nz = 0
         zc = -1
-        for i in range(3):
+        for i in range(n_edges):
             k = k0 + i
             if k >= 3:
                 k -= 3
             c = base + k
-            if c == came:
-                continue
-            o = orient_sym(xy, V[c], V[_next(c)], r)
+            a = V[c]
+            b = V[_next(c)]
+            if a >= 0 and b >= 0:
+                d = orient2d(xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1], rx, ry)
+                o = 1 if d > 0.0 else (-1 if d < 0.0 else 0)
+            else:
+                o = _orient_symbolic(xy, a, b, r)
             if o < 0:
                 h = H[c]
                 if h < 0:
@@ -447,6 +456,8 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_child, node_slot, leaf,
     t = start
     for i in range(order.shape[0]):
         r = order[i]
+        rx = xy[r, 0]
+        ry = xy[r, 1]
         # ---- locate
         if dag:
             t = _descend(xy, node_child, node_slot, r)
@@ -518,7 +529,7 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_child, node_slot, leaf,
             b = H[a]
             if b < 0:
                 continue
-            if not _is_illegal(xy, V[a], V[_next(a)], V[_prev(a)], V[_prev(b)]):
+            if not _is_illegal(xy, V[a], V[_next(a)], r, V[_prev(b)], rx, ry):
                 continue
             ta = _tri(a)
             tb = _tri(b)
