@@ -559,3 +559,50 @@ def test_no_heap_allocation():
     assert out.returncode == 0, out.stderr
     baseline, with_predicates = map(int, out.stdout.split())
     assert with_predicates == baseline     # only the argument arrays' wrappers
+
+
+# Integer shortcut: small integer differences are decided by the float determinant itself.
+int_span_ic = st.integers(-4096, 4096)
+int_offsets = st.sampled_from([0, 5_000_000, -3_000_000, 2 ** 52, 2 ** 60])
+
+
+@SETTINGS
+@given(st.tuples(*[int_span_ic] * 8), int_offsets)
+def test_incircle_small_integers_at_the_span_limit(p, off):
+    """Coordinates up to the 2**12 span around d, shifted by large integers; many of these
+    are cocircular or nearly so, which is where the float filter fails."""
+    q = [float(v + off) if i % 2 == 0 else float(v - off) for i, v in enumerate(p)]
+    assert all(math.isfinite(v) for v in q)
+    check_incircle(*q)
+
+
+@SETTINGS
+@given(st.tuples(*[st.integers(-2 ** 26, 2 ** 26)] * 6), int_offsets)
+def test_orient_integers_at_the_span_limit(p, off):
+    q = [float(v + off) for v in p]
+    check_orient(*q)
+
+
+def test_integer_grid_circle_quads_exact_zero():
+    """All 4-subsets of integer points on x^2+y^2 = 4225, offset to UTM size: exact 0."""
+    pts = [(x + 500_000, y + 5_000_000) for x, y in circle_points(65 ** 2)][:12]
+    for a, b, c, d in itertools.combinations(pts, 4):
+        assert incircle(*a, *b, *c, *d) == 0.0
+
+
+def test_near_cocircular_large_integer_circles():
+    """Lattice points of the circle of radius 1105 (over 100 of them), the fourth point nudged
+    by up to 1 in x and y, at a UTM-size offset: the exact zeros and the tiny nonzero
+    determinants are where the float filter gives way to the integer shortcut."""
+    pts = circle_points(1105 ** 2)
+    assert len(pts) >= 100
+    rng = np.random.default_rng(0)
+    signs = []
+    off = 5_000_000
+    for _ in range(600):
+        a, b, c, d = (pts[i] for i in rng.choice(len(pts), 4, replace=False))
+        dx, dy = d[0] + int(rng.integers(-1, 2)), d[1] + int(rng.integers(-1, 2))
+        q = (a[0] + off, a[1] - off, b[0] + off, b[1] - off, c[0] + off, c[1] - off,
+             dx + off, dy - off)
+        signs.append(check_incircle(*q))
+    assert {-1, 0, 1} <= set(signs)

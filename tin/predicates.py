@@ -687,6 +687,27 @@ def _incircle_big(ax, ay, bx, by, cx, cy, dx, dy):
 
 
 # --------------------------------------------------------------------------- orient2d
+# Integer shortcut of the slow paths. If every coordinate is an integer and every
+# difference to the last point is at most SPAN in magnitude, the differences are exact
+# (integers, or Sterbenz) and so is every product and sum of the float determinant:
+# orient2d's terms stay below 2 * SPAN**2 = 2**53 for SPAN = 2**26, incircle's below
+# 3 * (2 * SPAN**2) * (2 * SPAN**2) < 2**53 for SPAN = 2**12. The float ``det`` is then
+# the exact determinant, and its sign (or its zero) can be returned at once. Regular
+# integer grids - cocircular everywhere - take this path instead of expansions.
+_O2_INT_SPAN = 2.0 ** 26
+_IC_INT_SPAN = 2.0 ** 12
+
+
+@numba.njit(cache=True, inline="always")
+def _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, span):
+    if not (abs(ax - dx) <= span and abs(ay - dy) <= span and abs(bx - dx) <= span
+            and abs(by - dy) <= span and abs(cx - dx) <= span and abs(cy - dy) <= span):
+        return False
+    return (ax == math.floor(ax) and ay == math.floor(ay) and bx == math.floor(bx)
+            and by == math.floor(by) and cx == math.floor(cx) and cy == math.floor(cy)
+            and dx == math.floor(dx) and dy == math.floor(dy))
+
+
 @numba.njit(_O2_SIG, cache=True)
 def orient2d_exact(ax, ay, bx, by, cx, cy):
     """Exact orient2d, without the float filter.
@@ -783,6 +804,8 @@ def orient2d(ax, ay, bx, by, cx, cy):
         return det
     if (acx == 0.0 or bcy == 0.0) and (acy == 0.0 or bcx == 0.0):
         return 0.0          # both products exactly zero (e.g. axis-aligned collinear)
+    if (_small_integer_differences(ax, ay, bx, by, cx, cy, cx, cy, _O2_INT_SPAN)):
+        return det          # integer arithmetic below 2**53: det above is exact
     return orient2d_exact(ax, ay, bx, by, cx, cy)
 
 
@@ -939,4 +962,6 @@ def incircle(ax, ay, bx, by, cx, cy, dx, dy):
                 + _UF * (((alift + blift) + clift) + ((pa + pb) + pc) + 1.0))
     if det > errbound or -det > errbound:
         return det
+    if _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, _IC_INT_SPAN):
+        return det          # integer arithmetic below 2**53: det above is exact
     return incircle_exact(ax, ay, bx, by, cx, cy, dx, dy)
