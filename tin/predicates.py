@@ -76,10 +76,18 @@ EPS = 2.0 ** -53                      # half an ulp of 1.0 (unit roundoff)
 SPLITTER = 2.0 ** 27 + 1.0            # Dekker split for 53-bit mantissas
 CCW_ERRBOUND_A = (3.0 + 16.0 * EPS) * EPS
 ICC_ERRBOUND_A = (10.0 + 96.0 * EPS) * EPS
+_CCW_SCALED = CCW_ERRBOUND_A * 2.0 ** 100
+_ICC_SCALED = ICC_ERRBOUND_A * 2.0 ** 100
 # Extra absolute error allowance for gradual underflow in the float filters: a product
 # that lands in the subnormal range may be off by up to 2**-1075 (absolute). 2**-1070 is
 # 32 such units, several times what can accumulate (see the filters).
 _UF = 2.0 ** -1070
+# The filters compare det * 2**100 with errbound * 2**100: the same test (scaling by a
+# power of two is exact in the normal range) but with the allowance 2**-970 a normal
+# number. Computing with 2**-1070 itself means subnormal arithmetic on every call, which
+# x86 runs through a microcode assist (about 10x slower predicates).
+_FILTER_SCALE = 2.0 ** 100
+_UF_SCALED = _UF * _FILTER_SCALE
 
 # Exact-path ranges for difference components. If every nonzero component c of every
 # difference has its lowest set bit >= 2**LOWBIT and |c| < 2**EMAX, all two_product /
@@ -799,8 +807,9 @@ def orient2d(ax, ay, bx, by, cx, cy):
         detsum = -detleft - detright
     else:
         detsum = abs(detright)
-    errbound = CCW_ERRBOUND_A * detsum + _UF
-    if det > errbound or -det > errbound:
+    errbound_scaled = _CCW_SCALED * detsum + _UF_SCALED
+    det_scaled = det * _FILTER_SCALE
+    if det_scaled > errbound_scaled or -det_scaled > errbound_scaled:
         return det
     if (acx == 0.0 or bcy == 0.0) and (acy == 0.0 or bcx == 0.0):
         return 0.0          # both products exactly zero (e.g. axis-aligned collinear)
@@ -958,9 +967,11 @@ def incircle(ax, ay, bx, by, cx, cy, dx, dy):
     # pa, pb, pc afterwards, so the extra error is < 2**-1073 * (sum of lifts + pa + pb
     # + pc) + 2**-1073. Any overflow (even of a difference) makes errbound inf or NaN,
     # and then neither comparison accepts.
-    errbound = (ICC_ERRBOUND_A * permanent
-                + _UF * (((alift + blift) + clift) + ((pa + pb) + pc) + 1.0))
-    if det > errbound or -det > errbound:
+    # (scaled by 2**100, see _FILTER_SCALE; an overflowed scaled value again never accepts)
+    errbound_scaled = (_ICC_SCALED * permanent
+                       + _UF_SCALED * (((alift + blift) + clift) + ((pa + pb) + pc) + 1.0))
+    det_scaled = det * _FILTER_SCALE
+    if det_scaled > errbound_scaled or -det_scaled > errbound_scaled:
         return det
     if _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, _IC_INT_SPAN):
         return det          # integer arithmetic below 2**53: det above is exact
