@@ -338,18 +338,20 @@ def _set_two_children(node_child, node, left, right, s, t):
     node_child[k + 4] = t
 
 
-@nb.njit(cache=True, inline="always")
-def t3_of(n_slots):
-    """First corner of the first new slot of a split (the triangle (u, r, w))."""
-    return 3 * n_slots
-
-
 # ----------------------------------------------------------------------------- updates
 @nb.njit(cache=True)
 def _link(H, a, b):
     H[a] = b
     if b >= 0:
         H[b] = a
+
+
+@nb.njit(cache=True, inline="always")
+def _write_triangle(V, c, a, b, d):
+    """Slot of corner c (its first corner) holds the CCW triangle (a, b, d)."""
+    V[c] = a
+    V[c + 1] = b
+    V[c + 2] = d
 
 
 @nb.njit(cache=True)
@@ -369,12 +371,8 @@ def _split_triangle(V, H, t, r, n_slots):
     f0 = 3 * n_slots          # (b, c, r)
     g0 = f0 + 3               # (c, a, r)
     V[e2] = r
-    V[f0] = b
-    V[f0 + 1] = c
-    V[f0 + 2] = r
-    V[g0] = c
-    V[g0 + 1] = a
-    V[g0 + 2] = r
+    _write_triangle(V, f0, b, c, r)
+    _write_triangle(V, g0, c, a, r)
     _link(H, f0, h1)
     _link(H, g0, h2)
     _link(H, e1, f0 + 2)
@@ -406,12 +404,8 @@ def _split_edge(V, H, e, r, n_slots):
     t4 = t3 + 3               # (v, r, z)
     V[e] = r
     V[b] = r
-    V[t3] = u
-    V[t3 + 1] = r
-    V[t3 + 2] = w
-    V[t4] = v
-    V[t4 + 1] = r
-    V[t4 + 2] = z
+    _write_triangle(V, t3, u, r, w)
+    _write_triangle(V, t4, v, r, z)
     _link(H, e, t4)
     _link(H, ep, t3 + 1)
     _link(H, t3, b)
@@ -518,8 +512,8 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_child, node_slot, leaf,
                 n4 = _new_node(V, n_slots + 1, node_child, node_slot, leaf,
                                n_nodes + 3)
                 # (r, v, w) lies right of r -> w, (r, u, z) right of r -> z
-                _set_two_children(node_child, old_a, na, n3, V[t3_of(n_slots) + 2], r)
-                _set_two_children(node_child, old_b, nb_, n4, V[t3_of(n_slots) + 5], r)
+                _set_two_children(node_child, old_a, na, n3, V[3 * n_slots + 2], r)
+                _set_two_children(node_child, old_b, nb_, n4, V[3 * n_slots + 5], r)
                 n_nodes += 4
         n_slots += 2
         # ---- legalize (explicit stack instead of recursion)
