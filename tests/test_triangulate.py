@@ -246,3 +246,18 @@ def test_locate_vertices_and_shape():
     found = tri.locate(pts[:, 0].reshape(10, 10), pts[:, 1].reshape(10, 10))
     assert found.shape == (10, 10) and (found >= 0).all()
     assert tri.locate(5.0, 5.0) == -1
+
+
+def test_real_lidar_tile_is_exactly_delaunay():
+    """All 110,000 Autzen points (7 XY positions hold two points each), raw State Plane
+    coordinates in feet: exact Delaunay, the 7 duplicates merged into their first row."""
+    laspy = pytest.importorskip("laspy")
+    from pathlib import Path
+    las = laspy.read(Path(__file__).resolve().parents[1] / "data_samples" / "autzen_trim.laz")
+    xy = np.column_stack([las.x, las.y])
+    tri = tin.triangulate(xy)
+    assert tri.stats["duplicates"] == 7
+    merged = np.flatnonzero(tri.duplicates != np.arange(len(xy)))
+    assert (tri.duplicates[merged] < merged).all()
+    assert (xy[tri.duplicates[merged]] == xy[merged]).all()
+    check_delaunay(tri)
