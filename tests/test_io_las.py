@@ -149,7 +149,7 @@ def test_no_crs_warns_and_crs_option_assigns(tmp_path):
 
 def test_geotiff_keys_without_wkt_give_the_crs(tmp_path):
     path = make_las(tmp_path / "geokeys.las", grid_xyz(5), point_format=3, crs="EPSG:32610")
-    header = laspy.open(str(path)).header
+    header = _header(path)
     assert "WktCoordinateSystemVlr" not in [type(v).__name__ for v in header.vlrs]
     assert io.read_las(path, classes="all").crs.to_epsg() == 32610
 
@@ -196,7 +196,7 @@ def test_truncated_file_names_file_and_problem(tmp_path, suffix):
 def test_corrupt_laz_chunk(tmp_path):
     src = make_las(tmp_path / "ok.laz", grid_xyz(20_000), crs="EPSG:32610")
     data = bytearray(src.read_bytes())
-    header = laspy.open(str(src)).header
+    header = _header(src)
     start = header.offset_to_point_data + 64
     data[start:start + 4096] = bytes(4096)
     bad = tmp_path / "bad.laz"
@@ -226,14 +226,14 @@ def test_write_las_keeps_records_and_crs(tmp_path):
     np.testing.assert_array_equal(again.xyz, cloud.xyz)
     np.testing.assert_array_equal(again.records, cloud.records)
     assert again.crs.equals(cloud.crs)
-    assert laspy.open(str(out)).header.point_format.id == 3
+    assert _header(out).point_format.id == 3
 
 
 def test_write_las_from_array_uses_format_6_with_crs(tmp_path):
     xyz = grid_xyz(100)
     cloud = io.from_array(xyz, crs="EPSG:32610")
     out = io.write_las(cloud, tmp_path / "arr.las")
-    header = laspy.open(str(out)).header
+    header = _header(out)
     assert header.point_format.id == 6 and str(header.version) == "1.4"
     again = io.read_las(out, classes="all")
     np.testing.assert_allclose(again.xyz, xyz, atol=0.0005)
@@ -247,3 +247,9 @@ def test_las_info_histograms():
     assert info.returns == {1: 99_257, 2: 9_021, 3: 1_623, 4: 99}
     assert info.units.horizontal == "foot"
     assert info.density(2) == pytest.approx(26_107 / info.area)
+
+
+def _header(path):
+    """The LAS header of ``path``, with the file closed again."""
+    with laspy.open(str(path)) as reader:
+        return reader.header
