@@ -820,8 +820,14 @@ def _empty_dag():
     return e, e, e
 
 
+MAX_POINTS = (2 ** 31 - 1) // 6 - 1     # corners (3 per slot, 2n+1 slots) fit in int32
+
+
 def _fresh_state(xy, dag):
     n = xy.shape[0]
+    if n > MAX_POINTS:
+        raise ValueError(f"{n} points is more than the {MAX_POINTS} a triangulation can "
+                         "index with int32; split the input into tiles")
     p0 = _lex_max_row(xy)
     cap = 2 * n + 1
     V = np.empty(3 * cap, np.int32)
@@ -848,6 +854,9 @@ def _extend_state(state: MeshState, n_total: int):
     """Make room in an existing state for points up to ``n_total`` rows."""
     n_old = state.dup_of.shape[0]
     add = n_total - n_old
+    if n_total > MAX_POINTS:
+        raise ValueError(f"{n_total} points is more than the {MAX_POINTS} a triangulation "
+                         "can index with int32; split the input into tiles")
     cap = state.n_slots + 2 * add
     V = np.empty(3 * cap, np.int32)
     H = np.full(3 * cap, -1, np.int32)
