@@ -821,6 +821,7 @@ def _empty_dag():
 
 
 MAX_POINTS = (2 ** 31 - 1) // 6 - 1     # corners (3 per slot, 2n+1 slots) fit in int32
+MAX_DAG_POINTS = (2 ** 31 - 1) // 16    # DAG node ids (about 9n expected) fit in int32
 
 
 def _fresh_state(xy, dag):
@@ -828,6 +829,9 @@ def _fresh_state(xy, dag):
     if n > MAX_POINTS:
         raise ValueError(f"{n} points is more than the {MAX_POINTS} a triangulation can "
                          "index with int32; split the input into tiles")
+    if dag and n > MAX_DAG_POINTS:
+        raise ValueError(f"{n} points is more than the {MAX_DAG_POINTS} the history DAG can "
+                         "number with int32; use locate='walk'")
     p0 = _lex_max_row(xy)
     cap = 2 * n + 1
     V = np.empty(3 * cap, np.int32)
