@@ -10,7 +10,7 @@ Which triangle owns a cell centre
 ---------------------------------
 Every triangle visits only the cell centres inside its XY bounding box and keeps those it
 covers. The point-in-triangle test uses an exact orientation predicate (a floating-point
-filter with an exact expansion fallback, after Shewchuk), evaluated for each edge in one
+filter with an exact expansion fallback, :func:`tin.predicates.orient2d`), evaluated for each edge in one
 canonical vertex order, so the two triangles that share an edge always agree on which
 side a centre lies. A centre exactly *on* an interior edge or vertex is given to exactly one
 triangle by a symbolic perturbation: the centre is treated as if moved an infinitesimal
@@ -27,93 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 from tin._interpolate import plane_gradient
-
-# Shewchuk's constants for double precision.
-_EPS = 2.0 ** -53
-_SPLITTER = 2.0 ** 27 + 1.0
-_CCW_ERRBOUND_A = (3.0 + 16.0 * _EPS) * _EPS
-_SCRATCH = 32  # room for the exact expansion (at most 17 components)
-
-
-# ---------------------------------------------------------------- exact arithmetic
-@njit(inline="always", cache=True)
-def _two_sum(a, b):
-    x = a + b
-    bv = x - a
-    av = x - bv
-    return x, (a - av) + (b - bv)
-
-
-@njit(inline="always", cache=True)
-def _two_diff(a, b):
-    x = a - b
-    bv = a - x
-    av = x + bv
-    return x, (a - av) + (bv - b)
-
-
-@njit(inline="always", cache=True)
-def _split(a):
-    c = _SPLITTER * a
-    hi = c - (c - a)
-    return hi, a - hi
-
-
-@njit(inline="always", cache=True)
-def _two_product(a, b):
-    x = a * b
-    ahi, alo = _split(a)
-    bhi, blo = _split(b)
-    err = x - ahi * bhi
-    err -= alo * bhi
-    err -= ahi * blo
-    return x, alo * blo - err
-
-
-@njit(inline="always", cache=True)
-def _grow(e, n, b):
-    """Add ``b`` to the non-overlapping expansion ``e[:n]`` in place; return the new length."""
-    q = b
-    for i in range(n):
-        q, h = _two_sum(q, e[i])
-        e[i] = h
-    e[n] = q
-    return n + 1
-
-
-@njit(cache=True)
-def _orient_exact(ax, ay, bx, by, cx, cy):
-    """Exact sign (-1, 0, 1) of ``(a - c) x (b - c)`` (the slow path, rarely taken)."""
-    e = np.empty(_SCRATCH, dtype=np.float64)
-    acx, acx_t = _two_diff(ax, cx)
-    bcy, bcy_t = _two_diff(by, cy)
-    acy, acy_t = _two_diff(ay, cy)
-    bcx, bcx_t = _two_diff(bx, cx)
-    n = 0
-    for u, v, s in ((acx, bcy, 1.0), (acx, bcy_t, 1.0), (acx_t, bcy, 1.0), (acx_t, bcy_t, 1.0),
-                    (acy, bcx, -1.0), (acy, bcx_t, -1.0), (acy_t, bcx, -1.0),
-                    (acy_t, bcx_t, -1.0)):
-        p, perr = _two_product(u, v)
-        n = _grow(e, n, s * perr)
-        n = _grow(e, n, s * p)
-    for i in range(n - 1, -1, -1):  # the largest non-zero component carries the sign
-        if e[i] > 0.0:
-            return 1.0
-        if e[i] < 0.0:
-            return -1.0
-    return 0.0
-
-
-@njit(inline="always", cache=True)
-def orient2d(ax, ay, bx, by, cx, cy):
-    """Sign-exact orientation: > 0 if ``c`` is left of the directed line ``a -> b``."""
-    left = (ax - cx) * (by - cy)
-    right = (ay - cy) * (bx - cx)
-    det = left - right
-    if abs(det) > _CCW_ERRBOUND_A * (abs(left) + abs(right)):
-        return det
-    return _orient_exact(ax, ay, bx, by, cx, cy)
-
+from tin.predicates import orient2d
 
 # ---------------------------------------------------------------- coverage test
 @njit(inline="always", cache=True)

@@ -76,18 +76,15 @@ EPS = 2.0 ** -53                      # half an ulp of 1.0 (unit roundoff)
 SPLITTER = 2.0 ** 27 + 1.0            # Dekker split for 53-bit mantissas
 CCW_ERRBOUND_A = (3.0 + 16.0 * EPS) * EPS
 ICC_ERRBOUND_A = (10.0 + 96.0 * EPS) * EPS
-_CCW_SCALED = CCW_ERRBOUND_A * 2.0 ** 100
-_ICC_SCALED = ICC_ERRBOUND_A * 2.0 ** 100
 # Extra absolute error allowance for gradual underflow in the float filters: a product
 # that lands in the subnormal range may be off by up to 2**-1075 (absolute). 2**-1070 is
 # 32 such units, several times what can accumulate (see the filters).
 _UF = 2.0 ** -1070
-# The filters compare det * 2**100 with errbound * 2**100: the same test (scaling by a
-# power of two is exact in the normal range) but with the allowance 2**-970 a normal
-# number. Computing with 2**-1070 itself means subnormal arithmetic on every call, which
-# x86 runs through a microcode assist (about 10x slower predicates).
-_FILTER_SCALE = 2.0 ** 100
-_UF_SCALED = _UF * _FILTER_SCALE
+# The filters add a larger allowance, 2**-1000, instead: still a sound (more generous)
+# bound, and a normal number. With 2**-1070 itself every call computed with subnormals,
+# which x86 runs through microcode assists (about 10x slower predicates). Determinants
+# below ~2**-1000 simply take the exact path.
+_UF_FILTER = 2.0 ** -1000
 
 # Exact-path ranges for difference components. If every nonzero component c of every
 # difference has its lowest set bit >= 2**LOWBIT and |c| < 2**EMAX, all two_product /
@@ -776,7 +773,22 @@ def orient2d_exact(ax, ay, bx, by, cx, cy):
     return _unscale(_expansion_value(det, n_det), -2 * k)
 
 
-@numba.njit(_O2_SIG, cache=True)
+@numba.njit(cache=True)
+def _orient2d_slow(ax, ay, bx, by, cx, cy, det):
+    """orient2d once the filter could not decide (kept out of line: callers inline only
+    the filter). ``det`` is the filter's float determinant."""
+    acx = ax - cx
+    bcx = bx - cx
+    acy = ay - cy
+    bcy = by - cy
+    if (acx == 0.0 or bcy == 0.0) and (acy == 0.0 or bcx == 0.0):
+        return 0.0          # both products exactly zero (e.g. axis-aligned collinear)
+    if _small_integer_differences(ax, ay, bx, by, cx, cy, cx, cy, _O2_INT_SPAN):
+        return det          # integer arithmetic below 2**53: det above is exact
+    return orient2d_exact(ax, ay, bx, by, cx, cy)
+
+
+@numba.njit(_O2_SIG, cache=True, inline="always")
 def orient2d(ax, ay, bx, by, cx, cy):
     """Orientation of the triangle (a, b, c), with exact sign.
 
@@ -793,29 +805,16 @@ def orient2d(ax, ay, bx, by, cx, cy):
     detleft = acx * bcy
     detright = acy * bcx
     det = detleft - detright
-    # Strictly opposite signs: the sign is certain (rounding, overflow and underflow of
-    # the differences and products never flip a nonzero sign). Otherwise use the error
-    # bound; a product that rounded to 0 may have underflowed, hence the _UF term, and
-    # '>' (not '>=') so that an overflowed errbound of inf never accepts.
-    if detleft > 0.0:
-        if detright < 0.0:
-            return det
-        detsum = detleft + detright
-    elif detleft < 0.0:
-        if detright > 0.0:
-            return det
-        detsum = -detleft - detright
-    else:
-        detsum = abs(detright)
-    errbound_scaled = _CCW_SCALED * detsum + _UF_SCALED
-    det_scaled = det * _FILTER_SCALE
-    if det_scaled > errbound_scaled or -det_scaled > errbound_scaled:
+    # Shewchuk's bound on |det|'s rounding error, plus the underflow allowance (a product
+    # that rounded to 0 may have underflowed). Branch-free: Shewchuk's early exit for
+    # products of opposite signs is covered by the bound too (then |det| ~ detsum), and
+    # its sign tests are coin tosses in a point-location walk. '>' (not '>=') so that an
+    # overflowed bound of inf never accepts.
+    detsum = abs(detleft) + abs(detright)
+    errbound = CCW_ERRBOUND_A * detsum + _UF_FILTER
+    if abs(det) > errbound:
         return det
-    if (acx == 0.0 or bcy == 0.0) and (acy == 0.0 or bcx == 0.0):
-        return 0.0          # both products exactly zero (e.g. axis-aligned collinear)
-    if (_small_integer_differences(ax, ay, bx, by, cx, cy, cx, cy, _O2_INT_SPAN)):
-        return det          # integer arithmetic below 2**53: det above is exact
-    return orient2d_exact(ax, ay, bx, by, cx, cy)
+    return _orient2d_slow(ax, ay, bx, by, cx, cy, det)
 
 
 # --------------------------------------------------------------------------- incircle
@@ -924,6 +923,14 @@ def incircle_exact(ax, ay, bx, by, cx, cy, dx, dy):
     return _unscale(_expansion_value(acc, n_acc), -4 * k)
 
 
+@numba.njit(cache=True)
+def _incircle_slow(ax, ay, bx, by, cx, cy, dx, dy, det):
+    """incircle once the filter could not decide (kept out of line, see orient2d)."""
+    if _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, _IC_INT_SPAN):
+        return det          # integer arithmetic below 2**53: det above is exact
+    return incircle_exact(ax, ay, bx, by, cx, cy, dx, dy)
+
+
 @numba.njit(_IC_SIG, cache=True, inline="always")
 def incircle(ax, ay, bx, by, cx, cy, dx, dy):
     """In-circle test with exact sign.
@@ -967,12 +974,9 @@ def incircle(ax, ay, bx, by, cx, cy, dx, dy):
     # pa, pb, pc afterwards, so the extra error is < 2**-1073 * (sum of lifts + pa + pb
     # + pc) + 2**-1073. Any overflow (even of a difference) makes errbound inf or NaN,
     # and then neither comparison accepts.
-    # (scaled by 2**100, see _FILTER_SCALE; an overflowed scaled value again never accepts)
-    errbound_scaled = (_ICC_SCALED * permanent
-                       + _UF_SCALED * (((alift + blift) + clift) + ((pa + pb) + pc) + 1.0))
-    det_scaled = det * _FILTER_SCALE
-    if det_scaled > errbound_scaled or -det_scaled > errbound_scaled:
+    # (with the normal-range allowance _UF_FILTER >= that, see its comment)
+    errbound = (ICC_ERRBOUND_A * permanent
+                + _UF_FILTER * (((alift + blift) + clift) + ((pa + pb) + pc) + 1.0))
+    if abs(det) > errbound:
         return det
-    if _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, _IC_INT_SPAN):
-        return det          # integer arithmetic below 2**53: det above is exact
-    return incircle_exact(ax, ay, bx, by, cx, cy, dx, dy)
+    return _incircle_slow(ax, ay, bx, by, cx, cy, dx, dy, det)
