@@ -132,6 +132,26 @@ class PointCloud:
         return f"PointCloud(points={len(self)}, crs={crs}, source={self.source!r})"
 
 
+def crop_and_scale(xyz: np.ndarray, stats: ReadStats, *, bbox=None, z_range=None,
+                   z_factor: float = 1.0) -> np.ndarray:
+    """The rows of ``xyz`` inside ``bbox`` (xmin, ymin, xmax, ymax) and ``z_range``
+    (zmin, zmax), both inclusive and in the file's units, with Z then multiplied by
+    ``z_factor``. The rows removed are counted in ``stats.removed``."""
+    keep = np.ones(xyz.shape[0], dtype=bool)
+    if bbox is not None:
+        inside = ((xyz[:, 0] >= bbox[0]) & (xyz[:, 0] <= bbox[2])
+                  & (xyz[:, 1] >= bbox[1]) & (xyz[:, 1] <= bbox[3]))
+        stats.removed["outside bbox"] = int(np.count_nonzero(~inside))
+        keep &= inside
+    if z_range is not None:
+        inside = (xyz[:, 2] >= z_range[0]) & (xyz[:, 2] <= z_range[1])
+        stats.removed["outside z_range"] = int(np.count_nonzero(keep & ~inside))
+        keep &= inside
+    xyz = np.ascontiguousarray(xyz[keep])
+    xyz[:, 2] *= z_factor
+    return xyz
+
+
 def as_crs(crs):
     """``None`` or anything pyproj accepts (``"EPSG:2994"``, WKT, a CRS) as a ``pyproj.CRS``."""
     if crs is None:

@@ -12,7 +12,8 @@ from typing import Callable
 
 import numpy as np
 
-from tin.io.points import PointCloud, ReadError, ReadStats, TinWarning, as_crs
+from tin.io.points import (PointCloud, ReadError, ReadStats, TinWarning, as_crs,
+                           crop_and_scale)
 from tin.io.units import units_of
 
 __all__ = ["read_raster_points"]
@@ -96,18 +97,7 @@ def read_raster_points(path, *, band: int = 1, crs=None, z_factor: float = 1.0,
     xyz = np.concatenate(parts) if parts else np.zeros((0, 3))
     stats = ReadStats(points_in_file=height * width)
     stats.removed["nodata cells"] = height * width - xyz.shape[0]
-    keep = np.ones(xyz.shape[0], dtype=bool)
-    if bbox is not None:
-        inside = ((xyz[:, 0] >= bbox[0]) & (xyz[:, 0] <= bbox[2])
-                  & (xyz[:, 1] >= bbox[1]) & (xyz[:, 1] <= bbox[3]))
-        stats.removed["outside bbox"] = int(np.count_nonzero(~inside))
-        keep &= inside
-    if z_range is not None:
-        inside = (xyz[:, 2] >= z_range[0]) & (xyz[:, 2] <= z_range[1])
-        stats.removed["outside z_range"] = int(np.count_nonzero(keep & ~inside))
-        keep &= inside
-    xyz = np.ascontiguousarray(xyz[keep])
-    xyz[:, 2] *= z_factor
+    xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor)
     stats.notes.append(f"raster {width} x {height} cells, band {band}")
     units = units_of(the_crs, vertical=vertical, z_factor=z_factor)
     problem = units.mismatch()

@@ -15,7 +15,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from tin.io.points import PointCloud, ReadError, ReadStats, as_crs
+from tin.io.points import PointCloud, ReadError, ReadStats, as_crs, crop_and_scale
 from tin.io.units import units_of
 
 __all__ = ["read_text", "detect_format", "TextFormat", "DELIMITERS"]
@@ -209,18 +209,7 @@ def read_text(path, *, delimiter: str | None = "auto", header: bool | str = "aut
     stats.notes.append(f"layout: {fmt.delimiter_name}-delimited, "
                        f"{'header ' + ', '.join(fmt.header) if fmt.header else 'no header'}, "
                        f"x/y/z = fields {list(fmt.columns)}")
-    keep = np.ones(xyz.shape[0], dtype=bool)
-    if bbox is not None:
-        inside = ((xyz[:, 0] >= bbox[0]) & (xyz[:, 0] <= bbox[2])
-                  & (xyz[:, 1] >= bbox[1]) & (xyz[:, 1] <= bbox[3]))
-        stats.removed["outside bbox"] = int(np.count_nonzero(keep & ~inside))
-        keep &= inside
-    if z_range is not None:
-        inside = (xyz[:, 2] >= z_range[0]) & (xyz[:, 2] <= z_range[1])
-        stats.removed["outside z_range"] = int(np.count_nonzero(keep & ~inside))
-        keep &= inside
-    xyz = np.ascontiguousarray(xyz[keep])
-    xyz[:, 2] *= z_factor
+    xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor)
     crs = as_crs(crs)
     return PointCloud(xyz=xyz, crs=crs, units=units_of(crs, z_factor=z_factor),
                       source=str(path), stats=stats)
