@@ -51,6 +51,19 @@ def _check_file(path: Path) -> None:
         raise ReadError(path, "file is empty (0 bytes)")
 
 
+def _corrupt(path, done: int, total: int, exc: Exception) -> ReadError:
+    """The error for a chunk that failed to decode after ``done`` of ``total`` points."""
+    return ReadError(path, f"corrupt or truncated point data after {done:,} of {total:,} "
+                     f"points ({_reason(exc)})")
+
+
+def _check_complete(path, done: int, total: int) -> None:
+    """Raise if fewer points were read than the header declares."""
+    if done != total:
+        raise ReadError(path, f"truncated: the header declares {total:,} points but only "
+                        f"{done:,} could be read")
+
+
 def _reason(exc: BaseException) -> str:
     text = str(exc).strip() or type(exc).__name__
     return text.splitlines()[0]
@@ -184,11 +197,8 @@ def read_las(path, *, classes: str | Iterable[int] = "auto", returns: str = "all
         except ReadError:
             raise
         except Exception as exc:
-            raise ReadError(path, f"corrupt or truncated point data after {done:,} of "
-                            f"{total:,} points ({_reason(exc)})") from None
-        if done != total:
-            raise ReadError(path, f"truncated: the header declares {total:,} points but only "
-                            f"{done:,} could be read")
+            raise _corrupt(path, done, total, exc) from None
+        _check_complete(path, done, total)
         if classes == "auto":
             if seen_ground:
                 stats.notes.append("classes: ground (class 2), the default for a file with ground points")
@@ -414,11 +424,8 @@ def las_info(path, *, progress: Progress | None = None) -> LasInfo:
             except ReadError:
                 raise
             except Exception as exc:
-                raise ReadError(path, f"corrupt or truncated point data after {done:,} of "
-                                f"{total:,} points ({_reason(exc)})") from None
-            if done != total:
-                raise ReadError(path, f"truncated: the header declares {total:,} points but "
-                                f"only {done:,} could be read")
+                raise _corrupt(path, done, total, exc) from None
+            _check_complete(path, done, total)
     mins, maxs = header.mins, header.maxs
     return LasInfo(
         path=str(path), version=str(header.version), point_format=int(header.point_format.id),
