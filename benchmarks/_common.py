@@ -26,6 +26,7 @@ result is exact to the page and independent of anything the process did earlier.
 that is not possible it falls back to the ``ru_maxrss`` delta, which underestimates when
 the earlier high-water mark exceeds the current RSS (``method`` tells which was used).
 """
+
 from __future__ import annotations
 
 import gc
@@ -71,7 +72,7 @@ def _lidar_points(rng: np.random.Generator, n: int) -> np.ndarray:
 
 def _grid_points(rng: np.random.Generator, n: int) -> np.ndarray:
     """The side x side integer grid (n = side^2) in shuffled row order."""
-    side = int(round(n ** 0.5))
+    side = int(round(n**0.5))
     if side * side != n:
         raise ValueError(f"grid needs a perfect square n, got {n}")
     order = rng.permutation(n)
@@ -123,6 +124,7 @@ def current_rss_bytes() -> int:
     if kib is not None:
         return kib * 1024
     import psutil
+
     return int(psutil.Process().memory_info().rss)
 
 
@@ -150,7 +152,7 @@ class PeakRSS:
     >>> mem.increase, mem.method
     """
 
-    def __enter__(self) -> "PeakRSS":
+    def __enter__(self) -> PeakRSS:
         gc.collect()
         if _reset_peak_rss():
             self.method = "VmHWM reset"
@@ -209,5 +211,8 @@ def markdown_table(headers: list[str], rows: list[list[str]], align: str = "") -
 def machine_summary() -> str:
     """One line describing the machine and Python, for the report header."""
     import platform
-    return (f"{platform.platform()} · {os.cpu_count()} CPUs · "
-            f"Python {platform.python_version()} · numpy {np.__version__}")
+
+    return (
+        f"{platform.platform()} · {os.cpu_count()} CPUs · "
+        f"Python {platform.python_version()} · numpy {np.__version__}"
+    )

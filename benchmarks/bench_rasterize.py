@@ -22,6 +22,7 @@ Then ``rasterize`` alone is timed on the TIN already built (cells per second), w
 default number of numba threads and with one thread. The outputs are compared cell by cell
 over the cells all of them fill.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,7 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from tin.tin import TIN  # noqa: E402
+from tin.surface import TIN  # noqa: E402
 
 X0, Y0 = 500_000.0, 5_000_000.0  # UTM-size origin of the tile (m)
 
@@ -60,9 +61,13 @@ def lidar_like(n, size, seed):
     _, first = np.unique(cm[:, 0] * (int(size * 100) + 1) + cm[:, 1], return_index=True)
     cm = cm[np.sort(first)]
     x, y = cm[:, 0] / 100.0, cm[:, 1] / 100.0
-    z = (150.0 + 25.0 * np.sin(x / 140.0) * np.cos(y / 90.0) + 0.015 * x
-         + 8.0 * np.exp(-((x - 600.0) ** 2 + (y - 300.0) ** 2) / 5000.0)
-         + rng.normal(0.0, 0.05, x.size))
+    z = (
+        150.0
+        + 25.0 * np.sin(x / 140.0) * np.cos(y / 90.0)
+        + 0.015 * x
+        + 8.0 * np.exp(-((x - 600.0) ** 2 + (y - 300.0) ** 2) / 5000.0)
+        + rng.normal(0.0, 0.05, x.size)
+    )
     return np.column_stack([X0 + x, Y0 + y, np.round(z * 100.0) / 100.0])
 
 
@@ -85,6 +90,7 @@ def run_scipy(xyz, centres, origin=(0.0, 0.0)):
     def go():
         interp = LinearNDInterpolator(xyz[:, :2] - origin, xyz[:, 2])
         return interp(centres[0] - origin[0], centres[1] - origin[1])
+
     return timed(go)
 
 
@@ -95,16 +101,36 @@ def run_gdal_grid(xyz, bounds, res, folder):
         np.savetxt(f, xyz, fmt="%.17g", delimiter=",")
     (folder / "points.vrt").write_text(VRT.format(csv=csv))
     shp = folder / "points.shp"
-    subprocess.run(["ogr2ogr", "-q", "-f", "ESRI Shapefile", str(shp),
-                    str(folder / "points.vrt")], check=True)
+    subprocess.run(
+        ["ogr2ogr", "-q", "-f", "ESRI Shapefile", str(shp), str(folder / "points.vrt")], check=True
+    )
     left, bottom, right, top = bounds
     ncols, nrows = round((right - left) / res), round((top - bottom) / res)
     out = folder / "gdal.tif"
-    cmd = ["gdal_grid", "-q", "-a", "linear:radius=0:nodata=-9999", "-zfield", "z",
-           "-ot", "Float64", "-txe", repr(left), repr(right), "-tye", repr(bottom), repr(top),
-           "-outsize", str(ncols), str(nrows), str(shp), str(out)]
+    cmd = [
+        "gdal_grid",
+        "-q",
+        "-a",
+        "linear:radius=0:nodata=-9999",
+        "-zfield",
+        "z",
+        "-ot",
+        "Float64",
+        "-txe",
+        repr(left),
+        repr(right),
+        "-tye",
+        repr(bottom),
+        repr(top),
+        "-outsize",
+        str(ncols),
+        str(nrows),
+        str(shp),
+        str(out),
+    ]
     _, seconds = timed(lambda: subprocess.run(cmd, check=True))
     import rasterio
+
     with rasterio.open(out) as ds:
         data = ds.read(1)
         data[data == ds.nodata] = np.nan
@@ -115,8 +141,7 @@ def compare(name, ref, dem):
     both = ~np.isnan(ref) & ~np.isnan(dem)
     diff = np.abs(ref[both] - dem[both])
     only = int(np.count_nonzero(np.isnan(ref) != np.isnan(dem)))
-    return (f"| tin vs {name} | {diff.max():.3g} m | {int((diff > 1e-3).sum())} | "
-            f"{only} |")
+    return f"| tin vs {name} | {diff.max():.3g} m | {int((diff > 1e-3).sum())} | {only} |"
 
 
 def main(argv=None):
@@ -127,8 +152,11 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--skip-scipy", action="store_true")
     parser.add_argument("--skip-gdal", action="store_true")
-    parser.add_argument("--local-scipy", action="store_true",
-                        help="also time scipy on coordinates shifted to the tile origin")
+    parser.add_argument(
+        "--local-scipy",
+        action="store_true",
+        help="also time scipy on coordinates shifted to the tile origin",
+    )
     args = parser.parse_args(argv)
 
     import numba
@@ -136,9 +164,11 @@ def main(argv=None):
     xyz = lidar_like(args.points, args.size, args.seed)
     bounds = (X0, Y0, X0 + args.size, Y0 + args.size)
     n_cells = round(args.size / args.res) ** 2
-    print(f"{xyz.shape[0]:,} distinct points, {args.res:g} m DEM over {args.size:g} x "
-          f"{args.size:g} m ({n_cells:,} cells); numba threads: {numba.get_num_threads()}; "
-          f"cpus: {os.cpu_count()}")
+    print(
+        f"{xyz.shape[0]:,} distinct points, {args.res:g} m DEM over {args.size:g} x "
+        f"{args.size:g} m ({n_cells:,} cells); numba threads: {numba.get_num_threads()}; "
+        f"cpus: {os.cpu_count()}"
+    )
 
     warm = lidar_like(2000, 50.0, 0)  # compile / load the numba kernels, untimed
     TIN.from_points(warm).rasterize(1.0)

@@ -25,6 +25,7 @@ processes with an empty and then a warm ``NUMBA_CACHE_DIR``.
 The report (markdown, on stdout and in ``--out``) has the results table, the compile
 times, a triangle-count sanity check and the performance targets with PASS/FAIL.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,9 +36,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -53,16 +55,16 @@ LIBRARY_LABELS = {
     "startinpy": "startinpy",
 }
 LIBRARIES = tuple(LIBRARY_LABELS)
-MAIN_DISTRIBUTIONS = ("uniform", "lidar")      # run at every --sizes n
-GRID_N = 1000 * 1000                           # grid only at this n
-BIG_LIBRARY = "tin-walk"                       # the only library run at --big n
+MAIN_DISTRIBUTIONS = ("uniform", "lidar")  # run at every --sizes n
+GRID_N = 1000 * 1000  # grid only at this n
+BIG_LIBRARY = "tin-walk"  # the only library run at --big n
 BIG_DISTRIBUTIONS = ("uniform", "lidar")
 DEFAULT_SIZES = "1e4,1e5,1e6"
 QUICK_SIZES = "1e4,1e5"
 DEFAULT_BIG = "1e7"
 WARMUP_POINTS = 300
-TRIANGLE_SWITCHES = "Q"        # plain Delaunay of the vertices (no 'p'); divide-and-conquer
-STARTINPY_JUMP_AND_WALK = True   # startinpy's documented setting for unsorted input
+TRIANGLE_SWITCHES = "Q"  # plain Delaunay of the vertices (no 'p'); divide-and-conquer
+STARTINPY_JUMP_AND_WALK = True  # startinpy's documented setting for unsorted input
 RESULT_PREFIX = "RESULT:"
 
 
@@ -70,10 +72,11 @@ RESULT_PREFIX = "RESULT:"
 @dataclass(frozen=True)
 class Adapter:
     """How to drive one library: untimed input conversion, the timed call, its output."""
-    prepare: Callable[[np.ndarray], Any]        # (n, 2) float64 -> library input
-    run: Callable[[Any], Any]                   # library input -> triangulation
-    triangles: Callable[[Any], np.ndarray]      # triangulation -> (m, 3) vertex ids
-    details: Callable[[Any], dict]              # triangulation -> extra facts to report
+
+    prepare: Callable[[np.ndarray], Any]  # (n, 2) float64 -> library input
+    run: Callable[[Any], Any]  # library input -> triangulation
+    triangles: Callable[[Any], np.ndarray]  # triangulation -> (m, 3) vertex ids
+    details: Callable[[Any], dict]  # triangulation -> extra facts to report
 
 
 def _no_details(result) -> dict:
@@ -82,14 +85,17 @@ def _no_details(result) -> dict:
 
 def _tin_adapter(locate: str) -> Adapter:
     import numba
+
     import tin
 
     return Adapter(
         prepare=lambda xy: xy,
         run=lambda xy: tin.triangulate(xy, locate=locate),
         triangles=lambda tri: tri.triangles,
-        details=lambda tri: {"merged_duplicates": int(tri.stats.get("duplicates", 0)),
-                             "numba_threads": int(numba.get_num_threads())},
+        details=lambda tri: {
+            "merged_duplicates": int(tri.stats.get("duplicates", 0)),
+            "numba_threads": int(numba.get_num_threads()),
+        },
     )
 
 
@@ -138,8 +144,10 @@ def _startinpy_adapter() -> Adapter:
         prepare=_startinpy_prepare,
         run=_startinpy_run,
         triangles=lambda dt: dt.triangles,
-        details=lambda dt: {"snap_tolerance": float(dt.snap_tolerance),
-                            "vertices_kept": int(dt.number_of_vertices())},
+        details=lambda dt: {
+            "snap_tolerance": float(dt.snap_tolerance),
+            "vertices_kept": int(dt.number_of_vertices()),
+        },
     )
 
 
@@ -159,7 +167,7 @@ def measure(library: str, data_path: str, repeats: int) -> dict:
     xy = common.load_points(Path(data_path))
     n = xy.shape[0]
     library_input = adapter.prepare(xy)
-    adapter.run(adapter.prepare(xy[:WARMUP_POINTS]))        # compile / lazy init
+    adapter.run(adapter.prepare(xy[:WARMUP_POINTS]))  # compile / lazy init
 
     with common.PeakRSS() as mem:
         first_time, result = common.timed(adapter.run, library_input)
@@ -195,8 +203,13 @@ def compile_probe() -> dict:
     t_walk, _ = common.timed(lambda: tin.triangulate(xy, locate="walk"))
     t_dag, _ = common.timed(lambda: tin.triangulate(xy, locate="dag"))
     t_again, _ = common.timed(lambda: tin.triangulate(xy, locate="walk"))
-    return {"import_numba": t_numba, "import_tin": t_tin, "first_walk": t_walk,
-            "first_dag": t_dag, "steady_walk": t_again}
+    return {
+        "import_numba": t_numba,
+        "import_tin": t_tin,
+        "first_walk": t_walk,
+        "first_dag": t_dag,
+        "steady_walk": t_again,
+    }
 
 
 def worker_main(spec: str) -> None:
@@ -213,6 +226,7 @@ def worker_main(spec: str) -> None:
 @dataclass
 class Case:
     """One (library, distribution, n) measurement and its outcome."""
+
     library: str
     dist: str
     n: int
@@ -227,17 +241,19 @@ class Case:
 def run_worker(job: dict, timeout: float, env: dict | None = None) -> dict:
     """Run this script with ``--worker job`` in a fresh interpreter; return its JSON."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", json.dumps(job)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                          env={**os.environ, **(env or {})})
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=timeout, env={**os.environ, **(env or {})}
+    )
     for line in proc.stdout.splitlines():
         if line.startswith(RESULT_PREFIX):
-            return json.loads(line[len(RESULT_PREFIX):])
+            return json.loads(line[len(RESULT_PREFIX) :])
     tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
     raise RuntimeError(f"worker exited with code {proc.returncode}: {tail}")
 
 
-def plan_cases(sizes: list[int], big: int | None, libraries: list[str],
-               dists: list[str]) -> list[Case]:
+def plan_cases(
+    sizes: list[int], big: int | None, libraries: list[str], dists: list[str]
+) -> list[Case]:
     """All cases of the run, grouped by data set (distribution, n)."""
     cases = []
     for dist in (d for d in MAIN_DISTRIBUTIONS if d in dists):
@@ -250,8 +266,9 @@ def plan_cases(sizes: list[int], big: int | None, libraries: list[str],
     return cases
 
 
-def run_cases(cases: list[Case], workdir: Path, seed: int, timeout: float,
-              worker_env: dict) -> dict[tuple[str, int], int]:
+def run_cases(
+    cases: list[Case], workdir: Path, seed: int, timeout: float, worker_env: dict
+) -> dict[tuple[str, int], int]:
     """Run every case (data written once per data set); return distinct rows per data set."""
     distinct = {}
     for i, case in enumerate(cases, 1):
@@ -259,16 +276,22 @@ def run_cases(cases: list[Case], workdir: Path, seed: int, timeout: float,
         path = workdir / f"{case.dist}_{case.n}_{seed}.npy"
         if key not in distinct:
             for stale in workdir.glob("*.npy"):
-                stale.unlink()                      # keep one data set on disk at a time
+                stale.unlink()  # keep one data set on disk at a time
             points = common.make_points(case.dist, case.n, seed)
             np.save(path, points)
             distinct[key] = common.count_distinct_rows(points)
             del points
-        label = f"[{i}/{len(cases)}] {LIBRARY_LABELS[case.library]} {case.dist} " \
-                f"n={common.format_count(case.n)}"
+        label = (
+            f"[{i}/{len(cases)}] {LIBRARY_LABELS[case.library]} {case.dist} "
+            f"n={common.format_count(case.n)}"
+        )
         print(label + " ...", end=" ", file=sys.stderr, flush=True)
-        job = {"kind": "measure", "library": case.library, "data": str(path),
-               "repeats": common.default_repeats(case.n)}
+        job = {
+            "kind": "measure",
+            "library": case.library,
+            "data": str(path),
+            "repeats": common.default_repeats(case.n),
+        }
         try:
             case.result = run_worker(job, timeout, worker_env)
             print(f"{case.result['time']:.3f} s", file=sys.stderr, flush=True)
@@ -297,7 +320,7 @@ def run_compile_probes(workdir: Path, timeout: float, worker_env: dict) -> dict:
             print("FAILED: " + str(exc), file=sys.stderr, flush=True)
             continue
         if name == "warm cache" and _cache_snapshot(cache_dir) != before:
-            probes[name]["cache_missed"] = True     # it compiled and rewrote cache files
+            probes[name]["cache_missed"] = True  # it compiled and rewrote cache files
     return probes
 
 
@@ -334,8 +357,17 @@ def _ratio(a: float | None, b: float | None) -> float | None:
 
 def results_table(results: Results) -> str:
     """The main markdown table, one row per case."""
-    headers = ["library", "distribution", "n", "time (s)", "µs/point", "× Triangle",
-               "peak bytes/point", "triangles", "vertices used"]
+    headers = [
+        "library",
+        "distribution",
+        "n",
+        "time (s)",
+        "µs/point",
+        "× Triangle",
+        "peak bytes/point",
+        "triangles",
+        "vertices used",
+    ]
     order = {d: i for i, d in enumerate(common.DISTRIBUTIONS)}
     rows = []
     for c in sorted(results.cases, key=lambda c: (order[c.dist], c.n, LIBRARIES.index(c.library))):
@@ -345,11 +377,19 @@ def results_table(results: Results) -> str:
             continue
         r = c.result
         vs_triangle = _ratio(r["time"], results.time("triangle", c.dist, c.n))
-        rows.append([
-            name, c.dist, n_text, f"{r['time']:.4f}", f"{1e6 * r['time'] / c.n:.3f}",
-            f"{vs_triangle:.2f}×" if vs_triangle is not None else "–",
-            f"{r['peak_increase'] / c.n:.1f}", str(r["triangles"]), str(r["vertices_used"]),
-        ])
+        rows.append(
+            [
+                name,
+                c.dist,
+                n_text,
+                f"{r['time']:.4f}",
+                f"{1e6 * r['time'] / c.n:.3f}",
+                f"{vs_triangle:.2f}×" if vs_triangle is not None else "–",
+                f"{r['peak_increase'] / c.n:.1f}",
+                str(r["triangles"]),
+                str(r["vertices_used"]),
+            ]
+        )
     return common.markdown_table(headers, rows, "llrrrrrrr")
 
 
@@ -357,28 +397,40 @@ def compile_section(probes: dict) -> str:
     """Markdown for the numba first-call timings."""
     if not probes:
         return "skipped (--no-compile-probe)"
-    headers = ["numba cache", "import numba (s)", "import tin (s)",
-               "first walk call, 100 pts (s)", "then first dag call (s)", "steady call (s)",
-               "import tin + first call (s)"]
+    headers = [
+        "numba cache",
+        "import numba (s)",
+        "import tin (s)",
+        "first walk call, 100 pts (s)",
+        "then first dag call (s)",
+        "steady call (s)",
+        "import tin + first call (s)",
+    ]
     rows = []
     for name, p in probes.items():
         if "error" in p:
             rows.append([name, "FAILED", p["error"], "", "", "", ""])
             continue
-        cells = [p[k] for k in ("import_numba", "import_tin", "first_walk", "first_dag",
-                                "steady_walk")] + [p["import_tin"] + p["first_walk"]]
-        label = name + (" (⚠ cache missed: tin's sources changed during the run?)"
-                        if p.get("cache_missed") else "")
+        cells = [
+            p[k] for k in ("import_numba", "import_tin", "first_walk", "first_dag", "steady_walk")
+        ] + [p["import_tin"] + p["first_walk"]]
+        label = name + (
+            " (⚠ cache missed: tin's sources changed during the run?)"
+            if p.get("cache_missed")
+            else ""
+        )
         rows.append([label] + [f"{v:.3f}" for v in cells])
-    note = ("Each row is a fresh process with `NUMBA_CACHE_DIR` set to a new directory: "
-            "first empty (compile and write the cache), then the cache that run left.")
+    note = (
+        "Each row is a fresh process with `NUMBA_CACHE_DIR` set to a new directory: "
+        "first empty (compile and write the cache), then the cache that run left."
+    )
     return common.markdown_table(headers, rows, "lrrrrrr") + "\n\n" + note
 
 
 def sanity_section(results: Results, distinct: dict[tuple[str, int], int]) -> str:
     """Triangle and vertex counts of every library per data set, flagged where they differ."""
     libs = [lib for lib in LIBRARIES if any(c.library == lib for c in results.cases)]
-    headers = ["distribution", "n", "distinct XY"] + [LIBRARY_LABELS[l] for l in libs]
+    headers = ["distribution", "n", "distinct XY"] + [LIBRARY_LABELS[lib] for lib in libs]
     rows = []
     for dist, n in sorted(distinct, key=lambda k: (common.DISTRIBUTIONS.index(k[0]), k[1])):
         reference = results.get("tin-walk", dist, n)
@@ -389,31 +441,36 @@ def sanity_section(results: Results, distinct: dict[tuple[str, int], int]) -> st
                 row.append("–")
                 continue
             cell = f"{r['triangles']} / {r['vertices_used']}"
-            off = (reference is not None and r["triangles"] != reference["triangles"]) \
-                or r["vertices_used"] != distinct[(dist, n)]
+            off = (reference is not None and r["triangles"] != reference["triangles"]) or r[
+                "vertices_used"
+            ] != distinct[(dist, n)]
             row.append(cell + (" ⚠" if off else ""))
         rows.append(row)
-    note = ("Cells are `triangles / vertices used`. ⚠ marks a triangle count different from "
-            "tin walk's or a vertex count different from the number of distinct XY rows.")
+    note = (
+        "Cells are `triangles / vertices used`. ⚠ marks a triangle count different from "
+        "tin walk's or a vertex count different from the number of distinct XY rows."
+    )
     return common.markdown_table(headers, rows) + "\n\n" + note
 
 
 @dataclass(frozen=True)
 class Target:
     """A performance target: ``value(results, n)`` compared with ``limit`` at size ``n``."""
+
     label: str
     n: int
     value: Callable[[Results, int], float | None]
-    op: str                 # "<=", ">=" or "<"
+    op: str  # "<=", ">=" or "<"
     limit: float
     unit: str = "×"
-    fallback: bool = True   # report an indicative value at a smaller n if n is missing
+    fallback: bool = True  # report an indicative value at a smaller n if n is missing
 
     def evaluate(self, results: Results) -> list[str]:
         value = self.value(results, self.n)
         if value is not None:
-            ok = {"<=": value <= self.limit, ">=": value >= self.limit,
-                  "<": value < self.limit}[self.op]
+            ok = {"<=": value <= self.limit, ">=": value >= self.limit, "<": value < self.limit}[
+                self.op
+            ]
             return [self.label, self._fmt(value), "PASS" if ok else "FAIL"]
         hint = ""
         if self.fallback:
@@ -437,6 +494,7 @@ def _bytes_per_point(lib: str, dist: str):
     def value(R: Results, n: int):
         r = R.get(lib, dist, n)
         return r["peak_increase"] / n if r else None
+
     return value
 
 
@@ -444,37 +502,83 @@ def _us_per_point_growth(dist: str, n_ref: int):
     def value(R: Results, n: int):
         if n <= n_ref:
             return None
-        return _ratio(_ratio(R.time("tin-walk", dist, n), n),
-                      _ratio(R.time("tin-walk", dist, n_ref), n_ref))
+        return _ratio(
+            _ratio(R.time("tin-walk", dist, n), n), _ratio(R.time("tin-walk", dist, n_ref), n_ref)
+        )
+
     return value
 
 
 def build_targets(big: int) -> list[Target]:
     """The targets of the task, evaluated on this run's measurements."""
-    n6, n5 = 10 ** 6, 10 ** 5
+    n6, n5 = 10**6, 10**5
     big_text = common.format_count(big)
     targets = [
-        Target("tin walk ≤ 0.8× Triangle (uniform, 1e6)", n6,
-               _time_ratio("tin-walk", "triangle", "uniform"), "<=", 0.8),
-        Target("tin walk ≤ 0.8× Triangle (lidar, 1e6)", n6,
-               _time_ratio("tin-walk", "triangle", "lidar"), "<=", 0.8),
-        Target("tin walk ≤ 1.0× Triangle (grid, 1e6)", GRID_N,
-               _time_ratio("tin-walk", "triangle", "grid"), "<=", 1.0, fallback=False),
+        Target(
+            "tin walk ≤ 0.8× Triangle (uniform, 1e6)",
+            n6,
+            _time_ratio("tin-walk", "triangle", "uniform"),
+            "<=",
+            0.8,
+        ),
+        Target(
+            "tin walk ≤ 0.8× Triangle (lidar, 1e6)",
+            n6,
+            _time_ratio("tin-walk", "triangle", "lidar"),
+            "<=",
+            0.8,
+        ),
+        Target(
+            "tin walk ≤ 1.0× Triangle (grid, 1e6)",
+            GRID_N,
+            _time_ratio("tin-walk", "triangle", "grid"),
+            "<=",
+            1.0,
+            fallback=False,
+        ),
     ]
     for dist in common.DISTRIBUTIONS:
-        targets.append(Target(f"scipy time ≥ 10× tin walk ({dist}, 1e6)", n6,
-                              _time_ratio("scipy", "tin-walk", dist), ">=", 10.0,
-                              fallback=dist != "grid"))
+        targets.append(
+            Target(
+                f"scipy time ≥ 10× tin walk ({dist}, 1e6)",
+                n6,
+                _time_ratio("scipy", "tin-walk", dist),
+                ">=",
+                10.0,
+                fallback=dist != "grid",
+            )
+        )
     for dist in common.DISTRIBUTIONS:
-        targets.append(Target(f"tin dag ≤ 3× tin walk ({dist}, 1e6)", n6,
-                              _time_ratio("tin-dag", "tin-walk", dist), "<=", 3.0,
-                              fallback=dist != "grid"))
+        targets.append(
+            Target(
+                f"tin dag ≤ 3× tin walk ({dist}, 1e6)",
+                n6,
+                _time_ratio("tin-dag", "tin-walk", dist),
+                "<=",
+                3.0,
+                fallback=dist != "grid",
+            )
+        )
     for dist in BIG_DISTRIBUTIONS:
-        targets.append(Target(f"tin walk peak memory < 100 bytes/point beyond input "
-                              f"({dist}, {big_text})", big,
-                              _bytes_per_point("tin-walk", dist), "<", 100.0, unit="B/pt"))
-    targets.append(Target(f"tin walk µs/point at {big_text} ≤ 1.5× µs/point at 1e5 (uniform)",
-                          big, _us_per_point_growth("uniform", n5), "<=", 1.5))
+        targets.append(
+            Target(
+                f"tin walk peak memory < 100 bytes/point beyond input ({dist}, {big_text})",
+                big,
+                _bytes_per_point("tin-walk", dist),
+                "<",
+                100.0,
+                unit="B/pt",
+            )
+        )
+    targets.append(
+        Target(
+            f"tin walk µs/point at {big_text} ≤ 1.5× µs/point at 1e5 (uniform)",
+            big,
+            _us_per_point_growth("uniform", n5),
+            "<=",
+            1.5,
+        )
+    )
     return targets
 
 
@@ -486,8 +590,9 @@ def targets_section(results: Results, big: int) -> str:
 def notes_section(results: Results) -> str:
     """How the peers were configured and what they did with duplicates in this run."""
     methods = sorted({c.result["memory_method"] for c in results.cases if c.ok})
-    threads = sorted({c.result["numba_threads"] for c in results.cases
-                      if c.ok and "numba_threads" in c.result})
+    threads = sorted(
+        {c.result["numba_threads"] for c in results.cases if c.ok and "numba_threads" in c.result}
+    )
     lines = [
         f"- Peak memory: RSS high-water mark over the baseline taken just before the call, "
         f"with the input already loaded and converted (method: {', '.join(methods) or '–'}); "
@@ -499,57 +604,98 @@ def notes_section(results: Results) -> str:
         f"- startinpy: XYZ input with z = 0, `jump_and_walk = {STARTINPY_JUMP_AND_WALK}`, "
         f"default insertion order `AsIs` and default snapping.",
     ]
-    for lib, key, what in (("scipy", "coplanar_dropped", "points Qhull left out as coplanar"),
-                           ("tin-walk", "merged_duplicates", "rows tin merged as duplicates"),
-                           ("startinpy", "vertices_kept", "vertices startinpy kept")):
-        facts = [f"{c.dist} {common.format_count(c.n)}: {c.result[key]}"
-                 for c in results.cases if c.library == lib and c.ok and key in c.result]
+    for lib, key, what in (
+        ("scipy", "coplanar_dropped", "points Qhull left out as coplanar"),
+        ("tin-walk", "merged_duplicates", "rows tin merged as duplicates"),
+        ("startinpy", "vertices_kept", "vertices startinpy kept"),
+    ):
+        facts = [
+            f"{c.dist} {common.format_count(c.n)}: {c.result[key]}"
+            for c in results.cases
+            if c.library == lib and c.ok and key in c.result
+        ]
         if facts:
             lines.append(f"- {what}: " + ", ".join(facts))
     return "\n".join(lines)
 
 
-def render_report(results: Results, probes: dict, distinct: dict, big: int,
-                  args: argparse.Namespace) -> str:
+def render_report(
+    results: Results, probes: dict, distinct: dict, big: int, args: argparse.Namespace
+) -> str:
     """The whole markdown report."""
-    return "\n\n".join([
-        "# tin.triangulate benchmark",
-        f"{time.strftime('%Y-%m-%d %H:%M')} · {common.machine_summary()} · seed {args.seed}",
-        "## Results", results_table(results),
-        "## numba first-call (compile) time of tin", compile_section(probes),
-        "## Sanity: triangle counts", sanity_section(results, distinct),
-        "## Targets", targets_section(results, big),
-        "## Notes", notes_section(results),
-    ]) + "\n"
+    return (
+        "\n\n".join(
+            [
+                "# tin.triangulate benchmark",
+                f"{time.strftime('%Y-%m-%d %H:%M')} · {common.machine_summary()} "
+                f"· seed {args.seed}",
+                "## Results",
+                results_table(results),
+                "## numba first-call (compile) time of tin",
+                compile_section(probes),
+                "## Sanity: triangle counts",
+                sanity_section(results, distinct),
+                "## Targets",
+                targets_section(results, big),
+                "## Notes",
+                notes_section(results),
+            ]
+        )
+        + "\n"
+    )
 
 
 # ------------------------------------------------------------------ command line
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--sizes", help=f"comma-separated n for all libraries "
-                                        f"(default {DEFAULT_SIZES}; {QUICK_SIZES} with --quick)")
-    parser.add_argument("--big", help=f"n for tin walk alone on uniform and lidar "
-                                      f"(default {DEFAULT_BIG}; 0 = skip; skipped with --quick)")
-    parser.add_argument("--quick", action="store_true",
-                        help="smoke run: default sizes 1e4,1e5, no grid, no big size "
-                             "unless --big is given")
+    parser.add_argument(
+        "--sizes",
+        help=f"comma-separated n for all libraries "
+        f"(default {DEFAULT_SIZES}; {QUICK_SIZES} with --quick)",
+    )
+    parser.add_argument(
+        "--big",
+        help=f"n for tin walk alone on uniform and lidar "
+        f"(default {DEFAULT_BIG}; 0 = skip; skipped with --quick)",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="smoke run: default sizes 1e4,1e5, no grid, no big size unless --big is given",
+    )
     parser.add_argument("--out", type=Path, help="also write the markdown report here")
-    parser.add_argument("--libs", default=",".join(LIBRARIES),
-                        help=f"comma-separated subset of {','.join(LIBRARIES)}")
-    parser.add_argument("--dists", default=",".join(common.DISTRIBUTIONS),
-                        help=f"comma-separated subset of {','.join(common.DISTRIBUTIONS)}")
+    parser.add_argument(
+        "--libs",
+        default=",".join(LIBRARIES),
+        help=f"comma-separated subset of {','.join(LIBRARIES)}",
+    )
+    parser.add_argument(
+        "--dists",
+        default=",".join(common.DISTRIBUTIONS),
+        help=f"comma-separated subset of {','.join(common.DISTRIBUTIONS)}",
+    )
     parser.add_argument("--seed", type=int, default=0, help="data seed (default 0)")
-    parser.add_argument("--timeout", type=float, default=3600.0,
-                        help="seconds allowed per worker process (default 3600)")
-    parser.add_argument("--numba-threads", type=int,
-                        help="NUMBA_NUM_THREADS for the workers (default: numba's default)")
-    parser.add_argument("--no-compile-probe", action="store_true",
-                        help="skip the numba first-call measurement")
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=3600.0,
+        help="seconds allowed per worker process (default 3600)",
+    )
+    parser.add_argument(
+        "--numba-threads",
+        type=int,
+        help="NUMBA_NUM_THREADS for the workers (default: numba's default)",
+    )
+    parser.add_argument(
+        "--no-compile-probe", action="store_true", help="skip the numba first-call measurement"
+    )
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
 
-    args.sizes = [common.parse_count(s) for s in
-                  (args.sizes or (QUICK_SIZES if args.quick else DEFAULT_SIZES)).split(",")]
+    args.sizes = [
+        common.parse_count(s)
+        for s in (args.sizes or (QUICK_SIZES if args.quick else DEFAULT_SIZES)).split(",")
+    ]
     args.big = common.parse_count(args.big or ("0" if args.quick else DEFAULT_BIG))
     args.libs = _checked_list(parser, "--libs", args.libs, LIBRARIES)
     args.dists = _checked_list(parser, "--dists", args.dists, common.DISTRIBUTIONS)
@@ -575,10 +721,11 @@ def main(argv: list[str] | None = None) -> None:
     cases = plan_cases(args.sizes, args.big, args.libs, args.dists)
     with tempfile.TemporaryDirectory(prefix="tin-bench-") as tmp:
         workdir = Path(tmp)
-        probes = {} if args.no_compile_probe else \
-            run_compile_probes(workdir, args.timeout, worker_env)
+        probes = (
+            {} if args.no_compile_probe else run_compile_probes(workdir, args.timeout, worker_env)
+        )
         distinct = run_cases(cases, workdir, args.seed, args.timeout, worker_env)
-    report = render_report(Results(cases), probes, distinct, args.big or 10 ** 7, args)
+    report = render_report(Results(cases), probes, distinct, args.big or 10**7, args)
     print(report)
     if args.out:
         args.out.write_text(report, encoding="utf-8")

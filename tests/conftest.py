@@ -5,6 +5,7 @@ against an older version of a function in *another* module (say tin/predicates.p
 be reused after that module changed. The tests therefore compile into a cache folder named
 after a hash of every tin source file: an edit anywhere in tin means a fresh cache.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -25,5 +26,6 @@ def _source_hash() -> str:
 
 
 if "NUMBA_CACHE_DIR" not in os.environ and "numba" not in sys.modules:
-    os.environ["NUMBA_CACHE_DIR"] = os.path.join(tempfile.gettempdir(), "tin-numba-cache",
-                                                 _source_hash())
+    os.environ["NUMBA_CACHE_DIR"] = os.path.join(
+        tempfile.gettempdir(), "tin-numba-cache", _source_hash()
+    )

@@ -4,6 +4,7 @@ Every float64 is a dyadic rational, so scaling all coordinates by the largest
 denominator turns them into Python integers; the predicates below are then exact
 integer arithmetic (equivalent to ``fractions.Fraction`` but much faster).
 """
+
 from __future__ import annotations
 
 from fractions import Fraction
@@ -16,7 +17,7 @@ def exact_integer_coords(xy: np.ndarray) -> list[tuple[int, int]]:
     fracs = [(Fraction(float(x)), Fraction(float(y))) for x, y in xy]
     den = 1
     for fx, fy in fracs:
-        den = max(den, fx.denominator, fy.denominator)   # all powers of two
+        den = max(den, fx.denominator, fy.denominator)  # all powers of two
     return [(int(fx * den), int(fy * den)) for fx, fy in fracs]
 
 
@@ -29,9 +30,11 @@ def incircle(a, b, c, d) -> int:
     adx, ady = a[0] - d[0], a[1] - d[1]
     bdx, bdy = b[0] - d[0], b[1] - d[1]
     cdx, cdy = c[0] - d[0], c[1] - d[1]
-    return ((adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
-            - (bdx * bdx + bdy * bdy) * (adx * cdy - cdx * ady)
-            + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady))
+    return (
+        (adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
+        - (bdx * bdx + bdy * bdy) * (adx * cdy - cdx * ady)
+        + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady)
+    )
 
 
 def check_delaunay(tri, xy=None) -> dict:
@@ -66,13 +69,15 @@ def check_delaunay(tri, xy=None) -> dict:
             d = P[T[u, j]]
             assert incircle(a, b, c, d) <= 0, (
                 f"edge {sorted(edge)} is not locally Delaunay: vertex {T[u, j]} is inside "
-                f"the circumcircle of triangle {T[t]}")
+                f"the circumcircle of triangle {T[t]}"
+            )
             n_checked += 1
     hull = np.asarray(tri.hull)
     h = len(hull)
     for i in range(h):
-        assert orient(P[hull[i]], P[hull[(i + 1) % h]], P[hull[(i + 2) % h]]) >= 0, \
+        assert orient(P[hull[i]], P[hull[(i + 1) % h]], P[hull[(i + 2) % h]]) >= 0, (
             "hull is not convex / not CCW"
+        )
     kept = np.flatnonzero(np.asarray(tri.duplicates) == np.arange(len(xy)))
     used = np.unique(T)
     assert np.array_equal(used, kept), "some distinct points are missing from the mesh"

@@ -1,4 +1,5 @@
 """The `tin` command line: run, info, dem, stages; exit codes and error output."""
+
 import json
 import shutil
 import subprocess
@@ -65,7 +66,9 @@ def test_run_prints_a_summary(project, capsys):
 
 
 def test_quiet_and_dry_run(project, capsys):
-    code, out, err = tin(capsys, "run", project / "p.toml", "--dry-run", "--set", "dem.resolution=5")
+    code, out, err = tin(
+        capsys, "run", project / "p.toml", "--dry-run", "--set", "dem.resolution=5"
+    )
     assert code == 0 and "resolution=5" in out and "nothing was read or written" in out
     assert not (project / "out").exists()
     code, out, err = tin(capsys, "run", project / "p.toml", "--quiet")
@@ -73,8 +76,17 @@ def test_quiet_and_dry_run(project, capsys):
 
 
 def test_bad_configuration_exits_2_with_every_problem(project, capsys):
-    code, out, err = tin(capsys, "run", project / "p.toml", "--set", "dem.resolutoin=5",
-                         "--set", "mesh.path=tin.stl", "--set", "nope")
+    code, out, err = tin(
+        capsys,
+        "run",
+        project / "p.toml",
+        "--set",
+        "dem.resolutoin=5",
+        "--set",
+        "mesh.path=tin.stl",
+        "--set",
+        "nope",
+    )
     assert code == 2
     assert "3 problems in the configuration" in err
     assert 'did you mean "resolution"?' in err and "'tin.stl' must end in .ply or .obj" in err
@@ -82,8 +94,10 @@ def test_bad_configuration_exits_2_with_every_problem(project, capsys):
     assert "Traceback" not in err and not (project / "out").exists()
 
 
-@pytest.mark.parametrize("args", [["run"], ["dem", "a.laz", "b.tif"], ["frobnicate"],
-                                  ["dem", "a.laz", "b.tif", "-r", "x"]])
+@pytest.mark.parametrize(
+    "args",
+    [["run"], ["dem", "a.laz", "b.tif"], ["frobnicate"], ["dem", "a.laz", "b.tif", "-r", "x"]],
+)
 def test_bad_arguments_exit_2(capsys, args):
     code, out, err = tin(capsys, *args)
     assert code == 2 and "usage:" in err
@@ -92,20 +106,41 @@ def test_bad_arguments_exit_2(capsys, args):
 def write_no_crs_tif(path):
     from rasterio.transform import from_origin
 
-    with rasterio.open(path, "w", driver="GTiff", height=4, width=4, count=1, dtype="float32",
-                       transform=from_origin(0, 4, 1, 1)) as dst:
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        height=4,
+        width=4,
+        count=1,
+        dtype="float32",
+        transform=from_origin(0, 4, 1, 1),
+    ) as dst:
         dst.write(np.arange(16, dtype="float32").reshape(4, 4), 1)
 
 
-@pytest.mark.parametrize("reader, name, make, message", [
-    ("read.las", "cut.laz", lambda p: p.write_bytes(SAMPLE.read_bytes()[:300_000]), "truncated"),
-    ("read.las", "empty.las", lambda p: p.write_bytes(b""), "file is empty"),
-    ("read.text", "bad.csv", lambda p: p.write_text("x,y,z\n0,0,1\n1,0,2\n0,1,x3\n"),
-     "line 4: z (z) is not a number: 'x3'"),
-    ("read.raster", "nocrs.tif", write_no_crs_tif, "has no CRS; set the crs option"),
-])
-def test_failure_while_running_exits_1_without_traceback(tmp_path, capsys, reader, name, make,
-                                                          message):
+@pytest.mark.parametrize(
+    "reader, name, make, message",
+    [
+        (
+            "read.las",
+            "cut.laz",
+            lambda p: p.write_bytes(SAMPLE.read_bytes()[:300_000]),
+            "truncated",
+        ),
+        ("read.las", "empty.las", lambda p: p.write_bytes(b""), "file is empty"),
+        (
+            "read.text",
+            "bad.csv",
+            lambda p: p.write_text("x,y,z\n0,0,1\n1,0,2\n0,1,x3\n"),
+            "line 4: z (z) is not a number: 'x3'",
+        ),
+        ("read.raster", "nocrs.tif", write_no_crs_tif, "has no CRS; set the crs option"),
+    ],
+)
+def test_failure_while_running_exits_1_without_traceback(
+    tmp_path, capsys, reader, name, make, message
+):
     make(tmp_path / name)
     (tmp_path / "p.toml").write_text(f"""
 [[stages]]
@@ -143,8 +178,16 @@ def test_interrupt_exits_130_and_writes_nothing(project, capsys, monkeypatch):
 
 
 def test_warnings_are_shown(project, capsys):
-    code, out, err = tin(capsys, "run", project / "p.toml", "--set", "read.las.classes=[1]",
-                         "--set", "read.las.crs=EPSG:32610", "--quiet")
+    code, out, err = tin(
+        capsys,
+        "run",
+        project / "p.toml",
+        "--set",
+        "read.las.classes=[1]",
+        "--set",
+        "read.las.crs=EPSG:32610",
+        "--quiet",
+    )
     assert code == 0 and "warning:" in err and "replaces the file's CRS" in err
 
 
@@ -181,8 +224,19 @@ def test_info_errors(tmp_path, capsys):
 
 def test_dem_shortcut(project, capsys, monkeypatch):
     monkeypatch.chdir(project)
-    code, out, err = tin(capsys, "dem", "sample.laz", "slope.tif", "--resolution", "20",
-                         "--band", "slope", "--max-edge", "60", "--quiet")
+    code, out, err = tin(
+        capsys,
+        "dem",
+        "sample.laz",
+        "slope.tif",
+        "--resolution",
+        "20",
+        "--band",
+        "slope",
+        "--max-edge",
+        "60",
+        "--quiet",
+    )
     assert code == 0, err
     with rasterio.open(project / "slope.tif") as src:
         assert src.res == (20.0, 20.0) and src.crs is not None
@@ -205,11 +259,19 @@ def test_stages_lists_every_type(capsys):
 
 
 def test_python_dash_m_and_exit_codes_through_a_real_process(project):
-    ok = subprocess.run([sys.executable, "-m", "tin", "info", SAMPLE, "--json"],
-                        capture_output=True, text=True, timeout=120)
+    ok = subprocess.run(
+        [sys.executable, "-m", "tin", "info", SAMPLE, "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert ok.returncode == 0 and json.loads(ok.stdout)["points"] == 110_000
     (project / "bad.toml").write_text(PIPE.replace('type = "triangulate"', 'type = "triangle"'))
-    bad = subprocess.run([sys.executable, "-m", "tin", "run", project / "bad.toml"],
-                         capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [sys.executable, "-m", "tin", "run", project / "bad.toml"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode == 2 and 'did you mean "triangulate"?' in bad.stderr
     assert "Traceback" not in bad.stderr

@@ -1,4 +1,5 @@
 """Point filters: grid thinning, open3d outlier removal and voxel downsampling."""
+
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +13,9 @@ def cloud_with_outlier(seed=0):
     g = np.arange(20.0)
     x, y = np.meshgrid(g, g)
     rng = np.random.default_rng(seed)
-    xyz = np.column_stack([x.ravel() + 500_000, y.ravel() + 4_000_000,
-                           100 + 0.01 * rng.standard_normal(x.size)])
+    xyz = np.column_stack(
+        [x.ravel() + 500_000, y.ravel() + 4_000_000, 100 + 0.01 * rng.standard_normal(x.size)]
+    )
     return np.vstack([xyz, [500_010.5, 4_000_010.5, 150.0]])
 
 
@@ -21,7 +23,7 @@ def test_thin_grid_lowest_highest_random():
     # cells of 10: points 0,1 share cell (0,0); point 2 is alone in (1,0); 3,4 share (0,1)
     xyz = np.array([[1, 1, 5.0], [2, 2, 3.0], [15, 1, 9.0], [1, 15, 7.0], [3, 12, 7.0]])
     lowest = filters.thin_grid(xyz, 10.0, "lowest")
-    assert lowest.index.tolist() == [1, 2, 3]          # tie at z=7 keeps the earlier row
+    assert lowest.index.tolist() == [1, 2, 3]  # tie at z=7 keeps the earlier row
     assert lowest.removed == 2 and lowest.kept == 3 and lowest.n_in == 5
     assert filters.thin_grid(xyz, 10.0, "highest").index.tolist() == [0, 2, 3]
     chosen = filters.thin_grid(xyz, 10.0, "random", seed=3).index
@@ -34,8 +36,9 @@ def test_thin_grid_lowest_highest_random():
 
 def test_thin_grid_keeps_the_minimum_of_every_cell_on_real_coordinates():
     rng = np.random.default_rng(1)
-    xyz = np.column_stack([636_000 + rng.random(5000) * 200, 848_900 + rng.random(5000) * 200,
-                           rng.random(5000) * 50])
+    xyz = np.column_stack(
+        [636_000 + rng.random(5000) * 200, 848_900 + rng.random(5000) * 200, rng.random(5000) * 50]
+    )
     res = filters.thin_grid(xyz, 7.0, "lowest")
     keys = [tuple(k) for k in np.floor(xyz[:, :2] / 7.0).astype(int)]
     best = {}
@@ -92,14 +95,17 @@ def thinned_index(cloud):
     return filters.thin_grid(cloud.xyz, 5.0).index
 
 
-@pytest.mark.parametrize("call, message", [
-    (lambda p: filters.thin_grid(p, 0), "cell_size must be a positive number"),
-    (lambda p: filters.thin_grid(p, 1, "median"), "mode must be one of"),
-    (lambda p: filters.statistical_outliers(p, 0), "neighbors must be at least 1"),
-    (lambda p: filters.radius_outliers(p, -1), "radius must be a positive number"),
-    (lambda p: filters.voxel_downsample(p, float("nan")), "voxel_size must be a positive"),
-    (lambda p: filters.thin_grid(p[:, :2], 1), r"shape \(n, 3\)"),
-])
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda p: filters.thin_grid(p, 0), "cell_size must be a positive number"),
+        (lambda p: filters.thin_grid(p, 1, "median"), "mode must be one of"),
+        (lambda p: filters.statistical_outliers(p, 0), "neighbors must be at least 1"),
+        (lambda p: filters.radius_outliers(p, -1), "radius must be a positive number"),
+        (lambda p: filters.voxel_downsample(p, float("nan")), "voxel_size must be a positive"),
+        (lambda p: filters.thin_grid(p[:, :2], 1), r"shape \(n, 3\)"),
+    ],
+)
 def test_bad_arguments(call, message):
     with pytest.raises(ValueError, match=message):
         call(cloud_with_outlier())

@@ -1,4 +1,5 @@
 """LAS/LAZ reading (filters per chunk, CRS, units), writing and failure behaviour."""
+
 from pathlib import Path
 
 import laspy
@@ -15,8 +16,18 @@ def version_for(point_format: int) -> str:
     return "1.2" if point_format <= 3 else ("1.3" if point_format <= 5 else "1.4")
 
 
-def make_las(path, xyz, *, point_format=3, classification=None, return_number=None,
-             number_of_returns=None, withheld=None, crs=None, scale=0.01):
+def make_las(
+    path,
+    xyz,
+    *,
+    point_format=3,
+    classification=None,
+    return_number=None,
+    number_of_returns=None,
+    withheld=None,
+    crs=None,
+    scale=0.01,
+):
     """Write a small LAS/LAZ file with the given per-point values."""
     xyz = np.asarray(xyz, dtype=float)
     header = laspy.LasHeader(point_format=point_format, version=version_for(point_format))
@@ -38,8 +49,9 @@ def make_las(path, xyz, *, point_format=3, classification=None, return_number=No
 
 def grid_xyz(n, seed=0):
     rng = np.random.default_rng(seed)
-    return np.column_stack([500_000 + rng.random(n) * 100, 4_000_000 + rng.random(n) * 100,
-                            100 + rng.random(n) * 10])
+    return np.column_stack(
+        [500_000 + rng.random(n) * 100, 4_000_000 + rng.random(n) * 100, 100 + rng.random(n) * 10]
+    )
 
 
 # ---------------------------------------------------------------------------- the sample
@@ -92,18 +104,29 @@ def test_noise_withheld_and_returns_filters_count_what_they_remove(tmp_path):
     withheld = np.array([0, 0, 0, 0, 1, 0, 0, 0, 0, 0], bool)
     rn = np.array([1, 1, 1, 1, 1, 2, 1, 1, 1, 2], np.uint8)
     nr = np.array([1, 1, 1, 1, 1, 2, 1, 2, 1, 3], np.uint8)
-    path = make_las(tmp_path / "f.las", xyz, point_format=6, classification=cls,
-                    return_number=rn, number_of_returns=nr, withheld=withheld)
+    path = make_las(
+        tmp_path / "f.las",
+        xyz,
+        point_format=6,
+        classification=cls,
+        return_number=rn,
+        number_of_returns=nr,
+        withheld=withheld,
+    )
     cloud = io.read_las(path, crs="EPSG:32610")
-    assert cloud.stats.removed == {"noise (class 7, 18)": 2, "withheld": 1,
-                                   "not ground (class 2)": 1}
+    assert cloud.stats.removed == {
+        "noise (class 7, 18)": 2,
+        "withheld": 1,
+        "not ground (class 2)": 1,
+    }
     np.testing.assert_allclose(cloud.xyz, xyz[[0, 1, 5, 7, 8, 9]], atol=0.005)
     first = io.read_las(path, returns="first", crs="EPSG:32610")
     np.testing.assert_allclose(first.xyz, xyz[[0, 1, 7, 8]], atol=0.005)
     last = io.read_las(path, returns="last", crs="EPSG:32610")
     np.testing.assert_allclose(last.xyz, xyz[[0, 1, 5, 8]], atol=0.005)
-    kept = io.read_las(path, classes="all", exclude_noise=False, exclude_withheld=False,
-                       crs="EPSG:32610")
+    kept = io.read_las(
+        path, classes="all", exclude_noise=False, exclude_withheld=False, crs="EPSG:32610"
+    )
     assert len(kept) == 10
 
 
@@ -129,8 +152,13 @@ def test_auto_classes_with_ground_only_in_a_late_chunk(tmp_path):
 def test_every_point_format_reads(tmp_path, point_format):
     xyz = grid_xyz(30, seed=point_format)
     cls = np.where(np.arange(30) % 3 == 0, 2, 1).astype(np.uint8)
-    path = make_las(tmp_path / f"pf{point_format}.laz", xyz, point_format=point_format,
-                    classification=cls, crs="EPSG:32610")
+    path = make_las(
+        tmp_path / f"pf{point_format}.laz",
+        xyz,
+        point_format=point_format,
+        classification=cls,
+        crs="EPSG:32610",
+    )
     cloud = io.read_las(path)
     assert len(cloud) == 10
     np.testing.assert_allclose(cloud.xyz, xyz[cls == 2], atol=0.005)
@@ -198,7 +226,7 @@ def test_corrupt_laz_chunk(tmp_path):
     data = bytearray(src.read_bytes())
     header = _header(src)
     start = header.offset_to_point_data + 64
-    data[start:start + 4096] = bytes(4096)
+    data[start : start + 4096] = bytes(4096)
     bad = tmp_path / "bad.laz"
     bad.write_bytes(bytes(data))
     # lazrs decodes damaged bytes to garbage without failing; the bounds check catches it
@@ -210,7 +238,7 @@ def test_corrupt_laz_chunk(tmp_path):
 
 def test_stale_header_bounds_can_be_accepted(tmp_path):
     path = make_las(tmp_path / "stale.las", grid_xyz(10), crs="EPSG:32610")
-    with open(path, "r+b") as f:     # shrink max x in the header (LAS 1.2 offset 179)
+    with open(path, "r+b") as f:  # shrink max x in the header (LAS 1.2 offset 179)
         f.seek(179)
         f.write(np.float64(500_050.0).tobytes())
     with pytest.raises(io.ReadError, match="outside the bounds"):

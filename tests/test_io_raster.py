@@ -1,4 +1,5 @@
 """GeoTIFF DEM to points: cell centres, nodata, CRS handling and failures."""
+
 import warnings
 
 import numpy as np
@@ -9,10 +10,24 @@ from rasterio.transform import from_origin
 from tin import io
 
 
-def write_tif(path, data, *, crs="EPSG:32610", transform=from_origin(1000.0, 2000.0, 2.0, 3.0),
-              nodata=-9999.0, units=None):
-    profile = dict(driver="GTiff", height=data.shape[0], width=data.shape[1], count=1,
-                   dtype="float32", transform=transform, nodata=nodata)
+def write_tif(
+    path,
+    data,
+    *,
+    crs="EPSG:32610",
+    transform=None,
+    nodata=-9999.0,
+    units=None,
+):
+    profile = dict(
+        driver="GTiff",
+        height=data.shape[0],
+        width=data.shape[1],
+        count=1,
+        dtype="float32",
+        transform=from_origin(1000.0, 2000.0, 2.0, 3.0) if transform is None else transform,
+        nodata=nodata,
+    )
     if crs is not None:
         profile["crs"] = crs
     with warnings.catch_warnings():
@@ -57,8 +72,9 @@ def test_geotiff_without_crs_is_refused_unless_crs_is_given(tmp_path):
 
 
 def test_raster_without_geotransform_is_refused(tmp_path):
-    path = write_tif(tmp_path / "pixels.tif", np.ones((2, 2)), crs=None,
-                     transform=rasterio.Affine.identity())
+    path = write_tif(
+        tmp_path / "pixels.tif", np.ones((2, 2)), crs=None, transform=rasterio.Affine.identity()
+    )
     with pytest.raises(io.ReadError, match=r"pixels.tif: has no geotransform"):
         io.read_raster_points(path, crs="EPSG:2994")
 
@@ -79,6 +95,7 @@ def test_missing_band_empty_and_corrupt_files(tmp_path):
 
 def test_bbox_and_z_factor(tmp_path):
     data = np.arange(12, dtype=float).reshape(3, 4)
-    cloud = io.read_raster_points(write_tif(tmp_path / "d.tif", data),
-                                  bbox=(1000, 1995, 1004, 2000), z_factor=10.0)
+    cloud = io.read_raster_points(
+        write_tif(tmp_path / "d.tif", data), bbox=(1000, 1995, 1004, 2000), z_factor=10.0
+    )
     np.testing.assert_array_equal(np.sort(cloud.z), [0.0, 10.0, 40.0, 50.0])

@@ -1,12 +1,20 @@
 """Text points: delimiter and header detection, column mapping, bad rows, numpy arrays."""
+
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tin import io
 
-ROWS = np.array([[636001.25, 848935.5, 406.26], [636010.0, 848940.75, 407.5],
-                 [636020.5, 848950.0, 410.0], [636030.0, 848960.25, 411.75]])
+ROWS = np.array(
+    [
+        [636001.25, 848935.5, 406.26],
+        [636010.0, 848940.75, 407.5],
+        [636020.5, 848950.0, 410.0],
+        [636030.0, 848960.25, 411.75],
+    ]
+)
 
 
 def write(path, text):
@@ -22,8 +30,10 @@ def table(delimiter, header=None, rows=ROWS, extra=False):
     return "\n".join(lines) + "\n"
 
 
-@pytest.mark.parametrize("delimiter, name", [(",", "comma"), ("\t", "tab"), (";", "semicolon"),
-                                             ("|", "pipe"), (" ", "whitespace")])
+@pytest.mark.parametrize(
+    "delimiter, name",
+    [(",", "comma"), ("\t", "tab"), (";", "semicolon"), ("|", "pipe"), (" ", "whitespace")],
+)
 @pytest.mark.parametrize("header", [None, ["x", "y", "z"]])
 def test_delimiters_and_header_are_detected(tmp_path, delimiter, name, header):
     path = write(tmp_path / "p.txt", table(delimiter, header))
@@ -35,8 +45,11 @@ def test_delimiters_and_header_are_detected(tmp_path, delimiter, name, header):
 
 
 def test_whitespace_runs_comments_blank_lines_and_bom(tmp_path):
-    text = "\ufeff# exported by a scanner\n\n" + "\n".join(
-        "  " + "   ".join(repr(float(v)) for v in r) for r in ROWS) + "\n\n# end\n"
+    text = (
+        "\ufeff# exported by a scanner\n\n"
+        + "\n".join("  " + "   ".join(repr(float(v)) for v in r) for r in ROWS)
+        + "\n\n# end\n"
+    )
     cloud = io.read_text(write(tmp_path / "p.xyz", text))
     np.testing.assert_array_equal(cloud.xyz, ROWS)
 
@@ -55,20 +68,30 @@ def test_columns_by_header_alias_name_and_index(tmp_path):
 
 def test_unknown_column_name_lists_the_header(tmp_path):
     path = write(tmp_path / "p.csv", table(",", ["a", "b", "c"]))
-    with pytest.raises(io.ReadError, match=r"p.csv: no x column among the header names \(a, b, c\)"):
+    with pytest.raises(
+        io.ReadError, match=r"p.csv: no x column among the header names \(a, b, c\)"
+    ):
         io.read_text(path)
     with pytest.raises(io.ReadError, match=r"columns.z = 'elev' is not a column"):
         io.read_text(path, columns={"x": "a", "y": "b", "z": "elev"})
 
 
-@pytest.mark.parametrize("bad_line, message", [
-    ("636040.0,848970.0,abc", r"line 4: z \(z\) is not a number: 'abc'"),
-    ("636040.0,848970.0", r"line 4: expected 3 fields, found 2"),
-    ("636040.0,nan,412.0", r"line 4: y \(y\) is not finite: 'nan'"),
-])
+@pytest.mark.parametrize(
+    "bad_line, message",
+    [
+        ("636040.0,848970.0,abc", r"line 4: z \(z\) is not a number: 'abc'"),
+        ("636040.0,848970.0", r"line 4: expected 3 fields, found 2"),
+        ("636040.0,nan,412.0", r"line 4: y \(y\) is not finite: 'nan'"),
+    ],
+)
 def test_bad_row_names_file_and_line(tmp_path, bad_line, message):
-    lines = ["x,y,z", "636001.0,848935.0,406.0", "636010.0,848940.0,407.0", bad_line,
-             "636035.0,848965.0,411.0"]
+    lines = [
+        "x,y,z",
+        "636001.0,848935.0,406.0",
+        "636010.0,848940.0,407.0",
+        bad_line,
+        "636035.0,848965.0,411.0",
+    ]
     path = write(tmp_path / "bad.csv", "\n".join(lines) + "\n")
     with pytest.raises(io.ReadError, match=rf"bad.csv: {message}"):
         io.read_text(path)
@@ -77,7 +100,9 @@ def test_bad_row_names_file_and_line(tmp_path, bad_line, message):
 def test_bad_row_far_into_the_file_is_found(tmp_path):
     rows = "\n".join(f"{i}.5 {i * 2}.25 {i % 7}.0" for i in range(5000))
     path = write(tmp_path / "long.xyz", rows + "\n1.0 2.0 3,5\n")
-    with pytest.raises(io.ReadError, match=r"long.xyz: line 5001: z \(field 2\) is not a number: '3,5'"):
+    with pytest.raises(
+        io.ReadError, match=r"long.xyz: line 5001: z \(field 2\) is not a number: '3,5'"
+    ):
         io.read_text(path)
 
 
@@ -94,18 +119,26 @@ def test_empty_header_only_and_binary_files(tmp_path):
 
 def test_bbox_z_range_z_factor_and_crs(tmp_path):
     path = write(tmp_path / "p.csv", table(","))
-    cloud = io.read_text(path, bbox=(636000, 848930, 636015, 848945), z_range=(406, 407),
-                         z_factor=2.0, crs="EPSG:2994")
+    cloud = io.read_text(
+        path,
+        bbox=(636000, 848930, 636015, 848945),
+        z_range=(406, 407),
+        z_factor=2.0,
+        crs="EPSG:2994",
+    )
     np.testing.assert_array_equal(cloud.xyz, [[636001.25, 848935.5, 812.52]])
     assert cloud.stats.removed == {"outside bbox": 2, "outside z_range": 1}
     assert cloud.crs.to_epsg() == 2994 and cloud.units.horizontal == "foot"
 
 
 @settings(max_examples=25, deadline=None)
-@given(values=st.lists(st.tuples(*[st.floats(-1e7, 1e7, allow_nan=False, width=64)] * 3),
-                       min_size=1, max_size=30),
-       delimiter=st.sampled_from([",", "\t", ";", "|", " "]),
-       header=st.booleans())
+@given(
+    values=st.lists(
+        st.tuples(*[st.floats(-1e7, 1e7, allow_nan=False, width=64)] * 3), min_size=1, max_size=30
+    ),
+    delimiter=st.sampled_from([",", "\t", ";", "|", " "]),
+    header=st.booleans(),
+)
 def test_round_trip_any_values(tmp_path_factory, values, delimiter, header):
     rows = np.array(values, dtype=float)
     path = tmp_path_factory.mktemp("rt") / "p.txt"

@@ -1,4 +1,5 @@
 """Pipeline files: format, --set overrides, path resolution and validation before any work."""
+
 import json
 import os
 from pathlib import Path
@@ -58,7 +59,7 @@ def test_good_pipeline_fills_defaults_and_resolves_paths(project):
     assert thin.ref == "thin" and thin.options["mode"] == "lowest"
     assert tri.options["duplicates"] == "first"
     assert dem.options["path"] == project / "out" / "dem.tif"
-    assert dem.options["resolution"] == 2.0            # from [pipeline]
+    assert dem.options["resolution"] == 2.0  # from [pipeline]
     assert slope.options["resolution"] == 4.0 and isinstance(slope.options["resolution"], float)
     assert slope.options["path"] == project / "out" / "sub" / "slope.tif"
     assert [s.number for s in pipe.stages] == [1, 2, 3, 4, 5]
@@ -71,7 +72,7 @@ def test_every_problem_is_reported_together_and_nothing_is_written(project):
     blocker.write_text("a file where a folder should be")
     text = GOOD.replace('type = "filter.thin"', 'type = "filter.thinn"')
     text = text.replace('path = "dem.tif"', 'path = "dem.tif"\nresolutoin = 3')
-    text = text.replace('resolution = 4', 'resolution = "4"')
+    text = text.replace("resolution = 4", 'resolution = "4"')
     text = text.replace('path = "data/points.las"', 'path = "data/point.las"')
     text = text.replace('output_dir = "out"', 'output_dir = "blocker/out"')
     (project / "bad.toml").write_text(text)
@@ -81,14 +82,21 @@ def test_every_problem_is_reported_together_and_nothing_is_written(project):
     src = str(project / "bad.toml")
     assert all(p.startswith(src + ": ") for p in found)
     expected = [
-        'stage 2 "thin": key "type": unknown stage type \'filter.thinn\'; did you mean "filter.thin"?',
-        'stage 4 "dem" (write.raster): key "resolutoin": not an option of write.raster; did you mean "resolution"?',
-        "stage 5 \"slope\" (write.raster): key \"resolution\": must be a number, got a string '4'",
+        'stage 2 "thin": key "type": unknown stage type \'filter.thinn\'; '
+        'did you mean "filter.thin"?',
+        'stage 4 "dem" (write.raster): key "resolutoin": not an option of write.raster; '
+        'did you mean "resolution"?',
+        'stage 5 "slope" (write.raster): key "resolution": must be a number, got a string \'4\'',
     ]
     for text in expected:
         assert any(text in p for p in found), (text, found)
-    assert any('stage 1 (read.las): key "path": input file' in p and "point.las does not exist"
-               in p and 'did you mean' in p and "points.las" in p for p in found)
+    assert any(
+        'stage 1 (read.las): key "path": input file' in p
+        and "point.las does not exist" in p
+        and "did you mean" in p
+        and "points.las" in p
+        for p in found
+    )
     blocked = [p for p in found if "cannot create output folder" in p and "blocker is a file" in p]
     assert len(blocked) == 2 and len(found) == 6
     assert not (project / "blocker").is_dir()
@@ -97,7 +105,9 @@ def test_every_problem_is_reported_together_and_nothing_is_written(project):
 def test_unwritable_output_folder_is_reported(project):
     (project / "blocker").write_text("")
     with pytest.raises(ConfigError) as excinfo:
-        load_pipeline(project / "p.toml", overrides=[f"pipeline.output_dir={project / 'blocker' / 'x'}"])
+        load_pipeline(
+            project / "p.toml", overrides=[f"pipeline.output_dir={project / 'blocker' / 'x'}"]
+        )
     found = problems_of(excinfo)
     assert len(found) == 2
     assert all("cannot create output folder" in p and "blocker is a file" in p for p in found)
@@ -117,9 +127,18 @@ def test_read_only_output_folder_is_reported(project):
 
 
 def test_set_overrides_parse_values_and_target_stages(project):
-    pipe = load_pipeline(project / "p.toml", overrides=[
-        "thin.cell_size=2.5", "thin.mode=random", "4.nodata=-9999", "triangulate.duplicates=mean",
-        "pipeline.resolution=8", "read.las.classes=[2, 9]", "read.las.exclude_withheld=false"])
+    pipe = load_pipeline(
+        project / "p.toml",
+        overrides=[
+            "thin.cell_size=2.5",
+            "thin.mode=random",
+            "4.nodata=-9999",
+            "triangulate.duplicates=mean",
+            "pipeline.resolution=8",
+            "read.las.classes=[2, 9]",
+            "read.las.exclude_withheld=false",
+        ],
+    )
     read, thin, tri, dem, slope = pipe.stages
     assert thin.options["cell_size"] == 2.5 and thin.options["mode"] == "random"
     assert dem.options["nodata"] == -9999.0 and dem.options["resolution"] == 8.0
@@ -132,23 +151,33 @@ def test_set_paths_are_relative_to_the_working_folder(project, monkeypatch, tmp_
     elsewhere = tmp_path_factory.mktemp("cwd")
     (elsewhere / "other.las").write_bytes(b"LASF")
     monkeypatch.chdir(elsewhere)
-    pipe = load_pipeline(project / "p.toml", overrides=["read.las.path=other.las",
-                                                        "pipeline.output_dir=results"])
+    pipe = load_pipeline(
+        project / "p.toml", overrides=["read.las.path=other.las", "pipeline.output_dir=results"]
+    )
     assert pipe.stages[0].options["path"] == elsewhere / "other.las"
     assert pipe.stages[3].options["path"] == elsewhere / "results" / "dem.tif"
 
 
-@pytest.mark.parametrize("override, message", [
-    ("dme.resolution=3", "no stage is called 'dme'"),
-    ("write.raster.band=slope", "2 stages match 'write.raster'; use the stage name or number"),
-    ("9.band=slope", "there is no stage 9"),
-    ("thin.cell_size", "expected STAGE.KEY=VALUE"),
-    ("cell_size=3", "expected STAGE.KEY=VALUE"),
-    ("thin.cellsize=3", 'not an option of filter.thin (set with --set); did you mean "cell_size"?'),
-    ("dem.band=slop", "must be one of 'elevation', 'slope', 'aspect', 'hillshade', got 'slop'; "
-                      'did you mean "slope"?'),
-    ("pipeline.reslution=3", 'unknown setting (set with --set); did you mean "resolution"?'),
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("dme.resolution=3", "no stage is called 'dme'"),
+        ("write.raster.band=slope", "2 stages match 'write.raster'; use the stage name or number"),
+        ("9.band=slope", "there is no stage 9"),
+        ("thin.cell_size", "expected STAGE.KEY=VALUE"),
+        ("cell_size=3", "expected STAGE.KEY=VALUE"),
+        (
+            "thin.cellsize=3",
+            'not an option of filter.thin (set with --set); did you mean "cell_size"?',
+        ),
+        (
+            "dem.band=slop",
+            "must be one of 'elevation', 'slope', 'aspect', 'hillshade', got 'slop'; "
+            'did you mean "slope"?',
+        ),
+        ("pipeline.reslution=3", 'unknown setting (set with --set); did you mean "resolution"?'),
+    ],
+)
 def test_bad_set_overrides(project, override, message):
     with pytest.raises(ConfigError) as excinfo:
         load_pipeline(project / "p.toml", overrides=[override])
@@ -168,11 +197,13 @@ def test_json_and_pdal_list_forms_match_toml(project):
     from_json = load_pipeline(project / "p.json")
     from_toml = load_pipeline(project / "p.toml")
     assert [s.options for s in from_json.stages] == [s.options for s in from_toml.stages]
-    stages = [dict(s, resolution=2.0) if s["type"] == "write.raster" and "resolution" not in s
-              else s for s in data["stages"]]
+    stages = [
+        dict(s, resolution=2.0) if s["type"] == "write.raster" and "resolution" not in s else s
+        for s in data["stages"]
+    ]
     (project / "pdal.json").write_text(json.dumps({"pipeline": stages}))
     pdal = load_pipeline(project / "pdal.json")
-    assert pdal.stages[3].options["path"] == project / "dem.tif"   # output_dir defaults to "."
+    assert pdal.stages[3].options["path"] == project / "dem.tif"  # output_dir defaults to "."
 
 
 def test_syntax_errors_name_the_file_and_line(project):
@@ -190,53 +221,122 @@ def read_stage(**options):
     return {"type": "read.las", "path": "data/points.las", **options}
 
 
-@pytest.mark.parametrize("stages, message", [
-    ([{"type": "triangulate"}, {"type": "write.mesh", "path": "m.ply"}],
-     "no read stage"),
-    ([read_stage(), {"type": "write.mesh", "path": "m.ply"}, {"type": "triangulate"}],
-     "needs a TIN: put a triangulate stage before it"),
-    ([read_stage(), {"type": "triangulate"}, {"type": "filter.voxel", "voxel_size": 1.0},
-      {"type": "write.mesh", "path": "m.ply"}], "filters must come before triangulate"),
-    ([read_stage(), read_stage(), {"type": "write.las", "path": "o.las"}],
-     "a pipeline reads one input"),
-    ([read_stage(), {"type": "triangulate"}], "the pipeline writes nothing"),
-    ([read_stage(classes=[2, 7]), {"type": "write.las", "path": "o.las"}],
-     "keeps noise class [7] but exclude_noise is true"),
-    ([read_stage(), {"type": "triangulate"},
-      {"type": "write.raster", "path": "a.tif", "resolution": 1, "dtype": "uint8"}],
-     "is nan, which uint8 cannot hold"),
-    ([read_stage(), {"type": "triangulate"},
-      {"type": "write.raster", "path": "a.tif", "resolution": 3, "bounds": [0, 0, 10, 9]}],
-     "width 10 is not a whole number of cells of resolution 3"),
-    ([read_stage(), {"type": "triangulate"}, {"type": "write.png", "path": "q.png"}],
-     "missing: set resolution on this stage or in [pipeline]"),
-    ([read_stage(), {"type": "triangulate"}, {"type": "write.mesh", "path": "m.stl"}],
-     "'m.stl' must end in .ply or .obj"),
-    ([read_stage(), {"type": "write.las", "path": "data/points.las"}],
-     "is the input of stage 1 (read.las); it would be overwritten"),
-    ([read_stage(), {"type": "write.las", "path": "a.las"}, {"type": "write.las", "path": "a.las"}],
-     "is also written by stage 2"),
-    ([read_stage(), {"type": "write.las", "path": "a.las", "name": "x"},
-      {"type": "write.las", "path": "b.las", "name": "x"}], "are both called 'x'"),
-    ([read_stage(bbox=[10, 0, 5, 1]), {"type": "write.las", "path": "a.las"}],
-     "with xmin < xmax"),
-    ([read_stage(crs="EPSG:99999999"), {"type": "write.las", "path": "a.las"}],
-     "is not a CRS that pyproj understands"),
-    ([read_stage(color=True), {"type": "write.las", "path": "a.las"}],
-     "not an option of read.las (options: name, path, classes"),
-    ([{"type": "read.text", "path": "data/points.las", "classes": [2]},
-      {"type": "write.las", "path": "a.las"}], "not an option of read.text (it is an option of read.las)"),
-    ([{"path": "data/points.las"}], "missing: every stage needs a type"),
-    ([read_stage(), {"type": "filter.radius"}, {"type": "write.las", "path": "a.las"}],
-     "missing: filter.radius needs radius"),
-    ([read_stage(), {"type": "filter.thin", "cell_size": -1}, {"type": "write.las", "path": "a.las"}],
-     "must be greater than 0, got -1"),
-    ([read_stage(chunk_size=True), {"type": "write.las", "path": "a.las"}],
-     "must be an integer, got a boolean True"),
-    ([read_stage(), {"type": "triangulate"},
-      {"type": "write.png", "path": "q.png", "resolution": 1, "cmap": "virdis"}],
-     "'virdis' is not a matplotlib colour map; did you mean \"viridis\"?"),
-])
+@pytest.mark.parametrize(
+    "stages, message",
+    [
+        ([{"type": "triangulate"}, {"type": "write.mesh", "path": "m.ply"}], "no read stage"),
+        (
+            [read_stage(), {"type": "write.mesh", "path": "m.ply"}, {"type": "triangulate"}],
+            "needs a TIN: put a triangulate stage before it",
+        ),
+        (
+            [
+                read_stage(),
+                {"type": "triangulate"},
+                {"type": "filter.voxel", "voxel_size": 1.0},
+                {"type": "write.mesh", "path": "m.ply"},
+            ],
+            "filters must come before triangulate",
+        ),
+        (
+            [read_stage(), read_stage(), {"type": "write.las", "path": "o.las"}],
+            "a pipeline reads one input",
+        ),
+        ([read_stage(), {"type": "triangulate"}], "the pipeline writes nothing"),
+        (
+            [read_stage(classes=[2, 7]), {"type": "write.las", "path": "o.las"}],
+            "keeps noise class [7] but exclude_noise is true",
+        ),
+        (
+            [
+                read_stage(),
+                {"type": "triangulate"},
+                {"type": "write.raster", "path": "a.tif", "resolution": 1, "dtype": "uint8"},
+            ],
+            "is nan, which uint8 cannot hold",
+        ),
+        (
+            [
+                read_stage(),
+                {"type": "triangulate"},
+                {"type": "write.raster", "path": "a.tif", "resolution": 3, "bounds": [0, 0, 10, 9]},
+            ],
+            "width 10 is not a whole number of cells of resolution 3",
+        ),
+        (
+            [read_stage(), {"type": "triangulate"}, {"type": "write.png", "path": "q.png"}],
+            "missing: set resolution on this stage or in [pipeline]",
+        ),
+        (
+            [read_stage(), {"type": "triangulate"}, {"type": "write.mesh", "path": "m.stl"}],
+            "'m.stl' must end in .ply or .obj",
+        ),
+        (
+            [read_stage(), {"type": "write.las", "path": "data/points.las"}],
+            "is the input of stage 1 (read.las); it would be overwritten",
+        ),
+        (
+            [
+                read_stage(),
+                {"type": "write.las", "path": "a.las"},
+                {"type": "write.las", "path": "a.las"},
+            ],
+            "is also written by stage 2",
+        ),
+        (
+            [
+                read_stage(),
+                {"type": "write.las", "path": "a.las", "name": "x"},
+                {"type": "write.las", "path": "b.las", "name": "x"},
+            ],
+            "are both called 'x'",
+        ),
+        (
+            [read_stage(bbox=[10, 0, 5, 1]), {"type": "write.las", "path": "a.las"}],
+            "with xmin < xmax",
+        ),
+        (
+            [read_stage(crs="EPSG:99999999"), {"type": "write.las", "path": "a.las"}],
+            "is not a CRS that pyproj understands",
+        ),
+        (
+            [read_stage(color=True), {"type": "write.las", "path": "a.las"}],
+            "not an option of read.las (options: name, path, classes",
+        ),
+        (
+            [
+                {"type": "read.text", "path": "data/points.las", "classes": [2]},
+                {"type": "write.las", "path": "a.las"},
+            ],
+            "not an option of read.text (it is an option of read.las)",
+        ),
+        ([{"path": "data/points.las"}], "missing: every stage needs a type"),
+        (
+            [read_stage(), {"type": "filter.radius"}, {"type": "write.las", "path": "a.las"}],
+            "missing: filter.radius needs radius",
+        ),
+        (
+            [
+                read_stage(),
+                {"type": "filter.thin", "cell_size": -1},
+                {"type": "write.las", "path": "a.las"},
+            ],
+            "must be greater than 0, got -1",
+        ),
+        (
+            [read_stage(chunk_size=True), {"type": "write.las", "path": "a.las"}],
+            "must be an integer, got a boolean True",
+        ),
+        (
+            [
+                read_stage(),
+                {"type": "triangulate"},
+                {"type": "write.png", "path": "q.png", "resolution": 1, "cmap": "virdis"},
+            ],
+            "'virdis' is not a matplotlib colour map; did you mean \"viridis\"?",
+        ),
+    ],
+)
 def test_validation_rules(project, stages, message):
     with pytest.raises(ConfigError) as excinfo:
         pipeline_from_dict({"stages": stages}, base_dir=project, source="test.toml")
@@ -245,16 +345,20 @@ def test_validation_rules(project, stages, message):
 
 def test_input_that_is_a_folder(project):
     with pytest.raises(ConfigError, match="is not a file"):
-        pipeline_from_dict({"stages": [read_stage(path="data"), {"type": "write.las",
-                                                                 "path": "a.las"}]},
-                           base_dir=project)
+        pipeline_from_dict(
+            {"stages": [read_stage(path="data"), {"type": "write.las", "path": "a.las"}]},
+            base_dir=project,
+        )
 
 
 def test_unknown_top_level_key(project):
-    with pytest.raises(ConfigError, match=r'key "stage": unknown top-level key.*did you mean "stages"'):
-        pipeline_from_dict({"stage": [], "stages": [read_stage(), {"type": "write.las",
-                                                                   "path": "a.las"}]},
-                           base_dir=project)
+    with pytest.raises(
+        ConfigError, match=r'key "stage": unknown top-level key.*did you mean "stages"'
+    ):
+        pipeline_from_dict(
+            {"stage": [], "stages": [read_stage(), {"type": "write.las", "path": "a.las"}]},
+            base_dir=project,
+        )
 
 
 def test_examples_validate():
@@ -270,9 +374,13 @@ def test_open3d_filters_need_open3d_installed(project, monkeypatch):
     import importlib.util
 
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda name, *a: None if name == "open3d" else real(name, *a))
-    stages = [read_stage(), {"type": "filter.voxel", "voxel_size": 1.0},
-              {"type": "write.las", "path": "a.las"}]
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "open3d" else real(name, *a)
+    )
+    stages = [
+        read_stage(),
+        {"type": "filter.voxel", "voxel_size": 1.0},
+        {"type": "write.las", "path": "a.las"},
+    ]
     with pytest.raises(ConfigError, match=r"filter.voxel needs open3d, which is not installed"):
         pipeline_from_dict({"stages": stages}, base_dir=project)

@@ -1,4 +1,5 @@
 """Running pipelines: every example end to end, and all-or-nothing outputs on failure."""
+
 import shutil
 import signal
 from pathlib import Path
@@ -9,7 +10,8 @@ import pytest
 import rasterio
 
 from tin import filters, io
-from tin.pipeline import load_pipeline, run_pipeline, stages as stage_impl
+from tin.pipeline import load_pipeline, run_pipeline
+from tin.pipeline import stages as stage_impl
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "pipelines"
@@ -35,28 +37,39 @@ def test_lidar_to_dem_outputs(lidar_run):
     out, result = lidar_run
     names = sorted(p.name for p in out.iterdir())
     assert names == ["dem.tif", "hillshade.tif", "quicklook.png", "slope.tif", "tin.ply"]
-    assert [o.path.name for o in result.outputs] == ["dem.tif", "slope.tif", "hillshade.tif",
-                                                     "tin.ply", "quicklook.png"]
+    assert [o.path.name for o in result.outputs] == [
+        "dem.tif",
+        "slope.tif",
+        "hillshade.tif",
+        "tin.ply",
+        "quicklook.png",
+    ]
     assert all(o.size == o.path.stat().st_size > 0 for o in result.outputs)
     c = result.counts
     assert c["points_in"] == 110_000 and c["points_read"] == 26_107
     removed = c["removed:2"]
     assert 0 < removed < 2_000 and c["points_kept"] == 26_107 - removed
     assert c["vertices"] == c["points_kept"] - c["duplicates"]
-    assert [s.stage.ref for s in result.stages][:3] == ["read.las", "filter.statistical",
-                                                        "triangulate"]
+    assert [s.stage.ref for s in result.stages][:3] == [
+        "read.las",
+        "filter.statistical",
+        "triangulate",
+    ]
     assert all(s.seconds >= 0 for s in result.stages)
 
 
 def test_lidar_dem_is_the_tin_of_the_filtered_ground_points(lidar_run):
     """The pipeline wires reader -> filter -> TIN -> raster exactly as the Python API does."""
-    from tin.tin import TIN
+    from tin.surface import TIN
 
     out, _ = lidar_run
     cloud = io.read_las(SAMPLE, classes=[2])
     cloud = filters.apply(cloud, filters.statistical_outliers(cloud.xyz, 12, 3.0))
-    expected = TIN.from_points(cloud.xyz, crs=cloud.crs, duplicates="lowest").rasterize(
-        5.0, max_edge=60.0).data.astype(np.float32)
+    expected = (
+        TIN.from_points(cloud.xyz, crs=cloud.crs, duplicates="lowest")
+        .rasterize(5.0, max_edge=60.0)
+        .data.astype(np.float32)
+    )
     with rasterio.open(out / "dem.tif") as src:
         dem = src.read(1)
         assert src.res == (5.0, 5.0) and src.dtypes[0] == "float32"
@@ -98,7 +111,7 @@ def test_xyz_to_mesh(tmp_path):
     assert len(points) == result.counts["points_kept"] < 9_395
     ply = trimesh.load(tmp_path / "autzen_ground.ply", process=False)
     first_line = (tmp_path / "autzen_ground.obj").read_text().split("\n", 1)[0]
-    assert first_line.startswith("# tin_offset ")       # offset = "origin" in the example
+    assert first_line.startswith("# tin_offset ")  # offset = "origin" in the example
     assert len(ply.vertices) == result.counts["vertices"]
     np.testing.assert_allclose(np.sort(ply.vertices[:, 2]), np.sort(points.z), atol=0.005)
 
@@ -112,8 +125,9 @@ def test_dem_to_tin(tmp_path):
     assert result.counts["points_read"] == int(np.count_nonzero(~np.isnan(dem)))
     mesh = trimesh.load(tmp_path / "autzen_dem_tin.ply", process=False)
     assert len(mesh.vertices) == result.counts["points_read"]
-    np.testing.assert_allclose(np.sort(mesh.vertices[:, 2]), np.sort(dem[~np.isnan(dem)]),
-                               rtol=0, atol=1e-4)
+    np.testing.assert_allclose(
+        np.sort(mesh.vertices[:, 2]), np.sort(dem[~np.isnan(dem)]), rtol=0, atol=1e-4
+    )
     assert (tmp_path / "slope_horn.tif").stat().st_size > 0
     assert (tmp_path / "quicklook.png").stat().st_size > 0
 
@@ -167,7 +181,7 @@ def test_failure_in_a_late_stage_leaves_nothing(small, monkeypatch):
     monkeypatch.setitem(stage_impl.RUNNERS, "write.png", broken)
     with pytest.raises(OSError, match="No space left"):
         run_pipeline(load_pipeline(small / "p.toml"))
-    assert not (small / "out").exists()   # folder created for temporary files, then removed
+    assert not (small / "out").exists()  # folder created for temporary files, then removed
     assert sorted(p.name for p in small.iterdir()) == ["p.toml", "sample.laz"]
 
 
@@ -178,13 +192,13 @@ def test_interrupt_keeps_earlier_outputs_untouched(small, monkeypatch):
     original = stage_impl.RUNNERS["write.png"]
 
     def interrupted(stage, state):
-        original(stage, state)                 # every output is staged by now...
-        signal.raise_signal(signal.SIGINT)     # ...and a real Ctrl-C arrives before commit
+        original(stage, state)  # every output is staged by now...
+        signal.raise_signal(signal.SIGINT)  # ...and a real Ctrl-C arrives before commit
 
     monkeypatch.setitem(stage_impl.RUNNERS, "write.png", interrupted)
     with pytest.raises(KeyboardInterrupt):
         run_pipeline(load_pipeline(small / "p.toml", overrides=["pipeline.resolution=5"]))
-    assert snapshot(small / "out") == before   # same bytes, not even rewritten
+    assert snapshot(small / "out") == before  # same bytes, not even rewritten
 
 
 def test_interrupt_while_reading(small, monkeypatch):
@@ -194,6 +208,7 @@ def test_interrupt_while_reading(small, monkeypatch):
         def progress(done, total):
             if done:
                 raise KeyboardInterrupt
+
         kwargs["progress"] = progress
         return real(*args, **kwargs)
 
@@ -213,7 +228,9 @@ def test_too_few_points_after_filters_is_a_clear_error(small):
 
 
 def test_write_las_writes_the_points_as_they_are_at_that_stage(small):
-    text = SMALL.replace('[[stages]]\ntype = "triangulate"', '''[[stages]]
+    text = SMALL.replace(
+        '[[stages]]\ntype = "triangulate"',
+        '''[[stages]]
 type = "filter.thin"
 cell_size = 20.0
 
@@ -223,7 +240,8 @@ type = "write.las"
 path = "thinned.las"
 
 [[stages]]
-type = "triangulate"''')
+type = "triangulate"''',
+    )
     (small / "q.toml").write_text(text)
     result = run_pipeline(load_pipeline(small / "q.toml"))
     written = io.read_las(small / "out" / "thinned.las", classes="all")

@@ -1,5 +1,6 @@
 """Exactness tests for tin.predicates: every sign is checked against exact rational
 arithmetic (fractions.Fraction on the float64 inputs, or Python ints for integer data)."""
+
 from __future__ import annotations
 
 import itertools
@@ -16,8 +17,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tin.predicates import incircle, incircle_exact, orient2d, orient2d_exact
-from tin.predicates import _incircle_big, _orient2d_big   # big-integer last resort
+from tin.predicates import (  # big-integer last resort
+    _incircle_big,
+    _orient2d_big,
+    incircle,
+    incircle_exact,
+    orient2d,
+    orient2d_exact,
+)
 
 SETTINGS = settings(max_examples=300, deadline=None)
 SMALL = settings(max_examples=100, deadline=None)
@@ -40,9 +47,11 @@ def incircle_ref(ax, ay, bx, by, cx, cy, dx, dy) -> int:
     adx, ady = F(ax) - F(dx), F(ay) - F(dy)
     bdx, bdy = F(bx) - F(dx), F(by) - F(dy)
     cdx, cdy = F(cx) - F(dx), F(cy) - F(dy)
-    det = ((adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
-           + (bdx * bdx + bdy * bdy) * (cdx * ady - adx * cdy)
-           + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady))
+    det = (
+        (adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
+        + (bdx * bdx + bdy * bdy) * (cdx * ady - adx * cdy)
+        + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady)
+    )
     return sgn(det)
 
 
@@ -52,9 +61,11 @@ def orient_naive(ax, ay, bx, by, cx, cy) -> int:
 
 def incircle_naive(ax, ay, bx, by, cx, cy, dx, dy) -> int:
     adx, ady, bdx, bdy, cdx, cdy = ax - dx, ay - dy, bx - dx, by - dy, cx - dx, cy - dy
-    return sgn((adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
-               + (bdx * bdx + bdy * bdy) * (cdx * ady - adx * cdy)
-               + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady))
+    return sgn(
+        (adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
+        + (bdx * bdx + bdy * bdy) * (cdx * ady - adx * cdy)
+        + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady)
+    )
 
 
 def check_orient(*p) -> int:
@@ -100,42 +111,49 @@ def circle_points(r2: int):
     return pts
 
 
-CIRCLE_25 = circle_points(25)        # 12 points
-CIRCLE_4225 = circle_points(65 ** 2)  # 36 points
-OFFSETS = [(0.0, 0.0), (5e5, 5e6), (-5e5, 5e6), (500000.0, 0.0), (0.0, 5e6),
-           (123456.0, -7654321.0), (2.0 ** 40, -(2.0 ** 45))]
+CIRCLE_25 = circle_points(25)  # 12 points
+CIRCLE_4225 = circle_points(65**2)  # 36 points
+OFFSETS = [
+    (0.0, 0.0),
+    (5e5, 5e6),
+    (-5e5, 5e6),
+    (500000.0, 0.0),
+    (0.0, 5e6),
+    (123456.0, -7654321.0),
+    (2.0**40, -(2.0**45)),
+]
 
 coord = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, allow_infinity=False)
 wide = st.floats(min_value=-1e120, max_value=1e120, allow_nan=False, allow_infinity=False)
 small_int = st.integers(min_value=-1000, max_value=1000)
-finite = st.floats(allow_nan=False, allow_infinity=False)     # includes subnormals, +-max
+finite = st.floats(allow_nan=False, allow_infinity=False)  # includes subnormals, +-max
 any_coord = st.one_of(finite, coord, st.sampled_from([0.0, 1.0, -1.0, 5e-324, 1.5]))
 
 
 # ----------------------------------------------------------------------------- basics
 def test_conventions():
-    assert orient2d(0.0, 0.0, 1.0, 0.0, 0.0, 1.0) > 0          # CCW positive
-    assert orient2d(0.0, 0.0, 0.0, 1.0, 1.0, 0.0) < 0          # CW negative
-    assert orient2d(0.0, 0.0, 1.0, 1.0, 2.0, 2.0) == 0.0       # collinear exactly zero
+    assert orient2d(0.0, 0.0, 1.0, 0.0, 0.0, 1.0) > 0  # CCW positive
+    assert orient2d(0.0, 0.0, 0.0, 1.0, 1.0, 0.0) < 0  # CW negative
+    assert orient2d(0.0, 0.0, 1.0, 1.0, 2.0, 2.0) == 0.0  # collinear exactly zero
     # unit circle through (1,0), (0,1), (-1,0) (CCW)
-    assert incircle(1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0) > 0     # inside
-    assert incircle(1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -2.0) < 0    # outside
+    assert incircle(1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0) > 0  # inside
+    assert incircle(1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -2.0) < 0  # outside
     assert incircle(1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -1.0) == 0.0  # on it
-    assert incircle(-1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0) < 0     # CW: reversed
+    assert incircle(-1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0) < 0  # CW: reversed
     # ints are converted to float64 (explicit signatures)
     assert orient2d(0, 0, 1, 0, 0, 1) > 0
 
 
 def test_classic_near_collinear():
     # the famous example that breaks the naive formula: (0.5+k*ulp, 0.5+j*ulp), 12, 24
-    ulp = 2.0 ** -53
+    ulp = 2.0**-53
     naive_wrong = 0
     for i in range(64):
         for j in range(64):
             p = (0.5 + i * ulp, 0.5 + j * ulp, 12.0, 12.0, 24.0, 24.0)
             want = check_orient(*p)
             naive_wrong += orient_naive(*p) != want
-    assert naive_wrong > 0   # the data really is hard for plain floats
+    assert naive_wrong > 0  # the data really is hard for plain floats
 
 
 # ----------------------------------------------------------------------------- random
@@ -185,20 +203,30 @@ def test_incircle_symmetries(p):
 
 # ----------------------------------------------------------------------------- collinear
 @SETTINGS
-@given(small_int, small_int, small_int, small_int, st.integers(-50, 50),
-       st.sampled_from(OFFSETS), st.integers(0, 12))
+@given(
+    small_int,
+    small_int,
+    small_int,
+    small_int,
+    st.integers(-50, 50),
+    st.sampled_from(OFFSETS),
+    st.integers(0, 12),
+)
 def test_orient_exactly_collinear(ax, ay, bx, by, k, off, m):
     # c = a + (k / 2^m) (b - a): dyadic, so exactly representable (checked below) and
     # exactly collinear with a and b, also after adding the offset
-    t = Fraction(k, 2 ** m)
-    pts = [(Fraction(ax), Fraction(ay)), (Fraction(bx), Fraction(by)),
-           (ax + t * (bx - ax), ay + t * (by - ay))]
+    t = Fraction(k, 2**m)
+    pts = [
+        (Fraction(ax), Fraction(ay)),
+        (Fraction(bx), Fraction(by)),
+        (ax + t * (bx - ax), ay + t * (by - ay)),
+    ]
     exact = [(Fraction(off[0]) + x, Fraction(off[1]) + y) for x, y in pts]
     p = [float(v) for xy in exact for v in xy]
-    if all(Fraction(f) == v for f, v in zip(p, (v for xy in exact for v in xy))):
+    if all(Fraction(f) == v for f, v in zip(p, (v for xy in exact for v in xy), strict=False)):
         assert check_orient(*p) == 0
         assert check_orient(*p[2:4], *p[4:6], *p[0:2]) == 0
-    else:                       # offset too large for this 2^-m: just check the sign
+    else:  # offset too large for this 2^-m: just check the sign
         check_orient(*p)
     # one-ulp perturbations of each coordinate of c are decided exactly
     for i in (4, 5):
@@ -212,7 +240,7 @@ def test_orient_exactly_collinear(ax, ay, bx, by, k, off, m):
 @given(st.tuples(*[coord] * 4), st.floats(min_value=-2.0, max_value=3.0))
 def test_orient_near_collinear(p, t):
     ax, ay, bx, by = p
-    cx, cy = ax + t * (bx - ax), ay + t * (by - ay)    # rounded: nearly collinear
+    cx, cy = ax + t * (bx - ax), ay + t * (by - ay)  # rounded: nearly collinear
     check_orient(ax, ay, bx, by, cx, cy)
     for vx in ulp_neighbours(cx):
         check_orient(ax, ay, bx, by, vx, cy)
@@ -242,7 +270,7 @@ def test_orient_utm_centimetres():
         ax, ay = round(5e5 + rng.uniform(0, 1000), 2), round(5e6 + rng.uniform(0, 1000), 2)
         bx, by = round(ax + rng.uniform(-300, 300), 2), round(ay + rng.uniform(-300, 300), 2)
         t = rng.uniform(-1, 2)
-        ux, uy = ax + t * (bx - ax), ay + t * (by - ay)      # unquantised, rounded
+        ux, uy = ax + t * (bx - ax), ay + t * (by - ay)  # unquantised, rounded
         check_orient(ax, ay, bx, by, round(ux, 2), round(uy, 2))
         check_orient(ax, ay, bx, by, ux, uy)
 
@@ -274,18 +302,27 @@ def test_incircle_cocircular_integer_points(circle, off):
 
 
 @SETTINGS
-@given(st.sampled_from(CIRCLE_4225), st.sampled_from(CIRCLE_4225), st.sampled_from(CIRCLE_4225),
-       st.sampled_from(CIRCLE_4225), st.integers(-2000, 2000), st.integers(-2000, 2000),
-       st.integers(0, 8), st.sampled_from(OFFSETS))
+@given(
+    st.sampled_from(CIRCLE_4225),
+    st.sampled_from(CIRCLE_4225),
+    st.sampled_from(CIRCLE_4225),
+    st.sampled_from(CIRCLE_4225),
+    st.integers(-2000, 2000),
+    st.integers(-2000, 2000),
+    st.integers(0, 8),
+    st.sampled_from(OFFSETS),
+)
 def test_incircle_cocircular_dyadic(a, b, c, d, cx, cy, m, off):
     # circle of radius 65 * 2^-m around an integer centre: dyadic (e.g. ~cm) quantisation
-    s = Fraction(1, 2 ** m)
-    exact = [Fraction(off[i % 2]) + (cx, cy)[i % 2] + v * s
-             for i, v in enumerate(v for xy in (a, b, c, d) for v in xy)]
+    s = Fraction(1, 2**m)
+    exact = [
+        Fraction(off[i % 2]) + (cx, cy)[i % 2] + v * s
+        for i, v in enumerate(v for xy in (a, b, c, d) for v in xy)
+    ]
     p = [float(v) for v in exact]
-    if all(Fraction(f) == v for f, v in zip(p, exact)):
+    if all(Fraction(f) == v for f, v in zip(p, exact, strict=False)):
         assert check_incircle(*p) == 0
-    else:                       # offset too large for this 2^-m: just check the sign
+    else:  # offset too large for this 2^-m: just check the sign
         check_incircle(*p)
     for i in range(8):
         for v in ulp_neighbours(p[i]):
@@ -304,9 +341,11 @@ def test_incircle_integer_grid_quads():
     for row in q:
         ax, ay, bx, by, cx, cy, dx, dy = (int(v) for v in row)
         adx, ady, bdx, bdy, cdx, cdy = ax - dx, ay - dy, bx - dx, by - dy, cx - dx, cy - dy
-        want = sgn((adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
-                   + (bdx * bdx + bdy * bdy) * (cdx * ady - adx * cdy)
-                   + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady))
+        want = sgn(
+            (adx * adx + ady * ady) * (bdx * cdy - cdx * bdy)
+            + (bdx * bdx + bdy * bdy) * (cdx * ady - adx * cdy)
+            + (cdx * cdx + cdy * cdy) * (adx * bdy - bdx * ady)
+        )
         got = incircle(ox + ax, oy + ay, ox + bx, oy + by, ox + cx, oy + cy, ox + dx, oy + dy)
         assert sgn(got) == want
         zeros += want == 0
@@ -330,7 +369,7 @@ def test_incircle_near_cocircular_float():
         p = [float(v) for xy in pts for v in xy]
         want = check_incircle(*p)
         naive_wrong += incircle_naive(*p) != want
-    assert naive_wrong > 0   # the data really is hard for plain floats
+    assert naive_wrong > 0  # the data really is hard for plain floats
 
 
 def test_incircle_utm_centimetres():
@@ -352,8 +391,22 @@ def test_incircle_utm_centimetres():
 # ----------------------------------------------------------------------------- magnitudes
 # 1e-158 / 1e-79: orient2d / incircle products land in the subnormal range (float filter
 # must allow for underflow); 1e150 / 1e80: products overflow (exact path must rescale).
-SCALES = [2.0 ** -1070, 2.0 ** -1000, 2.0 ** -600, 1e-300, 1e-158, 1e-150, 1e-79, 1e-30,
-          1.0, 1e30, 1e80, 1e150, 2.0 ** 600, 1e300]
+SCALES = [
+    2.0**-1070,
+    2.0**-1000,
+    2.0**-600,
+    1e-300,
+    1e-158,
+    1e-150,
+    1e-79,
+    1e-30,
+    1.0,
+    1e30,
+    1e80,
+    1e150,
+    2.0**600,
+    1e300,
+]
 
 
 @pytest.mark.parametrize("scale", SCALES)
@@ -432,7 +485,7 @@ def test_mixed_magnitudes_beyond_float_expansions():
         p = [float(v) for xy in quad for v in xy]
         for i in range(8):
             if p[i] == 0.0:
-                for v in (5e-324, -5e-324, 2.0 ** -1022):
+                for v in (5e-324, -5e-324, 2.0**-1022):
                     q = list(p)
                     q[i] = v
                     assert check_incircle(*q) != 0
@@ -451,7 +504,7 @@ def test_coordinates_near_float_max():
     assert check_orient(m, m, -m, -m, 0.0, 0.0) == 0
     for v in ulp_neighbours(0.0):
         check_orient(m, -m, -m, m, v, 0.0)
-    s = 2.0 ** 1016            # 65 * 2**1016 < max
+    s = 2.0**1016  # 65 * 2**1016 < max
     for quad in _cocircular_quads(CIRCLE_4225, 20, seed=11):
         p = [float(v) * s for xy in quad for v in xy]
         assert check_incircle(*p) == 0
@@ -468,7 +521,7 @@ def test_coordinates_near_float_max():
 @given(st.tuples(*[coord] * 8), st.integers(-1074, 900))
 def test_big_integer_path_direct(p, e):
     # the last-resort big-integer evaluation on ordinary (scaled) inputs
-    s = 2.0 ** e
+    s = 2.0**e
     q = [v * s for v in p]
     assert sgn(_orient2d_big(*q[:6])) == orient_ref(*q[:6])
     assert sgn(_incircle_big(*q)) == incircle_ref(*q)
@@ -483,10 +536,16 @@ def test_big_integer_path_degenerate(off):
         q[7] = np.nextafter(q[7], -np.inf)
         assert sgn(_incircle_big(*q)) == incircle_ref(*q) != 0
         a, b = quad[0], quad[1]
-        o = [off[0] + a[0], off[1] + a[1], off[0] + b[0], off[1] + b[1],
-             off[0] + 3 * b[0] - 2 * a[0], off[1] + 3 * b[1] - 2 * a[1]]
+        o = [
+            off[0] + a[0],
+            off[1] + a[1],
+            off[0] + b[0],
+            off[1] + b[1],
+            off[0] + 3 * b[0] - 2 * a[0],
+            off[1] + 3 * b[1] - 2 * a[1],
+        ]
         assert _orient2d_big(*o) == 0.0
-        i = 5 if a[0] != b[0] else 4      # move c off the line (non-vertical: in y)
+        i = 5 if a[0] != b[0] else 4  # move c off the line (non-vertical: in y)
         o[i] = np.nextafter(o[i], np.inf)
         assert sgn(_orient2d_big(*o)) == orient_ref(*o) != 0
 
@@ -500,8 +559,7 @@ def _signs_in_loop(p6, p8):
         r = orient2d(p6[i, 0], p6[i, 1], p6[i, 2], p6[i, 3], p6[i, 4], p6[i, 5])
         o[i] = (r > 0) - (r < 0)
     for i in range(p8.shape[0]):
-        r = incircle(p8[i, 0], p8[i, 1], p8[i, 2], p8[i, 3],
-                     p8[i, 4], p8[i, 5], p8[i, 6], p8[i, 7])
+        r = incircle(p8[i, 0], p8[i, 1], p8[i, 2], p8[i, 3], p8[i, 4], p8[i, 5], p8[i, 6], p8[i, 7])
         c[i] = (r > 0) - (r < 0)
     return o, c
 
@@ -554,16 +612,17 @@ def test_no_heap_allocation():
         print(b - a, c - b)
     """)
     env = dict(os.environ, NUMBA_NRT_STATS="1")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
+    )
     assert out.returncode == 0, out.stderr
     baseline, with_predicates = map(int, out.stdout.split())
-    assert with_predicates == baseline     # only the argument arrays' wrappers
+    assert with_predicates == baseline  # only the argument arrays' wrappers
 
 
 # Integer shortcut: small integer differences are decided by the float determinant itself.
 int_span_ic = st.integers(-4096, 4096)
-int_offsets = st.sampled_from([0, 5_000_000, -3_000_000, 2 ** 52, 2 ** 60])
+int_offsets = st.sampled_from([0, 5_000_000, -3_000_000, 2**52, 2**60])
 
 
 @SETTINGS
@@ -577,7 +636,7 @@ def test_incircle_small_integers_at_the_span_limit(p, off):
 
 
 @SETTINGS
-@given(st.tuples(*[st.integers(-2 ** 26, 2 ** 26)] * 6), int_offsets)
+@given(st.tuples(*[st.integers(-(2**26), 2**26)] * 6), int_offsets)
 def test_orient_integers_at_the_span_limit(p, off):
     q = [float(v + off) for v in p]
     check_orient(*q)
@@ -585,7 +644,7 @@ def test_orient_integers_at_the_span_limit(p, off):
 
 def test_integer_grid_circle_quads_exact_zero():
     """All 4-subsets of integer points on x^2+y^2 = 4225, offset to UTM size: exact 0."""
-    pts = [(x + 500_000, y + 5_000_000) for x, y in circle_points(65 ** 2)][:12]
+    pts = [(x + 500_000, y + 5_000_000) for x, y in circle_points(65**2)][:12]
     for a, b, c, d in itertools.combinations(pts, 4):
         assert incircle(*a, *b, *c, *d) == 0.0
 
@@ -594,7 +653,7 @@ def test_near_cocircular_large_integer_circles():
     """Lattice points of the circle of radius 1105 (over 100 of them), the fourth point nudged
     by up to 1 in x and y, at a UTM-size offset: the exact zeros and the tiny nonzero
     determinants are where the float filter gives way to the integer shortcut."""
-    pts = circle_points(1105 ** 2)
+    pts = circle_points(1105**2)
     assert len(pts) >= 100
     rng = np.random.default_rng(0)
     signs = []
@@ -602,7 +661,15 @@ def test_near_cocircular_large_integer_circles():
     for _ in range(600):
         a, b, c, d = (pts[i] for i in rng.choice(len(pts), 4, replace=False))
         dx, dy = d[0] + int(rng.integers(-1, 2)), d[1] + int(rng.integers(-1, 2))
-        q = (a[0] + off, a[1] - off, b[0] + off, b[1] - off, c[0] + off, c[1] - off,
-             dx + off, dy - off)
+        q = (
+            a[0] + off,
+            a[1] - off,
+            b[0] + off,
+            b[1] - off,
+            c[0] + off,
+            c[1] - off,
+            dx + off,
+            dy - off,
+        )
         signs.append(check_incircle(*q))
     assert {-1, 0, 1} <= set(signs)

@@ -12,6 +12,7 @@ significant digits). GDAL 3.6 samples cell centres at ``xmin + (j + 0.5) * dx`` 
 ``ymax - (i + 0.5) * dy`` and writes a north-up GeoTIFF, the same grid as
 ``TIN.rasterize(2.5, bounds=(636000, 848935, 637180, 849500))``.
 """
+
 import shutil
 import subprocess
 from pathlib import Path
@@ -19,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tin.tin import TIN
+from tin.surface import TIN
 
 LAZ = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "autzen_trim.laz"
 GDAL_GRID = shutil.which("gdal_grid")
@@ -60,14 +61,34 @@ def run_gdal_grid(xyz, folder):
     left, bottom, right, top = BOUNDS
     ncols, nrows = round((right - left) / RES), round((top - bottom) / RES)
     out = folder / "gdal.tif"
-    subprocess.run([
-        GDAL_GRID, "-q", "-a", "linear:radius=0:nodata=-9999", "-zfield", "z",
-        "-ot", "Float64", "-of", "GTiff",
-        "-txe", repr(left - ORIGIN[0]), repr(right - ORIGIN[0]),
-        "-tye", repr(bottom - ORIGIN[1]), repr(top - ORIGIN[1]),
-        "-outsize", str(ncols), str(nrows), str(vrt), str(out),
-    ], check=True)
+    subprocess.run(
+        [
+            GDAL_GRID,
+            "-q",
+            "-a",
+            "linear:radius=0:nodata=-9999",
+            "-zfield",
+            "z",
+            "-ot",
+            "Float64",
+            "-of",
+            "GTiff",
+            "-txe",
+            repr(left - ORIGIN[0]),
+            repr(right - ORIGIN[0]),
+            "-tye",
+            repr(bottom - ORIGIN[1]),
+            repr(top - ORIGIN[1]),
+            "-outsize",
+            str(ncols),
+            str(nrows),
+            str(vrt),
+            str(out),
+        ],
+        check=True,
+    )
     import rasterio
+
     with rasterio.open(out) as ds:
         return ds.read(1), ds.transform, ds.nodata
 
@@ -81,8 +102,14 @@ def test_autzen_ground_elevation_matches_gdal_grid_on_local_coordinates(ground, 
 
     assert ref.shape == dem.shape == (226, 472)
     # Same grid: gdal's transform is ours shifted by the origin.
-    assert tuple(ref_transform)[:6] == (RES, 0.0, BOUNDS[0] - ORIGIN[0], 0.0, -RES,
-                                        BOUNDS[3] - ORIGIN[1])
+    assert tuple(ref_transform)[:6] == (
+        RES,
+        0.0,
+        BOUNDS[0] - ORIGIN[0],
+        0.0,
+        -RES,
+        BOUNDS[3] - ORIGIN[1],
+    )
     ref_valid = ref != ref_nodata
     np.testing.assert_array_equal(dem.valid, ref_valid)
     assert dem.valid.mean() > 0.8  # the hull of the ground points covers most of the grid

@@ -1,9 +1,10 @@
 """Mesh export: Trimesh conversion, binary PLY and OBJ round-trips through trimesh."""
+
 import numpy as np
 import pytest
 import trimesh
 
-from tin.tin import TIN
+from tin.surface import TIN
 
 UTM = (636001.0, 848935.0)
 
@@ -20,7 +21,7 @@ def tin():
 
 def ply_header(path):
     raw = path.read_bytes()
-    return raw[:raw.index(b"end_header\n")].decode("ascii").splitlines()
+    return raw[: raw.index(b"end_header\n")].decode("ascii").splitlines()
 
 
 def test_to_trimesh(tin):

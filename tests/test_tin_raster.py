@@ -1,4 +1,5 @@
 """TIN.rasterize and tin.Raster: grid conventions, masking, terrain bands, gdaldem, GeoTIFF."""
+
 import shutil
 import subprocess
 
@@ -6,11 +7,13 @@ import numpy as np
 import pytest
 
 from tin.raster import Raster
-from tin.tin import TIN
+from tin.surface import TIN
 
 UTM = (500_000.0, 5_000_000.0)
 GDALDEM = shutil.which("gdaldem")
-needs_gdaldem = pytest.mark.skipif(GDALDEM is None, reason="gdaldem (Debian gdal-bin) not installed")
+needs_gdaldem = pytest.mark.skipif(
+    GDALDEM is None, reason="gdaldem (Debian gdal-bin) not installed"
+)
 
 
 def hand_tin(offset=(0.0, 0.0)):
@@ -24,20 +27,29 @@ def rough_surface(n=4000, size=100.0, seed=1, offset=UTM):
     """A bumpy terrain on random 1 cm-quantised points, with projected-size coordinates."""
     rng = np.random.default_rng(seed)
     xy = np.round(rng.uniform(0, size, (n, 2)) * 100) / 100
-    z = (300 + 20 * np.sin(xy[:, 0] / 9) * np.cos(xy[:, 1] / 13) + 0.08 * xy[:, 0]
-         + rng.normal(0, 0.2, n))
+    z = (
+        300
+        + 20 * np.sin(xy[:, 0] / 9) * np.cos(xy[:, 1] / 13)
+        + 0.08 * xy[:, 0]
+        + rng.normal(0, 0.2, n)
+    )
     return TIN.from_points(np.column_stack([xy + offset, z]), crs="EPSG:32610")
 
 
 def numpy_horn(elev, xres, yres):
     """Independent Horn gradient (dz/dx east, dz/dy north) by array slicing; NaN propagates."""
     e = np.pad(elev, 1, constant_values=np.nan)
-    win = {(di, dj): e[1 + di:e.shape[0] - 1 + di, 1 + dj:e.shape[1] - 1 + dj]
-           for di in (-1, 0, 1) for dj in (-1, 0, 1)}
-    dzdx = ((win[-1, 1] + 2 * win[0, 1] + win[1, 1])
-            - (win[-1, -1] + 2 * win[0, -1] + win[1, -1])) / (8 * xres)
-    dzdy = ((win[-1, -1] + 2 * win[-1, 0] + win[-1, 1])
-            - (win[1, -1] + 2 * win[1, 0] + win[1, 1])) / (8 * yres)
+    win = {
+        (di, dj): e[1 + di : e.shape[0] - 1 + di, 1 + dj : e.shape[1] - 1 + dj]
+        for di in (-1, 0, 1)
+        for dj in (-1, 0, 1)
+    }
+    dzdx = (
+        (win[-1, 1] + 2 * win[0, 1] + win[1, 1]) - (win[-1, -1] + 2 * win[0, -1] + win[1, -1])
+    ) / (8 * xres)
+    dzdy = (
+        (win[-1, -1] + 2 * win[-1, 0] + win[-1, 1]) - (win[1, -1] + 2 * win[1, 0] + win[1, 1])
+    ) / (8 * yres)
     return dzdx, dzdy
 
 
@@ -47,9 +59,7 @@ def test_hand_computed_grid_cell_centres_and_nodata(offset):
     # Centres at 0.5, 1.5, 2.5; covered where x + y <= 3 (the hypotenuse is on the hull,
     # so the centres exactly on it are inside). z = x + 2y at each centre, row 0 on top.
     nan = np.nan
-    expected = np.array([[5.5, nan, nan],
-                         [3.5, 4.5, nan],
-                         [1.5, 2.5, 3.5]])
+    expected = np.array([[5.5, nan, nan], [3.5, 4.5, nan], [1.5, 2.5, 3.5]])
     tin = hand_tin(offset)
     for bounds in (None, (offset[0], offset[1], offset[0] + 3, offset[1] + 3)):
         r = tin.rasterize(1.0, bounds=bounds)
@@ -72,8 +82,9 @@ def test_larger_bounds_and_rectangular_cells():
     nan = np.nan
     # Inside x + y <= 3 only (1, 0.5) -> z = 2 and (1, 1.5) -> z = 4; (1, 2.5) and (3, 0.5)
     # have x + y = 3.5, and x = -1 or y = -0.5 is outside.
-    np.testing.assert_array_equal(r.data, [[nan, nan, nan], [nan, 4.0, nan],
-                                           [nan, 2.0, nan], [nan, nan, nan]])
+    np.testing.assert_array_equal(
+        r.data, [[nan, nan, nan], [nan, 4.0, nan], [nan, 2.0, nan], [nan, nan, nan]]
+    )
 
 
 def test_default_bounds_align_to_multiples_of_resolution():
@@ -151,8 +162,9 @@ def test_every_cell_in_the_hull_is_owned_by_one_containing_triangle():
     owner = tin.triangulation.locate(cx + 1e-6, cy + 1e-12)
     nudged_inside = owner >= 0
     assert nudged_inside.mean() > 0.9
-    np.testing.assert_allclose(slope.data[nudged_inside], tin.slope()[owner[nudged_inside]],
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        slope.data[nudged_inside], tin.slope()[owner[nudged_inside]], rtol=1e-12
+    )
 
 
 def test_rasterize_equals_interpolate_at_cell_centres():
@@ -181,8 +193,9 @@ def test_plane_bands_tin_method():
     pct = tin.rasterize(1.0, band="slope", units="percent")
     np.testing.assert_allclose(pct.data[pct.valid], 50.0, rtol=1e-9)
     aspect = tin.rasterize(1.0, band="aspect")
-    np.testing.assert_allclose(aspect.data[aspect.valid],
-                               np.degrees(np.arctan2(-a, -b)) % 360, rtol=1e-9)
+    np.testing.assert_allclose(
+        aspect.data[aspect.valid], np.degrees(np.arctan2(-a, -b)) % 360, rtol=1e-9
+    )
     shade = tin.rasterize(1.0, band="hillshade", azimuth=90, altitude=30)
     # Normal (-a, -b, 1)/|.|, sun (sin az cos alt, cos az cos alt, sin alt).
     sun = np.array([np.cos(np.radians(30)), 0.0, np.sin(np.radians(30))])
@@ -226,6 +239,7 @@ def test_horn_matches_independent_numpy_implementation():
 def run_gdaldem(mode, src, dst, *args):
     subprocess.run([GDALDEM, mode, str(src), str(dst), "-q", *args], check=True)
     import rasterio
+
     with rasterio.open(dst) as ds:
         return ds.read(1), ds.nodata
 
@@ -261,10 +275,12 @@ def test_horn_slope_aspect_hillshade_match_gdaldem(tmp_path):
     assert (circular(aspect.data[aspect.valid] - gd_aspect[aspect.valid]) <= bound + 1e-3).all()
 
     for az, alt in ((315, 45), (120, 30)):
-        gd_shade, gd_nodata = run_gdaldem("hillshade", src, tmp_path / f"shade{az}.tif",
-                                          "-az", str(az), "-alt", str(alt))
-        shade = tin.rasterize(1.0, band="hillshade", slope_method="horn", azimuth=az,
-                              altitude=alt, **kw)
+        gd_shade, gd_nodata = run_gdaldem(
+            "hillshade", src, tmp_path / f"shade{az}.tif", "-az", str(az), "-alt", str(alt)
+        )
+        shade = tin.rasterize(
+            1.0, band="hillshade", slope_method="horn", azimuth=az, altitude=alt, **kw
+        )
         assert gd_nodata == 0
         np.testing.assert_array_equal(shade.valid, gd_shade != 0)
         # Ours is the unrounded value; gdaldem rounds to Byte after float32 window sums and an
@@ -293,7 +309,7 @@ def test_geotiff_round_trip(tmp_path, dtype, nodata):
         assert ds.transform == r.transform
         assert ds.crs == r.crs and ds.crs.to_epsg() == 32610
         assert ds.dtypes == (dtype,)
-        assert (np.isnan(ds.nodata) if np.isnan(nodata) else ds.nodata == nodata)
+        assert np.isnan(ds.nodata) if np.isnan(nodata) else ds.nodata == nodata
         assert ds.compression == Compression.deflate
         assert ds.profile["tiled"] and ds.block_shapes == [(256, 256)]
         assert ds.descriptions == ("elevation",)
@@ -359,7 +375,7 @@ def test_orientation_predicate_is_exact_near_degenerate_input():
     sign wrong, the filtered predicate with its exact fallback must not."""
     from fractions import Fraction
 
-    from tin._rasterize import orient2d
+    from tin.surface._scan import orient2d
 
     rng = np.random.default_rng(9)
     wrong_naive = 0
@@ -369,8 +385,9 @@ def test_orientation_predicate_is_exact_near_degenerate_input():
         t = rng.uniform(-1, 2)
         c = a + t * (b - a)
         c = c + rng.integers(-3, 4, 2) * np.spacing(c)
-        exact = ((Fraction(a[0]) - Fraction(c[0])) * (Fraction(b[1]) - Fraction(c[1]))
-                 - (Fraction(a[1]) - Fraction(c[1])) * (Fraction(b[0]) - Fraction(c[0])))
+        exact = (Fraction(a[0]) - Fraction(c[0])) * (Fraction(b[1]) - Fraction(c[1])) - (
+            Fraction(a[1]) - Fraction(c[1])
+        ) * (Fraction(b[0]) - Fraction(c[0]))
         got = orient2d(a[0], a[1], b[0], b[1], c[0], c[1])
         assert np.sign(got) == (exact > 0) - (exact < 0)
         naive = (a[0] - c[0]) * (b[1] - c[1]) - (a[1] - c[1]) * (b[0] - c[0])
@@ -379,16 +396,28 @@ def test_orientation_predicate_is_exact_near_degenerate_input():
 
 
 def test_parallel_row_bands_give_identical_results():
-    from tin import _rasterize
+    from tin.surface import _scan as _rasterize
 
     tin = rough_surface(n=2000)
     out = []
     for bands in (1, 3, 7):
         owner = np.full((97, 103), -1, dtype=np.int32)
         elev = np.full((97, 103), np.nan)
-        _rasterize.scan_triangles(tin._x, tin._y, tin._z, tin.triangles, tin.neighbors,
-                                  np.ones(tin.n_triangles, bool), -1.0, 98.0,
-                                  1.0, 1.0, owner, elev, bands)
+        _rasterize.scan_triangles(
+            tin._x,
+            tin._y,
+            tin._z,
+            tin.triangles,
+            tin.neighbors,
+            np.ones(tin.n_triangles, bool),
+            -1.0,
+            98.0,
+            1.0,
+            1.0,
+            owner,
+            elev,
+            bands,
+        )
         out.append((owner, elev))
     for owner, elev in out[1:]:
         np.testing.assert_array_equal(owner, out[0][0])

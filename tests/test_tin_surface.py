@@ -1,10 +1,12 @@
 """tin.TIN geometry and interpolation: planes, a paraboloid, duplicates, errors."""
+
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from tin.tin import TIN, resolve_duplicates
-from tin.triangulation import triangulate
+from tin.delaunay import triangulate
+from tin.surface import TIN, resolve_duplicates
 
 UTM = (500_000.0, 5_000_000.0)
 
@@ -31,8 +33,13 @@ def plane_tin(a, b, c, offset, seed=0, n=300):
 
 # ---------------------------------------------------------------- planes
 @settings(max_examples=25, deadline=None)
-@given(a=st.floats(-3, 3), b=st.floats(-3, 3), c=st.floats(-500, 3000),
-       utm=st.booleans(), seed=st.integers(0, 10_000))
+@given(
+    a=st.floats(-3, 3),
+    b=st.floats(-3, 3),
+    c=st.floats(-500, 3000),
+    utm=st.booleans(),
+    seed=st.integers(0, 10_000),
+)
 def test_plane_interpolation_slope_aspect_exact(a, b, c, utm, seed):
     offset = UTM if utm else (0.0, 0.0)
     tin, xy, z = plane_tin(a, b, c, offset, seed)
@@ -74,13 +81,16 @@ def test_plane_normals_and_areas():
     a, b, c = 0.5, -0.25, 10.0
     tin, xy, _ = plane_tin(a, b, c, UTM, seed=7)
     normal = np.array([-a, -b, 1.0]) / np.sqrt(1 + a * a + b * b)
-    np.testing.assert_allclose(tin.face_normals, np.broadcast_to(normal, (tin.n_triangles, 3)),
-                               atol=1e-12)
-    np.testing.assert_allclose(tin.vertex_normals, np.broadcast_to(normal, (tin.n_vertices, 3)),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        tin.face_normals, np.broadcast_to(normal, (tin.n_triangles, 3)), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        tin.vertex_normals, np.broadcast_to(normal, (tin.n_vertices, 3)), atol=1e-12
+    )
     hull = xy[tin.triangulation.hull] - UTM  # CCW polygon: shoelace area
-    hull_area = 0.5 * np.sum(hull[:, 0] * np.roll(hull[:, 1], -1)
-                             - np.roll(hull[:, 0], -1) * hull[:, 1])
+    hull_area = 0.5 * np.sum(
+        hull[:, 0] * np.roll(hull[:, 1], -1) - np.roll(hull[:, 0], -1) * hull[:, 1]
+    )
     area = tin.area
     assert area.planimetric == pytest.approx(hull_area, rel=1e-12)
     assert area.surface == pytest.approx(hull_area * np.sqrt(1 + a * a + b * b), rel=1e-12)
@@ -93,9 +103,10 @@ def test_flat_faces_get_the_documented_aspect():
     assert (tin.slope() == 0.0).all()
 
 
-@pytest.mark.parametrize("gradient, aspect", [((0, -1), 0.0), ((-1, 0), 90.0),
-                                              ((0, 1), 180.0), ((1, 0), 270.0),
-                                              ((-1, -1), 45.0)])
+@pytest.mark.parametrize(
+    "gradient, aspect",
+    [((0, -1), 0.0), ((-1, 0), 90.0), ((0, 1), 180.0), ((1, 0), 270.0), ((-1, -1), 45.0)],
+)
 def test_aspect_is_downhill_clockwise_from_north(gradient, aspect):
     tin, _, _ = plane_tin(gradient[0], gradient[1], 0.0, (0.0, 0.0), n=20)
     np.testing.assert_allclose(tin.aspect(), aspect, atol=1e-9)
@@ -114,7 +125,7 @@ def paraboloid_errors(h, k=0.02, half=20.0, seed=0):
     ticks = np.arange(-half, half + h / 2, h)
     gx, gy = np.meshgrid(ticks, ticks)
     xy = np.column_stack([gx.ravel(), gy.ravel()]) + rng.uniform(-0.3, 0.3, (gx.size, 2)) * h
-    z = 0.5 * k * (xy ** 2).sum(axis=1)
+    z = 0.5 * k * (xy**2).sum(axis=1)
     tin = TIN.from_points(np.column_stack([xy + UTM, z]))
     p = tin.vertices[:, :2] - UTM
     t = tin.triangles
@@ -202,18 +213,34 @@ def test_outside_hull_nan_or_strict_raises():
 
 
 # ---------------------------------------------------------------- duplicates
-DUP_ROWS = np.array([
-    [0, 0, 1.0], [1, 1, 4.0], [0, 0, 5.0], [1, 0, 2.0], [1, 1, 0.0], [0, 1, 3.0], [0, 0, -1.0],
-])
+DUP_ROWS = np.array(
+    [
+        [0, 0, 1.0],
+        [1, 1, 4.0],
+        [0, 0, 5.0],
+        [1, 0, 2.0],
+        [1, 1, 0.0],
+        [0, 1, 3.0],
+        [0, 0, -1.0],
+    ]
+)
 
 
-@pytest.mark.parametrize("policy, z00, z11", [
-    ("first", 1.0, 4.0), ("last", -1.0, 0.0), ("lowest", -1.0, 0.0),
-    ("highest", 5.0, 4.0), ("mean", 5.0 / 3.0, 2.0),
-])
+@pytest.mark.parametrize(
+    "policy, z00, z11",
+    [
+        ("first", 1.0, 4.0),
+        ("last", -1.0, 0.0),
+        ("lowest", -1.0, 0.0),
+        ("highest", 5.0, 4.0),
+        ("mean", 5.0 / 3.0, 2.0),
+    ],
+)
 def test_duplicate_policies(policy, z00, z11):
-    for tin in (TIN.from_points(DUP_ROWS, duplicates=policy),
-                TIN(triangulate(DUP_ROWS[:, :2]), DUP_ROWS[:, 2], duplicates=policy)):
+    for tin in (
+        TIN.from_points(DUP_ROWS, duplicates=policy),
+        TIN(triangulate(DUP_ROWS[:, :2]), DUP_ROWS[:, 2], duplicates=policy),
+    ):
         assert tin.duplicates_merged == 3
         assert tin.n_vertices == 4
         assert tin.duplicate_policy == policy

@@ -3,14 +3,15 @@
 References: scipy.spatial.Delaunay (Qhull) where it is reliable (small coordinates,
 general position), and exact integer/rational arithmetic (tests/exact.py) everywhere.
 """
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from exact import check_delaunay
 from scipy.spatial import Delaunay
 
 import tin
-from exact import check_delaunay
 
 MODES = ("walk", "dag")
 
@@ -86,12 +87,12 @@ def test_every_edge_locally_delaunay_exactly(name, mode):
     tri = tin.triangulate(pts, locate=mode, seed=7)
     counts = check_delaunay(tri)
     assert counts["interior_edges_checked"] > 0
-    assert tri.stats["locate_fallbacks"] == 0      # every point found without the guard
+    assert tri.stats["locate_fallbacks"] == 0  # every point found without the guard
 
 
 def test_grid_hull_counts_collinear_boundary_points():
     tri = tin.triangulate(grid_points(20, 1))
-    assert len(tri.hull) == 4 * 19                       # every boundary lattice point
+    assert len(tri.hull) == 4 * 19  # every boundary lattice point
     assert tri.n_triangles == 2 * 400 - 76 - 2 == 2 * 19 * 19
 
 
@@ -110,7 +111,7 @@ def test_utm_offsets_match_local_coordinates():
     local = np.unique(rng.integers(0, 6400, (2000, 2)) / 128.0, axis=0)
     offset = np.array([500_000.0, 5_000_000.0])
     shifted = local + offset
-    assert np.array_equal(shifted - offset, local)      # the shift is exact for these values
+    assert np.array_equal(shifted - offset, local)  # the shift is exact for these values
     a = tin.triangulate(local)
     b = tin.triangulate(shifted)
     check_delaunay(b)
@@ -126,7 +127,7 @@ def test_exact_duplicates_keep_the_first_row(mode):
     base = rng.random((200, 2))
     dup_rows = rng.integers(0, 200, 60)
     pts = np.concatenate([base, base[dup_rows]])
-    pts = np.concatenate([pts[:100][::-1], pts[100:]])   # kept rows are not always first inserted
+    pts = np.concatenate([pts[:100][::-1], pts[100:]])  # kept rows are not always first inserted
     order = rng.permutation(len(pts))
     pts = pts[order]
     tri = tin.triangulate(pts, locate=mode)
@@ -200,15 +201,17 @@ def test_bad_locate_mode():
 def test_uses_only_xy_of_xyz_input():
     pts = np.random.default_rng(1).random((300, 4))
     assert triangle_set(tin.triangulate(pts).triangles) == triangle_set(
-        tin.triangulate(pts[:, :2].copy()).triangles)
+        tin.triangulate(pts[:, :2].copy()).triangles
+    )
 
 
 # --------------------------------------------------------------------------- Lemma 2
 def test_lemma2_expected_triangles_created_at_most_9n_plus_1():
     n = 10_000
     pts = random_points(n, 2024)
-    created = [tin.triangulate(pts, locate="dag", seed=s).stats["triangles_created"]
-               for s in range(20)]
+    created = [
+        tin.triangulate(pts, locate="dag", seed=s).stats["triangles_created"] for s in range(20)
+    ]
     mean = float(np.mean(created))
     assert mean <= 9 * n + 1, f"mean triangles created {mean} > 9n+1"
 
@@ -253,6 +256,7 @@ def test_real_lidar_tile_is_exactly_delaunay():
     coordinates in feet: exact Delaunay, the 7 duplicates merged into their first row."""
     laspy = pytest.importorskip("laspy")
     from pathlib import Path
+
     las = laspy.read(Path(__file__).resolve().parents[1] / "data_samples" / "autzen_trim.laz")
     xy = np.column_stack([las.x, las.y])
     tri = tin.triangulate(xy)

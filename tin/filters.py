@@ -12,14 +12,22 @@ coordinates keep their precision.
     >>> res.removed, str(res)
     (1234, 'thin (grid 2 lowest): removed 1,234 of 26,107 points (4.7%)')
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FilterResult", "thin_grid", "statistical_outliers", "radius_outliers",
-           "voxel_downsample", "apply", "THIN_MODES"]
+__all__ = [
+    "FilterResult",
+    "thin_grid",
+    "statistical_outliers",
+    "radius_outliers",
+    "voxel_downsample",
+    "apply",
+    "THIN_MODES",
+]
 
 THIN_MODES = ("lowest", "highest", "random")
 

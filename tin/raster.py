@@ -9,68 +9,29 @@ Conventions
 * ``bounds`` are the outer edges of the grid ``(left, bottom, right, top)``, as in rasterio.
 * Cells without a value hold ``nodata`` (NaN by default).
 """
+
 from __future__ import annotations
 
-import contextlib
-import os
-import uuid
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Bounds", "Raster", "as_crs", "atomic_output"]
+from tin._files import atomic_output
+from tin.crs import as_crs, to_rasterio
+
+__all__ = ["Bounds", "Raster"]
 
 _TILE = 256  # GeoTIFF tile size (a multiple of 16, as the format requires)
 
 
 class Bounds(NamedTuple):
     """Outer edges of a grid, in CRS units."""
+
     left: float
     bottom: float
     right: float
     top: float
-
-
-def as_crs(crs):
-    """``crs`` as a :class:`rasterio.crs.CRS` (``None`` stays ``None``).
-
-    Accepts whatever rasterio accepts: ``"EPSG:2994"``, an EPSG integer, WKT, a PROJ
-    string, a :class:`pyproj.CRS` or a rasterio CRS.
-    """
-    if crs is None:
-        return None
-    from rasterio.crs import CRS
-    from rasterio.errors import CRSError
-
-    if isinstance(crs, CRS):
-        return crs
-    try:
-        return CRS.from_user_input(crs)
-    except (CRSError, TypeError, ValueError) as exc:
-        raise ValueError(f"crs {crs!r} is not a coordinate reference system rasterio "
-                         f"understands: {exc}") from None
-
-
-@contextlib.contextmanager
-def atomic_output(path):
-    """Yield a temporary path next to ``path``; on success rename it to ``path``.
-
-    The temporary file lives in the same folder (so ``os.replace`` is an atomic rename) and
-    is removed if the body raises, so a failed write never leaves a partial ``path``.
-    """
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"cannot write {str(path)!r}: folder {str(path.parent)!r} "
-                                "does not exist")
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 class Raster:
@@ -82,7 +43,7 @@ class Raster:
         Values at cell centres; ``nodata`` where there is none.
     transform : affine.Affine
         Corner-based affine transform (see the module notes).
-    crs : rasterio.crs.CRS or None
+    crs : pyproj.CRS or None
     nodata : float
         The value marking empty cells (NaN by default).
     band : str
@@ -99,7 +60,9 @@ class Raster:
         if not isinstance(transform, Affine):
             raise TypeError(f"transform must be an affine.Affine, got {type(transform).__name__}")
         if transform.b != 0 or transform.d != 0 or transform.a <= 0 or transform.e >= 0:
-            raise ValueError(f"transform must be north-up (no rotation, a > 0, e < 0): {transform!r}")
+            raise ValueError(
+                f"transform must be north-up (no rotation, a > 0, e < 0): {transform!r}"
+            )
         self.data = data
         self.transform = transform
         self.crs = as_crs(crs)
@@ -166,10 +129,19 @@ class Raster:
         elif dtype.kind != "f":
             raise ValueError(f"dtype must be a float or integer type, got {dtype}")
         profile = {
-            "driver": "GTiff", "width": self.shape[1], "height": self.shape[0], "count": 1,
-            "dtype": dtype.name, "crs": self.crs, "transform": self.transform,
-            "nodata": fill, "tiled": True, "blockxsize": _TILE, "blockysize": _TILE,
-            "compress": "deflate", "predictor": 3 if dtype.kind == "f" else 2,
+            "driver": "GTiff",
+            "width": self.shape[1],
+            "height": self.shape[0],
+            "count": 1,
+            "dtype": dtype.name,
+            "crs": to_rasterio(self.crs),
+            "transform": self.transform,
+            "nodata": fill,
+            "tiled": True,
+            "blockxsize": _TILE,
+            "blockysize": _TILE,
+            "compress": "deflate",
+            "predictor": 3 if dtype.kind == "f" else 2,
             "BIGTIFF": "IF_SAFER",
         }
         path = Path(path)
@@ -182,19 +154,25 @@ class Raster:
     @staticmethod
     def _as_integers(values, fill, dtype):
         if np.isnan(fill):
-            raise ValueError(f"nodata is NaN, which {dtype} cannot hold; pass to_geotiff("
-                             f"..., nodata=<an integer value>)")
+            raise ValueError(
+                f"nodata is NaN, which {dtype} cannot hold; pass to_geotiff("
+                f"..., nodata=<an integer value>)"
+            )
         info = np.iinfo(dtype)
         if fill != np.rint(fill):
             raise ValueError(f"nodata {fill} is not an integer, so {dtype} cannot hold it")
         rounded = np.rint(values)
         if rounded.min() < info.min or rounded.max() > info.max:
-            raise ValueError(f"values span [{rounded.min()}, {rounded.max()}], outside the "
-                             f"range of {dtype} [{info.min}, {info.max}]")
+            raise ValueError(
+                f"values span [{rounded.min()}, {rounded.max()}], outside the "
+                f"range of {dtype} [{info.min}, {info.max}]"
+            )
         return rounded
 
     def __repr__(self) -> str:
         rows, cols = self.shape
         crs = self.crs.to_string() if self.crs is not None else None
-        return (f"Raster(band={self.band!r}, shape=({rows}, {cols}), res={self.res}, "
-                f"bounds={tuple(self.bounds)}, crs={crs!r}, nodata={self.nodata})")
+        return (
+            f"Raster(band={self.band!r}, shape=({rows}, {cols}), res={self.res}, "
+            f"bounds={tuple(self.bounds)}, crs={crs!r}, nodata={self.nodata})"
+        )

@@ -13,20 +13,40 @@ Every reader returns a :class:`PointCloud` (``xyz`` float64 array, ``crs``, ``un
 Readers announce data problems (no CRS, default classes, XY/Z unit mismatch) as
 :class:`TinWarning` warnings.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
 
+from tin.crs import as_crs
+from tin.errors import ReadError, TinWarning
 from tin.io.las import GROUND_CLASS, NOISE_CLASSES, LasInfo, las_info, read_las, write_las
-from tin.io.points import PointCloud, ReadError, ReadStats, TinWarning, as_crs, from_array
+from tin.io.points import PointCloud, ReadStats, from_array
 from tin.io.raster_points import read_raster_points
 from tin.io.text import TextFormat, detect_format, read_text
-from tin.io.units import Units, units_of
+from tin.units import Units, units_of
 
 __all__ = [
-    "GROUND_CLASS", "NOISE_CLASSES", "LasInfo", "PointCloud", "ReadError", "ReadStats",
-    "TextFormat", "TinWarning", "Units", "as_crs", "detect_format", "format_of", "from_array",
-    "las_info", "read", "read_las", "read_raster_points", "read_text", "units_of", "write_las",
+    "GROUND_CLASS",
+    "NOISE_CLASSES",
+    "LasInfo",
+    "PointCloud",
+    "ReadError",
+    "ReadStats",
+    "TextFormat",
+    "TinWarning",
+    "Units",
+    "as_crs",
+    "detect_format",
+    "format_of",
+    "from_array",
+    "las_info",
+    "read",
+    "read_las",
+    "read_raster_points",
+    "read_text",
+    "units_of",
+    "write_las",
 ]
 
 SUFFIXES = {

@@ -5,22 +5,32 @@ it, so that only the points you keep are ever held in memory. :func:`write_las` 
 a :class:`~tin.io.points.PointCloud` back, keeping every point attribute of LAS input.
 :func:`las_info` summarises a file for ``tin info``.
 """
+
 from __future__ import annotations
 
 import copy
 import warnings
 from collections import Counter
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable
 
 import numpy as np
 
-from tin.io.points import PointCloud, ReadError, ReadStats, TinWarning, as_crs
-from tin.io.units import Units, linear_unit_from_epsg, units_of
+from tin.crs import as_crs
+from tin.errors import ReadError, TinWarning
+from tin.io.points import PointCloud, ReadStats
+from tin.units import Units, linear_unit_from_epsg, units_of
 
-__all__ = ["read_las", "write_las", "las_info", "LasInfo", "NOISE_CLASSES", "GROUND_CLASS",
-           "RETURNS"]
+__all__ = [
+    "read_las",
+    "write_las",
+    "las_info",
+    "LasInfo",
+    "NOISE_CLASSES",
+    "GROUND_CLASS",
+    "RETURNS",
+]
 
 GROUND_CLASS = 2
 NOISE_CLASSES = (7, 18)  # low noise (7), high noise (18, LAS 1.4)
@@ -53,15 +63,17 @@ def _check_file(path: Path) -> None:
 
 def _corrupt(path, done: int, total: int, exc: Exception) -> ReadError:
     """The error for a chunk that failed to decode after ``done`` of ``total`` points."""
-    return ReadError(path, f"corrupt or truncated point data after {done:,} of {total:,} "
-                     f"points ({_reason(exc)})")
+    return ReadError(
+        path, f"corrupt or truncated point data after {done:,} of {total:,} points ({_reason(exc)})"
+    )
 
 
 def _check_complete(path, done: int, total: int) -> None:
     """Raise if fewer points were read than the header declares."""
     if done != total:
-        raise ReadError(path, f"truncated: the header declares {total:,} points but only "
-                        f"{done:,} could be read")
+        raise ReadError(
+            path, f"truncated: the header declares {total:,} points but only {done:,} could be read"
+        )
 
 
 def _reason(exc: BaseException) -> str:
@@ -86,8 +98,12 @@ def header_crs(header, path: Path):
     try:
         return header.parse_crs(prefer_wkt=True)
     except Exception as exc:  # a malformed CRS VLR should not make the points unreadable
-        warnings.warn(f"{path}: the CRS in the header cannot be parsed ({_reason(exc)}); "
-                      "treating the file as having no CRS", TinWarning, stacklevel=3)
+        warnings.warn(
+            f"{path}: the CRS in the header cannot be parsed ({_reason(exc)}); "
+            "treating the file as having no CRS",
+            TinWarning,
+            stacklevel=3,
+        )
         return None
 
 
@@ -96,19 +112,28 @@ def _resolve_crs(header, path: Path, crs_option):
     if crs_option is not None:
         given = as_crs(crs_option)
         if file_crs is not None and not file_crs.equals(given, ignore_axis_order=True):
-            warnings.warn(f"{path}: the crs option ({given.name}) replaces the file's CRS "
-                          f"({file_crs.name})", TinWarning, stacklevel=3)
+            warnings.warn(
+                f"{path}: the crs option ({given.name}) replaces the file's CRS ({file_crs.name})",
+                TinWarning,
+                stacklevel=3,
+            )
         return given
     if file_crs is None:
-        warnings.warn(f"{path}: the header records no CRS; outputs will have none "
-                      "(set the crs option to assign one)", TinWarning, stacklevel=3)
+        warnings.warn(
+            f"{path}: the header records no CRS; outputs will have none "
+            "(set the crs option to assign one)",
+            TinWarning,
+            stacklevel=3,
+        )
     return file_crs
 
 
 def _class_list(classes) -> tuple[int, ...] | str:
     if isinstance(classes, str):
         if classes not in ("auto", "all"):
-            raise ValueError(f"classes must be 'auto', 'all' or a list of class codes, got {classes!r}")
+            raise ValueError(
+                f"classes must be 'auto', 'all' or a list of class codes, got {classes!r}"
+            )
         return classes
     out = tuple(int(c) for c in classes)
     if not out:
@@ -116,12 +141,21 @@ def _class_list(classes) -> tuple[int, ...] | str:
     return out
 
 
-def read_las(path, *, classes: str | Iterable[int] = "auto", returns: str = "all",
-             exclude_noise: bool = True, exclude_withheld: bool = True,
-             bbox: tuple[float, float, float, float] | None = None,
-             z_range: tuple[float, float] | None = None, z_factor: float = 1.0, crs=None,
-             chunk_size: int = DEFAULT_CHUNK, check_bounds: bool = True,
-             progress: Progress | None = None) -> PointCloud:
+def read_las(
+    path,
+    *,
+    classes: str | Iterable[int] = "auto",
+    returns: str = "all",
+    exclude_noise: bool = True,
+    exclude_withheld: bool = True,
+    bbox: tuple[float, float, float, float] | None = None,
+    z_range: tuple[float, float] | None = None,
+    z_factor: float = 1.0,
+    crs=None,
+    chunk_size: int = DEFAULT_CHUNK,
+    check_bounds: bool = True,
+    progress: Progress | None = None,
+) -> PointCloud:
     """Read a LAS/LAZ file (point formats 0-10, LAS 1.2-1.4) into a :class:`PointCloud`.
 
     Filters, applied to each chunk as it is read, in this order:
@@ -155,7 +189,7 @@ def read_las(path, *, classes: str | Iterable[int] = "auto", returns: str = "all
         file_crs = _resolve_crs(header, path, crs)
         stats = ReadStats(points_in_file=total)
         removed = Counter()
-        kept_parts: list[np.ndarray] = []   # records passing every filter so far
+        kept_parts: list[np.ndarray] = []  # records passing every filter so far
         other_parts: list[np.ndarray] = []  # "auto" only: non-ground records, until ground is seen
         seen_ground = False
         done = 0
@@ -169,8 +203,9 @@ def read_las(path, *, classes: str | Iterable[int] = "auto", returns: str = "all
                     break
                 if check_bounds:
                     _check_bounds(chunk.array, limits, path, done)
-                keep = _chunk_mask(chunk, removed, returns, exclude_noise, exclude_withheld,
-                                   bbox, z_range)
+                keep = _chunk_mask(
+                    chunk, removed, returns, exclude_noise, exclude_withheld, bbox, z_range
+                )
                 cls = np.asarray(chunk.classification)
                 if classes == "auto":
                     ground = cls == GROUND_CLASS
@@ -186,7 +221,9 @@ def read_las(path, *, classes: str | Iterable[int] = "auto", returns: str = "all
                         other_parts.append(chunk.array[keep])
                 elif classes != "all":
                     wanted = np.isin(cls, classes)
-                    removed[f"class not in {list(classes)}"] += int(np.count_nonzero(keep & ~wanted))
+                    removed[f"class not in {list(classes)}"] += int(
+                        np.count_nonzero(keep & ~wanted)
+                    )
                     keep &= wanted
                     kept_parts.append(chunk.array[keep])
                 else:
@@ -201,20 +238,33 @@ def read_las(path, *, classes: str | Iterable[int] = "auto", returns: str = "all
         _check_complete(path, done, total)
         if classes == "auto":
             if seen_ground:
-                stats.notes.append("classes: ground (class 2), the default for a file with ground points")
+                stats.notes.append(
+                    "classes: ground (class 2), the default for a file with ground points"
+                )
             else:
                 kept_parts = other_parts
                 stats.notes.append("classes: all (the file has no class-2 ground points)")
-                warnings.warn(f"{path}: no ground (class 2) points in the file, so all classes are "
-                              "used; set classes to choose", TinWarning, stacklevel=2)
+                warnings.warn(
+                    f"{path}: no ground (class 2) points in the file, so all classes are "
+                    "used; set classes to choose",
+                    TinWarning,
+                    stacklevel=2,
+                )
         records = _concat(kept_parts, header)
         xyz = _scaled_xyz(records, header)
         xyz[:, 2] *= z_factor
         stats.removed = {k: v for k, v in removed.items()}
         units = units_of(file_crs, vertical=_vertical_from_geokeys(header), z_factor=z_factor)
         _warn_units(units, path)
-        return PointCloud(xyz=xyz, crs=file_crs, units=units, source=str(path), stats=stats,
-                          records=records, las_header=copy.deepcopy(header))
+        return PointCloud(
+            xyz=xyz,
+            crs=file_crs,
+            units=units,
+            source=str(path),
+            stats=stats,
+            records=records,
+            las_header=copy.deepcopy(header),
+        )
 
 
 def _warn_units(units: Units, path: Path) -> None:
@@ -270,9 +320,12 @@ def _check_bounds(array: np.ndarray, bounds, path: Path, done: int) -> None:
         bad = (values < lo[k]) | (values > hi[k])
         if bad.any():
             row = done + int(np.flatnonzero(bad)[0])
-            raise ReadError(path, f"corrupt point data: point {row:,} lies outside the bounds "
-                            f"in the header ({name.lower()}); if the header bounds are just "
-                            "stale, read with check_bounds=False")
+            raise ReadError(
+                path,
+                f"corrupt point data: point {row:,} lies outside the bounds "
+                f"in the header ({name.lower()}); if the header bounds are just "
+                "stale, read with check_bounds=False",
+            )
 
 
 def _concat(parts: list[np.ndarray], header) -> np.ndarray:
@@ -306,8 +359,9 @@ def write_las(cloud: PointCloud, path) -> Path:
     if cloud.records is not None and cloud.las_header is not None:
         header = copy.deepcopy(cloud.las_header)
         header.point_count = 0
-        las = laspy.LasData(header, points=laspy.PackedPointRecord(cloud.records.copy(),
-                                                                   header.point_format))
+        las = laspy.LasData(
+            header, points=laspy.PackedPointRecord(cloud.records.copy(), header.point_format)
+        )
     else:
         header = laspy.LasHeader(point_format=6, version="1.4")
         header.offsets, header.scales = _offsets_scales(cloud)
@@ -340,8 +394,10 @@ def _offsets_scales(cloud: PointCloud):
 def _check_fits(xyz: np.ndarray, header, path: Path) -> None:
     ints = (xyz - header.offsets) / header.scales
     if np.abs(ints).max() > 2**31 - 1:
-        raise ValueError(f"{path}: coordinates do not fit the LAS scale/offset of the input "
-                         f"(scales {header.scales.tolist()}, offsets {header.offsets.tolist()})")
+        raise ValueError(
+            f"{path}: coordinates do not fit the LAS scale/offset of the input "
+            f"(scales {header.scales.tolist()}, offsets {header.offsets.tolist()})"
+        )
 
 
 def _same_crs(header, crs) -> bool:
@@ -414,9 +470,9 @@ def las_info(path, *, progress: Progress | None = None) -> LasInfo:
                         break
                     _check_bounds(chunk.array, limits, path, done)
                     c, k = np.unique(np.asarray(chunk.classification), return_counts=True)
-                    classes.update(dict(zip(c.tolist(), k.tolist())))
+                    classes.update(dict(zip(c.tolist(), k.tolist(), strict=False)))
                     r, k = np.unique(np.asarray(chunk.return_number), return_counts=True)
-                    returns.update(dict(zip(r.tolist(), k.tolist())))
+                    returns.update(dict(zip(r.tolist(), k.tolist(), strict=False)))
                     withheld += int(np.count_nonzero(np.asarray(chunk.withheld)))
                     done += len(chunk)
                     if progress:
@@ -428,14 +484,27 @@ def las_info(path, *, progress: Progress | None = None) -> LasInfo:
             _check_complete(path, done, total)
     mins, maxs = header.mins, header.maxs
     return LasInfo(
-        path=str(path), version=str(header.version), point_format=int(header.point_format.id),
-        compressed=path.suffix.lower() == ".laz" or bool(getattr(header, "are_points_compressed", False)),
+        path=str(path),
+        version=str(header.version),
+        point_format=int(header.point_format.id),
+        compressed=path.suffix.lower() == ".laz"
+        or bool(getattr(header, "are_points_compressed", False)),
         points=total,
-        bounds=(float(mins[0]), float(mins[1]), float(mins[2]),
-                float(maxs[0]), float(maxs[1]), float(maxs[2])),
+        bounds=(
+            float(mins[0]),
+            float(mins[1]),
+            float(mins[2]),
+            float(maxs[0]),
+            float(maxs[1]),
+            float(maxs[2]),
+        ),
         scales=tuple(float(s) for s in header.scales),
         offsets=tuple(float(o) for o in header.offsets),
-        crs=crs, units=units_of(crs, vertical=_vertical_from_geokeys(header)),
+        crs=crs,
+        units=units_of(crs, vertical=_vertical_from_geokeys(header)),
         software=str(header.generating_software).strip("\x00 "),
-        classes=dict(sorted(classes.items())), returns=dict(sorted(returns.items())),
-        withheld=withheld, file_size=path.stat().st_size)
+        classes=dict(sorted(classes.items())),
+        returns=dict(sorted(returns.items())),
+        withheld=withheld,
+        file_size=path.stat().st_size,
+    )

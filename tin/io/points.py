@@ -5,6 +5,7 @@ A ``PointCloud`` is deliberately plain: an ``(n, 3)`` float64 ``xyz`` array, the
 did (``stats``). Clouds read from LAS/LAZ also keep the raw point records, so that the
 filtered points can be written back as LAS/LAZ with every attribute intact.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
@@ -12,22 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from tin.io.units import Units, units_of
+from tin.crs import as_crs
+from tin.errors import ReadError, TinWarning
+from tin.units import Units, units_of
 
 __all__ = ["PointCloud", "ReadStats", "ReadError", "TinWarning", "from_array", "as_crs"]
-
-
-class ReadError(Exception):
-    """A file cannot be read as points. The message names the file and the problem."""
-
-    def __init__(self, path, problem: str):
-        self.path = str(path)
-        self.problem = problem
-        super().__init__(f"{self.path}: {problem}")
-
-
-class TinWarning(UserWarning):
-    """Something the user should know about the data (no CRS, default classes, units)."""
 
 
 @dataclass
@@ -115,10 +105,11 @@ class PointCloud:
         try:
             return np.asarray(record[name])
         except ValueError:
-            raise KeyError(f"{name!r} is not a dimension of point format "
-                           f"{self.las_header.point_format.id}") from None
+            raise KeyError(
+                f"{name!r} is not a dimension of point format {self.las_header.point_format.id}"
+            ) from None
 
-    def take(self, index, xyz: np.ndarray | None = None) -> "PointCloud":
+    def take(self, index, xyz: np.ndarray | None = None) -> PointCloud:
         """A new cloud of the rows in ``index`` (records follow); ``xyz`` replaces coordinates."""
         index = np.asarray(index)
         new_xyz = self.xyz[index] if xyz is None else np.ascontiguousarray(xyz, dtype=np.float64)
@@ -132,15 +123,20 @@ class PointCloud:
         return f"PointCloud(points={len(self)}, crs={crs}, source={self.source!r})"
 
 
-def crop_and_scale(xyz: np.ndarray, stats: ReadStats, *, bbox=None, z_range=None,
-                   z_factor: float = 1.0) -> np.ndarray:
+def crop_and_scale(
+    xyz: np.ndarray, stats: ReadStats, *, bbox=None, z_range=None, z_factor: float = 1.0
+) -> np.ndarray:
     """The rows of ``xyz`` inside ``bbox`` (xmin, ymin, xmax, ymax) and ``z_range``
     (zmin, zmax), both inclusive and in the file's units, with Z then multiplied by
     ``z_factor``. The rows removed are counted in ``stats.removed``."""
     keep = np.ones(xyz.shape[0], dtype=bool)
     if bbox is not None:
-        inside = ((xyz[:, 0] >= bbox[0]) & (xyz[:, 0] <= bbox[2])
-                  & (xyz[:, 1] >= bbox[1]) & (xyz[:, 1] <= bbox[3]))
+        inside = (
+            (xyz[:, 0] >= bbox[0])
+            & (xyz[:, 0] <= bbox[2])
+            & (xyz[:, 1] >= bbox[1])
+            & (xyz[:, 1] <= bbox[3])
+        )
         stats.removed["outside bbox"] = int(np.count_nonzero(~inside))
         keep &= inside
     if z_range is not None:
@@ -150,18 +146,6 @@ def crop_and_scale(xyz: np.ndarray, stats: ReadStats, *, bbox=None, z_range=None
     xyz = np.ascontiguousarray(xyz[keep])
     xyz[:, 2] *= z_factor
     return xyz
-
-
-def as_crs(crs):
-    """``None`` or anything pyproj accepts (``"EPSG:2994"``, WKT, a CRS) as a ``pyproj.CRS``."""
-    if crs is None:
-        return None
-    import pyproj
-
-    try:
-        return pyproj.CRS.from_user_input(crs)
-    except pyproj.exceptions.CRSError as exc:
-        raise ValueError(f"not a CRS that pyproj understands: {crs!r} ({exc})") from None
 
 
 def from_array(xyz, *, crs=None, z_factor: float = 1.0) -> PointCloud:

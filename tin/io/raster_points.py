@@ -4,24 +4,35 @@ Use it to re-triangulate a raster DEM, or to convert it to a mesh. The raster mu
 georeferenced: a file without a CRS is refused unless ``crs`` is given, and a file
 without a geotransform is always refused (its "coordinates" would be pixel indices).
 """
+
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
-from tin.io.points import (PointCloud, ReadError, ReadStats, TinWarning, as_crs,
-                           crop_and_scale)
-from tin.io.units import units_of
+from tin.crs import as_crs
+from tin.errors import ReadError, TinWarning
+from tin.io.points import PointCloud, ReadStats, crop_and_scale
+from tin.units import units_of
 
 __all__ = ["read_raster_points"]
 
 Progress = Callable[[int, int], None]
-_UNIT_ALIASES = {"m": "metre", "meter": "metre", "meters": "metre", "metre": "metre",
-                 "metres": "metre", "ft": "foot", "foot": "foot", "feet": "foot",
-                 "us-ft": "US survey foot", "ftus": "US survey foot"}
+_UNIT_ALIASES = {
+    "m": "metre",
+    "meter": "metre",
+    "meters": "metre",
+    "metre": "metre",
+    "metres": "metre",
+    "ft": "foot",
+    "foot": "foot",
+    "feet": "foot",
+    "us-ft": "US survey foot",
+    "ftus": "US survey foot",
+}
 _UNIT_FACTORS = {"metre": 1.0, "foot": 0.3048, "US survey foot": 1200 / 3937}
 
 
@@ -33,10 +44,16 @@ def _band_unit(src, band: int):
     return name, _UNIT_FACTORS[name], "raster band"
 
 
-def read_raster_points(path, *, band: int = 1, crs=None, z_factor: float = 1.0,
-                       bbox: tuple[float, float, float, float] | None = None,
-                       z_range: tuple[float, float] | None = None,
-                       progress: Progress | None = None) -> PointCloud:
+def read_raster_points(
+    path,
+    *,
+    band: int = 1,
+    crs=None,
+    z_factor: float = 1.0,
+    bbox: tuple[float, float, float, float] | None = None,
+    z_range: tuple[float, float] | None = None,
+    progress: Progress | None = None,
+) -> PointCloud:
     """One point per valid cell of ``band``: x, y at the cell centre, z the cell value.
 
     Cells equal to the band's nodata value, masked cells and NaN cells are skipped.
@@ -60,15 +77,19 @@ def read_raster_points(path, *, band: int = 1, crs=None, z_factor: float = 1.0,
         if not 1 <= band <= src.count:
             raise ReadError(path, f"band {band} does not exist (the file has {src.count} band(s))")
         if src.transform.is_identity and not src.gcps[0]:
-            raise ReadError(path, "has no geotransform (it is not georeferenced), so cell "
-                            "positions are unknown")
+            raise ReadError(
+                path, "has no geotransform (it is not georeferenced), so cell positions are unknown"
+            )
         if crs is not None:
             the_crs = as_crs(crs)
         elif src.crs is not None:
             the_crs = as_crs(src.crs.to_wkt())
         else:
-            raise ReadError(path, "has no CRS; set the crs option (for example crs = "
-                            "\"EPSG:32610\") to say what the coordinates are")
+            raise ReadError(
+                path,
+                "has no CRS; set the crs option (for example crs = "
+                '"EPSG:32610") to say what the coordinates are',
+            )
         t = src.transform
         height, width = src.height, src.width
         cols = np.arange(width, dtype=np.float64) + 0.5
@@ -104,4 +125,3 @@ def read_raster_points(path, *, band: int = 1, crs=None, z_factor: float = 1.0,
     if problem:
         warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=2)
     return PointCloud(xyz=xyz, crs=the_crs, units=units, source=str(path), stats=stats)
-

@@ -5,18 +5,21 @@ number of fields and numeric values in the mapped columns; the first bad row sto
 read with a :class:`~tin.io.points.ReadError` that names the file, the line and the
 problem.
 """
+
 from __future__ import annotations
 
 import itertools
 from collections import Counter
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping
 
 import numpy as np
 
-from tin.io.points import PointCloud, ReadError, ReadStats, as_crs, crop_and_scale
-from tin.io.units import units_of
+from tin.crs import as_crs
+from tin.errors import ReadError
+from tin.io.points import PointCloud, ReadStats, crop_and_scale
+from tin.units import units_of
 
 __all__ = ["read_text", "detect_format", "TextFormat", "DELIMITERS"]
 
@@ -37,15 +40,16 @@ Progress = Callable[[int, int], None]
 class TextFormat:
     """How a text file is laid out (see :func:`detect_format`)."""
 
-    delimiter: str | None     # None = whitespace
+    delimiter: str | None  # None = whitespace
     header: list[str] | None  # column names, if the first data line is a header
     n_fields: int
     columns: tuple[int, int, int]  # 0-based field indices of x, y, z
 
     @property
     def delimiter_name(self) -> str:
-        return {None: "whitespace", "\t": "tab", ",": "comma", ";": "semicolon",
-                "|": "pipe"}.get(self.delimiter, repr(self.delimiter))
+        return {None: "whitespace", "\t": "tab", ",": "comma", ";": "semicolon", "|": "pipe"}.get(
+            self.delimiter, repr(self.delimiter)
+        )
 
 
 def _split(line: str, delimiter: str | None) -> list[str]:
@@ -75,8 +79,14 @@ def _data_lines(handle, comment: str | None):
         yield number, text
 
 
-def detect_format(sample: list[str], *, delimiter="auto", header="auto",
-                  columns: Mapping[str, int | str] | None = None, path="<text>") -> TextFormat:
+def detect_format(
+    sample: list[str],
+    *,
+    delimiter="auto",
+    header="auto",
+    columns: Mapping[str, int | str] | None = None,
+    path="<text>",
+) -> TextFormat:
     """Work out delimiter, header and x/y/z columns from the first data lines.
 
     A delimiter is accepted when it splits most sample lines into the same number
@@ -107,11 +117,17 @@ def detect_format(sample: list[str], *, delimiter="auto", header="auto",
             raise ReadError(path, "no data rows (only a header line)")
     if chosen is None:
         if delimiter == "auto":
-            raise ReadError(path, "cannot detect the layout: no delimiter (comma, tab, semicolon, "
-                            "pipe, whitespace) splits most of the first lines into the same number "
-                            "(>= 3) of numeric fields; set delimiter (and header) explicitly")
-        raise ReadError(path, f"delimiter {delimiter!r} does not split most of the first lines "
-                        "into the same number (>= 3) of numeric fields")
+            raise ReadError(
+                path,
+                "cannot detect the layout: no delimiter (comma, tab, semicolon, "
+                "pipe, whitespace) splits most of the first lines into the same number "
+                "(>= 3) of numeric fields; set delimiter (and header) explicitly",
+            )
+        raise ReadError(
+            path,
+            f"delimiter {delimiter!r} does not split most of the first lines "
+            "into the same number (>= 3) of numeric fields",
+        )
     cand, rows, has_header, n_fields = chosen
     names = rows[0] if has_header else None
     if names is not None and len(names) != n_fields:
@@ -140,37 +156,55 @@ def _map_columns(names, n_fields, columns, path) -> tuple[int, int, int]:
                 index = lookup[_clean_name(ref)]
             else:
                 have = ", ".join(names) if names else "none (the file has no header)"
-                raise ReadError(path, f"columns.{axis} = {ref!r} is not a column; header names: {have}")
+                raise ReadError(
+                    path, f"columns.{axis} = {ref!r} is not a column; header names: {have}"
+                )
             if not 0 <= index < n_fields:
-                raise ReadError(path, f"columns.{axis} = {index} is out of range: rows have "
-                                f"{n_fields} fields (indices 0-{n_fields - 1})")
+                raise ReadError(
+                    path,
+                    f"columns.{axis} = {index} is out of range: rows have "
+                    f"{n_fields} fields (indices 0-{n_fields - 1})",
+                )
         elif names:
             found = [lookup[a] for a in _NAMES[axis] if a in lookup]
             if not found:
-                raise ReadError(path, f"no {axis} column among the header names "
-                                f"({', '.join(names)}); set columns = {{x = ..., y = ..., z = ...}}")
+                raise ReadError(
+                    path,
+                    f"no {axis} column among the header names "
+                    f"({', '.join(names)}); set columns = {{x = ..., y = ..., z = ...}}",
+                )
             index = found[0]
         else:
             index = "xyz".index(axis)
         out.append(index)
     if len(set(out)) != 3:
-        raise ReadError(path, f"x, y and z map to fields {out}; they must be three different fields")
+        raise ReadError(
+            path, f"x, y and z map to fields {out}; they must be three different fields"
+        )
     return tuple(out)
 
 
-def read_text(path, *, delimiter: str | None = "auto", header: bool | str = "auto",
-              columns: Mapping[str, int | str] | None = None, comment: str | None = "#",
-              crs=None, z_factor: float = 1.0,
-              bbox: tuple[float, float, float, float] | None = None,
-              z_range: tuple[float, float] | None = None,
-              progress: Progress | None = None) -> PointCloud:
+def read_text(
+    path,
+    *,
+    delimiter: str | None = "auto",
+    header: bool | str = "auto",
+    columns: Mapping[str, int | str] | None = None,
+    comment: str | None = "#",
+    crs=None,
+    z_factor: float = 1.0,
+    bbox: tuple[float, float, float, float] | None = None,
+    z_range: tuple[float, float] | None = None,
+    progress: Progress | None = None,
+) -> PointCloud:
     """Read points from a delimited text file.
 
     ``delimiter`` is ``"auto"`` or one of ``","``, ``"\\t"``, ``";"``, ``"|"``, ``" "``
     (any whitespace). ``header`` is ``"auto"``, ``True`` or ``False``. Blank lines and
     lines starting with ``comment`` are skipped. Every field of every row must be a number
-    (extra columns such as intensity are allowed and ignored). ``bbox`` and ``z_range`` filter in file
-    units; ``z_factor`` multiplies z afterwards. The file must be UTF-8 (a BOM is fine).
+    (extra columns such as intensity are allowed and ignored). ``bbox`` and ``z_range``
+    filter in file units; ``z_factor`` multiplies z afterwards. The file must be UTF-8 (a
+    BOM is fine).
     """
     path = Path(path)
     if delimiter == " ":
@@ -187,8 +221,13 @@ def read_text(path, *, delimiter: str | None = "auto", header: bool | str = "aut
         lines = _data_lines(handle, comment)
         try:
             sample = list(itertools.islice(lines, _SAMPLE_LINES))
-            fmt = detect_format([t for _, t in sample], delimiter=delimiter, header=header,
-                                columns=columns, path=path)
+            fmt = detect_format(
+                [t for _, t in sample],
+                delimiter=delimiter,
+                header=header,
+                columns=columns,
+                path=path,
+            )
             body = itertools.chain(sample[1:] if fmt.header else sample, lines)
             parts, done = [], 0
             while True:
@@ -200,26 +239,34 @@ def read_text(path, *, delimiter: str | None = "auto", header: bool | str = "aut
                 if progress:
                     progress(min(done, size), size)
         except UnicodeDecodeError as exc:
-            raise ReadError(path, f"not UTF-8 text ({exc.reason} at byte {exc.start} of a "
-                            "block); is it a binary file?") from None
+            raise ReadError(
+                path,
+                f"not UTF-8 text ({exc.reason} at byte {exc.start} of a "
+                "block); is it a binary file?",
+            ) from None
     xyz = np.concatenate(parts) if parts else np.zeros((0, 3))
     if xyz.shape[0] == 0:
         raise ReadError(path, "no data rows (only a header, blank lines or comments)")
     stats = ReadStats(points_in_file=xyz.shape[0])
-    stats.notes.append(f"layout: {fmt.delimiter_name}-delimited, "
-                       f"{'header ' + ', '.join(fmt.header) if fmt.header else 'no header'}, "
-                       f"x/y/z = fields {list(fmt.columns)}")
+    stats.notes.append(
+        f"layout: {fmt.delimiter_name}-delimited, "
+        f"{'header ' + ', '.join(fmt.header) if fmt.header else 'no header'}, "
+        f"x/y/z = fields {list(fmt.columns)}"
+    )
     xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor)
     crs = as_crs(crs)
-    return PointCloud(xyz=xyz, crs=crs, units=units_of(crs, z_factor=z_factor),
-                      source=str(path), stats=stats)
+    return PointCloud(
+        xyz=xyz, crs=crs, units=units_of(crs, z_factor=z_factor), source=str(path), stats=stats
+    )
 
 
 def _refuse_binary(path: Path) -> None:
     with open(path, "rb") as handle:
         head = handle.read(4096)
     if b"\x00" in head:
-        what = " (it starts like a LAS file; use the LAS reader)" if head.startswith(b"LASF") else ""
+        what = (
+            " (it starts like a LAS file; use the LAS reader)" if head.startswith(b"LASF") else ""
+        )
         raise ReadError(path, f"binary data, not a text point file{what}")
 
 
@@ -227,8 +274,9 @@ def _parse_batch(batch: list[tuple[int, str]], fmt: TextFormat, path: Path) -> n
     """Parse ``(line number, text)`` rows into an (n, 3) array, or raise naming the bad row."""
     texts = [t for _, t in batch]
     try:
-        values = np.loadtxt(texts, delimiter=fmt.delimiter, dtype=np.float64, ndmin=2,
-                            comments=None)
+        values = np.loadtxt(
+            texts, delimiter=fmt.delimiter, dtype=np.float64, ndmin=2, comments=None
+        )
         if values.shape[1] != fmt.n_fields:
             raise ValueError("field count")
         xyz = values[:, list(fmt.columns)]
@@ -241,17 +289,24 @@ def _parse_batch(batch: list[tuple[int, str]], fmt: TextFormat, path: Path) -> n
     for number, text in batch:
         fields = _split(text, fmt.delimiter)
         if len(fields) != fmt.n_fields:
-            raise ReadError(path, f"line {number}: expected {fmt.n_fields} fields, found "
-                            f"{len(fields)}: {text[:80]!r}")
-        for axis, index in zip("xyz", fmt.columns):
+            raise ReadError(
+                path,
+                f"line {number}: expected {fmt.n_fields} fields, found "
+                f"{len(fields)}: {text[:80]!r}",
+            )
+        for axis, index in zip("xyz", fmt.columns, strict=False):
             try:
                 value = float(fields[index])
             except ValueError:
-                raise ReadError(path, f"line {number}: {axis} ({names[index]}) is not a number: "
-                                f"{fields[index][:40]!r}") from None
+                raise ReadError(
+                    path,
+                    f"line {number}: {axis} ({names[index]}) is not a number: "
+                    f"{fields[index][:40]!r}",
+                ) from None
             if not np.isfinite(value):
-                raise ReadError(path, f"line {number}: {axis} ({names[index]}) is not finite: "
-                                f"{fields[index]!r}")
+                raise ReadError(
+                    path, f"line {number}: {axis} ({names[index]}) is not finite: {fields[index]!r}"
+                )
         for index, f in enumerate(fields):
             if not _is_number(f):
                 raise ReadError(path, f"line {number}: {names[index]} is not a number: {f[:40]!r}")

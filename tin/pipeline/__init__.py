@@ -13,10 +13,11 @@ outputs appear only when the whole run succeeded::
 Stage types and their options are listed in :data:`tin.pipeline.spec.STAGES`
 (``tin stages`` prints them).
 """
+
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 from tin.pipeline.config import Document, document_from_dict, load_document, parse_override
 from tin.pipeline.errors import ConfigError, PipelineError, Problem
@@ -25,8 +26,18 @@ from tin.pipeline.runner import RunResult, run_pipeline
 from tin.pipeline.spec import STAGES
 from tin.pipeline.validate import build_pipeline
 
-__all__ = ["ConfigError", "Pipeline", "PipelineError", "Problem", "RunResult", "STAGES", "Stage",
-           "load_pipeline", "pipeline_from_dict", "run_pipeline"]
+__all__ = [
+    "ConfigError",
+    "Pipeline",
+    "PipelineError",
+    "Problem",
+    "RunResult",
+    "STAGES",
+    "Stage",
+    "load_pipeline",
+    "pipeline_from_dict",
+    "run_pipeline",
+]
 
 
 def _overrides(texts: Iterable[str], source: str):
@@ -58,8 +69,9 @@ def load_pipeline(path, overrides: Iterable[str] = ()) -> Pipeline:
     return _build(load_document(path), overrides)
 
 
-def pipeline_from_dict(data, *, base_dir=".", source: str = "<pipeline>",
-                       overrides: Iterable[str] = ()) -> Pipeline:
+def pipeline_from_dict(
+    data, *, base_dir=".", source: str = "<pipeline>", overrides: Iterable[str] = ()
+) -> Pipeline:
     """Validate a pipeline given as Python data (the parsed TOML/JSON shape)."""
     doc = document_from_dict(data, source=source, base_dir=Path(base_dir).resolve())
     return _build(doc, overrides)

@@ -21,6 +21,7 @@ A pipeline document is a ``[pipeline]`` table of settings and an ordered array o
 JSON takes the same shape (``{"pipeline": {...}, "stages": [...]}``), and also PDAL's
 ``{"pipeline": [stage, ...]}`` or a bare list of stages.
 """
+
 from __future__ import annotations
 
 import json
@@ -31,13 +32,22 @@ from typing import Any
 
 from tin.pipeline.errors import ConfigError, Problem
 
-__all__ = ["Document", "Override", "load_document", "document_from_dict", "parse_override",
-           "parse_value"]
+__all__ = [
+    "Document",
+    "Override",
+    "load_document",
+    "document_from_dict",
+    "parse_override",
+    "parse_value",
+]
 
 
 @dataclass
 class Override:
-    """One ``--set REF.KEY=VALUE``: ``ref`` is a stage name, type or 1-based number, or ``pipeline``."""
+    """One ``--set REF.KEY=VALUE``.
+
+    ``ref`` is a stage name, type or 1-based number, or ``pipeline``.
+    """
 
     ref: str
     key: str
@@ -49,8 +59,8 @@ class Override:
 class Document:
     """A parsed but not yet validated pipeline file."""
 
-    source: str                     # file name for messages ("command line" for tin dem)
-    base_dir: Path                  # relative paths in the file resolve against this
+    source: str  # file name for messages ("command line" for tin dem)
+    base_dir: Path  # relative paths in the file resolve against this
     settings: Any = field(default_factory=dict)
     stages: Any = field(default_factory=list)
     extra_keys: list[str] = field(default_factory=list)  # unknown top-level keys
@@ -74,8 +84,16 @@ def load_document(path) -> Document:
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
-            raise ConfigError([Problem(source, None, None, f"not valid JSON: {exc.msg} (line "
-                                       f"{exc.lineno}, column {exc.colno})")]) from None
+            raise ConfigError(
+                [
+                    Problem(
+                        source,
+                        None,
+                        None,
+                        f"not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})",
+                    )
+                ]
+            ) from None
     else:
         try:
             data = tomllib.loads(text)
@@ -87,14 +105,15 @@ def load_document(path) -> Document:
 def document_from_dict(data: Any, *, source: str, base_dir: Path) -> Document:
     """Normalise the accepted shapes into a :class:`Document` (structure checked later)."""
     doc = Document(source=source, base_dir=Path(base_dir))
-    if isinstance(data, list):                      # PDAL: a bare list of stages
+    if isinstance(data, list):  # PDAL: a bare list of stages
         doc.stages = data
         return doc
     if not isinstance(data, dict):
-        raise ConfigError([Problem(source, None, None,
-                                   "must be a table with [pipeline] and [[stages]]")])
+        raise ConfigError(
+            [Problem(source, None, None, "must be a table with [pipeline] and [[stages]]")]
+        )
     settings = data.get("pipeline", {})
-    if isinstance(settings, list):                  # PDAL: {"pipeline": [stages]}
+    if isinstance(settings, list):  # PDAL: {"pipeline": [stages]}
         doc.stages = settings
         settings = {}
     else:
@@ -105,7 +124,8 @@ def document_from_dict(data: Any, *, source: str, base_dir: Path) -> Document:
 
 
 def parse_value(text: str) -> Any:
-    """A ``--set`` value: TOML syntax (``2``, ``2.5``, ``true``, ``[2, 9]``, ``nan``), else a string."""
+    """A ``--set`` value: TOML syntax (``2``, ``2.5``, ``true``, ``[2, 9]``, ``nan``), else a
+    string."""
     try:
         return tomllib.loads(f"value = {text}")["value"]
     except tomllib.TOMLDecodeError:
@@ -119,8 +139,10 @@ def parse_override(text: str) -> Override:
     target, value = text.split("=", 1)
     target = target.strip()
     if "." not in target:
-        raise ValueError(f"--set {text!r}: expected STAGE.KEY=VALUE (STAGE is a stage name, "
-                         "type or number, or \"pipeline\")")
+        raise ValueError(
+            f"--set {text!r}: expected STAGE.KEY=VALUE (STAGE is a stage name, "
+            'type or number, or "pipeline")'
+        )
     ref, key = target.rsplit(".", 1)
     if not ref or not key:
         raise ValueError(f"--set {text!r}: expected STAGE.KEY=VALUE")

@@ -4,6 +4,7 @@ Every option of a stage is present in ``Stage.options`` (defaults filled in) wit
 value normalised: numbers as floats, lists as tuples, file paths as absolute
 :class:`~pathlib.Path` objects.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -17,7 +18,7 @@ __all__ = ["Stage", "Pipeline"]
 
 @dataclass
 class Stage:
-    number: int             # 1-based position in the pipeline
+    number: int  # 1-based position in the pipeline
     type: str
     spec: StageSpec
     options: dict[str, Any] = field(default_factory=dict)
@@ -67,11 +68,13 @@ class Pipeline:
             lines.append(f"  {self.settings['description']}")
         lines.append(f"  output_dir: {self.output_dir}")
         for stage in self.stages:
-            shown = {k: v for k, v in stage.options.items()
-                     if k != "name" and v is not None}
+            shown = {k: v for k, v in stage.options.items() if k != "name" and v is not None}
             text = ", ".join(f"{k}={_show(v)}" for k, v in shown.items())
-            lines.append(f"  {stage.number}. {stage.ref}" + (f" ({stage.type})" if stage.name else "")
-                         + (f": {text}" if text else ""))
+            lines.append(
+                f"  {stage.number}. {stage.ref}"
+                + (f" ({stage.type})" if stage.name else "")
+                + (f": {text}" if text else "")
+            )
         return "\n".join(lines)
 
 

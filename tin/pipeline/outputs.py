@@ -6,6 +6,7 @@ renames them all once every stage has succeeded; ``discard`` deletes them, and a
 folder the run created, after a failure or Ctrl-C. Outputs of earlier runs are only
 ever replaced by ``commit``.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -20,7 +21,7 @@ __all__ = ["OutputStaging"]
 
 class OutputStaging:
     def __init__(self):
-        self._staged: dict[Path, Path] = {}   # final -> temporary
+        self._staged: dict[Path, Path] = {}  # final -> temporary
         self._made_dirs: list[Path] = []
 
     @property

@@ -3,6 +3,7 @@
 Uses matplotlib's object API (``Figure`` + ``FigureCanvasAgg``), so it never touches
 pyplot's global state or the user's backend.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -14,9 +15,18 @@ __all__ = ["render_quicklook"]
 _UNIT_ABBREV = {"metre": "m", "foot": "ft", "US survey foot": "US ft"}
 
 
-def render_quicklook(hillshade, slope, path, *, title: str | None = None,
-                     slope_max: float | None = None, cmap: str = "magma_r", dpi: int = 150,
-                     unit: str | None = None, crs_name: str | None = None) -> Path:
+def render_quicklook(
+    hillshade,
+    slope,
+    path,
+    *,
+    title: str | None = None,
+    slope_max: float | None = None,
+    cmap: str = "magma_r",
+    dpi: int = 150,
+    unit: str | None = None,
+    crs_name: str | None = None,
+) -> Path:
     """Write a PNG of ``hillshade`` (values 1-255) shaded with ``slope`` (degrees) colours.
 
     Both are :class:`tin.Raster` objects on the same grid. The colour scale runs from 0 to
@@ -41,7 +51,7 @@ def render_quicklook(hillshade, slope, path, *, title: str | None = None,
     norm = Normalize(vmin=0.0, vmax=slope_max, clip=True)
     colours = colormaps[cmap]
     rgb = colours(norm(np.nan_to_num(steep)))[..., :3]
-    rgb *= (0.25 + 0.75 * np.nan_to_num(shade))[..., None]   # darken by the hillshade
+    rgb *= (0.25 + 0.75 * np.nan_to_num(shade))[..., None]  # darken by the hillshade
     image = np.dstack([rgb, valid.astype(float)])
 
     rows, cols = hillshade.shape
@@ -62,8 +72,7 @@ def render_quicklook(hillshade, slope, path, *, title: str | None = None,
         ax.set_title(title, loc="left")
     if crs_name:
         ax.set_title(crs_name, loc="right", fontsize="small", color="0.35")
-    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=colours), ax=ax, shrink=0.8,
-                       extend="max")
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=colours), ax=ax, shrink=0.8, extend="max")
     bar.set_label("slope (degrees)")
     path = Path(path)
     fig.savefig(path, dpi=dpi, format="png")

@@ -1,12 +1,13 @@
 """Running a validated pipeline: stages in order, timings, warnings, all-or-nothing outputs."""
+
 from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 from tin.io import TinWarning
 from tin.pipeline.errors import PipelineError
@@ -41,7 +42,7 @@ class RunResult:
     stages: list[StageResult] = field(default_factory=list)
     outputs: list[OutputFile] = field(default_factory=list)
     counts: dict[str, int] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)        # TinWarning messages
+    warnings: list[str] = field(default_factory=list)  # TinWarning messages
     other_warnings: list[str] = field(default_factory=list)  # from libraries (numba, rasterio...)
     crs_name: str | None = None
     units: str | None = None
@@ -49,8 +50,12 @@ class RunResult:
     commit_seconds: float = 0.0
 
 
-def run_pipeline(pipeline: Pipeline, *, progress: Progress | None = None,
-                 on_warning: Callable[[str], None] | None = None) -> RunResult:
+def run_pipeline(
+    pipeline: Pipeline,
+    *,
+    progress: Progress | None = None,
+    on_warning: Callable[[str], None] | None = None,
+) -> RunResult:
     """Run every stage; rename the outputs into place only if all of them succeed.
 
     On any exception (including ``KeyboardInterrupt``) the temporary files are deleted
@@ -59,10 +64,15 @@ def run_pipeline(pipeline: Pipeline, *, progress: Progress | None = None,
     """
     progress = progress or Progress(enabled=False)
     staging = OutputStaging()
-    state = RunState(staging=staging, progress=progress,
-                     rasters_total=sum(1 if s.type == "write.raster" else 2
-                                       for s in pipeline.stages
-                                       if s.type in ("write.raster", "write.png")))
+    state = RunState(
+        staging=staging,
+        progress=progress,
+        rasters_total=sum(
+            1 if s.type == "write.raster" else 2
+            for s in pipeline.stages
+            if s.type in ("write.raster", "write.png")
+        ),
+    )
     result = RunResult(pipeline=pipeline)
     start = time.perf_counter()
     try:
@@ -73,7 +83,9 @@ def run_pipeline(pipeline: Pipeline, *, progress: Progress | None = None,
                     try:
                         summary = RUNNERS[stage.type](stage, state)
                     except PipelineError as exc:  # name the pipeline file too
-                        raise PipelineError(f"{pipeline.source}: {exc.stage}", exc.message) from None
+                        raise PipelineError(
+                            f"{pipeline.source}: {exc.stage}", exc.message
+                        ) from None
                 result.stages.append(StageResult(stage, time.perf_counter() - began, summary))
         began = time.perf_counter()
         staging.commit()

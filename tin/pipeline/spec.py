@@ -4,14 +4,23 @@ This module is data: :data:`STAGES` maps each stage ``type`` to a :class:`StageS
 listing its options. Validation (:mod:`tin.pipeline.validate`) and the documentation
 (``tin run --help-stages``) are both generated from it, so they cannot disagree.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
-__all__ = ["Option", "StageSpec", "STAGES", "PIPELINE_OPTIONS", "REQUIRED", "INHERITED",
-           "CATEGORY_ORDER"]
+__all__ = [
+    "Option",
+    "StageSpec",
+    "STAGES",
+    "PIPELINE_OPTIONS",
+    "REQUIRED",
+    "INHERITED",
+    "CATEGORY_ORDER",
+]
 
 
 class _Marker:
@@ -73,6 +82,7 @@ def integer(minimum: int | None = None) -> Checker:
         if minimum is not None and value < minimum:
             return value, f"must be at least {minimum}, got {value}"
         return value, None
+
     check.__doc__ = "integer" + (f" >= {minimum}" if minimum is not None else "")
     return check
 
@@ -91,6 +101,7 @@ def number(positive: bool = False, allow_nan: bool = False) -> Checker:
         if positive and not value > 0:
             return value, f"must be greater than 0, got {value:g}"
         return value, None
+
     check.__doc__ = "number" + (" > 0" if positive else "") + (" or nan" if allow_nan else "")
     return check
 
@@ -98,12 +109,14 @@ def number(positive: bool = False, allow_nan: bool = False) -> Checker:
 def choice(*choices: str) -> Checker:
     def check(value):
         if value not in choices:
-            from tin.pipeline.suggest import did_you_mean
+            from tin.suggest import did_you_mean
 
             hint = did_you_mean(str(value), choices) if isinstance(value, str) else ""
-            return value, (f"must be one of {', '.join(repr(c) for c in choices)}, got "
-                           f"{value!r}{hint}")
+            return value, (
+                f"must be one of {', '.join(repr(c) for c in choices)}, got {value!r}{hint}"
+            )
         return value, None
+
     check.__doc__ = " | ".join(repr(c) for c in choices)
     check.choices = choices
     return check
@@ -111,16 +124,23 @@ def choice(*choices: str) -> Checker:
 
 def numbers(count: int, what: str, ordered: tuple[tuple[int, int], ...] = ()) -> Checker:
     def check(value):
-        if (not isinstance(value, list) or len(value) != count
-                or not all(_is_number(v) for v in value)):
+        if (
+            not isinstance(value, list)
+            or len(value) != count
+            or not all(_is_number(v) for v in value)
+        ):
             return value, f"must be a list of {count} numbers {what}, got {value!r}"
         value = [float(v) for v in value]
         if not all(math.isfinite(v) for v in value):
             return value, "must hold finite numbers"
         for lo, hi in ordered:
             if not value[lo] < value[hi]:
-                return value, f"must be {what} with {_NAMES[what][lo]} < {_NAMES[what][hi]}, got {value!r}"
+                return (
+                    value,
+                    f"must be {what} with {_NAMES[what][lo]} < {_NAMES[what][hi]}, got {value!r}",
+                )
         return tuple(value), None
+
     check.__doc__ = f"[{', '.join(_NAMES[what])}]"
     return check
 
@@ -145,13 +165,16 @@ z_range.__doc__ = "[zmin, zmax]"
 def classes(value):
     if value in ("auto", "all"):
         return value, None
-    if (isinstance(value, list) and value
-            and all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
         bad = [v for v in value if not 0 <= v <= 255]
         if bad:
             return value, f"class codes are 0-255, got {bad}"
         return tuple(value), None
-    return value, f"must be \"auto\", \"all\" or a list of class codes like [2, 9], got {value!r}"
+    return value, f'must be "auto", "all" or a list of class codes like [2, 9], got {value!r}'
 
 
 classes.__doc__ = '"auto" | "all" | [codes]'
@@ -159,12 +182,15 @@ classes.__doc__ = '"auto" | "all" | [codes]'
 
 def columns(value):
     if not isinstance(value, dict):
-        return value, f"must be a table like {{x = 0, y = 1, z = \"elev\"}}, got {value!r}"
-    from tin.pipeline.suggest import did_you_mean
+        return value, f'must be a table like {{x = 0, y = 1, z = "elev"}}, got {value!r}'
+    from tin.suggest import did_you_mean
 
     for key, ref in value.items():
         if key not in ("x", "y", "z"):
-            return value, f"has key {key!r}; only x, y and z can be mapped{did_you_mean(key, 'xyz')}"
+            return (
+                value,
+                f"has key {key!r}; only x, y and z can be mapped{did_you_mean(key, 'xyz')}",
+            )
         if isinstance(ref, bool) or not isinstance(ref, (int, str)):
             return value, f"{key} must be a 0-based field index or a header name, got {ref!r}"
         if isinstance(ref, int) and ref < 0:
@@ -178,7 +204,7 @@ columns.__doc__ = "{x = index|name, y = ..., z = ...}"
 def header(value):
     if value == "auto" or isinstance(value, bool):
         return value, None
-    return value, f"must be \"auto\", true or false, got {value!r}"
+    return value, f'must be "auto", true or false, got {value!r}'
 
 
 header.__doc__ = '"auto" | true | false'
@@ -186,13 +212,13 @@ header.__doc__ = '"auto" | true | false'
 
 def crs(value):
     if isinstance(value, bool) or not isinstance(value, (str, int)):
-        return value, f"must be a CRS string such as \"EPSG:2994\", got {_type_name(value)} {value!r}"
+        return value, f'must be a CRS string such as "EPSG:2994", got {_type_name(value)} {value!r}'
     import pyproj
 
     try:
         pyproj.CRS.from_user_input(value)
     except pyproj.exceptions.CRSError:
-        return value, f"{value!r} is not a CRS that pyproj understands (try \"EPSG:<code>\")"
+        return value, f'{value!r} is not a CRS that pyproj understands (try "EPSG:<code>")'
     return value, None
 
 
@@ -204,7 +230,7 @@ def offset(value):
         return value, None
     if isinstance(value, list) and len(value) == 3 and all(_is_number(v) for v in value):
         return tuple(float(v) for v in value), None
-    return value, f"must be \"none\", \"origin\" or [ox, oy, oz], got {value!r}"
+    return value, f'must be "none", "origin" or [ox, oy, oz], got {value!r}'
 
 
 offset.__doc__ = '"none" | "origin" | [ox, oy, oz]'
@@ -218,8 +244,8 @@ class Option:
     check: Checker
     default: Any = None
     help: str = ""
-    path: str | None = None          # "input" or "output" for file paths
-    suffixes: tuple[str, ...] = ()   # allowed file suffixes of a path
+    path: str | None = None  # "input" or "output" for file paths
+    suffixes: tuple[str, ...] = ()  # allowed file suffixes of a path
 
     @property
     def required(self) -> bool:
@@ -246,101 +272,258 @@ def _opts(**options: Option) -> dict[str, Option]:
     return base
 
 
-_Z_FACTOR = Option(number(positive=True), 1.0, "multiply z by this after reading (Z unit -> XY unit)")
-_BBOX = Option(numbers(4, "[xmin, ymin, xmax, ymax]", ((0, 2), (1, 3))), None,
-               "keep points inside [xmin, ymin, xmax, ymax] (file units)")
+_Z_FACTOR = Option(
+    number(positive=True), 1.0, "multiply z by this after reading (Z unit -> XY unit)"
+)
+_BBOX = Option(
+    numbers(4, "[xmin, ymin, xmax, ymax]", ((0, 2), (1, 3))),
+    None,
+    "keep points inside [xmin, ymin, xmax, ymax] (file units)",
+)
 _Z_RANGE = Option(z_range, None, "keep points with zmin <= z <= zmax (file units)")
 _CRS = Option(crs, None, "assign or replace the CRS")
 _RESOLUTION = Option(number(positive=True), INHERITED, "cell size in CRS units")
-_MAX_EDGE = Option(number(positive=True), INHERITED,
-                   "cells inside triangles with an edge longer than this are nodata")
+_MAX_EDGE = Option(
+    number(positive=True),
+    INHERITED,
+    "cells inside triangles with an edge longer than this are nodata",
+)
 _DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
 
-STAGES: dict[str, StageSpec] = {spec.type: spec for spec in (
-    StageSpec("read.las", "read", "LAS/LAZ points (laspy, lazrs), filtered chunk by chunk", _opts(
-        path=Option(string, REQUIRED, "the .las/.laz file", path="input", suffixes=(".las", ".laz")),
-        classes=Option(classes, "auto", "classes to keep; auto = ground (2) if present, else all"),
-        returns=Option(choice("all", "first", "last"), "all", "which returns to keep"),
-        exclude_noise=Option(boolean, True, "drop classes 7 and 18"),
-        exclude_withheld=Option(boolean, True, "drop points flagged withheld"),
-        bbox=_BBOX, z_range=_Z_RANGE, z_factor=_Z_FACTOR, crs=_CRS,
-        chunk_size=Option(integer(1), 500_000, "points per chunk read"),
-        check_bounds=Option(boolean, True, "points outside the header bounds are an error "
-                            "(corrupt data); false accepts files with stale bounds"),
-    )),
-    StageSpec("read.text", "read", "XYZ/CSV/TXT points with delimiter and header detection", _opts(
-        path=Option(string, REQUIRED, "the text file", path="input"),
-        delimiter=Option(choice("auto", ",", "\t", ";", "|", " "), "auto",
-                         "field separator; \" \" means any whitespace"),
-        header=Option(header, "auto", "whether the first line holds column names"),
-        columns=Option(columns, None, "map x, y, z to 0-based field indices or header names"),
-        comment=Option(string, "#", "lines starting with this are skipped"),
-        crs=_CRS, z_factor=_Z_FACTOR, bbox=_BBOX, z_range=_Z_RANGE,
-    )),
-    StageSpec("read.raster", "read", "a GeoTIFF DEM as points at cell centres (nodata skipped)", _opts(
-        path=Option(string, REQUIRED, "the raster file", path="input",
-                    suffixes=(".tif", ".tiff", ".vrt", ".img")),
-        band=Option(integer(1), 1, "band number (1-based)"),
-        crs=_CRS, z_factor=_Z_FACTOR, bbox=_BBOX, z_range=_Z_RANGE,
-    )),
-    StageSpec("filter.thin", "filter", "one point per square grid cell", _opts(
-        cell_size=Option(number(positive=True), REQUIRED, "cell size in XY units"),
-        mode=Option(choice("lowest", "highest", "random"), "lowest", "which point a cell keeps"),
-        seed=Option(integer(0), 0, "random seed for mode = \"random\""),
-    ), needs="points"),
-    StageSpec("filter.statistical", "filter", "statistical outlier removal (open3d)", _opts(
-        neighbors=Option(integer(1), 20, "neighbours used for the mean distance"),
-        std_ratio=Option(number(positive=True), 2.0,
-                         "standard deviations above the mean that count as outliers"),
-    ), needs="points"),
-    StageSpec("filter.radius", "filter", "radius outlier removal (open3d)", _opts(
-        radius=Option(number(positive=True), REQUIRED, "search radius (3D, XY units)"),
-        min_points=Option(integer(1), 2, "other points needed within radius to keep a point"),
-    ), needs="points"),
-    StageSpec("filter.voxel", "filter", "voxel downsampling to voxel centroids (open3d)", _opts(
-        voxel_size=Option(number(positive=True), REQUIRED, "voxel edge length"),
-    ), needs="points"),
-    StageSpec("triangulate", "triangulate", "exact Delaunay TIN of the points (tin.TIN)", _opts(
-        duplicates=Option(choice("first", "last", "lowest", "highest", "mean"), "first",
-                          "z kept for points with the same XY"),
-    ), needs="points"),
-    StageSpec("write.raster", "write", "a GeoTIFF of elevation, slope, aspect or hillshade", _opts(
-        path=Option(string, REQUIRED, "output .tif (relative to output_dir)", path="output",
-                    suffixes=(".tif", ".tiff")),
-        band=Option(choice("elevation", "slope", "aspect", "hillshade"), "elevation", "what to rasterize"),
-        resolution=_RESOLUTION,
-        bounds=Option(numbers(4, "[left, bottom, right, top]", ((0, 2), (1, 3))), None,
-                      "outer edges of the grid; default: the hull, aligned to the resolution"),
-        max_edge=_MAX_EDGE,
-        nodata=Option(number(allow_nan=True), math.nan, "value of empty cells"),
-        dtype=Option(choice(*_DTYPES), "float32", "sample type of the file"),
-        slope_method=Option(choice("tin", "horn"), "tin",
-                            "gradient of slope/aspect/hillshade: the facet, or Horn's method on the DEM"),
-        units=Option(choice("degrees", "percent"), "degrees", "units of the slope band"),
-        azimuth=Option(number(), 315.0, "hillshade sun azimuth (degrees clockwise from north)"),
-        altitude=Option(number(), 45.0, "hillshade sun altitude (degrees)"),
-    ), needs="tin"),
-    StageSpec("write.mesh", "write", "the TIN as a PLY or OBJ mesh", _opts(
-        path=Option(string, REQUIRED, "output .ply/.obj (relative to output_dir)", path="output",
-                    suffixes=(".ply", ".obj")),
-        offset=Option(offset, "none", "subtract from coordinates: \"none\" (full precision), "
-                      "\"origin\" (the TIN's local origin) or [ox, oy, oz]; recorded in the file"),
-    ), needs="tin"),
-    StageSpec("write.las", "write", "the points as they are at this stage, as LAS/LAZ", _opts(
-        path=Option(string, REQUIRED, "output .las/.laz (relative to output_dir)", path="output",
-                    suffixes=(".las", ".laz")),
-    ), needs="points"),
-    StageSpec("write.png", "write", "quicklook: hillshade with slope colours and a colour bar", _opts(
-        path=Option(string, REQUIRED, "output .png (relative to output_dir)", path="output",
-                    suffixes=(".png",)),
-        resolution=_RESOLUTION, max_edge=_MAX_EDGE,
-        slope_max=Option(number(positive=True), None,
-                         "slope (degrees) at the top of the colour scale; default: 98th percentile"),
-        cmap=Option(string, "magma_r", "matplotlib colour map for slope"),
-        dpi=Option(integer(20), 150, "image resolution"),
-        title=Option(string, None, "title; default: the input file name"),
-    ), needs="tin"),
-)}
+STAGES: dict[str, StageSpec] = {
+    spec.type: spec
+    for spec in (
+        StageSpec(
+            "read.las",
+            "read",
+            "LAS/LAZ points (laspy, lazrs), filtered chunk by chunk",
+            _opts(
+                path=Option(
+                    string, REQUIRED, "the .las/.laz file", path="input", suffixes=(".las", ".laz")
+                ),
+                classes=Option(
+                    classes, "auto", "classes to keep; auto = ground (2) if present, else all"
+                ),
+                returns=Option(choice("all", "first", "last"), "all", "which returns to keep"),
+                exclude_noise=Option(boolean, True, "drop classes 7 and 18"),
+                exclude_withheld=Option(boolean, True, "drop points flagged withheld"),
+                bbox=_BBOX,
+                z_range=_Z_RANGE,
+                z_factor=_Z_FACTOR,
+                crs=_CRS,
+                chunk_size=Option(integer(1), 500_000, "points per chunk read"),
+                check_bounds=Option(
+                    boolean,
+                    True,
+                    "points outside the header bounds are an error "
+                    "(corrupt data); false accepts files with stale bounds",
+                ),
+            ),
+        ),
+        StageSpec(
+            "read.text",
+            "read",
+            "XYZ/CSV/TXT points with delimiter and header detection",
+            _opts(
+                path=Option(string, REQUIRED, "the text file", path="input"),
+                delimiter=Option(
+                    choice("auto", ",", "\t", ";", "|", " "),
+                    "auto",
+                    'field separator; " " means any whitespace',
+                ),
+                header=Option(header, "auto", "whether the first line holds column names"),
+                columns=Option(
+                    columns, None, "map x, y, z to 0-based field indices or header names"
+                ),
+                comment=Option(string, "#", "lines starting with this are skipped"),
+                crs=_CRS,
+                z_factor=_Z_FACTOR,
+                bbox=_BBOX,
+                z_range=_Z_RANGE,
+            ),
+        ),
+        StageSpec(
+            "read.raster",
+            "read",
+            "a GeoTIFF DEM as points at cell centres (nodata skipped)",
+            _opts(
+                path=Option(
+                    string,
+                    REQUIRED,
+                    "the raster file",
+                    path="input",
+                    suffixes=(".tif", ".tiff", ".vrt", ".img"),
+                ),
+                band=Option(integer(1), 1, "band number (1-based)"),
+                crs=_CRS,
+                z_factor=_Z_FACTOR,
+                bbox=_BBOX,
+                z_range=_Z_RANGE,
+            ),
+        ),
+        StageSpec(
+            "filter.thin",
+            "filter",
+            "one point per square grid cell",
+            _opts(
+                cell_size=Option(number(positive=True), REQUIRED, "cell size in XY units"),
+                mode=Option(
+                    choice("lowest", "highest", "random"), "lowest", "which point a cell keeps"
+                ),
+                seed=Option(integer(0), 0, 'random seed for mode = "random"'),
+            ),
+            needs="points",
+        ),
+        StageSpec(
+            "filter.statistical",
+            "filter",
+            "statistical outlier removal (open3d)",
+            _opts(
+                neighbors=Option(integer(1), 20, "neighbours used for the mean distance"),
+                std_ratio=Option(
+                    number(positive=True),
+                    2.0,
+                    "standard deviations above the mean that count as outliers",
+                ),
+            ),
+            needs="points",
+        ),
+        StageSpec(
+            "filter.radius",
+            "filter",
+            "radius outlier removal (open3d)",
+            _opts(
+                radius=Option(number(positive=True), REQUIRED, "search radius (3D, XY units)"),
+                min_points=Option(
+                    integer(1), 2, "other points needed within radius to keep a point"
+                ),
+            ),
+            needs="points",
+        ),
+        StageSpec(
+            "filter.voxel",
+            "filter",
+            "voxel downsampling to voxel centroids (open3d)",
+            _opts(
+                voxel_size=Option(number(positive=True), REQUIRED, "voxel edge length"),
+            ),
+            needs="points",
+        ),
+        StageSpec(
+            "triangulate",
+            "triangulate",
+            "exact Delaunay TIN of the points (tin.TIN)",
+            _opts(
+                duplicates=Option(
+                    choice("first", "last", "lowest", "highest", "mean"),
+                    "first",
+                    "z kept for points with the same XY",
+                ),
+            ),
+            needs="points",
+        ),
+        StageSpec(
+            "write.raster",
+            "write",
+            "a GeoTIFF of elevation, slope, aspect or hillshade",
+            _opts(
+                path=Option(
+                    string,
+                    REQUIRED,
+                    "output .tif (relative to output_dir)",
+                    path="output",
+                    suffixes=(".tif", ".tiff"),
+                ),
+                band=Option(
+                    choice("elevation", "slope", "aspect", "hillshade"),
+                    "elevation",
+                    "what to rasterize",
+                ),
+                resolution=_RESOLUTION,
+                bounds=Option(
+                    numbers(4, "[left, bottom, right, top]", ((0, 2), (1, 3))),
+                    None,
+                    "outer edges of the grid; default: the hull, aligned to the resolution",
+                ),
+                max_edge=_MAX_EDGE,
+                nodata=Option(number(allow_nan=True), math.nan, "value of empty cells"),
+                dtype=Option(choice(*_DTYPES), "float32", "sample type of the file"),
+                slope_method=Option(
+                    choice("tin", "horn"),
+                    "tin",
+                    "gradient of slope/aspect/hillshade: the facet, or Horn's method on the DEM",
+                ),
+                units=Option(choice("degrees", "percent"), "degrees", "units of the slope band"),
+                azimuth=Option(
+                    number(), 315.0, "hillshade sun azimuth (degrees clockwise from north)"
+                ),
+                altitude=Option(number(), 45.0, "hillshade sun altitude (degrees)"),
+            ),
+            needs="tin",
+        ),
+        StageSpec(
+            "write.mesh",
+            "write",
+            "the TIN as a PLY or OBJ mesh",
+            _opts(
+                path=Option(
+                    string,
+                    REQUIRED,
+                    "output .ply/.obj (relative to output_dir)",
+                    path="output",
+                    suffixes=(".ply", ".obj"),
+                ),
+                offset=Option(
+                    offset,
+                    "none",
+                    'subtract from coordinates: "none" (full precision), '
+                    '"origin" (the TIN\'s local origin) or [ox, oy, oz]; recorded in the file',
+                ),
+            ),
+            needs="tin",
+        ),
+        StageSpec(
+            "write.las",
+            "write",
+            "the points as they are at this stage, as LAS/LAZ",
+            _opts(
+                path=Option(
+                    string,
+                    REQUIRED,
+                    "output .las/.laz (relative to output_dir)",
+                    path="output",
+                    suffixes=(".las", ".laz"),
+                ),
+            ),
+            needs="points",
+        ),
+        StageSpec(
+            "write.png",
+            "write",
+            "quicklook: hillshade with slope colours and a colour bar",
+            _opts(
+                path=Option(
+                    string,
+                    REQUIRED,
+                    "output .png (relative to output_dir)",
+                    path="output",
+                    suffixes=(".png",),
+                ),
+                resolution=_RESOLUTION,
+                max_edge=_MAX_EDGE,
+                slope_max=Option(
+                    number(positive=True),
+                    None,
+                    "slope (degrees) at the top of the colour scale; default: 98th percentile",
+                ),
+                cmap=Option(string, "magma_r", "matplotlib colour map for slope"),
+                dpi=Option(integer(20), 150, "image resolution"),
+                title=Option(string, None, "title; default: the input file name"),
+            ),
+            needs="tin",
+        ),
+    )
+}
 
 CATEGORY_ORDER = ("read", "filter", "triangulate", "write")
 
@@ -348,6 +531,8 @@ PIPELINE_OPTIONS: dict[str, Option] = {
     "name": Option(string, None, "a name for the pipeline"),
     "description": Option(string, None, "what the pipeline does"),
     "output_dir": Option(string, ".", "folder for outputs with relative paths", path="output_dir"),
-    "resolution": Option(number(positive=True), None, "default resolution of write.raster/write.png"),
+    "resolution": Option(
+        number(positive=True), None, "default resolution of write.raster/write.png"
+    ),
     "max_edge": Option(number(positive=True), None, "default max_edge of write.raster/write.png"),
 }

@@ -5,12 +5,13 @@ Each function takes the validated :class:`~tin.pipeline.model.Stage` and the
 for the report. Writers never write a final path: they write the temporary path the
 :class:`~tin.pipeline.outputs.OutputStaging` gives them.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 from tin import filters, io
 from tin.pipeline.errors import PipelineError
@@ -42,27 +43,42 @@ def read_las_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
     kwargs = _reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor", "chunk_size"))
     classes = o["classes"] if isinstance(o["classes"], str) else list(o["classes"])
-    cloud = io.read_las(o["path"], classes=classes, returns=o["returns"],
-                        exclude_noise=o["exclude_noise"], exclude_withheld=o["exclude_withheld"],
-                        check_bounds=o["check_bounds"],
-                        progress=state.progress.callback("reading"), **kwargs)
+    cloud = io.read_las(
+        o["path"],
+        classes=classes,
+        returns=o["returns"],
+        exclude_noise=o["exclude_noise"],
+        exclude_withheld=o["exclude_withheld"],
+        check_bounds=o["check_bounds"],
+        progress=state.progress.callback("reading"),
+        **kwargs,
+    )
     return _after_read(cloud, state)
 
 
 def read_text_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
     delimiter = None if o["delimiter"] == " " else o["delimiter"]
-    cloud = io.read_text(o["path"], delimiter=delimiter, header=o["header"], columns=o["columns"],
-                         comment=o["comment"] or None, progress=state.progress.callback("reading"),
-                         **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")))
+    cloud = io.read_text(
+        o["path"],
+        delimiter=delimiter,
+        header=o["header"],
+        columns=o["columns"],
+        comment=o["comment"] or None,
+        progress=state.progress.callback("reading"),
+        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")),
+    )
     return _after_read(cloud, state)
 
 
 def read_raster_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
-    cloud = io.read_raster_points(o["path"], band=o["band"],
-                                  progress=state.progress.callback("reading"),
-                                  **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")))
+    cloud = io.read_raster_points(
+        o["path"],
+        band=o["band"],
+        progress=state.progress.callback("reading"),
+        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")),
+    )
     return _after_read(cloud, state)
 
 
@@ -79,8 +95,9 @@ def _after_read(cloud: io.PointCloud, state: RunState) -> str:
 
 
 # ---------------------------------------------------------------------------- filters
-def _filter(run: Callable[..., filters.FilterResult], stage: Stage, state: RunState,
-            **kwargs) -> str:
+def _filter(
+    run: Callable[..., filters.FilterResult], stage: Stage, state: RunState, **kwargs
+) -> str:
     cloud = state.cloud
     try:
         result = run(cloud.xyz, **kwargs)
@@ -93,20 +110,27 @@ def _filter(run: Callable[..., filters.FilterResult], stage: Stage, state: RunSt
 
 def thin_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
-    return _filter(filters.thin_grid, stage, state, cell_size=o["cell_size"], mode=o["mode"],
-                   seed=o["seed"])
+    return _filter(
+        filters.thin_grid, stage, state, cell_size=o["cell_size"], mode=o["mode"], seed=o["seed"]
+    )
 
 
 def statistical_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
-    return _filter(filters.statistical_outliers, stage, state, neighbors=o["neighbors"],
-                   std_ratio=o["std_ratio"])
+    return _filter(
+        filters.statistical_outliers,
+        stage,
+        state,
+        neighbors=o["neighbors"],
+        std_ratio=o["std_ratio"],
+    )
 
 
 def radius_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
-    return _filter(filters.radius_outliers, stage, state, radius=o["radius"],
-                   min_points=o["min_points"])
+    return _filter(
+        filters.radius_outliers, stage, state, radius=o["radius"], min_points=o["min_points"]
+    )
 
 
 def voxel_stage(stage: Stage, state: RunState) -> str:
@@ -116,23 +140,32 @@ def voxel_stage(stage: Stage, state: RunState) -> str:
 # ---------------------------------------------------------------------------- TIN
 def triangulate_stage(stage: Stage, state: RunState) -> str:
     from tin.errors import DegenerateInputError
-    from tin.tin import TIN
+    from tin.surface import TIN
 
     cloud = state.cloud
     if len(cloud) < 3:
-        raise PipelineError(stage.label, f"only {len(cloud)} point(s) left after reading and "
-                            "filtering; a TIN needs at least 3 (check classes, returns, bbox, "
-                            "z_range and the filters)")
+        raise PipelineError(
+            stage.label,
+            f"only {len(cloud)} point(s) left after reading and "
+            "filtering; a TIN needs at least 3 (check classes, returns, bbox, "
+            "z_range and the filters)",
+        )
     with state.progress.spinner("triangulating"):
         try:
             tin = TIN.from_points(cloud.xyz, crs=cloud.crs, duplicates=stage.options["duplicates"])
         except DegenerateInputError as exc:
             raise PipelineError(stage.label, f"cannot triangulate the points: {exc}") from None
     state.tin = tin
-    state.counts.update(points_kept=len(cloud), duplicates=tin.duplicates_merged,
-                        vertices=tin.n_vertices, triangles=tin.n_triangles)
-    return (f"{tin.n_vertices:,} vertices, {tin.n_triangles:,} triangles, "
-            f"{tin.duplicates_merged:,} duplicates merged ({stage.options['duplicates']})")
+    state.counts.update(
+        points_kept=len(cloud),
+        duplicates=tin.duplicates_merged,
+        vertices=tin.n_vertices,
+        triangles=tin.n_triangles,
+    )
+    return (
+        f"{tin.n_vertices:,} vertices, {tin.n_triangles:,} triangles, "
+        f"{tin.duplicates_merged:,} duplicates merged ({stage.options['duplicates']})"
+    )
 
 
 # ---------------------------------------------------------------------------- writers
@@ -141,8 +174,9 @@ def _rasterize(stage: Stage, state: RunState, band: str, **kwargs):
     if state.advance_raster is None:
         state.advance_raster = state.progress.task("rasterizing", max(state.rasters_total, 1))
     try:
-        raster = state.tin.rasterize(o["resolution"], band=band, max_edge=o.get("max_edge"),
-                                     **kwargs)
+        raster = state.tin.rasterize(
+            o["resolution"], band=band, max_edge=o.get("max_edge"), **kwargs
+        )
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None
     state.advance_raster()
@@ -165,16 +199,26 @@ def _coverage(raster) -> str:
 
 def write_raster_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
-    raster = _rasterize(stage, state, o["band"], bounds=o["bounds"],
-                        nodata=o["nodata"], slope_method=o["slope_method"], units=o["units"],
-                        azimuth=o["azimuth"], altitude=o["altitude"])
+    raster = _rasterize(
+        stage,
+        state,
+        o["band"],
+        bounds=o["bounds"],
+        nodata=o["nodata"],
+        slope_method=o["slope_method"],
+        units=o["units"],
+        azimuth=o["azimuth"],
+        altitude=o["altitude"],
+    )
     tmp = state.staging.temp_path(o["path"])
     try:
         raster.to_geotiff(tmp, dtype=o["dtype"])
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None
     state.outputs.append((stage, o["path"]))
-    return f"{o['band']} at {_length(o['resolution'], state)}: {_coverage(raster)} -> {o['path'].name}"
+    return (
+        f"{o['band']} at {_length(o['resolution'], state)}: {_coverage(raster)} -> {o['path'].name}"
+    )
 
 
 def write_mesh_stage(stage: Stage, state: RunState) -> str:
@@ -206,12 +250,22 @@ def write_png_stage(stage: Stage, state: RunState) -> str:
     cloud = state.cloud
     title = o["title"] if o["title"] is not None else Path(cloud.source).name
     tmp = state.staging.temp_path(o["path"])
-    render_quicklook(shade, slope, tmp, title=title, slope_max=o["slope_max"], cmap=o["cmap"],
-                     dpi=o["dpi"], unit=cloud.units.horizontal,
-                     crs_name=cloud.crs.name if cloud.crs is not None else None)
+    render_quicklook(
+        shade,
+        slope,
+        tmp,
+        title=title,
+        slope_max=o["slope_max"],
+        cmap=o["cmap"],
+        dpi=o["dpi"],
+        unit=cloud.units.horizontal,
+        crs_name=cloud.crs.name if cloud.crs is not None else None,
+    )
     state.outputs.append((stage, o["path"]))
-    return (f"hillshade + slope at {_length(o['resolution'], state)}: {_coverage(shade)} "
-            f"-> {o['path'].name}")
+    return (
+        f"hillshade + slope at {_length(o['resolution'], state)}: {_coverage(shade)} "
+        f"-> {o['path'].name}"
+    )
 
 
 RUNNERS: dict[str, Callable[[Stage, RunState], str]] = {

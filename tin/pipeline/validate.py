@@ -6,19 +6,21 @@ that outputs can be written. It collects every problem and raises one
 :class:`~tin.pipeline.errors.ConfigError` holding them all, naming file, stage and key,
 with a "did you mean" for near misses. Nothing is read or written.
 """
+
 from __future__ import annotations
 
 import importlib.util
 import math
 import os
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from tin.pipeline.config import Document, Override
 from tin.pipeline.errors import ConfigError, Problem
 from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES, StageSpec
-from tin.pipeline.suggest import closest, did_you_mean
+from tin.suggest import closest, did_you_mean
 
 __all__ = ["build_pipeline"]
 
@@ -35,14 +37,19 @@ class _Collector:
         self.problems.append(Problem(self.source, stage, key, message))
 
 
-def build_pipeline(doc: Document, overrides: Iterable[Override] = (), *,
-                   cwd: Path | None = None) -> Pipeline:
+def build_pipeline(
+    doc: Document, overrides: Iterable[Override] = (), *, cwd: Path | None = None
+) -> Pipeline:
     """Validate ``doc`` with ``overrides`` applied; return the :class:`Pipeline` or raise."""
     cwd = Path.cwd() if cwd is None else Path(cwd)
     out = _Collector(doc.source)
     for key in doc.extra_keys:
-        out.add(None, key, "unknown top-level key (a pipeline has [pipeline] and [[stages]])"
-                + did_you_mean(key, ("pipeline", "stages")))
+        out.add(
+            None,
+            key,
+            "unknown top-level key (a pipeline has [pipeline] and [[stages]])"
+            + did_you_mean(key, ("pipeline", "stages")),
+        )
     settings = _structure_settings(doc, out)
     raw_stages = _structure_stages(doc, out)
     _apply_overrides(doc, settings, raw_stages, list(overrides), out)
@@ -72,8 +79,12 @@ def _structure_stages(doc: Document, out: _Collector) -> list[dict]:
         out.add(None, "stages", "must be an array of tables ([[stages]])")
         return []
     if not stages:
-        out.add(None, "stages", "the pipeline has no stages; add [[stages]] tables "
-                "(read -> filters -> triangulate -> writers)")
+        out.add(
+            None,
+            "stages",
+            "the pipeline has no stages; add [[stages]] tables "
+            "(read -> filters -> triangulate -> writers)",
+        )
     result = []
     for i, raw in enumerate(stages, start=1):
         if not isinstance(raw, dict):
@@ -92,8 +103,13 @@ def _stage_ref(raw: dict) -> str | None:
     return kind if isinstance(kind, str) else None
 
 
-def _apply_overrides(doc: Document, settings: dict, raw_stages: list[dict],
-                     overrides: list[Override], out: _Collector) -> None:
+def _apply_overrides(
+    doc: Document,
+    settings: dict,
+    raw_stages: list[dict],
+    overrides: list[Override],
+    out: _Collector,
+) -> None:
     refs = [_stage_ref(raw) for raw in raw_stages]
     for ov in overrides:
         where = f"--set {ov.text}"
@@ -104,8 +120,11 @@ def _apply_overrides(doc: Document, settings: dict, raw_stages: list[dict],
         if ov.ref.isdigit():
             index = int(ov.ref) - 1
             if not 0 <= index < len(raw_stages):
-                out.add(where, None, f"there is no stage {ov.ref} (the pipeline has "
-                        f"{len(raw_stages)} stages)")
+                out.add(
+                    where,
+                    None,
+                    f"there is no stage {ov.ref} (the pipeline has {len(raw_stages)} stages)",
+                )
                 continue
         else:
             matches = [i for i, r in enumerate(refs) if r == ov.ref]
@@ -114,12 +133,20 @@ def _apply_overrides(doc: Document, settings: dict, raw_stages: list[dict],
                 matches = by_type
             if not matches:
                 names = [r for r in refs if r] + ["pipeline"]
-                out.add(where, None, f"no stage is called {ov.ref!r} (stages: "
-                        f"{', '.join(r for r in refs if r)})" + did_you_mean(ov.ref, names))
+                out.add(
+                    where,
+                    None,
+                    f"no stage is called {ov.ref!r} (stages: "
+                    f"{', '.join(r for r in refs if r)})" + did_you_mean(ov.ref, names),
+                )
                 continue
             if len(matches) > 1:
-                out.add(where, None, f"{len(matches)} stages match {ov.ref!r}; use the stage "
-                        f"name or number ({', '.join(str(i + 1) for i in matches)})")
+                out.add(
+                    where,
+                    None,
+                    f"{len(matches)} stages match {ov.ref!r}; use the stage "
+                    f"name or number ({', '.join(str(i + 1) for i in matches)})",
+                )
                 continue
             index = matches[0]
         raw_stages[index][ov.key] = ov.value
@@ -141,8 +168,11 @@ def _check_settings(doc: Document, settings: dict, cwd: Path, out: _Collector) -
     result = {}
     for key, value in settings.items():
         if key not in PIPELINE_OPTIONS:
-            out.add(where, key, "unknown setting" + _note(doc, None, key)
-                    + did_you_mean(key, PIPELINE_OPTIONS))
+            out.add(
+                where,
+                key,
+                "unknown setting" + _note(doc, None, key) + did_you_mean(key, PIPELINE_OPTIONS),
+            )
             continue
         checked, problem = PIPELINE_OPTIONS[key].check(value)
         if problem:
@@ -157,21 +187,26 @@ def _check_settings(doc: Document, settings: dict, cwd: Path, out: _Collector) -
 
 
 # ---------------------------------------------------------------------------- stages
-def _check_stage(doc: Document, i: int, raw: dict, settings: dict, cwd: Path,
-                 out: _Collector) -> Stage | None:
+def _check_stage(
+    doc: Document, i: int, raw: dict, settings: dict, cwd: Path, out: _Collector
+) -> Stage | None:
     number = i + 1
     kind = raw.get("type")
     name = raw.get("name")
     label = f'stage {number} "{name}"' if isinstance(name, str) and name else f"stage {number}"
     if kind is None:
         if raw:
-            out.add(label, "type", "missing: every stage needs a type, one of "
-                    + ", ".join(STAGES))
+            out.add(label, "type", "missing: every stage needs a type, one of " + ", ".join(STAGES))
         return None
     if not isinstance(kind, str) or kind not in STAGES:
-        out.add(label, "type", f"unknown stage type {kind!r}" + _note(doc, i, "type")
-                + (did_you_mean(kind, STAGES) if isinstance(kind, str) else "")
-                + f" (types: {', '.join(STAGES)})")
+        out.add(
+            label,
+            "type",
+            f"unknown stage type {kind!r}"
+            + _note(doc, i, "type")
+            + (did_you_mean(kind, STAGES) if isinstance(kind, str) else "")
+            + f" (types: {', '.join(STAGES)})",
+        )
         return None
     spec = STAGES[kind]
     label = f"{label} ({kind})"
@@ -181,8 +216,9 @@ def _check_stage(doc: Document, i: int, raw: dict, settings: dict, cwd: Path,
         if key == "type":
             continue
         if key not in spec.options:
-            out.add(label, key, f"not an option of {kind}" + _note(doc, i, key)
-                    + _key_hint(key, spec))
+            out.add(
+                label, key, f"not an option of {kind}" + _note(doc, i, key) + _key_hint(key, spec)
+            )
             continue
         checked, problem = spec.options[key].check(value)
         if problem:
@@ -220,8 +256,9 @@ def _key_hint(key: str, spec: StageSpec) -> str:
     return f" (options: {', '.join(k for k in spec.options)})"
 
 
-def _resolve_paths(doc: Document, i: int, spec: StageSpec, options: dict, settings: dict,
-                   cwd: Path) -> None:
+def _resolve_paths(
+    doc: Document, i: int, spec: StageSpec, options: dict, settings: dict, cwd: Path
+) -> None:
     for key, opt in spec.options.items():
         value = options.get(key)
         if opt.path is None or not isinstance(value, str):
@@ -234,28 +271,44 @@ def _resolve_paths(doc: Document, i: int, spec: StageSpec, options: dict, settin
 
 def _check_combinations(label: str, kind: str, options: dict, out: _Collector) -> None:
     if kind in OPEN3D_STAGES and importlib.util.find_spec("open3d") is None:
-        out.add(label, "type", f"{kind} needs open3d, which is not installed "
-                "(pip install 'tin[filters]'; on Debian also apt-get install libusb-1.0-0)")
+        out.add(
+            label,
+            "type",
+            f"{kind} needs open3d, which is not installed "
+            "(pip install 'tin[filters]'; on Debian also apt-get install libusb-1.0-0)",
+        )
     if kind == "read.las":
         wanted = options.get("classes")
         if isinstance(wanted, tuple) and options.get("exclude_noise") is True:
             noise = sorted(set(wanted) & set(NOISE))
             if noise:
-                out.add(label, "classes", f"keeps noise class {noise} but exclude_noise is "
-                        "true; set exclude_noise = false to keep noise points")
+                out.add(
+                    label,
+                    "classes",
+                    f"keeps noise class {noise} but exclude_noise is "
+                    "true; set exclude_noise = false to keep noise points",
+                )
     if kind == "write.png" and isinstance(options.get("cmap"), str):
         from matplotlib import colormaps
 
         if options["cmap"] not in colormaps:
-            out.add(label, "cmap", f"{options['cmap']!r} is not a matplotlib colour map"
-                    + did_you_mean(options["cmap"], list(colormaps)))
+            out.add(
+                label,
+                "cmap",
+                f"{options['cmap']!r} is not a matplotlib colour map"
+                + did_you_mean(options["cmap"], list(colormaps)),
+            )
     if kind == "write.raster":
         dtype = options.get("dtype", "float32")
         nodata = options.get("nodata")
         if isinstance(dtype, str) and not dtype.startswith("float") and isinstance(nodata, float):
             if math.isnan(nodata):
-                out.add(label, "nodata", f"is nan, which {dtype} cannot hold; set an integer "
-                        "nodata such as -9999 (or 0 for unsigned types)")
+                out.add(
+                    label,
+                    "nodata",
+                    f"is nan, which {dtype} cannot hold; set an integer "
+                    "nodata such as -9999 (or 0 for unsigned types)",
+                )
             elif not nodata.is_integer():
                 out.add(label, "nodata", f"{nodata:g} is not an integer, which {dtype} needs")
         bounds, res = options.get("bounds"), options.get("resolution")
@@ -263,8 +316,12 @@ def _check_combinations(label: str, kind: str, options: dict, out: _Collector) -
             for what, span in (("width", bounds[2] - bounds[0]), ("height", bounds[3] - bounds[1])):
                 cells = span / res
                 if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
-                    out.add(label, "bounds", f"{what} {span:g} is not a whole number of cells "
-                            f"of resolution {res:g} ({cells:.4f} cells)")
+                    out.add(
+                        label,
+                        "bounds",
+                        f"{what} {span:g} is not a whole number of cells "
+                        f"of resolution {res:g} ({cells:.4f} cells)",
+                    )
 
 
 # ---------------------------------------------------------------------------- pipeline
@@ -276,27 +333,40 @@ def _check_names(stages: list[Stage], out: _Collector) -> None:
             if name == "pipeline":
                 out.add(stage.label, "name", '"pipeline" is reserved for the [pipeline] settings')
             elif name.isdigit():
-                out.add(stage.label, "name", "must not be a number (numbers refer to stage positions)")
+                out.add(
+                    stage.label, "name", "must not be a number (numbers refer to stage positions)"
+                )
             elif name in STAGES and name != stage.type:
                 out.add(stage.label, "name", f"{name!r} is a stage type; choose another name")
             if name in seen:
-                out.add(stage.label, "name", f"stages {seen[name].number} and {stage.number} "
-                        f"are both called {name!r}; names must be unique")
+                out.add(
+                    stage.label,
+                    "name",
+                    f"stages {seen[name].number} and {stage.number} "
+                    f"are both called {name!r}; names must be unique",
+                )
             seen.setdefault(name, stage)
 
 
 def _check_order(stages: list[Stage], out: _Collector) -> None:
     readers = [s for s in stages if s.category == "read"]
     if not readers:
-        out.add(None, "stages", "the pipeline has no read stage (read.las, read.text or read.raster)")
+        out.add(
+            None, "stages", "the pipeline has no read stage (read.las, read.text or read.raster)"
+        )
     elif stages[0].category != "read":
         out.add(stages[0].label, "type", "the first stage must be a read stage")
     for extra in readers[1:]:
-        out.add(extra.label, "type", f"a pipeline reads one input; stage {readers[0].number} "
-                "already reads")
+        out.add(
+            extra.label,
+            "type",
+            f"a pipeline reads one input; stage {readers[0].number} already reads",
+        )
     tri = [s for s in stages if s.category == "triangulate"]
     for extra in tri[1:]:
-        out.add(extra.label, "type", f"the points are already triangulated by stage {tri[0].number}")
+        out.add(
+            extra.label, "type", f"the points are already triangulated by stage {tri[0].number}"
+        )
     tri_at = tri[0].number if tri else None
     for stage in stages:
         if stage.category == "filter" and tri_at is not None and stage.number > tri_at:
@@ -304,8 +374,12 @@ def _check_order(stages: list[Stage], out: _Collector) -> None:
         if stage.spec.needs == "tin" and (tri_at is None or stage.number < tri_at):
             out.add(stage.label, "type", "needs a TIN: put a triangulate stage before it")
     if not any(s.category == "write" for s in stages):
-        out.add(None, "stages", "the pipeline writes nothing; add a write.* stage "
-                "(write.raster, write.mesh, write.las, write.png)")
+        out.add(
+            None,
+            "stages",
+            "the pipeline writes nothing; add a write.* stage "
+            "(write.raster, write.mesh, write.las, write.png)",
+        )
 
 
 def _check_files(stages: list[Stage], out: _Collector) -> None:
@@ -316,8 +390,7 @@ def _check_files(stages: list[Stage], out: _Collector) -> None:
             if opt.path is None or not isinstance(path, Path):
                 continue
             if opt.suffixes and path.suffix.lower() not in opt.suffixes:
-                out.add(stage.label, key, f"{path.name!r} must end in "
-                        f"{' or '.join(opt.suffixes)}")
+                out.add(stage.label, key, f"{path.name!r} must end in {' or '.join(opt.suffixes)}")
             if opt.path == "input":
                 problem = _input_problem(path)
                 if problem:
@@ -335,8 +408,11 @@ def _check_files(stages: list[Stage], out: _Collector) -> None:
             out.add(stage.label, "path", f"{path} is also written by {written[path].label}")
         written.setdefault(path, stage)
         if path in inputs:
-            out.add(stage.label, "path", f"{path} is the input of {inputs[path].label}; "
-                    "it would be overwritten")
+            out.add(
+                stage.label,
+                "path",
+                f"{path} is the input of {inputs[path].label}; it would be overwritten",
+            )
 
 
 def _input_problem(path: Path) -> str | None:

@@ -10,11 +10,12 @@ Conventions
   ``duplicates[i]`` gives the row kept for input row ``i`` (``duplicates[i] == i`` for kept
   rows). Rows that were merged away appear in no triangle.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from tin import _kernel
+from tin.delaunay import _kernel
 from tin.errors import DegenerateInputError
 
 __all__ = ["Triangulation", "triangulate"]
@@ -74,7 +75,7 @@ class Triangulation:
         self.stats = stats
         self.locate_mode = locate_mode
         self.seed = seed
-        self._state = state          # the kernel's mesh, kept for insert()
+        self._state = state  # the kernel's mesh, kept for insert()
         self._hull = None
         self._neighbors = None
 
@@ -125,8 +126,11 @@ class Triangulation:
         if x.shape != y.shape:
             raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
         flat = _kernel.locate_many(
-            self.points, self.triangles, self.neighbors,
-            np.ascontiguousarray(x.ravel()), np.ascontiguousarray(y.ravel()),
+            self.points,
+            self.triangles,
+            self.neighbors,
+            np.ascontiguousarray(x.ravel()),
+            np.ascontiguousarray(y.ravel()),
         )
         return flat.reshape(x.shape)
 
@@ -148,9 +152,11 @@ class Triangulation:
         return rows
 
     def __repr__(self) -> str:
-        return (f"Triangulation(points={self.n_points}, triangles={self.n_triangles}, "
-                f"hull={len(self.hull)}, duplicates_merged={self.stats.get('duplicates', 0)}, "
-                f"locate={self.locate_mode!r})")
+        return (
+            f"Triangulation(points={self.n_points}, triangles={self.n_triangles}, "
+            f"hull={len(self.hull)}, duplicates_merged={self.stats.get('duplicates', 0)}, "
+            f"locate={self.locate_mode!r})"
+        )
 
 
 def triangulate(points, *, locate: str = "walk", seed: int | None = None) -> Triangulation:
@@ -193,10 +199,11 @@ def _build(xy: np.ndarray, locate: str, seed: int, existing: Triangulation | Non
     if result.triangles.shape[0] == 0:
         if n_distinct < 3:
             raise DegenerateInputError(
-                f"need at least 3 distinct points, got {n_distinct} distinct of {n}")
+                f"need at least 3 distinct points, got {n_distinct} distinct of {n}"
+            )
         raise DegenerateInputError(
-            f"all {n_distinct} distinct points are collinear; no triangle can be formed")
+            f"all {n_distinct} distinct points are collinear; no triangle can be formed"
+        )
     stats = dict(result.stats)
     stats["duplicates"] = n - n_distinct
-    return Triangulation(xy, result.triangles, result.duplicates, stats, locate, seed,
-                         result.state)
+    return Triangulation(xy, result.triangles, result.duplicates, stats, locate, seed, result.state)

@@ -59,6 +59,7 @@ collinear integer-grid triples.
 
 All functions are pure (no global state) and thread-safe.
 """
+
 from __future__ import annotations
 
 import math
@@ -72,19 +73,19 @@ from numba.extending import intrinsic
 __all__ = ["orient2d", "incircle", "orient2d_exact", "incircle_exact"]
 
 # --------------------------------------------------------------------------- constants
-EPS = 2.0 ** -53                      # half an ulp of 1.0 (unit roundoff)
-SPLITTER = 2.0 ** 27 + 1.0            # Dekker split for 53-bit mantissas
+EPS = 2.0**-53  # half an ulp of 1.0 (unit roundoff)
+SPLITTER = 2.0**27 + 1.0  # Dekker split for 53-bit mantissas
 CCW_ERRBOUND_A = (3.0 + 16.0 * EPS) * EPS
 ICC_ERRBOUND_A = (10.0 + 96.0 * EPS) * EPS
 # Extra absolute error allowance for gradual underflow in the float filters: a product
 # that lands in the subnormal range may be off by up to 2**-1075 (absolute). 2**-1070 is
 # 32 such units, several times what can accumulate (see the filters).
-_UF = 2.0 ** -1070
+_UF = 2.0**-1070
 # The filters add a larger allowance, 2**-1000, instead: still a sound (more generous)
 # bound, and a normal number. With 2**-1070 itself every call computed with subnormals,
 # which x86 runs through microcode assists (about 10x slower predicates). Determinants
 # below ~2**-1000 simply take the exact path.
-_UF_FILTER = 2.0 ** -1000
+_UF_FILTER = 2.0**-1000
 
 # Exact-path ranges for difference components. If every nonzero component c of every
 # difference has its lowest set bit >= 2**LOWBIT and |c| < 2**EMAX, all two_product /
@@ -92,12 +93,12 @@ _UF_FILTER = 2.0 ** -1000
 # computation are exactly representable: everything stays on the 2**-1074 grid (so
 # gradual underflow is exact) and below ~2**1004 (no overflow).
 _O2_EMAX = 500
-_O2_LOWBIT = -536                     # 2 * -536 = -1072 >= -1074
-_O2_HUGE = 2.0 ** _O2_EMAX
-_O2_TINY = 2.0 ** (_O2_LOWBIT + 52)   # |c| >= this  implies  lowbit(c) >= _O2_LOWBIT
+_O2_LOWBIT = -536  # 2 * -536 = -1072 >= -1074
+_O2_HUGE = 2.0**_O2_EMAX
+_O2_TINY = 2.0 ** (_O2_LOWBIT + 52)  # |c| >= this  implies  lowbit(c) >= _O2_LOWBIT
 _IC_EMAX = 245
-_IC_LOWBIT = -267                     # 4 * -267 = -1068 >= -1074
-_IC_HUGE = 2.0 ** _IC_EMAX
+_IC_LOWBIT = -267  # 4 * -267 = -1068 >= -1074
+_IC_HUGE = 2.0**_IC_EMAX
 _IC_TINY = 2.0 ** (_IC_LOWBIT + 52)
 
 _jit = numba.njit(cache=True)
@@ -305,7 +306,7 @@ def _expansion_product(e, elen, f, flen, out, work, tmp):
     """
     if elen == 0 or flen == 0:
         return 0
-    if elen < flen:            # scale the longer expansion by each part of the shorter
+    if elen < flen:  # scale the longer expansion by each part of the shorter
         e, f = f, e
         elen, flen = flen, elen
     if flen == 1:
@@ -357,9 +358,9 @@ def _expansion_value(e, elen):
 def _exp_lowbit(c):
     """For finite c != 0: (e, lb) with |c| < 2**e and lowest set bit of c equal to 2**lb."""
     m, e = math.frexp(c)
-    mi = np.int64(abs(m) * 9007199254740992.0)       # 53-bit integer mantissa, exact
+    mi = np.int64(abs(m) * 9007199254740992.0)  # 53-bit integer mantissa, exact
     low = mi & (-mi)
-    _, le = math.frexp(float(low))                   # low == 2**(le - 1)
+    _, le = math.frexp(float(low))  # low == 2**(le - 1)
     return e, e - 54 + le
 
 
@@ -421,9 +422,9 @@ def _unscale(v, k):
 # int64, so limb products plus carries never overflow).
 _LIMB = 30
 _LMASK = (1 << _LIMB) - 1
-_NC = 72        # limbs for a coordinate or a difference (< 2**2100)
-_NP = 146       # a product of two differences, or a sum of two such products
-_NT = 300       # a product of two _NP numbers, or a sum of three such products
+_NC = 72  # limbs for a coordinate or a difference (< 2**2100)
+_NP = 146  # a product of two differences, or a sum of two such products
+_NT = 300  # a product of two _NP numbers, or a sum of three such products
 
 _ibuf8 = _make_stack_buffer(8, types.int64)
 _ibuf_rows = _make_stack_buffer(8 * _NC, types.int64)
@@ -440,7 +441,7 @@ def _big_from_double(x, lmin, out):
     if x == 0.0:
         return 0, 0
     m, e = math.frexp(x)
-    v = np.int64(abs(m) * 9007199254740992.0)   # |x| = v * 2**(e - 53)
+    v = np.int64(abs(m) * 9007199254740992.0)  # |x| = v * 2**(e - 53)
     sh = e - 53 - lmin
     idx = sh // _LIMB
     off = sh % _LIMB
@@ -613,8 +614,15 @@ def _orient2d_big(ax, ay, bx, by, cx, cy):
     dln = _ibuf8()
     for k in range(4):
         j = 4 + (k % 2)
-        s, m = _big_add(sg[k], _ptr_add(rows, k * _NC), ln[k],
-                        -sg[j], _ptr_add(rows, j * _NC), ln[j], _ptr_add(drows, k * _NC))
+        s, m = _big_add(
+            sg[k],
+            _ptr_add(rows, k * _NC),
+            ln[k],
+            -sg[j],
+            _ptr_add(rows, j * _NC),
+            ln[j],
+            _ptr_add(drows, k * _NC),
+        )
         dsg[k] = s
         dln[k] = m
     p1 = _ibuf_p()
@@ -653,8 +661,15 @@ def _incircle_big(ax, ay, bx, by, cx, cy, dx, dy):
     dln = _ibuf8()
     for k in range(6):
         j = 6 + (k % 2)
-        s, m = _big_add(sg[k], _ptr_add(rows, k * _NC), ln[k],
-                        -sg[j], _ptr_add(rows, j * _NC), ln[j], _ptr_add(drows, k * _NC))
+        s, m = _big_add(
+            sg[k],
+            _ptr_add(rows, k * _NC),
+            ln[k],
+            -sg[j],
+            _ptr_add(rows, j * _NC),
+            ln[j],
+            _ptr_add(drows, k * _NC),
+        )
         dsg[k] = s
         dln[k] = m
     p1 = _ibuf_p()
@@ -699,18 +714,31 @@ def _incircle_big(ax, ay, bx, by, cx, cy, dx, dy):
 # 3 * (2 * SPAN**2) * (2 * SPAN**2) < 2**53 for SPAN = 2**12. The float ``det`` is then
 # the exact determinant, and its sign (or its zero) can be returned at once. Regular
 # integer grids - cocircular everywhere - take this path instead of expansions.
-_O2_INT_SPAN = 2.0 ** 26
-_IC_INT_SPAN = 2.0 ** 12
+_O2_INT_SPAN = 2.0**26
+_IC_INT_SPAN = 2.0**12
 
 
 @numba.njit(cache=True, inline="always")
 def _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, span):
-    if not (abs(ax - dx) <= span and abs(ay - dy) <= span and abs(bx - dx) <= span
-            and abs(by - dy) <= span and abs(cx - dx) <= span and abs(cy - dy) <= span):
+    if not (
+        abs(ax - dx) <= span
+        and abs(ay - dy) <= span
+        and abs(bx - dx) <= span
+        and abs(by - dy) <= span
+        and abs(cx - dx) <= span
+        and abs(cy - dy) <= span
+    ):
         return False
-    return (ax == math.floor(ax) and ay == math.floor(ay) and bx == math.floor(bx)
-            and by == math.floor(by) and cx == math.floor(cx) and cy == math.floor(cy)
-            and dx == math.floor(dx) and dy == math.floor(dy))
+    return (
+        ax == math.floor(ax)
+        and ay == math.floor(ay)
+        and bx == math.floor(bx)
+        and by == math.floor(by)
+        and cx == math.floor(cx)
+        and cy == math.floor(cy)
+        and dx == math.floor(dx)
+        and dy == math.floor(dy)
+    )
 
 
 @numba.njit(_O2_SIG, cache=True)
@@ -725,10 +753,16 @@ def orient2d_exact(ax, ay, bx, by, cx, cy):
     bcx, bcxt = _two_diff(bx, cx)
     acy, acyt = _two_diff(ay, cy)
     bcy, bcyt = _two_diff(by, cy)
-    if not (_in_range(acx, _O2_TINY, _O2_HUGE) and _in_range(acxt, _O2_TINY, _O2_HUGE)
-            and _in_range(bcx, _O2_TINY, _O2_HUGE) and _in_range(bcxt, _O2_TINY, _O2_HUGE)
-            and _in_range(acy, _O2_TINY, _O2_HUGE) and _in_range(acyt, _O2_TINY, _O2_HUGE)
-            and _in_range(bcy, _O2_TINY, _O2_HUGE) and _in_range(bcyt, _O2_TINY, _O2_HUGE)):
+    if not (
+        _in_range(acx, _O2_TINY, _O2_HUGE)
+        and _in_range(acxt, _O2_TINY, _O2_HUGE)
+        and _in_range(bcx, _O2_TINY, _O2_HUGE)
+        and _in_range(bcxt, _O2_TINY, _O2_HUGE)
+        and _in_range(acy, _O2_TINY, _O2_HUGE)
+        and _in_range(acyt, _O2_TINY, _O2_HUGE)
+        and _in_range(bcy, _O2_TINY, _O2_HUGE)
+        and _in_range(bcyt, _O2_TINY, _O2_HUGE)
+    ):
         comps = _buf8()
         comps[0] = acx
         comps[1] = acxt
@@ -782,9 +816,9 @@ def _orient2d_slow(ax, ay, bx, by, cx, cy, det):
     acy = ay - cy
     bcy = by - cy
     if (acx == 0.0 or bcy == 0.0) and (acy == 0.0 or bcx == 0.0):
-        return 0.0          # both products exactly zero (e.g. axis-aligned collinear)
+        return 0.0  # both products exactly zero (e.g. axis-aligned collinear)
     if _small_integer_differences(ax, ay, bx, by, cx, cy, cx, cy, _O2_INT_SPAN):
-        return det          # integer arithmetic below 2**53: det above is exact
+        return det  # integer arithmetic below 2**53: det above is exact
     return orient2d_exact(ax, ay, bx, by, cx, cy)
 
 
@@ -833,12 +867,20 @@ def incircle_exact(ax, ay, bx, by, cx, cy, dx, dy):
     ady, adyt = _two_diff(ay, dy)
     bdy, bdyt = _two_diff(by, dy)
     cdy, cdyt = _two_diff(cy, dy)
-    if not (_in_range(adx, _IC_TINY, _IC_HUGE) and _in_range(adxt, _IC_TINY, _IC_HUGE)
-            and _in_range(bdx, _IC_TINY, _IC_HUGE) and _in_range(bdxt, _IC_TINY, _IC_HUGE)
-            and _in_range(cdx, _IC_TINY, _IC_HUGE) and _in_range(cdxt, _IC_TINY, _IC_HUGE)
-            and _in_range(ady, _IC_TINY, _IC_HUGE) and _in_range(adyt, _IC_TINY, _IC_HUGE)
-            and _in_range(bdy, _IC_TINY, _IC_HUGE) and _in_range(bdyt, _IC_TINY, _IC_HUGE)
-            and _in_range(cdy, _IC_TINY, _IC_HUGE) and _in_range(cdyt, _IC_TINY, _IC_HUGE)):
+    if not (
+        _in_range(adx, _IC_TINY, _IC_HUGE)
+        and _in_range(adxt, _IC_TINY, _IC_HUGE)
+        and _in_range(bdx, _IC_TINY, _IC_HUGE)
+        and _in_range(bdxt, _IC_TINY, _IC_HUGE)
+        and _in_range(cdx, _IC_TINY, _IC_HUGE)
+        and _in_range(cdxt, _IC_TINY, _IC_HUGE)
+        and _in_range(ady, _IC_TINY, _IC_HUGE)
+        and _in_range(adyt, _IC_TINY, _IC_HUGE)
+        and _in_range(bdy, _IC_TINY, _IC_HUGE)
+        and _in_range(bdyt, _IC_TINY, _IC_HUGE)
+        and _in_range(cdy, _IC_TINY, _IC_HUGE)
+        and _in_range(cdyt, _IC_TINY, _IC_HUGE)
+    ):
         comps = _buf16()
         comps[0] = adx
         comps[1] = adxt
@@ -927,7 +969,7 @@ def incircle_exact(ax, ay, bx, by, cx, cy, dx, dy):
 def _incircle_slow(ax, ay, bx, by, cx, cy, dx, dy, det):
     """incircle once the filter could not decide (kept out of line, see orient2d)."""
     if _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, _IC_INT_SPAN):
-        return det          # integer arithmetic below 2**53: det above is exact
+        return det  # integer arithmetic below 2**53: det above is exact
     return incircle_exact(ax, ay, bx, by, cx, cy, dx, dy)
 
 
@@ -961,9 +1003,7 @@ def incircle(ax, ay, bx, by, cx, cy, dx, dy):
     bdxady = bdx * ady
     clift = cdx * cdx + cdy * cdy
 
-    det = (alift * (bdxcdy - cdxbdy)
-           + blift * (cdxady - adxcdy)
-           + clift * (adxbdy - bdxady))
+    det = alift * (bdxcdy - cdxbdy) + blift * (cdxady - adxcdy) + clift * (adxbdy - bdxady)
 
     pa = abs(bdxcdy) + abs(cdxbdy)
     pb = abs(cdxady) + abs(adxcdy)
@@ -975,8 +1015,9 @@ def incircle(ax, ay, bx, by, cx, cy, dx, dy):
     # + pc) + 2**-1073. Any overflow (even of a difference) makes errbound inf or NaN,
     # and then neither comparison accepts.
     # (with the normal-range allowance _UF_FILTER >= that, see its comment)
-    errbound = (ICC_ERRBOUND_A * permanent
-                + _UF_FILTER * (((alift + blift) + clift) + ((pa + pb) + pc) + 1.0))
+    errbound = ICC_ERRBOUND_A * permanent + _UF_FILTER * (
+        ((alift + blift) + clift) + ((pa + pb) + pc) + 1.0
+    )
     if abs(det) > errbound:
         return det
     return _incircle_slow(ax, ay, bx, by, cx, cy, dx, dy, det)

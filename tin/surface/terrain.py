@@ -20,6 +20,7 @@ Conventions (the same as GDAL's ``gdaldem``)
   neighbours are valid, so the outermost ring of the raster and the ring next to nodata
   are nodata (``gdaldem`` without ``-compute_edges``).
 """
+
 from __future__ import annotations
 
 import math
@@ -30,31 +31,12 @@ from numba import njit
 __all__ = [
     "SLOPE_UNITS",
     "aspect_from_gradient",
-    "facet_gradients",
     "hillshade_from_gradient",
     "horn_gradient",
     "slope_from_gradient",
 ]
 
 SLOPE_UNITS = ("degrees", "percent")
-
-
-def facet_gradients(x, y, z, triangles):
-    """Gradient ``(dz/dx, dz/dy)`` of the plane through each triangle's three vertices.
-
-    ``x, y, z`` are (n,) vertex arrays (pass local XY, relative to an origin, to keep full
-    precision with projected coordinates); ``triangles`` is (m, 3). Returns two (m,) arrays.
-    Degenerate (zero-area) triangles give NaN.
-    """
-    from tin import _interpolate
-
-    tri = np.ascontiguousarray(triangles)
-    gx = np.empty(tri.shape[0])
-    gy = np.empty(tri.shape[0])
-    _interpolate.facet_gradients(np.ascontiguousarray(x, dtype=np.float64),
-                                 np.ascontiguousarray(y, dtype=np.float64),
-                                 np.ascontiguousarray(z, dtype=np.float64), tri, gx, gy)
-    return gx, gy
 
 
 def check_units(units):
@@ -89,7 +71,7 @@ def hillshade_from_gradient(gx, gy, azimuth=315.0, altitude=45.0):
     az = math.radians(azimuth)
     alt = math.radians(altitude)
     # Unit vector towards the sun (east, north, up) dotted with the normal (-gx, -gy, 1).
-    sun_dot = (math.sin(alt) - math.cos(alt) * (gx * math.sin(az) + gy * math.cos(az)))
+    sun_dot = math.sin(alt) - math.cos(alt) * (gx * math.sin(az) + gy * math.cos(az))
     cos_incidence = sun_dot / np.sqrt(1.0 + gx * gx + gy * gy)
     return 1.0 + 254.0 * np.maximum(cos_incidence, 0.0)
 

@@ -4,10 +4,11 @@ Slope, aspect and hillshade are only right when XY and Z are in the same unit. F
 often do not say what Z is in; :class:`Units` records what is known and where it came
 from, and :meth:`Units.mismatch` says when a ``z_factor`` is needed.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 __all__ = ["Units", "units_of", "linear_unit_from_epsg"]
 
@@ -44,16 +45,20 @@ class Units:
     def mismatch(self) -> str | None:
         """A sentence explaining a unit problem for slope, or ``None`` when consistent."""
         if self.geographic:
-            return ("XY are in degrees (geographic CRS): slope, aspect and hillshade need "
-                    "projected coordinates in the same unit as Z; reproject the points first")
+            return (
+                "XY are in degrees (geographic CRS): slope, aspect and hillshade need "
+                "projected coordinates in the same unit as Z; reproject the points first"
+            )
         want = self.suggested_z_factor()
         if want is None:
             return None
         if abs(self.z_factor / want - 1.0) <= 1e-6:
             return None
-        return (f"XY are in {self.horizontal} but Z is in {self.vertical} ({self.vertical_source}); "
-                f"slope would be off by a factor {want:.6g}. Set z_factor = {want:.6g} "
-                f"to convert Z to {self.horizontal}")
+        return (
+            f"XY are in {self.horizontal} but Z is in {self.vertical} ({self.vertical_source}); "
+            f"slope would be off by a factor {want:.6g}. Set z_factor = {want:.6g} "
+            f"to convert Z to {self.horizontal}"
+        )
 
     def describe(self) -> str:
         """One line for humans: ``XY: foot, Z: foot (assumed same as XY)``."""
@@ -67,7 +72,7 @@ class Units:
         return text
 
 
-@lru_cache(maxsize=None)
+@cache
 def linear_unit_from_epsg(code: int) -> tuple[str, float] | None:
     """``(name, metres per unit)`` for an EPSG linear unit code such as 9002 (foot)."""
     from pyproj.database import get_units_map
@@ -87,8 +92,9 @@ def _axis_unit(crs) -> tuple[str | None, float | None]:
     return ax.unit_name, factor
 
 
-def units_of(crs, *, vertical: tuple[str, float | None, str] | None = None,
-             z_factor: float = 1.0) -> Units:
+def units_of(
+    crs, *, vertical: tuple[str, float | None, str] | None = None, z_factor: float = 1.0
+) -> Units:
     """Units for a pyproj CRS (or ``None``).
 
     ``vertical`` is ``(name, metres per unit, source)`` when the file states the Z unit
@@ -97,8 +103,12 @@ def units_of(crs, *, vertical: tuple[str, float | None, str] | None = None,
     """
     if crs is None:
         if vertical is not None:
-            return Units(vertical=vertical[0], vertical_factor=vertical[1],
-                         vertical_source=vertical[2], z_factor=z_factor)
+            return Units(
+                vertical=vertical[0],
+                vertical_factor=vertical[1],
+                vertical_source=vertical[2],
+                z_factor=z_factor,
+            )
         return Units(z_factor=z_factor)
     horizontal_crs = crs
     vertical_crs = None
@@ -119,6 +129,12 @@ def units_of(crs, *, vertical: tuple[str, float | None, str] | None = None,
         v_name, v_factor, v_source = h_name, h_factor, "assumed same as XY"
     else:
         v_name, v_factor, v_source = None, None, "unknown"
-    return Units(horizontal=h_name, horizontal_factor=h_factor, vertical=v_name,
-                 vertical_factor=v_factor, vertical_source=v_source, z_factor=z_factor,
-                 geographic=geographic)
+    return Units(
+        horizontal=h_name,
+        horizontal_factor=h_factor,
+        vertical=v_name,
+        vertical_factor=v_factor,
+        vertical_source=v_source,
+        z_factor=z_factor,
+        geographic=geographic,
+    )

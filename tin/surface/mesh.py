@@ -21,6 +21,7 @@ as float32, which rounds projected coordinates to centimetres or worse (636001.7
 OBJ files hold positions and faces only, written by trimesh with enough decimals to
 reproduce every float64 coordinate.
 """
+
 from __future__ import annotations
 
 import math
@@ -28,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tin.raster import atomic_output
+from tin._files import atomic_output
 
 __all__ = ["EXPORT_FORMATS", "export", "resolve_offset", "to_trimesh"]
 
@@ -83,8 +84,10 @@ def export(tin, path, offset=None) -> Path:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in EXPORT_FORMATS:
-        raise ValueError(f"cannot export {str(path)!r}: the suffix must be one of "
-                         f"{EXPORT_FORMATS}, got {path.suffix!r}")
+        raise ValueError(
+            f"cannot export {str(path)!r}: the suffix must be one of "
+            f"{EXPORT_FORMATS}, got {path.suffix!r}"
+        )
     shift = resolve_offset(tin, offset)
     with atomic_output(path) as tmp:
         if suffix == ".ply":
@@ -99,25 +102,40 @@ def _offset_text(shift) -> str:
 
 
 def _write_ply(tin, path, shift):
-    verts = np.empty(len(tin.vertices), dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"),
-                                               ("elevation", "<f8")])
+    verts = np.empty(
+        len(tin.vertices), dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("elevation", "<f8")]
+    )
     shifted = tin.vertices - shift
     verts["x"], verts["y"], verts["z"] = shifted[:, 0], shifted[:, 1], shifted[:, 2]
     verts["elevation"] = tin.vertices[:, 2]
-    faces = np.empty(len(tin.triangles), dtype=[("n", "u1"), ("vertex_indices", "<i4", (3,)),
-                                                ("slope", "<f8"), ("aspect", "<f8")])
+    faces = np.empty(
+        len(tin.triangles),
+        dtype=[("n", "u1"), ("vertex_indices", "<i4", (3,)), ("slope", "<f8"), ("aspect", "<f8")],
+    )
     attrs = _face_attributes(tin)
     faces["n"] = 3
     faces["vertex_indices"] = tin.triangles
     faces["slope"], faces["aspect"] = attrs["slope"], attrs["aspect"]
-    header = ["ply", "format binary_little_endian 1.0", "comment written by tin",
-              f"comment tin_offset {_offset_text(shift)}"]
+    header = [
+        "ply",
+        "format binary_little_endian 1.0",
+        "comment written by tin",
+        f"comment tin_offset {_offset_text(shift)}",
+    ]
     if tin.crs is not None:
         header.append(f"comment crs {tin.crs.to_wkt()}")
-    header += [f"element vertex {len(verts)}", "property double x", "property double y",
-               "property double z", "property double elevation",
-               f"element face {len(faces)}", "property list uchar int vertex_indices",
-               "property double slope", "property double aspect", "end_header"]
+    header += [
+        f"element vertex {len(verts)}",
+        "property double x",
+        "property double y",
+        "property double z",
+        "property double elevation",
+        f"element face {len(faces)}",
+        "property list uchar int vertex_indices",
+        "property double slope",
+        "property double aspect",
+        "end_header",
+    ]
     with open(path, "wb") as f:
         f.write(("\n".join(header) + "\n").encode("ascii"))
         f.write(verts.tobytes())
@@ -138,8 +156,13 @@ def _write_obj(tin, path, shift):
     from trimesh.exchange.obj import export_obj
 
     mesh = to_trimesh(tin, offset=tuple(shift))
-    text = export_obj(mesh, include_normals=False, include_color=False, include_texture=False,
-                      digits=_decimals_for_full_precision(mesh.vertices),
-                      header=f"tin_offset {_offset_text(shift)}")
+    text = export_obj(
+        mesh,
+        include_normals=False,
+        include_color=False,
+        include_texture=False,
+        digits=_decimals_for_full_precision(mesh.vertices),
+        header=f"tin_offset {_offset_text(shift)}",
+    )
     with open(path, "w", encoding="ascii") as f:
         f.write(text)

@@ -3,33 +3,11 @@
 All coordinates are local (relative to the TIN origin). A triangle index of -1 means the
 point is outside the hull and gives NaN.
 """
+
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
-
-@njit(inline="always", cache=True)
-def plane_gradient(xa, ya, za, xb, yb, zb, xc, yc, zc):
-    """Gradient ``(dz/dx, dz/dy)`` of the plane through three points; NaN if collinear.
-
-    The one formula for facet gradients everywhere (rasterizer, interpolation, slope), so
-    they agree to the last bit.
-    """
-    dx1, dy1, dz1 = xb - xa, yb - ya, zb - za
-    dx2, dy2, dz2 = xc - xa, yc - ya, zc - za
-    det = dx1 * dy2 - dx2 * dy1
-    if det == 0.0:
-        return np.nan, np.nan
-    return (dz1 * dy2 - dz2 * dy1) / det, (dz2 * dx1 - dz1 * dx2) / det
-
-
-@njit(cache=True)
-def facet_gradients(x, y, z, tri, gx, gy):
-    """Fill ``gx, gy`` (m,) with the facet gradient of every triangle."""
-    for t in range(tri.shape[0]):
-        a, b, c = tri[t, 0], tri[t, 1], tri[t, 2]
-        gx[t], gy[t] = plane_gradient(x[a], y[a], z[a], x[b], y[b], z[b], x[c], y[c], z[c])
 
 
 @njit(cache=True)

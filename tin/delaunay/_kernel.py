@@ -24,6 +24,7 @@ Delaunay triangulation of the input, hull included.
 
 Every topological decision uses the exact predicates of :mod:`tin.predicates`.
 """
+
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -31,7 +32,7 @@ from types import SimpleNamespace
 import numba as nb
 import numpy as np
 
-from tin.ordering import brio_order, random_order
+from tin.delaunay.ordering import brio_order, random_order
 from tin.predicates import incircle, orient2d
 
 P_MINUS_1 = -1
@@ -39,8 +40,8 @@ P_MINUS_2 = -2
 
 # Status codes returned by the insertion loop.
 OK = 0
-ERR_WALK = 1        # a walk and the exhaustive fallback both failed to locate a point
-ERR_DAG = 2         # a DAG descent found no child containing the point
+ERR_WALK = 1  # a walk and the exhaustive fallback both failed to locate a point
+ERR_DAG = 2  # a DAG descent found no child containing the point
 
 # One DAG node is LINK ints of ``node_child``: children at 0..2, the separator's two
 # vertices at 3..4 and the node's triangle (its three vertices) at 5..7. One record of
@@ -123,9 +124,8 @@ def _is_illegal(xy, u, v, p, q, px, py):
     and (px, py) are its coordinates."""
     if u >= 0 and v >= 0:
         if q < 0:
-            return False          # a symbolic vertex lies outside every real circle
-        return incircle(xy[u, 0], xy[u, 1], xy[v, 0], xy[v, 1],
-                        px, py, xy[q, 0], xy[q, 1]) > 0.0
+            return False  # a symbolic vertex lies outside every real circle
+        return incircle(xy[u, 0], xy[u, 1], xy[v, 0], xy[v, 1], px, py, xy[q, 0], xy[q, 1]) > 0.0
     return _is_illegal_symbolic(xy, u, v, p, q)
 
 
@@ -145,7 +145,7 @@ def _grow_int32(arr, need):
         return arr
     cap = max(need, 2 * arr.shape[0] + 16)
     out = np.empty(cap, np.int32)
-    out[:arr.shape[0]] = arr
+    out[: arr.shape[0]] = arr
     return out
 
 
@@ -162,7 +162,7 @@ def _grow_nodes(node_child, node_slot, need):
     nc = np.full(LINK * cap, -1, np.int32)
     ns = np.empty(cap, np.int32)
     k = node_slot.shape[0]
-    nc[:LINK * k] = node_child
+    nc[: LINK * k] = node_child
     ns[:k] = node_slot
     return nc, ns
 
@@ -224,8 +224,11 @@ def _classify_at(xy, V, t, r):
 
 @nb.njit(cache=True)
 def _contains(xy, a, b, c, r):
-    return (orient_sym(xy, a, b, r) >= 0 and orient_sym(xy, b, c, r) >= 0
-            and orient_sym(xy, c, a, r) >= 0)
+    return (
+        orient_sym(xy, a, b, r) >= 0
+        and orient_sym(xy, b, c, r) >= 0
+        and orient_sym(xy, c, a, r) >= 0
+    )
 
 
 @nb.njit(cache=True)
@@ -292,7 +295,7 @@ def _walk(xy, V, H, t, r, limit, counters):
                 return t, 0, base
             if nz == 1:
                 return t, 1, zc
-            return _classify_at(xy, V, t, r)    # r equals a vertex (rare)
+            return _classify_at(xy, V, t, r)  # r equals a vertex (rare)
     counters[C_STEPS] += steps
     return -1, 0, 0
 
@@ -368,8 +371,8 @@ def _split_triangle(V, H, t, r, n_slots):
     c = V[e2]
     h1 = H[e1]
     h2 = H[e2]
-    f0 = 3 * n_slots          # (b, c, r)
-    g0 = f0 + 3               # (c, a, r)
+    f0 = 3 * n_slots  # (b, c, r)
+    g0 = f0 + 3  # (c, a, r)
     V[e2] = r
     _write_triangle(V, f0, b, c, r)
     _write_triangle(V, g0, c, a, r)
@@ -400,8 +403,8 @@ def _split_edge(V, H, e, r, n_slots):
     z = V[bp]
     hep = H[ep]
     hbp = H[bp]
-    t3 = 3 * n_slots          # (u, r, w)
-    t4 = t3 + 3               # (v, r, z)
+    t3 = 3 * n_slots  # (u, r, w)
+    t4 = t3 + 3  # (v, r, z)
     V[e] = r
     V[b] = r
     _write_triangle(V, t3, u, r, w)
@@ -439,8 +442,22 @@ def _flip(V, H, a):
 
 # ----------------------------------------------------------------------------- insertion
 @nb.njit(cache=True)
-def _insert_all(xy, order, V, H, n_slots, dag, node_child, node_slot, leaf,
-                n_nodes, dup_of, counters, start, seed):
+def _insert_all(
+    xy,
+    order,
+    V,
+    H,
+    n_slots,
+    dag,
+    node_child,
+    node_slot,
+    leaf,
+    n_nodes,
+    dup_of,
+    counters,
+    start,
+    seed,
+):
     """Insert the points ``order`` one at a time; see the module docstring.
 
     Returns (status, bad_row, n_slots, n_nodes, node_child, node_slot, start).
@@ -477,8 +494,7 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_child, node_slot, leaf,
             continue
         # ---- split
         if dag:
-            node_child, node_slot = _grow_nodes(node_child, node_slot,
-                                                        n_nodes + 4)
+            node_child, node_slot = _grow_nodes(node_child, node_slot, n_nodes + 4)
         if kind == 0:
             e0, f0, g0 = _split_triangle(V, H, t, r, n_slots)
             stack[0] = e0
@@ -509,8 +525,7 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_child, node_slot, leaf,
                 na = _new_node(V, t, node_child, node_slot, leaf, n_nodes)
                 n3 = _new_node(V, n_slots, node_child, node_slot, leaf, n_nodes + 1)
                 nb_ = _new_node(V, tb, node_child, node_slot, leaf, n_nodes + 2)
-                n4 = _new_node(V, n_slots + 1, node_child, node_slot, leaf,
-                               n_nodes + 3)
+                n4 = _new_node(V, n_slots + 1, node_child, node_slot, leaf, n_nodes + 3)
                 # (r, v, w) lies right of r -> w, (r, u, z) right of r -> z
                 _set_two_children(node_child, old_a, na, n3, V[3 * n_slots + 2], r)
                 _set_two_children(node_child, old_b, nb_, n4, V[3 * n_slots + 5], r)
@@ -530,8 +545,7 @@ def _insert_all(xy, order, V, H, n_slots, dag, node_child, node_slot, leaf,
             _flip(V, H, a)
             n_flips += 1
             if dag:
-                node_child, node_slot = _grow_nodes(node_child, node_slot,
-                                                            n_nodes + 2)
+                node_child, node_slot = _grow_nodes(node_child, node_slot, n_nodes + 2)
                 old_a = leaf[ta]
                 old_b = leaf[tb]
                 na = _new_node(V, ta, node_child, node_slot, leaf, n_nodes)
@@ -608,7 +622,7 @@ def _partition_real_first(V, H, n_slots, leaf, dag, node_slot):
         if V[3 * t] < 0 or V[3 * t + 1] < 0 or V[3 * t + 2] < 0:
             n_sym += 1
     m = n_slots - n_sym
-    j = m                               # next slot at or after m to inspect
+    j = m  # next slot at or after m to inspect
     for i in range(m):
         if V[3 * i] >= 0 and V[3 * i + 1] >= 0 and V[3 * i + 2] >= 0:
             continue
@@ -704,7 +718,7 @@ def _hull_cycle(triangles, neighbors):
         out[i] = v
         v = nxt[v]
         if v < 0:
-            return out[:i + 1]
+            return out[: i + 1]
     return out
 
 
@@ -761,9 +775,11 @@ def _locate_many(xy, tri, nbr, qx, qy):
                 a = tri[s, 0]
                 b = tri[s, 1]
                 c = tri[s, 2]
-                if (orient2d(xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1], px, py) >= 0.0
-                        and orient2d(xy[b, 0], xy[b, 1], xy[c, 0], xy[c, 1], px, py) >= 0.0
-                        and orient2d(xy[c, 0], xy[c, 1], xy[a, 0], xy[a, 1], px, py) >= 0.0):
+                if (
+                    orient2d(xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1], px, py) >= 0.0
+                    and orient2d(xy[b, 0], xy[b, 1], xy[c, 0], xy[c, 1], px, py) >= 0.0
+                    and orient2d(xy[c, 0], xy[c, 1], xy[a, 0], xy[a, 1], px, py) >= 0.0
+                ):
                     found = s
                     break
             out[i] = found
@@ -782,8 +798,9 @@ def locate_many(points, triangles, neighbors, qx, qy):
 class MeshState:
     """Everything needed to continue inserting into a finished triangulation."""
 
-    def __init__(self, V, H, n_slots, m, p0, dag, node_child, node_slot, leaf,
-                 n_nodes, dup_of, start):
+    def __init__(
+        self, V, H, n_slots, m, p0, dag, node_child, node_slot, leaf, n_nodes, dup_of, start
+    ):
         self.V, self.H, self.n_slots, self.m, self.p0 = V, H, n_slots, m, p0
         self.dag = dag
         self.node_child, self.node_slot, self.leaf = node_child, node_slot, leaf
@@ -820,22 +837,26 @@ def _empty_dag():
     return e, e, e
 
 
-MAX_POINTS = (2 ** 31 - 1) // 6 - 1     # corners (3 per slot, 2n+1 slots) fit in int32
-MAX_DAG_POINTS = (2 ** 31 - 1) // 16    # DAG node ids (about 9n expected) fit in int32
+MAX_POINTS = (2**31 - 1) // 6 - 1  # corners (3 per slot, 2n+1 slots) fit in int32
+MAX_DAG_POINTS = (2**31 - 1) // 16  # DAG node ids (about 9n expected) fit in int32
 
 
 def _fresh_state(xy, dag):
     n = xy.shape[0]
     if n > MAX_POINTS:
-        raise ValueError(f"{n} points is more than the {MAX_POINTS} a triangulation can "
-                         "index with int32; split the input into tiles")
+        raise ValueError(
+            f"{n} points is more than the {MAX_POINTS} a triangulation can "
+            "index with int32; split the input into tiles"
+        )
     if dag and n > MAX_DAG_POINTS:
-        raise ValueError(f"{n} points is more than the {MAX_DAG_POINTS} the history DAG can "
-                         "number with int32; use locate='walk'")
+        raise ValueError(
+            f"{n} points is more than the {MAX_DAG_POINTS} the history DAG can "
+            "number with int32; use locate='walk'"
+        )
     p0 = _lex_max_row(xy)
     cap = 2 * n + 1
     V = np.empty(3 * cap, np.int32)
-    H = np.empty(3 * cap, np.int32)      # every corner's twin is written when it is made
+    H = np.empty(3 * cap, np.int32)  # every corner's twin is written when it is made
     V[0], V[1], V[2] = p0, P_MINUS_2, P_MINUS_1
     H[0], H[1], H[2] = -1, -1, -1
     if dag:
@@ -843,7 +864,7 @@ def _fresh_state(xy, dag):
         node_child = np.full(LINK * node_cap, -1, np.int32)
         node_slot = np.empty(node_cap, np.int32)
         leaf = np.empty(cap, np.int32)
-        node_child[NODE_V:NODE_V + 3] = V[:3]
+        node_child[NODE_V : NODE_V + 3] = V[:3]
         node_slot[0] = 0
         leaf[0] = 0
         n_nodes = 1
@@ -859,17 +880,19 @@ def _extend_state(state: MeshState, n_total: int):
     n_old = state.dup_of.shape[0]
     add = n_total - n_old
     if n_total > MAX_POINTS:
-        raise ValueError(f"{n_total} points is more than the {MAX_POINTS} a triangulation "
-                         "can index with int32; split the input into tiles")
+        raise ValueError(
+            f"{n_total} points is more than the {MAX_POINTS} a triangulation "
+            "can index with int32; split the input into tiles"
+        )
     cap = state.n_slots + 2 * add
     V = np.empty(3 * cap, np.int32)
     H = np.full(3 * cap, -1, np.int32)
-    V[:3 * state.n_slots] = state.V[:3 * state.n_slots]
-    H[:3 * state.n_slots] = state.H[:3 * state.n_slots]
+    V[: 3 * state.n_slots] = state.V[: 3 * state.n_slots]
+    H[: 3 * state.n_slots] = state.H[: 3 * state.n_slots]
     state.V, state.H = V, H
     if state.dag:
         leaf = np.empty(cap, np.int32)
-        leaf[:state.n_slots] = state.leaf[:state.n_slots]
+        leaf[: state.n_slots] = state.leaf[: state.n_slots]
         state.leaf = leaf
     state.dup_of = np.concatenate([state.dup_of, np.full(add, -1, np.int32)])
 
@@ -898,7 +921,7 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
     n = xy.shape[0]
     state = getattr(existing, "_state", None)
     if state is not None and not _lex_less_py(xy, state.p0, n):
-        state = None      # a new point is above p0: the outer triangle must be rebuilt
+        state = None  # a new point is above p0: the outer triangle must be rebuilt
     counters = np.zeros(N_COUNTERS, np.int64)
     if state is None:
         n_old = 0
@@ -908,13 +931,13 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
         del rows
         perm = np.concatenate([np.array([state.p0], np.int32), order])
         del order
-        work_xy = _gather_rows(xy, perm)         # internal id i is input row perm[i]
+        work_xy = _gather_rows(xy, perm)  # internal id i is input row perm[i]
         seq = np.arange(1, n, dtype=np.int32)
-        state.V[0] = 0                           # p0 is internal id 0
+        state.V[0] = 0  # p0 is internal id 0
         if dag:
             state.node_child[NODE_V] = 0
         dup_int = state.dup_of
-        counters[C_CREATED] = 1                  # the outer triangle p0 p-1 p-2
+        counters[C_CREATED] = 1  # the outer triangle p0 p-1 p-2
     else:
         n_old = state.dup_of.shape[0]
         _extend_state(state, n)
@@ -925,29 +948,42 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
         work_xy = xy
         dup_int = state.dup_of
     status, bad, n_slots, n_nodes, node_child, node_slot, start = _insert_all(
-        work_xy, seq, state.V, state.H, state.n_slots, dag, state.node_child,
-        state.node_slot, state.leaf, state.n_nodes, dup_int, counters, state.start, seed)
+        work_xy,
+        seq,
+        state.V,
+        state.H,
+        state.n_slots,
+        dag,
+        state.node_child,
+        state.node_slot,
+        state.leaf,
+        state.n_nodes,
+        dup_int,
+        counters,
+        state.start,
+        seed,
+    )
     del seq
     if status != OK:
         what = "walk" if status == ERR_WALK else "history DAG descent"
         row = bad if perm is None else int(perm[bad])
-        raise RuntimeError(f"internal error: point location ({what}) failed for row {row}; "
-                           "please report this input")
+        raise RuntimeError(
+            f"internal error: point location ({what}) failed for row {row}; "
+            "please report this input"
+        )
     state.n_slots, state.n_nodes = n_slots, n_nodes
     state.node_child, state.node_slot = node_child, node_slot
     if perm is not None:
         del work_xy
         dup_ext = np.full(n, -1, np.int32)
-        _to_input_ids(state.V, 3 * n_slots, perm, dup_int, dup_ext, state.node_child,
-                      n_nodes)
+        _to_input_ids(state.V, 3 * n_slots, perm, dup_int, dup_ext, state.node_child, n_nodes)
         state.dup_of = dup_ext
         del perm
     m = _partition_real_first(state.V, state.H, n_slots, state.leaf, dag, state.node_slot)
     state.m = m
     state.start = 0 if dag else min(start, n_slots - 1)
-    duplicates = _resolve_duplicates(state.V, 3 * n_slots, state.dup_of, state.node_child,
-                                     n_nodes)
-    triangles = state.V[:3 * m].reshape(m, 3)
+    duplicates = _resolve_duplicates(state.V, 3 * n_slots, state.dup_of, state.node_child, n_nodes)
+    triangles = state.V[: 3 * m].reshape(m, 3)
     triangles.flags.writeable = False
     stats = {"triangles_created": int(counters[C_CREATED]), "flips": int(counters[C_FLIPS])}
     stats["locate_fallbacks"] = int(counters[C_FALLBACKS])
@@ -960,8 +996,7 @@ def delaunay(xy: np.ndarray, dag: bool, seed: int, existing=None):
         for k in ("triangles_created", "flips", "walk_steps", "locate_fallbacks"):
             if k in stats:
                 stats[k] += existing.stats.get(k, 0)
-    return SimpleNamespace(triangles=triangles, duplicates=duplicates, stats=stats,
-                           state=state)
+    return SimpleNamespace(triangles=triangles, duplicates=duplicates, stats=stats, state=state)
 
 
 def neighbors_of(state: MeshState) -> np.ndarray:

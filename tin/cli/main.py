@@ -4,6 +4,7 @@ Exit codes: 0 success; 2 bad configuration or arguments; 1 failure while running
 130 interrupted (Ctrl-C). Expected errors print one clear message; ``--debug`` adds the
 traceback.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -20,11 +21,25 @@ __all__ = ["main"]
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 ASPRS_CLASSES = {
-    0: "never classified", 1: "unclassified", 2: "ground", 3: "low vegetation",
-    4: "medium vegetation", 5: "high vegetation", 6: "building", 7: "low noise",
-    8: "model key point", 9: "water", 10: "rail", 11: "road surface", 12: "overlap",
-    13: "wire guard", 14: "wire conductor", 15: "transmission tower", 16: "wire connector",
-    17: "bridge deck", 18: "high noise",
+    0: "never classified",
+    1: "unclassified",
+    2: "ground",
+    3: "low vegetation",
+    4: "medium vegetation",
+    5: "high vegetation",
+    6: "building",
+    7: "low noise",
+    8: "model key point",
+    9: "water",
+    10: "rail",
+    11: "road surface",
+    12: "overlap",
+    13: "wire guard",
+    14: "wire conductor",
+    15: "transmission tower",
+    16: "wire connector",
+    17: "bridge deck",
+    18: "high noise",
 }
 _AREA_UNITS = {"metre": "m²", "foot": "ft²", "US survey foot": "US ft²"}
 
@@ -94,6 +109,7 @@ def _expected_errors():
 @contextmanager
 def _sigterm_as_interrupt():
     """Treat SIGTERM like Ctrl-C, so a killed run also cleans up its temporary files."""
+
     def handler(signum, frame):
         raise KeyboardInterrupt
 
@@ -130,14 +146,18 @@ def _guarded(func, args) -> int:
     except _expected_errors() as exc:
         if args.debug:
             traceback.print_exc()
-        _error(f"{exc}" + ("" if getattr(args, "command", "") == "info"
-                           else "\nno outputs were written"))
+        _error(
+            f"{exc}"
+            + ("" if getattr(args, "command", "") == "info" else "\nno outputs were written")
+        )
         return EXIT_FAILED
     except Exception as exc:  # a bug: say so briefly, the traceback is one flag away
         if args.debug:
             traceback.print_exc()
-        _error(f"internal error: {type(exc).__name__}: {exc}"
-               + ("" if args.debug else " (run with --debug for the traceback)"))
+        _error(
+            f"internal error: {type(exc).__name__}: {exc}"
+            + ("" if args.debug else " (run with --debug for the traceback)")
+        )
         return EXIT_FAILED
 
 
@@ -162,9 +182,13 @@ def _run_and_report(pipeline, args) -> int:
         _stdout().print("dry run: configuration is valid; nothing was read or written")
         return EXIT_OK
     progress = Progress(enabled=progress_enabled(args.quiet))
-    result = run_pipeline(pipeline, progress=progress,
-                          on_warning=lambda text: progress.print(f"warning: {text}")
-                          if progress.enabled else _warning(text))
+    result = run_pipeline(
+        pipeline,
+        progress=progress,
+        on_warning=lambda text: (
+            progress.print(f"warning: {text}") if progress.enabled else _warning(text)
+        ),
+    )
     if args.debug:
         for text in result.other_warnings:
             _warning(text)
@@ -185,8 +209,14 @@ def _print_summary(result) -> None:
 
     console = _stdout()
     name = result.pipeline.settings.get("name") or Path(result.pipeline.source).name
-    table = Table(title=f"tin run: {name}", title_justify="left", show_edge=False, pad_edge=False,
-                  box=None, header_style="bold")
+    table = Table(
+        title=f"tin run: {name}",
+        title_justify="left",
+        show_edge=False,
+        pad_edge=False,
+        box=None,
+        header_style="bold",
+    )
     table.add_column("#", justify="right")
     table.add_column("stage")
     table.add_column("result", overflow="fold")
@@ -215,8 +245,10 @@ def _print_summary(result) -> None:
         console.print("outputs:")
         for out in result.outputs:
             console.print(f"  {_escape(_shown_path(out.path))}  ({_size(out.size)})")
-    console.print(f"done in {result.seconds:.2f} s (outputs renamed into place in "
-                  f"{result.commit_seconds:.2f} s)")
+    console.print(
+        f"done in {result.seconds:.2f} s (outputs renamed into place in "
+        f"{result.commit_seconds:.2f} s)"
+    )
 
 
 def cmd_dem(args) -> int:
@@ -225,8 +257,11 @@ def cmd_dem(args) -> int:
 
     kind = format_of(args.input)
     if kind is None:
-        raise _Failure(EXIT_CONFIG, f"{args.input}: unknown input type {Path(args.input).suffix!r}"
-                       " (use .las/.laz, .xyz/.csv/.txt or .tif)")
+        raise _Failure(
+            EXIT_CONFIG,
+            f"{args.input}: unknown input type {Path(args.input).suffix!r}"
+            " (use .las/.laz, .xyz/.csv/.txt or .tif)",
+        )
     read = {"type": f"read.{kind}", "path": args.input}
     if args.classes is not None:
         read["classes"] = args.classes
@@ -234,14 +269,20 @@ def cmd_dem(args) -> int:
         value = getattr(args, key)
         if value is not None:
             read[key] = value
-    write = {"type": "write.raster", "path": args.output, "band": args.band,
-             "resolution": args.resolution}
+    write = {
+        "type": "write.raster",
+        "path": args.output,
+        "band": args.band,
+        "resolution": args.resolution,
+    }
     for key in ("max_edge", "nodata", "dtype", "slope_method"):
         value = getattr(args, key)
         if value is not None:
             write[key] = value
-    data = {"pipeline": {"name": f"tin dem {Path(args.input).name}"},
-            "stages": [read, {"type": "triangulate"}, write]}
+    data = {
+        "pipeline": {"name": f"tin dem {Path(args.input).name}"},
+        "stages": [read, {"type": "triangulate"}, write],
+    }
     pipeline = pipeline_from_dict(data, base_dir=Path.cwd(), source="tin dem")
     return _run_and_report(pipeline, args)
 
@@ -266,6 +307,11 @@ def cmd_info(args) -> int:
     return EXIT_OK
 
 
+def _class_name(code: int) -> str:
+    """The ASPRS name of a classification code ("user defined" above 63)."""
+    return ASPRS_CLASSES.get(code, "user defined" if code > 63 else "reserved")
+
+
 def _crs_facts(crs) -> dict:
     if crs is None:
         return {"name": None, "epsg": None}
@@ -273,8 +319,12 @@ def _crs_facts(crs) -> dict:
 
 
 def _units_facts(units) -> dict:
-    return {"horizontal": units.horizontal, "vertical": units.vertical,
-            "vertical_source": units.vertical_source, "mismatch": units.mismatch()}
+    return {
+        "horizontal": units.horizontal,
+        "vertical": units.vertical,
+        "vertical_source": units.vertical_source,
+        "mismatch": units.mismatch(),
+    }
 
 
 def _las_facts(path) -> dict:
@@ -285,12 +335,18 @@ def _las_facts(path) -> dict:
         info = las_info(path, progress=progress.callback("reading"))
     xmin, ymin, zmin, xmax, ymax, zmax = info.bounds
     return {
-        "file": info.path, "format": "LAZ" if info.compressed else "LAS",
-        "version": info.version, "point_format": info.point_format, "size": info.file_size,
-        "software": info.software, "points": info.points,
+        "file": info.path,
+        "format": "LAZ" if info.compressed else "LAS",
+        "version": info.version,
+        "point_format": info.point_format,
+        "size": info.file_size,
+        "software": info.software,
+        "points": info.points,
         "bounds": {"x": [xmin, xmax], "y": [ymin, ymax], "z": [zmin, zmax]},
-        "scales": list(info.scales), "offsets": list(info.offsets),
-        "crs": _crs_facts(info.crs), "units": _units_facts(info.units),
+        "scales": list(info.scales),
+        "offsets": list(info.offsets),
+        "crs": _crs_facts(info.crs),
+        "units": _units_facts(info.units),
         "classes": {str(k): v for k, v in info.classes.items()},
         "returns": {str(k): v for k, v in info.returns.items()},
         "withheld": info.withheld,
@@ -321,14 +377,24 @@ def _raster_facts(path) -> dict:
         crs = as_crs(src.crs.to_wkt()) if src.crs is not None else None
         left, bottom, right, top = src.bounds
         return {
-            "file": str(path), "format": src.driver, "size": Path(path).stat().st_size,
-            "width": src.width, "height": src.height, "bands": src.count,
-            "resolution": list(src.res), "dtype": src.dtypes[0],
+            "file": str(path),
+            "format": src.driver,
+            "size": Path(path).stat().st_size,
+            "width": src.width,
+            "height": src.height,
+            "bands": src.count,
+            "resolution": list(src.res),
+            "dtype": src.dtypes[0],
             "nodata": "nan" if src.nodata is not None and math.isnan(src.nodata) else src.nodata,
-            "bounds": {"x": [left, right], "y": [bottom, top],
-                       "z": [float(values.min()), float(values.max())] if values.size else None},
-            "crs": _crs_facts(crs), "units": _units_facts(units_of(crs)),
-            "valid_cells": int(valid.sum()), "points": int(valid.sum()),
+            "bounds": {
+                "x": [left, right],
+                "y": [bottom, top],
+                "z": [float(values.min()), float(values.max())] if values.size else None,
+            },
+            "crs": _crs_facts(crs),
+            "units": _units_facts(units_of(crs)),
+            "valid_cells": int(valid.sum()),
+            "points": int(valid.sum()),
         }
 
 
@@ -343,11 +409,14 @@ def _text_facts(path) -> dict:
     xmin, ymin, zmin, xmax, ymax, zmax = cloud.bounds()
     area = (xmax - xmin) * (ymax - ymin)
     return {
-        "file": str(path), "format": "text", "size": Path(path).stat().st_size,
+        "file": str(path),
+        "format": "text",
+        "size": Path(path).stat().st_size,
         "layout": cloud.stats.notes[0].removeprefix("layout: ") if cloud.stats.notes else None,
         "points": len(cloud),
         "bounds": {"x": [xmin, xmax], "y": [ymin, ymax], "z": [zmin, zmax]},
-        "crs": {"name": None, "epsg": None}, "area": area,
+        "crs": {"name": None, "epsg": None},
+        "area": area,
         "density": len(cloud) / area if area > 0 else None,
     }
 
@@ -363,9 +432,14 @@ def _print_facts(f: dict) -> None:
         head += f", {f['software']}"
     console.print(_escape(head + ")"))
     if "width" in f:
-        rows.append(("grid", f"{f['width']} x {f['height']} cells of {f['resolution'][0]:g} x "
-                             f"{f['resolution'][1]:g}, {f['bands']} band(s), {f['dtype']}, "
-                             f"nodata {f['nodata']}"))
+        rows.append(
+            (
+                "grid",
+                f"{f['width']} x {f['height']} cells of {f['resolution'][0]:g} x "
+                f"{f['resolution'][1]:g}, {f['bands']} band(s), {f['dtype']}, "
+                f"nodata {f['nodata']}",
+            )
+        )
         rows.append(("valid cells", f"{f['valid_cells']:,}"))
     else:
         rows.append(("points", f"{f['points']:,}"))
@@ -378,8 +452,9 @@ def _print_facts(f: dict) -> None:
     rows.append(("bounds", bounds))
     crs = f["crs"]
     if crs["name"]:
-        rows.append(("CRS", crs["name"] + (f" (EPSG:{crs['epsg']})" if crs["epsg"] else
-                                           " (no EPSG code)")))
+        rows.append(
+            ("CRS", crs["name"] + (f" (EPSG:{crs['epsg']})" if crs["epsg"] else " (no EPSG code)"))
+        )
     else:
         rows.append(("CRS", "none recorded"))
     units = f.get("units")
@@ -392,9 +467,15 @@ def _print_facts(f: dict) -> None:
             rows.append(("warning", units["mismatch"]))
     if f.get("classes"):
         total = f["points"] or 1
-        rows.append(("classes", "; ".join(
-            f"{k} {ASPRS_CLASSES.get(int(k), 'user defined' if int(k) > 63 else 'reserved')}: "
-            f"{v:,} ({100 * v / total:.1f}%)" for k, v in f["classes"].items())))
+        rows.append(
+            (
+                "classes",
+                "; ".join(
+                    f"{k} {_class_name(int(k))}: {v:,} ({100 * v / total:.1f}%)"
+                    for k, v in f["classes"].items()
+                ),
+            )
+        )
     if f.get("returns"):
         rows.append(("returns", "; ".join(f"return {k}: {v:,}" for k, v in f["returns"].items())))
     if "withheld" in f:
@@ -413,7 +494,7 @@ def _print_facts(f: dict) -> None:
 # ---------------------------------------------------------------------------- stages
 def cmd_stages(args) -> int:
     from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES
-    from tin.pipeline.suggest import did_you_mean
+    from tin.suggest import did_you_mean
 
     console = _stdout()
     wanted = args.type
@@ -436,8 +517,10 @@ def cmd_stages(args) -> int:
                 default = "default nan"
             else:
                 default = f"default {json.dumps(opt.default)}"
-            console.print(f"    {key:<17} {_escape(opt.describe_type())}; {_escape(default)}. "
-                          f"{_escape(opt.help)}")
+            console.print(
+                f"    {key:<17} {_escape(opt.describe_type())}; {_escape(default)}. "
+                f"{_escape(opt.help)}"
+            )
         console.print()
     return EXIT_OK
 
@@ -450,7 +533,8 @@ def _classes_arg(text: str):
         return [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"{text!r}: expected auto, all or comma-separated class codes like 2,9") from None
+            f"{text!r}: expected auto, all or comma-separated class codes like 2,9"
+        ) from None
 
 
 def _nodata_arg(text: str) -> float:
@@ -461,29 +545,43 @@ def _nodata_arg(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from tin import __version__
+    from tin._version import __version__
 
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     runopts = argparse.ArgumentParser(add_help=False)
-    runopts.add_argument("--dry-run", action="store_true",
-                         help="validate and print the plan; read and write nothing")
-    runopts.add_argument("--quiet", "-q", action="store_true",
-                         help="no progress bars and no summary (warnings and errors still shown)")
+    runopts.add_argument(
+        "--dry-run", action="store_true", help="validate and print the plan; read and write nothing"
+    )
+    runopts.add_argument(
+        "--quiet",
+        "-q",
+        action="store_true",
+        help="no progress bars and no summary (warnings and errors still shown)",
+    )
 
     parser = argparse.ArgumentParser(
-        prog="tin", description="Exact terrain models from LiDAR and elevation points.")
+        prog="tin", description="Exact terrain models from LiDAR and elevation points."
+    )
     parser.add_argument("--version", action="version", version=f"tin {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    run = sub.add_parser("run", parents=[common, runopts], help="run a pipeline file (TOML or JSON)",
-                         description="Run a pipeline: read -> filters -> triangulate -> outputs.")
+    run = sub.add_parser(
+        "run",
+        parents=[common, runopts],
+        help="run a pipeline file (TOML or JSON)",
+        description="Run a pipeline: read -> filters -> triangulate -> outputs.",
+    )
     run.add_argument("config", help="pipeline file (.toml or .json)")
-    run.add_argument("--set", action="append", metavar="STAGE.KEY=VALUE",
-                     help="override an option; STAGE is a stage name, type or number, or "
-                          "'pipeline' (e.g. --set pipeline.output_dir=out --set dem.resolution=2). "
-                          "Values use TOML syntax. Input paths and output_dir given here are "
-                          "relative to the current folder; writer paths stay relative to output_dir")
+    run.add_argument(
+        "--set",
+        action="append",
+        metavar="STAGE.KEY=VALUE",
+        help="override an option; STAGE is a stage name, type or number, or "
+        "'pipeline' (e.g. --set pipeline.output_dir=out --set dem.resolution=2). "
+        "Values use TOML syntax. Input paths and output_dir given here are "
+        "relative to the current folder; writer paths stay relative to output_dir",
+    )
     run.set_defaults(func=cmd_run)
 
     info = sub.add_parser("info", parents=[common], help="describe a LAS/LAZ, GeoTIFF or text file")
@@ -491,17 +589,25 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true", help="print the facts as JSON")
     info.set_defaults(func=cmd_info)
 
-    dem = sub.add_parser("dem", parents=[common, runopts], help="points to a GeoTIFF in one line",
-                         description="Triangulate INPUT and write one raster band to OUTPUT.")
+    dem = sub.add_parser(
+        "dem",
+        parents=[common, runopts],
+        help="points to a GeoTIFF in one line",
+        description="Triangulate INPUT and write one raster band to OUTPUT.",
+    )
     dem.add_argument("input", help=".las/.laz, .xyz/.csv/.txt or .tif")
     dem.add_argument("output", help="output .tif")
     dem.add_argument("--resolution", "-r", type=float, required=True, help="cell size in CRS units")
-    dem.add_argument("--band", default="elevation",
-                     choices=("elevation", "slope", "aspect", "hillshade"))
-    dem.add_argument("--classes", type=_classes_arg, help="LAS classes: auto (default), all, or 2,9")
+    dem.add_argument(
+        "--band", default="elevation", choices=("elevation", "slope", "aspect", "hillshade")
+    )
+    dem.add_argument(
+        "--classes", type=_classes_arg, help="LAS classes: auto (default), all, or 2,9"
+    )
     dem.add_argument("--returns", choices=("all", "first", "last"))
-    dem.add_argument("--max-edge", dest="max_edge", type=float,
-                     help="leave triangles with a longer edge empty")
+    dem.add_argument(
+        "--max-edge", dest="max_edge", type=float, help="leave triangles with a longer edge empty"
+    )
     dem.add_argument("--nodata", type=_nodata_arg)
     dem.add_argument("--dtype")
     dem.add_argument("--slope-method", dest="slope_method", choices=("tin", "horn"))
@@ -509,7 +615,9 @@ def build_parser() -> argparse.ArgumentParser:
     dem.add_argument("--z-factor", dest="z_factor", type=float, help="multiply z (unit fix)")
     dem.set_defaults(func=cmd_dem)
 
-    stages = sub.add_parser("stages", parents=[common], help="list pipeline stage types and options")
+    stages = sub.add_parser(
+        "stages", parents=[common], help="list pipeline stage types and options"
+    )
     stages.add_argument("type", nargs="?", help="only this stage type (or 'pipeline')")
     stages.set_defaults(func=cmd_stages)
     return parser

@@ -10,24 +10,26 @@ Which triangle owns a cell centre
 ---------------------------------
 Every triangle visits only the cell centres inside its XY bounding box and keeps those it
 covers. The point-in-triangle test uses an exact orientation predicate (a floating-point
-filter with an exact expansion fallback, :func:`tin.predicates.orient2d`), evaluated for each edge in one
-canonical vertex order, so the two triangles that share an edge always agree on which
-side a centre lies. A centre exactly *on* an interior edge or vertex is given to exactly one
-triangle by a symbolic perturbation: the centre is treated as if moved an infinitesimal
-step in +x (and an even smaller one in +y), so it goes to the triangle on its right (above,
-for a horizontal edge). Centres on the convex hull boundary count as inside. So every cell
-centre in the closed hull is written by exactly one triangle, except a centre that sits
-exactly on a hull vertex, which may be written by two triangles with the same elevation.
+filter with an exact expansion fallback, :func:`tin.predicates.orient2d`), evaluated for
+each edge in one canonical vertex order, so the two triangles that share an edge always
+agree on which side a centre lies. A centre exactly *on* an interior edge or vertex is given
+to exactly one triangle by a symbolic perturbation: the centre is treated as if moved an
+infinitesimal step in +x (and an even smaller one in +y), so it goes to the triangle on
+its right (above, for a horizontal edge). Centres on the convex hull boundary count as
+inside. So every cell centre in the closed hull is written by exactly one triangle, except
+a centre that sits exactly on a hull vertex, which may be written by two triangles with the
+same elevation.
 """
+
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
-from tin._interpolate import plane_gradient
 from tin.predicates import orient2d
+from tin.surface.gradients import plane_gradient
+
 
 # ---------------------------------------------------------------- coverage test
 @njit(inline="always", cache=True)
@@ -82,26 +84,6 @@ def _index_range(lo, hi, origin, inv_step, n):
     k0 = max(int(math.ceil(u0)), 0)
     k1 = min(int(math.floor(u1)) + 1, n)
     return k0, max(k0, k1)
-
-
-# ---------------------------------------------------------------- vertex numbering
-@njit(cache=True)
-def first_reference_order(triangles, n):
-    """New number of each of ``n`` vertices: the order of first use in ``triangles``.
-
-    Consecutive triangles of a Delaunay triangulation are mostly neighbours, so numbering
-    vertices this way keeps the vertices of nearby triangles nearby in memory (the scan
-    reads them far faster). Vertices used by no triangle get -1.
-    """
-    new = np.full(n, -1, dtype=np.int64)
-    k = 0
-    for t in range(triangles.shape[0]):
-        for m in range(3):
-            v = triangles[t, m]
-            if new[v] < 0:
-                new[v] = k
-                k += 1
-    return new
 
 
 # ---------------------------------------------------------------- the kernel
@@ -160,5 +142,19 @@ def scan_triangles(x, y, z, tri, nbr, keep, left, top, xres, yres, out_tri, out_
     """
     nrows = out_z.shape[0]
     for band in prange(nbands):
-        _scan_rows(x, y, z, tri, nbr, keep, left, top, xres, yres,
-                   band * nrows // nbands, (band + 1) * nrows // nbands, out_tri, out_z)
+        _scan_rows(
+            x,
+            y,
+            z,
+            tri,
+            nbr,
+            keep,
+            left,
+            top,
+            xres,
+            yres,
+            band * nrows // nbands,
+            (band + 1) * nrows // nbands,
+            out_tri,
+            out_z,
+        )

@@ -7,6 +7,7 @@
   point's round drawn at random), and inside each round they follow a Hilbert curve, so
   consecutive points are close and a walk from the last triangle is short.
 """
+
 from __future__ import annotations
 
 import numba as nb

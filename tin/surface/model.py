@@ -12,6 +12,7 @@ Conventions
   integer origin is exact, so interpolation and slopes keep full float64 precision.
 * Slope, aspect and hillshade follow GDAL's ``gdaldem`` conventions; see :mod:`tin.terrain`.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -20,8 +21,11 @@ import numba
 import numpy as np
 from affine import Affine
 
-from tin import _interpolate, _rasterize, mesh, terrain
-from tin.raster import Bounds, Raster, as_crs
+from tin.crs import as_crs
+from tin.raster import Bounds, Raster
+from tin.surface import _interpolate, _scan, mesh, terrain
+from tin.surface._numbering import first_reference_order
+from tin.surface.gradients import facet_gradients
 
 __all__ = ["Area", "TIN", "DUPLICATE_POLICIES"]
 
@@ -35,6 +39,7 @@ _MAX_CELLS = 2_000_000_000  # int32 triangle index per cell plus float64 value: 
 
 class Area(NamedTuple):
     """Total area of a TIN: ``planimetric`` (projected on XY) and ``surface`` (3D)."""
+
     planimetric: float
     surface: float
 
@@ -109,7 +114,7 @@ class TIN:
         Local origin used for all computation.
     duplicates_merged : int
         Number of input rows merged into another row with the same XY.
-    crs : rasterio.crs.CRS or None
+    crs : pyproj.CRS or None
     """
 
     def __init__(self, triangulation, z, crs=None, *, duplicates="first"):
@@ -121,9 +126,8 @@ class TIN:
         tri = np.asarray(triangulation.triangles)
 
         # Vertices are numbered in order of first use by the triangles (see
-        # _rasterize.first_reference_order): nearby triangles then read nearby memory.
-        to_vertex = _rasterize.first_reference_order(np.ascontiguousarray(tri),
-                                                     points.shape[0])
+        # tin.surface._numbering): nearby triangles then read nearby memory.
+        to_vertex = first_reference_order(np.ascontiguousarray(tri), points.shape[0])
         n_used = int(to_vertex.max()) + 1
         self.vertex_rows = np.empty(n_used, dtype=np.int64)
         used = to_vertex >= 0
@@ -146,7 +150,7 @@ class TIN:
     @classmethod
     def from_points(cls, xyz, *, crs=None, duplicates="first"):
         """Triangulate the XY of ``xyz`` (n, 3) and lift it by its z column."""
-        from tin.triangulation import triangulate
+        from tin.delaunay import triangulate
 
         arr = np.asarray(xyz)
         if arr.ndim != 2 or arr.shape[1] != 3:
@@ -161,13 +165,15 @@ class TIN:
         except (TypeError, ValueError) as exc:
             raise ValueError(f"z must be numeric: {exc}") from None
         if z.shape != (n,):
-            raise ValueError(f"z must have shape ({n},), one value per triangulation point; "
-                             f"got {z.shape}")
+            raise ValueError(
+                f"z must have shape ({n},), one value per triangulation point; got {z.shape}"
+            )
         bad = ~np.isfinite(z)
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
-            raise ValueError(f"z of row {row} is not finite ({float(z[row])!r}); "
-                             f"{int(bad.sum())} row(s) in all")
+            raise ValueError(
+                f"z of row {row} is not finite ({float(z[row])!r}); {int(bad.sum())} row(s) in all"
+            )
         return z
 
     # ------------------------------------------------------------------ sizes
@@ -181,9 +187,11 @@ class TIN:
 
     def __repr__(self) -> str:
         crs = self.crs.to_string() if self.crs is not None else None
-        return (f"TIN(vertices={self.n_vertices}, triangles={self.n_triangles}, "
-                f"duplicates_merged={self.duplicates_merged} ({self.duplicate_policy!r}), "
-                f"crs={crs!r})")
+        return (
+            f"TIN(vertices={self.n_vertices}, triangles={self.n_triangles}, "
+            f"duplicates_merged={self.duplicates_merged} ({self.duplicate_policy!r}), "
+            f"crs={crs!r})"
+        )
 
     # ------------------------------------------------------------------ geometry
     def _cached(self, key, compute):
@@ -193,15 +201,18 @@ class TIN:
 
     def _gradients(self):
         """Facet gradients ``(dz/dx, dz/dy)``, computed in local coordinates."""
-        return self._cached("gradients", lambda: terrain.facet_gradients(
-            self._x, self._y, self._z, self.triangles))
+        return self._cached(
+            "gradients", lambda: facet_gradients(self._x, self._y, self._z, self.triangles)
+        )
 
     def _face_cross(self):
         """Un-normalised face normals ``(b - a) x (c - a)``; their length is twice the area."""
+
         def compute():
             t = self.triangles
             p = np.column_stack([self._x, self._y, self._z])
             return np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+
         return self._cached("cross", compute)
 
     @property
@@ -217,8 +228,9 @@ class TIN:
         acc = np.zeros((self.n_vertices, 3))
         for k in range(3):
             for c in range(3):
-                acc[:, c] += np.bincount(self.triangles[:, k], weights=cross[:, c],
-                                         minlength=self.n_vertices)
+                acc[:, c] += np.bincount(
+                    self.triangles[:, k], weights=cross[:, c], minlength=self.n_vertices
+                )
         return acc / np.linalg.norm(acc, axis=1, keepdims=True)
 
     def _gradient_per(self, per):
@@ -244,11 +256,13 @@ class TIN:
     def area(self) -> Area:
         """Total planimetric (XY) and surface (3D) area, in squared CRS units."""
         cross = self._face_cross()
-        return Area(float(cross[:, 2].sum() / 2.0),
-                    float(np.linalg.norm(cross, axis=1).sum() / 2.0))
+        return Area(
+            float(cross[:, 2].sum() / 2.0), float(np.linalg.norm(cross, axis=1).sum() / 2.0)
+        )
 
     def edge_lengths(self) -> np.ndarray:
         """(m, 3) XY length of the edge opposite each vertex of each triangle."""
+
         def compute():
             t = self.triangles
             out = np.empty(t.shape, dtype=np.float64)
@@ -256,6 +270,7 @@ class TIN:
                 a, b = t[:, (k + 1) % 3], t[:, (k + 2) % 3]
                 out[:, k] = np.hypot(self._x[b] - self._x[a], self._y[b] - self._y[a])
             return out
+
         return self._cached("edge_lengths", compute)
 
     # ------------------------------------------------------------------ interpolation
@@ -275,24 +290,29 @@ class TIN:
         outside = where < 0
         if strict and outside.any():
             k = int(np.flatnonzero(outside)[0])
-            raise ValueError(f"{int(outside.sum())} of {where.size} point(s) are outside the "
-                             f"TIN's convex hull, the first at index {k}: "
-                             f"x={float(x.ravel()[k])!r}, y={float(y.ravel()[k])!r}")
+            raise ValueError(
+                f"{int(outside.sum())} of {where.size} point(s) are outside the "
+                f"TIN's convex hull, the first at index {k}: "
+                f"x={float(x.ravel()[k])!r}, y={float(y.ravel()[k])!r}"
+            )
         qx = np.ascontiguousarray(x.ravel() - self.origin[0])
         qy = np.ascontiguousarray(y.ravel() - self.origin[1])
         out = np.empty(where.size, dtype=np.float64)
         if method == "linear":
             gx, gy = self._gradients()
-            _interpolate.linear(self._x, self._y, self._z, self.triangles, gx, gy,
-                                where, qx, qy, out)
+            _interpolate.linear(
+                self._x, self._y, self._z, self.triangles, gx, gy, where, qx, qy, out
+            )
         else:
             start, adj = self._adjacency()
-            _interpolate.nearest(self._x, self._y, self._z, self.triangles, start, adj,
-                                 where, qx, qy, out)
+            _interpolate.nearest(
+                self._x, self._y, self._z, self.triangles, start, adj, where, qx, qy, out
+            )
         return out.reshape(x.shape)
 
     def _adjacency(self):
         """Vertex adjacency of the triangulation in CSR form ``(start, neighbours)``."""
+
         def compute():
             t = self.triangles
             a = np.concatenate([t[:, 0], t[:, 1], t[:, 2]])
@@ -304,12 +324,24 @@ class TIN:
             start = np.zeros(self.n_vertices + 1, dtype=np.int64)
             np.cumsum(np.bincount(src, minlength=self.n_vertices), out=start[1:])
             return start, np.ascontiguousarray(dst)
+
         return self._cached("adjacency", compute)
 
     # ------------------------------------------------------------------ rasters
-    def rasterize(self, resolution, *, bounds=None, band="elevation", max_edge=None,
-                  nodata=np.nan, slope_method="tin", units="degrees", azimuth=315.0,
-                  altitude=45.0, z_factor=1.0) -> Raster:
+    def rasterize(
+        self,
+        resolution,
+        *,
+        bounds=None,
+        band="elevation",
+        max_edge=None,
+        nodata=np.nan,
+        slope_method="tin",
+        units="degrees",
+        azimuth=315.0,
+        altitude=45.0,
+        z_factor=1.0,
+    ) -> Raster:
         """Sample the TIN on a north-up grid, at cell centres.
 
         Parameters
@@ -355,8 +387,10 @@ class TIN:
         nrows = int(round((grid.top - grid.bottom) / yres))
         ncols = int(round((grid.right - grid.left) / xres))
         if nrows * ncols > _MAX_CELLS:
-            raise ValueError(f"a {nrows} x {ncols} grid ({nrows * ncols} cells) is too large "
-                             f"to rasterize (limit {_MAX_CELLS}); use a coarser resolution")
+            raise ValueError(
+                f"a {nrows} x {ncols} grid ({nrows * ncols} cells) is too large "
+                f"to rasterize (limit {_MAX_CELLS}); use a coarser resolution"
+            )
 
         owner, elevation = self._scan(grid, xres, yres, nrows, ncols, self._keep(max_edge))
         if band == "elevation":
@@ -391,16 +425,21 @@ class TIN:
         if res is not None and res.shape == (1,):
             res = np.repeat(res, 2)
         if res is None or res.shape != (2,) or not (np.isfinite(res).all() and (res > 0).all()):
-            raise ValueError(f"resolution must be a positive number or (xres, yres), "
-                             f"got {resolution!r}")
+            raise ValueError(
+                f"resolution must be a positive number or (xres, yres), got {resolution!r}"
+            )
         return float(res[0]), float(res[1])
 
     def _grid_bounds(self, bounds, xres, yres) -> Bounds:
         if bounds is None:
             lo = self.vertices[:, :2].min(axis=0)
             hi = self.vertices[:, :2].max(axis=0)
-            return Bounds(np.floor(lo[0] / xres) * xres, np.floor(lo[1] / yres) * yres,
-                          np.ceil(hi[0] / xres) * xres, np.ceil(hi[1] / yres) * yres)
+            return Bounds(
+                np.floor(lo[0] / xres) * xres,
+                np.floor(lo[1] / yres) * yres,
+                np.ceil(hi[0] / xres) * xres,
+                np.ceil(hi[1] / yres) * yres,
+            )
         try:
             left, bottom, right, top = (float(v) for v in bounds)
         except (TypeError, ValueError):
@@ -410,8 +449,10 @@ class TIN:
         for name, span, res in (("width", right - left, xres), ("height", top - bottom, yres)):
             cells = span / res
             if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
-                raise ValueError(f"bounds {name} {span!r} is not a whole number of cells of "
-                                 f"size {res!r} ({cells:.6f} cells)")
+                raise ValueError(
+                    f"bounds {name} {span!r} is not a whole number of cells of "
+                    f"size {res!r} ({cells:.6f} cells)"
+                )
         return Bounds(left, bottom, right, top)
 
     def _keep(self, max_edge):
@@ -425,21 +466,32 @@ class TIN:
         """Triangle owning each cell centre (-1 for none) and the elevation there (NaN)."""
         owner = np.full((nrows, ncols), -1, dtype=np.int32)
         elevation = np.full((nrows, ncols), np.nan)
-        _rasterize.scan_triangles(
-            self._x, self._y, self._z, self.triangles, self.neighbors, keep,
-            grid.left - self.origin[0], grid.top - self.origin[1], xres, yres, owner, elevation,
-            max(1, min(numba.get_num_threads(), nrows)))
+        _scan.scan_triangles(
+            self._x,
+            self._y,
+            self._z,
+            self.triangles,
+            self.neighbors,
+            keep,
+            grid.left - self.origin[0],
+            grid.top - self.origin[1],
+            xres,
+            yres,
+            owner,
+            elevation,
+            max(1, min(numba.get_num_threads(), nrows)),
+        )
         return owner, elevation
 
     # ------------------------------------------------------------------ meshes
     def to_trimesh(self, offset=None):
-        """The TIN as a :class:`trimesh.Trimesh`; see :mod:`tin.mesh` for ``offset``."""
+        """The TIN as a :class:`trimesh.Trimesh`; see :mod:`tin.surface.mesh` for ``offset``."""
         return mesh.to_trimesh(self, offset=offset)
 
     def export(self, path, offset=None):
         """Write a binary ``.ply`` (with elevation, slope and aspect) or an ``.obj``.
 
         ``offset=None`` writes coordinates at full precision; ``"origin"`` or ``(ox, oy, oz)``
-        shifts them and records the offset in the file (see :mod:`tin.mesh`).
+        shifts them and records the offset in the file (see :mod:`tin.surface.mesh`).
         """
         return mesh.export(self, path, offset=offset)
