@@ -178,7 +178,7 @@ def main(argv=None):
     rows = [("tin", t_tin, f"build {t_build:.2f} s + rasterize {t_raster:.3f} s")]
     checks = []
 
-    xs, ys = dem.cell_centres()
+    xs, ys = dem.cell_centers()
     centres = np.meshgrid(xs, ys)
     if not args.skip_scipy:
         ref, t_scipy = run_scipy(xyz, centres)

@@ -76,7 +76,7 @@ def test_larger_bounds_and_rectangular_cells():
     tin = hand_tin()
     r = tin.rasterize((2.0, 1.0), bounds=(-2, -1, 4, 3))
     assert r.shape == (4, 3) and r.res == (2.0, 1.0)
-    xs, ys = r.cell_centres()
+    xs, ys = r.cell_centers()
     np.testing.assert_array_equal(xs, [-1.0, 1.0, 3.0])
     np.testing.assert_array_equal(ys, [2.5, 1.5, 0.5, -0.5])
     nan = np.nan
@@ -125,7 +125,7 @@ def test_max_edge_masks_long_triangles():
     tin = TIN.from_points(pts)
     full = tin.rasterize(1.0, bounds=(0, 0, 10, 2))
     valid = full.valid
-    xs, ys = full.cell_centres()
+    xs, ys = full.cell_centers()
     cx, cy = np.meshgrid(xs, ys)
     inside_hull = cx / 10 + cy / 2 <= 1
     np.testing.assert_array_equal(valid, inside_hull)
@@ -155,7 +155,7 @@ def test_every_cell_in_the_hull_is_owned_by_one_containing_triangle():
     bounds = (UTM[0] - 0.25, UTM[1] - 0.25, UTM[0] + 7.25, UTM[1] + 5.25)
     elev = tin.rasterize(0.5, bounds=bounds)
     slope = tin.rasterize(0.5, bounds=bounds, band="slope")
-    xs, ys = elev.cell_centres()
+    xs, ys = elev.cell_centers()
     cx, cy = np.meshgrid(xs, ys)
     assert elev.valid.all()  # the hull is the whole lattice rectangle: no gaps at all
     np.testing.assert_allclose(elev.data, tin.interpolate(cx, cy), atol=1e-9)
@@ -170,7 +170,7 @@ def test_every_cell_in_the_hull_is_owned_by_one_containing_triangle():
 def test_rasterize_equals_interpolate_at_cell_centres():
     tin = rough_surface(n=1500)
     r = tin.rasterize(0.7, bounds=(UTM[0] - 7, UTM[1] - 7, UTM[0] + 105, UTM[1] + 105))
-    xs, ys = r.cell_centres()
+    xs, ys = r.cell_centers()
     cx, cy = np.meshgrid(xs, ys)
     ref = tin.interpolate(cx, cy)
     np.testing.assert_array_equal(r.valid, ~np.isnan(ref))

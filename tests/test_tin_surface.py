@@ -238,8 +238,8 @@ DUP_ROWS = np.array(
 )
 def test_duplicate_policies(policy, z00, z11):
     for tin in (
-        TIN.from_points(DUP_ROWS, duplicates=policy),
-        TIN(triangulate(DUP_ROWS[:, :2]), DUP_ROWS[:, 2], duplicates=policy),
+        TIN.from_points(DUP_ROWS, duplicate_policy=policy),
+        TIN(triangulate(DUP_ROWS[:, :2]), DUP_ROWS[:, 2], duplicate_policy=policy),
     ):
         assert tin.duplicates_merged == 3
         assert tin.n_vertices == 4
@@ -260,8 +260,8 @@ def test_resolve_duplicates_without_duplicates_is_identity():
 def test_construction_errors_name_the_problem():
     with pytest.raises(ValueError, match=r"xyz must have shape \(n, 3\)"):
         TIN.from_points(np.zeros((5, 2)))
-    with pytest.raises(ValueError, match="duplicates must be one of"):
-        TIN.from_points(DUP_ROWS, duplicates="median")
+    with pytest.raises(ValueError, match="duplicate_policy must be one of"):
+        TIN.from_points(DUP_ROWS, duplicate_policy="median")
     bad = DUP_ROWS.copy()
     bad[3, 2] = np.nan
     with pytest.raises(ValueError, match="z of row 3 is not finite"):

@@ -22,6 +22,7 @@ classes, XY/Z unit mismatch).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 __all__ = [
     "ConfigError",
@@ -57,7 +58,9 @@ class ReadError(TinError, OSError):
     def __str__(self) -> str:  # OSError would format (errno, strerror) otherwise
         return f"{self.path}: {self.problem}"
 
-    def __reduce__(self):  # pickle (process pools) with the two arguments
+    def __reduce__(
+        self,
+    ) -> tuple[Any, tuple[Any, ...]]:  # pickle (process pools) with the two arguments
         return (type(self), (self.path, self.problem))
 
 
@@ -93,7 +96,7 @@ class ConfigError(TinError, ValueError):
         lines += [f"  - {p}" for p in self.problems]
         return "\n".join(lines)
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return (type(self), (self.problems,))
 
 
@@ -105,5 +108,5 @@ class PipelineError(TinError, RuntimeError):
         self.message = message
         super().__init__(f"{stage}: {message}")
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return (type(self), (self.stage, self.message))

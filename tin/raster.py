@@ -12,13 +12,19 @@ Conventions
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from tin._deprecation import warn_renamed
 from tin._files import atomic_output
 from tin.crs import as_crs, to_rasterio
+
+if TYPE_CHECKING:
+    from affine import Affine
+    from numpy.typing import ArrayLike, DTypeLike
 
 __all__ = ["Bounds", "Raster"]
 
@@ -51,7 +57,14 @@ class Raster:
         description.
     """
 
-    def __init__(self, data, transform, crs=None, nodata=np.nan, band="elevation"):
+    def __init__(
+        self,
+        data: ArrayLike,
+        transform: Affine,
+        crs: Any = None,
+        nodata: float = np.nan,
+        band: str = "elevation",
+    ) -> None:
         from affine import Affine
 
         data = np.asarray(data, dtype=np.float64)
@@ -87,7 +100,12 @@ class Raster:
         return Bounds(left, top - rows * yres, left + cols * xres, top)
 
     def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
-        """Centre x of each column and centre y of each row, as two 1-D arrays."""
+        """Deprecated spelling of :meth:`cell_centers`."""
+        warn_renamed("Raster.cell_centres()", "Raster.cell_centers()")
+        return self.cell_centers()
+
+    def cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
+        """Center x of each column and center y of each row, as two 1-D arrays."""
         rows, cols = self.shape
         xres, yres = self.res
         x = self.transform.c + (np.arange(cols) + 0.5) * xres
@@ -102,7 +120,13 @@ class Raster:
         return self.data != self.nodata
 
     # ------------------------------------------------------------------ output
-    def to_geotiff(self, path, dtype="float32", *, nodata=None):
+    def to_geotiff(
+        self,
+        path: str | os.PathLike[str],
+        dtype: DTypeLike = "float32",
+        *,
+        nodata: float | None = None,
+    ) -> Path:
         """Write the raster as a tiled, deflate-compressed GeoTIFF with CRS and nodata.
 
         Parameters
@@ -152,7 +176,7 @@ class Raster:
         return path
 
     @staticmethod
-    def _as_integers(values, fill, dtype):
+    def _as_integers(values: np.ndarray, fill: float, dtype: np.dtype) -> np.ndarray:
         if np.isnan(fill):
             raise ValueError(
                 f"nodata is NaN, which {dtype} cannot hold; pass to_geotiff("

@@ -15,17 +15,27 @@ Conventions
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numba
 import numpy as np
 from affine import Affine
 
+from tin._deprecation import UNSET, renamed_keyword
 from tin.crs import as_crs
 from tin.raster import Bounds, Raster
 from tin.surface import _interpolate, _scan, mesh, terrain
 from tin.surface._numbering import first_reference_order
 from tin.surface.gradients import facet_gradients
+
+if TYPE_CHECKING:
+    import trimesh
+    from numpy.typing import ArrayLike
+
+    from tin.delaunay import Triangulation
 
 __all__ = ["Area", "TIN", "DUPLICATE_POLICIES"]
 
@@ -44,20 +54,20 @@ class Area(NamedTuple):
     surface: float
 
 
-def _choice(value, allowed, what):
+def _choice(value: Any, allowed: tuple[str, ...], what: str) -> str:
     if value not in allowed:
         raise ValueError(f"{what} must be one of {allowed}, got {value!r}")
     return value
 
 
-def resolve_duplicates(z, duplicates, policy):
+def resolve_duplicates(z: np.ndarray, duplicates: np.ndarray, policy: str) -> np.ndarray:
     """z kept for each input row, given ``duplicates[i]`` = the row kept for row ``i``.
 
     Only the rows that keep a group (``duplicates[i] == i``) matter in the result; their z
     is chosen from the group by ``policy`` (``first``/``last`` by input order, ``lowest``,
     ``highest``, ``mean``).
     """
-    _choice(policy, DUPLICATE_POLICIES, "duplicates")
+    _choice(policy, DUPLICATE_POLICIES, "duplicate_policy")
     rows = np.arange(z.shape[0])
     merged = duplicates != rows
     out = z.copy()
@@ -94,11 +104,14 @@ class TIN:
     z : array-like, shape (n,)
         Elevation of every input row of the triangulation (duplicates included).
     crs : optional
-        Anything rasterio accepts (``"EPSG:2994"``, WKT, :class:`pyproj.CRS`, ...); carried
-        to every raster and mesh written.
-    duplicates : {"first", "last", "lowest", "highest", "mean"}
+        Anything :func:`tin.as_crs` accepts (``"EPSG:2994"``, an EPSG code, WKT, a
+        :class:`pyproj.CRS` or rasterio CRS); held as a :class:`pyproj.CRS` and carried to
+        every raster and mesh written.
+    duplicate_policy : {"first", "last", "lowest", "highest", "mean"}
         Which z a vertex takes when several input rows share its XY: the first or last row
-        in input order, the lowest or highest z, or their mean.
+        in input order, the lowest or highest z, or their mean. (``duplicates=`` is the
+        deprecated name of this keyword; ``Triangulation.duplicates`` is the array of
+        kept rows.)
 
     Attributes
     ----------
@@ -117,12 +130,21 @@ class TIN:
     crs : pyproj.CRS or None
     """
 
-    def __init__(self, triangulation, z, crs=None, *, duplicates="first"):
-        _choice(duplicates, DUPLICATE_POLICIES, "duplicates")
+    def __init__(
+        self,
+        triangulation: Triangulation,
+        z: ArrayLike,
+        crs: Any = None,
+        *,
+        duplicate_policy: str = "first",
+        duplicates: Any = UNSET,
+    ) -> None:
+        policy = renamed_keyword("duplicates", duplicates, "duplicate_policy", duplicate_policy)
+        _choice(policy, DUPLICATE_POLICIES, "duplicate_policy")
         points = np.asarray(triangulation.points, dtype=np.float64)
         z = self._check_z(z, points.shape[0])
         kept = np.asarray(triangulation.duplicates)
-        z_kept = resolve_duplicates(z, kept, duplicates)
+        z_kept = resolve_duplicates(z, kept, policy)
         tri = np.asarray(triangulation.triangles)
 
         # Vertices are numbered in order of first use by the triangles (see
@@ -143,23 +165,34 @@ class TIN:
         self._y = np.ascontiguousarray(xy[:, 1] - self.origin[1])
         self._z = np.ascontiguousarray(self.vertices[:, 2])
         self.duplicates_merged = int(np.count_nonzero(kept != np.arange(kept.size)))
-        self.duplicate_policy = duplicates
+        self.duplicate_policy = policy
         self.crs = as_crs(crs)
-        self._cache = {}
+        self._cache: dict[str, Any] = {}
 
     @classmethod
-    def from_points(cls, xyz, *, crs=None, duplicates="first"):
-        """Triangulate the XY of ``xyz`` (n, 3) and lift it by its z column."""
+    def from_points(
+        cls,
+        xyz: ArrayLike,
+        *,
+        crs: Any = None,
+        duplicate_policy: str = "first",
+        duplicates: Any = UNSET,
+    ) -> TIN:
+        """Triangulate the XY of ``xyz`` (n, 3) and lift it by its z column.
+
+        ``duplicate_policy`` chooses the z of XY duplicates (see :class:`TIN`).
+        """
         from tin.delaunay import triangulate
 
+        policy = renamed_keyword("duplicates", duplicates, "duplicate_policy", duplicate_policy)
         arr = np.asarray(xyz)
         if arr.ndim != 2 or arr.shape[1] != 3:
             raise ValueError(f"xyz must have shape (n, 3); got {arr.shape}")
-        _choice(duplicates, DUPLICATE_POLICIES, "duplicates")
-        return cls(triangulate(arr[:, :2]), arr[:, 2], crs=crs, duplicates=duplicates)
+        _choice(policy, DUPLICATE_POLICIES, "duplicate_policy")
+        return cls(triangulate(arr[:, :2]), arr[:, 2], crs=crs, duplicate_policy=policy)
 
     @staticmethod
-    def _check_z(z, n):
+    def _check_z(z: ArrayLike, n: int) -> np.ndarray:
         try:
             z = np.asarray(z, dtype=np.float64)
         except (TypeError, ValueError) as exc:
@@ -194,21 +227,21 @@ class TIN:
         )
 
     # ------------------------------------------------------------------ geometry
-    def _cached(self, key, compute):
+    def _cached(self, key: str, compute: Callable[[], Any]) -> Any:
         if key not in self._cache:
             self._cache[key] = compute()
         return self._cache[key]
 
-    def _gradients(self):
+    def _gradients(self) -> tuple[np.ndarray, np.ndarray]:
         """Facet gradients ``(dz/dx, dz/dy)``, computed in local coordinates."""
         return self._cached(
             "gradients", lambda: facet_gradients(self._x, self._y, self._z, self.triangles)
         )
 
-    def _face_cross(self):
+    def _face_cross(self) -> np.ndarray:
         """Un-normalised face normals ``(b - a) x (c - a)``; their length is twice the area."""
 
-        def compute():
+        def compute() -> np.ndarray:
             t = self.triangles
             p = np.column_stack([self._x, self._y, self._z])
             return np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
@@ -233,20 +266,20 @@ class TIN:
                 )
         return acc / np.linalg.norm(acc, axis=1, keepdims=True)
 
-    def _gradient_per(self, per):
+    def _gradient_per(self, per: str) -> tuple[np.ndarray, np.ndarray]:
         _choice(per, _PER, "per")
         if per == "face":
             return self._gradients()
         n = self.vertex_normals  # the plane with this normal has gradient (-nx/nz, -ny/nz)
         return -n[:, 0] / n[:, 2], -n[:, 1] / n[:, 2]
 
-    def slope(self, units="degrees", *, per="face") -> np.ndarray:
+    def slope(self, units: str = "degrees", *, per: str = "face") -> np.ndarray:
         """Slope of each face (``per="face"``) or vertex (``per="vertex"``, from the vertex
         normal), in ``"degrees"`` (0-90) or ``"percent"`` (100 * rise / run)."""
         terrain.check_units(units)
         return terrain.slope_from_gradient(*self._gradient_per(per), units)
 
-    def aspect(self, *, per="face", flat=np.nan) -> np.ndarray:
+    def aspect(self, *, per: str = "face", flat: float = np.nan) -> np.ndarray:
         """Downhill direction of each face or vertex, degrees clockwise from north in
         ``[0, 360)`` (GDAL's convention). Flat faces get ``flat`` (NaN by default; ``gdaldem``
         uses -9999, or 0 with ``-zero_for_flat``)."""
@@ -263,7 +296,7 @@ class TIN:
     def edge_lengths(self) -> np.ndarray:
         """(m, 3) XY length of the edge opposite each vertex of each triangle."""
 
-        def compute():
+        def compute() -> np.ndarray:
             t = self.triangles
             out = np.empty(t.shape, dtype=np.float64)
             for k in range(3):
@@ -274,7 +307,9 @@ class TIN:
         return self._cached("edge_lengths", compute)
 
     # ------------------------------------------------------------------ interpolation
-    def interpolate(self, x, y, method="linear", *, strict=False) -> np.ndarray:
+    def interpolate(
+        self, x: ArrayLike, y: ArrayLike, method: str = "linear", *, strict: bool = False
+    ) -> np.ndarray:
         """Elevation of the TIN at points ``(x, y)`` (array-likes of one shape, or scalars).
 
         ``method="linear"`` evaluates the facet under each point (reproduces any plane
@@ -310,10 +345,10 @@ class TIN:
             )
         return out.reshape(x.shape)
 
-    def _adjacency(self):
+    def _adjacency(self) -> tuple[np.ndarray, np.ndarray]:
         """Vertex adjacency of the triangulation in CSR form ``(start, neighbours)``."""
 
-        def compute():
+        def compute() -> tuple[np.ndarray, np.ndarray]:
             t = self.triangles
             a = np.concatenate([t[:, 0], t[:, 1], t[:, 2]])
             b = np.concatenate([t[:, 1], t[:, 2], t[:, 0]])
@@ -330,17 +365,17 @@ class TIN:
     # ------------------------------------------------------------------ rasters
     def rasterize(
         self,
-        resolution,
+        resolution: float | tuple[float, float],
         *,
-        bounds=None,
-        band="elevation",
-        max_edge=None,
-        nodata=np.nan,
-        slope_method="tin",
-        units="degrees",
-        azimuth=315.0,
-        altitude=45.0,
-        z_factor=1.0,
+        bounds: tuple[float, float, float, float] | None = None,
+        band: str = "elevation",
+        max_edge: float | None = None,
+        nodata: float = np.nan,
+        slope_method: str = "tin",
+        units: str = "degrees",
+        azimuth: float = 315.0,
+        altitude: float = 45.0,
+        z_factor: float = 1.0,
     ) -> Raster:
         """Sample the TIN on a north-up grid, at cell centres.
 
@@ -396,19 +431,31 @@ class TIN:
         if band == "elevation":
             data = elevation
         else:
-            if slope_method == "tin":
-                fgx, fgy = self._gradients()
-                gx = np.where(owner >= 0, fgx[owner], np.nan)
-                gy = np.where(owner >= 0, fgy[owner], np.nan)
-            else:
-                gx, gy = terrain.horn_gradient(elevation, xres, yres)
+            gx, gy = self._cell_gradients(slope_method, owner, elevation, xres, yres)
             data = self._band_from_gradient(band, gx, gy, units, azimuth, altitude, z_factor)
         data = np.where(np.isnan(data), nodata, data)
         transform = Affine(xres, 0.0, grid.left, 0.0, -yres, grid.top)
         return Raster(data, transform, crs=self.crs, nodata=nodata, band=band)
 
+    def _cell_gradients(
+        self, slope_method: str, owner: np.ndarray, elevation: np.ndarray, xres: float, yres: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient per cell: the facet's under the centre (``"tin"``) or Horn's 3x3."""
+        if slope_method == "horn":
+            return terrain.horn_gradient(elevation, xres, yres)
+        fgx, fgy = self._gradients()
+        return np.where(owner >= 0, fgx[owner], np.nan), np.where(owner >= 0, fgy[owner], np.nan)
+
     @staticmethod
-    def _band_from_gradient(band, gx, gy, units, azimuth, altitude, z_factor):
+    def _band_from_gradient(
+        band: str,
+        gx: np.ndarray,
+        gy: np.ndarray,
+        units: str,
+        azimuth: float,
+        altitude: float,
+        z_factor: float,
+    ) -> np.ndarray:
         if band == "slope":
             return terrain.slope_from_gradient(gx * z_factor, gy * z_factor, units)
         if band == "aspect":
@@ -416,7 +463,7 @@ class TIN:
         return terrain.hillshade_from_gradient(gx * z_factor, gy * z_factor, azimuth, altitude)
 
     @staticmethod
-    def _resolution(resolution):
+    def _resolution(resolution: Any) -> tuple[float, float]:
         """``(xres, yres)`` from a number or a pair, both positive and finite."""
         try:
             res = np.atleast_1d(np.asarray(resolution, dtype=np.float64))
@@ -430,7 +477,7 @@ class TIN:
             )
         return float(res[0]), float(res[1])
 
-    def _grid_bounds(self, bounds, xres, yres) -> Bounds:
+    def _grid_bounds(self, bounds: Any, xres: float, yres: float) -> Bounds:
         if bounds is None:
             lo = self.vertices[:, :2].min(axis=0)
             hi = self.vertices[:, :2].max(axis=0)
@@ -455,14 +502,16 @@ class TIN:
                 )
         return Bounds(left, bottom, right, top)
 
-    def _keep(self, max_edge):
+    def _keep(self, max_edge: float | None) -> np.ndarray:
         if max_edge is None:
             return np.ones(self.n_triangles, dtype=bool)
         if not (np.isfinite(max_edge) and max_edge > 0):
             raise ValueError(f"max_edge must be a positive number, got {max_edge!r}")
         return self.edge_lengths().max(axis=1) <= max_edge
 
-    def _scan(self, grid, xres, yres, nrows, ncols, keep):
+    def _scan(
+        self, grid: Bounds, xres: float, yres: float, nrows: int, ncols: int, keep: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Triangle owning each cell centre (-1 for none) and the elevation there (NaN)."""
         owner = np.full((nrows, ncols), -1, dtype=np.int32)
         elevation = np.full((nrows, ncols), np.nan)
@@ -484,11 +533,11 @@ class TIN:
         return owner, elevation
 
     # ------------------------------------------------------------------ meshes
-    def to_trimesh(self, offset=None):
+    def to_trimesh(self, offset: Any = None) -> trimesh.Trimesh:
         """The TIN as a :class:`trimesh.Trimesh`; see :mod:`tin.surface.mesh` for ``offset``."""
         return mesh.to_trimesh(self, offset=offset)
 
-    def export(self, path, offset=None):
+    def export(self, path: str | os.PathLike[str], offset: Any = None) -> Path:
         """Write a binary ``.ply`` (with elevation, slope and aspect) or an ``.obj``.
 
         ``offset=None`` writes coordinates at full precision; ``"origin"`` or ``(ox, oy, oz)``
