@@ -100,7 +100,9 @@ class TIN:
     Parameters
     ----------
     triangulation : tin.Triangulation
-        The XY Delaunay triangulation (from :func:`tin.triangulate`).
+        The XY Delaunay triangulation (from :func:`tin.triangulate`). The TIN copies the
+        mesh it needs: a later ``triangulation.insert()`` does not change this TIN (build
+        a new one to see the new points).
     z : array-like, shape (n,)
         Elevation of every input row of the triangulation (duplicates included).
     crs : optional
@@ -155,10 +157,14 @@ class TIN:
         used = to_vertex >= 0
         self.vertex_rows[to_vertex[used]] = np.flatnonzero(used)
 
+        # The TIN owns its mesh: triangles, neighbors and vertex XY are copies, so a later
+        # triangulation.insert() (which changes the triangulation's arrays) cannot leave
+        # the TIN reading triangle ids of another mesh.
         self.triangulation = triangulation
         self.triangles = np.ascontiguousarray(to_vertex[tri], dtype=np.int32)
-        self.neighbors = np.ascontiguousarray(triangulation.neighbors, dtype=np.int32)
+        self.neighbors = np.array(triangulation.neighbors, dtype=np.int32, order="C", copy=True)
         xy = points[self.vertex_rows]
+        self._xy = np.ascontiguousarray(xy)
         self.vertices = np.column_stack([xy, z_kept[self.vertex_rows]])
         self.origin = (float(np.floor(xy[:, 0].min())), float(np.floor(xy[:, 1].min())))
         self._x = np.ascontiguousarray(xy[:, 0] - self.origin[0])
@@ -307,6 +313,28 @@ class TIN:
         return self._cached("edge_lengths", compute)
 
     # ------------------------------------------------------------------ interpolation
+    def locate(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
+        """Index of the TIN triangle holding each point ``(x, y)``, -1 outside the hull.
+
+        Same shape as ``x`` and ``y``. Triangle ids are rows of :attr:`triangles` (equal to
+        those of the triangulation the TIN was built from, as it was then). A point on an
+        edge or vertex gets one of the triangles touching it.
+        """
+        from tin.delaunay import _kernel
+
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        if x.shape != y.shape:
+            raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
+        flat = _kernel.locate_many(
+            self._xy,
+            self.triangles,
+            self.neighbors,
+            np.ascontiguousarray(x.ravel()),
+            np.ascontiguousarray(y.ravel()),
+        )
+        return flat.reshape(x.shape)
+
     def interpolate(
         self, x: ArrayLike, y: ArrayLike, method: str = "linear", *, strict: bool = False
     ) -> np.ndarray:
@@ -319,9 +347,7 @@ class TIN:
         _choice(method, INTERPOLATION_METHODS, "method")
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
-        if x.shape != y.shape:
-            raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-        where = np.ascontiguousarray(self.triangulation.locate(x, y).ravel(), dtype=np.int64)
+        where = np.ascontiguousarray(self.locate(x, y).ravel(), dtype=np.int64)
         outside = where < 0
         if strict and outside.any():
             k = int(np.flatnonzero(outside)[0])
