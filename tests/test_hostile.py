@@ -42,3 +42,49 @@ def test_tin_locate_matches_its_triangles():
             assert cross >= -1e-12
     with pytest.raises(ValueError, match="same shape"):
         surface.locate([0.0, 1.0], [0.0])
+
+
+# ---------------------------------------------------------------- item 9: extreme magnitudes
+def _plane_points(scale_xy, scale_z, n=400, seed=0):
+    xy = np.random.default_rng(seed).random((n, 2))
+    return np.column_stack([xy * scale_xy, (2.0 * xy[:, 0] + xy[:, 1]) * scale_z])
+
+
+@pytest.mark.parametrize("scale", [1e160, 1e200, 1e-160, 1e-200, 1e-300])
+def test_slope_interpolation_and_rasters_hold_at_extreme_magnitudes(scale):
+    """Before the fix: NaN slope on every face and all-NaN rasters at 1e160 / 1e-200, and
+    slopes of 26.45-26.64 degrees instead of one value at 1e-160."""
+    reference = tin.TIN.from_points(_plane_points(1.0, 1.0))
+    surface = tin.TIN.from_points(_plane_points(scale, scale))
+    expected = np.degrees(np.arctan(np.sqrt(5.0)))
+    np.testing.assert_allclose(surface.slope(), expected, rtol=1e-12)
+    np.testing.assert_allclose(surface.aspect(), reference.aspect(), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(surface.face_normals, reference.face_normals, atol=1e-12)
+    got = surface.interpolate([0.5 * scale, 0.25 * scale], [0.5 * scale, 0.75 * scale])
+    np.testing.assert_allclose(got / scale, [1.5, 1.25], rtol=1e-12)
+    for band in ("elevation", "slope"):
+        small = reference.rasterize(0.05, band=band)
+        big = surface.rasterize(0.05 * scale, band=band)
+        assert np.array_equal(np.isnan(small.data), np.isnan(big.data))
+        assert np.isfinite(big.data[~np.isnan(big.data)]).all()
+        factor = scale if band == "elevation" else 1.0
+        np.testing.assert_allclose(big.data / factor, small.data, rtol=1e-11, equal_nan=True)
+    edges = surface.edge_lengths() / scale
+    np.testing.assert_allclose(edges, reference.edge_lengths(), rtol=1e-12)
+
+
+@pytest.mark.parametrize("scale_xy, scale_z", [(1e200, 1.0), (1.0, 1e250), (1e-200, 1e-100)])
+def test_xy_and_z_of_different_extreme_magnitudes(scale_xy, scale_z):
+    surface = tin.TIN.from_points(_plane_points(scale_xy, scale_z))
+    gradient = np.hypot(2.0, 1.0) * scale_z / scale_xy
+    np.testing.assert_allclose(surface.slope(), np.degrees(np.arctan(gradient)), rtol=1e-12)
+    got = surface.interpolate([0.5 * scale_xy], [0.5 * scale_xy])
+    np.testing.assert_allclose(got / scale_z, [1.5], rtol=1e-12)
+
+
+def test_usual_magnitudes_compute_unscaled():
+    """UTM coordinates in metres, or in millimetres, are not scaled: results stay bit-exact."""
+    for factor in (1.0, 1000.0):
+        xyz = _plane_points(1000.0, 10.0) * factor + np.array([5e5, 5e6, 0.0]) * factor
+        surface = tin.TIN.from_points(xyz)
+        assert surface._xy_scale == 1.0 and surface._z_scale == 1.0

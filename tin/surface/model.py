@@ -15,6 +15,7 @@ Conventions
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -94,6 +95,29 @@ def resolve_duplicates(z: np.ndarray, duplicates: np.ndarray, policy: str) -> np
     return out
 
 
+# Coordinates whose magnitude lies outside [2**-64, 2**64] are scaled by a power of two
+# (exact) into that range for computing: products of two such numbers, as in a gradient,
+# then neither overflow nor lose bits to subnormals. Inside it nothing is scaled, so usual
+# data (UTM, degrees, millimetres) computes exactly as given.
+_SAFE_EXPONENT = 64
+
+
+def _safe_scale(magnitude: float) -> float:
+    """A power of two that brings ``magnitude`` near 1 if it is extreme, else 1.0."""
+    if magnitude == 0.0 or not math.isfinite(magnitude):
+        return 1.0
+    exponent = math.frexp(magnitude)[1]
+    return 1.0 if abs(exponent) <= _SAFE_EXPONENT else math.ldexp(1.0, -exponent)
+
+
+def _unit_rows(vectors: np.ndarray) -> np.ndarray:
+    """Each row divided by its length; rows are first divided by their largest component,
+    so the squares in the length cannot overflow."""
+    big = np.abs(vectors).max(axis=1, keepdims=True)
+    v = vectors / np.where(big > 0, big, 1.0)
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
 class TIN:
     """A 2.5D TIN over a :class:`tin.Triangulation`.
 
@@ -167,9 +191,12 @@ class TIN:
         self._xy = np.ascontiguousarray(xy)
         self.vertices = np.column_stack([xy, z_kept[self.vertex_rows]])
         self.origin = (float(np.floor(xy[:, 0].min())), float(np.floor(xy[:, 1].min())))
-        self._x = np.ascontiguousarray(xy[:, 0] - self.origin[0])
-        self._y = np.ascontiguousarray(xy[:, 1] - self.origin[1])
-        self._z = np.ascontiguousarray(self.vertices[:, 2])
+        local_x, local_y = xy[:, 0] - self.origin[0], xy[:, 1] - self.origin[1]
+        self._xy_scale = _safe_scale(max(float(local_x.max()), float(local_y.max())))
+        self._z_scale = _safe_scale(float(np.abs(self.vertices[:, 2]).max()))
+        self._x = np.ascontiguousarray(local_x * self._xy_scale)
+        self._y = np.ascontiguousarray(local_y * self._xy_scale)
+        self._z = np.ascontiguousarray(self.vertices[:, 2] * self._z_scale)
         self.duplicates_merged = int(np.count_nonzero(kept != np.arange(kept.size)))
         self.duplicate_policy = policy
         self.crs = as_crs(crs)
@@ -238,18 +265,26 @@ class TIN:
             self._cache[key] = compute()
         return self._cache[key]
 
-    def _gradients(self) -> tuple[np.ndarray, np.ndarray]:
-        """Facet gradients ``(dz/dx, dz/dy)``, computed in local coordinates."""
+    def _local_gradients(self) -> tuple[np.ndarray, np.ndarray]:
+        """Facet gradients in the kernels' (local, scaled) coordinates."""
         return self._cached(
-            "gradients", lambda: facet_gradients(self._x, self._y, self._z, self.triangles)
+            "local_gradients", lambda: facet_gradients(self._x, self._y, self._z, self.triangles)
         )
 
+    def _gradients(self) -> tuple[np.ndarray, np.ndarray]:
+        """Facet gradients ``(dz/dx, dz/dy)`` in z units per XY unit."""
+        gx, gy = self._local_gradients()
+        ratio = self._xy_scale / self._z_scale  # dz/dx = (dz'/dx') * (xy scale / z scale)
+        return (gx, gy) if ratio == 1.0 else (gx * ratio, gy * ratio)
+
     def _face_cross(self) -> np.ndarray:
-        """Un-normalised face normals ``(b - a) x (c - a)``; their length is twice the area."""
+        """Un-normalised face normals ``(b - a) x (c - a)`` of the TIN scaled by the XY
+        scale in all three axes (the true shape); their length is twice the scaled area."""
 
         def compute() -> np.ndarray:
             t = self.triangles
-            p = np.column_stack([self._x, self._y, self._z])
+            z = self._z * (self._xy_scale / self._z_scale)
+            p = np.column_stack([self._x, self._y, z])
             return np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
 
         return self._cached("cross", compute)
@@ -257,8 +292,7 @@ class TIN:
     @property
     def face_normals(self) -> np.ndarray:
         """(m, 3) unit normal of each face, pointing up (z > 0)."""
-        cross = self._face_cross()
-        return cross / np.linalg.norm(cross, axis=1, keepdims=True)
+        return _unit_rows(self._face_cross())
 
     @property
     def vertex_normals(self) -> np.ndarray:
@@ -270,7 +304,7 @@ class TIN:
                 acc[:, c] += np.bincount(
                     self.triangles[:, k], weights=cross[:, c], minlength=self.n_vertices
                 )
-        return acc / np.linalg.norm(acc, axis=1, keepdims=True)
+        return _unit_rows(acc)
 
     def _gradient_per(self, per: str) -> tuple[np.ndarray, np.ndarray]:
         _choice(per, _PER, "per")
@@ -295,8 +329,9 @@ class TIN:
     def area(self) -> Area:
         """Total planimetric (XY) and surface (3D) area, in squared CRS units."""
         cross = self._face_cross()
+        to_true = 1.0 / (2.0 * self._xy_scale**2)
         return Area(
-            float(cross[:, 2].sum() / 2.0), float(np.linalg.norm(cross, axis=1).sum() / 2.0)
+            float(cross[:, 2].sum() * to_true), float(np.linalg.norm(cross, axis=1).sum() * to_true)
         )
 
     def edge_lengths(self) -> np.ndarray:
@@ -308,6 +343,8 @@ class TIN:
             for k in range(3):
                 a, b = t[:, (k + 1) % 3], t[:, (k + 2) % 3]
                 out[:, k] = np.hypot(self._x[b] - self._x[a], self._y[b] - self._y[a])
+            if self._xy_scale != 1.0:
+                out /= self._xy_scale
             return out
 
         return self._cached("edge_lengths", compute)
@@ -356,11 +393,11 @@ class TIN:
                 f"TIN's convex hull, the first at index {k}: "
                 f"x={float(x.ravel()[k])!r}, y={float(y.ravel()[k])!r}"
             )
-        qx = np.ascontiguousarray(x.ravel() - self.origin[0])
-        qy = np.ascontiguousarray(y.ravel() - self.origin[1])
+        qx = np.ascontiguousarray((x.ravel() - self.origin[0]) * self._xy_scale)
+        qy = np.ascontiguousarray((y.ravel() - self.origin[1]) * self._xy_scale)
         out = np.empty(where.size, dtype=np.float64)
         if method == "linear":
-            gx, gy = self._gradients()
+            gx, gy = self._local_gradients()
             _interpolate.linear(
                 self._x, self._y, self._z, self.triangles, gx, gy, where, qx, qy, out
             )
@@ -369,6 +406,8 @@ class TIN:
             _interpolate.nearest(
                 self._x, self._y, self._z, self.triangles, start, adj, where, qx, qy, out
             )
+        if self._z_scale != 1.0:
+            out /= self._z_scale
         return out.reshape(x.shape)
 
     def _adjacency(self) -> tuple[np.ndarray, np.ndarray]:
@@ -548,14 +587,16 @@ class TIN:
             self.triangles,
             self.neighbors,
             keep,
-            grid.left - self.origin[0],
-            grid.top - self.origin[1],
-            xres,
-            yres,
+            (grid.left - self.origin[0]) * self._xy_scale,
+            (grid.top - self.origin[1]) * self._xy_scale,
+            xres * self._xy_scale,
+            yres * self._xy_scale,
             owner,
             elevation,
             max(1, min(numba.get_num_threads(), nrows)),
         )
+        if self._z_scale != 1.0:
+            elevation /= self._z_scale
         return owner, elevation
 
     # ------------------------------------------------------------------ meshes
