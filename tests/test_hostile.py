@@ -88,3 +88,83 @@ def test_usual_magnitudes_compute_unscaled():
         xyz = _plane_points(1000.0, 10.0) * factor + np.array([5e5, 5e6, 0.0]) * factor
         surface = tin.TIN.from_points(xyz)
         assert surface._xy_scale == 1.0 and surface._z_scale == 1.0
+
+
+# ---------------------------------------------------------------- item 11: argument checks
+@pytest.fixture(scope="module")
+def plane_tin():
+    return tin.TIN.from_points(_plane_points(100.0, 10.0))
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (
+            {"bounds": (0, 0, np.inf, 100)},
+            r"bounds must be \(left, bottom, right, top\), four finite numbers.*inf",
+        ),
+        ({"bounds": (0, 0, "x", 100)}, r"bounds must be \(left, bottom, right, top\), four finite"),
+        ({"max_edge": "5"}, r"max_edge must be a number, got '5' \(str\)"),
+        ({"max_edge": -1.0}, r"max_edge must be a positive number"),
+        ({"z_factor": "2"}, r"z_factor must be a number, got '2' \(str\)"),
+        ({"z_factor": np.nan}, r"z_factor must be a finite number"),
+        ({"nodata": None}, r"nodata must be a number, got None"),
+        ({"band": "hillshade", "azimuth": np.nan}, r"azimuth must be a finite number"),
+        ({"band": "hillshade", "altitude": 1000}, r"altitude must be between 0.0 and 90.0"),
+        ({"max_edge": True}, r"max_edge must be a number, got True \(bool\)"),
+    ],
+)
+def test_rasterize_names_the_bad_argument(plane_tin, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        plane_tin.rasterize(1.0, **kwargs)
+
+
+def test_rasterize_refuses_huge_grids_with_readable_numbers(plane_tin):
+    with pytest.raises(ValueError) as info:
+        plane_tin.rasterize(1e-300)
+    text = str(info.value)
+    assert len(text) < 300 and "cells" in text and "B" in text
+    assert "use a resolution of" in text
+    finest = float(text.split("use a resolution of ")[1].split()[0])
+    assert finest > 1e-300
+    # a grid larger than the memory available now (but under the int32 cell limit) too
+    with pytest.raises(ValueError, match=r"too large to rasterize \(.* (limit|available)"):
+        plane_tin.rasterize(0.0025)
+
+
+def test_bounds_must_be_whole_cells_even_for_wide_grids(plane_tin):
+    """600000.5 cells wide was trimmed silently: the tolerance grew with the width."""
+    with pytest.raises(ValueError, match=r"not a whole number of cells.*600000.5"):
+        plane_tin.rasterize(1e-4, bounds=(0.0, 0.0, 60.00005, 1e-4))
+    assert plane_tin.rasterize(1.0, bounds=(0.0, 0.0, 100.0, 100.0)).shape == (100, 100)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"dtype": "float16"}, r"dtype must be one of \('float32'"),
+        ({"dtype": "complex64"}, r"dtype must be one of"),
+        ({"dtype": "no such type"}, r"dtype must be one of"),
+        ({"nodata": "x"}, r"nodata must be a number"),
+    ],
+)
+def test_to_geotiff_names_the_bad_argument(plane_tin, tmp_path, kwargs, message):
+    raster = plane_tin.rasterize(10.0)
+    with pytest.raises(ValueError, match=message):
+        raster.to_geotiff(tmp_path / "dem.tif", **kwargs)
+    assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------- item 10: silent loss
+def test_float32_overflow_is_an_error_not_inf(tmp_path):
+    surface = tin.TIN.from_points(_plane_points(100.0, 1e39))
+    raster = surface.rasterize(10.0)
+    with pytest.raises(ValueError, match=r"beyond the largest float32.*dtype='float64'"):
+        raster.to_geotiff(tmp_path / "dem.tif")
+    assert list(tmp_path.iterdir()) == []
+    import rasterio
+
+    path = raster.to_geotiff(tmp_path / "dem64.tif", dtype="float64")
+    with rasterio.open(path) as src:
+        data = src.read(1)
+    assert np.isfinite(data[~np.isnan(data)]).all() and np.nanmax(data) > 1e39

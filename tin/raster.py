@@ -12,12 +12,14 @@ Conventions
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from tin._checks import real_number
 from tin._deprecation import warn_renamed
 from tin._files import atomic_output
 from tin.crs import as_crs, to_rasterio
@@ -38,6 +40,21 @@ class Bounds(NamedTuple):
     bottom: float
     right: float
     top: float
+
+
+# Sample types a GeoTIFF holds that GDAL reads everywhere (float16 is not among them).
+GEOTIFF_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
+
+
+def _geotiff_dtype(dtype: DTypeLike) -> np.dtype:
+    """``dtype`` as a numpy dtype, if it is one of :data:`GEOTIFF_DTYPES`."""
+    try:
+        resolved = np.dtype(dtype)
+    except TypeError:
+        resolved = None
+    if resolved is None or resolved.name not in GEOTIFF_DTYPES:
+        raise ValueError(f"dtype must be one of {GEOTIFF_DTYPES}, got {dtype!r}")
+    return resolved
 
 
 class Raster:
@@ -145,13 +162,13 @@ class Raster:
         """
         import rasterio
 
-        dtype = np.dtype(dtype)
-        fill = self.nodata if nodata is None else float(nodata)
+        dtype = _geotiff_dtype(dtype)
+        fill = self.nodata if nodata is None else real_number("nodata", nodata, allow_nan=True)
         values = np.where(self.valid, self.data, fill)
         if dtype.kind in "iu":
             values = self._as_integers(values, fill, dtype)
-        elif dtype.kind != "f":
-            raise ValueError(f"dtype must be a float or integer type, got {dtype}")
+        else:
+            self._check_float_range(values, fill, dtype)
         profile = {
             "driver": "GTiff",
             "width": self.shape[1],
@@ -174,6 +191,19 @@ class Raster:
                 dst.write(values.astype(dtype), 1)
                 dst.set_band_description(1, self.band)
         return path
+
+    @staticmethod
+    def _check_float_range(values: np.ndarray, fill: float, dtype: np.dtype) -> None:
+        """Refuse values (or a nodata) that ``dtype`` would turn into infinity."""
+        biggest = float(np.finfo(dtype).max)
+        finite = values[np.isfinite(values)]
+        if finite.size and float(np.abs(finite).max()) > biggest:
+            raise ValueError(
+                f"values span [{finite.min():.6g}, {finite.max():.6g}], beyond the largest "
+                f"{dtype} ({biggest:.6g}); write them with dtype='float64'"
+            )
+        if math.isfinite(fill) and abs(fill) > biggest:
+            raise ValueError(f"nodata {fill!r} does not fit in {dtype}; choose another")
 
     @staticmethod
     def _as_integers(values: np.ndarray, fill: float, dtype: np.dtype) -> np.ndarray:

@@ -25,6 +25,7 @@ import numba
 import numpy as np
 from affine import Affine
 
+from tin._checks import available_memory, format_bytes, real_number
 from tin._deprecation import UNSET, renamed_keyword
 from tin.crs import as_crs
 from tin.raster import Bounds, Raster
@@ -108,6 +109,40 @@ def _safe_scale(magnitude: float) -> float:
         return 1.0
     exponent = math.frexp(magnitude)[1]
     return 1.0 if abs(exponent) <= _SAFE_EXPONENT else math.ldexp(1.0, -exponent)
+
+
+# Bytes per cell that rasterize() holds at its peak: the owner (int32) and elevation
+# (float64) grids, then for derived bands two gradient grids and the band itself.
+_BYTES_PER_CELL = {"elevation": 4 + 8 + 8, "derived": 4 + 8 + 3 * 8 + 8}
+
+
+def _grid_shape(grid: Bounds, xres: float, yres: float, band: str) -> tuple[int, int]:
+    """``(rows, cols)`` of the grid, after checking that it fits in int32 cell counts and
+    in the memory available now; the error gives cells, bytes and the finest resolution
+    that would fit."""
+    rows_f = float(grid.top - grid.bottom) / yres
+    cols_f = float(grid.right - grid.left) / xres
+    cells = rows_f * cols_f  # a float: huge grids must not become 600-digit integers
+    per_cell = _BYTES_PER_CELL["elevation" if band == "elevation" else "derived"]
+    available = available_memory()
+    fit = _MAX_CELLS if available is None else min(_MAX_CELLS, available // per_cell)
+    if cells > fit:
+        finest = max(xres, yres) * math.sqrt(rows_f) * math.sqrt(cols_f / max(fit, 1)) * 1.001
+        why = (
+            f"limit {_MAX_CELLS:.3g} cells"
+            if fit == _MAX_CELLS
+            else f"{format_bytes(available or 0)} of memory available"
+        )
+        size = (
+            f"{cells:.3g} cells, {format_bytes(cells * per_cell)}"
+            if math.isfinite(cells * per_cell)
+            else "more than 1e308 cells"
+        )
+        raise ValueError(
+            f"a {rows_f:.6g} x {cols_f:.6g} grid ({size}) is too large to rasterize ({why}); "
+            f"use a resolution of {finest:.4g} or coarser, or smaller bounds"
+        )
+    return int(round(rows_f)), int(round(cols_f))
 
 
 def _unit_rows(vectors: np.ndarray) -> np.ndarray:
@@ -480,17 +515,13 @@ class TIN:
         _choice(band, BANDS, "band")
         _choice(slope_method, SLOPE_METHODS, "slope_method")
         terrain.check_units(units)
-        if not np.isfinite(z_factor):
-            raise ValueError(f"z_factor must be a finite number, got {z_factor!r}")
+        z_factor = real_number("z_factor", z_factor, positive=True)
+        nodata = real_number("nodata", nodata, allow_nan=True)
+        azimuth = real_number("azimuth", azimuth)
+        altitude = real_number("altitude", altitude, low=0.0, high=90.0)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
-        nrows = int(round((grid.top - grid.bottom) / yres))
-        ncols = int(round((grid.right - grid.left) / xres))
-        if nrows * ncols > _MAX_CELLS:
-            raise ValueError(
-                f"a {nrows} x {ncols} grid ({nrows * ncols} cells) is too large "
-                f"to rasterize (limit {_MAX_CELLS}); use a coarser resolution"
-            )
+        nrows, ncols = _grid_shape(grid, xres, yres, band)
 
         owner, elevation = self._scan(grid, xres, yres, nrows, ncols, self._keep(max_edge))
         if band == "elevation":
@@ -540,6 +571,8 @@ class TIN:
             raise ValueError(
                 f"resolution must be a positive number or (xres, yres), got {resolution!r}"
             )
+        if isinstance(resolution, str | bytes):
+            raise ValueError(f"resolution must be a number, got {resolution!r} (str)")
         return float(res[0]), float(res[1])
 
     def _grid_bounds(self, bounds: Any, xres: float, yres: float) -> Bounds:
@@ -553,14 +586,19 @@ class TIN:
                 np.ceil(hi[1] / yres) * yres,
             )
         try:
-            left, bottom, right, top = (float(v) for v in bounds)
-        except (TypeError, ValueError):
-            raise ValueError(f"bounds must be (left, bottom, right, top), got {bounds!r}") from None
+            left, bottom, right, top = (real_number("bounds", v) for v in bounds)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(
+                f"bounds must be (left, bottom, right, top), four finite numbers; got "
+                f"{bounds!r}" + (f" ({exc})" if "bounds" in str(exc) else "")
+            ) from None
         if not (left < right and bottom < top):
             raise ValueError(f"bounds must have left < right and bottom < top, got {bounds!r}")
         for name, span, res in (("width", right - left, xres), ("height", top - bottom, yres)):
             cells = span / res
-            if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
+            # float rounding of span / res is ~1e-16 relative: anything beyond a millionth
+            # of a cell (or 1e-12 relative, for huge grids) is a real fraction of a cell
+            if abs(cells - round(cells)) > max(1e-6, 1e-12 * cells):
                 raise ValueError(
                     f"bounds {name} {span!r} is not a whole number of cells of "
                     f"size {res!r} ({cells:.6f} cells)"
@@ -570,9 +608,8 @@ class TIN:
     def _keep(self, max_edge: float | None) -> np.ndarray:
         if max_edge is None:
             return np.ones(self.n_triangles, dtype=bool)
-        if not (np.isfinite(max_edge) and max_edge > 0):
-            raise ValueError(f"max_edge must be a positive number, got {max_edge!r}")
-        return self.edge_lengths().max(axis=1) <= max_edge
+        limit = real_number("max_edge", max_edge, positive=True)
+        return self.edge_lengths().max(axis=1) <= limit
 
     def _scan(
         self, grid: Bounds, xres: float, yres: float, nrows: int, ncols: int, keep: np.ndarray
