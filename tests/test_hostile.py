@@ -168,3 +168,52 @@ def test_float32_overflow_is_an_error_not_inf(tmp_path):
     with rasterio.open(path) as src:
         data = src.read(1)
     assert np.isfinite(data[~np.isnan(data)]).all() and np.nanmax(data) > 1e39
+
+
+# ---------------------------------------------------------------- items 12-13: outputs
+def test_output_under_a_file_names_the_file(plane_tin, tmp_path):
+    (tmp_path / "file").write_text("not a folder")
+    with pytest.raises(NotADirectoryError, match=r"file' is a file, not a folder"):
+        plane_tin.rasterize(10.0).to_geotiff(tmp_path / "file" / "dem.tif")
+    with pytest.raises(FileNotFoundError, match=r"folder .*nowhere' does not exist"):
+        plane_tin.rasterize(10.0).to_geotiff(tmp_path / "nowhere" / "dem.tif")
+
+
+def test_symlinked_output_is_written_through(plane_tin, tmp_path):
+    """Before: the link was replaced by a plain file and its target kept the old data."""
+    import rasterio
+
+    store = tmp_path / "store"
+    store.mkdir()
+    target = store / "dem.tif"
+    target.write_bytes(b"old")
+    link = tmp_path / "dem.tif"
+    link.symlink_to(target)
+    plane_tin.rasterize(10.0).to_geotiff(link)
+    assert link.is_symlink() and link.resolve() == target.resolve()
+    with rasterio.open(target) as src:
+        assert src.shape == (10, 10)
+    assert sorted(p.name for p in store.iterdir()) == ["dem.tif"]  # no temporary left
+    mesh_link = tmp_path / "tin.ply"
+    mesh_link.symlink_to(store / "tin.ply")  # a dangling link: its target is created
+    plane_tin.export(mesh_link)
+    assert mesh_link.is_symlink() and (store / "tin.ply").stat().st_size > 0
+
+
+def test_read_only_output_is_refused_unless_overwrite(plane_tin, tmp_path):
+    """Before: replaced silently when running as root."""
+    path = tmp_path / "dem.tif"
+    path.write_bytes(b"protected")
+    path.chmod(0o444)
+    raster = plane_tin.rasterize(10.0)
+    with pytest.raises(FileExistsError, match=r"exists and is read-only.*overwrite=True"):
+        raster.to_geotiff(path)
+    assert path.read_bytes() == b"protected"
+    ply = tmp_path / "tin.ply"
+    ply.write_bytes(b"x")
+    ply.chmod(0o400)
+    with pytest.raises(FileExistsError, match="read-only"):
+        plane_tin.export(ply)
+    raster.to_geotiff(path, overwrite=True)
+    assert path.read_bytes()[:2] in (b"II", b"MM")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dem.tif", "tin.ply"]

@@ -8,25 +8,63 @@ import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_output", "input_file_problem"]
+__all__ = ["atomic_output", "input_file_problem", "output_target"]
+
+
+def output_target(path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+    """The file that writing ``path`` replaces, after checking that it may be replaced.
+
+    * A symbolic link is written *through*: the result is the file the link points to, so
+      the link stays a link (as GDAL and most tools do when they open a link for writing).
+    * An existing file that is read-only is refused unless ``overwrite`` (even for root,
+      who could write it anyway): a read-only output is usually one a user protected.
+    * The folder must exist and be a folder.
+
+    Raises :class:`FileExistsError`, :class:`NotADirectoryError` or
+    :class:`FileNotFoundError` with a message that names the path.
+    """
+    given = Path(path)
+    target = Path(os.path.realpath(given)) if given.is_symlink() else given
+    folder = target.parent
+    if folder.exists() and not folder.is_dir():
+        raise NotADirectoryError(
+            f"cannot write {str(given)!r}: {str(folder)!r} is a file, not a folder"
+        )
+    if not folder.is_dir():
+        raise FileNotFoundError(
+            f"cannot write {str(given)!r}: folder {str(folder)!r} does not exist"
+        )
+    if target.is_dir():
+        raise IsADirectoryError(f"cannot write {str(given)!r}: it is a folder")
+    if target.exists() and not overwrite and not _user_writable(target):
+        raise FileExistsError(
+            f"{str(given)!r} exists and is read-only; pass overwrite=True "
+            "(--overwrite on the command line) to replace it"
+        )
+    return target
+
+
+def _user_writable(path: Path) -> bool:
+    """Whether the file's permission bits let someone write it (root's bypass ignored)."""
+    import stat
+
+    return bool(path.stat().st_mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
 
 
 @contextlib.contextmanager
-def atomic_output(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; on success rename it to ``path``.
+def atomic_output(path: str | os.PathLike[str], *, overwrite: bool = False) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``'s target; on success rename it into place.
 
-    The temporary file lives in the same folder (so ``os.replace`` is an atomic rename) and
-    is removed if the body raises, so a failed write never leaves a partial ``path``.
+    The temporary file lives in the target's folder (so ``os.replace`` is an atomic
+    rename) and is removed if the body raises (Ctrl-C included), so a failed write never
+    leaves a partial file or touches an earlier one. See :func:`output_target` for links
+    and read-only files.
     """
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(
-            f"cannot write {str(path)!r}: folder {str(path.parent)!r} does not exist"
-        )
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
+    target = output_target(path, overwrite=overwrite)
+    tmp = target.with_name(f".{target.name}.{uuid.uuid4().hex[:12]}.tmp")
     try:
         yield tmp
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

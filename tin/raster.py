@@ -143,6 +143,7 @@ class Raster:
         dtype: DTypeLike = "float32",
         *,
         nodata: float | None = None,
+        overwrite: bool = False,
     ) -> Path:
         """Write the raster as a tiled, deflate-compressed GeoTIFF with CRS and nodata.
 
@@ -157,6 +158,9 @@ class Raster:
             numeric ``nodata`` is needed.
         nodata : float, optional
             Nodata value to write instead of ``self.nodata``; empty cells get it.
+        overwrite : bool
+            Replace ``path`` even if it is read-only. A symbolic link is written through
+            (the file it points to is replaced; the link stays).
 
         Returns the path written, as a :class:`pathlib.Path`.
         """
@@ -186,7 +190,7 @@ class Raster:
             "BIGTIFF": "IF_SAFER",
         }
         path = Path(path)
-        with atomic_output(path) as tmp:
+        with atomic_output(path, overwrite=overwrite) as tmp:
             with rasterio.open(tmp, "w", **profile) as dst:
                 dst.write(values.astype(dtype), 1)
                 dst.set_band_description(1, self.band)

@@ -76,7 +76,7 @@ def to_trimesh(tin, offset=None):
     return mesh
 
 
-def export(tin, path, offset=None) -> Path:
+def export(tin, path, offset=None, *, overwrite: bool = False) -> Path:
     """Write the TIN to ``path`` (``.ply`` or ``.obj``, chosen by suffix); return the path.
 
     The file is written to a temporary file in the same folder and renamed when complete.
@@ -89,7 +89,7 @@ def export(tin, path, offset=None) -> Path:
             f"{EXPORT_FORMATS}, got {path.suffix!r}"
         )
     shift = resolve_offset(tin, offset)
-    with atomic_output(path) as tmp:
+    with atomic_output(path, overwrite=overwrite) as tmp:
         if suffix == ".ply":
             _write_ply(tin, tmp, shift)
         else:

@@ -641,10 +641,12 @@ class TIN:
         """The TIN as a :class:`trimesh.Trimesh`; see :mod:`tin.surface.mesh` for ``offset``."""
         return mesh.to_trimesh(self, offset=offset)
 
-    def export(self, path: str | os.PathLike[str], offset: Any = None) -> Path:
+    def export(
+        self, path: str | os.PathLike[str], offset: Any = None, *, overwrite: bool = False
+    ) -> Path:
         """Write a binary ``.ply`` (with elevation, slope and aspect) or an ``.obj``.
 
         ``offset=None`` writes coordinates at full precision; ``"origin"`` or ``(ox, oy, oz)``
         shifts them and records the offset in the file (see :mod:`tin.surface.mesh`).
         """
-        return mesh.export(self, path, offset=offset)
+        return mesh.export(self, path, offset=offset, overwrite=overwrite)
