@@ -217,3 +217,9 @@ def test_read_only_output_is_refused_unless_overwrite(plane_tin, tmp_path):
     raster.to_geotiff(path, overwrite=True)
     assert path.read_bytes()[:2] in (b"II", b"MM")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dem.tif", "tin.ply"]
+
+
+def test_complex_z_is_an_error_not_a_dropped_imaginary_part():
+    xy = np.random.default_rng(0).random((10, 2))
+    with pytest.raises(ValueError, match="z must be real numbers, got complex"):
+        tin.TIN(tin.triangulate(xy), xy[:, 0] + 1j)

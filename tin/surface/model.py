@@ -261,6 +261,8 @@ class TIN:
 
     @staticmethod
     def _check_z(z: ArrayLike, n: int) -> np.ndarray:
+        if np.iscomplexobj(z):
+            raise ValueError("z must be real numbers, got complex values")
         try:
             z = np.asarray(z, dtype=np.float64)
         except (TypeError, ValueError) as exc:
