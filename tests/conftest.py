@@ -1,20 +1,41 @@
-"""Test-session set-up.
+"""Test-session set-up and the fixtures that several test files share.
 
 numba's on-disk cache is keyed by each function's own source file, so a kernel compiled
 against an older version of a function in *another* module (say tin/predicates.py) would
 be reused after that module changed. The tests therefore compile into a cache folder named
 after a hash of every tin source file: an edit anywhere in tin means a fresh cache.
+
+Shared fixtures (all paths are :class:`pathlib.Path`):
+
+* ``sample_laz``, ``sample_ground_csv``, ``sample_dem``: the files in ``data_samples/``
+  (see its README; coordinates in international feet, EPSG:2994).
+* ``example_pipelines``: the ``pipelines/`` folder.
+* ``small_pipeline_toml`` and ``laz_project``: a small LAZ -> TIN -> DEM/mesh/PNG
+  pipeline, and a temporary folder holding it with a copy of the sample.
+* ``write_geotiff``: writes a small single-band GeoTIFF.
+* ``no_open3d``: makes ``import open3d`` fail for one test, whether or not it is installed.
+
+Tests that need the optional ``filters`` extra (open3d) are marked
+``@pytest.mark.needs_open3d``; they are skipped when open3d is not installed.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import os
+import shutil
 import sys
 import tempfile
+import warnings
+from collections.abc import Callable
 from pathlib import Path
 
-_PACKAGE = Path(__file__).resolve().parents[1] / "tin"
+import pytest
+
+_REPO = Path(__file__).resolve().parents[1]
+_PACKAGE = _REPO / "tin"
+_DATA_SAMPLES = _REPO / "data_samples"
 
 
 def _source_hash() -> str:
@@ -29,3 +50,150 @@ if "NUMBA_CACHE_DIR" not in os.environ and "numba" not in sys.modules:
     os.environ["NUMBA_CACHE_DIR"] = os.path.join(
         tempfile.gettempdir(), "tin-numba-cache", _source_hash()
     )
+
+
+# ---------------------------------------------------------------------------- open3d
+# Looked up, not imported: importing open3d takes seconds, and tin's own pipeline
+# validation decides the same way (importlib.util.find_spec).
+HAVE_OPEN3D = importlib.util.find_spec("open3d") is not None
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Skip the tests marked ``needs_open3d`` when open3d (the ``filters`` extra) is absent."""
+    if HAVE_OPEN3D:
+        return
+    skip = pytest.mark.skip(reason="needs open3d (pip install 'tin[filters]')")
+    for item in items:
+        if item.get_closest_marker("needs_open3d") is not None:
+            item.add_marker(skip)
+
+
+@pytest.fixture
+def no_open3d(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Make open3d unavailable for one test: ``import open3d`` raises ImportError and
+    ``importlib.util.find_spec("open3d")`` returns None, as when the extra is not installed.
+    The real module (if any) is back in ``sys.modules`` after the test."""
+    monkeypatch.setitem(sys.modules, "open3d", None)
+    assert importlib.util.find_spec("open3d") is None
+
+
+# ---------------------------------------------------------------------------- sample data
+@pytest.fixture(scope="session")
+def sample_laz() -> Path:
+    """``data_samples/autzen_trim.laz``: 110,000 LiDAR points (26,107 ground, class 2),
+    LAS 1.2 point format 3, EPSG:2994 with XY and Z in international feet."""
+    return _DATA_SAMPLES / "autzen_trim.laz"
+
+
+@pytest.fixture(scope="session")
+def sample_ground_csv() -> Path:
+    """``data_samples/autzen_ground.csv``: 9,395 ground points, ``x,y,z`` in feet with a
+    header and no CRS."""
+    return _DATA_SAMPLES / "autzen_ground.csv"
+
+
+@pytest.fixture(scope="session")
+def sample_dem() -> Path:
+    """``data_samples/autzen_dem_10ft.tif``: 118 x 57 cells of 10 ft, float32, NaN nodata."""
+    return _DATA_SAMPLES / "autzen_dem_10ft.tif"
+
+
+@pytest.fixture(scope="session")
+def example_pipelines() -> Path:
+    """The ``pipelines/`` folder of example pipeline files (``*.toml``)."""
+    return _REPO / "pipelines"
+
+
+# ---------------------------------------------------------------------------- a small project
+SMALL_PIPELINE_TOML = """
+[pipeline]
+output_dir = "out"
+resolution = 10.0
+
+[[stages]]
+type = "read.las"
+path = "sample.laz"
+bbox = [636400, 849000, 636700, 849300]
+
+[[stages]]
+type = "triangulate"
+
+[[stages]]
+name = "dem"
+type = "write.raster"
+path = "dem.tif"
+
+[[stages]]
+name = "mesh"
+type = "write.mesh"
+path = "tin.obj"
+
+[[stages]]
+name = "look"
+type = "write.png"
+path = "look.png"
+"""
+
+
+@pytest.fixture(scope="session")
+def small_pipeline_toml() -> str:
+    """A pipeline over a 300 x 300 ft corner of the sample (stage numbers in brackets):
+    [1] read.las ``sample.laz`` (ground points in the bbox), [2] triangulate,
+    [3] ``dem`` write.raster ``dem.tif`` at 10 ft (the [pipeline] resolution),
+    [4] ``mesh`` write.mesh ``tin.obj``, [5] ``look`` write.png ``look.png``;
+    outputs go to ``out/``. Needs no open3d."""
+    return SMALL_PIPELINE_TOML
+
+
+@pytest.fixture
+def laz_project(tmp_path: Path, sample_laz: Path, small_pipeline_toml: str) -> Path:
+    """A fresh folder holding ``sample.laz`` (a copy of the sample LAZ) and ``p.toml``
+    (the ``small_pipeline_toml`` pipeline); nothing in ``out/`` yet."""
+    shutil.copy(sample_laz, tmp_path / "sample.laz")
+    (tmp_path / "p.toml").write_text(small_pipeline_toml)
+    return tmp_path
+
+
+# ---------------------------------------------------------------------------- file writers
+GeoTiffWriter = Callable[..., Path]
+
+
+def _write_geotiff(
+    path: Path,
+    data,
+    *,
+    crs: str | None = "EPSG:32610",
+    transform=None,
+    nodata: float | None = -9999.0,
+    units: str | None = None,
+) -> Path:
+    import rasterio
+    from rasterio.transform import from_origin
+
+    profile = dict(
+        driver="GTiff",
+        height=data.shape[0],
+        width=data.shape[1],
+        count=1,
+        dtype="float32",
+        transform=from_origin(1000.0, 2000.0, 2.0, 3.0) if transform is None else transform,
+        nodata=nodata,
+    )
+    if crs is not None:
+        profile["crs"] = crs
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+        with rasterio.open(path, "w", **profile) as dst:
+            dst.write(data.astype("float32"), 1)
+            if units:
+                dst.units = (units,)
+    return Path(path)
+
+
+@pytest.fixture(scope="session")
+def write_geotiff() -> GeoTiffWriter:
+    """``write_geotiff(path, data, *, crs="EPSG:32610", transform=None, nodata=-9999.0,
+    units=None) -> path``: write the 2-D array ``data`` as a float32 one-band GeoTIFF.
+    The default transform puts the top-left corner at (1000, 2000) with cells 2 wide and
+    3 high (CRS units); ``crs=None`` writes no CRS, ``units`` sets the band's unit."""
+    return _write_geotiff

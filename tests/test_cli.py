@@ -1,10 +1,8 @@
 """The `tin` command line: run, info, dem, stages; exit codes and error output."""
 
 import json
-import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,40 +11,6 @@ import rasterio
 from tin.cli import main
 from tin.pipeline import stages as stage_impl
 
-ROOT = Path(__file__).resolve().parents[1]
-SAMPLE = ROOT / "data_samples" / "autzen_trim.laz"
-
-PIPE = """
-[pipeline]
-output_dir = "out"
-
-[[stages]]
-type = "read.las"
-path = "sample.laz"
-bbox = [636400, 849000, 636700, 849300]
-
-[[stages]]
-type = "triangulate"
-
-[[stages]]
-name = "dem"
-type = "write.raster"
-path = "dem.tif"
-resolution = 10.0
-
-[[stages]]
-name = "mesh"
-type = "write.mesh"
-path = "tin.obj"
-"""
-
-
-@pytest.fixture
-def project(tmp_path):
-    shutil.copy(SAMPLE, tmp_path / "sample.laz")
-    (tmp_path / "p.toml").write_text(PIPE)
-    return tmp_path
-
 
 def tin(capsys, *args):
     code = main([str(a) for a in args])
@@ -54,32 +18,32 @@ def tin(capsys, *args):
     return code, out, err
 
 
-def test_run_prints_a_summary(project, capsys):
-    code, out, err = tin(capsys, "run", project / "p.toml")
+def test_run_prints_a_summary(laz_project, capsys):
+    code, out, err = tin(capsys, "run", laz_project / "p.toml")
     assert code == 0, err
     assert "points in 110,000" in out and "triangles" in out and "duplicates merged" in out
-    for name in ("dem.tif", "tin.obj"):
-        assert name in out and (project / "out" / name).is_file()
+    for name in ("dem.tif", "tin.obj", "look.png"):
+        assert name in out and (laz_project / "out" / name).is_file()
     assert "kB" in out and "done in" in out
     assert "1  read.las" in out and "3  dem" in out
     assert "Traceback" not in err
 
 
-def test_quiet_and_dry_run(project, capsys):
+def test_quiet_and_dry_run(laz_project, capsys):
     code, out, err = tin(
-        capsys, "run", project / "p.toml", "--dry-run", "--set", "dem.resolution=5"
+        capsys, "run", laz_project / "p.toml", "--dry-run", "--set", "dem.resolution=5"
     )
     assert code == 0 and "resolution=5" in out and "nothing was read or written" in out
-    assert not (project / "out").exists()
-    code, out, err = tin(capsys, "run", project / "p.toml", "--quiet")
-    assert code == 0 and out == "" and (project / "out" / "dem.tif").is_file()
+    assert not (laz_project / "out").exists()
+    code, out, err = tin(capsys, "run", laz_project / "p.toml", "--quiet")
+    assert code == 0 and out == "" and (laz_project / "out" / "dem.tif").is_file()
 
 
-def test_bad_configuration_exits_2_with_every_problem(project, capsys):
+def test_bad_configuration_exits_2_with_every_problem(laz_project, capsys):
     code, out, err = tin(
         capsys,
         "run",
-        project / "p.toml",
+        laz_project / "p.toml",
         "--set",
         "dem.resolutoin=5",
         "--set",
@@ -91,7 +55,7 @@ def test_bad_configuration_exits_2_with_every_problem(project, capsys):
     assert "3 problems in the configuration" in err
     assert 'did you mean "resolution"?' in err and "'tin.stl' must end in .ply or .obj" in err
     assert "expected STAGE.KEY=VALUE" in err and "nothing was read or written" in err
-    assert "Traceback" not in err and not (project / "out").exists()
+    assert "Traceback" not in err and not (laz_project / "out").exists()
 
 
 @pytest.mark.parametrize(
@@ -103,45 +67,34 @@ def test_bad_arguments_exit_2(capsys, args):
     assert code == 2 and "usage:" in err
 
 
-def write_no_crs_tif(path):
-    from rasterio.transform import from_origin
-
-    with rasterio.open(
-        path,
-        "w",
-        driver="GTiff",
-        height=4,
-        width=4,
-        count=1,
-        dtype="float32",
-        transform=from_origin(0, 4, 1, 1),
-    ) as dst:
-        dst.write(np.arange(16, dtype="float32").reshape(4, 4), 1)
-
-
 @pytest.mark.parametrize(
     "reader, name, make, message",
     [
         (
             "read.las",
             "cut.laz",
-            lambda p: p.write_bytes(SAMPLE.read_bytes()[:300_000]),
+            lambda p, laz, tif: p.write_bytes(laz.read_bytes()[:300_000]),
             "truncated",
         ),
-        ("read.las", "empty.las", lambda p: p.write_bytes(b""), "file is empty"),
+        ("read.las", "empty.las", lambda p, laz, tif: p.write_bytes(b""), "file is empty"),
         (
             "read.text",
             "bad.csv",
-            lambda p: p.write_text("x,y,z\n0,0,1\n1,0,2\n0,1,x3\n"),
+            lambda p, laz, tif: p.write_text("x,y,z\n0,0,1\n1,0,2\n0,1,x3\n"),
             "line 4: z (z) is not a number: 'x3'",
         ),
-        ("read.raster", "nocrs.tif", write_no_crs_tif, "has no CRS; set the crs option"),
+        (
+            "read.raster",
+            "nocrs.tif",
+            lambda p, laz, tif: tif(p, np.arange(16.0).reshape(4, 4), crs=None),
+            "has no CRS; set the crs option",
+        ),
     ],
 )
 def test_failure_while_running_exits_1_without_traceback(
-    tmp_path, capsys, reader, name, make, message
+    tmp_path, capsys, sample_laz, write_geotiff, reader, name, make, message
 ):
-    make(tmp_path / name)
+    make(tmp_path / name, sample_laz, write_geotiff)
     (tmp_path / "p.toml").write_text(f"""
 [[stages]]
 type = "{reader}"
@@ -162,26 +115,26 @@ path = "out/tin.ply"
     assert code == 1 and "Traceback" in err
 
 
-def test_stage_failure_names_the_pipeline_file(project, capsys):
-    code, out, err = tin(capsys, "run", project / "p.toml", "--set", "read.las.z_range=[0, 1]")
+def test_stage_failure_names_the_pipeline_file(laz_project, capsys):
+    code, out, err = tin(capsys, "run", laz_project / "p.toml", "--set", "read.las.z_range=[0, 1]")
     assert code == 1 and "p.toml: stage 2 (triangulate): only 0 point(s) left" in err
 
 
-def test_interrupt_exits_130_and_writes_nothing(project, capsys, monkeypatch):
+def test_interrupt_exits_130_and_writes_nothing(laz_project, capsys, monkeypatch):
     def interrupted(stage, state):
         raise KeyboardInterrupt
 
     monkeypatch.setitem(stage_impl.RUNNERS, "write.mesh", interrupted)
-    code, out, err = tin(capsys, "run", project / "p.toml")
+    code, out, err = tin(capsys, "run", laz_project / "p.toml")
     assert code == 130 and "interrupted" in err and "Traceback" not in err
-    assert not (project / "out").exists()
+    assert not (laz_project / "out").exists()
 
 
-def test_warnings_are_shown(project, capsys):
+def test_warnings_are_shown(laz_project, capsys):
     code, out, err = tin(
         capsys,
         "run",
-        project / "p.toml",
+        laz_project / "p.toml",
         "--set",
         "read.las.classes=[1]",
         "--set",
@@ -191,13 +144,13 @@ def test_warnings_are_shown(project, capsys):
     assert code == 0 and "warning:" in err and "replaces the file's CRS" in err
 
 
-def test_info_text_and_json(capsys):
-    code, out, err = tin(capsys, "info", SAMPLE)
+def test_info_text_and_json(capsys, sample_laz):
+    code, out, err = tin(capsys, "info", sample_laz)
     assert code == 0
     assert "110,000" in out and "2 ground: 26,107 (23.7%)" in out and "return 4: 99" in out
     assert "NAD_1983_HARN_Lambert_Conformal_Conic" in out and "XY foot, Z foot" in out
     assert "points / ft²" in out
-    code, out, err = tin(capsys, "info", SAMPLE, "--json")
+    code, out, err = tin(capsys, "info", sample_laz, "--json")
     facts = json.loads(out)
     assert facts["points"] == 110_000 and facts["classes"] == {"1": 83_893, "2": 26_107}
     assert facts["units"]["horizontal"] == "foot" and facts["point_format"] == 3
@@ -205,11 +158,11 @@ def test_info_text_and_json(capsys):
     assert facts["ground_density"] == pytest.approx(0.0394, rel=0.01)
 
 
-def test_info_raster_and_text(capsys):
-    code, out, err = tin(capsys, "info", ROOT / "data_samples" / "autzen_dem_10ft.tif", "--json")
+def test_info_raster_and_text(capsys, sample_dem, sample_ground_csv):
+    code, out, err = tin(capsys, "info", sample_dem, "--json")
     facts = json.loads(out)
     assert code == 0 and facts["width"] == 118 and facts["valid_cells"] > 0
-    code, out, err = tin(capsys, "info", ROOT / "data_samples" / "autzen_ground.csv", "--json")
+    code, out, err = tin(capsys, "info", sample_ground_csv, "--json")
     facts = json.loads(out)
     assert code == 0 and facts["points"] == 9_395 and facts["layout"].startswith("comma")
 
@@ -222,8 +175,8 @@ def test_info_errors(tmp_path, capsys):
     assert code == 2 and "unknown file type" in err
 
 
-def test_dem_shortcut(project, capsys, monkeypatch):
-    monkeypatch.chdir(project)
+def test_dem_shortcut(laz_project, capsys, monkeypatch):
+    monkeypatch.chdir(laz_project)
     code, out, err = tin(
         capsys,
         "dem",
@@ -238,13 +191,13 @@ def test_dem_shortcut(project, capsys, monkeypatch):
         "--quiet",
     )
     assert code == 0, err
-    with rasterio.open(project / "slope.tif") as src:
+    with rasterio.open(laz_project / "slope.tif") as src:
         assert src.res == (20.0, 20.0) and src.crs is not None
         data = src.read(1)
         assert np.nanmax(data) < 90
     code, out, err = tin(capsys, "dem", "sample.laz", "x.tif", "-r", "20", "--dtype", "int16")
     assert code == 2 and "is nan, which int16 cannot hold" in err
-    (project / "pts.csv").write_text("x,y,z\n0,0,1\n10,0,2\n0,10,3\n")
+    (laz_project / "pts.csv").write_text("x,y,z\n0,0,1\n10,0,2\n0,10,3\n")
     code, out, err = tin(capsys, "dem", "pts.csv", "p.tif", "-r", "1", "--classes", "2")
     assert code == 2 and "not an option of read.text" in err
 
@@ -258,17 +211,21 @@ def test_stages_lists_every_type(capsys):
     assert code == 2 and 'did you mean "write.raster"?' in err
 
 
-def test_python_dash_m_and_exit_codes_through_a_real_process(project):
+def test_python_dash_m_and_exit_codes_through_a_real_process(
+    laz_project, sample_laz, small_pipeline_toml
+):
     ok = subprocess.run(
-        [sys.executable, "-m", "tin", "info", SAMPLE, "--json"],
+        [sys.executable, "-m", "tin", "info", sample_laz, "--json"],
         capture_output=True,
         text=True,
         timeout=120,
     )
     assert ok.returncode == 0 and json.loads(ok.stdout)["points"] == 110_000
-    (project / "bad.toml").write_text(PIPE.replace('type = "triangulate"', 'type = "triangle"'))
+    (laz_project / "bad.toml").write_text(
+        small_pipeline_toml.replace('type = "triangulate"', 'type = "triangle"')
+    )
     bad = subprocess.run(
-        [sys.executable, "-m", "tin", "run", project / "bad.toml"],
+        [sys.executable, "-m", "tin", "run", laz_project / "bad.toml"],
         capture_output=True,
         text=True,
         timeout=120,

@@ -1,11 +1,10 @@
 """Point filters: grid thinning, open3d outlier removal and voxel downsampling."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from tin import filters, io
+from tin.pipeline import PipelineError, load_pipeline, run_pipeline
 
 
 def cloud_with_outlier(seed=0):
@@ -48,6 +47,7 @@ def test_thin_grid_keeps_the_minimum_of_every_cell_on_real_coordinates():
     assert sorted(best.values()) == res.index.tolist()
 
 
+@pytest.mark.needs_open3d
 def test_statistical_outliers_removes_the_spike():
     xyz = cloud_with_outlier()
     res = filters.statistical_outliers(xyz, neighbors=8, std_ratio=3.0)
@@ -56,6 +56,7 @@ def test_statistical_outliers_removes_the_spike():
     assert "removed" in str(res)
 
 
+@pytest.mark.needs_open3d
 def test_radius_outliers_counts_other_points_only():
     xyz = cloud_with_outlier()
     res = filters.radius_outliers(xyz, radius=1.5, min_points=2)
@@ -65,6 +66,7 @@ def test_radius_outliers_counts_other_points_only():
     assert corners.removed == 4
 
 
+@pytest.mark.needs_open3d
 def test_voxel_downsample_gives_centroids_and_first_rows():
     rng = np.random.default_rng(2)
     xyz = rng.random((2000, 3)) * 10 + [300_000, 5_000_000, 0]
@@ -77,15 +79,20 @@ def test_voxel_downsample_gives_centroids_and_first_rows():
         np.testing.assert_allclose(res.xyz[k], xyz[members].mean(axis=0), rtol=0, atol=1e-6)
 
 
-def test_apply_keeps_las_attributes_and_moves_points():
-    sample = Path(__file__).resolve().parents[1] / "data_samples" / "autzen_trim.laz"
-    cloud = io.read_las(sample, classes="all", bbox=(636_500, 849_100, 636_600, 849_200))
+@pytest.mark.needs_open3d
+def test_apply_keeps_las_attributes_and_moves_points(sample_laz):
+    cloud = io.read_las(sample_laz, classes="all", bbox=(636_500, 849_100, 636_600, 849_200))
     res = filters.voxel_downsample(cloud.xyz, 20.0)
     out = filters.apply(cloud, res)
     assert len(out) == res.kept < len(cloud)
     np.testing.assert_array_equal(out.field("intensity"), cloud.field("intensity")[res.index])
     np.testing.assert_array_equal(out.xyz, res.xyz)
+
+
+def test_apply_keeps_the_records_of_the_kept_points(sample_laz):
+    cloud = io.read_las(sample_laz, classes="all", bbox=(636_500, 849_100, 636_600, 849_200))
     thinned = filters.apply(cloud, filters.thin_grid(cloud.xyz, 5.0))
+    assert 0 < len(thinned) < len(cloud)
     np.testing.assert_array_equal(thinned.records, cloud.records[thinned_index(cloud)])
     with pytest.raises(ValueError, match="ran on"):
         filters.apply(cloud, filters.thin_grid(cloud.xyz[:10], 1.0))
@@ -109,3 +116,30 @@ def thinned_index(cloud):
 def test_bad_arguments(call, message):
     with pytest.raises(ValueError, match=message):
         call(cloud_with_outlier())
+
+
+# ---------------------------------------------------------------------------- without open3d
+def test_pipeline_stage_without_open3d_is_a_clear_error(
+    laz_project, small_pipeline_toml, monkeypatch, no_open3d
+):
+    """open3d found at validation but not importable when the stage runs (as with a
+    missing libusb): the stage fails with the install hint and writes nothing."""
+    import importlib.util
+
+    found = importlib.util.find_spec("numpy")
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: found if name == "open3d" else real(name, *a)
+    )
+    text = small_pipeline_toml.replace(
+        '[[stages]]\ntype = "triangulate"',
+        '[[stages]]\ntype = "filter.voxel"\nvoxel_size = 5.0\n\n[[stages]]\ntype = "triangulate"',
+    )
+    assert "filter.voxel" in text
+    (laz_project / "v.toml").write_text(text)
+    pipe = load_pipeline(laz_project / "v.toml")
+    with pytest.raises(
+        PipelineError, match=r"stage 2 \(filter.voxel\): .*needs open3d.*install tin\[filters\]"
+    ):
+        run_pipeline(pipe)
+    assert not (laz_project / "out").exists()

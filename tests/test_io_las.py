@@ -9,8 +9,6 @@ import pytest
 
 from tin import io
 
-SAMPLE = Path(__file__).resolve().parents[1] / "data_samples" / "autzen_trim.laz"
-
 
 def version_for(point_format: int) -> str:
     return "1.2" if point_format <= 3 else ("1.3" if point_format <= 5 else "1.4")
@@ -55,8 +53,8 @@ def grid_xyz(n, seed=0):
 
 
 # ---------------------------------------------------------------------------- the sample
-def test_sample_default_is_ground_with_crs_and_feet():
-    cloud = io.read_las(SAMPLE)
+def test_sample_default_is_ground_with_crs_and_feet(sample_laz):
+    cloud = io.read_las(sample_laz)
     assert len(cloud) == 26_107
     assert cloud.stats.points_in_file == 110_000
     assert cloud.stats.removed["not ground (class 2)"] == 83_893
@@ -69,26 +67,26 @@ def test_sample_default_is_ground_with_crs_and_feet():
     assert cloud.y.min() == pytest.approx(848935.85) and cloud.z.max() == pytest.approx(434.06)
 
 
-def test_sample_chunking_does_not_change_the_result():
-    whole = io.read_las(SAMPLE, chunk_size=200_000)
-    pieces = io.read_las(SAMPLE, chunk_size=7_919)
+def test_sample_chunking_does_not_change_the_result(sample_laz):
+    whole = io.read_las(sample_laz, chunk_size=200_000)
+    pieces = io.read_las(sample_laz, chunk_size=7_919)
     np.testing.assert_array_equal(whole.xyz, pieces.xyz)
     assert whole.stats.removed == pieces.stats.removed
 
 
-def test_sample_returns_and_all_classes():
-    first = io.read_las(SAMPLE, classes="all", returns="first")
+def test_sample_returns_and_all_classes(sample_laz):
+    first = io.read_las(sample_laz, classes="all", returns="first")
     assert len(first) == 99_257
-    last = io.read_las(SAMPLE, classes="all", returns="last")
+    last = io.read_las(sample_laz, classes="all", returns="last")
     assert np.all(last.field("return_number") == last.field("number_of_returns"))
-    raw = laspy.read(str(SAMPLE))
+    raw = laspy.read(str(sample_laz))
     assert len(last) == np.count_nonzero(raw.return_number == raw.number_of_returns)
-    assert len(io.read_las(SAMPLE, classes=[1])) == 83_893
+    assert len(io.read_las(sample_laz, classes=[1])) == 83_893
 
 
-def test_bbox_and_z_range_are_in_file_units_and_z_factor_applies_after():
+def test_bbox_and_z_range_are_in_file_units_and_z_factor_applies_after(sample_laz):
     box = (636_200.0, 849_000.0, 636_600.0, 849_300.0)
-    cloud = io.read_las(SAMPLE, bbox=box, z_range=(410.0, 420.0), z_factor=0.3048)
+    cloud = io.read_las(sample_laz, bbox=box, z_range=(410.0, 420.0), z_factor=0.3048)
     assert len(cloud) > 0
     assert np.all((cloud.x >= box[0]) & (cloud.x <= box[2]))
     assert np.all((cloud.y >= box[1]) & (cloud.y <= box[3]))
@@ -247,8 +245,8 @@ def test_stale_header_bounds_can_be_accepted(tmp_path):
 
 
 # ---------------------------------------------------------------------------- writing
-def test_write_las_keeps_records_and_crs(tmp_path):
-    cloud = io.read_las(SAMPLE, bbox=(636_500, 849_100, 636_700, 849_300))
+def test_write_las_keeps_records_and_crs(tmp_path, sample_laz):
+    cloud = io.read_las(sample_laz, bbox=(636_500, 849_100, 636_700, 849_300))
     out = io.write_las(cloud, tmp_path / "out.laz")
     again = io.read_las(out, classes="all")
     np.testing.assert_array_equal(again.xyz, cloud.xyz)
@@ -268,8 +266,8 @@ def test_write_las_from_array_uses_format_6_with_crs(tmp_path):
     assert again.crs.to_epsg() == 32610
 
 
-def test_las_info_histograms():
-    info = io.las_info(SAMPLE)
+def test_las_info_histograms(sample_laz):
+    info = io.las_info(sample_laz)
     assert info.points == 110_000
     assert info.classes == {1: 83_893, 2: 26_107}
     assert info.returns == {1: 99_257, 2: 9_021, 3: 1_623, 4: 99}

@@ -1,49 +1,17 @@
 """GeoTIFF DEM to points: cell centres, nodata, CRS handling and failures."""
 
-import warnings
-
 import numpy as np
 import pytest
 import rasterio
-from rasterio.transform import from_origin
 
 from tin import io
 
 
-def write_tif(
-    path,
-    data,
-    *,
-    crs="EPSG:32610",
-    transform=None,
-    nodata=-9999.0,
-    units=None,
-):
-    profile = dict(
-        driver="GTiff",
-        height=data.shape[0],
-        width=data.shape[1],
-        count=1,
-        dtype="float32",
-        transform=from_origin(1000.0, 2000.0, 2.0, 3.0) if transform is None else transform,
-        nodata=nodata,
-    )
-    if crs is not None:
-        profile["crs"] = crs
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
-        with rasterio.open(path, "w", **profile) as dst:
-            dst.write(data.astype("float32"), 1)
-            if units:
-                dst.units = (units,)
-    return path
-
-
-def test_cell_centres_values_and_nodata(tmp_path):
+def test_cell_centres_values_and_nodata(tmp_path, write_geotiff):
     data = np.arange(12, dtype=float).reshape(3, 4)
     data[0, 1] = -9999.0
     data[2, 3] = np.nan
-    cloud = io.read_raster_points(write_tif(tmp_path / "d.tif", data))
+    cloud = io.read_raster_points(write_geotiff(tmp_path / "d.tif", data))
     assert len(cloud) == 10
     assert cloud.stats.removed["nodata cells"] == 2
     # row 0, col 0: centre (1000 + 1, 2000 - 1.5)
@@ -55,32 +23,32 @@ def test_cell_centres_values_and_nodata(tmp_path):
     assert cloud.crs.to_epsg() == 32610 and cloud.units.horizontal == "metre"
 
 
-def test_band_units_give_the_vertical_unit(tmp_path):
-    path = write_tif(tmp_path / "ft.tif", np.ones((2, 2)), units="ft")
+def test_band_units_give_the_vertical_unit(tmp_path, write_geotiff):
+    path = write_geotiff(tmp_path / "ft.tif", np.ones((2, 2)), units="ft")
     with pytest.warns(io.TinWarning, match=r"XY are in metre but Z is in foot.*z_factor = 0\.3048"):
         cloud = io.read_raster_points(path)
     assert cloud.units.vertical == "foot" and cloud.units.vertical_source == "raster band"
     assert cloud.units.suggested_z_factor() == pytest.approx(0.3048)
 
 
-def test_geotiff_without_crs_is_refused_unless_crs_is_given(tmp_path):
-    path = write_tif(tmp_path / "nocrs.tif", np.ones((2, 2)), crs=None)
+def test_geotiff_without_crs_is_refused_unless_crs_is_given(tmp_path, write_geotiff):
+    path = write_geotiff(tmp_path / "nocrs.tif", np.ones((2, 2)), crs=None)
     with pytest.raises(io.ReadError, match=r"nocrs.tif: has no CRS; set the crs option"):
         io.read_raster_points(path)
     cloud = io.read_raster_points(path, crs="EPSG:2994")
     assert cloud.crs.to_epsg() == 2994 and len(cloud) == 4
 
 
-def test_raster_without_geotransform_is_refused(tmp_path):
-    path = write_tif(
+def test_raster_without_geotransform_is_refused(tmp_path, write_geotiff):
+    path = write_geotiff(
         tmp_path / "pixels.tif", np.ones((2, 2)), crs=None, transform=rasterio.Affine.identity()
     )
     with pytest.raises(io.ReadError, match=r"pixels.tif: has no geotransform"):
         io.read_raster_points(path, crs="EPSG:2994")
 
 
-def test_missing_band_empty_and_corrupt_files(tmp_path):
-    path = write_tif(tmp_path / "d.tif", np.ones((2, 2)))
+def test_missing_band_empty_and_corrupt_files(tmp_path, write_geotiff):
+    path = write_geotiff(tmp_path / "d.tif", np.ones((2, 2)))
     with pytest.raises(io.ReadError, match=r"band 2 does not exist \(the file has 1 band"):
         io.read_raster_points(path, band=2)
     empty = tmp_path / "empty.tif"
@@ -93,9 +61,9 @@ def test_missing_band_empty_and_corrupt_files(tmp_path):
         io.read_raster_points(junk)
 
 
-def test_bbox_and_z_factor(tmp_path):
+def test_bbox_and_z_factor(tmp_path, write_geotiff):
     data = np.arange(12, dtype=float).reshape(3, 4)
     cloud = io.read_raster_points(
-        write_tif(tmp_path / "d.tif", data), bbox=(1000, 1995, 1004, 2000), z_factor=10.0
+        write_geotiff(tmp_path / "d.tif", data), bbox=(1000, 1995, 1004, 2000), z_factor=10.0
     )
     np.testing.assert_array_equal(np.sort(cloud.z), [0.0, 10.0, 40.0, 50.0])

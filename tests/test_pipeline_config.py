@@ -2,7 +2,7 @@
 
 import json
 import os
-from pathlib import Path
+import tomllib
 
 import pytest
 
@@ -361,22 +361,44 @@ def test_unknown_top_level_key(project):
         )
 
 
-def test_examples_validate():
-    root = Path(__file__).resolve().parents[1] / "pipelines"
-    names = sorted(p.name for p in root.glob("*.toml"))
-    assert {"lidar_to_dem.toml", "xyz_to_mesh.toml", "dem_to_tin.toml"} <= set(names)
-    for path in root.glob("*.toml"):
+OPEN3D_STAGE_TYPES = {"filter.statistical", "filter.radius", "filter.voxel"}
+
+
+def example_paths(folder):
+    """The example pipelines, as (path, whether one of its stages needs open3d)."""
+    paths = sorted(folder.glob("*.toml"))
+    assert {"lidar_to_dem.toml", "xyz_to_mesh.toml", "dem_to_tin.toml"} <= {p.name for p in paths}
+    return [
+        (p, any(s["type"] in OPEN3D_STAGE_TYPES for s in tomllib.loads(p.read_text())["stages"]))
+        for p in paths
+    ]
+
+
+@pytest.mark.needs_open3d  # lidar_to_dem and xyz_to_mesh use open3d filters
+def test_examples_validate(example_pipelines):
+    for path, _ in example_paths(example_pipelines):
         pipe = load_pipeline(path)
         assert pipe.outputs() and all(p.is_relative_to(pipe.output_dir) for _, p in pipe.outputs())
 
 
-def test_open3d_filters_need_open3d_installed(project, monkeypatch):
-    import importlib.util
+def test_examples_without_open3d(example_pipelines, no_open3d):
+    """Without open3d, the examples that use its filters are refused for that reason alone;
+    the others validate."""
+    examples = example_paths(example_pipelines)
+    assert {path.name for path, needs in examples if needs} >= {"lidar_to_dem.toml"}
+    assert {path.name for path, needs in examples if not needs} >= {"dem_to_tin.toml"}
+    for path, needs_open3d in examples:
+        if needs_open3d:
+            with pytest.raises(ConfigError) as excinfo:
+                load_pipeline(path)
+            found = problems_of(excinfo)
+            assert found and all("needs open3d, which is not installed" in p for p in found)
+        else:
+            pipe = load_pipeline(path)
+            assert pipe.outputs()
 
-    real = importlib.util.find_spec
-    monkeypatch.setattr(
-        importlib.util, "find_spec", lambda name, *a: None if name == "open3d" else real(name, *a)
-    )
+
+def test_open3d_filters_need_open3d_installed(project, no_open3d):
     stages = [
         read_stage(),
         {"type": "filter.voxel", "voxel_size": 1.0},

@@ -1,6 +1,5 @@
 """Running pipelines: every example end to end, and all-or-nothing outputs on failure."""
 
-import shutil
 import signal
 from pathlib import Path
 
@@ -13,13 +12,9 @@ from tin import filters, io
 from tin.pipeline import load_pipeline, run_pipeline
 from tin.pipeline import stages as stage_impl
 
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLES = ROOT / "pipelines"
-SAMPLE = ROOT / "data_samples" / "autzen_trim.laz"
 
-
-def run_example(name, out_dir, *overrides):
-    pipe = load_pipeline(EXAMPLES / name, overrides=[f"pipeline.output_dir={out_dir}", *overrides])
+def run_example(path, out_dir, *overrides):
+    pipe = load_pipeline(path, overrides=[f"pipeline.output_dir={out_dir}", *overrides])
     return run_pipeline(pipe)
 
 
@@ -28,11 +23,13 @@ def pyproj_crs(rio_crs):
 
 
 @pytest.fixture(scope="module")
-def lidar_run(tmp_path_factory):
+def lidar_run(tmp_path_factory, example_pipelines):
+    """pipelines/lidar_to_dem.toml run once into a temporary folder: (folder, RunResult)."""
     out = tmp_path_factory.mktemp("lidar")
-    return out, run_example("lidar_to_dem.toml", out)
+    return out, run_example(example_pipelines / "lidar_to_dem.toml", out)
 
 
+@pytest.mark.needs_open3d  # the example removes outliers with filter.statistical
 def test_lidar_to_dem_outputs(lidar_run):
     out, result = lidar_run
     names = sorted(p.name for p in out.iterdir())
@@ -58,12 +55,13 @@ def test_lidar_to_dem_outputs(lidar_run):
     assert all(s.seconds >= 0 for s in result.stages)
 
 
-def test_lidar_dem_is_the_tin_of_the_filtered_ground_points(lidar_run):
+@pytest.mark.needs_open3d
+def test_lidar_dem_is_the_tin_of_the_filtered_ground_points(lidar_run, sample_laz):
     """The pipeline wires reader -> filter -> TIN -> raster exactly as the Python API does."""
     from tin.surface import TIN
 
     out, _ = lidar_run
-    cloud = io.read_las(SAMPLE, classes=[2])
+    cloud = io.read_las(sample_laz, classes=[2])
     cloud = filters.apply(cloud, filters.statistical_outliers(cloud.xyz, 12, 3.0))
     expected = (
         TIN.from_points(cloud.xyz, crs=cloud.crs, duplicates="lowest")
@@ -80,6 +78,7 @@ def test_lidar_dem_is_the_tin_of_the_filtered_ground_points(lidar_run):
     assert dem[valid].min() >= cloud.z.min() - 1e-3 and dem[valid].max() <= cloud.z.max() + 1e-3
 
 
+@pytest.mark.needs_open3d
 def test_lidar_slope_hillshade_mesh_and_png(lidar_run):
     import matplotlib.image
     import trimesh
@@ -100,10 +99,11 @@ def test_lidar_slope_hillshade_mesh_and_png(lidar_run):
     assert image.ndim == 3 and image.shape[2] == 4 and image.shape[1] > 600
 
 
-def test_xyz_to_mesh(tmp_path):
+@pytest.mark.needs_open3d  # the example drops isolated points with filter.radius
+def test_xyz_to_mesh(tmp_path, example_pipelines):
     import trimesh
 
-    result = run_example("xyz_to_mesh.toml", tmp_path)
+    result = run_example(example_pipelines / "xyz_to_mesh.toml", tmp_path)
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["autzen_ground.obj", "autzen_ground.ply", "autzen_ground_thinned.laz"]
     points = io.read_las(tmp_path / "autzen_ground_thinned.laz", classes="all")
@@ -116,11 +116,11 @@ def test_xyz_to_mesh(tmp_path):
     np.testing.assert_allclose(np.sort(ply.vertices[:, 2]), np.sort(points.z), atol=0.005)
 
 
-def test_dem_to_tin(tmp_path):
+def test_dem_to_tin(tmp_path, example_pipelines, sample_dem):
     import trimesh
 
-    result = run_example("dem_to_tin.toml", tmp_path)
-    with rasterio.open(ROOT / "data_samples" / "autzen_dem_10ft.tif") as src:
+    result = run_example(example_pipelines / "dem_to_tin.toml", tmp_path)
+    with rasterio.open(sample_dem) as src:
         dem = src.read(1)
     assert result.counts["points_read"] == int(np.count_nonzero(~np.isnan(dem)))
     mesh = trimesh.load(tmp_path / "autzen_dem_tin.ply", process=False)
@@ -133,62 +133,25 @@ def test_dem_to_tin(tmp_path):
 
 
 # ---------------------------------------------------------------------------- failures
-SMALL = """
-[pipeline]
-output_dir = "out"
-resolution = 10.0
-
-[[stages]]
-type = "read.las"
-path = "sample.laz"
-bbox = [636400, 849000, 636700, 849300]
-
-[[stages]]
-type = "triangulate"
-
-[[stages]]
-name = "dem"
-type = "write.raster"
-path = "dem.tif"
-
-[[stages]]
-name = "mesh"
-type = "write.mesh"
-path = "tin.ply"
-
-[[stages]]
-name = "look"
-type = "write.png"
-path = "look.png"
-"""
-
-
-@pytest.fixture
-def small(tmp_path):
-    shutil.copy(SAMPLE, tmp_path / "sample.laz")
-    (tmp_path / "p.toml").write_text(SMALL)
-    return tmp_path
-
-
 def snapshot(folder: Path) -> dict:
     return {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sorted(folder.iterdir())}
 
 
-def test_failure_in_a_late_stage_leaves_nothing(small, monkeypatch):
+def test_failure_in_a_late_stage_leaves_nothing(laz_project, monkeypatch):
     def broken(stage, state):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setitem(stage_impl.RUNNERS, "write.png", broken)
     with pytest.raises(OSError, match="No space left"):
-        run_pipeline(load_pipeline(small / "p.toml"))
-    assert not (small / "out").exists()  # folder created for temporary files, then removed
-    assert sorted(p.name for p in small.iterdir()) == ["p.toml", "sample.laz"]
+        run_pipeline(load_pipeline(laz_project / "p.toml"))
+    assert not (laz_project / "out").exists()  # folder created for temporary files, then removed
+    assert sorted(p.name for p in laz_project.iterdir()) == ["p.toml", "sample.laz"]
 
 
-def test_interrupt_keeps_earlier_outputs_untouched(small, monkeypatch):
-    run_pipeline(load_pipeline(small / "p.toml"))
-    before = snapshot(small / "out")
-    assert sorted(before) == ["dem.tif", "look.png", "tin.ply"]
+def test_interrupt_keeps_earlier_outputs_untouched(laz_project, monkeypatch):
+    run_pipeline(load_pipeline(laz_project / "p.toml"))
+    before = snapshot(laz_project / "out")
+    assert sorted(before) == ["dem.tif", "look.png", "tin.obj"]
     original = stage_impl.RUNNERS["write.png"]
 
     def interrupted(stage, state):
@@ -197,11 +160,11 @@ def test_interrupt_keeps_earlier_outputs_untouched(small, monkeypatch):
 
     monkeypatch.setitem(stage_impl.RUNNERS, "write.png", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        run_pipeline(load_pipeline(small / "p.toml", overrides=["pipeline.resolution=5"]))
-    assert snapshot(small / "out") == before  # same bytes, not even rewritten
+        run_pipeline(load_pipeline(laz_project / "p.toml", overrides=["pipeline.resolution=5"]))
+    assert snapshot(laz_project / "out") == before  # same bytes, not even rewritten
 
 
-def test_interrupt_while_reading(small, monkeypatch):
+def test_interrupt_while_reading(laz_project, monkeypatch):
     real = io.read_las
 
     def read_then_interrupt(*args, **kwargs):
@@ -214,21 +177,21 @@ def test_interrupt_while_reading(small, monkeypatch):
 
     monkeypatch.setattr(io, "read_las", read_then_interrupt)
     with pytest.raises(KeyboardInterrupt):
-        run_pipeline(load_pipeline(small / "p.toml"))
-    assert not (small / "out").exists()
+        run_pipeline(load_pipeline(laz_project / "p.toml"))
+    assert not (laz_project / "out").exists()
 
 
-def test_too_few_points_after_filters_is_a_clear_error(small):
+def test_too_few_points_after_filters_is_a_clear_error(laz_project):
     from tin.pipeline import PipelineError
 
-    pipe = load_pipeline(small / "p.toml", overrides=["read.las.bbox=[0, 0, 1, 1]"])
+    pipe = load_pipeline(laz_project / "p.toml", overrides=["read.las.bbox=[0, 0, 1, 1]"])
     with pytest.raises(PipelineError, match=r"stage 2 \(triangulate\): only 0 point\(s\) left"):
         run_pipeline(pipe)
-    assert not (small / "out").exists()
+    assert not (laz_project / "out").exists()
 
 
-def test_write_las_writes_the_points_as_they_are_at_that_stage(small):
-    text = SMALL.replace(
+def test_write_las_writes_the_points_as_they_are_at_that_stage(laz_project, small_pipeline_toml):
+    text = small_pipeline_toml.replace(
         '[[stages]]\ntype = "triangulate"',
         '''[[stages]]
 type = "filter.thin"
@@ -242,10 +205,10 @@ path = "thinned.las"
 [[stages]]
 type = "triangulate"''',
     )
-    (small / "q.toml").write_text(text)
-    result = run_pipeline(load_pipeline(small / "q.toml"))
-    written = io.read_las(small / "out" / "thinned.las", classes="all")
+    (laz_project / "q.toml").write_text(text)
+    result = run_pipeline(load_pipeline(laz_project / "q.toml"))
+    written = io.read_las(laz_project / "out" / "thinned.las", classes="all")
     assert len(written) == result.counts["points_kept"]
-    direct = io.read_las(small / "sample.laz", bbox=(636400, 849000, 636700, 849300))
+    direct = io.read_las(laz_project / "sample.laz", bbox=(636400, 849000, 636700, 849300))
     kept = filters.thin_grid(direct.xyz, 20.0).index
     np.testing.assert_array_equal(written.records, direct.records[kept])
