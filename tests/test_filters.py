@@ -119,6 +119,21 @@ def test_bad_arguments(call, message):
 
 
 # ---------------------------------------------------------------------------- without open3d
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda p: filters.statistical_outliers(p, neighbors=8),
+        lambda p: filters.radius_outliers(p, radius=1.5),
+        lambda p: filters.voxel_downsample(p, 2.5),
+    ],
+    ids=["statistical_outliers", "radius_outliers", "voxel_downsample"],
+)
+def test_open3d_filters_say_what_to_install(no_open3d, call):
+    with pytest.raises(ImportError, match=r"needs open3d .*; install tin\[filters\]"):
+        call(cloud_with_outlier())
+    assert len(filters.thin_grid(cloud_with_outlier(), 5.0).index) == 16  # needs no open3d
+
+
 def test_pipeline_stage_without_open3d_is_a_clear_error(
     laz_project, small_pipeline_toml, monkeypatch, no_open3d
 ):

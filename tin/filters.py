@@ -16,6 +16,7 @@ coordinates keep their precision.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -105,8 +106,12 @@ def thin_grid(xyz, cell_size: float, mode: str = "lowest", *, seed: int = 0) -> 
 
 
 # ---------------------------------------------------------------------------- open3d
-def _o3d_cloud(pts: np.ndarray):
-    import open3d as o3d
+def _o3d_cloud(pts: np.ndarray, caller: str) -> tuple[Any, np.ndarray]:
+    try:
+        import open3d as o3d
+    except ImportError as exc:
+        message = f"tin.filters.{caller} needs open3d ({exc}); install tin[filters]"
+        raise ImportError(message) from exc
 
     origin = pts.min(axis=0) if pts.shape[0] else np.zeros(3)
     cloud = o3d.geometry.PointCloud()
@@ -125,7 +130,7 @@ def statistical_outliers(xyz, neighbors: int = 20, std_ratio: float = 2.0) -> Fi
     name = f"statistical outliers ({neighbors} neighbours, {std_ratio:g} sd)"
     if pts.shape[0] <= neighbors:
         return FilterResult(name, pts.shape[0], np.arange(pts.shape[0]))
-    cloud, _ = _o3d_cloud(pts)
+    cloud, _ = _o3d_cloud(pts, "statistical_outliers")
     _, index = cloud.remove_statistical_outlier(nb_neighbors=neighbors, std_ratio=std_ratio)
     return FilterResult(name, pts.shape[0], np.sort(np.asarray(index, dtype=np.int64)))
 
@@ -141,7 +146,7 @@ def radius_outliers(xyz, radius: float, min_points: int = 2) -> FilterResult:
     name = f"radius outliers ({min_points} points within {radius:g})"
     if pts.shape[0] == 0:
         return FilterResult(name, 0, np.zeros(0, dtype=np.int64))
-    cloud, _ = _o3d_cloud(pts)
+    cloud, _ = _o3d_cloud(pts, "radius_outliers")
     # open3d counts the point itself among those within the radius.
     _, index = cloud.remove_radius_outlier(nb_points=min_points + 1, radius=radius)
     return FilterResult(name, pts.shape[0], np.sort(np.asarray(index, dtype=np.int64)))
@@ -156,7 +161,7 @@ def voxel_downsample(xyz, voxel_size: float) -> FilterResult:
     name = f"voxel downsample ({size:g})"
     if pts.shape[0] == 0:
         return FilterResult(name, 0, np.zeros(0, dtype=np.int64))
-    cloud, origin = _o3d_cloud(pts)
+    cloud, origin = _o3d_cloud(pts, "voxel_downsample")
     lo = np.zeros(3)
     hi = pts.max(axis=0) - origin
     down, _, traces = cloud.voxel_down_sample_and_trace(size, lo, hi)

@@ -102,7 +102,7 @@ def _filter(
     try:
         result = run(cloud.xyz, **kwargs)
     except ImportError as exc:
-        raise PipelineError(stage.label, f"needs open3d ({exc}); install tin[filters]") from None
+        raise PipelineError(stage.label, str(exc)) from None  # names open3d and tin[filters]
     state.cloud = filters.apply(cloud, result)
     state.counts[f"removed:{stage.number}"] = result.removed
     return str(result)
