@@ -1,5 +1,8 @@
 """Elevation raster of real LiDAR ground points against ``gdal_grid -a linear``.
 
+The points are the 26,107 ground points (class 2) of ``data_samples/autzen_trim.laz``,
+read with laspy directly so that tin's own reader is not part of the comparison.
+
 gdal_grid triangulates with Qhull, which loses precision on raw projected coordinates, so
 it is run on coordinates shifted to a local origin (the workaround); tin runs on the raw
 coordinates. The exact command, with the shifted grid edges matching tin's bounds::
@@ -15,14 +18,13 @@ significant digits). GDAL 3.6 samples cell centres at ``xmin + (j + 0.5) * dx`` 
 
 import shutil
 import subprocess
-from pathlib import Path
 
+import laspy
 import numpy as np
 import pytest
 
 from tin.surface import TIN
 
-LAZ = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "autzen_trim.laz"
 GDAL_GRID = shutil.which("gdal_grid")
 ORIGIN = (636000.0, 848900.0)
 BOUNDS = (636000.0, 848935.0, 637180.0, 849500.0)  # feet, EPSG:2994
@@ -39,11 +41,9 @@ VRT = """<OGRVRTDataSource>
 
 
 @pytest.fixture(scope="module")
-def ground():
-    laspy = pytest.importorskip("laspy")
-    if not LAZ.exists():
-        pytest.skip(f"{LAZ} not found")
-    las = laspy.read(LAZ)
+def ground(sample_laz):
+    """The sample's ground points as an (n, 3) array of x, y, z in feet."""
+    las = laspy.read(sample_laz)
     keep = np.asarray(las.classification) == 2
     xyz = np.column_stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)])[keep]
     assert xyz.shape == (26107, 3)
