@@ -84,3 +84,16 @@ def test_export_errors(tin, tmp_path):
     with pytest.raises(ValueError, match="three finite numbers"):
         tin.export(tmp_path / "tin.ply", offset=(1.0, 2.0))
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("crs", ["EPSG:32610", "EPSG:4979"])
+def test_ply_header_is_ascii_for_any_crs(tmp_path, crs):
+    """WKT2 of EPSG:32610 names its area of use with a degree sign ("126°W"); the PLY
+    header is ASCII, so the export crashed with a UnicodeEncodeError."""
+    import pyproj
+
+    xy = np.random.default_rng(3).random((50, 2)) * 100
+    surface = TIN.from_points(np.column_stack([xy, xy[:, 0]]), crs=crs)
+    path = surface.export(tmp_path / "tin.ply")
+    line = next(h for h in ply_header(path) if h.startswith("comment crs "))
+    assert pyproj.CRS.from_wkt(line[len("comment crs ") :]) == pyproj.CRS(crs)

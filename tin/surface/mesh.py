@@ -97,6 +97,20 @@ def export(tin, path, offset=None, *, overwrite: bool = False) -> Path:
     return path
 
 
+def ascii_wkt(crs) -> str:
+    """One-line WKT of ``crs`` for headers that must be ASCII (PLY): GDAL's WKT1, which has
+    no area-of-use text (WKT2's "126°W"), else WKT2 with non-ASCII characters escaped."""
+    from pyproj.enums import WktVersion
+
+    try:
+        wkt = crs.to_wkt(WktVersion.WKT1_GDAL)
+    except Exception:  # pyproj raises CRSError for CRSs that WKT1 cannot express
+        wkt = None
+    if not wkt:
+        wkt = crs.to_wkt()
+    return wkt.encode("ascii", "backslashreplace").decode("ascii")
+
+
 def _offset_text(shift) -> str:
     return " ".join(repr(float(v)) for v in shift)
 
@@ -123,7 +137,7 @@ def _write_ply(tin, path, shift):
         f"comment tin_offset {_offset_text(shift)}",
     ]
     if tin.crs is not None:
-        header.append(f"comment crs {tin.crs.to_wkt()}")
+        header.append(f"comment crs {ascii_wkt(tin.crs)}")
     header += [
         f"element vertex {len(verts)}",
         "property double x",
