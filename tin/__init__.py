@@ -14,10 +14,12 @@ The package, layer by layer (``docs/architecture.md`` says more): :mod:`tin.pred
 used.
 """
 
-from tin import filters, io
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
 from tin._version import __version__
-from tin.crs import as_crs
-from tin.delaunay import Triangulation, triangulate
 from tin.errors import (
     ConfigError,
     DegenerateInputError,
@@ -26,10 +28,52 @@ from tin.errors import (
     TinError,
     TinWarning,
 )
-from tin.io import PointCloud, from_array, read, read_las, read_raster_points, read_text
-from tin.pipeline import load_pipeline, run_pipeline
-from tin.raster import Bounds, Raster
-from tin.surface import TIN
+
+if TYPE_CHECKING:
+    from tin import filters, io
+    from tin.crs import as_crs
+    from tin.delaunay import Triangulation, triangulate
+    from tin.io import PointCloud, from_array, read, read_las, read_raster_points, read_text
+    from tin.pipeline import load_pipeline, run_pipeline
+    from tin.raster import Bounds, Raster
+    from tin.surface import TIN
+
+# Loaded on first use (PEP 562), so that ``tin --help`` and ``tin stages`` start without
+# numba, numpy and pyproj: name -> the module that defines it.
+_LAZY = {
+    "filters": "tin.filters",
+    "io": "tin.io",
+    "as_crs": "tin.crs",
+    "Triangulation": "tin.delaunay",
+    "triangulate": "tin.delaunay",
+    "PointCloud": "tin.io",
+    "from_array": "tin.io",
+    "read": "tin.io",
+    "read_las": "tin.io",
+    "read_raster_points": "tin.io",
+    "read_text": "tin.io",
+    "load_pipeline": "tin.pipeline",
+    "run_pipeline": "tin.pipeline",
+    "Bounds": "tin.raster",
+    "Raster": "tin.raster",
+    "TIN": "tin.surface",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'tin' has no attribute {name!r}")
+    value = (
+        import_module(module) if module == f"tin.{name}" else getattr(import_module(module), name)
+    )
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "TIN",

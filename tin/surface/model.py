@@ -26,13 +26,16 @@ from tin.raster import Bounds, Raster
 from tin.surface import _interpolate, _scan, mesh, terrain
 from tin.surface._numbering import first_reference_order
 from tin.surface.gradients import facet_gradients
+from tin.surface.options import (
+    BANDS,
+    DUPLICATE_POLICIES,
+    GRID_FIT_TOLERANCE,
+    INTERPOLATION_METHODS,
+    SLOPE_METHODS,
+)
 
 __all__ = ["Area", "TIN", "DUPLICATE_POLICIES"]
 
-DUPLICATE_POLICIES = ("first", "last", "lowest", "highest", "mean")
-INTERPOLATION_METHODS = ("linear", "nearest")
-BANDS = ("elevation", "slope", "aspect", "hillshade")
-SLOPE_METHODS = ("tin", "horn")
 _PER = ("face", "vertex")
 _MAX_CELLS = 2_000_000_000  # int32 triangle index per cell plus float64 value: ~24 GB
 
@@ -448,7 +451,7 @@ class TIN:
             raise ValueError(f"bounds must have left < right and bottom < top, got {bounds!r}")
         for name, span, res in (("width", right - left, xres), ("height", top - bottom, yres)):
             cells = span / res
-            if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
+            if abs(cells - round(cells)) > GRID_FIT_TOLERANCE * max(1.0, cells):
                 raise ValueError(
                     f"bounds {name} {span!r} is not a whole number of cells of "
                     f"size {res!r} ({cells:.6f} cells)"

@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
+from tin.surface.options import SLOPE_UNITS
+
 __all__ = [
     "SLOPE_UNITS",
     "aspect_from_gradient",
@@ -35,8 +37,6 @@ __all__ = [
     "horn_gradient",
     "slope_from_gradient",
 ]
-
-SLOPE_UNITS = ("degrees", "percent")
 
 
 def check_units(units):
