@@ -23,6 +23,9 @@ from tin.crs import as_crs, to_rasterio
 __all__ = ["Bounds", "Raster"]
 
 _TILE = 256  # GeoTIFF tile size (a multiple of 16, as the format requires)
+GEOTIFF_SUFFIXES = (".tif", ".tiff")
+# Sample types offered by the pipeline and the CLI (those every GeoTIFF reader handles).
+GEOTIFF_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
 
 
 class Bounds(NamedTuple):

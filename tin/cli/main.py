@@ -20,27 +20,6 @@ __all__ = ["main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
 
-ASPRS_CLASSES = {
-    0: "never classified",
-    1: "unclassified",
-    2: "ground",
-    3: "low vegetation",
-    4: "medium vegetation",
-    5: "high vegetation",
-    6: "building",
-    7: "low noise",
-    8: "model key point",
-    9: "water",
-    10: "rail",
-    11: "road surface",
-    12: "overlap",
-    13: "wire guard",
-    14: "wire conductor",
-    15: "transmission tower",
-    16: "wire connector",
-    17: "bridge deck",
-    18: "high noise",
-}
 _AREA_UNITS = {"metre": "m²", "foot": "ft²", "US survey foot": "US ft²"}
 
 
@@ -307,11 +286,6 @@ def cmd_info(args) -> int:
     return EXIT_OK
 
 
-def _class_name(code: int) -> str:
-    """The ASPRS name of a classification code ("user defined" above 63)."""
-    return ASPRS_CLASSES.get(code, "user defined" if code > 63 else "reserved")
-
-
 def _crs_facts(crs) -> dict:
     if crs is None:
         return {"name": None, "epsg": None}
@@ -422,6 +396,8 @@ def _text_facts(path) -> dict:
 
 
 def _print_facts(f: dict) -> None:
+    from tin.io.las import class_name
+
     console = _stdout()
     rows = []
     head = f"{Path(f['file']).name}  ({f['format']}"
@@ -471,7 +447,7 @@ def _print_facts(f: dict) -> None:
             (
                 "classes",
                 "; ".join(
-                    f"{k} {_class_name(int(k))}: {v:,} ({100 * v / total:.1f}%)"
+                    f"{k} {class_name(int(k))}: {v:,} ({100 * v / total:.1f}%)"
                     for k, v in f["classes"].items()
                 ),
             )
@@ -546,6 +522,8 @@ def _nodata_arg(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     from tin._version import __version__
+    from tin.io.las import RETURNS
+    from tin.surface.options import BANDS, SLOPE_METHODS
 
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--debug", action="store_true", help="show tracebacks of errors")
@@ -598,19 +576,17 @@ def build_parser() -> argparse.ArgumentParser:
     dem.add_argument("input", help=".las/.laz, .xyz/.csv/.txt or .tif")
     dem.add_argument("output", help="output .tif")
     dem.add_argument("--resolution", "-r", type=float, required=True, help="cell size in CRS units")
-    dem.add_argument(
-        "--band", default="elevation", choices=("elevation", "slope", "aspect", "hillshade")
-    )
+    dem.add_argument("--band", default="elevation", choices=BANDS)
     dem.add_argument(
         "--classes", type=_classes_arg, help="LAS classes: auto (default), all, or 2,9"
     )
-    dem.add_argument("--returns", choices=("all", "first", "last"))
+    dem.add_argument("--returns", choices=RETURNS)
     dem.add_argument(
         "--max-edge", dest="max_edge", type=float, help="leave triangles with a longer edge empty"
     )
     dem.add_argument("--nodata", type=_nodata_arg)
     dem.add_argument("--dtype")
-    dem.add_argument("--slope-method", dest="slope_method", choices=("tin", "horn"))
+    dem.add_argument("--slope-method", dest="slope_method", choices=SLOPE_METHODS)
     dem.add_argument("--crs", help="assign a CRS (e.g. EPSG:2994)")
     dem.add_argument("--z-factor", dest="z_factor", type=float, help="multiply z (unit fix)")
     dem.set_defaults(func=cmd_dem)

@@ -20,10 +20,18 @@ from pathlib import Path
 
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
-from tin.io.las import GROUND_CLASS, NOISE_CLASSES, LasInfo, las_info, read_las, write_las
+from tin.io.las import (
+    GROUND_CLASS,
+    LAS_SUFFIXES,
+    NOISE_CLASSES,
+    LasInfo,
+    las_info,
+    read_las,
+    write_las,
+)
 from tin.io.points import PointCloud, ReadStats, from_array
-from tin.io.raster_points import read_raster_points
-from tin.io.text import TextFormat, detect_format, read_text
+from tin.io.raster_points import RASTER_SUFFIXES, read_raster_points
+from tin.io.text import TEXT_SUFFIXES, TextFormat, detect_format, read_text
 from tin.units import Units, units_of
 
 __all__ = [
@@ -49,11 +57,7 @@ __all__ = [
     "write_las",
 ]
 
-SUFFIXES = {
-    "las": (".las", ".laz"),
-    "text": (".xyz", ".csv", ".txt", ".pts", ".tsv"),
-    "raster": (".tif", ".tiff", ".vrt", ".img"),
-}
+SUFFIXES = {"las": LAS_SUFFIXES, "text": TEXT_SUFFIXES, "raster": RASTER_SUFFIXES}
 
 
 def format_of(path) -> str | None:

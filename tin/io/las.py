@@ -30,14 +30,45 @@ __all__ = [
     "NOISE_CLASSES",
     "GROUND_CLASS",
     "RETURNS",
+    "LAS_SUFFIXES",
+    "CLASS_NAMES",
+    "class_name",
 ]
 
+LAS_SUFFIXES = (".las", ".laz")
 GROUND_CLASS = 2
 NOISE_CLASSES = (7, 18)  # low noise (7), high noise (18, LAS 1.4)
 RETURNS = ("all", "first", "last")
+CLASS_NAMES = {  # ASPRS standard point classes (LAS 1.4 R15, table 17)
+    0: "never classified",
+    1: "unclassified",
+    2: "ground",
+    3: "low vegetation",
+    4: "medium vegetation",
+    5: "high vegetation",
+    6: "building",
+    7: "low noise",
+    8: "model key point",
+    9: "water",
+    10: "rail",
+    11: "road surface",
+    12: "overlap",
+    13: "wire guard",
+    14: "wire conductor",
+    15: "transmission tower",
+    16: "wire connector",
+    17: "bridge deck",
+    18: "high noise",
+}
 DEFAULT_CHUNK = 500_000
+_NOT_GROUND = f"not ground (class {GROUND_CLASS})"
 
 Progress = Callable[[int, int], None]  # (points done, points total)
+
+
+def class_name(code: int) -> str:
+    """The ASPRS name of a classification code ("user defined" above 63)."""
+    return CLASS_NAMES.get(code, "user defined" if code > 63 else "reserved")
 
 
 def _open(path: Path):
@@ -211,10 +242,10 @@ def read_las(
                     ground = cls == GROUND_CLASS
                     if not seen_ground and ground.any():
                         seen_ground = True
-                        removed["not ground (class 2)"] += sum(len(p) for p in other_parts)
+                        removed[_NOT_GROUND] += sum(len(p) for p in other_parts)
                         other_parts.clear()
                     if seen_ground:
-                        removed["not ground (class 2)"] += int(np.count_nonzero(keep & ~ground))
+                        removed[_NOT_GROUND] += int(np.count_nonzero(keep & ~ground))
                         keep &= ground
                         kept_parts.append(chunk.array[keep])
                     else:
@@ -284,7 +315,7 @@ def _chunk_mask(chunk, removed: Counter, returns, exclude_noise, exclude_withhel
 
     if exclude_noise:
         cls = np.asarray(chunk.classification)
-        apply("noise (class 7, 18)", ~np.isin(cls, NOISE_CLASSES))
+        apply(f"noise (class {', '.join(map(str, NOISE_CLASSES))})", ~np.isin(cls, NOISE_CLASSES))
     if exclude_withheld:
         apply("withheld", ~np.asarray(chunk.withheld, dtype=bool))
     if returns != "all":
@@ -354,7 +385,7 @@ def write_las(cloud: PointCloud, path) -> Path:
 
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix not in (".las", ".laz"):
+    if suffix not in LAS_SUFFIXES:
         raise ValueError(f"{path}: a LAS/LAZ file name must end in .las or .laz")
     if cloud.records is not None and cloud.las_header is not None:
         header = copy.deepcopy(cloud.las_header)

@@ -18,7 +18,9 @@ from tin.errors import ReadError, TinWarning
 from tin.io.points import PointCloud, ReadStats, crop_and_scale
 from tin.units import units_of
 
-__all__ = ["read_raster_points"]
+__all__ = ["read_raster_points", "RASTER_SUFFIXES"]
+
+RASTER_SUFFIXES = (".tif", ".tiff", ".vrt", ".img")
 
 Progress = Callable[[int, int], None]
 _UNIT_ALIASES = {

@@ -21,7 +21,9 @@ from tin.errors import ReadError
 from tin.io.points import PointCloud, ReadStats, crop_and_scale
 from tin.units import units_of
 
-__all__ = ["read_text", "detect_format", "TextFormat", "DELIMITERS"]
+__all__ = ["read_text", "detect_format", "TextFormat", "DELIMITERS", "TEXT_SUFFIXES"]
+
+TEXT_SUFFIXES = (".xyz", ".csv", ".txt", ".pts", ".tsv")
 
 # Tried in this order; None means "runs of whitespace".
 DELIMITERS: tuple[str | None, ...] = (",", "\t", ";", "|", None)

@@ -12,6 +12,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from tin.filters import THIN_MODES
+from tin.io.las import LAS_SUFFIXES, NOISE_CLASSES, RETURNS
+from tin.io.raster_points import RASTER_SUFFIXES
+from tin.io.text import DELIMITERS
+from tin.raster import GEOTIFF_DTYPES, GEOTIFF_SUFFIXES
+from tin.surface.mesh import EXPORT_FORMATS
+from tin.surface.options import BANDS, DUPLICATE_POLICIES, SLOPE_METHODS, SLOPE_UNITS
+
 __all__ = [
     "Option",
     "StageSpec",
@@ -264,6 +272,7 @@ class StageSpec:
     help: str
     options: dict[str, Option] = field(default_factory=dict)
     needs: str | None = None  # "points" or "tin": what must exist before the stage runs
+    requires: str | None = None  # an optional package the stage imports ("open3d")
 
 
 def _opts(**options: Option) -> dict[str, Option]:
@@ -288,7 +297,6 @@ _MAX_EDGE = Option(
     INHERITED,
     "cells inside triangles with an edge longer than this are nodata",
 )
-_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
 
 STAGES: dict[str, StageSpec] = {
     spec.type: spec
@@ -299,13 +307,15 @@ STAGES: dict[str, StageSpec] = {
             "LAS/LAZ points (laspy, lazrs), filtered chunk by chunk",
             _opts(
                 path=Option(
-                    string, REQUIRED, "the .las/.laz file", path="input", suffixes=(".las", ".laz")
+                    string, REQUIRED, "the .las/.laz file", path="input", suffixes=LAS_SUFFIXES
                 ),
                 classes=Option(
                     classes, "auto", "classes to keep; auto = ground (2) if present, else all"
                 ),
-                returns=Option(choice("all", "first", "last"), "all", "which returns to keep"),
-                exclude_noise=Option(boolean, True, "drop classes 7 and 18"),
+                returns=Option(choice(*RETURNS), "all", "which returns to keep"),
+                exclude_noise=Option(
+                    boolean, True, f"drop classes {' and '.join(map(str, NOISE_CLASSES))}"
+                ),
                 exclude_withheld=Option(boolean, True, "drop points flagged withheld"),
                 bbox=_BBOX,
                 z_range=_Z_RANGE,
@@ -327,7 +337,7 @@ STAGES: dict[str, StageSpec] = {
             _opts(
                 path=Option(string, REQUIRED, "the text file", path="input"),
                 delimiter=Option(
-                    choice("auto", ",", "\t", ";", "|", " "),
+                    choice("auto", *(" " if d is None else d for d in DELIMITERS)),
                     "auto",
                     'field separator; " " means any whitespace',
                 ),
@@ -352,7 +362,7 @@ STAGES: dict[str, StageSpec] = {
                     REQUIRED,
                     "the raster file",
                     path="input",
-                    suffixes=(".tif", ".tiff", ".vrt", ".img"),
+                    suffixes=RASTER_SUFFIXES,
                 ),
                 band=Option(integer(1), 1, "band number (1-based)"),
                 crs=_CRS,
@@ -367,9 +377,7 @@ STAGES: dict[str, StageSpec] = {
             "one point per square grid cell",
             _opts(
                 cell_size=Option(number(positive=True), REQUIRED, "cell size in XY units"),
-                mode=Option(
-                    choice("lowest", "highest", "random"), "lowest", "which point a cell keeps"
-                ),
+                mode=Option(choice(*THIN_MODES), "lowest", "which point a cell keeps"),
                 seed=Option(integer(0), 0, 'random seed for mode = "random"'),
             ),
             needs="points",
@@ -387,6 +395,7 @@ STAGES: dict[str, StageSpec] = {
                 ),
             ),
             needs="points",
+            requires="open3d",
         ),
         StageSpec(
             "filter.radius",
@@ -399,6 +408,7 @@ STAGES: dict[str, StageSpec] = {
                 ),
             ),
             needs="points",
+            requires="open3d",
         ),
         StageSpec(
             "filter.voxel",
@@ -408,6 +418,7 @@ STAGES: dict[str, StageSpec] = {
                 voxel_size=Option(number(positive=True), REQUIRED, "voxel edge length"),
             ),
             needs="points",
+            requires="open3d",
         ),
         StageSpec(
             "triangulate",
@@ -415,7 +426,7 @@ STAGES: dict[str, StageSpec] = {
             "exact Delaunay TIN of the points (tin.TIN)",
             _opts(
                 duplicates=Option(
-                    choice("first", "last", "lowest", "highest", "mean"),
+                    choice(*DUPLICATE_POLICIES),
                     "first",
                     "z kept for points with the same XY",
                 ),
@@ -432,10 +443,10 @@ STAGES: dict[str, StageSpec] = {
                     REQUIRED,
                     "output .tif (relative to output_dir)",
                     path="output",
-                    suffixes=(".tif", ".tiff"),
+                    suffixes=GEOTIFF_SUFFIXES,
                 ),
                 band=Option(
-                    choice("elevation", "slope", "aspect", "hillshade"),
+                    choice(*BANDS),
                     "elevation",
                     "what to rasterize",
                 ),
@@ -447,13 +458,13 @@ STAGES: dict[str, StageSpec] = {
                 ),
                 max_edge=_MAX_EDGE,
                 nodata=Option(number(allow_nan=True), math.nan, "value of empty cells"),
-                dtype=Option(choice(*_DTYPES), "float32", "sample type of the file"),
+                dtype=Option(choice(*GEOTIFF_DTYPES), "float32", "sample type of the file"),
                 slope_method=Option(
-                    choice("tin", "horn"),
+                    choice(*SLOPE_METHODS),
                     "tin",
                     "gradient of slope/aspect/hillshade: the facet, or Horn's method on the DEM",
                 ),
-                units=Option(choice("degrees", "percent"), "degrees", "units of the slope band"),
+                units=Option(choice(*SLOPE_UNITS), "degrees", "units of the slope band"),
                 azimuth=Option(
                     number(), 315.0, "hillshade sun azimuth (degrees clockwise from north)"
                 ),
@@ -471,7 +482,7 @@ STAGES: dict[str, StageSpec] = {
                     REQUIRED,
                     "output .ply/.obj (relative to output_dir)",
                     path="output",
-                    suffixes=(".ply", ".obj"),
+                    suffixes=EXPORT_FORMATS,
                 ),
                 offset=Option(
                     offset,
@@ -492,7 +503,7 @@ STAGES: dict[str, StageSpec] = {
                     REQUIRED,
                     "output .las/.laz (relative to output_dir)",
                     path="output",
-                    suffixes=(".las", ".laz"),
+                    suffixes=LAS_SUFFIXES,
                 ),
             ),
             needs="points",

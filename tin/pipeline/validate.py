@@ -16,16 +16,15 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from tin.io.las import NOISE_CLASSES
 from tin.pipeline.config import Document, Override
 from tin.pipeline.errors import ConfigError, Problem
 from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES, StageSpec
 from tin.suggest import closest, did_you_mean
+from tin.surface.options import GRID_FIT_TOLERANCE
 
 __all__ = ["build_pipeline"]
-
-NOISE = (7, 18)
-OPEN3D_STAGES = ("filter.statistical", "filter.radius", "filter.voxel")
 
 
 class _Collector:
@@ -270,17 +269,18 @@ def _resolve_paths(
 
 
 def _check_combinations(label: str, kind: str, options: dict, out: _Collector) -> None:
-    if kind in OPEN3D_STAGES and importlib.util.find_spec("open3d") is None:
+    requires = STAGES[kind].requires
+    if requires is not None and importlib.util.find_spec(requires) is None:
         out.add(
             label,
             "type",
-            f"{kind} needs open3d, which is not installed "
+            f"{kind} needs {requires}, which is not installed "
             "(pip install 'tin[filters]'; on Debian also apt-get install libusb-1.0-0)",
         )
     if kind == "read.las":
         wanted = options.get("classes")
         if isinstance(wanted, tuple) and options.get("exclude_noise") is True:
-            noise = sorted(set(wanted) & set(NOISE))
+            noise = sorted(set(wanted) & set(NOISE_CLASSES))
             if noise:
                 out.add(
                     label,
@@ -315,7 +315,7 @@ def _check_combinations(label: str, kind: str, options: dict, out: _Collector) -
         if isinstance(bounds, tuple) and isinstance(res, float):
             for what, span in (("width", bounds[2] - bounds[0]), ("height", bounds[3] - bounds[1])):
                 cells = span / res
-                if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
+                if abs(cells - round(cells)) > GRID_FIT_TOLERANCE * max(1.0, cells):
                     out.add(
                         label,
                         "bounds",
