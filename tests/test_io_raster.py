@@ -99,3 +99,16 @@ def test_bbox_and_z_factor(tmp_path):
         write_tif(tmp_path / "d.tif", data), bbox=(1000, 1995, 1004, 2000), z_factor=10.0
     )
     np.testing.assert_array_equal(np.sort(cloud.z), [0.0, 10.0, 40.0, 50.0])
+
+
+def test_one_unit_table_for_aliases_abbreviations_and_areas():
+    from tin.units import abbreviate, area_unit, linear_unit
+
+    assert linear_unit(" Feet ") == ("foot", 0.3048)
+    assert linear_unit("us-ft") == ("US survey foot", 1200 / 3937)
+    assert linear_unit("furlong") is None
+    assert abbreviate("US survey foot") == "US ft" and abbreviate("kilometre") == "kilometre"
+    assert abbreviate(None) is None
+    assert (
+        area_unit("metre") == "m²" and area_unit("degree") == "unit²" and area_unit(None) == "unit²"
+    )

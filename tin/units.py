@@ -10,9 +10,65 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 
-__all__ = ["Units", "units_of", "linear_unit_from_epsg"]
+__all__ = [
+    "METRES_PER_UNIT",
+    "UNIT_ABBREVIATIONS",
+    "UNIT_ALIASES",
+    "Units",
+    "abbreviate",
+    "area_unit",
+    "linear_unit",
+    "linear_unit_from_epsg",
+    "units_of",
+]
 
 _REL_TOL = 1e-9
+
+# Unit names are pyproj's (EPSG's) names: "metre", "foot", "US survey foot", "degree".
+METRES_PER_UNIT: dict[str, float] = {"metre": 1.0, "foot": 0.3048, "US survey foot": 1200 / 3937}
+"""Metres per unit of the linear units that files name in free text (raster band units)."""
+
+UNIT_ALIASES: dict[str, str] = {
+    "m": "metre",
+    "meter": "metre",
+    "meters": "metre",
+    "metre": "metre",
+    "metres": "metre",
+    "ft": "foot",
+    "foot": "foot",
+    "feet": "foot",
+    "us-ft": "US survey foot",
+    "ftus": "US survey foot",
+}
+"""Lower-case spellings found in files -> the pyproj name of the unit."""
+
+UNIT_ABBREVIATIONS: dict[str, str] = {
+    "metre": "m",
+    "foot": "ft",
+    "US survey foot": "US ft",
+    "degree": "°",
+}
+"""pyproj unit name -> the short form used in summaries, axis labels and densities."""
+
+
+def abbreviate(unit: str | None) -> str | None:
+    """The short form of a pyproj unit name (``"foot"`` -> ``"ft"``); other names unchanged."""
+    if unit is None:
+        return None
+    return UNIT_ABBREVIATIONS.get(unit, unit)
+
+
+def area_unit(unit: str | None) -> str:
+    """The square of a linear unit for densities (``"metre"`` -> ``"m²"``), else ``"unit²"``."""
+    if unit in METRES_PER_UNIT:
+        return f"{UNIT_ABBREVIATIONS[unit]}²"
+    return "unit²"
+
+
+def linear_unit(text: str) -> tuple[str, float] | None:
+    """``(pyproj name, metres per unit)`` for a unit as files spell it (``"ft"``, ``"meters"``)."""
+    name = UNIT_ALIASES.get(text.strip().lower())
+    return None if name is None else (name, METRES_PER_UNIT[name])
 
 
 @dataclass(frozen=True)

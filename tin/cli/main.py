@@ -20,8 +20,6 @@ __all__ = ["main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
 
-_AREA_UNITS = {"metre": "m²", "foot": "ft²", "US survey foot": "US ft²"}
-
 
 # ---------------------------------------------------------------------------- output
 def _stderr():
@@ -397,6 +395,7 @@ def _text_facts(path) -> dict:
 
 def _print_facts(f: dict) -> None:
     from tin.io.las import class_name
+    from tin.units import area_unit
 
     console = _stdout()
     rows = []
@@ -457,7 +456,7 @@ def _print_facts(f: dict) -> None:
     if "withheld" in f:
         rows.append(("withheld", f"{f['withheld']:,}"))
     if f.get("density"):
-        unit = _AREA_UNITS.get((units or {}).get("horizontal"), "unit²")
+        unit = area_unit((units or {}).get("horizontal"))
         text = f"{f['density']:.4g} points / {unit}"
         if f.get("ground_density"):
             text += f"; ground {f['ground_density']:.4g} / {unit}"

@@ -16,34 +16,20 @@ import numpy as np
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io.points import PointCloud, ReadStats, crop_and_scale
-from tin.units import units_of
+from tin.units import linear_unit, units_of
 
 __all__ = ["read_raster_points", "RASTER_SUFFIXES"]
 
 RASTER_SUFFIXES = (".tif", ".tiff", ".vrt", ".img")
 
 Progress = Callable[[int, int], None]
-_UNIT_ALIASES = {
-    "m": "metre",
-    "meter": "metre",
-    "meters": "metre",
-    "metre": "metre",
-    "metres": "metre",
-    "ft": "foot",
-    "foot": "foot",
-    "feet": "foot",
-    "us-ft": "US survey foot",
-    "ftus": "US survey foot",
-}
-_UNIT_FACTORS = {"metre": 1.0, "foot": 0.3048, "US survey foot": 1200 / 3937}
 
 
 def _band_unit(src, band: int):
-    unit = (src.units[band - 1] or "").strip() if src.units else ""
-    name = _UNIT_ALIASES.get(unit.lower())
-    if name is None:
+    unit = linear_unit(src.units[band - 1] or "") if src.units else None
+    if unit is None:
         return None
-    return name, _UNIT_FACTORS[name], "raster band"
+    return unit[0], unit[1], "raster band"
 
 
 def read_raster_points(

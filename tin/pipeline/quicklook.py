@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["render_quicklook"]
+from tin.units import abbreviate
 
-_UNIT_ABBREV = {"metre": "m", "foot": "ft", "US survey foot": "US ft"}
+__all__ = ["render_quicklook"]
 
 
 def render_quicklook(
@@ -65,7 +65,7 @@ def render_quicklook(
     ax.imshow(image, extent=(left, right, bottom, top), interpolation="nearest", origin="upper")
     ax.set_aspect("equal")
     ax.ticklabel_format(useOffset=False, style="plain")
-    label = _UNIT_ABBREV.get(unit, unit) if unit else None
+    label = abbreviate(unit)
     ax.set_xlabel(f"x ({label})" if label else "x")
     ax.set_ylabel(f"y ({label})" if label else "y")
     if title:

@@ -18,6 +18,7 @@ from tin.pipeline.errors import PipelineError
 from tin.pipeline.model import Stage
 from tin.pipeline.outputs import OutputStaging
 from tin.progress import Progress
+from tin.units import abbreviate
 
 __all__ = ["RunState", "RUNNERS"]
 
@@ -183,12 +184,9 @@ def _rasterize(stage: Stage, state: RunState, band: str, **kwargs):
     return raster
 
 
-_UNIT_ABBREV = {"metre": "m", "foot": "ft", "US survey foot": "US ft", "degree": "°"}
-
-
 def _length(value: float, state: RunState) -> str:
     unit = state.cloud.units.horizontal if state.cloud is not None else None
-    return f"{value:g} {_UNIT_ABBREV.get(unit, unit)}" if unit else f"{value:g}"
+    return f"{value:g} {abbreviate(unit)}" if unit else f"{value:g}"
 
 
 def _coverage(raster) -> str:
