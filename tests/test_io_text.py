@@ -164,3 +164,17 @@ def test_read_dispatches_by_suffix(tmp_path):
     np.testing.assert_array_equal(io.read(path).xyz, ROWS)
     with pytest.raises(io.ReadError, match=r"unknown file type '.dat'"):
         io.read(tmp_path / "p.dat")
+
+
+def test_every_reader_checks_the_input_file_the_same_way(tmp_path):
+    (tmp_path / "points.xyz").write_text("0 0 1\n1 0 2\n0 1 3\n")
+    (tmp_path / "folder.tif").mkdir()
+    (tmp_path / "empty.laz").write_bytes(b"")
+    with pytest.raises(io.ReadError, match=r'point.xyz: no such file; did you mean ".*points.xyz"'):
+        io.read_text(tmp_path / "point.xyz")
+    with pytest.raises(io.ReadError, match=r"folder.tif: is a folder, not a file"):
+        io.read_raster_points(tmp_path / "folder.tif")
+    with pytest.raises(io.ReadError, match=r"empty.laz: file is empty \(0 bytes\)"):
+        io.las_info(tmp_path / "empty.laz")
+    with pytest.raises(io.ReadError, match=r"nowhere/x.las: no such file$"):
+        io.read_las(tmp_path / "nowhere" / "x.las")

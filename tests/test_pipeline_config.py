@@ -92,7 +92,7 @@ def test_every_problem_is_reported_together_and_nothing_is_written(project):
         assert any(text in p for p in found), (text, found)
     assert any(
         'stage 1 (read.las): key "path": input file' in p
-        and "point.las does not exist" in p
+        and "point.las: no such file" in p
         and "did you mean" in p
         and "points.las" in p
         for p in found
@@ -344,7 +344,7 @@ def test_validation_rules(project, stages, message):
 
 
 def test_input_that_is_a_folder(project):
-    with pytest.raises(ConfigError, match="is not a file"):
+    with pytest.raises(ConfigError, match="data: is a folder, not a file"):
         pipeline_from_dict(
             {"stages": [read_stage(path="data"), {"type": "write.las", "path": "a.las"}]},
             base_dir=project,

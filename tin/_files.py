@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
@@ -33,25 +34,38 @@ def atomic_output(path: str | os.PathLike[str]) -> Iterator[Path]:
         raise
 
 
-def input_file_problem(path: str | os.PathLike[str]) -> str | None:
+def input_file_problem(path: str | os.PathLike[str], *, may_be_empty: bool = True) -> str | None:
     """What stops ``path`` from being read as an input file, or ``None`` if nothing does.
 
     The phrase reads after the path: ``f"{path}: {problem}"``. A missing file names the
-    closest file in its folder ("did you mean"), as the pipeline validator always did.
+    closest file in its folder ("did you mean"). With ``may_be_empty=False`` an empty file
+    is a problem too (readers of points; a validator leaves that to the reader).
     """
-    from tin.suggest import did_you_mean
-
     path = Path(path)
-    if not path.exists():
-        siblings = os.listdir(path.parent) if path.parent.is_dir() else []
-        hint = did_you_mean(path.name, siblings)
-        if hint:
-            hint = f'; did you mean "{path.parent / hint.split(chr(34))[1]}"?'
-        return f"no such file{hint}"
-    if path.is_dir():
+    try:
+        info = path.stat()
+    except (FileNotFoundError, NotADirectoryError):
+        return "no such file" + _closest_sibling(path)
+    except OSError as exc:  # permission denied on a folder on the way, a broken mount...
+        return f"cannot be read ({exc.strerror or type(exc).__name__})"
+    if stat.S_ISDIR(info.st_mode):
         return "is a folder, not a file"
-    if not path.is_file():
-        return "not a regular file"
+    if not stat.S_ISREG(info.st_mode):
+        return "is not a regular file"
     if not os.access(path, os.R_OK):
-        return "not readable (permission denied)"
+        return "is not readable (permission denied)"
+    if not may_be_empty and info.st_size == 0:
+        return "file is empty (0 bytes)"
     return None
+
+
+def _closest_sibling(path: Path) -> str:
+    """``'; did you mean "<folder>/<name>"?'`` for a near miss in ``path``'s folder, or ``''``."""
+    from tin.suggest import closest
+
+    try:
+        siblings = os.listdir(path.parent)
+    except OSError:
+        return ""
+    near = closest(path.name, siblings)
+    return f'; did you mean "{path.parent / near}"?' if near else ""

@@ -337,7 +337,9 @@ def _raster_facts(path) -> dict:
     import rasterio
 
     from tin.io import ReadError, as_crs, units_of
+    from tin.io.points import require_input_file
 
+    require_input_file(Path(path))
     try:
         src = rasterio.open(path)
     except rasterio.errors.RasterioIOError as exc:

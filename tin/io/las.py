@@ -19,7 +19,7 @@ import numpy as np
 
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
-from tin.io.points import PointCloud, ReadStats
+from tin.io.points import PointCloud, ReadStats, require_input_file
 from tin.units import Units, linear_unit_from_epsg, units_of
 
 __all__ = [
@@ -74,22 +74,13 @@ def class_name(code: int) -> str:
 def _open(path: Path):
     import laspy
 
-    _check_file(path)
+    require_input_file(path)
     backends = laspy.LazBackend.detect_available()
     backend = laspy.LazBackend.LazrsParallel if laspy.LazBackend.LazrsParallel in backends else None
     try:
         return laspy.open(str(path), laz_backend=backend)
     except Exception as exc:  # laspy raises many types for a bad header
         raise ReadError(path, f"not a readable LAS/LAZ file ({_reason(exc)})") from None
-
-
-def _check_file(path: Path) -> None:
-    if not path.exists():
-        raise ReadError(path, "no such file")
-    if not path.is_file():
-        raise ReadError(path, "not a file")
-    if path.stat().st_size == 0:
-        raise ReadError(path, "file is empty (0 bytes)")
 
 
 def _corrupt(path, done: int, total: int, exc: Exception) -> ReadError:

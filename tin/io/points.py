@@ -9,15 +9,32 @@ filtered points can be written back as LAS/LAZ with every attribute intact.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from tin._files import input_file_problem
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.units import Units, units_of
 
-__all__ = ["PointCloud", "ReadStats", "ReadError", "TinWarning", "from_array", "as_crs"]
+__all__ = [
+    "PointCloud",
+    "ReadStats",
+    "ReadError",
+    "TinWarning",
+    "from_array",
+    "as_crs",
+    "require_input_file",
+]
+
+
+def require_input_file(path: Path) -> None:
+    """Raise :class:`ReadError` unless ``path`` is a readable, non-empty file."""
+    problem = input_file_problem(path, may_be_empty=False)
+    if problem is not None:
+        raise ReadError(path, problem)
 
 
 @dataclass

@@ -15,7 +15,7 @@ import numpy as np
 
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
-from tin.io.points import PointCloud, ReadStats, crop_and_scale
+from tin.io.points import PointCloud, ReadStats, crop_and_scale, require_input_file
 from tin.units import linear_unit, units_of
 
 __all__ = ["read_raster_points", "RASTER_SUFFIXES"]
@@ -53,10 +53,7 @@ def read_raster_points(
     from rasterio.windows import Window
 
     path = Path(path)
-    if not path.exists():
-        raise ReadError(path, "no such file")
-    if path.stat().st_size == 0:
-        raise ReadError(path, "file is empty (0 bytes)")
+    require_input_file(path)
     try:
         src = rasterio.open(path)
     except RasterioIOError as exc:

@@ -18,7 +18,7 @@ import numpy as np
 
 from tin.crs import as_crs
 from tin.errors import ReadError
-from tin.io.points import PointCloud, ReadStats, crop_and_scale
+from tin.io.points import PointCloud, ReadStats, crop_and_scale, require_input_file
 from tin.units import units_of
 
 __all__ = ["read_text", "detect_format", "TextFormat", "DELIMITERS", "TEXT_SUFFIXES"]
@@ -211,13 +211,8 @@ def read_text(
     path = Path(path)
     if delimiter == " ":
         delimiter = None
-    if not path.exists():
-        raise ReadError(path, "no such file")
-    if not path.is_file():
-        raise ReadError(path, "not a file")
+    require_input_file(path)
     size = path.stat().st_size
-    if size == 0:
-        raise ReadError(path, "file is empty (0 bytes)")
     _refuse_binary(path)
     with open(path, encoding="utf-8-sig", newline=None) as handle:
         lines = _data_lines(handle, comment)

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tin._files import input_file_problem
 from tin.pipeline.errors import ConfigError, Problem
 
 __all__ = [
@@ -73,9 +74,9 @@ def load_document(path) -> Document:
     """Parse a ``.toml`` or ``.json`` pipeline file (raises :class:`ConfigError`)."""
     path = Path(path)
     source = str(path)
-    if not path.is_file():
-        what = "no such file" if not path.exists() else "not a file"
-        raise ConfigError([Problem(source, None, None, what)])
+    problem = input_file_problem(path)
+    if problem is not None:
+        raise ConfigError([Problem(source, None, None, problem)])
     try:
         text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:

@@ -16,6 +16,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from tin._files import input_file_problem
 from tin.io.las import NOISE_CLASSES
 from tin.pipeline.config import Document, Override
 from tin.pipeline.errors import ConfigError, Problem
@@ -392,9 +393,9 @@ def _check_files(stages: list[Stage], out: _Collector) -> None:
             if opt.suffixes and path.suffix.lower() not in opt.suffixes:
                 out.add(stage.label, key, f"{path.name!r} must end in {' or '.join(opt.suffixes)}")
             if opt.path == "input":
-                problem = _input_problem(path)
+                problem = input_file_problem(path)
                 if problem:
-                    out.add(stage.label, key, problem)
+                    out.add(stage.label, key, f"input file {path}: {problem}")
                 inputs[path] = stage
     written: dict[Path, Stage] = {}
     for stage in stages:
@@ -413,18 +414,6 @@ def _check_files(stages: list[Stage], out: _Collector) -> None:
                 "path",
                 f"{path} is the input of {inputs[path].label}; it would be overwritten",
             )
-
-
-def _input_problem(path: Path) -> str | None:
-    if not path.exists():
-        near = closest(path.name, os.listdir(path.parent)) if path.parent.is_dir() else None
-        hint = f'; did you mean "{path.parent / near}"?' if near else ""
-        return f"input file {path} does not exist{hint}"
-    if not path.is_file():
-        return f"input {path} is not a file"
-    if not os.access(path, os.R_OK):
-        return f"input file {path} is not readable"
-    return None
 
 
 def _output_problem(path: Path) -> str | None:
