@@ -6,7 +6,8 @@
     ...         tin = TIN.from_points(cloud.xyz)
     ...     advance = progress.task("rasterizing", total=3)   # call advance() per raster
 
-Readers take a plain ``callback(done, total)``; this module adapts it to rich.
+Readers take a plain :data:`ProgressCallback` ``callback(done, total)``; this module
+defines it and adapts it to rich. It is the one progress type of the package.
 """
 
 from __future__ import annotations
@@ -14,11 +15,15 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import Any, TextIO
 
-__all__ = ["Progress", "progress_enabled"]
+__all__ = ["Progress", "ProgressCallback", "progress_enabled"]
+
+ProgressCallback = Callable[[int, int], None]
+"""``callback(done, total)``: work units done so far of ``total`` (points, bytes, cells)."""
 
 
-def progress_enabled(quiet: bool = False, stream=None) -> bool:
+def progress_enabled(quiet: bool = False, stream: TextIO | None = None) -> bool:
     """Bars are shown unless ``quiet`` or the stream (stderr) is not a terminal."""
     stream = sys.stderr if stream is None else stream
     return not quiet and hasattr(stream, "isatty") and stream.isatty()
@@ -27,10 +32,10 @@ def progress_enabled(quiet: bool = False, stream=None) -> bool:
 class Progress:
     """A set of progress bars on stderr; every method is a no-op when disabled."""
 
-    def __init__(self, enabled: bool | None = None, *, console=None):
+    def __init__(self, enabled: bool | None = None, *, console: Any = None) -> None:
         self.enabled = progress_enabled() if enabled is None else bool(enabled)
-        self._console = console
-        self._rich = None
+        self._console = console  # a rich Console; default: one on stderr
+        self._rich: Any = None  # the rich.progress.Progress while entered
 
     def __enter__(self) -> Progress:
         if self.enabled:
@@ -57,12 +62,12 @@ class Progress:
             self._rich.__enter__()
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         if self._rich is not None:
             self._rich.__exit__(*exc)
             self._rich = None
 
-    def callback(self, description: str) -> Callable[[int, int], None] | None:
+    def callback(self, description: str) -> ProgressCallback | None:
         """A ``callback(done, total)`` that drives a new bar, or ``None`` when disabled."""
         if self._rich is None:
             return None

@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import warnings
 from collections import Counter
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +20,7 @@ import numpy as np
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io.points import PointCloud, ReadStats, require_input_file
+from tin.progress import ProgressCallback
 from tin.units import Units, linear_unit_from_epsg, units_of
 
 __all__ = [
@@ -62,8 +63,6 @@ CLASS_NAMES = {  # ASPRS standard point classes (LAS 1.4 R15, table 17)
 }
 DEFAULT_CHUNK = 500_000
 _NOT_GROUND = f"not ground (class {GROUND_CLASS})"
-
-Progress = Callable[[int, int], None]  # (points done, points total)
 
 
 def class_name(code: int) -> str:
@@ -176,7 +175,7 @@ def read_las(
     crs=None,
     chunk_size: int = DEFAULT_CHUNK,
     check_bounds: bool = True,
-    progress: Progress | None = None,
+    progress: ProgressCallback | None = None,
 ) -> PointCloud:
     """Read a LAS/LAZ file (point formats 0-10, LAS 1.2-1.4) into a :class:`PointCloud`.
 
@@ -472,7 +471,7 @@ class LasInfo:
         return count / self.area if self.area > 0 else float("nan")
 
 
-def las_info(path, *, progress: Progress | None = None) -> LasInfo:
+def las_info(path, *, progress: ProgressCallback | None = None) -> LasInfo:
     """Header facts plus class and return histograms (reads every point, chunk by chunk)."""
     path = Path(path)
     with warnings.catch_warnings():

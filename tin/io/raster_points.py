@@ -8,7 +8,6 @@ without a geotransform is always refused (its "coordinates" would be pixel indic
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -16,13 +15,12 @@ import numpy as np
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io.points import PointCloud, ReadStats, crop_and_scale, require_input_file
+from tin.progress import ProgressCallback
 from tin.units import linear_unit, units_of
 
 __all__ = ["read_raster_points", "RASTER_SUFFIXES"]
 
 RASTER_SUFFIXES = (".tif", ".tiff", ".vrt", ".img")
-
-Progress = Callable[[int, int], None]
 
 
 def _band_unit(src, band: int):
@@ -40,7 +38,7 @@ def read_raster_points(
     z_factor: float = 1.0,
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
-    progress: Progress | None = None,
+    progress: ProgressCallback | None = None,
 ) -> PointCloud:
     """One point per valid cell of ``band``: x, y at the cell centre, z the cell value.
 

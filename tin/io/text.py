@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import itertools
 from collections import Counter
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +19,7 @@ import numpy as np
 from tin.crs import as_crs
 from tin.errors import ReadError
 from tin.io.points import PointCloud, ReadStats, crop_and_scale, require_input_file
+from tin.progress import ProgressCallback
 from tin.units import units_of
 
 __all__ = ["read_text", "detect_format", "TextFormat", "DELIMITERS", "TEXT_SUFFIXES"]
@@ -34,8 +35,6 @@ _NAMES = {
 }
 _SAMPLE_LINES = 50
 _BATCH_LINES = 200_000
-
-Progress = Callable[[int, int], None]
 
 
 @dataclass(frozen=True)
@@ -197,7 +196,7 @@ def read_text(
     z_factor: float = 1.0,
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
-    progress: Progress | None = None,
+    progress: ProgressCallback | None = None,
 ) -> PointCloud:
     """Read points from a delimited text file.
 
