@@ -171,7 +171,7 @@ def test_interrupt_exits_130_and_writes_nothing(project, capsys, monkeypatch):
     def interrupted(stage, state):
         raise KeyboardInterrupt
 
-    monkeypatch.setitem(stage_impl.RUNNERS, "write.mesh", interrupted)
+    monkeypatch.setattr(stage_impl, "write_mesh_stage", interrupted)
     code, out, err = tin(capsys, "run", project / "p.toml")
     assert code == 130 and "interrupted" in err and "Traceback" not in err
     assert not (project / "out").exists()

@@ -178,7 +178,7 @@ def test_failure_in_a_late_stage_leaves_nothing(small, monkeypatch):
     def broken(stage, state):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setitem(stage_impl.RUNNERS, "write.png", broken)
+    monkeypatch.setattr(stage_impl, "write_png_stage", broken)
     with pytest.raises(OSError, match="No space left"):
         run_pipeline(load_pipeline(small / "p.toml"))
     assert not (small / "out").exists()  # folder created for temporary files, then removed
@@ -189,13 +189,13 @@ def test_interrupt_keeps_earlier_outputs_untouched(small, monkeypatch):
     run_pipeline(load_pipeline(small / "p.toml"))
     before = snapshot(small / "out")
     assert sorted(before) == ["dem.tif", "look.png", "tin.ply"]
-    original = stage_impl.RUNNERS["write.png"]
+    original = stage_impl.write_png_stage
 
     def interrupted(stage, state):
         original(stage, state)  # every output is staged by now...
         signal.raise_signal(signal.SIGINT)  # ...and a real Ctrl-C arrives before commit
 
-    monkeypatch.setitem(stage_impl.RUNNERS, "write.png", interrupted)
+    monkeypatch.setattr(stage_impl, "write_png_stage", interrupted)
     with pytest.raises(KeyboardInterrupt):
         run_pipeline(load_pipeline(small / "p.toml", overrides=["pipeline.resolution=5"]))
     assert snapshot(small / "out") == before  # same bytes, not even rewritten
@@ -249,3 +249,20 @@ type = "triangulate"''',
     direct = io.read_las(small / "sample.laz", bbox=(636400, 849000, 636700, 849300))
     kept = filters.thin_grid(direct.xyz, 20.0).index
     np.testing.assert_array_equal(written.records, direct.records[kept])
+
+
+def test_every_stage_spec_names_a_runner():
+    from tin.pipeline.spec import STAGES
+
+    for kind, spec in STAGES.items():
+        assert callable(spec.resolve_runner()), kind
+        assert spec.runner.startswith("tin.pipeline.stages:"), kind
+
+
+def test_listing_stages_imports_no_numba():
+    import subprocess
+    import sys
+
+    code = "import sys; from tin.cli import main; main(['stages']); print('numba' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().endswith("False")

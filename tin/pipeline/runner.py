@@ -13,7 +13,7 @@ from tin.io import TinWarning
 from tin.pipeline.errors import PipelineError
 from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.outputs import OutputStaging
-from tin.pipeline.stages import RUNNERS, RunState
+from tin.pipeline.stages import RunState
 from tin.progress import Progress
 
 __all__ = ["StageResult", "OutputFile", "RunResult", "run_pipeline"]
@@ -81,7 +81,7 @@ def run_pipeline(
                 began = time.perf_counter()
                 with _warnings_to(result, on_warning):
                     try:
-                        summary = RUNNERS[stage.type](stage, state)
+                        summary = stage.spec.run(stage, state)
                     except PipelineError as exc:  # name the pipeline file too
                         raise PipelineError(
                             f"{pipeline.source}: {exc.stage}", exc.message

@@ -1,8 +1,9 @@
 """The stage types a pipeline may use, their options, and how option values are checked.
 
 This module is data: :data:`STAGES` maps each stage ``type`` to a :class:`StageSpec`
-listing its options. Validation (:mod:`tin.pipeline.validate`) and the documentation
-(``tin run --help-stages``) are both generated from it, so they cannot disagree.
+listing its options and naming the function that runs it. Validation
+(:mod:`tin.pipeline.validate`) and the documentation (``tin stages``) are both generated
+from it, so they cannot disagree.
 """
 
 from __future__ import annotations
@@ -10,15 +11,20 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
 
 from tin.filters import THIN_MODES
-from tin.io.las import LAS_SUFFIXES, NOISE_CLASSES, RETURNS
+from tin.io.las import DEFAULT_CHUNK, GROUND_CLASS, LAS_SUFFIXES, NOISE_CLASSES, RETURNS
 from tin.io.raster_points import RASTER_SUFFIXES
 from tin.io.text import DELIMITERS
 from tin.raster import GEOTIFF_DTYPES, GEOTIFF_SUFFIXES
 from tin.surface.mesh import EXPORT_FORMATS
 from tin.surface.options import BANDS, DUPLICATE_POLICIES, SLOPE_METHODS, SLOPE_UNITS
+
+if TYPE_CHECKING:
+    from tin.pipeline.model import Stage
+    from tin.pipeline.stages import RunState
 
 __all__ = [
     "Option",
@@ -265,7 +271,14 @@ class Option:
 
 @dataclass(frozen=True)
 class StageSpec:
-    """A stage type: its category (``read``, ``filter``, ``triangulate``, ``write``) and options."""
+    """A stage type: its category (``read``, ``filter``, ``triangulate``, ``write``), its
+    options, and the function that runs it.
+
+    ``runner`` is ``"module:function"``; the module is imported when a stage of this type
+    first runs, so listing and validating stages loads none of the readers' dependencies.
+    The function takes ``(stage, state)`` (a :class:`~tin.pipeline.model.Stage` and the
+    :class:`~tin.pipeline.stages.RunState`) and returns a one-line summary.
+    """
 
     type: str
     category: str
@@ -273,6 +286,22 @@ class StageSpec:
     options: dict[str, Option] = field(default_factory=dict)
     needs: str | None = None  # "points" or "tin": what must exist before the stage runs
     requires: str | None = None  # an optional package the stage imports ("open3d")
+    runner: str = ""
+
+    def __post_init__(self) -> None:
+        module, _, function = self.runner.partition(":")
+        if not module or not function:
+            raise ValueError(f"{self.type}: runner must be 'module:function', got {self.runner!r}")
+
+    def run(self, stage: Stage, state: RunState) -> str:
+        """Run ``stage`` (of this type) on ``state``; returns the stage's summary line."""
+        return self.resolve_runner()(stage, state)
+
+    def resolve_runner(self) -> Callable[[Stage, RunState], str]:
+        """The runner function (looked up on every call, so tests can replace it)."""
+        module, _, function = self.runner.partition(":")
+        runner: Callable[[Stage, RunState], str] = getattr(import_module(module), function)
+        return runner
 
 
 def _opts(**options: Option) -> dict[str, Option]:
@@ -310,7 +339,9 @@ STAGES: dict[str, StageSpec] = {
                     string, REQUIRED, "the .las/.laz file", path="input", suffixes=LAS_SUFFIXES
                 ),
                 classes=Option(
-                    classes, "auto", "classes to keep; auto = ground (2) if present, else all"
+                    classes,
+                    "auto",
+                    f"classes to keep; auto = ground ({GROUND_CLASS}) if present, else all",
                 ),
                 returns=Option(choice(*RETURNS), "all", "which returns to keep"),
                 exclude_noise=Option(
@@ -321,7 +352,7 @@ STAGES: dict[str, StageSpec] = {
                 z_range=_Z_RANGE,
                 z_factor=_Z_FACTOR,
                 crs=_CRS,
-                chunk_size=Option(integer(1), 500_000, "points per chunk read"),
+                chunk_size=Option(integer(1), DEFAULT_CHUNK, "points per chunk read"),
                 check_bounds=Option(
                     boolean,
                     True,
@@ -329,6 +360,7 @@ STAGES: dict[str, StageSpec] = {
                     "(corrupt data); false accepts files with stale bounds",
                 ),
             ),
+            runner="tin.pipeline.stages:read_las_stage",
         ),
         StageSpec(
             "read.text",
@@ -351,6 +383,7 @@ STAGES: dict[str, StageSpec] = {
                 bbox=_BBOX,
                 z_range=_Z_RANGE,
             ),
+            runner="tin.pipeline.stages:read_text_stage",
         ),
         StageSpec(
             "read.raster",
@@ -370,6 +403,7 @@ STAGES: dict[str, StageSpec] = {
                 bbox=_BBOX,
                 z_range=_Z_RANGE,
             ),
+            runner="tin.pipeline.stages:read_raster_stage",
         ),
         StageSpec(
             "filter.thin",
@@ -381,6 +415,7 @@ STAGES: dict[str, StageSpec] = {
                 seed=Option(integer(0), 0, 'random seed for mode = "random"'),
             ),
             needs="points",
+            runner="tin.pipeline.stages:thin_stage",
         ),
         StageSpec(
             "filter.statistical",
@@ -396,6 +431,7 @@ STAGES: dict[str, StageSpec] = {
             ),
             needs="points",
             requires="open3d",
+            runner="tin.pipeline.stages:statistical_stage",
         ),
         StageSpec(
             "filter.radius",
@@ -409,6 +445,7 @@ STAGES: dict[str, StageSpec] = {
             ),
             needs="points",
             requires="open3d",
+            runner="tin.pipeline.stages:radius_stage",
         ),
         StageSpec(
             "filter.voxel",
@@ -419,6 +456,7 @@ STAGES: dict[str, StageSpec] = {
             ),
             needs="points",
             requires="open3d",
+            runner="tin.pipeline.stages:voxel_stage",
         ),
         StageSpec(
             "triangulate",
@@ -432,6 +470,7 @@ STAGES: dict[str, StageSpec] = {
                 ),
             ),
             needs="points",
+            runner="tin.pipeline.stages:triangulate_stage",
         ),
         StageSpec(
             "write.raster",
@@ -471,6 +510,7 @@ STAGES: dict[str, StageSpec] = {
                 altitude=Option(number(), 45.0, "hillshade sun altitude (degrees)"),
             ),
             needs="tin",
+            runner="tin.pipeline.stages:write_raster_stage",
         ),
         StageSpec(
             "write.mesh",
@@ -492,6 +532,7 @@ STAGES: dict[str, StageSpec] = {
                 ),
             ),
             needs="tin",
+            runner="tin.pipeline.stages:write_mesh_stage",
         ),
         StageSpec(
             "write.las",
@@ -507,6 +548,7 @@ STAGES: dict[str, StageSpec] = {
                 ),
             ),
             needs="points",
+            runner="tin.pipeline.stages:write_las_stage",
         ),
         StageSpec(
             "write.png",
@@ -532,6 +574,7 @@ STAGES: dict[str, StageSpec] = {
                 title=Option(string, None, "title; default: the input file name"),
             ),
             needs="tin",
+            runner="tin.pipeline.stages:write_png_stage",
         ),
     )
 }

@@ -1,8 +1,10 @@
 """What each stage type does when it runs.
 
-Each function takes the validated :class:`~tin.pipeline.model.Stage` and the
-:class:`RunState` (points, TIN, staged outputs, progress) and returns a one-line summary
-for the report. Writers never write a final path: they write the temporary path the
+Each function is named by the ``runner`` of its stage type's
+:class:`~tin.pipeline.spec.StageSpec`. It takes the validated
+:class:`~tin.pipeline.model.Stage` and the :class:`RunState` (points, TIN, staged
+outputs, progress) and returns a one-line summary for the report. Writers never write a
+final path: they write the temporary path the
 :class:`~tin.pipeline.outputs.OutputStaging` gives them.
 """
 
@@ -20,7 +22,7 @@ from tin.pipeline.outputs import OutputStaging
 from tin.progress import Progress
 from tin.units import abbreviate
 
-__all__ = ["RunState", "RUNNERS"]
+__all__ = ["RunState"]
 
 
 @dataclass
@@ -264,19 +266,3 @@ def write_png_stage(stage: Stage, state: RunState) -> str:
         f"hillshade + slope at {_length(o['resolution'], state)}: {_coverage(shade)} "
         f"-> {o['path'].name}"
     )
-
-
-RUNNERS: dict[str, Callable[[Stage, RunState], str]] = {
-    "read.las": read_las_stage,
-    "read.text": read_text_stage,
-    "read.raster": read_raster_stage,
-    "filter.thin": thin_stage,
-    "filter.statistical": statistical_stage,
-    "filter.radius": radius_stage,
-    "filter.voxel": voxel_stage,
-    "triangulate": triangulate_stage,
-    "write.raster": write_raster_stage,
-    "write.mesh": write_mesh_stage,
-    "write.las": write_las_stage,
-    "write.png": write_png_stage,
-}
