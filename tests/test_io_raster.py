@@ -82,7 +82,7 @@ def test_raster_without_geotransform_is_refused(tmp_path):
 def test_missing_band_empty_and_corrupt_files(tmp_path):
     path = write_tif(tmp_path / "d.tif", np.ones((2, 2)))
     with pytest.raises(io.ReadError, match=r"band 2 does not exist \(the file has 1 band"):
-        io.read_raster_points(path, band=2)
+        io.read_raster_points(path, band_index=2)
     empty = tmp_path / "empty.tif"
     empty.write_bytes(b"")
     with pytest.raises(io.ReadError, match=r"empty.tif: file is empty"):
@@ -112,3 +112,27 @@ def test_one_unit_table_for_aliases_abbreviations_and_areas():
     assert (
         area_unit("metre") == "m²" and area_unit("degree") == "unit²" and area_unit(None) == "unit²"
     )
+
+
+def test_band_is_the_deprecated_name_of_band_index(tmp_path):
+    path = write_tif(tmp_path / "d.tif", np.arange(4.0).reshape(2, 2))
+    with pytest.warns(DeprecationWarning, match="use band_index"):
+        old = io.read_raster_points(path, band=1)
+    assert np.array_equal(old.xyz, io.read_raster_points(path, band_index=1).xyz)
+    with pytest.warns(DeprecationWarning), pytest.raises(io.ReadError, match="band 2 does not"):
+        io.read_raster_points(path, band=2)
+
+
+def test_read_raster_stage_takes_band_index_and_the_old_band_key(tmp_path):
+    from tin.pipeline import pipeline_from_dict, run_pipeline
+
+    write_tif(tmp_path / "d.tif", np.arange(16.0).reshape(4, 4))
+    stages = [
+        {"type": "read.raster", "path": "d.tif", "band": 1},
+        {"type": "write.las", "path": "out.las"},
+    ]
+    with pytest.warns(DeprecationWarning, match="key 'band' is deprecated; use 'band_index'"):
+        pipe = pipeline_from_dict({"stages": stages}, base_dir=tmp_path)
+    assert pipe.stages[0].options["band_index"] == 1 and "band" not in pipe.stages[0].options
+    run_pipeline(pipe)
+    assert len(io.read_las(tmp_path / "out.las", classes="all")) == 16

@@ -57,7 +57,7 @@ def test_good_pipeline_fills_defaults_and_resolves_paths(project):
     assert read.options["path"] == project / "data" / "points.las"
     assert read.options["classes"] == "auto" and read.options["exclude_noise"] is True
     assert thin.ref == "thin" and thin.options["mode"] == "lowest"
-    assert tri.options["duplicates"] == "first"
+    assert tri.options["duplicate_policy"] == "first"
     assert dem.options["path"] == project / "out" / "dem.tif"
     assert dem.options["resolution"] == 2.0  # from [pipeline]
     assert slope.options["resolution"] == 4.0 and isinstance(slope.options["resolution"], float)
@@ -133,7 +133,7 @@ def test_set_overrides_parse_values_and_target_stages(project):
             "thin.cell_size=2.5",
             "thin.mode=random",
             "4.nodata=-9999",
-            "triangulate.duplicates=mean",
+            "triangulate.duplicate_policy=mean",
             "pipeline.resolution=8",
             "read.las.classes=[2, 9]",
             "read.las.exclude_withheld=false",
@@ -143,7 +143,7 @@ def test_set_overrides_parse_values_and_target_stages(project):
     assert thin.options["cell_size"] == 2.5 and thin.options["mode"] == "random"
     assert dem.options["nodata"] == -9999.0 and dem.options["resolution"] == 8.0
     assert slope.options["resolution"] == 4.0
-    assert tri.options["duplicates"] == "mean"
+    assert tri.options["duplicate_policy"] == "mean"
     assert read.options["classes"] == (2, 9) and read.options["exclude_withheld"] is False
 
 
@@ -384,3 +384,28 @@ def test_open3d_filters_need_open3d_installed(project, monkeypatch):
     ]
     with pytest.raises(ConfigError, match=r"filter.voxel needs open3d, which is not installed"):
         pipeline_from_dict({"stages": stages}, base_dir=project)
+
+
+def test_renamed_keys_still_work_with_a_deprecation_warning(project):
+    stages = [
+        read_stage(),
+        {"type": "triangulate", "duplicates": "lowest"},
+        {"type": "write.mesh", "path": "tin.ply"},
+    ]
+    with pytest.warns(
+        DeprecationWarning, match="'duplicates' is deprecated; use 'duplicate_policy'"
+    ):
+        pipe = pipeline_from_dict({"stages": stages}, base_dir=project, source="test.toml")
+    assert pipe.stages[1].options["duplicate_policy"] == "lowest"
+    assert "duplicates" not in pipe.stages[1].options
+    with pytest.warns(DeprecationWarning, match="stage 2 \\(triangulate\\): key 'duplicates'"):
+        pipe = pipeline_from_dict(
+            {"stages": stages[:1] + [{"type": "triangulate"}] + stages[2:]},
+            base_dir=project,
+            source="test.toml",
+            overrides=["triangulate.duplicates=mean"],
+        )
+    assert pipe.stages[1].options["duplicate_policy"] == "mean"
+    stages[1]["duplicate_policy"] = "first"
+    with pytest.raises(ConfigError, match="old name of duplicate_policy, which is also set"):
+        pipeline_from_dict({"stages": stages}, base_dir=project, source="test.toml")

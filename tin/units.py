@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from functools import cache
 
 __all__ = [
-    "METRES_PER_UNIT",
+    "METERS_PER_UNIT",
     "UNIT_ABBREVIATIONS",
     "UNIT_ALIASES",
     "Units",
@@ -25,7 +25,7 @@ __all__ = [
 _REL_TOL = 1e-9
 
 # Unit names are pyproj's (EPSG's) names: "metre", "foot", "US survey foot", "degree".
-METRES_PER_UNIT: dict[str, float] = {"metre": 1.0, "foot": 0.3048, "US survey foot": 1200 / 3937}
+METERS_PER_UNIT: dict[str, float] = {"metre": 1.0, "foot": 0.3048, "US survey foot": 1200 / 3937}
 """Metres per unit of the linear units that files name in free text (raster band units)."""
 
 UNIT_ALIASES: dict[str, str] = {
@@ -60,7 +60,7 @@ def abbreviate(unit: str | None) -> str | None:
 
 def area_unit(unit: str | None) -> str:
     """The square of a linear unit for densities (``"metre"`` -> ``"m²"``), else ``"unit²"``."""
-    if unit in METRES_PER_UNIT:
+    if unit in METERS_PER_UNIT:
         return f"{UNIT_ABBREVIATIONS[unit]}²"
     return "unit²"
 
@@ -68,7 +68,7 @@ def area_unit(unit: str | None) -> str:
 def linear_unit(text: str) -> tuple[str, float] | None:
     """``(pyproj name, metres per unit)`` for a unit as files spell it (``"ft"``, ``"meters"``)."""
     name = UNIT_ALIASES.get(text.strip().lower())
-    return None if name is None else (name, METRES_PER_UNIT[name])
+    return None if name is None else (name, METERS_PER_UNIT[name])
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,10 @@ without a geotransform is always refused (its "coordinates" would be pixel indic
 
 from __future__ import annotations
 
+import os
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -23,88 +25,115 @@ __all__ = ["read_raster_points", "RASTER_SUFFIXES"]
 RASTER_SUFFIXES = (".tif", ".tiff", ".vrt", ".img")
 
 
-def _band_unit(src, band: int):
-    unit = linear_unit(src.units[band - 1] or "") if src.units else None
+def _band_unit(src: Any, band_index: int) -> tuple[str, float, str] | None:
+    unit = linear_unit(src.units[band_index - 1] or "") if src.units else None
     if unit is None:
         return None
     return unit[0], unit[1], "raster band"
 
 
 def read_raster_points(
-    path,
+    path: str | os.PathLike[str],
     *,
-    band: int = 1,
-    crs=None,
+    band_index: int = 1,
+    crs: Any = None,
     z_factor: float = 1.0,
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
     progress: ProgressCallback | None = None,
+    band: int | None = None,
 ) -> PointCloud:
-    """One point per valid cell of ``band``: x, y at the cell centre, z the cell value.
+    """One point per valid cell of band ``band_index`` (1-based): x, y at the cell centre,
+    z the cell value.
 
     Cells equal to the band's nodata value, masked cells and NaN cells are skipped.
     Reading goes block row by block row. ``bbox`` and ``z_range`` filter in file units
     (before ``z_factor``). ``crs`` assigns a CRS to a file that has none (or replaces it).
+    ``band`` is the old name of ``band_index`` (deprecated).
     """
     import rasterio
     from rasterio.errors import RasterioIOError
-    from rasterio.windows import Window
 
+    if band is not None:
+        warnings.warn(
+            "read_raster_points(band=...) is deprecated; use band_index=",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        band_index = band
     path = Path(path)
     require_input_file(path)
     try:
         src = rasterio.open(path)
     except RasterioIOError as exc:
-        raise ReadError(path, f"not a readable raster ({str(exc).splitlines()[0]})") from None
+        raise ReadError(path, f"not a readable raster ({_first_line(exc)})") from None
     with src:
-        if not 1 <= band <= src.count:
-            raise ReadError(path, f"band {band} does not exist (the file has {src.count} band(s))")
+        if not 1 <= band_index <= src.count:
+            raise ReadError(
+                path, f"band {band_index} does not exist (the file has {src.count} band(s))"
+            )
         if src.transform.is_identity and not src.gcps[0]:
             raise ReadError(
                 path, "has no geotransform (it is not georeferenced), so cell positions are unknown"
             )
-        if crs is not None:
-            the_crs = as_crs(crs)
-        elif src.crs is not None:
-            the_crs = as_crs(src.crs.to_wkt())
-        else:
-            raise ReadError(
-                path,
-                "has no CRS; set the crs option (for example crs = "
-                '"EPSG:32610") to say what the coordinates are',
-            )
-        t = src.transform
-        height, width = src.height, src.width
-        cols = np.arange(width, dtype=np.float64) + 0.5
-        parts = []
-        cells = 0
-        step = max(1, min(height, (4_000_000 // max(width, 1)) or 1))
+        the_crs = _raster_crs(src, crs, path)
         try:
-            for row0 in range(0, height, step):
-                rows = min(step, height - row0)
-                data = src.read(band, window=Window(0, row0, width, rows), masked=True)
-                valid = ~np.ma.getmaskarray(data)
-                values = np.ma.getdata(data).astype(np.float64, copy=False)
-                valid &= np.isfinite(values)
-                r, c = np.nonzero(valid)
-                rr = r.astype(np.float64) + row0 + 0.5
-                cc = cols[c]
-                x = t.a * cc + t.b * rr + t.c
-                y = t.d * cc + t.e * rr + t.f
-                parts.append(np.column_stack([x, y, values[r, c]]))
-                cells += rows * width
-                if progress:
-                    progress(cells, height * width)
+            xyz = _cell_points(src, band_index, progress)
         except rasterio.errors.RasterioError as exc:
-            raise ReadError(path, f"corrupt raster data ({str(exc).splitlines()[0]})") from None
-        vertical = _band_unit(src, band)
-    xyz = np.concatenate(parts) if parts else np.zeros((0, 3))
+            raise ReadError(path, f"corrupt raster data ({_first_line(exc)})") from None
+        vertical = _band_unit(src, band_index)
+        width, height = src.width, src.height
     stats = ReadStats(points_in_file=height * width)
     stats.removed["nodata cells"] = height * width - xyz.shape[0]
     xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor)
-    stats.notes.append(f"raster {width} x {height} cells, band {band}")
+    stats.notes.append(f"raster {width} x {height} cells, band {band_index}")
     units = units_of(the_crs, vertical=vertical, z_factor=z_factor)
     problem = units.mismatch()
     if problem:
         warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=2)
     return PointCloud(xyz=xyz, crs=the_crs, units=units, source=str(path), stats=stats)
+
+
+def _first_line(exc: BaseException) -> str:
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
+
+def _raster_crs(src: Any, crs: Any, path: Path) -> Any:
+    """The ``crs`` option if given, else the file's CRS; a file without one is refused."""
+    if crs is not None:
+        return as_crs(crs)
+    if src.crs is not None:
+        return as_crs(src.crs.to_wkt())
+    raise ReadError(
+        path,
+        "has no CRS; set the crs option (for example crs = "
+        '"EPSG:32610") to say what the coordinates are',
+    )
+
+
+def _cell_points(src: Any, band_index: int, progress: ProgressCallback | None) -> np.ndarray:
+    """``(n, 3)`` cell centres and values of the valid cells, read in blocks of rows."""
+    from rasterio.windows import Window
+
+    t = src.transform
+    height, width = src.height, src.width
+    cols = np.arange(width, dtype=np.float64) + 0.5
+    parts = []
+    cells = 0
+    step = max(1, min(height, (4_000_000 // max(width, 1)) or 1))
+    for row0 in range(0, height, step):
+        rows = min(step, height - row0)
+        data = src.read(band_index, window=Window(0, row0, width, rows), masked=True)
+        valid = ~np.ma.getmaskarray(data)
+        values = np.ma.getdata(data).astype(np.float64, copy=False)
+        valid &= np.isfinite(values)
+        r, c = np.nonzero(valid)
+        rr = r.astype(np.float64) + row0 + 0.5
+        cc = cols[c]
+        x = t.a * cc + t.b * rr + t.c
+        y = t.d * cc + t.e * rr + t.f
+        parts.append(np.column_stack([x, y, values[r, c]]))
+        cells += rows * width
+        if progress:
+            progress(cells, height * width)
+    return np.concatenate(parts) if parts else np.zeros((0, 3))

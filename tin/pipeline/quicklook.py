@@ -1,4 +1,4 @@
-"""PNG quicklook: hillshade tinted by slope colours, with a colour bar (matplotlib, Agg).
+"""PNG quicklook: hillshade tinted by slope colormap, with a colour bar (matplotlib, Agg).
 
 Uses matplotlib's object API (``Figure`` + ``FigureCanvasAgg``), so it never touches
 pyplot's global state or the user's backend.
@@ -27,7 +27,7 @@ def render_quicklook(
     unit: str | None = None,
     crs_name: str | None = None,
 ) -> Path:
-    """Write a PNG of ``hillshade`` (values 1-255) shaded with ``slope`` (degrees) colours.
+    """Write a PNG of ``hillshade`` (values 1-255) shaded with ``slope`` (degrees) colormap.
 
     Both are :class:`tin.Raster` objects on the same grid. The colour scale runs from 0 to
     ``slope_max`` (default: the 98th percentile of slope). Cells without data are
@@ -49,8 +49,8 @@ def render_quicklook(
         slope_max = float(np.nanpercentile(steep, 98)) if valid.any() else 1.0
         slope_max = slope_max if slope_max > 0 else 1.0
     norm = Normalize(vmin=0.0, vmax=slope_max, clip=True)
-    colours = colormaps[cmap]
-    rgb = colours(norm(np.nan_to_num(steep)))[..., :3]
+    colormap = colormaps[cmap]
+    rgb = colormap(norm(np.nan_to_num(steep)))[..., :3]
     rgb *= (0.25 + 0.75 * np.nan_to_num(shade))[..., None]  # darken by the hillshade
     image = np.dstack([rgb, valid.astype(float)])
 
@@ -72,7 +72,7 @@ def render_quicklook(
         ax.set_title(title, loc="left")
     if crs_name:
         ax.set_title(crs_name, loc="right", fontsize="small", color="0.35")
-    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=colours), ax=ax, shrink=0.8, extend="max")
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=colormap), ax=ax, shrink=0.8, extend="max")
     bar.set_label("slope (degrees)")
     path = Path(path)
     fig.savefig(path, dpi=dpi, format="png")

@@ -287,6 +287,8 @@ class StageSpec:
     needs: str | None = None  # "points" or "tin": what must exist before the stage runs
     requires: str | None = None  # an optional package the stage imports ("open3d")
     runner: str = ""
+    # Deprecated option keys still accepted, with a warning: old key -> the option it sets.
+    renamed: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         module, _, function = self.runner.partition(":")
@@ -397,13 +399,14 @@ STAGES: dict[str, StageSpec] = {
                     path="input",
                     suffixes=RASTER_SUFFIXES,
                 ),
-                band=Option(integer(1), 1, "band number (1-based)"),
+                band_index=Option(integer(1), 1, "band number (1-based)"),
                 crs=_CRS,
                 z_factor=_Z_FACTOR,
                 bbox=_BBOX,
                 z_range=_Z_RANGE,
             ),
             runner="tin.pipeline.stages:read_raster_stage",
+            renamed={"band": "band_index"},
         ),
         StageSpec(
             "filter.thin",
@@ -463,7 +466,7 @@ STAGES: dict[str, StageSpec] = {
             "triangulate",
             "exact Delaunay TIN of the points (tin.TIN)",
             _opts(
-                duplicates=Option(
+                duplicate_policy=Option(
                     choice(*DUPLICATE_POLICIES),
                     "first",
                     "z kept for points with the same XY",
@@ -471,6 +474,7 @@ STAGES: dict[str, StageSpec] = {
             ),
             needs="points",
             runner="tin.pipeline.stages:triangulate_stage",
+            renamed={"duplicates": "duplicate_policy"},
         ),
         StageSpec(
             "write.raster",

@@ -78,7 +78,7 @@ def read_raster_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
     cloud = io.read_raster_points(
         o["path"],
-        band=o["band"],
+        band_index=o["band_index"],
         progress=state.progress.callback("reading"),
         **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")),
     )
@@ -153,9 +153,11 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
             "filtering; a TIN needs at least 3 (check classes, returns, bbox, "
             "z_range and the filters)",
         )
+    policy = stage.options["duplicate_policy"]
     with state.progress.spinner("triangulating"):
         try:
-            tin = TIN.from_points(cloud.xyz, crs=cloud.crs, duplicates=stage.options["duplicates"])
+            # This branch's TIN takes duplicates=; pass duplicate_policy= once TIN has it.
+            tin = TIN.from_points(cloud.xyz, crs=cloud.crs, duplicates=policy)
         except DegenerateInputError as exc:
             raise PipelineError(stage.label, f"cannot triangulate the points: {exc}") from None
     state.tin = tin
@@ -167,7 +169,7 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
     )
     return (
         f"{tin.n_vertices:,} vertices, {tin.n_triangles:,} triangles, "
-        f"{tin.duplicates_merged:,} duplicates merged ({stage.options['duplicates']})"
+        f"{tin.duplicates_merged:,} duplicates merged ({policy})"
     )
 
 

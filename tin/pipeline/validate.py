@@ -2,7 +2,8 @@
 
 :func:`build_pipeline` checks the document's structure, applies ``--set`` overrides,
 checks every stage's type, keys and values, the order of stages, that inputs exist and
-that outputs can be written. It collects every problem and raises one
+that outputs can be written. Deprecated option keys (``StageSpec.renamed``) still work
+and raise a ``DeprecationWarning`` naming the new key. It collects every problem and raises one
 :class:`~tin.pipeline.errors.ConfigError` holding them all, naming file, stage and key,
 with a "did you mean" for near misses. Nothing is read or written.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -32,6 +34,7 @@ class _Collector:
     def __init__(self, source: str):
         self.source = source
         self.problems: list[Problem] = []
+        self.deprecated: list[str] = []  # deprecated keys used: warned when all is valid
 
     def add(self, stage: str | None, key: str | None, message: str) -> None:
         self.problems.append(Problem(self.source, stage, key, message))
@@ -62,6 +65,8 @@ def build_pipeline(
     _check_files(known, out)
     if out.problems:
         raise ConfigError(out.problems)
+    for text in out.deprecated:
+        warnings.warn(text, DeprecationWarning, stacklevel=2)
     return Pipeline(source=doc.source, base_dir=doc.base_dir, settings=settings, stages=known)
 
 
@@ -210,6 +215,40 @@ def _check_stage(
         return None
     spec = STAGES[kind]
     label = f"{label} ({kind})"
+    options, bad = _check_given(
+        doc, i, label, spec, _renamed_keys(doc, i, label, spec, raw, out), out
+    )
+    _fill_defaults(label, spec, options, bad, settings, out)
+    _resolve_paths(doc, i, spec, options, settings, cwd)
+    _check_combinations(label, kind, options, out)
+    return Stage(number=number, type=kind, spec=spec, options=options)
+
+
+def _renamed_keys(
+    doc: Document, i: int, label: str, spec: StageSpec, raw: dict, out: _Collector
+) -> dict:
+    """``raw`` with deprecated keys moved to their new names (with a deprecation note)."""
+    given = dict(raw)
+    for old, new in spec.renamed.items():
+        if old not in given:
+            continue
+        if new in given:
+            out.add(label, old, f"is the old name of {new}, which is also set; remove {old}")
+            continue
+        given[new] = given.pop(old)
+        if (i, old) in doc.from_cli:
+            doc.from_cli.add((i, new))
+        out.deprecated.append(
+            f"{out.source}: {label}: key {old!r} is deprecated; use {new!r} "
+            "(the old key still works in this release)"
+        )
+    return given
+
+
+def _check_given(
+    doc: Document, i: int, label: str, spec: StageSpec, raw: dict, out: _Collector
+) -> tuple[dict[str, Any], set[str]]:
+    """The checked values of the keys given on the stage, and the keys that failed."""
     options: dict[str, Any] = {}
     bad: set[str] = set()
     for key, value in raw.items():
@@ -217,7 +256,9 @@ def _check_stage(
             continue
         if key not in spec.options:
             out.add(
-                label, key, f"not an option of {kind}" + _note(doc, i, key) + _key_hint(key, spec)
+                label,
+                key,
+                f"not an option of {spec.type}" + _note(doc, i, key) + _key_hint(key, spec),
             )
             continue
         checked, problem = spec.options[key].check(value)
@@ -226,6 +267,13 @@ def _check_stage(
             bad.add(key)
         else:
             options[key] = checked
+    return options, bad
+
+
+def _fill_defaults(
+    label: str, spec: StageSpec, options: dict, bad: set[str], settings: dict, out: _Collector
+) -> None:
+    """Give every option not set a value: its default, the [pipeline] setting, or a problem."""
     for key, opt in spec.options.items():
         if key in options:
             continue
@@ -233,7 +281,7 @@ def _check_stage(
             options[key] = None if opt.default in (REQUIRED, INHERITED) else opt.default
             continue
         if opt.default is REQUIRED:
-            out.add(label, key, f"missing: {kind} needs {key} ({opt.help})")
+            out.add(label, key, f"missing: {spec.type} needs {key} ({opt.help})")
         elif opt.default is INHERITED:
             inherited = settings.get(key)
             if inherited is None and key == "resolution":
@@ -241,9 +289,6 @@ def _check_stage(
             options[key] = inherited
         else:
             options[key] = opt.default
-    _resolve_paths(doc, i, spec, options, settings, cwd)
-    _check_combinations(label, kind, options, out)
-    return Stage(number=number, type=kind, spec=spec, options=options)
 
 
 def _key_hint(key: str, spec: StageSpec) -> str:
