@@ -275,3 +275,11 @@ def test_python_dash_m_and_exit_codes_through_a_real_process(project):
     )
     assert bad.returncode == 2 and 'did you mean "triangulate"?' in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_old_option_keys_work_with_a_warning(project, capsys):
+    code, out, err = tin(
+        capsys, "run", project / "p.toml", "--dry-run", "--set", "triangulate.duplicates=mean"
+    )
+    assert code == 0 and "duplicate_policy='mean'" in out
+    assert "warning:" in err and "key 'duplicates' is deprecated; use 'duplicate_policy'" in err

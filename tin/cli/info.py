@@ -1,0 +1,234 @@
+"""``tin info FILE``: the facts of a LAS/LAZ, GeoTIFF or text point file, or JSON."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from tin.cli import console
+from tin.cli.exits import EXIT_CONFIG, EXIT_OK, Failure
+
+if TYPE_CHECKING:
+    from tin.units import Units
+
+__all__ = ["cmd_info"]
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    """``tin info FILE [--json]``: print what the file holds."""
+    from tin.io import format_of
+
+    kind = format_of(args.file)
+    if kind == "las":
+        facts = _las_facts(args.file)
+    elif kind == "raster":
+        facts = _raster_facts(args.file)
+    elif kind == "text":
+        facts = _text_facts(args.file)
+    else:
+        raise Failure(EXIT_CONFIG, f"{args.file}: unknown file type {Path(args.file).suffix!r}")
+    if args.json:
+        print(json.dumps(facts, indent=2))
+    else:
+        _print_facts(facts)
+    return EXIT_OK
+
+
+def _crs_facts(crs: Any) -> dict[str, Any]:
+    if crs is None:
+        return {"name": None, "epsg": None}
+    return {"name": crs.name, "epsg": crs.to_epsg()}
+
+
+def _units_facts(units: Units) -> dict[str, Any]:
+    return {
+        "horizontal": units.horizontal,
+        "vertical": units.vertical,
+        "vertical_source": units.vertical_source,
+        "mismatch": units.mismatch(),
+    }
+
+
+def _las_facts(path: str) -> dict[str, Any]:
+    from tin.io import las_info
+    from tin.progress import Progress
+
+    with Progress() as progress:
+        info = las_info(path, progress=progress.callback("reading"))
+    xmin, ymin, zmin, xmax, ymax, zmax = info.bounds
+    return {
+        "file": info.path,
+        "format": "LAZ" if info.compressed else "LAS",
+        "version": info.version,
+        "point_format": info.point_format,
+        "size": info.file_size,
+        "software": info.software,
+        "points": info.points,
+        "bounds": {"x": [xmin, xmax], "y": [ymin, ymax], "z": [zmin, zmax]},
+        "scales": list(info.scales),
+        "offsets": list(info.offsets),
+        "crs": _crs_facts(info.crs),
+        "units": _units_facts(info.units),
+        "classes": {str(k): v for k, v in info.classes.items()},
+        "returns": {str(k): v for k, v in info.returns.items()},
+        "withheld": info.withheld,
+        "area": info.area,
+        "density": _nan_none(info.density()),
+        "ground_density": _nan_none(info.density(2)) if 2 in info.classes else None,
+    }
+
+
+def _nan_none(value: float | None) -> float | None:
+    return None if value is None or math.isnan(value) else value
+
+
+def _raster_facts(path: str) -> dict[str, Any]:
+    import numpy as np
+    import rasterio
+
+    from tin.io import ReadError, as_crs, units_of
+    from tin.io.points import require_input_file
+
+    require_input_file(Path(path))
+    try:
+        src = rasterio.open(path)
+    except rasterio.errors.RasterioIOError as exc:
+        raise ReadError(path, f"not a readable raster ({str(exc).splitlines()[0]})") from None
+    with src:
+        data = src.read(1, masked=True)
+        valid = ~np.ma.getmaskarray(data) & np.isfinite(np.ma.getdata(data))
+        values = np.ma.getdata(data)[valid]
+        crs = as_crs(src.crs.to_wkt()) if src.crs is not None else None
+        left, bottom, right, top = src.bounds
+        return {
+            "file": str(path),
+            "format": src.driver,
+            "size": Path(path).stat().st_size,
+            "width": src.width,
+            "height": src.height,
+            "bands": src.count,
+            "resolution": list(src.res),
+            "dtype": src.dtypes[0],
+            "nodata": "nan" if src.nodata is not None and math.isnan(src.nodata) else src.nodata,
+            "bounds": {
+                "x": [left, right],
+                "y": [bottom, top],
+                "z": [float(values.min()), float(values.max())] if values.size else None,
+            },
+            "crs": _crs_facts(crs),
+            "units": _units_facts(units_of(crs)),
+            "valid_cells": int(valid.sum()),
+            "points": int(valid.sum()),
+        }
+
+
+def _text_facts(path: str) -> dict[str, Any]:
+    import warnings
+
+    from tin.io import read_text
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cloud = read_text(path)
+    xmin, ymin, zmin, xmax, ymax, zmax = cloud.bounds()
+    area = (xmax - xmin) * (ymax - ymin)
+    return {
+        "file": str(path),
+        "format": "text",
+        "size": Path(path).stat().st_size,
+        "layout": cloud.stats.notes[0].removeprefix("layout: ") if cloud.stats.notes else None,
+        "points": len(cloud),
+        "bounds": {"x": [xmin, xmax], "y": [ymin, ymax], "z": [zmin, zmax]},
+        "crs": {"name": None, "epsg": None},
+        "area": area,
+        "density": len(cloud) / area if area > 0 else None,
+    }
+
+
+def _print_facts(f: dict[str, Any]) -> None:
+    """The facts as aligned ``key  value`` lines under a one-line heading."""
+    out = console.stdout()
+    head = f"{Path(f['file']).name}  ({f['format']}"
+    if "version" in f:
+        head += f" {f['version']}, point format {f['point_format']}"
+    head += f", {console.human_size(f['size'])}"
+    if f.get("software"):
+        head += f", {f['software']}"
+    out.print(console.escape(head + ")"))
+    rows = _size_rows(f) + _place_rows(f) + _content_rows(f)
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        out.print(f"{key:<{width}}  {console.escape(value)}")
+
+
+def _size_rows(f: dict[str, Any]) -> list[tuple[str, str]]:
+    """Grid and valid cells of a raster, or the point count; the text layout."""
+    rows = []
+    if "width" in f:
+        rows.append(
+            (
+                "grid",
+                f"{f['width']} x {f['height']} cells of {f['resolution'][0]:g} x "
+                f"{f['resolution'][1]:g}, {f['bands']} band(s), {f['dtype']}, "
+                f"nodata {f['nodata']}",
+            )
+        )
+        rows.append(("valid cells", f"{f['valid_cells']:,}"))
+    else:
+        rows.append(("points", f"{f['points']:,}"))
+    if f.get("layout"):
+        rows.append(("layout", f["layout"]))
+    return rows
+
+
+def _place_rows(f: dict[str, Any]) -> list[tuple[str, str]]:
+    """Bounds, CRS and units (with the unit mismatch warning, if any)."""
+    b = f["bounds"]
+    bounds = f"x {b['x'][0]:,.2f} .. {b['x'][1]:,.2f}   y {b['y'][0]:,.2f} .. {b['y'][1]:,.2f}"
+    if b.get("z"):
+        bounds += f"   z {b['z'][0]:,.2f} .. {b['z'][1]:,.2f}"
+    rows = [("bounds", bounds)]
+    crs = f["crs"]
+    if crs["name"]:
+        epsg = f" (EPSG:{crs['epsg']})" if crs["epsg"] else " (no EPSG code)"
+        rows.append(("CRS", crs["name"] + epsg))
+    else:
+        rows.append(("CRS", "none recorded"))
+    units = f.get("units")
+    if units:
+        text = f"XY {units['horizontal'] or 'unknown'}, Z {units['vertical'] or 'unknown'}"
+        if units["vertical_source"] != "unknown":
+            text += f" ({units['vertical_source']})"
+        rows.append(("units", text))
+        if units["mismatch"]:
+            rows.append(("warning", units["mismatch"]))
+    return rows
+
+
+def _content_rows(f: dict[str, Any]) -> list[tuple[str, str]]:
+    """LAS class and return histograms, withheld points, and densities."""
+    from tin.io.las import class_name
+    from tin.units import area_unit
+
+    rows = []
+    if f.get("classes"):
+        total = f["points"] or 1
+        shares = (
+            f"{k} {class_name(int(k))}: {v:,} ({100 * v / total:.1f}%)"
+            for k, v in f["classes"].items()
+        )
+        rows.append(("classes", "; ".join(shares)))
+    if f.get("returns"):
+        rows.append(("returns", "; ".join(f"return {k}: {v:,}" for k, v in f["returns"].items())))
+    if "withheld" in f:
+        rows.append(("withheld", f"{f['withheld']:,}"))
+    if f.get("density"):
+        unit = area_unit((f.get("units") or {}).get("horizontal"))
+        text = f"{f['density']:.4g} points / {unit}"
+        if f.get("ground_density"):
+            text += f"; ground {f['ground_density']:.4g} / {unit}"
+        rows.append(("density", text + " (XY bounding box)"))
+    return rows

@@ -1,0 +1,154 @@
+"""``tin run`` (a pipeline file) and ``tin dem`` (points to one GeoTIFF), and the summary."""
+
+from __future__ import annotations
+
+import argparse
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from tin.cli import console
+from tin.cli.exits import EXIT_CONFIG, EXIT_OK, Failure
+
+if TYPE_CHECKING:
+    from tin.pipeline import Pipeline, RunResult
+
+__all__ = ["cmd_dem", "cmd_run"]
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``tin run CONFIG [--set ...]``: validate the pipeline file, then run it."""
+    from tin.pipeline import load_pipeline
+
+    pipeline = _validated(lambda: load_pipeline(args.config, overrides=args.set or ()))
+    return _run_and_report(pipeline, args)
+
+
+def cmd_dem(args: argparse.Namespace) -> int:
+    """``tin dem INPUT OUTPUT -r RES``: a read -> triangulate -> write.raster pipeline."""
+    from tin.io import format_of
+    from tin.pipeline import pipeline_from_dict
+
+    kind = format_of(args.input)
+    if kind is None:
+        raise Failure(
+            EXIT_CONFIG,
+            f"{args.input}: unknown input type {Path(args.input).suffix!r}"
+            " (use .las/.laz, .xyz/.csv/.txt or .tif)",
+        )
+    read: dict[str, Any] = {"type": f"read.{kind}", "path": args.input}
+    if args.classes is not None:
+        read["classes"] = args.classes
+    write: dict[str, Any] = {
+        "type": "write.raster",
+        "path": args.output,
+        "band": args.band,
+        "resolution": args.resolution,
+    }
+    _copy_given(args, ("returns", "crs", "z_factor"), read)
+    _copy_given(args, ("max_edge", "nodata", "dtype", "slope_method"), write)
+    data = {
+        "pipeline": {"name": f"tin dem {Path(args.input).name}"},
+        "stages": [read, {"type": "triangulate"}, write],
+    }
+    pipeline = _validated(lambda: pipeline_from_dict(data, base_dir=Path.cwd(), source="tin dem"))
+    return _run_and_report(pipeline, args)
+
+
+def _copy_given(args: argparse.Namespace, keys: tuple[str, ...], stage: dict[str, Any]) -> None:
+    """Copy the arguments given on the command line (not ``None``) into ``stage``."""
+    for key in keys:
+        value = getattr(args, key)
+        if value is not None:
+            stage[key] = value
+
+
+def _validated(build: Callable[[], Pipeline]) -> Pipeline:
+    """``build()``, printing its deprecation warnings (old option keys) as warnings."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        pipeline = build()
+    for w in caught:
+        if issubclass(w.category, DeprecationWarning):
+            console.warning(str(w.message))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return pipeline
+
+
+def _run_and_report(pipeline: Pipeline, args: argparse.Namespace) -> int:
+    from tin.pipeline import run_pipeline
+    from tin.progress import Progress, progress_enabled
+
+    if args.dry_run:
+        console.stdout().print(console.escape(pipeline.describe()))
+        console.stdout().print("dry run: configuration is valid; nothing was read or written")
+        return EXIT_OK
+    progress = Progress(enabled=progress_enabled(args.quiet))
+    result = run_pipeline(
+        pipeline,
+        progress=progress,
+        on_warning=lambda text: (
+            progress.print(f"warning: {text}") if progress.enabled else console.warning(text)
+        ),
+    )
+    if args.debug:
+        for text in result.other_warnings:
+            console.warning(text)
+    if not args.quiet:
+        _print_summary(result)
+    return EXIT_OK
+
+
+def _print_summary(result: RunResult) -> None:
+    from rich.table import Table
+
+    out = console.stdout()
+    name = result.pipeline.settings.get("name") or Path(result.pipeline.source).name
+    table = Table(
+        title=f"tin run: {name}",
+        title_justify="left",
+        show_edge=False,
+        pad_edge=False,
+        box=None,
+        header_style="bold",
+    )
+    table.add_column("#", justify="right")
+    table.add_column("stage")
+    table.add_column("result", overflow="fold")
+    table.add_column("time", justify="right")
+    for item in result.stages:
+        table.add_row(str(item.stage.number), item.stage.ref, item.summary, f"{item.seconds:.2f} s")
+    out.print(table)
+    facts = _count_facts(result.counts)
+    if facts:
+        out.print(", ".join(facts))
+    if result.crs_name or result.units:
+        out.print(f"CRS: {result.crs_name or 'none'}; {result.units}")
+    if result.outputs:
+        out.print("outputs:")
+        for output in result.outputs:
+            shown = console.escape(console.shown_path(output.path))
+            out.print(f"  {shown}  ({console.human_size(output.size)})")
+    out.print(
+        f"done in {result.seconds:.2f} s (outputs renamed into place in "
+        f"{result.commit_seconds:.2f} s)"
+    )
+
+
+def _count_facts(c: dict[str, int]) -> list[str]:
+    """``points in 1,000``, ``kept 900``, ... for the counts a run recorded."""
+    facts = []
+    if "points_in" in c:
+        facts.append(f"points in {c['points_in']:,}")
+    if "points_kept" in c:
+        kept = f"kept {c['points_kept']:,}"
+        if c.get("points_read", c["points_kept"]) != c["points_kept"]:
+            kept += f" ({c['points_read']:,} after the read filters)"
+        facts.append(kept)
+    if "duplicates" in c:
+        facts.append(f"duplicates merged {c['duplicates']:,}")
+    if "triangles" in c:
+        facts.append(f"triangles {c['triangles']:,}")
+    return facts
