@@ -16,8 +16,13 @@ coordinates keep their precision.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from tin.io.points import PointCloud
 
 __all__ = [
     "FilterResult",
@@ -58,22 +63,24 @@ class FilterResult:
         return f"{self.name}: removed {self.removed:,} of {self.n_in:,} points ({share:.1f}%)"
 
 
-def _points(xyz) -> np.ndarray:
+def _points(xyz: ArrayLike) -> np.ndarray:
     arr = np.asarray(xyz, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"points must have shape (n, 3); got {arr.shape}")
     return arr
 
 
-def _positive(name: str, value) -> float:
-    value = float(value)
-    if not value > 0 or not np.isfinite(value):
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
-    return value
+def _positive(name: str, value: float) -> float:
+    number = float(value)
+    if not number > 0 or not np.isfinite(number):
+        raise ValueError(f"{name} must be a positive number, got {number!r}")
+    return number
 
 
 # ---------------------------------------------------------------------------- thinning
-def thin_grid(xyz, cell_size: float, mode: str = "lowest", *, seed: int = 0) -> FilterResult:
+def thin_grid(
+    xyz: ArrayLike, cell_size: float, mode: str = "lowest", *, seed: int = 0
+) -> FilterResult:
     """Keep one point per square XY cell of ``cell_size``: the lowest, highest or a random one.
 
     Cells are aligned to multiples of ``cell_size``. Ties keep the earliest row. ``seed``
@@ -92,12 +99,13 @@ def thin_grid(xyz, cell_size: float, mode: str = "lowest", *, seed: int = 0) -> 
     ix -= ix.min()
     iy -= iy.min()
     key = ix * (int(iy.max()) + 1) + iy
+    score: np.ndarray
     if mode == "lowest":
         score = pts[:, 2]
     elif mode == "highest":
         score = -pts[:, 2]
     else:
-        score = np.random.default_rng(seed).random(n)
+        score = np.random.default_rng(seed).random((n,))
     order = np.lexsort((np.arange(n), score, key))
     sorted_key = key[order]
     first = np.r_[True, sorted_key[1:] != sorted_key[:-1]]
@@ -105,7 +113,7 @@ def thin_grid(xyz, cell_size: float, mode: str = "lowest", *, seed: int = 0) -> 
 
 
 # ---------------------------------------------------------------------------- open3d
-def _o3d_cloud(pts: np.ndarray):
+def _o3d_cloud(pts: np.ndarray) -> tuple[Any, np.ndarray]:
     import open3d as o3d
 
     origin = pts.min(axis=0) if pts.shape[0] else np.zeros(3)
@@ -114,7 +122,9 @@ def _o3d_cloud(pts: np.ndarray):
     return cloud, origin
 
 
-def statistical_outliers(xyz, neighbors: int = 20, std_ratio: float = 2.0) -> FilterResult:
+def statistical_outliers(
+    xyz: ArrayLike, neighbors: int = 20, std_ratio: float = 2.0
+) -> FilterResult:
     """Remove points whose mean distance to their ``neighbors`` nearest points is more than
     ``std_ratio`` standard deviations above the average (open3d ``remove_statistical_outlier``)."""
     pts = _points(xyz)
@@ -130,7 +140,7 @@ def statistical_outliers(xyz, neighbors: int = 20, std_ratio: float = 2.0) -> Fi
     return FilterResult(name, pts.shape[0], np.sort(np.asarray(index, dtype=np.int64)))
 
 
-def radius_outliers(xyz, radius: float, min_points: int = 2) -> FilterResult:
+def radius_outliers(xyz: ArrayLike, radius: float, min_points: int = 2) -> FilterResult:
     """Remove points with fewer than ``min_points`` other points within ``radius`` (3D)
     (open3d ``remove_radius_outlier``)."""
     pts = _points(xyz)
@@ -147,7 +157,7 @@ def radius_outliers(xyz, radius: float, min_points: int = 2) -> FilterResult:
     return FilterResult(name, pts.shape[0], np.sort(np.asarray(index, dtype=np.int64)))
 
 
-def voxel_downsample(xyz, voxel_size: float) -> FilterResult:
+def voxel_downsample(xyz: ArrayLike, voxel_size: float) -> FilterResult:
     """One point per cubic voxel of ``voxel_size``: the centroid of the voxel's points
     (open3d ``voxel_down_sample``). ``index`` gives, per voxel, its first input row, whose
     attributes the new point carries."""
@@ -167,7 +177,7 @@ def voxel_downsample(xyz, voxel_size: float) -> FilterResult:
 
 
 # ---------------------------------------------------------------------------- clouds
-def apply(cloud, result: FilterResult):
+def apply(cloud: PointCloud, result: FilterResult) -> PointCloud:
     """The :class:`~tin.io.PointCloud` of the rows ``result`` kept (attributes follow)."""
     if result.n_in != len(cloud):
         raise ValueError(f"the filter ran on {result.n_in} points but the cloud has {len(cloud)}")

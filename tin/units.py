@@ -9,6 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pyproj
 
 __all__ = [
     "METERS_PER_UNIT",
@@ -139,7 +143,7 @@ def linear_unit_from_epsg(code: int) -> tuple[str, float] | None:
     return None
 
 
-def _axis_unit(crs) -> tuple[str | None, float | None]:
+def _axis_unit(crs: pyproj.CRS) -> tuple[str | None, float | None]:
     axes = crs.axis_info
     if not axes:
         return None, None
@@ -149,7 +153,10 @@ def _axis_unit(crs) -> tuple[str | None, float | None]:
 
 
 def units_of(
-    crs, *, vertical: tuple[str, float | None, str] | None = None, z_factor: float = 1.0
+    crs: pyproj.CRS | None,
+    *,
+    vertical: tuple[str, float | None, str] | None = None,
+    z_factor: float = 1.0,
 ) -> Units:
     """Units for a pyproj CRS (or ``None``).
 

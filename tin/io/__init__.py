@@ -16,7 +16,9 @@ Readers announce data problems (no CRS, default classes, XY/Z unit mismatch) as
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import Any
 
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
@@ -60,7 +62,7 @@ __all__ = [
 SUFFIXES = {"las": LAS_SUFFIXES, "text": TEXT_SUFFIXES, "raster": RASTER_SUFFIXES}
 
 
-def format_of(path) -> str | None:
+def format_of(path: str | os.PathLike[str]) -> str | None:
     """``"las"``, ``"text"`` or ``"raster"`` from the file suffix, or ``None``."""
     suffix = Path(path).suffix.lower()
     for name, suffixes in SUFFIXES.items():
@@ -69,7 +71,7 @@ def format_of(path) -> str | None:
     return None
 
 
-def read(path, **options) -> PointCloud:
+def read(path: str | os.PathLike[str], **options: Any) -> PointCloud:
     """Read ``path`` with the reader its suffix calls for; ``options`` go to that reader."""
     kind = format_of(path)
     if kind == "las":

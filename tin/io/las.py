@@ -9,11 +9,13 @@ a :class:`~tin.io.points.PointCloud` back, keeping every point attribute of LAS 
 from __future__ import annotations
 
 import copy
+import os
 import warnings
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +24,9 @@ from tin.errors import ReadError, TinWarning
 from tin.io.points import PointCloud, ReadStats, require_input_file
 from tin.progress import ProgressCallback
 from tin.units import Units, linear_unit_from_epsg, units_of
+
+if TYPE_CHECKING:
+    import pyproj
 
 __all__ = [
     "read_las",
@@ -70,7 +75,7 @@ def class_name(code: int) -> str:
     return CLASS_NAMES.get(code, "user defined" if code > 63 else "reserved")
 
 
-def _open(path: Path):
+def _open(path: Path) -> Any:
     import laspy
 
     require_input_file(path)
@@ -82,14 +87,14 @@ def _open(path: Path):
         raise ReadError(path, f"not a readable LAS/LAZ file ({_reason(exc)})") from None
 
 
-def _corrupt(path, done: int, total: int, exc: Exception) -> ReadError:
+def _corrupt(path: Path, done: int, total: int, exc: Exception) -> ReadError:
     """The error for a chunk that failed to decode after ``done`` of ``total`` points."""
     return ReadError(
         path, f"corrupt or truncated point data after {done:,} of {total:,} points ({_reason(exc)})"
     )
 
 
-def _check_complete(path, done: int, total: int) -> None:
+def _check_complete(path: Path, done: int, total: int) -> None:
     """Raise if fewer points were read than the header declares."""
     if done != total:
         raise ReadError(
@@ -102,7 +107,7 @@ def _reason(exc: BaseException) -> str:
     return text.splitlines()[0]
 
 
-def _vertical_from_geokeys(header) -> tuple[str, float | None, str] | None:
+def _vertical_from_geokeys(header: Any) -> tuple[str, float | None, str] | None:
     """Vertical unit from GeoTIFF VerticalUnitsGeoKey (4099), if the file has one."""
     for vlr in header.vlrs:
         for key in getattr(vlr, "geo_keys", ()):
@@ -114,7 +119,7 @@ def _vertical_from_geokeys(header) -> tuple[str, float | None, str] | None:
     return None
 
 
-def header_crs(header, path: Path):
+def header_crs(header: Any, path: Path) -> pyproj.CRS | None:
     """The CRS recorded in a LAS header (WKT VLR preferred, else GeoTIFF keys), or ``None``."""
     try:
         return header.parse_crs(prefer_wkt=True)
@@ -128,10 +133,11 @@ def header_crs(header, path: Path):
         return None
 
 
-def _resolve_crs(header, path: Path, crs_option):
+def _resolve_crs(header: Any, path: Path, crs_option: Any) -> pyproj.CRS | None:
     file_crs = header_crs(header, path)
     if crs_option is not None:
         given = as_crs(crs_option)
+        assert given is not None
         if file_crs is not None and not file_crs.equals(given, ignore_axis_order=True):
             warnings.warn(
                 f"{path}: the crs option ({given.name}) replaces the file's CRS ({file_crs.name})",
@@ -149,7 +155,7 @@ def _resolve_crs(header, path: Path, crs_option):
     return file_crs
 
 
-def _class_list(classes) -> tuple[int, ...] | str:
+def _class_list(classes: str | Iterable[int]) -> tuple[int, ...] | str:
     if isinstance(classes, str):
         if classes not in ("auto", "all"):
             raise ValueError(
@@ -163,7 +169,7 @@ def _class_list(classes) -> tuple[int, ...] | str:
 
 
 def read_las(
-    path,
+    path: str | os.PathLike[str],
     *,
     classes: str | Iterable[int] = "auto",
     returns: str = "all",
@@ -172,7 +178,7 @@ def read_las(
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
     z_factor: float = 1.0,
-    crs=None,
+    crs: Any = None,
     chunk_size: int = DEFAULT_CHUNK,
     check_bounds: bool = True,
     progress: ProgressCallback | None = None,
@@ -199,7 +205,7 @@ def read_las(
     without an error); ``check_bounds=False`` accepts them, for files with stale bounds.
     """
     path = Path(path)
-    classes = _class_list(classes)
+    wanted = _class_list(classes)
     if returns not in RETURNS:
         raise ValueError(f"returns must be one of {RETURNS}, got {returns!r}")
     if chunk_size < 1:
@@ -209,72 +215,20 @@ def read_las(
         total = int(header.point_count)
         file_crs = _resolve_crs(header, path, crs)
         stats = ReadStats(points_in_file=total)
-        removed = Counter()
-        kept_parts: list[np.ndarray] = []  # records passing every filter so far
-        other_parts: list[np.ndarray] = []  # "auto" only: non-ground records, until ground is seen
-        seen_ground = False
-        done = 0
-        limits = _int_bounds(header)
-        if progress:
-            progress(0, total)
-        try:
-            for chunk in reader.chunk_iterator(chunk_size):
-                n = len(chunk)
-                if n == 0:
-                    break
-                if check_bounds:
-                    _check_bounds(chunk.array, limits, path, done)
-                keep = _chunk_mask(
-                    chunk, removed, returns, exclude_noise, exclude_withheld, bbox, z_range
-                )
-                cls = np.asarray(chunk.classification)
-                if classes == "auto":
-                    ground = cls == GROUND_CLASS
-                    if not seen_ground and ground.any():
-                        seen_ground = True
-                        removed[_NOT_GROUND] += sum(len(p) for p in other_parts)
-                        other_parts.clear()
-                    if seen_ground:
-                        removed[_NOT_GROUND] += int(np.count_nonzero(keep & ~ground))
-                        keep &= ground
-                        kept_parts.append(chunk.array[keep])
-                    else:
-                        other_parts.append(chunk.array[keep])
-                elif classes != "all":
-                    wanted = np.isin(cls, classes)
-                    removed[f"class not in {list(classes)}"] += int(
-                        np.count_nonzero(keep & ~wanted)
-                    )
-                    keep &= wanted
-                    kept_parts.append(chunk.array[keep])
-                else:
-                    kept_parts.append(chunk.array[keep])
-                done += n
-                if progress:
-                    progress(done, total)
-        except ReadError:
-            raise
-        except Exception as exc:
-            raise _corrupt(path, done, total, exc) from None
-        _check_complete(path, done, total)
-        if classes == "auto":
-            if seen_ground:
-                stats.notes.append(
-                    "classes: ground (class 2), the default for a file with ground points"
-                )
-            else:
-                kept_parts = other_parts
-                stats.notes.append("classes: all (the file has no class-2 ground points)")
-                warnings.warn(
-                    f"{path}: no ground (class 2) points in the file, so all classes are "
-                    "used; set classes to choose",
-                    TinWarning,
-                    stacklevel=2,
-                )
-        records = _concat(kept_parts, header)
+        removed: Counter[str] = Counter()
+        by_class = _ClassFilter(wanted, removed)
+
+        def keep(chunk: Any) -> None:
+            mask = _chunk_mask(
+                chunk, removed, returns, exclude_noise, exclude_withheld, bbox, z_range
+            )
+            by_class.add(chunk, mask)
+
+        _each_chunk(reader, path, chunk_size, keep, check_bounds=check_bounds, progress=progress)
+        records = _concat(by_class.records(path, stats), header)
         xyz = _scaled_xyz(records, header)
         xyz[:, 2] *= z_factor
-        stats.removed = {k: v for k, v in removed.items()}
+        stats.removed = dict(removed)
         units = units_of(file_crs, vertical=_vertical_from_geokeys(header), z_factor=z_factor)
         _warn_units(units, path)
         return PointCloud(
@@ -288,13 +242,118 @@ def read_las(
         )
 
 
+def _each_chunk(
+    reader: Any,
+    path: Path,
+    chunk_size: int,
+    use: Callable[[Any], None],
+    *,
+    check_bounds: bool = True,
+    progress: ProgressCallback | None = None,
+) -> int:
+    """Call ``use(chunk)`` for every chunk of points; returns the number of points read.
+
+    Raises :class:`ReadError` for points outside the header bounds (``check_bounds``), a
+    chunk that fails to decode, or fewer points than the header declares.
+    """
+    total = int(reader.header.point_count)
+    limits = _int_bounds(reader.header) if check_bounds else None
+    if progress:
+        progress(0, total)
+    done = 0
+    try:
+        for chunk in reader.chunk_iterator(chunk_size):
+            if len(chunk) == 0:
+                break
+            if limits is not None:
+                _check_bounds(chunk.array, limits, path, done)
+            use(chunk)
+            done += len(chunk)
+            if progress:
+                progress(done, total)
+    except ReadError:
+        raise
+    except Exception as exc:
+        raise _corrupt(path, done, total, exc) from None
+    _check_complete(path, done, total)
+    return done
+
+
+class _ClassFilter:
+    """Keeps, chunk by chunk, the records of the wanted classes.
+
+    With ``"auto"`` the records are held back until a ground point is seen: from then on
+    only ground is kept (and what was held back is counted as removed); a file without
+    ground keeps everything.
+    """
+
+    def __init__(self, wanted: tuple[int, ...] | str, removed: Counter[str]) -> None:
+        self.wanted = wanted
+        self.removed = removed
+        self.kept: list[np.ndarray] = []  # records passing every filter so far
+        self.held: list[np.ndarray] = []  # "auto" only: non-ground records, until ground
+        self.seen_ground = False
+
+    def add(self, chunk: Any, keep: np.ndarray) -> None:
+        """Keep the records of ``chunk`` where ``keep`` holds and the class is wanted."""
+        if self.wanted == "all":
+            self.kept.append(chunk.array[keep])
+            return
+        cls = np.asarray(chunk.classification)
+        if self.wanted != "auto":
+            wanted = np.isin(cls, self.wanted)
+            self._drop(f"class not in {list(self.wanted)}", keep & ~wanted)
+            self.kept.append(chunk.array[keep & wanted])
+            return
+        ground = cls == GROUND_CLASS
+        if not self.seen_ground and ground.any():
+            self.seen_ground = True
+            self.removed[_NOT_GROUND] += sum(len(p) for p in self.held)
+            self.held.clear()
+        if self.seen_ground:
+            self._drop(_NOT_GROUND, keep & ~ground)
+            self.kept.append(chunk.array[keep & ground])
+        else:
+            self.held.append(chunk.array[keep])
+
+    def _drop(self, reason: str, dropped: np.ndarray) -> None:
+        self.removed[reason] += int(np.count_nonzero(dropped))
+
+    def records(self, path: Path, stats: ReadStats) -> list[np.ndarray]:
+        """The kept records; for ``"auto"`` also a note (and a warning without ground)."""
+        if self.wanted != "auto":
+            return self.kept
+        if self.seen_ground:
+            stats.notes.append(
+                f"classes: ground (class {GROUND_CLASS}), the default for a file with ground points"
+            )
+            return self.kept
+        stats.notes.append(f"classes: all (the file has no class-{GROUND_CLASS} ground points)")
+        warnings.warn(
+            f"{path}: no ground (class {GROUND_CLASS}) points in the file, so all classes are "
+            "used; set classes to choose",
+            TinWarning,
+            stacklevel=3,
+        )
+        return self.held
+
+
 def _warn_units(units: Units, path: Path) -> None:
     problem = units.mismatch()
     if problem:
         warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=3)
 
 
-def _chunk_mask(chunk, removed: Counter, returns, exclude_noise, exclude_withheld, bbox, z_range):
+def _chunk_mask(
+    chunk: Any,
+    removed: Counter[str],
+    returns: str,
+    exclude_noise: bool,
+    exclude_withheld: bool,
+    bbox: tuple[float, float, float, float] | None,
+    z_range: tuple[float, float] | None,
+) -> np.ndarray:
+    """Which points of ``chunk`` pass the reader filters; counts the others in ``removed``."""
     n = len(chunk)
     keep = np.ones(n, dtype=bool)
 
@@ -325,14 +384,16 @@ def _chunk_mask(chunk, removed: Counter, returns, exclude_noise, exclude_withhel
     return keep
 
 
-def _int_bounds(header) -> tuple[np.ndarray, np.ndarray]:
+def _int_bounds(header: Any) -> tuple[np.ndarray, np.ndarray]:
     """Header bounds as raw integer coordinates, widened by one step for rounding."""
     lo = np.floor((np.asarray(header.mins) - header.offsets) / header.scales) - 1
     hi = np.ceil((np.asarray(header.maxs) - header.offsets) / header.scales) + 1
     return lo, hi
 
 
-def _check_bounds(array: np.ndarray, bounds, path: Path, done: int) -> None:
+def _check_bounds(
+    array: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], path: Path, done: int
+) -> None:
     """Raise if a point lies outside the header bounds: the sign of corrupt point data
     (a LAZ decoder fed damaged bytes returns garbage rather than failing)."""
     lo, hi = bounds
@@ -349,13 +410,13 @@ def _check_bounds(array: np.ndarray, bounds, path: Path, done: int) -> None:
             )
 
 
-def _concat(parts: list[np.ndarray], header) -> np.ndarray:
+def _concat(parts: list[np.ndarray], header: Any) -> np.ndarray:
     if parts:
         return np.concatenate(parts)
     return np.zeros(0, dtype=header.point_format.dtype())
 
 
-def _scaled_xyz(records: np.ndarray, header) -> np.ndarray:
+def _scaled_xyz(records: np.ndarray, header: Any) -> np.ndarray:
     xyz = np.empty((records.shape[0], 3), dtype=np.float64)
     for k, name in enumerate(("X", "Y", "Z")):
         xyz[:, k] = records[name] * header.scales[k] + header.offsets[k]
@@ -363,7 +424,7 @@ def _scaled_xyz(records: np.ndarray, header) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- writing
-def write_las(cloud: PointCloud, path) -> Path:
+def write_las(cloud: PointCloud, path: str | os.PathLike[str]) -> Path:
     """Write ``cloud`` as LAS (``.las``) or LAZ (``.laz``, lazrs) at ``path``.
 
     Clouds read from LAS/LAZ keep their point format, version, scales, offsets, VLRs
@@ -399,7 +460,7 @@ def write_las(cloud: PointCloud, path) -> Path:
     return path
 
 
-def _offsets_scales(cloud: PointCloud):
+def _offsets_scales(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray]:
     scale = 1e-7 if cloud.units.geographic else 1e-3
     if len(cloud) == 0:
         return np.zeros(3), np.full(3, scale)
@@ -412,7 +473,7 @@ def _offsets_scales(cloud: PointCloud):
     return offsets, np.full(3, scale)
 
 
-def _check_fits(xyz: np.ndarray, header, path: Path) -> None:
+def _check_fits(xyz: np.ndarray, header: Any, path: Path) -> None:
     ints = (xyz - header.offsets) / header.scales
     if np.abs(ints).max() > 2**31 - 1:
         raise ValueError(
@@ -421,7 +482,7 @@ def _check_fits(xyz: np.ndarray, header, path: Path) -> None:
         )
 
 
-def _same_crs(header, crs) -> bool:
+def _same_crs(header: Any, crs: pyproj.CRS) -> bool:
     try:
         current = header.parse_crs(prefer_wkt=True)
     except Exception:
@@ -429,7 +490,7 @@ def _same_crs(header, crs) -> bool:
     return current is not None and current.equals(crs, ignore_axis_order=True)
 
 
-def _set_crs(header, crs) -> None:
+def _set_crs(header: Any, crs: pyproj.CRS) -> None:
     import laspy
 
     try:
@@ -471,7 +532,7 @@ class LasInfo:
         return count / self.area if self.area > 0 else float("nan")
 
 
-def las_info(path, *, progress: ProgressCallback | None = None) -> LasInfo:
+def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None = None) -> LasInfo:
     """Header facts plus class and return histograms (reads every point, chunk by chunk)."""
     path = Path(path)
     with warnings.catch_warnings():
@@ -480,29 +541,19 @@ def las_info(path, *, progress: ProgressCallback | None = None) -> LasInfo:
             header = reader.header
             crs = header_crs(header, path)
             total = int(header.point_count)
-            classes: Counter = Counter()
-            returns: Counter = Counter()
+            classes: Counter[int] = Counter()
+            returns: Counter[int] = Counter()
             withheld = 0
-            done = 0
-            try:
-                limits = _int_bounds(header)
-                for chunk in reader.chunk_iterator(DEFAULT_CHUNK):
-                    if len(chunk) == 0:
-                        break
-                    _check_bounds(chunk.array, limits, path, done)
-                    c, k = np.unique(np.asarray(chunk.classification), return_counts=True)
-                    classes.update(dict(zip(c.tolist(), k.tolist(), strict=False)))
-                    r, k = np.unique(np.asarray(chunk.return_number), return_counts=True)
-                    returns.update(dict(zip(r.tolist(), k.tolist(), strict=False)))
-                    withheld += int(np.count_nonzero(np.asarray(chunk.withheld)))
-                    done += len(chunk)
-                    if progress:
-                        progress(done, total)
-            except ReadError:
-                raise
-            except Exception as exc:
-                raise _corrupt(path, done, total, exc) from None
-            _check_complete(path, done, total)
+
+            def count(chunk: Any) -> None:
+                nonlocal withheld
+                c, k = np.unique(np.asarray(chunk.classification), return_counts=True)
+                classes.update(dict(zip(c.tolist(), k.tolist(), strict=True)))
+                r, k = np.unique(np.asarray(chunk.return_number), return_counts=True)
+                returns.update(dict(zip(r.tolist(), k.tolist(), strict=True)))
+                withheld += int(np.count_nonzero(np.asarray(chunk.withheld)))
+
+            _each_chunk(reader, path, DEFAULT_CHUNK, count, progress=progress)
     mins, maxs = header.mins, header.maxs
     return LasInfo(
         path=str(path),
@@ -519,8 +570,8 @@ def las_info(path, *, progress: ProgressCallback | None = None) -> LasInfo:
             float(maxs[1]),
             float(maxs[2]),
         ),
-        scales=tuple(float(s) for s in header.scales),
-        offsets=tuple(float(o) for o in header.offsets),
+        scales=_triple(header.scales),
+        offsets=_triple(header.offsets),
         crs=crs,
         units=units_of(crs, vertical=_vertical_from_geokeys(header)),
         software=str(header.generating_software).strip("\x00 "),
@@ -529,3 +580,8 @@ def las_info(path, *, progress: ProgressCallback | None = None) -> LasInfo:
         withheld=withheld,
         file_size=path.stat().st_size,
     )
+
+
+def _triple(values: Any) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in values)
+    return x, y, z

@@ -78,12 +78,12 @@ class PointCloud:
     crs: Any = None
     units: Units = field(default_factory=Units)
     source: str = "<array>"
-    stats: ReadStats | None = None
+    stats: ReadStats = field(default_factory=lambda: ReadStats(points_in_file=-1))
     records: np.ndarray | None = None
     las_header: Any = None
 
-    def __post_init__(self):
-        if self.stats is None:
+    def __post_init__(self) -> None:
+        if self.stats is None or self.stats.points_in_file < 0:  # not given: all points
             self.stats = ReadStats(points_in_file=len(self.xyz))
 
     def __len__(self) -> int:
@@ -126,7 +126,7 @@ class PointCloud:
                 f"{name!r} is not a dimension of point format {self.las_header.point_format.id}"
             ) from None
 
-    def take(self, index, xyz: np.ndarray | None = None) -> PointCloud:
+    def take(self, index: Any, xyz: np.ndarray | None = None) -> PointCloud:
         """A new cloud of the rows in ``index`` (records follow); ``xyz`` replaces coordinates."""
         index = np.asarray(index)
         new_xyz = self.xyz[index] if xyz is None else np.ascontiguousarray(xyz, dtype=np.float64)
@@ -141,7 +141,12 @@ class PointCloud:
 
 
 def crop_and_scale(
-    xyz: np.ndarray, stats: ReadStats, *, bbox=None, z_range=None, z_factor: float = 1.0
+    xyz: np.ndarray,
+    stats: ReadStats,
+    *,
+    bbox: tuple[float, float, float, float] | None = None,
+    z_range: tuple[float, float] | None = None,
+    z_factor: float = 1.0,
 ) -> np.ndarray:
     """The rows of ``xyz`` inside ``bbox`` (xmin, ymin, xmax, ymax) and ``z_range``
     (zmin, zmax), both inclusive and in the file's units, with Z then multiplied by
@@ -165,7 +170,7 @@ def crop_and_scale(
     return xyz
 
 
-def from_array(xyz, *, crs=None, z_factor: float = 1.0) -> PointCloud:
+def from_array(xyz: Any, *, crs: Any = None, z_factor: float = 1.0) -> PointCloud:
     """Wrap an ``(n, 3)`` array (x, y, z) as a :class:`PointCloud`.
 
     Rows must be finite. ``z`` is multiplied by ``z_factor``. The array is copied.

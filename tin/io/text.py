@@ -9,10 +9,12 @@ problem.
 from __future__ import annotations
 
 import itertools
+import os
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -71,7 +73,7 @@ def _clean_name(name: str) -> str:
     return name.strip().strip("\"'").lstrip("/").strip().lower()
 
 
-def _data_lines(handle, comment: str | None):
+def _data_lines(handle: Iterable[str], comment: str | None) -> Iterator[tuple[int, str]]:
     """Yield ``(line number, text)`` for non-blank, non-comment lines (1-based numbers)."""
     for number, line in enumerate(handle, start=1):
         text = line.strip()
@@ -83,10 +85,10 @@ def _data_lines(handle, comment: str | None):
 def detect_format(
     sample: list[str],
     *,
-    delimiter="auto",
-    header="auto",
+    delimiter: str | None = "auto",
+    header: bool | str = "auto",
     columns: Mapping[str, int | str] | None = None,
-    path="<text>",
+    path: str | os.PathLike[str] = "<text>",
 ) -> TextFormat:
     """Work out delimiter, header and x/y/z columns from the first data lines.
 
@@ -137,13 +139,18 @@ def detect_format(
     return TextFormat(delimiter=cand, header=names, n_fields=n_fields, columns=cols)
 
 
-def _header_flag(first: list[str], header) -> bool:
+def _header_flag(first: list[str], header: bool | str) -> bool:
     if header == "auto":
         return not all(_is_number(f) for f in first)
     return bool(header)
 
 
-def _map_columns(names, n_fields, columns, path) -> tuple[int, int, int]:
+def _map_columns(
+    names: list[str] | None,
+    n_fields: int,
+    columns: Mapping[str, int | str] | None,
+    path: str | os.PathLike[str],
+) -> tuple[int, int, int]:
     lookup = {_clean_name(n): i for i, n in enumerate(names)} if names else {}
     out = []
     for axis in ("x", "y", "z"):
@@ -182,17 +189,17 @@ def _map_columns(names, n_fields, columns, path) -> tuple[int, int, int]:
         raise ReadError(
             path, f"x, y and z map to fields {out}; they must be three different fields"
         )
-    return tuple(out)
+    return out[0], out[1], out[2]
 
 
 def read_text(
-    path,
+    path: str | os.PathLike[str],
     *,
     delimiter: str | None = "auto",
     header: bool | str = "auto",
     columns: Mapping[str, int | str] | None = None,
     comment: str | None = "#",
-    crs=None,
+    crs: Any = None,
     z_factor: float = 1.0,
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,

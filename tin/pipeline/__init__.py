@@ -16,10 +16,18 @@ Stage types and their options are listed in :data:`tin.pipeline.spec.STAGES`
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
-from tin.pipeline.config import Document, document_from_dict, load_document, parse_override
+from tin.pipeline.config import (
+    Document,
+    Override,
+    document_from_dict,
+    load_document,
+    parse_override,
+)
 from tin.pipeline.errors import ConfigError, PipelineError, Problem
 from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.runner import RunResult, run_pipeline
@@ -40,8 +48,9 @@ __all__ = [
 ]
 
 
-def _overrides(texts: Iterable[str], source: str):
-    parsed, problems = [], []
+def _overrides(texts: Iterable[str], source: str) -> tuple[list[Override], list[Problem]]:
+    parsed: list[Override] = []
+    problems: list[Problem] = []
     for text in texts:
         try:
             parsed.append(parse_override(text))
@@ -61,7 +70,7 @@ def _build(doc: Document, overrides: Iterable[str]) -> Pipeline:
     return pipeline
 
 
-def load_pipeline(path, overrides: Iterable[str] = ()) -> Pipeline:
+def load_pipeline(path: str | os.PathLike[str], overrides: Iterable[str] = ()) -> Pipeline:
     """Read and validate a pipeline file; ``overrides`` are ``"STAGE.KEY=VALUE"`` strings.
 
     Raises :class:`ConfigError` listing every problem found.
@@ -70,7 +79,11 @@ def load_pipeline(path, overrides: Iterable[str] = ()) -> Pipeline:
 
 
 def pipeline_from_dict(
-    data, *, base_dir=".", source: str = "<pipeline>", overrides: Iterable[str] = ()
+    data: Any,
+    *,
+    base_dir: str | os.PathLike[str] = ".",
+    source: str = "<pipeline>",
+    overrides: Iterable[str] = (),
 ) -> Pipeline:
     """Validate a pipeline given as Python data (the parsed TOML/JSON shape)."""
     doc = document_from_dict(data, source=source, base_dir=Path(base_dir).resolve())

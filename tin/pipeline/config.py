@@ -25,6 +25,7 @@ JSON takes the same shape (``{"pipeline": {...}, "stages": [...]}``), and also P
 from __future__ import annotations
 
 import json
+import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -70,7 +71,7 @@ class Document:
     from_cli: set[tuple[int | None, str]] = field(default_factory=set)
 
 
-def load_document(path) -> Document:
+def load_document(path: str | os.PathLike[str]) -> Document:
     """Parse a ``.toml`` or ``.json`` pipeline file (raises :class:`ConfigError`)."""
     path = Path(path)
     source = str(path)

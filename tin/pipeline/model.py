@@ -78,7 +78,7 @@ class Pipeline:
         return "\n".join(lines)
 
 
-def _show(value) -> str:
+def _show(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, Path):

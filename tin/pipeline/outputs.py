@@ -14,13 +14,14 @@ import os
 import signal
 import threading
 import uuid
+from collections.abc import Iterator
 from pathlib import Path
 
 __all__ = ["OutputStaging"]
 
 
 class OutputStaging:
-    def __init__(self):
+    def __init__(self) -> None:
         self._staged: dict[Path, Path] = {}  # final -> temporary
         self._made_dirs: list[Path] = []
 
@@ -28,7 +29,7 @@ class OutputStaging:
     def staged(self) -> dict[Path, Path]:
         return dict(self._staged)
 
-    def temp_path(self, final) -> Path:
+    def temp_path(self, final: str | os.PathLike[str]) -> Path:
         """A fresh temporary path for ``final`` (its folder is created if needed)."""
         final = Path(final)
         if final in self._staged:
@@ -77,7 +78,7 @@ class OutputStaging:
 
 
 @contextlib.contextmanager
-def _sigint_deferred():
+def _sigint_deferred() -> Iterator[None]:
     """Hold back SIGINT while the block runs (main thread only); the renames are quick."""
     if threading.current_thread() is not threading.main_thread():
         yield

@@ -1,4 +1,4 @@
-"""PNG quicklook: hillshade tinted by slope colormap, with a colour bar (matplotlib, Agg).
+"""PNG quicklook: hillshade tinted by slope colours, with a colour bar (matplotlib, Agg).
 
 Uses matplotlib's object API (``Figure`` + ``FigureCanvasAgg``), so it never touches
 pyplot's global state or the user's backend.
@@ -6,19 +6,24 @@ pyplot's global state or the user's backend.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tin.units import abbreviate
 
+if TYPE_CHECKING:
+    from tin.raster import Raster
+
 __all__ = ["render_quicklook"]
 
 
 def render_quicklook(
-    hillshade,
-    slope,
-    path,
+    hillshade: Raster,
+    slope: Raster,
+    path: str | os.PathLike[str],
     *,
     title: str | None = None,
     slope_max: float | None = None,
@@ -27,7 +32,7 @@ def render_quicklook(
     unit: str | None = None,
     crs_name: str | None = None,
 ) -> Path:
-    """Write a PNG of ``hillshade`` (values 1-255) shaded with ``slope`` (degrees) colormap.
+    """Write a PNG of ``hillshade`` (values 1-255) shaded with ``slope`` (degrees) colours.
 
     Both are :class:`tin.Raster` objects on the same grid. The colour scale runs from 0 to
     ``slope_max`` (default: the 98th percentile of slope). Cells without data are

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -105,7 +105,7 @@ def run_pipeline(
 
 
 @contextmanager
-def _warnings_to(result: RunResult, on_warning: Callable[[str], None] | None):
+def _warnings_to(result: RunResult, on_warning: Callable[[str], None] | None) -> Iterator[None]:
     """Record warnings: TinWarnings go to ``result.warnings`` and ``on_warning`` as they
     happen; other libraries' warnings to ``result.other_warnings``."""
     with warnings.catch_warnings(record=True) as caught:

@@ -38,7 +38,7 @@ __all__ = [
 
 
 class _Marker:
-    def __init__(self, name: str):
+    def __init__(self, name: str) -> None:
         self.name = name
 
     def __repr__(self) -> str:
@@ -52,7 +52,7 @@ Checker = Callable[[Any], tuple[Any, str | None]]  # value -> (normalised value,
 
 
 # ---------------------------------------------------------------------------- checkers
-def _type_name(value) -> str:
+def _type_name(value: Any) -> str:
     if isinstance(value, bool):
         return "a boolean"
     if isinstance(value, int):
@@ -68,18 +68,18 @@ def _type_name(value) -> str:
     return type(value).__name__
 
 
-def _is_number(value) -> bool:
+def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def string(value):
+def string(value: Any) -> tuple[Any, str | None]:
     """string"""
     if not isinstance(value, str):
         return value, f"must be a string, got {_type_name(value)} {value!r}"
     return value, None
 
 
-def boolean(value):
+def boolean(value: Any) -> tuple[Any, str | None]:
     """true | false"""
     if not isinstance(value, bool):
         return value, f"must be true or false, got {_type_name(value)} {value!r}"
@@ -87,7 +87,7 @@ def boolean(value):
 
 
 def integer(minimum: int | None = None) -> Checker:
-    def check(value):
+    def check(value: Any) -> tuple[Any, str | None]:
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
                 value = int(value)
@@ -102,7 +102,7 @@ def integer(minimum: int | None = None) -> Checker:
 
 
 def number(positive: bool = False, allow_nan: bool = False) -> Checker:
-    def check(value):
+    def check(value: Any) -> tuple[Any, str | None]:
         if allow_nan and isinstance(value, str) and value.strip().lower() == "nan":
             return math.nan, None
         if not _is_number(value):
@@ -121,7 +121,7 @@ def number(positive: bool = False, allow_nan: bool = False) -> Checker:
 
 
 def choice(*choices: str) -> Checker:
-    def check(value):
+    def check(value: Any) -> tuple[Any, str | None]:
         if value not in choices:
             from tin.suggest import did_you_mean
 
@@ -132,12 +132,11 @@ def choice(*choices: str) -> Checker:
         return value, None
 
     check.__doc__ = " | ".join(repr(c) for c in choices)
-    check.choices = choices
     return check
 
 
 def numbers(count: int, what: str, ordered: tuple[tuple[int, int], ...] = ()) -> Checker:
-    def check(value):
+    def check(value: Any) -> tuple[Any, str | None]:
         if (
             not isinstance(value, list)
             or len(value) != count
@@ -166,7 +165,7 @@ _NAMES = {
 }
 
 
-def z_range(value):
+def z_range(value: Any) -> tuple[Any, str | None]:
     checked, problem = numbers(2, "[zmin, zmax]")(value)
     if problem is None and not checked[0] <= checked[1]:
         problem = f"must be [zmin, zmax] with zmin <= zmax, got {value!r}"
@@ -176,7 +175,7 @@ def z_range(value):
 z_range.__doc__ = "[zmin, zmax]"
 
 
-def classes(value):
+def classes(value: Any) -> tuple[Any, str | None]:
     if value in ("auto", "all"):
         return value, None
     if (
@@ -194,7 +193,7 @@ def classes(value):
 classes.__doc__ = '"auto" | "all" | [codes]'
 
 
-def columns(value):
+def columns(value: Any) -> tuple[Any, str | None]:
     if not isinstance(value, dict):
         return value, f'must be a table like {{x = 0, y = 1, z = "elev"}}, got {value!r}'
     from tin.suggest import did_you_mean
@@ -215,7 +214,7 @@ def columns(value):
 columns.__doc__ = "{x = index|name, y = ..., z = ...}"
 
 
-def header(value):
+def header(value: Any) -> tuple[Any, str | None]:
     if value == "auto" or isinstance(value, bool):
         return value, None
     return value, f'must be "auto", true or false, got {value!r}'
@@ -224,7 +223,7 @@ def header(value):
 header.__doc__ = '"auto" | true | false'
 
 
-def crs(value):
+def crs(value: Any) -> tuple[Any, str | None]:
     if isinstance(value, bool) or not isinstance(value, (str, int)):
         return value, f'must be a CRS string such as "EPSG:2994", got {_type_name(value)} {value!r}'
     import pyproj
@@ -239,7 +238,7 @@ def crs(value):
 crs.__doc__ = '"EPSG:<code>" | WKT | PROJ string'
 
 
-def offset(value):
+def offset(value: Any) -> tuple[Any, str | None]:
     if value in ("none", "origin"):
         return value, None
     if isinstance(value, list) and len(value) == 3 and all(_is_number(v) for v in value):

@@ -14,6 +14,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from tin import filters, io
 from tin.pipeline.errors import PipelineError
@@ -22,23 +23,43 @@ from tin.pipeline.outputs import OutputStaging
 from tin.progress import Progress
 from tin.units import abbreviate
 
+if TYPE_CHECKING:
+    from tin.raster import Raster
+    from tin.surface import TIN
+
 __all__ = ["RunState"]
 
 
 @dataclass
 class RunState:
+    """What the stages of one run share: the points, the TIN, counts and staged outputs."""
+
     staging: OutputStaging
     progress: Progress
     cloud: io.PointCloud | None = None
-    tin: object | None = None
+    tin: TIN | None = None
     rasters_total: int = 0
     advance_raster: Callable[[], None] | None = None
     counts: dict[str, int] = field(default_factory=dict)
     outputs: list[tuple[Stage, Path]] = field(default_factory=list)
 
+    @property
+    def points(self) -> io.PointCloud:
+        """The points read so far (validation puts a read stage first)."""
+        if self.cloud is None:
+            raise RuntimeError("no points yet: a read stage must run first")
+        return self.cloud
+
+    @property
+    def surface(self) -> TIN:
+        """The TIN (validation puts triangulate before every stage that needs it)."""
+        if self.tin is None:
+            raise RuntimeError("no TIN yet: a triangulate stage must run first")
+        return self.tin
+
 
 # ---------------------------------------------------------------------------- readers
-def _reader_kwargs(stage: Stage, names: tuple[str, ...]) -> dict:
+def _reader_kwargs(stage: Stage, names: tuple[str, ...]) -> dict[str, Any]:
     return {k: stage.options[k] for k in names if stage.options.get(k) is not None}
 
 
@@ -99,9 +120,9 @@ def _after_read(cloud: io.PointCloud, state: RunState) -> str:
 
 # ---------------------------------------------------------------------------- filters
 def _filter(
-    run: Callable[..., filters.FilterResult], stage: Stage, state: RunState, **kwargs
+    run: Callable[..., filters.FilterResult], stage: Stage, state: RunState, **kwargs: Any
 ) -> str:
-    cloud = state.cloud
+    cloud = state.points
     try:
         result = run(cloud.xyz, **kwargs)
     except ImportError as exc:
@@ -145,7 +166,7 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
     from tin.errors import DegenerateInputError
     from tin.surface import TIN
 
-    cloud = state.cloud
+    cloud = state.points
     if len(cloud) < 3:
         raise PipelineError(
             stage.label,
@@ -174,12 +195,12 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
 
 
 # ---------------------------------------------------------------------------- writers
-def _rasterize(stage: Stage, state: RunState, band: str, **kwargs):
+def _rasterize(stage: Stage, state: RunState, band: str, **kwargs: Any) -> Raster:
     o = stage.options
     if state.advance_raster is None:
         state.advance_raster = state.progress.task("rasterizing", max(state.rasters_total, 1))
     try:
-        raster = state.tin.rasterize(
+        raster = state.surface.rasterize(
             o["resolution"], band=band, max_edge=o.get("max_edge"), **kwargs
         )
     except ValueError as exc:
@@ -189,11 +210,11 @@ def _rasterize(stage: Stage, state: RunState, band: str, **kwargs):
 
 
 def _length(value: float, state: RunState) -> str:
-    unit = state.cloud.units.horizontal if state.cloud is not None else None
+    unit = state.points.units.horizontal if state.cloud is not None else None
     return f"{value:g} {abbreviate(unit)}" if unit else f"{value:g}"
 
 
-def _coverage(raster) -> str:
+def _coverage(raster: Raster) -> str:
     rows, cols = raster.shape
     share = 100.0 * raster.valid.mean() if rows and cols else 0.0
     return f"{cols} x {rows} cells, {share:.0f}% with data"
@@ -227,20 +248,20 @@ def write_mesh_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
     offset = None if o["offset"] == "none" else o["offset"]
     tmp = state.staging.temp_path(o["path"])
-    state.tin.export(tmp, offset=offset)
+    state.surface.export(tmp, offset=offset)
     state.outputs.append((stage, o["path"]))
-    return f"{state.tin.n_triangles:,} triangles -> {o['path'].name}"
+    return f"{state.surface.n_triangles:,} triangles -> {o['path'].name}"
 
 
 def write_las_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
     tmp = state.staging.temp_path(o["path"])
     try:
-        io.write_las(state.cloud, tmp)
+        io.write_las(state.points, tmp)
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None
     state.outputs.append((stage, o["path"]))
-    return f"{len(state.cloud):,} points -> {o['path'].name}"
+    return f"{len(state.points):,} points -> {o['path'].name}"
 
 
 def write_png_stage(stage: Stage, state: RunState) -> str:
@@ -249,7 +270,7 @@ def write_png_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
     shade = _rasterize(stage, state, "hillshade", nodata=math.nan)
     slope = _rasterize(stage, state, "slope", nodata=math.nan, units="degrees")
-    cloud = state.cloud
+    cloud = state.points
     title = o["title"] if o["title"] is not None else Path(cloud.source).name
     tmp = state.staging.temp_path(o["path"])
     render_quicklook(

@@ -90,7 +90,7 @@ def _structure_stages(doc: Document, out: _Collector) -> list[dict]:
             "the pipeline has no stages; add [[stages]] tables "
             "(read -> filters -> triangulate -> writers)",
         )
-    result = []
+    result: list[dict] = []
     for i, raw in enumerate(stages, start=1):
         if not isinstance(raw, dict):
             out.add(f"stage {i}", None, f"must be a table with a type, got {raw!r}")
