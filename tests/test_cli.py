@@ -124,7 +124,7 @@ def test_interrupt_exits_130_and_writes_nothing(laz_project, capsys, monkeypatch
     def interrupted(stage, state):
         raise KeyboardInterrupt
 
-    monkeypatch.setitem(stage_impl.RUNNERS, "write.mesh", interrupted)
+    monkeypatch.setattr(stage_impl, "write_mesh_stage", interrupted)
     code, out, err = tin(capsys, "run", laz_project / "p.toml")
     assert code == 130 and "interrupted" in err and "Traceback" not in err
     assert not (laz_project / "out").exists()
@@ -232,3 +232,11 @@ def test_python_dash_m_and_exit_codes_through_a_real_process(
     )
     assert bad.returncode == 2 and 'did you mean "triangulate"?' in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_old_option_keys_work_with_a_warning(laz_project, capsys):
+    code, out, err = tin(
+        capsys, "run", laz_project / "p.toml", "--dry-run", "--set", "triangulate.duplicates=mean"
+    )
+    assert code == 0 and "duplicate_policy='mean'" in out
+    assert "warning:" in err and "key 'duplicates' is deprecated; use 'duplicate_policy'" in err

@@ -50,7 +50,7 @@ def test_raster_without_geotransform_is_refused(tmp_path, write_geotiff):
 def test_missing_band_empty_and_corrupt_files(tmp_path, write_geotiff):
     path = write_geotiff(tmp_path / "d.tif", np.ones((2, 2)))
     with pytest.raises(io.ReadError, match=r"band 2 does not exist \(the file has 1 band"):
-        io.read_raster_points(path, band=2)
+        io.read_raster_points(path, band_index=2)
     empty = tmp_path / "empty.tif"
     empty.write_bytes(b"")
     with pytest.raises(io.ReadError, match=r"empty.tif: file is empty"):
@@ -67,3 +67,40 @@ def test_bbox_and_z_factor(tmp_path, write_geotiff):
         write_geotiff(tmp_path / "d.tif", data), bbox=(1000, 1995, 1004, 2000), z_factor=10.0
     )
     np.testing.assert_array_equal(np.sort(cloud.z), [0.0, 10.0, 40.0, 50.0])
+
+
+def test_one_unit_table_for_aliases_abbreviations_and_areas():
+    from tin.units import abbreviate, area_unit, linear_unit
+
+    assert linear_unit(" Feet ") == ("foot", 0.3048)
+    assert linear_unit("us-ft") == ("US survey foot", 1200 / 3937)
+    assert linear_unit("furlong") is None
+    assert abbreviate("US survey foot") == "US ft" and abbreviate("kilometre") == "kilometre"
+    assert abbreviate(None) is None
+    assert (
+        area_unit("metre") == "m²" and area_unit("degree") == "unit²" and area_unit(None) == "unit²"
+    )
+
+
+def test_band_is_the_deprecated_name_of_band_index(tmp_path, write_geotiff):
+    path = write_geotiff(tmp_path / "d.tif", np.arange(4.0).reshape(2, 2))
+    with pytest.warns(DeprecationWarning, match="use band_index"):
+        old = io.read_raster_points(path, band=1)
+    assert np.array_equal(old.xyz, io.read_raster_points(path, band_index=1).xyz)
+    with pytest.warns(DeprecationWarning), pytest.raises(io.ReadError, match="band 2 does not"):
+        io.read_raster_points(path, band=2)
+
+
+def test_read_raster_stage_takes_band_index_and_the_old_band_key(tmp_path, write_geotiff):
+    from tin.pipeline import pipeline_from_dict, run_pipeline
+
+    write_geotiff(tmp_path / "d.tif", np.arange(16.0).reshape(4, 4))
+    stages = [
+        {"type": "read.raster", "path": "d.tif", "band": 1},
+        {"type": "write.las", "path": "out.las"},
+    ]
+    with pytest.warns(DeprecationWarning, match="key 'band' is deprecated; use 'band_index'"):
+        pipe = pipeline_from_dict({"stages": stages}, base_dir=tmp_path)
+    assert pipe.stages[0].options["band_index"] == 1 and "band" not in pipe.stages[0].options
+    run_pipeline(pipe)
+    assert len(io.read_las(tmp_path / "out.las", classes="all")) == 16

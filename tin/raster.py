@@ -31,6 +31,9 @@ if TYPE_CHECKING:
 __all__ = ["Bounds", "Raster"]
 
 _TILE = 256  # GeoTIFF tile size (a multiple of 16, as the format requires)
+GEOTIFF_SUFFIXES = (".tif", ".tiff")
+# Sample types of GeoTIFF outputs: those every GeoTIFF reader handles (no float16).
+GEOTIFF_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
 
 
 class Bounds(NamedTuple):
@@ -40,10 +43,6 @@ class Bounds(NamedTuple):
     bottom: float
     right: float
     top: float
-
-
-# Sample types a GeoTIFF holds that GDAL reads everywhere (float16 is not among them).
-GEOTIFF_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
 
 
 def _geotiff_dtype(dtype: DTypeLike) -> np.dtype:

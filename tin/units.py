@@ -9,10 +9,70 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING
 
-__all__ = ["Units", "units_of", "linear_unit_from_epsg"]
+if TYPE_CHECKING:
+    import pyproj
+
+__all__ = [
+    "METERS_PER_UNIT",
+    "UNIT_ABBREVIATIONS",
+    "UNIT_ALIASES",
+    "Units",
+    "abbreviate",
+    "area_unit",
+    "linear_unit",
+    "linear_unit_from_epsg",
+    "units_of",
+]
 
 _REL_TOL = 1e-9
+
+# Unit names are pyproj's (EPSG's) names: "metre", "foot", "US survey foot", "degree".
+METERS_PER_UNIT: dict[str, float] = {"metre": 1.0, "foot": 0.3048, "US survey foot": 1200 / 3937}
+"""Metres per unit of the linear units that files name in free text (raster band units)."""
+
+UNIT_ALIASES: dict[str, str] = {
+    "m": "metre",
+    "meter": "metre",
+    "meters": "metre",
+    "metre": "metre",
+    "metres": "metre",
+    "ft": "foot",
+    "foot": "foot",
+    "feet": "foot",
+    "us-ft": "US survey foot",
+    "ftus": "US survey foot",
+}
+"""Lower-case spellings found in files -> the pyproj name of the unit."""
+
+UNIT_ABBREVIATIONS: dict[str, str] = {
+    "metre": "m",
+    "foot": "ft",
+    "US survey foot": "US ft",
+    "degree": "°",
+}
+"""pyproj unit name -> the short form used in summaries, axis labels and densities."""
+
+
+def abbreviate(unit: str | None) -> str | None:
+    """The short form of a pyproj unit name (``"foot"`` -> ``"ft"``); other names unchanged."""
+    if unit is None:
+        return None
+    return UNIT_ABBREVIATIONS.get(unit, unit)
+
+
+def area_unit(unit: str | None) -> str:
+    """The square of a linear unit for densities (``"metre"`` -> ``"m²"``), else ``"unit²"``."""
+    if unit in METERS_PER_UNIT:
+        return f"{UNIT_ABBREVIATIONS[unit]}²"
+    return "unit²"
+
+
+def linear_unit(text: str) -> tuple[str, float] | None:
+    """``(pyproj name, metres per unit)`` for a unit as files spell it (``"ft"``, ``"meters"``)."""
+    name = UNIT_ALIASES.get(text.strip().lower())
+    return None if name is None else (name, METERS_PER_UNIT[name])
 
 
 @dataclass(frozen=True)
@@ -83,7 +143,7 @@ def linear_unit_from_epsg(code: int) -> tuple[str, float] | None:
     return None
 
 
-def _axis_unit(crs) -> tuple[str | None, float | None]:
+def _axis_unit(crs: pyproj.CRS) -> tuple[str | None, float | None]:
     axes = crs.axis_info
     if not axes:
         return None, None
@@ -93,7 +153,10 @@ def _axis_unit(crs) -> tuple[str | None, float | None]:
 
 
 def units_of(
-    crs, *, vertical: tuple[str, float | None, str] | None = None, z_factor: float = 1.0
+    crs: pyproj.CRS | None,
+    *,
+    vertical: tuple[str, float | None, str] | None = None,
+    z_factor: float = 1.0,
 ) -> Units:
     """Units for a pyproj CRS (or ``None``).
 

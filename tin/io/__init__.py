@@ -16,14 +16,24 @@ Readers announce data problems (no CRS, default classes, XY/Z unit mismatch) as
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import Any
 
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
-from tin.io.las import GROUND_CLASS, NOISE_CLASSES, LasInfo, las_info, read_las, write_las
+from tin.io.las import (
+    GROUND_CLASS,
+    LAS_SUFFIXES,
+    NOISE_CLASSES,
+    LasInfo,
+    las_info,
+    read_las,
+    write_las,
+)
 from tin.io.points import PointCloud, ReadStats, from_array
-from tin.io.raster_points import read_raster_points
-from tin.io.text import TextFormat, detect_format, read_text
+from tin.io.raster_points import RASTER_SUFFIXES, read_raster_points
+from tin.io.text import TEXT_SUFFIXES, TextFormat, detect_format, read_text
 from tin.units import Units, units_of
 
 __all__ = [
@@ -49,14 +59,10 @@ __all__ = [
     "write_las",
 ]
 
-SUFFIXES = {
-    "las": (".las", ".laz"),
-    "text": (".xyz", ".csv", ".txt", ".pts", ".tsv"),
-    "raster": (".tif", ".tiff", ".vrt", ".img"),
-}
+SUFFIXES = {"las": LAS_SUFFIXES, "text": TEXT_SUFFIXES, "raster": RASTER_SUFFIXES}
 
 
-def format_of(path) -> str | None:
+def format_of(path: str | os.PathLike[str]) -> str | None:
     """``"las"``, ``"text"`` or ``"raster"`` from the file suffix, or ``None``."""
     suffix = Path(path).suffix.lower()
     for name, suffixes in SUFFIXES.items():
@@ -65,7 +71,7 @@ def format_of(path) -> str | None:
     return None
 
 
-def read(path, **options) -> PointCloud:
+def read(path: str | os.PathLike[str], **options: Any) -> PointCloud:
     """Read ``path`` with the reader its suffix calls for; ``options`` go to that reader."""
     kind = format_of(path)
     if kind == "las":

@@ -9,15 +9,32 @@ filtered points can be written back as LAS/LAZ with every attribute intact.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from tin._files import input_file_problem
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.units import Units, units_of
 
-__all__ = ["PointCloud", "ReadStats", "ReadError", "TinWarning", "from_array", "as_crs"]
+__all__ = [
+    "PointCloud",
+    "ReadStats",
+    "ReadError",
+    "TinWarning",
+    "from_array",
+    "as_crs",
+    "require_input_file",
+]
+
+
+def require_input_file(path: Path) -> None:
+    """Raise :class:`ReadError` unless ``path`` is a readable, non-empty file."""
+    problem = input_file_problem(path, may_be_empty=False)
+    if problem is not None:
+        raise ReadError(path, problem)
 
 
 @dataclass
@@ -61,12 +78,12 @@ class PointCloud:
     crs: Any = None
     units: Units = field(default_factory=Units)
     source: str = "<array>"
-    stats: ReadStats | None = None
+    stats: ReadStats = field(default_factory=lambda: ReadStats(points_in_file=-1))
     records: np.ndarray | None = None
     las_header: Any = None
 
-    def __post_init__(self):
-        if self.stats is None:
+    def __post_init__(self) -> None:
+        if self.stats is None or self.stats.points_in_file < 0:  # not given: all points
             self.stats = ReadStats(points_in_file=len(self.xyz))
 
     def __len__(self) -> int:
@@ -109,7 +126,7 @@ class PointCloud:
                 f"{name!r} is not a dimension of point format {self.las_header.point_format.id}"
             ) from None
 
-    def take(self, index, xyz: np.ndarray | None = None) -> PointCloud:
+    def take(self, index: Any, xyz: np.ndarray | None = None) -> PointCloud:
         """A new cloud of the rows in ``index`` (records follow); ``xyz`` replaces coordinates."""
         index = np.asarray(index)
         new_xyz = self.xyz[index] if xyz is None else np.ascontiguousarray(xyz, dtype=np.float64)
@@ -124,7 +141,12 @@ class PointCloud:
 
 
 def crop_and_scale(
-    xyz: np.ndarray, stats: ReadStats, *, bbox=None, z_range=None, z_factor: float = 1.0
+    xyz: np.ndarray,
+    stats: ReadStats,
+    *,
+    bbox: tuple[float, float, float, float] | None = None,
+    z_range: tuple[float, float] | None = None,
+    z_factor: float = 1.0,
 ) -> np.ndarray:
     """The rows of ``xyz`` inside ``bbox`` (xmin, ymin, xmax, ymax) and ``z_range``
     (zmin, zmax), both inclusive and in the file's units, with Z then multiplied by
@@ -148,7 +170,7 @@ def crop_and_scale(
     return xyz
 
 
-def from_array(xyz, *, crs=None, z_factor: float = 1.0) -> PointCloud:
+def from_array(xyz: Any, *, crs: Any = None, z_factor: float = 1.0) -> PointCloud:
     """Wrap an ``(n, 3)`` array (x, y, z) as a :class:`PointCloud`.
 
     Rows must be finite. ``z`` is multiplied by ``z_factor``. The array is copied.

@@ -9,19 +9,24 @@ problem.
 from __future__ import annotations
 
 import itertools
+import os
 from collections import Counter
-from collections.abc import Callable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from tin.crs import as_crs
 from tin.errors import ReadError
-from tin.io.points import PointCloud, ReadStats, crop_and_scale
+from tin.io.points import PointCloud, ReadStats, crop_and_scale, require_input_file
+from tin.progress import ProgressCallback
 from tin.units import units_of
 
-__all__ = ["read_text", "detect_format", "TextFormat", "DELIMITERS"]
+__all__ = ["read_text", "detect_format", "TextFormat", "DELIMITERS", "TEXT_SUFFIXES"]
+
+TEXT_SUFFIXES = (".xyz", ".csv", ".txt", ".pts", ".tsv")
 
 # Tried in this order; None means "runs of whitespace".
 DELIMITERS: tuple[str | None, ...] = (",", "\t", ";", "|", None)
@@ -32,8 +37,6 @@ _NAMES = {
 }
 _SAMPLE_LINES = 50
 _BATCH_LINES = 200_000
-
-Progress = Callable[[int, int], None]
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,7 @@ def _clean_name(name: str) -> str:
     return name.strip().strip("\"'").lstrip("/").strip().lower()
 
 
-def _data_lines(handle, comment: str | None):
+def _data_lines(handle: Iterable[str], comment: str | None) -> Iterator[tuple[int, str]]:
     """Yield ``(line number, text)`` for non-blank, non-comment lines (1-based numbers)."""
     for number, line in enumerate(handle, start=1):
         text = line.strip()
@@ -82,10 +85,10 @@ def _data_lines(handle, comment: str | None):
 def detect_format(
     sample: list[str],
     *,
-    delimiter="auto",
-    header="auto",
+    delimiter: str | None = "auto",
+    header: bool | str = "auto",
     columns: Mapping[str, int | str] | None = None,
-    path="<text>",
+    path: str | os.PathLike[str] = "<text>",
 ) -> TextFormat:
     """Work out delimiter, header and x/y/z columns from the first data lines.
 
@@ -136,13 +139,18 @@ def detect_format(
     return TextFormat(delimiter=cand, header=names, n_fields=n_fields, columns=cols)
 
 
-def _header_flag(first: list[str], header) -> bool:
+def _header_flag(first: list[str], header: bool | str) -> bool:
     if header == "auto":
         return not all(_is_number(f) for f in first)
     return bool(header)
 
 
-def _map_columns(names, n_fields, columns, path) -> tuple[int, int, int]:
+def _map_columns(
+    names: list[str] | None,
+    n_fields: int,
+    columns: Mapping[str, int | str] | None,
+    path: str | os.PathLike[str],
+) -> tuple[int, int, int]:
     lookup = {_clean_name(n): i for i, n in enumerate(names)} if names else {}
     out = []
     for axis in ("x", "y", "z"):
@@ -181,21 +189,21 @@ def _map_columns(names, n_fields, columns, path) -> tuple[int, int, int]:
         raise ReadError(
             path, f"x, y and z map to fields {out}; they must be three different fields"
         )
-    return tuple(out)
+    return out[0], out[1], out[2]
 
 
 def read_text(
-    path,
+    path: str | os.PathLike[str],
     *,
     delimiter: str | None = "auto",
     header: bool | str = "auto",
     columns: Mapping[str, int | str] | None = None,
     comment: str | None = "#",
-    crs=None,
+    crs: Any = None,
     z_factor: float = 1.0,
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
-    progress: Progress | None = None,
+    progress: ProgressCallback | None = None,
 ) -> PointCloud:
     """Read points from a delimited text file.
 
@@ -209,13 +217,8 @@ def read_text(
     path = Path(path)
     if delimiter == " ":
         delimiter = None
-    if not path.exists():
-        raise ReadError(path, "no such file")
-    if not path.is_file():
-        raise ReadError(path, "not a file")
+    require_input_file(path)
     size = path.stat().st_size
-    if size == 0:
-        raise ReadError(path, "file is empty (0 bytes)")
     _refuse_binary(path)
     with open(path, encoding="utf-8-sig", newline=None) as handle:
         lines = _data_lines(handle, comment)

@@ -25,11 +25,13 @@ JSON takes the same shape (``{"pipeline": {...}, "stages": [...]}``), and also P
 from __future__ import annotations
 
 import json
+import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tin._files import input_file_problem
 from tin.pipeline.errors import ConfigError, Problem
 
 __all__ = [
@@ -69,13 +71,13 @@ class Document:
     from_cli: set[tuple[int | None, str]] = field(default_factory=set)
 
 
-def load_document(path) -> Document:
+def load_document(path: str | os.PathLike[str]) -> Document:
     """Parse a ``.toml`` or ``.json`` pipeline file (raises :class:`ConfigError`)."""
     path = Path(path)
     source = str(path)
-    if not path.is_file():
-        what = "no such file" if not path.exists() else "not a file"
-        raise ConfigError([Problem(source, None, None, what)])
+    problem = input_file_problem(path)
+    if problem is not None:
+        raise ConfigError([Problem(source, None, None, problem)])
     try:
         text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:

@@ -6,19 +6,24 @@ pyplot's global state or the user's backend.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-__all__ = ["render_quicklook"]
+from tin.units import abbreviate
 
-_UNIT_ABBREV = {"metre": "m", "foot": "ft", "US survey foot": "US ft"}
+if TYPE_CHECKING:
+    from tin.raster import Raster
+
+__all__ = ["render_quicklook"]
 
 
 def render_quicklook(
-    hillshade,
-    slope,
-    path,
+    hillshade: Raster,
+    slope: Raster,
+    path: str | os.PathLike[str],
     *,
     title: str | None = None,
     slope_max: float | None = None,
@@ -49,8 +54,8 @@ def render_quicklook(
         slope_max = float(np.nanpercentile(steep, 98)) if valid.any() else 1.0
         slope_max = slope_max if slope_max > 0 else 1.0
     norm = Normalize(vmin=0.0, vmax=slope_max, clip=True)
-    colours = colormaps[cmap]
-    rgb = colours(norm(np.nan_to_num(steep)))[..., :3]
+    colormap = colormaps[cmap]
+    rgb = colormap(norm(np.nan_to_num(steep)))[..., :3]
     rgb *= (0.25 + 0.75 * np.nan_to_num(shade))[..., None]  # darken by the hillshade
     image = np.dstack([rgb, valid.astype(float)])
 
@@ -65,14 +70,14 @@ def render_quicklook(
     ax.imshow(image, extent=(left, right, bottom, top), interpolation="nearest", origin="upper")
     ax.set_aspect("equal")
     ax.ticklabel_format(useOffset=False, style="plain")
-    label = _UNIT_ABBREV.get(unit, unit) if unit else None
+    label = abbreviate(unit)
     ax.set_xlabel(f"x ({label})" if label else "x")
     ax.set_ylabel(f"y ({label})" if label else "y")
     if title:
         ax.set_title(title, loc="left")
     if crs_name:
         ax.set_title(crs_name, loc="right", fontsize="small", color="0.35")
-    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=colours), ax=ax, shrink=0.8, extend="max")
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=colormap), ax=ax, shrink=0.8, extend="max")
     bar.set_label("slope (degrees)")
     path = Path(path)
     fig.savefig(path, dpi=dpi, format="png")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,7 +13,7 @@ from tin.io import TinWarning
 from tin.pipeline.errors import PipelineError
 from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.outputs import OutputStaging
-from tin.pipeline.stages import RUNNERS, RunState
+from tin.pipeline.stages import RunState
 from tin.progress import Progress
 
 __all__ = ["StageResult", "OutputFile", "RunResult", "run_pipeline"]
@@ -81,7 +81,7 @@ def run_pipeline(
                 began = time.perf_counter()
                 with _warnings_to(result, on_warning):
                     try:
-                        summary = RUNNERS[stage.type](stage, state)
+                        summary = stage.spec.run(stage, state)
                     except PipelineError as exc:  # name the pipeline file too
                         raise PipelineError(
                             f"{pipeline.source}: {exc.stage}", exc.message
@@ -105,7 +105,7 @@ def run_pipeline(
 
 
 @contextmanager
-def _warnings_to(result: RunResult, on_warning: Callable[[str], None] | None):
+def _warnings_to(result: RunResult, on_warning: Callable[[str], None] | None) -> Iterator[None]:
     """Record warnings: TinWarnings go to ``result.warnings`` and ``on_warning`` as they
     happen; other libraries' warnings to ``result.other_warnings``."""
     with warnings.catch_warnings(record=True) as caught:

@@ -1,8 +1,9 @@
 """The stage types a pipeline may use, their options, and how option values are checked.
 
 This module is data: :data:`STAGES` maps each stage ``type`` to a :class:`StageSpec`
-listing its options. Validation (:mod:`tin.pipeline.validate`) and the documentation
-(``tin run --help-stages``) are both generated from it, so they cannot disagree.
+listing its options and naming the function that runs it. Validation
+(:mod:`tin.pipeline.validate`) and the documentation (``tin stages``) are both generated
+from it, so they cannot disagree.
 """
 
 from __future__ import annotations
@@ -10,7 +11,20 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+from tin.filters import THIN_MODES
+from tin.io.las import DEFAULT_CHUNK, GROUND_CLASS, LAS_SUFFIXES, NOISE_CLASSES, RETURNS
+from tin.io.raster_points import RASTER_SUFFIXES
+from tin.io.text import DELIMITERS
+from tin.raster import GEOTIFF_DTYPES, GEOTIFF_SUFFIXES
+from tin.surface.mesh import EXPORT_FORMATS
+from tin.surface.options import BANDS, DUPLICATE_POLICIES, SLOPE_METHODS, SLOPE_UNITS
+
+if TYPE_CHECKING:
+    from tin.pipeline.model import Stage
+    from tin.pipeline.stages import RunState
 
 __all__ = [
     "Option",
@@ -24,7 +38,7 @@ __all__ = [
 
 
 class _Marker:
-    def __init__(self, name: str):
+    def __init__(self, name: str) -> None:
         self.name = name
 
     def __repr__(self) -> str:
@@ -38,7 +52,7 @@ Checker = Callable[[Any], tuple[Any, str | None]]  # value -> (normalised value,
 
 
 # ---------------------------------------------------------------------------- checkers
-def _type_name(value) -> str:
+def _type_name(value: Any) -> str:
     if isinstance(value, bool):
         return "a boolean"
     if isinstance(value, int):
@@ -54,18 +68,18 @@ def _type_name(value) -> str:
     return type(value).__name__
 
 
-def _is_number(value) -> bool:
+def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def string(value):
+def string(value: Any) -> tuple[Any, str | None]:
     """string"""
     if not isinstance(value, str):
         return value, f"must be a string, got {_type_name(value)} {value!r}"
     return value, None
 
 
-def boolean(value):
+def boolean(value: Any) -> tuple[Any, str | None]:
     """true | false"""
     if not isinstance(value, bool):
         return value, f"must be true or false, got {_type_name(value)} {value!r}"
@@ -73,7 +87,7 @@ def boolean(value):
 
 
 def integer(minimum: int | None = None) -> Checker:
-    def check(value):
+    def check(value: Any) -> tuple[Any, str | None]:
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
                 value = int(value)
@@ -88,7 +102,7 @@ def integer(minimum: int | None = None) -> Checker:
 
 
 def number(positive: bool = False, allow_nan: bool = False) -> Checker:
-    def check(value):
+    def check(value: Any) -> tuple[Any, str | None]:
         if allow_nan and isinstance(value, str) and value.strip().lower() == "nan":
             return math.nan, None
         if not _is_number(value):
@@ -107,7 +121,7 @@ def number(positive: bool = False, allow_nan: bool = False) -> Checker:
 
 
 def choice(*choices: str) -> Checker:
-    def check(value):
+    def check(value: Any) -> tuple[Any, str | None]:
         if value not in choices:
             from tin.suggest import did_you_mean
 
@@ -118,12 +132,11 @@ def choice(*choices: str) -> Checker:
         return value, None
 
     check.__doc__ = " | ".join(repr(c) for c in choices)
-    check.choices = choices
     return check
 
 
 def numbers(count: int, what: str, ordered: tuple[tuple[int, int], ...] = ()) -> Checker:
-    def check(value):
+    def check(value: Any) -> tuple[Any, str | None]:
         if (
             not isinstance(value, list)
             or len(value) != count
@@ -152,7 +165,7 @@ _NAMES = {
 }
 
 
-def z_range(value):
+def z_range(value: Any) -> tuple[Any, str | None]:
     checked, problem = numbers(2, "[zmin, zmax]")(value)
     if problem is None and not checked[0] <= checked[1]:
         problem = f"must be [zmin, zmax] with zmin <= zmax, got {value!r}"
@@ -162,7 +175,7 @@ def z_range(value):
 z_range.__doc__ = "[zmin, zmax]"
 
 
-def classes(value):
+def classes(value: Any) -> tuple[Any, str | None]:
     if value in ("auto", "all"):
         return value, None
     if (
@@ -180,7 +193,7 @@ def classes(value):
 classes.__doc__ = '"auto" | "all" | [codes]'
 
 
-def columns(value):
+def columns(value: Any) -> tuple[Any, str | None]:
     if not isinstance(value, dict):
         return value, f'must be a table like {{x = 0, y = 1, z = "elev"}}, got {value!r}'
     from tin.suggest import did_you_mean
@@ -201,7 +214,7 @@ def columns(value):
 columns.__doc__ = "{x = index|name, y = ..., z = ...}"
 
 
-def header(value):
+def header(value: Any) -> tuple[Any, str | None]:
     if value == "auto" or isinstance(value, bool):
         return value, None
     return value, f'must be "auto", true or false, got {value!r}'
@@ -210,7 +223,7 @@ def header(value):
 header.__doc__ = '"auto" | true | false'
 
 
-def crs(value):
+def crs(value: Any) -> tuple[Any, str | None]:
     if isinstance(value, bool) or not isinstance(value, (str, int)):
         return value, f'must be a CRS string such as "EPSG:2994", got {_type_name(value)} {value!r}'
     import pyproj
@@ -225,7 +238,7 @@ def crs(value):
 crs.__doc__ = '"EPSG:<code>" | WKT | PROJ string'
 
 
-def offset(value):
+def offset(value: Any) -> tuple[Any, str | None]:
     if value in ("none", "origin"):
         return value, None
     if isinstance(value, list) and len(value) == 3 and all(_is_number(v) for v in value):
@@ -257,13 +270,39 @@ class Option:
 
 @dataclass(frozen=True)
 class StageSpec:
-    """A stage type: its category (``read``, ``filter``, ``triangulate``, ``write``) and options."""
+    """A stage type: its category (``read``, ``filter``, ``triangulate``, ``write``), its
+    options, and the function that runs it.
+
+    ``runner`` is ``"module:function"``; the module is imported when a stage of this type
+    first runs, so listing and validating stages loads none of the readers' dependencies.
+    The function takes ``(stage, state)`` (a :class:`~tin.pipeline.model.Stage` and the
+    :class:`~tin.pipeline.stages.RunState`) and returns a one-line summary.
+    """
 
     type: str
     category: str
     help: str
     options: dict[str, Option] = field(default_factory=dict)
     needs: str | None = None  # "points" or "tin": what must exist before the stage runs
+    requires: str | None = None  # an optional package the stage imports ("open3d")
+    runner: str = ""
+    # Deprecated option keys still accepted, with a warning: old key -> the option it sets.
+    renamed: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        module, _, function = self.runner.partition(":")
+        if not module or not function:
+            raise ValueError(f"{self.type}: runner must be 'module:function', got {self.runner!r}")
+
+    def run(self, stage: Stage, state: RunState) -> str:
+        """Run ``stage`` (of this type) on ``state``; returns the stage's summary line."""
+        return self.resolve_runner()(stage, state)
+
+    def resolve_runner(self) -> Callable[[Stage, RunState], str]:
+        """The runner function (looked up on every call, so tests can replace it)."""
+        module, _, function = self.runner.partition(":")
+        runner: Callable[[Stage, RunState], str] = getattr(import_module(module), function)
+        return runner
 
 
 def _opts(**options: Option) -> dict[str, Option]:
@@ -288,7 +327,6 @@ _MAX_EDGE = Option(
     INHERITED,
     "cells inside triangles with an edge longer than this are nodata",
 )
-_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
 
 STAGES: dict[str, StageSpec] = {
     spec.type: spec
@@ -299,19 +337,23 @@ STAGES: dict[str, StageSpec] = {
             "LAS/LAZ points (laspy, lazrs), filtered chunk by chunk",
             _opts(
                 path=Option(
-                    string, REQUIRED, "the .las/.laz file", path="input", suffixes=(".las", ".laz")
+                    string, REQUIRED, "the .las/.laz file", path="input", suffixes=LAS_SUFFIXES
                 ),
                 classes=Option(
-                    classes, "auto", "classes to keep; auto = ground (2) if present, else all"
+                    classes,
+                    "auto",
+                    f"classes to keep; auto = ground ({GROUND_CLASS}) if present, else all",
                 ),
-                returns=Option(choice("all", "first", "last"), "all", "which returns to keep"),
-                exclude_noise=Option(boolean, True, "drop classes 7 and 18"),
+                returns=Option(choice(*RETURNS), "all", "which returns to keep"),
+                exclude_noise=Option(
+                    boolean, True, f"drop classes {' and '.join(map(str, NOISE_CLASSES))}"
+                ),
                 exclude_withheld=Option(boolean, True, "drop points flagged withheld"),
                 bbox=_BBOX,
                 z_range=_Z_RANGE,
                 z_factor=_Z_FACTOR,
                 crs=_CRS,
-                chunk_size=Option(integer(1), 500_000, "points per chunk read"),
+                chunk_size=Option(integer(1), DEFAULT_CHUNK, "points per chunk read"),
                 check_bounds=Option(
                     boolean,
                     True,
@@ -319,6 +361,7 @@ STAGES: dict[str, StageSpec] = {
                     "(corrupt data); false accepts files with stale bounds",
                 ),
             ),
+            runner="tin.pipeline.stages:read_las_stage",
         ),
         StageSpec(
             "read.text",
@@ -327,7 +370,7 @@ STAGES: dict[str, StageSpec] = {
             _opts(
                 path=Option(string, REQUIRED, "the text file", path="input"),
                 delimiter=Option(
-                    choice("auto", ",", "\t", ";", "|", " "),
+                    choice("auto", *(" " if d is None else d for d in DELIMITERS)),
                     "auto",
                     'field separator; " " means any whitespace',
                 ),
@@ -341,6 +384,7 @@ STAGES: dict[str, StageSpec] = {
                 bbox=_BBOX,
                 z_range=_Z_RANGE,
             ),
+            runner="tin.pipeline.stages:read_text_stage",
         ),
         StageSpec(
             "read.raster",
@@ -352,14 +396,16 @@ STAGES: dict[str, StageSpec] = {
                     REQUIRED,
                     "the raster file",
                     path="input",
-                    suffixes=(".tif", ".tiff", ".vrt", ".img"),
+                    suffixes=RASTER_SUFFIXES,
                 ),
-                band=Option(integer(1), 1, "band number (1-based)"),
+                band_index=Option(integer(1), 1, "band number (1-based)"),
                 crs=_CRS,
                 z_factor=_Z_FACTOR,
                 bbox=_BBOX,
                 z_range=_Z_RANGE,
             ),
+            runner="tin.pipeline.stages:read_raster_stage",
+            renamed={"band": "band_index"},
         ),
         StageSpec(
             "filter.thin",
@@ -367,12 +413,11 @@ STAGES: dict[str, StageSpec] = {
             "one point per square grid cell",
             _opts(
                 cell_size=Option(number(positive=True), REQUIRED, "cell size in XY units"),
-                mode=Option(
-                    choice("lowest", "highest", "random"), "lowest", "which point a cell keeps"
-                ),
+                mode=Option(choice(*THIN_MODES), "lowest", "which point a cell keeps"),
                 seed=Option(integer(0), 0, 'random seed for mode = "random"'),
             ),
             needs="points",
+            runner="tin.pipeline.stages:thin_stage",
         ),
         StageSpec(
             "filter.statistical",
@@ -387,6 +432,8 @@ STAGES: dict[str, StageSpec] = {
                 ),
             ),
             needs="points",
+            requires="open3d",
+            runner="tin.pipeline.stages:statistical_stage",
         ),
         StageSpec(
             "filter.radius",
@@ -399,6 +446,8 @@ STAGES: dict[str, StageSpec] = {
                 ),
             ),
             needs="points",
+            requires="open3d",
+            runner="tin.pipeline.stages:radius_stage",
         ),
         StageSpec(
             "filter.voxel",
@@ -408,19 +457,23 @@ STAGES: dict[str, StageSpec] = {
                 voxel_size=Option(number(positive=True), REQUIRED, "voxel edge length"),
             ),
             needs="points",
+            requires="open3d",
+            runner="tin.pipeline.stages:voxel_stage",
         ),
         StageSpec(
             "triangulate",
             "triangulate",
             "exact Delaunay TIN of the points (tin.TIN)",
             _opts(
-                duplicates=Option(
-                    choice("first", "last", "lowest", "highest", "mean"),
+                duplicate_policy=Option(
+                    choice(*DUPLICATE_POLICIES),
                     "first",
                     "z kept for points with the same XY",
                 ),
             ),
             needs="points",
+            runner="tin.pipeline.stages:triangulate_stage",
+            renamed={"duplicates": "duplicate_policy"},
         ),
         StageSpec(
             "write.raster",
@@ -432,10 +485,10 @@ STAGES: dict[str, StageSpec] = {
                     REQUIRED,
                     "output .tif (relative to output_dir)",
                     path="output",
-                    suffixes=(".tif", ".tiff"),
+                    suffixes=GEOTIFF_SUFFIXES,
                 ),
                 band=Option(
-                    choice("elevation", "slope", "aspect", "hillshade"),
+                    choice(*BANDS),
                     "elevation",
                     "what to rasterize",
                 ),
@@ -447,19 +500,20 @@ STAGES: dict[str, StageSpec] = {
                 ),
                 max_edge=_MAX_EDGE,
                 nodata=Option(number(allow_nan=True), math.nan, "value of empty cells"),
-                dtype=Option(choice(*_DTYPES), "float32", "sample type of the file"),
+                dtype=Option(choice(*GEOTIFF_DTYPES), "float32", "sample type of the file"),
                 slope_method=Option(
-                    choice("tin", "horn"),
+                    choice(*SLOPE_METHODS),
                     "tin",
                     "gradient of slope/aspect/hillshade: the facet, or Horn's method on the DEM",
                 ),
-                units=Option(choice("degrees", "percent"), "degrees", "units of the slope band"),
+                units=Option(choice(*SLOPE_UNITS), "degrees", "units of the slope band"),
                 azimuth=Option(
                     number(), 315.0, "hillshade sun azimuth (degrees clockwise from north)"
                 ),
                 altitude=Option(number(), 45.0, "hillshade sun altitude (degrees)"),
             ),
             needs="tin",
+            runner="tin.pipeline.stages:write_raster_stage",
         ),
         StageSpec(
             "write.mesh",
@@ -471,7 +525,7 @@ STAGES: dict[str, StageSpec] = {
                     REQUIRED,
                     "output .ply/.obj (relative to output_dir)",
                     path="output",
-                    suffixes=(".ply", ".obj"),
+                    suffixes=EXPORT_FORMATS,
                 ),
                 offset=Option(
                     offset,
@@ -481,6 +535,7 @@ STAGES: dict[str, StageSpec] = {
                 ),
             ),
             needs="tin",
+            runner="tin.pipeline.stages:write_mesh_stage",
         ),
         StageSpec(
             "write.las",
@@ -492,10 +547,11 @@ STAGES: dict[str, StageSpec] = {
                     REQUIRED,
                     "output .las/.laz (relative to output_dir)",
                     path="output",
-                    suffixes=(".las", ".laz"),
+                    suffixes=LAS_SUFFIXES,
                 ),
             ),
             needs="points",
+            runner="tin.pipeline.stages:write_las_stage",
         ),
         StageSpec(
             "write.png",
@@ -521,6 +577,7 @@ STAGES: dict[str, StageSpec] = {
                 title=Option(string, None, "title; default: the input file name"),
             ),
             needs="tin",
+            runner="tin.pipeline.stages:write_png_stage",
         ),
     )
 }

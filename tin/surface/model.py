@@ -32,6 +32,13 @@ from tin.raster import Bounds, Raster
 from tin.surface import _interpolate, _scan, mesh, terrain
 from tin.surface._numbering import first_reference_order
 from tin.surface.gradients import facet_gradients
+from tin.surface.options import (
+    BANDS,
+    DUPLICATE_POLICIES,
+    INTERPOLATION_METHODS,
+    SLOPE_METHODS,
+    is_whole_cells,
+)
 
 if TYPE_CHECKING:
     import trimesh
@@ -41,10 +48,6 @@ if TYPE_CHECKING:
 
 __all__ = ["Area", "TIN", "DUPLICATE_POLICIES"]
 
-DUPLICATE_POLICIES = ("first", "last", "lowest", "highest", "mean")
-INTERPOLATION_METHODS = ("linear", "nearest")
-BANDS = ("elevation", "slope", "aspect", "hillshade")
-SLOPE_METHODS = ("tin", "horn")
 _PER = ("face", "vertex")
 _MAX_CELLS = 2_000_000_000  # int32 triangle index per cell plus float64 value: ~24 GB
 
@@ -598,9 +601,7 @@ class TIN:
             raise ValueError(f"bounds must have left < right and bottom < top, got {bounds!r}")
         for name, span, res in (("width", right - left, xres), ("height", top - bottom, yres)):
             cells = span / res
-            # float rounding of span / res is ~1e-16 relative: anything beyond a millionth
-            # of a cell (or 1e-12 relative, for huge grids) is a real fraction of a cell
-            if abs(cells - round(cells)) > max(1e-6, 1e-12 * cells):
+            if not is_whole_cells(cells):
                 raise ValueError(
                     f"bounds {name} {span!r} is not a whole number of cells of "
                     f"size {res!r} ({cells:.6f} cells)"
