@@ -18,8 +18,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tin.predicates import (  # big-integer last resort
+    _NC,
+    _big_from_double,
     _incircle_big,
+    _make_stack_buffer,
     _orient2d_big,
+    _ptr_add,
     incircle,
     incircle_exact,
     orient2d,
@@ -548,6 +552,41 @@ def test_big_integer_path_degenerate(off):
         i = 5 if a[0] != b[0] else 4  # move c off the line (non-vertical: in y)
         o[i] = np.nextafter(o[i], np.inf)
         assert sgn(_orient2d_big(*o)) == orient_ref(*o) != 0
+
+
+_limb_buffer = _make_stack_buffer(_NC + 8, numba.types.int64)
+
+
+@numba.njit
+def _limbs_of(x, lmin):
+    """_big_from_double into the middle of a sentinel-filled stack buffer: (sign, the
+    limbs, number of sentinels overwritten outside the result's limbs)."""
+    buf = _limb_buffer()
+    for i in range(_NC + 8):
+        buf[i] = -7
+    s, n = _big_from_double(x, lmin, _ptr_add(buf, 4))
+    limbs = np.empty(n, np.int64)
+    for i in range(n):
+        limbs[i] = buf[4 + i]
+    clobbered = 0
+    for i in range(4):
+        clobbered += buf[i] != -7
+    for i in range(4 + n + 1, _NC + 8):  # (one limb past n may hold a zero carry)
+        clobbered += buf[i] != -7
+    return s, limbs, clobbered
+
+
+@pytest.mark.parametrize(
+    ("x", "lmin"),
+    [(1.0, 0), (-1.0, -3), (1.5, -1), (2.0**60, 0), (5e-324, -1074), (1.0, -1074), (3.0, -40)],
+)
+def test_big_from_double_stays_inside_its_row(x, lmin):
+    # a value whose lowest set bit lies above 2**lmin used to write zero limbs below
+    # out[0], clobbering whatever preceded the row on the stack
+    s, limbs, clobbered = _limbs_of(x, lmin)
+    assert clobbered == 0
+    assert s == (1 if x > 0 else -1)
+    assert sum(int(v) << (30 * i) for i, v in enumerate(limbs)) == Fraction(abs(x)) * 2**-lmin
 
 
 # ----------------------------------------------------------------------------- from njit

@@ -443,6 +443,11 @@ def _big_from_double(x, lmin, out):
     m, e = math.frexp(x)
     v = np.int64(abs(m) * 9007199254740992.0)  # |x| = v * 2**(e - 53)
     sh = e - 53 - lmin
+    if sh < 0:
+        # v has at least -sh trailing zero bits (lmin <= lowbit(x)): drop them, so that
+        # no limb is written below out[0]
+        v >>= -sh
+        sh = 0
     idx = sh // _LIMB
     off = sh % _LIMB
     for i in range(idx):
