@@ -17,18 +17,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tin.predicates import (  # big-integer last resort
-    _NC,
-    _big_from_double,
-    _incircle_big,
-    _make_stack_buffer,
-    _orient2d_big,
-    _ptr_add,
-    incircle,
-    incircle_exact,
-    orient2d,
-    orient2d_exact,
-)
+from tin.predicates import incircle, incircle_exact, orient2d, orient2d_exact
+from tin.predicates._bigint import _NC, _big_from_double, _incircle_big, _orient2d_big
+from tin.predicates._stack import _make_stack_buffer, _ptr_add
 
 SETTINGS = settings(max_examples=300, deadline=None)
 SMALL = settings(max_examples=100, deadline=None)
