@@ -131,30 +131,20 @@ def _expansion_sum(e, elen, f, flen, h):
         q = fnow
         fi = 1
     n = 0
-    if ei < elen and fi < flen:
+    # Shewchuk takes the first merge step with fast_two_sum (its precondition holds
+    # there); two_sum gives the same (exact) pair, so one loop does every step.
+    while ei < elen and fi < flen:
         enow = e[ei]
         fnow = f[fi]
         if abs(fnow) > abs(enow):
-            q, hh = _fast_two_sum(enow, q)
+            q, hh = _two_sum(q, enow)
             ei += 1
         else:
-            q, hh = _fast_two_sum(fnow, q)
+            q, hh = _two_sum(q, fnow)
             fi += 1
         if hh != 0.0:
             h[n] = hh
             n += 1
-        while ei < elen and fi < flen:
-            enow = e[ei]
-            fnow = f[fi]
-            if abs(fnow) > abs(enow):
-                q, hh = _two_sum(q, enow)
-                ei += 1
-            else:
-                q, hh = _two_sum(q, fnow)
-                fi += 1
-            if hh != 0.0:
-                h[n] = hh
-                n += 1
     while ei < elen:
         q, hh = _two_sum(q, e[ei])
         ei += 1
