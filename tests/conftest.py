@@ -1,7 +1,7 @@
 """Test-session set-up and the fixtures that several test files share.
 
 numba's on-disk cache is keyed by each function's own source file, so a kernel compiled
-against an older version of a function in *another* module (say tin/predicates.py) would
+against an older version of a function in *another* module (say tin/predicates/_filter.py) would
 be reused after that module changed. The tests therefore compile into a cache folder named
 after a hash of every tin source file: an edit anywhere in tin means a fresh cache.
 
