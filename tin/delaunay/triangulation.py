@@ -14,8 +14,16 @@ Conventions
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from tin.delaunay import _kernel
+from tin.delaunay._build import (
+    MeshState,
+    delaunay,
+    first_non_finite_row,
+    neighbors_of,
+)
+from tin.delaunay._finish import hull_cycle
+from tin.delaunay._locate import locate_many
 from tin.errors import DegenerateInputError
 
 __all__ = ["Triangulation", "triangulate"]
@@ -23,7 +31,7 @@ __all__ = ["Triangulation", "triangulate"]
 LOCATE_MODES = ("walk", "dag")
 
 
-def _as_xy(points, what="points") -> np.ndarray:
+def _as_xy(points: ArrayLike, what: str = "points") -> np.ndarray:
     """Validate ``points`` and return a C-contiguous (n, 2) float64 copy of its XY columns."""
     arr = np.asarray(points)
     if arr.ndim != 2 or arr.shape[1] < 2:
@@ -32,7 +40,7 @@ def _as_xy(points, what="points") -> np.ndarray:
         xy = np.ascontiguousarray(arr[:, :2], dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{what} must be numeric: {exc}") from None
-    row = _kernel.first_non_finite_row(xy) if xy.shape[0] else -1
+    row = first_non_finite_row(xy) if xy.shape[0] else -1
     if row >= 0:
         raise ValueError(
             f"{what} row {row} is not finite: x={xy[row, 0]!r}, y={xy[row, 1]!r} "
@@ -68,7 +76,16 @@ class Triangulation:
         ``duplicates`` (input rows merged into an earlier row).
     """
 
-    def __init__(self, points, triangles, duplicates, stats, locate_mode, seed, state):
+    def __init__(
+        self,
+        points: np.ndarray,
+        triangles: np.ndarray,
+        duplicates: np.ndarray,
+        stats: dict[str, int],
+        locate_mode: str,
+        seed: int,
+        state: MeshState | None,
+    ) -> None:
         self.points = points
         self.triangles = triangles
         self.duplicates = duplicates
@@ -76,8 +93,8 @@ class Triangulation:
         self.locate_mode = locate_mode
         self.seed = seed
         self._state = state  # the kernel's mesh, kept for insert()
-        self._hull = None
-        self._neighbors = None
+        self._hull: np.ndarray | None = None
+        self._neighbors: np.ndarray | None = None
 
     # ------------------------------------------------------------------ derived
     @property
@@ -91,13 +108,15 @@ class Triangulation:
     @property
     def neighbors(self) -> np.ndarray:
         if self._neighbors is None:
-            self._neighbors = _kernel.neighbors_of(self._state)
+            if self._state is None:  # _build() takes the mesh over while an insert() runs
+                raise RuntimeError("this Triangulation lost its mesh in a failed insert()")
+            self._neighbors = neighbors_of(self._state)
         return self._neighbors
 
     @property
     def hull(self) -> np.ndarray:
         if self._hull is None:
-            self._hull = _kernel.hull_cycle(self.triangles, self.neighbors)
+            self._hull = hull_cycle(self.triangles, self.neighbors)
         return self._hull
 
     def edges(self) -> np.ndarray:
@@ -115,7 +134,7 @@ class Triangulation:
         return np.concatenate(rows).astype(np.int32)
 
     # ------------------------------------------------------------------ queries
-    def locate(self, x, y) -> np.ndarray:
+    def locate(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """Index of the triangle containing each query point, -1 outside the hull.
 
         ``x`` and ``y`` are array-likes of the same shape (scalars allowed); the result has
@@ -125,7 +144,7 @@ class Triangulation:
         y = np.asarray(y, dtype=np.float64)
         if x.shape != y.shape:
             raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-        flat = _kernel.locate_many(
+        flat = locate_many(
             self.points,
             self.triangles,
             self.neighbors,
@@ -135,7 +154,7 @@ class Triangulation:
         return flat.reshape(x.shape)
 
     # ------------------------------------------------------------------ updates
-    def insert(self, points) -> np.ndarray:
+    def insert(self, points: ArrayLike) -> np.ndarray:
         """Add points and keep the triangulation Delaunay; return their new row indices.
 
         The result equals ``triangulate`` of all rows so far (for points in general
@@ -159,7 +178,9 @@ class Triangulation:
         )
 
 
-def triangulate(points, *, locate: str = "walk", seed: int | None = None) -> Triangulation:
+def triangulate(
+    points: ArrayLike, *, locate: str = "walk", seed: int | None = None
+) -> Triangulation:
     """Delaunay triangulation of the XY of ``points`` (randomized incremental, exact).
 
     Parameters
@@ -187,11 +208,13 @@ def triangulate(points, *, locate: str = "walk", seed: int | None = None) -> Tri
     return _build(xy, locate, 0 if seed is None else int(seed))
 
 
-def _build(xy: np.ndarray, locate: str, seed: int, existing: Triangulation | None = None):
+def _build(
+    xy: np.ndarray, locate: str, seed: int, existing: Triangulation | None = None
+) -> Triangulation:
     n = xy.shape[0]
     if n < 3:
         raise DegenerateInputError(f"need at least 3 distinct points, got {n} point(s)")
-    result = _kernel.delaunay(xy, locate == "dag", seed, existing)
+    result = delaunay(xy, locate == "dag", seed, existing)
     if existing is not None:
         # the build continued from (and now owns) the existing mesh
         existing._state = None

@@ -1,0 +1,201 @@
+"""Finishing a triangulation: drop the outer triangle, map ids back, merge duplicates.
+
+Seed step: after the last insertion, *the triangles with p-1 or p-2 are discarded* -
+:func:`_partition_real_first` moves the triangles with only real vertices to the front
+slots, so that ``V[:3m]`` is the triangulation of the input. Then the vertex ids are
+mapped back to input rows (:func:`_to_input_ids`), exact duplicates are merged into the
+first row of their group (:func:`_resolve_duplicates`), and the neighbour table and the
+convex hull are read off the half-edges (:func:`_neighbors`, :func:`hull_cycle`).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from tin.delaunay._dag import FIRST_VERTEX_FIELD, NODE_SIZE
+from tin.delaunay._mesh import _tri
+
+
+@nb.njit(cache=True, inline="always")
+def _is_real(V, t):
+    """True if triangle slot t has no symbolic vertex."""
+    return V[3 * t] >= 0 and V[3 * t + 1] >= 0 and V[3 * t + 2] >= 0
+
+
+@nb.njit(cache=True, inline="always")
+def _swapped_corner(h, i, j):
+    """Corner h after slots i and j exchange contents."""
+    if h < 0:
+        return h
+    t = _tri(h)
+    if t == i:
+        return h + 3 * (j - i)
+    if t == j:
+        return h + 3 * (i - j)
+    return h
+
+
+@nb.njit(cache=True)
+def _swap_slots(V, H, i, j, leaf, use_dag):
+    """Exchange the contents of triangle slots i and j, keeping all twin links valid."""
+    if i == j:
+        return
+    # where each twin lives after the swap (a twin inside i or j moves with it)
+    hi0 = _swapped_corner(H[3 * i], i, j)
+    hi1 = _swapped_corner(H[3 * i + 1], i, j)
+    hi2 = _swapped_corner(H[3 * i + 2], i, j)
+    hj0 = _swapped_corner(H[3 * j], i, j)
+    hj1 = _swapped_corner(H[3 * j + 1], i, j)
+    hj2 = _swapped_corner(H[3 * j + 2], i, j)
+    for k in range(3):
+        vi = V[3 * i + k]
+        V[3 * i + k] = V[3 * j + k]
+        V[3 * j + k] = vi
+    H[3 * j], H[3 * j + 1], H[3 * j + 2] = hi0, hi1, hi2
+    H[3 * i], H[3 * i + 1], H[3 * i + 2] = hj0, hj1, hj2
+    for k, h in ((0, hi0), (1, hi1), (2, hi2)):
+        if h >= 0:
+            H[h] = 3 * j + k
+    for k, h in ((0, hj0), (1, hj1), (2, hj2)):
+        if h >= 0:
+            H[h] = 3 * i + k
+    if use_dag:
+        li = leaf[i]
+        leaf[i] = leaf[j]
+        leaf[j] = li
+
+
+@nb.njit(cache=True)
+def _partition_real_first(V, H, n_slots, use_dag, dag):
+    """Move triangles with only real vertices to slots [0, m); return m.
+
+    Triangles touching p-1 or p-2 are few (they wrap the hull), so this is one scan to
+    count them and a few swaps to move them past the real ones. The DAG's slot links
+    follow the moves.
+    """
+    n_sym = 0
+    for t in range(n_slots):
+        if not _is_real(V, t):
+            n_sym += 1
+    m = n_slots - n_sym
+    leaf = dag[2]
+    j = m  # next slot at or after m to inspect
+    for i in range(m):
+        if _is_real(V, i):
+            continue
+        # slot i (symbolic) must go out; find a real slot beyond m to bring in
+        while not _is_real(V, j):
+            j += 1
+        _swap_slots(V, H, i, j, leaf, use_dag)
+        j += 1
+    if use_dag:
+        node_slot = dag[1]
+        for t in range(n_slots):
+            node_slot[leaf[t]] = t
+    return m
+
+
+@nb.njit(cache=True)
+def _renumber(V, n_corners, nodes, n_nodes, new_id):
+    """Replace every real vertex id v in the mesh and the DAG by ``new_id[v]``."""
+    for c in range(n_corners):
+        v = V[c]
+        if v >= 0:
+            V[c] = new_id[v]
+    for k in range(n_nodes):
+        for j in range(FIRST_VERTEX_FIELD, NODE_SIZE):
+            v = nodes[NODE_SIZE * k + j]
+            if v >= 0:
+                nodes[NODE_SIZE * k + j] = new_id[v]
+
+
+@nb.njit(cache=True)
+def _to_input_ids(V, n_corners, perm, dup_int, dup_ext, nodes, n_nodes):
+    """Map internal vertex ids (positions in insertion order) back to input rows.
+
+    Internal id i is input row ``perm[i]``; ``dup_int`` (internal ids) is translated into
+    ``dup_ext`` (input rows).
+    """
+    _renumber(V, n_corners, nodes, n_nodes, perm)
+    for r in range(dup_int.shape[0]):
+        g = dup_int[r]
+        if g >= 0:
+            dup_ext[perm[r]] = perm[g]
+
+
+@nb.njit(cache=True)
+def _resolve_duplicates(V, n_corners, dup_of, nodes, n_nodes):
+    """Keep the first input row of each XY group; return duplicates[row] -> kept row.
+
+    ``dup_of[r]`` is the vertex r was found equal to (or -1). The mesh corners (and DAG
+    nodes) are renumbered to the kept rows, and ``dup_of`` is normalised to point at them.
+    """
+    n = dup_of.shape[0]
+    keep = np.arange(n).astype(np.int32)
+    for r in range(n):
+        g = dup_of[r]
+        if g >= 0 and r < keep[g]:
+            keep[g] = r
+    changed = False
+    for r in range(n):
+        if keep[r] != r:
+            changed = True
+            break
+    if changed:
+        _renumber(V, n_corners, nodes, n_nodes, keep)
+    out = np.empty(n, np.int32)
+    for r in range(n):
+        g = dup_of[r]
+        root = r if g < 0 else g
+        out[r] = keep[root]
+    # normalise: every merged row now points straight at the row kept (a mesh vertex)
+    for r in range(n):
+        dup_of[r] = -1 if out[r] == r else out[r]
+    return out
+
+
+@nb.njit(cache=True)
+def _neighbors(H, m):
+    """(m, 3) triangle across the edge opposite each vertex; -1 on the hull."""
+    nb_ = np.empty((m, 3), np.int32)
+    for t in range(m):
+        for k in range(3):
+            h = H[3 * t + (k + 1) % 3]
+            s = h // 3 if h >= 0 else -1
+            nb_[t, k] = s if s < m else -1
+    return nb_
+
+
+@nb.njit(cache=True)
+def _hull_cycle(triangles, neighbors):
+    """Hull vertices in CCW order, starting at the smallest index on the hull."""
+    m = triangles.shape[0]
+    n = 0
+    for t in range(m):
+        for k in range(3):
+            n = max(n, triangles[t, k] + 1)
+    nxt = np.full(n, -1, np.int32)
+    count = 0
+    first = n
+    for t in range(m):
+        for k in range(3):
+            if neighbors[t, k] < 0:
+                a = triangles[t, (k + 1) % 3]
+                nxt[a] = triangles[t, (k + 2) % 3]
+                count += 1
+                first = min(first, a)
+    out = np.empty(count, np.int32)
+    v = first
+    for i in range(count):
+        out[i] = v
+        v = nxt[v]
+        if v < 0:
+            return out[: i + 1]
+    return out
+
+
+def hull_cycle(triangles: np.ndarray, neighbors: np.ndarray) -> np.ndarray:
+    """Hull vertices (int32) in CCW order, starting at the smallest index on the hull."""
+    result: np.ndarray = _hull_cycle(triangles, neighbors)
+    return result

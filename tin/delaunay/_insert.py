@@ -1,0 +1,257 @@
+"""Inserting the points: split the triangle found, then legalize by flipping.
+
+Seed steps: *point g lies inside a triangle* - draw edges to its three vertices
+(:func:`_split_triangle`, 1 -> 3); *g falls on an edge* - connect it to the opposite
+vertices of the two triangles sharing the edge (:func:`_split_edge`, 2 -> 4); then
+*legalize the edges recursively by flipping* (:func:`_legalize`, :func:`_flip`) until no
+illegal edge is left (Lemma 1: every edge created is Delaunay). :func:`_insert_all` runs
+these steps for each point in turn, after locating it (:mod:`._locate`), and keeps the
+history DAG up to date (:mod:`._dag`) in dag mode.
+
+Corners and half-edges are those of :mod:`._mesh`: corner c is the half-edge
+``V[c] -> V[_next(c)]`` and ``H[c]`` its twin. In the diagrams each corner's label sits
+inside its triangle, beside the half-edge it names.
+
+Speed (numba): the helpers the loop calls per point take arrays and return only integers.
+Helpers numba inlines (``inline="always"``) are only the ones without array results, and
+the locate step is spelled out in :func:`_insert_all` with direct calls: an inlined
+``_locate`` helper (or helpers returning the grown stack/DAG) cost 10-25 % in walk mode
+through the reference counting of the arrays passed in and out.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from tin.delaunay._counters import C_CREATED, C_FLIPS
+from tin.delaunay._dag import _dag_flip, _dag_split_edge, _dag_split_triangle, _grow_dag
+from tin.delaunay._locate import (
+    INSIDE,
+    ON_VERTEX,
+    OUTSIDE,
+    _classify,
+    _descend,
+    _locate_by_scan,
+    _walk,
+)
+from tin.delaunay._mesh import _grow_int32, _link, _next, _prev, _tri, _write_triangle
+from tin.delaunay._symbolic import _is_illegal
+
+# Status codes returned by the insertion loop.
+OK = 0
+ERR_WALK = 1  # a walk and the exhaustive fallback both failed to locate a point
+ERR_DAG = 2  # a DAG descent and the exhaustive fallback both failed to locate a point
+
+
+@nb.njit(cache=True)
+def _split_triangle(V, H, t, r, n_slots, stack):
+    r"""Split slot t = (a, b, c) at interior point r into (a, b, r), (b, c, r), (c, a, r)::
+
+                    c                                    c
+                   / \                                  /|\
+                  /   \                                / | \
+             e2  /     \  e1                      g0  /  |  \  f0
+                /       \                            / g | f \
+               /    t    \          ==>             /  _-r-_  \
+              /           \                        / _-  t  -_ \
+             a-------------b                      a-------------b
+                   e0                                    e0
+
+    Slot t keeps (a, b, r); new slots n_slots = f = (b, c, r), n_slots + 1 = g =
+    (c, a, r). Writes the three corners opposite r (e0, f0, g0) to ``stack[0:3]``.
+    """
+    e0 = 3 * t
+    e1 = e0 + 1
+    e2 = e0 + 2
+    a = V[e0]
+    b = V[e1]
+    c = V[e2]
+    h1 = H[e1]
+    h2 = H[e2]
+    f0 = 3 * n_slots  # (b, c, r)
+    g0 = f0 + 3  # (c, a, r)
+    V[e2] = r
+    _write_triangle(V, f0, b, c, r)
+    _write_triangle(V, g0, c, a, r)
+    _link(H, f0, h1)
+    _link(H, g0, h2)
+    _link(H, e1, f0 + 2)
+    _link(H, e2, g0 + 1)
+    _link(H, f0 + 1, g0 + 2)
+    stack[0] = e0
+    stack[1] = f0
+    stack[2] = g0
+
+
+@nb.njit(cache=True)
+def _split_edge(V, H, e, r, n_slots, stack):
+    r"""Split the edge of corner e (u -> v) at point r on it, and both triangles beside it::
+
+                   v                                     v
+                  /|\                                   /|\
+                 / | \                                 / | \
+            en  /  |  \  bp                       en  / e|t4 \  t4+2
+               /  e|b  \                             /   |   \
+              w    |    z         ==>               w----r----z
+               \   |   /                             \   |   /
+            ep  \  |  /  bn                     t3+2  \ t3|b /  bn
+                 \ | /                                 \ | /
+                  \|/                                   \|/
+                   u                                     u
+
+    e's slot (u, v, w) becomes (r, v, w) and the new slot n_slots = t3 = (u, r, w); the
+    twin b's slot (v, u, z) becomes (r, u, z) and the new slot n_slots + 1 = t4 =
+    (v, r, z). Writes the four corners opposite r (en, t3+2, bn, t4+2) to ``stack[0:4]``.
+    """
+    b = H[e]
+    en = _next(e)
+    ep = _prev(e)
+    bn = _next(b)
+    bp = _prev(b)
+    u = V[e]
+    v = V[en]
+    w = V[ep]
+    z = V[bp]
+    hep = H[ep]
+    hbp = H[bp]
+    t3 = 3 * n_slots  # (u, r, w)
+    t4 = t3 + 3  # (v, r, z)
+    V[e] = r
+    V[b] = r
+    _write_triangle(V, t3, u, r, w)
+    _write_triangle(V, t4, v, r, z)
+    _link(H, e, t4)
+    _link(H, ep, t3 + 1)
+    _link(H, t3, b)
+    _link(H, t3 + 2, hep)
+    _link(H, bp, t4 + 1)
+    _link(H, t4 + 2, hbp)
+    stack[0] = en
+    stack[1] = t3 + 2
+    stack[2] = bn
+    stack[3] = t4 + 2
+
+
+@nb.njit(cache=True)
+def _flip(V, H, a):
+    r"""Flip the edge of corner a (u -> v, twin b) whose triangle has apex p = V[prev(a)]::
+
+                   v                                     v
+                  /|\                                   / \
+             an  / | \  bp                         an  /   \  a
+                /  |  \                               /     \
+               p  a|b  q            ==>              p--ar---q
+                \  |  /                               \--bp-/
+             ar  \ | /  bn                         b   \   /  bn
+                  \|/                                   \ /
+                   u                                     u
+
+    (u, v, p) + (v, u, q) become (q, v, p) in a's slot and (p, u, q) in b's slot. The new
+    edges opposite p are a and next(b).
+    """
+    b = H[a]
+    ar = _prev(a)
+    bp = _prev(b)
+    p = V[ar]
+    q = V[bp]
+    har = H[ar]
+    hbp = H[bp]
+    V[a] = q
+    V[b] = p
+    _link(H, a, hbp)
+    _link(H, b, har)
+    _link(H, ar, bp)
+
+
+@nb.njit(cache=True, inline="always")
+def _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes):
+    """Flip every illegal edge around the new point r, the seed's recursive LegalizeEdge.
+
+    ``stack[0:sp]`` holds the edges opposite r left by the split; each flip replaces one
+    by the two edges beyond it (an explicit stack instead of recursion). Returns (sp,
+    n_nodes, flips): sp > 0 means it stopped because ``stack`` or the DAG had no room for
+    one more flip - grow them and call again.
+    """
+    rx = xy[r, 0]
+    ry = xy[r, 1]
+    flips = 0
+    node_room = dag[1].shape[0]
+    while sp > 0:
+        if sp + 1 > stack.shape[0] or (use_dag and n_nodes + 2 > node_room):
+            break
+        sp -= 1
+        a = stack[sp]
+        b = H[a]
+        if b < 0:
+            continue
+        if not _is_illegal(xy, V[a], V[_next(a)], r, V[_prev(b)], rx, ry):
+            continue
+        _flip(V, H, a)
+        flips += 1
+        if use_dag:
+            n_nodes = _dag_flip(dag, n_nodes, V, a, b)
+        stack[sp] = a
+        stack[sp + 1] = _next(b)
+        sp += 2
+    return sp, n_nodes, flips
+
+
+@nb.njit(cache=True)
+def _insert_all(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start):
+    """Insert the points ``order`` one at a time: locate, split, legalize.
+
+    ``V``, ``H`` (with room for two more slots per point), ``dag`` (see :mod:`._dag`;
+    ``use_dag`` says whether it is kept and used to locate) and ``counters`` are updated
+    in place; a point equal to a vertex v is not inserted but recorded as ``dup_of[r] =
+    v``. The walk of walk mode starts from slot ``start``.
+
+    Returns (status, bad_point, n_slots, n_nodes, dag, start): ``dag`` may have been
+    grown, ``start`` is the slot to start the next walk from.
+    """
+    stack = np.empty(64, np.int32)
+    n_flips = 0
+    t = start
+    for i in range(order.shape[0]):
+        r = order[i]
+        if use_dag:
+            t = _descend(xy, dag[0], dag[1], r)
+            kind, c = _classify(xy, V, t, r)
+        else:
+            t, kind, c = _walk(xy, V, H, t, r, 4 * n_slots + 64, counters)
+        if kind == OUTSIDE:
+            t, kind, c = _locate_by_scan(xy, V, n_slots, r, counters)
+            if t < 0:
+                return ERR_DAG if use_dag else ERR_WALK, r, n_slots, n_nodes, dag, start
+        if kind == ON_VERTEX:
+            dup_of[r] = V[c]
+            continue
+        if use_dag and n_nodes + 4 > dag[1].shape[0]:
+            dag = _grow_dag(dag, n_nodes + 4)
+        if kind == INSIDE:
+            _split_triangle(V, H, t, r, n_slots, stack)
+            sp = 3
+            counters[C_CREATED] += 3
+            if use_dag:
+                n_nodes = _dag_split_triangle(dag, n_nodes, V, t, r, n_slots)
+        else:
+            tb = _tri(H[c])  # the twin's slot, read before the split rewrites H[c]
+            _split_edge(V, H, c, r, n_slots, stack)
+            sp = 4
+            counters[C_CREATED] += 4
+            if use_dag:
+                n_nodes = _dag_split_edge(dag, n_nodes, V, t, tb, r, n_slots)
+        n_slots += 2
+        while True:
+            sp, n_nodes, flips = _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes)
+            n_flips += flips
+            if sp == 0:
+                break
+            # no room for the next flip (rare): grow, carry on
+            stack = _grow_int32(stack, sp + 1)
+            if use_dag:
+                dag = _grow_dag(dag, n_nodes + 2)
+        start = t
+    counters[C_FLIPS] += n_flips
+    counters[C_CREATED] += 2 * n_flips
+    return OK, -1, n_slots, n_nodes, dag, start
