@@ -26,7 +26,7 @@ from tin.delaunay._finish import hull_cycle
 from tin.delaunay._locate import locate_many
 from tin.errors import DegenerateInputError
 
-__all__ = ["Triangulation", "triangulate"]
+__all__ = ["Triangulation", "locate_points", "triangulate"]
 
 LOCATE_MODES = ("walk", "dag")
 
@@ -47,6 +47,31 @@ def _as_xy(points: ArrayLike, what: str = "points") -> np.ndarray:
             "(NaN and inf cannot be triangulated)"
         )
     return xy
+
+
+def locate_points(
+    points: np.ndarray, triangles: np.ndarray, neighbors: np.ndarray, x: ArrayLike, y: ArrayLike
+) -> np.ndarray:
+    """Triangle of a mesh holding each query point ``(x, y)``, -1 outside its hull.
+
+    ``points`` (n, 2) float64, ``triangles`` (m, 3) CCW rows into ``points`` and their
+    ``neighbors`` (m, 3) int32 describe any Delaunay mesh (a :class:`Triangulation`'s, or
+    a TIN's own copy). ``x`` and ``y`` are array-likes of one shape (scalars allowed);
+    the result has that shape. A point on an edge or vertex gets one of the triangles
+    touching it.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    if x.shape != y.shape:
+        raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
+    flat = locate_many(
+        points,
+        triangles,
+        neighbors,
+        np.ascontiguousarray(x.ravel()),
+        np.ascontiguousarray(y.ravel()),
+    )
+    return flat.reshape(x.shape)
 
 
 class Triangulation:
@@ -140,18 +165,7 @@ class Triangulation:
         ``x`` and ``y`` are array-likes of the same shape (scalars allowed); the result has
         that shape. A point on an edge or vertex gets one of the triangles touching it.
         """
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
-        if x.shape != y.shape:
-            raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-        flat = locate_many(
-            self.points,
-            self.triangles,
-            self.neighbors,
-            np.ascontiguousarray(x.ravel()),
-            np.ascontiguousarray(y.ravel()),
-        )
-        return flat.reshape(x.shape)
+        return locate_points(self.points, self.triangles, self.neighbors, x, y)
 
     # ------------------------------------------------------------------ updates
     def insert(self, points: ArrayLike) -> np.ndarray:

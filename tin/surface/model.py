@@ -397,20 +397,9 @@ class TIN:
         those of the triangulation the TIN was built from, as it was then). A point on an
         edge or vertex gets one of the triangles touching it.
         """
-        from tin.delaunay import _kernel
+        from tin.delaunay.triangulation import locate_points
 
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
-        if x.shape != y.shape:
-            raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-        flat = _kernel.locate_many(
-            self._xy,
-            self.triangles,
-            self.neighbors,
-            np.ascontiguousarray(x.ravel()),
-            np.ascontiguousarray(y.ravel()),
-        )
-        return flat.reshape(x.shape)
+        return locate_points(self._xy, self.triangles, self.neighbors, x, y)
 
     def interpolate(
         self, x: ArrayLike, y: ArrayLike, method: str = "linear", *, strict: bool = False
