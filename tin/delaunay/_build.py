@@ -79,7 +79,7 @@ class KernelResult:
 
 
 @nb.njit(cache=True)
-def first_non_finite_row(xy):
+def first_non_finite_row(xy: np.ndarray) -> int:
     """Index of the first row of an (n, 2) array holding NaN or inf, or -1."""
     for i in range(xy.shape[0]):
         if not (np.isfinite(xy[i, 0]) and np.isfinite(xy[i, 1])):
@@ -88,7 +88,7 @@ def first_non_finite_row(xy):
 
 
 @nb.njit(cache=True)
-def _gather_rows(xy, rows):
+def _gather_rows(xy: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """xy[rows] as a new C-contiguous (len(rows), 2) float64 array."""
     out = np.empty((rows.shape[0], 2), np.float64)
     for i in range(rows.shape[0]):

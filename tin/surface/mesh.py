@@ -25,18 +25,26 @@ reproduce every float64 coordinate.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from tin._files import atomic_output
+
+if TYPE_CHECKING:
+    import pyproj
+    import trimesh
+
+    from tin.surface.model import TIN
 
 __all__ = ["EXPORT_FORMATS", "export", "resolve_offset", "to_trimesh"]
 
 EXPORT_FORMATS = (".ply", ".obj")
 
 
-def resolve_offset(tin, offset) -> np.ndarray:
+def resolve_offset(tin: TIN, offset: Any) -> np.ndarray:
     """The (3,) float64 offset subtracted from vertex coordinates for ``offset``."""
     if offset is None:
         return np.zeros(3)
@@ -50,11 +58,11 @@ def resolve_offset(tin, offset) -> np.ndarray:
     return arr
 
 
-def _face_attributes(tin) -> dict:
+def _face_attributes(tin: TIN) -> dict[str, Any]:
     return {"slope": tin.slope("degrees"), "aspect": tin.aspect()}
 
 
-def to_trimesh(tin, offset=None):
+def to_trimesh(tin: TIN, offset: Any = None) -> trimesh.Trimesh:
     """The TIN as a :class:`trimesh.Trimesh` (vertices untouched, faces CCW so normals are up).
 
     ``vertex_attributes["elevation"]`` holds z and ``face_attributes`` hold ``slope`` and
@@ -76,7 +84,9 @@ def to_trimesh(tin, offset=None):
     return mesh
 
 
-def export(tin, path, offset=None, *, overwrite: bool = False) -> Path:
+def export(
+    tin: TIN, path: str | os.PathLike[str], offset: Any = None, *, overwrite: bool = False
+) -> Path:
     """Write the TIN to ``path`` (``.ply`` or ``.obj``, chosen by suffix); return the path.
 
     The file is written to a temporary file in the same folder and renamed when complete.
@@ -97,7 +107,7 @@ def export(tin, path, offset=None, *, overwrite: bool = False) -> Path:
     return path
 
 
-def ascii_wkt(crs) -> str:
+def ascii_wkt(crs: pyproj.CRS) -> str:
     """One-line WKT of ``crs`` for headers that must be ASCII (PLY): GDAL's WKT1, which has
     no area-of-use text (WKT2's "126°W"), else WKT2 with non-ASCII characters escaped."""
     from pyproj.enums import WktVersion
@@ -111,11 +121,11 @@ def ascii_wkt(crs) -> str:
     return wkt.encode("ascii", "backslashreplace").decode("ascii")
 
 
-def _offset_text(shift) -> str:
+def _offset_text(shift: np.ndarray) -> str:
     return " ".join(repr(float(v)) for v in shift)
 
 
-def _write_ply(tin, path, shift):
+def _write_ply(tin: TIN, path: Path, shift: np.ndarray) -> None:
     verts = np.empty(
         len(tin.vertices), dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("elevation", "<f8")]
     )
@@ -156,7 +166,7 @@ def _write_ply(tin, path, shift):
         f.write(faces.tobytes())
 
 
-def _decimals_for_full_precision(values) -> int:
+def _decimals_for_full_precision(values: np.ndarray) -> int:
     """Fixed decimals that reproduce every float64 in ``values`` (17 significant digits for
     the smallest non-zero magnitude, at most 20 decimals)."""
     mags = np.abs(values[values != 0])
@@ -166,7 +176,7 @@ def _decimals_for_full_precision(values) -> int:
     return int(min(20, max(1, 16 - smallest_exponent)))
 
 
-def _write_obj(tin, path, shift):
+def _write_obj(tin: TIN, path: Path, shift: np.ndarray) -> None:
     from trimesh.exchange.obj import export_obj
 
     mesh = to_trimesh(tin, offset=tuple(shift))

@@ -39,12 +39,12 @@ __all__ = [
 ]
 
 
-def check_units(units):
+def check_units(units: str) -> None:
     if units not in SLOPE_UNITS:
         raise ValueError(f"slope units must be one of {SLOPE_UNITS}, got {units!r}")
 
 
-def slope_from_gradient(gx, gy, units="degrees"):
+def slope_from_gradient(gx: np.ndarray, gy: np.ndarray, units: str = "degrees") -> np.ndarray:
     """Slope from gradients: degrees (``atan(|g|)``) or percent (``100 |g|``). NaN stays NaN."""
     check_units(units)
     steepness = np.hypot(gx, gy)
@@ -53,7 +53,7 @@ def slope_from_gradient(gx, gy, units="degrees"):
     return np.degrees(np.arctan(steepness))
 
 
-def aspect_from_gradient(gx, gy, flat=np.nan):
+def aspect_from_gradient(gx: np.ndarray, gy: np.ndarray, flat: float = np.nan) -> np.ndarray:
     """Downhill direction in degrees clockwise from north, in ``[0, 360)``.
 
     ``gx == gy == 0`` (flat) gives ``flat``; NaN gradients give NaN.
@@ -66,7 +66,9 @@ def aspect_from_gradient(gx, gy, flat=np.nan):
     return np.where((gx == 0.0) & (gy == 0.0), flat, aspect)
 
 
-def hillshade_from_gradient(gx, gy, azimuth=315.0, altitude=45.0):
+def hillshade_from_gradient(
+    gx: np.ndarray, gy: np.ndarray, azimuth: float = 315.0, altitude: float = 45.0
+) -> np.ndarray:
     """Hillshade in ``[1, 255]`` (see the module notes); NaN gradients give NaN."""
     az = math.radians(azimuth)
     alt = math.radians(altitude)
@@ -77,7 +79,7 @@ def hillshade_from_gradient(gx, gy, azimuth=315.0, altitude=45.0):
 
 
 @njit(cache=True)
-def _horn(elev, xres, yres, gx, gy):
+def _horn(elev: np.ndarray, xres: float, yres: float, gx: np.ndarray, gy: np.ndarray) -> None:
     rows, cols = elev.shape
     for i in range(1, rows - 1):
         for j in range(1, cols - 1):
@@ -91,7 +93,7 @@ def _horn(elev, xres, yres, gx, gy):
             gy[i, j] = ((a + 2.0 * b + c) - (g + 2.0 * h + k)) / (8.0 * yres)
 
 
-def horn_gradient(elevation, xres, yres):
+def horn_gradient(elevation: np.ndarray, xres: float, yres: float) -> tuple[np.ndarray, np.ndarray]:
     """Horn's 3x3 gradient ``(dz/dx east, dz/dy north)`` of a north-up elevation raster.
 
     ``elevation`` is a 2-D array with row 0 at the top (north) and NaN for nodata;
