@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from tin.delaunay import _kernel
+from tin.delaunay.ordering import in_query_order
 from tin.errors import DegenerateInputError
 
 __all__ = ["Triangulation", "triangulate"]
@@ -120,15 +121,15 @@ class Triangulation:
 
         ``x`` and ``y`` are array-likes of the same shape (scalars allowed); the result has
         that shape. A point on an edge or vertex gets one of the triangles touching it.
+        Any order of queries is fast: they are answered in a Hilbert order internally.
         """
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
         if x.shape != y.shape:
             raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-        flat = _kernel.locate_many(
-            self.points,
-            self.triangles,
-            self.neighbors,
+        # answered in a Hilbert order of the queries (the walk starts at the last answer)
+        flat = in_query_order(
+            lambda qx, qy: _kernel.locate_many(self.points, self.triangles, self.neighbors, qx, qy),
             np.ascontiguousarray(x.ravel()),
             np.ascontiguousarray(y.ravel()),
         )

@@ -392,18 +392,19 @@ class TIN:
 
         Same shape as ``x`` and ``y``. Triangle ids are rows of :attr:`triangles` (equal to
         those of the triangulation the TIN was built from, as it was then). A point on an
-        edge or vertex gets one of the triangles touching it.
+        edge or vertex gets one of the triangles touching it. Any order of queries is fast:
+        they are answered in a Hilbert order internally.
         """
         from tin.delaunay import _kernel
+        from tin.delaunay.ordering import in_query_order
 
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
         if x.shape != y.shape:
             raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-        flat = _kernel.locate_many(
-            self._xy,
-            self.triangles,
-            self.neighbors,
+        # answered in a Hilbert order of the queries (the walk starts at the last answer)
+        flat = in_query_order(
+            lambda qx, qy: _kernel.locate_many(self._xy, self.triangles, self.neighbors, qx, qy),
             np.ascontiguousarray(x.ravel()),
             np.ascontiguousarray(y.ravel()),
         )
