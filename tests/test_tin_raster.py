@@ -144,7 +144,7 @@ def test_every_cell_in_the_hull_is_owned_by_one_containing_triangle():
     """Lattice points (many cocircular) sampled on vertices, edges and edge midpoints.
 
     Each facet gets a distinct slope; the slope band then names the owning facet, which
-    must be the one containing the centre nudged by (+1e-6, +1e-12) (the documented
+    must be the one containing the centre nudged by (+1e-6, +1e-8) (the documented
     tie rule), except on the hull where the nudge may leave the TIN.
     """
     rng = np.random.default_rng(3)
@@ -159,9 +159,12 @@ def test_every_cell_in_the_hull_is_owned_by_one_containing_triangle():
     cx, cy = np.meshgrid(xs, ys)
     assert elev.valid.all()  # the hull is the whole lattice rectangle: no gaps at all
     np.testing.assert_allclose(elev.data, tin.interpolate(cx, cy), atol=1e-9)
-    owner = tin.triangulation.locate(cx + 1e-6, cy + 1e-12)
+    # the y nudge must survive at UTM northings (ulp 1e-9): 1e-8 is still far below the
+    # x nudge, so it only decides for horizontal edges; a smaller one left centres on
+    # those edges, whose owner then depended on the direction the walk came from
+    owner = tin.triangulation.locate(cx + 1e-6, cy + 1e-8)
     nudged_inside = owner >= 0
-    assert nudged_inside.mean() > 0.9
+    assert nudged_inside.mean() > 0.8  # the right column and the top row leave the TIN
     np.testing.assert_allclose(
         slope.data[nudged_inside], tin.slope()[owner[nudged_inside]], rtol=1e-12
     )
