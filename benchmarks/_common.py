@@ -16,6 +16,17 @@ Data sets
 ``grid``
     The integer grid of side sqrt(n) (n must be a perfect square, e.g. 1000 x 1000 for
     n = 10^6), rows in shuffled order.
+``outliers``
+    ``lidar``, with 0.1 % of the rows replaced by points scattered on a circle 50 km from
+    the tile's centre and one more by the point (0, 0), shuffled in (hostile input for a
+    bounding-box spatial sort).
+``cluster``
+    n points in the 1000 m square, 90 % of them in the 100 m square [400, 500)^2 (1 % of
+    the area), shuffled.
+
+``make_queries(n, seed)`` returns the centres of a row-major sqrt(n) x sqrt(n) grid of
+cells over the ``lidar`` tile (query points in raster order) and a random permutation of
+them.
 
 Peak memory
 -----------
@@ -38,10 +49,14 @@ from pathlib import Path
 
 import numpy as np
 
-DISTRIBUTIONS = ("uniform", "lidar", "grid")
+DISTRIBUTIONS = ("uniform", "lidar", "grid", "outliers", "cluster")
 LIDAR_X0, LIDAR_Y0 = 500_000.0, 5_000_000.0
 LIDAR_EXTENT = 1000.0
 LIDAR_DUPLICATE_FRACTION = 0.02
+OUTLIER_FRACTION = 0.001  # of the rows, on a circle OUTLIER_DISTANCE from the tile centre
+OUTLIER_DISTANCE = 50_000.0
+CLUSTER_FRACTION = 0.9  # of the rows, in CLUSTER_SQUARE (1 % of the 1000 m square)
+CLUSTER_SQUARE = (400.0, 500.0)
 
 
 # --------------------------------------------------------------------------- data
@@ -54,6 +69,10 @@ def make_points(dist: str, n: int, seed: int = 0) -> np.ndarray:
         return _lidar_points(rng, n)
     if dist == "grid":
         return _grid_points(rng, n)
+    if dist == "outliers":
+        return _outlier_points(rng, n)
+    if dist == "cluster":
+        return _cluster_points(rng, n)
     raise ValueError(f"unknown distribution {dist!r}; expected one of {DISTRIBUTIONS}")
 
 
@@ -77,6 +96,42 @@ def _grid_points(rng: np.random.Generator, n: int) -> np.ndarray:
         raise ValueError(f"grid needs a perfect square n, got {n}")
     order = rng.permutation(n)
     return np.column_stack([order % side, order // side]).astype(np.float64)
+
+
+def _outlier_points(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``lidar`` rows, 0.1 % of them moved 50 km away and one to (0, 0), shuffled."""
+    xy = _lidar_points(rng, n)
+    k = min(n, int(round(OUTLIER_FRACTION * n)))
+    angle = rng.uniform(0.0, 2.0 * np.pi, k)
+    centre_x = LIDAR_X0 + LIDAR_EXTENT / 2
+    centre_y = LIDAR_Y0 + LIDAR_EXTENT / 2
+    xy[:k, 0] = np.round(centre_x + OUTLIER_DISTANCE * np.cos(angle), 2)
+    xy[:k, 1] = np.round(centre_y + OUTLIER_DISTANCE * np.sin(angle), 2)
+    if k < n:
+        xy[k] = 0.0
+    return xy[rng.permutation(n)]
+
+
+def _cluster_points(rng: np.random.Generator, n: int) -> np.ndarray:
+    """90 % of n points in a 100 m square, the rest over the 1000 m square, shuffled."""
+    k = int(round(CLUSTER_FRACTION * n))
+    xy = np.empty((n, 2))
+    xy[:k] = rng.uniform(*CLUSTER_SQUARE, size=(k, 2))
+    xy[k:] = rng.uniform(0.0, 1000.0, size=(n - k, 2))
+    return xy[rng.permutation(n)]
+
+
+def make_queries(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(qx, qy, perm): centres of a row-major grid of about n cells over the lidar tile.
+
+    The side is round(sqrt(n)) cells; ``perm`` is a random permutation of the queries
+    (``qx[perm], qy[perm]`` are the same queries in random order).
+    """
+    side = max(1, int(round(n**0.5)))
+    centres = (np.arange(side) + 0.5) * (LIDAR_EXTENT / side)
+    gx, gy = np.meshgrid(LIDAR_X0 + centres, LIDAR_Y0 + centres)
+    perm = np.random.default_rng([seed, side]).permutation(side * side)
+    return gx.ravel(), gy.ravel(), perm
 
 
 def terrain_z(xy: np.ndarray) -> np.ndarray:

@@ -18,9 +18,16 @@ re-run with ``--worker``), so the peak RSS reported is that library's own. A wor
 
 Distributions (see ``_common.make_points``): ``uniform`` in a 1000 m square, ``lidar``
 (UTM offsets, 1 cm quantisation, 2 % exact XY duplicates) and ``grid`` (the shuffled
-1000 x 1000 integer grid, only at n = 1e6). ``--big`` runs tin walk alone on uniform and
-lidar at that size. numba's first-call compile time is measured separately, in fresh
-processes with an empty and then a warm ``NUMBA_CACHE_DIR``.
+1000 x 1000 integer grid, only at n = 1e6); two hostile ones, ``outliers`` (``lidar`` with
+0.1 % of the points 50 km away and one at (0, 0)) and ``cluster`` (90 % of the points in
+1 % of the area). ``--big`` runs tin walk alone on uniform and lidar at that size.
+numba's first-call compile time is measured separately, in fresh processes with an empty
+and then a warm ``NUMBA_CACHE_DIR``.
+
+``random-queries`` (tin walk only, at every n): ``Triangulation.locate`` of n queries (the
+centres of a row-major grid of cells over the lidar tile, ``_common.make_queries``) on the
+triangulation of the n-point lidar tile, timed with the queries in raster order and in a
+random order (same queries; best of 3 runs each, alternating); the build is not timed.
 
 The report (markdown, on stdout and in ``--out``) has the results table, the compile
 times, a triangle-count sanity check and the performance targets with PASS/FAIL.
@@ -55,7 +62,11 @@ LIBRARY_LABELS = {
     "startinpy": "startinpy",
 }
 LIBRARIES = tuple(LIBRARY_LABELS)
-MAIN_DISTRIBUTIONS = ("uniform", "lidar")  # run at every --sizes n
+MAIN_DISTRIBUTIONS = ("uniform", "lidar", "outliers", "cluster")  # run at every --sizes n
+QUERIES = "random-queries"  # tin walk's locate, random vs raster order, at every --sizes n
+QUERY_LIBRARY = "tin-walk"
+QUERY_DATA = "lidar"  # the points triangulated for the query benchmark
+QUERY_REPEATS = 3
 GRID_N = 1000 * 1000  # grid only at this n
 BIG_LIBRARY = "tin-walk"  # the only library run at --big n
 BIG_DISTRIBUTIONS = ("uniform", "lidar")
@@ -63,6 +74,8 @@ DEFAULT_SIZES = "1e4,1e5,1e6"
 QUICK_SIZES = "1e4,1e5"
 DEFAULT_BIG = "1e7"
 WARMUP_POINTS = 300
+ALL_DISTS = (*common.DISTRIBUTIONS, QUERIES)
+CLASSIC_DISTRIBUTIONS = ("uniform", "lidar", "grid")  # with the scipy and dag targets
 TRIANGLE_SWITCHES = "Q"  # plain Delaunay of the vertices (no 'p'); divide-and-conquer
 STARTINPY_JUMP_AND_WALK = True  # startinpy's documented setting for unsorted input
 RESULT_PREFIX = "RESULT:"
@@ -95,6 +108,7 @@ def _tin_adapter(locate: str) -> Adapter:
         details=lambda tri: {
             "merged_duplicates": int(tri.stats.get("duplicates", 0)),
             "numba_threads": int(numba.get_num_threads()),
+            **({"walk_steps": int(tri.stats["walk_steps"])} if "walk_steps" in tri.stats else {}),
         },
     )
 
@@ -193,6 +207,35 @@ def measure(library: str, data_path: str, repeats: int) -> dict:
     return report
 
 
+def measure_queries(data_path: str, repeats: int) -> dict:
+    """locate() of raster-order and random-order queries on a triangulation (worker side)."""
+    import tin
+
+    xy = common.load_points(Path(data_path))
+    tri = tin.triangulate(xy)
+    qx, qy, perm = common.make_queries(xy.shape[0])
+    rx, ry = qx[perm], qy[perm]
+    tri.locate(qx[:WARMUP_POINTS], qy[:WARMUP_POINTS])  # compile
+    times: dict[str, list[float]] = {"sorted": [], "random": []}
+    for _ in range(repeats):
+        for name, (x, y) in (("sorted", (qx, qy)), ("random", (rx, ry))):
+            gc.collect()
+            elapsed, found = common.timed(tri.locate, x, y)
+            times[name].append(elapsed)
+            if name == "sorted":
+                reference = found
+            elif not np.array_equal(found, reference[perm]):
+                raise RuntimeError("random-order answers differ from the raster-order ones")
+    return {
+        "n": int(xy.shape[0]),
+        "queries": int(qx.size),
+        "inside": int((reference >= 0).sum()),
+        "sorted_time": min(times["sorted"]),
+        "random_time": min(times["random"]),
+        "times": times,
+    }
+
+
 def compile_probe() -> dict:
     """First-call times of tin in this (fresh) process: imports, then walk, then dag."""
     import importlib
@@ -217,6 +260,8 @@ def worker_main(spec: str) -> None:
     job = json.loads(spec)
     if job["kind"] == "compile":
         result = compile_probe()
+    elif job["kind"] == "queries":
+        result = measure_queries(job["data"], job["repeats"])
     else:
         result = measure(job["library"], job["data"], job["repeats"])
     print(RESULT_PREFIX + json.dumps(result), flush=True)
@@ -236,6 +281,11 @@ class Case:
     @property
     def ok(self) -> bool:
         return self.result is not None
+
+    @property
+    def data(self) -> str:
+        """The point distribution triangulated for this case."""
+        return QUERY_DATA if self.dist == QUERIES else self.dist
 
 
 def run_worker(job: dict, timeout: float, env: dict | None = None) -> dict:
@@ -263,6 +313,8 @@ def plan_cases(
         cases += [Case(lib, "grid", GRID_N) for lib in libraries]
     if big and BIG_LIBRARY in libraries:
         cases += [Case(BIG_LIBRARY, dist, big) for dist in BIG_DISTRIBUTIONS if dist in dists]
+    if QUERIES in dists and QUERY_LIBRARY in libraries:
+        cases += [Case(QUERY_LIBRARY, QUERIES, n) for n in sizes]
     return cases
 
 
@@ -272,12 +324,12 @@ def run_cases(
     """Run every case (data written once per data set); return distinct rows per data set."""
     distinct = {}
     for i, case in enumerate(cases, 1):
-        key = (case.dist, case.n)
-        path = workdir / f"{case.dist}_{case.n}_{seed}.npy"
-        if key not in distinct:
+        key = (case.data, case.n)
+        path = workdir / f"{case.data}_{case.n}_{seed}.npy"
+        if not path.exists():
             for stale in workdir.glob("*.npy"):
                 stale.unlink()  # keep one data set on disk at a time
-            points = common.make_points(case.dist, case.n, seed)
+            points = common.make_points(case.data, case.n, seed)
             np.save(path, points)
             distinct[key] = common.count_distinct_rows(points)
             del points
@@ -287,14 +339,20 @@ def run_cases(
         )
         print(label + " ...", end=" ", file=sys.stderr, flush=True)
         job = {
-            "kind": "measure",
+            "kind": "queries" if case.dist == QUERIES else "measure",
             "library": case.library,
             "data": str(path),
-            "repeats": common.default_repeats(case.n),
+            "repeats": QUERY_REPEATS if case.dist == QUERIES else common.default_repeats(case.n),
         }
         try:
             case.result = run_worker(job, timeout, worker_env)
-            print(f"{case.result['time']:.3f} s", file=sys.stderr, flush=True)
+            r = case.result
+            done = (
+                f"{r['sorted_time']:.3f} s sorted, {r['random_time']:.3f} s random"
+                if case.dist == QUERIES
+                else f"{r['time']:.3f} s"
+            )
+            print(done, file=sys.stderr, flush=True)
         except subprocess.TimeoutExpired:
             case.error = f"timeout (> {timeout:g} s)"
         except RuntimeError as exc:
@@ -336,7 +394,9 @@ class Results:
     """Lookup of measured cases by (library, distribution, n)."""
 
     def __init__(self, cases: list[Case]):
-        self.cases = cases
+        self.all_cases = cases
+        self.cases = [c for c in cases if c.dist != QUERIES]  # triangulation cases
+        self.queries = [c for c in cases if c.dist == QUERIES]
         self._by_key = {(c.library, c.dist, c.n): c for c in cases}
 
     def get(self, library: str, dist: str, n: int) -> dict | None:
@@ -365,6 +425,7 @@ def results_table(results: Results) -> str:
         "µs/point",
         "× Triangle",
         "peak bytes/point",
+        "walk steps/point",
         "triangles",
         "vertices used",
     ]
@@ -373,7 +434,7 @@ def results_table(results: Results) -> str:
     for c in sorted(results.cases, key=lambda c: (order[c.dist], c.n, LIBRARIES.index(c.library))):
         name, n_text = LIBRARY_LABELS[c.library], common.format_count(c.n)
         if not c.ok:
-            rows.append([name, c.dist, n_text, "FAILED", c.error, "", "", "", ""])
+            rows.append([name, c.dist, n_text, "FAILED", c.error, "", "", "", "", ""])
             continue
         r = c.result
         vs_triangle = _ratio(r["time"], results.time("triangle", c.dist, c.n))
@@ -386,11 +447,52 @@ def results_table(results: Results) -> str:
                 f"{1e6 * r['time'] / c.n:.3f}",
                 f"{vs_triangle:.2f}×" if vs_triangle is not None else "–",
                 f"{r['peak_increase'] / c.n:.1f}",
+                f"{r['walk_steps'] / c.n:.2f}" if "walk_steps" in r else "–",
                 str(r["triangles"]),
                 str(r["vertices_used"]),
             ]
         )
-    return common.markdown_table(headers, rows, "llrrrrrrr")
+    return common.markdown_table(headers, rows, "llrrrrrrrr")
+
+
+def queries_section(results: Results) -> str:
+    """Markdown for the random-order query benchmark."""
+    if not results.queries:
+        return f"skipped (add {QUERIES} to --dists)"
+    headers = [
+        "points (lidar)",
+        "queries",
+        "inside hull",
+        "raster order (s)",
+        "random order (s)",
+        "random / raster",
+        "µs/query (random)",
+    ]
+    rows = []
+    for c in sorted(results.queries, key=lambda c: c.n):
+        n_text = common.format_count(c.n)
+        if not c.ok:
+            rows.append([n_text, "FAILED", c.error, "", "", "", ""])
+            continue
+        r = c.result
+        rows.append(
+            [
+                n_text,
+                str(r["queries"]),
+                str(r["inside"]),
+                f"{r['sorted_time']:.4f}",
+                f"{r['random_time']:.4f}",
+                f"{r['random_time'] / r['sorted_time']:.2f}×",
+                f"{1e6 * r['random_time'] / r['queries']:.3f}",
+            ]
+        )
+    note = (
+        f"tin walk `Triangulation.locate` on the triangulation of the n-point {QUERY_DATA} "
+        f"tile (build not timed); queries are the centres of a row-major grid of cells over "
+        f"the tile, then the same queries shuffled; best of {QUERY_REPEATS} runs each. The "
+        "random-order answers are checked equal to the raster-order ones."
+    )
+    return common.markdown_table(headers, rows, "rrrrrrr") + "\n\n" + note
 
 
 def compile_section(probes: dict) -> str:
@@ -509,6 +611,11 @@ def _us_per_point_growth(dist: str, n_ref: int):
     return value
 
 
+def _query_ratio(R: Results, n: int) -> float | None:
+    case = next((c for c in R.queries if c.n == n and c.ok), None)
+    return case.result["random_time"] / case.result["sorted_time"] if case else None
+
+
 def build_targets(big: int) -> list[Target]:
     """The targets of the task, evaluated on this run's measurements."""
     n6, n5 = 10**6, 10**5
@@ -537,7 +644,7 @@ def build_targets(big: int) -> list[Target]:
             fallback=False,
         ),
     ]
-    for dist in common.DISTRIBUTIONS:
+    for dist in CLASSIC_DISTRIBUTIONS:
         targets.append(
             Target(
                 f"scipy time ≥ 10× tin walk ({dist}, 1e6)",
@@ -548,7 +655,7 @@ def build_targets(big: int) -> list[Target]:
                 fallback=dist != "grid",
             )
         )
-    for dist in common.DISTRIBUTIONS:
+    for dist in CLASSIC_DISTRIBUTIONS:
         targets.append(
             Target(
                 f"tin dag ≤ 3× tin walk ({dist}, 1e6)",
@@ -559,6 +666,27 @@ def build_targets(big: int) -> list[Target]:
                 fallback=dist != "grid",
             )
         )
+    for dist, clean in (("outliers", "lidar"), ("cluster", "uniform")):
+        targets.append(
+            Target(
+                f"tin walk {dist} ≤ 1.3× {clean} (1e6)",
+                n6,
+                lambda R, n, dist=dist, clean=clean: _ratio(
+                    R.time("tin-walk", dist, n), R.time("tin-walk", clean, n)
+                ),
+                "<=",
+                1.3,
+            )
+        )
+    targets.append(
+        Target(
+            "locate: random order ≤ 2× raster order (1e6 queries, 1e6 points)",
+            n6,
+            _query_ratio,
+            "<=",
+            2.0,
+        )
+    )
     for dist in BIG_DISTRIBUTIONS:
         targets.append(
             Target(
@@ -633,6 +761,8 @@ def render_report(
                 results_table(results),
                 "## numba first-call (compile) time of tin",
                 compile_section(probes),
+                "## Random-order queries",
+                queries_section(results),
                 "## Sanity: triangle counts",
                 sanity_section(results, distinct),
                 "## Targets",
@@ -671,8 +801,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--dists",
-        default=",".join(common.DISTRIBUTIONS),
-        help=f"comma-separated subset of {','.join(common.DISTRIBUTIONS)}",
+        default=",".join(ALL_DISTS),
+        help=f"comma-separated subset of {','.join(ALL_DISTS)}",
     )
     parser.add_argument("--seed", type=int, default=0, help="data seed (default 0)")
     parser.add_argument(
@@ -698,7 +828,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ]
     args.big = common.parse_count(args.big or ("0" if args.quick else DEFAULT_BIG))
     args.libs = _checked_list(parser, "--libs", args.libs, LIBRARIES)
-    args.dists = _checked_list(parser, "--dists", args.dists, common.DISTRIBUTIONS)
+    args.dists = _checked_list(parser, "--dists", args.dists, ALL_DISTS)
     if args.quick:
         args.dists = [d for d in args.dists if d != "grid"]
     return args
