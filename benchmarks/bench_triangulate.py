@@ -224,16 +224,34 @@ def measure_queries(data_path: str, repeats: int) -> dict:
             times[name].append(elapsed)
             if name == "sorted":
                 reference = found
-            elif not np.array_equal(found, reference[perm]):
-                raise RuntimeError("random-order answers differ from the raster-order ones")
+            elif not np.array_equal(found >= 0, reference[perm] >= 0):
+                raise RuntimeError("random-order queries found inside/outside differently")
+    # a query on an edge or vertex may get any triangle touching it (its walk decides)
+    differ = np.flatnonzero(found != reference[perm])
+    ties = _queries_in_both(tri, rx[differ], ry[differ], found[differ], reference[perm][differ])
+    if not ties.all():
+        raise RuntimeError(f"{int((~ties).sum())} random-order answers do not hold their query")
     return {
         "n": int(xy.shape[0]),
         "queries": int(qx.size),
         "inside": int((reference >= 0).sum()),
+        "tie_answers": int(differ.size),
         "sorted_time": min(times["sorted"]),
         "random_time": min(times["random"]),
         "times": times,
     }
+
+
+def _queries_in_both(tri, x, y, t1, t2) -> np.ndarray:
+    """Whether each (x[i], y[i]) is in the closed triangles t1[i] and t2[i] (tolerant)."""
+    inside = np.ones(x.size, bool)
+    for t in (t1, t2):
+        corners = tri.points[tri.triangles[t]]  # (k, 3, 2)
+        for k in range(3):
+            a, b = corners[:, k], corners[:, (k + 1) % 3]
+            side = (b[:, 0] - a[:, 0]) * (y - a[:, 1]) - (b[:, 1] - a[:, 1]) * (x - a[:, 0])
+            inside &= side >= -1e-9
+    return inside
 
 
 def compile_probe() -> dict:
@@ -467,12 +485,13 @@ def queries_section(results: Results) -> str:
         "random order (s)",
         "random / raster",
         "µs/query (random)",
+        "tie answers",
     ]
     rows = []
     for c in sorted(results.queries, key=lambda c: c.n):
         n_text = common.format_count(c.n)
         if not c.ok:
-            rows.append([n_text, "FAILED", c.error, "", "", "", ""])
+            rows.append([n_text, "FAILED", c.error, "", "", "", "", ""])
             continue
         r = c.result
         rows.append(
@@ -484,15 +503,18 @@ def queries_section(results: Results) -> str:
                 f"{r['random_time']:.4f}",
                 f"{r['random_time'] / r['sorted_time']:.2f}×",
                 f"{1e6 * r['random_time'] / r['queries']:.3f}",
+                str(r["tie_answers"]),
             ]
         )
     note = (
         f"tin walk `Triangulation.locate` on the triangulation of the n-point {QUERY_DATA} "
         f"tile (build not timed); queries are the centres of a row-major grid of cells over "
         f"the tile, then the same queries shuffled; best of {QUERY_REPEATS} runs each. The "
-        "random-order answers are checked equal to the raster-order ones."
+        "random-order answers are checked against the raster-order ones: the same inside / "
+        "outside status, and where the triangle differs (*tie answers*: a query on an edge "
+        "or vertex gets any triangle touching it) both triangles hold the query."
     )
-    return common.markdown_table(headers, rows, "rrrrrrr") + "\n\n" + note
+    return common.markdown_table(headers, rows, "rrrrrrrr") + "\n\n" + note
 
 
 def compile_section(probes: dict) -> str:
