@@ -13,11 +13,16 @@ Conventions
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from tin.delaunay import _kernel
 from tin.delaunay.ordering import in_query_order
 from tin.errors import DegenerateInputError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["Triangulation", "triangulate"]
 
@@ -116,7 +121,7 @@ class Triangulation:
         return np.concatenate(rows).astype(np.int32)
 
     # ------------------------------------------------------------------ queries
-    def locate(self, x, y) -> np.ndarray:
+    def locate(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """Index of the triangle containing each query point, -1 outside the hull.
 
         ``x`` and ``y`` are array-likes of the same shape (scalars allowed); the result has
