@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from tin.delaunay import _locate
 from tin.delaunay._build import (
     MeshState,
     delaunay,
@@ -23,7 +24,7 @@ from tin.delaunay._build import (
     neighbors_of,
 )
 from tin.delaunay._finish import hull_cycle
-from tin.delaunay._locate import locate_many
+from tin.delaunay.ordering import in_query_order
 from tin.errors import DegenerateInputError
 
 __all__ = ["Triangulation", "locate_points", "triangulate"]
@@ -58,16 +59,17 @@ def locate_points(
     ``neighbors`` (m, 3) int32 describe any Delaunay mesh (a :class:`Triangulation`'s, or
     a TIN's own copy). ``x`` and ``y`` are array-likes of one shape (scalars allowed);
     the result has that shape. A point on an edge or vertex gets one of the triangles
-    touching it.
+    touching it (which one may depend on the other queries of the call). Any order of
+    queries is fast: they are answered in a Hilbert order internally.
     """
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     if x.shape != y.shape:
         raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-    flat = locate_many(
-        points,
-        triangles,
-        neighbors,
+    # answered in a Hilbert order of the queries (each walk starts at the last answer),
+    # then put back in the caller's order: any query order is fast
+    flat = in_query_order(
+        lambda qx, qy: _locate.locate_many(points, triangles, neighbors, qx, qy),
         np.ascontiguousarray(x.ravel()),
         np.ascontiguousarray(y.ravel()),
     )
@@ -164,6 +166,7 @@ class Triangulation:
 
         ``x`` and ``y`` are array-likes of the same shape (scalars allowed); the result has
         that shape. A point on an edge or vertex gets one of the triangles touching it.
+        Any order of queries is fast: they are answered in a Hilbert order internally.
         """
         return locate_points(self.points, self.triangles, self.neighbors, x, y)
 

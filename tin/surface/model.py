@@ -395,7 +395,8 @@ class TIN:
 
         Same shape as ``x`` and ``y``. Triangle ids are rows of :attr:`triangles` (equal to
         those of the triangulation the TIN was built from, as it was then). A point on an
-        edge or vertex gets one of the triangles touching it.
+        edge or vertex gets one of the triangles touching it. Any order of queries is fast:
+        they are answered in a Hilbert order internally.
         """
         from tin.delaunay.triangulation import locate_points
 
