@@ -86,8 +86,42 @@ def _is_illegal(xy, u, v, p, q, px, py):
     if u >= 0 and v >= 0:
         if q < 0:
             return False  # a symbolic vertex lies outside every real circle
-        return incircle(xy[u, 0], xy[u, 1], xy[v, 0], xy[v, 1], px, py, xy[q, 0], xy[q, 1]) > 0.0
+        d = incircle(xy[u, 0], xy[u, 1], xy[v, 0], xy[v, 1], px, py, xy[q, 0], xy[q, 1])
+        if d != 0.0:
+            return d > 0.0
+        return _cocircular_tie_is_illegal(xy, u, v, p, q)
     return _is_illegal_symbolic(xy, u, v, p, q)
+
+
+@nb.njit(cache=True)
+def _cocircular_tie_is_illegal(xy, u, v, p, q):
+    r"""_is_illegal when u, v, p, q lie exactly on one circle: a canonical tie-break.
+
+    Simulation of simplicity (Edelsbrunner & Mücke) on the lifting map: each point is
+    lifted to the paraboloid z = x² + y², then raised by an infinitesimal that is larger
+    the lexicographically higher the point is (by y, then x: :func:`_lex_less`). The
+    highest point T of the four moves "outside" the circle of the other three, so the
+    diagonal that avoids T wins::
+
+              v                 T = u or v  ->  flip to p-q   (u-v is illegal)
+             /|\               T = p or q  ->  keep u-v      (u-v is legal)
+            p | q
+             \|/
+              u
+
+    The outcome depends only on the coordinates: never on insertion order, row order or
+    ``seed``, so every tile of a tiled run, and every permutation of the input, breaks the
+    same ties the same way. The four points are distinct and no three of them are
+    collinear (three distinct points of a circle never are), so it always decides.
+    """
+    top = u
+    if _lex_less(xy, top, v):
+        top = v
+    if _lex_less(xy, top, p):
+        top = p
+    if _lex_less(xy, top, q):
+        top = q
+    return top == u or top == v
 
 
 @nb.njit(cache=True)
