@@ -21,6 +21,7 @@ import numpy as np
 
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
+from tin.io._las_header import check_las_header
 from tin.io.points import PointCloud, ReadStats, require_input_file
 from tin.progress import ProgressCallback
 from tin.units import Units, linear_unit_from_epsg, units_of
@@ -79,6 +80,7 @@ def _open(path: Path) -> Any:
     import laspy
 
     require_input_file(path)
+    check_las_header(path)  # before laspy, which trusts the counts and offsets it reads
     backends = laspy.LazBackend.detect_available()
     backend = laspy.LazBackend.LazrsParallel if laspy.LazBackend.LazrsParallel in backends else None
     try:

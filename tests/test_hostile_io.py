@@ -1,0 +1,142 @@
+"""Hostile inputs to the readers, the filters, the pipeline and the command line (issue 8).
+
+Each test builds a damaged or awkward input (a corrupt LAS header, a huge sparse GeoTIFF,
+a Ctrl-C at a bad moment, ...) and checks for a fast, clear error instead of a hang, a
+silent loss of data, a traceback or a replaced file.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tin import io
+from tin.cli import main
+from tin.errors import ReadError
+
+_REPO = Path(__file__).resolve().parents[1]
+
+
+def _env() -> dict[str, str]:
+    """The environment for a ``python -m tin`` child that imports this checkout's tin."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(_REPO), env.get("PYTHONPATH")]))
+    return env
+
+
+def _tin_process(*args: object, timeout: float = 120, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "tin", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=_env(),
+        **kwargs,
+    )
+
+
+def _patched_copy(source: Path, target: Path, offset: int, fmt: str, value: object) -> Path:
+    """A copy of ``source`` with ``struct.pack(fmt, value)`` written at byte ``offset``."""
+    data = bytearray(source.read_bytes())
+    struct.pack_into(fmt, data, offset, value)
+    target.write_bytes(bytes(data))
+    return target
+
+
+def _small_las(path: Path, n: int = 50, version: str = "1.2", point_format: int = 3) -> Path:
+    import laspy
+
+    header = laspy.LasHeader(point_format=point_format, version=version)
+    header.scales = np.array([0.01, 0.01, 0.01])
+    header.offsets = np.array([500_000.0, 4_000_000.0, 0.0])
+    las = laspy.LasData(header)
+    rng = np.random.default_rng(5)
+    las.x = 500_000 + rng.random(n) * 100
+    las.y = 4_000_000 + rng.random(n) * 100
+    las.z = rng.random(n) * 10
+    las.classification = np.full(n, 2, dtype=np.uint8)
+    las.write(str(path))
+    return path
+
+
+# ---------------------------------------------------------------------------- 5. VLR count
+def test_corrupt_vlr_count_fails_fast_instead_of_hanging(sample_laz, tmp_path):
+    bad = _patched_copy(sample_laz, tmp_path / "vlr.laz", 100, "<I", 4294967289)
+    # In a child process with a timeout: a hang fails the test instead of blocking it.
+    for command in (("info", bad), ("dem", bad, tmp_path / "dem.tif", "-r", "10")):
+        done = _tin_process(*command, timeout=60)
+        assert done.returncode == 1, done.stderr
+        assert "number of VLRs 4294967289 cannot fit" in done.stderr
+        assert "point data starts at byte 2144" in done.stderr
+        assert "Traceback" not in done.stderr
+    assert not (tmp_path / "dem.tif").exists()
+
+
+@pytest.mark.parametrize(
+    ("offset", "fmt", "value", "expected"),
+    [
+        (96, "<I", 10**9, "offset to point data 1000000000 is past the end of the file"),
+        (94, "<H", 100, "header size 100 is impossible"),
+        (105, "<H", 10, "point data record length 10 is too short"),
+        (24, "<B", 2, "LAS version 2.2 is not one tin reads"),
+    ],
+)
+def test_other_impossible_header_fields_are_named(
+    sample_laz, tmp_path, offset, fmt, value, expected
+):
+    bad = _patched_copy(sample_laz, tmp_path / "bad.laz", offset, fmt, value)
+    with pytest.raises(ReadError, match=expected):
+        io.read_las(bad)
+
+
+def test_uncompressed_las_shorter_than_its_point_count(tmp_path):
+    good = _small_las(tmp_path / "good.las")
+    bad = _patched_copy(good, tmp_path / "bad.las", 107, "<I", 4_000_000_000)
+    with pytest.raises(ReadError, match=r"declares 4,000,000,000 points of 34 bytes"):
+        io.read_las(bad)
+    assert len(io.read_las(good, crs="EPSG:32610")) == 50
+
+
+def test_las14_evlr_count_past_the_end(tmp_path):
+    good = _small_las(tmp_path / "good.las", version="1.4", point_format=6)
+    bad = _patched_copy(good, tmp_path / "bad.las", 243, "<I", 10**6)
+    with pytest.raises(ReadError, match="number of EVLRs 1000000"):
+        io.read_las(bad)
+    assert len(io.read_las(good, crs="EPSG:32610")) == 50
+
+
+# ---------------------------------------------------------------------------- 6. scales
+@pytest.mark.parametrize(
+    ("offset", "value", "axis"),
+    [(131, float("nan"), "x"), (139, 0.0, "y"), (147, 0.0, "z"), (147, float("inf"), "z")],
+)
+def test_nan_or_zero_scale_is_refused_without_numpy_warnings(
+    sample_laz, tmp_path, offset, value, axis
+):
+    bad = _patched_copy(sample_laz, tmp_path / "scale.laz", offset, "<d", value)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # "no numpy warnings before the error"
+        with pytest.raises(ReadError, match=f"{axis} scale .* is not a usable scale factor"):
+            io.read_las(bad)
+        with pytest.raises(ReadError, match=f"{axis} scale"):
+            io.las_info(bad)
+
+
+def test_nan_scale_makes_tin_info_fail(sample_laz, tmp_path, capsys):
+    bad = _patched_copy(sample_laz, tmp_path / "scale.laz", 131, "<d", float("nan"))
+    assert main(["info", str(bad)]) == 1
+    assert "x scale nan" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- 12. messages
+def test_bad_point_format_byte_says_what_the_number_is(sample_laz, tmp_path):
+    bad = _patched_copy(sample_laz, tmp_path / "pf.laz", 104, "<B", 60)
+    with pytest.raises(ReadError, match=r"point data format 60 is not one LAS defines \(0-10\)"):
+        io.read_las(bad)
