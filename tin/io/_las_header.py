@@ -48,7 +48,9 @@ def check_las_header(path: Path) -> None:
     with open(path, "rb") as handle:
         head = handle.read(375)
     if head[:4] != b"LASF":
-        raise ReadError(path, f"not a LAS/LAZ file (it does not start with 'LASF': {head[:4]!r})")
+        raise ReadError(
+            path, f"not a readable LAS/LAZ file (it starts with {head[:4]!r}, not b'LASF')"
+        )
     if len(head) < 227:
         raise ReadError(path, f"truncated: {size} bytes, shorter than a LAS header (227 bytes)")
     major, minor = head[24], head[25]
