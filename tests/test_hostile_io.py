@@ -140,3 +140,98 @@ def test_bad_point_format_byte_says_what_the_number_is(sample_laz, tmp_path):
     bad = _patched_copy(sample_laz, tmp_path / "pf.laz", 104, "<B", 60)
     with pytest.raises(ReadError, match=r"point data format 60 is not one LAS defines \(0-10\)"):
         io.read_las(bad)
+
+
+# ---------------------------------------------------------------------------- 7. big rasters
+def _sparse_geotiff(path: Path, size: int = 60_000) -> Path:
+    """A ``size`` x ``size`` float32 GeoTIFF (13.4 GiB in memory at 60,000) of which only
+    one 512 x 512 block, of value 5, was written; the file is about 100 kB."""
+    import rasterio
+    from rasterio.transform import from_origin
+    from rasterio.windows import Window
+
+    profile = dict(
+        driver="GTiff",
+        width=size,
+        height=size,
+        count=1,
+        dtype="float32",
+        crs="EPSG:32610",
+        transform=from_origin(500_000.0, 4_000_000.0, 1.0, 1.0),
+        nodata=-9999.0,
+        tiled=True,
+        blockxsize=512,
+        blockysize=512,
+        compress="deflate",
+        SPARSE_OK=True,
+    )
+    with rasterio.open(path, "w", **profile) as dst:
+        block = np.full((512, 512), 5.0, dtype="float32")
+        block[0, 0] = 7.0
+        dst.write(block, 1, window=Window(1024, 2048, 512, 512))
+    return path
+
+
+_MEASURE = """
+import json, resource, sys
+from tin.cli import main
+from tin import io
+code = main(["info", sys.argv[1], "--json"])
+cloud = io.read_raster_points(sys.argv[1])
+x0, y0 = cloud.xyz[:, :2].min(axis=0)
+print(json.dumps({"code": code, "points": len(cloud), "corner": [x0, y0],
+                  "z": [cloud.xyz[:, 2].min(), cloud.xyz[:, 2].max()],
+                  "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def _limit_address_space() -> None:  # in the child: a regression fails, it cannot swamp the box
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (4 * 2**30, 4 * 2**30))
+
+
+def test_info_and_points_of_a_huge_sparse_geotiff_keep_memory_low(tmp_path):
+    import json
+
+    tif = _sparse_geotiff(tmp_path / "sparse.tif")
+    done = subprocess.run(
+        [sys.executable, "-c", _MEASURE, str(tif)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=_env(),
+        preexec_fn=_limit_address_space,
+    )
+    assert done.returncode == 0, done.stderr
+    *info, last = done.stdout.strip().splitlines()
+    measured = json.loads(last)
+    assert measured["code"] == 0 and "MemoryError" not in done.stderr, done.stderr
+    facts = json.loads("\n".join(info))
+    assert facts["valid_cells"] == facts["points"] == 512 * 512 == measured["points"]
+    assert facts["bounds"]["z"] == [5.0, 7.0] and measured["z"] == [5.0, 7.0]
+    assert measured["corner"] == [500_000 + 1024.5, 4_000_000 - 2048 - 511.5]
+    assert measured["maxrss_mb"] < 2048
+
+
+def test_points_beyond_memory_are_a_clear_error(tmp_path, monkeypatch, write_geotiff):
+    from tin.io import raster_points
+
+    data = np.arange(40 * 30, dtype=np.float32).reshape(40, 30)
+    data[3, 4] = -9999.0
+    tif = write_geotiff(tmp_path / "dem.tif", data)
+    one_pass = io.read_raster_points(tif)
+    monkeypatch.setattr(raster_points, "_KEEP_IN_ONE_PASS", 0)  # count first, then fill
+    two_pass = io.read_raster_points(tif)
+    assert len(two_pass) == 40 * 30 - 1 and np.array_equal(one_pass.xyz, two_pass.xyz)
+
+    real_empty = np.empty
+
+    def empty(shape, *args, **kwargs):  # the allocation of the points fails, as a huge one would
+        if shape == (40 * 30 - 1, 3):
+            raise MemoryError
+        return real_empty(shape, *args, **kwargs)
+
+    monkeypatch.setattr(np, "empty", empty)
+    with pytest.raises(ReadError, match=r"1,199 valid cells: .* need 28,776 bytes"):
+        io.read_raster_points(tif)

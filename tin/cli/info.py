@@ -86,7 +86,6 @@ def _nan_none(value: float | None) -> float | None:
 
 
 def _raster_facts(path: str) -> dict[str, Any]:
-    import numpy as np
     import rasterio
 
     from tin.io import ReadError, as_crs, units_of
@@ -98,9 +97,10 @@ def _raster_facts(path: str) -> dict[str, Any]:
     except rasterio.errors.RasterioIOError as exc:
         raise ReadError(path, f"not a readable raster ({str(exc).splitlines()[0]})") from None
     with src:
-        data = src.read(1, masked=True)
-        valid = ~np.ma.getmaskarray(data) & np.isfinite(np.ma.getdata(data))
-        values = np.ma.getdata(data)[valid]
+        try:
+            valid_cells, z_range = _band_stats(src)
+        except rasterio.errors.RasterioError as exc:
+            raise ReadError(path, f"corrupt raster data ({str(exc).splitlines()[0]})") from None
         crs = as_crs(src.crs.to_wkt()) if src.crs is not None else None
         left, bottom, right, top = src.bounds
         return {
@@ -116,13 +116,27 @@ def _raster_facts(path: str) -> dict[str, Any]:
             "bounds": {
                 "x": [left, right],
                 "y": [bottom, top],
-                "z": [float(values.min()), float(values.max())] if values.size else None,
+                "z": list(z_range) if z_range is not None else None,
             },
             "crs": _crs_facts(crs),
             "units": _units_facts(units_of(crs)),
-            "valid_cells": int(valid.sum()),
-            "points": int(valid.sum()),
+            "valid_cells": valid_cells,
+            "points": valid_cells,
         }
+
+
+def _band_stats(src: Any) -> tuple[int, tuple[float, float] | None]:
+    """Valid cells of band 1 and their (min, max), read window by window (bounded memory)."""
+    from tin.io._raster_blocks import band_blocks
+
+    count, lo, hi = 0, math.inf, -math.inf
+    for block in band_blocks(src, 1):
+        if block.values is None or block.valid is None or not block.valid.any():
+            continue
+        values = block.values[block.valid]
+        count += values.size
+        lo, hi = min(lo, float(values.min())), max(hi, float(values.max()))
+    return count, ((lo, hi) if count else None)
 
 
 def _text_facts(path: str) -> dict[str, Any]:

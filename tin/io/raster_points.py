@@ -16,6 +16,7 @@ import numpy as np
 
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
+from tin.io._raster_blocks import BandBlock, band_blocks
 from tin.io.points import PointCloud, ReadStats, crop_and_scale, require_input_file
 from tin.progress import ProgressCallback
 from tin.units import linear_unit, units_of
@@ -47,8 +48,11 @@ def read_raster_points(
     z the cell value.
 
     Cells equal to the band's nodata value, masked cells and NaN cells are skipped.
-    Reading goes block row by block row. ``bbox`` and ``z_range`` filter in file units
-    (before ``z_factor``). ``crs`` assigns a CRS to a file that has none (or replaces it).
+    Reading goes window by window (memory: the points plus one window of the band), and
+    skips the never-written blocks of a sparse GeoTIFF. ``bbox`` and ``z_range`` filter in
+    file units (before ``z_factor``). ``crs`` assigns a CRS to a file that has none (or
+    replaces it). A :class:`ReadError` gives the count and the bytes when the valid cells
+    are more points than memory can hold.
     ``band`` is the old name of ``band_index`` (deprecated).
     """
     import rasterio
@@ -78,7 +82,7 @@ def read_raster_points(
             )
         the_crs = _raster_crs(src, crs, path)
         try:
-            xyz = _cell_points(src, band_index, progress)
+            xyz = _cell_points(src, band_index, progress, path)
         except rasterio.errors.RasterioError as exc:
             raise ReadError(path, f"corrupt raster data ({_first_line(exc)})") from None
         vertical = _band_unit(src, band_index)
@@ -111,29 +115,62 @@ def _raster_crs(src: Any, crs: Any, path: Path) -> Any:
     )
 
 
-def _cell_points(src: Any, band_index: int, progress: ProgressCallback | None) -> np.ndarray:
-    """``(n, 3)`` cell centres and values of the valid cells, read in blocks of rows."""
-    from rasterio.windows import Window
+_KEEP_IN_ONE_PASS = 256 * 2**20  # bytes of points gathered before switching to two passes
 
-    t = src.transform
-    height, width = src.height, src.width
-    cols = np.arange(width, dtype=np.float64) + 0.5
-    parts = []
-    cells = 0
-    step = max(1, min(height, (4_000_000 // max(width, 1)) or 1))
-    for row0 in range(0, height, step):
-        rows = min(step, height - row0)
-        data = src.read(band_index, window=Window(0, row0, width, rows), masked=True)
-        valid = ~np.ma.getmaskarray(data)
-        values = np.ma.getdata(data).astype(np.float64, copy=False)
-        valid &= np.isfinite(values)
-        r, c = np.nonzero(valid)
-        rr = r.astype(np.float64) + row0 + 0.5
-        cc = cols[c]
-        x = t.a * cc + t.b * rr + t.c
-        y = t.d * cc + t.e * rr + t.f
-        parts.append(np.column_stack([x, y, values[r, c]]))
-        cells += rows * width
+
+def _cell_points(
+    src: Any, band_index: int, progress: ProgressCallback | None, path: Path
+) -> np.ndarray:
+    """``(n, 3)`` cell centres and values of the valid cells, read window by window.
+
+    Points are gathered as they are read while they take less than 256 MiB; beyond that
+    the first pass only counts the valid cells, the array of points is allocated once
+    (a :class:`ReadError` with the count and the bytes if it cannot be) and a second pass
+    fills it, so memory holds the points plus one window, never the whole band.
+    """
+    total = src.height * src.width
+    parts: list[np.ndarray] | None = []
+    count = cells = 0
+    for block in band_blocks(src, band_index):
+        count += block.n_valid
+        if parts is not None:
+            if 24 * count <= _KEEP_IN_ONE_PASS:
+                parts.append(_block_points(src.transform, block))
+            else:
+                parts = None  # too many to gather twice over: count now, fill in pass 2
+        cells += block.cells
         if progress:
-            progress(cells, height * width)
-    return np.concatenate(parts) if parts else np.zeros((0, 3))
+            progress(cells, total)
+    if parts is not None:
+        return np.concatenate(parts) if parts else np.zeros((0, 3))
+    try:
+        xyz = np.empty((count, 3), dtype=np.float64)
+    except MemoryError:
+        raise ReadError(
+            path,
+            f"{count:,} valid cells: their points (x, y, z as float64) need "
+            f"{24 * count:,} bytes ({24 * count / 2**30:.1f} GiB), more memory than can be "
+            "allocated",
+        ) from None
+    filled = cells = 0
+    for block in band_blocks(src, band_index):
+        if block.n_valid:
+            points = _block_points(src.transform, block)
+            xyz[filled : filled + len(points)] = points
+            filled += len(points)
+        cells += block.cells
+        if progress:
+            progress(total + cells, 2 * total)
+    return xyz
+
+
+def _block_points(t: Any, block: BandBlock) -> np.ndarray:
+    """``(n, 3)`` cell centres (affine transform ``t``) and values of a block's valid cells."""
+    if block.valid is None or block.values is None:
+        return np.zeros((0, 3))
+    r, c = np.nonzero(block.valid)
+    rr = r.astype(np.float64) + block.row0 + 0.5
+    cc = c.astype(np.float64) + block.col0 + 0.5
+    x = t.a * cc + t.b * rr + t.c
+    y = t.d * cc + t.e * rr + t.f
+    return np.column_stack([x, y, block.values[r, c]])
