@@ -235,3 +235,77 @@ def test_points_beyond_memory_are_a_clear_error(tmp_path, monkeypatch, write_geo
     monkeypatch.setattr(np, "empty", empty)
     with pytest.raises(ReadError, match=r"1,199 valid cells: .* need 28,776 bytes"):
         io.read_raster_points(tif)
+
+
+# ---------------------------------------------------------------------------- 10. lost values
+def _utm_points(n: int = 10_000) -> np.ndarray:
+    rng = np.random.default_rng(1)
+    return np.column_stack(
+        [500_000 + rng.random(n) * 1000, 4_000_000 + rng.random(n) * 1000, rng.random(n)]
+    )
+
+
+def test_thin_grid_refuses_a_cell_below_the_coordinates_precision():
+    from tin import filters
+
+    xyz = _utm_points()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "invalid value encountered in cast"
+        with pytest.raises(ValueError, match=r"cell_size 1e-14 is too small for these coord"):
+            filters.thin_grid(xyz, 1e-14)
+        # the finest cell still accepted keeps every (distinct) point, as it should
+        assert filters.thin_grid(xyz, 1e-9).kept == 10_000
+        assert filters.thin_grid(xyz, 1000.0).kept == 1
+
+
+def test_thin_grid_cells_do_not_collide_across_a_huge_grid():
+    from tin import filters
+
+    # a key ix * (max iy + 1) + iy would be 2**32 * 2**32 = 2**64, wrapping to the 0 of
+    # the first point's cell
+    xyz = np.array([[0.0, 0.0, 1.0], [2.0**32, 0.0, 2.0], [0.0, 2.0**32 - 1, 3.0]])
+    assert filters.thin_grid(xyz, 1.0).kept == 3
+
+
+@pytest.mark.parametrize("call", ["from_array", "thin_grid", "radius_outliers"])
+def test_complex_points_are_refused_not_silently_made_real(call):
+    from tin import filters
+
+    xyz = _utm_points(20) + 1j
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no ComplexWarning
+        with pytest.raises(ValueError, match="must be real numbers"):
+            if call == "from_array":
+                io.from_array(xyz)
+            elif call == "thin_grid":
+                filters.thin_grid(xyz, 1.0)
+            else:
+                filters.radius_outliers(xyz, 1.0)
+
+
+def test_filters_refuse_non_finite_points():
+    from tin import filters
+
+    xyz = _utm_points(20)
+    xyz[7, 1] = np.nan
+    with pytest.raises(ValueError, match="points row 7 is not finite"):
+        filters.thin_grid(xyz, 1.0)
+
+
+# ---------------------------------------------------------------------------- 12. messages
+@pytest.mark.parametrize("text", ["1_000", "１２"])
+def test_csv_number_python_accepts_but_numpy_does_not_names_line_and_field(tmp_path, text):
+    csv = tmp_path / "pts.csv"
+    csv.write_text(f"x,y,z\n1,2,3\n4,5,6\n{text},2,3\n7,8,9\n", encoding="utf-8")
+    with pytest.raises(ReadError, match=rf"line 4: x \(x\) is not a number: '{text}'"):
+        io.read_text(csv)
+
+
+@pytest.mark.parametrize("suffix", ["", ".laz", ".tif", ".csv"])
+def test_info_on_a_folder_says_the_same_whatever_its_name(tmp_path, capsys, suffix):
+    folder = tmp_path / f"adir{suffix}"
+    folder.mkdir()
+    assert main(["info", str(folder)]) == 1
+    assert f"{folder}: is a folder, not a file" in capsys.readouterr().err
+    assert main(["dem", str(folder), str(tmp_path / "o.tif"), "-r", "1"]) == 2
+    assert "is a folder, not a file" in capsys.readouterr().err

@@ -64,9 +64,17 @@ class FilterResult:
 
 
 def _points(xyz: ArrayLike) -> np.ndarray:
-    arr = np.asarray(xyz, dtype=np.float64)
+    """``xyz`` as an ``(n, 3)`` float64 array of finite real numbers, or ``ValueError``."""
+    given = np.asarray(xyz)
+    if np.iscomplexobj(given):  # float64 would drop the imaginary part with a warning
+        raise ValueError(f"points must be real numbers, got {given.dtype} values")
+    arr = np.asarray(given, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"points must have shape (n, 3); got {arr.shape}")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"points row {row} is not finite: {arr[row].tolist()}")
     return arr
 
 
@@ -84,7 +92,8 @@ def thin_grid(
     """Keep one point per square XY cell of ``cell_size``: the lowest, highest or a random one.
 
     Cells are aligned to multiples of ``cell_size``. Ties keep the earliest row. ``seed``
-    makes ``random`` reproducible.
+    makes ``random`` reproducible. A ``cell_size`` finer than float64 can resolve at the
+    coordinates (``max(|x|, |y|) / cell_size >= 2**52``) is a ``ValueError``.
     """
     pts = _points(xyz)
     cell = _positive("cell_size", cell_size)
@@ -94,11 +103,9 @@ def thin_grid(
     name = f"thin (grid {cell:g} {mode})"
     if n == 0:
         return FilterResult(name, 0, np.zeros(0, dtype=np.int64))
+    _check_cell_fits(pts, cell)
     ix = np.floor(pts[:, 0] / cell).astype(np.int64)
     iy = np.floor(pts[:, 1] / cell).astype(np.int64)
-    ix -= ix.min()
-    iy -= iy.min()
-    key = ix * (int(iy.max()) + 1) + iy
     score: np.ndarray
     if mode == "lowest":
         score = pts[:, 2]
@@ -106,10 +113,28 @@ def thin_grid(
         score = -pts[:, 2]
     else:
         score = np.random.default_rng(seed).random((n,))
-    order = np.lexsort((np.arange(n), score, key))
-    sorted_key = key[order]
-    first = np.r_[True, sorted_key[1:] != sorted_key[:-1]]
+    order = np.lexsort((np.arange(n), score, iy, ix))
+    sx, sy = ix[order], iy[order]
+    first = np.r_[True, (sx[1:] != sx[:-1]) | (sy[1:] != sy[:-1])]
     return FilterResult(name, n, np.sort(order[first]))
+
+
+_EXACT_CELLS = 2**52  # cell indices up to here are exact in float64 (and fit int64)
+
+
+def _check_cell_fits(pts: np.ndarray, cell: float) -> None:
+    """Refuse a cell so small that ``coordinate / cell`` is no longer an exact cell index:
+    the cells would be narrower than the spacing of float64 numbers at the coordinates."""
+    reach = float(np.abs(pts[:, :2]).max())
+    if reach / cell < _EXACT_CELLS:
+        return
+    smallest = reach / _EXACT_CELLS
+    raise ValueError(
+        f"cell_size {cell:g} is too small for these coordinates: at |x|, |y| up to "
+        f"{reach:,.6g} a cell index would be {reach / cell:.3g}, beyond the 2**52 that "
+        f"float64 counts exactly (cells below the coordinates' precision); use a "
+        f"cell_size of at least {smallest:.2g}"
+    )
 
 
 # ---------------------------------------------------------------------------- open3d

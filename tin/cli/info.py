@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -20,7 +21,12 @@ __all__ = ["cmd_info"]
 def cmd_info(args: argparse.Namespace) -> int:
     """``tin info FILE [--json]``: print what the file holds."""
     from tin.io import format_of
+    from tin.io.points import require_input_file
 
+    # A folder (or a file that cannot be read) is the same problem whatever its name
+    # ends in; a name that is not there at all is judged by its suffix first.
+    if os.path.lexists(args.file):
+        require_input_file(Path(args.file))
     kind = format_of(args.file)
     if kind == "las":
         facts = _las_facts(args.file)
@@ -89,9 +95,7 @@ def _raster_facts(path: str) -> dict[str, Any]:
     import rasterio
 
     from tin.io import ReadError, as_crs, units_of
-    from tin.io.points import require_input_file
 
-    require_input_file(Path(path))
     try:
         src = rasterio.open(path)
     except rasterio.errors.RasterioIOError as exc:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -27,9 +28,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_dem(args: argparse.Namespace) -> int:
     """``tin dem INPUT OUTPUT -r RES``: a read -> triangulate -> write.raster pipeline."""
+    from tin._files import input_file_problem
     from tin.io import format_of
     from tin.pipeline import pipeline_from_dict
 
+    # An existing input that cannot be read (a folder...) says so whatever its suffix.
+    problem = input_file_problem(args.input) if os.path.lexists(args.input) else None
+    if problem is not None:
+        raise Failure(EXIT_CONFIG, f"input file {args.input}: {problem}")
     kind = format_of(args.input)
     if kind is None:
         raise Failure(

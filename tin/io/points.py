@@ -173,9 +173,13 @@ def crop_and_scale(
 def from_array(xyz: Any, *, crs: Any = None, z_factor: float = 1.0) -> PointCloud:
     """Wrap an ``(n, 3)`` array (x, y, z) as a :class:`PointCloud`.
 
-    Rows must be finite. ``z`` is multiplied by ``z_factor``. The array is copied.
+    Rows must be finite real numbers. ``z`` is multiplied by ``z_factor``. The array is
+    copied.
     """
-    arr = np.array(xyz, dtype=np.float64, copy=True)
+    given = np.asarray(xyz)
+    if np.iscomplexobj(given):  # float64 would drop the imaginary part with a warning
+        raise ValueError(f"points must be real numbers, got {given.dtype} values")
+    arr = np.array(given, dtype=np.float64, copy=True)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"points must have shape (n, 3); got {arr.shape}")
     bad = ~np.isfinite(arr).all(axis=1)

@@ -61,9 +61,18 @@ def _split(line: str, delimiter: str | None) -> list[str]:
     return [f.strip() for f in line.split(delimiter)]
 
 
+def _number(text: str) -> float:
+    """``text`` as a float, parsed as strictly as ``numpy.loadtxt`` does: Python's
+    ``float`` also takes ``1_000`` and non-ASCII digits, which numpy refuses, and the
+    fast path and the row-by-row check must agree on what a number is."""
+    if "_" in text or not text.isascii():
+        raise ValueError(text)
+    return float(text)
+
+
 def _is_number(text: str) -> bool:
     try:
-        float(text)
+        _number(text)
     except ValueError:
         return False
     return True
@@ -276,6 +285,7 @@ def _refuse_binary(path: Path) -> None:
 def _parse_batch(batch: list[tuple[int, str]], fmt: TextFormat, path: Path) -> np.ndarray:
     """Parse ``(line number, text)`` rows into an (n, 3) array, or raise naming the bad row."""
     texts = [t for _, t in batch]
+    failure = "no reason given"
     try:
         values = np.loadtxt(
             texts, delimiter=fmt.delimiter, dtype=np.float64, ndmin=2, comments=None
@@ -285,8 +295,8 @@ def _parse_batch(batch: list[tuple[int, str]], fmt: TextFormat, path: Path) -> n
         xyz = values[:, list(fmt.columns)]
         if np.isfinite(xyz).all():
             return xyz
-    except ValueError:
-        pass
+    except ValueError as exc:
+        failure = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     # Slow path: find the first bad row and say exactly what is wrong with it.
     names = fmt.header or [f"field {i}" for i in range(fmt.n_fields)]
     for number, text in batch:
@@ -299,7 +309,7 @@ def _parse_batch(batch: list[tuple[int, str]], fmt: TextFormat, path: Path) -> n
             )
         for axis, index in zip("xyz", fmt.columns, strict=False):
             try:
-                value = float(fields[index])
+                value = _number(fields[index])
             except ValueError:
                 raise ReadError(
                     path,
@@ -313,4 +323,4 @@ def _parse_batch(batch: list[tuple[int, str]], fmt: TextFormat, path: Path) -> n
         for index, f in enumerate(fields):
             if not _is_number(f):
                 raise ReadError(path, f"line {number}: {names[index]} is not a number: {f[:40]!r}")
-    raise ReadError(path, "cannot parse the rows (numpy.loadtxt failed but no bad row was found)")
+    raise ReadError(path, f"cannot parse the rows ({failure})")
