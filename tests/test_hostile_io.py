@@ -309,3 +309,59 @@ def test_info_on_a_folder_says_the_same_whatever_its_name(tmp_path, capsys, suff
     assert f"{folder}: is a folder, not a file" in capsys.readouterr().err
     assert main(["dem", str(folder), str(tmp_path / "o.tif"), "-r", "1"]) == 2
     assert "is a folder, not a file" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- 13. outputs
+def test_read_only_output_is_refused_before_any_work_unless_overwrite(laz_project, capsys):
+    out = laz_project / "out"
+    out.mkdir()
+    dem = out / "dem.tif"
+    dem.write_bytes(b"protected")
+    dem.chmod(0o444)  # refused even for root, who could write it anyway
+    code = main(["run", str(laz_project / "p.toml")])
+    err = capsys.readouterr().err
+    assert code == 2 and "dem.tif exists and is read-only" in err and "dem" in err
+    assert "overwrite = true" in err and "--overwrite" in err
+    assert dem.read_bytes() == b"protected" and sorted(p.name for p in out.iterdir()) == ["dem.tif"]
+    assert main(["run", str(laz_project / "p.toml"), "--quiet", "--overwrite"]) == 0
+    assert dem.read_bytes()[:2] in (b"II", b"MM")
+    dem.chmod(0o444)
+    toml = laz_project / "p.toml"
+    toml.write_text(toml.read_text().replace("[pipeline]", "[pipeline]\noverwrite = true"))
+    assert main(["run", str(toml), "--quiet"]) == 0
+
+
+def test_dem_overwrite_flag(laz_project, capsys, monkeypatch):
+    monkeypatch.chdir(laz_project)
+    (laz_project / "d.tif").write_bytes(b"protected")
+    (laz_project / "d.tif").chmod(0o444)
+    args = ["dem", "sample.laz", "d.tif", "-r", "20", "--quiet"]
+    assert main(args) == 2 and "d.tif exists and is read-only" in capsys.readouterr().err
+    assert (laz_project / "d.tif").read_bytes() == b"protected"
+    assert main([*args, "--overwrite"]) == 0
+    assert (laz_project / "d.tif").read_bytes()[:2] in (b"II", b"MM")
+
+
+def test_symlinked_output_is_written_through_and_stays_a_link(laz_project):
+    elsewhere = laz_project / "store"
+    elsewhere.mkdir()
+    real = elsewhere / "kept-dem.tif"
+    real.write_bytes(b"old")
+    out = laz_project / "out"
+    out.mkdir()
+    (out / "dem.tif").symlink_to(real)
+    assert main(["run", str(laz_project / "p.toml"), "--quiet"]) == 0
+    assert (out / "dem.tif").is_symlink() and os.readlink(out / "dem.tif") == str(real)
+    assert real.read_bytes()[:2] in (b"II", b"MM")
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["kept-dem.tif"]  # no temp left
+    assert sorted(p.name for p in out.iterdir()) == ["dem.tif", "look.png", "tin.obj"]
+
+
+def test_link_to_the_input_counts_as_the_input(laz_project, capsys):
+    out = laz_project / "out"
+    out.mkdir()
+    (out / "dem.tif").symlink_to(laz_project / "sample.laz")
+    before = (laz_project / "sample.laz").read_bytes()
+    assert main(["run", str(laz_project / "p.toml")]) == 2
+    assert "is the input of stage 1" in capsys.readouterr().err
+    assert (laz_project / "sample.laz").read_bytes() == before

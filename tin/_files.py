@@ -9,7 +9,7 @@ import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_output", "input_file_problem", "output_target"]
+__all__ = ["atomic_output", "input_file_problem", "output_target", "user_writable"]
 
 
 def output_target(path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
@@ -37,7 +37,7 @@ def output_target(path: str | os.PathLike[str], *, overwrite: bool = False) -> P
         )
     if target.is_dir():
         raise IsADirectoryError(f"cannot write {str(given)!r}: it is a folder")
-    if target.exists() and not overwrite and not _user_writable(target):
+    if target.exists() and not overwrite and not user_writable(target):
         raise FileExistsError(
             f"{str(given)!r} exists and is read-only; pass overwrite=True "
             "(--overwrite on the command line) to replace it"
@@ -45,10 +45,8 @@ def output_target(path: str | os.PathLike[str], *, overwrite: bool = False) -> P
     return target
 
 
-def _user_writable(path: Path) -> bool:
+def user_writable(path: Path) -> bool:
     """Whether the file's permission bits let someone write it (root's bypass ignored)."""
-    import stat
-
     return bool(path.stat().st_mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
 
 

@@ -134,6 +134,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--dry-run", action="store_true", help="validate and print the plan; read and write nothing"
     )
     runopts.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace outputs that exist and are read-only (links are always written through)",
+    )
+    runopts.add_argument(
         "--quiet",
         "-q",
         action="store_true",

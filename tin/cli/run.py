@@ -19,10 +19,13 @@ __all__ = ["cmd_dem", "cmd_run"]
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    """``tin run CONFIG [--set ...]``: validate the pipeline file, then run it."""
+    """``tin run CONFIG [--set ...] [--overwrite]``: validate the pipeline file, then run it."""
     from tin.pipeline import load_pipeline
 
-    pipeline = _validated(lambda: load_pipeline(args.config, overrides=args.set or ()))
+    overrides = list(args.set or ())
+    if args.overwrite:
+        overrides.append("pipeline.overwrite=true")
+    pipeline = _validated(lambda: load_pipeline(args.config, overrides=overrides))
     return _run_and_report(pipeline, args)
 
 
@@ -55,7 +58,7 @@ def cmd_dem(args: argparse.Namespace) -> int:
     _copy_given(args, ("returns", "crs", "z_factor"), read)
     _copy_given(args, ("max_edge", "nodata", "dtype", "slope_method"), write)
     data = {
-        "pipeline": {"name": f"tin dem {Path(args.input).name}"},
+        "pipeline": {"name": f"tin dem {Path(args.input).name}", "overwrite": args.overwrite},
         "stages": [read, {"type": "triangulate"}, write],
     }
     pipeline = _validated(lambda: pipeline_from_dict(data, base_dir=Path.cwd(), source="tin dem"))

@@ -4,7 +4,9 @@
 so the rename is atomic; same suffix, so writers pick the right format). ``commit``
 renames them all once every stage has succeeded; ``discard`` deletes them, and any
 folder the run created, after a failure or Ctrl-C. Outputs of earlier runs are only
-ever replaced by ``commit``.
+ever replaced by ``commit``. An output that is a symbolic link is written *through*: the
+temporary file sits beside the link's target and replaces the target, so the link stays
+a link (read-only outputs are refused earlier, by validation, unless ``overwrite``).
 """
 
 from __future__ import annotations
@@ -21,8 +23,11 @@ __all__ = ["OutputStaging"]
 
 
 class OutputStaging:
+    """The temporary files of one run's outputs, renamed into place together by ``commit``."""
+
     def __init__(self) -> None:
         self._staged: dict[Path, Path] = {}  # final -> temporary
+        self._targets: dict[Path, Path] = {}  # final -> the file it replaces (links resolved)
         self._made_dirs: list[Path] = []
 
     @property
@@ -30,13 +35,16 @@ class OutputStaging:
         return dict(self._staged)
 
     def temp_path(self, final: str | os.PathLike[str]) -> Path:
-        """A fresh temporary path for ``final`` (its folder is created if needed)."""
+        """A fresh temporary path for ``final`` (its folder is created if needed); beside
+        the link's target when ``final`` is a symbolic link."""
         final = Path(final)
         if final in self._staged:
             raise ValueError(f"{final} is already being written by this run")
-        self._make_folder(final.parent)
-        tmp = final.with_name(f".{final.stem}.tin-{uuid.uuid4().hex[:10]}{final.suffix}")
+        target = Path(os.path.realpath(final)) if final.is_symlink() else final
+        self._make_folder(target.parent)
+        tmp = target.with_name(f".{target.stem}.tin-{uuid.uuid4().hex[:10]}{target.suffix}")
         self._staged[final] = tmp
+        self._targets[final] = target
         return tmp
 
     def _make_folder(self, folder: Path) -> None:
@@ -55,9 +63,10 @@ class OutputStaging:
                 if not tmp.exists():
                     raise FileNotFoundError(f"{final}: the writer produced no file")
             for final, tmp in self._staged.items():
-                os.replace(tmp, final)
+                os.replace(tmp, self._targets[final])
         done = list(self._staged)
         self._staged.clear()
+        self._targets.clear()
         self._made_dirs.clear()
         return done
 
@@ -71,6 +80,7 @@ class OutputStaging:
                 with contextlib.suppress(FileNotFoundError):
                     stray.unlink()
         self._staged.clear()
+        self._targets.clear()
         for folder in reversed(self._made_dirs):
             with contextlib.suppress(OSError):
                 folder.rmdir()

@@ -592,4 +592,7 @@ PIPELINE_OPTIONS: dict[str, Option] = {
         number(positive=True), None, "default resolution of write.raster/write.png"
     ),
     "max_edge": Option(number(positive=True), None, "default max_edge of write.raster/write.png"),
+    "overwrite": Option(
+        boolean, False, "replace outputs that exist and are read-only (--overwrite)"
+    ),
 }

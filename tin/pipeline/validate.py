@@ -18,7 +18,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from tin._files import input_file_problem
+from tin._files import input_file_problem, user_writable
 from tin.io.las import NOISE_CLASSES
 from tin.pipeline.config import Document, Override
 from tin.pipeline.errors import ConfigError, Problem
@@ -62,7 +62,7 @@ def build_pipeline(
     _check_names(known, out)
     if len(known) == len(stages) and stages:  # order is only meaningful with every type known
         _check_order(known, out)
-    _check_files(known, out)
+    _check_files(known, out, overwrite=bool(settings.get("overwrite")))
     if out.problems:
         raise ConfigError(out.problems)
     for text in out.deprecated:
@@ -428,7 +428,7 @@ def _check_order(stages: list[Stage], out: _Collector) -> None:
         )
 
 
-def _check_files(stages: list[Stage], out: _Collector) -> None:
+def _check_files(stages: list[Stage], out: _Collector, *, overwrite: bool = False) -> None:
     inputs = {}
     for stage in stages:
         for key, opt in stage.spec.options.items():
@@ -441,30 +441,42 @@ def _check_files(stages: list[Stage], out: _Collector) -> None:
                 problem = input_file_problem(path)
                 if problem:
                     out.add(stage.label, key, f"input file {path}: {problem}")
-                inputs[path] = stage
+                inputs[_real(path)] = stage
     written: dict[Path, Stage] = {}
     for stage in stages:
         if stage.category != "write" or not isinstance(stage.options.get("path"), Path):
             continue
         path = stage.options["path"]
-        problem = _output_problem(path)
+        target = _real(path)  # a link is written through: what matters is its target
+        problem = _output_problem(path, target if path.is_symlink() else path, overwrite)
         if problem:
             out.add(stage.label, "path", problem)
-        if path in written:
-            out.add(stage.label, "path", f"{path} is also written by {written[path].label}")
-        written.setdefault(path, stage)
-        if path in inputs:
+        if target in written:
+            out.add(stage.label, "path", f"{path} is also written by {written[target].label}")
+        written.setdefault(target, stage)
+        if target in inputs:
             out.add(
                 stage.label,
                 "path",
-                f"{path} is the input of {inputs[path].label}; it would be overwritten",
+                f"{path} is the input of {inputs[target].label}; it would be overwritten",
             )
 
 
-def _output_problem(path: Path) -> str | None:
-    if path.is_dir():
+def _real(path: Path) -> Path:
+    """``path`` with symbolic links resolved (the file a write would replace)."""
+    return Path(os.path.realpath(path))
+
+
+def _output_problem(path: Path, target: Path, overwrite: bool) -> str | None:
+    """What stops ``path`` (whose links lead to ``target``) from being written, or None."""
+    if target.is_dir():
         return f"output {path} is a folder"
-    folder = path.parent
+    if target.exists() and not overwrite and not user_writable(target):
+        return (
+            f"output {path} exists and is read-only; set overwrite = true in [pipeline] "
+            "(--overwrite on the command line) to replace it"
+        )
+    folder = target.parent
     existing = folder
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
