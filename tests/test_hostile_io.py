@@ -365,3 +365,161 @@ def test_link_to_the_input_counts_as_the_input(laz_project, capsys):
     assert main(["run", str(laz_project / "p.toml")]) == 2
     assert "is the input of stage 1" in capsys.readouterr().err
     assert (laz_project / "sample.laz").read_bytes() == before
+
+
+# ---------------------------------------------------------------------------- 8. Ctrl-C
+# A real `python -m tin` child gets a real SIGINT at a chosen moment: a sitecustomize
+# module (first on the child's PYTHONPATH) raises it with signal.raise_signal when a given
+# module is first imported, or right after the first rename of a staged output.
+_SITECUSTOMIZE = """
+import os, signal, sys
+
+_imports = [name for name in os.environ.get("TIN_TEST_SIGINT_AT_IMPORT", "").split(",") if name]
+
+
+class _InterruptOnImport:
+    def find_spec(self, name, path=None, target=None):
+        if _imports and name == _imports[0]:
+            _imports.pop(0)
+            signal.raise_signal(signal.SIGINT)
+        return None
+
+
+sys.meta_path.insert(0, _InterruptOnImport())
+
+if os.environ.get("TIN_TEST_SIGINT_AFTER_RENAME"):
+    _replace = os.replace
+    _armed = [True]
+
+    def _replace_then_interrupt(src, dst, *args, **kwargs):
+        _replace(src, dst, *args, **kwargs)
+        if _armed and ".tin-" in os.fspath(src) and ".tin-" not in os.fspath(dst):
+            _armed.clear()  # a commit rename (not a writer's own), once
+            signal.raise_signal(signal.SIGINT)
+
+    os.replace = _replace_then_interrupt
+"""
+
+# A stand-in for open3d whose initialisation is interrupted, reported the way pybind11
+# reports it: ImportError("initialization failed") raised from the KeyboardInterrupt.
+_FAKE_OPEN3D = """
+import signal
+try:
+    signal.raise_signal(signal.SIGINT)
+except KeyboardInterrupt as exc:
+    raise ImportError("initialization failed") from exc
+"""
+
+
+def _interrupted_run(tmp_path: Path, args: list[object], **env: str) -> subprocess.CompletedProcess:
+    hooks = tmp_path / "hooks"
+    hooks.mkdir(exist_ok=True)
+    (hooks / "sitecustomize.py").write_text(_SITECUSTOMIZE)
+    child_env = _env()
+    child_env["PYTHONPATH"] = os.pathsep.join([str(hooks), child_env["PYTHONPATH"]])
+    child_env.update(env)
+    return subprocess.run(
+        [sys.executable, "-m", "tin", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=child_env,
+    )
+
+
+def _assert_interrupted(done: subprocess.CompletedProcess) -> None:
+    assert done.returncode == 130, done.stderr
+    assert "Traceback" not in done.stderr and "initialization failed" not in done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert lines == [
+        "error: interrupted; no outputs were written and earlier outputs are untouched"
+    ], done.stderr
+
+
+def _listing(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())} if folder.exists() else {}
+
+
+def test_ctrl_c_while_the_parser_imports_numpy(laz_project):
+    done = _interrupted_run(
+        laz_project, ["run", laz_project / "p.toml"], TIN_TEST_SIGINT_AT_IMPORT="numpy"
+    )
+    _assert_interrupted(done)
+    assert not (laz_project / "out").exists()
+
+
+def test_a_second_ctrl_c_during_the_clean_up_is_ignored(laz_project):
+    # the first while laspy is imported (in the read stage), the second while the error
+    # message is being printed (rich is imported for it)
+    done = _interrupted_run(
+        laz_project,
+        ["run", laz_project / "p.toml", "--quiet"],
+        TIN_TEST_SIGINT_AT_IMPORT="laspy,rich",
+    )
+    _assert_interrupted(done)
+    assert not (laz_project / "out").exists()
+
+
+def test_ctrl_c_while_open3d_initialises_is_an_interruption(laz_project, small_pipeline_toml):
+    fake = laz_project / "hooks" / "open3d"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text(_FAKE_OPEN3D)
+    toml = laz_project / "p.toml"
+    toml.write_text(
+        small_pipeline_toml.replace(
+            '[[stages]]\ntype = "triangulate"',
+            '[[stages]]\ntype = "filter.statistical"\n\n[[stages]]\ntype = "triangulate"',
+        )
+    )
+    done = _interrupted_run(laz_project, ["run", toml, "--quiet"])
+    _assert_interrupted(done)
+    assert not (laz_project / "out").exists()
+
+
+def test_ctrl_c_during_the_final_renames_puts_every_earlier_output_back(laz_project):
+    out = laz_project / "out"
+    out.mkdir()
+    for name in ("dem.tif", "tin.obj", "look.png"):
+        (out / name).write_bytes(f"earlier {name}".encode())
+    before = _listing(out)
+    done = _interrupted_run(
+        laz_project, ["run", laz_project / "p.toml", "--quiet"], TIN_TEST_SIGINT_AFTER_RENAME="1"
+    )
+    _assert_interrupted(done)
+    assert _listing(out) == before  # same names (no temporary file left), same bytes
+
+
+def test_ctrl_c_during_the_final_renames_of_new_outputs_leaves_none(laz_project):
+    done = _interrupted_run(
+        laz_project, ["run", laz_project / "p.toml", "--quiet"], TIN_TEST_SIGINT_AFTER_RENAME="1"
+    )
+    _assert_interrupted(done)
+    assert not (laz_project / "out").exists()
+
+
+def test_help_stays_light_and_works_with_the_handler():
+    done = _tin_process("--help")
+    assert done.returncode == 0 and "run" in done.stdout
+    code = (
+        "import sys; from tin.cli import main; main(['--help'])\n"
+        "print(sorted(m for m in ('laspy', 'rasterio', 'numba', 'open3d') if m in sys.modules))"
+    )
+    loaded = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=_env()
+    )
+    assert loaded.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_filters_keep_an_interrupted_open3d_import_an_interrupt(tmp_path, monkeypatch):
+    from tin import filters
+
+    fake = tmp_path / "open3d"
+    fake.mkdir()
+    (fake / "__init__.py").write_text(
+        'raise ImportError("initialization failed") from KeyboardInterrupt()\n'
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "open3d", raising=False)
+    with pytest.raises(KeyboardInterrupt):
+        filters.statistical_outliers(_utm_points(50), neighbors=5)
+    monkeypatch.delitem(sys.modules, "open3d", raising=False)

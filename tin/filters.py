@@ -142,6 +142,8 @@ def _o3d_cloud(pts: np.ndarray, caller: str) -> tuple[Any, np.ndarray]:
     try:
         import open3d as o3d
     except ImportError as exc:
+        if _interrupted(exc):  # pybind11: Ctrl-C during init -> "initialization failed"
+            raise KeyboardInterrupt from exc
         message = f"tin.filters.{caller} needs open3d ({exc}); install tin[filters]"
         raise ImportError(message) from exc
 
@@ -149,6 +151,18 @@ def _o3d_cloud(pts: np.ndarray, caller: str) -> tuple[Any, np.ndarray]:
     cloud = o3d.geometry.PointCloud()
     cloud.points = o3d.utility.Vector3dVector(pts - origin)
     return cloud, origin
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised from (or while handling) a ``KeyboardInterrupt``."""
+    cause = exc.__cause__ or exc.__context__
+    for _ in range(100):  # a chain is short; the bound guards against a cycle
+        if cause is None:
+            return False
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        cause = cause.__cause__ or cause.__context__
+    return False
 
 
 def statistical_outliers(

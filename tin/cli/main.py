@@ -13,17 +13,15 @@ while running; 130 interrupted (Ctrl-C). Expected errors print one clear message
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import traceback
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from types import FrameType
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from tin.cli import console
 from tin.cli.exits import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
 from tin.cli.info import cmd_info
+from tin.cli.interrupts import Interrupts, caused_by_interrupt
 from tin.cli.run import cmd_dem, cmd_run
 from tin.cli.stages import cmd_stages
 
@@ -40,13 +38,21 @@ Command = Callable[[argparse.Namespace], int]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``tin`` and ``python -m tin``; returns the exit code."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: 2 for bad arguments, 0 for --help
-        return int(exc.code or 0)
-    return _guarded(args.func, args)
+    """Entry point of ``tin`` and ``python -m tin``; returns the exit code.
+
+    Ctrl-C handling is installed first, before the parser (whose choices import numpy)
+    is built: an interruption at any point exits 130 with one line and no traceback.
+    """
+    with Interrupts() as interrupts:
+        try:
+            parser = build_parser()
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # argparse: 2 for bad arguments, 0 for --help
+                return int(exc.code or 0)
+        except KeyboardInterrupt:
+            return _interrupted(debug=False)
+        return _guarded(args.func, args, interrupts)
 
 
 # ---------------------------------------------------------------------------- errors
@@ -56,53 +62,43 @@ def _expected_errors() -> tuple[type[BaseException], ...]:
     return (ReadError, PipelineError, DegenerateInputError, OSError)
 
 
-@contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """Treat SIGTERM like Ctrl-C, so a killed run also cleans up its temporary files."""
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+def _interrupted(debug: bool) -> int:
+    if debug:
+        traceback.print_exc()
+    console.error("interrupted; no outputs were written and earlier outputs are untouched")
+    return EXIT_INTERRUPTED
 
 
-def _guarded(func: Command, args: argparse.Namespace) -> int:
-    """Run a command; turn each kind of error into its message and exit code."""
+def _guarded(func: Command, args: argparse.Namespace, interrupts: Interrupts) -> int:
+    """Run a command; turn each kind of error into its message and exit code.
+
+    Any error after a Ctrl-C counts as the interruption (a library may have turned the
+    ``KeyboardInterrupt`` into an error of its own)."""
     from tin.errors import ConfigError
 
     try:
-        with _sigterm_as_interrupt():
-            return func(args)
-    except ConfigError as exc:
+        return func(args)
+    except BaseException as exc:
+        if isinstance(exc, (SystemExit, GeneratorExit)):
+            raise
+        if interrupts.seen or caused_by_interrupt(exc):
+            return _interrupted(args.debug)
+        if isinstance(exc, ConfigError):
+            _traceback_if(args)
+            _print_config_error(exc)
+            return EXIT_CONFIG
+        if isinstance(exc, Failure):
+            console.error(str(exc))
+            return exc.code
         _traceback_if(args)
-        _print_config_error(exc)
-        return EXIT_CONFIG
-    except Failure as exc:
-        console.error(str(exc))
-        return exc.code
-    except KeyboardInterrupt:
-        _traceback_if(args)
-        console.error("interrupted; no outputs were written and earlier outputs are untouched")
-        return EXIT_INTERRUPTED
-    except _expected_errors() as exc:
-        _traceback_if(args)
-        written = "" if getattr(args, "command", "") == "info" else "\nno outputs were written"
-        console.error(f"{exc}{written}")
-        return EXIT_FAILED
-    except Exception as exc:  # a bug: say so briefly, the traceback is one flag away
-        _traceback_if(args)
-        console.error(
-            f"internal error: {type(exc).__name__}: {exc}"
-            + ("" if args.debug else " (run with --debug for the traceback)")
-        )
+        if isinstance(exc, _expected_errors()):
+            written = "" if getattr(args, "command", "") == "info" else "\nno outputs were written"
+            console.error(f"{exc}{written}")
+        else:  # a bug: say so briefly, the traceback is one flag away
+            console.error(
+                f"internal error: {type(exc).__name__}: {exc}"
+                + ("" if args.debug else " (run with --debug for the traceback)")
+            )
         return EXIT_FAILED
 
 

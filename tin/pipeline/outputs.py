@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import signal
 import threading
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 __all__ = ["OutputStaging"]
 
@@ -57,13 +59,33 @@ class OutputStaging:
             self._made_dirs.append(path)
 
     def commit(self) -> list[Path]:
-        """Rename every temporary file to its final name; Ctrl-C waits until this is done."""
-        with _sigint_deferred():
+        """Rename every temporary file over its target: all of them, or none.
+
+        Ctrl-C is held back meanwhile. One that arrived is honoured at the end: the
+        targets are first put back as they were (each earlier output was kept as a hard
+        link, or a copy, until all renames were done), then ``KeyboardInterrupt`` is
+        raised, so an interrupted run leaves neither a new output nor a changed old one.
+        """
+        with _sigint_deferred() as pending:
             for final, tmp in self._staged.items():
                 if not tmp.exists():
                     raise FileNotFoundError(f"{final}: the writer produced no file")
-            for final, tmp in self._staged.items():
-                os.replace(tmp, self._targets[final])
+            if pending.honoured:
+                raise KeyboardInterrupt
+            backups: dict[Path, Path | None] = {}
+            try:
+                for final, tmp in self._staged.items():
+                    target = self._targets[final]
+                    backups[target] = _keep_old(target)
+                    os.replace(tmp, target)
+                if pending.honoured:
+                    raise KeyboardInterrupt
+            except BaseException:
+                _put_back(backups)
+                raise
+            for backup in backups.values():
+                if backup is not None:
+                    backup.unlink()
         done = list(self._staged)
         self._staged.clear()
         self._targets.clear()
@@ -71,7 +93,12 @@ class OutputStaging:
         return done
 
     def discard(self) -> None:
-        """Delete the temporary files and the folders this run created (if left empty)."""
+        """Delete the temporary files and the folders this run created (if left empty);
+        a Ctrl-C meanwhile waits until this is done."""
+        with _sigint_deferred():
+            self._discard()
+
+    def _discard(self) -> None:
         for tmp in self._staged.values():
             with contextlib.suppress(FileNotFoundError):
                 tmp.unlink()
@@ -87,15 +114,58 @@ class OutputStaging:
         self._made_dirs.clear()
 
 
-@contextlib.contextmanager
-def _sigint_deferred() -> Iterator[None]:
-    """Hold back SIGINT while the block runs (main thread only); the renames are quick."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    caught = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+def _keep_old(target: Path) -> Path | None:
+    """A hard link (or, where links are not possible, a copy) of ``target`` beside it,
+    to put back if the commit is interrupted; ``None`` when there is no earlier file."""
+    if not target.exists():
+        return None
+    backup = target.with_name(f".{target.name}.tin-old-{uuid.uuid4().hex[:10]}")
     try:
-        yield
+        os.link(target, backup)
+    except OSError:
+        shutil.copy2(target, backup)
+    return backup
+
+
+def _put_back(backups: dict[Path, Path | None]) -> None:
+    """Undo a partial commit: earlier files back in place, new files with none removed."""
+    for target, backup in backups.items():
+        if backup is not None:
+            os.replace(backup, target)
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                target.unlink()
+
+
+class _Pending:
+    """The SIGINTs caught while deferred, and the handler that will get them."""
+
+    def __init__(self, previous: Any) -> None:
+        self.previous = previous
+        self.caught: list[int] = []
+
+    @property
+    def honoured(self) -> bool:
+        """A SIGINT came and will not be ignored (the previous handler is not SIG_IGN)."""
+        return bool(self.caught) and self.previous is not signal.SIG_IGN
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[_Pending]:
+    """Hold back SIGINT while the block runs (main thread only), then hand one that came
+    to the previous handler (Python's, and the command line's, raise
+    ``KeyboardInterrupt``). The blocks are quick: renames and deletions."""
+    if threading.current_thread() is not threading.main_thread():
+        yield _Pending(signal.SIG_IGN)
+        return
+    pending = _Pending(signal.getsignal(signal.SIGINT))
+    signal.signal(signal.SIGINT, lambda signum, frame: pending.caught.append(signum))
+    try:
+        yield pending
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGINT, pending.previous)
+        if pending.caught:  # delivered even while an exception leaves the block
+            if callable(pending.previous):
+                pending.previous(signal.SIGINT, None)
+            elif pending.previous == signal.SIG_DFL:
+                signal.raise_signal(signal.SIGINT)
