@@ -225,6 +225,12 @@ def test_points_beyond_memory_are_a_clear_error(tmp_path, monkeypatch, write_geo
     two_pass = io.read_raster_points(tif)
     assert len(two_pass) == 40 * 30 - 1 and np.array_equal(one_pass.xyz, two_pass.xyz)
 
+    monkeypatch.setattr(raster_points, "available_memory", lambda: 10_000)
+    with pytest.raises(
+        ReadError, match=r"1,199 valid cells: .* need 28,776 bytes .* only 9\.8 KiB"
+    ):
+        io.read_raster_points(tif)
+
     real_empty = np.empty
 
     def empty(shape, *args, **kwargs):  # the allocation of the points fails, as a huge one would
@@ -232,8 +238,9 @@ def test_points_beyond_memory_are_a_clear_error(tmp_path, monkeypatch, write_geo
             raise MemoryError
         return real_empty(shape, *args, **kwargs)
 
+    monkeypatch.setattr(raster_points, "available_memory", lambda: None)
     monkeypatch.setattr(np, "empty", empty)
-    with pytest.raises(ReadError, match=r"1,199 valid cells: .* need 28,776 bytes"):
+    with pytest.raises(ReadError, match=r"1,199 valid cells: .* more memory than can be alloc"):
         io.read_raster_points(tif)
 
 

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from tin._checks import available_memory, format_bytes
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io._raster_blocks import BandBlock, band_blocks
@@ -143,15 +144,7 @@ def _cell_points(
             progress(cells, total)
     if parts is not None:
         return np.concatenate(parts) if parts else np.zeros((0, 3))
-    try:
-        xyz = np.empty((count, 3), dtype=np.float64)
-    except MemoryError:
-        raise ReadError(
-            path,
-            f"{count:,} valid cells: their points (x, y, z as float64) need "
-            f"{24 * count:,} bytes ({24 * count / 2**30:.1f} GiB), more memory than can be "
-            "allocated",
-        ) from None
+    xyz = _allocate_points(count, path)
     filled = cells = 0
     for block in band_blocks(src, band_index):
         if block.n_valid:
@@ -162,6 +155,27 @@ def _cell_points(
         if progress:
             progress(total + cells, 2 * total)
     return xyz
+
+
+def _allocate_points(count: int, path: Path) -> np.ndarray:
+    """An empty ``(count, 3)`` float64 array, or a :class:`ReadError` giving the count and
+    the bytes when memory cannot hold it (checked against the memory available first: an
+    allocation the system grants lazily could otherwise end in the process being killed)."""
+    needed = 24 * count
+    available = available_memory()
+    problem = None
+    if available is not None and needed > available:
+        problem = f"only {format_bytes(available)} of memory is available"
+    else:
+        try:
+            return np.empty((count, 3), dtype=np.float64)
+        except MemoryError:
+            problem = "more memory than can be allocated"
+    raise ReadError(
+        path,
+        f"{count:,} valid cells: their points (x, y, z as float64) need {needed:,} bytes "
+        f"({format_bytes(needed)}), {problem}; read a smaller raster or band",
+    )
 
 
 def _block_points(t: Any, block: BandBlock) -> np.ndarray:
