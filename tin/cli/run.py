@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -18,18 +19,26 @@ __all__ = ["cmd_dem", "cmd_run"]
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    """``tin run CONFIG [--set ...]``: validate the pipeline file, then run it."""
+    """``tin run CONFIG [--set ...] [--overwrite]``: validate the pipeline file, then run it."""
     from tin.pipeline import load_pipeline
 
-    pipeline = _validated(lambda: load_pipeline(args.config, overrides=args.set or ()))
+    overrides = list(args.set or ())
+    if args.overwrite:
+        overrides.append("pipeline.overwrite=true")
+    pipeline = _validated(lambda: load_pipeline(args.config, overrides=overrides))
     return _run_and_report(pipeline, args)
 
 
 def cmd_dem(args: argparse.Namespace) -> int:
     """``tin dem INPUT OUTPUT -r RES``: a read -> triangulate -> write.raster pipeline."""
+    from tin._files import input_file_problem
     from tin.io import format_of
     from tin.pipeline import pipeline_from_dict
 
+    # An existing input that cannot be read (a folder...) says so whatever its suffix.
+    problem = input_file_problem(args.input) if os.path.lexists(args.input) else None
+    if problem is not None:
+        raise Failure(EXIT_CONFIG, f"input file {args.input}: {problem}")
     kind = format_of(args.input)
     if kind is None:
         raise Failure(
@@ -49,7 +58,7 @@ def cmd_dem(args: argparse.Namespace) -> int:
     _copy_given(args, ("returns", "crs", "z_factor"), read)
     _copy_given(args, ("max_edge", "nodata", "dtype", "slope_method"), write)
     data = {
-        "pipeline": {"name": f"tin dem {Path(args.input).name}"},
+        "pipeline": {"name": f"tin dem {Path(args.input).name}", "overwrite": args.overwrite},
         "stages": [read, {"type": "triangulate"}, write],
     }
     pipeline = _validated(lambda: pipeline_from_dict(data, base_dir=Path.cwd(), source="tin dem"))
