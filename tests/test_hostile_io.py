@@ -418,7 +418,9 @@ except KeyboardInterrupt as exc:
 """
 
 
-def _interrupted_run(tmp_path: Path, args: list[object], **env: str) -> subprocess.CompletedProcess:
+def _interrupted_run(
+    tmp_path: Path, args: list[object], command: list[str] | None = None, **env: str
+) -> subprocess.CompletedProcess:
     hooks = tmp_path / "hooks"
     hooks.mkdir(exist_ok=True)
     (hooks / "sitecustomize.py").write_text(_SITECUSTOMIZE)
@@ -426,7 +428,7 @@ def _interrupted_run(tmp_path: Path, args: list[object], **env: str) -> subproce
     child_env["PYTHONPATH"] = os.pathsep.join([str(hooks), child_env["PYTHONPATH"]])
     child_env.update(env)
     return subprocess.run(
-        [sys.executable, "-m", "tin", *map(str, args)],
+        [*(command or [sys.executable, "-m", "tin"]), *map(str, args)],
         capture_output=True,
         text=True,
         timeout=300,
@@ -450,6 +452,24 @@ def _listing(folder: Path) -> dict[str, bytes]:
 def test_ctrl_c_while_the_parser_imports_numpy(laz_project):
     done = _interrupted_run(
         laz_project, ["run", laz_project / "p.toml"], TIN_TEST_SIGINT_AT_IMPORT="numpy"
+    )
+    _assert_interrupted(done)
+    assert not (laz_project / "out").exists()
+
+
+@pytest.mark.parametrize("how", ["python -m tin", "tin script"])
+def test_ctrl_c_while_tin_cli_is_imported(laz_project, how):
+    """The installed script imported tin.cli before any handler (a traceback); both ways
+    of starting tin now install the early handler first."""
+    script = Path(sys.executable).with_name("tin")
+    if how == "tin script" and not script.exists():
+        pytest.skip("no installed tin script next to this Python")
+    command = [str(script)] if how == "tin script" else None
+    done = _interrupted_run(
+        laz_project,
+        ["run", laz_project / "p.toml"],
+        command=command,
+        TIN_TEST_SIGINT_AT_IMPORT="tin.cli",
     )
     _assert_interrupted(done)
     assert not (laz_project / "out").exists()

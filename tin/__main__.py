@@ -1,8 +1,9 @@
-"""``python -m tin``: the same as the ``tin`` command.
+"""``python -m tin`` and the installed ``tin`` command (``tin.__main__:run``).
 
 A Ctrl-C before :func:`tin.cli.main` has installed its own handling (while ``tin.cli``
 is imported) ends the process at once with the usual message and exit code 130: nothing
-has been read or written yet.
+has been read or written yet. The handler is installed before anything heavy is imported,
+for ``python -m tin`` and the console script alike.
 """
 
 import os
@@ -16,8 +17,13 @@ def _interrupted_early(signum: int, frame: FrameType | None) -> None:
     os._exit(130)
 
 
-signal.signal(signal.SIGINT, _interrupted_early)
+def run() -> int:
+    """Install the early Ctrl-C handler, then import and run the command line."""
+    signal.signal(signal.SIGINT, _interrupted_early)
+    from tin.cli import main  # after the handler, on purpose
 
-from tin.cli import main  # noqa: E402  (after the handler, on purpose)
+    return main()
 
-sys.exit(main())
+
+if __name__ == "__main__":
+    sys.exit(run())
