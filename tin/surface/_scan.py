@@ -15,10 +15,25 @@ each edge in one canonical vertex order, so the two triangles that share an edge
 agree on which side a centre lies. A centre exactly *on* an interior edge or vertex is given
 to exactly one triangle by a symbolic perturbation: the centre is treated as if moved an
 infinitesimal step in +x (and an even smaller one in +y), so it goes to the triangle on
-its right (above, for a horizontal edge). Centres on the convex hull boundary count as
-inside. So every cell centre in the closed hull is written by exactly one triangle, except
-a centre that sits exactly on a hull vertex, which may be written by two triangles with the
-same elevation.
+its right (above, for a horizontal edge). That triangle, when it exists, is the centre's
+*owner* whatever the order the triangles are scanned in.
+
+Centres on the convex hull boundary whose perturbed position leaves the hull count as
+inside too, by a weaker rule: such a "hull-only" triangle writes a centre only if no
+triangle has written it yet, and the owner by the perturbation rule always overwrites. So
+every centre has exactly one owner, and only a centre exactly on a hull vertex, with more
+than one hull-only triangle touching it, depends on the scan order (the first one wins).
+
+A triangle left out by ``keep`` (``max_edge``) still claims the centres it owns by the
+perturbation rule: it writes ``-2 - t`` as their owner and NaN as their value, so a
+hull-only neighbour cannot fill them. Callers read ``owner >= 0`` as "has a value".
+
+Windows
+-------
+The kernel fills a window ``[row_off, row_off + rows) x [col_off, col_off + cols)`` of a
+grid whose outer edges are ``left`` and ``top``. Centres are always computed from the
+grid's edges and the *grid* indices (:func:`_centre`), never from the window's own corner,
+so a window's cells are bit-identical to the same cells of the whole grid.
 """
 
 from __future__ import annotations
@@ -30,16 +45,20 @@ from numba import njit, prange
 from tin.predicates import orient2d
 from tin.surface.gradients import plane_gradient
 
-
 # ---------------------------------------------------------------- coverage test
+OUTSIDE = 0
+INSIDE = 1  # inside, or on the edge and moved inside by the (+eps, +eps**2) perturbation
+HULL_ONLY = 2  # on a hull edge, and the perturbation moves it out of the hull
+
+
 @njit(inline="always", cache=True)
 def _edge(x, y, a, b, on_hull):
-    """Constants of the directed edge ``a -> b`` of a CCW triangle for :func:`_inside`.
+    """Constants of the directed edge ``a -> b`` of a CCW triangle for :func:`_side`.
 
     The orientation is always evaluated in the canonical vertex order (lower index first)
     and multiplied by ``sign``, so both triangles of an edge compute the same number.
-    ``zero_ok`` says whether a point exactly on the edge's line counts as inside: always on
-    the hull; on an interior edge when the (+eps, +eps**2) perturbation moves it inward.
+    ``tie_in`` says whether a point exactly on the edge's line is moved inside by the
+    (+eps, +eps**2) perturbation; ``on_hull`` whether the edge is on the convex hull.
     (Written with min/max and selects rather than branches: the order is a coin toss.)
     """
     u = min(a, b)
@@ -47,14 +66,36 @@ def _edge(x, y, a, b, on_hull):
     sign = 1.0 if a < b else -1.0
     dy = y[a] - y[b]
     tie = dy if dy != 0.0 else x[b] - x[a]
-    return x[u], y[u], x[v], y[v], sign, on_hull or tie > 0.0
+    return x[u], y[u], x[v], y[v], sign, tie > 0.0, on_hull
 
 
 @njit(inline="always", cache=True)
-def _inside(edge, cx, cy):
-    ux, uy, vx, vy, sign, zero_ok = edge
+def _side(edge, cx, cy):
+    """OUTSIDE, INSIDE or HULL_ONLY: where ``(cx, cy)`` lies against one edge."""
+    ux, uy, vx, vy, sign, tie_in, on_hull = edge
     s = sign * orient2d(ux, uy, vx, vy, cx, cy)
-    return s > 0.0 or (s == 0.0 and zero_ok)
+    if s > 0.0:
+        return INSIDE
+    if s < 0.0:
+        return OUTSIDE
+    if tie_in:
+        return INSIDE
+    return HULL_ONLY if on_hull else OUTSIDE
+
+
+@njit(inline="always", cache=True)
+def _cover(e0, e1, e2, cx, cy):
+    """OUTSIDE, INSIDE (owner by the perturbation rule) or HULL_ONLY for a triangle."""
+    s0 = _side(e0, cx, cy)
+    if s0 == OUTSIDE:
+        return OUTSIDE
+    s1 = _side(e1, cx, cy)
+    if s1 == OUTSIDE:
+        return OUTSIDE
+    s2 = _side(e2, cx, cy)
+    if s2 == OUTSIDE:
+        return OUTSIDE
+    return max(s0, s1, s2)
 
 
 # ---------------------------------------------------------------- candidate ranges
@@ -65,8 +106,9 @@ def _centre(origin, k, step):
 
 
 @njit(inline="always", cache=True)
-def _index_range(lo, hi, origin, inv_step, n):
-    """Cells ``[k0, k1)`` that hold every centre in ``[lo, hi]`` (maybe one or two more).
+def _index_range(lo, hi, origin, inv_step, k_lo, k_hi):
+    """Cells ``[k0, k1)`` within ``[k_lo, k_hi)`` that hold every centre in ``[lo, hi]``
+    (maybe one or two more).
 
     In cell units the centre of cell ``k`` sits at ``k + 0.5``. A margin of 1e-7 cells,
     far above the rounding of this estimate, keeps the range conservative: a centre exactly
@@ -79,30 +121,43 @@ def _index_range(lo, hi, origin, inv_step, n):
     if u0 > u1:
         u0, u1 = u1, u0
     # Clamp in floating point first so the integer conversion cannot overflow.
-    u0 = min(max(u0 - 1e-7, -1.0), n + 1.0)
-    u1 = min(max(u1 + 1e-7, -1.0), n + 1.0)
-    k0 = max(int(math.ceil(u0)), 0)
-    k1 = min(int(math.floor(u1)) + 1, n)
+    u0 = min(max(u0 - 1e-7, k_lo - 1.0), k_hi + 1.0)
+    u1 = min(max(u1 + 1e-7, k_lo - 1.0), k_hi + 1.0)
+    k0 = max(int(math.ceil(u0)), k_lo)
+    k1 = min(int(math.floor(u1)) + 1, k_hi)
     return k0, max(k0, k1)
 
 
 # ---------------------------------------------------------------- the kernel
+@njit(inline="always", cache=True)
+def _write(t, kept, cover, value, i, j, out_tri, out_z):
+    """Write one covered centre by the ownership rules of the module notes."""
+    if cover == HULL_ONLY:
+        if kept and out_tri[i, j] == -1:
+            out_tri[i, j] = t
+            out_z[i, j] = value
+    elif kept:
+        out_tri[i, j] = t
+        out_z[i, j] = value
+    else:
+        out_tri[i, j] = -2 - t
+        out_z[i, j] = math.nan
+
+
 @njit(cache=True)
-def _scan_rows(x, y, z, tri, nbr, keep, left, top, xres, yres, row0, row1, out_tri, out_z):
-    """Rasterize every kept triangle into the rows ``[row0, row1)`` of the grid."""
-    ncols = out_z.shape[1]
+def _scan_rows(x, y, z, tri, nbr, keep, grid, row0, row1, col0, col1, out_tri, out_z):
+    """Rasterize every triangle into the grid rows ``[row0, row1)`` and columns
+    ``[col0, col1)``; ``grid`` is ``(left, top, xres, yres, row_off, col_off)``."""
+    left, top, xres, yres, row_off, col_off = grid
     inv_x, inv_y = 1.0 / xres, -1.0 / yres
     for t in range(tri.shape[0]):
-        if not keep[t]:
-            continue
         a, b, c = tri[t, 0], tri[t, 1], tri[t, 2]
         ya, yb, yc = y[a], y[b], y[c]
-        i0, i1 = _index_range(min(ya, yb, yc), max(ya, yb, yc), top, inv_y, out_z.shape[0])
-        i0, i1 = max(i0, row0), min(i1, row1)
+        i0, i1 = _index_range(min(ya, yb, yc), max(ya, yb, yc), top, inv_y, row0, row1)
         if i0 >= i1:
             continue
         xa, xb, xc = x[a], x[b], x[c]
-        j0, j1 = _index_range(min(xa, xb, xc), max(xa, xb, xc), left, inv_x, ncols)
+        j0, j1 = _index_range(min(xa, xb, xc), max(xa, xb, xc), left, inv_x, col0, col1)
         if j0 == j1:
             continue
         e0 = _edge(x, y, b, c, nbr[t, 0] < 0)
@@ -110,18 +165,23 @@ def _scan_rows(x, y, z, tri, nbr, keep, left, top, xres, yres, row0, row1, out_t
         e2 = _edge(x, y, a, b, nbr[t, 2] < 0)
         za = z[a]
         gxt, gyt = plane_gradient(xa, ya, za, xb, yb, z[b], xc, yc, z[c])
+        kept = keep[t]
         for i in range(i0, i1):
             cy = _centre(top, i, -yres)
             for j in range(j0, j1):
                 cx = _centre(left, j, xres)
-                if _inside(e0, cx, cy) and _inside(e1, cx, cy) and _inside(e2, cx, cy):
-                    out_tri[i, j] = t
-                    out_z[i, j] = za + gxt * (cx - xa) + gyt * (cy - ya)
+                cover = _cover(e0, e1, e2, cx, cy)
+                if cover != OUTSIDE:
+                    value = za + gxt * (cx - xa) + gyt * (cy - ya)
+                    _write(t, kept, cover, value, i - row_off, j - col_off, out_tri, out_z)
 
 
 @njit(parallel=True, cache=True)
-def scan_triangles(x, y, z, tri, nbr, keep, left, top, xres, yres, out_tri, out_z, nbands):
-    """Write the owning triangle and the linear elevation of every covered cell centre.
+def scan_window(
+    x, y, z, tri, nbr, keep, left, top, xres, yres, row_off, col_off, out_tri, out_z, nbands
+):
+    """Write the owning triangle and the linear elevation of every covered cell centre of
+    a window of the grid (see the module notes for the ownership rules).
 
     Parameters
     ----------
@@ -130,17 +190,20 @@ def scan_triangles(x, y, z, tri, nbr, keep, left, top, xres, yres, out_tri, out_
     tri, nbr : (m, 3) int32
         CCW triangles and their neighbours (-1 on the hull).
     keep : (m,) bool
-        Triangles to rasterize; cells owned by the others are left untouched.
+        Triangles to rasterize; the others only claim their cells (owner ``-2 - t``).
     left, top, xres, yres : float
-        Local outer edges of the grid and the (positive) cell sizes.
-    out_tri : (rows, cols) int32, filled with -1 by the caller.
-    out_z : (rows, cols) float64, filled with NaN by the caller.
+        Local outer edges of the whole grid and the (positive) cell sizes.
+    row_off, col_off : int
+        Grid row and column of the window's top-left cell.
+    out_tri : (rows, cols) int32, the window, filled with -1 by the caller.
+    out_z : (rows, cols) float64, the window, filled with NaN by the caller.
     nbands : int
-        The grid is split into this many bands of rows, rasterized in parallel. Each band
+        The window is split into this many bands of rows, rasterized in parallel. Each band
         visits the triangles in order and is written by one thread only, so the result is
         the same for any number of bands.
     """
-    nrows = out_z.shape[0]
+    nrows, ncols = out_z.shape
+    grid = (left, top, xres, yres, row_off, col_off)
     for band in prange(nbands):
         _scan_rows(
             x,
@@ -149,12 +212,16 @@ def scan_triangles(x, y, z, tri, nbr, keep, left, top, xres, yres, out_tri, out_
             tri,
             nbr,
             keep,
-            left,
-            top,
-            xres,
-            yres,
-            band * nrows // nbands,
-            (band + 1) * nrows // nbands,
+            grid,
+            row_off + band * nrows // nbands,
+            row_off + (band + 1) * nrows // nbands,
+            col_off,
+            col_off + ncols,
             out_tri,
             out_z,
         )
+
+
+def scan_triangles(x, y, z, tri, nbr, keep, left, top, xres, yres, out_tri, out_z, nbands):
+    """:func:`scan_window` on a whole grid (the window at row 0, column 0)."""
+    scan_window(x, y, z, tri, nbr, keep, left, top, xres, yres, 0, 0, out_tri, out_z, nbands)

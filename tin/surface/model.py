@@ -8,8 +8,13 @@ Conventions
 * XY and z should share a unit (metres, or feet as in many US LiDAR tiles): slope is only
   meaningful then. Every length (``resolution``, ``max_edge``, bounds) is in CRS units.
 * Precision: all geometry is computed in *local* coordinates, relative to ``origin`` (the
-  floor of the minimum x and y). For projected coordinates such as UTM, subtracting this
-  integer origin is exact, so interpolation and slopes keep full float64 precision.
+  floor of the minimum x and y unless given). For projected coordinates such as UTM,
+  subtracting this integer origin is exact, so interpolation and slopes keep full float64
+  precision. Coordinates and z whose magnitudes leave [2**-64, 2**64] are also scaled by a
+  power of two (exact); origin and scales form the TIN's :class:`LocalFrame`.
+* Canonical arithmetic: each triangle is stored from its lexicographically smallest vertex,
+  so with one frame a triangle's gradient and the values it gives cells are the same bits
+  in any TIN that holds it (what a seamless tiled run relies on).
 * Slope, aspect and hillshade follow GDAL's ``gdaldem`` conventions; see :mod:`tin.terrain`.
 """
 
@@ -46,7 +51,7 @@ if TYPE_CHECKING:
 
     from tin.delaunay import Triangulation
 
-__all__ = ["Area", "TIN", "DUPLICATE_POLICIES"]
+__all__ = ["Area", "TIN", "DUPLICATE_POLICIES", "LocalFrame", "local_frame"]
 
 _PER = ("face", "vertex")
 _MAX_CELLS = 2_000_000_000  # int32 triangle index per cell plus float64 value: ~24 GB
@@ -114,6 +119,116 @@ def _safe_scale(magnitude: float) -> float:
     return 1.0 if abs(exponent) <= _SAFE_EXPONENT else math.ldexp(1.0, -exponent)
 
 
+class LocalFrame(NamedTuple):
+    """The arithmetic frame of a TIN: every computation runs on
+    ``((x - origin_x) * xy_scale, (y - origin_y) * xy_scale, z * z_scale)``.
+
+    ``origin_*`` are in CRS units; the scales are powers of two (1.0 for usual data), so
+    going into and out of the frame is exact. Two TINs with the same frame evaluate a
+    triangle they share to the same bits: a tiled run gives every tile the run's frame
+    (:func:`local_frame` of all its points).
+    """
+
+    origin_x: float
+    origin_y: float
+    xy_scale: float
+    z_scale: float
+
+
+def _is_power_of_two(value: float) -> bool:
+    return math.isfinite(value) and value > 0.0 and math.frexp(value)[0] == 0.5
+
+
+def local_frame(
+    xy: ArrayLike, z: ArrayLike, origin: tuple[float, float] | None = None
+) -> LocalFrame:
+    """The frame a TIN of these points computes in (see :class:`LocalFrame`).
+
+    ``xy`` (n, 2) and ``z`` (n,) are all the points of a run, in CRS units. ``origin``
+    defaults to the floor of the minimum x and y; the XY scale is decided from the largest
+    local coordinate, the z scale from the largest ``|z|`` (:func:`_safe_scale`). The
+    decision depends on the whole point set, never on one tile's extent.
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    z = np.asarray(z, dtype=np.float64)
+    if origin is None:
+        x0, y0 = float(np.floor(xy[:, 0].min())), float(np.floor(xy[:, 1].min()))
+    else:
+        x0, y0 = (real_number("origin", v) for v in origin)
+    reach = max(float(np.abs(xy[:, 0] - x0).max()), float(np.abs(xy[:, 1] - y0).max()))
+    return LocalFrame(x0, y0, _safe_scale(reach), _safe_scale(float(np.abs(z).max())))
+
+
+def _check_frame(frame: Any) -> LocalFrame:
+    try:
+        frame = LocalFrame(*(real_number("frame", v) for v in frame))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"frame must be (origin_x, origin_y, xy_scale, z_scale): {exc}") from None
+    if not (_is_power_of_two(frame.xy_scale) and _is_power_of_two(frame.z_scale)):
+        raise ValueError(f"the scales of a frame must be powers of two, got {frame!r}")
+    return frame
+
+
+def canonical_rotation(triangles: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Column shift per triangle that puts its lexicographically smallest vertex first.
+
+    Smallest by x, then y, in input coordinates (vertices are distinct XY positions). The
+    rotation keeps the CCW order; it makes every formula that reads "the first vertex"
+    (:func:`tin.surface.gradients.plane_gradient`, the scan's plane evaluation) depend on
+    the triangle only, never on how a triangulation happened to store it.
+    """
+    x, y = xy[triangles, 0], xy[triangles, 1]
+    rows = np.arange(triangles.shape[0])
+    first = np.zeros(triangles.shape[0], dtype=np.int64)
+    for k in (1, 2):
+        bx, by = x[rows, first], y[rows, first]
+        smaller = (x[:, k] < bx) | ((x[:, k] == bx) & (y[:, k] < by))
+        first[smaller] = k
+    return first
+
+
+def _rotate_rows(array: np.ndarray, first: np.ndarray) -> np.ndarray:
+    columns = (first[:, None] + np.arange(3)) % 3
+    return np.take_along_axis(array, columns, axis=1)
+
+
+def default_grid_bounds(xy: np.ndarray, xres: float, yres: float) -> Bounds:
+    """The grid ``rasterize`` uses without ``bounds``: the points' bounding box, its edges
+    pushed out to multiples of the cell size (CRS units)."""
+    lo = xy.min(axis=0)
+    hi = xy.max(axis=0)
+    return Bounds(
+        np.floor(lo[0] / xres) * xres,
+        np.floor(lo[1] / yres) * yres,
+        np.ceil(hi[0] / xres) * xres,
+        np.ceil(hi[1] / yres) * yres,
+    )
+
+
+def grid_bounds(bounds: Any, xy: np.ndarray, xres: float, yres: float) -> Bounds:
+    """The grid of ``rasterize``: ``bounds`` checked (each side a whole number of cells),
+    or :func:`default_grid_bounds` of the points ``xy`` (n, 2) when ``bounds`` is None."""
+    if bounds is None:
+        return default_grid_bounds(xy, xres, yres)
+    try:
+        left, bottom, right, top = (real_number("bounds", v) for v in bounds)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"bounds must be (left, bottom, right, top), four finite numbers; got "
+            f"{bounds!r}" + (f" ({exc})" if "bounds" in str(exc) else "")
+        ) from None
+    if not (left < right and bottom < top):
+        raise ValueError(f"bounds must have left < right and bottom < top, got {bounds!r}")
+    for name, span, res in (("width", right - left, xres), ("height", top - bottom, yres)):
+        cells = span / res
+        if not is_whole_cells(cells):
+            raise ValueError(
+                f"bounds {name} {span!r} is not a whole number of cells of "
+                f"size {res!r} ({cells:.6f} cells)"
+            )
+    return Bounds(left, bottom, right, top)
+
+
 # Bytes per cell that rasterize() holds at its peak: the owner (int32) and elevation
 # (float64) grids, then for derived bands two gradient grids and the band itself.
 _BYTES_PER_CELL = {"elevation": 4 + 8 + 8, "derived": 4 + 8 + 3 * 8 + 8}
@@ -156,6 +271,49 @@ def _unit_rows(vectors: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
+class BandOptions(NamedTuple):
+    """A raster band and the options that turn gradients into it (see ``rasterize``)."""
+
+    band: str
+    slope_method: str
+    units: str
+    azimuth: float
+    altitude: float
+    z_factor: float
+
+    @classmethod
+    def checked(
+        cls,
+        band: str,
+        slope_method: str = "tin",
+        units: str = "degrees",
+        azimuth: float = 315.0,
+        altitude: float = 45.0,
+        z_factor: float = 1.0,
+    ) -> BandOptions:
+        """The options, after checking each (``ValueError`` naming the bad one)."""
+        _choice(band, BANDS, "band")
+        _choice(slope_method, SLOPE_METHODS, "slope_method")
+        terrain.check_units(units)
+        return cls(
+            band,
+            slope_method,
+            units,
+            real_number("azimuth", azimuth),
+            real_number("altitude", altitude, low=0.0, high=90.0),
+            real_number("z_factor", z_factor, positive=True),
+        )
+
+    def from_gradient(self, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+        """The band from per-cell gradients ``(dz/dx, dz/dy)``; NaN stays NaN."""
+        zf = self.z_factor
+        if self.band == "slope":
+            return terrain.slope_from_gradient(gx * zf, gy * zf, self.units)
+        if self.band == "aspect":
+            return terrain.aspect_from_gradient(gx, gy, flat=np.nan)
+        return terrain.hillshade_from_gradient(gx * zf, gy * zf, self.azimuth, self.altitude)
+
+
 class TIN:
     """A 2.5D TIN over a :class:`tin.Triangulation`.
 
@@ -176,19 +334,31 @@ class TIN:
         in input order, the lowest or highest z, or their mean. (``duplicates=`` is the
         deprecated name of this keyword; ``Triangulation.duplicates`` is the array of
         kept rows.)
+    origin : (float, float), optional
+        Local origin ``(x0, y0)`` of all computation, in CRS units; by default the floor of
+        the minimum x and y. The scales are still decided from this TIN's own points.
+    frame : LocalFrame, optional
+        The whole arithmetic frame (origin and power-of-two scales), usually
+        :func:`local_frame` of every point of a run. Two TINs with one frame evaluate a
+        triangle they share to the same bits, whatever else each holds: tiles of a tiled
+        run (:func:`tin.tiles.rasterize_tiled`) pass the run's frame. Not with ``origin``.
 
     Attributes
     ----------
     vertices : (v, 3) float64
         x, y, z of each vertex, in input coordinates.
     triangles : (m, 3) int32
-        CCW vertex indices; row ``t`` is triangle ``t`` of the triangulation.
+        CCW vertex indices; row ``t`` is triangle ``t`` of the triangulation, rotated so
+        that its lexicographically smallest vertex (by x, then y) comes first; ``neighbors``
+        is rotated with it (``neighbors[t, k]`` is across the edge opposite vertex ``k``).
     vertex_rows : (v,) int
         The input row each vertex came from (the row the triangulation kept). Vertices are
         numbered in the order the triangles first use them, for memory locality, so this
         is not sorted: ``xyz[tin.vertex_rows]`` are the input rows of the vertices.
     origin : (float, float)
         Local origin used for all computation.
+    frame : LocalFrame
+        Origin and scales of all computation.
     duplicates_merged : int
         Number of input rows merged into another row with the same XY.
     crs : pyproj.CRS or None
@@ -202,14 +372,21 @@ class TIN:
         *,
         duplicate_policy: str = "first",
         duplicates: Any = UNSET,
+        origin: tuple[float, float] | None = None,
+        frame: LocalFrame | tuple[float, float, float, float] | None = None,
     ) -> None:
         policy = renamed_keyword("duplicates", duplicates, "duplicate_policy", duplicate_policy)
         _choice(policy, DUPLICATE_POLICIES, "duplicate_policy")
+        if origin is not None and frame is not None:
+            raise ValueError("give origin or frame, not both (a frame holds its origin)")
         points = np.asarray(triangulation.points, dtype=np.float64)
         z = self._check_z(z, points.shape[0])
         kept = np.asarray(triangulation.duplicates)
         z_kept = resolve_duplicates(z, kept, policy)
-        tri = np.asarray(triangulation.triangles)
+        # Each triangle starts at its lexicographically smallest vertex (and its neighbours
+        # follow): the arithmetic on a triangle is then the same in any mesh that holds it.
+        first = canonical_rotation(np.asarray(triangulation.triangles), points)
+        tri = _rotate_rows(np.asarray(triangulation.triangles), first)
 
         # Vertices are numbered in order of first use by the triangles (see
         # tin.surface._numbering): nearby triangles then read nearby memory.
@@ -224,14 +401,16 @@ class TIN:
         # the TIN reading triangle ids of another mesh.
         self.triangulation = triangulation
         self.triangles = np.ascontiguousarray(to_vertex[tri], dtype=np.int32)
-        self.neighbors = np.array(triangulation.neighbors, dtype=np.int32, order="C", copy=True)
+        self.neighbors = np.ascontiguousarray(
+            _rotate_rows(np.asarray(triangulation.neighbors), first), dtype=np.int32
+        )
         xy = points[self.vertex_rows]
         self._xy = np.ascontiguousarray(xy)
         self.vertices = np.column_stack([xy, z_kept[self.vertex_rows]])
-        self.origin = (float(np.floor(xy[:, 0].min())), float(np.floor(xy[:, 1].min())))
+        self.frame = local_frame(xy, z, origin) if frame is None else _check_frame(frame)
+        self.origin = (self.frame.origin_x, self.frame.origin_y)
         local_x, local_y = xy[:, 0] - self.origin[0], xy[:, 1] - self.origin[1]
-        self._xy_scale = _safe_scale(max(float(local_x.max()), float(local_y.max())))
-        self._z_scale = _safe_scale(float(np.abs(self.vertices[:, 2]).max()))
+        self._xy_scale, self._z_scale = self.frame.xy_scale, self.frame.z_scale
         self._x = np.ascontiguousarray(local_x * self._xy_scale)
         self._y = np.ascontiguousarray(local_y * self._xy_scale)
         self._z = np.ascontiguousarray(self.vertices[:, 2] * self._z_scale)
@@ -248,10 +427,13 @@ class TIN:
         crs: Any = None,
         duplicate_policy: str = "first",
         duplicates: Any = UNSET,
+        origin: tuple[float, float] | None = None,
+        frame: LocalFrame | tuple[float, float, float, float] | None = None,
     ) -> TIN:
         """Triangulate the XY of ``xyz`` (n, 3) and lift it by its z column.
 
-        ``duplicate_policy`` chooses the z of XY duplicates (see :class:`TIN`).
+        ``duplicate_policy`` chooses the z of XY duplicates; ``origin`` and ``frame`` the
+        arithmetic frame (see :class:`TIN`).
         """
         from tin.delaunay import triangulate
 
@@ -260,7 +442,14 @@ class TIN:
         if arr.ndim != 2 or arr.shape[1] != 3:
             raise ValueError(f"xyz must have shape (n, 3); got {arr.shape}")
         _choice(policy, DUPLICATE_POLICIES, "duplicate_policy")
-        return cls(triangulate(arr[:, :2]), arr[:, 2], crs=crs, duplicate_policy=policy)
+        return cls(
+            triangulate(arr[:, :2]),
+            arr[:, 2],
+            crs=crs,
+            duplicate_policy=policy,
+            origin=origin,
+            frame=frame,
+        )
 
     @staticmethod
     def _check_z(z: ArrayLike, n: int) -> np.ndarray:
@@ -507,26 +696,48 @@ class TIN:
         The scan runs on numba's threads (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``),
         in bands of rows; the result does not depend on the number of threads.
         """
-        _choice(band, BANDS, "band")
-        _choice(slope_method, SLOPE_METHODS, "slope_method")
-        terrain.check_units(units)
-        z_factor = real_number("z_factor", z_factor, positive=True)
         nodata = real_number("nodata", nodata, allow_nan=True)
-        azimuth = real_number("azimuth", azimuth)
-        altitude = real_number("altitude", altitude, low=0.0, high=90.0)
+        options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
         nrows, ncols = _grid_shape(grid, xres, yres, band)
 
-        owner, elevation = self._scan(grid, xres, yres, nrows, ncols, self._keep(max_edge))
-        if band == "elevation":
-            data = elevation
-        else:
-            gx, gy = self._cell_gradients(slope_method, owner, elevation, xres, yres)
-            data = self._band_from_gradient(band, gx, gy, units, azimuth, altitude, z_factor)
+        data, _, _ = self._cells(grid, xres, yres, (0, 0, nrows, ncols), options, max_edge)
         data = np.where(np.isnan(data), nodata, data)
         transform = Affine(xres, 0.0, grid.left, 0.0, -yres, grid.top)
         return Raster(data, transform, crs=self.crs, nodata=nodata, band=band)
+
+    def _cells(
+        self,
+        grid: Bounds,
+        xres: float,
+        yres: float,
+        window: tuple[int, int, int, int],
+        options: BandOptions,
+        max_edge: float | None,
+    ) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]]:
+        """The band on ``window = (row_off, col_off, rows, cols)`` of the grid (NaN for no
+        data), the owner of every scanned cell (see :mod:`tin.surface._scan`: ``-1`` none,
+        ``-2 - t`` triangle ``t`` removed by ``max_edge``) and the scanned window: the
+        window itself, or for Horn's method the window and a ring of one cell around it,
+        clipped to the grid. The values are bit-identical to those cells of the whole grid.
+        """
+        row_off, col_off, rows, cols = window
+        if options.band != "elevation" and options.slope_method == "horn":
+            nrows = int(round((grid.top - grid.bottom) / yres))
+            ncols = int(round((grid.right - grid.left) / xres))
+            r0, c0 = max(row_off - 1, 0), max(col_off - 1, 0)
+            r1, c1 = min(row_off + rows + 1, nrows), min(col_off + cols + 1, ncols)
+            scanned = (r0, c0, r1 - r0, c1 - c0)
+        else:
+            scanned = window
+        owner, elevation = self._scan(grid, xres, yres, scanned, self._keep(max_edge))
+        if options.band == "elevation":
+            return elevation, owner, scanned
+        gx, gy = self._cell_gradients(options.slope_method, owner, elevation, xres, yres)
+        data = options.from_gradient(gx, gy)
+        inner = data[row_off - scanned[0] :, col_off - scanned[1] :][:rows, :cols]
+        return np.ascontiguousarray(inner), owner, scanned
 
     def _cell_gradients(
         self, slope_method: str, owner: np.ndarray, elevation: np.ndarray, xres: float, yres: float
@@ -536,22 +747,6 @@ class TIN:
             return terrain.horn_gradient(elevation, xres, yres)
         fgx, fgy = self._gradients()
         return np.where(owner >= 0, fgx[owner], np.nan), np.where(owner >= 0, fgy[owner], np.nan)
-
-    @staticmethod
-    def _band_from_gradient(
-        band: str,
-        gx: np.ndarray,
-        gy: np.ndarray,
-        units: str,
-        azimuth: float,
-        altitude: float,
-        z_factor: float,
-    ) -> np.ndarray:
-        if band == "slope":
-            return terrain.slope_from_gradient(gx * z_factor, gy * z_factor, units)
-        if band == "aspect":
-            return terrain.aspect_from_gradient(gx, gy, flat=np.nan)
-        return terrain.hillshade_from_gradient(gx * z_factor, gy * z_factor, azimuth, altitude)
 
     @staticmethod
     def _resolution(resolution: Any) -> tuple[float, float]:
@@ -571,32 +766,7 @@ class TIN:
         return float(res[0]), float(res[1])
 
     def _grid_bounds(self, bounds: Any, xres: float, yres: float) -> Bounds:
-        if bounds is None:
-            lo = self.vertices[:, :2].min(axis=0)
-            hi = self.vertices[:, :2].max(axis=0)
-            return Bounds(
-                np.floor(lo[0] / xres) * xres,
-                np.floor(lo[1] / yres) * yres,
-                np.ceil(hi[0] / xres) * xres,
-                np.ceil(hi[1] / yres) * yres,
-            )
-        try:
-            left, bottom, right, top = (real_number("bounds", v) for v in bounds)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(
-                f"bounds must be (left, bottom, right, top), four finite numbers; got "
-                f"{bounds!r}" + (f" ({exc})" if "bounds" in str(exc) else "")
-            ) from None
-        if not (left < right and bottom < top):
-            raise ValueError(f"bounds must have left < right and bottom < top, got {bounds!r}")
-        for name, span, res in (("width", right - left, xres), ("height", top - bottom, yres)):
-            cells = span / res
-            if not is_whole_cells(cells):
-                raise ValueError(
-                    f"bounds {name} {span!r} is not a whole number of cells of "
-                    f"size {res!r} ({cells:.6f} cells)"
-                )
-        return Bounds(left, bottom, right, top)
+        return grid_bounds(bounds, self.vertices[:, :2], xres, yres)
 
     def _keep(self, max_edge: float | None) -> np.ndarray:
         if max_edge is None:
@@ -605,12 +775,19 @@ class TIN:
         return self.edge_lengths().max(axis=1) <= limit
 
     def _scan(
-        self, grid: Bounds, xres: float, yres: float, nrows: int, ncols: int, keep: np.ndarray
+        self,
+        grid: Bounds,
+        xres: float,
+        yres: float,
+        window: tuple[int, int, int, int],
+        keep: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Triangle owning each cell centre (-1 for none) and the elevation there (NaN)."""
+        """Triangle owning each cell centre of ``window = (row_off, col_off, rows, cols)``
+        (-1 for none, ``-2 - t`` if removed) and the elevation there (NaN for none)."""
+        row_off, col_off, nrows, ncols = window
         owner = np.full((nrows, ncols), -1, dtype=np.int32)
         elevation = np.full((nrows, ncols), np.nan)
-        _scan.scan_triangles(
+        _scan.scan_window(
             self._x,
             self._y,
             self._z,
@@ -621,6 +798,8 @@ class TIN:
             (grid.top - self.origin[1]) * self._xy_scale,
             xres * self._xy_scale,
             yres * self._xy_scale,
+            row_off,
+            col_off,
             owner,
             elevation,
             max(1, min(numba.get_num_threads(), nrows)),
