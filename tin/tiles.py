@@ -97,8 +97,9 @@ class TileReport:
 
 
 # ---------------------------------------------------------------- the global hull
+# (The numba kernels carry annotations for mypy only; numba ignores them.)
 @njit(cache=True)
-def _hull_chain(x, y, order):
+def _hull_chain(x: np.ndarray, y: np.ndarray, order: np.ndarray) -> np.ndarray:
     """CCW convex hull (strict corners only) of the points in lexicographic ``order``."""
     n = order.shape[0]
     hull = np.empty(2 * n + 1, dtype=np.int64)
@@ -126,7 +127,18 @@ def convex_hull(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _outside_hull(hx, hy, left, top, xres, yres, row_off, col_off, owner, out):
+def _outside_hull(
+    hx: np.ndarray,
+    hy: np.ndarray,
+    left: float,
+    top: float,
+    xres: float,
+    yres: float,
+    row_off: int,
+    col_off: int,
+    owner: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """``out[i, j]`` = True where ``owner`` is -1 and the cell centre lies strictly
     outside the closed CCW polygon ``hx, hy`` (local coordinates of the grid)."""
     m = hx.shape[0]
@@ -144,7 +156,20 @@ def _outside_hull(hx, hy, left, top, xres, yres, row_off, col_off, owner, out):
 
 
 @njit(cache=True)
-def _owned_by_rule(x, y, tri, nbr, left, top, xres, yres, row_off, col_off, owner, out):
+def _owned_by_rule(
+    x: np.ndarray,
+    y: np.ndarray,
+    tri: np.ndarray,
+    nbr: np.ndarray,
+    left: float,
+    top: float,
+    xres: float,
+    yres: float,
+    row_off: int,
+    col_off: int,
+    owner: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """``out[i, j]`` = True where the owner ``t >= 0`` holds the centre by the +x rule
     (not only as a hull-only triangle, see :mod:`tin.surface._scan`)."""
     for i in range(owner.shape[0]):
@@ -294,7 +319,9 @@ def _certified_cells(
     return ok | (by_rule & (tri >= 0) & good[np.maximum(tri, 0)])
 
 
-def _window_ok(ok: np.ndarray, scanned: tuple[int, ...], window: tuple[int, ...], horn: bool):
+def _window_ok(
+    ok: np.ndarray, scanned: tuple[int, ...], window: tuple[int, ...], horn: bool
+) -> np.ndarray:
     """Certification of the window's cells from that of the scanned cells: the cell's
     own, or with Horn's method that of all the cells of its 3x3 window in the grid."""
     r, c = window[0] - scanned[0], window[1] - scanned[1]

@@ -746,7 +746,9 @@ class TIN:
         if slope_method == "horn":
             return terrain.horn_gradient(elevation, xres, yres)
         fgx, fgy = self._gradients()
-        return np.where(owner >= 0, fgx[owner], np.nan), np.where(owner >= 0, fgy[owner], np.nan)
+        has = owner >= 0  # -1: no triangle; -2 - t: triangle t removed by max_edge
+        at = np.where(has, owner, 0)
+        return np.where(has, fgx[at], np.nan), np.where(has, fgy[at], np.nan)
 
     @staticmethod
     def _resolution(resolution: Any) -> tuple[float, float]:
