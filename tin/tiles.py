@@ -462,6 +462,35 @@ def _prepare(xyz: np.ndarray, frame: LocalFrame) -> tuple[Bounds, np.ndarray, np
     return box, np.ascontiguousarray(lx[hull]), np.ascontiguousarray(ly[hull])
 
 
+def _plan(
+    xyz: Any,
+    resolution: Any,
+    bounds: Any,
+    origin: tuple[float, float] | None,
+    options: BandOptions,
+    max_edge: float | None,
+    duplicate_policy: str,
+    certify: bool,
+) -> _Run:
+    """Check the run's arguments and compute what its tiles share."""
+    points = _as_xyz(xyz)
+    if duplicate_policy not in DUPLICATE_POLICIES:
+        raise ValueError(
+            f"duplicate_policy must be one of {DUPLICATE_POLICIES}, got {duplicate_policy!r}"
+        )
+    if max_edge is not None:
+        max_edge = real_number("max_edge", max_edge, positive=True)
+    xres, yres = TIN._resolution(resolution)
+    grid = grid_bounds(bounds, points[:, :2], xres, yres)
+    frame = local_frame(points[:, :2], points[:, 2], origin)
+    data_box, hull_x, hull_y = _prepare(points, frame)
+    by_x = np.argsort(points[:, 0], kind="stable")
+    return _Run(
+        points, by_x, points[by_x, 0], grid, xres, yres, frame, data_box, hull_x, hull_y,
+        options, max_edge, duplicate_policy, certify,
+    )  # fmt: skip
+
+
 def rasterize_tiled(
     xyz: Any,
     resolution: float | tuple[float, float],
@@ -516,26 +545,12 @@ def rasterize_tiled(
     (Raster, TileReport)
     """
     started = time.perf_counter()
-    points = _as_xyz(xyz)
-    if duplicate_policy not in DUPLICATE_POLICIES:
-        raise ValueError(
-            f"duplicate_policy must be one of {DUPLICATE_POLICIES}, got {duplicate_policy!r}"
-        )
     nodata = real_number("nodata", nodata, allow_nan=True)
     options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
-    if max_edge is not None:
-        max_edge = real_number("max_edge", max_edge, positive=True)
-    xres, yres = TIN._resolution(resolution)
-    grid = grid_bounds(bounds, points[:, :2], xres, yres)
+    run = _plan(xyz, resolution, bounds, origin, options, max_edge, duplicate_policy, _certify)
+    grid, xres, yres = run.grid, run.xres, run.yres
     tile_rows, tile_cols = _tile_cells(tile_size, xres, yres)
-    frame = local_frame(points[:, :2], points[:, 2], origin)
-    data_box, hull_x, hull_y = _prepare(points, frame)
-    first = _first_buffer(buffer, data_box, points.shape[0])
-    by_x = np.argsort(points[:, 0], kind="stable")
-    run = _Run(
-        points, by_x, points[by_x, 0], grid, xres, yres, frame, data_box, hull_x, hull_y,
-        options, max_edge, duplicate_policy, _certify,
-    )  # fmt: skip
+    first = _first_buffer(buffer, run.data_box, run.xyz.shape[0])
     nrows = int(round((grid.top - grid.bottom) / yres))
     ncols = int(round((grid.right - grid.left) / xres))
     out = np.full((nrows, ncols), np.nan)
