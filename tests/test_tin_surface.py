@@ -58,8 +58,9 @@ def test_plane_interpolation_slope_aspect_exact(a, b, c, utm, seed):
     # rounding tilts the facet by up to ~|z| * 1e-16 / height, so the tolerance scales with z
     # (found by hypothesis: a=0, b=1/32, c=1024, seed=1806 is off by 2.4e-9 degrees).
     np.testing.assert_allclose(tin.slope(), slope, rtol=1e-9, atol=1e-9 * scale)
-    np.testing.assert_allclose(tin.slope(per="vertex"), slope, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(tin.slope("percent"), 100 * np.hypot(a, b), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(tin.slope(per="vertex"), slope, rtol=1e-9, atol=1e-9 * scale)
+    percent = 100 * np.hypot(a, b)
+    np.testing.assert_allclose(tin.slope("percent"), percent, rtol=1e-9, atol=2e-9 * scale)
     if np.hypot(a, b) > 1e-3:  # aspect is ill-conditioned on near-flat planes
         aspect = np.degrees(np.arctan2(-a, -b)) % 360.0  # downhill, clockwise from north
         assert circular_diff(tin.aspect(), aspect).max() < 1e-6
