@@ -7,54 +7,71 @@ Hilbert curve) in walk mode (:mod:`tin.delaunay.ordering`); *insert the points*
 (:func:`tin.delaunay._insert._insert_all`); and *discard the triangles touching p-1 and
 p-2* (:mod:`._finish`).
 
-:func:`delaunay` takes one of two paths:
+:func:`delaunay` builds from scratch (:func:`_build_fresh`): it renumbers the points in
+insertion order first (so that points close in the plane are close in memory: the
+BRIO/Hilbert order then keeps the coordinate reads cache-friendly) and maps the result
+back to input rows at the end.
 
-* :func:`_build_fresh` renumbers the points in insertion order first (so that points close
-  in the plane are close in memory: the BRIO/Hilbert order then keeps the coordinate reads
-  cache-friendly) and maps the result back to input rows at the end;
-* :func:`_build_extension` continues inserting into the mesh of an existing
-  :class:`~tin.delaunay.triangulation.Triangulation` (``insert``), in input rows
-  throughout; possible as long as no new point is above p0.
+:func:`extend` continues inserting into the mesh of an existing
+:class:`~tin.delaunay.triangulation.Triangulation` (``insert``), in input rows and in
+place: the buffers of :class:`MeshState` have room to grow, and the finishing steps
+redo only what the new points changed (:func:`_finish_extension`), so one point costs
+O(1) expected. Possible as long as no new point is above p0 (:func:`can_extend`);
+otherwise ``insert()`` rebuilds from scratch, O(n).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
 
 from tin.delaunay._counters import C_CREATED, new_counters, stats_of
 from tin.delaunay._dag import DagArrays, new_dag, no_dag
+from tin.delaunay._extend import _extend_all
 from tin.delaunay._finish import (
-    _neighbors,
+    _fill_neighbors,
     _partition_real_first,
     _resolve_duplicates,
     _to_input_ids,
 )
+from tin.delaunay._grid import new_grid
 from tin.delaunay._insert import ERR_WALK, OK, _insert_all
 from tin.delaunay._symbolic import P_MINUS_1, P_MINUS_2, lex_max_row, no_row_above
 from tin.delaunay.ordering import brio_order, random_order
 
-if TYPE_CHECKING:
-    from tin.delaunay.triangulation import Triangulation
-
 MAX_POINTS = (2**31 - 1) // 6 - 1  # corners (3 per slot, 2n+1 slots) fit in int32
 MAX_DAG_POINTS = (2**31 - 1) // 16  # DAG node ids (about 9n expected) fit in int32
+_NO_GRID = np.empty(0, np.int32)  # stand-ins for _extend_all: no grid, no neighbour table
+_NO_FRAME = np.zeros(6, np.float64)
+_NO_NEIGHBORS = np.empty((0, 3), np.int32)
+SPARE_DIVISOR = 4  # a fresh build has address space for n // 4 more points (_spare_rows)
 
 
 @dataclass
 class MeshState:
     """Everything needed to continue inserting into a finished triangulation.
 
-    ``V``, ``H``: the corner arrays of :mod:`._mesh` (slots [0, m) hold the real
-    triangles, [m, n_slots) those touching p-1/p-2); ``p0``: input row of the outer
-    triangle's real vertex; ``dag``: the history DAG (:mod:`._dag`, empty unless
-    ``use_dag``) with ``n_nodes`` nodes; ``dup_of[row]``: the row it was merged into, or
-    -1; ``start``: slot the next walk starts from.
+    The arrays are buffers with room to grow (:func:`_reserve`); only their first rows
+    are in use:
+
+    * ``xy`` (rows [0, n_points)): the points, in input rows;
+    * ``V``, ``H`` (corners of slots [0, n_slots)): the corner arrays of :mod:`._mesh`;
+      slots [0, m) hold the real triangles, [m, n_slots) those touching p-1/p-2;
+    * ``dup_of[row]``: the row it was merged into, or -1; ``duplicates[row]``: the row
+      kept for it (``Triangulation.duplicates``); ``n_merged`` rows are merged;
+    * ``neighbors`` (rows [0, m)): the neighbour table, or None until first asked for;
+    * ``dag``: the history DAG (:mod:`._dag`, empty unless ``use_dag``) with ``n_nodes``
+      nodes.
+
+    ``p0``: input row of the outer triangle's real vertex; ``start``: slot the next walk
+    starts from; ``grid``, ``grid_frame``: where the walk of a small ``insert()`` starts
+    (:mod:`._grid`, built for ``grid_points`` points on first use).
     """
 
+    xy: np.ndarray
+    n_points: int
     V: np.ndarray
     H: np.ndarray
     n_slots: int
@@ -64,18 +81,62 @@ class MeshState:
     dag: DagArrays
     n_nodes: int
     dup_of: np.ndarray
+    duplicates: np.ndarray
+    n_merged: int
+    neighbors: np.ndarray | None
     start: int
+    grid: np.ndarray | None = None
+    grid_frame: np.ndarray | None = None
+    grid_points: int = 0
+
+    def points_view(self) -> np.ndarray:
+        """(n, 2) float64 read-only view of the points in use."""
+        return _read_only(self.xy[: self.n_points])
+
+    def triangles_view(self) -> np.ndarray:
+        """(m, 3) int32 read-only view of the real triangles."""
+        return _read_only(self.V[: 3 * self.m].reshape(self.m, 3))
+
+    def duplicates_view(self) -> np.ndarray:
+        """(n,) int32 read-only view: the row kept for each row."""
+        return _read_only(self.duplicates[: self.n_points])
+
+    def neighbors_view(self) -> np.ndarray:
+        """(m, 3) int32 read-only view of the neighbour table (filled on first use)."""
+        if self.neighbors is None:
+            self.neighbors = np.empty((self.V.shape[0] // 3, 3), np.int32)
+            _fill_neighbors(self.H, self.m, self.neighbors)
+        return _read_only(self.neighbors[: self.m])
 
 
 @dataclass
 class KernelResult:
-    """What :func:`delaunay` returns: triangles (m, 3) int32 (a read-only view of the
-    mesh), duplicates (n,) int32, stats and the state to extend later."""
+    """What :func:`delaunay` returns: the stats and the state (whose views are the
+    triangles, duplicates and points of the result)."""
 
-    triangles: np.ndarray
-    duplicates: np.ndarray
     stats: dict[str, int]
     state: MeshState
+
+
+def _read_only(view: np.ndarray) -> np.ndarray:
+    view.flags.writeable = False
+    return view
+
+
+def _capacity(have: int, need: int) -> int:
+    """``have`` if it is enough for ``need``, else grown geometrically (by half) so that a
+    loop of small inserts copies the buffers O(log n) times, not once per insert."""
+    return have if need <= have else max(need, have + have // 2 + 64)
+
+
+def _grown(arr: np.ndarray, used: int, cap: int) -> np.ndarray:
+    """``arr`` if it has ``cap`` rows or more, else a new buffer of ``cap`` rows (same
+    dtype and trailing shape) holding ``arr[:used]``."""
+    if arr.shape[0] >= cap:
+        return arr
+    out = np.empty((cap, *arr.shape[1:]), arr.dtype)
+    out[:used] = arr[:used]
+    return out
 
 
 @nb.njit(cache=True)
@@ -117,15 +178,26 @@ def _insertion_order(xy: np.ndarray, rows: np.ndarray, use_dag: bool, seed: int)
     return random_order(rows, seed) if use_dag else brio_order(xy, rows, seed)
 
 
+def _spare_rows(n: int) -> int:
+    """Rows of room a fresh build reserves for later inserts: ``n // SPARE_DIVISOR``.
+
+    The buffers are made with ``np.empty`` and only the rows in use are written, so the
+    room is address space, not memory, until an insert() uses it (no page of it is
+    resident before); it spares the first inserts the copy of every buffer.
+    """
+    return min(n // SPARE_DIVISOR, MAX_POINTS - n) if n <= MAX_POINTS else 0
+
+
 def _fresh_state(xy: np.ndarray, use_dag: bool) -> MeshState:
     """The outer triangle p0 p-1 p-2 alone, p0 numbered 0 (the first in insertion order).
 
-    Room for 2n + 1 slots: each point adds two triangles (a flip none).
+    Room for 2n + 1 slots (each point adds two triangles, a flip none), and for
+    :func:`_spare_rows` points more.
     """
     n = xy.shape[0]
     _check_size(n, use_dag)
     p0 = lex_max_row(xy)
-    cap = 2 * n + 1
+    cap = 2 * (n + _spare_rows(n)) + 1
     V = np.empty(3 * cap, np.int32)
     H = np.empty(3 * cap, np.int32)  # every corner's twin is written when it is made
     V[0], V[1], V[2] = 0, P_MINUS_2, P_MINUS_1
@@ -133,26 +205,49 @@ def _fresh_state(xy: np.ndarray, use_dag: bool) -> MeshState:
     dag = new_dag(n, cap, V[:3]) if use_dag else no_dag()
     n_nodes = 1 if use_dag else 0
     dup_of = np.full(n, -1, np.int32)
-    return MeshState(V, H, 1, 0, p0, use_dag, dag, n_nodes, dup_of, 0)
+    empty = np.empty(0, np.int32)
+    return MeshState(xy, n, V, H, 1, 0, p0, use_dag, dag, n_nodes, dup_of, empty, 0, None, 0)
 
 
-def _extend_state(state: MeshState, n_total: int) -> None:
-    """Make room in an existing state for points up to ``n_total`` rows."""
-    n_old = state.dup_of.shape[0]
-    add = n_total - n_old
-    _check_size(n_total, False)
-    cap = state.n_slots + 2 * add
-    V = np.empty(3 * cap, np.int32)
-    H = np.full(3 * cap, -1, np.int32)
-    V[: 3 * state.n_slots] = state.V[: 3 * state.n_slots]
-    H[: 3 * state.n_slots] = state.H[: 3 * state.n_slots]
-    state.V, state.H = V, H
+def _reserve(state: MeshState, n_total: int) -> None:
+    """Make room in an existing state for points up to ``n_total`` rows (amortized: the
+    buffers grow geometrically, and not at all while there is room)."""
+    _check_size(n_total, state.use_dag)
+    slots = state.n_slots + 2 * (n_total - state.n_points)
+    if 3 * slots > state.V.shape[0]:
+        _grow_slots(state, _capacity(state.V.shape[0] // 3, slots))
+    _grow_rows(state, n_total)
+
+
+def _grow_slots(state: MeshState, slot_cap: int) -> None:
+    """Move the per-slot buffers (V, H, the DAG's leaves, neighbours) to ``slot_cap``."""
+    state.V = _grown(state.V, 3 * state.n_slots, 3 * slot_cap)
+    state.H = _grown(state.H, 3 * state.n_slots, 3 * slot_cap)
     if state.use_dag:
-        nodes, node_slot, old_leaf = state.dag
-        leaf = np.empty(cap, np.int32)
-        leaf[: state.n_slots] = old_leaf[: state.n_slots]
-        state.dag = (nodes, node_slot, leaf)
-    state.dup_of = np.concatenate([state.dup_of, np.full(add, -1, np.int32)])
+        nodes, node_slot, leaf = state.dag
+        state.dag = (nodes, node_slot, _grown(leaf, state.n_slots, slot_cap))
+    if state.neighbors is not None:
+        state.neighbors = _grown(state.neighbors, state.m, slot_cap)
+
+
+def _grow_rows(state: MeshState, n_total: int) -> None:
+    """Give the per-point buffers (xy, dup_of, duplicates) room for ``n_total`` rows."""
+    n = state.n_points
+    if n_total > state.xy.shape[0]:
+        state.xy = _grown(state.xy, n, _capacity(state.xy.shape[0], n_total))
+    if n_total > state.dup_of.shape[0]:
+        state.dup_of = _grown(state.dup_of, n, _capacity(state.dup_of.shape[0], n_total))
+    if n_total > state.duplicates.shape[0]:
+        cap = _capacity(state.duplicates.shape[0], n_total)
+        state.duplicates = _grown(state.duplicates, n, cap)
+
+
+def _location_failed(status: int, row: int) -> None:
+    """Raise the internal error of a point location that failed for input row ``row``."""
+    what = "walk" if status == ERR_WALK else "history DAG descent"
+    raise RuntimeError(
+        f"internal error: point location ({what}) failed for row {row}; please report this input"
+    )
 
 
 def _insert_points(
@@ -178,26 +273,24 @@ def _insert_points(
         state.start,
     )
     if status != OK:
-        what = "walk" if status == ERR_WALK else "history DAG descent"
-        row = bad if perm is None else int(perm[bad])
-        raise RuntimeError(
-            f"internal error: point location ({what}) failed for row {row}; "
-            "please report this input"
-        )
+        _location_failed(status, bad if perm is None else int(perm[bad]))
     state.n_slots, state.n_nodes, state.dag = n_slots, n_nodes, dag
-    state.start = 0 if state.use_dag else min(start, n_slots - 1)
+    state.start = min(start, n_slots - 1)
 
 
 def _finish(state: MeshState, counters: np.ndarray) -> KernelResult:
     """Drop the triangles touching p-1/p-2, merge duplicates, gather the stats."""
-    m = _partition_real_first(state.V, state.H, state.n_slots, state.use_dag, state.dag)
-    state.m = m
+    state.m = _partition_real_first(state.V, state.H, 0, state.n_slots, state.use_dag, state.dag)
     nodes = state.dag[0]
-    duplicates = _resolve_duplicates(state.V, 3 * state.n_slots, state.dup_of, nodes, state.n_nodes)
-    triangles = state.V[: 3 * m].reshape(m, 3)
-    triangles.flags.writeable = False
+    n = state.n_points
+    state.duplicates = np.empty(state.dup_of.shape[0], np.int32)
+    _resolve_duplicates(
+        state.V, 3 * state.n_slots, state.dup_of[:n], nodes, state.n_nodes, state.duplicates
+    )
+    state.n_merged = int(np.count_nonzero(state.duplicates[:n] != np.arange(n)))
     stats = stats_of(counters, state.use_dag, state.n_nodes)
-    return KernelResult(triangles, duplicates, stats, state)
+    stats["duplicates"] = state.n_merged
+    return KernelResult(stats, state)
 
 
 def _build_fresh(xy: np.ndarray, use_dag: bool, seed: int) -> KernelResult:
@@ -214,7 +307,8 @@ def _build_fresh(xy: np.ndarray, use_dag: bool, seed: int) -> KernelResult:
     counters[C_CREATED] = 1  # the outer triangle p0 p-1 p-2
     _insert_points(work_xy, np.arange(1, n, dtype=np.int32), state, counters, perm)
     del work_xy
-    dup_ext = np.full(n, -1, np.int32)
+    dup_ext = np.empty(n + _spare_rows(n), np.int32)
+    dup_ext[:n] = -1
     nodes = state.dag[0]
     _to_input_ids(state.V, 3 * state.n_slots, perm, state.dup_of, dup_ext, nodes, state.n_nodes)
     state.dup_of = dup_ext
@@ -222,44 +316,78 @@ def _build_fresh(xy: np.ndarray, use_dag: bool, seed: int) -> KernelResult:
     return _finish(state, counters)
 
 
-def _build_extension(
-    xy: np.ndarray, state: MeshState, seed: int, stats_so_far: dict[str, int]
+def _extension_order(xy: np.ndarray, first: int, use_dag: bool, seed: int) -> np.ndarray:
+    """The insertion order of rows ``first:`` of ``xy``; the BRIO grid spans those rows
+    only (its cost must not depend on the rows already triangulated)."""
+    k = xy.shape[0] - first
+    if k == 1:
+        return np.array([first], np.int32)
+    local = np.arange(k, dtype=np.int32)
+    order = random_order(local, seed) if use_dag else brio_order(xy[first:], local, seed)
+    return order + np.int32(first)
+
+
+def can_extend(state: MeshState, new_xy: np.ndarray) -> bool:
+    """True if ``new_xy`` can be inserted into ``state`` in place: no point above p0."""
+    top = state.xy[state.p0]
+    return bool(no_row_above(new_xy, top[0], top[1]))
+
+
+def extend(
+    state: MeshState, new_xy: np.ndarray, seed: int, stats_so_far: dict[str, int]
 ) -> KernelResult:
-    """Insert rows ``len(state.dup_of):`` of ``xy`` into the finished mesh ``state``."""
-    n_old = state.dup_of.shape[0]
-    n = xy.shape[0]
-    _extend_state(state, n)
-    rows = np.arange(n_old, n, dtype=np.int32)
-    order = _insertion_order(xy, rows, state.use_dag, seed)
-    del rows
+    """Insert the rows ``new_xy`` into the finished mesh ``state``, in place.
+
+    Needs :func:`can_extend`. Costs O(k) expected for k new points (plus the hull size,
+    and an amortized copy when a buffer grows), not O(n): the finishing steps touch only
+    what the insertion changed (:mod:`._extend`).
+    """
+    n_old = state.n_points
+    n = n_old + new_xy.shape[0]
+    _reserve(state, n)
+    state.xy[n_old:n] = new_xy
+    state.dup_of[n_old:n] = -1
+    state.n_points = n
+    xy = state.xy[:n]
+    order = _extension_order(xy, n_old, state.use_dag, seed)
     counters = new_counters()
-    _insert_points(xy, order, state, counters, None)
-    del order
-    result = _finish(state, counters)
+    if state.grid is None or n_old > 2 * state.grid_points:
+        if not state.use_dag and 16 * order.shape[0] < state.m:  # small calls only
+            state.grid, state.grid_frame = new_grid(xy[:n_old], state.V, state.m)
+            state.grid_points = n_old
+    status, bad, n_slots, m, n_nodes, dag, start, merged = _extend_all(
+        xy,
+        order,
+        state.V,
+        state.H,
+        state.n_slots,
+        state.m,
+        state.use_dag,
+        state.dag,
+        state.n_nodes,
+        state.dup_of,
+        state.duplicates,
+        n_old,
+        counters,
+        state.start,
+        _NO_GRID if state.grid is None else state.grid,
+        _NO_FRAME if state.grid_frame is None else state.grid_frame,
+        _NO_NEIGHBORS if state.neighbors is None else state.neighbors,
+        new_counters(),
+    )
+    if status != OK:
+        _location_failed(status, bad)
+    state.n_slots, state.m, state.n_nodes, state.dag, state.start = n_slots, m, n_nodes, dag, start
+    state.n_merged += merged
+    stats = stats_of(counters, state.use_dag, state.n_nodes)
     # counters accumulate over the build and every later insert()
     for k in ("triangles_created", "flips", "walk_steps", "locate_fallbacks"):
-        if k in result.stats:
-            result.stats[k] += stats_so_far.get(k, 0)
-    return result
+        if k in stats:
+            stats[k] += stats_so_far.get(k, 0)
+    stats["duplicates"] = state.n_merged
+    return KernelResult(stats, state)
 
 
-def delaunay(
-    xy: np.ndarray, use_dag: bool, seed: int, existing: Triangulation | None = None
-) -> KernelResult:
-    """Build (or, with ``existing``, extend) the triangulation of ``xy``.
-
-    ``existing`` is the triangulation of the first rows of ``xy``; its mesh is extended
-    (and taken over) unless a new point is above its p0, which needs a fresh build.
-    """
-    state: MeshState | None = getattr(existing, "_state", None)
-    if existing is not None and state is not None and no_row_above(xy, state.p0):
-        return _build_extension(xy, state, seed, existing.stats)
+def delaunay(xy: np.ndarray, use_dag: bool, seed: int) -> KernelResult:
+    """Triangulate ``xy`` from scratch (:func:`extend` inserts into an existing mesh)."""
     return _build_fresh(xy, use_dag, seed)
-
-
-def neighbors_of(state: MeshState) -> np.ndarray:
-    """(m, 3) int32, read-only: the triangle across the edge opposite each vertex, -1 on
-    the hull."""
-    nb_: np.ndarray = _neighbors(state.H, state.m)
-    nb_.flags.writeable = False
-    return nb_

@@ -5,7 +5,11 @@ Seed step: after the last insertion, *the triangles with p-1 or p-2 are discarde
 slots, so that ``V[:3m]`` is the triangulation of the input. Then the vertex ids are
 mapped back to input rows (:func:`_to_input_ids`), exact duplicates are merged into the
 first row of their group (:func:`_resolve_duplicates`), and the neighbour table and the
-convex hull are read off the half-edges (:func:`_neighbors`, :func:`hull_cycle`).
+convex hull are read off the half-edges (:func:`_fill_neighbors`, :func:`hull_cycle`).
+
+After an ``insert()`` the same steps run on what the insertion changed only
+(:func:`_partition_real_first` from the previous m, :func:`_resolve_new_duplicates`,
+:func:`_update_neighbors`), so that one inserted point costs O(1) expected, not O(n).
 """
 
 from __future__ import annotations
@@ -14,7 +18,8 @@ import numba as nb
 import numpy as np
 
 from tin.delaunay._dag import FIRST_VERTEX_FIELD, NODE_SIZE
-from tin.delaunay._mesh import _tri
+from tin.delaunay._locate import ON_VERTEX, _walk
+from tin.delaunay._mesh import _prev, _tri
 
 
 @nb.njit(cache=True, inline="always")
@@ -67,21 +72,24 @@ def _swap_slots(V, H, i, j, leaf, use_dag):
 
 
 @nb.njit(cache=True)
-def _partition_real_first(V, H, n_slots, use_dag, dag):
+def _partition_real_first(V, H, lo, n_slots, use_dag, dag):
     """Move triangles with only real vertices to slots [0, m); return m.
 
+    Slots [0, lo) must hold real triangles already (0 for a fresh build; the previous m
+    after an ``insert()``: a real triangle stays real through splits and flips, see
+    :func:`tin.delaunay._build._finish_extension`), so only [lo, n_slots) is scanned.
     Triangles touching p-1 or p-2 are few (they wrap the hull), so this is one scan to
     count them and a few swaps to move them past the real ones. The DAG's slot links
     follow the moves.
     """
     n_sym = 0
-    for t in range(n_slots):
+    for t in range(lo, n_slots):
         if not _is_real(V, t):
             n_sym += 1
     m = n_slots - n_sym
     leaf = dag[2]
     j = m  # next slot at or after m to inspect
-    for i in range(m):
+    for i in range(lo, m):
         if _is_real(V, i):
             continue
         # slot i (symbolic) must go out; find a real slot beyond m to bring in
@@ -91,7 +99,7 @@ def _partition_real_first(V, H, n_slots, use_dag, dag):
         j += 1
     if use_dag:
         node_slot = dag[1]
-        for t in range(n_slots):
+        for t in range(lo, n_slots):
             node_slot[leaf[t]] = t
     return m
 
@@ -125,11 +133,12 @@ def _to_input_ids(V, n_corners, perm, dup_int, dup_ext, nodes, n_nodes):
 
 
 @nb.njit(cache=True)
-def _resolve_duplicates(V, n_corners, dup_of, nodes, n_nodes):
-    """Keep the first input row of each XY group; return duplicates[row] -> kept row.
+def _resolve_duplicates(V, n_corners, dup_of, nodes, n_nodes, out):
+    """Keep the first input row of each XY group; write ``out[row]`` = the row kept.
 
     ``dup_of[r]`` is the vertex r was found equal to (or -1). The mesh corners (and DAG
     nodes) are renumbered to the kept rows, and ``dup_of`` is normalised to point at them.
+    ``out`` has room for at least ``len(dup_of)`` rows.
     """
     n = dup_of.shape[0]
     keep = np.arange(n).astype(np.int32)
@@ -144,7 +153,6 @@ def _resolve_duplicates(V, n_corners, dup_of, nodes, n_nodes):
             break
     if changed:
         _renumber(V, n_corners, nodes, n_nodes, keep)
-    out = np.empty(n, np.int32)
     for r in range(n):
         g = dup_of[r]
         root = r if g < 0 else g
@@ -152,19 +160,90 @@ def _resolve_duplicates(V, n_corners, dup_of, nodes, n_nodes):
     # normalise: every merged row now points straight at the row kept (a mesh vertex)
     for r in range(n):
         dup_of[r] = -1 if out[r] == r else out[r]
-    return out
 
 
 @nb.njit(cache=True)
-def _neighbors(H, m):
-    """(m, 3) triangle across the edge opposite each vertex; -1 on the hull."""
-    nb_ = np.empty((m, 3), np.int32)
+def _resolve_new_duplicates(dup_of, duplicates, first, n):
+    """``duplicates[r]`` for the rows [first, n) an ``insert()`` added; return how many
+    of them were merged.
+
+    Rows before ``first`` keep their entries: a kept row stays kept (every new row comes
+    after it) and no old vertex is renamed. ``dup_of`` may hold chains (a vertex renamed
+    to a smaller duplicate row, see :func:`tin.delaunay._insert._rename_vertex`); they
+    are followed to the row kept and compressed, so ``dup_of`` points straight at it.
+    """
+    for r in range(first, n):
+        root = r
+        while dup_of[root] >= 0:
+            root = dup_of[root]
+        x = r
+        while dup_of[x] >= 0:  # path compression
+            nxt = dup_of[x]
+            dup_of[x] = root
+            x = nxt
+        duplicates[r] = root
+    merged = 0
+    for r in range(first, n):
+        if duplicates[r] != r:
+            merged += 1
+    return merged
+
+
+@nb.njit(cache=True, inline="always")
+def _neighbor_row(H, m, nbr, t):
+    """Write row t of the neighbour table from the twins of slot t (if t is real, < m)."""
+    if t < 0 or t >= m:
+        return
+    for k in range(3):
+        h = H[3 * t + (k + 1) % 3]
+        s = _tri(h) if h >= 0 else -1
+        nbr[t, k] = s if s < m else -1
+
+
+@nb.njit(cache=True)
+def _fill_neighbors(H, m, nbr):
+    """Rows [0, m) of ``nbr``: the triangle across the edge opposite each vertex, -1 on
+    the hull."""
     for t in range(m):
-        for k in range(3):
-            h = H[3 * t + (k + 1) % 3]
-            s = h // 3 if h >= 0 else -1
-            nb_[t, k] = s if s < m else -1
-    return nb_
+        _neighbor_row(H, m, nbr, t)
+
+
+@nb.njit(cache=True)
+def _update_neighbors(xy, V, H, m, m_old, nbr, order, dup_of, start, counters):
+    """Bring the neighbour table ``nbr`` (right for the mesh before an ``insert()``) up
+    to date after the points ``order`` were inserted and the slots partitioned.
+
+    Every slot an insertion rewrote holds, in the end, the point whose insertion wrote it
+    last, and every other slot whose twins changed borders such a slot: so the rows to
+    rewrite are the stars of the new vertices and their neighbours (plus the new rows
+    [m_old, m)). Each star is found by a walk to its vertex from the last one. Returns
+    False if a walk did not end at the vertex (never expected): recompute all rows then.
+    """
+    for t in range(m_old, m):
+        _neighbor_row(H, m, nbr, t)
+    t = start
+    limit = 4 * (V.shape[0] // 3) + 64
+    for i in range(order.shape[0]):
+        r = order[i]
+        if dup_of[r] >= 0:
+            continue  # merged into another vertex: not in the mesh
+        t, kind, c = _walk(xy, V, H, t, r, limit, counters)
+        if t < 0 or kind != ON_VERTEX or V[c] != r:
+            return False
+        first = c
+        while True:
+            s = _tri(c)
+            _neighbor_row(H, m, nbr, s)
+            for k in range(3):
+                h = H[3 * s + k]
+                if h >= 0:
+                    _neighbor_row(H, m, nbr, _tri(h))
+            c = H[_prev(c)]  # the next corner at r, counter-clockwise
+            if c < 0:
+                return False  # r on the outer boundary: only p0 is, never a new point
+            if c == first:
+                break
+    return True
 
 
 @nb.njit(cache=True)

@@ -198,13 +198,36 @@ def _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes):
 
 
 @nb.njit(cache=True)
+def _rename_vertex(V, H, c, r):
+    """Rename the vertex at corner c to r (a point with the same XY) in all its corners.
+
+    A duplicate's group keeps its first row; when ``insert()`` adds a batch whose rows
+    meet in an order other than their own, the vertex already in the mesh takes the
+    smaller row. Only the star of the vertex changes (O(degree)); the DAG keeps the old
+    id, which has the same coordinates, and legality never compares real ids.
+    """
+    first = c
+    while c >= 0:  # counter-clockwise around the vertex
+        V[c] = r
+        c = H[_prev(c)]
+        if c == first:
+            return
+    c = H[first]  # hit the outer boundary (p0 only): go clockwise from the start too
+    while c >= 0:
+        c = _next(c)
+        V[c] = r
+        c = H[c]
+
+
+@nb.njit(cache=True)
 def _insert_all(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start):
     """Insert the points ``order`` one at a time: locate, split, legalize.
 
     ``V``, ``H`` (with room for two more slots per point), ``dag`` (see :mod:`._dag`;
     ``use_dag`` says whether it is kept and used to locate) and ``counters`` are updated
     in place; a point equal to a vertex v is not inserted but recorded as ``dup_of[r] =
-    v``. The walk of walk mode starts from slot ``start``.
+    v`` (or, if r < v, v is renamed r and ``dup_of[v] = r``: a group keeps its first
+    row). The walk of walk mode starts from slot ``start``.
 
     Returns (status, bad_point, n_slots, n_nodes, dag, start): ``dag`` may have been
     grown, ``start`` is the slot to start the next walk from.
@@ -224,7 +247,12 @@ def _insert_all(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counter
             if t < 0:
                 return ERR_DAG if use_dag else ERR_WALK, r, n_slots, n_nodes, dag, start
         if kind == ON_VERTEX:
-            dup_of[r] = V[c]
+            g = V[c]
+            if r < g:  # only in an insert(): a new vertex meets an earlier row of the batch
+                _rename_vertex(V, H, c, r)
+                dup_of[g] = r
+            else:
+                dup_of[r] = g
             continue
         if use_dag and n_nodes + 4 > dag[1].shape[0]:
             dag = _grow_dag(dag, n_nodes + 4)

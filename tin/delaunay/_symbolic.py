@@ -109,12 +109,16 @@ def lex_max_row(xy: np.ndarray) -> int:
     return int(rows[np.argmax(xy[rows, 0])])
 
 
-def no_row_above(xy: np.ndarray, p0: int) -> bool:
-    """True if no row of xy is lexicographically higher than row p0.
+@nb.njit(cache=True)
+def no_row_above(xy, x0, y0):
+    """True if no row of ``xy`` is lexicographically higher than the point (x0, y0).
 
-    An existing outer triangle p0 p-1 p-2 still encloses the points exactly then; a point
-    above p0 means the triangulation must be rebuilt around a new p0.
+    With (x0, y0) the point p0 of an existing outer triangle p0 p-1 p-2, that triangle
+    still encloses the rows ``xy`` exactly then; a point above p0 means the triangulation
+    must be rebuilt around a new p0.
     """
-    y0, x0 = xy[p0, 1], xy[p0, 0]
-    ys, xs = xy[:, 1], xy[:, 0]
-    return not bool(np.any((ys > y0) | ((ys == y0) & (xs > x0))))
+    for i in range(xy.shape[0]):
+        y = xy[i, 1]
+        if y > y0 or (y == y0 and xy[i, 0] > x0):
+            return False
+    return True

@@ -13,14 +13,18 @@ Conventions
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from tin.delaunay._build import (
+    KernelResult,
     MeshState,
+    can_extend,
     delaunay,
+    extend,
     first_non_finite_row,
-    neighbors_of,
 )
 from tin.delaunay._finish import hull_cycle
 from tin.delaunay._locate import locate_many
@@ -29,6 +33,19 @@ from tin.errors import DegenerateInputError
 __all__ = ["Triangulation", "locate_points", "triangulate"]
 
 LOCATE_MODES = ("walk", "dag")
+SEED_LIMIT = 2**63  # seeds are in [0, SEED_LIMIT): the BRIO hash takes them as uint64
+
+
+def _as_seed(seed: object) -> int:
+    """``seed`` (None means 0) as an int in [0, 2**63), or ValueError naming it."""
+    if seed is None:
+        return 0
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
+        raise ValueError(f"seed must be an integer or None, got {seed!r} ({type(seed).__name__})")
+    value = int(seed)
+    if not 0 <= value < SEED_LIMIT:
+        raise ValueError(f"seed must be in [0, 2**63), got {value}")
+    return value
 
 
 def _as_xy(points: ArrayLike, what: str = "points") -> np.ndarray:
@@ -36,6 +53,8 @@ def _as_xy(points: ArrayLike, what: str = "points") -> np.ndarray:
     arr = np.asarray(points)
     if arr.ndim != 2 or arr.shape[1] < 2:
         raise ValueError(f"{what} must have shape (n, 2) or (n, >=3); got {arr.shape}")
+    if np.iscomplexobj(arr):  # the cast below would drop the imaginary part with a warning
+        raise ValueError(f"{what} must be real numbers; got complex values ({arr.dtype})")
     try:
         xy = np.ascontiguousarray(arr[:, :2], dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -111,9 +130,9 @@ class Triangulation:
         seed: int,
         state: MeshState | None,
     ) -> None:
-        self.points = points
-        self.triangles = triangles
-        self.duplicates = duplicates
+        self._points: np.ndarray | None = points
+        self._triangles: np.ndarray | None = triangles
+        self._duplicates: np.ndarray | None = duplicates
         self.stats = stats
         self.locate_mode = locate_mode
         self.seed = seed
@@ -122,6 +141,26 @@ class Triangulation:
         self._neighbors: np.ndarray | None = None
 
     # ------------------------------------------------------------------ derived
+    # The arrays are read-only views of the mesh's buffers, made on first use after each
+    # insert() (an insert in a loop makes none it does not need).
+    @property
+    def points(self) -> np.ndarray:
+        if self._points is None:
+            self._points = self._mesh().points_view()
+        return self._points
+
+    @property
+    def triangles(self) -> np.ndarray:
+        if self._triangles is None:
+            self._triangles = self._mesh().triangles_view()
+        return self._triangles
+
+    @property
+    def duplicates(self) -> np.ndarray:
+        if self._duplicates is None:
+            self._duplicates = self._mesh().duplicates_view()
+        return self._duplicates
+
     @property
     def n_points(self) -> int:
         return int(self.points.shape[0])
@@ -133,10 +172,22 @@ class Triangulation:
     @property
     def neighbors(self) -> np.ndarray:
         if self._neighbors is None:
-            if self._state is None:  # _build() takes the mesh over while an insert() runs
-                raise RuntimeError("this Triangulation lost its mesh in a failed insert()")
-            self._neighbors = neighbors_of(self._state)
+            self._neighbors = self._mesh().neighbors_view()
         return self._neighbors
+
+    def _mesh(self) -> MeshState:
+        """The kernel's mesh; gone only after an insert() failed half-way."""
+        if self._state is None:  # insert() holds the mesh while the kernel changes it
+            raise RuntimeError("this Triangulation lost its mesh in a failed insert()")
+        return self._state
+
+    def _adopt(self, state: MeshState, stats: dict[str, int]) -> None:
+        """Show ``state``'s mesh: the public arrays become views of its buffers."""
+        self._state = state
+        self._points = self._triangles = self._duplicates = None
+        self.stats = stats
+        self._hull = None
+        self._neighbors = None
 
     @property
     def hull(self) -> np.ndarray:
@@ -172,16 +223,41 @@ class Triangulation:
         """Add points and keep the triangulation Delaunay; return their new row indices.
 
         The result equals ``triangulate`` of all rows so far (for points in general
-        position). Points equal in XY to an existing row are merged into it.
+        position). Points equal in XY to an existing row are merged into it (the first
+        row of a group is kept, as in :func:`triangulate`).
+
+        The points go into the existing mesh in place: each is located by a walk (or
+        the history DAG) and the triangles around it are split and flipped, so a call
+        with k points costs O(k) expected, not O(n) - except when a new point lies above
+        the highest point so far (larger y, or equal y and larger x): the outer triangle
+        of the algorithm must then move and the whole triangulation is rebuilt, O(n).
+
+        Arrays read before the call: ``points``, ``triangles``, ``neighbors`` and
+        ``duplicates`` are read-only *views* of buffers that ``insert()`` updates in
+        place. A view taken earlier keeps its old shape, and rows [0, n) of ``points``
+        and ``duplicates`` keep their values; but the rows of an earlier ``triangles``
+        or ``neighbors`` view may now hold triangles of the new mesh (or, when a buffer
+        had to grow, still the old ones). Read the attributes again after an insert,
+        or copy what must stay (a :class:`~tin.TIN` keeps its own copies). ``hull`` is
+        a new array after every insert. If the kernel fails half-way (an internal
+        error, never expected) the Triangulation is left unusable.
         """
         new_xy = _as_xy(points)
-        first = self.n_points
+        state = self._mesh()
+        first = state.n_points
         rows = np.arange(first, first + new_xy.shape[0], dtype=np.int32)
         if new_xy.shape[0] == 0:
             return rows
-        all_xy = np.concatenate([self.points, new_xy])
-        built = _build(all_xy, self.locate_mode, self.seed, existing=self)
-        self.__dict__.update(built.__dict__)
+        if can_extend(state, new_xy):
+            self._state = None  # until the kernel is done with the mesh
+            result = extend(state, new_xy, self.seed, self.stats)
+        else:  # a point above p0: rebuild around the new outer triangle
+            all_xy = np.concatenate([self.points, new_xy])
+            result = _kernel_build(all_xy, self.locate_mode, self.seed)
+            for k in ("triangles_created", "flips", "walk_steps", "locate_fallbacks"):
+                if k in result.stats:
+                    result.stats[k] += self.stats.get(k, 0)
+        self._adopt(result.state, result.stats)
         return rows
 
     def __repr__(self) -> str:
@@ -206,34 +282,42 @@ def triangulate(
         the last triangle touched; ``"dag"`` inserts in a seeded random order and descends
         the history DAG of the seed algorithm.
     seed : int, optional
-        Seed of the random insertion order (the result is deterministic for a given seed,
-        also on cocircular input). ``None`` means 0.
+        Seed of the random insertion order, an integer in [0, 2**63) (the result is
+        deterministic for a given seed, also on cocircular input). ``None`` means 0.
 
     Raises
     ------
     ValueError
-        If a row holds NaN or inf (the message names the first such row).
+        If a row holds NaN or inf (the message names the first such row), the points are
+        complex or not numbers, or ``seed`` is not an integer in [0, 2**63).
     tin.DegenerateInputError
         If there are fewer than 3 distinct points or all points are collinear.
     """
     if locate not in LOCATE_MODES:
         raise ValueError(f"locate must be one of {LOCATE_MODES}, got {locate!r}")
+    seed_value = _as_seed(seed)
     xy = _as_xy(points)
-    return _build(xy, locate, 0 if seed is None else int(seed))
+    result = _kernel_build(xy, locate, seed_value)
+    tri = Triangulation(
+        result.state.points_view(),
+        result.state.triangles_view(),
+        result.state.duplicates_view(),
+        result.stats,
+        locate,
+        seed_value,
+        result.state,
+    )
+    return tri
 
 
-def _build(
-    xy: np.ndarray, locate: str, seed: int, existing: Triangulation | None = None
-) -> Triangulation:
+def _kernel_build(xy: np.ndarray, locate: str, seed: int) -> KernelResult:
+    """Triangulate ``xy`` from scratch, or raise DegenerateInputError."""
     n = xy.shape[0]
     if n < 3:
         raise DegenerateInputError(f"need at least 3 distinct points, got {n} point(s)")
-    result = delaunay(xy, locate == "dag", seed, existing)
-    if existing is not None:
-        # the build continued from (and now owns) the existing mesh
-        existing._state = None
-    n_distinct = int(np.count_nonzero(result.duplicates == np.arange(n)))
-    if result.triangles.shape[0] == 0:
+    result = delaunay(xy, locate == "dag", seed)
+    if result.state.m == 0:
+        n_distinct = n - result.state.n_merged
         if n_distinct < 3:
             raise DegenerateInputError(
                 f"need at least 3 distinct points, got {n_distinct} distinct of {n}"
@@ -241,6 +325,4 @@ def _build(
         raise DegenerateInputError(
             f"all {n_distinct} distinct points are collinear; no triangle can be formed"
         )
-    stats = dict(result.stats)
-    stats["duplicates"] = n - n_distinct
-    return Triangulation(xy, result.triangles, result.duplicates, stats, locate, seed, result.state)
+    return result
