@@ -218,3 +218,27 @@ def test_insert_rejects_bad_points_and_keeps_the_mesh():
         tri.insert(np.array([[0.5 + 1j, 0.5]]))
     assert triangle_set(tri.triangles) == before and tri.n_points == 50
     assert tri.insert(np.empty((0, 2))).tolist() == []
+
+
+def test_too_many_points_are_refused_before_the_mesh_changes(monkeypatch):
+    from tin.delaunay import _build
+
+    tri = tin.triangulate(np.random.default_rng(9).random((50, 2)))
+    monkeypatch.setattr(_build, "MAX_POINTS", 60)
+    with pytest.raises(ValueError, match="more than the 60"):
+        tri.insert(np.random.default_rng(10).random((20, 2)) * 0.5)
+    assert tri.n_points == 50
+    tri.insert([[0.5, 0.5]])  # still usable
+    check_equals_fresh(tri, "walk")
+
+
+@pytest.mark.parametrize("scale, offset", [(1e200, 0.0), (1e-300, 0.0), (1.0, 5e6), (1e-9, 1.0)])
+def test_single_inserts_at_extreme_magnitudes(scale, offset):
+    """The grid of walk starts divides by the extent: it must cope with any magnitude."""
+    rng = np.random.default_rng(11)
+    xy = rng.random((400, 2)) * scale + offset
+    tri = tin.triangulate(xy[:150])
+    assert tri.neighbors.size
+    for i in range(150, 400):
+        tri.insert(xy[i : i + 1])
+    check_equals_fresh(tri, "walk")

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 from tin.delaunay._build import (
     KernelResult,
     MeshState,
+    _check_size,
     can_extend,
     delaunay,
     extend,
@@ -96,7 +97,9 @@ def locate_points(
 class Triangulation:
     """A Delaunay triangulation of points in the XY plane.
 
-    Build one with :func:`triangulate`; add points later with :meth:`insert`.
+    Build one with :func:`triangulate`; add points later with :meth:`insert`. The arrays
+    below are read-only; ``insert()`` updates the mesh in place (see there for what an
+    array read before it still holds).
 
     Attributes
     ----------
@@ -239,8 +242,9 @@ class Triangulation:
         or ``neighbors`` view may now hold triangles of the new mesh (or, when a buffer
         had to grow, still the old ones). Read the attributes again after an insert,
         or copy what must stay (a :class:`~tin.TIN` keeps its own copies). ``hull`` is
-        a new array after every insert. If the kernel fails half-way (an internal
-        error, never expected) the Triangulation is left unusable.
+        a new array after every insert (recomputed from all triangles, O(n), when next
+        read). If the kernel fails half-way (an internal error, never expected) the
+        Triangulation is left unusable.
         """
         new_xy = _as_xy(points)
         state = self._mesh()
@@ -249,6 +253,7 @@ class Triangulation:
         if new_xy.shape[0] == 0:
             return rows
         if can_extend(state, new_xy):
+            _check_size(first + new_xy.shape[0], state.use_dag)  # before anything changes
             self._state = None  # until the kernel is done with the mesh
             result = extend(state, new_xy, self.seed, self.stats)
         else:  # a point above p0: rebuild around the new outer triangle
