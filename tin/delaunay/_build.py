@@ -22,7 +22,7 @@ otherwise ``insert()`` rebuilds from scratch, O(n).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
@@ -67,7 +67,9 @@ class MeshState:
 
     ``p0``: input row of the outer triangle's real vertex; ``start``: slot the next walk
     starts from; ``grid``, ``grid_frame``: where the walk of a small ``insert()`` starts
-    (:mod:`._grid`, built for ``grid_points`` points on first use).
+    (:mod:`._grid`, built for ``grid_points`` points on first use); ``counters``: the
+    kernel's (:mod:`._counters`), accumulated over the build and every insert;
+    ``scratch``: counters of walks that are not reported.
     """
 
     xy: np.ndarray
@@ -88,6 +90,15 @@ class MeshState:
     grid: np.ndarray | None = None
     grid_frame: np.ndarray | None = None
     grid_points: int = 0
+    counters: np.ndarray = field(default_factory=new_counters)
+    scratch: np.ndarray = field(default_factory=new_counters)
+
+    def stats(self) -> dict[str, int]:
+        """``Triangulation.stats``: the counters (over the build and every insert since)
+        and the number of rows merged as duplicates."""
+        stats = stats_of(self.counters, self.use_dag, self.n_nodes)
+        stats["duplicates"] = self.n_merged
+        return stats
 
     def points_view(self) -> np.ndarray:
         """(n, 2) float64 read-only view of the points in use."""
@@ -107,15 +118,6 @@ class MeshState:
             self.neighbors = np.empty((self.V.shape[0] // 3, 3), np.int32)
             _fill_neighbors(self.H, self.m, self.neighbors)
         return _read_only(self.neighbors[: self.m])
-
-
-@dataclass
-class KernelResult:
-    """What :func:`delaunay` returns: the stats and the state (whose views are the
-    triangles, duplicates and points of the result)."""
-
-    stats: dict[str, int]
-    state: MeshState
 
 
 def _read_only(view: np.ndarray) -> np.ndarray:
@@ -254,7 +256,6 @@ def _insert_points(
     xy: np.ndarray,
     order: np.ndarray,
     state: MeshState,
-    counters: np.ndarray,
     perm: np.ndarray | None,
 ) -> None:
     """Insert the points ``order``: ids into ``xy``, id i being input row ``perm[i]``
@@ -269,7 +270,7 @@ def _insert_points(
         state.dag,
         state.n_nodes,
         state.dup_of,
-        counters,
+        state.counters,
         state.start,
     )
     if status != OK:
@@ -278,8 +279,8 @@ def _insert_points(
     state.start = min(start, n_slots - 1)
 
 
-def _finish(state: MeshState, counters: np.ndarray) -> KernelResult:
-    """Drop the triangles touching p-1/p-2, merge duplicates, gather the stats."""
+def _finish(state: MeshState) -> MeshState:
+    """Drop the triangles touching p-1/p-2, merge duplicates."""
     state.m = _partition_real_first(state.V, state.H, 0, state.n_slots, state.use_dag, state.dag)
     nodes = state.dag[0]
     n = state.n_points
@@ -288,12 +289,10 @@ def _finish(state: MeshState, counters: np.ndarray) -> KernelResult:
         state.V, 3 * state.n_slots, state.dup_of[:n], nodes, state.n_nodes, state.duplicates
     )
     state.n_merged = int(np.count_nonzero(state.duplicates[:n] != np.arange(n)))
-    stats = stats_of(counters, state.use_dag, state.n_nodes)
-    stats["duplicates"] = state.n_merged
-    return KernelResult(stats, state)
+    return state
 
 
-def _build_fresh(xy: np.ndarray, use_dag: bool, seed: int) -> KernelResult:
+def _build_fresh(xy: np.ndarray, use_dag: bool, seed: int) -> MeshState:
     """Triangulate ``xy`` from the outer triangle up."""
     n = xy.shape[0]
     state = _fresh_state(xy, use_dag)
@@ -303,9 +302,8 @@ def _build_fresh(xy: np.ndarray, use_dag: bool, seed: int) -> KernelResult:
     )
     del others
     work_xy = _gather_rows(xy, perm)  # internal id i is input row perm[i]
-    counters = new_counters()
-    counters[C_CREATED] = 1  # the outer triangle p0 p-1 p-2
-    _insert_points(work_xy, np.arange(1, n, dtype=np.int32), state, counters, perm)
+    state.counters[C_CREATED] = 1  # the outer triangle p0 p-1 p-2
+    _insert_points(work_xy, np.arange(1, n, dtype=np.int32), state, perm)
     del work_xy
     dup_ext = np.empty(n + _spare_rows(n), np.int32)
     dup_ext[:n] = -1
@@ -313,7 +311,7 @@ def _build_fresh(xy: np.ndarray, use_dag: bool, seed: int) -> KernelResult:
     _to_input_ids(state.V, 3 * state.n_slots, perm, state.dup_of, dup_ext, nodes, state.n_nodes)
     state.dup_of = dup_ext
     del perm
-    return _finish(state, counters)
+    return _finish(state)
 
 
 def _extension_order(xy: np.ndarray, first: int, use_dag: bool, seed: int) -> np.ndarray:
@@ -333,9 +331,7 @@ def can_extend(state: MeshState, new_xy: np.ndarray) -> bool:
     return bool(no_row_above(new_xy, top[0], top[1]))
 
 
-def extend(
-    state: MeshState, new_xy: np.ndarray, seed: int, stats_so_far: dict[str, int]
-) -> KernelResult:
+def extend(state: MeshState, new_xy: np.ndarray, seed: int) -> None:
     """Insert the rows ``new_xy`` into the finished mesh ``state``, in place.
 
     Needs :func:`can_extend`. Costs O(k) expected for k new points (plus the hull size,
@@ -350,7 +346,6 @@ def extend(
     state.n_points = n
     xy = state.xy[:n]
     order = _extension_order(xy, n_old, state.use_dag, seed)
-    counters = new_counters()
     if state.grid is None or n_old > 2 * state.grid_points:
         if not state.use_dag and 16 * order.shape[0] < state.m:  # small calls only
             state.grid, state.grid_frame = new_grid(xy[:n_old], state.V, state.m)
@@ -368,26 +363,19 @@ def extend(
         state.dup_of,
         state.duplicates,
         n_old,
-        counters,
+        state.counters,
         state.start,
         _NO_GRID if state.grid is None else state.grid,
         _NO_FRAME if state.grid_frame is None else state.grid_frame,
         _NO_NEIGHBORS if state.neighbors is None else state.neighbors,
-        new_counters(),
+        state.scratch,
     )
     if status != OK:
         _location_failed(status, bad)
     state.n_slots, state.m, state.n_nodes, state.dag, state.start = n_slots, m, n_nodes, dag, start
     state.n_merged += merged
-    stats = stats_of(counters, state.use_dag, state.n_nodes)
-    # counters accumulate over the build and every later insert()
-    for k in ("triangles_created", "flips", "walk_steps", "locate_fallbacks"):
-        if k in stats:
-            stats[k] += stats_so_far.get(k, 0)
-    stats["duplicates"] = state.n_merged
-    return KernelResult(stats, state)
 
 
-def delaunay(xy: np.ndarray, use_dag: bool, seed: int) -> KernelResult:
+def delaunay(xy: np.ndarray, use_dag: bool, seed: int) -> MeshState:
     """Triangulate ``xy`` from scratch (:func:`extend` inserts into an existing mesh)."""
     return _build_fresh(xy, use_dag, seed)

@@ -19,7 +19,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tin.delaunay._build import (
-    KernelResult,
     MeshState,
     _check_size,
     can_extend,
@@ -136,7 +135,7 @@ class Triangulation:
         self._points: np.ndarray | None = points
         self._triangles: np.ndarray | None = triangles
         self._duplicates: np.ndarray | None = duplicates
-        self.stats = stats
+        self._stats: dict[str, int] | None = stats
         self.locate_mode = locate_mode
         self.seed = seed
         self._state = state  # the kernel's mesh, kept for insert()
@@ -165,6 +164,12 @@ class Triangulation:
         return self._duplicates
 
     @property
+    def stats(self) -> dict[str, int]:
+        if self._stats is None:
+            self._stats = self._mesh().stats()
+        return self._stats
+
+    @property
     def n_points(self) -> int:
         return int(self.points.shape[0])
 
@@ -184,11 +189,11 @@ class Triangulation:
             raise RuntimeError("this Triangulation lost its mesh in a failed insert()")
         return self._state
 
-    def _adopt(self, state: MeshState, stats: dict[str, int]) -> None:
+    def _adopt(self, state: MeshState) -> None:
         """Show ``state``'s mesh: the public arrays become views of its buffers."""
         self._state = state
         self._points = self._triangles = self._duplicates = None
-        self.stats = stats
+        self._stats = None
         self._hull = None
         self._neighbors = None
 
@@ -255,14 +260,14 @@ class Triangulation:
         if can_extend(state, new_xy):
             _check_size(first + new_xy.shape[0], state.use_dag)  # before anything changes
             self._state = None  # until the kernel is done with the mesh
-            result = extend(state, new_xy, self.seed, self.stats)
+            extend(state, new_xy, self.seed)
         else:  # a point above p0: rebuild around the new outer triangle
-            all_xy = np.concatenate([self.points, new_xy])
-            result = _kernel_build(all_xy, self.locate_mode, self.seed)
-            for k in ("triangles_created", "flips", "walk_steps", "locate_fallbacks"):
-                if k in result.stats:
-                    result.stats[k] += self.stats.get(k, 0)
-        self._adopt(result.state, result.stats)
+            rebuilt = _kernel_build(
+                np.concatenate([self.points, new_xy]), self.locate_mode, self.seed
+            )
+            rebuilt.counters += state.counters  # the stats count all the work done
+            state = rebuilt
+        self._adopt(state)
         return rows
 
     def __repr__(self) -> str:
@@ -302,27 +307,26 @@ def triangulate(
         raise ValueError(f"locate must be one of {LOCATE_MODES}, got {locate!r}")
     seed_value = _as_seed(seed)
     xy = _as_xy(points)
-    result = _kernel_build(xy, locate, seed_value)
-    tri = Triangulation(
-        result.state.points_view(),
-        result.state.triangles_view(),
-        result.state.duplicates_view(),
-        result.stats,
+    state = _kernel_build(xy, locate, seed_value)
+    return Triangulation(
+        state.points_view(),
+        state.triangles_view(),
+        state.duplicates_view(),
+        state.stats(),
         locate,
         seed_value,
-        result.state,
+        state,
     )
-    return tri
 
 
-def _kernel_build(xy: np.ndarray, locate: str, seed: int) -> KernelResult:
+def _kernel_build(xy: np.ndarray, locate: str, seed: int) -> MeshState:
     """Triangulate ``xy`` from scratch, or raise DegenerateInputError."""
     n = xy.shape[0]
     if n < 3:
         raise DegenerateInputError(f"need at least 3 distinct points, got {n} point(s)")
-    result = delaunay(xy, locate == "dag", seed)
-    if result.state.m == 0:
-        n_distinct = n - result.state.n_merged
+    state = delaunay(xy, locate == "dag", seed)
+    if state.m == 0:
+        n_distinct = n - state.n_merged
         if n_distinct < 3:
             raise DegenerateInputError(
                 f"need at least 3 distinct points, got {n_distinct} distinct of {n}"
@@ -330,4 +334,4 @@ def _kernel_build(xy: np.ndarray, locate: str, seed: int) -> KernelResult:
         raise DegenerateInputError(
             f"all {n_distinct} distinct points are collinear; no triangle can be formed"
         )
-    return result
+    return state
