@@ -15,7 +15,7 @@ back to input rows at the end.
 :func:`extend` continues inserting into the mesh of an existing
 :class:`~tin.delaunay.triangulation.Triangulation` (``insert``), in input rows and in
 place: the buffers of :class:`MeshState` have room to grow, and the finishing steps
-redo only what the new points changed (:func:`_finish_extension`), so one point costs
+redo only what the new points changed (:mod:`._extend`), so one point costs
 O(1) expected. Possible as long as no new point is above p0 (:func:`can_extend`);
 otherwise ``insert()`` rebuilds from scratch, O(n).
 """

@@ -77,7 +77,7 @@ def _partition_real_first(V, H, lo, n_slots, use_dag, dag):
 
     Slots [0, lo) must hold real triangles already (0 for a fresh build; the previous m
     after an ``insert()``: a real triangle stays real through splits and flips, see
-    :func:`tin.delaunay._build._finish_extension`), so only [lo, n_slots) is scanned.
+    :mod:`tin.delaunay._extend`), so only [lo, n_slots) is scanned.
     Triangles touching p-1 or p-2 are few (they wrap the hull), so this is one scan to
     count them and a few swaps to move them past the real ones. The DAG's slot links
     follow the moves.
