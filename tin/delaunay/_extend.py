@@ -7,7 +7,10 @@ already finished, for the new points only. Each step does work in proportion to 
 the new points change, never to the mesh size:
 
 * the walk starts near the first point (:mod:`._grid`);
-* only slots [m_old, n_slots) are partitioned (a real triangle stays real);
+* only slots [m_old, n_slots) are partitioned: a real triangle stays real (a split of a
+  real triangle or edge makes real triangles beside it, and a flip needs both triangles
+  real or both touching p-1/p-2: an edge of a real triangle with p-1/p-2 beyond it is
+  never illegal);
 * only the new rows are resolved as duplicates;
 * only the stars of the new vertices get new neighbour rows.
 
