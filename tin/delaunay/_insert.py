@@ -44,7 +44,7 @@ ERR_WALK = 1  # a walk and the exhaustive fallback both failed to locate a point
 ERR_DAG = 2  # a DAG descent and the exhaustive fallback both failed to locate a point
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _split_triangle(V, H, t, r, n_slots, stack):
     r"""Split slot t = (a, b, c) at interior point r into (a, b, r), (b, c, r), (c, a, r)::
 
@@ -84,7 +84,7 @@ def _split_triangle(V, H, t, r, n_slots, stack):
     stack[2] = g0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _split_edge(V, H, e, r, n_slots, stack):
     r"""Split the edge of corner e (u -> v) at point r on it, and both triangles beside it::
 
@@ -178,8 +178,6 @@ def _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes):
     flips = 0
     node_room = dag[1].shape[0]
     while sp > 0:
-        if sp + 1 > stack.shape[0] or (use_dag and n_nodes + 2 > node_room):
-            break
         sp -= 1
         a = stack[sp]
         b = H[a]
@@ -187,6 +185,10 @@ def _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes):
             continue
         if not _is_illegal(xy, V[a], V[_next(a)], r, V[_prev(b)], rx, ry):
             continue
+        # room is checked only before a flip (most edges tested are legal): if there is
+        # none, leave a on the stack (unflipped) for the caller to grow and call again
+        if sp + 2 > stack.shape[0] or (use_dag and n_nodes + 2 > node_room):
+            return sp + 1, n_nodes, flips
         _flip(V, H, a)
         flips += 1
         if use_dag:
