@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from tin._checks import available_memory, format_bytes
+from tin._deprecation import UNSET, renamed_keyword
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io._raster_blocks import BandBlock, band_blocks
@@ -43,7 +44,7 @@ def read_raster_points(
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
     progress: ProgressCallback | None = None,
-    band: int | None = None,
+    band: Any = UNSET,
 ) -> PointCloud:
     """One point per valid cell of band ``band_index`` (1-based): x, y at the cell centre,
     z the cell value.
@@ -59,13 +60,7 @@ def read_raster_points(
     import rasterio
     from rasterio.errors import RasterioIOError
 
-    if band is not None:
-        warnings.warn(
-            "read_raster_points(band=...) is deprecated; use band_index=",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        band_index = band
+    band_index = renamed_keyword("band", band, "band_index", band_index)
     path = Path(path)
     require_input_file(path)
     try:
