@@ -9,7 +9,13 @@ import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_output", "input_file_problem", "output_target", "user_writable"]
+__all__ = ["atomic_output", "input_file_problem", "link_target", "output_target", "user_writable"]
+
+
+def link_target(path: Path) -> Path:
+    """The file a write to ``path`` replaces: the target of a symbolic link (outputs are
+    written through links), else ``path`` itself."""
+    return Path(os.path.realpath(path)) if path.is_symlink() else path
 
 
 def output_target(path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
@@ -25,7 +31,7 @@ def output_target(path: str | os.PathLike[str], *, overwrite: bool = False) -> P
     :class:`FileNotFoundError` with a message that names the path.
     """
     given = Path(path)
-    target = Path(os.path.realpath(given)) if given.is_symlink() else given
+    target = link_target(given)
     folder = target.parent
     if folder.exists() and not folder.is_dir():
         raise NotADirectoryError(

@@ -21,6 +21,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from tin._files import link_target
+
 __all__ = ["OutputStaging"]
 
 
@@ -42,7 +44,7 @@ class OutputStaging:
         final = Path(final)
         if final in self._staged:
             raise ValueError(f"{final} is already being written by this run")
-        target = Path(os.path.realpath(final)) if final.is_symlink() else final
+        target = link_target(final)
         self._make_folder(target.parent)
         tmp = target.with_name(f".{target.stem}.tin-{uuid.uuid4().hex[:10]}{target.suffix}")
         self._staged[final] = tmp

@@ -18,7 +18,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from tin._files import input_file_problem, user_writable
+from tin._files import input_file_problem, link_target, user_writable
 from tin.io.las import NOISE_CLASSES
 from tin.pipeline.config import Document, Override
 from tin.pipeline.errors import ConfigError, Problem
@@ -448,7 +448,7 @@ def _check_files(stages: list[Stage], out: _Collector, *, overwrite: bool = Fals
             continue
         path = stage.options["path"]
         target = _real(path)  # a link is written through: what matters is its target
-        problem = _output_problem(path, target if path.is_symlink() else path, overwrite)
+        problem = _output_problem(path, link_target(path), overwrite)
         if problem:
             out.add(stage.label, "path", problem)
         if target in written:
