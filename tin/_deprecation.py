@@ -32,8 +32,9 @@ def warn_renamed(old: str, new: str, *, stacklevel: int = 3) -> None:
 def renamed_keyword(old: str, old_value: object, new: str, new_value: T) -> T:
     """The value of keyword ``new``, or of its deprecated spelling ``old`` if that was given.
 
-    ``old_value`` is :data:`UNSET` when the caller did not pass ``old``. Passing both is a
-    ``TypeError``, as for any keyword given twice.
+    ``old_value`` is :data:`UNSET` when the caller did not pass ``old``. If the caller
+    passed ``old``, its value is used (and warned about): ``new`` cannot tell a value the
+    caller gave from its default.
     """
     if old_value is UNSET:
         return new_value
