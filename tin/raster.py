@@ -12,7 +12,6 @@ Conventions
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -21,8 +20,7 @@ import numpy as np
 
 from tin._checks import real_number
 from tin._deprecation import warn_renamed
-from tin._files import atomic_output
-from tin.crs import as_crs, to_rasterio
+from tin.crs import as_crs
 
 if TYPE_CHECKING:
     from affine import Affine
@@ -31,6 +29,7 @@ if TYPE_CHECKING:
 __all__ = ["Bounds", "Raster"]
 
 _TILE = 256  # GeoTIFF tile size (a multiple of 16, as the format requires)
+_STRIP_CELLS = 4_000_000  # cells per window to_geotiff hands the writer (32 MB as float64)
 GEOTIFF_SUFFIXES = (".tif", ".tiff")
 # Sample types of GeoTIFF outputs: those every GeoTIFF reader handles (no float16).
 GEOTIFF_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
@@ -71,6 +70,9 @@ class Raster:
     band : str
         What the values are (``"elevation"``, ``"slope"``, ...), written as the GeoTIFF band
         description.
+    units : str or None
+        Unit of the values (``"degree"``, ``"percent"``...), written as the GeoTIFF band
+        unit type; ``None`` when unknown.
     """
 
     def __init__(
@@ -80,6 +82,7 @@ class Raster:
         crs: Any = None,
         nodata: float = np.nan,
         band: str = "elevation",
+        units: str | None = None,
     ) -> None:
         from affine import Affine
 
@@ -97,6 +100,7 @@ class Raster:
         self.crs = as_crs(crs)
         self.nodata = float(nodata)
         self.band = str(band)
+        self.units = None if units is None else str(units)
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -143,6 +147,7 @@ class Raster:
         *,
         nodata: float | None = None,
         overwrite: bool = False,
+        cog: bool = False,
     ) -> Path:
         """Write the raster as a tiled, deflate-compressed GeoTIFF with CRS and nodata.
 
@@ -160,71 +165,36 @@ class Raster:
         overwrite : bool
             Replace ``path`` even if it is read-only. A symbolic link is written through
             (the file it points to is replaced; the link stays).
+        cog : bool
+            Write a Cloud Optimized GeoTIFF (with overviews), see
+            :class:`tin.io.geotiff.GeoTiffWriter`.
 
-        Returns the path written, as a :class:`pathlib.Path`.
+        The band gets ``self.band`` as description, ``self.units`` (if any) as unit type
+        and its statistics. Returns the path written, as a :class:`pathlib.Path`.
         """
-        import rasterio
+        from tin.io.geotiff import GeoTiffWriter
 
-        dtype = _geotiff_dtype(dtype)
         fill = self.nodata if nodata is None else real_number("nodata", nodata, allow_nan=True)
-        values = np.where(self.valid, self.data, fill)
-        if dtype.kind in "iu":
-            values = self._as_integers(values, fill, dtype)
-        else:
-            self._check_float_range(values, fill, dtype)
-        profile = {
-            "driver": "GTiff",
-            "width": self.shape[1],
-            "height": self.shape[0],
-            "count": 1,
-            "dtype": dtype.name,
-            "crs": to_rasterio(self.crs),
-            "transform": self.transform,
-            "nodata": fill,
-            "tiled": True,
-            "blockxsize": _TILE,
-            "blockysize": _TILE,
-            "compress": "deflate",
-            "predictor": 3 if dtype.kind == "f" else 2,
-            "BIGTIFF": "IF_SAFER",
-        }
-        path = Path(path)
-        with atomic_output(path, overwrite=overwrite) as tmp:
-            with rasterio.open(tmp, "w", **profile) as dst:
-                dst.write(values.astype(dtype), 1)
-                dst.set_band_description(1, self.band)
-        return path
-
-    @staticmethod
-    def _check_float_range(values: np.ndarray, fill: float, dtype: np.dtype) -> None:
-        """Refuse values (or a nodata) that ``dtype`` would turn into infinity."""
-        biggest = float(np.finfo(dtype).max)
-        finite = values[np.isfinite(values)]
-        if finite.size and float(np.abs(finite).max()) > biggest:
-            raise ValueError(
-                f"values span [{finite.min():.6g}, {finite.max():.6g}], beyond the largest "
-                f"{dtype} ({biggest:.6g}); write them with dtype='float64'"
-            )
-        if math.isfinite(fill) and abs(fill) > biggest:
-            raise ValueError(f"nodata {fill!r} does not fit in {dtype}; choose another")
-
-    @staticmethod
-    def _as_integers(values: np.ndarray, fill: float, dtype: np.dtype) -> np.ndarray:
-        if np.isnan(fill):
-            raise ValueError(
-                f"nodata is NaN, which {dtype} cannot hold; pass to_geotiff("
-                f"..., nodata=<an integer value>)"
-            )
-        info = np.iinfo(dtype)
-        if fill != np.rint(fill):
-            raise ValueError(f"nodata {fill} is not an integer, so {dtype} cannot hold it")
-        rounded = np.rint(values)
-        if rounded.min() < info.min or rounded.max() > info.max:
-            raise ValueError(
-                f"values span [{rounded.min()}, {rounded.max()}], outside the "
-                f"range of {dtype} [{info.min}, {info.max}]"
-            )
-        return rounded
+        rows, cols = self.shape
+        valid = self.valid
+        with GeoTiffWriter(
+            path,
+            width=cols,
+            height=rows,
+            transform=self.transform,
+            crs=self.crs,
+            dtype=dtype,
+            nodata=fill,
+            band=self.band,
+            units=self.units,
+            cog=cog,
+            overwrite=overwrite,
+        ) as writer:
+            step = max(_TILE, _STRIP_CELLS // max(cols, 1) // _TILE * _TILE)
+            for row in range(0, rows, step):  # in strips: a few copies of a strip at a time
+                strip = slice(row, row + step)
+                writer.write(row, 0, np.where(valid[strip], self.data[strip], np.nan))
+        return writer.path
 
     def __repr__(self) -> str:
         rows, cols = self.shape
