@@ -220,27 +220,43 @@ def _coverage(raster: Raster) -> str:
 
 
 def write_raster_stage(stage: Stage, state: RunState) -> str:
+    """Rasterize straight into the staged GeoTIFF, in blocks of rows
+    (:meth:`tin.TIN.write_raster`): the run never holds the whole raster."""
     o = stage.options
-    raster = _rasterize(
-        stage,
-        state,
-        o["band"],
-        bounds=o["bounds"],
-        nodata=o["nodata"],
-        slope_method=o["slope_method"],
-        units=o["units"],
-        azimuth=o["azimuth"],
-        altitude=o["altitude"],
-    )
+    if state.advance_raster is None:
+        state.advance_raster = state.progress.task("rasterizing", max(state.rasters_total, 1))
     tmp = state.staging.temp_path(o["path"])
     try:
-        raster.to_geotiff(tmp, dtype=o["dtype"])
+        state.surface.write_raster(
+            tmp,
+            o["resolution"],
+            band=o["band"],
+            max_edge=o.get("max_edge"),
+            bounds=o["bounds"],
+            nodata=o["nodata"],
+            dtype=o["dtype"],
+            slope_method=o["slope_method"],
+            units=o["units"],
+            azimuth=o["azimuth"],
+            altitude=o["altitude"],
+        )
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None
+    state.advance_raster()
     state.outputs.append((stage, o["path"]))
     return (
-        f"{o['band']} at {_length(o['resolution'], state)}: {_coverage(raster)} -> {o['path'].name}"
+        f"{o['band']} at {_length(o['resolution'], state)}: {_file_coverage(tmp)} "
+        f"-> {o['path'].name}"
     )
+
+
+def _file_coverage(path: Path) -> str:
+    """:func:`_coverage` of a written GeoTIFF, from its size and valid-cell statistics."""
+    import rasterio
+
+    with rasterio.open(path) as src:
+        share = float(src.tags(1).get("STATISTICS_VALID_PERCENT", "nan"))
+        return f"{src.width} x {src.height} cells, {share:.0f}% with data"
 
 
 def write_mesh_stage(stage: Stage, state: RunState) -> str:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -258,9 +258,52 @@ def _grid_shape(grid: Bounds, xres: float, yres: float, band: str) -> tuple[int,
         )
         raise ValueError(
             f"a {rows_f:.6g} x {cols_f:.6g} grid ({size}) is too large to rasterize ({why}); "
-            f"use a resolution of {finest:.4g} or coarser, or smaller bounds"
+            f"use a resolution of {finest:.4g} or coarser, or smaller bounds; "
+            "TIN.write_raster() writes a GeoTIFF of any size in blocks of rows"
         )
     return int(round(rows_f)), int(round(cols_f))
+
+
+# Memory budget of one block of write_raster(): the grids of _BYTES_PER_CELL plus the
+# writer's copies (filled, stored and re-read values, the valid mask), about 32 bytes.
+_BLOCK_BYTES = 64 * 2**20
+_WRITER_BYTES_PER_CELL = 32
+_GEOTIFF_MAX_SIDE = 2**31 - 1  # GDAL counts rows and columns in C ints
+
+
+def _file_blocks(
+    grid: Bounds, xres: float, yres: float, band: str
+) -> tuple[int, int, Iterator[tuple[int, int, int, int]]]:
+    """``(rows, cols)`` of the grid and the windows ``(row_off, col_off, rows, cols)``
+    that ``write_raster`` computes one at a time, in row-major order: full-width blocks
+    of rows within :data:`_BLOCK_BYTES` (split into columns only when one row is over
+    the budget). No memory check: only the sides must fit a GeoTIFF."""
+    rows_f = float(grid.top - grid.bottom) / yres
+    cols_f = float(grid.right - grid.left) / xres
+    if max(rows_f, cols_f) > _GEOTIFF_MAX_SIDE:
+        raise ValueError(
+            f"a {rows_f:.6g} x {cols_f:.6g} grid is too large for a GeoTIFF (at most "
+            f"{_GEOTIFF_MAX_SIDE:,} rows and columns); use a coarser resolution"
+        )
+    nrows, ncols = int(round(rows_f)), int(round(cols_f))
+    per_cell = _BYTES_PER_CELL["elevation" if band == "elevation" else "derived"]
+    cells = max(1, _BLOCK_BYTES // (per_cell + _WRITER_BYTES_PER_CELL))
+    block_cols = min(ncols, cells)
+    block_rows = max(1, min(nrows, cells // block_cols))
+    windows = (
+        (row, col, min(block_rows, nrows - row), min(block_cols, ncols - col))
+        for row in range(0, nrows, block_rows)
+        for col in range(0, ncols, block_cols)
+    )
+    return nrows, ncols, windows
+
+
+def _band_unit(options: BandOptions) -> str | None:
+    """Unit type of a band's GeoTIFF: slope and aspect angles or percent; ``None`` for
+    elevation (the TIN does not know its z unit) and hillshade (a 0-255 brightness)."""
+    if options.band == "slope":
+        return "degree" if options.units == "degrees" else "percent"
+    return "degree" if options.band == "aspect" else None
 
 
 def _unit_rows(vectors: np.ndarray) -> np.ndarray:
@@ -705,7 +748,68 @@ class TIN:
         data, _, _ = self._cells(grid, xres, yres, (0, 0, nrows, ncols), options, max_edge)
         data = np.where(np.isnan(data), nodata, data)
         transform = Affine(xres, 0.0, grid.left, 0.0, -yres, grid.top)
-        return Raster(data, transform, crs=self.crs, nodata=nodata, band=band)
+        return Raster(
+            data, transform, crs=self.crs, nodata=nodata, band=band, units=_band_unit(options)
+        )
+
+    def write_raster(
+        self,
+        path: str | os.PathLike[str],
+        resolution: float | tuple[float, float],
+        *,
+        bounds: tuple[float, float, float, float] | None = None,
+        band: str = "elevation",
+        max_edge: float | None = None,
+        nodata: float = np.nan,
+        dtype: str = "float32",
+        cog: bool = False,
+        overwrite: bool = False,
+        slope_method: str = "tin",
+        units: str = "degrees",
+        azimuth: float = 315.0,
+        altitude: float = 45.0,
+        z_factor: float = 1.0,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> Path:
+        """Rasterize the TIN straight into a GeoTIFF, block of rows by block of rows.
+
+        The file is the one ``self.rasterize(resolution, ...).to_geotiff(path, dtype,
+        cog=cog, overwrite=overwrite)`` writes (the same cells, bit for bit, Horn's 3x3
+        windows across block edges included; the statistics may differ in the last
+        digits, as they are summed per block), but memory stays near 64 MiB of cells
+        plus GDAL's block cache whatever the grid size, so a raster larger than memory
+        can be written. Options are those of :meth:`rasterize`; ``dtype``, ``cog`` and
+        ``overwrite`` those of :meth:`tin.Raster.to_geotiff`. ``progress(rows_done,
+        rows)`` is called after each block. The file appears only when complete (see
+        :class:`tin.io.geotiff.GeoTiffWriter`). Returns the path written.
+        """
+        from tin.io.geotiff import GeoTiffWriter
+
+        nodata = real_number("nodata", nodata, allow_nan=True)
+        options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
+        xres, yres = self._resolution(resolution)
+        grid = self._grid_bounds(bounds, xres, yres)
+        self._keep(max_edge)  # a bad max_edge fails before the file is created
+        nrows, ncols, windows = _file_blocks(grid, xres, yres, band)
+        with GeoTiffWriter(
+            path,
+            width=ncols,
+            height=nrows,
+            transform=Affine(xres, 0.0, grid.left, 0.0, -yres, grid.top),
+            crs=self.crs,
+            dtype=dtype,
+            nodata=nodata,
+            band=band,
+            units=_band_unit(options),
+            cog=cog,
+            overwrite=overwrite,
+        ) as writer:
+            for window in windows:
+                data, _, _ = self._cells(grid, xres, yres, window, options, max_edge)
+                writer.write(window[0], window[1], data)
+                if progress is not None and window[1] + window[3] == ncols:
+                    progress(window[0] + window[2], nrows)
+        return writer.path
 
     def _cells(
         self,
