@@ -457,3 +457,25 @@ def test_rasterize_too_large_points_to_write_raster(monkeypatch):
     monkeypatch.setattr(surface_model, "available_memory", lambda: 10_000_000)
     with pytest.raises(ValueError, match=r"too large to rasterize.*TIN\.write_raster\(\)"):
         rough_tin(n=100).rasterize(0.1)
+
+
+def test_gdal_cache_is_bounded_while_writing_and_restored(tmp_path):
+    from rasterio.env import get_gdal_config, set_gdal_config
+
+    previous = get_gdal_config("GDAL_CACHEMAX")
+    set_gdal_config("GDAL_CACHEMAX", 2**30)
+    try:
+        with GeoTiffWriter(tmp_path / "a.tif", width=1000, height=10, transform=TRANSFORM) as w:
+            assert get_gdal_config("GDAL_CACHEMAX") == geotiff._CACHE_FLOOR
+            w.write(0, 0, np.ones((10, 1000)))
+        assert get_gdal_config("GDAL_CACHEMAX") == 2**30
+        wide = 200_000  # two rows of 256 x 256 float64 tiles: 800 MiB
+        with GeoTiffWriter(
+            tmp_path / "b.tif", width=wide, height=1, transform=TRANSFORM, dtype="float64"
+        ):
+            assert get_gdal_config("GDAL_CACHEMAX") == 2 * 256 * wide * 8
+        set_gdal_config("GDAL_CACHEMAX", 2**20)  # a smaller cache is kept
+        with GeoTiffWriter(tmp_path / "c.tif", width=10, height=10, transform=TRANSFORM):
+            assert get_gdal_config("GDAL_CACHEMAX") == 2**20
+    finally:
+        set_gdal_config("GDAL_CACHEMAX", previous)

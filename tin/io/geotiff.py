@@ -3,7 +3,8 @@
 :class:`GeoTiffWriter` writes a single-band, tiled, deflate-compressed GeoTIFF (or, with
 ``cog=True``, a Cloud Optimized GeoTIFF) from windows of values given in any order, so a
 raster larger than memory can be written a block of rows at a time. Memory stays in
-proportion to the largest window written (plus GDAL's block cache).
+proportion to the largest window written, plus GDAL's block cache, which the writer
+bounds to two rows of tiles (at least 64 MiB) while it is open.
 
 Conventions
 -----------
@@ -24,7 +25,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -148,6 +149,30 @@ def _as_integers(values: np.ndarray, dtype: np.dtype) -> np.ndarray:
     return rounded
 
 
+_CACHE_FLOOR = 64 * 2**20  # bytes of GDAL block cache while writing, at least
+
+
+@contextlib.contextmanager
+def _bounded_cache(width: int, block: int, dtype: np.dtype) -> Iterator[None]:
+    """Bound GDAL's block cache to two rows of tiles (at least 64 MiB) meanwhile, then
+    put the previous size back. GDAL keeps written tiles in its cache until it is full,
+    and its default size is 5% of the RAM: unbounded, a 1 GB raster would stay in
+    memory until closed. The cache is process-wide (a reader in another thread shares
+    the bound); it is only ever lowered."""
+    from rasterio.env import get_gdal_config, set_gdal_config
+
+    previous = get_gdal_config("GDAL_CACHEMAX")
+    wanted = int(max(_CACHE_FLOOR, 2 * float(block) * width * dtype.itemsize))
+    if isinstance(previous, int) and previous <= wanted:
+        yield
+        return
+    set_gdal_config("GDAL_CACHEMAX", wanted)
+    try:
+        yield
+    finally:
+        set_gdal_config("GDAL_CACHEMAX", previous)
+
+
 class GeoTiffWriter:
     """A single-band GeoTIFF written window by window; use it as a context manager.
 
@@ -210,6 +235,7 @@ class GeoTiffWriter:
         self._band, self._units = band, units
         self._stack = contextlib.ExitStack()
         self._tmp = self._stack.enter_context(atomic_output(self.path, overwrite=overwrite))
+        self._stack.enter_context(_bounded_cache(self.width, self.block, self.dtype))
         self._tiff = self._tmp.with_name(self._tmp.name[: -len(".tmp")] + ".gtiff.tmp")
         self._dataset: Any = None
         try:
