@@ -479,3 +479,18 @@ def test_gdal_cache_is_bounded_while_writing_and_restored(tmp_path):
             assert get_gdal_config("GDAL_CACHEMAX") == 2**20
     finally:
         set_gdal_config("GDAL_CACHEMAX", previous)
+
+
+def test_write_raster_interrupted_leaves_the_old_file(tmp_path, monkeypatch):
+    monkeypatch.setattr(surface_model, "_BLOCK_BYTES", 5_000 * 84)
+    path = tmp_path / "dem.tif"
+    path.write_bytes(b"previous")
+
+    def interrupt(done, total):
+        if done > total // 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        rough_tin().write_raster(path, 0.5, cog=True, progress=interrupt)
+    assert path.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dem.tif"]
