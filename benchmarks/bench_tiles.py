@@ -16,10 +16,11 @@ Data: ``--data DIR`` (default ``/tmp/tin-bench-lidar-<points>``) holds the LAZ t
 For every worker count N of ``--workers``, in the same run (peers):
 
 * **decode-only ceiling**: N worker processes (spawned, laspy imported, then started
-  together) each decode their share of the files (split by point count, greedy) with
-  ``laspy`` ``chunk_iterator`` and do nothing else; timed from the start signal to the
-  last worker's end. Decoded with each of ``--backends`` (``lazrs``, one thread per
-  process, and ``lazrs-parallel``, the backend ``tin`` reads with, which also uses threads).
+  together) each decode an equal share of the points (the files in order, cut at point
+  indices: a worker seeks into a file it shares) with laspy in chunks of 500 000 points
+  and do nothing else; timed from the start signal to the last worker's end. Decoded
+  with each of ``--backends``: ``lazrs`` (one thread per process) and ``lazrs-parallel``
+  (the backend ``tin`` reads with, which decompresses LAZ chunks on several threads).
 * **end to end**: ``python -m tin dem DATA_DIR OUT.tif --resolution 1 --cog --workers N
   --executor local --quiet`` in a subprocess (and ``--executor dask`` at the largest N
   with ``--dask on``), timed as a whole (start-up, reading, tiling, writing the COG).
@@ -70,7 +71,7 @@ import make_lidar  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 DATA_PREFIX = "tin-bench-lidar-"
 SAMPLE_PERIOD = 0.1  # s
-DECODE_CHUNK = 500_000  # points per chunk_iterator step (tin's DEFAULT_CHUNK)
+DECODE_CHUNK = 500_000  # points per read (tin's DEFAULT_CHUNK)
 RESOLUTION = 1.0  # m
 NEW_OPTIONS = ("--workers", "--executor", "--cog", "--tile-size")  # issue 9's dem options
 SINGLE_RUN_OPTIONS = ("--tile-size", "0")  # the untiled reference of --seams
@@ -237,19 +238,28 @@ def census(data_dir: Path, workers: int) -> dict[str, int]:
 
 
 # ----------------------------------------------------------------------------- decode
-def split_files(files: list[Path], points: list[int], parts: int) -> list[list[str]]:
-    """Split files into ``parts`` groups of nearly equal points (largest first, greedy)."""
-    groups: list[list[str]] = [[] for _ in range(parts)]
-    load = [0] * parts
-    for i in sorted(range(len(files)), key=lambda i: -points[i]):
-        k = load.index(min(load))
-        groups[k].append(str(files[i]))
-        load[k] += points[i]
+def split_points(files: list[Path], points: list[int], parts: int) -> list[list[tuple]]:
+    """Split the files' points into ``parts`` runs of equal size: (path, start, stop) lists.
+
+    The files are taken in order and cut at point indices, so every worker decodes the
+    same number of points whatever the file sizes (a file cut in two is read from a
+    seek to ``start``, which LAZ's chunk table makes cheap).
+    """
+    total = sum(points)
+    bounds = [round(total * k / parts) for k in range(parts + 1)]
+    groups: list[list[tuple]] = [[] for _ in range(parts)]
+    first = 0  # global index of the current file's first point
+    for path, n in zip(files, points, strict=True):
+        for k in range(parts):
+            lo, hi = max(bounds[k], first), min(bounds[k + 1], first + n)
+            if lo < hi:
+                groups[k].append((str(path), lo - first, hi - first))
+        first += n
     return groups
 
 
-def _decode_worker(paths: list[str], backend: str, ready: Any, go: Any, results: Any) -> None:
-    """Decode ``paths`` chunk by chunk and nothing else, once ``go`` is set."""
+def _decode_worker(ranges: list[tuple], backend: str, ready: Any, go: Any, results: Any) -> None:
+    """Decode the (path, start, stop) point ranges chunk by chunk, once ``go`` is set."""
     import laspy
 
     laz_backend = getattr(laspy.LazBackend, BACKENDS[backend])
@@ -257,10 +267,17 @@ def _decode_worker(paths: list[str], backend: str, ready: Any, go: Any, results:
     go.wait()
     t0 = time.perf_counter()
     points = 0
-    for path in paths:
+    for path, start, stop in ranges:
         with laspy.open(path, laz_backend=laz_backend) as reader:
-            for chunk in reader.chunk_iterator(DECODE_CHUNK):
+            if start:
+                reader.seek(start)
+            left = stop - start
+            while left > 0:
+                chunk = reader.read_points(min(DECODE_CHUNK, left))
+                if len(chunk) == 0:
+                    break
                 points += len(chunk)
+                left -= len(chunk)
     results.put((points, time.perf_counter() - t0))
 
 
@@ -292,7 +309,7 @@ def decode_only(files: list[Path], counts: list[int], workers: int, backend: str
     """One decode-only run: (seconds, points decoded, peak RSS of this process + workers)."""
     ctx = mp.get_context("spawn")
     ready, results, go = ctx.Queue(), ctx.Queue(), ctx.Event()
-    groups = [g for g in split_files(files, counts, workers) if g]
+    groups = [g for g in split_points(files, counts, workers) if g]
     procs = [
         ctx.Process(target=_decode_worker, args=(g, backend, ready, go, results)) for g in groups
     ]
@@ -696,6 +713,11 @@ def self_test(scratch: Path) -> list[str]:
             print(line, file=sys.stderr)
             if decoded != sum(counts) or sum(counts) != 300_000:
                 failures.append(f"decode-only {backend} x{n} decoded {decoded} of {sum(counts)}")
+    for n in (1, 2, 3, 7):
+        ranges = [r for g in split_points(files, counts, n) for r in g]
+        sizes = [sum(stop - start for _, start, stop in g) for g in split_points(files, counts, n)]
+        if sum(sizes) != sum(counts) or max(sizes) - min(sizes) > 1 or len(ranges) > 2 + n:
+            failures.append(f"split_points x{n}: {sizes}")
     if census(data, 2)["points"] != 300_000:
         failures.append("census point count")
     if tree_bytes(data) != sum(p.stat().st_size for p in data.iterdir()):
