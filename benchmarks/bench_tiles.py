@@ -40,7 +40,12 @@ sums the bytes of both, the finished output file excepted, every 0.1 s (an outpu
 being written counts: the figure is an upper bound). Whatever is left in them at the end,
 the output excepted, is listed as leftover.
 
-Repeats: the time is the minimum of ``--repeat`` runs, the peaks their maximum.
+CPU seconds (user + system, every thread): the decode workers' own ``process_time``; for
+``tin dem`` the ``RUSAGE_CHILDREN`` delta of this process (the tin process and every
+descendant it reaped). On a shared machine points per CPU second say more than the wall
+time, which other load inflates.
+
+Repeats: the time and CPU are the minimum of ``--repeat`` runs, the peaks their maximum.
 
 ``--seams``: one tiled run (the default tile size) and one single run (``--tile-size 0``:
 no tiling) of the same inputs, compared cell by cell (:func:`compare_rasters`).
@@ -52,6 +57,7 @@ import argparse
 import json
 import multiprocessing as mp
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -136,6 +142,7 @@ class Sampler:
         self.peak_disk = 0
         self.peak_processes = 0
         self.samples = 0
+        self.cpu = 0.0  # CPU seconds of the tree, when the caller measures them
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -265,7 +272,7 @@ def _decode_worker(ranges: list[tuple], backend: str, ready: Any, go: Any, resul
     laz_backend = getattr(laspy.LazBackend, BACKENDS[backend])
     ready.put(os.getpid())
     go.wait()
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     points = 0
     for path, start, stop in ranges:
         with laspy.open(path, laz_backend=laz_backend) as reader:
@@ -278,7 +285,7 @@ def _decode_worker(ranges: list[tuple], backend: str, ready: Any, go: Any, resul
                     break
                 points += len(chunk)
                 left -= len(chunk)
-    results.put((points, time.perf_counter() - t0))
+    results.put((points, time.perf_counter() - t0, time.process_time() - cpu0))
 
 
 @dataclass
@@ -289,6 +296,7 @@ class Measure:
     points: int
     workers: int
     times: list[float] = field(default_factory=list)
+    cpu: list[float] = field(default_factory=list)  # CPU seconds of the measured processes
     peak_rss: int = 0
     peak_disk: int | None = None
     leftover: list[str] = field(default_factory=list)
@@ -300,13 +308,22 @@ class Measure:
         return min(self.times) if self.times else None
 
     @property
+    def cpu_time(self) -> float | None:
+        return min(self.cpu) if self.cpu else None
+
+    @property
     def rate(self) -> float | None:
         """Input points per second (best repeat)."""
         return self.points / self.time if self.time else None
 
 
-def decode_only(files: list[Path], counts: list[int], workers: int, backend: str) -> tuple:
-    """One decode-only run: (seconds, points decoded, peak RSS of this process + workers)."""
+def decode_only(
+    files: list[Path], counts: list[int], workers: int, backend: str, m: Measure
+) -> tuple[float, int, int]:
+    """One decode-only run: (seconds, points decoded, peak RSS of this process + workers).
+
+    Appends the workers' CPU seconds (all threads) to ``m.cpu``.
+    """
     ctx = mp.get_context("spawn")
     ready, results, go = ctx.Queue(), ctx.Queue(), ctx.Event()
     groups = [g for g in split_points(files, counts, workers) if g]
@@ -326,7 +343,8 @@ def decode_only(files: list[Path], counts: list[int], workers: int, backend: str
         p.join()
     if any(p.exitcode for p in procs):
         raise RuntimeError(f"a decode worker failed: exit codes {[p.exitcode for p in procs]}")
-    return elapsed, sum(n for n, _ in done), sampler.peak_rss
+    m.cpu.append(sum(cpu for _, _, cpu in done))
+    return elapsed, sum(n for n, _, _ in done), sampler.peak_rss
 
 
 def measure_decode(
@@ -335,7 +353,7 @@ def measure_decode(
     """Decode-only ceiling with ``workers`` processes, best of ``repeat``."""
     m = Measure(f"decode only ({backend})", sum(counts), workers)
     for _ in range(repeat):
-        elapsed, decoded, peak = decode_only(files, counts, workers, backend)
+        elapsed, decoded, peak = decode_only(files, counts, workers, backend, m)
         if decoded != m.points:
             m.error = f"decoded {decoded} points, the headers say {m.points}"
         m.times.append(elapsed)
@@ -397,6 +415,7 @@ def run_dem(cmd: list[str], run_dir: Path, out: Path) -> tuple[float, Sampler, l
     def disk() -> int:
         return tree_bytes(out.parent, exclude=out) + tree_bytes(tmp)
 
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     with Sampler(proc.pid, disk=disk) as sampler:
@@ -407,6 +426,8 @@ def run_dem(cmd: list[str], run_dir: Path, out: Path) -> tuple[float, Sampler, l
             proc.communicate()
             raise RuntimeError(f"timeout (> {TIMEOUT:g} s)") from None
         elapsed = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    sampler.cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     sampler.sample()  # the state after the end: the leftover disk use
     if proc.returncode != 0:
         text = (stderr.decode(errors="replace") or stdout.decode(errors="replace")).strip()
@@ -443,6 +464,7 @@ def measure_dem(
             m.error = str(exc)
             break
         m.times.append(elapsed)
+        m.cpu.append(sampler.cpu)
         m.peak_rss = max(m.peak_rss, sampler.peak_rss)
         m.peak_disk = max(m.peak_disk or 0, sampler.peak_disk)
         m.leftover += leftover
@@ -540,7 +562,8 @@ def _peak(m: Measure | None) -> float | None:
 def results_table(measures: list[Measure], ground: dict[int, int]) -> str:
     """One row per measured configuration."""
     headers = [
-        "points", "what", "workers", "time (s)", "M points/s", "ground kept",
+        "points", "what", "workers", "time (s)", "M points/s", "CPU s", "M points/CPU s",
+        "ground kept",
         "peak RSS, all processes (GiB)", "temp disk peak (B/point)", "left over",
         "× decode (same workers)",
     ]  # fmt: skip
@@ -555,6 +578,8 @@ def results_table(measures: list[Measure], ground: dict[int, int]) -> str:
                 str(m.workers),
                 _fmt(m.time, ".2f"),
                 _fmt(m.rate and m.rate / 1e6, ".3f"),
+                _fmt(m.cpu_time, ".1f"),
+                _fmt(_ratio(m.points / 1e6, m.cpu_time), ".3f"),
                 str(ground.get(m.points, "–")) if is_dem else "",
                 _fmt(m.peak_rss / GIB if m.peak_rss else None, ".3f"),
                 _fmt(m.peak_disk / m.points if m.peak_disk is not None else None, ".2f"),
@@ -562,7 +587,7 @@ def results_table(measures: list[Measure], ground: dict[int, int]) -> str:
                 _fmt(_ratio(m.rate, _rate(ceiling)), ".2f", "×") if is_dem else "",
             ]
         )
-    return common.markdown_table(headers, rows, "llrrrrrrlr")
+    return common.markdown_table(headers, rows, "llrrrrrrrrlr")
 
 
 def _ceiling(measures: list[Measure], points: int, workers: int) -> Measure | None:
@@ -708,7 +733,7 @@ def self_test(scratch: Path) -> list[str]:
     counts = header_points(files)
     for n in (1, 2, 3):
         for backend in BACKENDS:
-            elapsed, decoded, _ = decode_only(files, counts, n, backend)
+            elapsed, decoded, _ = decode_only(files, counts, n, backend, Measure("t", 0, n))
             line = f"decode-only {backend} x{n}: {decoded} points in {elapsed:.3f} s"
             print(line, file=sys.stderr)
             if decoded != sum(counts) or sum(counts) != 300_000:
