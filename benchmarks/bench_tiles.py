@@ -57,6 +57,7 @@ import argparse
 import json
 import multiprocessing as mp
 import os
+import queue
 import resource
 import shutil
 import subprocess
@@ -84,6 +85,8 @@ SINGLE_RUN_OPTIONS = ("--tile-size", "0")  # the untiled reference of --seams
 TIMEOUT = 3 * 3600.0  # s, per end-to-end run
 BACKENDS = {"lazrs": "Lazrs", "lazrs-parallel": "LazrsParallel"}
 GIB = 2**30
+DEFAULT_POINTS = 100_000_000
+SEAMS_POINTS = 10_000_000  # the issue's seams target is at 10^7 points
 
 
 # ----------------------------------------------------------------------------- sampling
@@ -317,6 +320,19 @@ class Measure:
         return self.points / self.time if self.time else None
 
 
+def _gather(messages: Any, procs: list[Any]) -> list[Any]:
+    """One message per process from the queue; RuntimeError if a process dies first."""
+    got: list[Any] = []
+    while len(got) < len(procs):
+        try:
+            got.append(messages.get(timeout=1.0))
+        except queue.Empty:
+            dead = [p.exitcode for p in procs if p.exitcode not in (None, 0)]
+            if dead:
+                raise RuntimeError(f"a decode worker failed: exit codes {dead}") from None
+    return got
+
+
 def decode_only(
     files: list[Path], counts: list[int], workers: int, backend: str, m: Measure
 ) -> tuple[float, int, int]:
@@ -332,13 +348,17 @@ def decode_only(
     ]
     for p in procs:
         p.start()
-    for _ in procs:
-        ready.get(timeout=120)
-    with Sampler(os.getpid()) as sampler:
-        t0 = time.perf_counter()
-        go.set()
-        done = [results.get(timeout=TIMEOUT) for _ in procs]
-        elapsed = time.perf_counter() - t0
+    try:
+        _gather(ready, procs)
+        with Sampler(os.getpid()) as sampler:
+            t0 = time.perf_counter()
+            go.set()
+            done = _gather(results, procs)
+            elapsed = time.perf_counter() - t0
+    finally:
+        for p in procs:
+            if p.is_alive() and not go.is_set():
+                p.terminate()
     for p in procs:
         p.join()
     if any(p.exitcode for p in procs):
@@ -639,7 +659,8 @@ def targets_table(measures: list[Measure], seams: dict | None, workers: list[int
                 f"{vs_decode or 0:.2f}×", (vs_decode or 0) >= 0.5),
         _target(f"peak memory, all processes, {size} points", "≤ 2 GiB", peak,
                 f"{peak or 0:.3f} GiB", (peak or 0) <= 2.0),
-        _target(f"peak memory {size} / {common.format_count(small)} points", "≤ 1.15×", growth,
+        _target(f"peak memory {size} / {common.format_count(small)} points" if small != big
+                else "peak memory 1e8 / 1e7 points (--points 1e7,1e8)", "≤ 1.15×", growth,
                 f"{growth or 0:.2f}×", (growth or 0) <= 1.15),
         _target("temporary disk", "≤ 30 B/point, removed at the end", disk,
                 f"{disk or 0:.2f} B/point, " + ("removed" if gone else "LEFT OVER"),
@@ -770,7 +791,12 @@ def _int_list(text: str) -> list[int]:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--points", type=_int_list, default=[100_000_000], help="e.g. 1e7,1e8")
+    parser.add_argument(
+        "--points",
+        type=_int_list,
+        default=None,
+        help="e.g. 1e7,1e8 (default 1e8; 1e7 with --seams)",
+    )
     parser.add_argument("--data", type=Path, default=None, help="LAZ folder (see module doc)")
     parser.add_argument("--workers", type=_int_list, default=[1, 2], help="default 1,2")
     parser.add_argument("--dask", choices=("on", "off"), default="on")
@@ -782,6 +808,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--scratch", type=Path, default=None, help="parent of the run folders")
     parser.add_argument("--out", type=Path, default=None, help="also write the report here")
     args = parser.parse_args(argv)
+    if args.points is None:
+        args.points = [SEAMS_POINTS if args.seams else DEFAULT_POINTS]
     args.backends = [b.strip() for b in args.backends.split(",") if b.strip()]
     unknown = [b for b in args.backends if b not in BACKENDS]
     if unknown:
