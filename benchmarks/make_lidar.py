@@ -30,7 +30,7 @@ cell, hashed from the seed) and valleys carved along the zero lines of a low-fre
 noise field, plus 3 cm of measurement noise per point.
 
 Each point is ground (class 2) or vegetation (class 1) with a vegetation probability that is
-a smooth cover field (mean about 0.4, so about 60 % ground); vegetation points lie between
+a smooth cover field (mean about 0.37: 63.5 % ground at seed 0); vegetation points lie between
 the ground and a canopy height field (4 to 30 m). Returns: ground is the last return of its
 pulse (``return_number == number_of_returns``, 1 to 3 returns) except 3 % which are the first
 of two; vegetation is 1 to 4 returns, never the last of more than one, higher for earlier
