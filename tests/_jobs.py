@@ -1,0 +1,80 @@
+"""Toy jobs for the executor tests: module-level, so they pickle into worker processes.
+
+:class:`ToyJob` is a job as :func:`tin.tiling.executors.run_jobs` wants one (a ``key`` and
+``describe()``); :func:`square` runs it. ``mode`` says how it misbehaves:
+
+* ``"ok"``: returns ``{"key": key, "square": value**2}`` after ``seconds`` of sleep;
+* ``"raise"``: raises ValueError; ``"raise unpicklable"``: raises an exception holding a
+  lock, which cannot pickle;
+* ``"kill once"``: SIGKILLs its own process the first time (it creates the file ``marker``
+  first, and runs normally when the file exists), ``"kill always"``: every time;
+* ``"unpicklable result"``: returns a lock.
+
+With ``started`` set to a folder, a job first writes its process id to ``started/<key>``
+(so a test knows the job is running and in which process).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class ToyJob:
+    key: str
+    value: int
+    mode: str = "ok"
+    seconds: float = 0.0
+    marker: str = ""
+    started: str = ""
+
+    def describe(self) -> str:
+        return f"toy job {self.key} (value {self.value})"
+
+
+class UnpicklableError(Exception):
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+        self.lock = threading.Lock()
+
+
+def _kill_self() -> None:
+    os.kill(os.getpid(), signal.SIGKILL)
+    time.sleep(60)  # never reached: SIGKILL cannot be caught
+
+
+def square(job: ToyJob) -> Any:
+    if job.started:
+        Path(job.started, job.key).write_text(str(os.getpid()))
+    if job.mode == "raise":
+        raise ValueError(f"cannot square {job.value}")
+    if job.mode == "raise unpicklable":
+        raise UnpicklableError(f"holding a lock for {job.value}")
+    if job.mode == "kill always":
+        _kill_self()
+    if job.mode == "kill once" and not os.path.exists(job.marker):
+        Path(job.marker).touch()
+        _kill_self()
+    if job.mode == "unpicklable result":
+        return threading.Lock()
+    time.sleep(job.seconds)
+    return {"key": job.key, "square": job.value**2}
+
+
+def process_id(job: ToyJob) -> int:
+    return os.getpid()
+
+
+def jobs(count: int, **special: dict[str, Any]) -> list[ToyJob]:
+    """``count`` ok jobs ``j0``, ``j1``, ...; ``special={"j3": {"mode": "raise"}}`` changes some."""
+    return [ToyJob(f"j{i}", i, **special.get(f"j{i}", {})) for i in range(count)]
+
+
+def expected(job_list: list[ToyJob]) -> dict[str, Any]:
+    return {job.key: {"key": job.key, "square": job.value**2} for job in job_list}

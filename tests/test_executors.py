@@ -1,0 +1,235 @@
+"""tin.tiling.executors: serial, local pool and a real dask LocalCluster, with faults.
+
+The dask tests run on real clusters on loopback: one started by a test's own
+``run_jobs(executor="dask")`` call, and one module-scoped cluster (started with tin's rules:
+one allowed failure per task, one task per worker) whose address is passed as
+``scheduler=``. Toy jobs are in ``tests/_jobs.py`` so that they pickle.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import psutil
+import pytest
+from _jobs import ToyJob, expected, jobs, process_id, square
+
+from tin.errors import PipelineError
+from tin.tiling.executors import run_jobs
+
+dask = pytest.importorskip("dask")
+distributed = pytest.importorskip("distributed")
+
+_REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def dask_scheduler() -> Iterator[str]:
+    """The address of a 2-worker LocalCluster on loopback, closed after this module."""
+    rules = {
+        "distributed.scheduler.allowed-failures": 1,
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
+    with dask.config.set(rules):
+        cluster = distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            host="127.0.0.1",
+        )
+    with cluster:
+        yield cluster.scheduler_address
+
+
+def _kill_once_jobs(tmp_path: Path) -> list[ToyJob]:
+    return jobs(6, j2={"mode": "kill once", "marker": str(tmp_path / "killed"), "seconds": 0.2})
+
+
+def test_serial_and_local_give_the_same_results() -> None:
+    job_list = jobs(12)
+    finished: list[str] = []
+    steps: list[tuple[int, int]] = []
+    local = run_jobs(
+        square,
+        job_list,
+        executor="local",
+        workers=2,
+        on_result=lambda key, _: finished.append(key),
+        progress=lambda done, total: steps.append((done, total)),
+    )
+    serial = run_jobs(square, job_list, executor="serial")
+    assert local.results == serial.results == expected(job_list)
+    assert sorted(finished) == sorted(local.results) and list(local.results) == finished
+    assert steps == [(i, 12) for i in range(13)]
+    assert local.failures == local.retried == []
+
+
+def test_local_workers_are_reused() -> None:
+    outcome = run_jobs(process_id, jobs(10), executor="local", workers=2)
+    assert len(set(outcome.results.values())) <= 2
+    assert os.getpid() not in outcome.results.values()
+
+
+def test_dask_own_local_cluster_same_results_and_retry(tmp_path: Path) -> None:
+    """run_jobs starts and closes its own LocalCluster; a killed worker's job is retried."""
+    job_list = _kill_once_jobs(tmp_path)
+    outcome = run_jobs(square, job_list, executor="dask", workers=2)
+    assert outcome.results == expected(job_list)
+    assert outcome.retried == ["j2"] and outcome.failures == []
+    assert (tmp_path / "killed").exists()
+
+
+def test_dask_external_scheduler_same_results(dask_scheduler: str) -> None:
+    job_list = jobs(12)
+    finished: list[str] = []
+    outcome = run_jobs(
+        square,
+        job_list,
+        executor="dask",
+        scheduler=dask_scheduler,
+        on_result=lambda key, _: finished.append(key),
+    )
+    assert outcome.results == expected(job_list)
+    assert list(outcome.results) == finished
+
+
+@pytest.mark.parametrize("executor", ["serial", "local", "dask"])
+def test_skip_returns_failures_as_text(executor: str, dask_scheduler: str) -> None:
+    job_list = jobs(5, j1={"mode": "raise"}, j3={"mode": "raise unpicklable"})
+    scheduler = dask_scheduler if executor == "dask" else None
+    outcome = run_jobs(
+        square, job_list, executor=executor, workers=2, scheduler=scheduler, on_error="skip"
+    )
+    assert outcome.results == expected([job_list[0], job_list[2], job_list[4]])
+    by_key = {failure.key: failure for failure in outcome.failures}
+    assert sorted(by_key) == ["j1", "j3"]
+    assert by_key["j1"].cause == "ValueError: cannot square 1"
+    assert by_key["j1"].description == "toy job j1 (value 1)"
+    assert "Traceback" in by_key["j1"].traceback
+    assert by_key["j3"].cause == "UnpicklableError: holding a lock for 3"
+    assert {failure.kind for failure in outcome.failures} == {"error"}
+
+
+@pytest.mark.parametrize("executor", ["serial", "local", "dask"])
+def test_fail_names_the_job(executor: str, dask_scheduler: str) -> None:
+    job_list = jobs(4, j2={"mode": "raise"})
+    scheduler = dask_scheduler if executor == "dask" else None
+    with pytest.raises(PipelineError, match=r"toy job j2 \(value 2\).*ValueError: cannot square 2"):
+        run_jobs(square, job_list, executor=executor, workers=2, scheduler=scheduler)
+    with pytest.raises(PipelineError, match=r"\(2 of 4 jobs had finished\)"):
+        run_jobs(square, job_list, executor="serial")
+
+
+def test_local_unpicklable_result_is_an_error() -> None:
+    outcome = run_jobs(square, jobs(3, j1={"mode": "unpicklable result"}), on_error="skip")
+    assert [failure.key for failure in outcome.failures] == ["j1"]
+    assert outcome.failures[0].cause.startswith("the result could not be sent to the parent")
+    assert sorted(outcome.results) == ["j0", "j2"]
+
+
+def test_local_worker_killed_once_is_retried(tmp_path: Path) -> None:
+    job_list = _kill_once_jobs(tmp_path)
+    outcome = run_jobs(square, job_list, executor="local", workers=2)
+    assert outcome.results == expected(job_list)
+    assert outcome.retried == ["j2"]  # only the killer: the job in flight beside it ran once
+    assert outcome.failures == []
+
+
+def _assert_died_after_retry(outcome: Any, job_list: list[ToyJob]) -> None:
+    assert outcome.results == expected([job for job in job_list if job.key != "j1"])
+    assert outcome.retried == ["j1"]
+    [failure] = outcome.failures
+    assert (failure.key, failure.kind) == ("j1", "worker died")
+
+
+def test_local_worker_always_killed_is_reported_after_one_retry(tmp_path: Path) -> None:
+    job_list = jobs(5, j1={"mode": "kill always", "started": str(tmp_path)})
+    outcome = run_jobs(square, job_list, executor="local", workers=2, on_error="skip")
+    _assert_died_after_retry(outcome, job_list)
+    assert "killed by SIGKILL" in outcome.failures[0].cause
+    with pytest.raises(PipelineError, match=r"toy job j1 \(value 1\) failed \(its worker died"):
+        run_jobs(square, job_list, executor="local", workers=2)
+
+
+def test_dask_worker_always_killed_is_reported_after_one_retry(dask_scheduler: str) -> None:
+    job_list = jobs(5, j1={"mode": "kill always"})
+    outcome = run_jobs(square, job_list, executor="dask", scheduler=dask_scheduler, on_error="skip")
+    _assert_died_after_retry(outcome, job_list)
+    assert outcome.failures[0].cause.startswith("the dask worker running it died 2 times")
+
+
+def test_dask_worker_killed_once_is_retried(tmp_path: Path, dask_scheduler: str) -> None:
+    job_list = _kill_once_jobs(tmp_path)
+    outcome = run_jobs(square, job_list, executor="dask", scheduler=dask_scheduler)
+    assert outcome.results == expected(job_list)
+    assert outcome.retried == ["j2"] and outcome.failures == []
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(ValueError, match="executor must be one of"):
+        run_jobs(square, jobs(1), executor="threads")
+    with pytest.raises(ValueError, match="on_error"):
+        run_jobs(square, jobs(1), on_error="ignore")
+    with pytest.raises(ValueError, match="scheduler= needs"):
+        run_jobs(square, jobs(1), scheduler="tcp://127.0.0.1:1")
+    with pytest.raises(ValueError, match="workers must be"):
+        run_jobs(square, jobs(1), workers=0)
+    with pytest.raises(ValueError, match="two jobs have the key 'j0'"):
+        run_jobs(square, jobs(1) + jobs(1))
+    assert run_jobs(square, []).results == {}
+
+
+_INTERRUPTED_SCRIPT = """
+import sys
+from _jobs import jobs, square
+from tin.tiling.executors import run_jobs
+
+if __name__ == "__main__":
+    job_list = jobs(6, **{{f"j{{i}}": {{"seconds": 60, "started": {started!r}}} for i in range(6)}})
+    try:
+        run_jobs(square, job_list, executor={executor!r}, workers=2)
+    except KeyboardInterrupt:
+        print("interrupted", flush=True)
+        sys.exit(130)
+"""
+
+
+@pytest.mark.parametrize("executor", ["local", "dask"])
+def test_ctrl_c_stops_every_worker(executor: str, tmp_path: Path) -> None:
+    started = tmp_path / "started"
+    started.mkdir()
+    script = tmp_path / "interrupted.py"
+    script.write_text(
+        textwrap.dedent(_INTERRUPTED_SCRIPT.format(started=str(started), executor=executor))
+    )
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(_REPO), str(_REPO / "tests")]))
+    child = subprocess.Popen(
+        [sys.executable, str(script)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while len(list(started.iterdir())) < 2 and child.poll() is None:
+            assert time.monotonic() < deadline, "the jobs did not start"
+            time.sleep(0.05)
+        descendants = psutil.Process(child.pid).children(recursive=True)
+        job_pids = {int(path.read_text()) for path in started.iterdir()}
+        assert job_pids <= {process.pid for process in descendants}
+        child.send_signal(signal.SIGINT)
+        stdout, stderr = child.communicate(timeout=60)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    assert child.returncode == 130, stderr.decode()
+    assert stdout.decode().strip() == "interrupted"
+    _gone, alive = psutil.wait_procs(descendants, timeout=10)
+    assert alive == []

@@ -1,0 +1,561 @@
+"""Run many picklable jobs: in this process, on a process pool of tin's own, or on dask.
+
+:func:`run_jobs` calls ``fn(job)`` once per job and collects the small picklable results in
+the parent, in completion order. A job writes its own output files; the parent only keeps
+what ``fn`` returns (and hands it to ``on_result`` as it arrives, for the resume manifest).
+
+Three executors:
+
+``"serial"``
+    In this process, one job after the other (tests, and one worker).
+``"local"`` (the default)
+    A pool of ``workers`` processes (default: every core), each running one job at a time
+    and reused across jobs (numba kernels load once per process). It is a pool of tin's own,
+    not :class:`concurrent.futures.ProcessPoolExecutor`: that one cannot tell which job
+    killed a worker and fails every pending job, where this pool knows which job each
+    worker holds, so a worker that dies (SIGKILL, the out-of-memory killer) costs only its
+    own job. The parent waits on every worker's pipe and process sentinel at once
+    (:func:`multiprocessing.connection.wait`).
+``"dask"``
+    dask.distributed, one task per job. With ``scheduler="tcp://host:port"`` it connects to
+    that cluster; without it, it starts a :class:`distributed.LocalCluster` of ``workers``
+    single-threaded worker processes on loopback and closes it at the end, on failure and on
+    Ctrl-C too.
+
+Faults:
+
+* A job that raises is a :class:`TaskFailure` of kind ``"error"``, never retried (a corrupt
+  file stays corrupt). Its exception reaches the parent as text (``"ValueError: ..."`` plus
+  the worker's traceback), so an exception that does not pickle cannot break the run.
+* A job whose worker dies is retried once, on a fresh worker, then reported with kind
+  ``"worker died"``. On dask the scheduler does this: the LocalCluster tin starts allows
+  one failure per task (``distributed.scheduler.allowed-failures = 1``) and sends each
+  worker one task at a time (``worker-saturation = 1.0``, tasks marked as data producers so
+  the scheduler queues them), so a dying worker is charged only the job it was running.
+  An external scheduler applies its own settings: with dask's defaults
+  (``allowed-failures = 3``, ``worker-saturation = 1.1``) a job that kills its worker is
+  tried four times, and a worker with one thread holds up to two tasks, so the job queued
+  behind a killer is charged too. Set those two values on the scheduler for tin's rule.
+* ``on_error="fail"`` stops at the first failure: the other jobs are cancelled, the
+  workers stopped, and :class:`tin.errors.PipelineError` names the job, its cause and how
+  many jobs had finished. ``on_error="skip"`` runs every job and returns the failures.
+* Ctrl-C (KeyboardInterrupt in the parent) stops every worker, or closes the dask client
+  and the cluster tin started, then re-raises. Local workers ignore SIGINT themselves, so
+  a Ctrl-C sent to the whole terminal process group does not kill them mid-reply: the
+  parent stops them.
+
+Start method of the local pool: ``forkserver`` (``spawn`` where there is none). ``fork``
+copies the parent's threads' locks (rich's progress thread, dask's event loop, numba's
+threading layer) in whatever state they are in, so it is unsafe in a parent with threads;
+``spawn`` re-imports Python, numpy and tin in every worker, ~0.1 s each on this machine.
+The fork server starts once per parent (~0.17 s, importing this module and ``fn``'s module
+once) and then forks each worker from that clean, thread-free process in ~7 ms. The fork
+server lives until the parent exits (it is the parent's child; so are its workers).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import pickle
+import signal
+import time
+import traceback
+import uuid
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from multiprocessing.process import BaseProcess
+from typing import Any, Literal, Protocol, TypeVar
+
+from tin.errors import PipelineError
+
+__all__ = ["EXECUTORS", "Job", "Outcome", "TaskFailure", "run_jobs"]
+
+#: The names ``run_jobs(executor=...)`` accepts.
+EXECUTORS = ("serial", "local", "dask")
+
+R = TypeVar("R")
+
+#: How often a job whose worker died is run again before it is reported.
+_RETRIES_AFTER_DEATH = 1
+#: Seconds a worker is given to exit after it is asked to (then SIGTERM, then SIGKILL).
+_EXIT_GRACE_SECONDS = 5.0
+
+# A job's reply, as it crosses a pipe or the dask scheduler: ("ok", result) or
+# ("error", "Type: message", traceback text).
+_Reply = tuple[Any, ...]
+
+
+class Job(Protocol):
+    """What :func:`run_jobs` needs of a job: a unique ``key`` and a description for errors."""
+
+    @property
+    def key(self) -> str:
+        """Unique among the jobs of one run; the manifest records finished jobs by it."""
+        ...
+
+    def describe(self) -> str:
+        """The job for a person, e.g. ``"tile r3 c5 (files a.laz, b.laz)"``."""
+        ...
+
+
+@dataclass(frozen=True)
+class TaskFailure:
+    """A job that did not finish: which job, why, and whether it raised or killed its worker.
+
+    ``cause`` is ``"ExceptionType: message"`` for a job that raised, or what became of the
+    worker process (``"the worker process was killed by signal SIGKILL ..."``); ``traceback``
+    is the worker's traceback text for a job that raised, else empty.
+    """
+
+    key: str
+    description: str
+    cause: str
+    kind: Literal["error", "worker died"]
+    traceback: str = ""
+
+    def __str__(self) -> str:
+        return f"{self.description}: {self.cause}"
+
+
+@dataclass
+class Outcome:
+    """What a run gives back: results by job key (in completion order), the failures (with
+    ``on_error="skip"``), the keys of jobs run again after their worker died, wall seconds."""
+
+    results: dict[str, Any] = field(default_factory=dict)
+    failures: list[TaskFailure] = field(default_factory=list)
+    retried: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def run_jobs(
+    fn: Callable[[Any], R],
+    jobs: Sequence[Job],
+    *,
+    executor: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    on_error: str = "fail",
+    on_result: Callable[[str, R], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Outcome:
+    """Run ``fn(job)`` for every job on ``executor`` and collect the results.
+
+    ``fn`` must be a module-level function and the jobs and results must pickle (they cross
+    process boundaries, except on ``"serial"``). ``workers`` (default: ``os.cpu_count()``)
+    is the size of the local pool or of the LocalCluster; ``scheduler`` (dask only) is the
+    address of an existing dask scheduler. ``on_result(key, result)`` and
+    ``progress(finished, total)`` are called in this process as each job finishes (failed
+    ones count as finished for ``progress``); ``progress(0, total)`` comes first.
+
+    Raises :class:`tin.errors.PipelineError` at the first failure when ``on_error="fail"``
+    (nothing else is left running), :class:`ValueError` for a wrong argument or duplicate
+    job keys. See the module docstring for the fault rules.
+    """
+    size = _check_arguments(jobs, executor, workers, scheduler, on_error)
+    started = time.perf_counter()
+    book = _Book(jobs, on_error, on_result, progress)
+    if jobs:
+        if executor == "serial":
+            _run_serial(fn, jobs, book)
+        elif executor == "local":
+            _LocalPool(fn, jobs, min(size, len(jobs)), book).run()
+        else:
+            _run_dask(fn, jobs, size, scheduler, book)
+    return book.outcome(time.perf_counter() - started)
+
+
+def _check_arguments(
+    jobs: Sequence[Job], executor: str, workers: int | None, scheduler: str | None, on_error: str
+) -> int:
+    """The number of workers, after checking every argument of :func:`run_jobs`."""
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, not {executor!r}")
+    if on_error not in ("fail", "skip"):
+        raise ValueError(f'on_error must be "fail" or "skip", not {on_error!r}')
+    if scheduler is not None and executor != "dask":
+        raise ValueError(f'scheduler= needs executor="dask" (executor is {executor!r})')
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a whole number >= 1, not {workers!r}")
+    seen: set[str] = set()
+    for job in jobs:
+        if job.key in seen:
+            raise ValueError(f"two jobs have the key {job.key!r}: keys must be unique")
+        seen.add(job.key)
+    return workers
+
+
+def _error_text(exc: BaseException) -> str:
+    """``"Type: message"`` for an exception, even one whose ``str()`` fails."""
+    try:
+        message = str(exc)
+    except Exception:  # a broken __str__ must not hide the failure itself
+        message = "(the message could not be formatted)"
+    return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
+
+
+def _call(fn: Callable[[Any], Any], job: Any) -> _Reply:
+    """Run one job where it is and turn an exception into text (see :data:`_Reply`)."""
+    try:
+        return ("ok", fn(job))
+    except Exception as exc:
+        return ("error", _error_text(exc), traceback.format_exc())
+
+
+class _Book:
+    """The parent's account of a run: results, failures, retries, the callbacks."""
+
+    def __init__(
+        self,
+        jobs: Sequence[Job],
+        on_error: str,
+        on_result: Callable[[str, Any], None] | None,
+        progress: Callable[[int, int], None] | None,
+    ) -> None:
+        self.jobs = jobs
+        self.on_error = on_error
+        self.on_result = on_result
+        self.progress = progress
+        self.finished = 0
+        self._outcome = Outcome()
+        if progress is not None and jobs:
+            progress(0, len(jobs))
+
+    def open(self) -> bool:
+        """Whether some job has neither a result nor a failure yet."""
+        return self.finished < len(self.jobs)
+
+    def settle(self, index: int, reply: _Reply) -> None:
+        """Record a job's reply from :func:`_call`."""
+        if reply[0] == "ok":
+            self.succeed(index, reply[1])
+        else:
+            self.fail(index, reply[1], "error", reply[2])
+
+    def succeed(self, index: int, result: Any) -> None:
+        key = self.jobs[index].key
+        self._outcome.results[key] = result
+        self._count()
+        if self.on_result is not None:
+            self.on_result(key, result)
+
+    def fail(
+        self,
+        index: int,
+        cause: str,
+        kind: Literal["error", "worker died"],
+        traceback_text: str = "",
+    ) -> None:
+        """Record a failure; with ``on_error="fail"`` raise the run's PipelineError."""
+        job = self.jobs[index]
+        failure = TaskFailure(job.key, job.describe(), cause, kind, traceback_text)
+        self._outcome.failures.append(failure)
+        self._count()
+        if self.on_error == "fail":
+            done = len(self._outcome.results)
+            died = " (its worker died, after one retry)" if kind == "worker died" else ""
+            raise PipelineError(
+                "tiling",
+                f"{failure.description} failed{died}: {cause} "
+                f"({done} of {len(self.jobs)} jobs had finished)",
+            )
+
+    def retry(self, index: int) -> None:
+        key = self.jobs[index].key
+        if key not in self._outcome.retried:
+            self._outcome.retried.append(key)
+
+    def _count(self) -> None:
+        self.finished += 1
+        if self.progress is not None:
+            self.progress(self.finished, len(self.jobs))
+
+    def outcome(self, seconds: float) -> Outcome:
+        self._outcome.seconds = seconds
+        return self._outcome
+
+
+def _run_serial(fn: Callable[[Any], Any], jobs: Sequence[Job], book: _Book) -> None:
+    for index, job in enumerate(jobs):
+        book.settle(index, _call(fn, job))
+
+
+# ---------------------------------------------------------------------------------------
+# The local pool
+
+
+def _worker_main(conn: Connection, fn: Callable[[Any], Any]) -> None:
+    """A pool worker: receive ``(index, pickled job)``, reply ``(index, reply)``; None ends."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when workers stop
+    while True:
+        try:
+            message = conn.recv()
+        except EOFError:  # the parent is gone
+            return
+        if message is None:
+            return
+        index, payload = message
+        try:
+            job = pickle.loads(payload)
+        except Exception as exc:
+            reply: _Reply = ("error", f"the job could not be unpickled: {_error_text(exc)}", "")
+        else:
+            reply = _call(fn, job)
+        try:
+            conn.send((index, reply))  # pickles first: a failure here has sent nothing
+        except OSError:  # the parent is gone
+            return
+        except Exception as exc:  # the result does not pickle
+            cause = f"the result could not be sent to the parent: {_error_text(exc)}"
+            conn.send((index, ("error", cause, "")))
+
+
+def _death_cause(exitcode: int | None) -> str:
+    """What became of a worker process, from its exit code (negative: killed by a signal)."""
+    if exitcode is not None and exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        hint = " (out of memory, or killed)" if name == "SIGKILL" else ""
+        return f"the worker process was killed by {name}{hint}"
+    return f"the worker process exited unexpectedly (exit code {exitcode})"
+
+
+def _pool_context(fn: Callable[[Any], Any]) -> multiprocessing.context.BaseContext:
+    """The forkserver context (spawn where there is none); see the module docstring."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    preload = [__name__]
+    module = getattr(fn, "__module__", None)
+    if module and module != "__main__":
+        preload.append(module)
+    # Only takes effect if the fork server is not running yet (it starts once per process).
+    context.set_forkserver_preload(preload)
+    return context
+
+
+@dataclass
+class _Worker:
+    process: BaseProcess
+    conn: Connection
+    index: int | None = None  # the job it is running
+
+
+class _LocalPool:
+    """Up to ``size`` worker processes, one job at a time each, replaced when one dies."""
+
+    def __init__(self, fn: Callable[[Any], Any], jobs: Sequence[Job], size: int, book: _Book):
+        self.fn = fn
+        self.jobs = jobs
+        self.size = size
+        self.book = book
+        self.context = _pool_context(fn)
+        self.queue: deque[int] = deque(range(len(jobs)))
+        self.attempts = [0] * len(jobs)
+        self.workers: list[_Worker] = []
+
+    def run(self) -> None:
+        try:
+            while self.book.open():
+                self._dispatch()
+                self._collect()
+        except BaseException:  # a failure under on_error="fail", Ctrl-C, a callback's error
+            self._stop(graceful=False)
+            raise
+        self._stop(graceful=True)
+
+    def _start_worker(self) -> _Worker:
+        parent_end, child_end = self.context.Pipe()
+        process = self.context.Process(  # type: ignore[attr-defined]  # contexts have Process
+            target=_worker_main, args=(child_end, self.fn), name="tin-worker", daemon=True
+        )
+        process.start()
+        child_end.close()
+        worker = _Worker(process, parent_end)
+        self.workers.append(worker)
+        return worker
+
+    def _dispatch(self) -> None:
+        """Give queued jobs to idle workers, starting workers up to the pool's size."""
+        idle = [worker for worker in self.workers if worker.index is None]
+        while self.queue:
+            if not idle and len(self.workers) < self.size:
+                idle.append(self._start_worker())
+            if not idle:
+                return
+            index = self.queue.popleft()
+            try:
+                payload = pickle.dumps(self.jobs[index])
+            except Exception as exc:
+                self.book.fail(index, f"the job could not be pickled: {_error_text(exc)}", "error")
+                continue
+            worker = idle.pop()
+            try:
+                worker.conn.send((index, payload))
+            except OSError:  # the worker died while idle: the job has not run
+                self.queue.appendleft(index)
+                self._discard(worker)
+                continue
+            worker.index = index
+            self.attempts[index] += 1
+
+    def _collect(self) -> None:
+        """Wait until some busy worker replies or dies, and handle every one that did."""
+        busy = [worker for worker in self.workers if worker.index is not None]
+        if not busy:
+            return
+        ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
+        for worker in busy:
+            if worker.conn in ready or worker.process.sentinel in ready:
+                self._take(worker)
+
+    def _take(self, worker: _Worker) -> None:
+        index = worker.index
+        assert index is not None
+        reply = None
+        if worker.conn.poll():
+            with contextlib.suppress(EOFError, OSError):
+                reply = worker.conn.recv()
+        if reply is None:
+            self._lost(worker, index)
+            return
+        worker.index = None
+        if worker.process.exitcode is not None:  # replied, then died: do not reuse it
+            self._discard(worker)
+        self.book.settle(*reply)
+
+    def _lost(self, worker: _Worker, index: int) -> None:
+        """A worker died while running job ``index``: retry the job once, then report it."""
+        self._discard(worker)
+        if self.attempts[index] <= _RETRIES_AFTER_DEATH:
+            self.queue.appendleft(index)
+            self.book.retry(index)
+        else:
+            self.book.fail(index, _death_cause(worker.process.exitcode), "worker died")
+
+    def _discard(self, worker: _Worker) -> None:
+        self.workers.remove(worker)
+        worker.process.join(_EXIT_GRACE_SECONDS)
+        if worker.process.exitcode is None:
+            worker.process.kill()
+            worker.process.join()
+        worker.conn.close()
+
+    def _stop(self, *, graceful: bool) -> None:
+        """End every worker: ask idle ones to exit when ``graceful``, else terminate all."""
+        for worker in self.workers:
+            if graceful and worker.index is None:
+                with contextlib.suppress(OSError):
+                    worker.conn.send(None)
+            else:
+                worker.process.terminate()
+        deadline = time.monotonic() + _EXIT_GRACE_SECONDS
+        for worker in self.workers:
+            worker.process.join(max(0.0, deadline - time.monotonic()))
+            if worker.process.exitcode is None:
+                worker.process.kill()
+                worker.process.join()
+            worker.conn.close()
+        self.workers.clear()
+
+
+# ---------------------------------------------------------------------------------------
+# dask.distributed
+
+
+def _run_dask(
+    fn: Callable[[Any], Any],
+    jobs: Sequence[Job],
+    workers: int,
+    scheduler: str | None,
+    book: _Book,
+) -> None:
+    """One dask task per job, results taken as they complete (see the module docstring)."""
+    import distributed
+    from dask._task_spec import Task
+    from distributed.scheduler import KilledWorker
+
+    with _dask_client(workers, scheduler) as client:
+        token = uuid.uuid4().hex[:12]
+        keys = [f"tin-job-{token}-{index}" for index in range(len(jobs))]
+        # A data producer is "root-ish": the scheduler queues it and sends it to a worker
+        # only when a thread is free, so a worker holds one job at a time.
+        graph = {
+            key: Task(key, _call, fn, job, _data_producer=True)
+            for key, job in zip(keys, jobs, strict=True)
+        }
+        futures = client.get(graph, keys, sync=False)
+        index_of = {key: index for index, key in enumerate(keys)}
+        try:
+            for future in distributed.as_completed(futures):
+                index = index_of[future.key]
+                try:
+                    reply = future.result()
+                except KilledWorker as exc:
+                    book.fail(index, _killed_cause(exc), "worker died")
+                except Exception as exc:  # e.g. a result that cannot be deserialized
+                    book.fail(index, _error_text(exc), "error")
+                else:
+                    book.settle(index, reply)
+            _note_dask_retries(client, keys, book)
+        except BaseException:
+            with contextlib.suppress(Exception):
+                client.cancel(futures)
+            raise
+
+
+def _killed_cause(exc: BaseException) -> str:
+    failures = getattr(exc, "allowed_failures", None)
+    tries = f" {failures + 1} times" if isinstance(failures, int) else ""
+    return f"the dask worker running it died{tries} (out of memory, or killed)"
+
+
+@contextlib.contextmanager
+def _dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
+    """A client of ``scheduler``, or of a LocalCluster started here and closed on exit."""
+    import dask
+    import distributed
+
+    if scheduler is not None:
+        with distributed.Client(scheduler) as client:
+            yield client
+        return
+    rules = {
+        "distributed.scheduler.allowed-failures": _RETRIES_AFTER_DEATH,
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
+    with dask.config.set(rules):
+        cluster = distributed.LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            host="127.0.0.1",
+        )
+    with cluster, distributed.Client(cluster) as client:
+        yield client
+
+
+def _suspicious_counts(dask_scheduler: Any, keys: list[str]) -> dict[str, int]:
+    """On the scheduler: how many workers died running each of ``keys``."""
+    tasks = dask_scheduler.tasks
+    return {key: tasks[key].suspicious for key in keys if key in tasks}
+
+
+def _note_dask_retries(client: Any, keys: list[str], book: _Book) -> None:
+    """Mark as retried the jobs a dying worker made the scheduler run again."""
+    try:
+        counts = client.run_on_scheduler(_suspicious_counts, keys=keys)
+    except Exception:  # a scheduler that refuses run_on_scheduler: retries stay unknown
+        return
+    for index, key in enumerate(keys):
+        if counts.get(key, 0) > 0:
+            book.retry(index)
