@@ -8,7 +8,8 @@
   lock, which cannot pickle;
 * ``"kill once"``: SIGKILLs its own process the first time (it creates the file ``marker``
   first, and runs normally when the file exists), ``"kill always"``: every time;
-* ``"unpicklable result"``: returns a lock.
+* ``"unpicklable result"``: returns a lock;
+* ``"interrupt"``: raises KeyboardInterrupt (as Ctrl-C would, in a serial run).
 
 With ``started`` set to a folder, a job first writes its process id to ``started/<key>``
 (so a test knows the job is running and in which process).
@@ -61,6 +62,8 @@ def square(job: ToyJob) -> Any:
     if job.mode == "kill once" and not os.path.exists(job.marker):
         Path(job.marker).touch()
         _kill_self()
+    if job.mode == "interrupt":
+        raise KeyboardInterrupt
     if job.mode == "unpicklable result":
         return threading.Lock()
     time.sleep(job.seconds)
