@@ -129,8 +129,13 @@ def test_fail_names_the_job(executor: str, dask_scheduler: str) -> None:
         run_jobs(square, job_list, executor="serial")
 
 
-def test_local_unpicklable_result_is_an_error() -> None:
-    outcome = run_jobs(square, jobs(3, j1={"mode": "unpicklable result"}), on_error="skip")
+@pytest.mark.parametrize("executor", ["local", "dask"])
+def test_unpicklable_result_is_an_error(executor: str, dask_scheduler: str) -> None:
+    scheduler = dask_scheduler if executor == "dask" else None
+    job_list = jobs(3, j1={"mode": "unpicklable result"})
+    outcome = run_jobs(
+        square, job_list, executor=executor, scheduler=scheduler, workers=2, on_error="skip"
+    )
     assert [failure.key for failure in outcome.failures] == ["j1"]
     assert outcome.failures[0].cause.startswith("the result could not be sent to the parent")
     assert sorted(outcome.results) == ["j0", "j2"]

@@ -489,27 +489,51 @@ def _run_dask(
         # A data producer is "root-ish": the scheduler queues it and sends it to a worker
         # only when a thread is free, so a worker holds one job at a time.
         graph = {
-            key: Task(key, _call, fn, job, _data_producer=True)
+            key: Task(key, _call_pickled, fn, job, _data_producer=True)
             for key, job in zip(keys, jobs, strict=True)
         }
         futures = client.get(graph, keys, sync=False)
         index_of = {key: index for index, key in enumerate(keys)}
+        # with_results: the client fetches results as tasks finish, not one round trip each.
+        finished = distributed.as_completed(futures, with_results=True, raise_errors=False)
         try:
-            for future in distributed.as_completed(futures):
+            for future, reply in finished:
                 index = index_of[future.key]
-                try:
-                    reply = future.result()
-                except KilledWorker as exc:
-                    book.fail(index, _killed_cause(exc), "worker died")
-                except Exception as exc:  # e.g. a result that cannot be deserialized
-                    book.fail(index, _error_text(exc), "error")
+                if future.status == "finished":
+                    book.settle(index, _unpickled(reply))
+                    continue
+                # "error": reply is (type, exception, traceback); "cancelled": the exception
+                error = reply[1] if isinstance(reply, tuple) else reply
+                if isinstance(error, KilledWorker):
+                    book.fail(index, _killed_cause(error), "worker died")
                 else:
-                    book.settle(index, reply)
+                    book.fail(index, _error_text(error), "error")
             _note_dask_retries(client, keys, book)
         except BaseException:
             with contextlib.suppress(Exception):
                 client.cancel(futures)
             raise
+
+
+def _call_pickled(fn: Callable[[Any], Any], job: Any) -> _Reply:
+    """:func:`_call` with the result pickled on the worker: a result that does not pickle,
+    or does not unpickle in the parent, is then the job's error, not the client's."""
+    reply = _call(fn, job)
+    if reply[0] != "ok":
+        return reply
+    try:
+        return ("ok", pickle.dumps(reply[1], protocol=pickle.HIGHEST_PROTOCOL))
+    except Exception as exc:
+        return ("error", f"the result could not be sent to the parent: {_error_text(exc)}", "")
+
+
+def _unpickled(reply: _Reply) -> _Reply:
+    if reply[0] != "ok":
+        return reply
+    try:
+        return ("ok", pickle.loads(reply[1]))
+    except Exception as exc:
+        return ("error", f"the result could not be read in the parent: {_error_text(exc)}", "")
 
 
 def _killed_cause(exc: BaseException) -> str:
@@ -541,7 +565,29 @@ def _dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
             host="127.0.0.1",
         )
     with cluster, distributed.Client(cluster) as client:
-        yield client
+        try:
+            yield client
+        except BaseException:  # failure or Ctrl-C: do not wait for the running jobs
+            _stop_workers_now(cluster)
+            raise
+
+
+def _stop_workers_now(cluster: Any) -> None:
+    """Close a LocalCluster's nannies with a short grace before the cluster closes.
+
+    A dask worker cannot interrupt a job running in its thread, and a nanny closing with its
+    default timeout waits 4 s for it before it kills the process. Best effort: on any
+    problem here the cluster's own close still follows."""
+    import asyncio
+
+    async def close_nannies() -> None:
+        nannies = list(cluster.workers.values())
+        await asyncio.gather(
+            *(nanny.close(timeout=0.5) for nanny in nannies), return_exceptions=True
+        )
+
+    with contextlib.suppress(Exception):
+        cluster.sync(close_nannies)
 
 
 def _suspicious_counts(dask_scheduler: Any, keys: list[str]) -> dict[str, int]:
