@@ -14,6 +14,7 @@ import subprocess
 import sys
 import textwrap
 import time
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -44,6 +45,7 @@ def dask_scheduler() -> Iterator[str]:
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
             host="127.0.0.1",
         )
     with cluster:
@@ -91,15 +93,34 @@ def test_dask_own_local_cluster_same_results_and_retry(tmp_path: Path) -> None:
 def test_dask_external_scheduler_same_results(dask_scheduler: str) -> None:
     job_list = jobs(12)
     finished: list[str] = []
-    outcome = run_jobs(
-        square,
-        job_list,
-        executor="dask",
-        scheduler=dask_scheduler,
-        on_result=lambda key, _: finished.append(key),
-    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the fixture's scheduler has tin's rules: no warning
+        outcome = run_jobs(
+            square,
+            job_list,
+            executor="dask",
+            scheduler=dask_scheduler,
+            on_result=lambda key, _: finished.append(key),
+        )
     assert outcome.results == expected(job_list)
     assert list(outcome.results) == finished
+
+
+def test_dask_scheduler_with_default_rules_warns() -> None:
+    """dask's defaults (3 allowed failures, saturation 1.1) break tin's retry-once rule."""
+    with distributed.LocalCluster(
+        n_workers=1,
+        processes=False,
+        dashboard_address=None,
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+        protocol="tcp",
+        host="127.0.0.1",
+    ) as cluster:
+        with pytest.warns(RuntimeWarning, match=r"allows 3 failures per task.*saturation of 1.1"):
+            outcome = run_jobs(
+                square, jobs(2), executor="dask", scheduler=cluster.scheduler_address
+            )
+    assert outcome.results == expected(jobs(2))
 
 
 @pytest.mark.parametrize("executor", ["serial", "local", "dask"])

@@ -35,7 +35,13 @@ Faults:
   An external scheduler applies its own settings: with dask's defaults
   (``allowed-failures = 3``, ``worker-saturation = 1.1``) a job that kills its worker is
   tried four times, and a worker with one thread holds up to two tasks, so the job queued
-  behind a killer is charged too. Set those two values on the scheduler for tin's rule.
+  behind a killer is charged too (and reported as "worker died" after four such deaths).
+  :func:`run_jobs` warns (RuntimeWarning) when the scheduler's values differ; set those
+  two on the scheduler for tin's rule. A worker with several threads runs several jobs in
+  one process: its death is charged to all of them whatever the settings.
+* A job may run more than once, even on success: after its worker died, and on dask when a
+  worker dies just as the job finishes. A job must therefore write its outputs atomically
+  (a temporary name, renamed into place) so that a second run replaces the first.
 * ``on_error="fail"`` stops at the first failure: the other jobs are cancelled, the
   workers stopped, and :class:`tin.errors.PipelineError` names the job, its cause and how
   many jobs had finished. ``on_error="skip"`` runs every job and returns the failures.
@@ -63,6 +69,7 @@ import signal
 import time
 import traceback
 import uuid
+import warnings
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -81,6 +88,9 @@ R = TypeVar("R")
 
 #: How often a job whose worker died is run again before it is reported.
 _RETRIES_AFTER_DEATH = 1
+#: The scheduler always serves HTTP (health, metrics), by default on port 8787 with a
+#: warning when that is taken (by another cluster): a free port on loopback instead.
+_HTTP_ON_ANY_FREE_PORT = {"dashboard_address": "127.0.0.1:0"}
 #: Seconds a worker is given to exit after it is asked to (then SIGTERM, then SIGKILL).
 _EXIT_GRACE_SECONDS = 5.0
 
@@ -481,7 +491,6 @@ def _run_dask(
     """One dask task per job, results taken as they complete (see the module docstring)."""
     import distributed
     from dask._task_spec import Task
-    from distributed.scheduler import KilledWorker
 
     with _dask_client(workers, scheduler) as client:
         token = uuid.uuid4().hex[:12]
@@ -497,22 +506,40 @@ def _run_dask(
         # with_results: the client fetches results as tasks finish, not one round trip each.
         finished = distributed.as_completed(futures, with_results=True, raise_errors=False)
         try:
-            for future, reply in finished:
-                index = index_of[future.key]
-                if future.status == "finished":
-                    book.settle(index, _unpickled(reply))
-                    continue
-                # "error": reply is (type, exception, traceback); "cancelled": the exception
-                error = reply[1] if isinstance(reply, tuple) else reply
-                if isinstance(error, KilledWorker):
-                    book.fail(index, _killed_cause(error), "worker died")
-                else:
-                    book.fail(index, _error_text(error), "error")
-            _note_dask_retries(client, keys, book)
+            for batch in finished.batches():
+                _take_dask_batch(client, batch, index_of, book)
         except BaseException:
             with contextlib.suppress(Exception):
-                client.cancel(futures)
+                client.cancel([future for future in futures if not future.done()])
             raise
+
+
+def _take_dask_batch(
+    client: Any, batch: list[tuple[Any, Any]], index_of: dict[str, int], book: _Book
+) -> None:
+    """Record a batch of finished ``(future, reply)`` and release them on the cluster.
+
+    Releasing a future as soon as its result is here means a worker that dies later does
+    not make the scheduler recompute a job that is already done."""
+    from distributed.scheduler import KilledWorker
+
+    retried = _deaths_while_running(client, [future.key for future, _ in batch])
+    for future, reply in batch:
+        index = index_of[future.key]
+        if retried.get(future.key, 0) > 0:
+            book.retry(index)
+        future.release()
+        # Our replies are ("ok" | "error", ...). An erred task gives (type, exception,
+        # traceback), a cancelled one the exception. (future.status is no guide: a result
+        # already fetched is "lost" again when the worker holding it dies.)
+        if isinstance(reply, tuple) and len(reply) in (2, 3) and isinstance(reply[0], str):
+            book.settle(index, _unpickled(reply))
+            continue
+        error = reply[1] if isinstance(reply, tuple) else reply
+        if isinstance(error, KilledWorker):
+            book.fail(index, _killed_cause(error), "worker died")
+        else:
+            book.fail(index, _error_text(error), "error")
 
 
 def _call_pickled(fn: Callable[[Any], Any], job: Any) -> _Reply:
@@ -550,6 +577,7 @@ def _dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
 
     if scheduler is not None:
         with distributed.Client(scheduler) as client:
+            _check_scheduler_rules(client, scheduler)
             yield client
         return
     rules = {
@@ -562,6 +590,7 @@ def _dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
+            scheduler_kwargs=dict(_HTTP_ON_ANY_FREE_PORT),
             host="127.0.0.1",
         )
     with cluster, distributed.Client(cluster) as client:
@@ -590,18 +619,42 @@ def _stop_workers_now(cluster: Any) -> None:
         cluster.sync(close_nannies)
 
 
+def _scheduler_rules(dask_scheduler: Any) -> tuple[int, float]:
+    """On the scheduler: its allowed failures per task and its worker saturation."""
+    return dask_scheduler.allowed_failures, dask_scheduler.WORKER_SATURATION
+
+
+def _check_scheduler_rules(client: Any, address: str) -> None:
+    """Warn when an external scheduler's settings differ from tin's fault rules."""
+    try:
+        allowed_failures, saturation = client.run_on_scheduler(_scheduler_rules)
+    except Exception:  # a scheduler that refuses run_on_scheduler: nothing to check
+        return
+    if allowed_failures == _RETRIES_AFTER_DEATH and saturation <= 1.0:
+        return
+    warnings.warn(
+        f"the dask scheduler at {address} allows {allowed_failures} failures per task and "
+        f"has a worker saturation of {saturation}: a job that kills its worker is tried "
+        f"{allowed_failures + 1} times, and a job queued on the same worker is charged with "
+        "those deaths too. tin's rule (one retry, only the job that ran is charged) needs "
+        "distributed.scheduler.allowed-failures = 1 and "
+        "distributed.scheduler.worker-saturation = 1.0 on the scheduler.",
+        RuntimeWarning,
+        stacklevel=6,  # run_jobs, _run_dask, contextlib, _dask_client, here
+    )
+
+
 def _suspicious_counts(dask_scheduler: Any, keys: list[str]) -> dict[str, int]:
     """On the scheduler: how many workers died running each of ``keys``."""
     tasks = dask_scheduler.tasks
     return {key: tasks[key].suspicious for key in keys if key in tasks}
 
 
-def _note_dask_retries(client: Any, keys: list[str], book: _Book) -> None:
-    """Mark as retried the jobs a dying worker made the scheduler run again."""
+def _deaths_while_running(client: Any, keys: list[str]) -> dict[str, int]:
+    """How many workers died running each of ``keys`` (one scheduler round trip), or {}
+    when the scheduler refuses ``run_on_scheduler`` (retries then go unreported)."""
     try:
-        counts = client.run_on_scheduler(_suspicious_counts, keys=keys)
-    except Exception:  # a scheduler that refuses run_on_scheduler: retries stay unknown
-        return
-    for index, key in enumerate(keys):
-        if counts.get(key, 0) > 0:
-            book.retry(index)
+        counts: dict[str, int] = client.run_on_scheduler(_suspicious_counts, keys=keys)
+    except Exception:
+        return {}
+    return counts
