@@ -12,7 +12,7 @@
 * ``"interrupt"``: raises KeyboardInterrupt (as Ctrl-C would, in a serial run).
 
 With ``started`` set to a folder, a job first writes its process id to ``started/<key>``
-(so a test knows the job is running and in which process).
+(so a test knows the job is running and in which process: :func:`started_pids`).
 """
 
 from __future__ import annotations
@@ -51,8 +51,10 @@ def _kill_self() -> None:
 
 
 def square(job: ToyJob) -> Any:
-    if job.started:
-        Path(job.started, job.key).write_text(str(os.getpid()))
+    if job.started:  # atomically: a reader never sees an empty file
+        partial = Path(job.started, f".{job.key}.tmp")
+        partial.write_text(str(os.getpid()))
+        os.replace(partial, Path(job.started, job.key))
     if job.mode == "raise":
         raise ValueError(f"cannot square {job.value}")
     if job.mode == "raise unpicklable":
@@ -68,6 +70,15 @@ def square(job: ToyJob) -> Any:
         return threading.Lock()
     time.sleep(job.seconds)
     return {"key": job.key, "square": job.value**2}
+
+
+def started_pids(folder: Path) -> dict[str, int]:
+    """The jobs that started writing to ``folder`` (``started=``), and their process ids."""
+    return {
+        path.name: int(path.read_text())
+        for path in folder.iterdir()
+        if not path.name.startswith(".")
+    }
 
 
 def process_id(job: ToyJob) -> int:

@@ -21,7 +21,7 @@ from typing import Any
 
 import psutil
 import pytest
-from _jobs import ToyJob, expected, jobs, process_id, square
+from _jobs import ToyJob, expected, jobs, process_id, square, started_pids
 
 from tin.errors import PipelineError
 from tin.tiling.executors import run_jobs
@@ -230,7 +230,9 @@ if __name__ == "__main__":
 
 
 @pytest.mark.parametrize("executor", ["local", "dask"])
-def test_ctrl_c_stops_every_worker(executor: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize("to", ["parent", "process group"])
+def test_ctrl_c_stops_every_worker(executor: str, to: str, tmp_path: Path) -> None:
+    """SIGINT to the parent alone, or to its whole process group (Ctrl-C in a terminal)."""
     started = tmp_path / "started"
     started.mkdir()
     script = tmp_path / "interrupted.py"
@@ -239,23 +241,30 @@ def test_ctrl_c_stops_every_worker(executor: str, tmp_path: Path) -> None:
     )
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(_REPO), str(_REPO / "tests")]))
     child = subprocess.Popen(
-        [sys.executable, str(script)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        [sys.executable, str(script)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
     )
     try:
         deadline = time.monotonic() + 60
-        while len(list(started.iterdir())) < 2 and child.poll() is None:
+        while len(started_pids(started)) < 2 and child.poll() is None:
             assert time.monotonic() < deadline, "the jobs did not start"
             time.sleep(0.05)
         descendants = psutil.Process(child.pid).children(recursive=True)
-        job_pids = {int(path.read_text()) for path in started.iterdir()}
+        job_pids = set(started_pids(started).values())
         assert job_pids <= {process.pid for process in descendants}
-        child.send_signal(signal.SIGINT)
+        if to == "parent":
+            child.send_signal(signal.SIGINT)
+        else:
+            os.killpg(child.pid, signal.SIGINT)
         stdout, stderr = child.communicate(timeout=60)
     finally:
         if child.poll() is None:
             child.kill()
             child.wait()
     assert child.returncode == 130, stderr.decode()
-    assert stdout.decode().strip() == "interrupted"
+    assert stdout.decode().strip() == "interrupted", stderr.decode()
     _gone, alive = psutil.wait_procs(descendants, timeout=10)
     assert alive == []

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from _jobs import expected, jobs, square
+from _jobs import expected, jobs, square, started_pids
 
 import tin.tiling.manifest as manifest_module
 from tin.tiling.executors import run_jobs
@@ -175,7 +175,7 @@ def test_ctrl_c_then_resume(tmp_path: Path, inputs: list[tuple[str, int, int]]) 
     child = subprocess.Popen([sys.executable, str(script)], env=env, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 60
-        while len(list(started.iterdir())) < 2 and child.poll() is None:
+        while len(started_pids(started)) < 2 and child.poll() is None:
             assert time.monotonic() < deadline, "the slow jobs did not start"
             time.sleep(0.05)
         child.send_signal(signal.SIGINT)

@@ -157,8 +157,9 @@ def run_jobs(
 
     ``fn`` must be a module-level function and the jobs and results must pickle (they cross
     process boundaries, except on ``"serial"``). ``workers`` (default: ``os.cpu_count()``)
-    is the size of the local pool or of the LocalCluster; ``scheduler`` (dask only) is the
-    address of an existing dask scheduler. ``on_result(key, result)`` and
+    is the size of the local pool or of the LocalCluster (not used with ``scheduler``, the
+    address of an existing dask scheduler, whose workers must be able to import tin and
+    ``fn``'s module). ``on_result(key, result)`` and
     ``progress(finished, total)`` are called in this process as each job finishes (failed
     ones count as finished for ``progress``); ``progress(0, total)`` comes first.
 
