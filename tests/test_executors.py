@@ -8,6 +8,7 @@ one allowed failure per task, one task per worker) whose address is passed as
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -73,6 +74,29 @@ def test_serial_and_local_give_the_same_results() -> None:
     assert sorted(finished) == sorted(local.results) and list(local.results) == finished
     assert steps == [(i, 12) for i in range(13)]
     assert local.failures == local.retried == []
+
+
+def _pool_workers() -> list[psutil.Process]:
+    """This process's live local-pool workers: the children of its fork server."""
+    found = []
+    for process in psutil.Process().children(recursive=True):
+        with contextlib.suppress(psutil.Error):
+            parent = process.parent()
+            if parent is not None and "forkserver" in " ".join(parent.cmdline()):
+                if process.status() != psutil.STATUS_ZOMBIE:
+                    found.append(process)
+    return found
+
+
+def test_no_local_worker_outlives_its_run(tmp_path: Path) -> None:
+    run_jobs(square, jobs(4), executor="local", workers=2)
+    assert _pool_workers() == []
+    busy = jobs(3, j0={"mode": "raise", "seconds": 0}, j1={"seconds": 30})
+    began = time.monotonic()
+    with pytest.raises(PipelineError, match="toy job j0"):
+        run_jobs(square, busy, executor="local", workers=2)
+    assert time.monotonic() - began < 10  # j1 was stopped, not waited for
+    assert _pool_workers() == []
 
 
 def test_local_workers_are_reused() -> None:
