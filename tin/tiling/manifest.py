@@ -129,7 +129,11 @@ class Manifest:
     ) -> Manifest:
         """Resume the manifest at ``path`` if it was made for these ``inputs`` (``(path,
         size in bytes, st_mtime_ns)`` each, in the run's order) and this ``config``, else
-        start a fresh one there (an old file is replaced)."""
+        start a fresh one there (an old file is replaced).
+
+        Paths are compared as text: give them resolved (absolute) so that a re-run from
+        another folder still matches. ``config`` must be JSON-able (paths, sets and numpy
+        scalars are converted); anything else raises :class:`TypeError`."""
         path = Path(path)
         header = _header(inputs, config)
         found = _read_records(path, header)
