@@ -53,9 +53,10 @@ Faults:
 Start method of the local pool: ``forkserver`` (``spawn`` where there is none). ``fork``
 copies the parent's threads' locks (rich's progress thread, dask's event loop, numba's
 threading layer) in whatever state they are in, so it is unsafe in a parent with threads;
-``spawn`` re-imports Python, numpy and tin in every worker, ~0.1 s each on this machine.
-The fork server starts once per parent (~0.17 s, importing this module and ``fn``'s module
-once) and then forks each worker from that clean, thread-free process in ~7 ms. The fork
+``spawn`` re-imports Python, numpy and tin in every worker: 0.1-0.3 s each on the 2-core
+development machine (``benchmarks/bench_executors.py``, busy machine, so ranges). The
+fork server starts once per parent (0.15-0.4 s, importing this module and ``fn``'s module
+once) and then forks each worker from that clean, thread-free process in 7-60 ms. The fork
 server lives until the parent exits (it is the parent's child; so are its workers).
 """
 
