@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tin.delaunay import triangulate
@@ -40,6 +40,7 @@ def plane_tin(a, b, c, offset, seed=0, n=300):
     utm=st.booleans(),
     seed=st.integers(0, 10_000),
 )
+@example(a=0.0, b=0.0, c=5e-324, utm=False, seed=0)  # subnormal z: its scale overflowed
 def test_plane_interpolation_slope_aspect_exact(a, b, c, utm, seed):
     offset = UTM if utm else (0.0, 0.0)
     tin, xy, z = plane_tin(a, b, c, offset, seed)

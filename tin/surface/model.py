@@ -116,7 +116,11 @@ def _safe_scale(magnitude: float) -> float:
     if magnitude == 0.0 or not math.isfinite(magnitude):
         return 1.0
     exponent = math.frexp(magnitude)[1]
-    return 1.0 if abs(exponent) <= _SAFE_EXPONENT else math.ldexp(1.0, -exponent)
+    if abs(exponent) <= _SAFE_EXPONENT:
+        return 1.0
+    # 2**1023 is the largest power of two: a subnormal magnitude (down to 2**-1074) is
+    # brought to 2**-51 or more, well inside the safe range.
+    return math.ldexp(1.0, min(-exponent, 1023))
 
 
 class LocalFrame(NamedTuple):
