@@ -12,7 +12,7 @@ import copy
 import os
 import warnings
 from collections import Counter
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -31,6 +31,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "read_las",
+    "iter_las_xyz",
     "write_las",
     "las_info",
     "LasInfo",
@@ -170,6 +171,36 @@ def _class_list(classes: str | Iterable[int]) -> tuple[int, ...] | str:
     return out
 
 
+@dataclass(frozen=True)
+class _Filters:
+    """The reader filters of :func:`read_las`, checked (see its docstring)."""
+
+    wanted: tuple[int, ...] | str
+    returns: str
+    exclude_noise: bool
+    exclude_withheld: bool
+    bbox: tuple[float, float, float, float] | None
+    z_range: tuple[float, float] | None
+
+
+def _filters(
+    classes: str | Iterable[int],
+    returns: str,
+    exclude_noise: bool,
+    exclude_withheld: bool,
+    bbox: tuple[float, float, float, float] | None,
+    z_range: tuple[float, float] | None,
+    chunk_size: int,
+) -> _Filters:
+    """The filter options checked; raises :class:`ValueError` for a bad one."""
+    wanted = _class_list(classes)
+    if returns not in RETURNS:
+        raise ValueError(f"returns must be one of {RETURNS}, got {returns!r}")
+    if chunk_size < 1:
+        raise ValueError("chunk_size must be positive")
+    return _Filters(wanted, returns, exclude_noise, exclude_withheld, bbox, z_range)
+
+
 def read_las(
     path: str | os.PathLike[str],
     *,
@@ -207,30 +238,21 @@ def read_las(
     without an error); ``check_bounds=False`` accepts them, for files with stale bounds.
     """
     path = Path(path)
-    wanted = _class_list(classes)
-    if returns not in RETURNS:
-        raise ValueError(f"returns must be one of {RETURNS}, got {returns!r}")
-    if chunk_size < 1:
-        raise ValueError("chunk_size must be positive")
+    filters = _filters(classes, returns, exclude_noise, exclude_withheld, bbox, z_range, chunk_size)
     with _open(path) as reader:
         header = reader.header
-        total = int(header.point_count)
         file_crs = _resolve_crs(header, path, crs)
-        stats = ReadStats(points_in_file=total)
-        removed: Counter[str] = Counter()
-        by_class = _ClassFilter(wanted, removed)
-
-        def keep(chunk: Any) -> None:
-            mask = _chunk_mask(
-                chunk, removed, returns, exclude_noise, exclude_withheld, bbox, z_range
-            )
-            by_class.add(chunk, mask)
-
-        _each_chunk(reader, path, chunk_size, keep, check_bounds=check_bounds, progress=progress)
-        records = _concat(by_class.records(path, stats), header)
-        xyz = _scaled_xyz(records, header)
-        xyz[:, 2] *= z_factor
-        stats.removed = dict(removed)
+        stats = ReadStats(points_in_file=int(header.point_count))
+        parts: list[np.ndarray] = []
+        pending = True  # only tentative parts so far (classes="auto" before ground)
+        chunks = _chunks(reader, path, chunk_size, check_bounds=check_bounds, progress=progress)
+        for records, tentative in _filtered_records(chunks, path, filters, stats):
+            if pending and not tentative:
+                parts.clear()  # ground has appeared: the records held back are dropped
+                pending = False
+            parts.append(records)
+        records = _concat(parts, header)
+        xyz = _scaled_xyz(records, header, z_factor)
         units = units_of(file_crs, vertical=_vertical_from_geokeys(header), z_factor=z_factor)
         _warn_units(units, path)
         return PointCloud(
@@ -244,100 +266,173 @@ def read_las(
         )
 
 
-def _each_chunk(
+def iter_las_xyz(
+    path: str | os.PathLike[str],
+    *,
+    classes: str | Iterable[int] = "auto",
+    returns: str = "all",
+    exclude_noise: bool = True,
+    exclude_withheld: bool = True,
+    bbox: tuple[float, float, float, float] | None = None,
+    z_range: tuple[float, float] | None = None,
+    z_factor: float = 1.0,
+    chunk_size: int = DEFAULT_CHUNK,
+    check_bounds: bool = True,
+    stats: ReadStats | None = None,
+    progress: ProgressCallback | None = None,
+) -> Iterator[tuple[np.ndarray, bool]]:
+    """The points :func:`read_las` keeps, chunk by chunk: ``(xyz, tentative)`` pairs.
+
+    ``xyz`` is an ``(n, 3)`` float64 array (``z`` times ``z_factor``; ``n`` may be 0);
+    the filters and options are those of :func:`read_las` (its CRS aside: see
+    :func:`tin.io.sources.survey`). Only one chunk is in memory at a time.
+
+    ``tentative`` is True only with ``classes="auto"`` before the first ground point:
+    such chunks hold every filtered point, since the file may have no ground. The first
+    chunk with ``tentative`` False means ground has appeared: discard every tentative
+    chunk before it. When the file ends with only tentative chunks, keep them all (the
+    file has no ground; the same :class:`TinWarning` as :func:`read_las` is issued).
+    Under that rule, the kept chunks concatenated equal ``read_las(path, ...).xyz``
+    bit for bit.
+
+    ``stats``, if given, is filled in when the file is done (points in the file, points
+    removed per filter, notes), as ``read_las`` fills ``cloud.stats``. Options are
+    checked at the call; file errors (:class:`ReadError`) come from the iteration.
+    """
+    filters = _filters(classes, returns, exclude_noise, exclude_withheld, bbox, z_range, chunk_size)
+    return _iter_xyz(Path(path), filters, z_factor, chunk_size, check_bounds, stats, progress)
+
+
+def _iter_xyz(
+    path: Path,
+    filters: _Filters,
+    z_factor: float,
+    chunk_size: int,
+    check_bounds: bool,
+    stats: ReadStats | None,
+    progress: ProgressCallback | None,
+) -> Iterator[tuple[np.ndarray, bool]]:
+    with _open(path) as reader:
+        header = reader.header
+        stats = ReadStats(0) if stats is None else stats
+        stats.points_in_file = int(header.point_count)
+        chunks = _chunks(reader, path, chunk_size, check_bounds=check_bounds, progress=progress)
+        for records, tentative in _filtered_records(chunks, path, filters, stats):
+            yield _scaled_xyz(records, header, z_factor), tentative
+
+
+def _filtered_records(
+    chunks: Iterable[Any], path: Path, filters: _Filters, stats: ReadStats
+) -> Iterator[tuple[np.ndarray, bool]]:
+    """The records of each chunk that pass ``filters``, with the tentative flag of
+    :func:`iter_las_xyz`; fills ``stats.removed`` and ``stats.notes`` at the end."""
+    removed: Counter[str] = Counter()
+    by_class = _ClassFilter(filters.wanted, removed)
+    for chunk in chunks:
+        mask = _chunk_mask(
+            chunk,
+            removed,
+            filters.returns,
+            filters.exclude_noise,
+            filters.exclude_withheld,
+            filters.bbox,
+            filters.z_range,
+        )
+        yield by_class.select(chunk, mask)
+    by_class.finish(path, stats)
+    stats.removed = dict(removed)
+
+
+def _chunks(
     reader: Any,
     path: Path,
     chunk_size: int,
-    use: Callable[[Any], None],
     *,
     check_bounds: bool = True,
     progress: ProgressCallback | None = None,
-) -> int:
-    """Call ``use(chunk)`` for every chunk of points; returns the number of points read.
+) -> Iterator[Any]:
+    """Every chunk of points of ``reader``, checked.
 
     Raises :class:`ReadError` for points outside the header bounds (``check_bounds``), a
-    chunk that fails to decode, or fewer points than the header declares.
+    chunk that fails to decode, or fewer points than the header declares. Only decoding
+    errors become "corrupt" errors: an exception the consumer throws in passes through.
     """
     total = int(reader.header.point_count)
     limits = _int_bounds(reader.header) if check_bounds else None
     if progress:
         progress(0, total)
     done = 0
-    try:
-        for chunk in reader.chunk_iterator(chunk_size):
-            if len(chunk) == 0:
-                break
-            if limits is not None:
-                _check_bounds(chunk.array, limits, path, done)
-            use(chunk)
-            done += len(chunk)
-            if progress:
-                progress(done, total)
-    except ReadError:
-        raise
-    except Exception as exc:
-        raise _corrupt(path, done, total, exc) from None
+    decoded = iter(reader.chunk_iterator(chunk_size))
+    while True:
+        try:
+            chunk = next(decoded, None)
+        except Exception as exc:
+            raise _corrupt(path, done, total, exc) from None
+        if chunk is None or len(chunk) == 0:
+            break
+        if limits is not None:
+            _check_bounds(chunk.array, limits, path, done)
+        yield chunk
+        done += len(chunk)
+        if progress:
+            progress(done, total)
     _check_complete(path, done, total)
-    return done
 
 
 class _ClassFilter:
-    """Keeps, chunk by chunk, the records of the wanted classes.
+    """Selects, chunk by chunk, the records of the wanted classes.
 
-    With ``"auto"`` the records are held back until a ground point is seen: from then on
-    only ground is kept (and what was held back is counted as removed); a file without
-    ground keeps everything.
+    With ``"auto"`` the records are tentative until a ground point is seen: from then on
+    only ground is kept (and the tentative records are counted as removed); a file
+    without ground keeps everything.
     """
 
     def __init__(self, wanted: tuple[int, ...] | str, removed: Counter[str]) -> None:
         self.wanted = wanted
         self.removed = removed
-        self.kept: list[np.ndarray] = []  # records passing every filter so far
-        self.held: list[np.ndarray] = []  # "auto" only: non-ground records, until ground
+        self.tentative = 0  # "auto" only: non-ground records passed on before ground
         self.seen_ground = False
 
-    def add(self, chunk: Any, keep: np.ndarray) -> None:
-        """Keep the records of ``chunk`` where ``keep`` holds and the class is wanted."""
+    def select(self, chunk: Any, keep: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The records of ``chunk`` where ``keep`` holds and the class is wanted, and
+        whether they are tentative (see :func:`iter_las_xyz`)."""
         if self.wanted == "all":
-            self.kept.append(chunk.array[keep])
-            return
+            return chunk.array[keep], False
         cls = np.asarray(chunk.classification)
         if self.wanted != "auto":
             wanted = np.isin(cls, self.wanted)
             self._drop(f"class not in {list(self.wanted)}", keep & ~wanted)
-            self.kept.append(chunk.array[keep & wanted])
-            return
+            return chunk.array[keep & wanted], False
         ground = cls == GROUND_CLASS
         if not self.seen_ground and ground.any():
             self.seen_ground = True
-            self.removed[_NOT_GROUND] += sum(len(p) for p in self.held)
-            self.held.clear()
+            self.removed[_NOT_GROUND] += self.tentative
+            self.tentative = 0
         if self.seen_ground:
             self._drop(_NOT_GROUND, keep & ~ground)
-            self.kept.append(chunk.array[keep & ground])
-        else:
-            self.held.append(chunk.array[keep])
+            return chunk.array[keep & ground], False
+        self.tentative += int(np.count_nonzero(keep))
+        return chunk.array[keep], True
 
     def _drop(self, reason: str, dropped: np.ndarray) -> None:
         self.removed[reason] += int(np.count_nonzero(dropped))
 
-    def records(self, path: Path, stats: ReadStats) -> list[np.ndarray]:
-        """The kept records; for ``"auto"`` also a note (and a warning without ground)."""
+    def finish(self, path: Path, stats: ReadStats) -> None:
+        """For ``"auto"``: the note on the classes used (and a warning without ground)."""
         if self.wanted != "auto":
-            return self.kept
+            return
         if self.seen_ground:
             stats.notes.append(
                 f"classes: ground (class {GROUND_CLASS}), the default for a file with ground points"
             )
-            return self.kept
+            return
         stats.notes.append(f"classes: all (the file has no class-{GROUND_CLASS} ground points)")
         warnings.warn(
             f"{path}: no ground (class {GROUND_CLASS}) points in the file, so all classes are "
             "used; set classes to choose",
             TinWarning,
-            stacklevel=3,
+            stacklevel=4,
         )
-        return self.held
 
 
 def _warn_units(units: Units, path: Path) -> None:
@@ -418,10 +513,13 @@ def _concat(parts: list[np.ndarray], header: Any) -> np.ndarray:
     return np.zeros(0, dtype=header.point_format.dtype())
 
 
-def _scaled_xyz(records: np.ndarray, header: Any) -> np.ndarray:
+def _scaled_xyz(records: np.ndarray, header: Any, z_factor: float = 1.0) -> np.ndarray:
+    """Coordinates of LAS records (``z`` times ``z_factor``), element by element: the
+    same values whether the records come in one array or in chunks."""
     xyz = np.empty((records.shape[0], 3), dtype=np.float64)
     for k, name in enumerate(("X", "Y", "Z")):
         xyz[:, k] = records[name] * header.scales[k] + header.offsets[k]
+    xyz[:, 2] *= z_factor
     return xyz
 
 
@@ -555,7 +653,8 @@ def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None 
                 returns.update(dict(zip(r.tolist(), k.tolist(), strict=True)))
                 withheld += int(np.count_nonzero(np.asarray(chunk.withheld)))
 
-            _each_chunk(reader, path, DEFAULT_CHUNK, count, progress=progress)
+            for chunk in _chunks(reader, path, DEFAULT_CHUNK, progress=progress):
+                count(chunk)
     mins, maxs = header.mins, header.maxs
     return LasInfo(
         path=str(path),
