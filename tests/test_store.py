@@ -1,0 +1,236 @@
+"""The on-disk point store of tiled runs and the streaming pass that fills it."""
+
+import json
+import pickle
+import struct
+import warnings
+
+import laspy
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_io_las import make_las
+
+from tin.errors import ReadError, TinWarning
+from tin.io.las import read_las
+from tin.io.sources import survey
+from tin.tiling import stream
+from tin.tiling.store import POINT_BYTES, PointStore
+from tin.tiling.stream import stream_to_store
+
+
+def brute_box(xyz, left, bottom, right, top):
+    x, y = xyz[:, 0], xyz[:, 1]
+    return xyz[(x >= left) & (x <= right) & (y >= bottom) & (y <= top)]
+
+
+def at_xy(xyz, x, y):
+    return xyz[(xyz[:, 0] == x) & (xyz[:, 1] == y)]
+
+
+def sorted_rows(xyz):
+    return xyz[np.lexsort(xyz.T[::-1])]
+
+
+# ---------------------------------------------------------------------------- PointStore
+def test_bin_of_counts_rows_up_and_floors_negatives(tmp_path):
+    store = PointStore(tmp_path / "s", 10.0, -5.0, 2.5)
+    col, row = store.bin_of([10.0, 12.49, 12.5, 9.99, -100.0], [-5.0, -2.5, 0.0, -5.01, 1e300])
+    assert col.tolist() == [0, 0, 1, -1, -44]
+    assert row.tolist() == [0, 1, 2, -1, 2**62]
+    assert col.dtype == np.int64
+    with pytest.raises(ValueError):
+        PointStore(tmp_path, 0, 0, 0.0)
+
+
+# Coordinates on a quarter-unit lattice, so that many points fall on bin edges (bins of 1
+# or 2.5 units) and on the box's edges (boxes on the same lattice).
+lattice = st.integers(-40, 40).map(lambda k: k / 4)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    points=st.lists(st.tuples(lattice, lattice, st.integers(0, 9)), min_size=0, max_size=80),
+    box=st.tuples(lattice, lattice, lattice, lattice),
+    bin_size=st.sampled_from([1.0, 2.5, 7.0]),
+    origin=st.tuples(st.sampled_from([0.0, -3.25, 1.5]), st.sampled_from([0.0, 2.75, -7.0])),
+    split=st.integers(0, 80),
+)
+def test_read_box_equals_a_brute_force_filter(
+    tmp_path_factory, points, box, bin_size, origin, split
+):
+    root = tmp_path_factory.mktemp("store") / "s"
+    xyz = np.array(points, dtype=np.float64).reshape(-1, 3)
+    store = PointStore(root, origin[0], origin[1], bin_size)
+    with store.writer(0, buffer_bytes=10 * POINT_BYTES) as writer:  # many small flushes
+        writer.append(xyz[:split])
+        writer.append(xyz[split:])
+    store.finalize()
+    left, right = sorted(box[::2])
+    bottom, top = sorted(box[1::2])
+    got = store.read_box(left, bottom, right, top)
+    want = brute_box(xyz, left, bottom, right, top)
+    assert got.dtype == np.float64 and got.shape[1] == 3
+    assert sorted_rows(got).tobytes() == sorted_rows(want).tobytes()
+    for x, y, _ in points:  # XY duplicates (one bin) come back in append order
+        assert at_xy(got, x, y).tobytes() == at_xy(want, x, y).tobytes()
+    assert sum(n for *_, n in store.bins()) == len(xyz)
+    store.cleanup()
+    assert not root.exists()
+
+
+def test_parts_read_in_part_order_and_index_totals(tmp_path):
+    store = PointStore(tmp_path / "s", 0.0, 0.0, 10.0)
+    with store.writer(1) as w:
+        w.append(np.array([[1.0, 1.0, 10.0], [15.0, 1.0, 11.0]]))
+    with store.writer(0) as w:
+        w.append(np.array([[1.0, 1.0, 0.0], [-1.0, -1.0, 1.0]]))
+        w.append(np.array([[1.0, 1.0, 2.0]]))
+    store.finalize()
+    assert store.read_box(0, 0, 5, 5)[:, 2].tolist() == [0.0, 2.0, 10.0]
+    assert store.count(0, 0) == 3 and store.count(1, 0) == 1 and store.count(-1, -1) == 1
+    assert store.count(7, 7) == 0
+    assert list(store.bins()) == [(-1, -1, 1), (0, 0, 3), (1, 0, 1)]
+    index = json.loads((store.root / "index.json").read_text())
+    assert index["points"] == 5 and index["bytes"] == 5 * POINT_BYTES
+    assert index["parts"] == 2
+    assert {"col": 0, "row": 0, "count": 3, "parts": [[0, 2], [1, 1]]} in index["bins"]
+    assert store.nbytes() >= 5 * POINT_BYTES
+    clone = pickle.loads(pickle.dumps(store))
+    assert clone.read_box(-1e300, -1e300, 1e300, 1e300).shape == (5, 3)
+
+
+def test_tentative_points_are_discarded_or_committed(tmp_path):
+    store = PointStore(tmp_path / "s", 0.0, 0.0, 1.0)
+    with store.writer(0, buffer_bytes=POINT_BYTES) as w:  # the tentative points hit the disk
+        w.append(np.array([[0.5, 0.5, 1.0], [3.5, 0.5, 1.0]]), tentative=True)
+        w.discard_tentative()
+        w.append(np.array([[0.5, 0.5, 2.0]]))
+        assert w.points == 1
+    with store.writer(1, buffer_bytes=POINT_BYTES) as w:  # never confirmed: kept at close
+        w.append(np.array([[0.5, 0.5, 3.0]]), tentative=True)
+    store.finalize()
+    assert store.read_box(0, 0, 4, 1)[:, 2].tolist() == [2.0, 3.0]
+
+
+def test_unclosed_writer_and_unfinalized_store_are_refused(tmp_path):
+    store = PointStore(tmp_path / "s", 0.0, 0.0, 1.0)
+    with pytest.raises(RuntimeError, match="not finalized"):
+        store.count(0, 0)
+    w = store.writer(0)
+    w.append(np.zeros((1, 3)), tentative=True)
+    w.flush()
+    with pytest.raises(RuntimeError, match="not closed"):
+        store.finalize()
+    store.cleanup()
+    store.cleanup()  # idempotent
+    assert not store.root.exists()
+
+
+# ---------------------------------------------------------------------------- the stream
+def lidar(path, n, seed, *, ground_from=0, crs="EPSG:32610"):
+    """A small file on a 0.5 m lattice (XY duplicates across files), ground after a while."""
+    rng = np.random.default_rng(seed)
+    xyz = np.column_stack(
+        [rng.integers(0, 80, n) * 0.5 - 20, rng.integers(0, 80, n) * 0.5 - 20, rng.random(n) * 9]
+    )
+    xyz = np.round(xyz, 2)
+    classes = np.where(rng.random(n) < 0.5, 2, 1).astype(np.uint8)
+    classes[:ground_from] = 1
+    return make_las(path, xyz, point_format=6, classification=classes, crs=crs)
+
+
+@pytest.fixture
+def three_files(tmp_path):
+    return [
+        lidar(tmp_path / "a.laz", 3000, 1, ground_from=2500),
+        lidar(tmp_path / "b.laz", 2000, 2),
+        lidar(tmp_path / "c.las", 1000, 3, ground_from=1000),  # no ground at all
+    ]
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_stream_equals_read_las_file_by_file(tmp_path, three_files, workers):
+    infos = survey(three_files)
+    store = PointStore(tmp_path / "store", -3.0, 1.0, 7.5)
+    done = []
+    with pytest.warns(TinWarning, match="c.las: no ground"):
+        summary = stream_to_store(
+            infos,
+            store,
+            reader_options={"chunk_size": 700},
+            workers=workers,
+            progress=lambda d, t: done.append((d, t)),
+        )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TinWarning)
+        clouds = [read_las(p, chunk_size=700) for p in three_files]
+    every = np.concatenate([c.xyz for c in clouds])
+    assert summary.points == len(every)
+    assert [s.removed for s in summary.stats] == [c.stats.removed for c in clouds]
+    assert summary.data_box == (*every[:, :2].min(axis=0), *every[:, :2].max(axis=0))
+    assert (summary.z_min, summary.z_max) == (every[:, 2].min(), every[:, 2].max())
+    assert summary.crs.to_epsg() == 32610
+    assert summary.bytes_spilled >= summary.points * POINT_BYTES
+    assert done[-1] == (6000, 6000)
+    # the hull candidates hold every corner of the kept points' hull
+    from tin.tiles import convex_hull
+
+    corners = every[convex_hull(every[:, 0], every[:, 1])][:, :2]
+    candidates = {tuple(p) for p in summary.hull_candidates.tolist()}
+    assert {tuple(p) for p in corners.tolist()} <= candidates
+    # a box comes back as the points of the files, file by file (duplicates in file order)
+    box = (-5.0, -5.0, 5.0, 5.0)
+    got = store.read_box(*box)
+    want = brute_box(every, *box)
+    assert sorted_rows(got).tobytes() == sorted_rows(want).tobytes()
+    for x, y in {(x, y) for x, y, _ in want.tolist()}:
+        assert at_xy(got, x, y).tobytes() == at_xy(want, x, y).tobytes()
+    store.cleanup()
+
+
+def test_a_failing_file_leaves_no_store(tmp_path, three_files, monkeypatch):
+    infos = survey(three_files)
+    store = PointStore(tmp_path / "store", 0.0, 0.0, 5.0)
+    real = stream.iter_las_xyz
+
+    def failing(path, **options):
+        for k, chunk in enumerate(real(path, **options)):
+            if path.name == "b.laz" and k == 2:
+                raise ReadError(path, "corrupt point data (simulated)")
+            yield chunk
+
+    monkeypatch.setattr(stream, "iter_las_xyz", failing)
+    with pytest.raises(ReadError, match="b.laz: corrupt"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", TinWarning)
+        stream_to_store(infos, store, reader_options={"chunk_size": 300})
+    assert not store.root.exists()
+
+
+def test_a_corrupt_file_in_a_pool_leaves_no_store(tmp_path, three_files):
+    bad = tmp_path / "bad.las"
+    data = bytearray(three_files[2].read_bytes())
+    header = laspy.read(three_files[2]).header
+    last = header.offset_to_point_data + (header.point_count - 1) * 30  # format 6: 30 bytes
+    data[last : last + 4] = struct.pack("<i", 2**30)  # an X far outside the header bounds
+    bad.write_bytes(bytes(data))
+    infos = survey([*three_files[:2], bad])
+    store = PointStore(tmp_path / "store", 0.0, 0.0, 5.0)
+    with pytest.raises(ReadError, match="bad.las: corrupt"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", TinWarning)
+        stream_to_store(infos, store, reader_options={}, workers=2)
+    assert not store.root.exists()
+
+
+def test_stream_checks_its_arguments(tmp_path, three_files):
+    infos = survey(three_files[:1])
+    store = PointStore(tmp_path / "store", 0.0, 0.0, 5.0)
+    with pytest.raises(TypeError, match="crs"):
+        stream_to_store(infos, store, reader_options={"crs": "EPSG:4326"})
+    with pytest.raises(ValueError, match="returns"):
+        stream_to_store(infos, store, reader_options={"returns": "middle"})
+    (store.root / "junk").mkdir(parents=True)
+    with pytest.raises(FileExistsError):
+        stream_to_store(infos, store, reader_options={})
+    assert (store.root / "junk").exists()  # not ours to remove

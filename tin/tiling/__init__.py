@@ -1,0 +1,1 @@
+"""Tiled runs: certified-seamless rasters from many inputs with bounded memory."""

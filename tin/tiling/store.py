@@ -1,0 +1,287 @@
+"""A temporary store of points on disk, binned into square bins, for tiled runs.
+
+The streaming pass appends each input file's points to the store as *part* ``k`` (the
+file's index); tiles then read back only the bins their box meets. On disk::
+
+    root/part_00000/<col>_<row>.f64    raw little-endian float64 x, y, z triples
+    root/part_00001/...                (24 bytes a point)
+    root/index.json                    per bin: its point count and the parts holding it
+
+A :class:`PointStore` holds only its root path and the bin grid, so it pickles to worker
+processes, which write their own parts (one writer per part) or read bins.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+__all__ = ["POINT_BYTES", "PointStore", "StoreWriter"]
+
+POINT_BYTES = 24  # three float64 a point
+_DTYPE = np.dtype("<f8")
+_FINAL = ".f64"
+_TENTATIVE = ".tentative"
+_INDEX = "index.json"
+_MiB = 1 << 20
+
+
+class PointStore:
+    """Points binned into square bins anchored at ``(x0, y0)``, spilled to raw float64
+    files on disk.
+
+    Bin ``(col, row)`` holds the points with ``floor((x - x0) / bin_size) == col`` and
+    ``floor((y - y0) / bin_size) == row``: rows count *up* from ``y0`` (unlike raster
+    rows). Coordinates and ``bin_size`` are in CRS units.
+
+    Write with :meth:`writer` (one per part), then :meth:`finalize` once every writer
+    is closed; :meth:`count`, :meth:`bins` and :meth:`read_box` read the finalized store.
+    """
+
+    def __init__(self, root: str | os.PathLike[str], x0: float, y0: float, bin_size: float):
+        if not bin_size > 0 or not np.isfinite(bin_size):
+            raise ValueError(f"bin_size must be a positive number, got {bin_size!r}")
+        self.root = Path(root)
+        self.x0 = float(x0)
+        self.y0 = float(y0)
+        self.bin_size = float(bin_size)
+        self._index: dict[tuple[int, int], tuple[int, list[tuple[int, int]]]] | None = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_index": None}  # the index is re-read where needed
+
+    def __repr__(self) -> str:
+        return f"PointStore({str(self.root)!r}, x0={self.x0}, y0={self.y0}, bin={self.bin_size})"
+
+    def bin_of(self, x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(col, row)`` int64 arrays of the bins of the points ``(x, y)``.
+
+        Monotone in ``x`` and ``y`` (float rounding included), so the bins of a box's
+        corners bound the bins of every point inside it.
+        """
+        col = np.floor((np.asarray(x, dtype=np.float64) - self.x0) / self.bin_size)
+        row = np.floor((np.asarray(y, dtype=np.float64) - self.y0) / self.bin_size)
+        return _to_int(col), _to_int(row)
+
+    def part_dir(self, part: int) -> Path:
+        return self.root / f"part_{part:05d}"
+
+    def writer(self, part: int, *, buffer_bytes: int = 32 * _MiB) -> StoreWriter:
+        """A :class:`StoreWriter` appending to part ``part`` (a context manager)."""
+        return StoreWriter(self, part, buffer_bytes=buffer_bytes)
+
+    # ------------------------------------------------------------ the index
+    def finalize(self) -> None:
+        """Write ``root/index.json`` from the part files: per bin its count and parts.
+
+        Raises :class:`RuntimeError` if a part still holds tentative points (a writer
+        that was not closed) or a file whose size is not a whole number of points.
+        """
+        bins: dict[tuple[int, int], list[tuple[int, int]]] = {}
+        parts = sorted(self.root.glob("part_*")) if self.root.is_dir() else []
+        for folder in parts:
+            part = int(folder.name.removeprefix("part_"))
+            for entry in os.scandir(folder):
+                if not entry.name.endswith(_FINAL):
+                    raise RuntimeError(f"{entry.path}: left by a writer that was not closed")
+                size = entry.stat().st_size
+                if size % POINT_BYTES:
+                    raise RuntimeError(f"{entry.path}: {size} bytes is not whole points")
+                col, row = (int(v) for v in entry.name.removesuffix(_FINAL).split("_"))
+                bins.setdefault((col, row), []).append((part, size // POINT_BYTES))
+        index = {
+            "x0": self.x0,
+            "y0": self.y0,
+            "bin_size": self.bin_size,
+            "parts": len(parts),
+            "points": sum(n for held in bins.values() for _, n in held),
+            "bytes": sum(n for held in bins.values() for _, n in held) * POINT_BYTES,
+            "bins": [
+                {"col": c, "row": r, "count": sum(n for _, n in held), "parts": sorted(held)}
+                for (c, r), held in sorted(bins.items())
+            ],
+        }
+        self.root.mkdir(parents=True, exist_ok=True)
+        tmp = self.root / f".{_INDEX}.tmp"
+        tmp.write_text(json.dumps(index))
+        os.replace(tmp, self.root / _INDEX)
+        self._index = None
+
+    def _bins(self) -> dict[tuple[int, int], tuple[int, list[tuple[int, int]]]]:
+        if self._index is None:
+            try:
+                index = json.loads((self.root / _INDEX).read_text())
+            except FileNotFoundError:
+                raise RuntimeError(f"{self.root}: the store is not finalized") from None
+            self._index = {
+                (b["col"], b["row"]): (b["count"], [(p, n) for p, n in b["parts"]])
+                for b in index["bins"]
+            }
+        return self._index
+
+    def count(self, col: int, row: int) -> int:
+        """Points in bin ``(col, row)`` (0 for a bin never written)."""
+        return self._bins().get((int(col), int(row)), (0, []))[0]
+
+    def bins(self) -> Iterator[tuple[int, int, int]]:
+        """``(col, row, count)`` of every non-empty bin, sorted by ``(col, row)``."""
+        for (col, row), (count, _) in self._bins().items():
+            yield col, row, count
+
+    def read_box(self, left: float, bottom: float, right: float, top: float) -> np.ndarray:
+        """Every stored point with ``left <= x <= right`` and ``bottom <= y <= top``, as an
+        ``(n, 3)`` float64 array.
+
+        Only the bins that meet the box are read. Bins come in ``(col, row)`` order;
+        within a bin, parts in increasing order and each part in append order, so points
+        with the same XY (always in one bin) keep their input order.
+        """
+        bins = self._bins()
+        (c0, c1), (r0, r1) = (v.tolist() for v in self.bin_of([left, right], [bottom, top]))
+        if (c1 - c0 + 1) * (r1 - r0 + 1) <= len(bins):  # Python ints: no overflow
+            keys = [(c, r) for c in range(c0, c1 + 1) for r in range(r0, r1 + 1) if (c, r) in bins]
+        else:
+            keys = sorted(k for k in bins if c0 <= k[0] <= c1 and r0 <= k[1] <= r1)
+        out = []
+        for col, row in keys:
+            for part, _ in bins[(col, row)][1]:
+                xyz = self._read_bin_part(col, row, part)
+                x, y = xyz[:, 0], xyz[:, 1]
+                inside = (x >= left) & (x <= right) & (y >= bottom) & (y <= top)
+                out.append(xyz if inside.all() else xyz[inside])
+        return np.concatenate(out) if out else np.empty((0, 3), dtype=np.float64)
+
+    def _read_bin_part(self, col: int, row: int, part: int) -> np.ndarray:
+        path = self.part_dir(part) / f"{col}_{row}{_FINAL}"
+        return np.fromfile(path, dtype=_DTYPE).astype(np.float64, copy=False).reshape(-1, 3)
+
+    # ------------------------------------------------------------ disk
+    def nbytes(self) -> int:
+        """Bytes the store takes on disk now (every file under ``root``)."""
+        total = 0
+        for folder, _, names in os.walk(self.root):
+            for name in names:
+                try:
+                    total += os.stat(os.path.join(folder, name)).st_size
+                except FileNotFoundError:  # removed while walking
+                    pass
+        return total
+
+    def cleanup(self) -> None:
+        """Remove ``root`` and everything in it; safe at any moment, and more than once."""
+        self._index = None
+        for _ in range(5):  # a writer in another process may add a file while we remove
+            shutil.rmtree(self.root, ignore_errors=True)
+            if not self.root.exists():
+                return
+        shutil.rmtree(self.root)  # raise what keeps it
+
+
+def _to_int(values: np.ndarray) -> np.ndarray:
+    """Floats to int64, infinite ones clipped to +-2**62 (a box may be unbounded)."""
+    return np.clip(values, -(2.0**62), 2.0**62).astype(np.int64)
+
+
+class StoreWriter:
+    """Appends points to one part of a :class:`PointStore`, buffering per bin.
+
+    Buffers are written to ``root/part_{part:05d}/{col}_{row}.f64`` (appending) when they
+    exceed ``buffer_bytes`` in all, and on :meth:`close`. Points appended with
+    ``tentative=True`` go to separate files until :meth:`discard_tentative` drops them
+    or :meth:`commit_tentative` (or a normal close) adds them to the part, after the
+    points already there. Leaving the ``with`` block by an exception writes nothing
+    more (the caller removes the store).
+    """
+
+    def __init__(self, store: PointStore, part: int, *, buffer_bytes: int = 32 * _MiB):
+        if part < 0:
+            raise ValueError(f"part must be >= 0, got {part}")
+        self.store = store
+        self.part = int(part)
+        self.folder = store.part_dir(self.part)
+        self.buffer_bytes = int(buffer_bytes)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._buffers: dict[bool, dict[tuple[int, int], list[np.ndarray]]] = {False: {}, True: {}}
+        self._buffered = 0
+        self.points = 0  # points appended and not discarded
+        self._tentative_points = 0
+
+    def __enter__(self) -> StoreWriter:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self._buffers = {False: {}, True: {}}
+
+    def append(self, xyz: np.ndarray, *, tentative: bool = False) -> None:
+        """Add the ``(n, 3)`` points ``xyz`` (float64), in their order."""
+        xyz = np.ascontiguousarray(xyz, dtype=np.float64)
+        if xyz.ndim != 2 or xyz.shape[1] != 3:
+            raise ValueError(f"xyz must be an (n, 3) array, got shape {xyz.shape}")
+        n = xyz.shape[0]
+        if n == 0:
+            return
+        col, row = self.store.bin_of(xyz[:, 0], xyz[:, 1])
+        order = np.lexsort((row, col))  # stable: append order kept within a bin
+        col, row, xyz = col[order], row[order], xyz[order]
+        starts = np.flatnonzero((np.diff(col) != 0) | (np.diff(row) != 0)) + 1
+        buffers = self._buffers[tentative]
+        for a, b in zip(np.r_[0, starts], np.r_[starts, n], strict=True):
+            buffers.setdefault((int(col[a]), int(row[a])), []).append(xyz[a:b])
+        self._buffered += xyz.nbytes
+        self.points += n
+        if tentative:
+            self._tentative_points += n
+        if self._buffered >= self.buffer_bytes:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write every buffered point to its file."""
+        for tentative, buffers in self._buffers.items():
+            suffix = _TENTATIVE if tentative else _FINAL
+            for (col, row), arrays in buffers.items():
+                with open(self.folder / f"{col}_{row}{suffix}", "ab") as handle:
+                    for array in arrays:
+                        handle.write(array.astype(_DTYPE, copy=False).data)
+            buffers.clear()
+        self._buffered = 0
+
+    def discard_tentative(self) -> None:
+        """Drop every tentative point (buffered or written)."""
+        self._buffered -= sum(a.nbytes for arrays in self._buffers[True].values() for a in arrays)
+        self._buffers[True].clear()
+        for path in self.folder.glob(f"*{_TENTATIVE}"):
+            path.unlink()
+        self.points -= self._tentative_points
+        self._tentative_points = 0
+
+    def commit_tentative(self) -> None:
+        """Make the tentative points ordinary ones, after those already in the part."""
+        self.flush()
+        for path in sorted(self.folder.glob(f"*{_TENTATIVE}")):
+            final = path.with_suffix(_FINAL)
+            if final.exists():
+                with open(final, "ab") as handle, open(path, "rb") as held:
+                    shutil.copyfileobj(held, handle)
+                path.unlink()
+            else:
+                os.replace(path, final)
+        self._tentative_points = 0
+
+    def close(self) -> None:
+        """Write what is buffered; tentative points still pending are kept."""
+        self.commit_tentative()
