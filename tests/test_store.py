@@ -16,6 +16,7 @@ from tin.errors import ReadError, TinWarning
 from tin.io.las import read_las
 from tin.io.sources import survey
 from tin.tiling import stream
+from tin.tiling._hull import hull_corners
 from tin.tiling.store import POINT_BYTES, PointStore
 from tin.tiling.stream import stream_to_store
 
@@ -126,6 +127,26 @@ def test_unclosed_writer_and_unfinalized_store_are_refused(tmp_path):
     store.cleanup()
     store.cleanup()  # idempotent
     assert not store.root.exists()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    points=st.lists(st.tuples(lattice, lattice), min_size=1, max_size=60),
+    line=st.booleans(),
+)
+def test_hull_corners_equal_the_full_hull(points, line):
+    from tin.tiles import convex_hull
+
+    xy = np.array(points, dtype=np.float64)
+    if line:  # a degenerate hull: every point on one line
+        xy[:, 1] = 2 * xy[:, 0] - 1
+    got = hull_corners(xy)
+    full = convex_hull(xy[:, 0], xy[:, 1])
+    if len(full) >= 3:
+        assert {tuple(p) for p in got.tolist()} == {tuple(p) for p in xy[full].tolist()}
+    else:
+        lo, hi = xy[np.lexsort((xy[:, 1], xy[:, 0]))][[0, -1]]
+        assert {tuple(p) for p in got.tolist()} == {tuple(lo), tuple(hi)}
 
 
 # ---------------------------------------------------------------------------- the stream

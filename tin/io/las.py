@@ -69,6 +69,9 @@ CLASS_NAMES = {  # ASPRS standard point classes (LAS 1.4 R15, table 17)
     18: "high noise",
 }
 DEFAULT_CHUNK = 500_000
+# Decode LAZ on every core (lazrs's thread pool); worker processes that already fill the
+# cores turn it off (tin.tiling.stream).
+_LAZ_THREADS = True
 _NOT_GROUND = f"not ground (class {GROUND_CLASS})"
 
 
@@ -83,7 +86,8 @@ def _open(path: Path) -> Any:
     require_input_file(path)
     check_las_header(path)  # before laspy, which trusts the counts and offsets it reads
     backends = laspy.LazBackend.detect_available()
-    backend = laspy.LazBackend.LazrsParallel if laspy.LazBackend.LazrsParallel in backends else None
+    parallel = laspy.LazBackend.LazrsParallel in backends and _LAZ_THREADS
+    backend = laspy.LazBackend.LazrsParallel if parallel else None
     try:
         return laspy.open(str(path), laz_backend=backend)
     except Exception as exc:  # laspy raises many types for a bad header
@@ -246,11 +250,11 @@ def read_las(
         parts: list[np.ndarray] = []
         pending = True  # only tentative parts so far (classes="auto" before ground)
         chunks = _chunks(reader, path, chunk_size, check_bounds=check_bounds, progress=progress)
-        for records, tentative in _filtered_records(chunks, path, filters, stats):
+        for array, mask, tentative in _filtered_records(chunks, path, filters, stats):
             if pending and not tentative:
                 parts.clear()  # ground has appeared: the records held back are dropped
                 pending = False
-            parts.append(records)
+            parts.append(array[mask])
         records = _concat(parts, header)
         xyz = _scaled_xyz(records, header, z_factor)
         units = units_of(file_crs, vertical=_vertical_from_geokeys(header), z_factor=z_factor)
@@ -317,15 +321,16 @@ def _iter_xyz(
         stats = ReadStats(0) if stats is None else stats
         stats.points_in_file = int(header.point_count)
         chunks = _chunks(reader, path, chunk_size, check_bounds=check_bounds, progress=progress)
-        for records, tentative in _filtered_records(chunks, path, filters, stats):
-            yield _scaled_xyz(records, header, z_factor), tentative
+        for array, mask, tentative in _filtered_records(chunks, path, filters, stats):
+            yield _scaled_xyz(array, header, z_factor, mask), tentative
 
 
 def _filtered_records(
     chunks: Iterable[Any], path: Path, filters: _Filters, stats: ReadStats
-) -> Iterator[tuple[np.ndarray, bool]]:
-    """The records of each chunk that pass ``filters``, with the tentative flag of
-    :func:`iter_las_xyz`; fills ``stats.removed`` and ``stats.notes`` at the end."""
+) -> Iterator[tuple[np.ndarray, np.ndarray, bool]]:
+    """``(records, mask, tentative)`` per chunk: its records, which of them pass
+    ``filters``, and the tentative flag of :func:`iter_las_xyz`. Fills
+    ``stats.removed`` and ``stats.notes`` at the end."""
     removed: Counter[str] = Counter()
     by_class = _ClassFilter(filters.wanted, removed)
     for chunk in chunks:
@@ -338,7 +343,7 @@ def _filtered_records(
             filters.bbox,
             filters.z_range,
         )
-        yield by_class.select(chunk, mask)
+        yield (chunk.array, *by_class.select(chunk, mask))
     by_class.finish(path, stats)
     stats.removed = dict(removed)
 
@@ -394,15 +399,15 @@ class _ClassFilter:
         self.seen_ground = False
 
     def select(self, chunk: Any, keep: np.ndarray) -> tuple[np.ndarray, bool]:
-        """The records of ``chunk`` where ``keep`` holds and the class is wanted, and
-        whether they are tentative (see :func:`iter_las_xyz`)."""
+        """Which records of ``chunk`` to keep (where ``keep`` holds and the class is
+        wanted), and whether they are tentative (see :func:`iter_las_xyz`)."""
         if self.wanted == "all":
-            return chunk.array[keep], False
+            return keep, False
         cls = np.asarray(chunk.classification)
         if self.wanted != "auto":
             wanted = np.isin(cls, self.wanted)
             self._drop(f"class not in {list(self.wanted)}", keep & ~wanted)
-            return chunk.array[keep & wanted], False
+            return keep & wanted, False
         ground = cls == GROUND_CLASS
         if not self.seen_ground and ground.any():
             self.seen_ground = True
@@ -410,9 +415,9 @@ class _ClassFilter:
             self.tentative = 0
         if self.seen_ground:
             self._drop(_NOT_GROUND, keep & ~ground)
-            return chunk.array[keep & ground], False
+            return keep & ground, False
         self.tentative += int(np.count_nonzero(keep))
-        return chunk.array[keep], True
+        return keep, True
 
     def _drop(self, reason: str, dropped: np.ndarray) -> None:
         self.removed[reason] += int(np.count_nonzero(dropped))
@@ -513,12 +518,17 @@ def _concat(parts: list[np.ndarray], header: Any) -> np.ndarray:
     return np.zeros(0, dtype=header.point_format.dtype())
 
 
-def _scaled_xyz(records: np.ndarray, header: Any, z_factor: float = 1.0) -> np.ndarray:
-    """Coordinates of LAS records (``z`` times ``z_factor``), element by element: the
-    same values whether the records come in one array or in chunks."""
-    xyz = np.empty((records.shape[0], 3), dtype=np.float64)
+def _scaled_xyz(
+    records: np.ndarray, header: Any, z_factor: float = 1.0, mask: np.ndarray | None = None
+) -> np.ndarray:
+    """Coordinates of LAS records (those where ``mask`` holds; ``z`` times ``z_factor``),
+    element by element: the same values whether the records come in one array or in
+    chunks, masked or copied first."""
+    n = records.shape[0] if mask is None else int(np.count_nonzero(mask))
+    xyz = np.empty((n, 3), dtype=np.float64)
     for k, name in enumerate(("X", "Y", "Z")):
-        xyz[:, k] = records[name] * header.scales[k] + header.offsets[k]
+        raw = records[name] if mask is None else records[name][mask]
+        xyz[:, k] = raw * header.scales[k] + header.offsets[k]
     xyz[:, 2] *= z_factor
     return xyz
 

@@ -184,6 +184,22 @@ class PointStore:
         shutil.rmtree(self.root)  # raise what keeps it
 
 
+def _group(col: np.ndarray, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A stable order that groups equal ``(col, row)`` pairs, and where each new group
+    starts in it. A chunk meets few bins: their key fits 16 bits, which numpy sorts by
+    radix (linear time); else a lexicographic sort."""
+    c0, r0 = col.min(), row.min()
+    rows = int(row.max()) - int(r0) + 1
+    if (int(col.max()) - int(c0) + 1) * rows <= 1 << 16:
+        key = ((col - c0) * rows + (row - r0)).astype(np.uint16)
+        order = np.argsort(key, kind="stable")
+        key = key[order]
+        return order, np.flatnonzero(key[1:] != key[:-1]) + 1
+    order = np.lexsort((row, col))
+    col, row = col[order], row[order]
+    return order, np.flatnonzero((np.diff(col) != 0) | (np.diff(row) != 0)) + 1
+
+
 def _to_int(values: np.ndarray) -> np.ndarray:
     """Floats to int64, infinite ones clipped to +-2**62 (a box may be unbounded)."""
     return np.clip(values, -(2.0**62), 2.0**62).astype(np.int64)
@@ -236,9 +252,8 @@ class StoreWriter:
         if n == 0:
             return
         col, row = self.store.bin_of(xyz[:, 0], xyz[:, 1])
-        order = np.lexsort((row, col))  # stable: append order kept within a bin
+        order, starts = _group(col, row)
         col, row, xyz = col[order], row[order], xyz[order]
-        starts = np.flatnonzero((np.diff(col) != 0) | (np.diff(row) != 0)) + 1
         buffers = self._buffers[tentative]
         for a, b in zip(np.r_[0, starts], np.r_[starts, n], strict=True):
             buffers.setdefault((int(col[a]), int(row[a])), []).append(xyz[a:b])

@@ -27,6 +27,7 @@ from tin.io.las import _filters, _open, _vertical_from_geokeys, _warn_units, ite
 from tin.io.points import ReadStats
 from tin.io.sources import SourceInfo, common_crs
 from tin.progress import ProgressCallback
+from tin.tiling._hull import hull_corners
 from tin.tiling.store import PointStore
 from tin.units import Units, units_of
 
@@ -97,7 +98,7 @@ class _Extent:
         self.points += len(xyz)
         self.lo = np.minimum(self.lo, xyz.min(axis=0))
         self.hi = np.maximum(self.hi, xyz.max(axis=0))
-        self._add_hull(_hull_corners(xyz[:, :2]))
+        self._add_hull(hull_corners(xyz[:, :2]))
 
     def _add_hull(self, corners: np.ndarray) -> None:
         self.hull.append(corners)
@@ -108,7 +109,7 @@ class _Extent:
     def reduce(self) -> None:
         """Replace the candidates by the corners of their own hull."""
         if len(self.hull) > 1:
-            self.hull = [_hull_corners(np.concatenate(self.hull))]
+            self.hull = [hull_corners(np.concatenate(self.hull))]
             self.held = len(self.hull[0])
 
     def merge(self, other: _Extent) -> None:
@@ -117,19 +118,6 @@ class _Extent:
         self.hi = np.maximum(self.hi, other.hi)
         for corners in other.hull:
             self._add_hull(corners)
-
-
-def _hull_corners(xy: np.ndarray) -> np.ndarray:
-    """The strict corners of the convex hull of ``xy`` (both ends of a degenerate one)."""
-    from tin.tiles import convex_hull
-
-    x = np.ascontiguousarray(xy[:, 0])
-    y = np.ascontiguousarray(xy[:, 1])
-    corners = convex_hull(x, y)
-    if len(corners) < 3:  # all on a line, or one point: keep the two extreme points
-        order = np.lexsort((y, x))
-        corners = np.unique(order[[0, -1]])
-    return np.ascontiguousarray(xy[corners], dtype=np.float64)
 
 
 @dataclass
@@ -272,7 +260,9 @@ def _run_pool(
         progress(0, total)
     results: dict[int, _FileResult] = {}
     biggest_first = sorted(range(len(infos)), key=lambda k: -infos[k].point_count)
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(infos)), mp_context=context)
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(infos)), mp_context=context, initializer=_one_thread_each
+    )
     try:
         futures: dict[Future[_FileResult], int] = {
             pool.submit(_stream_file, infos[k], k, store, reader_options): k for k in biggest_first
@@ -291,6 +281,13 @@ def _run_pool(
         # that no worker writes into the store after the caller removes it.
         pool.shutdown(wait=True, cancel_futures=True)
     return [results[k] for k in range(len(infos))]
+
+
+def _one_thread_each() -> None:
+    """Worker set-up: one decoding thread per worker, as the workers fill the cores."""
+    from tin.io import las
+
+    las._LAZ_THREADS = False
 
 
 def _context() -> multiprocessing.context.BaseContext:
