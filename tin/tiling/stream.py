@@ -276,11 +276,24 @@ def _run_pool(
                 done += infos[part].point_count
                 if progress:
                     progress(done, total)
-    finally:
-        # On an exception, stop what has not started and wait for the running files, so
-        # that no worker writes into the store after the caller removes it.
-        pool.shutdown(wait=True, cancel_futures=True)
+    except BaseException:
+        _stop(pool)
+        raise
+    pool.shutdown(wait=True)
     return [results[k] for k in range(len(infos))]
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel what has not started, kill the workers (a failed run should not wait for
+    the files in progress, nor Ctrl-C for minutes) and wait until they are gone, so that
+    none writes into the store after the caller removes it."""
+    processes = list(getattr(pool, "_processes", {}).values())  # private, hence getattr
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join()
+    pool.shutdown(wait=True)
 
 
 def _one_thread_each() -> None:
