@@ -16,7 +16,7 @@ from tin.errors import ReadError, TinWarning
 from tin.io.las import read_las
 from tin.io.sources import survey
 from tin.tiling import stream
-from tin.tiling._hull import hull_corners
+from tin.tiling._hull import _not_strictly_inside, hull_corners
 from tin.tiling.store import POINT_BYTES, PointStore
 from tin.tiling.stream import stream_to_store
 
@@ -147,6 +147,18 @@ def test_hull_corners_equal_the_full_hull(points, line):
     else:
         lo, hi = xy[np.lexsort((xy[:, 1], xy[:, 0]))][[0, -1]]
         assert {tuple(p) for p in got.tolist()} == {tuple(lo), tuple(hi)}
+
+
+def test_hull_prefilter_drops_the_interior_of_a_rectangle():
+    # the corners of an axis-aligned grid are extreme in two directions each: the
+    # octagon has zero-length edges, which must not make every point look outside
+    gx, gy = np.meshgrid(np.arange(50.0), np.arange(30.0))
+    x, y = gx.ravel(), gy.ravel()
+    octagon = np.array([np.argmax(x), np.argmax(x + y), np.argmax(y), np.argmax(y - x)])
+    octagon = np.r_[octagon, np.argmin(x), np.argmin(x + y), np.argmin(y), np.argmax(x - y)]
+    left = _not_strictly_inside(x, y, octagon)
+    assert left.sum() == 2 * (50 + 30) - 4  # the boundary only
+    assert len(hull_corners(np.column_stack([x, y]))) == 4
 
 
 # ---------------------------------------------------------------------------- the stream
