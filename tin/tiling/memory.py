@@ -1,0 +1,233 @@
+"""Tiled rasterization of points held in memory: many small TINs, one raster equal to a
+global run (the in-memory face of :mod:`tin.tiling`; the proof is in
+:mod:`tin.tiling.certify`).
+
+Conventions: lengths (``resolution``, ``tile_size``, ``buffer``, ``max_edge``) are in CRS
+units; rows run from the top; values are at cell centres, as in :meth:`TIN.rasterize`.
+Exactness assumes the local transform ``x - origin`` is exact, as it is for the default
+origin with non-negative coordinates below 2**53 (UTM and every LiDAR tile).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from affine import Affine
+
+from tin._checks import real_number
+from tin.errors import DegenerateInputError
+from tin.raster import Bounds, Raster
+from tin.surface.model import TIN, BandOptions, LocalFrame, grid_bounds, local_frame
+from tin.surface.options import DUPLICATE_POLICIES
+from tin.tiling.certify import convex_hull
+from tin.tiling.grid import TileGrid
+from tin.tiling.task import TileContext, compute_tile
+
+__all__ = ["TileReport", "rasterize_tiled", "first_buffer", "hull_in_frame"]
+
+_AUTO_SPACINGS = 4.0  # buffer="auto": this many mean point spacings
+
+
+@dataclass(frozen=True)
+class TileReport:
+    """What a tiled run did.
+
+    tiles : int
+        Tiles of the output grid.
+    tiles_grown : int
+        Tiles that needed a bigger buffer than the first one.
+    attempts : int
+        Tile attempts in all: one per tile and per growth step.
+    buffer : float
+        The first buffer, in CRS units.
+    max_buffer : float
+        The largest buffer any tile used, in CRS units.
+    max_points : int
+        The most points one TIN held.
+    seconds : float
+        Wall time of the run.
+    """
+
+    tiles: int
+    tiles_grown: int
+    attempts: int
+    buffer: float
+    max_buffer: float
+    max_points: int
+    seconds: float
+
+
+class ArraySource:
+    """The points of an in-memory run, found by box through a sort on x."""
+
+    def __init__(self, xyz: np.ndarray) -> None:
+        self.xyz = xyz
+        self.by_x = np.argsort(xyz[:, 0], kind="stable")
+        self.x_sorted = xyz[self.by_x, 0]
+
+    def read_box(self, box: Bounds) -> np.ndarray:
+        """Points inside the closed rectangle ``box``, in input order."""
+        lo = np.searchsorted(self.x_sorted, box.left, side="left")
+        hi = np.searchsorted(self.x_sorted, box.right, side="right")
+        rows = self.by_x[lo:hi]
+        y = self.xyz[rows, 1]
+        return self.xyz[np.sort(rows[(y >= box.bottom) & (y <= box.top)])]
+
+
+def first_buffer(buffer: Any, data: Bounds, n: int) -> float:
+    """The first buffer in CRS units: ``"auto"`` is a few mean point spacings,
+    ``sqrt(area / n)`` over the points' bounding box."""
+    if isinstance(buffer, str):
+        if buffer != "auto":
+            raise ValueError(f"buffer must be a length or 'auto', got {buffer!r}")
+        area = (data.right - data.left) * (data.top - data.bottom)
+        return _AUTO_SPACINGS * math.sqrt(area / n)
+    return real_number("buffer", buffer, positive=True)
+
+
+def hull_in_frame(xy: np.ndarray, frame: LocalFrame) -> tuple[np.ndarray, np.ndarray]:
+    """The CCW convex hull of the points ``xy`` (n, 2), in the frame's local coordinates
+    (the scan's arithmetic); DegenerateInputError as :func:`tin.triangulate` when there is
+    no triangle to make."""
+    lx = (xy[:, 0] - frame.origin_x) * frame.xy_scale
+    ly = (xy[:, 1] - frame.origin_y) * frame.xy_scale
+    hull = convex_hull(lx, ly)
+    if hull.size < 3:
+        raise DegenerateInputError(
+            "need at least 3 distinct points that are not all collinear; no triangle can be formed"
+        )
+    return np.ascontiguousarray(lx[hull]), np.ascontiguousarray(ly[hull])
+
+
+def _as_xyz(xyz: Any) -> np.ndarray:
+    arr = np.asarray(xyz, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"xyz must have shape (n, 3); got {arr.shape}")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        raise ValueError(f"row {int(np.flatnonzero(bad)[0])} of xyz is not finite")
+    return np.ascontiguousarray(arr)
+
+
+def check_duplicate_policy(duplicate_policy: str) -> None:
+    """ValueError unless ``duplicate_policy`` is one of :data:`DUPLICATE_POLICIES`."""
+    if duplicate_policy not in DUPLICATE_POLICIES:
+        raise ValueError(
+            f"duplicate_policy must be one of {DUPLICATE_POLICIES}, got {duplicate_policy!r}"
+        )
+
+
+def _context(
+    points: np.ndarray,
+    resolution: Any,
+    bounds: Any,
+    tile_size: Any,
+    origin: tuple[float, float] | None,
+    options: BandOptions,
+    max_edge: float | None,
+    duplicate_policy: str,
+    certify: bool,
+) -> TileContext:
+    """Check the run's arguments and compute what its tiles share."""
+    check_duplicate_policy(duplicate_policy)
+    if max_edge is not None:
+        max_edge = real_number("max_edge", max_edge, positive=True)
+    xres, yres = TIN._resolution(resolution)
+    tiles = TileGrid.checked(grid_bounds(bounds, points[:, :2], xres, yres), xres, yres, tile_size)
+    frame = local_frame(points[:, :2], points[:, 2], origin)
+    hull_x, hull_y = hull_in_frame(points[:, :2], frame)
+    lo, hi = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
+    box = Bounds(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    return TileContext(
+        tiles, frame, box, hull_x, hull_y, (options,), max_edge, duplicate_policy,
+        points.shape[0], certify,
+    )  # fmt: skip
+
+
+def rasterize_tiled(
+    xyz: Any,
+    resolution: float | tuple[float, float],
+    *,
+    tile_size: float,
+    buffer: float | str = "auto",
+    bounds: tuple[float, float, float, float] | None = None,
+    band: str = "elevation",
+    max_edge: float | None = None,
+    nodata: float = np.nan,
+    crs: Any = None,
+    origin: tuple[float, float] | None = None,
+    duplicate_policy: str = "first",
+    slope_method: str = "tin",
+    units: str = "degrees",
+    azimuth: float = 315.0,
+    altitude: float = 45.0,
+    z_factor: float = 1.0,
+    _certify: bool = True,
+) -> tuple[Raster, TileReport]:
+    """Rasterize the TIN of ``xyz`` (n, 3) tile by tile, certified equal to one global run.
+
+    The result is bit-identical to ``TIN.from_points(xyz, origin=origin,
+    duplicate_policy=...).rasterize(resolution, bounds=bounds, band=band, ...)`` (see
+    :mod:`tin.tiling.certify` for why), while each TIN holds only a tile's points.
+
+    Parameters
+    ----------
+    xyz : array-like (n, 3)
+        Points in CRS units (x, y, z).
+    resolution, bounds, band, max_edge, nodata, slope_method, units, azimuth, altitude,
+    z_factor :
+        As in :meth:`tin.surface.TIN.rasterize`; the grid is the same.
+    tile_size : float
+        Side of a tile in CRS units, a whole number of cells along x and y. Tiles start at
+        the grid's top-left corner; the last row and column of tiles may be smaller.
+    buffer : float or "auto"
+        First buffer around each tile's core, in CRS units; a tile whose cells are not all
+        certified doubles it and redoes those cells. ``"auto"`` is 4 mean point spacings
+        (``sqrt(area / n)`` over the points' bounding box).
+    crs : optional
+        Carried to the raster (anything :func:`tin.as_crs` accepts).
+    origin : (float, float), optional
+        The run's local origin (default: the floor of the minimum x and y); with the
+        run's power-of-two scales it makes the :class:`LocalFrame` every tile computes in.
+    duplicate_policy : str
+        As in :class:`tin.surface.TIN` (every XY duplicate of a point lands in the same
+        tiles, in input order, so the choice is the global one).
+
+    Returns
+    -------
+    (Raster, TileReport)
+    """
+    started = time.perf_counter()
+    nodata = real_number("nodata", nodata, allow_nan=True)
+    options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
+    points = _as_xyz(xyz)
+    ctx = _context(
+        points, resolution, bounds, tile_size, origin, options, max_edge, duplicate_policy,
+        _certify,
+    )  # fmt: skip
+    tiles = ctx.tiles
+    first = first_buffer(buffer, ctx.data_box, points.shape[0])
+    source = ArraySource(points)
+    out = np.full((tiles.nrows, tiles.ncols), np.nan)
+    count = grown = attempts = most = 0
+    widest = first
+    for _key, window in tiles.windows():
+        tile = compute_tile(ctx, source, window, first)
+        r0, c0, rows, cols = window
+        out[r0 : r0 + rows, c0 : c0 + cols] = tile.values[0]
+        count += 1
+        grown += tile.growth_steps > 0
+        attempts += tile.attempts
+        widest, most = max(widest, tile.buffer), max(most, tile.most_points)
+    data = np.where(np.isnan(out), nodata, out)
+    g = tiles.grid
+    raster = Raster(
+        data, Affine(tiles.xres, 0.0, g.left, 0.0, -tiles.yres, g.top), crs=crs, nodata=nodata,
+        band=band,
+    )  # fmt: skip
+    report = TileReport(count, grown, attempts, first, widest, most, time.perf_counter() - started)
+    return raster, report

@@ -1,0 +1,167 @@
+"""One tile of a tiled run: a TIN of the tile's points, certified core cells, growth.
+
+:func:`compute_tile` reads the points of the tile's core plus a buffer from a
+:class:`PointSource`, builds their TIN in the run's frame, computes every band on the
+cells still pending and keeps the certified ones (:mod:`tin.tiling.certify`). Cells left
+uncertified make the tile double its buffer and redo only the window that holds them,
+until none is left (at the latest when the buffer holds every point of the run, whose TIN
+is then the global one).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from tin.errors import DegenerateInputError
+from tin.raster import Bounds
+from tin.surface.model import TIN, BandOptions, LocalFrame
+from tin.tiling.certify import certified_cells, window_certified
+from tin.tiling.grid import TileGrid, Window
+
+__all__ = ["PointSource", "TileContext", "TileOutput", "compute_tile"]
+
+
+class PointSource(Protocol):
+    """Where a tile reads its points from: memory, or the run's store on disk."""
+
+    def read_box(self, box: Bounds) -> np.ndarray:
+        """Every point ``(x, y, z)`` (n, 3) inside the closed rectangle ``box``, with XY
+        duplicates in input order (other points in any order)."""
+        ...
+
+
+@dataclass(frozen=True)
+class TileContext:
+    """What every tile of a run shares; picklable, so worker processes get it whole.
+
+    ``data_box`` is the bounding box of all the run's points (CRS units), ``hull_x,
+    hull_y`` their CCW convex hull in the local coordinates of ``frame``, and
+    ``total_points`` their number: a tile that holds that many holds them all.
+    """
+
+    tiles: TileGrid
+    frame: LocalFrame
+    data_box: Bounds
+    hull_x: np.ndarray
+    hull_y: np.ndarray
+    bands: tuple[BandOptions, ...]
+    max_edge: float | None
+    duplicate_policy: str
+    total_points: int
+    certify: bool = True
+
+
+@dataclass
+class TileOutput:
+    """A tile's certified values, one (rows, cols) float64 array per band of the context
+    (NaN where there is no data), with what it took to get them."""
+
+    window: Window
+    values: list[np.ndarray]
+    growth_steps: int = 0
+    buffer: float = 0.0
+    most_points: int = 0
+    attempts: int = 0
+    pending: list[np.ndarray] = field(default_factory=list, repr=False)
+
+
+def _tile_tin(ctx: TileContext, points: np.ndarray) -> TIN | None:
+    """The TIN of a tile's points in the run's frame; None when they make no triangle."""
+    if points.shape[0] < 3:
+        return None
+    try:
+        return TIN.from_points(points, frame=ctx.frame, duplicate_policy=ctx.duplicate_policy)
+    except DegenerateInputError:
+        return None
+
+
+def _is_horn(options: BandOptions) -> bool:
+    return options.band != "elevation" and options.slope_method == "horn"
+
+
+def _band_cells(
+    ctx: TileContext, tin: TIN | None, options: BandOptions, window: Window
+) -> tuple[np.ndarray, np.ndarray, Window]:
+    """Values of one band on ``window``, the owner of every scanned cell and the scanned
+    window (see :meth:`TIN._cells`); without a TIN, NaN and no owner."""
+    t = ctx.tiles
+    if tin is not None:
+        return tin._cells(t.grid, t.xres, t.yres, window, options, ctx.max_edge)
+    scanned = t.ring(window) if _is_horn(options) else window
+    return np.full(window[2:], np.nan), np.full(scanned[2:], -1, dtype=np.int32), scanned
+
+
+def _certified(
+    ctx: TileContext,
+    tin: TIN | None,
+    held: Bounds,
+    owner: np.ndarray,
+    scanned: Window,
+    window: Window,
+    options: BandOptions,
+    holds_all: bool,
+) -> np.ndarray:
+    """Which cells of ``window`` have certified values of this band."""
+    if holds_all or not ctx.certify:
+        return np.ones(window[2:], dtype=bool)
+    ok = certified_cells(
+        tin, held, owner, scanned,
+        local_grid=ctx.tiles.local(ctx.frame), hull=(ctx.hull_x, ctx.hull_y),
+        data_box=ctx.data_box,
+    )  # fmt: skip
+    return window_certified(ok, scanned, window, _is_horn(options))
+
+
+def _pending_window(core: Window, pending: np.ndarray) -> tuple[Window, int, int]:
+    """The smallest window of the grid holding a band's pending cells, and its offset in
+    the core."""
+    rr, cc = np.nonzero(pending)
+    i0, j0 = int(rr.min()), int(cc.min())
+    window = (core[0] + i0, core[1] + j0, int(rr.max()) - i0 + 1, int(cc.max()) - j0 + 1)
+    return window, i0, j0
+
+
+def _attempt(ctx: TileContext, source: PointSource, out: TileOutput, held: Bounds) -> int:
+    """One try with the points in ``held``: fill the certified pending cells of every
+    band; returns the number of points used."""
+    points = source.read_box(held)
+    tin = _tile_tin(ctx, points)
+    holds_all = points.shape[0] >= ctx.total_points
+    for options, values, pending in zip(ctx.bands, out.values, out.pending, strict=True):
+        if not pending.any():
+            continue
+        window, i0, j0 = _pending_window(out.window, pending)
+        cells, owner, scanned = _band_cells(ctx, tin, options, window)
+        ok = _certified(ctx, tin, held, owner, scanned, window, options, holds_all)
+        sub = pending[i0 : i0 + window[2], j0 : j0 + window[3]]
+        take = sub & ok
+        values[i0 : i0 + window[2], j0 : j0 + window[3]][take] = cells[take]
+        sub &= ~ok
+    return int(points.shape[0])
+
+
+def compute_tile(
+    ctx: TileContext, source: PointSource, window: Window, first_buffer: float
+) -> TileOutput:
+    """Certified values of every band on the core ``window``, starting from a buffer of
+    ``first_buffer`` (CRS units) and doubling it until every cell is certified."""
+    shape = window[2:]
+    out = TileOutput(window, [np.full(shape, np.nan) for _ in ctx.bands])
+    out.pending = [np.ones(shape, dtype=bool) for _ in ctx.bands]
+    core = ctx.tiles.bounds_of(window)
+    buffer = first_buffer
+    while True:
+        held = Bounds(
+            core.left - buffer, core.bottom - buffer, core.right + buffer, core.top + buffer
+        )
+        out.most_points = max(out.most_points, _attempt(ctx, source, out, held))
+        out.attempts += 1
+        if not any(p.any() for p in out.pending):
+            out.buffer = buffer
+            out.growth_steps = out.attempts - 1
+            out.pending = []
+            return out
+        buffer *= 2.0
