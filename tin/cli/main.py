@@ -187,9 +187,15 @@ def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
         "dem",
         parents=parents,
         help="points to a GeoTIFF in one line",
-        description="Triangulate INPUT and write one raster band to OUTPUT.",
+        description="Triangulate INPUT and write one raster band to OUTPUT. Several LAS/LAZ "
+        "inputs (files, globs or folders), or --tile-size, make a tiled run: certified equal "
+        "to one global run, with memory bounded by a tile.",
     )
-    dem.add_argument("input", help=".las/.laz, .xyz/.csv/.txt or .tif")
+    dem.add_argument(
+        "input",
+        nargs="+",
+        help=".las/.laz, .xyz/.csv/.txt or .tif; or several LAS/LAZ files, globs or folders",
+    )
     dem.add_argument("output", help="output .tif")
     dem.add_argument("--resolution", "-r", type=float, required=True, help="cell size in CRS units")
     dem.add_argument("--band", default="elevation", choices=BANDS)
@@ -205,7 +211,26 @@ def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     dem.add_argument("--slope-method", dest="slope_method", choices=SLOPE_METHODS)
     dem.add_argument("--crs", help="assign a CRS (e.g. EPSG:2994)")
     dem.add_argument("--z-factor", dest="z_factor", type=float, help="multiply z (unit fix)")
+    dem.add_argument("--cog", action="store_true", help="write a Cloud Optimized GeoTIFF")
+    _add_tiling(dem)
     dem.set_defaults(func=cmd_dem)
+
+
+def _add_tiling(parser: argparse.ArgumentParser) -> None:
+    tiled = parser.add_argument_group("tiled runs (many files, or larger than memory)")
+    tiled.add_argument(
+        "--tile-size", dest="tile_size", type=_length_arg, help="tile side in CRS units, or auto"
+    )
+    tiled.add_argument(
+        "--buffer", type=_length_arg, help="first buffer around each tile (default: auto)"
+    )
+    tiled.add_argument("--workers", type=int, help="worker processes (default: every core)")
+    tiled.add_argument("--executor", choices=("local", "dask"), help="local pool (default) or Dask")
+    tiled.add_argument("--scheduler", help="Dask scheduler address tcp://host:port")
+    tiled.add_argument(
+        "--on-error", dest="on_error", choices=("fail", "skip"), help="a failed tile: stop or skip"
+    )
+    tiled.add_argument("--work-dir", dest="work_dir", help="folder for the store and resume state")
 
 
 def _add_stages(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
@@ -222,6 +247,17 @@ def _classes_arg(text: str) -> str | list[int]:
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"{text!r}: expected auto, all or comma-separated class codes like 2,9"
+        ) from None
+
+
+def _length_arg(text: str) -> float | str:
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected a length in CRS units or auto"
         ) from None
 
 

@@ -29,24 +29,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     return _run_and_report(pipeline, args)
 
 
+_TILING_KEYS = ("tile_size", "buffer", "workers", "executor", "scheduler", "on_error", "work_dir")
+
+
 def cmd_dem(args: argparse.Namespace) -> int:
-    """``tin dem INPUT OUTPUT -r RES``: a read -> triangulate -> write.raster pipeline."""
-    from tin._files import input_file_problem
-    from tin.io import format_of
+    """``tin dem INPUT... OUTPUT -r RES``: a read -> triangulate -> write.raster pipeline,
+    tiled for several LAS/LAZ inputs or with ``--tile-size``."""
     from tin.pipeline import pipeline_from_dict
 
-    # An existing input that cannot be read (a folder...) says so whatever its suffix.
-    problem = input_file_problem(args.input) if os.path.lexists(args.input) else None
-    if problem is not None:
-        raise Failure(EXIT_CONFIG, f"input file {args.input}: {problem}")
-    kind = format_of(args.input)
-    if kind is None:
-        raise Failure(
-            EXIT_CONFIG,
-            f"{args.input}: unknown input type {Path(args.input).suffix!r}"
-            " (use .las/.laz, .xyz/.csv/.txt or .tif)",
-        )
-    read: dict[str, Any] = {"type": f"read.{kind}", "path": args.input}
+    tiled = len(args.input) > 1 or any(getattr(args, k) is not None for k in _TILING_KEYS)
+    tiled = tiled or _names_several(args.input[0])
+    read = _tiled_reader(args.input) if tiled else _one_reader(args.input[0])
     if args.classes is not None:
         read["classes"] = args.classes
     write: dict[str, Any] = {
@@ -55,14 +48,48 @@ def cmd_dem(args: argparse.Namespace) -> int:
         "band": args.band,
         "resolution": args.resolution,
     }
+    if args.cog:
+        write["cog"] = True
     _copy_given(args, ("returns", "crs", "z_factor"), read)
     _copy_given(args, ("max_edge", "nodata", "dtype", "slope_method"), write)
-    data = {
-        "pipeline": {"name": f"tin dem {Path(args.input).name}", "overwrite": args.overwrite},
-        "stages": [read, {"type": "triangulate"}, write],
-    }
+    name = Path(args.input[0]).name + (
+        f" and {len(args.input) - 1} more" if len(args.input) > 1 else ""
+    )
+    settings: dict[str, Any] = {"name": f"tin dem {name}", "overwrite": args.overwrite}
+    _copy_given(args, _TILING_KEYS, settings)
+    if tiled:
+        settings.setdefault("tile_size", "auto")
+    data = {"pipeline": settings, "stages": [read, {"type": "triangulate"}, write]}
     pipeline = _validated(lambda: pipeline_from_dict(data, base_dir=Path.cwd(), source="tin dem"))
     return _run_and_report(pipeline, args)
+
+
+def _names_several(text: str) -> bool:
+    """A glob, or a folder: the inputs of a tiled run."""
+    return any(c in text for c in "*?[") or os.path.isdir(text)
+
+
+def _tiled_reader(inputs: list[str]) -> dict[str, Any]:
+    return {"type": "read.las", "path": inputs if len(inputs) > 1 else inputs[0]}
+
+
+def _one_reader(text: str) -> dict[str, Any]:
+    """The read stage of a one-file run; its type from the file's suffix."""
+    from tin._files import input_file_problem
+    from tin.io import format_of
+
+    # An existing input that cannot be read (a fifo...) says so whatever its suffix.
+    problem = input_file_problem(text) if os.path.lexists(text) else None
+    if problem is not None:
+        raise Failure(EXIT_CONFIG, f"input file {text}: {problem}")
+    kind = format_of(text)
+    if kind is None:
+        raise Failure(
+            EXIT_CONFIG,
+            f"{text}: unknown input type {Path(text).suffix!r}"
+            " (use .las/.laz, .xyz/.csv/.txt or .tif)",
+        )
+    return {"type": f"read.{kind}", "path": text}
 
 
 def _copy_given(args: argparse.Namespace, keys: tuple[str, ...], stage: dict[str, Any]) -> None:

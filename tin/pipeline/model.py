@@ -54,6 +54,12 @@ class Pipeline:
     def output_dir(self) -> Path:
         return self.settings["output_dir"]
 
+    @property
+    def tiled(self) -> bool:
+        """A tiled run (:mod:`tin.tiling`): ``tile_size`` is set, or the LAS reader reads
+        several files (validation decides it)."""
+        return bool(self.settings.get("tiled"))
+
     def outputs(self) -> list[tuple[Stage, Path]]:
         """``(stage, final path)`` of every writer, in pipeline order."""
         return [(s, s.options["path"]) for s in self.stages if s.category == "write"]
@@ -67,6 +73,10 @@ class Pipeline:
         if self.settings.get("description"):
             lines.append(f"  {self.settings['description']}")
         lines.append(f"  output_dir: {self.output_dir}")
+        if self.tiled:
+            keys = ("tile_size", "buffer", "workers", "executor", "scheduler", "on_error")
+            shown = {k: self.settings.get(k) for k in keys if self.settings.get(k) is not None}
+            lines.append("  tiled run: " + ", ".join(f"{k}={_show(v)}" for k, v in shown.items()))
         for stage in self.stages:
             shown = {k: v for k, v in stage.options.items() if k != "name" and v is not None}
             text = ", ".join(f"{k}={_show(v)}" for k, v in shown.items())
@@ -83,7 +93,7 @@ def _show(value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, Path):
         return str(value)
-    if isinstance(value, tuple):
+    if isinstance(value, tuple | list):
         return "[" + ", ".join(_show(v) for v in value) + "]"
     if isinstance(value, float):
         return f"{value:g}"

@@ -77,15 +77,15 @@ def run_pipeline(
     start = time.perf_counter()
     try:
         with progress:
-            for stage in pipeline.stages:
+            if pipeline.tiled:
+                from tin.pipeline.tiled import run_tiled_pipeline
+
+                with _warnings_to(result, on_warning), _named_errors(pipeline):
+                    run_tiled_pipeline(pipeline, state, result)
+            for stage in [] if pipeline.tiled else pipeline.stages:
                 began = time.perf_counter()
-                with _warnings_to(result, on_warning):
-                    try:
-                        summary = stage.spec.run(stage, state)
-                    except PipelineError as exc:  # name the pipeline file too
-                        raise PipelineError(
-                            f"{pipeline.source}: {exc.stage}", exc.message
-                        ) from None
+                with _warnings_to(result, on_warning), _named_errors(pipeline):
+                    summary = stage.spec.run(stage, state)
                 result.stages.append(StageResult(stage, time.perf_counter() - began, summary))
         began = time.perf_counter()
         staging.commit()
@@ -93,6 +93,8 @@ def run_pipeline(
     except BaseException:
         staging.discard()
         raise
+    for finish in state.after_commit:
+        finish()
     result.seconds = time.perf_counter() - start
     result.counts = dict(state.counts)
     if state.cloud is not None:
@@ -102,6 +104,15 @@ def run_pipeline(
         result.crs_name = state.cloud.crs.name if state.cloud.crs is not None else None
         result.units = state.cloud.units.describe()
     return result
+
+
+@contextmanager
+def _named_errors(pipeline: Pipeline) -> Iterator[None]:
+    """A stage's :class:`PipelineError` names the pipeline file too."""
+    try:
+        yield
+    except PipelineError as exc:
+        raise PipelineError(f"{pipeline.source}: {exc.stage}", exc.message) from None
 
 
 @contextmanager

@@ -249,6 +249,27 @@ def offset(value: Any) -> tuple[Any, str | None]:
 offset.__doc__ = '"none" | "origin" | [ox, oy, oz]'
 
 
+def paths(value: Any) -> tuple[Any, str | None]:
+    """path | glob | folder | [paths]"""
+    if isinstance(value, str):
+        return value, None
+    if isinstance(value, list) and value and all(isinstance(v, str) for v in value):
+        return list(value), None
+    return value, (
+        f"must be a path, a glob, a folder or a list of paths, got {_type_name(value)} {value!r}"
+    )
+
+
+def length_or_auto(value: Any) -> tuple[Any, str | None]:
+    """number > 0 | 'auto'"""
+    if value == "auto":
+        return value, None
+    checked, problem = number(positive=True)(value)
+    if problem is not None:
+        return value, f'must be "auto" or a length > 0 in CRS units, got {value!r}'
+    return checked, None
+
+
 # ---------------------------------------------------------------------------- specs
 @dataclass(frozen=True)
 class Option:
@@ -337,7 +358,11 @@ STAGES: dict[str, StageSpec] = {
             "LAS/LAZ points (laspy, lazrs), filtered chunk by chunk",
             _opts(
                 path=Option(
-                    string, REQUIRED, "the .las/.laz file", path="input", suffixes=LAS_SUFFIXES
+                    paths,
+                    REQUIRED,
+                    "the .las/.laz file, or several: a list, a glob or a folder (a tiled run)",
+                    path="input",
+                    suffixes=LAS_SUFFIXES,
                 ),
                 classes=Option(
                     classes,
@@ -511,6 +536,9 @@ STAGES: dict[str, StageSpec] = {
                     number(), 315.0, "hillshade sun azimuth (degrees clockwise from north)"
                 ),
                 altitude=Option(number(), 45.0, "hillshade sun altitude (degrees)"),
+                cog=Option(
+                    boolean, False, "a Cloud Optimized GeoTIFF (internal tiles and overviews)"
+                ),
             ),
             needs="tin",
             runner="tin.pipeline.stages:write_raster_stage",
@@ -594,5 +622,21 @@ PIPELINE_OPTIONS: dict[str, Option] = {
     "max_edge": Option(number(positive=True), None, "default max_edge of write.raster/write.png"),
     "overwrite": Option(
         boolean, False, "replace outputs that exist and are read-only (--overwrite)"
+    ),
+    # A tiled run (tin.tiling): set by tile_size, or by a read.las of several files.
+    "tile_size": Option(
+        length_or_auto, None, 'tile side in CRS units, or "auto"; setting it makes a tiled run'
+    ),
+    "buffer": Option(length_or_auto, "auto", "first buffer around each tile (tiled runs)"),
+    "workers": Option(integer(1), None, "processes of a tiled run (default: every core)"),
+    "executor": Option(choice("local", "dask"), "local", "where tiles run: a local pool or Dask"),
+    "scheduler": Option(
+        string, None, 'Dask scheduler address "tcp://host:port" (default: a LocalCluster)'
+    ),
+    "on_error": Option(
+        choice("fail", "skip"), "fail", "a failed tile stops the run, or is skipped"
+    ),
+    "work_dir": Option(
+        string, None, "folder for a tiled run's store and resume state (default: beside the output)"
     ),
 }

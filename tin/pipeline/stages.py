@@ -42,6 +42,7 @@ class RunState:
     advance_raster: Callable[[], None] | None = None
     counts: dict[str, int] = field(default_factory=dict)
     outputs: list[tuple[Stage, Path]] = field(default_factory=list)
+    after_commit: list[Callable[[], None]] = field(default_factory=list)  # once outputs are final
 
     @property
     def points(self) -> io.PointCloud:

@@ -63,6 +63,9 @@ def build_pipeline(
     if len(known) == len(stages) and stages:  # order is only meaningful with every type known
         _check_order(known, out)
     _check_files(known, out, overwrite=bool(settings.get("overwrite")))
+    settings["tiled"] = _is_tiled(known, settings)
+    if settings["tiled"]:
+        _check_tiled(known, out)
     if out.problems:
         raise ConfigError(out.problems)
     for text in out.deprecated:
@@ -306,11 +309,15 @@ def _resolve_paths(
 ) -> None:
     for key, opt in spec.options.items():
         value = options.get(key)
-        if opt.path is None or not isinstance(value, str):
+        if opt.path is None or not isinstance(value, str | list):
             continue
         if opt.path == "input":
-            options[key] = _resolve(value, cwd if (i, key) in doc.from_cli else doc.base_dir)
-        else:
+            base = cwd if (i, key) in doc.from_cli else doc.base_dir
+            if isinstance(value, list):
+                options[key] = [_resolve(v, base) for v in value]
+            else:
+                options[key] = _resolve(value, base)
+        elif isinstance(value, str):
             options[key] = _resolve(value, settings["output_dir"])
 
 
@@ -428,11 +435,74 @@ def _check_order(stages: list[Stage], out: _Collector) -> None:
         )
 
 
+def is_multi_input(value: Any) -> bool:
+    """Whether a reader's ``path`` names several files: a list, a glob or a folder."""
+    if isinstance(value, list):
+        return True
+    return isinstance(value, Path) and (any(c in str(value) for c in "*?[") or value.is_dir())
+
+
+def _is_tiled(stages: list[Stage], settings: dict) -> bool:
+    """A run is tiled when ``tile_size`` is set or its LAS reader reads several files."""
+    if settings.get("tile_size") is not None:
+        return True
+    return any(s.type == "read.las" and is_multi_input(s.options.get("path")) for s in stages)
+
+
+_TILED_STAGES = ("read.las", "triangulate", "write.raster")
+_ONE_GRID = ("resolution", "bounds", "max_edge")  # write.raster options a tiled run shares
+
+
+def _check_tiled(stages: list[Stage], out: _Collector) -> None:
+    """A tiled run reads LAS/LAZ files, triangulates and writes rasters on one grid."""
+    rasters = [s for s in stages if s.type == "write.raster"]
+    for stage in stages:
+        if stage.type not in _TILED_STAGES:
+            out.add(
+                stage.label,
+                "type",
+                f"{stage.type} is not available in a tiled run (a tiled run has the stages "
+                f"{', '.join(_TILED_STAGES)}); remove tile_size and read one file to use it",
+            )
+    if not rasters:
+        out.add(None, "stages", "a tiled run writes rasters: add a write.raster stage")
+    for stage in rasters[1:]:
+        for key in _ONE_GRID:
+            if stage.options.get(key) != rasters[0].options.get(key):
+                out.add(
+                    stage.label,
+                    key,
+                    f"the rasters of a tiled run share one grid: {key} differs from "
+                    f"{rasters[0].label} ({stage.options.get(key)!r} vs "
+                    f"{rasters[0].options.get(key)!r})",
+                )
+
+
+def _check_inputs(stage: Stage, key: str, value: Any, out: _Collector) -> list[Path]:
+    """The files a reader's ``path`` names (several for a list, glob or folder), each
+    problem reported under the stage and key."""
+    if not is_multi_input(value):
+        return [value]
+    from tin.errors import ReadError
+    from tin.io.sources import expand_inputs
+
+    try:
+        return expand_inputs(value)
+    except ReadError as exc:
+        out.add(stage.label, key, str(exc))
+        return []
+
+
 def _check_files(stages: list[Stage], out: _Collector, *, overwrite: bool = False) -> None:
-    inputs = {}
+    inputs: dict[Path, Stage] = {}
     for stage in stages:
         for key, opt in stage.spec.options.items():
-            path = stage.options.get(key)
+            value: Any = stage.options.get(key)
+            if opt.path == "input" and stage.type == "read.las" and is_multi_input(value):
+                for each in _check_inputs(stage, key, value, out):
+                    inputs[_real(each)] = stage
+                continue
+            path = value
             if opt.path is None or not isinstance(path, Path):
                 continue
             if opt.suffixes and path.suffix.lower() not in opt.suffixes:

@@ -1,0 +1,378 @@
+"""A tiled run from LAS/LAZ files to rasters: survey, one streaming pass, tiles, mosaics.
+
+:func:`run_tiled` is what ``tin dem INPUT... --tile-size`` and a pipeline with
+``tile_size`` do:
+
+1. **survey** the inputs' headers (:mod:`tin.io.sources`): one CRS for all of them;
+2. **stream** every point once through the reader's filters into a
+   :class:`~tin.tiling.store.PointStore` on disk (bins of the plane), which bounds memory;
+3. run one **tile job** per tile of the output grid (:func:`run_tile`, on a local process
+   pool or a Dask cluster, :mod:`tin.tiling.executors`); each writes its certified cells
+   (:mod:`tin.tiling.task`) to the work folder and is recorded in the
+   :class:`~tin.tiling.manifest.Manifest`, so an interrupted run resumes;
+4. **mosaic** the tiles into each output GeoTIFF (block by block, COG on request).
+
+The work folder (``.<output name>.tin-work`` beside the first output, or ``work_dir``)
+holds the store, the tiles' cells and the manifest. The store is removed at the end of
+the run whatever happens; the tiles and the manifest stay after a failure or Ctrl-C so
+that a re-run with the same inputs and settings recomputes only the unfinished tiles,
+and are removed by :meth:`TiledResult.remove_work` once the outputs are in place.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tin.raster import Bounds
+from tin.surface.model import BandOptions, grid_bounds, local_frame
+from tin.tiling.grid import TileGrid, Window
+from tin.tiling.memory import check_duplicate_policy, first_buffer, hull_in_frame
+from tin.tiling.task import TileContext, compute_tile
+
+__all__ = ["RasterTarget", "TiledRun", "TiledResult", "TileJob", "run_tile", "run_tiled"]
+
+_POINTS_PER_TILE = 2**20  # tile_size="auto": about this many points in a tile's core
+_BINS_PER_TILE = 4  # store bins along a tile side: a buffer reads little beyond it
+
+
+@dataclass(frozen=True)
+class RasterTarget:
+    """One output raster of a tiled run: where to write it and what it holds."""
+
+    path: Path
+    options: BandOptions
+    dtype: str = "float32"
+    nodata: float = math.nan
+    cog: bool = False
+
+
+@dataclass(frozen=True)
+class TiledRun:
+    """The settings of a tiled run (lengths in CRS units; see :func:`run_tiled`)."""
+
+    inputs: Any
+    resolution: float | tuple[float, float]
+    tile_size: float | str = "auto"
+    buffer: float | str = "auto"
+    bounds: tuple[float, float, float, float] | None = None
+    max_edge: float | None = None
+    duplicate_policy: str = "first"
+    origin: tuple[float, float] | None = None
+    reader_options: dict[str, Any] = field(default_factory=dict)
+    crs: Any = None
+    workers: int | None = None
+    executor: str = "local"
+    scheduler: str | None = None
+    on_error: str = "fail"
+    work_dir: Path | None = None
+
+
+@dataclass(frozen=True)
+class TileJob:
+    """One tile: picklable, so a worker process or a Dask worker can run it."""
+
+    key: str
+    window: Window
+    ctx: TileContext
+    store: Any  # tin.tiling.store.PointStore
+    first_buffer: float
+    out_dir: Path
+    files: tuple[str, ...]
+
+    def describe(self) -> str:
+        """The tile, its cells and the input files under it, for messages."""
+        r0, c0, rows, cols = self.window
+        names = ", ".join(self.files[:4]) + (" ..." if len(self.files) > 4 else "")
+        cells = f"rows {r0}-{r0 + rows - 1}, cols {c0}-{c0 + cols - 1}"
+        return f"tile {self.key} ({cells}; files {names or 'none'})"
+
+
+@dataclass(frozen=True)
+class TileDone:
+    """What a finished tile reports back (small: the cells are in its file)."""
+
+    key: str
+    growth_steps: int
+    buffer: float
+    most_points: int
+    seconds: float
+
+
+class _StoreSource:
+    """A :class:`~tin.tiling.task.PointSource` over a store (boxes as :class:`Bounds`)."""
+
+    def __init__(self, store: Any) -> None:
+        self.store = store
+
+    def read_box(self, box: Bounds) -> np.ndarray:
+        return self.store.read_box(box.left, box.bottom, box.right, box.top)
+
+
+def tile_file(out_dir: Path, key: str) -> Path:
+    """Where tile ``key`` keeps its cells: a (bands, rows, cols) float64 ``.npy``."""
+    return out_dir / f"{key}.npy"
+
+
+def run_tile(job: TileJob) -> TileDone:
+    """Compute one tile and save its cells (written to a temporary name, then renamed,
+    so a tile file is always complete)."""
+    began = time.perf_counter()
+    out = compute_tile(job.ctx, _StoreSource(job.store), job.window, job.first_buffer)
+    final = tile_file(job.out_dir, job.key)
+    temp = final.with_name(f".{final.name}.{os.getpid()}.part")
+    with open(temp, "wb") as fh:
+        np.save(fh, np.stack(out.values))
+    os.replace(temp, final)
+    return TileDone(
+        job.key, out.growth_steps, out.buffer, out.most_points, time.perf_counter() - began
+    )
+
+
+@dataclass
+class TiledResult:
+    """What a tiled run did (the outputs are at the targets' paths)."""
+
+    inputs: int
+    points_in_files: int
+    points: int
+    tiles: int
+    tiles_done_before: int
+    tiles_grown: int
+    max_buffer: float
+    first_buffer: float
+    tile_size: float
+    failures: list[Any]
+    spilled_bytes: int
+    seconds: dict[str, float]
+    work_dir: Path
+    crs: Any = None
+
+    def remove_work(self) -> None:
+        """Remove the work folder (tiles and manifest): call once the outputs are final."""
+        shutil.rmtree(self.work_dir, ignore_errors=True)
+
+
+def _auto_tile_size(infos: Sequence[Any], xres: float, yres: float) -> float:
+    """A tile side (CRS units, whole cells) holding about :data:`_POINTS_PER_TILE` points
+    at the inputs' mean density (header counts over the header boxes)."""
+    if xres != yres:
+        raise ValueError("tile_size='auto' needs square cells; give tile_size in CRS units")
+    area = sum(max((i.bounds[3] - i.bounds[0]) * (i.bounds[4] - i.bounds[1]), 0.0) for i in infos)
+    count = sum(i.point_count for i in infos)
+    if count == 0 or area <= 0.0:
+        return 1024 * xres
+    return max(1, round(math.sqrt(_POINTS_PER_TILE * area / count) / xres)) * xres
+
+
+def _store_anchor(infos: Sequence[Any]) -> tuple[float, float]:
+    return (
+        math.floor(min(i.bounds[0] for i in infos)),
+        math.floor(min(i.bounds[1] for i in infos)),
+    )
+
+
+def _context(
+    run: TiledRun, summary: Any, targets: Sequence[RasterTarget], tile_size: float
+) -> TileContext:
+    """What every tile shares, from the streaming pass's summary: the grid (as
+    :meth:`TIN.rasterize` would make it for all the points), the run's frame, the data
+    box and the global hull."""
+    from tin.surface.model import TIN
+
+    check_duplicate_policy(run.duplicate_policy)
+    xres, yres = TIN._resolution(run.resolution)
+    xmin, ymin, xmax, ymax = summary.data_box
+    corners = np.array([[xmin, ymin], [xmax, ymax]], dtype=np.float64)
+    tiles = TileGrid.checked(grid_bounds(run.bounds, corners, xres, yres), xres, yres, tile_size)
+    frame = local_frame(corners, np.array([summary.z_min, summary.z_max]), run.origin)
+    hull_x, hull_y = hull_in_frame(np.asarray(summary.hull_candidates, dtype=np.float64), frame)
+    max_edge = run.max_edge
+    return TileContext(
+        tiles, frame, Bounds(xmin, ymin, xmax, ymax), hull_x, hull_y,
+        tuple(t.options for t in targets), max_edge, run.duplicate_policy, summary.points,
+    )  # fmt: skip
+
+
+def _files_under(box: Bounds, infos: Sequence[Any]) -> tuple[str, ...]:
+    """Names of the input files whose header box meets ``box``."""
+    return tuple(
+        i.path.name
+        for i in infos
+        if i.bounds[0] <= box.right and i.bounds[3] >= box.left
+        and i.bounds[1] <= box.top and i.bounds[4] >= box.bottom
+    )  # fmt: skip
+
+
+def _jobs(
+    ctx: TileContext, store: Any, first: float, out_dir: Path, infos: Sequence[Any]
+) -> list[TileJob]:
+    jobs = []
+    for key, window in ctx.tiles.windows():
+        b = ctx.tiles.bounds_of(window)
+        held = Bounds(b.left - first, b.bottom - first, b.right + first, b.top + first)
+        jobs.append(TileJob(key, window, ctx, store, first, out_dir, _files_under(held, infos)))
+    return jobs
+
+
+def config_digest(
+    run: TiledRun, targets: Sequence[RasterTarget], tile_size: float
+) -> dict[str, Any]:
+    """Everything that decides the tiles' cells, as plain JSON values (the manifest
+    hashes it: a re-run with other settings starts afresh)."""
+    return {
+        "resolution": run.resolution,
+        "tile_size": tile_size,
+        "buffer": run.buffer,
+        "bounds": run.bounds,
+        "max_edge": run.max_edge,
+        "duplicate_policy": run.duplicate_policy,
+        "origin": run.origin,
+        "reader": {k: repr(v) for k, v in sorted(run.reader_options.items())},
+        "crs": repr(run.crs),
+        "bands": [repr(t.options) for t in targets],
+    }
+
+
+def _mosaic(
+    ctx: TileContext,
+    targets: Sequence[RasterTarget],
+    out_dir: Path,
+    keys: Sequence[tuple[str, Window]],
+    crs: Any,
+    progress: Callable[[int, int], None] | None,
+) -> None:
+    """Write every target from the tiles' files, block by block (a missing tile file,
+    from a tile that failed under ``on_error="skip"``, leaves its cells nodata)."""
+    from affine import Affine
+
+    from tin.io.geotiff import GeoTiffWriter
+
+    t = ctx.tiles
+    transform = Affine(t.xres, 0.0, t.grid.left, 0.0, -t.yres, t.grid.top)
+    for n, target in enumerate(targets):
+        with GeoTiffWriter(
+            target.path, width=t.ncols, height=t.nrows, transform=transform, crs=crs,
+            dtype=target.dtype, nodata=target.nodata, band=target.options.band,
+            cog=target.cog, overwrite=True,
+        ) as writer:  # fmt: skip
+            for done, (key, window) in enumerate(keys):
+                path = tile_file(out_dir, key)
+                if path.exists():
+                    writer.write(window[0], window[1], np.load(path, mmap_mode="r")[n])
+                if progress:
+                    progress(done + 1 + n * len(keys), len(keys) * len(targets))
+
+
+def _work_dir(run: TiledRun, targets: Sequence[RasterTarget]) -> Path:
+    if run.work_dir is not None:
+        return Path(run.work_dir)
+    first = Path(targets[0].path)
+    return first.parent / f".{first.name}.tin-work"
+
+
+def _bar(progress: Any, description: str) -> Callable[[int, int], None] | None:
+    return progress.callback(description) if progress is not None else None
+
+
+def _fresh_tiles(tiles_dir: Path, manifest: Any) -> None:
+    """Start the tile folder afresh unless the manifest holds finished tiles to reuse."""
+    if not manifest.done_keys:
+        shutil.rmtree(tiles_dir, ignore_errors=True)
+    tiles_dir.mkdir(parents=True, exist_ok=True)
+
+
+def run_tiled(
+    run: TiledRun, targets: Sequence[RasterTarget], *, progress: Any = None
+) -> TiledResult:
+    """Rasterize the TIN of every point of ``run.inputs`` (after the reader filters) into
+    each of ``targets``, tile by tile, byte-identical to one global run (see
+    :mod:`tin.tiling.certify`), with memory bounded by a tile and not by the input.
+
+    ``progress`` is a :class:`tin.progress.Progress` (bars for reading, tiles and
+    mosaics). Raises :class:`~tin.errors.ReadError` for unreadable inputs or inputs in
+    different CRSs, :class:`~tin.errors.PipelineError` for a failed tile under
+    ``on_error="fail"``.
+    """
+    from tin.io.sources import common_crs, expand_inputs, survey
+    from tin.surface.model import TIN
+    from tin.tiling.executors import run_jobs
+    from tin.tiling.manifest import Manifest
+    from tin.tiling.store import PointStore
+    from tin.tiling.stream import stream_to_store
+
+    clock = time.perf_counter()
+    seconds: dict[str, float] = {}
+    infos = survey(expand_inputs(run.inputs), crs=run.crs)
+    crs = common_crs(infos)
+    xres, yres = TIN._resolution(run.resolution)
+    tile_size = (
+        _auto_tile_size(infos, xres, yres) if run.tile_size == "auto" else float(run.tile_size)
+    )
+    work = _work_dir(run, targets)
+    tiles_dir = work / "tiles"
+    work.mkdir(parents=True, exist_ok=True)
+    manifest = Manifest.open(
+        work / "manifest.jsonl",
+        inputs=[(str(i.path), i.size, i.mtime_ns) for i in infos],
+        config=config_digest(run, targets, tile_size),
+    )
+    _fresh_tiles(tiles_dir, manifest)
+    store = PointStore(work / "store", *_store_anchor(infos), float(tile_size) / _BINS_PER_TILE)
+    workers = run.workers or os.cpu_count() or 1
+    try:
+        summary = stream_to_store(
+            infos, store, reader_options=dict(run.reader_options), workers=workers,
+            progress=_bar(progress, "reading"),
+        )  # fmt: skip
+        seconds["read"] = time.perf_counter() - clock
+        spilled = store.nbytes()
+        ctx = _context(run, summary, targets, float(tile_size))
+        first = first_buffer(run.buffer, ctx.data_box, summary.points)
+        jobs = _jobs(ctx, store, first, tiles_dir, infos)
+        todo = [
+            j
+            for j in jobs
+            if not (manifest.is_done(j.key) and tile_file(tiles_dir, j.key).exists())
+        ]
+        tiles_bar = _bar(progress, "tiles")
+        began = time.perf_counter()
+        outcome = run_jobs(
+            run_tile, todo, executor=run.executor, workers=run.workers, scheduler=run.scheduler,
+            on_error=run.on_error,
+            on_result=lambda key, done: manifest.record(key, asdict(done)),
+            progress=tiles_bar,
+        )  # fmt: skip
+        seconds["tiles"] = time.perf_counter() - began
+    finally:
+        store.cleanup()
+    began = time.perf_counter()
+    _mosaic(
+        ctx, targets, tiles_dir, [(j.key, j.window) for j in jobs], crs, _bar(progress, "mosaic")
+    )
+    seconds["mosaic"] = time.perf_counter() - began
+    done = list(outcome.results.values())
+    return TiledResult(
+        inputs=len(infos),
+        points_in_files=sum(i.point_count for i in infos),
+        points=summary.points,
+        tiles=len(jobs),
+        tiles_done_before=len(jobs) - len(todo),
+        tiles_grown=sum(d.growth_steps > 0 for d in done),
+        max_buffer=max([first, *(d.buffer for d in done)]),
+        first_buffer=first,
+        tile_size=float(tile_size),
+        failures=list(outcome.failures),
+        spilled_bytes=spilled,
+        seconds=seconds,
+        work_dir=work,
+        crs=crs,
+    )
