@@ -13,6 +13,7 @@ defines it and adapts it to rich. It is the one progress type of the package.
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any, TextIO
@@ -46,6 +47,7 @@ class Progress:
                 SpinnerColumn,
                 TextColumn,
                 TimeElapsedColumn,
+                TimeRemainingColumn,
             )
             from rich.progress import Progress as RichProgress
 
@@ -56,6 +58,8 @@ class Progress:
                 BarColumn(),
                 MofNCompleteColumn(),
                 TimeElapsedColumn(),
+                TextColumn("{task.fields[rate]}"),
+                TimeRemainingColumn(),
                 console=console,
                 transient=False,
             )
@@ -72,7 +76,7 @@ class Progress:
         if self._rich is None:
             return None
         rich = self._rich
-        task = rich.add_task(description, total=None)
+        task = rich.add_task(description, total=None, rate="")
 
         def update(done: int, total: int) -> None:
             rich.update(task, completed=done, total=total)
@@ -85,7 +89,7 @@ class Progress:
         if self._rich is None:
             yield
             return
-        task = self._rich.add_task(description, total=None)
+        task = self._rich.add_task(description, total=None, rate="")
         try:
             yield
         finally:
@@ -96,8 +100,27 @@ class Progress:
         if self._rich is None:
             return lambda: None
         rich = self._rich
-        task = rich.add_task(description, total=total)
+        task = rich.add_task(description, total=total, rate="")
         return lambda: rich.advance(task)
+
+    def counter(self, description: str, total: int, unit: str) -> Callable[[int], None]:
+        """A bar of ``total`` steps that also shows how many ``unit`` per second the steps
+        carry; returns ``advance(amount)``, one step of ``amount`` units (a no-op when
+        disabled). The tiles of a tiled run use it: tiles done, points/s, time left."""
+        if self._rich is None:
+            return lambda amount: None
+        rich = self._rich
+        task = rich.add_task(description, total=total, rate="")
+        began = time.perf_counter()
+        carried = 0
+
+        def advance(amount: int) -> None:
+            nonlocal carried
+            carried += amount
+            speed = carried / max(time.perf_counter() - began, 1e-9)
+            rich.update(task, advance=1, rate=f"{_si(speed)} {unit}/s")
+
+        return advance
 
     def print(self, text: str) -> None:
         """Print a line above the bars (or straight to stderr when disabled)."""
@@ -105,3 +128,11 @@ class Progress:
             self._rich.console.print(text, markup=False, highlight=False)
         else:
             print(text, file=sys.stderr)
+
+
+def _si(value: float) -> str:
+    """``1.2 M``, ``870 k``, ``12``: a rate in three significant digits."""
+    for factor, prefix in ((1e9, " G"), (1e6, " M"), (1e3, " k")):
+        if value >= factor:
+            return f"{value / factor:.3g}{prefix}"
+    return f"{value:.3g}"

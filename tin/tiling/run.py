@@ -104,6 +104,7 @@ class TileDone:
     growth_steps: int
     buffer: float
     most_points: int
+    core_points: int
     seconds: float
 
 
@@ -133,8 +134,9 @@ def run_tile(job: TileJob) -> TileDone:
         np.save(fh, np.stack(out.values))
     os.replace(temp, final)
     return TileDone(
-        job.key, out.growth_steps, out.buffer, out.most_points, time.perf_counter() - began
-    )
+        job.key, out.growth_steps, out.buffer, out.most_points, out.core_points,
+        time.perf_counter() - began,
+    )  # fmt: skip
 
 
 @dataclass
@@ -343,13 +345,17 @@ def run_tiled(
             for j in jobs
             if not (manifest.is_done(j.key) and tile_file(tiles_dir, j.key).exists())
         ]
-        tiles_bar = _bar(progress, "tiles")
+        advance = progress.counter("tiles", len(todo), "points") if progress else None
+
+        def finished(key: str, done: TileDone) -> None:
+            manifest.record(key, asdict(done))
+            if advance is not None:
+                advance(done.core_points)
+
         began = time.perf_counter()
         outcome = run_jobs(
             run_tile, todo, executor=run.executor, workers=run.workers, scheduler=run.scheduler,
-            on_error=run.on_error,
-            on_result=lambda key, done: manifest.record(key, asdict(done)),
-            progress=tiles_bar,
+            on_error=run.on_error, on_result=finished,
         )  # fmt: skip
         seconds["tiles"] = time.perf_counter() - began
     finally:

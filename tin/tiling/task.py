@@ -64,6 +64,7 @@ class TileOutput:
     growth_steps: int = 0
     buffer: float = 0.0
     most_points: int = 0
+    core_points: int = 0
     attempts: int = 0
     pending: list[np.ndarray] = field(default_factory=list, repr=False)
 
@@ -124,10 +125,20 @@ def _pending_window(core: Window, pending: np.ndarray) -> tuple[Window, int, int
     return window, i0, j0
 
 
+def _count_inside(points: np.ndarray, box: Bounds) -> int:
+    """Points in ``box``, its left and bottom sides closed (each point of the plane is in
+    the core of one tile)."""
+    x, y = points[:, 0], points[:, 1]
+    inside = (x >= box.left) & (x < box.right) & (y >= box.bottom) & (y < box.top)
+    return int(np.count_nonzero(inside))
+
+
 def _attempt(ctx: TileContext, source: PointSource, out: TileOutput, held: Bounds) -> int:
     """One try with the points in ``held``: fill the certified pending cells of every
     band; returns the number of points used."""
     points = source.read_box(held)
+    if out.attempts == 0:
+        out.core_points = _count_inside(points, ctx.tiles.bounds_of(out.window))
     tin = _tile_tin(ctx, points)
     holds_all = points.shape[0] >= ctx.total_points
     for options, values, pending in zip(ctx.bands, out.values, out.pending, strict=True):
