@@ -225,7 +225,7 @@ def _jobs(
     return jobs
 
 
-def config_digest(
+def settings_record(
     run: TiledRun, targets: Sequence[RasterTarget], tile_size: float
 ) -> dict[str, Any]:
     """Everything that decides the tiles' cells, as plain JSON values (the manifest
@@ -292,6 +292,59 @@ def _fresh_tiles(tiles_dir: Path, manifest: Any) -> None:
     tiles_dir.mkdir(parents=True, exist_ok=True)
 
 
+@dataclass
+class _Plan:
+    """A run's inputs and layout, decided before any point is read."""
+
+    infos: list[Any]
+    crs: Any
+    tile_size: float
+    work: Path
+
+    @property
+    def tiles_dir(self) -> Path:
+        return self.work / "tiles"
+
+
+def _plan(run: TiledRun, targets: Sequence[RasterTarget]) -> _Plan:
+    from tin.io.sources import common_crs, expand_inputs, survey
+    from tin.surface.model import TIN
+
+    infos = survey(expand_inputs(run.inputs), crs=run.crs)
+    crs = common_crs(infos)
+    xres, yres = TIN._resolution(run.resolution)
+    if run.tile_size == "auto":
+        tile_size = _auto_tile_size(infos, xres, yres)
+    else:
+        tile_size = float(run.tile_size)
+    return _Plan(infos, crs, tile_size, _work_dir(run, targets))
+
+
+def _run_tiles(
+    run: TiledRun, jobs: list[TileJob], manifest: Any, progress: Any
+) -> tuple[Any, list[TileDone]]:
+    """Run the jobs the manifest does not hold yet; returns the executor's outcome and
+    what every finished tile reported (this run's and earlier runs')."""
+    from tin.tiling.executors import run_jobs
+
+    earlier = [j for j in jobs if manifest.is_done(j.key) and tile_file(j.out_dir, j.key).exists()]
+    before = {j.key for j in earlier}
+    todo = [j for j in jobs if j.key not in before]
+    advance = progress.counter("tiles", len(todo), "points") if progress else None
+
+    def finished(key: str, done: TileDone) -> None:
+        manifest.record(key, asdict(done))
+        if advance is not None:
+            advance(done.core_points)
+
+    outcome = run_jobs(
+        run_tile, todo, executor=run.executor, workers=run.workers, scheduler=run.scheduler,
+        on_error=run.on_error, on_result=finished,
+    )  # fmt: skip
+    done = [TileDone(**manifest.meta(j.key)) for j in earlier]
+    return outcome, done + list(outcome.results.values())
+
+
 def run_tiled(
     run: TiledRun, targets: Sequence[RasterTarget], *, progress: Any = None
 ) -> TiledResult:
@@ -304,81 +357,53 @@ def run_tiled(
     different CRSs, :class:`~tin.errors.PipelineError` for a failed tile under
     ``on_error="fail"``.
     """
-    from tin.io.sources import common_crs, expand_inputs, survey
-    from tin.surface.model import TIN
-    from tin.tiling.executors import run_jobs
     from tin.tiling.manifest import Manifest
     from tin.tiling.store import PointStore
     from tin.tiling.stream import stream_to_store
 
-    clock = time.perf_counter()
     seconds: dict[str, float] = {}
-    infos = survey(expand_inputs(run.inputs), crs=run.crs)
-    crs = common_crs(infos)
-    xres, yres = TIN._resolution(run.resolution)
-    tile_size = (
-        _auto_tile_size(infos, xres, yres) if run.tile_size == "auto" else float(run.tile_size)
+    clock = time.perf_counter()
+    plan = _plan(run, targets)
+    plan.work.mkdir(parents=True, exist_ok=True)
+    inputs = [(str(i.path), i.size, i.mtime_ns) for i in plan.infos]
+    record = settings_record(run, targets, plan.tile_size)
+    store = PointStore(
+        plan.work / "store", *_store_anchor(plan.infos), plan.tile_size / _BINS_PER_TILE
     )
-    work = _work_dir(run, targets)
-    tiles_dir = work / "tiles"
-    work.mkdir(parents=True, exist_ok=True)
-    manifest = Manifest.open(
-        work / "manifest.jsonl",
-        inputs=[(str(i.path), i.size, i.mtime_ns) for i in infos],
-        config=config_digest(run, targets, tile_size),
-    )
-    _fresh_tiles(tiles_dir, manifest)
-    store = PointStore(work / "store", *_store_anchor(infos), float(tile_size) / _BINS_PER_TILE)
-    workers = run.workers or os.cpu_count() or 1
-    try:
-        summary = stream_to_store(
-            infos, store, reader_options=dict(run.reader_options), workers=workers,
-            progress=_bar(progress, "reading"),
-        )  # fmt: skip
-        seconds["read"] = time.perf_counter() - clock
-        spilled = store.nbytes()
-        ctx = _context(run, summary, targets, float(tile_size))
-        first = first_buffer(run.buffer, ctx.data_box, summary.points)
-        jobs = _jobs(ctx, store, first, tiles_dir, infos)
-        todo = [
-            j
-            for j in jobs
-            if not (manifest.is_done(j.key) and tile_file(tiles_dir, j.key).exists())
-        ]
-        advance = progress.counter("tiles", len(todo), "points") if progress else None
-
-        def finished(key: str, done: TileDone) -> None:
-            manifest.record(key, asdict(done))
-            if advance is not None:
-                advance(done.core_points)
-
-        began = time.perf_counter()
-        outcome = run_jobs(
-            run_tile, todo, executor=run.executor, workers=run.workers, scheduler=run.scheduler,
-            on_error=run.on_error, on_result=finished,
-        )  # fmt: skip
-        seconds["tiles"] = time.perf_counter() - began
-    finally:
-        store.cleanup()
-    began = time.perf_counter()
-    _mosaic(
-        ctx, targets, tiles_dir, [(j.key, j.window) for j in jobs], crs, _bar(progress, "mosaic")
-    )
-    seconds["mosaic"] = time.perf_counter() - began
-    done = list(outcome.results.values())
+    with Manifest.open(plan.work / "manifest.jsonl", inputs=inputs, config=record) as manifest:
+        _fresh_tiles(plan.tiles_dir, manifest)
+        try:
+            summary = stream_to_store(
+                plan.infos, store, reader_options=dict(run.reader_options),
+                workers=run.workers or os.cpu_count() or 1, progress=_bar(progress, "reading"),
+            )  # fmt: skip
+            seconds["read"] = time.perf_counter() - clock
+            spilled = store.nbytes()
+            ctx = _context(run, summary, targets, plan.tile_size)
+            first = first_buffer(run.buffer, ctx.data_box, summary.points)
+            jobs = _jobs(ctx, store, first, plan.tiles_dir, plan.infos)
+            clock = time.perf_counter()
+            outcome, done = _run_tiles(run, jobs, manifest, progress)
+            seconds["tiles"] = time.perf_counter() - clock
+        finally:
+            store.cleanup()
+    clock = time.perf_counter()
+    windows = [(j.key, j.window) for j in jobs]
+    _mosaic(ctx, targets, plan.tiles_dir, windows, plan.crs, _bar(progress, "mosaic"))
+    seconds["mosaic"] = time.perf_counter() - clock
     return TiledResult(
-        inputs=len(infos),
-        points_in_files=sum(i.point_count for i in infos),
+        inputs=len(plan.infos),
+        points_in_files=sum(i.point_count for i in plan.infos),
         points=summary.points,
         tiles=len(jobs),
-        tiles_done_before=len(jobs) - len(todo),
+        tiles_done_before=len(jobs) - len(outcome.results) - len(outcome.failures),
         tiles_grown=sum(d.growth_steps > 0 for d in done),
         max_buffer=max([first, *(d.buffer for d in done)]),
         first_buffer=first,
-        tile_size=float(tile_size),
+        tile_size=plan.tile_size,
         failures=list(outcome.failures),
         spilled_bytes=spilled,
         seconds=seconds,
-        work_dir=work,
-        crs=crs,
+        work_dir=plan.work,
+        crs=plan.crs,
     )

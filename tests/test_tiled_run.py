@@ -1,0 +1,187 @@
+"""Tiled runs from LAS/LAZ files (tin.tiling.run): the same rasters as one in-memory run.
+
+Each case writes several LAS files with laspy, runs them tiled (small tiles, so there are
+many), and compares every cell, bit for bit, with ``TIN.from_points`` of all the files'
+points (read with the same filters, in file order) rasterized on the same grid.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import laspy
+import numpy as np
+import pyproj
+import pytest
+import rasterio
+
+from tin import io
+from tin.errors import ReadError
+from tin.surface import TIN
+from tin.surface.model import BandOptions
+from tin.tiling.run import RasterTarget, TiledRun, run_tiled
+
+X0, Y0 = 500_000.0, 4_100_000.0
+CRS = pyproj.CRS.from_epsg(32610)
+
+
+def write_las(path: Path, xyz: np.ndarray, classes: np.ndarray | None = None, crs=CRS) -> Path:
+    header = laspy.LasHeader(point_format=6, version="1.4")
+    header.scales = np.array([0.01, 0.01, 0.01])
+    header.offsets = np.array([X0, Y0, 0.0])
+    if crs is not None:
+        header.add_crs(crs)
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    las.classification = np.full(len(xyz), 2, np.uint8) if classes is None else classes
+    las.write(path)
+    return path
+
+
+def surface(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    u, v = (x - X0) / 37.0, (y - Y0) / 23.0
+    return 120.0 + 8.0 * np.sin(u) * np.cos(v) + 0.05 * (x - X0)
+
+
+def lidar_files(folder: Path, rng: np.random.Generator, nx=3, ny=2, side=60.0, n=900) -> list[Path]:
+    """``nx`` by ``ny`` files of ``side`` metres, jittered points quantised to 1 cm, some
+    non-ground (class 1) points above the ground, and points on the files' edges."""
+    paths = []
+    for j in range(ny):
+        for i in range(nx):
+            x = X0 + side * (i + rng.random(n))
+            y = Y0 + side * (j + rng.random(n))
+            x[:20] = X0 + side * i  # exactly on the file's (and tiles') left edge
+            y[20:40] = Y0 + side * j
+            x, y = np.round(x, 2), np.round(y, 2)
+            z = np.round(surface(x, y), 2)
+            cls = np.where(rng.random(n) < 0.3, 1, 2).astype(np.uint8)
+            z = np.where(cls == 1, z + 5.0, z)
+            paths.append(write_las(folder / f"tile_{i}_{j}.las", np.column_stack([x, y, z]), cls))
+    return paths
+
+
+def reference(paths, resolution, band="elevation", **read_kw) -> np.ndarray:
+    """One global TIN of every file's points, in file order, rasterized."""
+    xyz = np.concatenate([io.read_las(p, **read_kw).xyz for p in paths])
+    return TIN.from_points(xyz).rasterize(resolution, band=band).data
+
+
+def run(paths, tmp_path, resolution, tile_size, bands=("elevation",), **kw):
+    targets = [
+        RasterTarget(tmp_path / f"{b}.tif", BandOptions.checked(b, "tin", "degrees", 315, 45, 1.0),
+                     dtype="float64")
+        for b in bands
+    ]  # fmt: skip
+    settings = TiledRun(paths, resolution, tile_size=tile_size, executor="serial", **kw)
+    result = run_tiled(settings, targets)
+    data = []
+    for t in targets:
+        with rasterio.open(t.path) as src:
+            data.append(src.read(1))
+    return result, data
+
+
+def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def test_tiled_files_equal_one_run(tmp_path):
+    paths = lidar_files(tmp_path, np.random.default_rng(1))
+    result, (dem, slope) = run(paths, tmp_path, 1.0, 12.0, bands=("elevation", "slope"))
+    assert result.tiles >= 30 and result.inputs == 6
+    assert same_bits(dem, reference(paths, 1.0))
+    assert same_bits(slope, reference(paths, 1.0, band="slope"))
+    assert not result.work_dir.joinpath("store").exists()  # the store is gone
+
+
+def test_dense_cluster_beside_sparse_grows_buffers(tmp_path):
+    rng = np.random.default_rng(2)
+    sparse = np.column_stack([X0 + 200 * rng.random(150), Y0 + 200 * rng.random(150)])
+    dense = np.column_stack([X0 + 20 + 10 * rng.random(4000), Y0 + 20 + 10 * rng.random(4000)])
+    xy = np.round(np.concatenate([sparse, dense]), 2)
+    xyz = np.column_stack([xy, np.round(surface(xy[:, 0], xy[:, 1]), 2)])
+    paths = [write_las(tmp_path / "a.las", xyz[: len(xyz) // 2]),
+             write_las(tmp_path / "b.las", xyz[len(xyz) // 2 :])]  # fmt: skip
+    result, (dem,) = run(paths, tmp_path, 2.0, 20.0)
+    assert result.tiles_grown > 0
+    assert same_bits(dem, reference(paths, 2.0))
+
+
+def test_integer_grid_full_of_cocircular_ties(tmp_path):
+    gx, gy = np.meshgrid(np.arange(0, 40.0), np.arange(0, 30.0))
+    x, y = X0 + gx.ravel(), Y0 + gy.ravel()
+    z = np.round(surface(x, y), 2)
+    order = np.random.default_rng(3).permutation(x.size)  # rows in no grid order
+    xyz = np.column_stack([x, y, z])[order]
+    paths = [
+        write_las(tmp_path / f"g{k}.las", part) for k, part in enumerate(np.array_split(xyz, 3))
+    ]
+    result, (dem, slope) = run(paths, tmp_path, 0.75, 7.5, bands=("elevation", "slope"))
+    assert result.tiles >= 20
+    assert same_bits(dem, reference(paths, 0.75))
+    assert same_bits(slope, reference(paths, 0.75, band="slope"))
+
+
+def test_empty_tiles_and_tiles_with_few_points(tmp_path):
+    rng = np.random.default_rng(4)
+    xy = np.concatenate([
+        np.column_stack([X0 + 30 * rng.random(400), Y0 + 30 * rng.random(400)]),
+        [[X0 + 95.0, Y0 + 95.0], [X0 + 96.5, Y0 + 5.0]],  # lonely points far away
+    ])  # fmt: skip
+    xy = np.round(xy, 2)
+    xyz = np.column_stack([xy, np.round(surface(xy[:, 0], xy[:, 1]), 2)])
+    paths = [write_las(tmp_path / "c.las", xyz)]
+    result, (dem,) = run(paths, tmp_path, 1.0, 10.0)
+    assert result.tiles == 100
+    assert same_bits(dem, reference(paths, 1.0))
+
+
+def test_reader_filters_apply_as_in_memory(tmp_path):
+    paths = lidar_files(tmp_path, np.random.default_rng(5), nx=2, ny=1)
+    opts = {"classes": [1, 2], "z_range": (100.0, 130.0)}
+    result, (dem,) = run(paths, tmp_path, 1.0, 15.0, reader_options=opts)
+    assert same_bits(dem, reference(paths, 1.0, classes=[1, 2], z_range=(100.0, 130.0)))
+    assert result.points == sum(len(io.read_las(p, **opts)) for p in paths)
+
+
+def test_inputs_in_different_crs_name_the_files(tmp_path):
+    rng = np.random.default_rng(6)
+    a, b = lidar_files(tmp_path, rng, nx=2, ny=1)
+    xyz = io.read_las(b).xyz
+    c = write_las(tmp_path / "other.las", xyz, crs=pyproj.CRS.from_epsg(32611))
+    with pytest.raises(ReadError, match="other.las"):
+        run([a, b, c], tmp_path, 1.0, 15.0)
+
+
+def test_resume_recomputes_only_unfinished_tiles(tmp_path, monkeypatch):
+    import tin.tiling.run as tiled
+
+    paths = lidar_files(tmp_path, np.random.default_rng(7), nx=2, ny=1)
+    real = tiled.run_tile
+    calls: list[str] = []
+
+    def failing_after_five(job):
+        if len(calls) >= 5:
+            raise KeyboardInterrupt
+        calls.append(job.key)
+        return real(job)
+
+    monkeypatch.setattr(tiled, "run_tile", failing_after_five)
+    with pytest.raises(KeyboardInterrupt):
+        run(paths, tmp_path, 1.0, 15.0)
+    assert not (tmp_path / ".elevation.tif.tin-work" / "store").exists()
+    assert not (tmp_path / "elevation.tif").exists()
+    calls.clear()
+    monkeypatch.setattr(tiled, "run_tile", lambda job: (calls.append(job.key), real(job))[1])
+    result, (dem,) = run(paths, tmp_path, 1.0, 15.0)
+    assert result.tiles_done_before == 5 and len(calls) == result.tiles - 5
+    assert same_bits(dem, reference(paths, 1.0))
+
+
+def test_auto_tile_size_is_whole_cells(tmp_path):
+    paths = lidar_files(tmp_path, np.random.default_rng(8), nx=1, ny=1)
+    result, (dem,) = run(paths, tmp_path, 0.5, "auto")
+    assert math.isclose(result.tile_size / 0.5, round(result.tile_size / 0.5))
+    assert same_bits(dem, reference(paths, 0.5))
