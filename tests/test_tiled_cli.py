@@ -1,0 +1,124 @@
+"""``tin dem`` over several LAS files, end to end in a subprocess: the local pool and a
+real Dask LocalCluster give the rasters of one global run; a worker killed by SIGKILL is
+retried; Ctrl-C exits 130 and the re-run resumes with only the unfinished tiles."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+import rasterio
+from _lidar import lidar_files, reference
+
+RESOLUTION = 1.0
+
+
+def tin_dem(inputs, out: Path, *extra: str, quiet: bool = True, **popen) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).parents[1]), COLUMNS="250")
+    argv = [sys.executable, "-m", "tin", "dem", *map(str, inputs), str(out)]
+    argv += ["-r", str(RESOLUTION), "--dtype", "float64", *extra]
+    argv += ["--quiet"] if quiet else []
+    return subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, **popen)
+
+
+def finish(proc: subprocess.Popen, timeout: float = 300) -> tuple[int, str]:
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, (out + err).decode()
+
+
+def cells(path: Path) -> np.ndarray:
+    with rasterio.open(path) as src:
+        return src.read(1)
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory) -> list[Path]:
+    folder = tmp_path_factory.mktemp("lidar")
+    return lidar_files(folder, np.random.default_rng(11), nx=3, ny=2, side=60.0, n=3000)
+
+
+@pytest.fixture(scope="module")
+def expected(files) -> np.ndarray:
+    return reference(files, RESOLUTION)
+
+
+def leftovers(folder: Path) -> list[str]:
+    """Temporary files and stores a run could leave behind."""
+    return sorted(
+        str(p.relative_to(folder))
+        for p in folder.rglob("*")
+        if p.name.endswith((".part", ".tmp")) or p.name == "store" or ".tin-tmp" in p.name
+    )
+
+
+def test_local_pool_and_dask_equal_one_run(files, expected, tmp_path):
+    code, text = finish(tin_dem([files[0].parent], tmp_path / "pool.tif", "--tile-size", "12",
+                                "--workers", "2"))  # fmt: skip
+    assert code == 0, text
+    code, text = finish(tin_dem(files, tmp_path / "dask.tif", "--tile-size", "12",
+                                "--workers", "2", "--executor", "dask"))  # fmt: skip
+    assert code == 0, text
+    pool, dask = cells(tmp_path / "pool.tif"), cells(tmp_path / "dask.tif")
+    assert pool.tobytes() == expected.tobytes()
+    assert dask.tobytes() == expected.tobytes()
+    assert leftovers(tmp_path) == []
+    assert not list(tmp_path.glob(".*.tin-work"))  # resume state removed after success
+
+
+def _workers_of(proc: subprocess.Popen) -> list[psutil.Process]:
+    """The local pool's worker processes: the children of tin's fork server."""
+    try:
+        kids = psutil.Process(proc.pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+    servers = [k for k in kids if "forkserver" in " ".join(k.cmdline())]
+    return [w for s in servers for w in s.children()]
+
+
+def _wait_for_tiles(work: Path, proc: subprocess.Popen, count: int = 1) -> None:
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(list(work.glob("tiles/*.npy"))) >= count:
+            return
+        time.sleep(0.02)
+    raise AssertionError("no tile finished in time" if proc.poll() is None else finish(proc))
+
+
+def test_a_killed_worker_is_retried(files, expected, tmp_path):
+    out = tmp_path / "dem.tif"
+    proc = tin_dem(files, out, "--tile-size", "6", "--workers", "2")
+    _wait_for_tiles(tmp_path / ".dem.tif.tin-work", proc)
+    victims = _workers_of(proc)
+    assert victims, "no pool worker found"
+    victims[0].send_signal(signal.SIGKILL)
+    code, text = finish(proc)
+    assert code == 0, text
+    assert cells(out).tobytes() == expected.tobytes()
+    assert leftovers(tmp_path) == []
+
+
+def test_ctrl_c_then_resume(files, expected, tmp_path):
+    out = tmp_path / "dem.tif"
+    work = tmp_path / ".dem.tif.tin-work"
+    proc = tin_dem(files, out, "--tile-size", "6", "--workers", "2")
+    _wait_for_tiles(work, proc, count=3)
+    proc.send_signal(signal.SIGINT)
+    code, text = finish(proc)
+    assert code == 130, text
+    assert "interrupted" in text
+    assert not out.exists() and leftovers(tmp_path) == []
+    manifest = (work / "manifest.jsonl").read_text().splitlines()
+    finished = len(manifest) - 1
+    assert finished >= 3
+    proc = tin_dem(files, out, "--tile-size", "6", "--workers", "2", quiet=False)
+    code, text = finish(proc)
+    assert code == 0, text
+    assert f"{finished} done by an earlier run" in text
+    assert cells(out).tobytes() == expected.tobytes()
