@@ -46,7 +46,9 @@ def _targets(pipeline: Pipeline, state: RunState) -> tuple[list[Stage], list[Any
         except ValueError as exc:
             raise PipelineError(stage.label, str(exc)) from None
         path = state.staging.temp_path(o["path"])
-        targets.append(RasterTarget(path, options, o["dtype"], o["nodata"], o["cog"]))
+        targets.append(
+            RasterTarget(path, options, o["dtype"], o["nodata"], o["cog"], final=o["path"])
+        )
     return stages, targets
 
 

@@ -53,6 +53,7 @@ class RasterTarget:
     dtype: str = "float32"
     nodata: float = math.nan
     cog: bool = False
+    final: Path | None = None  # where ``path`` goes at the end (default: ``path`` itself)
 
 
 @dataclass(frozen=True)
@@ -277,7 +278,7 @@ def _mosaic(
 def _work_dir(run: TiledRun, targets: Sequence[RasterTarget]) -> Path:
     if run.work_dir is not None:
         return Path(run.work_dir)
-    first = Path(targets[0].path)
+    first = Path(targets[0].final or targets[0].path)
     return first.parent / f".{first.name}.tin-work"
 
 
