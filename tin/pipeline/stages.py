@@ -240,6 +240,7 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
             units=o["units"],
             azimuth=o["azimuth"],
             altitude=o["altitude"],
+            cog=o["cog"],
         )
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None

@@ -258,6 +258,7 @@ def _mosaic(
     from affine import Affine
 
     from tin.io.geotiff import GeoTiffWriter
+    from tin.surface.model import _band_unit
 
     t = ctx.tiles
     transform = Affine(t.xres, 0.0, t.grid.left, 0.0, -t.yres, t.grid.top)
@@ -265,7 +266,7 @@ def _mosaic(
         with GeoTiffWriter(
             target.path, width=t.ncols, height=t.nrows, transform=transform, crs=crs,
             dtype=target.dtype, nodata=target.nodata, band=target.options.band,
-            cog=target.cog, overwrite=True,
+            units=_band_unit(target.options), cog=target.cog, overwrite=True,
         ) as writer:  # fmt: skip
             for done, (key, window) in enumerate(keys):
                 path = tile_file(out_dir, key)
