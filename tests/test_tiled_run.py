@@ -17,6 +17,7 @@ from _lidar import X0, Y0, lidar_files, reference, surface, write_las
 
 from tin import io
 from tin.errors import ReadError
+from tin.surface import TIN
 from tin.surface.model import BandOptions
 from tin.tiling.run import RasterTarget, TiledRun, run_tiled
 
@@ -138,3 +139,48 @@ def test_auto_tile_size_is_whole_cells(tmp_path):
     result, (dem,) = run(paths, tmp_path, 0.5, "auto")
     assert math.isclose(result.tile_size / 0.5, round(result.tile_size / 0.5))
     assert same_bits(dem, reference(paths, 0.5))
+
+
+def read_ply(path):
+    """Vertices (n, 3) and faces (m, 3) with slope (m,) of a PLY written by tin."""
+    raw = path.read_bytes()
+    end = raw.index(b"end_header\n") + len(b"end_header\n")
+    header = raw[:end].decode().splitlines()
+    nv = int(next(h for h in header if h.startswith("element vertex")).split()[-1])
+    nf = int(next(h for h in header if h.startswith("element face")).split()[-1])
+    vdt = np.dtype([("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("elevation", "<f8")])
+    fdt = np.dtype([("n", "u1"), ("v", "<i4", (3,)), ("slope", "<f8"), ("aspect", "<f8")])
+    verts = np.frombuffer(raw, vdt, nv, end)
+    faces = np.frombuffer(raw, fdt, nf, end + nv * vdt.itemsize)
+    xyz = np.column_stack([verts["x"], verts["y"], verts["z"]])
+    return xyz, faces["v"], faces["slope"]
+
+
+def triangle_set(xyz, faces, slope):
+    """Each triangle as (its corners from the lowest, CCW, and its slope's bits)."""
+    out = set()
+    for f, s in zip(faces, slope, strict=True):
+        corners = [tuple(xyz[v]) for v in f]
+        k = min(range(3), key=lambda i: corners[i][:2])
+        out.add((tuple(corners[k:] + corners[:k]), float(s).hex()))
+    return out
+
+
+def test_tile_meshes_hold_each_global_triangle_once(tmp_path):
+    from tin.tiling.run import MeshTarget
+
+    paths = lidar_files(tmp_path, np.random.default_rng(9), nx=2, ny=2, side=40.0, n=400)
+    result, _ = run(paths, tmp_path, 1.0, 10.0, mesh=MeshTarget(tmp_path / "m_{tile}.ply"))
+    assert len(result.meshes) >= 12
+    got: set = set()
+    count = 0
+    for path in result.meshes.values():
+        xyz, faces, slope = read_ply(path)
+        part = triangle_set(xyz, faces, slope)
+        count += len(faces)
+        assert not (part & got)  # no triangle in two tiles
+        got |= part
+    xyz = np.concatenate([io.read_las(p).xyz for p in paths])
+    tin = TIN.from_points(xyz)
+    want = triangle_set(tin.vertices, tin.triangles, tin.slope("degrees"))
+    assert count == len(want) and got == want

@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 
     from tin.surface.model import TIN
 
-__all__ = ["EXPORT_FORMATS", "export", "resolve_offset", "to_trimesh"]
+__all__ = ["EXPORT_FORMATS", "export", "resolve_offset", "to_trimesh", "write_ply"]
 
 EXPORT_FORMATS = (".ply", ".obj")
 
@@ -126,28 +126,43 @@ def _offset_text(shift: np.ndarray) -> str:
 
 
 def _write_ply(tin: TIN, path: Path, shift: np.ndarray) -> None:
+    attrs = _face_attributes(tin)
+    write_ply(path, tin.vertices, tin.triangles, attrs["slope"], attrs["aspect"], tin.crs, shift)
+
+
+def write_ply(
+    path: Path,
+    vertices: np.ndarray,
+    triangles: np.ndarray,
+    slope: np.ndarray,
+    aspect: np.ndarray,
+    crs: pyproj.CRS | None,
+    shift: np.ndarray,
+) -> None:
+    """Write a binary PLY (the format of the module notes) of ``vertices`` (n, 3, CRS
+    units), CCW ``triangles`` (m, 3) and their ``slope`` and ``aspect`` (degrees), with
+    ``shift`` (3,) subtracted from the coordinates."""
     verts = np.empty(
-        len(tin.vertices), dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("elevation", "<f8")]
+        len(vertices), dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("elevation", "<f8")]
     )
-    shifted = tin.vertices - shift
+    shifted = vertices - shift
     verts["x"], verts["y"], verts["z"] = shifted[:, 0], shifted[:, 1], shifted[:, 2]
-    verts["elevation"] = tin.vertices[:, 2]
+    verts["elevation"] = vertices[:, 2]
     faces = np.empty(
-        len(tin.triangles),
+        len(triangles),
         dtype=[("n", "u1"), ("vertex_indices", "<i4", (3,)), ("slope", "<f8"), ("aspect", "<f8")],
     )
-    attrs = _face_attributes(tin)
     faces["n"] = 3
-    faces["vertex_indices"] = tin.triangles
-    faces["slope"], faces["aspect"] = attrs["slope"], attrs["aspect"]
+    faces["vertex_indices"] = triangles
+    faces["slope"], faces["aspect"] = slope, aspect
     header = [
         "ply",
         "format binary_little_endian 1.0",
         "comment written by tin",
         f"comment tin_offset {_offset_text(shift)}",
     ]
-    if tin.crs is not None:
-        header.append(f"comment crs {ascii_wkt(tin.crs)}")
+    if crs is not None:
+        header.append(f"comment crs {ascii_wkt(crs)}")
     header += [
         f"element vertex {len(verts)}",
         "property double x",

@@ -259,3 +259,61 @@ def window_certified(
         for dj in range(3):
             out &= pad[r + di : r + di + rows, c + dj : c + dj + cols]
     return out
+
+
+# ---------------------------------------------------------------- meshes
+@njit(cache=True)
+def _on_global_hull(x, y, a, b, hx, hy):  # type: ignore[no-untyped-def]
+    """Whether the edge ``a -> b`` (a tile's hull edge, the tile's triangles on its left)
+    lies on the hull of all points: no corner ``hx, hy`` of the global CCW hull is strictly
+    on its right. Local coordinates; exact predicates."""
+    for k in range(hx.shape[0]):
+        if orient2d(x[a], y[a], x[b], y[b], hx[k], hy[k]) < 0.0:
+            return False
+    return True
+
+
+def stars_certified(
+    tin: TIN,
+    in_core: np.ndarray,
+    held: Bounds,
+    *,
+    hull: tuple[np.ndarray, np.ndarray],
+    data_box: Bounds,
+) -> bool:
+    """Whether the tile's star of every vertex flagged ``in_core`` is its global star.
+
+    It is when every triangle around such a vertex is certified (so a global triangle)
+    and every hull edge of the tile's triangulation at such a vertex is an edge of the
+    global hull: the triangles around the vertex then close a full cycle, or run from one
+    global hull edge to the other, exactly as in the global triangulation.
+    """
+    tri, nbr = tin.triangles, tin.neighbors
+    touches = np.asarray(in_core[tri].any(axis=1), dtype=bool)
+    if not touches.any():
+        return True
+    used = np.flatnonzero(touches)
+    p = tin.vertices[:, :2][tri[used]]
+    if not certified_triangles(p, held, data_box).all():
+        return False
+    for t, k in zip(*np.nonzero((nbr < 0) & touches[:, None]), strict=True):
+        a, b = tri[t, (k + 1) % 3], tri[t, (k + 2) % 3]
+        if (in_core[a] or in_core[b]) and not _on_global_hull(
+            tin._x, tin._y, a, b, hull[0], hull[1]
+        ):
+            return False
+    return True
+
+
+def lowest_vertex_in(tin: TIN, in_core: np.ndarray) -> np.ndarray:
+    """Triangles whose lexicographically lowest vertex (by x, then y) is flagged
+    ``in_core``: the triangles a tile writes, so that each global triangle is written by
+    exactly one tile."""
+    tri = tin.triangles
+    x, y = tin.vertices[:, 0], tin.vertices[:, 1]
+    lowest = tri[:, 0].copy()
+    for k in (1, 2):
+        v = tri[:, k]
+        lower = (x[v] < x[lowest]) | ((x[v] == x[lowest]) & (y[v] < y[lowest]))
+        lowest = np.where(lower, v, lowest)
+    return np.flatnonzero(in_core[lowest])

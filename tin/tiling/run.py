@@ -36,7 +36,7 @@ from tin.raster import Bounds
 from tin.surface.model import BandOptions, grid_bounds, local_frame
 from tin.tiling.grid import TileGrid, Window
 from tin.tiling.memory import check_duplicate_policy, first_buffer, hull_in_frame
-from tin.tiling.task import TileContext, compute_tile
+from tin.tiling.task import TileContext, TileMesh, compute_tile
 
 __all__ = ["RasterTarget", "TiledRun", "TiledResult", "TileJob", "run_tile", "run_tiled"]
 
@@ -54,6 +54,16 @@ class RasterTarget:
     nodata: float = math.nan
     cog: bool = False
     final: Path | None = None  # where ``path`` goes at the end (default: ``path`` itself)
+
+
+@dataclass(frozen=True)
+class MeshTarget:
+    """Per-tile PLY meshes of a tiled run: ``pattern`` holds ``{tile}`` (the tile's key);
+    each global triangle is in the file of the tile that holds its lowest vertex.
+    ``offset`` is ``"none"``, ``"origin"`` (the run's local origin) or ``(ox, oy, oz)``."""
+
+    pattern: Path
+    offset: Any = "none"
 
 
 @dataclass(frozen=True)
@@ -75,6 +85,7 @@ class TiledRun:
     scheduler: str | None = None
     on_error: str = "fail"
     work_dir: Path | None = None
+    mesh: MeshTarget | None = None
 
 
 @dataclass(frozen=True)
@@ -88,6 +99,8 @@ class TileJob:
     first_buffer: float
     out_dir: Path
     files: tuple[str, ...]
+    mesh_shift: tuple[float, float, float] | None = None  # the mesh's offset; None: no mesh
+    crs_wkt: str | None = None
 
     def describe(self) -> str:
         """The tile, its cells and the input files under it, for messages."""
@@ -124,11 +137,34 @@ def tile_file(out_dir: Path, key: str) -> Path:
     return out_dir / f"{key}.npy"
 
 
+def mesh_file(out_dir: Path, key: str) -> Path:
+    """Where tile ``key`` keeps its share of the mesh (a PLY; none for no triangle)."""
+    return out_dir / f"{key}.ply"
+
+
+def _save_mesh(job: TileJob, mesh: TileMesh) -> None:
+    import pyproj
+
+    from tin.surface.mesh import write_ply
+
+    if mesh.triangles.shape[0] == 0:
+        return
+    crs = pyproj.CRS.from_wkt(job.crs_wkt) if job.crs_wkt else None
+    final = mesh_file(job.out_dir, job.key)
+    temp = final.with_name(f".{final.name}.{os.getpid()}.part")
+    shift = np.asarray(job.mesh_shift, dtype=np.float64)
+    write_ply(temp, mesh.vertices, mesh.triangles, mesh.slope, mesh.aspect, crs, shift)
+    os.replace(temp, final)
+
+
 def run_tile(job: TileJob) -> TileDone:
-    """Compute one tile and save its cells (written to a temporary name, then renamed,
-    so a tile file is always complete)."""
+    """Compute one tile and save its cells, and its mesh when asked (each written to a
+    temporary name, then renamed, so a tile's files are always complete; the cells are
+    renamed last: they mark the tile done)."""
     began = time.perf_counter()
     out = compute_tile(job.ctx, _StoreSource(job.store), job.window, job.first_buffer)
+    if out.mesh is not None:
+        _save_mesh(job, out.mesh)
     final = tile_file(job.out_dir, job.key)
     temp = final.with_name(f".{final.name}.{os.getpid()}.part")
     with open(temp, "wb") as fh:
@@ -158,6 +194,7 @@ class TiledResult:
     seconds: dict[str, float]
     work_dir: Path
     crs: Any = None
+    meshes: dict[str, Path] = field(default_factory=dict)  # tile key -> its PLY in work_dir
 
     def remove_work(self) -> None:
         """Remove the work folder (tiles and manifest): call once the outputs are final."""
@@ -198,11 +235,25 @@ def _context(
     tiles = TileGrid.checked(grid_bounds(run.bounds, corners, xres, yres), xres, yres, tile_size)
     frame = local_frame(corners, np.array([summary.z_min, summary.z_max]), run.origin)
     hull_x, hull_y = hull_in_frame(np.asarray(summary.hull_candidates, dtype=np.float64), frame)
-    max_edge = run.max_edge
     return TileContext(
         tiles, frame, Bounds(xmin, ymin, xmax, ymax), hull_x, hull_y,
-        tuple(t.options for t in targets), max_edge, run.duplicate_policy, summary.points,
+        tuple(t.options for t in targets), run.max_edge, run.duplicate_policy, summary.points,
+        mesh=run.mesh is not None,
     )  # fmt: skip
+
+
+def _mesh_shift(run: TiledRun, ctx: TileContext) -> tuple[float, float, float] | None:
+    """The offset subtracted from mesh coordinates (see :mod:`tin.surface.mesh`): for
+    ``"origin"`` the run's local origin, the same in every tile."""
+    if run.mesh is None:
+        return None
+    offset = run.mesh.offset
+    if offset == "none" or offset is None:
+        return (0.0, 0.0, 0.0)
+    if offset == "origin":
+        return (ctx.frame.origin_x, ctx.frame.origin_y, 0.0)
+    ox, oy, oz = (float(v) for v in offset)
+    return (ox, oy, oz)
 
 
 def _files_under(box: Bounds, infos: Sequence[Any]) -> tuple[str, ...]:
@@ -215,14 +266,15 @@ def _files_under(box: Bounds, infos: Sequence[Any]) -> tuple[str, ...]:
     )  # fmt: skip
 
 
-def _jobs(
-    ctx: TileContext, store: Any, first: float, out_dir: Path, infos: Sequence[Any]
-) -> list[TileJob]:
+def _jobs(run: TiledRun, ctx: TileContext, store: Any, first: float, plan: _Plan) -> list[TileJob]:
     jobs = []
+    shift = _mesh_shift(run, ctx)
+    wkt = plan.crs.to_wkt() if plan.crs is not None else None
     for key, window in ctx.tiles.windows():
         b = ctx.tiles.bounds_of(window)
         held = Bounds(b.left - first, b.bottom - first, b.right + first, b.top + first)
-        jobs.append(TileJob(key, window, ctx, store, first, out_dir, _files_under(held, infos)))
+        files = _files_under(held, plan.infos)
+        jobs.append(TileJob(key, window, ctx, store, first, plan.tiles_dir, files, shift, wkt))
     return jobs
 
 
@@ -242,6 +294,7 @@ def settings_record(
         "reader": {k: repr(v) for k, v in sorted(run.reader_options.items())},
         "crs": repr(run.crs),
         "bands": [repr(t.options) for t in targets],
+        "mesh": None if run.mesh is None else repr(run.mesh.offset),
     }
 
 
@@ -279,6 +332,9 @@ def _mosaic(
 def _work_dir(run: TiledRun, targets: Sequence[RasterTarget]) -> Path:
     if run.work_dir is not None:
         return Path(run.work_dir)
+    if not targets and run.mesh is not None:
+        first = run.mesh.pattern.parent / run.mesh.pattern.name.replace("{tile}", "tiles")
+        return first.parent / f".{first.name}.tin-work"
     first = Path(targets[0].final or targets[0].path)
     return first.parent / f".{first.name}.tin-work"
 
@@ -383,7 +439,7 @@ def run_tiled(
             spilled = store.nbytes()
             ctx = _context(run, summary, targets, plan.tile_size)
             first = first_buffer(run.buffer, ctx.data_box, summary.points)
-            jobs = _jobs(ctx, store, first, plan.tiles_dir, plan.infos)
+            jobs = _jobs(run, ctx, store, first, plan)
             clock = time.perf_counter()
             outcome, done = _run_tiles(run, jobs, manifest, progress)
             seconds["tiles"] = time.perf_counter() - clock
@@ -408,4 +464,9 @@ def run_tiled(
         seconds=seconds,
         work_dir=plan.work,
         crs=plan.crs,
+        meshes={
+            j.key: mesh_file(plan.tiles_dir, j.key)
+            for j in jobs
+            if run.mesh is not None and mesh_file(plan.tiles_dir, j.key).exists()
+        },
     )

@@ -18,10 +18,15 @@ import numpy as np
 from tin.errors import DegenerateInputError
 from tin.raster import Bounds
 from tin.surface.model import TIN, BandOptions, LocalFrame
-from tin.tiling.certify import certified_cells, window_certified
+from tin.tiling.certify import (
+    certified_cells,
+    lowest_vertex_in,
+    stars_certified,
+    window_certified,
+)
 from tin.tiling.grid import TileGrid, Window
 
-__all__ = ["PointSource", "TileContext", "TileOutput", "compute_tile"]
+__all__ = ["PointSource", "TileContext", "TileMesh", "TileOutput", "compute_tile"]
 
 
 class PointSource(Protocol):
@@ -52,6 +57,19 @@ class TileContext:
     duplicate_policy: str
     total_points: int
     certify: bool = True
+    mesh: bool = False  # also the tile's share of the global mesh (TileMesh)
+
+
+@dataclass
+class TileMesh:
+    """The global triangles whose lowest vertex lies in a tile's core: ``vertices`` (n, 3)
+    in CRS units, ``triangles`` (m, 3) CCW indices into them, and per triangle ``slope``
+    and ``aspect`` (degrees), bit-identical to the global TIN's."""
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    slope: np.ndarray
+    aspect: np.ndarray
 
 
 @dataclass
@@ -67,6 +85,12 @@ class TileOutput:
     core_points: int = 0
     attempts: int = 0
     pending: list[np.ndarray] = field(default_factory=list, repr=False)
+    mesh: TileMesh | None = None
+    mesh_pending: bool = False
+
+    @property
+    def done(self) -> bool:
+        return not self.mesh_pending and not any(p.any() for p in self.pending)
 
 
 def _tile_tin(ctx: TileContext, points: np.ndarray) -> TIN | None:
@@ -151,7 +175,34 @@ def _attempt(ctx: TileContext, source: PointSource, out: TileOutput, held: Bound
         take = sub & ok
         values[i0 : i0 + window[2], j0 : j0 + window[3]][take] = cells[take]
         sub &= ~ok
+    if out.mesh_pending and tin is not None:
+        _try_mesh(ctx, tin, out, held, holds_all)
+    elif out.mesh_pending and holds_all:  # no triangle at all: an empty share
+        out.mesh, out.mesh_pending = _empty_mesh(), False
     return int(points.shape[0])
+
+
+def _empty_mesh() -> TileMesh:
+    return TileMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0), np.zeros(0))
+
+
+def _try_mesh(ctx: TileContext, tin: TIN, out: TileOutput, held: Bounds, holds_all: bool) -> None:
+    """The tile's share of the global mesh, once every star of a core vertex is certified."""
+    core = ctx.tiles.bounds_of(out.window)
+    x, y = tin.vertices[:, 0], tin.vertices[:, 1]
+    in_core = (x >= core.left) & (x < core.right) & (y >= core.bottom) & (y < core.top)
+    if not holds_all and ctx.certify:
+        hull = (ctx.hull_x, ctx.hull_y)
+        if not stars_certified(tin, in_core, held, hull=hull, data_box=ctx.data_box):
+            return
+    chosen = lowest_vertex_in(tin, in_core)
+    faces = tin.triangles[chosen]
+    used, renumbered = np.unique(faces, return_inverse=True)
+    out.mesh = TileMesh(
+        tin.vertices[used], renumbered.reshape(faces.shape), tin.slope("degrees")[chosen],
+        tin.aspect()[chosen],
+    )  # fmt: skip
+    out.mesh_pending = False
 
 
 def compute_tile(
@@ -162,6 +213,7 @@ def compute_tile(
     shape = window[2:]
     out = TileOutput(window, [np.full(shape, np.nan) for _ in ctx.bands])
     out.pending = [np.ones(shape, dtype=bool) for _ in ctx.bands]
+    out.mesh_pending = ctx.mesh
     core = ctx.tiles.bounds_of(window)
     buffer = first_buffer
     while True:
@@ -170,7 +222,7 @@ def compute_tile(
         )
         out.most_points = max(out.most_points, _attempt(ctx, source, out, held))
         out.attempts += 1
-        if not any(p.any() for p in out.pending):
+        if out.done:
             out.buffer = buffer
             out.growth_steps = out.attempts - 1
             out.pending = []
