@@ -149,12 +149,17 @@ def _pending_window(core: Window, pending: np.ndarray) -> tuple[Window, int, int
     return window, i0, j0
 
 
-def _count_inside(points: np.ndarray, box: Bounds) -> int:
-    """Points in ``box``, its left and bottom sides closed (each point of the plane is in
-    the core of one tile)."""
+def _in_core(ctx: TileContext, window: Window, points: np.ndarray) -> np.ndarray:
+    """Which ``points`` lie in the core of the tile ``window``: its left and bottom sides
+    closed, its right and top sides open except on the grid's edge, so that each point of
+    the grid is in the core of exactly one tile."""
+    t = ctx.tiles
+    box = t.bounds_of(window)
     x, y = points[:, 0], points[:, 1]
-    inside = (x >= box.left) & (x < box.right) & (y >= box.bottom) & (y < box.top)
-    return int(np.count_nonzero(inside))
+    last_col = window[1] + window[3] == t.ncols
+    right = x <= box.right if last_col else x < box.right
+    top = y <= box.top if window[0] == 0 else y < box.top
+    return np.asarray((x >= box.left) & right & (y >= box.bottom) & top, dtype=bool)
 
 
 def _attempt(ctx: TileContext, source: PointSource, out: TileOutput, held: Bounds) -> int:
@@ -162,7 +167,7 @@ def _attempt(ctx: TileContext, source: PointSource, out: TileOutput, held: Bound
     band; returns the number of points used."""
     points = source.read_box(held)
     if out.attempts == 0:
-        out.core_points = _count_inside(points, ctx.tiles.bounds_of(out.window))
+        out.core_points = int(np.count_nonzero(_in_core(ctx, out.window, points)))
     tin = _tile_tin(ctx, points)
     holds_all = points.shape[0] >= ctx.total_points
     for options, values, pending in zip(ctx.bands, out.values, out.pending, strict=True):
@@ -188,9 +193,7 @@ def _empty_mesh() -> TileMesh:
 
 def _try_mesh(ctx: TileContext, tin: TIN, out: TileOutput, held: Bounds, holds_all: bool) -> None:
     """The tile's share of the global mesh, once every star of a core vertex is certified."""
-    core = ctx.tiles.bounds_of(out.window)
-    x, y = tin.vertices[:, 0], tin.vertices[:, 1]
-    in_core = (x >= core.left) & (x < core.right) & (y >= core.bottom) & (y < core.top)
+    in_core = _in_core(ctx, out.window, tin.vertices)
     if not holds_all and ctx.certify:
         hull = (ctx.hull_x, ctx.hull_y)
         if not stars_certified(tin, in_core, held, hull=hull, data_box=ctx.data_box):
