@@ -314,8 +314,9 @@ def test_info_on_a_folder_says_the_same_whatever_its_name(tmp_path, capsys, suff
     folder.mkdir()
     assert main(["info", str(folder)]) == 1
     assert f"{folder}: is a folder, not a file" in capsys.readouterr().err
+    # tin dem reads a folder of LAS/LAZ files (a tiled run): an empty one says so.
     assert main(["dem", str(folder), str(tmp_path / "o.tif"), "-r", "1"]) == 2
-    assert "is a folder, not a file" in capsys.readouterr().err
+    assert f"{folder}: the folder holds no LAS/LAZ files" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------------------- 13. outputs

@@ -344,10 +344,19 @@ def test_validation_rules(project, stages, message):
 
 
 def test_input_that_is_a_folder(project):
-    with pytest.raises(ConfigError, match="data: is a folder, not a file"):
+    """read.las of a folder reads its LAS/LAZ files as a tiled run; other readers refuse."""
+    with pytest.raises(ConfigError, match="write.las is not available in a tiled run"):
         pipeline_from_dict(
             {"stages": [read_stage(path="data"), {"type": "write.las", "path": "a.las"}]},
             base_dir=project,
+        )
+    stages = [read_stage(path="data"), {"type": "triangulate"}]
+    stages.append({"type": "write.raster", "path": "dem.tif", "resolution": 1.0})
+    pipe = pipeline_from_dict({"stages": stages}, base_dir=project)
+    assert pipe.tiled and pipe.stages[0].options["path"] == project / "data"
+    with pytest.raises(ConfigError, match="data: is a folder, not a file"):
+        pipeline_from_dict(
+            {"stages": [{"type": "read.text", "path": "data"}, *stages[1:]]}, base_dir=project
         )
 
 

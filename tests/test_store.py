@@ -135,7 +135,7 @@ def test_unclosed_writer_and_unfinalized_store_are_refused(tmp_path):
     line=st.booleans(),
 )
 def test_hull_corners_equal_the_full_hull(points, line):
-    from tin.tiles import convex_hull
+    from tin.tiling.certify import convex_hull
 
     xy = np.array(points, dtype=np.float64)
     if line:  # a degenerate hull: every point on one line
@@ -208,7 +208,7 @@ def test_stream_equals_read_las_file_by_file(tmp_path, three_files, workers):
     assert summary.bytes_spilled >= summary.points * POINT_BYTES
     assert done[-1] == (6000, 6000)
     # the hull candidates hold every corner of the kept points' hull
-    from tin.tiles import convex_hull
+    from tin.tiling.certify import convex_hull
 
     corners = every[convex_hull(every[:, 0], every[:, 1])][:, :2]
     candidates = {tuple(p) for p in summary.hull_candidates.tolist()}

@@ -1,4 +1,4 @@
-"""Tiled runs (tin.tiles.rasterize_tiled) against one global TIN: the same bits, always.
+"""Tiled runs (tin.tiling.rasterize_tiled) against one global TIN: the same bits, always.
 
 Every comparison is exact: np.array_equal with NaNs in the same cells, and the raw bytes.
 The cases that need certification are also run with it switched off (the private
@@ -16,7 +16,8 @@ from tin.errors import DegenerateInputError
 from tin.raster import Bounds
 from tin.surface import TIN
 from tin.surface.model import LocalFrame, local_frame
-from tin.tiles import certified_triangles, convex_hull, rasterize_tiled
+from tin.tiling import rasterize_tiled
+from tin.tiling.certify import certified_triangles, convex_hull
 
 UTM = np.array([500_000.0, 5_000_000.0])
 TIN_KEYS = ("origin", "duplicate_policy")

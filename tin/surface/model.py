@@ -388,7 +388,7 @@ class TIN:
         The whole arithmetic frame (origin and power-of-two scales), usually
         :func:`local_frame` of every point of a run. Two TINs with one frame evaluate a
         triangle they share to the same bits, whatever else each holds: tiles of a tiled
-        run (:func:`tin.tiles.rasterize_tiled`) pass the run's frame. Not with ``origin``.
+        run (:func:`tin.tiling.rasterize_tiled`) pass the run's frame. Not with ``origin``.
 
     Attributes
     ----------

@@ -5,7 +5,7 @@ points in eight directions (the Akl-Toussaint heuristic; then 64 on what is left
 span a polygon; a point
 strictly inside it (exact :func:`~tin.predicates.orient2d`, strictly left of every
 edge, so winding at least once) lies strictly inside the hull and is no corner. Only
-the points left are sorted (:func:`tin.tiles.convex_hull`).
+the points left are sorted (:func:`tin.tiling.certify.convex_hull`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ _FINER_SIDES = 64
 def hull_corners(xy: np.ndarray) -> np.ndarray:
     """The strict corners of the convex hull of the ``(n, 2)`` points ``xy``, CCW (both
     ends of a degenerate hull; none for no point), as an ``(m, 2)`` float64 array."""
-    from tin.tiles import convex_hull
+    from tin.tiling.certify import convex_hull
 
     if len(xy) == 0:
         return np.empty((0, 2), dtype=np.float64)

@@ -309,7 +309,7 @@ def _context() -> multiprocessing.context.BaseContext:
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload([__name__, "tin.tiles"])  # no effect once it started
+    context.set_forkserver_preload([__name__, "tin.tiling.certify"])  # no effect once it started
     return context
 
 
