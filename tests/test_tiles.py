@@ -17,7 +17,7 @@ from tin.raster import Bounds
 from tin.surface import TIN
 from tin.surface.model import LocalFrame, local_frame
 from tin.tiling import rasterize_tiled
-from tin.tiling.certify import certified_triangles, convex_hull
+from tin.tiling.certify import BinGrid, Region, certified_triangles, convex_hull
 
 UTM = np.array([500_000.0, 5_000_000.0])
 TIN_KEYS = ("origin", "duplicate_policy")
@@ -231,21 +231,31 @@ def test_property_tiled_equals_single(case):
 
 
 # ---------------------------------------------------------------- the pieces
+def held(box, data):
+    """The region ``box`` of a run whose points fill the square ``data`` (one bin)."""
+    grid = BinGrid.of(data.left, data.bottom, data.right - data.left, [(0, 0, 1)])
+    return Region.rectangle(box, grid)
+
+
+def certified(tri, box, data):
+    return certified_triangles(tri, held(box, data))
+
+
 def test_certified_triangles_are_conservative_and_exact_on_easy_cases():
     tri = np.array([[[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]]])  # circumcircle centre (1, 1), r √2
     data = Bounds(-100.0, -100.0, 100.0, 100.0)
-    assert certified_triangles(tri, Bounds(-0.5, -0.5, 2.5, 2.5), data).all()
-    assert not certified_triangles(tri, Bounds(-0.3, -0.5, 2.5, 2.5), data).any()
+    assert certified(tri, Bounds(-0.5, -0.5, 2.5, 2.5), data).all()
+    assert not certified(tri, Bounds(-0.3, -0.5, 2.5, 2.5), data).any()
     # the disk crosses the held box's left side, but there is no data beyond it
-    assert certified_triangles(tri, Bounds(-0.3, -0.5, 2.5, 2.5), Bounds(0, 0, 100, 100)).all()
+    assert certified(tri, Bounds(-0.3, -0.5, 2.5, 2.5), Bounds(0, 0, 100, 100)).all()
     # touching exactly is undecided, hence not certified
     touch = 1.0 - np.sqrt(2.0)
-    assert not certified_triangles(tri, Bounds(touch, -0.5, 2.5, 2.5), data).any()
+    assert not certified(tri, Bounds(touch, -0.5, 2.5, 2.5), data).any()
     sliver = np.array([[[0.0, 0.0], [1.0, 1e-17], [2.0, 0.0]]])  # a huge, ill-known circle
     far = Bounds(-1e4, -1e4, 1e4, 1e4)
-    assert not certified_triangles(sliver, Bounds(-1e3, -1e3, 1e3, 1e3), far).any()
+    assert not certified(sliver, Bounds(-1e3, -1e3, 1e3, 1e3), far).any()
     # holding the whole data box certifies anything
-    assert certified_triangles(sliver, Bounds(-1e3, -1e3, 1e3, 1e3), data).all()
+    assert certified(sliver, Bounds(-1e3, -1e3, 1e3, 1e3), data).all()
 
 
 def test_convex_hull_drops_collinear_points():
@@ -335,3 +345,15 @@ def test_a_window_equals_those_cells_of_the_whole_grid():
         whole, _, _ = tin._cells(grid, 0.7, 0.7, (0, 0, rows, cols), options, 5.0)
         part, _, _ = tin._cells(grid, 0.7, 0.7, (7, 11, 13, 17), options, 5.0)
         assert identical(part, whole[7:20, 11:28])
+
+
+def test_an_empty_part_of_the_hull_needs_no_tile_of_all_points():
+    """Points in an L (an empty square inside their hull, as a project of 3 LiDAR tiles
+    has): the big triangles across the gap are certified from the bins around them,
+    and no tile holds every point."""
+    rng = np.random.default_rng(21)
+    xy = rng.random((6000, 2)) * 200.0
+    xy = xy[~((xy[:, 0] > 100) & (xy[:, 1] > 100))] + UTM
+    xyz = np.column_stack([xy, terrain(xy)])
+    _, report = assert_seamless(xyz, 2.0, 40.0)
+    assert report.max_points < 0.6 * len(xyz), report

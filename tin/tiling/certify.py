@@ -1,8 +1,10 @@
 """Certification: when a tile's triangle, and so a cell's value, is the global one.
 
-A tile holds every point in the closed rectangle ``R`` (core plus buffer), and all points
-lie in their bounding box ``G``. Let ``T`` be a triangle of the tile's triangulation whose
-closed circumdisk meets ``G`` only inside ``R``. Any point that could make ``T`` illegal in
+A tile holds every point of a region: a closed rectangle ``R`` (core plus buffer) and
+some whole bins of the run's :class:`BinGrid` (every point lies in its bin, and the run
+knows which bins hold points). Let ``T`` be a triangle of the tile's triangulation whose
+closed circumdisk meets no non-empty bin outside the region. Any point that could make
+``T`` illegal in
 the global triangulation lies in that disk (on its circle, the cocircular tie-break of
 :mod:`tin.delaunay._symbolic` decides, and it depends only on the four points'
 coordinates), so it is a point of the tile, which ``T`` already passed: ``T`` is a triangle
@@ -31,6 +33,10 @@ its 3x3 window certified.
 """
 
 from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -168,61 +174,178 @@ def _circumcentres(p: np.ndarray) -> tuple[np.ndarray, ...]:
     return ux, uy, r, eux, euy, er, good
 
 
-def _strips(held: Bounds, data: Bounds) -> list[Bounds]:
-    """The parts of the data box ``data`` outside the closed rectangle ``held`` (closed
-    boxes, so conservative), as up to four boxes."""
-    out = []
-    if held.left > data.left:
-        out.append(Bounds(data.left, data.bottom, held.left, data.top))
-    if held.right < data.right:
-        out.append(Bounds(held.right, data.bottom, data.right, data.top))
-    if held.bottom > data.bottom:
-        out.append(Bounds(data.left, data.bottom, data.right, held.bottom))
-    if held.top < data.top:
-        out.append(Bounds(data.left, held.top, data.right, data.top))
-    return out
+@dataclass(frozen=True)
+class BinGrid:
+    """Where a run's points are, to the precision of square bins: ``counts[c, r]`` points
+    have ``floor((x - x0) / size) == col0 + c`` and ``floor((y - y0) / size) == row0 + r``
+    (rows count up in y; CRS units). Only non-empty bins can hold a point that breaks a
+    tile's triangle, so certification tests circumdisks against them."""
+
+    x0: float
+    y0: float
+    size: float
+    col0: int
+    row0: int
+    counts: np.ndarray  # (ncols, nrows) int64
+
+    @classmethod
+    def of(cls, x0: float, y0: float, size: float, bins: Iterable[tuple[int, int, int]]) -> BinGrid:
+        """The grid of ``(col, row, count)`` for every non-empty bin."""
+        table = np.array([b for b in bins if b[2] > 0], dtype=np.int64).reshape(-1, 3)
+        if table.shape[0] == 0:
+            return cls(x0, y0, size, 0, 0, np.zeros((0, 0), dtype=np.int64))
+        col0, row0 = int(table[:, 0].min()), int(table[:, 1].min())
+        shape = (int(table[:, 0].max()) - col0 + 1, int(table[:, 1].max()) - row0 + 1)
+        counts = np.zeros(shape, dtype=np.int64)
+        counts[table[:, 0] - col0, table[:, 1] - row0] = table[:, 2]
+        return cls(x0, y0, size, col0, row0, counts)
+
+    def meeting(self, box: Bounds) -> tuple[slice, slice]:
+        """Index ranges of ``counts`` for the bins that meet the closed ``box``."""
+        c0 = math.floor((box.left - self.x0) / self.size) - self.col0
+        c1 = math.floor((box.right - self.x0) / self.size) - self.col0
+        r0 = math.floor((box.bottom - self.y0) / self.size) - self.row0
+        r1 = math.floor((box.top - self.y0) / self.size) - self.row0
+        ncols, nrows = self.counts.shape
+        return (
+            slice(min(max(c0, 0), ncols), min(max(c1 + 1, 0), ncols)),
+            slice(min(max(r0, 0), nrows), min(max(r1 + 1, 0), nrows)),
+        )
 
 
-def certified_triangles(p: np.ndarray, held: Bounds, data: Bounds) -> np.ndarray:
+@dataclass
+class Region:
+    """The points a tile holds: every point in the closed rectangle ``box``, and every
+    point of the bins flagged in ``extra`` (a mask like ``grid.counts``)."""
+
+    box: Bounds
+    grid: BinGrid
+    extra: np.ndarray
+
+    @classmethod
+    def rectangle(cls, box: Bounds, grid: BinGrid) -> Region:
+        return cls(box, grid, np.zeros(grid.counts.shape, dtype=bool))
+
+    def extra_bins(self) -> list[tuple[int, int]]:
+        """``(col, row)`` of the whole bins held beyond the box."""
+        cc, rr = np.nonzero(self.extra)
+        return [
+            (int(c) + self.grid.col0, int(r) + self.grid.row0) for c, r in zip(cc, rr, strict=True)
+        ]
+
+
+@njit(cache=True)
+def _clear_of(ux, uy, r, err, x0, x1, y0, y1):  # type: ignore[no-untyped-def]
+    """Whether a disk (centre ``ux, uy``, radius ``r``, the sum ``err`` of the error
+    bounds on them) provably misses the closed rectangle ``[x0, x1] x [y0, y1]`` (same
+    coordinates), with the rounding of this test bounded too."""
+    dx = max(x0 - ux, ux - x1, 0.0)
+    dy = max(y0 - uy, uy - y1, 0.0)
+    dist = math.hypot(dx, dy)
+    size = abs(x0) + abs(x1) + abs(y0) + abs(y1) + abs(ux) + abs(uy)
+    bound = err + 4 * _U * (size + dist + r)
+    return dist - r > 2.0 * bound
+
+
+@njit(cache=True)
+def _meets_outside(ux, uy, r, err, bin_box, held):  # type: ignore[no-untyped-def]
+    """Whether the disk may meet the part of the closed ``bin_box`` outside the closed
+    ``held`` box (both (left, bottom, right, top), relative to the disk's frame): the up
+    to four closed strips of the bin beyond each side of ``held``."""
+    bl, bb, br, bt = bin_box
+    left, bottom, right, top = held
+    if bl < left and not _clear_of(ux, uy, r, err, bl, min(br, left), bb, bt):
+        return True
+    if br > right and not _clear_of(ux, uy, r, err, max(bl, right), br, bb, bt):
+        return True
+    if bb < bottom and not _clear_of(ux, uy, r, err, bl, br, bb, min(bt, bottom)):
+        return True
+    return bt > top and not _clear_of(ux, uy, r, err, bl, br, max(bb, top), bt)
+
+
+@njit(cache=True)
+def _disks_clear(  # type: ignore[no-untyped-def]
+    ux, uy, r, eux, euy, er, good, ax, ay, box, x0, y0, size, col0, row0, counts, extra, ok, need
+):
+    """Per disk (relative to its triangle's first vertex ``ax, ay``): ``ok`` when it
+    misses every point the region does not hold, i.e. the part outside ``box`` of every
+    non-empty bin not in ``extra``; ``need`` flags the bins that it may meet."""
+    ncols, nrows = counts.shape
+    left, bottom, right, top = box[0], box[1], box[2], box[3]
+    for i in range(ux.shape[0]):
+        if not good[i]:
+            ok[i] = False
+            continue
+        cx, cy, reach = ax[i] + ux[i], ay[i] + uy[i], r[i] + eux[i] + euy[i] + er[i]
+        c0 = max(int(math.floor((cx - reach - x0) / size)) - 1 - col0, 0)
+        c1 = min(int(math.floor((cx + reach - x0) / size)) + 1 - col0, ncols - 1)
+        r0 = max(int(math.floor((cy - reach - y0) / size)) - 1 - row0, 0)
+        r1 = min(int(math.floor((cy + reach - y0) / size)) + 1 - row0, nrows - 1)
+        for c in range(c0, c1 + 1):
+            bl = x0 + (c + col0) * size
+            pad = 8 * _U * (abs(bl) + abs(x0) + 2.0 * size)  # rounding of floor((x-x0)/size)
+            bl, br = bl - pad, bl + size + 2 * pad
+            for rr in range(r0, r1 + 1):
+                if counts[c, rr] == 0 or extra[c, rr]:
+                    continue
+                bb = y0 + (rr + row0) * size
+                pady = 8 * _U * (abs(bb) + abs(y0) + 2.0 * size)
+                bb, bt = bb - pady, bb + size + 2 * pady
+                if bl >= left and br <= right and bb >= bottom and bt <= top:
+                    continue  # the whole bin is in the box
+                bin_box = (bl - ax[i], bb - ay[i], br - ax[i], bt - ay[i])
+                held = (left - ax[i], bottom - ay[i], right - ax[i], top - ay[i])
+                meets = _meets_outside(ux[i], uy[i], r[i], eux[i] + euy[i] + er[i], bin_box, held)
+                if meets:
+                    ok[i] = False
+                    need[c, rr] = True
+
+
+def certified_triangles(
+    p: np.ndarray, region: Region, need: np.ndarray | None = None
+) -> np.ndarray:
     """Whether the closed circumdisk of each triangle ``p`` (m, 3, 2), in input
-    coordinates, provably meets the data box ``data`` only inside ``held``.
+    coordinates, provably holds no point that ``region`` does not hold.
 
     Decided in floating point with a forward error bound (:func:`_circumcentres`): True
-    only when the disk clears every part of ``data`` outside ``held`` by more than twice
-    the bound on the rounding; undecidable cases are False.
+    only when the disk clears, by more than twice the bound on the rounding, every
+    non-empty bin's part outside the region; undecidable cases are False. ``need``, a
+    mask like ``region.grid.counts``, gets the bins the uncertified disks may meet.
     """
-    ux, uy, r, eux, euy, er, ok = _circumcentres(p)
-    ax, ay = p[:, 0, 0], p[:, 0, 1]
-    with np.errstate(all="ignore"):
-        for box in _strips(held, data):
-            x0, x1, y0, y1 = box.left - ax, box.right - ax, box.bottom - ay, box.top - ay
-            dx = np.maximum(np.maximum(x0 - ux, ux - x1), 0.0)
-            dy = np.maximum(np.maximum(y0 - uy, uy - y1), 0.0)
-            dist = np.hypot(dx, dy)
-            size = np.abs(x0) + np.abs(x1) + np.abs(y0) + np.abs(y1) + np.abs(ux) + np.abs(uy)
-            bound = eux + euy + er + 4 * _U * (size + dist + r)
-            ok &= dist - r > 2.0 * bound
+    m = p.shape[0]
+    ok = np.ones(m, dtype=bool)
+    grid = region.grid
+    if m == 0 or grid.counts.size == 0:
+        return ok
+    ux, uy, r, eux, euy, er, good = _circumcentres(p)
+    box = np.array(region.box, dtype=np.float64)
+    scratch = np.zeros(grid.counts.shape, dtype=bool) if need is None else need
+    _disks_clear(
+        ux, uy, r, eux, euy, er, good, np.ascontiguousarray(p[:, 0, 0]),
+        np.ascontiguousarray(p[:, 0, 1]), box, grid.x0, grid.y0, grid.size, grid.col0,
+        grid.row0, grid.counts, region.extra, ok, scratch,
+    )  # fmt: skip
     return ok
 
 
 # ---------------------------------------------------------------- cells
 def certified_cells(
     tin: TIN | None,
-    held: Bounds,
+    held: Region,
     owner: np.ndarray,
     scanned: tuple[int, ...],
     *,
     local_grid: tuple[float, float, float, float],
     hull: tuple[np.ndarray, np.ndarray],
-    data_box: Bounds,
+    need: np.ndarray | None = None,
 ) -> np.ndarray:
     """Per scanned cell: is its value (and owner) certified? (See the module notes.)
 
-    ``tin`` is the tile's TIN of the points in ``held`` (None when it has none), ``owner``
-    the scan's owner of each cell of the window ``scanned`` (row_off, col_off, rows, cols),
-    ``local_grid`` the grid's ``(left, top, xres, yres)`` in the run's local frame, ``hull``
-    the CCW convex hull of all the run's points in that frame, ``data_box`` their bounding
-    box in input coordinates.
+    ``tin`` is the tile's TIN of the points ``held`` holds (None when it has none),
+    ``owner`` the scan's owner of each cell of the window ``scanned`` (row_off, col_off,
+    rows, cols), ``local_grid`` the grid's ``(left, top, xres, yres)`` in the run's local
+    frame, ``hull`` the CCW convex hull of all the run's points in that frame. ``need``
+    gets the bins that the uncertified triangles' circumdisks may meet.
     """
     left, top, xres, yres = local_grid
     row_off, col_off = scanned[0], scanned[1]
@@ -240,7 +363,7 @@ def certified_cells(
     tri = np.where(removed, -2 - owner, owner)
     used = np.unique(tri[tri >= 0])
     good = np.zeros(tin.n_triangles, dtype=bool)
-    good[used] = certified_triangles(tin.vertices[:, :2][tin.triangles[used]], held, data_box)
+    good[used] = certified_triangles(tin.vertices[:, :2][tin.triangles[used]], held, need)
     return ok | (by_rule & (tri >= 0) & good[np.maximum(tri, 0)])
 
 
@@ -276,10 +399,10 @@ def _on_global_hull(x, y, a, b, hx, hy):  # type: ignore[no-untyped-def]
 def stars_certified(
     tin: TIN,
     in_core: np.ndarray,
-    held: Bounds,
+    held: Region,
     *,
     hull: tuple[np.ndarray, np.ndarray],
-    data_box: Bounds,
+    need: np.ndarray | None = None,
 ) -> bool:
     """Whether the tile's star of every vertex flagged ``in_core`` is its global star.
 
@@ -294,7 +417,7 @@ def stars_certified(
         return True
     used = np.flatnonzero(touches)
     p = tin.vertices[:, :2][tri[used]]
-    if not certified_triangles(p, held, data_box).all():
+    if not certified_triangles(p, held, need).all():
         return False
     for t, k in zip(*np.nonzero((nbr < 0) & touches[:, None]), strict=True):
         a, b = tri[t, (k + 1) % 3], tri[t, (k + 2) % 3]

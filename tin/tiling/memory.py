@@ -23,13 +23,14 @@ from tin.errors import DegenerateInputError
 from tin.raster import Bounds, Raster
 from tin.surface.model import TIN, BandOptions, LocalFrame, grid_bounds, local_frame
 from tin.surface.options import DUPLICATE_POLICIES
-from tin.tiling.certify import convex_hull
+from tin.tiling.certify import BinGrid, Region, convex_hull
 from tin.tiling.grid import TileGrid
 from tin.tiling.task import TileContext, compute_tile
 
 __all__ = ["TileReport", "rasterize_tiled", "first_buffer", "hull_in_frame"]
 
 _AUTO_SPACINGS = 4.0  # buffer="auto": this many mean point spacings
+BINS_PER_TILE = 8  # bins of the run's BinGrid along a tile's side
 
 
 @dataclass(frozen=True)
@@ -62,20 +63,35 @@ class TileReport:
 
 
 class ArraySource:
-    """The points of an in-memory run, found by box through a sort on x."""
+    """The points of an in-memory run, found by region through a sort on x and a sort
+    by bin of a :class:`BinGrid` anchored like the run's."""
 
-    def __init__(self, xyz: np.ndarray) -> None:
+    def __init__(self, xyz: np.ndarray, x0: float, y0: float, bin_size: float) -> None:
         self.xyz = xyz
         self.by_x = np.argsort(xyz[:, 0], kind="stable")
         self.x_sorted = xyz[self.by_x, 0]
+        col = np.floor((xyz[:, 0] - x0) / bin_size).astype(np.int64)
+        row = np.floor((xyz[:, 1] - y0) / bin_size).astype(np.int64)
+        keys, self._counts = np.unique(np.column_stack([col, row]), axis=0, return_counts=True)
+        self._keys = [(int(c), int(r)) for c, r in keys]
+        order = np.lexsort((row, col))  # rows grouped by (col, row), as ``keys``
+        starts = np.concatenate([[0], np.cumsum(self._counts)])
+        self._rows = {k: order[starts[i] : starts[i + 1]] for i, k in enumerate(self._keys)}
+        self.grid = BinGrid.of(x0, y0, bin_size, ((c, r, int(n)) for (c, r), n in zip(
+            self._keys, self._counts, strict=True)))  # fmt: skip
 
-    def read_box(self, box: Bounds) -> np.ndarray:
-        """Points inside the closed rectangle ``box``, in input order."""
+    def _in_box(self, box: Bounds) -> np.ndarray:
         lo = np.searchsorted(self.x_sorted, box.left, side="left")
         hi = np.searchsorted(self.x_sorted, box.right, side="right")
         rows = self.by_x[lo:hi]
         y = self.xyz[rows, 1]
-        return self.xyz[np.sort(rows[(y >= box.bottom) & (y <= box.top)])]
+        return rows[(y >= box.bottom) & (y <= box.top)]
+
+    def read_region(self, region: Region) -> np.ndarray:
+        """Points the region holds, in input order."""
+        parts = [self._in_box(region.box)]
+        parts += [self._rows[k] for k in region.extra_bins() if k in self._rows]
+        return self.xyz[np.unique(np.concatenate(parts))]
 
 
 def first_buffer(buffer: Any, data: Bounds, n: int) -> float:
@@ -131,8 +147,9 @@ def _context(
     max_edge: float | None,
     duplicate_policy: str,
     certify: bool,
-) -> TileContext:
-    """Check the run's arguments and compute what its tiles share."""
+) -> tuple[TileContext, ArraySource, Bounds]:
+    """Check the run's arguments; what its tiles share, where they read their points
+    and the points' bounding box."""
     check_duplicate_policy(duplicate_policy)
     if max_edge is not None:
         max_edge = real_number("max_edge", max_edge, positive=True)
@@ -142,10 +159,13 @@ def _context(
     hull_x, hull_y = hull_in_frame(points[:, :2], frame)
     lo, hi = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
     box = Bounds(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
-    return TileContext(
-        tiles, frame, box, hull_x, hull_y, (options,), max_edge, duplicate_policy,
+    side = min(tiles.tile_cols * xres, tiles.tile_rows * yres) / BINS_PER_TILE
+    source = ArraySource(points, math.floor(box.left), math.floor(box.bottom), side)
+    ctx = TileContext(
+        tiles, frame, source.grid, hull_x, hull_y, (options,), max_edge, duplicate_policy,
         points.shape[0], certify,
     )  # fmt: skip
+    return ctx, source, box
 
 
 def rasterize_tiled(
@@ -205,13 +225,12 @@ def rasterize_tiled(
     nodata = real_number("nodata", nodata, allow_nan=True)
     options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
     points = _as_xyz(xyz)
-    ctx = _context(
+    ctx, source, box = _context(
         points, resolution, bounds, tile_size, origin, options, max_edge, duplicate_policy,
         _certify,
     )  # fmt: skip
     tiles = ctx.tiles
-    first = first_buffer(buffer, ctx.data_box, points.shape[0])
-    source = ArraySource(points)
+    first = first_buffer(buffer, box, points.shape[0])
     out = np.full((tiles.nrows, tiles.ncols), np.nan)
     count = grown = attempts = most = 0
     widest = first

@@ -34,14 +34,14 @@ import numpy as np
 
 from tin.raster import Bounds
 from tin.surface.model import BandOptions, grid_bounds, local_frame
+from tin.tiling.certify import BinGrid, Region
 from tin.tiling.grid import TileGrid, Window
-from tin.tiling.memory import check_duplicate_policy, first_buffer, hull_in_frame
+from tin.tiling.memory import BINS_PER_TILE, check_duplicate_policy, first_buffer, hull_in_frame
 from tin.tiling.task import TileContext, TileMesh, compute_tile
 
 __all__ = ["RasterTarget", "TiledRun", "TiledResult", "TileJob", "run_tile", "run_tiled"]
 
 _POINTS_PER_TILE = 2**20  # tile_size="auto": about this many points in a tile's core
-_BINS_PER_TILE = 4  # store bins along a tile side: a buffer reads little beyond it
 
 
 @dataclass(frozen=True)
@@ -123,13 +123,16 @@ class TileDone:
 
 
 class _StoreSource:
-    """A :class:`~tin.tiling.task.PointSource` over a store (boxes as :class:`Bounds`)."""
+    """A :class:`~tin.tiling.task.PointSource` over the run's store."""
 
     def __init__(self, store: Any) -> None:
         self.store = store
 
-    def read_box(self, box: Bounds) -> np.ndarray:
-        return self.store.read_box(box.left, box.bottom, box.right, box.top)
+    def read_region(self, region: Region) -> np.ndarray:
+        box = region.box
+        return self.store.read_region(
+            (box.left, box.bottom, box.right, box.top), region.extra_bins()
+        )
 
 
 def tile_file(out_dir: Path, key: str) -> Path:
@@ -221,11 +224,11 @@ def _store_anchor(infos: Sequence[Any]) -> tuple[float, float]:
 
 
 def _context(
-    run: TiledRun, summary: Any, targets: Sequence[RasterTarget], tile_size: float
+    run: TiledRun, summary: Any, store: Any, targets: Sequence[RasterTarget], tile_size: float
 ) -> TileContext:
-    """What every tile shares, from the streaming pass's summary: the grid (as
-    :meth:`TIN.rasterize` would make it for all the points), the run's frame, the data
-    box and the global hull."""
+    """What every tile shares, from the streaming pass's summary and the store: the grid
+    (as :meth:`TIN.rasterize` would make it for all the points), the run's frame, the
+    store's bins and the global hull."""
     from tin.surface.model import TIN
 
     check_duplicate_policy(run.duplicate_policy)
@@ -235,10 +238,10 @@ def _context(
     tiles = TileGrid.checked(grid_bounds(run.bounds, corners, xres, yres), xres, yres, tile_size)
     frame = local_frame(corners, np.array([summary.z_min, summary.z_max]), run.origin)
     hull_x, hull_y = hull_in_frame(np.asarray(summary.hull_candidates, dtype=np.float64), frame)
+    bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins())
     return TileContext(
-        tiles, frame, Bounds(xmin, ymin, xmax, ymax), hull_x, hull_y,
-        tuple(t.options for t in targets), run.max_edge, run.duplicate_policy, summary.points,
-        mesh=run.mesh is not None,
+        tiles, frame, bins, hull_x, hull_y, tuple(t.options for t in targets), run.max_edge,
+        run.duplicate_policy, summary.points, mesh=run.mesh is not None,
     )  # fmt: skip
 
 
@@ -426,7 +429,7 @@ def run_tiled(
     inputs = [(str(i.path), i.size, i.mtime_ns) for i in plan.infos]
     record = settings_record(run, targets, plan.tile_size)
     store = PointStore(
-        plan.work / "store", *_store_anchor(plan.infos), plan.tile_size / _BINS_PER_TILE
+        plan.work / "store", *_store_anchor(plan.infos), plan.tile_size / BINS_PER_TILE
     )
     with Manifest.open(plan.work / "manifest.jsonl", inputs=inputs, config=record) as manifest:
         _fresh_tiles(plan.tiles_dir, manifest)
@@ -437,8 +440,8 @@ def run_tiled(
             )  # fmt: skip
             seconds["read"] = time.perf_counter() - clock
             spilled = store.nbytes()
-            ctx = _context(run, summary, targets, plan.tile_size)
-            first = first_buffer(run.buffer, ctx.data_box, summary.points)
+            ctx = _context(run, summary, store, targets, plan.tile_size)
+            first = first_buffer(run.buffer, Bounds(*summary.data_box), summary.points)
             jobs = _jobs(run, ctx, store, first, plan)
             clock = time.perf_counter()
             outcome, done = _run_tiles(run, jobs, manifest, progress)

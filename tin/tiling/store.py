@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -157,6 +157,28 @@ class PointStore:
                 inside = (x >= left) & (x <= right) & (y >= bottom) & (y <= top)
                 out.append(xyz if inside.all() else xyz[inside])
         return np.concatenate(out) if out else np.empty((0, 3), dtype=np.float64)
+
+    def read_region(
+        self, box: tuple[float, float, float, float], extra: Iterable[tuple[int, int]] = ()
+    ) -> np.ndarray:
+        """Every stored point in the closed ``box`` (left, bottom, right, top) or in one of
+        the bins ``extra`` (each point once), as an ``(n, 3)`` float64 array; the order
+        rules of :meth:`read_box` hold."""
+        bins = self._bins()
+        whole = {(int(c), int(r)) for c, r in extra if (int(c), int(r)) in bins}
+        left, bottom, right, top = box
+        out = [self.read_box(left, bottom, right, top)]
+        for col, row in sorted(whole):
+            x0 = self.x0 + col * self.bin_size
+            y0 = self.y0 + row * self.bin_size
+            x1, y1 = x0 + self.bin_size, y0 + self.bin_size
+            if left <= x0 and x1 <= right and bottom <= y0 and y1 <= top:
+                continue  # read whole with the box
+            for part, _ in bins[(col, row)][1]:
+                xyz = self._read_bin_part(col, row, part)
+                x, y = xyz[:, 0], xyz[:, 1]  # points in the box were read with it
+                out.append(xyz[~((x >= left) & (x <= right) & (y >= bottom) & (y <= top))])
+        return np.concatenate(out)
 
     def _read_bin_part(self, col: int, row: int, part: int) -> np.ndarray:
         path = self.part_dir(part) / f"{col}_{row}{_FINAL}"

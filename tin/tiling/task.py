@@ -19,6 +19,8 @@ from tin.errors import DegenerateInputError
 from tin.raster import Bounds
 from tin.surface.model import TIN, BandOptions, LocalFrame
 from tin.tiling.certify import (
+    BinGrid,
+    Region,
     certified_cells,
     lowest_vertex_in,
     stars_certified,
@@ -32,9 +34,10 @@ __all__ = ["PointSource", "TileContext", "TileMesh", "TileOutput", "compute_tile
 class PointSource(Protocol):
     """Where a tile reads its points from: memory, or the run's store on disk."""
 
-    def read_box(self, box: Bounds) -> np.ndarray:
-        """Every point ``(x, y, z)`` (n, 3) inside the closed rectangle ``box``, with XY
-        duplicates in input order (other points in any order)."""
+    def read_region(self, region: Region) -> np.ndarray:
+        """Every point ``(x, y, z)`` (n, 3) that ``region`` holds (in its closed box or in
+        one of its extra bins), each once, with XY duplicates in input order (other
+        points in any order)."""
         ...
 
 
@@ -42,14 +45,15 @@ class PointSource(Protocol):
 class TileContext:
     """What every tile of a run shares; picklable, so worker processes get it whole.
 
-    ``data_box`` is the bounding box of all the run's points (CRS units), ``hull_x,
-    hull_y`` their CCW convex hull in the local coordinates of ``frame``, and
-    ``total_points`` their number: a tile that holds that many holds them all.
+    ``bins`` tells which bins of the plane hold points (certification tests against
+    them), ``hull_x, hull_y`` are the CCW convex hull of all the run's points in the local
+    coordinates of ``frame``, and ``total_points`` their number: a tile that holds that
+    many holds them all.
     """
 
     tiles: TileGrid
     frame: LocalFrame
-    data_box: Bounds
+    bins: BinGrid
     hull_x: np.ndarray
     hull_y: np.ndarray
     bands: tuple[BandOptions, ...]
@@ -122,20 +126,21 @@ def _band_cells(
 def _certified(
     ctx: TileContext,
     tin: TIN | None,
-    held: Bounds,
+    held: Region,
     owner: np.ndarray,
     scanned: Window,
     window: Window,
     options: BandOptions,
     holds_all: bool,
+    need: np.ndarray,
 ) -> np.ndarray:
-    """Which cells of ``window`` have certified values of this band."""
+    """Which cells of ``window`` have certified values of this band (``need`` gets the
+    bins the uncertified triangles may need)."""
     if holds_all or not ctx.certify:
         return np.ones(window[2:], dtype=bool)
     ok = certified_cells(
         tin, held, owner, scanned,
-        local_grid=ctx.tiles.local(ctx.frame), hull=(ctx.hull_x, ctx.hull_y),
-        data_box=ctx.data_box,
+        local_grid=ctx.tiles.local(ctx.frame), hull=(ctx.hull_x, ctx.hull_y), need=need,
     )  # fmt: skip
     return window_certified(ok, scanned, window, _is_horn(options))
 
@@ -162,10 +167,12 @@ def _in_core(ctx: TileContext, window: Window, points: np.ndarray) -> np.ndarray
     return np.asarray((x >= box.left) & right & (y >= box.bottom) & top, dtype=bool)
 
 
-def _attempt(ctx: TileContext, source: PointSource, out: TileOutput, held: Bounds) -> int:
-    """One try with the points in ``held``: fill the certified pending cells of every
-    band; returns the number of points used."""
-    points = source.read_box(held)
+def _attempt(
+    ctx: TileContext, source: PointSource, out: TileOutput, held: Region, need: np.ndarray
+) -> int:
+    """One try with the points ``held`` holds: fill the certified pending cells of every
+    band (and the mesh); returns the number of points used."""
+    points = source.read_region(held)
     if out.attempts == 0:
         out.core_points = int(np.count_nonzero(_in_core(ctx, out.window, points)))
     tin = _tile_tin(ctx, points)
@@ -175,13 +182,13 @@ def _attempt(ctx: TileContext, source: PointSource, out: TileOutput, held: Bound
             continue
         window, i0, j0 = _pending_window(out.window, pending)
         cells, owner, scanned = _band_cells(ctx, tin, options, window)
-        ok = _certified(ctx, tin, held, owner, scanned, window, options, holds_all)
+        ok = _certified(ctx, tin, held, owner, scanned, window, options, holds_all, need)
         sub = pending[i0 : i0 + window[2], j0 : j0 + window[3]]
         take = sub & ok
         values[i0 : i0 + window[2], j0 : j0 + window[3]][take] = cells[take]
         sub &= ~ok
     if out.mesh_pending and tin is not None:
-        _try_mesh(ctx, tin, out, held, holds_all)
+        _try_mesh(ctx, tin, out, held, holds_all, need)
     elif out.mesh_pending and holds_all:  # no triangle at all: an empty share
         out.mesh, out.mesh_pending = _empty_mesh(), False
     return int(points.shape[0])
@@ -191,12 +198,14 @@ def _empty_mesh() -> TileMesh:
     return TileMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0), np.zeros(0))
 
 
-def _try_mesh(ctx: TileContext, tin: TIN, out: TileOutput, held: Bounds, holds_all: bool) -> None:
+def _try_mesh(
+    ctx: TileContext, tin: TIN, out: TileOutput, held: Region, holds_all: bool, need: np.ndarray
+) -> None:
     """The tile's share of the global mesh, once every star of a core vertex is certified."""
     in_core = _in_core(ctx, out.window, tin.vertices)
     if not holds_all and ctx.certify:
         hull = (ctx.hull_x, ctx.hull_y)
-        if not stars_certified(tin, in_core, held, hull=hull, data_box=ctx.data_box):
+        if not stars_certified(tin, in_core, held, hull=hull, need=need):
             return
     chosen = lowest_vertex_in(tin, in_core)
     faces = tin.triangles[chosen]
@@ -212,22 +221,35 @@ def compute_tile(
     ctx: TileContext, source: PointSource, window: Window, first_buffer: float
 ) -> TileOutput:
     """Certified values of every band on the core ``window``, starting from a buffer of
-    ``first_buffer`` (CRS units) and doubling it until every cell is certified."""
+    ``first_buffer`` (CRS units) around it.
+
+    After each try the tile holds more points: the whole bins that the circumdisks of its
+    uncertified triangles may meet or, when there are none (cells no triangle covers
+    yet), a rectangle of twice the buffer. It ends at the latest when it holds every
+    point (whose TIN is the global one)."""
     shape = window[2:]
     out = TileOutput(window, [np.full(shape, np.nan) for _ in ctx.bands])
     out.pending = [np.ones(shape, dtype=bool) for _ in ctx.bands]
     out.mesh_pending = ctx.mesh
     core = ctx.tiles.bounds_of(window)
     buffer = first_buffer
+    held = Region.rectangle(_grown(core, buffer), ctx.bins)
     while True:
-        held = Bounds(
-            core.left - buffer, core.bottom - buffer, core.right + buffer, core.top + buffer
-        )
-        out.most_points = max(out.most_points, _attempt(ctx, source, out, held))
+        need = np.zeros(ctx.bins.counts.shape, dtype=bool)
+        out.most_points = max(out.most_points, _attempt(ctx, source, out, held, need))
         out.attempts += 1
         if out.done:
             out.buffer = buffer
             out.growth_steps = out.attempts - 1
             out.pending = []
             return out
-        buffer *= 2.0
+        new = need & ~held.extra
+        if new.any():
+            held.extra |= new
+        else:
+            buffer *= 2.0
+            held.box = _grown(core, buffer)
+
+
+def _grown(core: Bounds, buffer: float) -> Bounds:
+    return Bounds(core.left - buffer, core.bottom - buffer, core.right + buffer, core.top + buffer)
