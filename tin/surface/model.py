@@ -35,7 +35,7 @@ from tin._deprecation import UNSET, renamed_keyword
 from tin.crs import as_crs
 from tin.raster import Bounds, Raster
 from tin.surface import _interpolate, _scan, mesh, terrain
-from tin.surface._numbering import first_reference_order
+from tin.surface._canonical import canonical_mesh
 from tin.surface.gradients import facet_gradients
 from tin.surface.options import (
     BANDS,
@@ -171,29 +171,6 @@ def _check_frame(frame: Any) -> LocalFrame:
     if not (_is_power_of_two(frame.xy_scale) and _is_power_of_two(frame.z_scale)):
         raise ValueError(f"the scales of a frame must be powers of two, got {frame!r}")
     return frame
-
-
-def canonical_rotation(triangles: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """Column shift per triangle that puts its lexicographically smallest vertex first.
-
-    Smallest by x, then y, in input coordinates (vertices are distinct XY positions). The
-    rotation keeps the CCW order; it makes every formula that reads "the first vertex"
-    (:func:`tin.surface.gradients.plane_gradient`, the scan's plane evaluation) depend on
-    the triangle only, never on how a triangulation happened to store it.
-    """
-    x, y = xy[triangles, 0], xy[triangles, 1]
-    rows = np.arange(triangles.shape[0])
-    first = np.zeros(triangles.shape[0], dtype=np.int64)
-    for k in (1, 2):
-        bx, by = x[rows, first], y[rows, first]
-        smaller = (x[:, k] < bx) | ((x[:, k] == bx) & (y[:, k] < by))
-        first[smaller] = k
-    return first
-
-
-def _rotate_rows(array: np.ndarray, first: np.ndarray) -> np.ndarray:
-    columns = (first[:, None] + np.arange(3)) % 3
-    return np.take_along_axis(array, columns, axis=1)
 
 
 def default_grid_bounds(xy: np.ndarray, xres: float, yres: float) -> Bounds:
@@ -432,27 +409,15 @@ class TIN:
         z_kept = resolve_duplicates(z, kept, policy)
         # Each triangle starts at its lexicographically smallest vertex (and its neighbours
         # follow): the arithmetic on a triangle is then the same in any mesh that holds it.
-        first = canonical_rotation(np.asarray(triangulation.triangles), points)
-        tri = _rotate_rows(np.asarray(triangulation.triangles), first)
-
-        # Vertices are numbered in order of first use by the triangles (see
-        # tin.surface._numbering): nearby triangles then read nearby memory.
-        to_vertex = first_reference_order(np.ascontiguousarray(tri), points.shape[0])
-        n_used = int(to_vertex.max()) + 1
-        self.vertex_rows = np.empty(n_used, dtype=np.int64)
-        used = to_vertex >= 0
-        self.vertex_rows[to_vertex[used]] = np.flatnonzero(used)
-
-        # The TIN owns its mesh: triangles, neighbors and vertex XY are copies, so a later
-        # triangulation.insert() (which changes the triangulation's arrays) cannot leave
-        # the TIN reading triangle ids of another mesh.
+        # Vertices are numbered in order of first use by the triangles (memory locality).
+        # The TIN owns its mesh: these are new arrays, so a later triangulation.insert()
+        # (which changes the triangulation's arrays) cannot leave the TIN reading triangle
+        # ids of another mesh.
         self.triangulation = triangulation
-        self.triangles = np.ascontiguousarray(to_vertex[tri], dtype=np.int32)
-        self.neighbors = np.ascontiguousarray(
-            _rotate_rows(np.asarray(triangulation.neighbors), first), dtype=np.int32
+        self.triangles, self.neighbors, self.vertex_rows, xy = canonical_mesh(
+            triangulation.triangles, triangulation.neighbors, points
         )
-        xy = points[self.vertex_rows]
-        self._xy = np.ascontiguousarray(xy)
+        self._xy = xy
         self.vertices = np.column_stack([xy, z_kept[self.vertex_rows]])
         self.frame = local_frame(xy, z, origin) if frame is None else _check_frame(frame)
         self.origin = (self.frame.origin_x, self.frame.origin_y)

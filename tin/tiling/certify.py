@@ -361,7 +361,9 @@ def certified_cells(
     removed = owner <= -2
     by_rule |= removed  # a removed triangle claims only the cells it owns by the rule
     tri = np.where(removed, -2 - owner, owner)
-    used = np.unique(tri[tri >= 0])
+    seen = np.zeros(tin.n_triangles, dtype=bool)
+    seen[tri[tri >= 0]] = True
+    used = np.flatnonzero(seen)
     good = np.zeros(tin.n_triangles, dtype=bool)
     good[used] = certified_triangles(tin.vertices[:, :2][tin.triangles[used]], held, need)
     return ok | (by_rule & (tri >= 0) & good[np.maximum(tri, 0)])

@@ -89,6 +89,7 @@ class TileOutput:
     core_points: int = 0
     attempts: int = 0
     pending: list[np.ndarray] = field(default_factory=list, repr=False)
+    uncovered: list[tuple[float, float]] = field(default_factory=list, repr=False)
     mesh: TileMesh | None = None
     mesh_pending: bool = False
 
@@ -187,11 +188,56 @@ def _attempt(
         take = sub & ok
         values[i0 : i0 + window[2], j0 : j0 + window[3]][take] = cells[take]
         sub &= ~ok
+        _note_uncovered(ctx, out, sub, owner, scanned, window)
     if out.mesh_pending and tin is not None:
         _try_mesh(ctx, tin, out, held, holds_all, need)
     elif out.mesh_pending and holds_all:  # no triangle at all: an empty share
         out.mesh, out.mesh_pending = _empty_mesh(), False
     return int(points.shape[0])
+
+
+def _note_uncovered(
+    ctx: TileContext,
+    out: TileOutput,
+    pending: np.ndarray,
+    owner: np.ndarray,
+    scanned: Window,
+    window: Window,
+    most: int = 16,
+) -> None:
+    """Keep the centres (CRS units) of up to ``most`` pending cells that no triangle of
+    the tile covers: the tile grows toward the points around them."""
+    r, c = window[0] - scanned[0], window[1] - scanned[1]
+    own = owner[r : r + window[2], c : c + window[3]]
+    rows, cols = np.nonzero(pending & (own == -1))
+    if rows.size == 0:
+        return
+    pick = np.linspace(0, rows.size - 1, min(most, rows.size)).astype(np.int64)
+    t = ctx.tiles
+    for i, j in zip(rows[pick] + window[0], cols[pick] + window[1], strict=True):
+        out.uncovered.append((t.grid.left + (j + 0.5) * t.xres, t.grid.top - (i + 0.5) * t.yres))
+
+
+def _bins_seen_from(held: Region, centres: list[tuple[float, float]], rays: int = 16) -> np.ndarray:
+    """The first non-empty bins not yet held along ``rays`` directions from each centre,
+    and their non-empty neighbours: the points whose triangles cover an empty area."""
+    grid = held.grid
+    ncols, nrows = grid.counts.shape
+    found = np.zeros(grid.counts.shape, dtype=bool)
+    step = 0.5 * grid.size
+    reach = int(2 * (ncols + nrows)) + 2
+    for cx, cy in centres:
+        for angle in np.linspace(0.0, 2 * np.pi, rays, endpoint=False):
+            dx, dy = step * np.cos(angle), step * np.sin(angle)
+            for k in range(1, reach):
+                c = int(np.floor((cx + k * dx - grid.x0) / grid.size)) - grid.col0
+                r = int(np.floor((cy + k * dy - grid.y0) / grid.size)) - grid.row0
+                if not (0 <= c < ncols and 0 <= r < nrows):
+                    break
+                if grid.counts[c, r] > 0 and not held.extra[c, r]:
+                    found[max(c - 1, 0) : c + 2, max(r - 1, 0) : r + 2] = True
+                    break
+    return found & (grid.counts > 0)
 
 
 def _empty_mesh() -> TileMesh:
@@ -234,6 +280,7 @@ def compute_tile(
     core = ctx.tiles.bounds_of(window)
     buffer = first_buffer
     held = Region.rectangle(_grown(core, buffer), ctx.bins)
+    reach = 2  # bins: how far beyond the box a step may add bins (doubles as needed)
     while True:
         need = np.zeros(ctx.bins.counts.shape, dtype=bool)
         out.most_points = max(out.most_points, _attempt(ctx, source, out, held, need))
@@ -244,11 +291,30 @@ def compute_tile(
             out.pending = []
             return out
         new = need & ~held.extra
+        if not new.any() and out.uncovered:
+            new = _bins_seen_from(held, out.uncovered) & ~held.extra
+        out.uncovered = []
         if new.any():
+            new, reach = _nearest(held, new, reach)
             held.extra |= new
         else:
             buffer *= 2.0
             held.box = _grown(core, buffer)
+
+
+def _nearest(held: Region, new: np.ndarray, reach: int) -> tuple[np.ndarray, int]:
+    """The bins of ``new`` within ``reach`` bins of the held box, doubling ``reach`` until
+    there are some: the slivers on a tile's own hull have huge circumdisks, and the tile
+    should grow toward the points that break them, not to everything those disks meet."""
+    cols, rows = held.grid.meeting(held.box)
+    ncols, nrows = new.shape
+    while True:
+        near = np.zeros_like(new)
+        near[max(cols.start - reach, 0) : min(cols.stop + reach, ncols),
+             max(rows.start - reach, 0) : min(rows.stop + reach, nrows)] = True  # fmt: skip
+        if (new & near).any():
+            return new & near, reach * 2
+        reach *= 2
 
 
 def _grown(core: Bounds, buffer: float) -> Bounds:
