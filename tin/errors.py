@@ -13,6 +13,8 @@ exception                  also a                      raised when
 :class:`ConfigError`       ``ValueError``              a pipeline file, ``--set`` or CLI
                                                        argument is wrong (every problem)
 :class:`PipelineError`     ``RuntimeError``            a stage could not do its work
+:class:`UnitsError`        ``ValueError``              slope, aspect or hillshade asked of
+                                                       points in degrees (geographic CRS)
 =========================  ==========================  =====================================
 
 :class:`TinWarning` is the category of every warning about the data (no CRS, default
@@ -32,6 +34,7 @@ __all__ = [
     "ReadError",
     "TinError",
     "TinWarning",
+    "UnitsError",
 ]
 
 
@@ -110,3 +113,8 @@ class PipelineError(TinError, RuntimeError):
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return (type(self), (self.stage, self.message))
+
+
+class UnitsError(TinError, ValueError):
+    """A computation needs other units than the data has: slope, aspect or hillshade of
+    points whose XY are degrees (a geographic CRS). The message says how to reproject."""

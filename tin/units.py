@@ -23,7 +23,9 @@ __all__ = [
     "area_unit",
     "linear_unit",
     "linear_unit_from_epsg",
+    "require_projected",
     "units_of",
+    "utm_crs_for",
 ]
 
 _REL_TOL = 1e-9
@@ -121,14 +123,21 @@ class Units:
         )
 
     def describe(self) -> str:
-        """One line for humans: ``XY: foot, Z: foot (assumed same as XY)``."""
+        """One line for humans: ``XY: foot, Z: foot (assumed same as XY)``, then the
+        z factor: the one applied (and to what unit it brought Z) or, when Z and XY
+        differ and none was applied, the one slope needs."""
         xy = self.horizontal or "unknown"
         z = self.vertical or "unknown"
         text = f"XY: {xy}, Z: {z}"
         if self.vertical_source not in ("unknown",):
             text += f" ({self.vertical_source})"
+        want = self.suggested_z_factor()
         if self.z_factor != 1.0:
             text += f", Z multiplied by z_factor {self.z_factor:g}"
+            if want is not None and abs(self.z_factor / want - 1.0) <= 1e-6:
+                text += f" ({z} -> {xy})"
+        elif want is not None:
+            text += f", no z_factor applied (slope needs z_factor = {want:.6g})"
         return text
 
 
@@ -200,4 +209,39 @@ def units_of(
         vertical_source=v_source,
         z_factor=z_factor,
         geographic=geographic,
+    )
+
+
+def utm_crs_for(lon: float, lat: float) -> str | None:
+    """``"EPSG:326zz"`` (north) or ``"EPSG:327zz"`` (south): the WGS 84 / UTM zone holding
+    the point ``(lon, lat)`` in degrees; ``None`` when it is not a longitude and latitude."""
+    if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
+        return None
+    zone = min(int((lon + 180.0) // 6.0) + 1, 60)
+    return f"EPSG:{(32600 if lat >= 0.0 else 32700) + zone}"
+
+
+def require_projected(crs: pyproj.CRS | None, what: str, center: tuple[float, float]) -> None:
+    """Raise :class:`tin.errors.UnitsError` when ``crs`` is geographic (XY in degrees).
+
+    ``what`` names the computation (``"slope"``); ``center`` is ``(x, y)`` of the data, in
+    CRS units, used to suggest the UTM zone to reproject to. Slope from degrees of XY and
+    metres of Z is meaningless (a 3 degree hill reads as 89.98 degrees), so it is refused.
+    """
+    if crs is None:
+        return
+    horizontal = crs
+    if crs.is_compound:
+        horizontal = next((c for c in crs.sub_crs_list if not c.is_vertical), crs)
+    if not horizontal.is_geographic:
+        return
+    from tin.errors import UnitsError
+
+    target = utm_crs_for(*center)
+    example = f'"{target}"' if target else '"EPSG:326zz" (the UTM zone of the data)'
+    raise UnitsError(
+        f"{what} needs projected coordinates, but the CRS {crs.name} is geographic: XY are "
+        "degrees and Z is not, so every slope would read close to 90 degrees. Reproject the "
+        f"points when reading them: crs_out = {example} in the read stage, --crs-out "
+        f"{target or 'EPSG:326zz'} for tin dem, or read_*(..., crs_out={example})"
     )

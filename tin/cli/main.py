@@ -16,7 +16,7 @@ import argparse
 import sys
 import traceback
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from tin.cli import console
 from tin.cli.exits import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
@@ -24,6 +24,7 @@ from tin.cli.info import cmd_info
 from tin.cli.interrupts import Interrupts, caused_by_interrupt
 from tin.cli.run import cmd_dem, cmd_run
 from tin.cli.stages import cmd_stages
+from tin.suggest import did_you_mean
 
 if TYPE_CHECKING:
     from typing import TypeAlias
@@ -119,13 +120,51 @@ def _print_config_error(exc: ConfigError) -> None:
 
 
 # ---------------------------------------------------------------------------- parser
+class _Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` without abbreviated options (``--res`` is not
+    ``--resolution``: a future option could make it ambiguous) whose "unrecognized
+    arguments" error suggests the closest option of the command, as the pipeline
+    validator does for keys."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        self._command: str | None = None
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        words = list(sys.argv[1:] if args is None else args)
+        commands = self._commands()
+        self._command = next((w for w in words if w in commands), None)
+        return super().parse_known_args(words, namespace)
+
+    def _commands(self) -> dict[str, argparse.ArgumentParser]:
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                return dict(action.choices)
+        return {}
+
+    def error(self, message: str) -> NoReturn:
+        prefix = "unrecognized arguments: "
+        if message.startswith(prefix):
+            command = self._commands().get(self._command or "", self)
+            known = [o for a in command._actions for o in a.option_strings if o.startswith("--")]
+            hints = [
+                f"{word}{did_you_mean(word.split('=')[0], known)}"
+                for word in message[len(prefix) :].split()
+                if word.startswith("-")
+            ]
+            if any("did you mean" in h for h in hints):
+                message += " (" + ", ".join(h for h in hints if "did you mean" in h) + ")"
+        super().error(message)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``tin`` parser with its four commands (``run``, ``info``, ``dem``, ``stages``)."""
     from tin._version import __version__
 
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     common.add_argument("--debug", action="store_true", help="show tracebacks of errors")
-    runopts = argparse.ArgumentParser(add_help=False)
+    runopts = _Parser(add_help=False)
     runopts.add_argument(
         "--dry-run", action="store_true", help="validate and print the plan; read and write nothing"
     )
@@ -140,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="no progress bars and no summary (warnings and errors still shown)",
     )
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="tin", description="Exact terrain models from LiDAR and elevation points."
     )
     parser.add_argument("--version", action="version", version=f"tin {__version__}")
@@ -181,7 +220,7 @@ def _add_info(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
 
 def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     from tin.io.las import RETURNS
-    from tin.surface.options import BANDS, SLOPE_METHODS
+    from tin.surface.options import BANDS, SLOPE_METHODS, SLOPE_UNITS
 
     dem = sub.add_parser(
         "dem",
@@ -205,7 +244,35 @@ def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     dem.add_argument("--slope-method", dest="slope_method", choices=SLOPE_METHODS)
     dem.add_argument("--crs", help="assign a CRS (e.g. EPSG:2994)")
     dem.add_argument("--z-factor", dest="z_factor", type=float, help="multiply z (unit fix)")
+    _add_dem_grid_options(dem, SLOPE_UNITS)
     dem.set_defaults(func=cmd_dem)
+
+
+def _add_dem_grid_options(dem: argparse.ArgumentParser, slope_units: tuple[str, ...]) -> None:
+    """The options of ``tin dem`` for reprojection, the grid, the bands and the file."""
+    dem.add_argument(
+        "--crs-out",
+        dest="crs_out",
+        metavar="CRS",
+        help="reproject XY to this CRS before triangulating (e.g. EPSG:32632); Z is kept",
+    )
+    dem.add_argument(
+        "--bounds",
+        nargs=4,
+        type=float,
+        metavar=("LEFT", "BOTTOM", "RIGHT", "TOP"),
+        help="outer edges of the grid (whole cells); default: the hull, aligned to -r",
+    )
+    dem.add_argument("--units", choices=slope_units, help="units of the slope band")
+    dem.add_argument("--azimuth", type=float, help="hillshade sun azimuth (degrees from north)")
+    dem.add_argument("--altitude", type=float, help="hillshade sun altitude (degrees)")
+    dem.add_argument(
+        "--no-cog",
+        dest="cog",
+        action="store_false",
+        default=None,
+        help="write a plain tiled GeoTIFF instead of a Cloud Optimized GeoTIFF",
+    )
 
 
 def _add_stages(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:

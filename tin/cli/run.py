@@ -57,6 +57,8 @@ def cmd_dem(args: argparse.Namespace) -> int:
     }
     _copy_given(args, ("returns", "crs", "z_factor"), read)
     _copy_given(args, ("max_edge", "nodata", "dtype", "slope_method"), write)
+    _copy_given(args, ("crs_out",), read)
+    _copy_given(args, ("bounds", "units", "azimuth", "altitude", "cog"), write)
     data = {
         "pipeline": {"name": f"tin dem {Path(args.input).name}", "overwrite": args.overwrite},
         "stages": [read, {"type": "triangulate"}, write],

@@ -22,7 +22,7 @@ import numpy as np
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io._las_header import check_las_header
-from tin.io.points import PointCloud, ReadStats, require_input_file
+from tin.io.points import PointCloud, ReadStats, reproject_xy, require_input_file
 from tin.progress import ProgressCallback
 from tin.units import Units, linear_unit_from_epsg, units_of
 
@@ -184,6 +184,7 @@ def read_las(
     chunk_size: int = DEFAULT_CHUNK,
     check_bounds: bool = True,
     progress: ProgressCallback | None = None,
+    crs_out: Any = None,
 ) -> PointCloud:
     """Read a LAS/LAZ file (point formats 0-10, LAS 1.2-1.4) into a :class:`PointCloud`.
 
@@ -200,7 +201,9 @@ def read_las(
       :class:`TinWarning` saying so.
 
     ``z`` is multiplied by ``z_factor`` after filtering (use it when Z is in another
-    unit than XY). ``crs`` assigns or replaces the CRS from the header.
+    unit than XY). ``crs`` assigns or replaces the CRS from the header. ``crs_out``
+    reprojects XY to it (Z kept in its unit, see :func:`tin.io.points.reproject_xy`); the
+    kept header gets scales and offsets that fit the new coordinates.
 
     Raises :class:`ReadError` for a missing, empty, truncated or corrupt file. Points
     outside the header's bounds count as corrupt data (damaged LAZ decodes to garbage
@@ -231,17 +234,23 @@ def read_las(
         xyz = _scaled_xyz(records, header)
         xyz[:, 2] *= z_factor
         stats.removed = dict(removed)
-        units = units_of(file_crs, vertical=_vertical_from_geokeys(header), z_factor=z_factor)
+        xyz, out_crs, vertical = reproject_xy(
+            xyz, file_crs, crs_out, path, stats, _vertical_from_geokeys(header)
+        )
+        units = units_of(out_crs, vertical=vertical, z_factor=z_factor)
         _warn_units(units, path)
-        return PointCloud(
+        cloud = PointCloud(
             xyz=xyz,
-            crs=file_crs,
+            crs=out_crs,
             units=units,
             source=str(path),
             stats=stats,
             records=records,
             las_header=copy.deepcopy(header),
         )
+        if out_crs is not file_crs:  # scales and offsets that fit the new coordinates
+            cloud.las_header.offsets, cloud.las_header.scales = _offsets_scales(cloud)
+        return cloud
 
 
 def _each_chunk(

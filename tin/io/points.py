@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,6 +19,9 @@ from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.units import Units, units_of
 
+if TYPE_CHECKING:
+    import pyproj
+
 __all__ = [
     "PointCloud",
     "ReadStats",
@@ -26,6 +29,7 @@ __all__ = [
     "TinWarning",
     "from_array",
     "as_crs",
+    "reproject_xy",
     "require_input_file",
 ]
 
@@ -189,3 +193,59 @@ def from_array(xyz: Any, *, crs: Any = None, z_factor: float = 1.0) -> PointClou
     arr[:, 2] *= z_factor
     crs = as_crs(crs)
     return PointCloud(xyz=arr, crs=crs, units=units_of(crs, z_factor=z_factor), source="<array>")
+
+
+def _horizontal(crs: pyproj.CRS) -> pyproj.CRS:
+    """The horizontal part of a compound CRS (the CRS itself otherwise)."""
+    if crs.is_compound:
+        return next((c for c in crs.sub_crs_list if not c.is_vertical), crs)
+    return crs
+
+
+def reproject_xy(
+    xyz: np.ndarray,
+    crs: pyproj.CRS | None,
+    crs_out: Any,
+    path: object,
+    stats: ReadStats,
+    vertical: tuple[str, float | None, str] | None = None,
+) -> tuple[np.ndarray, pyproj.CRS | None, tuple[str, float | None, str] | None]:
+    """``(xyz, crs, vertical)`` after reprojecting XY from ``crs`` to ``crs_out``.
+
+    XY go through pyproj's ``Transformer`` (``always_xy=True``: x is easting or
+    longitude); Z is kept as it is, in its unit. ``vertical`` is the file's
+    ``(name, metres per unit, source)`` of Z, and the result keeps it (from a compound
+    CRS's vertical part, or the XY unit of ``crs`` that Z was assumed to share, when the
+    file gave none), so that the Z unit survives a reprojection: Z in feet under a feet
+    CRS is still feet after reprojecting to UTM, and the units mismatch check says so.
+    ``crs_out=None`` changes nothing. Raises :class:`ReadError` when the file has no CRS
+    or points do not transform.
+    """
+    if crs_out is None:
+        return xyz, crs, vertical
+    target = as_crs(crs_out)
+    if crs is None:
+        raise ReadError(path, "crs_out needs the CRS of the points; set crs to say what it is")
+    if vertical is None:  # Z keeps the unit it had: say so, as the new CRS cannot
+        known = units_of(crs)
+        if known.vertical is not None and known.vertical_source == "vertical CRS":
+            vertical = (known.vertical, known.vertical_factor, known.vertical_source)
+        elif known.vertical is not None and known.vertical_source == "assumed same as XY":
+            vertical = (known.vertical, known.vertical_factor, f"XY unit of {crs.name}")
+    if target is None or _horizontal(crs).equals(_horizontal(target), ignore_axis_order=True):
+        return xyz, crs if target is None else target, vertical
+    from pyproj import Transformer
+
+    transformer = Transformer.from_crs(_horizontal(crs), _horizontal(target), always_xy=True)
+    x, y = transformer.transform(xyz[:, 0], xyz[:, 1])
+    out = np.ascontiguousarray(np.column_stack([x, y, xyz[:, 2]]), dtype=np.float64)
+    bad = ~np.isfinite(out[:, :2]).all(axis=1)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise ReadError(
+            path,
+            f"{int(bad.sum()):,} point(s) cannot be reprojected from {crs.name} to "
+            f"{target.name}, the first ({xyz[row, 0]!r}, {xyz[row, 1]!r}); is the CRS right?",
+        )
+    stats.notes.append(f"XY reprojected from {crs.name} to {target.name} (Z kept)")
+    return out, target, vertical

@@ -19,7 +19,13 @@ from tin._deprecation import UNSET, renamed_keyword
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io._raster_blocks import BandBlock, band_blocks
-from tin.io.points import PointCloud, ReadStats, crop_and_scale, require_input_file
+from tin.io.points import (
+    PointCloud,
+    ReadStats,
+    crop_and_scale,
+    reproject_xy,
+    require_input_file,
+)
 from tin.progress import ProgressCallback
 from tin.units import linear_unit, units_of
 
@@ -45,6 +51,7 @@ def read_raster_points(
     z_range: tuple[float, float] | None = None,
     progress: ProgressCallback | None = None,
     band: Any = UNSET,
+    crs_out: Any = None,
 ) -> PointCloud:
     """One point per valid cell of band ``band_index`` (1-based): x, y at the cell centre,
     z the cell value.
@@ -54,7 +61,8 @@ def read_raster_points(
     skips the never-written blocks of a sparse GeoTIFF. ``bbox`` and ``z_range`` filter in
     file units (before ``z_factor``). ``crs`` assigns a CRS to a file that has none (or
     replaces it). A :class:`ReadError` gives the count and the bytes when the valid cells
-    are more points than memory can hold.
+    are more points than memory can hold. ``crs_out`` reprojects XY to it (Z kept, see
+    :func:`tin.io.points.reproject_xy`).
     ``band`` is the old name of ``band_index`` (deprecated).
     """
     import rasterio
@@ -87,6 +95,7 @@ def read_raster_points(
     stats.removed["nodata cells"] = height * width - xyz.shape[0]
     xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor)
     stats.notes.append(f"raster {width} x {height} cells, band {band_index}")
+    xyz, the_crs, vertical = reproject_xy(xyz, the_crs, crs_out, path, stats, vertical)
     units = units_of(the_crs, vertical=vertical, z_factor=z_factor)
     problem = units.mismatch()
     if problem:

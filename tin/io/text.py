@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import warnings
 from collections import Counter
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
@@ -19,8 +20,14 @@ from typing import Any
 import numpy as np
 
 from tin.crs import as_crs
-from tin.errors import ReadError
-from tin.io.points import PointCloud, ReadStats, crop_and_scale, require_input_file
+from tin.errors import ReadError, TinWarning
+from tin.io.points import (
+    PointCloud,
+    ReadStats,
+    crop_and_scale,
+    reproject_xy,
+    require_input_file,
+)
 from tin.progress import ProgressCallback
 from tin.units import units_of
 
@@ -213,6 +220,7 @@ def read_text(
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
     progress: ProgressCallback | None = None,
+    crs_out: Any = None,
 ) -> PointCloud:
     """Read points from a delimited text file.
 
@@ -221,7 +229,8 @@ def read_text(
     lines starting with ``comment`` are skipped. Every field of every row must be a number
     (extra columns such as intensity are allowed and ignored). ``bbox`` and ``z_range``
     filter in file units; ``z_factor`` multiplies z afterwards. The file must be UTF-8 (a
-    BOM is fine).
+    BOM is fine). ``crs_out`` reprojects XY from ``crs`` to it (Z kept, see
+    :func:`tin.io.points.reproject_xy`).
     """
     path = Path(path)
     if delimiter == " ":
@@ -266,10 +275,12 @@ def read_text(
         f"x/y/z = fields {list(fmt.columns)}"
     )
     xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor)
-    crs = as_crs(crs)
-    return PointCloud(
-        xyz=xyz, crs=crs, units=units_of(crs, z_factor=z_factor), source=str(path), stats=stats
-    )
+    xyz, crs, vertical = reproject_xy(xyz, as_crs(crs), crs_out, path, stats)
+    units = units_of(crs, vertical=vertical, z_factor=z_factor)
+    problem = units.mismatch() if crs_out is not None else None
+    if problem:  # Z kept its unit through the reprojection
+        warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=2)
+    return PointCloud(xyz=xyz, crs=crs, units=units, source=str(path), stats=stats)
 
 
 def _refuse_binary(path: Path) -> None:

@@ -73,6 +73,15 @@ def run_pipeline(
             if s.type in ("write.raster", "write.png")
         ),
     )
+    state.needs_gradient = next(
+        (
+            (s.label, "slope" if s.type == "write.png" else s.options["band"])
+            for s in pipeline.stages
+            if s.type == "write.png"
+            or (s.type == "write.raster" and s.options["band"] != "elevation")
+        ),
+        None,
+    )
     result = RunResult(pipeline=pipeline)
     start = time.perf_counter()
     try:

@@ -321,6 +321,11 @@ _BBOX = Option(
 )
 _Z_RANGE = Option(z_range, None, "keep points with zmin <= z <= zmax (file units)")
 _CRS = Option(crs, None, "assign or replace the CRS")
+_CRS_OUT = Option(
+    crs,
+    None,
+    'reproject XY to this CRS (e.g. "EPSG:32632"), Z kept; needed for slope of lon/lat points',
+)
 _RESOLUTION = Option(number(positive=True), INHERITED, "cell size in CRS units")
 _MAX_EDGE = Option(
     number(positive=True),
@@ -353,6 +358,7 @@ STAGES: dict[str, StageSpec] = {
                 z_range=_Z_RANGE,
                 z_factor=_Z_FACTOR,
                 crs=_CRS,
+                crs_out=_CRS_OUT,
                 chunk_size=Option(integer(1), DEFAULT_CHUNK, "points per chunk read"),
                 check_bounds=Option(
                     boolean,
@@ -380,6 +386,7 @@ STAGES: dict[str, StageSpec] = {
                 ),
                 comment=Option(string, "#", "lines starting with this are skipped"),
                 crs=_CRS,
+                crs_out=_CRS_OUT,
                 z_factor=_Z_FACTOR,
                 bbox=_BBOX,
                 z_range=_Z_RANGE,
@@ -400,6 +407,7 @@ STAGES: dict[str, StageSpec] = {
                 ),
                 band_index=Option(integer(1), 1, "band number (1-based)"),
                 crs=_CRS,
+                crs_out=_CRS_OUT,
                 z_factor=_Z_FACTOR,
                 bbox=_BBOX,
                 z_range=_Z_RANGE,
@@ -511,6 +519,11 @@ STAGES: dict[str, StageSpec] = {
                     number(), 315.0, "hillshade sun azimuth (degrees clockwise from north)"
                 ),
                 altitude=Option(number(), 45.0, "hillshade sun altitude (degrees)"),
+                cog=Option(
+                    boolean,
+                    True,
+                    "Cloud Optimized GeoTIFF (tiles, overviews); false: a plain tiled GeoTIFF",
+                ),
             ),
             needs="tin",
             runner="tin.pipeline.stages:write_raster_stage",

@@ -42,6 +42,9 @@ class RunState:
     advance_raster: Callable[[], None] | None = None
     counts: dict[str, int] = field(default_factory=dict)
     outputs: list[tuple[Stage, Path]] = field(default_factory=list)
+    # The first stage that needs slope, aspect or hillshade, as (label, band): a
+    # geographic CRS is refused right after reading, not after triangulating.
+    needs_gradient: tuple[str, str] | None = None
 
     @property
     def points(self) -> io.PointCloud:
@@ -65,7 +68,7 @@ def _reader_kwargs(stage: Stage, names: tuple[str, ...]) -> dict[str, Any]:
 
 def read_las_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
-    kwargs = _reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor", "chunk_size"))
+    kwargs = _reader_kwargs(stage, ("bbox", "z_range", "crs", "crs_out", "z_factor", "chunk_size"))
     classes = o["classes"] if isinstance(o["classes"], str) else list(o["classes"])
     cloud = io.read_las(
         o["path"],
@@ -90,7 +93,7 @@ def read_text_stage(stage: Stage, state: RunState) -> str:
         columns=o["columns"],
         comment=o["comment"] or None,
         progress=state.progress.callback("reading"),
-        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")),
+        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "crs_out", "z_factor")),
     )
     return _after_read(cloud, state)
 
@@ -101,12 +104,22 @@ def read_raster_stage(stage: Stage, state: RunState) -> str:
         o["path"],
         band_index=o["band_index"],
         progress=state.progress.callback("reading"),
-        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")),
+        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "crs_out", "z_factor")),
     )
     return _after_read(cloud, state)
 
 
 def _after_read(cloud: io.PointCloud, state: RunState) -> str:
+    if state.needs_gradient is not None and len(cloud):
+        from tin.errors import UnitsError
+        from tin.units import require_projected
+
+        label, band = state.needs_gradient
+        lo, hi = cloud.xyz[:, :2].min(axis=0), cloud.xyz[:, :2].max(axis=0)
+        try:
+            require_projected(cloud.crs, band, (float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2))
+        except UnitsError as exc:
+            raise PipelineError(label, str(exc)) from None
     state.cloud = cloud
     stats = cloud.stats
     state.counts["points_in"] = stats.points_in_file
@@ -239,6 +252,7 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
             units=o["units"],
             azimuth=o["azimuth"],
             altitude=o["altitude"],
+            cog=o["cog"],
         )
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None

@@ -589,16 +589,31 @@ class TIN:
         n = self.vertex_normals  # the plane with this normal has gradient (-nx/nz, -ny/nz)
         return -n[:, 0] / n[:, 2], -n[:, 1] / n[:, 2]
 
+    def _require_projected(self, band: str) -> None:
+        """:class:`tin.errors.UnitsError` for a slope, aspect or hillshade of a TIN whose
+        CRS is geographic (XY in degrees): the gradient would mix degrees and metres."""
+        if band == "elevation" or self.crs is None:
+            return
+        from tin.units import require_projected
+
+        lo, hi = self.vertices[:, :2].min(axis=0), self.vertices[:, :2].max(axis=0)
+        require_projected(self.crs, band, (float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2))
+
     def slope(self, units: str = "degrees", *, per: str = "face") -> np.ndarray:
         """Slope of each face (``per="face"``) or vertex (``per="vertex"``, from the vertex
-        normal), in ``"degrees"`` (0-90) or ``"percent"`` (100 * rise / run)."""
+        normal), in ``"degrees"`` (0-90) or ``"percent"`` (100 * rise / run).
+
+        Raises :class:`tin.errors.UnitsError` when the CRS is geographic (degrees)."""
         terrain.check_units(units)
+        self._require_projected("slope")
         return terrain.slope_from_gradient(*self._gradient_per(per), units)
 
     def aspect(self, *, per: str = "face", flat: float = np.nan) -> np.ndarray:
         """Downhill direction of each face or vertex, degrees clockwise from north in
         ``[0, 360)`` (GDAL's convention). Flat faces get ``flat`` (NaN by default; ``gdaldem``
-        uses -9999, or 0 with ``-zero_for_flat``)."""
+        uses -9999, or 0 with ``-zero_for_flat``). A geographic CRS is an error, as for
+        :meth:`slope`."""
+        self._require_projected("aspect")
         return terrain.aspect_from_gradient(*self._gradient_per(per), flat=flat)
 
     @property
@@ -738,6 +753,10 @@ class TIN:
             Vertical exaggeration applied to gradients for slope and hillshade (``gdaldem
             -z``; the reciprocal of ``gdaldem slope -s``).
 
+        Slope, aspect and hillshade of a TIN whose CRS is geographic (XY in degrees) raise
+        :class:`tin.errors.UnitsError` (reproject the points first, see ``crs_out`` of the
+        readers).
+
         Cell centres exactly on an edge shared by two triangles belong to the one on their
         +x side (above, for a horizontal edge); centres on the hull boundary are inside.
         The scan runs on numba's threads (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``),
@@ -745,6 +764,7 @@ class TIN:
         """
         nodata = real_number("nodata", nodata, allow_nan=True)
         options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
+        self._require_projected(band)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
         nrows, ncols = _grid_shape(grid, xres, yres, band)
@@ -791,6 +811,7 @@ class TIN:
 
         nodata = real_number("nodata", nodata, allow_nan=True)
         options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
+        self._require_projected(band)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
         self._keep(max_edge)  # a bad max_edge fails before the file is created
