@@ -144,18 +144,18 @@ class _Parser(argparse.ArgumentParser):
         return {}
 
     def error(self, message: str) -> NoReturn:
+        """Exit 2 with ``message``; for unknown options, with the usage of the command
+        and the closest known option of each (``--max-egde: did you mean "--max-edge"?``)."""
         prefix = "unrecognized arguments: "
-        if message.startswith(prefix):
-            command = self._commands().get(self._command or "", self)
-            known = [o for a in command._actions for o in a.option_strings if o.startswith("--")]
-            hints = [
-                f"{word}{did_you_mean(word.split('=')[0], known)}"
-                for word in message[len(prefix) :].split()
-                if word.startswith("-")
-            ]
-            if any("did you mean" in h for h in hints):
-                message += " (" + ", ".join(h for h in hints if "did you mean" in h) + ")"
-        super().error(message)
+        command = self._commands().get(self._command or "", self)
+        if not message.startswith(prefix):
+            super().error(message)
+        known = [o for a in command._actions for o in a.option_strings if o.startswith("--")]
+        for word in message[len(prefix) :].split():
+            hint = did_you_mean(word.split("=")[0], known) if word.startswith("-") else ""
+            if hint:
+                message += f"\n  {word}:{hint[1:]}"
+        argparse.ArgumentParser.error(command, message)
 
 
 def build_parser() -> argparse.ArgumentParser:
