@@ -27,6 +27,7 @@ from tin.errors import (
     ReadError,
     TinError,
     TinWarning,
+    UnitsError,
 )
 
 if TYPE_CHECKING:
@@ -35,7 +36,7 @@ if TYPE_CHECKING:
     from tin.delaunay import Triangulation, triangulate
     from tin.io import PointCloud, from_array, read, read_las, read_raster_points, read_text
     from tin.pipeline import load_pipeline, run_pipeline
-    from tin.raster import Bounds, Raster
+    from tin.raster import BoundingBox, Raster
     from tin.surface import TIN
 
 # Loaded on first use (PEP 562), so that ``tin --help`` and ``tin stages`` start without
@@ -54,13 +55,18 @@ _LAZY = {
     "read_text": "tin.io",
     "load_pipeline": "tin.pipeline",
     "run_pipeline": "tin.pipeline",
-    "Bounds": "tin.raster",
+    "BoundingBox": "tin.raster",
     "Raster": "tin.raster",
     "TIN": "tin.surface",
 }
 
 
 def __getattr__(name: str) -> Any:
+    if name == "Bounds":  # renamed: not cached, so that every use warns
+        from tin._deprecation import warn_renamed
+
+        warn_renamed("tin.Bounds", "tin.BoundingBox")
+        return import_module("tin.raster").BoundingBox
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'tin' has no attribute {name!r}")
@@ -77,7 +83,7 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "TIN",
-    "Bounds",
+    "BoundingBox",
     "ConfigError",
     "DegenerateInputError",
     "PipelineError",
@@ -87,6 +93,7 @@ __all__ = [
     "TinError",
     "TinWarning",
     "Triangulation",
+    "UnitsError",
     "__version__",
     "as_crs",
     "filters",

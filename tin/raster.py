@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from affine import Affine
     from numpy.typing import ArrayLike, DTypeLike
 
-__all__ = ["Bounds", "Raster"]
+__all__ = ["BoundingBox", "Bounds", "Raster"]
 
 _TILE = 256  # GeoTIFF tile size (a multiple of 16, as the format requires)
 _STRIP_CELLS = 4_000_000  # cells per window to_geotiff hands the writer (32 MB as float64)
@@ -35,13 +35,22 @@ GEOTIFF_SUFFIXES = (".tif", ".tiff")
 GEOTIFF_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
 
 
-class Bounds(NamedTuple):
-    """Outer edges of a grid, in CRS units."""
+class BoundingBox(NamedTuple):
+    """A box in CRS units: ``(left, bottom, right, top)``, as rasterio's ``BoundingBox``.
+
+    The one type of every ``bounds`` property in tin (:attr:`Raster.bounds`,
+    :attr:`tin.TIN.bounds`, :attr:`tin.PointCloud.bounds`) and of grids; exported as
+    ``tin.BoundingBox``.
+    """
 
     left: float
     bottom: float
     right: float
     top: float
+
+
+Bounds = BoundingBox
+"""The earlier name of :class:`BoundingBox` (the same class); ``tin.Bounds`` is deprecated."""
 
 
 def _geotiff_dtype(dtype: DTypeLike) -> np.dtype:
@@ -113,11 +122,12 @@ class Raster:
         return self.transform.a, -self.transform.e
 
     @property
-    def bounds(self) -> Bounds:
+    def bounds(self) -> BoundingBox:
+        """Outer edges of the grid (see the module notes)."""
         rows, cols = self.shape
         left, top = self.transform.c, self.transform.f
         xres, yres = self.res
-        return Bounds(left, top - rows * yres, left + cols * xres, top)
+        return BoundingBox(left, top - rows * yres, left + cols * xres, top)
 
     def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
         """Deprecated spelling of :meth:`cell_centers`."""
@@ -195,6 +205,45 @@ class Raster:
                 strip = slice(row, row + step)
                 writer.write(row, 0, np.where(valid[strip], self.data[strip], np.nan))
         return writer.path
+
+    # ------------------------------------------------------------------ notebooks
+    def to_xarray(self) -> Any:
+        """The raster as an :class:`xarray.DataArray` laid out as rioxarray's.
+
+        Dims ``("y", "x")`` with cell-centre coordinates (``y`` decreasing, north up), the
+        values as float64 with NaN where there is no data, ``name`` the band and attributes
+        ``long_name``, ``units`` (if known) and ``_FillValue`` (the nodata value). The CRS
+        and transform are on the ``spatial_ref`` coordinate (``crs_wkt``, ``spatial_ref``,
+        ``GeoTransform``), so ``da.rio.crs`` works when rioxarray is installed. Needs the
+        optional ``xarray`` extra (``pip install tin[xarray]``).
+        """
+        try:
+            import xarray
+        except ImportError:
+            raise ImportError(
+                "Raster.to_xarray() needs xarray: pip install 'tin[xarray]'"
+            ) from None
+        x, y = self.cell_centers()
+        t = self.transform
+        ref: dict[str, Any] = {"GeoTransform": f"{t.c!r} {t.a!r} {t.b!r} {t.f!r} {t.d!r} {t.e!r}"}
+        if self.crs is not None:
+            ref.update(crs_wkt=self.crs.to_wkt(), spatial_ref=self.crs.to_wkt())
+        attrs: dict[str, Any] = {"long_name": self.band, "_FillValue": self.nodata}
+        if self.units is not None:
+            attrs["units"] = self.units
+        return xarray.DataArray(
+            np.where(self.valid, self.data, np.nan),
+            dims=("y", "x"),
+            coords={"y": y, "x": x, "spatial_ref": xarray.Variable((), 0, ref)},
+            name=self.band,
+            attrs=attrs,
+        )
+
+    def _repr_png_(self) -> bytes:
+        """A small preview for notebooks (see :func:`tin._preview.raster_png`)."""
+        from tin._preview import raster_png
+
+        return raster_png(self)
 
     def __repr__(self) -> str:
         rows, cols = self.shape

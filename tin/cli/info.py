@@ -151,7 +151,7 @@ def _text_facts(path: str) -> dict[str, Any]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         cloud = read_text(path)
-    xmin, ymin, zmin, xmax, ymax, zmax = cloud.bounds()
+    (xmin, ymin, xmax, ymax), (zmin, zmax) = cloud.bounds, cloud.z_range
     area = (xmax - xmin) * (ymax - ymin)
     return {
         "file": str(path),

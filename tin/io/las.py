@@ -231,6 +231,7 @@ def read_las(
 
         _each_chunk(reader, path, chunk_size, keep, check_bounds=check_bounds, progress=progress)
         records = _concat(by_class.records(path, stats), header)
+        by_class.check_not_emptied(path, len(records), returns)
         xyz = _scaled_xyz(records, header)
         xyz[:, 2] *= z_factor
         stats.removed = dict(removed)
@@ -304,13 +305,15 @@ class _ClassFilter:
         self.kept: list[np.ndarray] = []  # records passing every filter so far
         self.held: list[np.ndarray] = []  # "auto" only: non-ground records, until ground
         self.seen_ground = False
+        self.file_classes = np.zeros(256, dtype=np.int64)  # points per class, whole file
 
     def add(self, chunk: Any, keep: np.ndarray) -> None:
         """Keep the records of ``chunk`` where ``keep`` holds and the class is wanted."""
+        cls = np.asarray(chunk.classification)
+        self.file_classes += np.bincount(cls.astype(np.int64), minlength=256)[:256]
         if self.wanted == "all":
             self.kept.append(chunk.array[keep])
             return
-        cls = np.asarray(chunk.classification)
         if self.wanted != "auto":
             wanted = np.isin(cls, self.wanted)
             self._drop(f"class not in {list(self.wanted)}", keep & ~wanted)
@@ -326,6 +329,30 @@ class _ClassFilter:
             self.kept.append(chunk.array[keep & ground])
         else:
             self.held.append(chunk.array[keep])
+
+    def check_not_emptied(self, path: Path, kept: int, returns: str) -> None:
+        """Raise :class:`ReadError` when the class or return filter left no point of a
+        file that has points, listing the classes (and point counts) the file holds."""
+        emptied = {
+            reason: count
+            for reason, count in self.removed.items()
+            if count and (reason.startswith("class not in") or reason.endswith(" return"))
+        }
+        if kept or not emptied:
+            return
+        held = ", ".join(
+            f"{c} ({n:,} points)" for c, n in enumerate(self.file_classes.tolist()) if n
+        )
+        asked = f"classes {list(self.wanted)}" if isinstance(self.wanted, tuple) else ""
+        asked = " and ".join(
+            a for a in (asked, "" if returns == "all" else f"{returns} returns") if a
+        )
+        removed = ", ".join(f"{r} {n:,}" for r, n in self.removed.items() if n)
+        raise ReadError(
+            path,
+            f"no points left after keeping {asked} (removed: {removed}); the file holds "
+            f"classes {held}; choose classes among them",
+        )
 
     def _drop(self, reason: str, dropped: np.ndarray) -> None:
         self.removed[reason] += int(np.count_nonzero(dropped))

@@ -14,9 +14,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from tin._deprecation import warn_renamed
 from tin._files import input_file_problem
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
+from tin.raster import BoundingBox
 from tin.units import Units, units_of
 
 if TYPE_CHECKING:
@@ -56,6 +58,20 @@ class ReadStats:
     @property
     def points_kept(self) -> int:
         return self.points_in_file - sum(self.removed.values())
+
+
+class _CallableBounds(BoundingBox):
+    """A :class:`BoundingBox` that can still be called as the old ``PointCloud.bounds()``
+    method (with a ``DeprecationWarning``), which returned a 6-tuple with z."""
+
+    z_range: tuple[float, float]
+
+    def __call__(self) -> tuple[float, float, float, float, float, float]:
+        warn_renamed("PointCloud.bounds()", "PointCloud.bounds (a property) and .z_range")
+        return (self.left, self.bottom, self.z_range[0], self.right, self.top, self.z_range[1])
+
+    def __repr__(self) -> str:
+        return repr(BoundingBox(*self))
 
 
 @dataclass
@@ -105,13 +121,27 @@ class PointCloud:
     def z(self) -> np.ndarray:
         return self.xyz[:, 2]
 
-    def bounds(self) -> tuple[float, float, float, float, float, float]:
-        """``(xmin, ymin, zmin, xmax, ymax, zmax)``; raises ``ValueError`` if empty."""
+    @property
+    def bounds(self) -> BoundingBox:
+        """XY extent ``(left, bottom, right, top)`` as a :class:`tin.BoundingBox` (see
+        :attr:`z_range` for z); raises ``ValueError`` if empty.
+
+        ``cloud.bounds()``, the earlier method returning ``(xmin, ymin, zmin, xmax, ymax,
+        zmax)``, still works with a ``DeprecationWarning``."""
         if len(self) == 0:
             raise ValueError("an empty point cloud has no bounds")
         lo = self.xyz.min(axis=0)
         hi = self.xyz.max(axis=0)
-        return (float(lo[0]), float(lo[1]), float(lo[2]), float(hi[0]), float(hi[1]), float(hi[2]))
+        box = _CallableBounds(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+        box.z_range = (float(lo[2]), float(hi[2]))
+        return box
+
+    @property
+    def z_range(self) -> tuple[float, float]:
+        """``(zmin, zmax)``; raises ``ValueError`` if empty."""
+        if len(self) == 0:
+            raise ValueError("an empty point cloud has no z range")
+        return float(self.xyz[:, 2].min()), float(self.xyz[:, 2].max())
 
     def field(self, name: str) -> np.ndarray:
         """A LAS dimension of each point (``"classification"``, ``"intensity"``, ...).

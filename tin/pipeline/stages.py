@@ -190,7 +190,7 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
     policy = stage.options["duplicate_policy"]
     with state.progress.spinner("triangulating"):
         try:
-            tin = TIN.from_points(cloud.xyz, crs=cloud.crs, duplicate_policy=policy)
+            tin = TIN.from_points(cloud, duplicate_policy=policy)
         except DegenerateInputError as exc:
             raise PipelineError(stage.label, f"cannot triangulate the points: {exc}") from None
     state.tin = tin

@@ -50,6 +50,7 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
     from tin.delaunay import Triangulation
+    from tin.io.points import PointCloud
 
 __all__ = ["Area", "TIN", "DUPLICATE_POLICIES", "LocalFrame", "local_frame"]
 
@@ -469,7 +470,7 @@ class TIN:
     @classmethod
     def from_points(
         cls,
-        xyz: ArrayLike,
+        xyz: ArrayLike | PointCloud,
         *,
         crs: Any = None,
         duplicate_policy: str = "first",
@@ -479,12 +480,18 @@ class TIN:
     ) -> TIN:
         """Triangulate the XY of ``xyz`` (n, 3) and lift it by its z column.
 
-        ``duplicate_policy`` chooses the z of XY duplicates; ``origin`` and ``frame`` the
-        arithmetic frame (see :class:`TIN`).
+        ``xyz`` may be a :class:`tin.PointCloud` (what the readers return): its
+        coordinates are used and its CRS, unless ``crs`` is given. ``duplicate_policy``
+        chooses the z of XY duplicates; ``origin`` and ``frame`` the arithmetic frame (see
+        :class:`TIN`).
         """
         from tin.delaunay import triangulate
+        from tin.io.points import PointCloud
 
         policy = renamed_keyword("duplicates", duplicates, "duplicate_policy", duplicate_policy)
+        if isinstance(xyz, PointCloud):
+            crs = xyz.crs if crs is None else crs
+            xyz = xyz.xyz
         arr = np.asarray(xyz)
         if arr.ndim != 2 or arr.shape[1] != 3:
             raise ValueError(f"xyz must have shape (n, 3); got {arr.shape}")
@@ -535,7 +542,24 @@ class TIN:
             f"crs={crs!r})"
         )
 
+    def _repr_png_(self) -> bytes:
+        """A small preview for notebooks: the elevation raster of the TIN at about
+        :data:`tin._preview.PREVIEW_PIXELS` cells along its longer side, shaded."""
+        from tin._preview import PREVIEW_PIXELS
+
+        box = self.bounds
+        side = max(box.right - box.left, box.top - box.bottom)
+        resolution = side / PREVIEW_PIXELS if side > 0 else 1.0
+        return self.rasterize(resolution)._repr_png_()
+
     # ------------------------------------------------------------------ geometry
+    @property
+    def bounds(self) -> Bounds:
+        """XY extent of the vertices ``(left, bottom, right, top)``, a
+        :class:`tin.BoundingBox` in CRS units."""
+        lo, hi = self._xy.min(axis=0), self._xy.max(axis=0)
+        return Bounds(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+
     def _cached(self, key: str, compute: Callable[[], Any]) -> Any:
         if key not in self._cache:
             self._cache[key] = compute()
