@@ -153,3 +153,10 @@ def test_tin_dem_crs_out_end_to_end_gives_the_true_slope(geo_csv, tmp_path, caps
     values = values[np.isfinite(values)]
     assert values.size > 9000
     np.testing.assert_allclose(values, TRUE_SLOPE, atol=1e-3)  # not 89.98
+
+
+def test_a_geographic_mesh_exports_with_nan_slope(geo_tin, tmp_path):
+    mesh = geo_tin.to_trimesh()
+    assert np.isnan(mesh.face_attributes["slope"]).all()
+    assert np.isnan(mesh.face_attributes["aspect"]).all()
+    assert geo_tin.export(tmp_path / "geo.ply").stat().st_size > 0

@@ -61,7 +61,7 @@ from tin.raster import Bounds, Raster
 from tin.surface._scan import INSIDE, _centre, _cover, _edge
 from tin.surface.model import TIN, BandOptions, LocalFrame, grid_bounds, local_frame
 from tin.surface.options import DUPLICATE_POLICIES, is_whole_cells
-from tin.units import require_projected
+from tin.units import require_projected_points
 
 __all__ = ["TileReport", "rasterize_tiled"]
 
@@ -550,11 +550,7 @@ def rasterize_tiled(
     nodata = real_number("nodata", nodata, allow_nan=True)
     options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
     run = _plan(xyz, resolution, bounds, origin, options, max_edge, duplicate_policy, _certify)
-    box = run.data_box
-    if band != "elevation":  # slope of degrees is meaningless (tin.units.require_projected)
-        require_projected(
-            as_crs(crs), band, ((box.left + box.right) / 2, (box.bottom + box.top) / 2)
-        )
+    require_projected_points(as_crs(crs), band, run.xyz[:, :2])  # no slope of degrees
     grid, xres, yres = run.grid, run.xres, run.yres
     tile_rows, tile_cols = _tile_cells(tile_size, xres, yres)
     first = _first_buffer(buffer, run.data_box, run.xyz.shape[0])

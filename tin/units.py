@@ -12,6 +12,7 @@ from functools import cache
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    import numpy as np
     import pyproj
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "linear_unit",
     "linear_unit_from_epsg",
     "require_projected",
+    "require_projected_points",
     "units_of",
     "utm_crs_for",
 ]
@@ -245,3 +247,13 @@ def require_projected(crs: pyproj.CRS | None, what: str, center: tuple[float, fl
         f"points when reading them: crs_out = {example} in the read stage, --crs-out "
         f"{target or 'EPSG:326zz'} for tin dem, or read_*(..., crs_out={example})"
     )
+
+
+def require_projected_points(crs: pyproj.CRS | None, band: str, xy: np.ndarray) -> None:
+    """:func:`require_projected` for computing ``band`` from the points ``xy`` (n, 2):
+    nothing to check for ``"elevation"`` or no points; the centre of their bounding box
+    picks the UTM zone suggested."""
+    if band == "elevation" or crs is None or len(xy) == 0:
+        return
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    require_projected(crs, band, (float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2))

@@ -16,7 +16,7 @@ import argparse
 import sys
 import traceback
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn, cast
 
 from tin.cli import console
 from tin.cli.exits import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
@@ -183,7 +183,10 @@ def build_parser() -> argparse.ArgumentParser:
         prog="tin", description="Exact terrain models from LiDAR and elevation points."
     )
     parser.add_argument("--version", action="version", version=f"tin {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    # Each command's parser is a _Parser too (argparse makes them of the parent's class).
+    sub = cast(
+        "_Subparsers", parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    )
     _add_run(sub, [common, runopts])
     _add_info(sub, [common])
     _add_dem(sub, [common, runopts])

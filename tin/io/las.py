@@ -235,23 +235,38 @@ def read_las(
         xyz = _scaled_xyz(records, header)
         xyz[:, 2] *= z_factor
         stats.removed = dict(removed)
-        xyz, out_crs, vertical = reproject_xy(
-            xyz, file_crs, crs_out, path, stats, _vertical_from_geokeys(header)
-        )
-        units = units_of(out_crs, vertical=vertical, z_factor=z_factor)
-        _warn_units(units, path)
-        cloud = PointCloud(
-            xyz=xyz,
-            crs=out_crs,
-            units=units,
-            source=str(path),
-            stats=stats,
-            records=records,
-            las_header=copy.deepcopy(header),
-        )
-        if out_crs is not file_crs:  # scales and offsets that fit the new coordinates
-            cloud.las_header.offsets, cloud.las_header.scales = _offsets_scales(cloud)
-        return cloud
+        return _las_cloud(xyz, records, header, file_crs, crs_out, z_factor, path, stats)
+
+
+def _las_cloud(
+    xyz: np.ndarray,
+    records: np.ndarray,
+    header: Any,
+    file_crs: pyproj.CRS | None,
+    crs_out: Any,
+    z_factor: float,
+    path: Path,
+    stats: ReadStats,
+) -> PointCloud:
+    """The cloud of ``read_las``: XY reprojected to ``crs_out`` if given (the header copy
+    then gets scales and offsets that fit the new coordinates), units checked."""
+    xyz, out_crs, vertical = reproject_xy(
+        xyz, file_crs, crs_out, path, stats, _vertical_from_geokeys(header)
+    )
+    units = units_of(out_crs, vertical=vertical, z_factor=z_factor)
+    _warn_units(units, path)
+    cloud = PointCloud(
+        xyz=xyz,
+        crs=out_crs,
+        units=units,
+        source=str(path),
+        stats=stats,
+        records=records,
+        las_header=copy.deepcopy(header),
+    )
+    if out_crs is not file_crs:
+        cloud.las_header.offsets, cloud.las_header.scales = _offsets_scales(cloud)
+    return cloud
 
 
 def _each_chunk(
@@ -379,7 +394,7 @@ class _ClassFilter:
 def _warn_units(units: Units, path: Path) -> None:
     problem = units.mismatch()
     if problem:
-        warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=3)
+        warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=4)
 
 
 def _chunk_mask(

@@ -34,7 +34,7 @@ __all__ = ["read_raster_points", "RASTER_SUFFIXES"]
 RASTER_SUFFIXES = (".tif", ".tiff", ".vrt", ".img")
 
 
-def _band_unit(src: Any, band_index: int) -> tuple[str, float, str] | None:
+def _band_unit(src: Any, band_index: int) -> tuple[str, float | None, str] | None:
     unit = linear_unit(src.units[band_index - 1] or "") if src.units else None
     if unit is None:
         return None

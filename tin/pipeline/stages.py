@@ -110,14 +110,13 @@ def read_raster_stage(stage: Stage, state: RunState) -> str:
 
 
 def _after_read(cloud: io.PointCloud, state: RunState) -> str:
-    if state.needs_gradient is not None and len(cloud):
+    if state.needs_gradient is not None:
         from tin.errors import UnitsError
-        from tin.units import require_projected
+        from tin.units import require_projected_points
 
         label, band = state.needs_gradient
-        lo, hi = cloud.xyz[:, :2].min(axis=0), cloud.xyz[:, :2].max(axis=0)
         try:
-            require_projected(cloud.crs, band, (float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2))
+            require_projected_points(cloud.crs, band, cloud.xyz[:, :2])
         except UnitsError as exc:
             raise PipelineError(label, str(exc)) from None
     state.cloud = cloud

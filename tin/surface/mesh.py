@@ -15,7 +15,8 @@ the PLY header, a ``# tin_offset ox oy oz`` line at the top of the OBJ) and in
 
 PLY files are binary little-endian with float64 ``x y z`` and these extra properties:
 vertex ``elevation`` (the true z, offset or not), face ``slope`` (degrees) and ``aspect``
-(degrees clockwise from north, NaN on flat faces). trimesh's own PLY writer stores vertices
+(degrees clockwise from north, NaN on flat faces; both NaN for a geographic CRS, whose
+XY are degrees). trimesh's own PLY writer stores vertices
 as float32, which rounds projected coordinates to centimetres or worse (636001.76 becomes
 636001.75), so the PLY is written here directly; trimesh and other PLY readers load it.
 OBJ files hold positions and faces only, written by trimesh with enough decimals to
@@ -59,7 +60,15 @@ def resolve_offset(tin: TIN, offset: Any) -> np.ndarray:
 
 
 def _face_attributes(tin: TIN) -> dict[str, Any]:
-    return {"slope": tin.slope("degrees"), "aspect": tin.aspect()}
+    """Face slope and aspect in degrees; NaN for a TIN in a geographic CRS, whose slope
+    would mix degrees of XY with the unit of z (a mesh in lon/lat is still a mesh)."""
+    from tin.errors import UnitsError
+
+    try:
+        return {"slope": tin.slope("degrees"), "aspect": tin.aspect()}
+    except UnitsError:
+        unknown = np.full(tin.n_triangles, np.nan)
+        return {"slope": unknown, "aspect": unknown.copy()}
 
 
 def to_trimesh(tin: TIN, offset: Any = None) -> trimesh.Trimesh:

@@ -616,12 +616,9 @@ class TIN:
     def _require_projected(self, band: str) -> None:
         """:class:`tin.errors.UnitsError` for a slope, aspect or hillshade of a TIN whose
         CRS is geographic (XY in degrees): the gradient would mix degrees and metres."""
-        if band == "elevation" or self.crs is None:
-            return
-        from tin.units import require_projected
+        from tin.units import require_projected_points
 
-        lo, hi = self.vertices[:, :2].min(axis=0), self.vertices[:, :2].max(axis=0)
-        require_projected(self.crs, band, (float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2))
+        require_projected_points(self.crs, band, self._xy)
 
     def slope(self, units: str = "degrees", *, per: str = "face") -> np.ndarray:
         """Slope of each face (``per="face"``) or vertex (``per="vertex"``, from the vertex
