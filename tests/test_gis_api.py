@@ -124,3 +124,55 @@ def test_raster_and_tin_show_a_small_png_in_notebooks(plane):
     assert max(png_size(big._repr_png_())) < 600
     slope = surface.rasterize(5.0, band="slope")
     assert png_size(slope._repr_png_())[0] > 100
+
+
+def odd_las(path, stale=False):
+    """5 points, 2 with return number 0; with ``stale`` a header whose max x is too small."""
+    import struct
+
+    import laspy
+
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.scales, header.offsets = np.full(3, 0.01), np.zeros(3)
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = np.arange(5.0), np.arange(5.0), np.arange(5.0)
+    las.return_number = np.array([0, 0, 1, 1, 1])
+    las.number_of_returns = np.ones(5, dtype=np.uint8)
+    las.intensity = np.array([10, 20, 30, 40, 50])
+    las.red, las.green, las.blue = np.full(5, 7), np.full(5, 8), np.full(5, 9)
+    las.write(str(path))
+    if stale:
+        with open(path, "r+b") as handle:
+            handle.seek(179)  # LAS 1.2 public header: max X (double)
+            handle.write(struct.pack("<d", 3.0))
+    return path
+
+
+def test_tin_info_shows_what_lasinfo_shows_and_flags_oddities(tmp_path, capsys):
+    import json
+
+    from tin.cli import main
+
+    path = odd_las(tmp_path / "odd.las")
+    assert main(["info", str(path), "--json"]) == 0
+    facts = json.loads(capsys.readouterr().out)
+    assert facts["ranges"]["intensity"] == [10, 50] and facts["ranges"]["red"] == [7, 7]
+    assert "gps_time" in facts["ranges"] and "intensity" in facts["dimensions"]
+    assert facts["oddities"] == {"return_number_zero": 2}
+    assert facts["global_encoding"]["value"] == 0 and facts["creation_date"]
+    assert main(["info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "2 points have return number 0" in out
+    assert "RGB" in out and "intensity        10 .. 50" in out and "scale" in out
+    assert main(["info", str(odd_las(tmp_path / "stale.las", stale=True))]) == 1
+    assert "outside the bounds in the header" in capsys.readouterr().err
+
+
+def test_tin_info_lists_the_vlrs_of_the_sample(sample_laz, capsys):
+    from tin.cli import main
+
+    assert main(["info", str(sample_laz)]) == 0
+    out = capsys.readouterr().out
+    assert "LASF_Projection 34735: GeoTiff GeoKeyDirectoryTag" in out
+    assert "created          2015-09-10" in out and "system           PDAL" in out
+    assert "warning" not in out

@@ -84,7 +84,16 @@ def _las_facts(path: str) -> dict[str, Any]:
         "area": info.area,
         "density": _nan_none(info.density()),
         "ground_density": _nan_none(info.density(2)) if 2 in info.classes else None,
+        "vertical_crs": _vertical_crs_name(info.crs),
+        **info.details,
     }
+
+
+def _vertical_crs_name(crs: Any) -> str | None:
+    """The name of the vertical part of a compound CRS, else ``None``."""
+    if crs is None or not getattr(crs, "is_compound", False):
+        return None
+    return next((c.name for c in crs.sub_crs_list if c.is_vertical), None)
 
 
 def _nan_none(value: float | None) -> float | None:
@@ -176,7 +185,7 @@ def _print_facts(f: dict[str, Any]) -> None:
     if f.get("software"):
         head += f", {f['software']}"
     out.print(console.escape(head + ")"))
-    rows = _size_rows(f) + _place_rows(f) + _content_rows(f)
+    rows = _size_rows(f) + _place_rows(f) + _content_rows(f) + _lasinfo_rows(f)
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         out.print(f"{key:<{width}}  {console.escape(value)}")
@@ -249,4 +258,44 @@ def _content_rows(f: dict[str, Any]) -> list[tuple[str, str]]:
         if f.get("ground_density"):
             text += f"; ground {f['ground_density']:.4g} / {unit}"
         rows.append(("density", text + " (XY bounding box)"))
+    return rows
+
+
+_RANGE_LABELS = {
+    "intensity": "intensity",
+    "gps_time": "GPS time",
+    "scan_angle": "scan angle",
+    "point_source_id": "point source ID",
+}
+
+
+def _lasinfo_rows(f: dict[str, Any]) -> list[tuple[str, str]]:
+    """The rest of what ``lasinfo`` shows for a LAS/LAZ file (nothing for other files):
+    header fields, VLRs, dimensions, attribute ranges, RGB, and oddities as warnings."""
+    if "dimensions" not in f:
+        return []
+    enc = f["global_encoding"]
+    rows = [
+        ("created", f["creation_date"] or "not recorded"),
+        ("system", f["system_identifier"] or "not recorded"),
+        ("encoding", f"{enc['value']} (GPS time: {enc['gps_time']}; WKT CRS: {enc['wkt']})"),
+        ("scale", " ".join(f"{v:g}" for v in f["scales"])),
+        ("offset", " ".join(f"{v:,.10g}" for v in f["offsets"])),
+        ("vertical CRS", f["vertical_crs"] or "none"),
+        ("dimensions", ", ".join(f["dimensions"])),
+    ]
+    for v in f["vlrs"]:
+        rows.append(("VLR", f"{v['user_id']} {v['record_id']}: {v['description']}"))
+    ranges = f["ranges"]
+    for key, label in _RANGE_LABELS.items():
+        if key in ranges:
+            rows.append((label, f"{ranges[key][0]:,.10g} .. {ranges[key][1]:,.10g}"))
+    if "red" in ranges:
+        rgb = "   ".join(
+            f"{c} {ranges[c][0]:g} .. {ranges[c][1]:g}" for c in ("red", "green", "blue")
+        )
+        rows.append(("RGB", rgb))
+    odd = f["oddities"]
+    if odd["return_number_zero"]:
+        rows.append(("warning", f"{odd['return_number_zero']:,} points have return number 0"))
     return rows

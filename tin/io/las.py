@@ -573,6 +573,9 @@ class LasInfo:
     returns: dict[int, int] = field(default_factory=dict)
     withheld: int = 0
     file_size: int = 0
+    details: dict[str, Any] = field(default_factory=dict)
+    """What ``lasinfo`` also shows (:mod:`tin.io._las_details`): header fields, VLRs,
+    dimensions, attribute ranges and oddities."""
 
     @property
     def area(self) -> float:
@@ -586,7 +589,11 @@ class LasInfo:
 
 
 def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None = None) -> LasInfo:
-    """Header facts plus class and return histograms (reads every point, chunk by chunk)."""
+    """Header facts plus class and return histograms, attribute ranges and oddities
+    (reads every point, chunk by chunk). Points outside the header bounds are refused
+    as by :func:`read_las` (:class:`ReadError`: corrupt data, or a stale header)."""
+    from tin.io._las_details import AttributeRanges, header_details
+
     path = Path(path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TinWarning)
@@ -597,9 +604,11 @@ def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None 
             classes: Counter[int] = Counter()
             returns: Counter[int] = Counter()
             withheld = 0
+            ranges = AttributeRanges()
 
             def count(chunk: Any) -> None:
                 nonlocal withheld
+                ranges.add(chunk)
                 c, k = np.unique(np.asarray(chunk.classification), return_counts=True)
                 classes.update(dict(zip(c.tolist(), k.tolist(), strict=True)))
                 r, k = np.unique(np.asarray(chunk.return_number), return_counts=True)
@@ -632,6 +641,7 @@ def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None 
         returns=dict(sorted(returns.items())),
         withheld=withheld,
         file_size=path.stat().st_size,
+        details=header_details(header) | ranges.facts(),
     )
 
 
