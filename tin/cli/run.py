@@ -48,10 +48,10 @@ def cmd_dem(args: argparse.Namespace) -> int:
         "band": args.band,
         "resolution": args.resolution,
     }
-    if args.cog:
-        write["cog"] = True
     _copy_given(args, ("returns", "crs", "z_factor"), read)
     _copy_given(args, ("max_edge", "nodata", "dtype", "slope_method"), write)
+    _copy_given(args, ("crs_out",), read)
+    _copy_given(args, ("bounds", "units", "azimuth", "altitude", "cog"), write)
     name = Path(args.input[0]).name + (
         f" and {len(args.input) - 1} more" if len(args.input) > 1 else ""
     )

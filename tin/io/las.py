@@ -22,7 +22,7 @@ import numpy as np
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io._las_header import check_las_header
-from tin.io.points import PointCloud, ReadStats, require_input_file
+from tin.io.points import PointCloud, ReadStats, reproject_xy, require_input_file
 from tin.progress import ProgressCallback
 from tin.units import Units, linear_unit_from_epsg, units_of
 
@@ -219,6 +219,7 @@ def read_las(
     chunk_size: int = DEFAULT_CHUNK,
     check_bounds: bool = True,
     progress: ProgressCallback | None = None,
+    crs_out: Any = None,
 ) -> PointCloud:
     """Read a LAS/LAZ file (point formats 0-10, LAS 1.2-1.4) into a :class:`PointCloud`.
 
@@ -235,7 +236,9 @@ def read_las(
       :class:`TinWarning` saying so.
 
     ``z`` is multiplied by ``z_factor`` after filtering (use it when Z is in another
-    unit than XY). ``crs`` assigns or replaces the CRS from the header.
+    unit than XY). ``crs`` assigns or replaces the CRS from the header. ``crs_out``
+    reprojects XY to it (Z kept in its unit, see :func:`tin.io.points.reproject_xy`); the
+    kept header gets scales and offsets that fit the new coordinates.
 
     Raises :class:`ReadError` for a missing, empty, truncated or corrupt file. Points
     outside the header's bounds count as corrupt data (damaged LAZ decodes to garbage
@@ -256,18 +259,70 @@ def read_las(
                 pending = False
             parts.append(array[mask])
         records = _concat(parts, header)
+        if records.shape[0] == 0:
+            _check_not_emptied(path, stats, filters, chunk_size)
         xyz = _scaled_xyz(records, header, z_factor)
-        units = units_of(file_crs, vertical=_vertical_from_geokeys(header), z_factor=z_factor)
-        _warn_units(units, path)
-        return PointCloud(
-            xyz=xyz,
-            crs=file_crs,
-            units=units,
-            source=str(path),
-            stats=stats,
-            records=records,
-            las_header=copy.deepcopy(header),
-        )
+        return _las_cloud(xyz, records, header, file_crs, crs_out, z_factor, path, stats)
+
+
+def _las_cloud(
+    xyz: np.ndarray,
+    records: np.ndarray,
+    header: Any,
+    file_crs: pyproj.CRS | None,
+    crs_out: Any,
+    z_factor: float,
+    path: Path,
+    stats: ReadStats,
+) -> PointCloud:
+    """The cloud of ``read_las``: XY reprojected to ``crs_out`` if given (the header copy
+    then gets scales and offsets that fit the new coordinates), units checked."""
+    xyz, out_crs, vertical = reproject_xy(
+        xyz, file_crs, crs_out, path, stats, _vertical_from_geokeys(header)
+    )
+    units = units_of(out_crs, vertical=vertical, z_factor=z_factor)
+    _warn_units(units, path)
+    cloud = PointCloud(
+        xyz=xyz,
+        crs=out_crs,
+        units=units,
+        source=str(path),
+        stats=stats,
+        records=records,
+        las_header=copy.deepcopy(header),
+    )
+    if out_crs is not file_crs:
+        cloud.las_header.offsets, cloud.las_header.scales = _offsets_scales(cloud)
+    return cloud
+
+
+def _check_not_emptied(path: Path, stats: ReadStats, filters: _Filters, chunk_size: int) -> None:
+    """Raise :class:`ReadError` when the class or return filter left no point of a file
+    that has points, listing the classes (and point counts) the file holds (counted
+    here, in a second pass: only this error needs them)."""
+    emptied = {
+        reason: count
+        for reason, count in stats.removed.items()
+        if count and (reason.startswith("class not in") or reason.endswith(" return"))
+    }
+    if not emptied:
+        return
+    counts = np.zeros(256, dtype=np.int64)
+    with _open(path) as reader:
+        for chunk in reader.chunk_iterator(chunk_size):
+            cls = np.asarray(chunk.classification).astype(np.int64)
+            counts += np.bincount(cls, minlength=256)[:256]
+    held = ", ".join(f"{c} ({n:,} points)" for c, n in enumerate(counts.tolist()) if n)
+    wanted = filters.wanted
+    asked = f"classes {list(wanted)}" if isinstance(wanted, tuple) else ""
+    returns = "" if filters.returns == "all" else f"{filters.returns} returns"
+    asked = " and ".join(a for a in (asked, returns) if a)
+    removed = ", ".join(f"{r} {n:,}" for r, n in stats.removed.items() if n)
+    raise ReadError(
+        path,
+        f"no points left after keeping {asked} (removed: {removed}); the file holds "
+        f"classes {held}; choose classes among them",
+    )
 
 
 def iter_las_xyz(
@@ -630,6 +685,9 @@ class LasInfo:
     returns: dict[int, int] = field(default_factory=dict)
     withheld: int = 0
     file_size: int = 0
+    details: dict[str, Any] = field(default_factory=dict)
+    """What ``lasinfo`` also shows (:mod:`tin.io._las_details`): header fields, VLRs,
+    dimensions, attribute ranges and oddities."""
 
     @property
     def area(self) -> float:
@@ -643,7 +701,11 @@ class LasInfo:
 
 
 def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None = None) -> LasInfo:
-    """Header facts plus class and return histograms (reads every point, chunk by chunk)."""
+    """Header facts plus class and return histograms, attribute ranges and oddities
+    (reads every point, chunk by chunk). Points outside the header bounds are refused
+    as by :func:`read_las` (:class:`ReadError`: corrupt data, or a stale header)."""
+    from tin.io._las_details import AttributeRanges, header_details
+
     path = Path(path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TinWarning)
@@ -654,9 +716,11 @@ def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None 
             classes: Counter[int] = Counter()
             returns: Counter[int] = Counter()
             withheld = 0
+            ranges = AttributeRanges()
 
             def count(chunk: Any) -> None:
                 nonlocal withheld
+                ranges.add(chunk)
                 c, k = np.unique(np.asarray(chunk.classification), return_counts=True)
                 classes.update(dict(zip(c.tolist(), k.tolist(), strict=True)))
                 r, k = np.unique(np.asarray(chunk.return_number), return_counts=True)
@@ -690,6 +754,7 @@ def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None 
         returns=dict(sorted(returns.items())),
         withheld=withheld,
         file_size=path.stat().st_size,
+        details=header_details(header) | ranges.facts(),
     )
 
 

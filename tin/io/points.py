@@ -10,14 +10,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from tin._deprecation import warn_renamed
 from tin._files import input_file_problem
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
+from tin.raster import BoundingBox
 from tin.units import Units, units_of
+
+if TYPE_CHECKING:
+    import pyproj
 
 __all__ = [
     "PointCloud",
@@ -26,6 +31,7 @@ __all__ = [
     "TinWarning",
     "from_array",
     "as_crs",
+    "reproject_xy",
     "require_input_file",
 ]
 
@@ -52,6 +58,20 @@ class ReadStats:
     @property
     def points_kept(self) -> int:
         return self.points_in_file - sum(self.removed.values())
+
+
+class _CallableBounds(BoundingBox):
+    """A :class:`BoundingBox` that can still be called as the old ``PointCloud.bounds()``
+    method (with a ``DeprecationWarning``), which returned a 6-tuple with z."""
+
+    z_range: tuple[float, float]
+
+    def __call__(self) -> tuple[float, float, float, float, float, float]:
+        warn_renamed("PointCloud.bounds()", "PointCloud.bounds (a property) and .z_range")
+        return (self.left, self.bottom, self.z_range[0], self.right, self.top, self.z_range[1])
+
+    def __repr__(self) -> str:
+        return repr(BoundingBox(*self))
 
 
 @dataclass
@@ -101,13 +121,27 @@ class PointCloud:
     def z(self) -> np.ndarray:
         return self.xyz[:, 2]
 
-    def bounds(self) -> tuple[float, float, float, float, float, float]:
-        """``(xmin, ymin, zmin, xmax, ymax, zmax)``; raises ``ValueError`` if empty."""
+    @property
+    def bounds(self) -> BoundingBox:
+        """XY extent ``(left, bottom, right, top)`` as a :class:`tin.BoundingBox` (see
+        :attr:`z_range` for z); raises ``ValueError`` if empty.
+
+        ``cloud.bounds()``, the earlier method returning ``(xmin, ymin, zmin, xmax, ymax,
+        zmax)``, still works with a ``DeprecationWarning``."""
         if len(self) == 0:
             raise ValueError("an empty point cloud has no bounds")
         lo = self.xyz.min(axis=0)
         hi = self.xyz.max(axis=0)
-        return (float(lo[0]), float(lo[1]), float(lo[2]), float(hi[0]), float(hi[1]), float(hi[2]))
+        box = _CallableBounds(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+        box.z_range = (float(lo[2]), float(hi[2]))
+        return box
+
+    @property
+    def z_range(self) -> tuple[float, float]:
+        """``(zmin, zmax)``; raises ``ValueError`` if empty."""
+        if len(self) == 0:
+            raise ValueError("an empty point cloud has no z range")
+        return float(self.xyz[:, 2].min()), float(self.xyz[:, 2].max())
 
     def field(self, name: str) -> np.ndarray:
         """A LAS dimension of each point (``"classification"``, ``"intensity"``, ...).
@@ -189,3 +223,59 @@ def from_array(xyz: Any, *, crs: Any = None, z_factor: float = 1.0) -> PointClou
     arr[:, 2] *= z_factor
     crs = as_crs(crs)
     return PointCloud(xyz=arr, crs=crs, units=units_of(crs, z_factor=z_factor), source="<array>")
+
+
+def _horizontal(crs: pyproj.CRS) -> pyproj.CRS:
+    """The horizontal part of a compound CRS (the CRS itself otherwise)."""
+    if crs.is_compound:
+        return next((c for c in crs.sub_crs_list if not c.is_vertical), crs)
+    return crs
+
+
+def reproject_xy(
+    xyz: np.ndarray,
+    crs: pyproj.CRS | None,
+    crs_out: Any,
+    path: object,
+    stats: ReadStats,
+    vertical: tuple[str, float | None, str] | None = None,
+) -> tuple[np.ndarray, pyproj.CRS | None, tuple[str, float | None, str] | None]:
+    """``(xyz, crs, vertical)`` after reprojecting XY from ``crs`` to ``crs_out``.
+
+    XY go through pyproj's ``Transformer`` (``always_xy=True``: x is easting or
+    longitude); Z is kept as it is, in its unit. ``vertical`` is the file's
+    ``(name, metres per unit, source)`` of Z, and the result keeps it (from a compound
+    CRS's vertical part, or the XY unit of ``crs`` that Z was assumed to share, when the
+    file gave none), so that the Z unit survives a reprojection: Z in feet under a feet
+    CRS is still feet after reprojecting to UTM, and the units mismatch check says so.
+    ``crs_out=None`` changes nothing. Raises :class:`ReadError` when the file has no CRS
+    or points do not transform.
+    """
+    if crs_out is None:
+        return xyz, crs, vertical
+    target = as_crs(crs_out)
+    if crs is None:
+        raise ReadError(path, "crs_out needs the CRS of the points; set crs to say what it is")
+    if vertical is None:  # Z keeps the unit it had: say so, as the new CRS cannot
+        known = units_of(crs)
+        if known.vertical is not None and known.vertical_source == "vertical CRS":
+            vertical = (known.vertical, known.vertical_factor, known.vertical_source)
+        elif known.vertical is not None and known.vertical_source == "assumed same as XY":
+            vertical = (known.vertical, known.vertical_factor, f"XY unit of {crs.name}")
+    if target is None or _horizontal(crs).equals(_horizontal(target), ignore_axis_order=True):
+        return xyz, crs if target is None else target, vertical
+    from pyproj import Transformer
+
+    transformer = Transformer.from_crs(_horizontal(crs), _horizontal(target), always_xy=True)
+    x, y = transformer.transform(xyz[:, 0], xyz[:, 1])
+    out = np.ascontiguousarray(np.column_stack([x, y, xyz[:, 2]]), dtype=np.float64)
+    bad = ~np.isfinite(out[:, :2]).all(axis=1)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise ReadError(
+            path,
+            f"{int(bad.sum()):,} point(s) cannot be reprojected from {crs.name} to "
+            f"{target.name}, the first ({xyz[row, 0]!r}, {xyz[row, 1]!r}); is the CRS right?",
+        )
+    stats.notes.append(f"XY reprojected from {crs.name} to {target.name} (Z kept)")
+    return out, target, vertical

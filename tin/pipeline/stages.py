@@ -43,6 +43,9 @@ class RunState:
     counts: dict[str, int] = field(default_factory=dict)
     outputs: list[tuple[Stage, Path]] = field(default_factory=list)
     after_commit: list[Callable[[], None]] = field(default_factory=list)  # once outputs are final
+    # The first stage that needs slope, aspect or hillshade, as (label, band): a
+    # geographic CRS is refused right after reading, not after triangulating.
+    needs_gradient: tuple[str, str] | None = None
 
     @property
     def points(self) -> io.PointCloud:
@@ -66,7 +69,7 @@ def _reader_kwargs(stage: Stage, names: tuple[str, ...]) -> dict[str, Any]:
 
 def read_las_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
-    kwargs = _reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor", "chunk_size"))
+    kwargs = _reader_kwargs(stage, ("bbox", "z_range", "crs", "crs_out", "z_factor", "chunk_size"))
     classes = o["classes"] if isinstance(o["classes"], str) else list(o["classes"])
     cloud = io.read_las(
         o["path"],
@@ -91,7 +94,7 @@ def read_text_stage(stage: Stage, state: RunState) -> str:
         columns=o["columns"],
         comment=o["comment"] or None,
         progress=state.progress.callback("reading"),
-        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")),
+        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "crs_out", "z_factor")),
     )
     return _after_read(cloud, state)
 
@@ -102,12 +105,21 @@ def read_raster_stage(stage: Stage, state: RunState) -> str:
         o["path"],
         band_index=o["band_index"],
         progress=state.progress.callback("reading"),
-        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "z_factor")),
+        **_reader_kwargs(stage, ("bbox", "z_range", "crs", "crs_out", "z_factor")),
     )
     return _after_read(cloud, state)
 
 
 def _after_read(cloud: io.PointCloud, state: RunState) -> str:
+    if state.needs_gradient is not None:
+        from tin.errors import UnitsError
+        from tin.units import require_projected_points
+
+        label, band = state.needs_gradient
+        try:
+            require_projected_points(cloud.crs, band, cloud.xyz[:, :2])
+        except UnitsError as exc:
+            raise PipelineError(label, str(exc)) from None
     state.cloud = cloud
     stats = cloud.stats
     state.counts["points_in"] = stats.points_in_file
@@ -178,7 +190,7 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
     policy = stage.options["duplicate_policy"]
     with state.progress.spinner("triangulating"):
         try:
-            tin = TIN.from_points(cloud.xyz, crs=cloud.crs, duplicate_policy=policy)
+            tin = TIN.from_points(cloud, duplicate_policy=policy)
         except DegenerateInputError as exc:
             raise PipelineError(stage.label, f"cannot triangulate the points: {exc}") from None
     state.tin = tin

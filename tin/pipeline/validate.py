@@ -464,6 +464,14 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                 f"{stage.type} is not available in a tiled run (a tiled run has the stages "
                 f"{', '.join(_TILED_STAGES)}); remove tile_size and read one file to use it",
             )
+    for stage in stages:
+        if stage.type == "read.las" and stage.options.get("crs_out") is not None:
+            out.add(
+                stage.label,
+                "crs_out",
+                "reprojection is not available in a tiled run; reproject the files first "
+                "(e.g. with pdal translate or las2las)",
+            )
     if not rasters:
         out.add(None, "stages", "a tiled run writes rasters: add a write.raster stage")
     for stage in rasters[1:]:

@@ -50,6 +50,7 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
     from tin.delaunay import Triangulation
+    from tin.io.points import PointCloud
 
 __all__ = ["Area", "TIN", "DUPLICATE_POLICIES", "LocalFrame", "local_frame"]
 
@@ -434,7 +435,7 @@ class TIN:
     @classmethod
     def from_points(
         cls,
-        xyz: ArrayLike,
+        xyz: ArrayLike | PointCloud,
         *,
         crs: Any = None,
         duplicate_policy: str = "first",
@@ -444,12 +445,18 @@ class TIN:
     ) -> TIN:
         """Triangulate the XY of ``xyz`` (n, 3) and lift it by its z column.
 
-        ``duplicate_policy`` chooses the z of XY duplicates; ``origin`` and ``frame`` the
-        arithmetic frame (see :class:`TIN`).
+        ``xyz`` may be a :class:`tin.PointCloud` (what the readers return): its
+        coordinates are used and its CRS, unless ``crs`` is given. ``duplicate_policy``
+        chooses the z of XY duplicates; ``origin`` and ``frame`` the arithmetic frame (see
+        :class:`TIN`).
         """
         from tin.delaunay import triangulate
+        from tin.io.points import PointCloud
 
         policy = renamed_keyword("duplicates", duplicates, "duplicate_policy", duplicate_policy)
+        if isinstance(xyz, PointCloud):
+            crs = xyz.crs if crs is None else crs
+            xyz = xyz.xyz
         arr = np.asarray(xyz)
         if arr.ndim != 2 or arr.shape[1] != 3:
             raise ValueError(f"xyz must have shape (n, 3); got {arr.shape}")
@@ -500,7 +507,24 @@ class TIN:
             f"crs={crs!r})"
         )
 
+    def _repr_png_(self) -> bytes:
+        """A small preview for notebooks: the elevation raster of the TIN at about
+        :data:`tin._preview.PREVIEW_PIXELS` cells along its longer side, shaded."""
+        from tin._preview import PREVIEW_PIXELS
+
+        box = self.bounds
+        side = max(box.right - box.left, box.top - box.bottom)
+        resolution = side / PREVIEW_PIXELS if side > 0 else 1.0
+        return self.rasterize(resolution)._repr_png_()
+
     # ------------------------------------------------------------------ geometry
+    @property
+    def bounds(self) -> Bounds:
+        """XY extent of the vertices ``(left, bottom, right, top)``, a
+        :class:`tin.BoundingBox` in CRS units."""
+        lo, hi = self._xy.min(axis=0), self._xy.max(axis=0)
+        return Bounds(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+
     def _cached(self, key: str, compute: Callable[[], Any]) -> Any:
         if key not in self._cache:
             self._cache[key] = compute()
@@ -554,16 +578,28 @@ class TIN:
         n = self.vertex_normals  # the plane with this normal has gradient (-nx/nz, -ny/nz)
         return -n[:, 0] / n[:, 2], -n[:, 1] / n[:, 2]
 
+    def _require_projected(self, band: str) -> None:
+        """:class:`tin.errors.UnitsError` for a slope, aspect or hillshade of a TIN whose
+        CRS is geographic (XY in degrees): the gradient would mix degrees and metres."""
+        from tin.units import require_projected_points
+
+        require_projected_points(self.crs, band, self._xy)
+
     def slope(self, units: str = "degrees", *, per: str = "face") -> np.ndarray:
         """Slope of each face (``per="face"``) or vertex (``per="vertex"``, from the vertex
-        normal), in ``"degrees"`` (0-90) or ``"percent"`` (100 * rise / run)."""
+        normal), in ``"degrees"`` (0-90) or ``"percent"`` (100 * rise / run).
+
+        Raises :class:`tin.errors.UnitsError` when the CRS is geographic (degrees)."""
         terrain.check_units(units)
+        self._require_projected("slope")
         return terrain.slope_from_gradient(*self._gradient_per(per), units)
 
     def aspect(self, *, per: str = "face", flat: float = np.nan) -> np.ndarray:
         """Downhill direction of each face or vertex, degrees clockwise from north in
         ``[0, 360)`` (GDAL's convention). Flat faces get ``flat`` (NaN by default; ``gdaldem``
-        uses -9999, or 0 with ``-zero_for_flat``)."""
+        uses -9999, or 0 with ``-zero_for_flat``). A geographic CRS is an error, as for
+        :meth:`slope`."""
+        self._require_projected("aspect")
         return terrain.aspect_from_gradient(*self._gradient_per(per), flat=flat)
 
     @property
@@ -703,6 +739,10 @@ class TIN:
             Vertical exaggeration applied to gradients for slope and hillshade (``gdaldem
             -z``; the reciprocal of ``gdaldem slope -s``).
 
+        Slope, aspect and hillshade of a TIN whose CRS is geographic (XY in degrees) raise
+        :class:`tin.errors.UnitsError` (reproject the points first, see ``crs_out`` of the
+        readers).
+
         Cell centres exactly on an edge shared by two triangles belong to the one on their
         +x side (above, for a horizontal edge); centres on the hull boundary are inside.
         The scan runs on numba's threads (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``),
@@ -710,6 +750,7 @@ class TIN:
         """
         nodata = real_number("nodata", nodata, allow_nan=True)
         options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
+        self._require_projected(band)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
         nrows, ncols = _grid_shape(grid, xres, yres, band)
@@ -756,6 +797,7 @@ class TIN:
 
         nodata = real_number("nodata", nodata, allow_nan=True)
         options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
+        self._require_projected(band)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
         self._keep(max_edge)  # a bad max_edge fails before the file is created

@@ -19,6 +19,7 @@ import numpy as np
 from affine import Affine
 
 from tin._checks import real_number
+from tin.crs import as_crs
 from tin.errors import DegenerateInputError
 from tin.raster import Bounds, Raster
 from tin.surface.model import TIN, BandOptions, LocalFrame, grid_bounds, local_frame
@@ -26,6 +27,7 @@ from tin.surface.options import DUPLICATE_POLICIES
 from tin.tiling.certify import BinGrid, Region, convex_hull
 from tin.tiling.grid import TileGrid
 from tin.tiling.task import TileContext, compute_tile
+from tin.units import require_projected_points
 
 __all__ = ["TileReport", "rasterize_tiled", "first_buffer", "hull_in_frame"]
 
@@ -225,6 +227,7 @@ def rasterize_tiled(
     nodata = real_number("nodata", nodata, allow_nan=True)
     options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
     points = _as_xyz(xyz)
+    require_projected_points(as_crs(crs), band, points[:, :2])  # no slope of degrees
     ctx, source, box = _context(
         points, resolution, bounds, tile_size, origin, options, max_edge, duplicate_policy,
         _certify,

@@ -38,6 +38,7 @@ from tin.tiling.certify import BinGrid, Region
 from tin.tiling.grid import TileGrid, Window
 from tin.tiling.memory import BINS_PER_TILE, check_duplicate_policy, first_buffer, hull_in_frame
 from tin.tiling.task import TileContext, TileMesh, compute_tile
+from tin.units import require_projected_points
 
 __all__ = ["RasterTarget", "TiledRun", "TiledResult", "TileJob", "run_tile", "run_tiled"]
 
@@ -373,6 +374,11 @@ def _plan(run: TiledRun, targets: Sequence[RasterTarget]) -> _Plan:
 
     infos = survey(expand_inputs(run.inputs), crs=run.crs)
     crs = common_crs(infos)
+    corners = np.array(
+        [[i.bounds[0], i.bounds[1]] for i in infos] + [[i.bounds[3], i.bounds[4]] for i in infos]
+    )
+    for target in targets:  # no slope of degrees: refused before any point is read
+        require_projected_points(crs, target.options.band, corners)
     xres, yres = TIN._resolution(run.resolution)
     if run.tile_size == "auto":
         tile_size = _auto_tile_size(infos, xres, yres)
