@@ -14,6 +14,7 @@ Conventions
 from __future__ import annotations
 
 import numbers
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -30,6 +31,9 @@ from tin.delaunay._build import (
 from tin.delaunay._finish import hull_cycle
 from tin.delaunay.ordering import in_query_order
 from tin.errors import DegenerateInputError
+
+if TYPE_CHECKING:
+    from tin.analysis.voronoi import VoronoiDiagram
 
 __all__ = ["Triangulation", "locate_points", "triangulate"]
 
@@ -228,6 +232,20 @@ class Triangulation:
         Any order of queries is fast: they are answered in a Hilbert order internally.
         """
         return locate_points(self.points, self.triangles, self.neighbors, x, y)
+
+    def voronoi(self, bounds: tuple[float, float, float, float] | None = None) -> VoronoiDiagram:
+        """The Voronoi diagram of the distinct points, the dual of this triangulation.
+
+        One convex cell per distinct XY position (the kept row of each duplicate group),
+        built from the circumcentres of the triangles around it and clipped to ``bounds``
+        ``(left, bottom, right, top)`` in CRS units; by default the points' bounding box
+        grown by 10 % of its width and height on each side. See
+        :mod:`tin.analysis.voronoi` for the conventions.
+        """
+        from tin.analysis.voronoi import voronoi_cells
+
+        sites = np.flatnonzero(self.duplicates == np.arange(self.n_points))
+        return voronoi_cells(self.points, self.triangles, self.neighbors, sites, bounds)
 
     # ------------------------------------------------------------------ updates
     def insert(self, points: ArrayLike) -> np.ndarray:

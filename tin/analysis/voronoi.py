@@ -1,0 +1,159 @@
+"""The Voronoi diagram, the dual of the Delaunay triangulation (the seed's last part).
+
+:func:`voronoi_cells` builds the cell of every distinct vertex of a mesh from its
+triangles' circumcentres (numba, :mod:`tin.analysis._voronoi`); :meth:`tin.Triangulation.
+voronoi` is the public entry point.
+
+Conventions
+-----------
+* The cell of site ``p`` is the set of points at least as close to ``p`` as to any other
+  site, intersected with the clip box ``bounds = (left, bottom, right, top)``. Unbounded
+  cells (sites on the convex hull) are therefore closed by the box. The default box is
+  the sites' bounding box grown on every side by 10 % of its width and height.
+* Cells are convex polygons, vertices counter-clockwise, the first vertex not repeated.
+* Coordinates are in the input's units (CRS units). All geometry is computed in local
+  coordinates (an integer origin subtracted, as for :class:`tin.TIN`), so UTM-sized input
+  keeps full float64 precision in the circumcentres.
+* Sites are the distinct XY positions: rows merged as duplicates by the triangulation
+  have no cell of their own (their kept row's cell is theirs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tin.analysis import _voronoi
+from tin.raster import Bounds
+
+__all__ = ["VoronoiDiagram", "default_voronoi_bounds", "voronoi_cells"]
+
+MARGIN = 0.1
+"""Share of the sites' width and height added on each side of the default clip box."""
+
+
+@dataclass(frozen=True)
+class VoronoiDiagram:
+    """Voronoi cells as flat arrays.
+
+    Attributes
+    ----------
+    vertices : (k, 2) float64
+        Cell vertices, CRS units; cell ``i`` is ``vertices[offsets[i]:offsets[i + 1]]``,
+        counter-clockwise, not closed (first vertex not repeated). A cell wholly outside
+        a user-given ``bounds`` has no vertices.
+    offsets : (c + 1,) int64
+        Start of each cell in ``vertices``.
+    sites : (c,) int64
+        Row of the input points (``Triangulation.points``) whose cell this is, ascending.
+    site_xy : (c, 2) float64
+        XY of each site.
+    bounds : Bounds
+        The clip box (left, bottom, right, top).
+    origin : (float, float)
+        The local origin the geometry was computed in.
+    """
+
+    vertices: np.ndarray
+    offsets: np.ndarray
+    sites: np.ndarray
+    site_xy: np.ndarray
+    bounds: Bounds
+    origin: tuple[float, float]
+
+    def __len__(self) -> int:
+        return int(self.sites.shape[0])
+
+    def cell(self, i: int) -> np.ndarray:
+        """(k, 2) vertices of cell ``i`` (CCW, not closed)."""
+        return self.vertices[self.offsets[i] : self.offsets[i + 1]]
+
+    def areas(self) -> np.ndarray:
+        """(c,) area of each clipped cell, squared CRS units (shoelace, local coordinates)."""
+        x = self.vertices[:, 0] - self.origin[0]
+        y = self.vertices[:, 1] - self.origin[1]
+        counts = np.diff(self.offsets)
+        cell = np.repeat(np.arange(len(self)), counts)
+        nxt = np.arange(x.size) + 1
+        ends = self.offsets[1:] - 1
+        nxt[ends[counts > 0]] = self.offsets[:-1][counts > 0]  # wrap each cell to its start
+        cross = x * y[nxt] - x[nxt] * y
+        return 0.5 * np.bincount(cell, weights=cross, minlength=len(self))
+
+    def to_shapely(self) -> Any:
+        """The cells as a NumPy object array of :class:`shapely.Polygon` (empty polygons for
+        cells outside the box). Needs shapely 2 (the ``vector`` extra)."""
+        import shapely
+
+        counts = np.diff(self.offsets)
+        out = np.empty(len(self), dtype=object)
+        full = counts >= 3
+        out[~full] = shapely.Polygon()
+        if full.any():
+            index = np.repeat(np.arange(int(full.sum())), counts[full])
+            take = np.concatenate(
+                [np.arange(a, b) for a, b in zip(self.offsets[:-1][full], self.offsets[1:][full])]
+            )
+            out[full] = shapely.polygons(shapely.linearrings(self.vertices[take], indices=index))
+        return out
+
+
+def default_voronoi_bounds(xy: np.ndarray) -> Bounds:
+    """The sites' bounding box grown on each side by :data:`MARGIN` of its extent."""
+    left, bottom = xy.min(axis=0)
+    right, top = xy.max(axis=0)
+    dx, dy = (right - left) * MARGIN, (top - bottom) * MARGIN
+    return Bounds(float(left - dx), float(bottom - dy), float(right + dx), float(top + dy))
+
+
+def _check_bounds(bounds: Any) -> Bounds:
+    try:
+        box = Bounds(*(float(v) for v in bounds))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"bounds must be (left, bottom, right, top): {exc}") from None
+    if not all(np.isfinite(box)) or not (box.left < box.right and box.bottom < box.top):
+        raise ValueError(f"bounds must be finite with left < right and bottom < top, got {box}")
+    return box
+
+
+def voronoi_cells(
+    points: np.ndarray,
+    triangles: np.ndarray,
+    neighbors: np.ndarray,
+    sites: np.ndarray,
+    bounds: Any = None,
+) -> VoronoiDiagram:
+    """Voronoi cells of ``sites`` (rows of ``points``) from a Delaunay mesh.
+
+    ``points`` (n, 2) float64, ``triangles`` (m, 3) CCW and ``neighbors`` (m, 3) as in
+    :class:`tin.Triangulation`; ``sites`` are the rows that are distinct vertices of the
+    mesh (each must appear in a triangle). ``bounds`` is the clip box, CRS units (see the
+    module docstring for the default).
+    """
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    sites = np.ascontiguousarray(sites, dtype=np.int64)
+    site_xy = points[sites]
+    box = default_voronoi_bounds(site_xy) if bounds is None else _check_bounds(bounds)
+    origin = (float(np.floor(site_xy[:, 0].min())), float(np.floor(site_xy[:, 1].min())))
+    lx = points[:, 0] - origin[0]
+    ly = points[:, 1] - origin[1]
+    local_box = np.array(
+        [box.left - origin[0], box.bottom - origin[1], box.right - origin[0], box.top - origin[1]]
+    )
+    triangles = np.ascontiguousarray(triangles, dtype=np.int64)
+    neighbors = np.ascontiguousarray(neighbors, dtype=np.int64)
+    cx, cy, rep = _voronoi.circumcentres(
+        points[:, 0].copy(), points[:, 1].copy(), lx, ly, triangles, neighbors
+    )
+    start, corner, on_hull = _voronoi.site_starts(triangles, neighbors, points.shape[0])
+    if (start[sites] < 0).any():
+        raise ValueError("every site must be a vertex of a triangle")
+    args = (lx, ly, triangles, neighbors, cx, cy, rep, local_box, sites, start, corner, on_hull)
+    counts = _voronoi.cell_counts(*args)
+    offsets = np.zeros(sites.size + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    local = _voronoi.fill_cells(*args, offsets)
+    vertices = np.column_stack([local[:, 0] + origin[0], local[:, 1] + origin[1]])
+    return VoronoiDiagram(vertices, offsets, sites, site_xy, box, origin)
