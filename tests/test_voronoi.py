@@ -35,7 +35,7 @@ def _check_cells(tri, diagram, rtol=1e-9):
     scale = max(b.right - b.left, b.top - b.bottom)
     neighbours = _neighbours(tri)
     pts = tri.points
-    for site, cell in zip(diagram.sites, _cells(diagram)):
+    for site, cell in zip(diagram.sites, _cells(diagram), strict=True):
         assert len(cell) >= 3
         c = cell - diagram.origin
         s = pts[site] - diagram.origin
@@ -45,7 +45,7 @@ def _check_cells(tri, diagram, rtol=1e-9):
         assert (turn >= -1e-12 * scale**2).all(), "not convex / not CCW"
         to_site = (c[:, 0] - s[0]) * e[:, 1] - (c[:, 1] - s[1]) * e[:, 0]
         assert (to_site >= -1e-12 * scale**2).all(), "site outside its cell"
-        for p, q in zip(cell, np.roll(cell, -1, axis=0)):
+        for p, q in zip(cell, np.roll(cell, -1, axis=0), strict=True):
             on_box = any(
                 abs(p[k] - v) <= 1e-12 * scale and abs(q[k] - v) <= 1e-12 * scale
                 for k, v in ((0, b.left), (0, b.right), (1, b.bottom), (1, b.top))

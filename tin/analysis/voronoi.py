@@ -91,12 +91,9 @@ class VoronoiDiagram:
         out = np.empty(len(self), dtype=object)
         full = counts >= 3
         out[~full] = shapely.Polygon()
-        if full.any():
+        if full.any():  # a cell has 0 or >= 3 vertices: the vertices are the full cells'
             index = np.repeat(np.arange(int(full.sum())), counts[full])
-            take = np.concatenate(
-                [np.arange(a, b) for a, b in zip(self.offsets[:-1][full], self.offsets[1:][full])]
-            )
-            out[full] = shapely.polygons(shapely.linearrings(self.vertices[take], indices=index))
+            out[full] = shapely.polygons(shapely.linearrings(self.vertices, indices=index))
         return out
 
 
