@@ -49,6 +49,8 @@ if TYPE_CHECKING:
     import trimesh
     from numpy.typing import ArrayLike
 
+    from tin.analysis.contours import Contours
+    from tin.analysis.voronoi import VoronoiDiagram
     from tin.delaunay import Triangulation
 
 __all__ = ["Area", "TIN", "DUPLICATE_POLICIES", "LocalFrame", "local_frame"]
@@ -917,6 +919,35 @@ class TIN:
         if self._z_scale != 1.0:
             elevation /= self._z_scale
         return owner, elevation
+
+    # ------------------------------------------------------------------ analysis
+    def contours(
+        self,
+        interval: float | None = None,
+        base: float = 0.0,
+        levels: ArrayLike | None = None,
+        *,
+        max_edge: float | None = None,
+    ) -> Contours:
+        """Contour lines cut exactly from the facets, every ``interval`` from ``base`` (z
+        units) or at the given ``levels``; see :mod:`tin.analysis.contours`.
+
+        Each line vertex lies on a TIN edge at the exact height; lines are closed where
+        they close and open at the hull or at triangles left out by ``max_edge`` (CRS
+        units, as in :meth:`rasterize`). A vertex exactly on a level counts as slightly
+        above it, so nothing is duplicated or lost there.
+        """
+        from tin.analysis.contours import contour_lines
+
+        return contour_lines(self, interval, base, levels, max_edge)
+
+    def voronoi(self, bounds: tuple[float, float, float, float] | None = None) -> VoronoiDiagram:
+        """The Voronoi cells of the TIN's vertices (``sites`` are rows of
+        :attr:`vertices`), clipped to ``bounds``; see :meth:`tin.Triangulation.voronoi`."""
+        from tin.analysis.voronoi import voronoi_cells
+
+        sites = np.arange(self.n_vertices)
+        return voronoi_cells(self._xy, self.triangles, self.neighbors, sites, bounds)
 
     # ------------------------------------------------------------------ meshes
     def to_trimesh(self, offset: Any = None) -> trimesh.Trimesh:
