@@ -24,6 +24,7 @@ from tin.cli.info import cmd_info
 from tin.cli.interrupts import Interrupts, caused_by_interrupt
 from tin.cli.run import cmd_dem, cmd_run
 from tin.cli.stages import cmd_stages
+from tin.cli.vector import add_vector_commands
 
 if TYPE_CHECKING:
     from typing import TypeAlias
@@ -149,6 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_info(sub, [common])
     _add_dem(sub, [common, runopts])
     _add_stages(sub, [common])
+    add_vector_commands(sub, [common, runopts])  # tin contours, tin voronoi
     return parser
 
 

@@ -328,6 +328,9 @@ _MAX_EDGE = Option(
     "cells inside triangles with an edge longer than this are nodata",
 )
 
+# vector outputs the run can stage as one file (a Shapefile is several)
+_VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json")
+
 STAGES: dict[str, StageSpec] = {
     spec.type: spec
     for spec in (
@@ -578,6 +581,46 @@ STAGES: dict[str, StageSpec] = {
             ),
             needs="tin",
             runner="tin.pipeline.stages:write_png_stage",
+        ),
+        StageSpec(
+            "write.voronoi",
+            "write",
+            "the Voronoi cells of the TIN's vertices (site, z, area), GeoPackage or GeoJSON",
+            _opts(
+                path=Option(
+                    string,
+                    REQUIRED,
+                    "output .gpkg/.geojson (relative to output_dir; .gpkg needs pyogrio)",
+                    path="output",
+                    suffixes=_VECTOR_SUFFIXES,
+                ),
+                bounds=Option(
+                    numbers(4, "[left, bottom, right, top]", ((0, 2), (1, 3))),
+                    None,
+                    "clip box of the cells; default: the points' box grown by 10 %",
+                ),
+            ),
+            needs="tin",
+            runner="tin.pipeline.stages:write_voronoi_stage",
+        ),
+        StageSpec(
+            "write.contours",
+            "write",
+            "contour lines cut from the TIN (elevation, closed, length), GeoPackage or GeoJSON",
+            _opts(
+                path=Option(
+                    string,
+                    REQUIRED,
+                    "output .gpkg/.geojson (relative to output_dir; .gpkg needs pyogrio)",
+                    path="output",
+                    suffixes=_VECTOR_SUFFIXES,
+                ),
+                interval=Option(number(positive=True), REQUIRED, "vertical spacing, z units"),
+                base=Option(number(), 0.0, "a level every interval from this one"),
+                max_edge=_MAX_EDGE,
+            ),
+            needs="tin",
+            runner="tin.pipeline.stages:write_contours_stage",
         ),
     )
 }

@@ -304,3 +304,37 @@ def write_png_stage(stage: Stage, state: RunState) -> str:
         f"hillshade + slope at {_length(o['resolution'], state)}: {_coverage(shade)} "
         f"-> {o['path'].name}"
     )
+
+
+# ---------------------------------------------------------------------------- vectors
+def write_voronoi_stage(stage: Stage, state: RunState) -> str:
+    """The Voronoi cells of the TIN's vertices (:func:`tin.analysis.vector.write_tin_voronoi`)."""
+    from tin.analysis.vector import write_tin_voronoi
+
+    o = stage.options
+    tmp = state.staging.temp_path(o["path"])
+    try:
+        _, diagram = write_tin_voronoi(state.surface, tmp, bounds=o["bounds"])
+    except (ValueError, ImportError) as exc:
+        raise PipelineError(stage.label, str(exc)) from None
+    state.outputs.append((stage, o["path"]))
+    return f"{len(diagram):,} Voronoi cells -> {o['path'].name}"
+
+
+def write_contours_stage(stage: Stage, state: RunState) -> str:
+    """Contour lines of the TIN (:func:`tin.analysis.vector.write_tin_contours`)."""
+    from tin.analysis.vector import write_tin_contours
+
+    o = stage.options
+    tmp = state.staging.temp_path(o["path"])
+    try:
+        _, contours = write_tin_contours(
+            state.surface, tmp, interval=o["interval"], base=o["base"], max_edge=o.get("max_edge")
+        )
+    except (ValueError, ImportError) as exc:
+        raise PipelineError(stage.label, str(exc)) from None
+    state.outputs.append((stage, o["path"]))
+    return (
+        f"{len(contours):,} contour lines every {o['interval']:g} "
+        f"({int(contours.closed.sum()):,} closed) -> {o['path'].name}"
+    )
