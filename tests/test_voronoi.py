@@ -72,7 +72,7 @@ def test_random_cells_are_valid(n, seed):
     pts = np.random.default_rng(seed).random((n, 2)) * 100
     tri = tin.triangulate(pts)
     diagram = tri.voronoi()
-    assert len(diagram) == n and (diagram.sites == np.arange(n)).all()
+    assert len(diagram) == n and (np.sort(diagram.sites) == np.arange(n)).all()
     _check_cells(tri, diagram)
 
 
@@ -103,7 +103,7 @@ def test_finite_cells_equal_scipy(offset):
             and (verts[:, 1] < b.top).all()
         ):
             continue
-        ours = diagram.cell(i)
+        ours = diagram.site_cell(i)
         assert len(ours) == len(verts)
         # same vertex set (scipy's order is not ours): match every vertex to its nearest
         d = np.hypot(*(ours[:, None, :] - verts[None, :, :]).transpose(2, 0, 1))
@@ -159,7 +159,7 @@ def test_six_point_example_matches_exact_geometry():
     _check_cells(tri, diagram)
     for i in range(6):
         expected = _exact_cell(SIX, i, box)
-        ours = diagram.cell(i)
+        ours = diagram.site_cell(i)
         assert len(ours) == len(expected), i
         d = np.hypot(*(ours[:, None, :] - expected[None, :, :]).transpose(2, 0, 1))
         assert d.min(axis=1).max() <= 1e-12 and d.min(axis=0).max() <= 1e-12, i
@@ -175,11 +175,12 @@ def test_grid_cocircular_cells_are_unit_squares(offset):
     diagram = tri.voronoi()
     _check_cells(tri, diagram)
     inner = (g[:, 0] > 0) & (g[:, 0] < 11) & (g[:, 1] > 0) & (g[:, 1] < 8)
-    counts = np.diff(diagram.offsets)
+    by_site = np.argsort(diagram.sites)
+    counts = np.diff(diagram.offsets)[by_site]
     assert (counts[inner] == 4).all()  # the cocircular circumcentres collapse to 4 corners
-    assert np.abs(diagram.areas()[inner] - 1.0).max() <= 1e-9
+    assert np.abs(diagram.areas()[by_site][inner] - 1.0).max() <= 1e-9
     for i in np.flatnonzero(inner)[:20]:
-        cell = diagram.cell(i) - offset
+        cell = diagram.site_cell(i) - offset
         assert np.abs(np.abs(cell - g[i]) - 0.5).max() <= 1e-9
 
 
@@ -188,7 +189,9 @@ def test_duplicates_and_collinear_hull_runs():
     pts = np.concatenate([pts, pts[[0, 7, 12]]])  # three duplicate rows
     tri = tin.triangulate(pts)
     diagram = tri.voronoi()
-    assert len(diagram) == 13 and (diagram.sites == np.arange(13)).all()
+    assert len(diagram) == 13 and (np.sort(diagram.sites) == np.arange(13)).all()
+    with pytest.raises(KeyError):
+        diagram.site_cell(13)  # a duplicate merged into row 0
     _check_cells(tri, diagram)
 
 
@@ -214,4 +217,4 @@ def test_to_shapely():
     polygons = diagram.to_shapely()
     assert len(polygons) == 100
     assert np.allclose(shapely.area(polygons), diagram.areas())
-    assert shapely.contains_xy(polygons, pts[:, 0], pts[:, 1]).all()
+    assert shapely.contains_xy(polygons, *diagram.site_xy.T).all()

@@ -20,7 +20,7 @@ Conventions
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -47,7 +47,9 @@ class VoronoiDiagram:
     offsets : (c + 1,) int64
         Start of each cell in ``vertices``.
     sites : (c,) int64
-        Row of the input points (``Triangulation.points``) whose cell this is, ascending.
+        Row of the input points (``Triangulation.points``) whose cell this is. Cells come
+        in the mesh's space-filling (Hilbert) order, not in row order: nearby cells are
+        near each other in the arrays; :meth:`site_cell` finds a row's cell.
     site_xy : (c, 2) float64
         XY of each site.
     bounds : Bounds
@@ -62,6 +64,7 @@ class VoronoiDiagram:
     site_xy: np.ndarray
     bounds: Bounds
     origin: tuple[float, float]
+    _cell_of: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def __len__(self) -> int:
         return int(self.sites.shape[0])
@@ -69,6 +72,19 @@ class VoronoiDiagram:
     def cell(self, i: int) -> np.ndarray:
         """(k, 2) vertices of cell ``i`` (CCW, not closed)."""
         return self.vertices[self.offsets[i] : self.offsets[i + 1]]
+
+    def site_cell(self, row: int) -> np.ndarray:
+        """(k, 2) vertices of the cell of input row ``row`` (KeyError if it has none: a
+        duplicate merged into another row)."""
+        if self._cell_of is None:
+            lookup = np.full(int(self.sites.max()) + 1, -1, dtype=np.int64)
+            lookup[self.sites] = np.arange(len(self))
+            object.__setattr__(self, "_cell_of", lookup)
+        assert self._cell_of is not None
+        i = int(self._cell_of[row]) if 0 <= row < self._cell_of.size else -1
+        if i < 0:
+            raise KeyError(f"row {row} is not a site of this diagram")
+        return self.cell(i)
 
     def areas(self) -> np.ndarray:
         """(c,) area of each clipped cell, squared CRS units (shoelace, local coordinates)."""
@@ -115,6 +131,21 @@ def _check_bounds(bounds: Any) -> Bounds:
     return box
 
 
+def _in_space_order(
+    lx: np.ndarray, ly: np.ndarray, triangles: np.ndarray, neighbors: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh renumbered along a Hilbert curve of the triangles' centroids (int64).
+
+    A triangulation's triangles are numbered in the order the build happened to leave
+    them, so the triangles around one vertex lie far apart in memory; the walks around
+    the sites then miss the cache at every step. In space order they are near each other
+    (measured: about 4x faster cells at 10^5 to 10^6 points)."""
+    from tin.delaunay.ordering import query_order
+
+    gx, gy = _voronoi.centroid_sums(lx, ly, triangles)
+    return _voronoi.permute_mesh(triangles, neighbors, query_order(gx, gy))
+
+
 def voronoi_cells(
     points: np.ndarray,
     triangles: np.ndarray,
@@ -131,26 +162,27 @@ def voronoi_cells(
     """
     points = np.ascontiguousarray(points, dtype=np.float64)
     sites = np.ascontiguousarray(sites, dtype=np.int64)
-    site_xy = points[sites]
-    box = default_voronoi_bounds(site_xy) if bounds is None else _check_bounds(bounds)
-    origin = (float(np.floor(site_xy[:, 0].min())), float(np.floor(site_xy[:, 1].min())))
+    if sites.size == 0:
+        raise ValueError("no sites")
+    low, high = points.min(axis=0), points.max(axis=0)  # every row is at a site's XY
+    box = default_voronoi_bounds(np.array([low, high])) if bounds is None else _check_bounds(bounds)
+    origin = (float(np.floor(low[0])), float(np.floor(low[1])))
     lx = points[:, 0] - origin[0]
     ly = points[:, 1] - origin[1]
     local_box = np.array(
         [box.left - origin[0], box.bottom - origin[1], box.right - origin[0], box.top - origin[1]]
     )
-    triangles = np.ascontiguousarray(triangles, dtype=np.int64)
-    neighbors = np.ascontiguousarray(neighbors, dtype=np.int64)
-    cx, cy, rep = _voronoi.circumcentres(
-        points[:, 0].copy(), points[:, 1].copy(), lx, ly, triangles, neighbors
-    )
+    triangles, neighbors = _in_space_order(lx, ly, triangles, neighbors)
+    cx, cy, rep = _voronoi.circumcentres(points[:, 0], points[:, 1], lx, ly, triangles, neighbors)
     start, corner, on_hull = _voronoi.site_starts(triangles, neighbors, points.shape[0])
-    if (start[sites] < 0).any():
+    opposite = _voronoi.corners(triangles, neighbors)
+    rows, first, at, hull, slots = _voronoi.walk_order(
+        triangles, start, corner, on_hull, sites, points.shape[0]
+    )
+    if rows.size != sites.size:
         raise ValueError("every site must be a vertex of a triangle")
-    args = (lx, ly, triangles, neighbors, cx, cy, rep, local_box, sites, start, corner, on_hull)
-    counts = _voronoi.cell_counts(*args)
-    offsets = np.zeros(sites.size + 1, dtype=np.int64)
-    np.cumsum(counts, out=offsets[1:])
-    local = _voronoi.fill_cells(*args, offsets)
-    vertices = np.column_stack([local[:, 0] + origin[0], local[:, 1] + origin[1]])
-    return VoronoiDiagram(vertices, offsets, sites, site_xy, box, origin)
+    scattered, counts = _voronoi.cells(
+        lx, ly, triangles, opposite, cx, cy, rep, local_box, first, at, hull, slots
+    )
+    vertices, offsets = _voronoi.compact(scattered, slots, counts, *origin)
+    return VoronoiDiagram(vertices, offsets, rows, points[rows], box, origin)

@@ -239,8 +239,9 @@ class Triangulation:
         One convex cell per distinct XY position (the kept row of each duplicate group),
         built from the circumcentres of the triangles around it and clipped to ``bounds``
         ``(left, bottom, right, top)`` in CRS units; by default the points' bounding box
-        grown by 10 % of its width and height on each side. See
-        :mod:`tin.analysis.voronoi` for the conventions.
+        grown by 10 % of its width and height on each side. Cells come in a space-filling
+        order; ``sites[i]`` is the input row of cell ``i`` and ``site_cell(row)`` finds a
+        row's cell. See :mod:`tin.analysis.voronoi` for the conventions.
         """
         from tin.analysis.voronoi import voronoi_cells
 
