@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import shutil
+import subprocess
+
 import numpy as np
 import pytest
 
@@ -175,3 +179,72 @@ def test_to_shapely():
     contours = tin.TIN.from_points(np.column_stack([xy, xy[:, 0] ** 2])).contours(0.1)
     lines = contours.to_shapely()
     assert np.allclose(shapely.length(lines), contours.lengths())
+
+
+@pytest.mark.skipif(shutil.which("gdal_contour") is None, reason="needs GDAL's gdal_contour")
+def test_matches_gdal_contour_on_a_fine_dem(tmp_path):
+    """gdal_contour on a 0.5 m DEM of the TIN draws the same lines: the Hausdorff distance
+    between the two (away from the DEM's edge, where GDAL stops half a cell short) is
+    within one cell."""
+    spatial = pytest.importorskip("scipy.spatial")
+    rng = np.random.default_rng(8)
+    xy = rng.random((4000, 2)) * 200
+    z = 10 * np.sin(xy[:, 0] / 20) * np.cos(xy[:, 1] / 30) + xy[:, 0] / 10
+    surface = tin.TIN.from_points(np.column_stack([xy, z]))
+    cell = 0.5
+    surface.write_raster(tmp_path / "dem.tif", cell, nodata=-9999.0)
+    out = tmp_path / "gdal.geojson"
+    subprocess.run(
+        ["gdal_contour", "-q", "-a", "elev", "-i", "4", "-snodata", "-9999", "-f", "GeoJSON",
+         str(tmp_path / "dem.tif"), str(out)],
+        check=True,
+    )  # fmt: skip
+    ref = json.loads(out.read_text())["features"]
+    ours = surface.contours(interval=4.0)
+    inner = _interior(surface, margin=3 * cell)
+    compared = 0
+    for level in np.unique(ours.elevation):
+        mine = np.concatenate(
+            [_dense(ours.line(i), cell / 4) for i in np.flatnonzero(ours.elevation == level)]
+        )
+        theirs = [np.array(f["geometry"]["coordinates"]) for f in ref]
+        theirs = [
+            _dense(c, cell / 4) for c, f in zip(theirs, ref, strict=True)
+            if f["properties"]["elev"] == level
+        ]  # fmt: skip
+        assert theirs, f"gdal_contour has no line at {level}"
+        theirs = np.concatenate(theirs)
+        for a, b in ((mine, theirs), (theirs, mine)):
+            a = a[inner(a)]
+            distance, _ = spatial.cKDTree(b).query(a)
+            assert distance.max() <= cell, (level, distance.max())
+        compared += 1
+    assert compared >= 5
+
+
+def _dense(line, step):
+    """Points along a polyline at most ``step`` apart (its vertices included)."""
+    out = [line[:1]]
+    for p, q in zip(line[:-1], line[1:], strict=True):
+        k = max(1, int(np.ceil(np.hypot(*(q - p)) / step)))
+        out.append(p + (q - p) * (np.arange(1, k + 1) / k)[:, None])
+    return np.concatenate(out)
+
+
+def _interior(surface, margin):
+    """A test for points at least ``margin`` inside the TIN's bounding box."""
+    lo = surface.vertices[:, :2].min(axis=0) + margin
+    hi = surface.vertices[:, :2].max(axis=0) - margin
+    hull = surface.triangulation.hull
+    hull_xy = surface.triangulation.points[hull]
+
+    def inside(p):
+        ok = ((p > lo) & (p < hi)).all(axis=1)
+        # and at least margin from every hull edge (the DEM has no data outside the hull)
+        a, b = hull_xy, np.roll(hull_xy, -1, axis=0)
+        d = b - a
+        t = np.clip(((p[:, None, :] - a) * d).sum(-1) / (d * d).sum(-1), 0, 1)
+        gap = np.hypot(*(p[:, None, :] - (a + t[..., None] * d)).transpose(2, 0, 1)).min(axis=1)
+        return ok & (gap > margin)
+
+    return inside
