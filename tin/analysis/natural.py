@@ -31,7 +31,9 @@ if TYPE_CHECKING:
 __all__ = ["interpolate_natural"]
 
 
-def interpolate_natural(tin: TIN, x: ArrayLike, y: ArrayLike, *, strict: bool = False) -> np.ndarray:
+def interpolate_natural(
+    tin: TIN, x: ArrayLike, y: ArrayLike, *, strict: bool = False
+) -> np.ndarray:
     """Sibson natural-neighbour interpolation of ``tin`` at ``(x, y)`` (same shapes)."""
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
@@ -43,7 +45,8 @@ def interpolate_natural(tin: TIN, x: ArrayLike, y: ArrayLike, *, strict: bool = 
     qx = np.ascontiguousarray((x.ravel() - frame.origin_x) * frame.xy_scale)
     qy = np.ascontiguousarray((y.ravel() - frame.origin_y) * frame.xy_scale)
     out = np.empty(where.size)
-    _natural.natural_values(tin._x, tin._y, tin._z, tin.triangles, tin.neighbors, where, qx, qy, out)
+    mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors)
+    _natural.natural_values(*mesh, where, qx, qy, out)
     if frame.z_scale != 1.0:
         out /= frame.z_scale
     on_hull = np.isnan(out) & (where >= 0)
