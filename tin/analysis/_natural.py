@@ -89,49 +89,57 @@ def _stolen_area(x, y, triangles, neighbors, mark, stamp, t, j, qx, qy, cx, cy):
 
 
 @numba.njit(cache=True)
-def natural_values(x, y, z, triangles, neighbors, where, qx, qy, out):
-    """Sibson interpolation of z at each query (NaN where ``where < 0``).
+def _one_query(x, y, z, triangles, neighbors, t0, px, py, mark, stamp, cavity, cx, cy):
+    """Sibson value at (px, py) in triangle t0 (NaN on the hull boundary); the cavity
+    buffer (grown if it had to be)."""
+    for k in range(3):
+        v = triangles[t0, k]
+        if x[v] == px and y[v] == py:
+            return z[v], cavity
+    n, cavity = _cavity(x, y, triangles, neighbors, t0, px, py, mark, stamp, cavity)
+    for c in range(n):
+        t = cavity[c]
+        a, b, d = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        ux, uy = _centre(x[b] - x[a], y[b] - y[a], x[d] - x[a], y[d] - y[a])
+        cx[t] = ux + (x[a] - px)
+        cy[t] = uy + (y[a] - py)
+    total = 0.0
+    value = 0.0
+    for c in range(n):
+        t = cavity[c]
+        for k in range(3):
+            s = neighbors[t, k]
+            if s >= 0 and mark[s] == stamp:
+                continue
+            # boundary edge (triangles[t, k+1] -> triangles[t, k+2]): its head is v
+            j = (k + 2) % 3
+            w = _stolen_area(x, y, triangles, neighbors, mark, stamp, t, j, px, py, cx, cy)
+            total += w
+            value += w * z[triangles[t, j]]
+    if total > 0.0 and np.isfinite(total):
+        return value / total, cavity
+    return np.nan, cavity
+
+
+@numba.njit(parallel=True, cache=True)
+def natural_values(x, y, z, triangles, neighbors, where, qx, qy, out, n_chunks):
+    """Sibson interpolation of z at each query (NaN where ``where < 0``), in ``n_chunks``
+    parallel runs of consecutive queries (each with its own scratch arrays).
 
     A query on a vertex gets its z; one on the hull boundary (its cell would be
-    unbounded) gets NaN from the area sums and is left to the caller."""
+    unbounded) gets NaN and is left to the caller."""
     m = triangles.shape[0]
-    mark = np.full(m, -1, dtype=np.int64)
-    cavity = np.empty(64, dtype=np.int64)
-    cx = np.empty(m)
-    cy = np.empty(m)
-    for i in range(qx.shape[0]):
-        t0 = where[i]
-        if t0 < 0:
-            out[i] = np.nan
-            continue
-        px, py = qx[i], qy[i]
-        hit = -1
-        for k in range(3):
-            v = triangles[t0, k]
-            if x[v] == px and y[v] == py:
-                hit = v
-        if hit >= 0:
-            out[i] = z[hit]
-            continue
-        n, cavity = _cavity(x, y, triangles, neighbors, t0, px, py, mark, i, cavity)
-        for c in range(n):
-            t = cavity[c]
-            a, b, d = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-            ux, uy = _centre(x[b] - x[a], y[b] - y[a], x[d] - x[a], y[d] - y[a])
-            cx[t] = ux + (x[a] - px)
-            cy[t] = uy + (y[a] - py)
-        total = 0.0
-        value = 0.0
-        for c in range(n):
-            t = cavity[c]
-            for k in range(3):
-                s = neighbors[t, k]
-                if s >= 0 and mark[s] == i:
-                    continue
-                # boundary edge (triangles[t, k+1] -> triangles[t, k+2]): its head is v
-                j = (k + 2) % 3
-                w = _stolen_area(x, y, triangles, neighbors, mark, i, t, j, px, py, cx, cy)
-                total += w
-                value += w * z[triangles[t, j]]
-        out[i] = value / total if total > 0.0 and np.isfinite(total) else np.nan
+    nq = qx.shape[0]
+    for chunk in numba.prange(n_chunks):
+        mark = np.full(m, -1, dtype=np.int64)
+        cavity = np.empty(64, dtype=np.int64)
+        cx = np.empty(m)
+        cy = np.empty(m)
+        for i in range(chunk * nq // n_chunks, (chunk + 1) * nq // n_chunks):
+            if where[i] < 0:
+                out[i] = np.nan
+                continue
+            out[i], cavity = _one_query(
+                x, y, z, triangles, neighbors, where[i], qx[i], qy[i], mark, i, cavity, cx, cy
+            )
     return out

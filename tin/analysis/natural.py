@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from tin.analysis import _natural
@@ -39,16 +40,25 @@ def interpolate_natural(
     y = np.asarray(y, dtype=np.float64)
     if x.shape != y.shape:
         raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-    linear = tin.interpolate(x, y, strict=strict)  # the hull boundary, and strict's check
     where = np.ascontiguousarray(tin.locate(x, y).ravel(), dtype=np.int64)
+    outside = where < 0
+    if strict and outside.any():
+        k = int(np.flatnonzero(outside)[0])
+        raise ValueError(
+            f"{int(outside.sum())} of {where.size} point(s) are outside the TIN's convex "
+            f"hull, the first at index {k}: x={float(x.ravel()[k])!r}, y={float(y.ravel()[k])!r}"
+        )
     frame = tin.frame
     qx = np.ascontiguousarray((x.ravel() - frame.origin_x) * frame.xy_scale)
     qy = np.ascontiguousarray((y.ravel() - frame.origin_y) * frame.xy_scale)
     out = np.empty(where.size)
     mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors)
-    _natural.natural_values(*mesh, where, qx, qy, out)
+    # scratch per chunk is two arrays of the triangle count: chunks only for big calls
+    chunks = max(1, min(numba.get_num_threads(), where.size // 50_000))
+    _natural.natural_values(*mesh, where, qx, qy, out, chunks)
     if frame.z_scale != 1.0:
         out /= frame.z_scale
-    on_hull = np.isnan(out) & (where >= 0)
-    out[on_hull] = linear.ravel()[on_hull]
+    on_hull = np.flatnonzero(np.isnan(out) & ~outside)
+    if on_hull.size:
+        out[on_hull] = tin.interpolate(x.ravel()[on_hull], y.ravel()[on_hull])
     return out.reshape(x.shape)
