@@ -218,3 +218,62 @@ def test_to_shapely():
     assert len(polygons) == 100
     assert np.allclose(shapely.area(polygons), diagram.areas())
     assert shapely.contains_xy(polygons, *diagram.site_xy.T).all()
+
+
+def _circle(r2):
+    """All integer points on the circle x^2 + y^2 = r2 (exactly cocircular)."""
+    r = int(np.sqrt(r2))
+    out = []
+    for x in range(-r, r + 1):
+        y = int(round(np.sqrt(r2 - x * x)))
+        if y * y == r2 - x * x:
+            out += [(x, y), (x, -y)] if y else [(x, y)]
+    return np.array(out, dtype=np.float64)
+
+
+@pytest.mark.parametrize("offset", [np.zeros(2), UTM])
+def test_all_points_cocircular(offset):
+    ring = _circle(65**2)  # 36 points, every triangle has the same circumcircle
+    tri = tin.triangulate(ring + offset)
+    diagram = tri.voronoi()
+    _check_cells(tri, diagram)
+    # every cell is a wedge from the centre: its vertices include the centre (0, 0)
+    for i in range(len(diagram)):
+        cell = diagram.cell(i) - offset
+        assert np.hypot(*cell.T).min() <= 1e-9
+    # with the centre added, its cell is the circumcentres of the triangles around it
+    with_centre = np.concatenate([ring, [[0.0, 0.0]]]) + offset
+    tri = tin.triangulate(with_centre)
+    diagram = tri.voronoi()
+    _check_cells(tri, diagram)
+    centre_cell = diagram.site_cell(len(ring)) - offset
+    assert len(centre_cell) == len(ring)  # one vertex per ring edge, none repeated
+    # each vertex is the circumcentre of (centre, p, q) for consecutive ring points
+    p = ring[np.argsort(np.arctan2(ring[:, 1], ring[:, 0]))]
+    q = np.roll(p, -1, axis=0)
+    det = 2 * (p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0])
+    rr = 65.0**2  # |p|^2 == |q|^2
+    expected = np.column_stack([rr * (q[:, 1] - p[:, 1]), rr * (p[:, 0] - q[:, 0])]) / det[:, None]
+    d = np.hypot(*(centre_cell[:, None, :] - expected[None, :, :]).transpose(2, 0, 1))
+    assert d.min(axis=1).max() < 1e-9 and d.min(axis=0).max() < 1e-9
+
+
+def test_after_insert():
+    rng = np.random.default_rng(9)
+    tri = tin.triangulate(rng.random((300, 2)))
+    tri.insert(rng.random((200, 2)))
+    diagram = tri.voronoi()
+    assert len(diagram) == 500
+    _check_cells(tri, diagram)
+
+
+def test_tin_voronoi_sites_are_vertices():
+    rng = np.random.default_rng(10)
+    xyz = rng.random((400, 3))
+    surface = tin.TIN.from_points(np.concatenate([xyz, xyz[:5]]))
+    diagram = surface.voronoi()
+    assert sorted(diagram.sites) == list(range(surface.n_vertices))
+    assert np.array_equal(diagram.site_xy, surface.vertices[diagram.sites, :2])
+    assert diagram.areas().sum() == pytest.approx(
+        (diagram.bounds.right - diagram.bounds.left) * (diagram.bounds.top - diagram.bounds.bottom)
+    )
