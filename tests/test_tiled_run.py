@@ -184,3 +184,37 @@ def test_tile_meshes_hold_each_global_triangle_once(tmp_path):
     tin = TIN.from_points(xyz)
     want = triangle_set(tin.vertices, tin.triangles, tin.slope("degrees"))
     assert count == len(want) and got == want
+
+
+def corrupt_points(path):
+    """Overwrite the X of the 100th point record with a value far outside the header
+    bounds: damaged point data that only reading the points finds."""
+    import struct
+
+    raw = bytearray(path.read_bytes())
+    offset = struct.unpack_from("<I", raw, 96)[0]
+    length = struct.unpack_from("<H", raw, 105)[0]
+    struct.pack_into("<i", raw, offset + 100 * length, 2**31 - 1)
+    path.write_bytes(bytes(raw))
+
+
+def test_a_corrupt_file_fails_the_run_or_is_skipped(tmp_path):
+    paths = lidar_files(tmp_path, np.random.default_rng(13), nx=3, ny=1)
+    corrupt_points(paths[2])
+    with pytest.raises(ReadError, match="tile_2_0.las.*corrupt point data"):
+        run(paths, tmp_path, 1.0, 15.0)
+    assert not list(tmp_path.glob(".*.tin-work/store"))
+    result, (dem,) = run(paths, tmp_path, 1.0, 15.0, on_error="skip")
+    assert result.failures and all("tile_2_0.las" in f.cause for f in result.failures)
+    assert all("tile_2_0.las" in f.description for f in result.failures)
+    # the other tiles are those of a run without the corrupt file (so is the grid: the
+    # kept points make it), and the tiles over the corrupt file are nodata
+    good = reference(paths[:2], 1.0)
+    assert dem.shape == good.shape
+    lost = np.zeros(dem.shape, dtype=bool)
+    for f in result.failures:
+        r, c = (int(v) for v in f.key[1:].split("c"))
+        lost[r * 15 : (r + 1) * 15, c * 15 : (c + 1) * 15] = True
+    assert np.isnan(dem[lost]).all()
+    assert lost.any() and not lost.all()
+    assert same_bits(dem[~lost], good[~lost])

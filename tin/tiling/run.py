@@ -387,6 +387,25 @@ def _plan(run: TiledRun, targets: Sequence[RasterTarget]) -> _Plan:
     return _Plan(infos, crs, tile_size, _work_dir(run, targets))
 
 
+def _without_failed_inputs(
+    jobs: list[TileJob], failed: Sequence[tuple[Path, str]]
+) -> tuple[list[TileJob], list[Any]]:
+    """Under ``on_error="skip"``: the jobs to run, and a failure for each tile over a file
+    that could not be read (left nodata rather than computed without its points)."""
+    from tin.tiling.executors import TaskFailure
+
+    broken = {path.name: cause for path, cause in failed}
+    runnable, lost = [], []
+    for job in jobs:
+        bad = [name for name in job.files if name in broken]
+        if not bad:
+            runnable.append(job)
+            continue
+        cause = "; ".join(f"input {name} could not be read: {broken[name]}" for name in bad)
+        lost.append(TaskFailure(job.key, job.describe(), cause, "error"))
+    return runnable, lost
+
+
 def _run_tiles(
     run: TiledRun, jobs: list[TileJob], manifest: Any, progress: Any
 ) -> tuple[Any, list[TileDone]]:
@@ -443,14 +462,17 @@ def run_tiled(
             summary = stream_to_store(
                 plan.infos, store, reader_options=dict(run.reader_options),
                 workers=run.workers or os.cpu_count() or 1, progress=_bar(progress, "reading"),
+                on_error=run.on_error,
             )  # fmt: skip
             seconds["read"] = time.perf_counter() - clock
             spilled = store.nbytes()
             ctx = _context(run, summary, store, targets, plan.tile_size)
             first = first_buffer(run.buffer, Bounds(*summary.data_box), summary.points)
             jobs = _jobs(run, ctx, store, first, plan)
+            runnable, lost = _without_failed_inputs(jobs, summary.failed)
             clock = time.perf_counter()
-            outcome, done = _run_tiles(run, jobs, manifest, progress)
+            outcome, done = _run_tiles(run, runnable, manifest, progress)
+            outcome.failures[:0] = lost
             seconds["tiles"] = time.perf_counter() - clock
         finally:
             store.cleanup()

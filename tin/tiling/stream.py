@@ -14,15 +14,18 @@ memory, which may hold large arrays.
 from __future__ import annotations
 
 import multiprocessing
+import shutil
 import time
 import warnings
 from collections.abc import Sequence
 from concurrent.futures import FIRST_EXCEPTION, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from tin.errors import ReadError
 from tin.io.las import _filters, _open, _vertical_from_geokeys, _warn_units, iter_las_xyz
 from tin.io.points import ReadStats
 from tin.io.sources import SourceInfo, common_crs
@@ -68,6 +71,8 @@ class StreamSummary:
         Wall time of the pass.
     bytes_spilled : int
         Size of the store on disk.
+    failed : list of (path, cause)
+        Files left out under ``on_error="skip"``.
     """
 
     points: int
@@ -80,6 +85,7 @@ class StreamSummary:
     units: Units
     seconds: float
     bytes_spilled: int
+    failed: list[tuple[Path, str]] = field(default_factory=list)
 
 
 @dataclass
@@ -126,6 +132,7 @@ class _FileResult:
     stats: ReadStats
     units: Units
     warnings: list[tuple[str, type[Warning]]]
+    failure: str | None = None  # on_error="skip": why the file was left out
 
 
 def _check_options(reader_options: dict[str, Any]) -> None:
@@ -181,6 +188,27 @@ def _stream_file(
     return _FileResult(kept, stats, units, shown)
 
 
+def _stream_or_skip(
+    info: SourceInfo,
+    part: int,
+    store: PointStore,
+    reader_options: dict[str, Any],
+    progress: ProgressCallback | None = None,
+    skip: bool = False,
+) -> _FileResult:
+    """:func:`_stream_file`; with ``skip``, a file that cannot be read (a
+    :class:`ReadError`: corrupt, truncated) is left out: its part is removed and the
+    result says why."""
+    try:
+        return _stream_file(info, part, store, reader_options, progress)
+    except ReadError as exc:
+        if not skip:
+            raise
+        shutil.rmtree(store.part_dir(part), ignore_errors=True)
+        return _FileResult(_Extent(), ReadStats(points_in_file=info.point_count),
+                           units_of(info.crs), [], str(exc))  # fmt: skip
+
+
 def stream_to_store(
     infos: Sequence[SourceInfo],
     store: PointStore,
@@ -188,6 +216,7 @@ def stream_to_store(
     reader_options: dict[str, Any],
     workers: int = 1,
     progress: ProgressCallback | None = None,
+    on_error: str = "fail",
 ) -> StreamSummary:
     """Decode, filter and spill every file of ``infos`` to ``store``, then finalize it.
 
@@ -201,7 +230,9 @@ def stream_to_store(
     one worker, per finished file with several.
 
     On any exception (a :class:`ReadError` from a file, Ctrl-C) the store is removed
-    before the exception propagates: no half-written store is left.
+    before the exception propagates: no half-written store is left. With
+    ``on_error="skip"`` a file that raises :class:`ReadError` is left out instead, and
+    ``StreamSummary.failed`` names it with the cause.
     """
     _check_options(reader_options)
     if workers < 1:
@@ -212,9 +243,9 @@ def stream_to_store(
     crs = common_crs(infos)
     try:
         if workers == 1 or len(infos) <= 1:
-            results = _run_here(infos, store, reader_options, progress)
+            results = _run_here(infos, store, reader_options, progress, on_error == "skip")
         else:
-            results = _run_pool(infos, store, reader_options, workers, progress)
+            results = _run_pool(infos, store, reader_options, workers, progress, on_error == "skip")
         store.finalize()
     except BaseException:
         store.cleanup()
@@ -222,7 +253,7 @@ def stream_to_store(
     for result in results:
         for message, category in result.warnings:
             warnings.warn(message, category, stacklevel=2)
-    return _summary(results, crs, store, time.perf_counter() - started)
+    return _summary(infos, results, crs, store, time.perf_counter() - started)
 
 
 def _run_here(
@@ -230,6 +261,7 @@ def _run_here(
     store: PointStore,
     reader_options: dict[str, Any],
     progress: ProgressCallback | None,
+    skip: bool = False,
 ) -> list[_FileResult]:
     total = sum(info.point_count for info in infos)
     results = []
@@ -241,7 +273,7 @@ def _run_here(
             def report(done: int, _: int, before: int = before) -> None:
                 progress(before + done, total)
 
-        results.append(_stream_file(info, part, store, reader_options, report))
+        results.append(_stream_or_skip(info, part, store, reader_options, report, skip))
         before += info.point_count
     return results
 
@@ -252,6 +284,7 @@ def _run_pool(
     reader_options: dict[str, Any],
     workers: int,
     progress: ProgressCallback | None,
+    skip: bool = False,
 ) -> list[_FileResult]:
     context = _context()
     total = sum(info.point_count for info in infos)
@@ -265,7 +298,8 @@ def _run_pool(
     )
     try:
         futures: dict[Future[_FileResult], int] = {
-            pool.submit(_stream_file, infos[k], k, store, reader_options): k for k in biggest_first
+            pool.submit(_stream_or_skip, infos[k], k, store, reader_options, None, skip): k
+            for k in biggest_first
         }
         waiting = set(futures)
         while waiting:
@@ -314,7 +348,11 @@ def _context() -> multiprocessing.context.BaseContext:
 
 
 def _summary(
-    results: list[_FileResult], crs: Any, store: PointStore, seconds: float
+    infos: Sequence[SourceInfo],
+    results: list[_FileResult],
+    crs: Any,
+    store: PointStore,
+    seconds: float,
 ) -> StreamSummary:
     extent = _Extent()
     for result in results:
@@ -335,4 +373,7 @@ def _summary(
         units=results[0].units if results else units_of(crs),
         seconds=seconds,
         bytes_spilled=store.nbytes(),
+        failed=[
+            (info.path, r.failure) for info, r in zip(infos, results, strict=True) if r.failure
+        ],
     )
