@@ -47,7 +47,7 @@ time, which other load inflates.
 
 Repeats: the time and CPU are the minimum of ``--repeat`` runs, the peaks their maximum.
 
-``--seams``: one tiled run (the default tile size) and one single run (``--tile-size 0``:
+``--seams``: one tiled run (the default tile size) and one single run (all points in memory:
 no tiling) of the same inputs, compared cell by cell (:func:`compare_rasters`).
 """
 
@@ -81,7 +81,18 @@ SAMPLE_PERIOD = 0.1  # s
 DECODE_CHUNK = 500_000  # points per read (tin's DEFAULT_CHUNK)
 RESOLUTION = 1.0  # m
 NEW_OPTIONS = ("--workers", "--executor", "--cog", "--tile-size")  # issue 9's dem options
-SINGLE_RUN_OPTIONS = ("--tile-size", "0")  # the untiled reference of --seams
+# The untiled reference of --seams: every file read into memory, one global TIN, the same
+# 1 m COG (what tin dem does for one file, here for all of them at once).
+SINGLE_RUN = """
+import sys
+import numpy as np
+from tin import io
+from tin.io.sources import expand_inputs
+from tin.surface import TIN
+clouds = [io.read_las(p) for p in expand_inputs(sys.argv[1])]
+xyz = np.concatenate([c.xyz for c in clouds])
+TIN.from_points(xyz, crs=clouds[0].crs).write_raster(sys.argv[2], 1.0, cog=True)
+"""
 TIMEOUT = 3 * 3600.0  # s, per end-to-end run
 BACKENDS = {"lazrs": "Lazrs", "lazrs-parallel": "LazrsParallel"}
 GIB = 2**30
@@ -539,12 +550,15 @@ def compare_rasters(path_a: Path, path_b: Path) -> dict[str, Any]:
 
 
 def run_seams(data_dir: Path, points: int, workers: int, scratch: Path) -> dict[str, Any]:
-    """A tiled run (default tile size) and a single run (SINGLE_RUN_OPTIONS), compared."""
+    """A tiled run (default tile size) and a single in-memory run (SINGLE_RUN), compared."""
     outs = {}
-    for name, extra in (("tiled", ()), ("single", SINGLE_RUN_OPTIONS)):
+    for name in ("tiled", "single"):
         run_dir = scratch / f"seams-{name}"
         out = run_dir / "out" / "dem.tif"
-        cmd = dem_command(data_dir, out, workers, "local", *extra)
+        if name == "tiled":
+            cmd = dem_command(data_dir, out, workers, "local")
+        else:
+            cmd = [sys.executable, "-c", SINGLE_RUN, str(data_dir), str(out)]
         print(f"seams: {name} run: {' '.join(cmd[2:])}", file=sys.stderr, flush=True)
         elapsed, _, _ = run_dem(cmd, run_dir, out)
         outs[name] = (out, elapsed)

@@ -15,10 +15,12 @@ X0, Y0 = 500_000.0, 4_100_000.0
 CRS = pyproj.CRS.from_epsg(32610)
 
 
-def write_las(path: Path, xyz: np.ndarray, classes: np.ndarray | None = None, crs=CRS) -> Path:
+def write_las(
+    path: Path, xyz: np.ndarray, classes: np.ndarray | None = None, crs=CRS, scale: float = 0.01
+) -> Path:
     header = laspy.LasHeader(point_format=6, version="1.4")
-    header.scales = np.array([0.01, 0.01, 0.01])
-    header.offsets = np.array([X0, Y0, 0.0])
+    header.scales = np.array([scale, scale, 0.01])
+    header.offsets = np.floor(xyz.min(axis=0)) if scale != 0.01 else np.array([X0, Y0, 0.0])
     if crs is not None:
         header.add_crs(crs)
     las = laspy.LasData(header)

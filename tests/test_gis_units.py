@@ -1,6 +1,7 @@
 """Units and CRS: slope of degrees is refused, crs_out reprojects, the summary names z_factor."""
 
 import numpy as np
+import pyproj
 import pytest
 import rasterio
 
@@ -67,7 +68,7 @@ def test_southern_hemisphere_suggests_a_327_zone():
 
 
 def test_tiled_rasterize_refuses_geographic_slope():
-    from tin.tiles import rasterize_tiled
+    from tin.tiling import rasterize_tiled
 
     with pytest.raises(UnitsError):
         rasterize_tiled(
@@ -160,3 +161,18 @@ def test_a_geographic_mesh_exports_with_nan_slope(geo_tin, tmp_path):
     assert np.isnan(mesh.face_attributes["slope"]).all()
     assert np.isnan(mesh.face_attributes["aspect"]).all()
     assert geo_tin.export(tmp_path / "geo.ply").stat().st_size > 0
+
+
+def test_tiled_run_from_files_refuses_geographic_slope_before_reading(tmp_path):
+    from _lidar import write_las
+
+    from tin.surface.model import BandOptions
+    from tin.tiling.run import RasterTarget, TiledRun, run_tiled
+
+    xyz = lonlat(utm_plane(300))
+    path = write_las(tmp_path / "geo.las", xyz, crs=pyproj.CRS.from_epsg(4326), scale=1e-7)
+    slope = BandOptions.checked("slope", "tin", "degrees", 315, 45, 1.0)
+    with pytest.raises(UnitsError):
+        run_tiled(TiledRun([path], 0.0001, tile_size=0.001, executor="serial"),
+                  [RasterTarget(tmp_path / "s.tif", slope)])  # fmt: skip
+    assert not list(tmp_path.glob(".*.tin-work/store"))
