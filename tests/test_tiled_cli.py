@@ -122,3 +122,43 @@ def test_ctrl_c_then_resume(files, expected, tmp_path):
     assert code == 0, text
     assert f"{finished} done by an earlier run" in text
     assert cells(out).tobytes() == expected.tobytes()
+
+
+def test_pipeline_writes_tile_meshes_and_rasters(files, expected, tmp_path):
+    from tin.pipeline import pipeline_from_dict, run_pipeline
+
+    data = {
+        "pipeline": {"tile_size": 12.0, "workers": 2, "output_dir": str(tmp_path)},
+        "stages": [
+            {"type": "read.las", "path": [str(p) for p in files]},
+            {"type": "triangulate"},
+            {"type": "write.raster", "path": "dem.tif", "resolution": RESOLUTION,
+             "dtype": "float64"},
+            {"type": "write.mesh", "path": "mesh/tin_{tile}.ply"},
+        ],
+    }  # fmt: skip
+    result = run_pipeline(pipeline_from_dict(data, base_dir=tmp_path))
+    assert cells(tmp_path / "dem.tif").tobytes() == expected.tobytes()
+    meshes = sorted((tmp_path / "mesh").glob("tin_r*c*.ply"))
+    assert len(meshes) >= 20 and len(result.outputs) == len(meshes) + 1
+    assert leftovers(tmp_path) == [] and not list(tmp_path.glob(".*.tin-work"))
+
+
+def test_the_example_tiled_pipeline_equals_one_run(tmp_path):
+    from tin import io
+    from tin.pipeline import load_pipeline, run_pipeline
+    from tin.surface import TIN
+
+    root = Path(__file__).parents[1]
+    pipe = load_pipeline(
+        root / "pipelines" / "tiles_to_dem.toml", overrides=[f'pipeline.output_dir="{tmp_path}"']
+    )
+    result = run_pipeline(pipe)
+    assert result.units and "foot" in result.units
+    cloud = io.read_las(root / "data_samples" / "autzen_trim.laz", classes=[2])
+    tin = TIN.from_points(cloud)
+    for band in ("elevation", "slope"):
+        want = tin.rasterize(5.0, band=band, max_edge=60.0).data.astype(np.float32)
+        name = "dem.tif" if band == "elevation" else "slope.tif"
+        assert cells(tmp_path / name).tobytes() == want.tobytes(), band
+    assert len(list((tmp_path / "mesh").glob("tin_*.ply"))) == 6

@@ -52,10 +52,12 @@ def _targets(pipeline: Pipeline, state: RunState) -> tuple[list[Stage], list[Any
     return stages, targets
 
 
-def _run_settings(pipeline: Pipeline, read: Stage, first_raster: Stage) -> Any:
-    from tin.tiling.run import TiledRun
+def _run_settings(pipeline: Pipeline, read: Stage, first_raster: Stage | None) -> Any:
+    from tin.tiling.run import MeshTarget, TiledRun
 
-    s, o, w = pipeline.settings, read.options, first_raster.options
+    s, o = pipeline.settings, read.options
+    w: dict[str, Any] = first_raster.options if first_raster else {"resolution": 1.0}
+    mesh = _stage(pipeline, "write.mesh")
     tri = _stage(pipeline, "triangulate")
     reader = {k: o[k] for k in _READER_KEYS if o.get(k) is not None}
     if not isinstance(reader.get("classes", "auto"), str):
@@ -76,6 +78,7 @@ def _run_settings(pipeline: Pipeline, read: Stage, first_raster: Stage) -> Any:
         scheduler=s.get("scheduler"),
         on_error=s.get("on_error", "fail"),
         work_dir=None if work_dir is None else pipeline.output_dir / work_dir,
+        mesh=None if mesh is None else MeshTarget(mesh.options["path"], mesh.options["offset"]),
     )
 
 
@@ -96,6 +99,24 @@ def _summaries(pipeline: Pipeline, done: TiledResult, run: Any) -> dict[str, str
     }
 
 
+def _stage_meshes(stage: Stage, state: RunState, done: TiledResult) -> str:
+    """Stage each tile's PLY under the pattern's name (hard links where possible: the
+    files stay in the work folder until the outputs are final)."""
+    import os
+    import shutil
+
+    pattern: Path = stage.options["path"]
+    for key, source in sorted(done.meshes.items()):
+        final = pattern.with_name(pattern.name.replace("{tile}", key))
+        temp = state.staging.temp_path(final)
+        try:
+            os.link(source, temp)
+        except OSError:
+            shutil.copyfile(source, temp)
+        state.outputs.append((stage, final))
+    return f"{len(done.meshes)} tile meshes -> {pattern.name}"
+
+
 def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -> None:
     """Run ``pipeline`` tiled; fill ``result.stages`` and ``state`` as the in-memory
     runner would (the outputs are staged; the caller commits them)."""
@@ -105,26 +126,30 @@ def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -
     read = _stage(pipeline, "read.las")
     assert read is not None  # validation: a tiled run reads LAS/LAZ
     rasters, targets = _targets(pipeline, state)
-    run = _run_settings(pipeline, read, rasters[0])
+    run = _run_settings(pipeline, read, rasters[0] if rasters else None)
     try:
         done = run_tiled(run, targets, progress=state.progress)
     except ValueError as exc:
-        raise PipelineError(rasters[0].label, str(exc)) from None
+        raise PipelineError((rasters or [read])[0].label, str(exc)) from None
     for failure in done.failures:
         state.progress.print(f"warning: {failure.description} failed: {failure.cause}")
     lines = _summaries(pipeline, done, run)
     seconds = {
         "read.las": done.seconds.get("read", 0.0),
         "triangulate": done.seconds.get("tiles", 0.0),
-        "write.raster": done.seconds.get("mosaic", 0.0) / len(rasters),
+        "write.raster": done.seconds.get("mosaic", 0.0) / max(len(rasters), 1),
+        "write.mesh": 0.0,
     }
     for stage in pipeline.stages:
         summary = lines.get(stage.type, "")
         if stage.type == "write.raster":
             summary = f"{stage.options['band']} -> {Path(stage.options['path']).name}"
             state.outputs.append((stage, stage.options["path"]))
+        if stage.type == "write.mesh":
+            summary = _stage_meshes(stage, state, done)
         result.stages.append(StageResult(stage, seconds[stage.type], summary))
     state.counts.update(points_in=done.points_in_files, points_read=done.points)
     state.counts["points_kept"] = done.points
     result.crs_name = done.crs.name if done.crs is not None else None
+    result.units = done.units.describe() if done.units is not None else None
     state.after_commit.append(done.remove_work)

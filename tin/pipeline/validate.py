@@ -449,7 +449,7 @@ def _is_tiled(stages: list[Stage], settings: dict) -> bool:
     return any(s.type == "read.las" and is_multi_input(s.options.get("path")) for s in stages)
 
 
-_TILED_STAGES = ("read.las", "triangulate", "write.raster")
+_TILED_STAGES = ("read.las", "triangulate", "write.raster", "write.mesh")
 _ONE_GRID = ("resolution", "bounds", "max_edge")  # write.raster options a tiled run shares
 
 
@@ -472,7 +472,19 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                 "reprojection is not available in a tiled run; reproject the files first "
                 "(e.g. with pdal translate or las2las)",
             )
-    if not rasters:
+    meshes = [s for s in stages if s.type == "write.mesh"]
+    for stage in meshes:
+        path = stage.options.get("path")
+        if isinstance(path, Path) and ("{tile}" not in path.name or path.suffix.lower() != ".ply"):
+            out.add(
+                stage.label,
+                "path",
+                "a tiled run writes one PLY per tile: the name needs {tile}, e.g. "
+                '"mesh/tin_{tile}.ply"',
+            )
+    for stage in meshes[1:]:
+        out.add(stage.label, "type", "a tiled run writes one set of tile meshes")
+    if not rasters and not meshes:
         out.add(None, "stages", "a tiled run writes rasters: add a write.raster stage")
     for stage in rasters[1:]:
         for key in _ONE_GRID:

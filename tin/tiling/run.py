@@ -198,6 +198,7 @@ class TiledResult:
     seconds: dict[str, float]
     work_dir: Path
     crs: Any = None
+    units: Any = None  # tin.units.Units of the inputs
     meshes: dict[str, Path] = field(default_factory=dict)  # tile key -> its PLY in work_dir
 
     def remove_work(self) -> None:
@@ -495,6 +496,7 @@ def run_tiled(
         seconds=seconds,
         work_dir=plan.work,
         crs=plan.crs,
+        units=summary.units,
         meshes={
             j.key: mesh_file(plan.tiles_dir, j.key)
             for j in jobs
