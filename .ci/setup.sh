@@ -22,3 +22,5 @@ PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[all]"
+# Compile and cache the numba kernels the main pipeline uses, so that its first run is warm.
+.venv/bin/python -m tin._warmup

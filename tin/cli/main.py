@@ -74,10 +74,12 @@ def _guarded(func: Command, args: argparse.Namespace, interrupts: Interrupts) ->
 
     Any error after a Ctrl-C counts as the interruption (a library may have turned the
     ``KeyboardInterrupt`` into an error of its own)."""
+    from tin._warmup import compile_notice
     from tin.errors import ConfigError
 
     try:
-        return func(args)
+        with compile_notice(args):  # a cold numba cache: say so before the stall
+            return func(args)
     except BaseException as exc:
         if isinstance(exc, (SystemExit, GeneratorExit)):
             raise

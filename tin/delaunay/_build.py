@@ -4,7 +4,7 @@ Seed steps: *initialise* the triangulation with the outer triangle p0 p-1 p-2 an
 its single leaf (:func:`_fresh_state`); choose the *random insertion order* - a seeded
 random permutation in dag mode, BRIO (biased randomized insertion order, rounds along a
 Hilbert curve) in walk mode (:mod:`tin.delaunay.ordering`); *insert the points*
-(:func:`tin.delaunay._insert._insert_all`); and *discard the triangles touching p-1 and
+(:func:`tin.delaunay._insert.insert_points`); and *discard the triangles touching p-1 and
 p-2* (:mod:`._finish`).
 
 :func:`delaunay` builds from scratch (:func:`_build_fresh`): it renumbers the points in
@@ -37,7 +37,7 @@ from tin.delaunay._finish import (
     _to_input_ids,
 )
 from tin.delaunay._grid import new_grid
-from tin.delaunay._insert import ERR_WALK, OK, _insert_all
+from tin.delaunay._insert import ERR_WALK, OK, insert_points
 from tin.delaunay._symbolic import P_MINUS_1, P_MINUS_2, lex_max_row, no_row_above
 from tin.delaunay.ordering import brio_order, random_order
 
@@ -260,7 +260,7 @@ def _insert_points(
 ) -> None:
     """Insert the points ``order``: ids into ``xy``, id i being input row ``perm[i]``
     (or i itself if ``perm`` is None)."""
-    status, bad, n_slots, n_nodes, dag, start = _insert_all(
+    status, bad, n_slots, n_nodes, dag, start = insert_points(
         xy,
         order,
         state.V,

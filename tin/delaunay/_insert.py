@@ -25,7 +25,7 @@ import numba as nb
 import numpy as np
 
 from tin.delaunay._counters import C_CREATED, C_FLIPS
-from tin.delaunay._dag import _dag_flip, _dag_split_edge, _dag_split_triangle, _grow_dag
+from tin.delaunay._dag import DagArrays, _dag_flip, _dag_split_edge, _dag_split_triangle, _grow_dag
 from tin.delaunay._locate import (
     INSIDE,
     ON_VERTEX,
@@ -221,8 +221,25 @@ def _rename_vertex(V, H, c, r):
         c = H[c]
 
 
-@nb.njit(cache=True)
-def _insert_all(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start):
+def _make_insert_loop(use_dag):
+    """The insertion loop of one locate mode, compiled for it alone.
+
+    ``use_dag`` is a constant of the closure, so numba drops the branches of the other
+    mode before typing them: the walk loop never compiles the DAG descent or the DAG
+    updates (and the DAG loop never compiles the walk). One signature each.
+    """
+
+    @nb.njit(cache=True)
+    def insert_loop(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start):
+        return _insert_loop_body(
+            xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start
+        )
+
+    return insert_loop
+
+
+@nb.njit(cache=True, inline="always")
+def _insert_loop_body(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start):
     """Insert the points ``order`` one at a time: locate, split, legalize.
 
     ``V``, ``H`` (with room for two more slots per point), ``dag`` (see :mod:`._dag`;
@@ -285,3 +302,39 @@ def _insert_all(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counter
     counters[C_FLIPS] += n_flips
     counters[C_CREATED] += 2 * n_flips
     return OK, -1, n_slots, n_nodes, dag, start
+
+
+_insert_walk = _make_insert_loop(False)
+_insert_dag = _make_insert_loop(True)
+
+
+@nb.njit(cache=True)
+def _insert_all(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start):
+    """The insertion loop of :func:`_insert_loop_body` for the locate mode ``use_dag``
+    chosen at run time (``insert()``, in :mod:`._extend`); a fresh build calls
+    :func:`insert_points` from Python, which compiles only the mode it uses."""
+    if use_dag:
+        return _insert_dag(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start)
+    return _insert_walk(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start)
+
+
+def insert_points(
+    xy: np.ndarray,
+    order: np.ndarray,
+    V: np.ndarray,
+    H: np.ndarray,
+    n_slots: int,
+    use_dag: bool,
+    dag: DagArrays,
+    n_nodes: int,
+    dup_of: np.ndarray,
+    counters: np.ndarray,
+    start: int,
+) -> tuple[int, int, int, int, DagArrays, int]:
+    """:func:`_insert_loop_body` called from Python: only the loop of ``use_dag``'s mode
+    is compiled (the arguments and the result as there)."""
+    loop = _insert_dag if use_dag else _insert_walk
+    result: tuple[int, int, int, int, DagArrays, int] = loop(
+        xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start
+    )
+    return result

@@ -35,7 +35,7 @@ def _prev(c):
     return c + 2 if c - 3 * _tri(c) == 0 else c - 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _link(H, a, b):
     """Make half-edges a and b twins (b may be -1: a is then on the outer boundary)."""
     H[a] = b
@@ -58,5 +58,6 @@ def _grow_int32(arr, need):
         return arr
     cap = max(need, 2 * arr.shape[0] + 16)
     out = np.empty(cap, np.int32)
-    out[: arr.shape[0]] = arr
+    for i in range(arr.shape[0]):  # a loop, not a slice copy: no shape-error code to compile
+        out[i] = arr[i]
     return out

@@ -195,13 +195,13 @@ def _radix_argsort(keys):
     """
     n = keys.shape[0]
     low = np.empty(n, np.int32)
-    start = _digit_offsets(keys, 0)
+    start = _digit_offsets(keys, np.int64(0))  # not a literal: one signature
     for i in range(n):
         d = keys[i] & 0xFFFF
         low[start[d]] = i
         start[d] += 1
     perm = np.empty(n, np.int32)
-    start = _digit_offsets(keys, 16)
+    start = _digit_offsets(keys, np.int64(16))  # not a literal: one signature
     for i in range(n):
         p = low[i]
         d = keys[p] >> 16

@@ -1,0 +1,234 @@
+"""Compile tin's numba kernels ahead of use, and tell when a run will compile them.
+
+numba caches each compiled kernel on disk (``cache=True``): in ``__pycache__`` beside the
+module, or under ``NUMBA_CACHE_DIR`` when that is set. The first run with an empty
+cache compiles every kernel it calls, which stalls for :data:`COMPILE_SECONDS` or so
+with nothing else to show. So:
+
+* ``python -m tin._warmup`` (run by ``.ci/setup.sh``) runs a small pipeline through
+  every kernel the main pipeline uses (walk-mode triangulation with duplicates, the
+  elevation, slope and hillshade rasters, the PLY mesh and the PNG quicklook), so that
+  the README's main command then runs warm;
+* :func:`compile_notice` wraps a CLI command: when the cache is cold it says so once on
+  stderr, before the stall, and afterwards records that the cache is warm.
+
+Whether the cache is cold is decided without importing a kernel (importing
+:mod:`tin.predicates` already compiles its eagerly typed kernels): a *stamp* file beside
+the cache holds a key (tin, numba and Python versions and a hash of the kernel sources)
+and the names of the cache index files the warm-up (or the first run) left. The cache
+is warm when the stamp's key matches and every index it lists is still there; a changed
+kernel source, a new numba or a deleted cache all read as cold.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, TextIO
+
+from tin._version import __version__
+
+if TYPE_CHECKING:
+    import numpy as np
+
+__all__ = [
+    "COMPILE_SECONDS",
+    "cache_is_cold",
+    "compile_notice",
+    "kernel_cache_dirs",
+    "mark_warm",
+    "warm_up",
+]
+
+#: Cold compile of the main pipeline's kernels measured on the project's 2-core machine
+#: (``benchmarks/bench_startup.py``), rounded up: the figure the notice quotes.
+COMPILE_SECONDS = 20
+
+#: The packages whose modules hold numba kernels with ``cache=True``.
+KERNEL_PACKAGES = ("predicates", "delaunay", "surface")
+
+#: CLI commands that run kernels (``--dry-run`` does not).
+COMPILING_COMMANDS = ("run", "dem")
+
+STAMP_NAME = "tin-kernels.stamp"
+NOTICE = "compiling tin's kernels, first run only, about {seconds} s"
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def kernel_cache_dirs() -> list[Path]:
+    """Where numba caches the kernels of each of :data:`KERNEL_PACKAGES`.
+
+    With ``NUMBA_CACHE_DIR`` set: ``$NUMBA_CACHE_DIR/<package>_<sha1 of its folder>``
+    (numba's ``_CacheLocator.get_suitable_cache_subpath``); otherwise the package's own
+    ``__pycache__`` (numba's in-tree locator, used when the folder is writable).
+    """
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    dirs = []
+    for name in KERNEL_PACKAGES:
+        folder = _PACKAGE_DIR / name
+        if root:
+            digest = hashlib.sha1(str(folder).encode()).hexdigest()
+            dirs.append(Path(root) / f"{folder.name}_{digest}")
+        else:
+            dirs.append(folder / "__pycache__")
+    return dirs
+
+
+def _stamp_path() -> Path:
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if root:
+        return Path(root) / STAMP_NAME
+    if os.access(_PACKAGE_DIR, os.W_OK):
+        return _PACKAGE_DIR / "__pycache__" / STAMP_NAME
+    home = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(home) / "tin" / STAMP_NAME  # a read-only install: numba's user-wide cache
+
+
+def _numba_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("numba")
+    except PackageNotFoundError:
+        return "none"
+
+
+def stamp_key() -> str:
+    """The versions and the kernel sources a warm cache belongs to (one line)."""
+    digest = hashlib.sha1()
+    for name in KERNEL_PACKAGES:
+        for source in sorted((_PACKAGE_DIR / name).glob("*.py")):
+            digest.update(source.name.encode())
+            digest.update(source.read_bytes())
+    python = "{}.{}".format(*sys.version_info[:2])
+    return f"tin {__version__}; numba {_numba_version()}; python {python}; {digest.hexdigest()}"
+
+
+def _index_files() -> list[Path]:
+    return sorted(p for d in kernel_cache_dirs() if d.is_dir() for p in d.glob("*.nbi"))
+
+
+def cache_is_cold() -> bool:
+    """True unless the stamp matches :func:`stamp_key` and lists index files that exist."""
+    try:
+        lines = _stamp_path().read_text().splitlines()
+    except (OSError, UnicodeDecodeError):
+        return True
+    if not lines or lines[0] != stamp_key() or len(lines) < 2:
+        return True
+    return not all(os.path.exists(line) for line in lines[1:])
+
+
+def mark_warm() -> None:
+    """Record that the kernels are cached: the key and the index files there now.
+
+    Best effort: a cache folder that cannot be written only means the notice shows again.
+    """
+    indexes = _index_files()
+    if not indexes:
+        return
+    stamp = _stamp_path()
+    try:
+        stamp.parent.mkdir(parents=True, exist_ok=True)
+        tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
+        tmp.write_text("\n".join([stamp_key(), *map(str, indexes)]) + "\n")
+        os.replace(tmp, stamp)
+    except OSError:
+        pass
+
+
+def _compiles(args: argparse.Namespace) -> bool:
+    return getattr(args, "command", None) in COMPILING_COMMANDS and not getattr(
+        args, "dry_run", False
+    )
+
+
+@contextmanager
+def compile_notice(args: argparse.Namespace, stream: TextIO | None = None) -> Iterator[None]:
+    """Around a CLI command: the cold-cache notice before it, the stamp after it.
+
+    Only commands that run kernels are checked; the notice is one line on ``stream``
+    (stderr by default), and the stamp is written only if the command returned.
+    """
+    cold = _compiles(args) and cache_is_cold()
+    if cold:
+        out = stream if stream is not None else sys.stderr
+        print(NOTICE.format(seconds=COMPILE_SECONDS), file=out, flush=True)
+    yield
+    if cold:
+        mark_warm()
+
+
+def _sample_points(n_side: int = 48) -> np.ndarray:
+    """Jittered grid points on a smooth surface, with a few exact XY duplicates."""
+    import numpy as np  # noqa: F811 (the TYPE_CHECKING import is for the annotation)
+
+    rng = np.random.default_rng(0)
+    g = np.arange(n_side, dtype=np.float64)
+    x, y = (a.ravel() for a in np.meshgrid(g, g))
+    x = x + rng.uniform(-0.3, 0.3, x.size)
+    y = y + rng.uniform(-0.3, 0.3, y.size)
+    z = 0.05 * x + np.sin(y / 5.0)
+    xyz = np.column_stack([x, y, z])
+    return np.concatenate([xyz, xyz[::97]])  # duplicates: the merge path
+
+
+def warm_up(folder: str | os.PathLike[str] | None = None) -> float:
+    """Compile (or load) every kernel of the main pipeline; returns the seconds it took.
+
+    Runs read.text -> triangulate (walk, ``duplicate_policy = "lowest"``) -> elevation,
+    slope and hillshade rasters, a PLY mesh and a PNG quicklook on about 2,300 points,
+    in ``folder`` (a temporary one by default, removed after), then writes the stamp.
+    """
+    import time
+
+    import numpy as np
+
+    from tin.pipeline import pipeline_from_dict, run_pipeline
+
+    began = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="tin-warmup-", dir=folder) as work:
+        points = Path(work) / "points.xyz"
+        np.savetxt(points, _sample_points(), fmt="%.6f")
+        raster = {"type": "write.raster", "resolution": 1.0, "max_edge": 5.0}
+        stages = [
+            {"type": "read.text", "path": str(points), "crs": "EPSG:32632"},
+            {"type": "triangulate", "duplicate_policy": "lowest"},
+            {**raster, "path": "dem.tif", "band": "elevation"},
+            {**raster, "path": "slope.tif", "band": "slope"},
+            {**raster, "path": "hs.tif", "band": "hillshade", "dtype": "uint8", "nodata": 0},
+            {"type": "write.mesh", "path": "tin.ply"},
+            {"type": "write.png", "path": "quicklook.png", "resolution": 1.0},
+        ]
+        pipeline = pipeline_from_dict(
+            {"pipeline": {"name": "warmup", "output_dir": work}, "stages": stages},
+            base_dir=work,
+        )
+        run_pipeline(pipeline)
+    mark_warm()
+    return time.perf_counter() - began
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m tin._warmup``: compile and cache the kernels, say how long it took."""
+    parser = argparse.ArgumentParser(
+        prog="python -m tin._warmup",
+        description="Compile and cache tin's numba kernels (the main pipeline's).",
+    )
+    parser.parse_args(argv)
+    was_cold = cache_is_cold()
+    seconds = warm_up()
+    state = "compiled and cached" if was_cold else "already cached; checked"
+    print(f"tin kernels {state} in {seconds:.1f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
