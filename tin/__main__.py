@@ -20,6 +20,11 @@ def _interrupted_early(signum: int, frame: FrameType | None) -> None:
 def run() -> int:
     """Install the early Ctrl-C handler, then import and run the command line."""
     signal.signal(signal.SIGINT, _interrupted_early)
+    if sys.argv[1:] == ["--version"]:  # what argparse prints, without building the parser
+        from tin._version import __version__
+
+        print(f"tin {__version__}")
+        return 0
     from tin.cli import main  # after the handler, on purpose
 
     return main()
