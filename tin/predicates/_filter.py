@@ -18,7 +18,7 @@ import math
 import numba
 
 from tin.predicates._exact import incircle_exact, orient2d_exact
-from tin.predicates._stack import _IC_SIG, _O2_SIG
+from tin.predicates._stack import _F8, _IC_SIG, _O2_SIG, _external_call
 
 EPS = 2.0**-53  # half an ulp of 1.0 (unit roundoff)
 CCW_ERRBOUND_A = (3.0 + 16.0 * EPS) * EPS
@@ -66,7 +66,6 @@ def _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, span):
     )
 
 
-@numba.njit(cache=True)
 def _orient2d_slow(ax, ay, bx, by, cx, cy, det):
     """orient2d once the filter could not decide (kept out of line: callers inline only
     the filter). ``det`` is the filter's float determinant."""
@@ -79,6 +78,12 @@ def _orient2d_slow(ax, ay, bx, by, cx, cy, det):
     if _small_integer_differences(ax, ay, bx, by, cx, cy, cx, cy, _O2_INT_SPAN):
         return det  # integer arithmetic below 2**53: det above is exact
     return orient2d_exact(ax, ay, bx, by, cx, cy)
+
+
+# The slow paths are C functions that callers reach by name (see _stack._external_call):
+# a kernel calling orient2d or incircle then compiles only the filter, not its own copy
+# of the whole exact path (which would be linked into it and compiled again).
+_orient2d_slow_call = _external_call("tin_orient2d_slow", _F8(*[_F8] * 7), _orient2d_slow)
 
 
 @numba.njit(_O2_SIG, cache=True, inline="always")
@@ -107,15 +112,17 @@ def orient2d(ax, ay, bx, by, cx, cy):
     errbound = CCW_ERRBOUND_A * detsum + _UF_FILTER
     if abs(det) > errbound:
         return det
-    return _orient2d_slow(ax, ay, bx, by, cx, cy, det)
+    return _orient2d_slow_call(ax, ay, bx, by, cx, cy, det)
 
 
-@numba.njit(cache=True)
 def _incircle_slow(ax, ay, bx, by, cx, cy, dx, dy, det):
     """incircle once the filter could not decide (kept out of line, see orient2d)."""
     if _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, _IC_INT_SPAN):
         return det  # integer arithmetic below 2**53: det above is exact
     return incircle_exact(ax, ay, bx, by, cx, cy, dx, dy)
+
+
+_incircle_slow_call = _external_call("tin_incircle_slow", _F8(*[_F8] * 9), _incircle_slow)
 
 
 @numba.njit(_IC_SIG, cache=True, inline="always")
@@ -165,4 +172,4 @@ def incircle(ax, ay, bx, by, cx, cy, dx, dy):
     )
     if abs(det) > errbound:
         return det
-    return _incircle_slow(ax, ay, bx, by, cx, cy, dx, dy, det)
+    return _incircle_slow_call(ax, ay, bx, by, cx, cy, dx, dy, det)

@@ -12,7 +12,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, cast
 
+import llvmlite.binding as llvm
 import numba
+from llvmlite import ir
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -62,3 +64,36 @@ def _ptr_add_typing(typingctx: Any, ptr: Any, offset: Any) -> tuple[Any, Callabl
 
 
 _ptr_add = cast(Callable[[Any, int], Any], intrinsic(_ptr_add_typing))
+
+
+def _external_call(name: str, sig: Any, func: Callable[..., Any]) -> Callable[..., Any]:
+    """``func`` compiled once as a C function named ``name``, and an intrinsic calling it.
+
+    njit code that calls the intrinsic holds only a call by name: numba neither compiles
+    ``func`` into it nor links ``func``'s code (and everything it calls) into its module,
+    so each such caller compiles in a fraction of the time. The name is bound to the C
+    function's address (``llvm.add_symbol``) when this module is imported, before any
+    kernel that uses it is compiled or loaded from numba's cache (which keeps the call by
+    name, never an address). ``sig``: the float64 signature, no exceptions raised.
+    """
+    compiled = numba.cfunc(sig, cache=True)(func)
+    llvm.add_symbol(name, compiled.address)
+    n_args = len(sig.args)
+
+    def codegen(context: Any, builder: Any, signature: Any, values: Any) -> Any:
+        fnty = ir.FunctionType(ir.DoubleType(), [ir.DoubleType()] * n_args)
+        return builder.call(cgutils.get_or_insert_function(builder.module, fnty, name), values)
+
+    # intrinsic needs the arity spelled out (no *args): the two the predicates use
+    Typing = tuple[Any, Callable[..., Any]]
+
+    def typing7(typingctx: Any, a: Any, b: Any, c: Any, d: Any, e: Any, f: Any, g: Any) -> Typing:
+        return sig, codegen
+
+    def typing9(
+        typingctx: Any, a: Any, b: Any, c: Any, d: Any, e: Any, f: Any, g: Any, h: Any, i: Any
+    ) -> Typing:
+        return sig, codegen
+
+    typings: dict[int, Callable[..., Typing]] = {7: typing7, 9: typing9}
+    return cast(Callable[..., Any], intrinsic(typings[n_args]))
