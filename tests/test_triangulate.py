@@ -265,3 +265,24 @@ def test_real_lidar_tile_is_exactly_delaunay():
     assert (tri.duplicates[merged] < merged).all()
     assert (xy[tri.duplicates[merged]] == xy[merged]).all()
     check_delaunay(tri)
+
+
+def test_locate_fallback_scan_finds_vertices_and_interiors() -> None:
+    """The exhaustive fallback of point location (never reached in practice), directly."""
+    from tin.delaunay._counters import C_FALLBACKS, new_counters
+    from tin.delaunay._locate import INSIDE, ON_VERTEX, OUTSIDE, _locate_by_scan
+
+    xy = np.random.default_rng(3).uniform(0.0, 10.0, (200, 2))
+    state = tin.triangulate(xy)._mesh()
+    V = state.V
+    centroid = xy[V[:3]].mean(axis=0)  # inside real triangle 0
+    points = np.vstack([xy, centroid, [50.0, 50.0]])
+    counters = new_counters()
+    for r in range(0, 200, 7):
+        t, kind, c = _locate_by_scan(points, V, state.m, np.int32(r), counters)
+        assert t >= 0 and kind == ON_VERTEX and V[c] == r
+    t, kind, _ = _locate_by_scan(points, V, state.m, np.int32(200), counters)
+    assert (t, kind) == (0, INSIDE)
+    t, kind, _ = _locate_by_scan(points, V, state.m, np.int32(201), counters)
+    assert (t, kind) == (-1, OUTSIDE)
+    assert counters[C_FALLBACKS] == 31

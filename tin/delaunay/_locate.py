@@ -4,7 +4,7 @@ Seed step: *find the triangle containing the new point* - by descending the hist
 D (:func:`_descend`, the seed's way, ``locate="dag"``) or by a visibility walk from the
 last triangle touched (:func:`_walk`, ``locate="walk"``, fast in BRIO order). Either is
 checked, and in the never-expected case that it fails, replaced by an exhaustive scan
-(:func:`_scan_for`); :func:`_classify` then tells the seed's two cases apart - inside the
+(:func:`_locate_by_scan`); :func:`_classify` then tells the seed's two cases apart - inside the
 triangle or on one of its edges - and a third one, a duplicate of a vertex.
 
 :func:`locate_many` answers ``Triangulation.locate`` queries on the finished mesh.
@@ -70,25 +70,6 @@ def _classify(xy, V, t, r):
     if z1 and z2:
         return ON_VERTEX, base + 2
     return ON_VERTEX, base
-
-
-@nb.njit(cache=True)
-def _contains(xy, a, b, c, r):
-    """True if point r is in the closed CCW triangle (a, b, c)."""
-    return (
-        orient_sym(xy, a, b, r) >= 0
-        and orient_sym(xy, b, c, r) >= 0
-        and orient_sym(xy, c, a, r) >= 0
-    )
-
-
-@nb.njit(cache=True)
-def _scan_for(xy, V, n_slots, r):
-    """Exhaustive fallback: first live triangle slot containing r, or -1."""
-    for t in range(n_slots):
-        if _contains(xy, V[3 * t], V[3 * t + 1], V[3 * t + 2], r):
-            return t
-    return -1
 
 
 @nb.njit(cache=True)
@@ -188,14 +169,16 @@ def _locate_by_scan(xy, V, n_slots, r, counters):
     """The exhaustive fallback after a walk or a DAG descent failed (never expected: the
     DAG's regions are exact, the walk cannot cycle): search rather than guess.
 
-    Returns (slot, kind, corner) as :func:`_classify`; slot -1 if no triangle holds r.
+    Returns (slot, kind, corner) as :func:`_classify` for the first slot whose closed
+    triangle holds r; slot -1 if none does. (Built on :func:`_classify`, which the walk
+    compiles anyway: the fallback adds little to a cold compile.)
     """
     counters[C_FALLBACKS] += 1
-    t = _scan_for(xy, V, n_slots, r)
-    if t < 0:
-        return -1, OUTSIDE, 0
-    kind, c = _classify(xy, V, t, r)
-    return t, kind, c
+    for t in range(n_slots):
+        kind, c = _classify(xy, V, t, r)
+        if kind != OUTSIDE:
+            return t, kind, c
+    return -1, OUTSIDE, 0
 
 
 @nb.njit(cache=True)
