@@ -62,33 +62,44 @@ NOTICE = "compiling tin's kernels, first run only, about {seconds} s"
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
+def _cache_root() -> Path | None:
+    """The folder numba caches tin's kernels under; None for ``__pycache__`` in the tree.
+
+    numba's locators, in its order: ``NUMBA_CACHE_DIR``; the source's own
+    ``__pycache__`` when the package folder is writable; else the user-wide cache
+    (``$XDG_CACHE_HOME/numba``, by default ``~/.cache/numba``) for a read-only install.
+    """
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if root:
+        return Path(root)
+    if os.access(_PACKAGE_DIR, os.W_OK):
+        return None
+    home = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(home) / "numba"
+
+
 def kernel_cache_dirs() -> list[Path]:
     """Where numba caches the kernels of each of :data:`KERNEL_PACKAGES`.
 
-    With ``NUMBA_CACHE_DIR`` set: ``$NUMBA_CACHE_DIR/<package>_<sha1 of its folder>``
+    Under a cache root (:func:`_cache_root`): ``<root>/<package>_<sha1 of its folder>``
     (numba's ``_CacheLocator.get_suitable_cache_subpath``); otherwise the package's own
-    ``__pycache__`` (numba's in-tree locator, used when the folder is writable).
+    ``__pycache__``.
     """
-    root = os.environ.get("NUMBA_CACHE_DIR")
+    root = _cache_root()
     dirs = []
     for name in KERNEL_PACKAGES:
         folder = _PACKAGE_DIR / name
-        if root:
+        if root is not None:
             digest = hashlib.sha1(str(folder).encode()).hexdigest()
-            dirs.append(Path(root) / f"{folder.name}_{digest}")
+            dirs.append(root / f"{folder.name}_{digest}")
         else:
             dirs.append(folder / "__pycache__")
     return dirs
 
 
 def _stamp_path() -> Path:
-    root = os.environ.get("NUMBA_CACHE_DIR")
-    if root:
-        return Path(root) / STAMP_NAME
-    if os.access(_PACKAGE_DIR, os.W_OK):
-        return _PACKAGE_DIR / "__pycache__" / STAMP_NAME
-    home = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(home) / "tin" / STAMP_NAME  # a read-only install: numba's user-wide cache
+    root = _cache_root()
+    return (_PACKAGE_DIR / "__pycache__" if root is None else root) / STAMP_NAME
 
 
 def _numba_version() -> str:
