@@ -179,12 +179,15 @@ def report(
                 f"| {timing.label} | {len(timing.wall)} | {timing.best_wall:.2f} | "
                 f"{timing.best_cpu:.2f} |"
             )
-        met = compile_wall <= COMPILE_S and cold.codes == {0}
+        ok = cold.codes == {0}
+        wall_met = "met" if ok and compile_wall <= COMPILE_S else "NOT met"
+        cpu_met = "met" if ok and compile_cpu <= COMPILE_S else "NOT met"
         stall = after.best_wall - warm.best_wall
         lines += [
             "",
             f"Cold compile of the main pipeline (cold - warm): {compile_wall:.1f} s wall, "
-            f"{compile_cpu:.1f} s CPU; target <= {COMPILE_S:.0f} s: {'met' if met else 'NOT met'}.",
+            f"{compile_cpu:.1f} s CPU; target <= {COMPILE_S:.0f} s: wall {wall_met}, CPU "
+            f"{cpu_met} (the compile is single-threaded: on an idle machine wall ~ CPU).",
             f"Main pipeline after the set-up step - warm: {stall:+.2f} s "
             f"(target: no stall over 1 s: {'met' if stall <= 1.0 else 'NOT met'}).",
         ]

@@ -141,7 +141,9 @@ def _resolve_duplicates(V, n_corners, dup_of, nodes, n_nodes, out):
     ``out`` has room for at least ``len(dup_of)`` rows.
     """
     n = dup_of.shape[0]
-    keep = np.arange(n).astype(np.int32)
+    keep = np.empty(n, np.int32)
+    for r in range(n):  # np.arange would compile numba's arange for this alone
+        keep[r] = r
     for r in range(n):
         g = dup_of[r]
         if g >= 0 and r < keep[g]:
