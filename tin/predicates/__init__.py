@@ -71,7 +71,10 @@ Modules
 ``_bigint``
     The big-integer last resort.
 ``_stack``
-    numba plumbing: stack-buffer and pointer intrinsics, the float64 signatures.
+    numba plumbing: stack-buffer and pointer intrinsics, the float64 signatures, and
+    ``_external_call``: the slow paths of the filters are C functions (numba cfuncs)
+    that njit callers reach by symbol name, so a kernel using a predicate compiles the
+    filter only, not a copy of the exact arithmetic (a much shorter cold compile).
 """
 
 from __future__ import annotations

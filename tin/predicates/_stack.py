@@ -9,6 +9,7 @@ intrinsic (and the functions it calls); it must never be returned or stored.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from typing import Any, cast
 
@@ -84,16 +85,13 @@ def _external_call(name: str, sig: Any, func: Callable[..., Any]) -> Callable[..
         fnty = ir.FunctionType(ir.DoubleType(), [ir.DoubleType()] * n_args)
         return builder.call(cgutils.get_or_insert_function(builder.module, fnty, name), values)
 
-    # intrinsic needs the arity spelled out (no *args): the two the predicates use
-    Typing = tuple[Any, Callable[..., Any]]
-
-    def typing7(typingctx: Any, a: Any, b: Any, c: Any, d: Any, e: Any, f: Any, g: Any) -> Typing:
+    def typing(typingctx: Any, *args: Any) -> tuple[Any, Callable[..., Any]]:
         return sig, codegen
 
-    def typing9(
-        typingctx: Any, a: Any, b: Any, c: Any, d: Any, e: Any, f: Any, g: Any, h: Any, i: Any
-    ) -> Typing:
-        return sig, codegen
-
-    typings: dict[int, Callable[..., Typing]] = {7: typing7, 9: typing9}
-    return cast(Callable[..., Any], intrinsic(typings[n_args]))
+    # numba reads the arity from the signature (it cannot lower *args): spell it out
+    keyword = inspect.Parameter.POSITIONAL_OR_KEYWORD
+    names = ["typingctx", *(f"x{k}" for k in range(n_args))]
+    typing.__signature__ = inspect.Signature(  # type: ignore[attr-defined]  # read by numba
+        [inspect.Parameter(name, keyword) for name in names]
+    )
+    return cast(Callable[..., Any], intrinsic(typing))
