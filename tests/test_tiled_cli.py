@@ -162,3 +162,7 @@ def test_the_example_tiled_pipeline_equals_one_run(tmp_path):
         name = "dem.tif" if band == "elevation" else "slope.tif"
         assert cells(tmp_path / name).tobytes() == want.tobytes(), band
     assert len(list((tmp_path / "mesh").glob("tin_*.ply"))) == 6
+    assert (tmp_path / "quicklook.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "dem.tif", "mesh", "quicklook.png", "slope.tif"
+    ]  # fmt: skip

@@ -8,8 +8,12 @@ one, cell for cell; each stage gets its summary line and time as usual.
 
 from __future__ import annotations
 
+import math
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from tin.pipeline.errors import PipelineError
 from tin.pipeline.model import Pipeline, Stage
@@ -17,6 +21,7 @@ from tin.pipeline.model import Pipeline, Stage
 if TYPE_CHECKING:
     from tin.pipeline.runner import RunResult
     from tin.pipeline.stages import RunState
+    from tin.raster import Raster
     from tin.tiling.run import TiledResult
 
 __all__ = ["run_tiled_pipeline"]
@@ -50,6 +55,65 @@ def _targets(pipeline: Pipeline, state: RunState) -> tuple[list[Stage], list[Any
             RasterTarget(path, options, o["dtype"], o["nodata"], o["cog"], final=o["path"])
         )
     return stages, targets
+
+
+def _quicklook_targets(pipeline: Pipeline, folder: Path) -> list[Any]:
+    """For each write.png stage, a hillshade and a slope (degrees) COG in ``folder``: the
+    quicklook is drawn from their overviews once the tiles are done."""
+    from tin.surface.model import BandOptions
+    from tin.tiling.run import RasterTarget
+
+    targets = []
+    pngs = sum(s.type == "write.png" for s in pipeline.stages)
+    for n in range(pngs):
+        for band in ("hillshade", "slope"):
+            options = BandOptions.checked(band, "tin", "degrees", 315.0, 45.0, 1.0)
+            path = folder / f"{n}_{band}.tif"
+            targets.append(RasterTarget(path, options, "float32", math.nan, cog=True))
+    return targets
+
+
+_QUICKLOOK_CELLS = 1500  # the longest side of a quicklook's grid, read from the overviews
+
+
+def _overview(path: Path, band: str) -> Raster:
+    """The COG at ``path`` read at the overview level whose longest side is about
+    :data:`_QUICKLOOK_CELLS` (GDAL picks the overview), as a :class:`Raster`."""
+    import rasterio
+    from rasterio.enums import Resampling
+
+    from tin.raster import Raster
+
+    with rasterio.open(path) as src:
+        step = max(1, math.ceil(max(src.width, src.height) / _QUICKLOOK_CELLS))
+        shape = (max(1, src.height // step), max(1, src.width // step))
+        data = src.read(1, out_shape=shape, resampling=Resampling.average, masked=True)
+        transform = src.transform * src.transform.scale(src.width / shape[1], src.height / shape[0])
+    return Raster(np.ma.filled(data.astype(np.float64), np.nan), transform, band=band)
+
+
+def _stage_quicklooks(
+    pipeline: Pipeline, state: RunState, targets: list[Any], crs: Any, unit: str | None
+) -> dict[int, str]:
+    """Render each write.png stage from its two mosaics; returns summaries by stage number."""
+    from tin.pipeline.quicklook import render_quicklook
+
+    lines = {}
+    stages = [s for s in pipeline.stages if s.type == "write.png"]
+    for n, stage in enumerate(stages):
+        o = stage.options
+        shade = _overview(targets[2 * n].path, "hillshade")
+        slope = _overview(targets[2 * n + 1].path, "slope")
+        render_quicklook(
+            shade, slope, state.staging.temp_path(o["path"]),
+            title=o["title"] if o["title"] is not None else pipeline.settings.get("name"),
+            slope_max=o["slope_max"], cmap=o["cmap"], dpi=o["dpi"], unit=unit,
+            crs_name=crs.name if crs is not None else None,
+        )  # fmt: skip
+        state.outputs.append((stage, o["path"]))
+        rows, cols = shade.shape
+        lines[stage.number] = f"from the mosaics' overviews ({cols} x {rows}) -> {o['path'].name}"
+    return lines
 
 
 def _run_settings(pipeline: Pipeline, read: Stage, first_raster: Stage | None) -> Any:
@@ -127,10 +191,14 @@ def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -
     assert read is not None  # validation: a tiled run reads LAS/LAZ
     rasters, targets = _targets(pipeline, state)
     run = _run_settings(pipeline, read, rasters[0] if rasters else None)
-    try:
-        done = run_tiled(run, targets, progress=state.progress)
-    except ValueError as exc:
-        raise PipelineError((rasters or [read])[0].label, str(exc)) from None
+    with tempfile.TemporaryDirectory(prefix=".tin-quicklook-", dir=pipeline.output_dir) as tmp:
+        quick = _quicklook_targets(pipeline, Path(tmp))
+        try:
+            done = run_tiled(run, targets + quick, progress=state.progress)
+        except ValueError as exc:
+            raise PipelineError((rasters or [read])[0].label, str(exc)) from None
+        unit = done.units.horizontal if done.units is not None else None
+        pngs = _stage_quicklooks(pipeline, state, quick, done.crs, unit)
     for failure in done.failures:
         state.progress.print(f"warning: {failure.description} failed: {failure.cause}")
     lines = _summaries(pipeline, done, run)
@@ -139,6 +207,7 @@ def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -
         "triangulate": done.seconds.get("tiles", 0.0),
         "write.raster": done.seconds.get("mosaic", 0.0) / max(len(rasters), 1),
         "write.mesh": 0.0,
+        "write.png": 0.0,
     }
     for stage in pipeline.stages:
         summary = lines.get(stage.type, "")
@@ -147,6 +216,8 @@ def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -
             state.outputs.append((stage, stage.options["path"]))
         if stage.type == "write.mesh":
             summary = _stage_meshes(stage, state, done)
+        if stage.type == "write.png":
+            summary = pngs[stage.number]
         result.stages.append(StageResult(stage, seconds[stage.type], summary))
     state.counts.update(points_in=done.points_in_files, points_read=done.points)
     state.counts["points_kept"] = done.points

@@ -449,13 +449,13 @@ def _is_tiled(stages: list[Stage], settings: dict) -> bool:
     return any(s.type == "read.las" and is_multi_input(s.options.get("path")) for s in stages)
 
 
-_TILED_STAGES = ("read.las", "triangulate", "write.raster", "write.mesh")
+_TILED_STAGES = ("read.las", "triangulate", "write.raster", "write.mesh", "write.png")
 _ONE_GRID = ("resolution", "bounds", "max_edge")  # write.raster options a tiled run shares
 
 
 def _check_tiled(stages: list[Stage], out: _Collector) -> None:
     """A tiled run reads LAS/LAZ files, triangulates and writes rasters on one grid."""
-    rasters = [s for s in stages if s.type == "write.raster"]
+    rasters = [s for s in stages if s.type in ("write.raster", "write.png")]
     for stage in stages:
         if stage.type not in _TILED_STAGES:
             out.add(
