@@ -229,3 +229,41 @@ def test_listing_stages_imports_no_numba():
     code = "import sys; from tin.cli import main; main(['stages']); print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().endswith("False")
+
+
+# ---------------------------------------------------------------------------- summaries
+@pytest.mark.parametrize(
+    ("share", "text"),
+    [
+        (100.0, "100%"),
+        (99.83, "99.8%"),  # the review's case: 0.17 % nodata used to say "100%"
+        (99.99, "99.9%"),
+        (99.4, "99%"),
+        (50.0, "50%"),
+        (0.6, "1%"),
+        (0.02, "0.1%"),
+        (0.0, "0%"),
+    ],
+)
+def test_with_data_says_100_and_0_only_when_exact(share, text):
+    assert stage_impl._with_data(share) == f"{text} with data"
+
+
+def test_coverage_of_a_nearly_full_raster_is_not_100(tmp_path):
+    """One nodata cell in 600 (0.17 %): neither the in-memory summary (write.png) nor the
+    one read back from a written GeoTIFF's statistics (write.raster) says 100 %."""
+    from affine import Affine
+
+    from tin.raster import Raster
+
+    data = np.ones((20, 30))
+    data[3, 4] = np.nan
+    raster = Raster(data, Affine(1.0, 0.0, 0.0, 0.0, -1.0, 20.0))
+    assert stage_impl._coverage(raster) == "30 x 20 cells, 99.8% with data"
+    path = raster.to_geotiff(tmp_path / "r.tif")
+    assert stage_impl._file_coverage(path) == "30 x 20 cells, 99.8% with data"
+    full = Raster(np.ones((20, 30)), raster.transform)
+    assert stage_impl._coverage(full) == "30 x 20 cells, 100% with data"
+    assert stage_impl._file_coverage(full.to_geotiff(tmp_path / "f.tif")) == (
+        "30 x 20 cells, 100% with data"
+    )

@@ -226,10 +226,29 @@ def _length(value: float, state: RunState) -> str:
     return f"{value:g} {abbreviate(unit)}" if unit else f"{value:g}"
 
 
+def _with_data(share: float) -> str:
+    """``share`` (the percentage of cells with data, 0 to 100) as the summary says it:
+    whole percents, except that only a full raster says 100 % and only an empty one 0 %
+    (99.83 % says "99.8%", 0.02 % says "0.1%"; one decimal at each end)."""
+    if math.isnan(share):
+        return "?% with data"
+    if share >= 100.0:
+        text = "100"
+    elif share <= 0.0:
+        text = "0"
+    elif share >= 99.5:
+        text = f"{math.floor(share * 10.0) / 10.0:.1f}"  # 99.96 -> 99.9, never 100
+    elif share < 0.5:
+        text = f"{math.ceil(share * 10.0) / 10.0:.1f}"  # 0.02 -> 0.1, never 0
+    else:
+        text = f"{share:.0f}"
+    return f"{text}% with data"
+
+
 def _coverage(raster: Raster) -> str:
     rows, cols = raster.shape
-    share = 100.0 * raster.valid.mean() if rows and cols else 0.0
-    return f"{cols} x {rows} cells, {share:.0f}% with data"
+    share = 100.0 * float(raster.valid.mean()) if rows and cols else 0.0
+    return f"{cols} x {rows} cells, {_with_data(share)}"
 
 
 def write_raster_stage(stage: Stage, state: RunState) -> str:
@@ -270,7 +289,7 @@ def _file_coverage(path: Path) -> str:
 
     with rasterio.open(path) as src:
         share = float(src.tags(1).get("STATISTICS_VALID_PERCENT", "nan"))
-        return f"{src.width} x {src.height} cells, {share:.0f}% with data"
+        return f"{src.width} x {src.height} cells, {_with_data(share)}"
 
 
 def write_mesh_stage(stage: Stage, state: RunState) -> str:
