@@ -9,6 +9,7 @@ import pytest
 import rasterio
 
 from tin import filters, io
+from tin.errors import TinWarning
 from tin.pipeline import load_pipeline, run_pipeline
 from tin.pipeline import stages as stage_impl
 
@@ -267,3 +268,74 @@ def test_coverage_of_a_nearly_full_raster_is_not_100(tmp_path):
     assert stage_impl._file_coverage(full.to_geotiff(tmp_path / "f.tif")) == (
         "30 x 20 cells, 100% with data"
     )
+
+
+# ---------------------------------------------------------------------------- raster grids
+DEM_ROUND_TRIP_TOML = """
+[pipeline]
+output_dir = "out"
+resolution = {resolution}
+
+[[stages]]
+type = "read.raster"
+path = "dem.tif"
+
+[[stages]]
+type = "triangulate"
+
+[[stages]]
+type = "write.raster"
+path = "back.tif"
+cog = false
+"""
+
+
+@pytest.fixture
+def vinschgau_like_dem(tmp_path, write_geotiff):
+    """A 252 x 194 DEM at 250 m whose edges are odd multiples of 125 m, as
+    ``elev_vinschgau``'s are (the review's case), with a nodata corner outside the hull."""
+    from affine import Affine
+
+    rows, cols = np.mgrid[0:194, 0:252]
+    z = 1000.0 + 3.0 * cols + 2.0 * rows + 0.01 * (rows * cols % 7)
+    z[rows + cols < 5] = -9999.0
+    transform = Affine(250.0, 0.0, 590125.0, 0.0, -250.0, 5170375.0)
+    return write_geotiff(tmp_path / "dem.tif", z, crs="EPSG:32632", transform=transform)
+
+
+def test_dem_tin_dem_round_trip_keeps_the_grid(tmp_path, vinschgau_like_dem):
+    """read.raster -> triangulate -> write.raster at the input's resolution gives the
+    input's grid (it gave 251 x 193 cells, shifted by half a cell) and its values."""
+    (tmp_path / "p.toml").write_text(DEM_ROUND_TRIP_TOML.format(resolution=250.0))
+    run_pipeline(load_pipeline(tmp_path / "p.toml"))
+    with rasterio.open(vinschgau_like_dem) as src, rasterio.open(tmp_path / "out/back.tif") as out:
+        assert (out.width, out.height) == (src.width, src.height) == (252, 194)
+        assert out.transform == src.transform
+        dem = src.read(1, masked=True)
+        back = out.read(1, masked=True)
+    np.testing.assert_array_equal(back.mask, dem.mask)
+    np.testing.assert_allclose(back.filled(np.nan), dem.filled(np.nan), rtol=0, atol=1e-3)
+
+
+def test_dem_written_at_another_resolution_is_anchored_at_the_input_corner(
+    tmp_path, vinschgau_like_dem
+):
+    (tmp_path / "p.toml").write_text(DEM_ROUND_TRIP_TOML.format(resolution=500.0))
+    run_pipeline(load_pipeline(tmp_path / "p.toml"))
+    with rasterio.open(vinschgau_like_dem) as src, rasterio.open(tmp_path / "out/back.tif") as out:
+        assert (out.width, out.height) == (126, 97)
+        assert (out.transform.c, out.transform.f) == (src.transform.c, src.transform.f)
+        assert out.res == (500.0, 500.0)
+
+
+def test_source_grid_is_cut_to_the_bbox_and_dropped_when_reprojecting(vinschgau_like_dem):
+    full = io.read_raster_points(vinschgau_like_dem)
+    assert full.grid == io.SourceGrid(590125.0, 5170375.0, 250.0, 250.0, 252, 194)
+    assert full.grid.bounds == (590125.0, 5170375.0 - 194 * 250, 590125.0 + 252 * 250, 5170375.0)
+    # cell centres at 590250 + 250 k: the bbox holds columns 2..5 and rows 1..2
+    cut = io.read_raster_points(vinschgau_like_dem, bbox=(590700, 5169700, 591500, 5170200))
+    assert cut.grid == io.SourceGrid(590625.0, 5170125.0, 250.0, 250.0, 4, 2)
+    assert filters.apply(cut, filters.FilterResult("t", len(cut), np.arange(3))).grid == cut.grid
+    with pytest.warns(TinWarning, match="degrees"):
+        moved = io.read_raster_points(vinschgau_like_dem, crs_out="EPSG:4326")
+    assert moved.grid is None

@@ -31,7 +31,7 @@ from tin.io.las import (
     read_las,
     write_las,
 )
-from tin.io.points import PointCloud, ReadStats, from_array
+from tin.io.points import PointCloud, ReadStats, SourceGrid, from_array
 from tin.io.raster_points import RASTER_SUFFIXES, read_raster_points
 from tin.io.text import TEXT_SUFFIXES, TextFormat, detect_format, read_text
 from tin.units import Units, units_of
@@ -43,6 +43,7 @@ __all__ = [
     "PointCloud",
     "ReadError",
     "ReadStats",
+    "SourceGrid",
     "TextFormat",
     "TinWarning",
     "Units",

@@ -8,6 +8,7 @@ filtered points can be written back as LAS/LAZ with every attribute intact.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,6 +28,7 @@ if TYPE_CHECKING:
 __all__ = [
     "PointCloud",
     "ReadStats",
+    "SourceGrid",
     "ReadError",
     "TinWarning",
     "from_array",
@@ -74,6 +76,35 @@ class _CallableBounds(BoundingBox):
         return repr(BoundingBox(*self))
 
 
+@dataclass(frozen=True)
+class SourceGrid:
+    """The north-up grid whose cell centres a raster reader turned into points.
+
+    ``left`` and ``top`` are the outer edges of the top-left cell, ``xres`` and ``yres``
+    the (positive) cell sizes, all in CRS units; ``width`` and ``height`` count cells.
+    """
+
+    left: float
+    top: float
+    xres: float
+    yres: float
+    width: int
+    height: int
+
+    @property
+    def bounds(self) -> BoundingBox:
+        """Outer edges ``(left, bottom, right, top)`` of the grid (CRS units)."""
+        return self.aligned_bounds(self.xres, self.yres)
+
+    def aligned_bounds(self, xres: float, yres: float) -> BoundingBox:
+        """Bounds of an output grid of ``xres`` x ``yres`` cells anchored at this grid's
+        top-left corner and covering it (the last column and row may stick out, as
+        ``gdalwarp -tr`` does). At this grid's resolution it is this grid, cell for cell."""
+        cols = max(1, math.ceil(self.width * self.xres / xres - 1e-9))
+        rows = max(1, math.ceil(self.height * self.yres / yres - 1e-9))
+        return BoundingBox(self.left, self.top - rows * yres, self.left + cols * xres, self.top)
+
+
 @dataclass
 class PointCloud:
     """Points as an ``(n, 3)`` float64 array with their CRS, units and provenance.
@@ -92,6 +123,10 @@ class PointCloud:
         Raw LAS point records aligned with ``xyz`` (LAS/LAZ input only).
     las_header : laspy.LasHeader or None
         Header of the LAS/LAZ file the records came from.
+    grid : SourceGrid or None
+        The raster grid the points are the cell centres of (raster input read without
+        reprojection); the pipeline's rasters default to it, so that a DEM read and
+        written back at its resolution keeps its shape and transform.
     """
 
     xyz: np.ndarray
@@ -101,6 +136,7 @@ class PointCloud:
     stats: ReadStats = field(default_factory=lambda: ReadStats(points_in_file=-1))
     records: np.ndarray | None = None
     las_header: Any = None
+    grid: SourceGrid | None = None
 
     def __post_init__(self) -> None:
         if self.stats is None or self.stats.points_in_file < 0:  # not given: all points

@@ -7,6 +7,7 @@ without a geotransform is always refused (its "coordinates" would be pixel indic
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 from pathlib import Path
@@ -22,6 +23,7 @@ from tin.io._raster_blocks import BandBlock, band_blocks
 from tin.io.points import (
     PointCloud,
     ReadStats,
+    SourceGrid,
     crop_and_scale,
     reproject_xy,
     require_input_file,
@@ -91,6 +93,7 @@ def read_raster_points(
             raise ReadError(path, f"corrupt raster data ({_first_line(exc)})") from None
         vertical = _band_unit(src, band_index)
         width, height = src.width, src.height
+        grid = _source_grid(src.transform, width, height, bbox) if crs_out is None else None
     stats = ReadStats(points_in_file=height * width)
     stats.removed["nodata cells"] = height * width - xyz.shape[0]
     xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor)
@@ -100,7 +103,35 @@ def read_raster_points(
     problem = units.mismatch()
     if problem:
         warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=2)
-    return PointCloud(xyz=xyz, crs=the_crs, units=units, source=str(path), stats=stats)
+    return PointCloud(xyz=xyz, crs=the_crs, units=units, source=str(path), stats=stats, grid=grid)
+
+
+def _source_grid(
+    t: Any, width: int, height: int, bbox: tuple[float, float, float, float] | None
+) -> SourceGrid | None:
+    """The raster's grid (affine transform ``t``), cut to the cells whose centres are in
+    ``bbox`` (xmin, ymin, xmax, ymax) if given; None for a rotated or south-up grid, or
+    when no cell centre is in ``bbox``."""
+    if not (t.b == 0.0 and t.d == 0.0 and t.a > 0.0 and t.e < 0.0):
+        return None
+    xres, yres = float(t.a), float(-t.e)
+    col0, row0, col1, row1 = 0, 0, width, height
+    if bbox is not None:
+        xmin, ymin, xmax, ymax = bbox
+        col0 = max(col0, math.ceil((xmin - t.c) / xres - 0.5))
+        col1 = min(col1, math.floor((xmax - t.c) / xres - 0.5) + 1)
+        row0 = max(row0, math.ceil((t.f - ymax) / yres - 0.5))
+        row1 = min(row1, math.floor((t.f - ymin) / yres - 0.5) + 1)
+        if col1 <= col0 or row1 <= row0:
+            return None
+    return SourceGrid(
+        left=float(t.c) + col0 * xres,
+        top=float(t.f) - row0 * yres,
+        xres=xres,
+        yres=yres,
+        width=col1 - col0,
+        height=row1 - row0,
+    )
 
 
 def _first_line(exc: BaseException) -> str:

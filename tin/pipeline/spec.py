@@ -532,7 +532,8 @@ STAGES: dict[str, StageSpec] = {
                 bounds=Option(
                     numbers(4, "[left, bottom, right, top]", ((0, 2), (1, 3))),
                     None,
-                    "outer edges of the grid; default: the hull, aligned to the resolution",
+                    "outer edges of the grid; default: the hull aligned to the resolution, or "
+                    "the grid of a read.raster input (the same cells at its resolution)",
                 ),
                 max_edge=_MAX_EDGE,
                 nodata=Option(number(allow_nan=True), math.nan, "value of empty cells"),

@@ -213,12 +213,29 @@ def _rasterize(stage: Stage, state: RunState, band: str, **kwargs: Any) -> Raste
         state.advance_raster = state.progress.task("rasterizing", max(state.rasters_total, 1))
     try:
         raster = state.surface.rasterize(
-            o["resolution"], band=band, max_edge=o.get("max_edge"), **kwargs
+            o["resolution"],
+            band=band,
+            max_edge=o.get("max_edge"),
+            bounds=_grid_bounds(o.get("bounds"), o["resolution"], state),
+            **kwargs,
         )
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None
     state.advance_raster()
     return raster
+
+
+def _grid_bounds(
+    bounds: tuple[float, float, float, float] | None, resolution: float, state: RunState
+) -> tuple[float, float, float, float] | None:
+    """The output grid of a raster writer: its ``bounds`` option if set; else, for points
+    that are the cell centres of a raster (read.raster), that raster's grid at
+    ``resolution`` (:meth:`tin.io.SourceGrid.aligned_bounds`: the same cells at the same
+    resolution); else None (the TIN's box, aligned to the resolution)."""
+    grid = state.cloud.grid if state.cloud is not None else None
+    if bounds is not None or grid is None:
+        return bounds
+    return grid.aligned_bounds(resolution, resolution)
 
 
 def _length(value: float, state: RunState) -> str:
@@ -264,7 +281,7 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
             o["resolution"],
             band=o["band"],
             max_edge=o.get("max_edge"),
-            bounds=o["bounds"],
+            bounds=_grid_bounds(o["bounds"], o["resolution"], state),
             nodata=o["nodata"],
             dtype=o["dtype"],
             slope_method=o["slope_method"],
