@@ -53,7 +53,8 @@ def lidar_files(folder: Path, rng: np.random.Generator, nx=3, ny=2, side=60.0, n
     return paths
 
 
-def reference(paths, resolution, band="elevation", **read_kw) -> np.ndarray:
-    """One global TIN of every file's points, in file order, rasterized."""
+def reference(paths, resolution, band="elevation", max_edge=None, **read_kw) -> np.ndarray:
+    """One global TIN of every file's points, in file order, rasterized (``max_edge`` as
+    :meth:`TIN.rasterize` takes it: None, a length or "auto")."""
     xyz = np.concatenate([io.read_las(p, **read_kw).xyz for p in paths])
-    return TIN.from_points(xyz).rasterize(resolution, band=band).data
+    return TIN.from_points(xyz).rasterize(resolution, band=band, max_edge=max_edge).data

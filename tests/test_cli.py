@@ -240,3 +240,14 @@ def test_old_option_keys_work_with_a_warning(laz_project, capsys):
     )
     assert code == 0 and "duplicate_policy='mean'" in out
     assert "warning:" in err and "key 'duplicates' is deprecated; use 'duplicate_policy'" in err
+
+
+def test_max_edge_argument_takes_a_length_auto_or_none():
+    import argparse
+
+    from tin.cli.main import max_edge_arg
+
+    assert max_edge_arg("20") == 20.0
+    assert max_edge_arg("auto") == "auto" and max_edge_arg("None") == "none"
+    with pytest.raises(argparse.ArgumentTypeError, match="auto or none"):
+        max_edge_arg("far")

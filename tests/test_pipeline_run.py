@@ -339,3 +339,60 @@ def test_source_grid_is_cut_to_the_bbox_and_dropped_when_reprojecting(vinschgau_
     with pytest.warns(TinWarning, match="degrees"):
         moved = io.read_raster_points(vinschgau_like_dem, crs_out="EPSG:4326")
     assert moved.grid is None
+
+
+# ---------------------------------------------------------------------------- max_edge
+def _dem_run(tmp_path, sample_laz, name, **write):
+    from tin.pipeline import pipeline_from_dict
+
+    data = {
+        "pipeline": {"output_dir": str(tmp_path), "resolution": 5.0},
+        "stages": [
+            {"type": "read.las", "path": str(sample_laz), "classes": [2]},
+            {"type": "triangulate"},
+            {"type": "write.raster", "path": name, "cog": False, **write},
+        ],
+    }
+    result = run_pipeline(pipeline_from_dict(data, base_dir=tmp_path))
+    with rasterio.open(tmp_path / name) as src:
+        return result, src.read(1)
+
+
+def test_max_edge_defaults_to_auto_and_none_keeps_every_triangle(tmp_path, sample_laz):
+    from tin.surface import TIN
+
+    surface = TIN.from_points(io.read_las(sample_laz, classes=[2]))
+    # 26,107 points over 558,239 ft2 of hull: 10 x sqrt(558239 / 26107) = 46.24 ft
+    assert surface.auto_max_edge() == 46.2
+    result, auto = _dem_run(tmp_path, sample_laz, "auto.tif")
+    assert "(max_edge auto: 46.2 ft)" in result.stages[-1].summary
+    want = surface.rasterize(5.0, max_edge=46.2).data.astype(np.float32)
+    np.testing.assert_array_equal(auto, want)
+    _, none = _dem_run(tmp_path, sample_laz, "none.tif", max_edge="none")
+    np.testing.assert_array_equal(none, surface.rasterize(5.0).data.astype(np.float32))
+    assert np.isnan(auto).sum() > np.isnan(none).sum()  # auto empties the long triangles
+    np.testing.assert_array_equal(
+        surface.rasterize(5.0, max_edge="auto").data, surface.rasterize(5.0, max_edge=46.2).data
+    )
+
+
+@pytest.mark.parametrize(
+    ("value", "checked", "problem"),
+    [("auto", "auto", None), ("none", None, None), (20, 20.0, None), (0, 0, "must be"),
+     ("big", "big", 'must be "auto"')],
+)  # fmt: skip
+def test_max_edge_option_values(value, checked, problem):
+    from tin.pipeline.spec import max_edge
+
+    got, message = max_edge(value)
+    assert got == checked
+    assert (message is None) if problem is None else (problem in message)
+
+
+def test_auto_max_edge_is_ten_mean_spacings_to_three_digits():
+    from tin.surface.options import auto_max_edge
+
+    assert auto_max_edge(100, 100.0) == 10.0
+    assert auto_max_edge(3, 2.0) == 8.16  # 10 x sqrt(2 / 3) = 8.1650
+    assert auto_max_edge(10**6, 1e12) == 10_000.0
+    assert auto_max_edge(0, 1.0) is None and auto_max_edge(5, 0.0) is None

@@ -46,6 +46,13 @@ def files(tmp_path_factory) -> list[Path]:
 
 @pytest.fixture(scope="module")
 def expected(files) -> np.ndarray:
+    """The in-memory DEM with ``tin dem``'s default ``max_edge = "auto"``."""
+    return reference(files, RESOLUTION, max_edge="auto")
+
+
+@pytest.fixture(scope="module")
+def expected_none(files) -> np.ndarray:
+    """The in-memory DEM with no ``max_edge``: every triangle rasterized."""
     return reference(files, RESOLUTION)
 
 
@@ -58,16 +65,20 @@ def leftovers(folder: Path) -> list[str]:
     )
 
 
-def test_local_pool_and_dask_equal_one_run(files, expected, tmp_path):
+def test_local_pool_and_dask_equal_one_run(files, expected, expected_none, tmp_path):
+    """Each equals the in-memory run with the same max_edge: "auto" (the default, taken
+    from the whole run's points and hull) and "none"."""
+    assert expected_none.tobytes() != expected.tobytes()  # auto removes triangles here
     code, text = finish(tin_dem([files[0].parent], tmp_path / "pool.tif", "--tile-size", "12",
                                 "--workers", "2"))  # fmt: skip
     assert code == 0, text
     code, text = finish(tin_dem(files, tmp_path / "dask.tif", "--tile-size", "12",
-                                "--workers", "2", "--executor", "dask"))  # fmt: skip
+                                "--workers", "2", "--executor", "dask",
+                                "--max-edge", "none"))  # fmt: skip
     assert code == 0, text
     pool, dask = cells(tmp_path / "pool.tif"), cells(tmp_path / "dask.tif")
     assert pool.tobytes() == expected.tobytes()
-    assert dask.tobytes() == expected.tobytes()
+    assert dask.tobytes() == expected_none.tobytes()
     assert leftovers(tmp_path) == []
     assert not list(tmp_path.glob(".*.tin-work"))  # resume state removed after success
 

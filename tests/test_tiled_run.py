@@ -50,6 +50,22 @@ def test_tiled_files_equal_one_run(tmp_path):
     assert not result.work_dir.joinpath("store").exists()  # the store is gone
 
 
+def test_auto_max_edge_comes_from_the_whole_run(tmp_path):
+    """max_edge = "auto" is resolved once from every file's points and their hull, so the
+    tiled DEM equals the in-memory one with TIN's own "auto" (and differs from none)."""
+    from tin.tiling.run import resolved_max_edge
+
+    paths = lidar_files(tmp_path, np.random.default_rng(1))
+    _, (dem,) = run(paths, tmp_path, 1.0, 12.0, max_edge="auto")
+    assert same_bits(dem, reference(paths, 1.0, max_edge="auto"))
+    assert not same_bits(dem, reference(paths, 1.0))
+    square_x, square_y = np.array([0.0, 8.0, 8.0, 0.0]), np.array([0.0, 0.0, 8.0, 8.0])
+    # 400 points on a 4 x 4 square (scale 2): spacing sqrt(16 / 400) = 0.2, auto 2.0
+    assert resolved_max_edge("auto", 400, square_x, square_y, 2.0) == 2.0
+    assert resolved_max_edge(None, 400, square_x, square_y, 2.0) is None
+    assert resolved_max_edge(3, 400, square_x, square_y, 2.0) == 3.0
+
+
 def test_dense_cluster_beside_sparse_grows_buffers(tmp_path):
     rng = np.random.default_rng(2)
     sparse = np.column_stack([X0 + 200 * rng.random(150), Y0 + 200 * rng.random(150)])

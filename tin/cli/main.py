@@ -250,7 +250,11 @@ def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     )
     dem.add_argument("--returns", choices=RETURNS)
     dem.add_argument(
-        "--max-edge", dest="max_edge", type=float, help="leave triangles with a longer edge empty"
+        "--max-edge",
+        dest="max_edge",
+        type=max_edge_arg,
+        help="leave triangles with a longer edge empty: a length in CRS units, auto "
+        "(default: 10 x the mean point spacing) or none",
     )
     dem.add_argument("--nodata", type=_nodata_arg)
     dem.add_argument("--dtype")
@@ -339,6 +343,18 @@ def _length_arg(text: str) -> float | str:
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"{text!r}: expected a length in CRS units or auto"
+        ) from None
+
+
+def max_edge_arg(text: str) -> float | str:
+    """``--max-edge``: a length (CRS units), ``auto`` or ``none``."""
+    if text.strip().lower() in ("auto", "none"):
+        return text.strip().lower()
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a length, auto or none (e.g. --max-edge 20)"
         ) from None
 
 

@@ -23,6 +23,8 @@ _INPUTS = ".las/.laz, .xyz/.csv/.txt or .tif"
 
 def add_vector_commands(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     """Register ``contours`` and ``voronoi`` on the ``tin`` parser."""
+    from tin.cli.main import max_edge_arg  # loaded already: main calls this
+
     contours = sub.add_parser(
         "contours",
         parents=parents,
@@ -35,7 +37,10 @@ def add_vector_commands(sub: _Subparsers, parents: list[argparse.ArgumentParser]
     )
     contours.add_argument("--base", type=float, help="a level every interval from this (0)")
     contours.add_argument(
-        "--max-edge", dest="max_edge", type=float, help="leave triangles with a longer edge out"
+        "--max-edge",
+        dest="max_edge",
+        type=max_edge_arg,
+        help="leave triangles with a longer edge out: a length, auto (default) or none",
     )
     contours.set_defaults(func=cmd_contours)
     voronoi = sub.add_parser(

@@ -270,6 +270,21 @@ def length_or_auto(value: Any) -> tuple[Any, str | None]:
     return checked, None
 
 
+def max_edge(value: Any) -> tuple[Any, str | None]:
+    """number > 0 | 'auto' | 'none'"""
+    if value == "auto":
+        return value, None
+    if value == "none":
+        return None, None  # no limit: every triangle is rasterized
+    checked, problem = number(positive=True)(value)
+    if problem is not None:
+        return value, (
+            f'must be "auto" (10 x the mean point spacing), "none" or a length > 0 in CRS '
+            f"units, got {value!r}"
+        )
+    return checked, None
+
+
 # ---------------------------------------------------------------------------- specs
 @dataclass(frozen=True)
 class Option:
@@ -349,9 +364,10 @@ _CRS_OUT = Option(
 )
 _RESOLUTION = Option(number(positive=True), INHERITED, "cell size in CRS units")
 _MAX_EDGE = Option(
-    number(positive=True),
+    max_edge,
     INHERITED,
-    "cells inside triangles with an edge longer than this are nodata",
+    "cells inside triangles with an edge longer than this are nodata; "
+    '"auto": 10 x the mean point spacing sqrt(hull area / points); "none": no limit',
 )
 
 # vector outputs the run can stage as one file (a Shapefile is several)
@@ -673,7 +689,11 @@ PIPELINE_OPTIONS: dict[str, Option] = {
     "resolution": Option(
         number(positive=True), None, "default resolution of write.raster/write.png"
     ),
-    "max_edge": Option(number(positive=True), None, "default max_edge of write.raster/write.png"),
+    "max_edge": Option(
+        max_edge,
+        "auto",
+        'default max_edge of write.raster/write.png/write.contours ("auto", "none" or a length)',
+    ),
     "overwrite": Option(
         boolean, False, "replace outputs that exist and are read-only (--overwrite)"
     ),

@@ -215,7 +215,7 @@ def _rasterize(stage: Stage, state: RunState, band: str, **kwargs: Any) -> Raste
         raster = state.surface.rasterize(
             o["resolution"],
             band=band,
-            max_edge=o.get("max_edge"),
+            max_edge=_max_edge(o.get("max_edge"), state),
             bounds=_grid_bounds(o.get("bounds"), o["resolution"], state),
             **kwargs,
         )
@@ -236,6 +236,22 @@ def _grid_bounds(
     if bounds is not None or grid is None:
         return bounds
     return grid.aligned_bounds(resolution, resolution)
+
+
+def _max_edge(value: float | str | None, state: RunState) -> float | None:
+    """The ``max_edge`` option as a length (CRS units) or None (no limit): ``"auto"`` is
+    :meth:`tin.TIN.auto_max_edge`, 10 mean point spacings."""
+    if value == "auto":
+        return state.surface.auto_max_edge()
+    return None if value is None else float(value)
+
+
+def _limit(value: float | str | None, state: RunState) -> str:
+    """The summary's note of ``max_edge``: empty unless it is ``"auto"``."""
+    if value != "auto":
+        return ""
+    length = _max_edge(value, state)
+    return f" (max_edge auto: {_length(length, state)})" if length is not None else ""
 
 
 def _length(value: float, state: RunState) -> str:
@@ -280,7 +296,7 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
             tmp,
             o["resolution"],
             band=o["band"],
-            max_edge=o.get("max_edge"),
+            max_edge=_max_edge(o.get("max_edge"), state),
             bounds=_grid_bounds(o["bounds"], o["resolution"], state),
             nodata=o["nodata"],
             dtype=o["dtype"],
@@ -295,8 +311,8 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
     state.advance_raster()
     state.outputs.append((stage, o["path"]))
     return (
-        f"{o['band']} at {_length(o['resolution'], state)}: {_file_coverage(tmp)} "
-        f"-> {o['path'].name}"
+        f"{o['band']} at {_length(o['resolution'], state)}{_limit(o.get('max_edge'), state)}: "
+        f"{_file_coverage(tmp)} -> {o['path'].name}"
     )
 
 
@@ -351,8 +367,8 @@ def write_png_stage(stage: Stage, state: RunState) -> str:
     )
     state.outputs.append((stage, o["path"]))
     return (
-        f"hillshade + slope at {_length(o['resolution'], state)}: {_coverage(shade)} "
-        f"-> {o['path'].name}"
+        f"hillshade + slope at {_length(o['resolution'], state)}"
+        f"{_limit(o.get('max_edge'), state)}: {_coverage(shade)} -> {o['path'].name}"
     )
 
 
@@ -379,7 +395,11 @@ def write_contours_stage(stage: Stage, state: RunState) -> str:
     tmp = state.staging.temp_path(o["path"])
     try:
         _, contours = write_tin_contours(
-            state.surface, tmp, interval=o["interval"], base=o["base"], max_edge=o.get("max_edge")
+            state.surface,
+            tmp,
+            interval=o["interval"],
+            base=o["base"],
+            max_edge=_max_edge(o.get("max_edge"), state),
         )
     except (ValueError, ImportError) as exc:
         raise PipelineError(stage.label, str(exc)) from None

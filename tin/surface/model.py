@@ -703,7 +703,7 @@ class TIN:
         *,
         bounds: tuple[float, float, float, float] | None = None,
         band: str = "elevation",
-        max_edge: float | None = None,
+        max_edge: float | str | None = None,
         nodata: float = np.nan,
         slope_method: str = "tin",
         units: str = "degrees",
@@ -721,9 +721,11 @@ class TIN:
             Outer edges of the grid; each side must be a whole number of cells. By default
             the grid covers the hull's bounding box, with edges on multiples of the cell size.
         band : {"elevation", "slope", "aspect", "hillshade"}
-        max_edge : float, optional
+        max_edge : float or "auto", optional
             Triangles with an XY edge longer than this are not rasterized (LAStools
-            ``-kill``, PDAL ``max_triangle_edge_length``); their cells are nodata.
+            ``-kill``, PDAL ``max_triangle_edge_length``); their cells are nodata. None
+            (the default here) keeps every triangle; ``"auto"`` (the pipeline's and the
+            CLI's default) is :meth:`auto_max_edge`, 10 mean point spacings.
         nodata : float
             Value of cells with no data: outside the hull, in a removed triangle, flat cells
             of the ``aspect`` band (as ``gdaldem aspect``), and with ``slope_method="horn"``
@@ -756,8 +758,8 @@ class TIN:
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
         nrows, ncols = _grid_shape(grid, xres, yres, band)
-
-        data, _, _ = self._cells(grid, xres, yres, (0, 0, nrows, ncols), options, max_edge)
+        limit = self._max_edge_limit(max_edge)
+        data, _, _ = self._cells(grid, xres, yres, (0, 0, nrows, ncols), options, limit)
         data = np.where(np.isnan(data), nodata, data)
         transform = Affine(xres, 0.0, grid.left, 0.0, -yres, grid.top)
         return Raster(
@@ -771,7 +773,7 @@ class TIN:
         *,
         bounds: tuple[float, float, float, float] | None = None,
         band: str = "elevation",
-        max_edge: float | None = None,
+        max_edge: float | str | None = None,
         nodata: float = np.nan,
         dtype: str = "float32",
         cog: bool = False,
@@ -802,7 +804,7 @@ class TIN:
         self._require_projected(band)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
-        self._keep(max_edge)  # a bad max_edge fails before the file is created
+        limit = self._max_edge_limit(max_edge)  # a bad one fails before the file exists
         nrows, ncols, windows = _file_blocks(grid, xres, yres, band)
         with GeoTiffWriter(
             path,
@@ -818,7 +820,7 @@ class TIN:
             overwrite=overwrite,
         ) as writer:
             for window in windows:
-                data, _, _ = self._cells(grid, xres, yres, window, options, max_edge)
+                data, _, _ = self._cells(grid, xres, yres, window, options, limit)
                 writer.write(window[0], window[1], data)
                 if progress is not None and window[1] + window[3] == ncols:
                     progress(window[0] + window[2], nrows)
@@ -887,10 +889,24 @@ class TIN:
     def _grid_bounds(self, bounds: Any, xres: float, yres: float) -> Bounds:
         return grid_bounds(bounds, self.vertices[:, :2], xres, yres)
 
-    def _keep(self, max_edge: float | None) -> np.ndarray:
-        if max_edge is None:
+    def auto_max_edge(self) -> float | None:
+        """The length ``max_edge="auto"`` stands for (CRS units): 10 times the mean point
+        spacing ``sqrt(hull area / points)``, points counting merged duplicates (see
+        :func:`tin.surface.options.auto_max_edge`)."""
+        from tin.surface.options import auto_max_edge
+
+        return auto_max_edge(self.n_vertices + self.duplicates_merged, self.area.planimetric)
+
+    def _max_edge_limit(self, max_edge: float | str | None) -> float | None:
+        """``max_edge`` checked, as a length (``"auto"`` resolved) or None for no limit."""
+        if isinstance(max_edge, str) and max_edge == "auto":
+            return self.auto_max_edge()
+        return None if max_edge is None else real_number("max_edge", max_edge, positive=True)
+
+    def _keep(self, max_edge: float | str | None) -> np.ndarray:
+        limit = self._max_edge_limit(max_edge)
+        if limit is None:
             return np.ones(self.n_triangles, dtype=bool)
-        limit = real_number("max_edge", max_edge, positive=True)
         return self.edge_lengths().max(axis=1) <= limit
 
     def _scan(

@@ -7,12 +7,16 @@ list the choices without loading numba (which :mod:`tin.surface.model` needs).
 
 from __future__ import annotations
 
+import math
+
 __all__ = [
+    "AUTO_MAX_EDGE_SPACINGS",
     "BANDS",
     "DUPLICATE_POLICIES",
     "INTERPOLATION_METHODS",
     "SLOPE_METHODS",
     "SLOPE_UNITS",
+    "auto_max_edge",
     "is_whole_cells",
 ]
 
@@ -39,3 +43,25 @@ def is_whole_cells(cells: float) -> bool:
     millionth of a cell (or 1e-12 relative, for very wide grids) is a real fraction of a
     cell, never trimmed silently."""
     return abs(cells - round(cells)) <= max(1e-6, 1e-12 * abs(cells))
+
+
+AUTO_MAX_EDGE_SPACINGS = 10.0
+"""``max_edge = "auto"`` is this many mean point spacings (see :func:`auto_max_edge`)."""
+
+
+def auto_max_edge(points: int, area: float) -> float | None:
+    """The length ``max_edge = "auto"`` stands for: :data:`AUTO_MAX_EDGE_SPACINGS` (10)
+    times the mean point spacing ``sqrt(area / points)``, rounded to 3 significant digits.
+
+    ``points`` counts the points triangulated (duplicates included) and ``area`` is the
+    XY area of their convex hull (squared CRS units); the result is in CRS units. The
+    mean spacing depends only on the count and the hull, so an in-memory run and a tiled
+    run (whose streaming pass knows both) agree on it; the nearest-neighbour spacing
+    would not, and it is 2 to 3 times shorter than the mean along LiDAR scan lines.
+    None (no limit) when there is no area (fewer than 3 points, or all collinear).
+    """
+    if points <= 0 or not area > 0.0 or not math.isfinite(area):
+        return None
+    length = AUTO_MAX_EDGE_SPACINGS * math.sqrt(area / points)
+    digits = 2 - math.floor(math.log10(length))
+    return round(length, digits)

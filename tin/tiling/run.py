@@ -76,7 +76,7 @@ class TiledRun:
     tile_size: float | str = "auto"
     buffer: float | str = "auto"
     bounds: tuple[float, float, float, float] | None = None
-    max_edge: float | None = None
+    max_edge: float | str | None = None  # a length, "auto" (resolved from the summary) or None
     duplicate_policy: str = "first"
     origin: tuple[float, float] | None = None
     reader_options: dict[str, Any] = field(default_factory=dict)
@@ -242,9 +242,24 @@ def _context(
     hull_x, hull_y = hull_in_frame(np.asarray(summary.hull_candidates, dtype=np.float64), frame)
     bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins())
     return TileContext(
-        tiles, frame, bins, hull_x, hull_y, tuple(t.options for t in targets), run.max_edge,
+        tiles, frame, bins, hull_x, hull_y, tuple(t.options for t in targets),
+        resolved_max_edge(run.max_edge, summary.points, hull_x, hull_y, frame.xy_scale),
         run.duplicate_policy, summary.points, mesh=run.mesh is not None,
     )  # fmt: skip
+
+
+def resolved_max_edge(
+    max_edge: float | str | None, points: int, hull_x: np.ndarray, hull_y: np.ndarray, scale: float
+) -> float | None:
+    """``max_edge`` as a length or None; ``"auto"`` from the whole run, as an in-memory run
+    gets it (:func:`tin.surface.options.auto_max_edge`): the points streamed and the area
+    of their hull (CCW corners ``hull_x, hull_y`` in a frame of XY scale ``scale``)."""
+    if max_edge != "auto":
+        return None if max_edge is None else float(max_edge)
+    from tin.surface.options import auto_max_edge
+
+    twice = float(np.dot(hull_x, np.roll(hull_y, -1)) - np.dot(np.roll(hull_x, -1), hull_y))
+    return auto_max_edge(points, 0.5 * twice / (scale * scale))
 
 
 def _mesh_shift(run: TiledRun, ctx: TileContext) -> tuple[float, float, float] | None:
