@@ -396,3 +396,26 @@ def test_auto_max_edge_is_ten_mean_spacings_to_three_digits():
     assert auto_max_edge(3, 2.0) == 8.16  # 10 x sqrt(2 / 3) = 8.1650
     assert auto_max_edge(10**6, 1e12) == 10_000.0
     assert auto_max_edge(0, 1.0) is None and auto_max_edge(5, 0.0) is None
+
+
+def test_write_raster_progress_counts_rows(laz_project):
+    """write.raster's bar counts the rows written (per block of rows), not rasters."""
+    from tin.progress import Progress
+
+    class Recording(Progress):
+        def __init__(self):
+            super().__init__(enabled=False)
+            self.calls = {}
+
+        def callback(self, description):
+            calls = self.calls.setdefault(description, [])
+            return lambda done, total: calls.append((done, total))
+
+    progress = Recording()
+    run_pipeline(load_pipeline(laz_project / "p.toml"), progress=progress)
+    with rasterio.open(laz_project / "out" / "dem.tif") as src:
+        rows = src.height
+    calls = progress.calls["rasterizing dem.tif (rows)"]
+    assert calls and calls[-1] == (rows, rows)
+    assert all(total == rows for _, total in calls)
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls)

@@ -67,11 +67,7 @@ def run_pipeline(
     state = RunState(
         staging=staging,
         progress=progress,
-        rasters_total=sum(
-            1 if s.type == "write.raster" else 2
-            for s in pipeline.stages
-            if s.type in ("write.raster", "write.png")
-        ),
+        rasters_total=2 * sum(s.type == "write.png" for s in pipeline.stages),
     )
     state.needs_gradient = next(
         (

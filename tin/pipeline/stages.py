@@ -38,7 +38,7 @@ class RunState:
     progress: Progress
     cloud: io.PointCloud | None = None
     tin: TIN | None = None
-    rasters_total: int = 0
+    rasters_total: int = 0  # in-memory rasters (write.png's two); write.raster counts rows
     advance_raster: Callable[[], None] | None = None
     counts: dict[str, int] = field(default_factory=dict)
     outputs: list[tuple[Stage, Path]] = field(default_factory=list)
@@ -286,11 +286,11 @@ def _coverage(raster: Raster) -> str:
 
 def write_raster_stage(stage: Stage, state: RunState) -> str:
     """Rasterize straight into the staged GeoTIFF, in blocks of rows
-    (:meth:`tin.TIN.write_raster`): the run never holds the whole raster."""
+    (:meth:`tin.TIN.write_raster`): the run never holds the whole raster. Its bar counts
+    the rows written."""
     o = stage.options
-    if state.advance_raster is None:
-        state.advance_raster = state.progress.task("rasterizing", max(state.rasters_total, 1))
     tmp = state.staging.temp_path(o["path"])
+    rows_done = state.progress.callback(f"rasterizing {o['path'].name} (rows)")
     try:
         state.surface.write_raster(
             tmp,
@@ -305,10 +305,10 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
             azimuth=o["azimuth"],
             altitude=o["altitude"],
             cog=o["cog"],
+            progress=rows_done,
         )
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None
-    state.advance_raster()
     state.outputs.append((stage, o["path"]))
     return (
         f"{o['band']} at {_length(o['resolution'], state)}{_limit(o.get('max_edge'), state)}: "
