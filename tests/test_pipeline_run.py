@@ -9,6 +9,7 @@ import pytest
 import rasterio
 
 from tin import filters, io
+from tin.errors import TinWarning
 from tin.pipeline import load_pipeline, run_pipeline
 from tin.pipeline import stages as stage_impl
 
@@ -229,3 +230,192 @@ def test_listing_stages_imports_no_numba():
     code = "import sys; from tin.cli import main; main(['stages']); print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().endswith("False")
+
+
+# ---------------------------------------------------------------------------- summaries
+@pytest.mark.parametrize(
+    ("share", "text"),
+    [
+        (100.0, "100%"),
+        (99.83, "99.8%"),  # the review's case: 0.17 % nodata used to say "100%"
+        (99.99, "99.9%"),
+        (99.4, "99%"),
+        (50.0, "50%"),
+        (0.6, "1%"),
+        (0.02, "0.1%"),
+        (0.0, "0%"),
+    ],
+)
+def test_with_data_says_100_and_0_only_when_exact(share, text):
+    assert stage_impl._with_data(share) == f"{text} with data"
+
+
+def test_coverage_of_a_nearly_full_raster_is_not_100(tmp_path):
+    """One nodata cell in 600 (0.17 %): neither the in-memory summary (write.png) nor the
+    one read back from a written GeoTIFF's statistics (write.raster) says 100 %."""
+    from affine import Affine
+
+    from tin.raster import Raster
+
+    data = np.ones((20, 30))
+    data[3, 4] = np.nan
+    raster = Raster(data, Affine(1.0, 0.0, 0.0, 0.0, -1.0, 20.0))
+    assert stage_impl._coverage(raster) == "30 x 20 cells, 99.8% with data"
+    path = raster.to_geotiff(tmp_path / "r.tif")
+    assert stage_impl._file_coverage(path) == "30 x 20 cells, 99.8% with data"
+    full = Raster(np.ones((20, 30)), raster.transform)
+    assert stage_impl._coverage(full) == "30 x 20 cells, 100% with data"
+    assert stage_impl._file_coverage(full.to_geotiff(tmp_path / "f.tif")) == (
+        "30 x 20 cells, 100% with data"
+    )
+
+
+# ---------------------------------------------------------------------------- raster grids
+DEM_ROUND_TRIP_TOML = """
+[pipeline]
+output_dir = "out"
+resolution = {resolution}
+
+[[stages]]
+type = "read.raster"
+path = "dem.tif"
+
+[[stages]]
+type = "triangulate"
+
+[[stages]]
+type = "write.raster"
+path = "back.tif"
+cog = false
+"""
+
+
+@pytest.fixture
+def vinschgau_like_dem(tmp_path, write_geotiff):
+    """A 252 x 194 DEM at 250 m whose edges are odd multiples of 125 m, as
+    ``elev_vinschgau``'s are (the review's case), with a nodata corner outside the hull."""
+    from affine import Affine
+
+    rows, cols = np.mgrid[0:194, 0:252]
+    z = 1000.0 + 3.0 * cols + 2.0 * rows + 0.01 * (rows * cols % 7)
+    z[rows + cols < 5] = -9999.0
+    transform = Affine(250.0, 0.0, 590125.0, 0.0, -250.0, 5170375.0)
+    return write_geotiff(tmp_path / "dem.tif", z, crs="EPSG:32632", transform=transform)
+
+
+def test_dem_tin_dem_round_trip_keeps_the_grid(tmp_path, vinschgau_like_dem):
+    """read.raster -> triangulate -> write.raster at the input's resolution gives the
+    input's grid (it gave 251 x 193 cells, shifted by half a cell) and its values."""
+    (tmp_path / "p.toml").write_text(DEM_ROUND_TRIP_TOML.format(resolution=250.0))
+    run_pipeline(load_pipeline(tmp_path / "p.toml"))
+    with rasterio.open(vinschgau_like_dem) as src, rasterio.open(tmp_path / "out/back.tif") as out:
+        assert (out.width, out.height) == (src.width, src.height) == (252, 194)
+        assert out.transform == src.transform
+        dem = src.read(1, masked=True)
+        back = out.read(1, masked=True)
+    np.testing.assert_array_equal(back.mask, dem.mask)
+    np.testing.assert_allclose(back.filled(np.nan), dem.filled(np.nan), rtol=0, atol=1e-3)
+
+
+def test_dem_written_at_another_resolution_is_anchored_at_the_input_corner(
+    tmp_path, vinschgau_like_dem
+):
+    (tmp_path / "p.toml").write_text(DEM_ROUND_TRIP_TOML.format(resolution=500.0))
+    run_pipeline(load_pipeline(tmp_path / "p.toml"))
+    with rasterio.open(vinschgau_like_dem) as src, rasterio.open(tmp_path / "out/back.tif") as out:
+        assert (out.width, out.height) == (126, 97)
+        assert (out.transform.c, out.transform.f) == (src.transform.c, src.transform.f)
+        assert out.res == (500.0, 500.0)
+
+
+def test_source_grid_is_cut_to_the_bbox_and_dropped_when_reprojecting(vinschgau_like_dem):
+    full = io.read_raster_points(vinschgau_like_dem)
+    assert full.grid == io.SourceGrid(590125.0, 5170375.0, 250.0, 250.0, 252, 194)
+    assert full.grid.bounds == (590125.0, 5170375.0 - 194 * 250, 590125.0 + 252 * 250, 5170375.0)
+    # cell centres at 590250 + 250 k: the bbox holds columns 2..5 and rows 1..2
+    cut = io.read_raster_points(vinschgau_like_dem, bbox=(590700, 5169700, 591500, 5170200))
+    assert cut.grid == io.SourceGrid(590625.0, 5170125.0, 250.0, 250.0, 4, 2)
+    assert filters.apply(cut, filters.FilterResult("t", len(cut), np.arange(3))).grid == cut.grid
+    with pytest.warns(TinWarning, match="degrees"):
+        moved = io.read_raster_points(vinschgau_like_dem, crs_out="EPSG:4326")
+    assert moved.grid is None
+
+
+# ---------------------------------------------------------------------------- max_edge
+def _dem_run(tmp_path, sample_laz, name, **write):
+    from tin.pipeline import pipeline_from_dict
+
+    data = {
+        "pipeline": {"output_dir": str(tmp_path), "resolution": 5.0},
+        "stages": [
+            {"type": "read.las", "path": str(sample_laz), "classes": [2]},
+            {"type": "triangulate"},
+            {"type": "write.raster", "path": name, "cog": False, **write},
+        ],
+    }
+    result = run_pipeline(pipeline_from_dict(data, base_dir=tmp_path))
+    with rasterio.open(tmp_path / name) as src:
+        return result, src.read(1)
+
+
+def test_max_edge_defaults_to_auto_and_none_keeps_every_triangle(tmp_path, sample_laz):
+    from tin.surface import TIN
+
+    surface = TIN.from_points(io.read_las(sample_laz, classes=[2]))
+    # 26,107 points over 558,239 ft2 of hull: 10 x sqrt(558239 / 26107) = 46.24 ft
+    assert surface.auto_max_edge() == 46.2
+    result, auto = _dem_run(tmp_path, sample_laz, "auto.tif")
+    assert "(max_edge auto: 46.2 ft)" in result.stages[-1].summary
+    want = surface.rasterize(5.0, max_edge=46.2).data.astype(np.float32)
+    np.testing.assert_array_equal(auto, want)
+    _, none = _dem_run(tmp_path, sample_laz, "none.tif", max_edge="none")
+    np.testing.assert_array_equal(none, surface.rasterize(5.0).data.astype(np.float32))
+    assert np.isnan(auto).sum() > np.isnan(none).sum()  # auto empties the long triangles
+    np.testing.assert_array_equal(
+        surface.rasterize(5.0, max_edge="auto").data, surface.rasterize(5.0, max_edge=46.2).data
+    )
+
+
+@pytest.mark.parametrize(
+    ("value", "checked", "problem"),
+    [("auto", "auto", None), ("none", None, None), (20, 20.0, None), (0, 0, "must be"),
+     ("big", "big", 'must be "auto"')],
+)  # fmt: skip
+def test_max_edge_option_values(value, checked, problem):
+    from tin.pipeline.spec import max_edge
+
+    got, message = max_edge(value)
+    assert got == checked
+    assert (message is None) if problem is None else (problem in message)
+
+
+def test_auto_max_edge_is_ten_mean_spacings_to_three_digits():
+    from tin.surface.options import auto_max_edge
+
+    assert auto_max_edge(100, 100.0) == 10.0
+    assert auto_max_edge(3, 2.0) == 8.16  # 10 x sqrt(2 / 3) = 8.1650
+    assert auto_max_edge(10**6, 1e12) == 10_000.0
+    assert auto_max_edge(0, 1.0) is None and auto_max_edge(5, 0.0) is None
+
+
+def test_write_raster_progress_counts_rows(laz_project):
+    """write.raster's bar counts the rows written (per block of rows), not rasters."""
+    from tin.progress import Progress
+
+    class Recording(Progress):
+        def __init__(self):
+            super().__init__(enabled=False)
+            self.calls = {}
+
+        def callback(self, description):
+            calls = self.calls.setdefault(description, [])
+            return lambda done, total: calls.append((done, total))
+
+    progress = Recording()
+    run_pipeline(load_pipeline(laz_project / "p.toml"), progress=progress)
+    with rasterio.open(laz_project / "out" / "dem.tif") as src:
+        rows = src.height
+    calls = progress.calls["rasterizing dem.tif (rows)"]
+    assert calls and calls[-1] == (rows, rows)
+    assert all(total == rows for _, total in calls)
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls)

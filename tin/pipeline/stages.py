@@ -38,7 +38,7 @@ class RunState:
     progress: Progress
     cloud: io.PointCloud | None = None
     tin: TIN | None = None
-    rasters_total: int = 0
+    rasters_total: int = 0  # in-memory rasters (write.png's two); write.raster counts rows
     advance_raster: Callable[[], None] | None = None
     counts: dict[str, int] = field(default_factory=dict)
     outputs: list[tuple[Stage, Path]] = field(default_factory=list)
@@ -213,7 +213,11 @@ def _rasterize(stage: Stage, state: RunState, band: str, **kwargs: Any) -> Raste
         state.advance_raster = state.progress.task("rasterizing", max(state.rasters_total, 1))
     try:
         raster = state.surface.rasterize(
-            o["resolution"], band=band, max_edge=o.get("max_edge"), **kwargs
+            o["resolution"],
+            band=band,
+            max_edge=_max_edge(o.get("max_edge"), state),
+            bounds=_grid_bounds(o.get("bounds"), o["resolution"], state),
+            **kwargs,
         )
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None
@@ -221,31 +225,79 @@ def _rasterize(stage: Stage, state: RunState, band: str, **kwargs: Any) -> Raste
     return raster
 
 
+def _grid_bounds(
+    bounds: tuple[float, float, float, float] | None, resolution: float, state: RunState
+) -> tuple[float, float, float, float] | None:
+    """The output grid of a raster writer: its ``bounds`` option if set; else, for points
+    that are the cell centres of a raster (read.raster), that raster's grid at
+    ``resolution`` (:meth:`tin.io.SourceGrid.aligned_bounds`: the same cells at the same
+    resolution); else None (the TIN's box, aligned to the resolution)."""
+    grid = state.cloud.grid if state.cloud is not None else None
+    if bounds is not None or grid is None:
+        return bounds
+    return grid.aligned_bounds(resolution, resolution)
+
+
+def _max_edge(value: float | str | None, state: RunState) -> float | None:
+    """The ``max_edge`` option as a length (CRS units) or None (no limit): ``"auto"`` is
+    :meth:`tin.TIN.auto_max_edge`, 10 mean point spacings."""
+    if value == "auto":
+        return state.surface.auto_max_edge()
+    return None if value is None else float(value)
+
+
+def _limit(value: float | str | None, state: RunState) -> str:
+    """The summary's note of ``max_edge``: empty unless it is ``"auto"``."""
+    if value != "auto":
+        return ""
+    length = _max_edge(value, state)
+    return f" (max_edge auto: {_length(length, state)})" if length is not None else ""
+
+
 def _length(value: float, state: RunState) -> str:
     unit = state.points.units.horizontal if state.cloud is not None else None
     return f"{value:g} {abbreviate(unit)}" if unit else f"{value:g}"
 
 
+def _with_data(share: float) -> str:
+    """``share`` (the percentage of cells with data, 0 to 100) as the summary says it:
+    whole percents, except that only a full raster says 100 % and only an empty one 0 %
+    (99.83 % says "99.8%", 0.02 % says "0.1%"; one decimal at each end)."""
+    if math.isnan(share):
+        return "?% with data"
+    if share >= 100.0:
+        text = "100"
+    elif share <= 0.0:
+        text = "0"
+    elif share >= 99.5:
+        text = f"{math.floor(share * 10.0) / 10.0:.1f}"  # 99.96 -> 99.9, never 100
+    elif share < 0.5:
+        text = f"{math.ceil(share * 10.0) / 10.0:.1f}"  # 0.02 -> 0.1, never 0
+    else:
+        text = f"{share:.0f}"
+    return f"{text}% with data"
+
+
 def _coverage(raster: Raster) -> str:
     rows, cols = raster.shape
-    share = 100.0 * raster.valid.mean() if rows and cols else 0.0
-    return f"{cols} x {rows} cells, {share:.0f}% with data"
+    share = 100.0 * float(raster.valid.mean()) if rows and cols else 0.0
+    return f"{cols} x {rows} cells, {_with_data(share)}"
 
 
 def write_raster_stage(stage: Stage, state: RunState) -> str:
     """Rasterize straight into the staged GeoTIFF, in blocks of rows
-    (:meth:`tin.TIN.write_raster`): the run never holds the whole raster."""
+    (:meth:`tin.TIN.write_raster`): the run never holds the whole raster. Its bar counts
+    the rows written."""
     o = stage.options
-    if state.advance_raster is None:
-        state.advance_raster = state.progress.task("rasterizing", max(state.rasters_total, 1))
     tmp = state.staging.temp_path(o["path"])
+    rows_done = state.progress.callback(f"rasterizing {o['path'].name} (rows)")
     try:
         state.surface.write_raster(
             tmp,
             o["resolution"],
             band=o["band"],
-            max_edge=o.get("max_edge"),
-            bounds=o["bounds"],
+            max_edge=_max_edge(o.get("max_edge"), state),
+            bounds=_grid_bounds(o["bounds"], o["resolution"], state),
             nodata=o["nodata"],
             dtype=o["dtype"],
             slope_method=o["slope_method"],
@@ -253,14 +305,14 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
             azimuth=o["azimuth"],
             altitude=o["altitude"],
             cog=o["cog"],
+            progress=rows_done,
         )
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None
-    state.advance_raster()
     state.outputs.append((stage, o["path"]))
     return (
-        f"{o['band']} at {_length(o['resolution'], state)}: {_file_coverage(tmp)} "
-        f"-> {o['path'].name}"
+        f"{o['band']} at {_length(o['resolution'], state)}{_limit(o.get('max_edge'), state)}: "
+        f"{_file_coverage(tmp)} -> {o['path'].name}"
     )
 
 
@@ -270,7 +322,7 @@ def _file_coverage(path: Path) -> str:
 
     with rasterio.open(path) as src:
         share = float(src.tags(1).get("STATISTICS_VALID_PERCENT", "nan"))
-        return f"{src.width} x {src.height} cells, {share:.0f}% with data"
+        return f"{src.width} x {src.height} cells, {_with_data(share)}"
 
 
 def write_mesh_stage(stage: Stage, state: RunState) -> str:
@@ -315,8 +367,8 @@ def write_png_stage(stage: Stage, state: RunState) -> str:
     )
     state.outputs.append((stage, o["path"]))
     return (
-        f"hillshade + slope at {_length(o['resolution'], state)}: {_coverage(shade)} "
-        f"-> {o['path'].name}"
+        f"hillshade + slope at {_length(o['resolution'], state)}"
+        f"{_limit(o.get('max_edge'), state)}: {_coverage(shade)} -> {o['path'].name}"
     )
 
 
@@ -343,7 +395,11 @@ def write_contours_stage(stage: Stage, state: RunState) -> str:
     tmp = state.staging.temp_path(o["path"])
     try:
         _, contours = write_tin_contours(
-            state.surface, tmp, interval=o["interval"], base=o["base"], max_edge=o.get("max_edge")
+            state.surface,
+            tmp,
+            interval=o["interval"],
+            base=o["base"],
+            max_edge=_max_edge(o.get("max_edge"), state),
         )
     except (ValueError, ImportError) as exc:
         raise PipelineError(stage.label, str(exc)) from None
