@@ -82,7 +82,7 @@ DECODE_CHUNK = 500_000  # points per read (tin's DEFAULT_CHUNK)
 RESOLUTION = 1.0  # m
 NEW_OPTIONS = ("--workers", "--executor", "--cog", "--tile-size")  # issue 9's dem options
 # The untiled reference of --seams: every file read into memory, one global TIN, the same
-# 1 m COG (what tin dem does for one file, here for all of them at once).
+# 1 m COG with max_edge "auto" (what tin dem does for one file, here for all files at once).
 SINGLE_RUN = """
 import sys
 import numpy as np
@@ -91,7 +91,7 @@ from tin.io.sources import expand_inputs
 from tin.surface import TIN
 clouds = [io.read_las(p) for p in expand_inputs(sys.argv[1])]
 xyz = np.concatenate([c.xyz for c in clouds])
-TIN.from_points(xyz, crs=clouds[0].crs).write_raster(sys.argv[2], 1.0, cog=True)
+TIN.from_points(xyz, crs=clouds[0].crs).write_raster(sys.argv[2], 1.0, cog=True, max_edge="auto")
 """
 TIMEOUT = 3 * 3600.0  # s, per end-to-end run
 BACKENDS = {"lazrs": "Lazrs", "lazrs-parallel": "LazrsParallel"}
