@@ -494,3 +494,20 @@ def test_write_raster_interrupted_leaves_the_old_file(tmp_path, monkeypatch):
         rough_tin().write_raster(path, 0.5, cog=True, progress=interrupt)
     assert path.read_bytes() == b"previous"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dem.tif"]
+
+
+def test_a_small_cog_still_has_overviews(tmp_path):
+    """GDAL's COG driver makes no overview for a raster within one block; gdalinfo users
+    expect them on every output (issue 10)."""
+    from affine import Affine
+
+    from tin.io.geotiff import GeoTiffWriter, small_overview_count
+
+    assert small_overview_count(160, 140, 256) == 2 and small_overview_count(1000, 900, 256) == 0
+    path = tmp_path / "small.tif"
+    with GeoTiffWriter(path, width=160, height=140, transform=Affine(1, 0, 0, 0, -1, 140),
+                       crs=None, cog=True) as writer:  # fmt: skip
+        writer.write(0, 0, np.arange(140 * 160, dtype=np.float64).reshape(140, 160))
+    with rasterio.open(path) as src:
+        assert src.overviews(1) == [2, 4]
+        assert src.tags(ns="IMAGE_STRUCTURE").get("LAYOUT") == "COG"

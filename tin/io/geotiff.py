@@ -65,6 +65,22 @@ def bigtiff_option(width: int, height: int, dtype: DTypeLike, *, cog: bool = Fal
     return "YES" if size > _CLASSIC_TIFF_LIMIT else "IF_SAFER"
 
 
+def small_overview_count(width: int, height: int, block: int) -> int:
+    """Overview levels to ask GDAL's COG driver for when the raster fits in one block (it
+    makes none then): halvings until the longest side is 64 cells or less, at least one
+    for a raster of 2 cells or more; 0 (GDAL's own choice) for larger rasters."""
+    side = max(width, height)
+    if side > block or side < 2:
+        return 0
+    levels = 0
+    while side > 64 or levels == 0:
+        side = (side + 1) // 2
+        levels += 1
+        if side < 2:
+            break
+    return levels
+
+
 @dataclass
 class BandStatistics:
     """Running statistics of the valid cells written so far (Chan et al.'s pairwise
@@ -332,6 +348,10 @@ class GeoTiffWriter:
     def _copy_to_cog(self) -> None:
         import rasterio.shutil
 
+        extra = {}
+        small = small_overview_count(self.width, self.height, self.block)
+        if small:  # GDAL makes none for a raster within one block; GIS users expect them
+            extra["OVERVIEW_COUNT"] = small
         rasterio.shutil.copy(
             self._tiff,
             self._tmp,
@@ -342,6 +362,7 @@ class GeoTiffWriter:
             RESAMPLING="AVERAGE" if self.dtype.kind == "f" else "NEAREST",
             OVERVIEWS="AUTO",
             BIGTIFF=bigtiff_option(self.width, self.height, self.dtype, cog=True),
+            **extra,
         )
         self._remove(self._tiff)
 
