@@ -177,3 +177,46 @@ def test_the_example_tiled_pipeline_equals_one_run(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "dem.tif", "mesh", "quicklook.png", "slope.tif"
     ]  # fmt: skip
+
+
+def test_layout_tiles_writes_a_geotiff_per_tile_and_a_vrt(files, expected, tmp_path):
+    from tin.pipeline import pipeline_from_dict, run_pipeline
+
+    data = {
+        "pipeline": {"tile_size": 12.0, "workers": 2, "output_dir": str(tmp_path)},
+        "stages": [
+            {"type": "read.las", "path": str(files[0].parent)},
+            {"type": "triangulate"},
+            {"type": "write.raster", "path": "dem.vrt", "layout": "tiles",
+             "resolution": RESOLUTION, "dtype": "float64"},
+        ],
+    }  # fmt: skip
+    run_pipeline(pipeline_from_dict(data, base_dir=tmp_path))
+    tifs = sorted((tmp_path / "dem").glob("r*c*.tif"))
+    assert len(tifs) >= 20
+    assert cells(tmp_path / "dem.vrt").tobytes() == expected.tobytes()
+    assert leftovers(tmp_path) == [] and not list(tmp_path.glob(".*.tin-work"))
+
+
+def test_layout_tiles_needs_a_tiled_run_and_a_vrt(tmp_path):
+    from tin.pipeline import ConfigError, pipeline_from_dict
+
+    def stages(path, layout):
+        return [
+            {"type": "read.las", "path": str(Path(__file__).parents[1] / "data_samples"
+                                             / "autzen_trim.laz")},
+            {"type": "triangulate"},
+            {"type": "write.raster", "path": path, "layout": layout, "resolution": 5.0},
+        ]  # fmt: skip
+
+    with pytest.raises(ConfigError, match="needs a tiled run"):
+        pipeline_from_dict({"stages": stages("d.vrt", "tiles")}, base_dir=tmp_path)
+    tiled = {"tile_size": 500.0}
+    with pytest.raises(ConfigError, match="writes a .vrt"):
+        pipeline_from_dict(
+            {"pipeline": tiled, "stages": stages("d.tif", "tiles")}, base_dir=tmp_path
+        )
+    with pytest.raises(ConfigError, match="writes a .vrt"):
+        pipeline_from_dict(
+            {"pipeline": tiled, "stages": stages("d.vrt", "mosaic")}, base_dir=tmp_path
+        )

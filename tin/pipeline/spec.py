@@ -535,9 +535,15 @@ STAGES: dict[str, StageSpec] = {
                 path=Option(
                     string,
                     REQUIRED,
-                    "output .tif (relative to output_dir)",
+                    'output .tif (relative to output_dir); .vrt with layout = "tiles"',
                     path="output",
-                    suffixes=GEOTIFF_SUFFIXES,
+                    suffixes=(*GEOTIFF_SUFFIXES, ".vrt"),
+                ),
+                layout=Option(
+                    choice("mosaic", "tiles"),
+                    "mosaic",
+                    "tiled runs: one GeoTIFF, or a GeoTIFF per tile (in a folder named after "
+                    "the .vrt) and a VRT of them",
                 ),
                 band=Option(
                     choice(*BANDS),

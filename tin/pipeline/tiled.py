@@ -52,7 +52,15 @@ def _targets(pipeline: Pipeline, state: RunState) -> tuple[list[Stage], list[Any
             raise PipelineError(stage.label, str(exc)) from None
         path = state.staging.temp_path(o["path"])
         targets.append(
-            RasterTarget(path, options, o["dtype"], o["nodata"], o["cog"], final=o["path"])
+            RasterTarget(
+                path,
+                options,
+                o["dtype"],
+                o["nodata"],
+                o["cog"],
+                final=o["path"],
+                layout=o["layout"],
+            )  # fmt: skip
         )
     return stages, targets
 
@@ -163,20 +171,52 @@ def _summaries(pipeline: Pipeline, done: TiledResult, run: Any) -> dict[str, str
     }
 
 
-def _stage_meshes(stage: Stage, state: RunState, done: TiledResult) -> str:
-    """Stage each tile's PLY under the pattern's name (hard links where possible: the
-    files stay in the work folder until the outputs are final)."""
+def _stage_tile_rasters(
+    stage: Stage, state: RunState, done: TiledResult, target: Any, n: int
+) -> str:
+    """``layout = "tiles"``: stage each tile's GeoTIFF as ``<vrt stem>/<key>.tif`` beside
+    the VRT, and write the VRT of them (paths relative to its folder)."""
+    from affine import Affine
+
+    from tin.io.geotiff import write_vrt
+    from tin.surface.model import _band_unit
+
+    vrt: Path = stage.options["path"]
+    tiles = []
+    for key, source, (r0, c0, rows, cols) in done.tile_rasters.get(n, []):
+        final = vrt.parent / vrt.stem / f"{key}.tif"
+        _link_or_copy(source, state.staging.temp_path(final))
+        state.outputs.append((stage, final))
+        tiles.append((final, r0, c0, rows, cols))
+    grid = done.grid
+    assert grid is not None
+    transform = Affine(grid.xres, 0.0, grid.grid.left, 0.0, -grid.yres, grid.grid.top)
+    write_vrt(
+        target.path, tiles, width=grid.ncols, height=grid.nrows, transform=transform,
+        crs=done.crs, dtype=target.dtype, nodata=target.nodata, band=target.options.band,
+        units=_band_unit(target.options), overwrite=True,
+    )  # fmt: skip
+    state.outputs.append((stage, vrt))
+    return f"{stage.options['band']} -> {len(tiles)} tile GeoTIFFs and {vrt.name}"
+
+
+def _link_or_copy(source: Path, temp: Path) -> None:
     import os
     import shutil
 
+    try:
+        os.link(source, temp)
+    except OSError:
+        shutil.copyfile(source, temp)
+
+
+def _stage_meshes(stage: Stage, state: RunState, done: TiledResult) -> str:
+    """Stage each tile's PLY under the pattern's name (hard links where possible: the
+    files stay in the work folder until the outputs are final)."""
     pattern: Path = stage.options["path"]
     for key, source in sorted(done.meshes.items()):
         final = pattern.with_name(pattern.name.replace("{tile}", key))
-        temp = state.staging.temp_path(final)
-        try:
-            os.link(source, temp)
-        except OSError:
-            shutil.copyfile(source, temp)
+        _link_or_copy(source, state.staging.temp_path(final))
         state.outputs.append((stage, final))
     return f"{len(done.meshes)} tile meshes -> {pattern.name}"
 
@@ -211,7 +251,10 @@ def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -
     }
     for stage in pipeline.stages:
         summary = lines.get(stage.type, "")
-        if stage.type == "write.raster":
+        if stage.type == "write.raster" and stage.options["layout"] == "tiles":
+            n = rasters.index(stage)
+            summary = _stage_tile_rasters(stage, state, done, targets[n], n)
+        elif stage.type == "write.raster":
             summary = f"{stage.options['band']} -> {Path(stage.options['path']).name}"
             state.outputs.append((stage, stage.options["path"]))
         if stage.type == "write.mesh":

@@ -66,6 +66,7 @@ def build_pipeline(
     settings["tiled"] = _is_tiled(known, settings)
     if settings["tiled"]:
         _check_tiled(known, out)
+    _check_layouts(known, out, tiled=settings["tiled"])
     if out.problems:
         raise ConfigError(out.problems)
     for text in out.deprecated:
@@ -496,6 +497,24 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                     f"{rasters[0].label} ({stage.options.get(key)!r} vs "
                     f"{rasters[0].options.get(key)!r})",
                 )
+
+
+def _check_layouts(stages: list[Stage], out: _Collector, *, tiled: bool) -> None:
+    """``layout = "tiles"`` is a tiled run's, and writes a .vrt; a .vrt needs it."""
+    for stage in stages:
+        if stage.type != "write.raster" or not isinstance(stage.options.get("path"), Path):
+            continue
+        vrt = stage.options["path"].suffix.lower() == ".vrt"
+        tiles = stage.options.get("layout") == "tiles"
+        if tiles and not tiled:
+            out.add(stage.label, "layout", '"tiles" needs a tiled run (set tile_size)')
+        elif tiles != vrt:
+            out.add(
+                stage.label,
+                "path",
+                'layout = "tiles" writes a .vrt (with a GeoTIFF per tile beside it); '
+                "a mosaic is a .tif",
+            )
 
 
 def _check_inputs(stage: Stage, key: str, value: Any, out: _Collector) -> list[Path]:

@@ -55,6 +55,7 @@ class RasterTarget:
     nodata: float = math.nan
     cog: bool = False
     final: Path | None = None  # where ``path`` goes at the end (default: ``path`` itself)
+    layout: str = "mosaic"  # or "tiles": a GeoTIFF per tile (TiledResult.tile_rasters)
 
 
 @dataclass(frozen=True)
@@ -200,6 +201,9 @@ class TiledResult:
     crs: Any = None
     units: Any = None  # tin.units.Units of the inputs
     meshes: dict[str, Path] = field(default_factory=dict)  # tile key -> its PLY in work_dir
+    # layout "tiles": target index -> (tile key, its GeoTIFF in work_dir, its window)
+    tile_rasters: dict[int, list[tuple[str, Path, Window]]] = field(default_factory=dict)
+    grid: TileGrid | None = None
 
     def remove_work(self) -> None:
         """Remove the work folder (tiles and manifest): call once the outputs are final."""
@@ -325,28 +329,77 @@ def _mosaic(
     keys: Sequence[tuple[str, Window]],
     crs: Any,
     progress: Callable[[int, int], None] | None,
-) -> None:
+) -> dict[int, list[tuple[str, Path, Window]]]:
     """Write every target from the tiles' files, block by block (a missing tile file,
-    from a tile that failed under ``on_error="skip"``, leaves its cells nodata)."""
+    from a tile that failed under ``on_error="skip"``, leaves its cells nodata). A target
+    of layout "tiles" gets one GeoTIFF per tile in the work folder instead: returned by
+    target index, as ``(key, path, window)``."""
     from affine import Affine
-
-    from tin.io.geotiff import GeoTiffWriter
-    from tin.surface.model import _band_unit
 
     t = ctx.tiles
     transform = Affine(t.xres, 0.0, t.grid.left, 0.0, -t.yres, t.grid.top)
+    per_tile: dict[int, list[tuple[str, Path, Window]]] = {}
     for n, target in enumerate(targets):
-        with GeoTiffWriter(
-            target.path, width=t.ncols, height=t.nrows, transform=transform, crs=crs,
-            dtype=target.dtype, nodata=target.nodata, band=target.options.band,
-            units=_band_unit(target.options), cog=target.cog, overwrite=True,
-        ) as writer:  # fmt: skip
-            for done, (key, window) in enumerate(keys):
-                path = tile_file(out_dir, key)
-                if path.exists():
-                    writer.write(window[0], window[1], np.load(path, mmap_mode="r")[n])
-                if progress:
-                    progress(done + 1 + n * len(keys), len(keys) * len(targets))
+        if target.layout == "tiles":
+            per_tile[n] = _tile_rasters(n, target, out_dir, keys, transform, crs)
+        else:
+            _one_mosaic(n, target, out_dir, keys, (t.ncols, t.nrows), transform, crs)
+        if progress:
+            progress(n + 1, len(targets))
+    return per_tile
+
+
+def _writer(
+    target: RasterTarget, path: Path, shape: tuple[int, int], transform: Any, crs: Any
+) -> Any:
+    from tin.io.geotiff import GeoTiffWriter
+    from tin.surface.model import _band_unit
+
+    return GeoTiffWriter(
+        path, width=shape[0], height=shape[1], transform=transform, crs=crs,
+        dtype=target.dtype, nodata=target.nodata, band=target.options.band,
+        units=_band_unit(target.options), cog=target.cog, overwrite=True,
+    )  # fmt: skip
+
+
+def _one_mosaic(
+    n: int,
+    target: RasterTarget,
+    out_dir: Path,
+    keys: Sequence[tuple[str, Window]],
+    shape: tuple[int, int],
+    transform: Any,
+    crs: Any,
+) -> None:
+    with _writer(target, target.path, shape, transform, crs) as writer:
+        for key, window in keys:
+            path = tile_file(out_dir, key)
+            if path.exists():
+                writer.write(window[0], window[1], np.load(path, mmap_mode="r")[n])
+
+
+def _tile_rasters(
+    n: int,
+    target: RasterTarget,
+    out_dir: Path,
+    keys: Sequence[tuple[str, Window]],
+    transform: Any,
+    crs: Any,
+) -> list[tuple[str, Path, Window]]:
+    folder = out_dir / f"raster{n}"
+    folder.mkdir(exist_ok=True)
+    written = []
+    for key, window in keys:
+        path = tile_file(out_dir, key)
+        if not path.exists():
+            continue
+        r0, c0, rows, cols = window
+        here = transform * transform.translation(c0, r0)
+        tif = folder / f"{key}.tif"
+        with _writer(target, tif, (cols, rows), here, crs) as writer:
+            writer.write(0, 0, np.load(path, mmap_mode="r")[n])
+        written.append((key, tif, window))
+    return written
 
 
 def _work_dir(run: TiledRun, targets: Sequence[RasterTarget]) -> Path:
@@ -494,7 +547,7 @@ def run_tiled(
             store.cleanup()
     clock = time.perf_counter()
     windows = [(j.key, j.window) for j in jobs]
-    _mosaic(ctx, targets, plan.tiles_dir, windows, plan.crs, _bar(progress, "mosaic"))
+    per_tile = _mosaic(ctx, targets, plan.tiles_dir, windows, plan.crs, _bar(progress, "mosaic"))
     seconds["mosaic"] = time.perf_counter() - clock
     return TiledResult(
         inputs=len(plan.infos),
@@ -512,6 +565,8 @@ def run_tiled(
         work_dir=plan.work,
         crs=plan.crs,
         units=summary.units,
+        tile_rasters=per_tile,
+        grid=ctx.tiles,
         meshes={
             j.key: mesh_file(plan.tiles_dir, j.key)
             for j in jobs
