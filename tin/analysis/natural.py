@@ -36,21 +36,9 @@ def interpolate_natural(
     tin: TIN, x: ArrayLike, y: ArrayLike, *, strict: bool = False
 ) -> np.ndarray:
     """Sibson natural-neighbour interpolation of ``tin`` at ``(x, y)`` (same shapes)."""
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    if x.shape != y.shape:
-        raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-    where = np.ascontiguousarray(tin.locate(x, y).ravel(), dtype=np.int64)
+    x, y, where, qx, qy = tin._queries(x, y, strict)
     outside = where < 0
-    if strict and outside.any():
-        k = int(np.flatnonzero(outside)[0])
-        raise ValueError(
-            f"{int(outside.sum())} of {where.size} point(s) are outside the TIN's convex "
-            f"hull, the first at index {k}: x={float(x.ravel()[k])!r}, y={float(y.ravel()[k])!r}"
-        )
     frame = tin.frame
-    qx = np.ascontiguousarray((x.ravel() - frame.origin_x) * frame.xy_scale)
-    qy = np.ascontiguousarray((y.ravel() - frame.origin_y) * frame.xy_scale)
     out = np.empty(where.size)
     mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors)
     # scratch per chunk is two arrays of the triangle count: chunks only for big calls

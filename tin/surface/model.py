@@ -651,19 +651,7 @@ class TIN:
         Points outside the convex hull give NaN, or raise ``ValueError`` if ``strict``.
         """
         _choice(method, INTERPOLATION_METHODS, "method")
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
-        where = np.ascontiguousarray(self.locate(x, y).ravel(), dtype=np.int64)
-        outside = where < 0
-        if strict and outside.any():
-            k = int(np.flatnonzero(outside)[0])
-            raise ValueError(
-                f"{int(outside.sum())} of {where.size} point(s) are outside the "
-                f"TIN's convex hull, the first at index {k}: "
-                f"x={float(x.ravel()[k])!r}, y={float(y.ravel()[k])!r}"
-            )
-        qx = np.ascontiguousarray((x.ravel() - self.origin[0]) * self._xy_scale)
-        qy = np.ascontiguousarray((y.ravel() - self.origin[1]) * self._xy_scale)
+        x, y, where, qx, qy = self._queries(x, y, strict)
         out = np.empty(where.size, dtype=np.float64)
         if method == "linear":
             gx, gy = self._local_gradients()
@@ -678,6 +666,27 @@ class TIN:
         if self._z_scale != 1.0:
             out /= self._z_scale
         return out.reshape(x.shape)
+
+    def _queries(
+        self, x: ArrayLike, y: ArrayLike, strict: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What every interpolation starts from: ``x`` and ``y`` as float64 arrays, the
+        triangle holding each query (flat int64, -1 outside the hull; ``ValueError`` for
+        any outside if ``strict``) and the flat queries in the local frame."""
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        where = np.ascontiguousarray(self.locate(x, y).ravel(), dtype=np.int64)
+        outside = where < 0
+        if strict and outside.any():
+            k = int(np.flatnonzero(outside)[0])
+            raise ValueError(
+                f"{int(outside.sum())} of {where.size} point(s) are outside the "
+                f"TIN's convex hull, the first at index {k}: "
+                f"x={float(x.ravel()[k])!r}, y={float(y.ravel()[k])!r}"
+            )
+        qx = np.ascontiguousarray((x.ravel() - self.origin[0]) * self._xy_scale)
+        qy = np.ascontiguousarray((y.ravel() - self.origin[1]) * self._xy_scale)
+        return x, y, where, qx, qy
 
     def _adjacency(self) -> tuple[np.ndarray, np.ndarray]:
         """Vertex adjacency of the triangulation in CSR form ``(start, neighbours)``."""
