@@ -87,11 +87,12 @@ def run_pipeline(
 
                 with _warnings_to(result, on_warning), _named_errors(pipeline):
                     run_tiled_pipeline(pipeline, state, result)
-            for stage in [] if pipeline.tiled else pipeline.stages:
-                began = time.perf_counter()
-                with _warnings_to(result, on_warning), _named_errors(pipeline):
-                    summary = stage.spec.run(stage, state)
-                result.stages.append(StageResult(stage, time.perf_counter() - began, summary))
+            else:
+                for stage in pipeline.stages:
+                    began = time.perf_counter()
+                    with _warnings_to(result, on_warning), _named_errors(pipeline):
+                        summary = stage.spec.run(stage, state)
+                    result.stages.append(StageResult(stage, time.perf_counter() - began, summary))
         began = time.perf_counter()
         staging.commit()
         result.commit_seconds = time.perf_counter() - began

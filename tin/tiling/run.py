@@ -534,7 +534,7 @@ def run_tiled(
                 on_error=run.on_error,
             )  # fmt: skip
             seconds["read"] = time.perf_counter() - clock
-            spilled = store.nbytes()
+            spilled = summary.bytes_spilled
             ctx = _context(run, summary, store, targets, plan.tile_size)
             first = first_buffer(run.buffer, Bounds(*summary.data_box), summary.points)
             jobs = _jobs(run, ctx, store, first, plan)
