@@ -1,29 +1,59 @@
-"""Numba kernel of Sibson's natural-neighbour interpolation on a Delaunay mesh.
+"""Numba kernels of natural-neighbour interpolation (Sibson and Laplace) on a Delaunay mesh.
 
 For a query point q inside triangle t0, the triangles whose circumcircles hold q strictly
-(the Bowyer-Watson cavity, found by exact ``incircle`` tests from t0) are the ones an
-insertion of q would destroy; the vertices of the cavity's boundary are q's natural
-neighbours. The Sibson coordinate of neighbour v is the area q's new Voronoi cell takes
-from v's cell: the convex polygon ``g_prev, c_1, ..., c_j, g_next`` where ``g_prev`` and
-``g_next`` are the circumcentres of the new triangles (q, u, v) and (q, v, w) on the two
-boundary edges at v, and ``c_1..c_j`` the circumcentres of the cavity triangles around v,
-in order. Nothing of the mesh is changed. All coordinates are taken relative to q.
+(the Bowyer-Watson cavity, grown from t0) are the ones an insertion of q would destroy;
+the vertices of the cavity's boundary are q's natural neighbours. Nothing of the mesh is
+changed: the cavity is only marked, in a scratch array stamped with the query's index.
 
-Conventions (mesh as :mod:`tin.delaunay.triangulation`): ``triangles`` CCW,
-``neighbors[t, k]`` across the edge opposite corner ``k``.
+Sibson's coordinate of neighbour v is the area q's new Voronoi cell takes from v's cell,
+a convex polygon summed by the shoelace formula (relative to q) edge by edge: each cavity
+edge u-v gives the piece of their bisector between the circumcentres on its two sides (the
+new triangle (q, u, v)'s on the cavity boundary), and q's new Voronoi edge with v closes
+v's polygon. No circumcentre of a new triangle through an inner cavity edge is used, so a
+query on such an edge (every cell centre on a grid line) is as well-conditioned as any.
+
+Laplace's (non-Sibsonian) weight of neighbour v is the length of the Voronoi edge that q's
+new cell shares with v's, divided by the distance |q - v|. That edge joins g(u, v) and
+g(v, w), the circumcentres of the two new triangles on q-v, where (u -> v) and (v -> w)
+are the cavity's boundary edges at v.
+
+Speed: the circumcircle of every triangle (centre, squared radius) is computed once
+(:func:`circumcircles`), so a cavity test is a distance comparison. It is decided
+exactly (:func:`tin.predicates.incircle` on the vertices) whenever the comparison is
+within 1e-6 of the radius, and always for slivers, whose circumcentre is ill-conditioned.
+The rasterizer hands each cell centre its triangle from the exact scan, so no point
+location is needed there.
+
+The sums run in an order fixed by the geometry (the cavity grown from t0 through the
+canonical rotation of :class:`tin.TIN`'s triangles, each inner edge taken from its
+(x, y)-smaller end), not by triangle numbers: two meshes that share q's cavity give the
+same bits.
+
+Coordinates are the TIN's local ones. Circumcentres are computed relative to a vertex of
+the triangle, and every area and length relative to q, so UTM-sized input keeps its
+precision. Mesh convention (as :mod:`tin.delaunay.triangulation`): ``triangles`` CCW,
+``neighbors[t, k]`` across the edge opposite corner ``k``, -1 on the hull.
 """
 
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
 
 from tin.predicates import incircle
 
-__all__ = ["natural_values"]
+__all__ = ["circumcircles", "coordinates", "natural_values", "natural_window"]
+
+SIBSON = 0
+LAPLACE = 1
+
+_MARGIN = 1e-6  # relative band of r**2 inside which a cavity test is decided exactly
+_SLIVER = 1e-4  # twice the area below this times (|ab|**2 + |ac|**2): always exact
 
 
-@numba.njit(cache=True)
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def _centre(ax, ay, bx, by):
     """Circumcentre of (origin, a, b), relative to the origin."""
     det = 2.0 * (ax * by - ay * bx)
@@ -32,11 +62,53 @@ def _centre(ax, ay, bx, by):
     return (by * aa - ay * bb) / det, (ax * bb - bx * aa) / det
 
 
-@numba.njit(cache=True)
-def _cavity(x, y, triangles, neighbors, t0, qx, qy, mark, stamp, cavity):
-    """Triangles whose circumcircle holds q strictly, from t0 (always in); the count.
+@numba.njit(parallel=True, cache=True, error_model="numpy")
+def circumcircles(x, y, triangles):
+    """``(m, 4)`` table of every triangle's circumcircle: centre x, centre y, squared
+    radius, and 1.0 where the fast distance test may decide (0.0 for slivers)."""
+    m = triangles.shape[0]
+    out = np.empty((m, 4))
+    for t in numba.prange(m):
+        a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        bx, by = x[b] - x[a], y[b] - y[a]
+        cx, cy = x[c] - x[a], y[c] - y[a]
+        det = 2.0 * (bx * cy - by * cx)
+        scale = bx * bx + by * by + cx * cx + cy * cy
+        if abs(det) > _SLIVER * scale:
+            ux, uy = _centre(bx, by, cx, cy)
+            out[t, 0] = x[a] + ux
+            out[t, 1] = y[a] + uy
+            out[t, 2] = ux * ux + uy * uy
+            out[t, 3] = 1.0
+        else:
+            out[t, 0] = out[t, 1] = out[t, 2] = 0.0
+            out[t, 3] = 0.0
+    return out
 
-    ``cavity`` is grown (returned) when full; members get ``mark[t] = stamp``."""
+
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _holds(x, y, triangles, circles, u, qx, qy):
+    """Whether q is strictly inside the circumcircle of triangle u."""
+    if circles[u, 3] != 0.0:
+        dx = qx - circles[u, 0]
+        dy = qy - circles[u, 1]
+        d2 = dx * dx + dy * dy
+        r2 = circles[u, 2]
+        if d2 < r2 * (1.0 - _MARGIN):
+            return True
+        if d2 > r2 * (1.0 + _MARGIN):
+            return False
+    a, b, c = triangles[u, 0], triangles[u, 1], triangles[u, 2]
+    return incircle(x[a], y[a], x[b], y[b], x[c], y[c], qx, qy) > 0.0
+
+
+FULL = -1  # a scratch list is full: the caller doubles it and runs the query again
+
+
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity):
+    """Triangles whose circumcircle holds q strictly, from t0 (always in), into
+    ``cavity``; their count, or FULL. Members get ``mark[t] = stamp``."""
     cavity[0] = t0
     mark[t0] = stamp
     n = 1
@@ -48,98 +120,308 @@ def _cavity(x, y, triangles, neighbors, t0, qx, qy, mark, stamp, cavity):
             u = neighbors[t, k]
             if u < 0 or mark[u] == stamp:
                 continue
-            a, b, c = triangles[u, 0], triangles[u, 1], triangles[u, 2]
-            if incircle(x[a], y[a], x[b], y[b], x[c], y[c], qx, qy) > 0.0:
+            if _holds(x, y, triangles, circles, u, qx, qy):
                 if n == cavity.shape[0]:
-                    bigger = np.empty(2 * n, dtype=np.int64)
-                    bigger[:n] = cavity
-                    cavity = bigger
+                    return FULL
                 cavity[n] = u
                 mark[u] = stamp
                 n += 1
-    return n, cavity
+    return n
 
 
-@numba.njit(cache=True)
-def _stolen_area(x, y, triangles, neighbors, mark, stamp, t, j, qx, qy, cx, cy):
-    """Area q's cell takes from the cell of v = triangles[t, j], where the cavity's
-    boundary edge (u -> v) is edge ``(j + 1) % 3`` of cavity triangle t."""
-    v = triangles[t, j]
-    u = triangles[t, (j + 2) % 3]
-    gx, gy = _centre(x[u] - qx, y[u] - qy, x[v] - qx, y[v] - qy)
-    area = 0.0
-    px, py = gx, gy  # shoelace over g_prev, c_1, ..., c_j, g_next
-    while True:
-        nx, ny = cx[t], cy[t]
-        area += px * ny - nx * py
-        px, py = nx, ny
-        # clockwise around v: across the edge v -> triangles[t, j + 1]
-        w = triangles[t, (j + 1) % 3]
-        s = neighbors[t, (j + 2) % 3]
-        if s < 0 or mark[s] != stamp:
-            break
-        t = s
-        for k in range(3):
-            if triangles[t, k] == v:
-                j = k
-    hx, hy = _centre(x[v] - qx, y[v] - qy, x[w] - qx, y[w] - qy)
-    area += px * hy - hx * py
-    area += hx * gy - gx * hy
-    return 0.5 * abs(area)
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _touch(v, stamp, seen, weight, nbrs, count):
+    """Register vertex v as a neighbour of this query (once); the new count or FULL."""
+    if seen[v] != stamp:
+        if count == nbrs.shape[0]:
+            return FULL
+        seen[v] = stamp
+        weight[v] = 0.0
+        nbrs[count] = v
+        count += 1
+    return count
 
 
-@numba.njit(cache=True)
-def _one_query(x, y, z, triangles, neighbors, t0, px, py, mark, stamp, cavity, cx, cy):
-    """Sibson value at (px, py) in triangle t0 (NaN on the hull boundary); the cavity
-    buffer (grown if it had to be)."""
-    for k in range(3):
-        v = triangles[t0, k]
-        if x[v] == px and y[v] == py:
-            return z[v], cavity
-    n, cavity = _cavity(x, y, triangles, neighbors, t0, px, py, mark, stamp, cavity)
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _centre_of(x, y, triangles, circles, t, qx, qy):
+    """Circumcentre of triangle t relative to q (from the table, or now for a sliver)."""
+    if circles[t, 3] != 0.0:
+        return circles[t, 0] - qx, circles[t, 1] - qy
+    a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+    ux, uy = _centre(x[b] - x[a], y[b] - y[a], x[c] - x[a], y[c] - y[a])
+    return ux + (x[a] - qx), uy + (y[a] - qy)
+
+
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _weights(
+    x,
+    y,
+    triangles,
+    neighbors,
+    circles,
+    mark,
+    seen,
+    weight,
+    g,
+    nbrs,
+    n,
+    cavity,
+    qx,
+    qy,
+    method,
+    stamp,
+):
+    """Sibson's (twice the stolen area) or Laplace's weight of every natural neighbour,
+    into ``weight``; the neighbours into ``nbrs``; their count, or FULL. Coordinates
+    relative to q.
+
+    Every cavity edge u -> v (CCW in its triangle t) is dual to a piece of the bisector
+    of u and v: from t's circumcentre C_t to the circumcentre across it, or, on the
+    cavity's boundary, to g(u, v), the circumcentre of the new triangle (q, u, v). The
+    stolen polygon of v runs C_t -> (across) on that piece and u's the other way, and
+    it closes along q's new Voronoi edge with v, from g(v, w) back to g(u, v). Sibson
+    sums the shoelace terms of these pieces; Laplace only needs the closing edges."""
+    count = 0
     for c in range(n):
         t = cavity[c]
-        a, b, d = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-        ux, uy = _centre(x[b] - x[a], y[b] - y[a], x[d] - x[a], y[d] - y[a])
-        cx[t] = ux + (x[a] - px)
-        cy[t] = uy + (y[a] - py)
-    total = 0.0
-    value = 0.0
-    for c in range(n):
-        t = cavity[c]
+        ctx, cty = _centre_of(x, y, triangles, circles, t, qx, qy)
         for k in range(3):
             s = neighbors[t, k]
-            if s >= 0 and mark[s] == stamp:
-                continue
-            # boundary edge (triangles[t, k+1] -> triangles[t, k+2]): its head is v
-            j = (k + 2) % 3
-            w = _stolen_area(x, y, triangles, neighbors, mark, stamp, t, j, px, py, cx, cy)
-            total += w
-            value += w * z[triangles[t, j]]
-    if total > 0.0 and np.isfinite(total):
-        return value / total, cavity
-    return np.nan, cavity
+            inner = s >= 0 and mark[s] == stamp
+            u = triangles[t, (k + 1) % 3]
+            v = triangles[t, (k + 2) % 3]
+            if inner and (x[u] > x[v] or (x[u] == x[v] and y[u] > y[v])):
+                continue  # an inner edge is done once, where it runs in (x, y) order
+            count = _touch(u, stamp, seen, weight, nbrs, count)
+            if count != FULL:
+                count = _touch(v, stamp, seen, weight, nbrs, count)
+            if count == FULL:
+                return FULL
+            if inner:
+                px, py = _centre_of(x, y, triangles, circles, s, qx, qy)
+            else:
+                px, py = _centre(x[u] - qx, y[u] - qy, x[v] - qx, y[v] - qy)
+                g[v, 0] = px  # g(u, v): into v and out of u along the boundary
+                g[v, 1] = py
+                g[u, 2] = px
+                g[u, 3] = py
+            if method == SIBSON:
+                cross = ctx * py - cty * px
+                weight[v] += cross
+                weight[u] -= cross
+    for i in range(count):
+        v = nbrs[i]
+        if method == SIBSON:
+            weight[v] += g[v, 0] * g[v, 3] - g[v, 1] * g[v, 2]
+        else:
+            length = math.hypot(g[v, 0] - g[v, 2], g[v, 1] - g[v, 3])
+            weight[v] = length / math.hypot(x[v] - qx, y[v] - qy)
+    return count
 
 
-@numba.njit(parallel=True, cache=True)
-def natural_values(x, y, z, triangles, neighbors, where, qx, qy, out, n_chunks):
-    """Sibson interpolation of z at each query (NaN where ``where < 0``), in ``n_chunks``
-    parallel runs of consecutive queries (each with its own scratch arrays).
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _one_query(
+    x,
+    y,
+    z,
+    triangles,
+    neighbors,
+    circles,
+    t0,
+    qx,
+    qy,
+    method,
+    stamp,
+    mark,
+    seen,
+    weight,
+    g,
+    cavity,
+    nbrs,
+):
+    """Natural-neighbour value at (qx, qy) in triangle t0, and whether a scratch list
+    was too short (the value is then to be recomputed with longer lists). NaN on the
+    hull boundary (the cell would be unbounded), left to the caller."""
+    for k in range(3):
+        v = triangles[t0, k]
+        if x[v] == qx and y[v] == qy:
+            return z[v], False
+    n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity)
+    if n == FULL:
+        return np.nan, True
+    count = _weights(
+        x,
+        y,
+        triangles,
+        neighbors,
+        circles,
+        mark,
+        seen,
+        weight,
+        g,
+        nbrs,
+        n,
+        cavity,
+        qx,
+        qy,
+        method,
+        stamp,
+    )
+    if count == FULL:
+        return np.nan, True
+    total = 0.0
+    value = 0.0
+    for i in range(count):
+        w = weight[nbrs[i]]
+        total += w
+        value += w * z[nbrs[i]]
+    if total > 0.0 and np.isfinite(total) and np.isfinite(value):
+        return value / total, False
+    return np.nan, False
 
-    A query on a vertex gets its z; one on the hull boundary (its cell would be
-    unbounded) gets NaN and is left to the caller."""
-    m = triangles.shape[0]
+
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _new_scratch(n_vertices, n_triangles):
+    """Per-thread scratch: ``mark`` (cavity stamp per triangle), ``seen`` (neighbour
+    stamp per vertex), ``weight`` and ``g`` (per-vertex accumulators). The ``cavity``
+    and neighbour lists are made by the callers (and doubled when too short)."""
+    return (
+        np.full(n_triangles, -1, dtype=np.int64),
+        np.full(n_vertices, -1, dtype=np.int64),
+        np.empty(n_vertices),
+        np.empty((n_vertices, 4)),
+    )
+
+
+@numba.njit(parallel=True, cache=True, error_model="numpy")
+def natural_values(x, y, z, triangles, neighbors, circles, where, qx, qy, method, out, n_chunks):
+    """Natural-neighbour value (``method`` SIBSON or LAPLACE) of z at each query, in
+    ``n_chunks`` parallel runs of consecutive queries, each with its own scratch.
+
+    ``where[i]`` is the triangle holding query i, -1 outside (NaN). A query on a vertex
+    gets its z; one on the hull boundary gets NaN and is left to the caller."""
     nq = qx.shape[0]
     for chunk in numba.prange(n_chunks):
-        mark = np.full(m, -1, dtype=np.int64)
+        mark, seen, weight, g = _new_scratch(x.shape[0], triangles.shape[0])
         cavity = np.empty(64, dtype=np.int64)
-        cx = np.empty(m)
-        cy = np.empty(m)
+        nbrs = np.empty(64, dtype=np.int64)
         for i in range(chunk * nq // n_chunks, (chunk + 1) * nq // n_chunks):
             if where[i] < 0:
                 out[i] = np.nan
                 continue
-            out[i], cavity = _one_query(
-                x, y, z, triangles, neighbors, where[i], qx[i], qy[i], mark, i, cavity, cx, cy
-            )
+            full = True
+            while full:
+                out[i], full = _one_query(
+                    x,
+                    y,
+                    z,
+                    triangles,
+                    neighbors,
+                    circles,
+                    where[i],
+                    qx[i],
+                    qy[i],
+                    method,
+                    i,
+                    mark,
+                    seen,
+                    weight,
+                    g,
+                    cavity,
+                    nbrs,
+                )
+                if full:
+                    cavity = np.empty(2 * cavity.size, dtype=np.int64)
+                    nbrs = np.empty(2 * nbrs.size, dtype=np.int64)
     return out
+
+
+@numba.njit(parallel=True, cache=True, error_model="numpy")
+def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, out, n_bands):
+    """Natural-neighbour values at the cell centres of a raster window, in raster order.
+
+    ``owner[i, j] >= 0`` is the triangle holding the centre (from the exact scan of
+    :mod:`tin.surface._scan`); other cells are left as they are. ``grid`` is ``(left,
+    top, xres, yres, row_off, col_off)`` in local units, centres computed as the scan
+    does. Cells on the hull boundary get NaN. Bands of rows run in parallel."""
+    left, top, xres, yres, row_off, col_off = grid
+    rows, cols = owner.shape
+    for band in numba.prange(n_bands):
+        mark, seen, weight, g = _new_scratch(x.shape[0], triangles.shape[0])
+        cavity = np.empty(64, dtype=np.int64)
+        nbrs = np.empty(64, dtype=np.int64)
+        for i in range(band * rows // n_bands, (band + 1) * rows // n_bands):
+            cy = top + (i + row_off + 0.5) * -yres
+            for j in range(cols):
+                if owner[i, j] < 0:
+                    continue
+                cx = left + (j + col_off + 0.5) * xres
+                full = True
+                while full:
+                    out[i, j], full = _one_query(
+                        x,
+                        y,
+                        z,
+                        triangles,
+                        neighbors,
+                        circles,
+                        owner[i, j],
+                        cx,
+                        cy,
+                        method,
+                        i * cols + j,
+                        mark,
+                        seen,
+                        weight,
+                        g,
+                        cavity,
+                        nbrs,
+                    )
+                    if full:
+                        cavity = np.empty(2 * cavity.size, dtype=np.int64)
+                        nbrs = np.empty(2 * nbrs.size, dtype=np.int64)
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def coordinates(x, y, triangles, neighbors, circles, t0, qx, qy, method):
+    """The natural neighbours of one query (vertex ids, in the order the cavity meets
+    them) and their raw weights (twice Sibson's stolen areas, or Laplace's ratios).
+    A query on a vertex has that vertex alone, with weight 1."""
+    for k in range(3):
+        v = triangles[t0, k]
+        if x[v] == qx and y[v] == qy:
+            return np.array([v], dtype=np.int64), np.ones(1)
+    mark, seen, weight, g = _new_scratch(x.shape[0], triangles.shape[0])
+    cavity = np.empty(64, dtype=np.int64)
+    nbrs = np.empty(64, dtype=np.int64)
+    while True:
+        n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, 0, cavity)
+        count = FULL
+        if n != FULL:
+            count = _weights(
+                x,
+                y,
+                triangles,
+                neighbors,
+                circles,
+                mark,
+                seen,
+                weight,
+                g,
+                nbrs,
+                n,
+                cavity,
+                qx,
+                qy,
+                method,
+                0,
+            )
+        if count != FULL:
+            break
+        cavity = np.empty(2 * cavity.size, dtype=np.int64)
+        nbrs = np.empty(2 * nbrs.size, dtype=np.int64)
+        mark[:] = -1
+        seen[:] = -1
+    ids = nbrs[:count].copy()
+    return ids, weight[ids]

@@ -1,15 +1,17 @@
-"""Natural-neighbour (Sibson) interpolation on a TIN, without changing its triangulation.
+"""Natural-neighbour interpolation on a TIN (Sibson, and Laplace's non-Sibsonian form),
+without changing its triangulation.
 
-:func:`interpolate_natural` is the entry point (``TIN.interpolate(method="natural")``
-is for the lead to wire to it). The kernel is :mod:`tin.analysis._natural`.
+:meth:`tin.TIN.interpolate` and :meth:`tin.TIN.rasterize` with ``method="natural"`` or
+``"laplace"`` come here; the kernels are :mod:`tin.analysis._natural`.
 
 Conventions
 -----------
-* Inside the convex hull the value is Sibson's: the z of the natural neighbours weighted
-  by the areas q's Voronoi cell would take from theirs. It is exact on planes (linear
-  precision) and equals the vertex z at a vertex.
-* Exactly on the hull boundary Sibson's cell is unbounded; there the value is the linear
-  one along the hull edge (the limit of Sibson's coordinates). Outside the hull: NaN, or
+* Inside the convex hull, ``natural`` is Sibson's value: the z of the natural neighbours
+  weighted by the areas q's Voronoi cell would take from theirs. ``laplace`` weights them
+  by the length of the Voronoi edge q would share with each, divided by the distance to
+  it. Both are exact on planes (linear precision) and equal the vertex z at a vertex.
+* Exactly on the hull boundary the cell is unbounded; there the value is the linear one
+  along the hull edge (the limit of both coordinates). Outside the hull: NaN, or
   ValueError with ``strict=True``.
 * Coordinates in CRS units; the computation runs in the TIN's local frame, relative to
   each query point.
@@ -29,24 +31,97 @@ if TYPE_CHECKING:
 
     from tin.surface.model import TIN
 
-__all__ = ["interpolate_natural"]
+__all__ = ["NATURAL_METHODS", "interpolate_natural", "natural_cells", "natural_coordinates"]
+
+NATURAL_METHODS = {"natural": _natural.SIBSON, "laplace": _natural.LAPLACE}
+"""The interpolation methods of this module, by the name :meth:`tin.TIN.interpolate` takes."""
+
+
+def circumcircles(tin: TIN) -> np.ndarray:
+    """The TIN's circumcircle table (see :func:`tin.analysis._natural.circumcircles`),
+    computed once per TIN."""
+    return tin._cached(
+        "circumcircles", lambda: _natural.circumcircles(tin._x, tin._y, tin.triangles)
+    )
+
+
+def _code(method: str) -> int:
+    if method not in NATURAL_METHODS:
+        raise ValueError(f"method must be one of {sorted(NATURAL_METHODS)}, got {method!r}")
+    return NATURAL_METHODS[method]
 
 
 def interpolate_natural(
-    tin: TIN, x: ArrayLike, y: ArrayLike, *, strict: bool = False
+    tin: TIN, x: ArrayLike, y: ArrayLike, *, method: str = "natural", strict: bool = False
 ) -> np.ndarray:
-    """Sibson natural-neighbour interpolation of ``tin`` at ``(x, y)`` (same shapes)."""
+    """Sibson (``"natural"``) or Laplace (``"laplace"``) interpolation of ``tin`` at
+    ``(x, y)`` (array-likes of one shape); z units, NaN outside the hull."""
+    code = _code(method)
     x, y, where, qx, qy = tin._queries(x, y, strict)
-    outside = where < 0
-    frame = tin.frame
     out = np.empty(where.size)
-    mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors)
-    # scratch per chunk is two arrays of the triangle count: chunks only for big calls
+    mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors, circumcircles(tin))
+    # scratch per chunk is a few arrays of the mesh's size: chunks only for big calls
     chunks = max(1, min(numba.get_num_threads(), where.size // 50_000))
-    _natural.natural_values(*mesh, where, qx, qy, out, chunks)
-    if frame.z_scale != 1.0:
-        out /= frame.z_scale
-    on_hull = np.flatnonzero(np.isnan(out) & ~outside)
+    _natural.natural_values(*mesh, where, qx, qy, code, out, chunks)
+    if tin.frame.z_scale != 1.0:
+        out /= tin.frame.z_scale
+    on_hull = np.flatnonzero(np.isnan(out) & (where >= 0))
     if on_hull.size:
         out[on_hull] = tin.interpolate(x.ravel()[on_hull], y.ravel()[on_hull])
     return out.reshape(x.shape)
+
+
+def natural_coordinates(
+    tin: TIN, x: float, y: float, *, method: str = "natural"
+) -> tuple[np.ndarray, np.ndarray]:
+    """The natural neighbours of the point ``(x, y)`` (row indices of ``tin.vertices``)
+    and their coordinates, which sum to 1: Sibson's (``"natural"``, the share of the
+    point's would-be Voronoi cell taken from each neighbour's) or Laplace's.
+
+    Both are non-negative, and ``coordinates @ tin.vertices[ids, :2]`` is ``(x, y)``
+    (linear precision). A point on a vertex has that vertex alone. ``ValueError`` for a
+    point outside the hull or on its boundary (where the cell is unbounded)."""
+    code = _code(method)
+    _, _, where, qx, qy = tin._queries(np.asarray([x]), np.asarray([y]), True)
+    ids, raw = _natural.coordinates(
+        tin._x,
+        tin._y,
+        tin.triangles,
+        tin.neighbors,
+        circumcircles(tin),
+        where[0],
+        qx[0],
+        qy[0],
+        code,
+    )
+    total = float(raw.sum())
+    if not (np.isfinite(total) and total > 0.0):
+        raise ValueError(
+            f"({x!r}, {y!r}) is on the TIN's hull boundary: its natural-neighbour cell is unbounded"
+        )
+    return ids, raw / total
+
+
+def natural_cells(
+    tin: TIN,
+    method: str,
+    owner: np.ndarray,
+    linear: np.ndarray,
+    grid: tuple[float, float, float, float, int, int],
+) -> np.ndarray:
+    """Natural-neighbour values of the cells of a raster window (z units, NaN for none).
+
+    ``owner`` and ``linear`` are the scan's triangle per cell (``>= 0`` has a value) and
+    linear elevation (z units) of the window; ``grid`` is ``(left, top, xres, yres,
+    row_off, col_off)`` in the TIN's local units. Cells on the hull boundary keep their
+    linear value (the limit of natural-neighbour coordinates there)."""
+    code = _code(method)
+    out = np.full(owner.shape, np.nan)
+    mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors, circumcircles(tin))
+    bands = max(1, min(numba.get_num_threads(), owner.shape[0], owner.size // 20_000))
+    _natural.natural_window(*mesh, owner, grid, code, out, bands)
+    if tin.frame.z_scale != 1.0:
+        out /= tin.frame.z_scale
+    on_hull = np.isnan(out) & (owner >= 0)
+    out[on_hull] = linear[on_hull]
+    return out

@@ -227,7 +227,7 @@ def _add_info(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
 
 def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     from tin.io.las import RETURNS
-    from tin.surface.options import BANDS, SLOPE_METHODS, SLOPE_UNITS
+    from tin.surface.options import BANDS, INTERPOLATION_METHODS, SLOPE_METHODS, SLOPE_UNITS
 
     dem = sub.add_parser(
         "dem",
@@ -245,6 +245,11 @@ def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     dem.add_argument("output", help="output .tif")
     dem.add_argument("--resolution", "-r", type=float, required=True, help="cell size in CRS units")
     dem.add_argument("--band", default="elevation", choices=BANDS)
+    dem.add_argument(
+        "--method",
+        choices=INTERPOLATION_METHODS,
+        help="elevation between the points (default: linear, the TIN's facets)",
+    )
     dem.add_argument(
         "--classes", type=_classes_arg, help="LAS classes: auto (default), all, or 2,9"
     )

@@ -20,7 +20,13 @@ from tin.io.raster_points import RASTER_SUFFIXES
 from tin.io.text import DELIMITERS
 from tin.raster import GEOTIFF_DTYPES, GEOTIFF_SUFFIXES
 from tin.surface.mesh import EXPORT_FORMATS
-from tin.surface.options import BANDS, DUPLICATE_POLICIES, SLOPE_METHODS, SLOPE_UNITS
+from tin.surface.options import (
+    BANDS,
+    DUPLICATE_POLICIES,
+    INTERPOLATION_METHODS,
+    SLOPE_METHODS,
+    SLOPE_UNITS,
+)
 
 if TYPE_CHECKING:
     from tin.pipeline.model import Stage
@@ -549,6 +555,12 @@ STAGES: dict[str, StageSpec] = {
                     choice(*BANDS),
                     "elevation",
                     "what to rasterize",
+                ),
+                method=Option(
+                    choice(*INTERPOLATION_METHODS),
+                    "linear",
+                    "elevation between the points: the TIN's facets, the nearest point, "
+                    "Sibson's natural neighbours or Laplace's",
                 ),
                 resolution=_RESOLUTION,
                 bounds=Option(

@@ -296,6 +296,7 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
             tmp,
             o["resolution"],
             band=o["band"],
+            method=o["method"],
             max_edge=_max_edge(o.get("max_edge"), state),
             bounds=_grid_bounds(o["bounds"], o["resolution"], state),
             nodata=o["nodata"],
@@ -311,9 +312,14 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
         raise PipelineError(stage.label, str(exc)) from None
     state.outputs.append((stage, o["path"]))
     return (
-        f"{o['band']} at {_length(o['resolution'], state)}{_limit(o.get('max_edge'), state)}: "
+        f"{o['band']}{_method(o['method'])} at {_length(o['resolution'], state)}"
+        f"{_limit(o.get('max_edge'), state)}: "
         f"{_file_coverage(tmp)} -> {o['path'].name}"
     )
+
+
+def _method(method: str) -> str:
+    return "" if method == "linear" else f" ({method})"
 
 
 def _file_coverage(path: Path) -> str:

@@ -473,6 +473,16 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                 "reprojection is not available in a tiled run; reproject the files first "
                 "(e.g. with pdal translate or las2las)",
             )
+    for stage in rasters:
+        method = stage.options.get("method", "linear")
+        if method != "linear":
+            out.add(
+                stage.label,
+                "method",
+                f"method = {method!r} is not available in a tiled run yet (its cells are "
+                'certified for the TIN\'s facets only); use method = "linear", or remove '
+                "tile_size to run in memory",
+            )
     meshes = [s for s in stages if s.type == "write.mesh"]
     for stage in meshes:
         path = stage.options.get("path")

@@ -307,6 +307,7 @@ class BandOptions(NamedTuple):
     azimuth: float
     altitude: float
     z_factor: float
+    method: str = "linear"
 
     @classmethod
     def checked(
@@ -317,10 +318,12 @@ class BandOptions(NamedTuple):
         azimuth: float = 315.0,
         altitude: float = 45.0,
         z_factor: float = 1.0,
+        method: str = "linear",
     ) -> BandOptions:
         """The options, after checking each (``ValueError`` naming the bad one)."""
         _choice(band, BANDS, "band")
         _choice(slope_method, SLOPE_METHODS, "slope_method")
+        _choice(method, INTERPOLATION_METHODS, "method")
         terrain.check_units(units)
         return cls(
             band,
@@ -329,6 +332,7 @@ class BandOptions(NamedTuple):
             real_number("azimuth", azimuth),
             real_number("altitude", altitude, low=0.0, high=90.0),
             real_number("z_factor", z_factor, positive=True),
+            method,
         )
 
     def from_gradient(self, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
@@ -647,10 +651,17 @@ class TIN:
         """Elevation of the TIN at points ``(x, y)`` (array-likes of one shape, or scalars).
 
         ``method="linear"`` evaluates the facet under each point (reproduces any plane
-        exactly up to rounding); ``"nearest"`` takes the z of the nearest vertex in XY.
+        exactly up to rounding); ``"nearest"`` takes the z of the nearest vertex in XY;
+        ``"natural"`` is Sibson's natural-neighbour interpolation and ``"laplace"`` the
+        non-Sibsonian one (both smooth away from the vertices and exact on planes; see
+        :mod:`tin.analysis.natural`). Neither changes the triangulation.
         Points outside the convex hull give NaN, or raise ``ValueError`` if ``strict``.
         """
         _choice(method, INTERPOLATION_METHODS, "method")
+        if method in ("natural", "laplace"):
+            from tin.analysis.natural import interpolate_natural
+
+            return interpolate_natural(self, x, y, method=method, strict=strict)
         x, y, where, qx, qy = self._queries(x, y, strict)
         out = np.empty(where.size, dtype=np.float64)
         if method == "linear":
@@ -719,6 +730,7 @@ class TIN:
         azimuth: float = 315.0,
         altitude: float = 45.0,
         z_factor: float = 1.0,
+        method: str = "linear",
     ) -> Raster:
         """Sample the TIN on a north-up grid, at cell centres.
 
@@ -751,6 +763,13 @@ class TIN:
         z_factor : float
             Vertical exaggeration applied to gradients for slope and hillshade (``gdaldem
             -z``; the reciprocal of ``gdaldem slope -s``).
+        method : {"linear", "nearest", "natural", "laplace"}
+            How the elevation of a cell centre is interpolated (see :meth:`interpolate`);
+            it is also the elevation Horn's method differentiates. ``slope_method="tin"``
+            takes the facet's gradient whatever the method. Cells stay those of the
+            linear TIN: inside the hull and in triangles ``max_edge`` keeps. Natural
+            neighbours run in raster order from the scan's triangle of each cell, so no
+            point location is needed.
 
         Slope, aspect and hillshade of a TIN whose CRS is geographic (XY in degrees) raise
         :class:`tin.errors.UnitsError` (reproject the points first, see ``crs_out`` of the
@@ -762,7 +781,9 @@ class TIN:
         in bands of rows; the result does not depend on the number of threads.
         """
         nodata = real_number("nodata", nodata, allow_nan=True)
-        options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
+        options = BandOptions.checked(
+            band, slope_method, units, azimuth, altitude, z_factor, method
+        )
         self._require_projected(band)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
@@ -792,6 +813,7 @@ class TIN:
         azimuth: float = 315.0,
         altitude: float = 45.0,
         z_factor: float = 1.0,
+        method: str = "linear",
         progress: Callable[[int, int], None] | None = None,
     ) -> Path:
         """Rasterize the TIN straight into a GeoTIFF, block of rows by block of rows.
@@ -809,7 +831,9 @@ class TIN:
         from tin.io.geotiff import GeoTiffWriter
 
         nodata = real_number("nodata", nodata, allow_nan=True)
-        options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
+        options = BandOptions.checked(
+            band, slope_method, units, azimuth, altitude, z_factor, method
+        )
         self._require_projected(band)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
@@ -860,12 +884,48 @@ class TIN:
         else:
             scanned = window
         owner, elevation = self._scan(grid, xres, yres, scanned, self._keep(max_edge))
+        if options.method != "linear":
+            elevation = self._interpolated_cells(
+                grid, xres, yres, scanned, owner, elevation, options.method
+            )
         if options.band == "elevation":
             return elevation, owner, scanned
         gx, gy = self._cell_gradients(options.slope_method, owner, elevation, xres, yres)
         data = options.from_gradient(gx, gy)
         inner = data[row_off - scanned[0] :, col_off - scanned[1] :][:rows, :cols]
         return np.ascontiguousarray(inner), owner, scanned
+
+    def _interpolated_cells(
+        self,
+        grid: Bounds,
+        xres: float,
+        yres: float,
+        window: tuple[int, int, int, int],
+        owner: np.ndarray,
+        linear: np.ndarray,
+        method: str,
+    ) -> np.ndarray:
+        """The elevation of a scanned window by ``method`` (not linear), on the cells the
+        scan gave a triangle; ``linear`` is the scan's elevation (z units)."""
+        if method in ("natural", "laplace"):
+            from tin.analysis.natural import natural_cells
+
+            s = self._xy_scale
+            local = (
+                (grid.left - self.origin[0]) * s,
+                (grid.top - self.origin[1]) * s,
+                xres * s,
+                yres * s,
+                window[0],
+                window[1],
+            )
+            return natural_cells(self, method, owner, linear, local)
+        rows, cols = np.nonzero(owner >= 0)
+        out = np.full(owner.shape, np.nan)
+        cx = grid.left + (cols + window[1] + 0.5) * xres
+        cy = grid.top - (rows + window[0] + 0.5) * yres
+        out[rows, cols] = self.interpolate(cx, cy, method)
+        return out
 
     def _cell_gradients(
         self, slope_method: str, owner: np.ndarray, elevation: np.ndarray, xres: float, yres: float

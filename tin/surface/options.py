@@ -23,8 +23,10 @@ __all__ = [
 DUPLICATE_POLICIES = ("first", "last", "lowest", "highest", "mean")
 """Which z a vertex keeps when several input rows share its XY."""
 
-INTERPOLATION_METHODS = ("linear", "nearest")
-"""How :meth:`tin.TIN.interpolate` computes z between vertices."""
+INTERPOLATION_METHODS = ("linear", "nearest", "natural", "laplace")
+"""How :meth:`tin.TIN.interpolate` and :meth:`tin.TIN.rasterize` compute z between
+vertices: the facet's plane, the nearest vertex's z, Sibson's natural neighbours, or
+Laplace's (non-Sibsonian) natural neighbours."""
 
 BANDS = ("elevation", "slope", "aspect", "hillshade")
 """What :meth:`tin.TIN.rasterize` can compute per cell."""
