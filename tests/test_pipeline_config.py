@@ -172,7 +172,8 @@ def test_set_paths_are_relative_to_the_working_folder(project, monkeypatch, tmp_
         ),
         (
             "dem.band=slop",
-            "must be one of 'elevation', 'slope', 'aspect', 'hillshade', got 'slop'; "
+            "must be one of 'elevation', 'slope', 'aspect', 'hillshade', 'count', 'density', "
+            "'min', 'max', 'mean', got 'slop'; "
             'did you mean "slope"?',
         ),
         ("pipeline.reslution=3", 'unknown setting (set with --set); did you mean "resolution"?'),

@@ -250,6 +250,11 @@ def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
         choices=INTERPOLATION_METHODS,
         help="elevation between the points (default: linear, the TIN's facets)",
     )
+    dem.add_argument("--idw-power", dest="idw_power", type=float, help="--method idw: power")
+    dem.add_argument(
+        "--idw-radius", dest="idw_radius", type=float, help="--method idw: search radius"
+    )
+    dem.add_argument("--idw-k", dest="idw_k", type=int, help="--method idw: nearest points")
     dem.add_argument(
         "--classes", type=_classes_arg, help="LAS classes: auto (default), all, or 2,9"
     )

@@ -50,6 +50,7 @@ def cmd_dem(args: argparse.Namespace) -> int:
     }
     _copy_given(args, ("returns", "crs", "z_factor"), read)
     _copy_given(args, ("max_edge", "nodata", "dtype", "slope_method", "method"), write)
+    _copy_given(args, ("idw_power", "idw_radius", "idw_k"), write)
     _copy_given(args, ("crs_out",), read)
     _copy_given(args, ("bounds", "units", "azimuth", "altitude", "cog"), write)
     name = Path(args.input[0]).name + (

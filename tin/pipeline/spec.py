@@ -23,6 +23,7 @@ from tin.surface.mesh import EXPORT_FORMATS
 from tin.surface.options import (
     BANDS,
     DUPLICATE_POLICIES,
+    IDW_DEFAULTS,
     INTERPOLATION_METHODS,
     SLOPE_METHODS,
     SLOPE_UNITS,
@@ -291,6 +292,19 @@ def max_edge(value: Any) -> tuple[Any, str | None]:
     return checked, None
 
 
+def or_none(checker: Checker) -> Checker:
+    """``checker``, or the string "none" for no limit (read as None)."""
+
+    def check(value: Any) -> tuple[Any, str | None]:
+        if value == "none":
+            return None, None
+        checked, problem = checker(value)
+        return checked, None if problem is None else f'{problem} (or "none")'
+
+    check.__doc__ = f"{checker.__doc__} | 'none'"
+    return check
+
+
 # ---------------------------------------------------------------------------- specs
 @dataclass(frozen=True)
 class Option:
@@ -536,7 +550,8 @@ STAGES: dict[str, StageSpec] = {
         StageSpec(
             "write.raster",
             "write",
-            "a GeoTIFF of elevation, slope, aspect or hillshade",
+            "a GeoTIFF of elevation, slope, aspect, hillshade; or the count, density, min, "
+            "max or mean of the points per cell",
             _opts(
                 path=Option(
                     string,
@@ -560,7 +575,20 @@ STAGES: dict[str, StageSpec] = {
                     choice(*INTERPOLATION_METHODS),
                     "linear",
                     "elevation between the points: the TIN's facets, the nearest point, "
-                    "Sibson's natural neighbours or Laplace's",
+                    "Sibson's natural neighbours, Laplace's, or inverse distance weighting",
+                ),
+                idw_power=Option(
+                    number(), IDW_DEFAULTS[0], "method = idw: weights 1 / distance**power"
+                ),
+                idw_radius=Option(
+                    or_none(number(positive=True)),
+                    None,
+                    "method = idw: only points this close (CRS units), or none",
+                ),
+                idw_k=Option(
+                    or_none(integer(1)),
+                    IDW_DEFAULTS[2],
+                    "method = idw: the k nearest points, or none (all within idw_radius)",
                 ),
                 resolution=_RESOLUTION,
                 bounds=Option(

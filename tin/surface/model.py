@@ -40,7 +40,9 @@ from tin.surface.gradients import facet_gradients
 from tin.surface.options import (
     BANDS,
     DUPLICATE_POLICIES,
+    IDW_DEFAULTS,
     INTERPOLATION_METHODS,
+    POINT_BANDS,
     SLOPE_METHODS,
     is_whole_cells,
 )
@@ -298,6 +300,17 @@ def _unit_rows(vectors: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
+def _idw_options(
+    power: float, radius: float | None, k: int | None
+) -> tuple[float, float | None, int | None]:
+    """IDW's ``(power, radius, k)``, checked (``ValueError`` naming the bad one)."""
+    power = real_number("power", power, low=0.0)
+    radius = None if radius is None else real_number("radius", radius, positive=True)
+    if k is not None and (isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1):
+        raise ValueError(f"k must be an integer >= 1 or None, got {k!r}")
+    return power, radius, None if k is None else int(k)
+
+
 class BandOptions(NamedTuple):
     """A raster band and the options that turn gradients into it (see ``rasterize``)."""
 
@@ -308,6 +321,7 @@ class BandOptions(NamedTuple):
     altitude: float
     z_factor: float
     method: str = "linear"
+    idw: tuple[float, float | None, int | None] = IDW_DEFAULTS
 
     @classmethod
     def checked(
@@ -319,6 +333,7 @@ class BandOptions(NamedTuple):
         altitude: float = 45.0,
         z_factor: float = 1.0,
         method: str = "linear",
+        idw: tuple[float, float | None, int | None] = IDW_DEFAULTS,
     ) -> BandOptions:
         """The options, after checking each (``ValueError`` naming the bad one)."""
         _choice(band, BANDS, "band")
@@ -333,6 +348,7 @@ class BandOptions(NamedTuple):
             real_number("altitude", altitude, low=0.0, high=90.0),
             real_number("z_factor", z_factor, positive=True),
             method,
+            _idw_options(*idw),
         )
 
     def from_gradient(self, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
@@ -414,6 +430,7 @@ class TIN:
         z = self._check_z(z, points.shape[0])
         kept = np.asarray(triangulation.duplicates)
         z_kept = resolve_duplicates(z, kept, policy)
+        self._input_z = np.ascontiguousarray(z)  # every input row's z, for the point bands
         # Each triangle starts at its lexicographically smallest vertex (and its neighbours
         # follow): the arithmetic on a triangle is then the same in any mesh that holds it.
         # Vertices are numbered in order of first use by the triangles (memory locality).
@@ -589,7 +606,8 @@ class TIN:
         CRS is geographic (XY in degrees): the gradient would mix degrees and metres."""
         from tin.units import require_projected_points
 
-        require_projected_points(self.crs, band, self._xy)
+        if band not in POINT_BANDS:
+            require_projected_points(self.crs, band, self._xy)
 
     def slope(self, units: str = "degrees", *, per: str = "face") -> np.ndarray:
         """Slope of each face (``per="face"``) or vertex (``per="vertex"``, from the vertex
@@ -646,7 +664,15 @@ class TIN:
         return locate_points(self._xy, self.triangles, self.neighbors, x, y)
 
     def interpolate(
-        self, x: ArrayLike, y: ArrayLike, method: str = "linear", *, strict: bool = False
+        self,
+        x: ArrayLike,
+        y: ArrayLike,
+        method: str = "linear",
+        *,
+        strict: bool = False,
+        power: float = IDW_DEFAULTS[0],
+        radius: float | None = IDW_DEFAULTS[1],
+        k: int | None = IDW_DEFAULTS[2],
     ) -> np.ndarray:
         """Elevation of the TIN at points ``(x, y)`` (array-likes of one shape, or scalars).
 
@@ -654,7 +680,10 @@ class TIN:
         exactly up to rounding); ``"nearest"`` takes the z of the nearest vertex in XY;
         ``"natural"`` is Sibson's natural-neighbour interpolation and ``"laplace"`` the
         non-Sibsonian one (both smooth away from the vertices and exact on planes; see
-        :mod:`tin.analysis.natural`). Neither changes the triangulation.
+        :mod:`tin.analysis.natural`). Neither changes the triangulation. ``"idw"`` is
+        inverse distance weighting of the vertices (``1 / d**power`` over the ``k``
+        nearest within ``radius``, CRS units; None for no limit; see
+        :mod:`tin.analysis.idw`), as gdal_grid's ``invdistnn``.
         Points outside the convex hull give NaN, or raise ``ValueError`` if ``strict``.
         """
         _choice(method, INTERPOLATION_METHODS, "method")
@@ -662,6 +691,8 @@ class TIN:
             from tin.analysis.natural import interpolate_natural
 
             return interpolate_natural(self, x, y, method=method, strict=strict)
+        if method == "idw":
+            return self._idw(x, y, strict, _idw_options(power, radius, k))
         x, y, where, qx, qy = self._queries(x, y, strict)
         out = np.empty(where.size, dtype=np.float64)
         if method == "linear":
@@ -677,6 +708,27 @@ class TIN:
         if self._z_scale != 1.0:
             out /= self._z_scale
         return out.reshape(x.shape)
+
+    def _idw(
+        self, x: ArrayLike, y: ArrayLike, strict: bool, idw: tuple[float, float | None, int | None]
+    ) -> np.ndarray:
+        """IDW of the vertices at the queries inside the hull (NaN outside)."""
+        x, y, where, _, _ = self._queries(x, y, strict)
+        out = np.full(where.size, np.nan)
+        inside = np.flatnonzero(where >= 0)
+        out[inside] = self._idw_at(x.ravel()[inside], y.ravel()[inside], idw)
+        return out.reshape(x.shape)
+
+    def _idw_at(
+        self, x: np.ndarray, y: np.ndarray, idw: tuple[float, float | None, int | None]
+    ) -> np.ndarray:
+        """IDW of the vertices at ``(x, y)`` (CRS units), wherever they are; the KD-tree
+        of the vertices is built once per TIN."""
+        from tin.analysis.idw import InverseDistance
+
+        tree = self._cached("idw", lambda: InverseDistance(self._xy, self.vertices[:, 2]))
+        power, radius, k = idw
+        return np.asarray(tree(x, y, power=power, radius=radius, k=k))
 
     def _queries(
         self, x: ArrayLike, y: ArrayLike, strict: bool
@@ -731,6 +783,9 @@ class TIN:
         altitude: float = 45.0,
         z_factor: float = 1.0,
         method: str = "linear",
+        idw_power: float = IDW_DEFAULTS[0],
+        idw_radius: float | None = IDW_DEFAULTS[1],
+        idw_k: int | None = IDW_DEFAULTS[2],
     ) -> Raster:
         """Sample the TIN on a north-up grid, at cell centres.
 
@@ -741,7 +796,16 @@ class TIN:
         bounds : (left, bottom, right, top), optional
             Outer edges of the grid; each side must be a whole number of cells. By default
             the grid covers the hull's bounding box, with edges on multiples of the cell size.
-        band : {"elevation", "slope", "aspect", "hillshade"}
+        band : {"elevation", "slope", "aspect", "hillshade", "count", "density", "min", \
+"max", "mean"}
+            The surface at cell centres, or a statistic of the input points (duplicates
+            included) that fall in each cell, without interpolation: ``count``,
+            ``density`` (points per square CRS unit), and ``min``, ``max``, ``mean`` of
+            their z. A cell holds the points with ``left <= x < right`` and ``bottom < y
+            <= top`` (its left and top edges; the grid's right and bottom edges close its
+            last column and row), as ``numpy.histogram2d``. Empty cells are 0 for count
+            and density and nodata for the others; ``method`` and ``max_edge`` do not
+            apply to these bands.
         max_edge : float or "auto", optional
             Triangles with an XY edge longer than this are not rasterized (LAStools
             ``-kill``, PDAL ``max_triangle_edge_length``); their cells are nodata. None
@@ -770,6 +834,8 @@ class TIN:
             linear TIN: inside the hull and in triangles ``max_edge`` keeps. Natural
             neighbours run in raster order from the scan's triangle of each cell, so no
             point location is needed.
+        idw_power, idw_radius, idw_k : float, float or None, int or None
+            ``power``, ``radius`` and ``k`` of ``method="idw"`` (see :meth:`interpolate`).
 
         Slope, aspect and hillshade of a TIN whose CRS is geographic (XY in degrees) raise
         :class:`tin.errors.UnitsError` (reproject the points first, see ``crs_out`` of the
@@ -781,8 +847,9 @@ class TIN:
         in bands of rows; the result does not depend on the number of threads.
         """
         nodata = real_number("nodata", nodata, allow_nan=True)
+        idw = (idw_power, idw_radius, idw_k)
         options = BandOptions.checked(
-            band, slope_method, units, azimuth, altitude, z_factor, method
+            band, slope_method, units, azimuth, altitude, z_factor, method, idw
         )
         self._require_projected(band)
         xres, yres = self._resolution(resolution)
@@ -814,6 +881,9 @@ class TIN:
         altitude: float = 45.0,
         z_factor: float = 1.0,
         method: str = "linear",
+        idw_power: float = IDW_DEFAULTS[0],
+        idw_radius: float | None = IDW_DEFAULTS[1],
+        idw_k: int | None = IDW_DEFAULTS[2],
         progress: Callable[[int, int], None] | None = None,
     ) -> Path:
         """Rasterize the TIN straight into a GeoTIFF, block of rows by block of rows.
@@ -831,8 +901,9 @@ class TIN:
         from tin.io.geotiff import GeoTiffWriter
 
         nodata = real_number("nodata", nodata, allow_nan=True)
+        idw = (idw_power, idw_radius, idw_k)
         options = BandOptions.checked(
-            band, slope_method, units, azimuth, altitude, z_factor, method
+            band, slope_method, units, azimuth, altitude, z_factor, method, idw
         )
         self._require_projected(band)
         xres, yres = self._resolution(resolution)
@@ -875,6 +946,8 @@ class TIN:
         clipped to the grid. The values are bit-identical to those cells of the whole grid.
         """
         row_off, col_off, rows, cols = window
+        if options.band in POINT_BANDS:
+            return self._binned(grid, xres, yres, window, options.band)
         if options.band != "elevation" and options.slope_method == "horn":
             nrows = int(round((grid.top - grid.bottom) / yres))
             ncols = int(round((grid.right - grid.left) / xres))
@@ -886,7 +959,7 @@ class TIN:
         owner, elevation = self._scan(grid, xres, yres, scanned, self._keep(max_edge))
         if options.method != "linear":
             elevation = self._interpolated_cells(
-                grid, xres, yres, scanned, owner, elevation, options.method
+                grid, xres, yres, scanned, owner, elevation, options
             )
         if options.band == "elevation":
             return elevation, owner, scanned
@@ -894,6 +967,32 @@ class TIN:
         data = options.from_gradient(gx, gy)
         inner = data[row_off - scanned[0] :, col_off - scanned[1] :][:rows, :cols]
         return np.ascontiguousarray(inner), owner, scanned
+
+    def _binned(
+        self, grid: Bounds, xres: float, yres: float, window: tuple[int, int, int, int], band: str
+    ) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]]:
+        """A point band on a window, as :meth:`_cells` returns it: the statistic of the
+        input rows (duplicates included) in each cell (NaN for an empty cell's min, max
+        or mean), no owner (-1) and the window itself."""
+        from tin.analysis.binning import bin_points
+
+        points = self.triangulation.points
+        nrows = int(round((grid.top - grid.bottom) / yres))
+        ncols = int(round((grid.right - grid.left) / xres))
+        data = bin_points(
+            points[:, 0],
+            points[:, 1],
+            self._input_z if band in ("min", "max", "mean") else None,
+            left=grid.left,
+            top=grid.top,
+            xres=xres,
+            yres=yres,
+            nrows=nrows,
+            ncols=ncols,
+            band=band,
+            window=window,
+        )
+        return data, np.full(data.shape, -1, dtype=np.int32), window
 
     def _interpolated_cells(
         self,
@@ -903,10 +1002,11 @@ class TIN:
         window: tuple[int, int, int, int],
         owner: np.ndarray,
         linear: np.ndarray,
-        method: str,
+        options: BandOptions,
     ) -> np.ndarray:
         """The elevation of a scanned window by ``method`` (not linear), on the cells the
         scan gave a triangle; ``linear`` is the scan's elevation (z units)."""
+        method = options.method
         if method in ("natural", "laplace"):
             from tin.analysis.natural import natural_cells
 
@@ -924,7 +1024,10 @@ class TIN:
         out = np.full(owner.shape, np.nan)
         cx = grid.left + (cols + window[1] + 0.5) * xres
         cy = grid.top - (rows + window[0] + 0.5) * yres
-        out[rows, cols] = self.interpolate(cx, cy, method)
+        if method == "idw":
+            out[rows, cols] = self._idw_at(cx, cy, options.idw)
+        else:
+            out[rows, cols] = self.interpolate(cx, cy, method)
         return out
 
     def _cell_gradients(

@@ -13,9 +13,12 @@ __all__ = [
     "AUTO_MAX_EDGE_SPACINGS",
     "BANDS",
     "DUPLICATE_POLICIES",
+    "IDW_DEFAULTS",
     "INTERPOLATION_METHODS",
+    "POINT_BANDS",
     "SLOPE_METHODS",
     "SLOPE_UNITS",
+    "SURFACE_BANDS",
     "auto_max_edge",
     "is_whole_cells",
 ]
@@ -23,12 +26,23 @@ __all__ = [
 DUPLICATE_POLICIES = ("first", "last", "lowest", "highest", "mean")
 """Which z a vertex keeps when several input rows share its XY."""
 
-INTERPOLATION_METHODS = ("linear", "nearest", "natural", "laplace")
+INTERPOLATION_METHODS = ("linear", "nearest", "natural", "laplace", "idw")
 """How :meth:`tin.TIN.interpolate` and :meth:`tin.TIN.rasterize` compute z between
-vertices: the facet's plane, the nearest vertex's z, Sibson's natural neighbours, or
-Laplace's (non-Sibsonian) natural neighbours."""
+vertices: the facet's plane, the nearest vertex's z, Sibson's natural neighbours,
+Laplace's (non-Sibsonian) natural neighbours, or inverse distance weighting."""
 
-BANDS = ("elevation", "slope", "aspect", "hillshade")
+IDW_DEFAULTS = (2.0, None, 12)
+"""``(power, radius, k)`` of ``method = "idw"``: weights 1 / d**2 over the 12 nearest
+vertices, with no search radius (gdal_grid ``invdistnn:power=2:max_points=12``)."""
+
+SURFACE_BANDS = ("elevation", "slope", "aspect", "hillshade")
+"""The bands :meth:`tin.TIN.rasterize` computes from the surface at each cell centre."""
+
+POINT_BANDS = ("count", "density", "min", "max", "mean")
+"""The bands :meth:`tin.TIN.rasterize` computes from the points that fall in each cell,
+without interpolation (see :mod:`tin.analysis.binning`)."""
+
+BANDS = SURFACE_BANDS + POINT_BANDS
 """What :meth:`tin.TIN.rasterize` can compute per cell."""
 
 SLOPE_METHODS = ("tin", "horn")
