@@ -419,3 +419,43 @@ def test_write_raster_progress_counts_rows(laz_project):
     assert calls and calls[-1] == (rows, rows)
     assert all(total == rows for _, total in calls)
     assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+
+
+def test_triangulate_progress_counts_points(laz_project):
+    """The triangulate stage's bar counts the points inserted, not a 0/1 spinner."""
+    from tin.progress import Progress
+
+    class Recording(Progress):
+        def __init__(self):
+            super().__init__(enabled=False)
+            self.calls = {}
+
+        def callback(self, description):
+            calls = self.calls.setdefault(description, [])
+            return lambda done, total: calls.append((done, total))
+
+    progress = Recording()
+    result = run_pipeline(load_pipeline(laz_project / "p.toml"), progress=progress)
+    n = result.counts["points_kept"]
+    calls = progress.calls["triangulating"]
+    assert calls[0] == (0, n) and calls[-1] == (n, n)
+    assert all(total == n for _, total in calls)
+    done = [d for d, _ in calls]
+    assert len(done) > 10 and all(a < b for a, b in zip(done, done[1:], strict=False))
+
+
+def test_triangulate_bar_shows_point_counts(laz_project):
+    """Rendered by rich: the triangulating bar ends at points/points."""
+    import io as stdio
+
+    from rich.console import Console
+
+    from tin.progress import Progress
+
+    out = stdio.StringIO()
+    console = Console(file=out, width=160, force_terminal=True, color_system=None)
+    with Progress(enabled=True, console=console) as progress:
+        result = run_pipeline(load_pipeline(laz_project / "p.toml"), progress=progress)
+    n = result.counts["points_kept"]
+    lines = [line for line in out.getvalue().splitlines() if "triangulating" in line]
+    assert lines and f"{n}/{n}" in lines[-1]

@@ -2,8 +2,7 @@
 
     >>> with Progress() as progress:
     ...     cloud = read_las(path, progress=progress.callback("reading"))
-    ...     with progress.spinner("triangulating"):
-    ...         tin = TIN.from_points(cloud.xyz)
+    ...     tin = TIN.from_points(cloud, progress=progress.callback("triangulating"))
     ...     advance = progress.task("rasterizing", total=3)   # call advance() per raster
 
 Readers take a plain :data:`ProgressCallback` ``callback(done, total)``; this module

@@ -23,6 +23,7 @@ otherwise ``insert()`` rebuilds from scratch, O(n).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
@@ -41,12 +42,16 @@ from tin.delaunay._insert import ERR_WALK, OK, insert_points
 from tin.delaunay._symbolic import P_MINUS_1, P_MINUS_2, lex_max_row, no_row_above
 from tin.delaunay.ordering import brio_order, random_order
 
+if TYPE_CHECKING:
+    from tin.progress import ProgressCallback
+
 MAX_POINTS = (2**31 - 1) // 6 - 1  # corners (3 per slot, 2n+1 slots) fit in int32
 MAX_DAG_POINTS = (2**31 - 1) // 16  # DAG node ids (about 9n expected) fit in int32
 _NO_GRID = np.empty(0, np.int32)  # stand-ins for _extend_all: no grid, no neighbour table
 _NO_FRAME = np.zeros(6, np.float64)
 _NO_NEIGHBORS = np.empty((0, 3), np.int32)
 SPARE_DIVISOR = 4  # a fresh build has address space for n // 4 more points (_spare_rows)
+PROGRESS_STEPS = 64  # a build with a progress callback reports every 1/64 (1.6 %) of points
 
 
 @dataclass
@@ -257,26 +262,52 @@ def _insert_points(
     order: np.ndarray,
     state: MeshState,
     perm: np.ndarray | None,
+    progress: ProgressCallback | None = None,
 ) -> None:
     """Insert the points ``order``: ids into ``xy``, id i being input row ``perm[i]``
-    (or i itself if ``perm`` is None)."""
-    status, bad, n_slots, n_nodes, dag, start = insert_points(
-        xy,
-        order,
-        state.V,
-        state.H,
-        state.n_slots,
-        state.use_dag,
-        state.dag,
-        state.n_nodes,
-        state.dup_of,
-        state.counters,
-        state.start,
-    )
-    if status != OK:
-        _location_failed(status, bad if perm is None else int(perm[bad]))
-    state.n_slots, state.n_nodes, state.dag = n_slots, n_nodes, dag
-    state.start = min(start, n_slots - 1)
+    (or i itself if ``perm`` is None).
+
+    ``progress(done, total)``, if given, is called after every slice of about
+    1/:data:`PROGRESS_STEPS` of ``order``, with ``done`` the points of ``xy`` inserted so
+    far (the ones before ``order`` included) and ``total`` all of them.
+
+    Progress by slices, not by a counter the kernel writes: the loop is called once per
+    slice, and everything it keeps from one point to the next is passed from one call to
+    the next - the mesh arrays, ``n_slots``, the DAG, the counters (in place), ``start``
+    and the slot the walk starts from - so the mesh and every counter are the same as
+    one call's (the loop's explicit stack is empty between points, and it adds its
+    flips to the counters per call). The kernel stays as it is, with no per-point test
+    of a progress counter and no thread polling one (which would also need the loop to
+    run without the GIL); the only cost is one call into numba per slice (about 3 µs
+    measured, 64 of them). Without a callback it is one call, as before.
+    """
+    n = order.shape[0]
+    total = xy.shape[0]
+    before = total - n  # points of xy already in the mesh (p0 for a fresh build)
+    step = max(n if progress is None else -(-n // PROGRESS_STEPS), 1)
+    walk_from = state.start
+    for lo in range(0, n, step):
+        hi = min(lo + step, n)
+        status, bad, n_slots, n_nodes, dag, start, walk_from = insert_points(
+            xy,
+            order[lo:hi],
+            state.V,
+            state.H,
+            state.n_slots,
+            state.use_dag,
+            state.dag,
+            state.n_nodes,
+            state.dup_of,
+            state.counters,
+            state.start,
+            walk_from,
+        )
+        if status != OK:
+            _location_failed(status, bad if perm is None else int(perm[bad]))
+        state.n_slots, state.n_nodes, state.dag, state.start = n_slots, n_nodes, dag, start
+        if progress is not None:
+            progress(before + hi, total)
+    state.start = min(state.start, state.n_slots - 1)
 
 
 def _finish(state: MeshState) -> MeshState:
@@ -292,9 +323,14 @@ def _finish(state: MeshState) -> MeshState:
     return state
 
 
-def _build_fresh(xy: np.ndarray, use_dag: bool, seed: int) -> MeshState:
-    """Triangulate ``xy`` from the outer triangle up."""
+def _build_fresh(
+    xy: np.ndarray, use_dag: bool, seed: int, progress: ProgressCallback | None = None
+) -> MeshState:
+    """Triangulate ``xy`` from the outer triangle up; ``progress(done, total)`` gets the
+    points inserted so far (:func:`_insert_points`)."""
     n = xy.shape[0]
+    if progress is not None:
+        progress(0, n)  # the bar has its total while the insertion order is made
     state = _fresh_state(xy, use_dag)
     others = np.delete(np.arange(n, dtype=np.int32), state.p0)
     perm = np.concatenate(
@@ -303,7 +339,7 @@ def _build_fresh(xy: np.ndarray, use_dag: bool, seed: int) -> MeshState:
     del others
     work_xy = _gather_rows(xy, perm)  # internal id i is input row perm[i]
     state.counters[C_CREATED] = 1  # the outer triangle p0 p-1 p-2
-    _insert_points(work_xy, np.arange(1, n, dtype=np.int32), state, perm)
+    _insert_points(work_xy, np.arange(1, n, dtype=np.int32), state, perm, progress)
     del work_xy
     dup_ext = np.empty(n + _spare_rows(n), np.int32)
     dup_ext[:n] = -1
@@ -376,6 +412,9 @@ def extend(state: MeshState, new_xy: np.ndarray, seed: int) -> None:
     state.n_merged += merged
 
 
-def delaunay(xy: np.ndarray, use_dag: bool, seed: int) -> MeshState:
-    """Triangulate ``xy`` from scratch (:func:`extend` inserts into an existing mesh)."""
-    return _build_fresh(xy, use_dag, seed)
+def delaunay(
+    xy: np.ndarray, use_dag: bool, seed: int, progress: ProgressCallback | None = None
+) -> MeshState:
+    """Triangulate ``xy`` from scratch (:func:`extend` inserts into an existing mesh);
+    ``progress(done, total)`` gets the points inserted so far."""
+    return _build_fresh(xy, use_dag, seed, progress)

@@ -230,30 +230,37 @@ def _make_insert_loop(use_dag):
     """
 
     @nb.njit(cache=True)
-    def insert_loop(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start):
+    def insert_loop(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, walk_from):
         return _insert_loop_body(
-            xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start
+            xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start, walk_from
         )
 
     return insert_loop
 
 
 @nb.njit(cache=True, inline="always")
-def _insert_loop_body(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start):
+def _insert_loop_body(
+    xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start, walk_from
+):
     """Insert the points ``order`` one at a time: locate, split, legalize.
 
     ``V``, ``H`` (with room for two more slots per point), ``dag`` (see :mod:`._dag`;
     ``use_dag`` says whether it is kept and used to locate) and ``counters`` are updated
     in place; a point equal to a vertex v is not inserted but recorded as ``dup_of[r] =
     v`` (or, if r < v, v is renamed r and ``dup_of[v] = r``: a group keeps its first
-    row). The walk of walk mode starts from slot ``start``.
+    row). The walk of walk mode starts from slot ``walk_from``.
 
-    Returns (status, bad_point, n_slots, n_nodes, dag, start): ``dag`` may have been
-    grown, ``start`` is the slot to start the next walk from.
+    Returns (status, bad_point, n_slots, n_nodes, dag, start, walk_from): ``dag`` may
+    have been grown; ``start`` is the slot of the last point inserted (``start`` as given
+    if none was: all duplicates), where a later ``insert()`` starts; ``walk_from`` is the
+    slot the next walk of this run starts from (the last point's, duplicate or not).
+    Calling the loop on consecutive slices of ``order``, each with the ``start`` and
+    ``walk_from`` the previous one returned, gives the same mesh and counters as one call
+    (the explicit stack is empty between points, the flips are summed per call).
     """
     stack = np.empty(64, np.int32)
     n_flips = 0
-    t = start
+    t = walk_from
     for i in range(order.shape[0]):
         r = order[i]
         if use_dag:
@@ -264,7 +271,7 @@ def _insert_loop_body(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, c
         if kind == OUTSIDE:
             t, kind, c = _locate_by_scan(xy, V, n_slots, r, counters)
             if t < 0:
-                return ERR_DAG if use_dag else ERR_WALK, r, n_slots, n_nodes, dag, start
+                return ERR_DAG if use_dag else ERR_WALK, r, n_slots, n_nodes, dag, start, t
         if kind == ON_VERTEX:
             g = V[c]
             if r < g:  # only in an insert(): a new vertex meets an earlier row of the batch
@@ -301,7 +308,7 @@ def _insert_loop_body(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, c
         start = t
     counters[C_FLIPS] += n_flips
     counters[C_CREATED] += 2 * n_flips
-    return OK, -1, n_slots, n_nodes, dag, start
+    return OK, -1, n_slots, n_nodes, dag, start, t
 
 
 _insert_walk = _make_insert_loop(False)
@@ -311,11 +318,16 @@ _insert_dag = _make_insert_loop(True)
 @nb.njit(cache=True)
 def _insert_all(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start):
     """The insertion loop of :func:`_insert_loop_body` for the locate mode ``use_dag``
-    chosen at run time (``insert()``, in :mod:`._extend`); a fresh build calls
-    :func:`insert_points` from Python, which compiles only the mode it uses."""
+    chosen at run time (``insert()``, in :mod:`._extend`), walking from ``start``; a
+    fresh build calls :func:`insert_points` from Python, which compiles only the mode it
+    uses. Returns the loop's result without ``walk_from``."""
     if use_dag:
-        return _insert_dag(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start)
-    return _insert_walk(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start)
+        result = _insert_dag(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, start)
+    else:
+        result = _insert_walk(
+            xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, start
+        )
+    return result[0], result[1], result[2], result[3], result[4], result[5]
 
 
 def insert_points(
@@ -330,11 +342,12 @@ def insert_points(
     dup_of: np.ndarray,
     counters: np.ndarray,
     start: int,
-) -> tuple[int, int, int, int, DagArrays, int]:
+    walk_from: int,
+) -> tuple[int, int, int, int, DagArrays, int, int]:
     """:func:`_insert_loop_body` called from Python: only the loop of ``use_dag``'s mode
     is compiled (the arguments and the result as there)."""
     loop = _insert_dag if use_dag else _insert_walk
-    result: tuple[int, int, int, int, DagArrays, int] = loop(
-        xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start
+    result: tuple[int, int, int, int, DagArrays, int, int] = loop(
+        xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, walk_from
     )
     return result

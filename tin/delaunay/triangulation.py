@@ -34,6 +34,7 @@ from tin.errors import DegenerateInputError
 
 if TYPE_CHECKING:
     from tin.analysis.voronoi import VoronoiDiagram
+    from tin.progress import ProgressCallback
 
 __all__ = ["Triangulation", "locate_points", "triangulate"]
 
@@ -301,7 +302,11 @@ class Triangulation:
 
 
 def triangulate(
-    points: ArrayLike, *, locate: str = "walk", seed: int | None = None
+    points: ArrayLike,
+    *,
+    locate: str = "walk",
+    seed: int | None = None,
+    progress: ProgressCallback | None = None,
 ) -> Triangulation:
     """Delaunay triangulation of the XY of ``points`` (randomized incremental, exact).
 
@@ -316,6 +321,11 @@ def triangulate(
     seed : int, optional
         Seed of the random insertion order, an integer in [0, 2**63) (the result is
         deterministic for a given seed, also on cocircular input). ``None`` means 0.
+    progress : callable, optional
+        ``progress(done, total)`` (a :data:`tin.progress.ProgressCallback`): called with
+        ``(0, n)`` first, then with the number of points inserted so far after every
+        1/64 of them (1.6 %), ending with ``(n, n)`` (``n`` input rows, duplicates
+        included). The triangulation is the same with or without it.
 
     Raises
     ------
@@ -329,7 +339,7 @@ def triangulate(
         raise ValueError(f"locate must be one of {LOCATE_MODES}, got {locate!r}")
     seed_value = _as_seed(seed)
     xy = _as_xy(points)
-    state = _kernel_build(xy, locate, seed_value)
+    state = _kernel_build(xy, locate, seed_value, progress)
     return Triangulation(
         state.points_view(),
         state.triangles_view(),
@@ -341,12 +351,14 @@ def triangulate(
     )
 
 
-def _kernel_build(xy: np.ndarray, locate: str, seed: int) -> MeshState:
+def _kernel_build(
+    xy: np.ndarray, locate: str, seed: int, progress: ProgressCallback | None = None
+) -> MeshState:
     """Triangulate ``xy`` from scratch, or raise DegenerateInputError."""
     n = xy.shape[0]
     if n < 3:
         raise DegenerateInputError(f"need at least 3 distinct points, got {n} point(s)")
-    state = delaunay(xy, locate == "dag", seed)
+    state = delaunay(xy, locate == "dag", seed, progress)
     if state.m == 0:
         n_distinct = n - state.n_merged
         if n_distinct < 3:

@@ -188,11 +188,12 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
             "z_range and the filters)",
         )
     policy = stage.options["duplicate_policy"]
-    with state.progress.spinner("triangulating"):
-        try:
-            tin = TIN.from_points(cloud, duplicate_policy=policy)
-        except DegenerateInputError as exc:
-            raise PipelineError(stage.label, f"cannot triangulate the points: {exc}") from None
+    try:  # a bar of the points inserted so far
+        tin = TIN.from_points(
+            cloud, duplicate_policy=policy, progress=state.progress.callback("triangulating")
+        )
+    except DegenerateInputError as exc:
+        raise PipelineError(stage.label, f"cannot triangulate the points: {exc}") from None
     state.tin = tin
     state.counts.update(
         points_kept=len(cloud),

@@ -53,6 +53,7 @@ if TYPE_CHECKING:
     from tin.analysis.voronoi import VoronoiDiagram
     from tin.delaunay import Triangulation
     from tin.io.points import PointCloud
+    from tin.progress import ProgressCallback
 
 __all__ = ["Area", "TIN", "DUPLICATE_POLICIES", "LocalFrame", "local_frame"]
 
@@ -444,13 +445,15 @@ class TIN:
         duplicates: Any = UNSET,
         origin: tuple[float, float] | None = None,
         frame: LocalFrame | tuple[float, float, float, float] | None = None,
+        progress: ProgressCallback | None = None,
     ) -> TIN:
         """Triangulate the XY of ``xyz`` (n, 3) and lift it by its z column.
 
         ``xyz`` may be a :class:`tin.PointCloud` (what the readers return): its
         coordinates are used and its CRS, unless ``crs`` is given. ``duplicate_policy``
         chooses the z of XY duplicates; ``origin`` and ``frame`` the arithmetic frame (see
-        :class:`TIN`).
+        :class:`TIN`); ``progress(done, total)`` gets the points triangulated so far (see
+        :func:`tin.triangulate`).
         """
         from tin.delaunay import triangulate
         from tin.io.points import PointCloud
@@ -464,7 +467,7 @@ class TIN:
             raise ValueError(f"xyz must have shape (n, 3); got {arr.shape}")
         _choice(policy, DUPLICATE_POLICIES, "duplicate_policy")
         return cls(
-            triangulate(arr[:, :2]),
+            triangulate(arr[:, :2], progress=progress),
             arr[:, 2],
             crs=crs,
             duplicate_policy=policy,
