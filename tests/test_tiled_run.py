@@ -234,3 +234,19 @@ def test_a_corrupt_file_fails_the_run_or_is_skipped(tmp_path):
     assert np.isnan(dem[lost]).all()
     assert lost.any() and not lost.all()
     assert same_bits(dem[~lost], good[~lost])
+
+
+def test_tiled_point_bands_equal_one_run(tmp_path):
+    """count, density, min, max and mean per cell need no certification: a tile holds
+    every point of its core's cells. Empty cells stay 0 (count) or nodata (the others)."""
+    paths = lidar_files(tmp_path, np.random.default_rng(4))
+    bands = ("count", "density", "min", "max", "mean")
+    result, data = run(paths, tmp_path, 2.0, 12.0, bands=bands)
+    assert result.tiles >= 9
+    for band, tiled in zip(bands, data, strict=True):
+        expected = reference(paths, 2.0, band=band)
+        if band == "mean":  # summed in the order a tile reads its points: last bits
+            assert np.allclose(tiled, expected, rtol=1e-13, atol=0.0, equal_nan=True)
+            assert np.array_equal(np.isnan(tiled), np.isnan(expected))
+        else:
+            assert same_bits(tiled, expected), band

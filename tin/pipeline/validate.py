@@ -25,7 +25,7 @@ from tin.pipeline.errors import ConfigError, Problem
 from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES, StageSpec
 from tin.suggest import closest, did_you_mean
-from tin.surface.options import POINT_BANDS, is_whole_cells
+from tin.surface.options import is_whole_cells
 
 __all__ = ["build_pipeline"]
 
@@ -474,14 +474,6 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                 "(e.g. with pdal translate or las2las)",
             )
     for stage in rasters:
-        band = stage.options.get("band", "elevation")
-        if band in POINT_BANDS:
-            out.add(
-                stage.label,
-                "band",
-                f"band = {band!r} is not available in a tiled run yet; remove tile_size to "
-                "run in memory",
-            )
         method = stage.options.get("method", "linear")
         if method != "linear":
             out.add(

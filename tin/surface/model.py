@@ -285,6 +285,37 @@ def _file_blocks(
     return nrows, ncols, windows
 
 
+def point_band_cells(
+    xy: np.ndarray,
+    z: np.ndarray,
+    grid: Bounds,
+    xres: float,
+    yres: float,
+    window: tuple[int, int, int, int],
+    band: str,
+) -> np.ndarray:
+    """One of :data:`POINT_BANDS` of the points ``(xy, z)`` (CRS and z units) on
+    ``window = (row_off, col_off, rows, cols)`` of the grid: the statistic of the points
+    in each cell, NaN for an empty cell's min, max or mean (see
+    :mod:`tin.analysis.binning` for the cell rule); equal to the same cells of the whole
+    grid, so tiles and blocks of rows can compute it apart."""
+    from tin.analysis.binning import bin_points
+
+    return bin_points(
+        xy[:, 0],
+        xy[:, 1],
+        z if band in ("min", "max", "mean") else None,
+        left=grid.left,
+        top=grid.top,
+        xres=xres,
+        yres=yres,
+        nrows=int(round((grid.top - grid.bottom) / yres)),
+        ncols=int(round((grid.right - grid.left) / xres)),
+        band=band,
+        window=window,
+    )
+
+
 def _band_unit(options: BandOptions) -> str | None:
     """Unit type of a band's GeoTIFF: slope and aspect angles or percent; ``None`` for
     elevation (the TIN does not know its z unit) and hillshade (a 0-255 brightness)."""
@@ -975,26 +1006,10 @@ class TIN:
         self, grid: Bounds, xres: float, yres: float, window: tuple[int, int, int, int], band: str
     ) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]]:
         """A point band on a window, as :meth:`_cells` returns it: the statistic of the
-        input rows (duplicates included) in each cell (NaN for an empty cell's min, max
-        or mean), no owner (-1) and the window itself."""
-        from tin.analysis.binning import bin_points
-
+        input rows (duplicates included) in each cell (see :func:`point_band_cells`), no
+        owner (-1) and the window itself."""
         points = self.triangulation.points
-        nrows = int(round((grid.top - grid.bottom) / yres))
-        ncols = int(round((grid.right - grid.left) / xres))
-        data = bin_points(
-            points[:, 0],
-            points[:, 1],
-            self._input_z if band in ("min", "max", "mean") else None,
-            left=grid.left,
-            top=grid.top,
-            xres=xres,
-            yres=yres,
-            nrows=nrows,
-            ncols=ncols,
-            band=band,
-            window=window,
-        )
+        data = point_band_cells(points, self._input_z, grid, xres, yres, window, band)
         return data, np.full(data.shape, -1, dtype=np.int32), window
 
     def _interpolated_cells(

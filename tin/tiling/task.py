@@ -17,7 +17,8 @@ import numpy as np
 
 from tin.errors import DegenerateInputError
 from tin.raster import Bounds
-from tin.surface.model import TIN, BandOptions, LocalFrame
+from tin.surface.model import TIN, BandOptions, LocalFrame, point_band_cells
+from tin.surface.options import POINT_BANDS
 from tin.tiling.certify import (
     BinGrid,
     Region,
@@ -113,11 +114,15 @@ def _is_horn(options: BandOptions) -> bool:
 
 
 def _band_cells(
-    ctx: TileContext, tin: TIN | None, options: BandOptions, window: Window
+    ctx: TileContext, tin: TIN | None, points: np.ndarray, options: BandOptions, window: Window
 ) -> tuple[np.ndarray, np.ndarray, Window]:
     """Values of one band on ``window``, the owner of every scanned cell and the scanned
-    window (see :meth:`TIN._cells`); without a TIN, NaN and no owner."""
+    window (see :meth:`TIN._cells`); without a TIN, NaN and no owner. A point band
+    counts the tile's ``points`` (x, y, z rows) in each cell."""
     t = ctx.tiles
+    if options.band in POINT_BANDS:  # the points of the core's cells: all held
+        cells = point_band_cells(points, points[:, 2], t.grid, t.xres, t.yres, window, options.band)
+        return cells, np.full(window[2:], -1, dtype=np.int32), window
     if tin is not None:
         return tin._cells(t.grid, t.xres, t.yres, window, options, ctx.max_edge)
     scanned = t.ring(window) if _is_horn(options) else window
@@ -137,8 +142,8 @@ def _certified(
 ) -> np.ndarray:
     """Which cells of ``window`` have certified values of this band (``need`` gets the
     bins the uncertified triangles may need)."""
-    if holds_all or not ctx.certify:
-        return np.ones(window[2:], dtype=bool)
+    if holds_all or not ctx.certify or options.band in POINT_BANDS:
+        return np.ones(window[2:], dtype=bool)  # a point band's cells hold held points only
     ok = certified_cells(
         tin, held, owner, scanned,
         local_grid=ctx.tiles.local(ctx.frame), hull=(ctx.hull_x, ctx.hull_y), need=need,
@@ -182,7 +187,7 @@ def _attempt(
         if not pending.any():
             continue
         window, i0, j0 = _pending_window(out.window, pending)
-        cells, owner, scanned = _band_cells(ctx, tin, options, window)
+        cells, owner, scanned = _band_cells(ctx, tin, points, options, window)
         ok = _certified(ctx, tin, held, owner, scanned, window, options, holds_all, need)
         sub = pending[i0 : i0 + window[2], j0 : j0 + window[3]]
         take = sub & ok
