@@ -139,7 +139,9 @@ def scipy_rows(xyz, qx, qy):
 
     def kd_idw():
         d, i = cKDTree(xy).query(q, k=K, workers=-1)
-        w = 1.0 / np.maximum(d, 1e-300) ** POWER
+        hit = d == 0.0  # a centre on a point takes the z of the points there
+        with np.errstate(divide="ignore"):
+            w = np.where(hit.any(axis=1, keepdims=True), hit * 1.0, 1.0 / d**POWER)
         return (w * xyz[i, 2]).sum(axis=1) / w.sum(axis=1)
 
     t_idw, values = timed(kd_idw)

@@ -235,3 +235,27 @@ def test_tiled_run_refuses_natural(tmp_path):
     ]
     with pytest.raises(ConfigError, match="method = 'laplace' is not available in a tiled"):
         pipeline_from_dict({"pipeline": {"tile_size": 100.0}, "stages": stages}, base_dir=tmp_path)
+
+
+@pytest.mark.parametrize(("ours", "theirs"), [("natural", "NNI"), ("laplace", "Laplace")])
+def test_equals_startinpy_on_the_terrain_sample(ours, theirs):
+    """The bundled LiDAR ground sample (Autzen, 9,395 points, feet): tin on its raw
+    coordinates, startinpy (which computes on raw coordinates) on coordinates shifted
+    to the sample's corner; the queries are a 2 ft grid over its middle."""
+    startinpy = pytest.importorskip("startinpy")
+    from pathlib import Path
+
+    xyz = np.loadtxt(Path(__file__).parent.parent / "data_samples/autzen_ground.csv",
+                     delimiter=",", skiprows=1)  # fmt: skip
+    corner = np.floor(xyz[:, :2].min(axis=0))
+    surface = tin.TIN.from_points(xyz)
+    dt = startinpy.DT()
+    dt.insert(np.column_stack([xyz[:, :2] - corner, xyz[:, 2]]))
+    lo, hi = xyz[:, :2].min(axis=0), xyz[:, :2].max(axis=0)
+    mid = (lo + hi) / 2
+    gx, gy = np.meshgrid(np.arange(-60, 60, 2.0) + mid[0], np.arange(-60, 60, 2.0) + mid[1])
+    q = np.column_stack([gx.ravel(), gy.ravel()])
+    mine = surface.interpolate(q[:, 0], q[:, 1], method=ours)
+    ref = np.asarray(dt.interpolate({"method": theirs}, q - corner))
+    assert np.isfinite(mine).all()
+    assert np.abs(mine - ref).max() <= 1e-9
