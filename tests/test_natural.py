@@ -223,7 +223,7 @@ def test_tin_dem_method_natural(tmp_path, capsys):
     assert "natural" in capsys.readouterr().err  # the choices are listed
 
 
-def test_tiled_run_refuses_natural(tmp_path):
+def test_tiled_run_refuses_idw_and_nearest(tmp_path):
     from tin.errors import ConfigError
     from tin.pipeline import pipeline_from_dict
 
@@ -231,10 +231,13 @@ def test_tiled_run_refuses_natural(tmp_path):
     stages = [
         {"type": "read.las", "path": "a.laz"},
         {"type": "triangulate"},
-        {"type": "write.raster", "path": "d.tif", "resolution": 1.0, "method": "laplace"},
+        {"type": "write.raster", "path": "d.tif", "resolution": 1.0, "method": "idw"},
     ]
-    with pytest.raises(ConfigError, match="method = 'laplace' is not available in a tiled"):
+    with pytest.raises(ConfigError, match="method = 'idw' is not available in a tiled"):
         pipeline_from_dict({"pipeline": {"tile_size": 100.0}, "stages": stages}, base_dir=tmp_path)
+    stages[2]["method"] = "natural"
+    assert pipeline_from_dict({"pipeline": {"tile_size": 100.0}, "stages": stages},
+                              base_dir=tmp_path).tiled  # fmt: skip
 
 
 @pytest.mark.parametrize(("ours", "theirs"), [("natural", "NNI"), ("laplace", "Laplace")])

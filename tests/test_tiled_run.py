@@ -22,9 +22,11 @@ from tin.surface.model import BandOptions
 from tin.tiling.run import RasterTarget, TiledRun, run_tiled
 
 
-def run(paths, tmp_path, resolution, tile_size, bands=("elevation",), **kw):
+def run(paths, tmp_path, resolution, tile_size, bands=("elevation",), method="linear", **kw):
     targets = [
-        RasterTarget(tmp_path / f"{b}.tif", BandOptions.checked(b, "tin", "degrees", 315, 45, 1.0),
+        RasterTarget(tmp_path / f"{b}.tif",
+                     BandOptions.checked(b, "horn" if method != "linear" else "tin", "degrees",
+                                         315, 45, 1.0, method),
                      dtype="float64")
         for b in bands
     ]  # fmt: skip
@@ -250,3 +252,18 @@ def test_tiled_point_bands_equal_one_run(tmp_path):
             assert np.array_equal(np.isnan(tiled), np.isnan(expected))
         else:
             assert same_bits(tiled, expected), band
+
+
+@pytest.mark.parametrize("method", ["natural", "laplace"])
+def test_tiled_natural_neighbours_equal_one_run(tmp_path, method):
+    """A natural-neighbour cell is certified when its cavity and the triangles around it
+    are: the tiled DEM (and Horn's slope of it) has the bits of the in-memory one."""
+    paths = lidar_files(tmp_path, np.random.default_rng(5))
+    result, (dem, slope) = run(paths, tmp_path, 1.0, 12.0, ("elevation", "slope"), method)
+    assert result.tiles >= 30
+    xyz = np.concatenate([io.read_las(p).xyz for p in paths])
+    surface_ = TIN.from_points(xyz)
+    assert same_bits(dem, surface_.rasterize(1.0, method=method).data)
+    horn = surface_.rasterize(1.0, band="slope", slope_method="horn", method=method)
+    assert same_bits(slope, horn.data)
+    assert not same_bits(dem, reference(paths, 1.0))  # not the linear DEM

@@ -425,3 +425,84 @@ def coordinates(x, y, triangles, neighbors, circles, t0, qx, qy, method):
         seen[:] = -1
     ids = nbrs[:count].copy()
     return ids, weight[ids]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _cell_cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity):
+    """:func:`_cavity`, its buffer doubled until it fits; the count and the buffer."""
+    while True:
+        n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity)
+        if n != FULL:
+            return n, cavity
+        cavity = np.empty(2 * cavity.size, dtype=np.int64)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def support_triangles(x, y, triangles, neighbors, circles, owner, grid, used):
+    """Mark in ``used`` (per triangle) what the natural-neighbour value of any raster
+    cell with ``owner >= 0`` rests on: its cavity, and the triangles across the cavity's
+    boundary. ``grid`` as :func:`natural_window`. For tiled runs, which certify these."""
+    left, top, xres, yres, row_off, col_off = grid
+    rows, cols = owner.shape
+    mark = np.full(triangles.shape[0], -1, dtype=np.int64)
+    cavity = np.empty(64, dtype=np.int64)
+    for i in range(rows):
+        cy = top + (i + row_off + 0.5) * -yres
+        for j in range(cols):
+            if owner[i, j] < 0:
+                continue
+            cx = left + (j + col_off + 0.5) * xres
+            n, cavity = _cell_cavity(
+                x,
+                y,
+                triangles,
+                neighbors,
+                circles,
+                owner[i, j],
+                cx,
+                cy,
+                mark,
+                i * cols + j,
+                cavity,
+            )
+            for c in range(n):
+                used[cavity[c]] = True
+                for k in range(3):
+                    s = neighbors[cavity[c], k]
+                    if s >= 0:
+                        used[s] = True
+    return used
+
+
+@numba.njit(cache=True, error_model="numpy")
+def support_certified(x, y, triangles, neighbors, circles, owner, grid, good, hull_ok, ok):
+    """Per raster cell (``owner >= 0``; others are left): ``ok[i, j]`` when every triangle
+    its value rests on (see :func:`support_triangles`) is ``good`` and every boundary edge
+    of its cavity on the mesh's hull has ``hull_ok[t, k]``. Then the cavity, and so the
+    value, is the same in any mesh that holds those triangles."""
+    left, top, xres, yres, row_off, col_off = grid
+    rows, cols = owner.shape
+    mark = np.full(triangles.shape[0], -1, dtype=np.int64)
+    cavity = np.empty(64, dtype=np.int64)
+    for i in range(rows):
+        cy = top + (i + row_off + 0.5) * -yres
+        for j in range(cols):
+            if owner[i, j] < 0:
+                continue
+            cx = left + (j + col_off + 0.5) * xres
+            stamp = i * cols + j
+            n, cavity = _cell_cavity(
+                x, y, triangles, neighbors, circles, owner[i, j], cx, cy, mark, stamp, cavity
+            )
+            fine = True
+            for c in range(n):
+                t = cavity[c]
+                fine = fine and good[t]
+                for k in range(3):
+                    s = neighbors[t, k]
+                    if s < 0:
+                        fine = fine and hull_ok[t, k]
+                    elif mark[s] != stamp:
+                        fine = fine and good[s]
+            ok[i, j] = fine
+    return ok

@@ -46,8 +46,9 @@ def _targets(pipeline: Pipeline, state: RunState) -> tuple[list[Stage], list[Any
         o = stage.options
         try:
             options = BandOptions.checked(
-                o["band"], o["slope_method"], o["units"], o["azimuth"], o["altitude"], 1.0
-            )
+                o["band"], o["slope_method"], o["units"], o["azimuth"], o["altitude"], 1.0,
+                o["method"],
+            )  # fmt: skip
         except ValueError as exc:
             raise PipelineError(stage.label, str(exc)) from None
         path = state.staging.temp_path(o["path"])

@@ -475,13 +475,13 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
             )
     for stage in rasters:
         method = stage.options.get("method", "linear")
-        if method != "linear":
+        if method in ("nearest", "idw"):
             out.add(
                 stage.label,
                 "method",
-                f"method = {method!r} is not available in a tiled run yet (its cells are "
-                'certified for the TIN\'s facets only); use method = "linear", or remove '
-                "tile_size to run in memory",
+                f"method = {method!r} is not available in a tiled run yet (tiles certify "
+                "the facets and natural neighbours only); use linear, natural or laplace, "
+                "or remove tile_size to run in memory",
             )
     meshes = [s for s in stages if s.type == "write.mesh"]
     for stage in meshes:

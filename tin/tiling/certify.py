@@ -369,6 +369,44 @@ def certified_cells(
     return ok | (by_rule & (tri >= 0) & good[np.maximum(tri, 0)])
 
 
+def natural_cells_certified(
+    tin: TIN | None,
+    held: Region,
+    owner: np.ndarray,
+    scanned: tuple[int, ...],
+    *,
+    local_grid: tuple[float, float, float, float],
+    hull: tuple[np.ndarray, np.ndarray],
+    need: np.ndarray | None = None,
+) -> np.ndarray:
+    """:func:`certified_cells` for natural-neighbour values (Sibson or Laplace): a cell
+    needs, besides its owner, every triangle its value rests on certified (its cavity
+    and the triangles across the cavity's boundary, see
+    :func:`tin.analysis._natural.support_triangles`), and the cavity's hull edges on the
+    global hull. The local cavity is then the global one, and the value the same bits.
+    """
+    ok = certified_cells(tin, held, owner, scanned, local_grid=local_grid, hull=hull, need=need)
+    if tin is None or not (owner >= 0).any():
+        return ok
+    from tin.analysis import _natural
+    from tin.analysis.natural import circumcircles
+
+    left, top, xres, yres = local_grid
+    grid = (left, top, xres, yres, scanned[0], scanned[1])
+    mesh = (tin._x, tin._y, tin.triangles, tin.neighbors, circumcircles(tin))
+    used = _natural.support_triangles(*mesh, owner, grid, np.zeros(tin.n_triangles, bool))
+    good = np.zeros(tin.n_triangles, dtype=bool)
+    at = np.flatnonzero(used)
+    good[at] = certified_triangles(tin.vertices[:, :2][tin.triangles[at]], held, need)
+    hull_ok = np.zeros(tin.triangles.shape, dtype=bool)
+    for t, k in zip(*np.nonzero((tin.neighbors < 0) & used[:, None]), strict=True):
+        a, b = tin.triangles[t, (k + 1) % 3], tin.triangles[t, (k + 2) % 3]
+        hull_ok[t, k] = _on_global_hull(tin._x, tin._y, a, b, hull[0], hull[1])
+    rests = np.zeros(owner.shape, dtype=bool)
+    _natural.support_certified(*mesh, owner, grid, good, hull_ok, rests)
+    return ok & (rests | (owner < 0))
+
+
 def window_certified(
     ok: np.ndarray, scanned: tuple[int, ...], window: tuple[int, ...], horn: bool
 ) -> np.ndarray:

@@ -24,6 +24,7 @@ from tin.tiling.certify import (
     Region,
     certified_cells,
     lowest_vertex_in,
+    natural_cells_certified,
     stars_certified,
     window_certified,
 )
@@ -144,7 +145,8 @@ def _certified(
     bins the uncertified triangles may need)."""
     if holds_all or not ctx.certify or options.band in POINT_BANDS:
         return np.ones(window[2:], dtype=bool)  # a point band's cells hold held points only
-    ok = certified_cells(
+    natural = options.method in ("natural", "laplace")
+    ok = (natural_cells_certified if natural else certified_cells)(
         tin, held, owner, scanned,
         local_grid=ctx.tiles.local(ctx.frame), hull=(ctx.hull_x, ctx.hull_y), need=need,
     )  # fmt: skip
