@@ -190,8 +190,8 @@ def _weights(
             inner = s >= 0 and mark[s] == stamp
             u = triangles[t, (k + 1) % 3]
             v = triangles[t, (k + 2) % 3]
-            if inner and (x[u] > x[v] or (x[u] == x[v] and y[u] > y[v])):
-                continue  # an inner edge is done once, where it runs in (x, y) order
+            if inner and (method == LAPLACE or x[u] > x[v] or (x[u] == x[v] and y[u] > y[v])):
+                continue  # Laplace needs no inner edge; Sibson takes each once, in (x, y) order
             count = _touch(u, stamp, seen, weight, nbrs, count)
             if count != FULL:
                 count = _touch(v, stamp, seen, weight, nbrs, count)
@@ -214,8 +214,9 @@ def _weights(
         if method == SIBSON:
             weight[v] += g[v, 0] * g[v, 3] - g[v, 1] * g[v, 2]
         else:
-            length = math.hypot(g[v, 0] - g[v, 2], g[v, 1] - g[v, 3])
-            weight[v] = length / math.hypot(x[v] - qx, y[v] - qy)
+            ex, ey = g[v, 0] - g[v, 2], g[v, 1] - g[v, 3]
+            dx, dy = x[v] - qx, y[v] - qy
+            weight[v] = math.sqrt((ex * ex + ey * ey) / (dx * dx + dy * dy))
     return count
 
 
