@@ -171,3 +171,32 @@ def test_property_equals_direct(seed, n, k, radius, power, grid, offset):
     q[:5] = xy[rng.integers(0, n, 5)]  # some exact hits
     search = dict(k=k, radius=radius, power=power)
     _assert_close(idw(xy, z, q[:, 0], q[:, 1], **search), _direct(xy, z, q, **search), 1e-11)
+
+
+def test_blocks_fall_back_and_stay_exact():
+    """Dense clusters in a sparse field (the k-th distance jumps from block to block, so
+    that some queries need the tree), queries in raster order and shuffled."""
+    rng = np.random.default_rng(4)
+    sparse = rng.random((300, 2)) * 60
+    dense = np.concatenate([rng.normal(c, 0.3, (700, 2)) for c in ([15, 15], [40, 30], [20, 50])])
+    xy = np.concatenate([sparse, dense]) + (600_000.0, 5_200_000.0)
+    z = rng.normal(0, 3, xy.shape[0])
+    gx, gy = np.meshgrid(np.arange(0.5, 60), 60 - np.arange(0.5, 60))
+    q = np.column_stack([gx.ravel(), gy.ravel()]) + (600_000.0, 5_200_000.0)
+    tree = InverseDistance(xy, z)
+    shuffled = rng.permutation(q.shape[0])
+    for search in (dict(k=10), dict(k=4, radius=3.0), dict(radius=0.8)):
+        expected = _direct(xy, z, q, **search)
+        _assert_close(tree(q[:, 0], q[:, 1], **search), expected)
+        got = tree(q[shuffled, 0], q[shuffled, 1], **search)
+        _assert_close(got, expected[shuffled])
+
+
+def test_points_exactly_at_the_radius_count():
+    xy = np.array([[0.0, 0.0], [2.5, 0.0], [0.0, -2.5], [-1.5, 2.0], [2.6, 0.0]]) + 512_000.0
+    z = np.array([1.0, 2.0, 3.0, 4.0, 100.0])
+    q = np.full((1, 2), 512_000.0)
+    for search in (dict(radius=2.5), dict(radius=2.5, k=4)):
+        assert idw(xy, z, q[:, 0], q[:, 1], **search)[0] == 1.0  # the hit at the centre
+        far = idw(xy[1:], z[1:], q[:, 0], q[:, 1], **search)  # three at exactly 2.5
+        assert far[0] == pytest.approx(3.0, rel=1e-15)  # the 2.6 one left out

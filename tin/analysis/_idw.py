@@ -206,39 +206,6 @@ def _ranked(bi, m, p):
     return False
 
 
-@numba.njit(parallel=True, cache=True)
-def idw_knn(depth, boxes, px, py, pz, pid, qx, qy, k, r2, power, min_points, out, n_chunks):
-    """IDW of the k nearest points within ``sqrt(r2)`` (``inf``: any distance) at each
-    query; NaN with fewer than ``min_points``. ``n_chunks`` parallel runs of consecutive
-    queries (raster order stays local in each)."""
-    nq = qx.shape[0]
-    for chunk in numba.prange(n_chunks):
-        bd = np.empty(k)
-        bi = np.empty(k, dtype=np.int64)
-        stack = np.empty(max(2 * depth + 2, k), dtype=np.int64)
-        stack_d2 = np.empty(stack.shape[0])
-        m = 0
-        for i in range(chunk * nq // n_chunks, (chunk + 1) * nq // n_chunks):
-            m = _knn(depth, boxes, px, py, pid, qx[i], qy[i], k, r2, bd, bi, m, stack, stack_d2)
-            if m < min_points:
-                out[i] = np.nan
-            elif bd[0] == 0.0:
-                total, hits = 0.0, 0
-                for s in range(m):
-                    if bd[s] == 0.0:
-                        total += pz[bi[s]]
-                        hits += 1
-                out[i] = total / hits
-            else:
-                num, den = 0.0, 0.0
-                for s in range(m):
-                    w = _weight(bd[s], power)
-                    num += w * pz[bi[s]]
-                    den += w
-                out[i] = num / den
-    return out
-
-
 @numba.njit(cache=True)
 def _sums(depth, boxes, px, py, pz, qx, qy, r2, power, stack):
     """(sum of w z, sum of w, count, sum of z at distance 0, count at distance 0) over
@@ -275,21 +242,316 @@ def _sums(depth, boxes, px, py, pz, qx, qy, r2, power, stack):
     return num, den, m, zero_z, zeros
 
 
+# --- Blocks of consecutive queries (raster order) ---------------------------------------
+#
+# A run of consecutive queries within a small box (cells of a raster row) gathers the
+# points of its box grown by a reach R from the tree once, and sorts them into columns of
+# width about R / 4 (a power of 2; a counting sort). Each query then scans the columns
+# outward from its own, until their x-distance exceeds its k-th distance so far or the
+# reach. Its answer is exact when R covers the search radius, or when its k-th distance
+# is below R: every point left out is farther than R. Otherwise the query falls back to
+# the tree search. R follows the largest k-th distance of the last block. The gather and
+# scan windows are a little wider than R (``reach_box``), so that the rounding of their
+# edges cannot leave out a point within R.
+
+BLOCK_QUERIES = 512
+"""Most queries in a block."""
+BLOCK_SIDE = 128.0
+"""Most extent of a block's queries, in reaches R."""
+MAX_CANDIDATES = 1 << 18
+"""More points than this in a block's box: its queries use the tree one by one."""
+
+
+@numba.njit(cache=True)
+def _gather(depth, boxes, px, py, x0, y0, x1, y1, cand, stack):
+    """Tree positions of the points in ``[x0, x1] x [y0, y1]`` into ``cand`` (grown);
+    (count, cand), count -1 past ``MAX_CANDIDATES``."""
+    n = px.shape[0]
+    first = (1 << depth) - 1
+    c = 0
+    stack[0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        node = stack[top]
+        if boxes[node, 0] > x1 or boxes[node, 2] < x0 or boxes[node, 1] > y1:
+            continue
+        if boxes[node, 3] < y0:
+            continue
+        if node < first:
+            stack[top] = 2 * node + 1
+            stack[top + 1] = 2 * node + 2
+            top += 2
+            continue
+        j = node - first
+        lo, hi = (j * n) >> depth, ((j + 1) * n) >> depth
+        if c + hi - lo > MAX_CANDIDATES:
+            return -1, cand
+        if c + hi - lo > cand.shape[0]:
+            grown = np.empty(2 * cand.shape[0] + hi - lo, dtype=np.int64)
+            grown[:c] = cand[:c]
+            cand = grown
+        for p in range(lo, hi):
+            if x0 <= px[p] <= x1 and y0 <= py[p] <= y1:
+                cand[c] = p
+                c += 1
+    return c, cand
+
+
+@numba.njit(cache=True, inline="always")
+def _column_of(v, left, width, nb):
+    """Column of ``v`` among ``nb`` of ``width`` (a power of 2, so that the product by its
+    inverse is the exact quotient) from ``left``, clipped (monotone in v)."""
+    if v <= left:
+        return 0
+    return min(int((v - left) * (1.0 / width)), nb - 1)
+
+
+@numba.njit(cache=True)
+def _columns(px, py, cand, c, left, width, nb, cs):
+    """Counting sort of the points ``cand[:c]`` into ``nb`` columns: ``cs`` (cx, cy, cp,
+    start), grown as needed, with column b in ``start[b]:start[b + 1]``."""
+    cx, cy, cp, start = cs
+    if cx.shape[0] < c:
+        cx, cy, cp = np.empty(2 * c), np.empty(2 * c), np.empty(2 * c, dtype=np.int64)
+    if start.shape[0] < nb + 1:
+        start = np.empty(2 * nb + 1, dtype=np.int64)
+    start[: nb + 1] = 0
+    for s in range(c):
+        start[_column_of(px[cand[s]], left, width, nb) + 1] += 1
+    for b in range(nb):
+        start[b + 1] += start[b]
+    for s in range(c):
+        p = cand[s]
+        b = _column_of(px[p], left, width, nb)
+        at = start[b]
+        start[b] = at + 1
+        cx[at], cy[at], cp[at] = px[p], py[p], p
+    for b in range(nb, 0, -1):
+        start[b] = start[b - 1]
+    start[0] = 0
+    return cx, cy, cp, start
+
+
+@numba.njit(cache=True)
+def _block(qx, qy, i, end, side):
+    """End ``e`` of the block of queries ``i..e-1`` (at most ``BLOCK_QUERIES``, within a
+    box of ``side``), and that box: (e, x0, y0, x1, y1)."""
+    x0, y0, x1, y1 = qx[i], qy[i], qx[i], qy[i]
+    e = i + 1
+    while e < end and e - i < BLOCK_QUERIES:
+        nx0, nx1 = min(x0, qx[e]), max(x1, qx[e])
+        ny0, ny1 = min(y0, qy[e]), max(y1, qy[e])
+        if nx1 - nx0 > side or ny1 - ny0 > side:
+            break
+        x0, y0, x1, y1 = nx0, ny0, nx1, ny1
+        e += 1
+    return e, x0, y0, x1, y1
+
+
+@numba.njit(cache=True)
+def _block_points(depth, boxes, px, py, qx, qy, i, end, reach, slack, cand, stack, cs):
+    """The block from query ``i`` for the reach R = ``reach``: (e, count, cand, cs,
+    left, width, nb, reach_box), count -1 when it has too many points."""
+    reach_box = reach * 1.001 + slack
+    e, x0, y0, x1, y1 = _block(qx, qy, i, end, BLOCK_SIDE * reach)
+    c, cand = _gather(
+        depth,
+        boxes,
+        px,
+        py,
+        x0 - reach_box,
+        y0 - reach_box,
+        x1 + reach_box,
+        y1 + reach_box,
+        cand,
+        stack,
+    )
+    left, width = x0 - reach_box, 2.0 ** np.floor(np.log2(0.25 * reach))
+    nb = min(int((x1 - x0 + 2.0 * reach_box) / width) + 1, 1 << 16)
+    if c >= 0:
+        cs = _columns(px, py, cand, c, left, width, nb, cs)
+    return e, c, cand, cs, left, width, nb, reach_box
+
+
+@numba.njit(cache=True, inline="always")
+def _idw_value(bd, bi, pz, m, power, min_points):
+    """IDW of the ranked neighbours ``bd``/``bi`` (m of them); NaN below ``min_points``,
+    the mean z of those at distance 0 if any."""
+    if m < min_points:
+        return np.nan
+    if bd[0] == 0.0:
+        total, hits = 0.0, 0
+        for s in range(m):
+            if bd[s] == 0.0:
+                total += pz[bi[s]]
+                hits += 1
+        return total / hits
+    num, den = 0.0, 0.0
+    for s in range(m):
+        w = _weight(bd[s], power)
+        num += w * pz[bi[s]]
+        den += w
+    return num / den
+
+
+@numba.njit(cache=True)
+def _scan_column(cs, b, qx, qy, k, r2, m, bd, bi, pid):
+    """Rank the points of column ``b`` into the k nearest of q so far (``m`` of them,
+    within ``sqrt(r2)``); the new count."""
+    cx, cy, cp, start = cs
+    bound = bd[k - 1] if m == k else r2
+    for s in range(start[b], start[b + 1]):
+        dx, dy = cx[s] - qx, cy[s] - qy
+        d2 = dx * dx + dy * dy
+        if d2 > bound or (m == k and d2 == bound and pid[cp[s]] > pid[bi[k - 1]]):
+            continue
+        m = _insert(bd, bi, pid, m, k, d2, cp[s])
+        if m == k:
+            bound = bd[k - 1]
+    return m
+
+
+@numba.njit(cache=True)
+def _scan_knn(cs, left, width, nb, qx, qy, reach_box, slack, k, r2, bd, bi, pid):
+    """The k nearest of q (within ``sqrt(r2)``) among the block's columns within
+    ``reach_box`` of it, into ``bd``/``bi``; their count. Columns are taken outward from
+    q's own; a side stops at a column whose x-distance from q exceeds the k-th distance
+    found (less ``slack``: the rounding of the column edges cannot stop it early)."""
+    m = 0
+    c0 = _column_of(qx, left, width, nb)
+    lo = _column_of(qx - reach_box, left, width, nb)
+    hi = _column_of(qx + reach_box, left, width, nb)
+    m = _scan_column(cs, c0, qx, qy, k, r2, m, bd, bi, pid)
+    west, east = c0 - 1, c0 + 1
+    while west >= lo or east <= hi:
+        bound = bd[k - 1] if m == k else r2
+        if west >= lo:
+            gap = qx - (left + (west + 1) * width) - slack
+            if gap > 0.0 and gap * gap > bound:
+                west = -1
+            else:
+                m = _scan_column(cs, west, qx, qy, k, r2, m, bd, bi, pid)
+                west -= 1
+        bound = bd[k - 1] if m == k else r2
+        if east <= hi:
+            gap = (left + east * width) - qx - slack
+            if gap > 0.0 and gap * gap > bound:
+                east = nb
+            else:
+                m = _scan_column(cs, east, qx, qy, k, r2, m, bd, bi, pid)
+                east += 1
+    return m
+
+
+@numba.njit(cache=True)
+def _knn_run(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out):
+    """IDW of the k nearest (within ``sqrt(r2)``) for queries ``lo..hi-1``, by blocks."""
+    depth, boxes, px, py, pz, pid = tree
+    bd, bi = np.empty(k), np.empty(k, dtype=np.int64)
+    stack = np.empty(max(2 * depth + 2, k), dtype=np.int64)
+    stack_d2 = np.empty(stack.shape[0])
+    cand = np.empty(1024, dtype=np.int64)
+    cs = (np.empty(1024), np.empty(1024), np.empty(1024, dtype=np.int64), np.empty(64, np.int64))
+    i = lo
+    while i < hi:
+        r = min(reach, radius_box)
+        e, c, cand, cs, left, width, nb, r_box = _block_points(
+            depth, boxes, px, py, qx, qy, i, hi, r, slack, cand, stack, cs
+        )
+        worst = 0.0
+        for j in range(i, e):
+            m = 0
+            if c >= 0:
+                m = _scan_knn(cs, left, width, nb, qx[j], qy[j], r_box, slack, k, r2, bd, bi, pid)
+            if c < 0 or not (r >= radius_box or (m == k and bd[k - 1] < r * r)):
+                m = _knn(depth, boxes, px, py, pid, qx[j], qy[j], k, r2, bd, bi, m, stack, stack_d2)
+            if m == k:
+                worst = max(worst, bd[k - 1])
+            out[j] = _idw_value(bd, bi, pz, m, power, min_points)
+        if worst > 0.0:
+            reach = np.sqrt(worst)
+        i = e
+
+
+@numba.njit(cache=True)
+def _scan_sums(cs, pz, left, width, nb, qx, qy, reach_box, r2, power):
+    """:func:`_sums` over the block's columns within ``reach_box`` of q."""
+    cx, cy, cp, start = cs
+    num, den, m, zero_z, zeros = 0.0, 0.0, 0, 0.0, 0
+    lo = start[_column_of(qx - reach_box, left, width, nb)]
+    hi = start[_column_of(qx + reach_box, left, width, nb) + 1]
+    for s in range(lo, hi):
+        dx, dy = cx[s] - qx, cy[s] - qy
+        d2 = dx * dx + dy * dy
+        if d2 > r2:
+            continue
+        m += 1
+        if d2 == 0.0:
+            zero_z += pz[cp[s]]
+            zeros += 1
+        else:
+            w = _weight(d2, power)
+            num += w * pz[cp[s]]
+            den += w
+    return num, den, m, zero_z, zeros
+
+
+@numba.njit(cache=True)
+def _radius_run(tree, qx, qy, lo, hi, r2, radius_box, power, min_points, slack, out):
+    """IDW of all the points within ``sqrt(r2)`` for queries ``lo..hi-1``: by blocks
+    when r2 is finite (exact: the reach covers the radius), else one by one."""
+    depth, boxes, px, py, pz, pid = tree
+    stack = np.empty(2 * depth + 2, dtype=np.int64)
+    cand = np.empty(1024, dtype=np.int64)
+    cs = (np.empty(1024), np.empty(1024), np.empty(1024, dtype=np.int64), np.empty(64, np.int64))
+    left, width, nb, r_box = 0.0, 1.0, 1, 0.0
+    i = lo
+    while i < hi:
+        e, c = i + 1, -1
+        if r2 < np.inf:
+            e, c, cand, cs, left, width, nb, r_box = _block_points(
+                depth, boxes, px, py, qx, qy, i, hi, radius_box, slack, cand, stack, cs
+            )
+        for j in range(i, e):
+            if c >= 0:
+                num, den, m, zero_z, zeros = _scan_sums(
+                    cs, pz, left, width, nb, qx[j], qy[j], r_box, r2, power
+                )
+            else:
+                num, den, m, zero_z, zeros = _sums(
+                    depth, boxes, px, py, pz, qx[j], qy[j], r2, power, stack
+                )
+            if m < min_points:
+                out[j] = np.nan
+            elif zeros:
+                out[j] = zero_z / zeros
+            else:
+                out[j] = num / den
+        i = e
+
+
 @numba.njit(parallel=True, cache=True)
-def idw_radius(depth, boxes, px, py, pz, qx, qy, r2, power, min_points, out, n_chunks):
-    """IDW of all the points within ``sqrt(r2)`` of each query (``inf``: all points);
-    NaN with fewer than ``min_points``. Chunks as :func:`idw_knn`."""
+def idw_knn(tree, qx, qy, k, r2, radius_box, power, min_points, reach, slack, out, n_chunks):
+    """IDW of the k nearest points within ``sqrt(r2)`` (``inf``: any distance) at each
+    query; NaN with fewer than ``min_points``. ``tree`` is :func:`build_tree`'s result;
+    ``radius_box`` a bound a little above the radius (inf without one), ``reach`` a
+    first guess of the k-th distance, ``slack`` an absolute bound of coordinate
+    rounding. ``n_chunks`` parallel runs of consecutive queries (raster order stays
+    local in each)."""
     nq = qx.shape[0]
     for chunk in numba.prange(n_chunks):
-        stack = np.empty(2 * depth + 2, dtype=np.int64)
-        for i in range(chunk * nq // n_chunks, (chunk + 1) * nq // n_chunks):
-            num, den, m, zero_z, zeros = _sums(
-                depth, boxes, px, py, pz, qx[i], qy[i], r2, power, stack
-            )
-            if m < min_points:
-                out[i] = np.nan
-            elif zeros:
-                out[i] = zero_z / zeros
-            else:
-                out[i] = num / den
+        lo, hi = chunk * nq // n_chunks, (chunk + 1) * nq // n_chunks
+        _knn_run(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out)
+    return out
+
+
+@numba.njit(parallel=True, cache=True)
+def idw_radius(tree, qx, qy, r2, radius_box, power, min_points, slack, out, n_chunks):
+    """IDW of all the points within ``sqrt(r2)`` of each query (``inf``: all points);
+    NaN with fewer than ``min_points``. Arguments as :func:`idw_knn`."""
+    nq = qx.shape[0]
+    for chunk in numba.prange(n_chunks):
+        lo, hi = chunk * nq // n_chunks, (chunk + 1) * nq // n_chunks
+        _radius_run(tree, qx, qy, lo, hi, r2, radius_box, power, min_points, slack, out)
     return out

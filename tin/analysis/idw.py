@@ -27,14 +27,16 @@ Conventions
   then exact when the subtraction is, as for points of one survey).
 
 The KD-tree is written in numba (:mod:`tin.analysis._idw`), not taken from
-``scipy.spatial.cKDTree``, by measurement: on this 2-core machine (shared), 10^6 random
-points over 1000 x 1000 m and the 10^6 centres of its 1 m grid in raster order, k = 8,
-power 2, ``cKDTree.query(workers=-1)`` plus the NumPy weighting took 2.7 s
-(0.36 M cells/s); this tree, with the weighting in the same kernel, 0.41 s
-(2.4 M cells/s; 1.3 M cells/s on one thread). It keeps consecutive queries on one
-thread (raster order stays in cache) and starts each from the previous query's
-neighbours, ranks ties deterministically, sums the weights without materialising (q, k)
-arrays, and needs no scipy at run time.
+``scipy.spatial.cKDTree``, by measurement. Runs of consecutive queries in a small box
+(a raster row) gather their points from the tree once and scan them column by column,
+falling back to the tree search where that cannot prove the answer; consecutive queries
+stay on one thread. Measured on this 2-core machine, shared with other jobs (CPU
+seconds, so that the other jobs' load does not count): 10^6 random points over
+1000 x 1000 m at UTM offsets, the 10^6 centres of its 1 m grid in raster order, k = 8,
+power 2: ``cKDTree.query(k=8, workers=1)`` plus the NumPy weighting 2.29 CPU s; this
+module 0.51 CPU s (about 2 M cells per CPU second; k = 12: 1.5 M; radius 2 m only:
+3.9 M). The numba tree also ranks ties deterministically, sums the weights without
+(q, k) arrays, and needs no scipy at run time.
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ if TYPE_CHECKING:
 __all__ = ["LEAF_SIZE", "InverseDistance", "idw"]
 
 LEAF_SIZE = 8
-"""Most points in a KD-tree leaf (chosen by measurement, see the module docstring)."""
+"""Most points in a KD-tree leaf (4 to 32 measured within 15 % of each other)."""
 
 
 class InverseDistance:
@@ -85,6 +87,12 @@ class InverseDistance:
         y = np.ascontiguousarray(xy[:, 1] - self.origin[1])
         tree = _idw.build_tree(x, y, np.ascontiguousarray(zs), LEAF_SIZE)
         self._depth, self._boxes, self._px, self._py, self._pz, self._pid = tree
+        box = self._boxes[0]
+        self._scale = float(np.abs(box).max()) if self.size else 0.0
+        extent = np.maximum(box[2:] - box[:2], 0.0) if self.size else np.zeros(2)
+        # area per point for the first guess of the k-th distance; a line or a point
+        # (zero area) takes its length, then 1
+        self._area = float(extent[0] * extent[1]) or float(extent.max() ** 2) or 1.0
 
     def __call__(
         self,
@@ -120,11 +128,15 @@ class InverseDistance:
         x = np.ascontiguousarray(x.ravel() - self.origin[0])
         y = np.ascontiguousarray(y.ravel() - self.origin[1])
         chunks = max(1, min(8 * numba.get_num_threads(), x.size // 4096))
-        tree = (self._depth, self._boxes, self._px, self._py, self._pz)
+        slack = 64 * np.finfo(np.float64).eps * max(self._scale, np.abs(x).max(), np.abs(y).max())
+        radius_box = math.inf if radius is None else radius * (1.0 + 1e-9) + slack
+        tree = (self._depth, self._boxes, self._px, self._py, self._pz, self._pid)
         if k is None:
-            _idw.idw_radius(*tree, x, y, r2, power, min_points, out, chunks)
+            _idw.idw_radius(tree, x, y, r2, radius_box, power, min_points, slack, out, chunks)
         else:
-            _idw.idw_knn(*tree, self._pid, x, y, k, r2, power, min_points, out, chunks)
+            reach = 1.5 * math.sqrt(k * self._area / (math.pi * self.size))
+            args = (r2, radius_box, power, min_points, reach, slack, out, chunks)
+            _idw.idw_knn(tree, x, y, k, *args)
         return out.reshape(shape)
 
 
