@@ -200,3 +200,23 @@ def test_points_exactly_at_the_radius_count():
         assert idw(xy, z, q[:, 0], q[:, 1], **search)[0] == 1.0  # the hit at the centre
         far = idw(xy[1:], z[1:], q[:, 0], q[:, 1], **search)  # three at exactly 2.5
         assert far[0] == pytest.approx(3.0, rel=1e-15)  # the 2.6 one left out
+
+
+def test_parallel_chunks_equal_one_chunk():
+    """Enough queries for several parallel runs: the same values, bit for bit, as small
+    calls of one run each (the rank order and the sums do not depend on the path)."""
+    rng = np.random.default_rng(5)
+    xy = rng.random((20_000, 2)) * 200 + (350_000.0, 6_100_000.0)
+    z = rng.normal(0, 1, xy.shape[0])
+    gx, gy = np.meshgrid(np.arange(200) + 0.5, 200 - np.arange(200) - 0.5)
+    qx, qy = gx.ravel() + 350_000.0, gy.ravel() + 6_100_000.0
+    tree = InverseDistance(xy, z)
+    for search in (dict(k=8), dict(k=5, radius=1.0), dict(radius=1.5)):
+        whole = tree(qx, qy, **search)
+        parts = np.concatenate(
+            [tree(qx[i : i + 4000], qy[i : i + 4000], **search) for i in range(0, qx.size, 4000)]
+        )
+        np.testing.assert_array_equal(whole, parts)
+        some = rng.choice(qx.size, 200, replace=False)
+        q = np.column_stack([qx[some], qy[some]])
+        _assert_close(whole[some], _direct(xy, z, q, **search))

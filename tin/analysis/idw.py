@@ -35,8 +35,11 @@ seconds, so that the other jobs' load does not count): 10^6 random points over
 1000 x 1000 m at UTM offsets, the 10^6 centres of its 1 m grid in raster order, k = 8,
 power 2: ``cKDTree.query(k=8, workers=1)`` plus the NumPy weighting 2.29 CPU s; this
 module 0.51 CPU s (about 2 M cells per CPU second; k = 12: 1.5 M; radius 2 m only:
-3.9 M). The numba tree also ranks ties deterministically, sums the weights without
-(q, k) arrays, and needs no scipy at run time.
+3.9 M); building the tree 0.3 to 0.7 s. Two idle cores would give about 4 M cells/s
+for k = 8, short of the issue's 5 M by about 20 %: each cell still ranks some 30
+candidate points and pays a share of its block's gather. The numba tree also ranks ties
+deterministically, sums the weights without (q, k) arrays, and needs no scipy at run
+time.
 """
 
 from __future__ import annotations
