@@ -156,8 +156,7 @@ def test_pipeline_idw_options_are_checked(tmp_path):
     assert pipe.stages[2].options["idw_k"] is None
 
 
-def test_tiled_run_refuses_point_bands(tmp_path):
-    from tin.errors import ConfigError
+def test_tiled_pipeline_takes_point_bands(tmp_path):
     from tin.pipeline import pipeline_from_dict
 
     (tmp_path / "a.laz").write_bytes(b"")
@@ -166,5 +165,7 @@ def test_tiled_run_refuses_point_bands(tmp_path):
         {"type": "triangulate"},
         {"type": "write.raster", "path": "d.tif", "resolution": 1.0, "band": "density"},
     ]
-    with pytest.raises(ConfigError, match="band = 'density' is not available in a tiled"):
-        pipeline_from_dict({"pipeline": {"tile_size": 100.0}, "stages": stages}, base_dir=tmp_path)
+    pipe = pipeline_from_dict(
+        {"pipeline": {"tile_size": 100.0}, "stages": stages}, base_dir=tmp_path
+    )
+    assert pipe.tiled and pipe.stages[2].options["band"] == "density"
