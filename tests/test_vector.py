@@ -56,6 +56,15 @@ def test_wkb_encodings():
     assert (vector.read_wkb(lines[1]) == v[3:]).all()
 
 
+def test_polygon_wkb_equals_shapely():
+    shapely = pytest.importorskip("shapely")
+    rng = np.random.default_rng(5)
+    diagram = tin.triangulate(rng.random((3000, 2)) * 1e3 + [5e5, 5e6]).voronoi()
+    ours = vector.polygon_wkb(diagram.vertices, diagram.offsets)
+    theirs = shapely.to_wkb(diagram.to_shapely(), byte_order=1)
+    assert list(ours) == list(theirs)
+
+
 def test_driver_from_suffix():
     assert vector.vector_driver("a/b.GPKG") == "GPKG"
     assert vector.vector_driver("x.geojson") == "GeoJSON"

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tin._files import atomic_output, output_target
+from tin.analysis._voronoi import empty, pack_polygons
 from tin.crs import as_crs
 
 if TYPE_CHECKING:
@@ -93,10 +94,24 @@ def _wkb(coords: np.ndarray, offsets: np.ndarray, kind: int) -> np.ndarray:
 
 
 def polygon_wkb(vertices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """WKB polygons of rings given open (first vertex not repeated); they are closed here."""
-    ring = np.insert(vertices, offsets[1:], vertices[offsets[:-1]], axis=0)
-    ring_offsets = offsets + np.arange(offsets.size)
-    return _wkb(ring, ring_offsets, _POLYGON)
+    """WKB polygons of rings given open (first vertex not repeated); they are closed here.
+
+    Every ring needs at least one vertex. One numba pass writes all of them into one
+    buffer, which is then cut into the bytes objects GDAL takes (no per-ring NumPy call:
+    about 0.3 s for 10^6 cells)."""
+    offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+    sizes = 13 + 16 * (np.diff(offsets) + 1)
+    starts = np.zeros(sizes.size + 1, dtype=np.int64)
+    np.cumsum(sizes, out=starts[1:])
+    buffer = empty(int(starts[-1]), np.uint8)  # not np.empty: see tin.analysis._voronoi
+    coords = np.ascontiguousarray(vertices, dtype="<f8").reshape(-1).view(np.uint8)
+    pack_polygons(coords, offsets, starts, buffer)
+    blob = buffer.tobytes()
+    del buffer
+    bounds = starts.tolist()
+    out = np.empty(sizes.size, dtype=object)
+    out[:] = [blob[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    return out
 
 
 def linestring_wkb(xy: np.ndarray, offsets: np.ndarray) -> np.ndarray:

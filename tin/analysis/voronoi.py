@@ -88,15 +88,7 @@ class VoronoiDiagram:
 
     def areas(self) -> np.ndarray:
         """(c,) area of each clipped cell, squared CRS units (shoelace, local coordinates)."""
-        x = self.vertices[:, 0] - self.origin[0]
-        y = self.vertices[:, 1] - self.origin[1]
-        counts = np.diff(self.offsets)
-        cell = np.repeat(np.arange(len(self)), counts)
-        nxt = np.arange(x.size) + 1
-        ends = self.offsets[1:] - 1
-        nxt[ends[counts > 0]] = self.offsets[:-1][counts > 0]  # wrap each cell to its start
-        cross = x * y[nxt] - x[nxt] * y
-        return 0.5 * np.bincount(cell, weights=cross, minlength=len(self))
+        return _voronoi.areas(self.vertices, self.offsets, *self.origin)
 
     def to_shapely(self) -> Any:
         """The cells as a NumPy object array of :class:`shapely.Polygon` (empty polygons for
@@ -131,19 +123,25 @@ def _check_bounds(bounds: Any) -> Bounds:
     return box
 
 
-def _in_space_order(
-    lx: np.ndarray, ly: np.ndarray, triangles: np.ndarray, neighbors: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """The mesh renumbered along a Hilbert curve of the triangles' centroids (int64).
+def _space_order(
+    lx: np.ndarray, ly: np.ndarray, triangles: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A permutation (int32) of the triangles along a rank-space Hilbert curve of their
+    centroids (:func:`tin.delaunay.ordering.query_order`), and the two float64 buffers
+    (one per triangle) the centroids were in, for reuse.
 
     A triangulation's triangles are numbered in the order the build happened to leave
     them, so the triangles around one vertex lie far apart in memory; the walks around
     the sites then miss the cache at every step. In space order they are near each other
-    (measured: about 4x faster cells at 10^5 to 10^6 points)."""
+    and the cells come out in a space-filling order. (Measured at 10^6 lidar points, one
+    thread: the walks about 1.4x faster; the order itself, centroids and sort, costs
+    about 0.13 s.)"""
     from tin.delaunay.ordering import query_order
 
-    gx, gy = _voronoi.centroid_sums(lx, ly, triangles)
-    return _voronoi.permute_mesh(triangles, neighbors, query_order(gx, gy))
+    gx = _voronoi.empty(triangles.shape[0])
+    gy = _voronoi.empty(triangles.shape[0])
+    _voronoi.centroid_sums(lx, ly, triangles, gx, gy)
+    return query_order(gx, gy), gx, gy
 
 
 def voronoi_cells(
@@ -158,31 +156,55 @@ def voronoi_cells(
     ``points`` (n, 2) float64, ``triangles`` (m, 3) CCW and ``neighbors`` (m, 3) as in
     :class:`tin.Triangulation`; ``sites`` are the rows that are distinct vertices of the
     mesh (each must appear in a triangle). ``bounds`` is the clip box, CRS units (see the
-    module docstring for the default).
+    module docstring for the default). The steps are listed in :mod:`tin.analysis._voronoi`.
     """
     points = np.ascontiguousarray(points, dtype=np.float64)
     sites = np.ascontiguousarray(sites, dtype=np.int64)
+    triangles = np.ascontiguousarray(triangles)
+    neighbors = np.ascontiguousarray(neighbors)
     if sites.size == 0:
         raise ValueError("no sites")
-    low, high = points.min(axis=0), points.max(axis=0)  # every row is at a site's XY
-    box = default_voronoi_bounds(np.array([low, high])) if bounds is None else _check_bounds(bounds)
-    origin = (float(np.floor(low[0])), float(np.floor(low[1])))
-    lx = points[:, 0] - origin[0]
-    ly = points[:, 1] - origin[1]
+    n, m = points.shape[0], triangles.shape[0]
+    # every row is at a site's XY, so the rows' box is the sites' box
+    xmin, ymin, xmax, ymax = _voronoi.bounding_box(points, _voronoi._chunks(n))
+    box = default_voronoi_bounds(np.array([[xmin, ymin], [xmax, ymax]]))
+    box = box if bounds is None else _check_bounds(bounds)
+    origin = (float(np.floor(xmin)), float(np.floor(ymin)))
     local_box = np.array(
         [box.left - origin[0], box.bottom - origin[1], box.right - origin[0], box.top - origin[1]]
     )
-    triangles, neighbors = _in_space_order(lx, ly, triangles, neighbors)
-    cx, cy, rep = _voronoi.circumcentres(points[:, 0], points[:, 1], lx, ly, triangles, neighbors)
-    start, corner, on_hull = _voronoi.site_starts(triangles, neighbors, points.shape[0])
-    opposite = _voronoi.corners(triangles, neighbors)
-    rows, first, at, hull, slots = _voronoi.walk_order(
-        triangles, start, corner, on_hull, sites, points.shape[0]
-    )
-    if rows.size != sites.size:
+    empty = _voronoi.empty  # not np.empty: see tin.analysis._voronoi
+    lx, ly = empty(n), empty(n)
+    _voronoi.local_xy(points, *origin, lx, ly)
+    perm, r2, scratch = _space_order(lx, ly, triangles)  # the centroids' buffers, reused
+    new_id = scratch.view(np.int32)[:m]
+    mesh = empty((m, 6), np.int32)  # per triangle: vertices, then neighbours
+    centre = empty((m, 2))
+    flags = empty(m, np.uint8)
+    _voronoi.permute_mesh(triangles, neighbors, perm, new_id, mesh, flags)
+    del perm, new_id, scratch
+    tri, nbr, cx, cy = mesh[:, :3], mesh[:, 3:], centre[:, 0], centre[:, 1]
+    _voronoi.circumcentres(lx, ly, tri, local_box, centre, r2, flags)
+    pairs = _voronoi.close_pairs(cx, cy, r2, nbr)
+    del r2
+    rep, _ = _voronoi.merge_circles(points[:, 0], points[:, 1], tri, nbr, pairs, cx, cy, flags)
+    del pairs
+    state = empty(n, np.int32, zeroed=True)
+    rows = empty(sites.size, np.int64)
+    first = empty(sites.size, np.int32)
+    corner = empty(sites.size, np.int8)
+    if _voronoi.walk_order(tri, flags, sites, state, rows, first, corner) != sites.size:
         raise ValueError("every site must be a vertex of a triangle")
-    scattered, counts = _voronoi.cells(
-        lx, ly, triangles, opposite, cx, cy, rep, local_box, first, at, hull, slots
-    )
-    vertices, offsets = _voronoi.compact(scattered, slots, counts, *origin)
-    return VoronoiDiagram(vertices, offsets, rows, points[rows], box, origin)
+    walk = (lx, ly, tri, nbr, cx, cy, rep, local_box, first, corner)
+    counts = empty(sites.size, np.int64)
+    kind = empty(sites.size, np.uint8)
+    _voronoi.cell_counts(*walk, rows, state, counts, kind)
+    del state
+    offsets = empty(sites.size + 1, np.int64)
+    offsets[0] = 0
+    np.cumsum(counts, out=offsets[1:])
+    del counts
+    vertices, site_xy = empty((int(offsets[-1]), 2)), empty((sites.size, 2))
+    _voronoi.cell_vertices(*walk, offsets, kind, *origin, vertices)
+    _voronoi.gather_rows(points, rows, site_xy)
+    return VoronoiDiagram(vertices, offsets, rows, site_xy, box, origin)
