@@ -250,24 +250,8 @@ def _one_query(
     n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity)
     if n == FULL:
         return np.nan, True
-    count = _weights(
-        x,
-        y,
-        triangles,
-        neighbors,
-        circles,
-        mark,
-        seen,
-        weight,
-        g,
-        nbrs,
-        n,
-        cavity,
-        qx,
-        qy,
-        method,
-        stamp,
-    )
+    count = _weights(x, y, triangles, neighbors, circles, mark, seen, weight, g, nbrs, n, cavity,
+        qx, qy, method, stamp)  # fmt: skip
     if count == FULL:
         return np.nan, True
     total = 0.0
@@ -312,25 +296,8 @@ def natural_values(x, y, z, triangles, neighbors, circles, where, qx, qy, method
                 continue
             full = True
             while full:
-                out[i], full = _one_query(
-                    x,
-                    y,
-                    z,
-                    triangles,
-                    neighbors,
-                    circles,
-                    where[i],
-                    qx[i],
-                    qy[i],
-                    method,
-                    i,
-                    mark,
-                    seen,
-                    weight,
-                    g,
-                    cavity,
-                    nbrs,
-                )
+                out[i], full = _one_query(x, y, z, triangles, neighbors, circles, where[i], qx[i],
+                    qy[i], method, i, mark, seen, weight, g, cavity, nbrs)  # fmt: skip
                 if full:
                     cavity = np.empty(2 * cavity.size, dtype=np.int64)
                     nbrs = np.empty(2 * nbrs.size, dtype=np.int64)
@@ -359,25 +326,9 @@ def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, 
                 cx = left + (j + col_off + 0.5) * xres
                 full = True
                 while full:
-                    out[i, j], full = _one_query(
-                        x,
-                        y,
-                        z,
-                        triangles,
-                        neighbors,
-                        circles,
-                        owner[i, j],
-                        cx,
-                        cy,
-                        method,
-                        i * cols + j,
-                        mark,
-                        seen,
-                        weight,
-                        g,
-                        cavity,
-                        nbrs,
-                    )
+                    out[i, j], full = _one_query(x, y, z, triangles, neighbors, circles,
+                        owner[i, j], cx, cy, method, i * cols + j, mark, seen, weight, g, cavity,
+                        nbrs)  # fmt: skip
                     if full:
                         cavity = np.empty(2 * cavity.size, dtype=np.int64)
                         nbrs = np.empty(2 * nbrs.size, dtype=np.int64)
@@ -400,24 +351,8 @@ def coordinates(x, y, triangles, neighbors, circles, t0, qx, qy, method):
         n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, 0, cavity)
         count = FULL
         if n != FULL:
-            count = _weights(
-                x,
-                y,
-                triangles,
-                neighbors,
-                circles,
-                mark,
-                seen,
-                weight,
-                g,
-                nbrs,
-                n,
-                cavity,
-                qx,
-                qy,
-                method,
-                0,
-            )
+            count = _weights(x, y, triangles, neighbors, circles, mark, seen, weight, g, nbrs, n,
+                cavity, qx, qy, method, 0)  # fmt: skip
         if count != FULL:
             break
         cavity = np.empty(2 * cavity.size, dtype=np.int64)
@@ -439,48 +374,9 @@ def _cell_cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, c
 
 
 @numba.njit(cache=True, error_model="numpy")
-def support_triangles(x, y, triangles, neighbors, circles, owner, grid, used):
-    """Mark in ``used`` (per triangle) what the natural-neighbour value of any raster
-    cell with ``owner >= 0`` rests on: its cavity, and the triangles across the cavity's
-    boundary. ``grid`` as :func:`natural_window`. For tiled runs, which certify these."""
-    left, top, xres, yres, row_off, col_off = grid
-    rows, cols = owner.shape
-    mark = np.full(triangles.shape[0], -1, dtype=np.int64)
-    cavity = np.empty(64, dtype=np.int64)
-    for i in range(rows):
-        cy = top + (i + row_off + 0.5) * -yres
-        for j in range(cols):
-            if owner[i, j] < 0:
-                continue
-            cx = left + (j + col_off + 0.5) * xres
-            n, cavity = _cell_cavity(
-                x,
-                y,
-                triangles,
-                neighbors,
-                circles,
-                owner[i, j],
-                cx,
-                cy,
-                mark,
-                i * cols + j,
-                cavity,
-            )
-            for c in range(n):
-                used[cavity[c]] = True
-                for k in range(3):
-                    s = neighbors[cavity[c], k]
-                    if s >= 0:
-                        used[s] = True
-    return used
-
-
-@numba.njit(cache=True, error_model="numpy")
-def support_certified(x, y, triangles, neighbors, circles, owner, grid, good, hull_ok, ok):
-    """Per raster cell (``owner >= 0``; others are left): ``ok[i, j]`` when every triangle
-    its value rests on (see :func:`support_triangles`) is ``good`` and every boundary edge
-    of its cavity on the mesh's hull has ``hull_ok[t, k]``. Then the cavity, and so the
-    value, is the same in any mesh that holds those triangles."""
+def _support(x, y, triangles, neighbors, circles, owner, grid, good, hull_ok, used, ok, check):
+    """The cell loop of :func:`support_triangles` (``check`` False: mark ``used``) and
+    :func:`support_certified` (``check`` True: fill ``ok``)."""
     left, top, xres, yres, row_off, col_off = grid
     rows, cols = owner.shape
     mark = np.full(triangles.shape[0], -1, dtype=np.int64)
@@ -498,12 +394,39 @@ def support_certified(x, y, triangles, neighbors, circles, owner, grid, good, hu
             fine = True
             for c in range(n):
                 t = cavity[c]
-                fine = fine and good[t]
+                if check:
+                    fine = fine and good[t]
+                else:
+                    used[t] = True
                 for k in range(3):
                     s = neighbors[t, k]
-                    if s < 0:
+                    if not check:
+                        if s >= 0:
+                            used[s] = True
+                    elif s < 0:
                         fine = fine and hull_ok[t, k]
                     elif mark[s] != stamp:
                         fine = fine and good[s]
-            ok[i, j] = fine
+            if check:
+                ok[i, j] = fine
+
+
+def support_triangles(x, y, triangles, neighbors, circles, owner, grid, used):
+    """Mark in ``used`` (per triangle) what the natural-neighbour value of any raster
+    cell with ``owner >= 0`` rests on: its cavity, and the triangles across the cavity's
+    boundary. ``grid`` as :func:`natural_window`. For tiled runs, which certify these."""
+    no_good, no_hull = np.zeros(0, dtype=np.bool_), np.zeros((0, 3), dtype=np.bool_)
+    no_ok = np.zeros((0, 0), dtype=np.bool_)
+    mesh = (x, y, triangles, neighbors, circles)
+    _support(*mesh, owner, grid, no_good, no_hull, used, no_ok, False)
+    return used
+
+
+def support_certified(x, y, triangles, neighbors, circles, owner, grid, good, hull_ok, ok):
+    """Per raster cell (``owner >= 0``; others are left): ``ok[i, j]`` when every triangle
+    its value rests on (see :func:`support_triangles`) is ``good`` and every boundary edge
+    of its cavity on the mesh's hull has ``hull_ok[t, k]``. Then the cavity, and so the
+    value, is the same in any mesh that holds those triangles."""
+    mesh = (x, y, triangles, neighbors, circles)
+    _support(*mesh, owner, grid, good, hull_ok, np.zeros(0, dtype=np.bool_), ok, True)
     return ok
