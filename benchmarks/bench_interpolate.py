@@ -12,8 +12,8 @@ and one run, every method fills the same grid of 1 m cells, row by row from the 
 
 * tin: ``TIN.rasterize(1.0, method=...)`` (the cells of the TIN's hull) for ``linear``,
   ``natural`` and ``laplace``, on numba's threads (2 here) and on one thread (the "per
-  core" figure); ``idw`` through :func:`tin.analysis.idw.idw` at the cell centres (k = 12
-  nearest, power 2). The TIN is built once and not timed.
+  core" figure), and ``idw`` (k = 12 nearest vertices, power 2). The TIN, and the KD-tree
+  of its vertices, are built once and not timed.
 * startinpy (0.12): ``DT.interpolate`` with ``TIN``, ``NNI``, ``NNI`` with
   ``precompute``, ``Laplace`` and ``IDW`` (power 2, the radius that holds 12 points on
   average) at the same cell centres, in the same order. ``NNI`` and ``Laplace`` run on
@@ -21,7 +21,8 @@ and one run, every method fills the same grid of 1 m cells, row by row from the 
   ``precompute`` (about 50 and 10 cells per second at 10^5 points here) on
   ``--slow-cells`` cells there; their rate in cells per second is what is compared.
 * scipy: ``LinearNDInterpolator`` (Qhull triangulation included, as a user calls it) and
-  an IDW from ``cKDTree.query(k=12, workers=-1)``.
+  an IDW from ``cKDTree.query(k=12, workers=-1)`` over the TIN's vertices (tree build
+  included), whose values tin's are compared with.
 * ``gdal_grid -a invdistnn`` (power 2, the same radius, at most 12 points) on the points
   as CSV, writing the same grid (file I/O included, one process).
 
@@ -93,14 +94,21 @@ def tin_rows(surface, rows, bounds):
     return out
 
 
-def tin_idw(xy, z, qx, qy, radius):
-    from tin.analysis.idw import idw
-
-    idw(xy[:100], z[:100], qx[:10], qy[:10], power=POWER, k=K)  # compile
+def tin_idw(surface, qx, qy):
+    """``TIN.rasterize(method="idw")`` over the grid (the KD-tree of the vertices is built
+    in the first, untimed call), and its values at the centres for the comparison."""
+    rows = qx.size // 1000
+    bounds = (qx[0] - 0.5, qy[-1] - 0.5, qx[0] + 999.5, qy[0] + 0.5)
+    surface.rasterize(1.0, bounds=(bounds[0], bounds[3] - 2, bounds[0] + 2, bounds[3]),
+                      method="idw", idw_k=K)  # fmt: skip
     per_thread = {}
     for threads in (numba.config.NUMBA_NUM_THREADS, 1):
         numba.set_num_threads(threads)
-        per_thread[threads], values = timed(lambda: idw(xy, z, qx, qy, power=POWER, k=K))
+        per_thread[threads], raster = timed(
+            lambda: surface.rasterize(1.0, bounds=bounds, method="idw", idw_k=K)
+        )
+    values = surface.interpolate(qx, qy, "idw", k=K)
+    assert raster.data.shape == (rows, 1000)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return [("tin idw (k=12)", qx.size, per_thread)], values
 
@@ -128,7 +136,7 @@ def startin_rows(xyz, qx, qy, peer_cells, slow_cells, radius):
     return out
 
 
-def scipy_rows(xyz, qx, qy):
+def scipy_rows(xyz, vertices, qx, qy):
     from scipy.interpolate import LinearNDInterpolator
     from scipy.spatial import cKDTree
 
@@ -136,13 +144,14 @@ def scipy_rows(xyz, qx, qy):
     xy = xyz[:, :2] - shift
     q = np.column_stack([qx, qy]) - shift
     t_lin, _ = timed(lambda: LinearNDInterpolator(xy, xyz[:, 2])(q))
+    vxy = vertices[:, :2] - shift  # the TIN's vertices, as tin's idw: duplicates merged
 
     def kd_idw():
-        d, i = cKDTree(xy).query(q, k=K, workers=-1)
+        d, i = cKDTree(vxy).query(q, k=K, workers=-1)
         hit = d == 0.0  # a centre on a point takes the z of the points there
         with np.errstate(divide="ignore"):
             w = np.where(hit.any(axis=1, keepdims=True), hit * 1.0, 1.0 / d**POWER)
-        return (w * xyz[i, 2]).sum(axis=1) / w.sum(axis=1)
+        return (w * vertices[i, 2]).sum(axis=1) / w.sum(axis=1)
 
     t_idw, values = timed(kd_idw)
     return [
@@ -183,9 +192,9 @@ def run(n, rows, peer_rows, slow_cells):
     density = n / 1e6  # points per square metre over the 1000 m tile
     radius = round(math.sqrt(K / (math.pi * density)), 2)
     result = tin_rows(surface, rows, bounds)
-    idw_rows, ours = tin_idw(xy, z, qx, qy, radius)
+    idw_rows, ours = tin_idw(surface, qx, qy)
     result += idw_rows
-    scipy_result, theirs = scipy_rows(xyz, qx, qy)
+    scipy_result, theirs = scipy_rows(xyz, surface.vertices, qx, qy)
     idw_diff = float(np.nanmax(np.abs(ours - theirs)))
     result += scipy_result
     result += startin_rows(xyz, qx, qy, 1000 * peer_rows, slow_cells, radius)

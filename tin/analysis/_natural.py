@@ -64,10 +64,10 @@ def _centre(ax, ay, bx, by):
 
 @numba.njit(parallel=True, cache=True, error_model="numpy")
 def circumcircles(x, y, triangles):
-    """``(m, 4)`` table of every triangle's circumcircle: centre x, centre y, squared
-    radius, and 1.0 where the fast distance test may decide (0.0 for slivers)."""
+    """``(m, 3)`` table of every triangle's circumcircle: centre x, centre y and squared
+    radius; the radius is -1 for slivers, whose cavity tests are always exact."""
     m = triangles.shape[0]
-    out = np.empty((m, 4))
+    out = np.empty((m, 3))
     for t in numba.prange(m):
         a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
         bx, by = x[b] - x[a], y[b] - y[a]
@@ -79,21 +79,20 @@ def circumcircles(x, y, triangles):
             out[t, 0] = x[a] + ux
             out[t, 1] = y[a] + uy
             out[t, 2] = ux * ux + uy * uy
-            out[t, 3] = 1.0
         else:
-            out[t, 0] = out[t, 1] = out[t, 2] = 0.0
-            out[t, 3] = 0.0
+            out[t, 0] = out[t, 1] = 0.0
+            out[t, 2] = -1.0
     return out
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
 def _holds(x, y, triangles, circles, u, qx, qy):
     """Whether q is strictly inside the circumcircle of triangle u."""
-    if circles[u, 3] != 0.0:
+    r2 = circles[u, 2]
+    if r2 >= 0.0:
         dx = qx - circles[u, 0]
         dy = qy - circles[u, 1]
         d2 = dx * dx + dy * dy
-        r2 = circles[u, 2]
         if d2 < r2 * (1.0 - _MARGIN):
             return True
         if d2 > r2 * (1.0 + _MARGIN):
@@ -130,22 +129,24 @@ def _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
-def _touch(v, stamp, seen, weight, nbrs, count):
-    """Register vertex v as a neighbour of this query (once); the new count or FULL."""
-    if seen[v] != stamp:
-        if count == nbrs.shape[0]:
-            return FULL
-        seen[v] = stamp
-        weight[v] = 0.0
-        nbrs[count] = v
-        count += 1
-    return count
+def _touch(v, nbrs, weight, count):
+    """The slot of vertex v in this query's neighbour list (added with weight 0 if new)
+    and the new count; FULL for both when the list is full. The list is short (about
+    six neighbours), so a linear search keeps it in cache, unlike arrays per vertex."""
+    for i in range(count):
+        if nbrs[i] == v:
+            return i, count
+    if count == nbrs.shape[0]:
+        return FULL, FULL
+    nbrs[count] = v
+    weight[count] = 0.0
+    return count, count + 1
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
 def _centre_of(x, y, triangles, circles, t, qx, qy):
     """Circumcentre of triangle t relative to q (from the table, or now for a sliver)."""
-    if circles[t, 3] != 0.0:
+    if circles[t, 2] >= 0.0:
         return circles[t, 0] - qx, circles[t, 1] - qy
     a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
     ux, uy = _centre(x[b] - x[a], y[b] - y[a], x[c] - x[a], y[c] - y[a])
@@ -160,10 +161,9 @@ def _weights(
     neighbors,
     circles,
     mark,
-    seen,
+    nbrs,
     weight,
     g,
-    nbrs,
     n,
     cavity,
     qx,
@@ -171,9 +171,10 @@ def _weights(
     method,
     stamp,
 ):
-    """Sibson's (twice the stolen area) or Laplace's weight of every natural neighbour,
-    into ``weight``; the neighbours into ``nbrs``; their count, or FULL. Coordinates
-    relative to q.
+    """Sibson's (twice the stolen area) or Laplace's weight of every natural neighbour:
+    the neighbours into ``nbrs``, their weights into ``weight`` (same slots; ``g`` per
+    slot holds the boundary circumcentres into and out of the neighbour); their count,
+    or FULL. Coordinates relative to q.
 
     Every cavity edge u -> v (CCW in its triangle t) is dual to a piece of the bisector
     of u and v: from t's circumcentre C_t to the circumcentre across it, or, on the
@@ -192,57 +193,43 @@ def _weights(
             v = triangles[t, (k + 2) % 3]
             if inner and (method == LAPLACE or x[u] > x[v] or (x[u] == x[v] and y[u] > y[v])):
                 continue  # Laplace needs no inner edge; Sibson takes each once, in (x, y) order
-            count = _touch(u, stamp, seen, weight, nbrs, count)
-            if count != FULL:
-                count = _touch(v, stamp, seen, weight, nbrs, count)
+            su, count = _touch(u, nbrs, weight, count)
+            if count == FULL:
+                return FULL
+            sv, count = _touch(v, nbrs, weight, count)
             if count == FULL:
                 return FULL
             if inner:
                 px, py = _centre_of(x, y, triangles, circles, s, qx, qy)
             else:
                 px, py = _centre(x[u] - qx, y[u] - qy, x[v] - qx, y[v] - qy)
-                g[v, 0] = px  # g(u, v): into v and out of u along the boundary
-                g[v, 1] = py
-                g[u, 2] = px
-                g[u, 3] = py
+                g[sv, 0] = px  # g(u, v): into v and out of u along the boundary
+                g[sv, 1] = py
+                g[su, 2] = px
+                g[su, 3] = py
             if method == SIBSON:
                 cross = ctx * py - cty * px
-                weight[v] += cross
-                weight[u] -= cross
+                weight[sv] += cross
+                weight[su] -= cross
     for i in range(count):
-        v = nbrs[i]
         if method == SIBSON:
-            weight[v] += g[v, 0] * g[v, 3] - g[v, 1] * g[v, 2]
+            weight[i] += g[i, 0] * g[i, 3] - g[i, 1] * g[i, 2]
         else:
-            ex, ey = g[v, 0] - g[v, 2], g[v, 1] - g[v, 3]
+            v = nbrs[i]
+            ex, ey = g[i, 0] - g[i, 2], g[i, 1] - g[i, 3]
             dx, dy = x[v] - qx, y[v] - qy
-            weight[v] = math.sqrt((ex * ex + ey * ey) / (dx * dx + dy * dy))
+            weight[i] = math.sqrt((ex * ex + ey * ey) / (dx * dx + dy * dy))
     return count
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
 def _one_query(
-    x,
-    y,
-    z,
-    triangles,
-    neighbors,
-    circles,
-    t0,
-    qx,
-    qy,
-    method,
-    stamp,
-    mark,
-    seen,
-    weight,
-    g,
-    cavity,
-    nbrs,
+    x, y, z, triangles, neighbors, circles, t0, qx, qy, method, stamp, mark, cavity, lists
 ):
     """Natural-neighbour value at (qx, qy) in triangle t0, and whether a scratch list
-    was too short (the value is then to be recomputed with longer lists). NaN on the
-    hull boundary (the cell would be unbounded), left to the caller."""
+    was too short (the value is then to be recomputed with longer lists, see
+    :func:`_lists`). NaN on the hull boundary (the cell would be unbounded), left to the
+    caller."""
     for k in range(3):
         v = triangles[t0, k]
         if x[v] == qx and y[v] == qy:
@@ -250,46 +237,41 @@ def _one_query(
     n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity)
     if n == FULL:
         return np.nan, True
-    count = _weights(x, y, triangles, neighbors, circles, mark, seen, weight, g, nbrs, n, cavity,
+    nbrs, weight, g = lists
+    count = _weights(x, y, triangles, neighbors, circles, mark, nbrs, weight, g, n, cavity,
         qx, qy, method, stamp)  # fmt: skip
     if count == FULL:
         return np.nan, True
     total = 0.0
     value = 0.0
     for i in range(count):
-        w = weight[nbrs[i]]
-        total += w
-        value += w * z[nbrs[i]]
+        total += weight[i]
+        value += weight[i] * z[nbrs[i]]
     if total > 0.0 and np.isfinite(total) and np.isfinite(value):
         return value / total, False
     return np.nan, False
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
-def _new_scratch(n_vertices, n_triangles):
-    """Per-thread scratch: ``mark`` (cavity stamp per triangle), ``seen`` (neighbour
-    stamp per vertex), ``weight`` and ``g`` (per-vertex accumulators). The ``cavity``
-    and neighbour lists are made by the callers (and doubled when too short)."""
-    return (
-        np.full(n_triangles, -1, dtype=np.int64),
-        np.full(n_vertices, -1, dtype=np.int64),
-        np.empty(n_vertices),
-        np.empty((n_vertices, 4)),
-    )
+def _lists(size):
+    """A query's neighbour list: vertex ids, their weights and their boundary
+    circumcentres ``g`` (into, out of), ``size`` slots; doubled when a query needs more."""
+    return np.empty(size, dtype=np.int64), np.empty(size), np.empty((size, 4))
 
 
 @numba.njit(parallel=True, cache=True, error_model="numpy")
 def natural_values(x, y, z, triangles, neighbors, circles, where, qx, qy, method, out, n_chunks):
     """Natural-neighbour value (``method`` SIBSON or LAPLACE) of z at each query, in
-    ``n_chunks`` parallel runs of consecutive queries, each with its own scratch.
+    ``n_chunks`` parallel runs of consecutive queries, each with its own scratch: a
+    cavity stamp per triangle, and the cavity and neighbour lists.
 
     ``where[i]`` is the triangle holding query i, -1 outside (NaN). A query on a vertex
     gets its z; one on the hull boundary gets NaN and is left to the caller."""
     nq = qx.shape[0]
     for chunk in numba.prange(n_chunks):
-        mark, seen, weight, g = _new_scratch(x.shape[0], triangles.shape[0])
+        mark = np.full(triangles.shape[0], -1, dtype=np.int64)
         cavity = np.empty(64, dtype=np.int64)
-        nbrs = np.empty(64, dtype=np.int64)
+        lists = _lists(32)
         for i in range(chunk * nq // n_chunks, (chunk + 1) * nq // n_chunks):
             if where[i] < 0:
                 out[i] = np.nan
@@ -297,10 +279,10 @@ def natural_values(x, y, z, triangles, neighbors, circles, where, qx, qy, method
             full = True
             while full:
                 out[i], full = _one_query(x, y, z, triangles, neighbors, circles, where[i], qx[i],
-                    qy[i], method, i, mark, seen, weight, g, cavity, nbrs)  # fmt: skip
+                    qy[i], method, i, mark, cavity, lists)  # fmt: skip
                 if full:
                     cavity = np.empty(2 * cavity.size, dtype=np.int64)
-                    nbrs = np.empty(2 * nbrs.size, dtype=np.int64)
+                    lists = _lists(2 * lists[0].size)
     return out
 
 
@@ -315,9 +297,9 @@ def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, 
     left, top, xres, yres, row_off, col_off = grid
     rows, cols = owner.shape
     for band in numba.prange(n_bands):
-        mark, seen, weight, g = _new_scratch(x.shape[0], triangles.shape[0])
+        mark = np.full(triangles.shape[0], -1, dtype=np.int64)
         cavity = np.empty(64, dtype=np.int64)
-        nbrs = np.empty(64, dtype=np.int64)
+        lists = _lists(32)
         for i in range(band * rows // n_bands, (band + 1) * rows // n_bands):
             cy = top + (i + row_off + 0.5) * -yres
             for j in range(cols):
@@ -327,11 +309,10 @@ def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, 
                 full = True
                 while full:
                     out[i, j], full = _one_query(x, y, z, triangles, neighbors, circles,
-                        owner[i, j], cx, cy, method, i * cols + j, mark, seen, weight, g, cavity,
-                        nbrs)  # fmt: skip
+                        owner[i, j], cx, cy, method, i * cols + j, mark, cavity, lists)  # fmt: skip
                     if full:
                         cavity = np.empty(2 * cavity.size, dtype=np.int64)
-                        nbrs = np.empty(2 * nbrs.size, dtype=np.int64)
+                        lists = _lists(2 * lists[0].size)
     return out
 
 
@@ -344,23 +325,21 @@ def coordinates(x, y, triangles, neighbors, circles, t0, qx, qy, method):
         v = triangles[t0, k]
         if x[v] == qx and y[v] == qy:
             return np.array([v], dtype=np.int64), np.ones(1)
-    mark, seen, weight, g = _new_scratch(x.shape[0], triangles.shape[0])
+    mark = np.full(triangles.shape[0], -1, dtype=np.int64)
     cavity = np.empty(64, dtype=np.int64)
-    nbrs = np.empty(64, dtype=np.int64)
+    size = 32
     while True:
+        nbrs, weight, g = _lists(size)
         n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, 0, cavity)
         count = FULL
         if n != FULL:
-            count = _weights(x, y, triangles, neighbors, circles, mark, seen, weight, g, nbrs, n,
+            count = _weights(x, y, triangles, neighbors, circles, mark, nbrs, weight, g, n,
                 cavity, qx, qy, method, 0)  # fmt: skip
         if count != FULL:
-            break
+            return nbrs[:count].copy(), weight[:count].copy()
         cavity = np.empty(2 * cavity.size, dtype=np.int64)
-        nbrs = np.empty(2 * nbrs.size, dtype=np.int64)
+        size *= 2
         mark[:] = -1
-        seen[:] = -1
-    ids = nbrs[:count].copy()
-    return ids, weight[ids]
 
 
 @numba.njit(cache=True, error_model="numpy")
