@@ -13,7 +13,8 @@ and one run, every method fills the same grid of 1 m cells, row by row from the 
 * tin: ``TIN.rasterize(1.0, method=...)`` (the cells of the TIN's hull) for ``linear``,
   ``natural`` and ``laplace``, on numba's threads (2 here) and on one thread (the "per
   core" figure), and ``idw`` (k = 12 nearest vertices, power 2). The TIN, and the KD-tree
-  of its vertices, are built once and not timed.
+  of its vertices, are built once and not timed; each method runs once untimed first
+  (numba compiles, and its tables are built).
 * startinpy (0.12): ``DT.interpolate`` with ``TIN``, ``NNI``, ``NNI`` with
   ``precompute``, ``Laplace`` and ``IDW`` (power 2, the radius that holds 12 points on
   average) at the same cell centres, in the same order. ``NNI`` and ``Laplace`` run on
@@ -81,9 +82,7 @@ def centres(rows):
 def tin_rows(surface, rows, bounds):
     out = []
     for method in ("linear", "natural", "laplace"):
-        surface.rasterize(
-            1.0, bounds=(bounds[0], bounds[3] - 2, bounds[0] + 2, bounds[3]), method=method
-        )  # compile and build the method's tables
+        surface.rasterize(1.0, bounds=bounds, method=method)  # compile, build its tables
         per_thread = {}
         for threads in (numba.config.NUMBA_NUM_THREADS, 1):
             numba.set_num_threads(threads)
@@ -99,8 +98,7 @@ def tin_idw(surface, qx, qy):
     in the first, untimed call), and its values at the centres for the comparison."""
     rows = qx.size // 1000
     bounds = (qx[0] - 0.5, qy[-1] - 0.5, qx[0] + 999.5, qy[0] + 0.5)
-    surface.rasterize(1.0, bounds=(bounds[0], bounds[3] - 2, bounds[0] + 2, bounds[3]),
-                      method="idw", idw_k=K)  # fmt: skip
+    surface.rasterize(1.0, bounds=bounds, method="idw", idw_k=K)  # compile, build the tree
     per_thread = {}
     for threads in (numba.config.NUMBA_NUM_THREADS, 1):
         numba.set_num_threads(threads)
@@ -146,18 +144,26 @@ def scipy_rows(xyz, vertices, qx, qy):
     t_lin, _ = timed(lambda: LinearNDInterpolator(xy, xyz[:, 2])(q))
     vxy = vertices[:, :2] - shift  # the TIN's vertices, as tin's idw: duplicates merged
 
+    tie = np.zeros(q.shape[0], dtype=bool)
+
     def kd_idw():
-        d, i = cKDTree(vxy).query(q, k=K, workers=-1)
+        d, i = cKDTree(vxy).query(q, k=K + 1, workers=-1)
+        tie[:] = np.abs(d[:, K - 1] - d[:, K]) <= 1e-9  # the 12th and 13th equally far
+        d, i = d[:, :K], i[:, :K]
         hit = d == 0.0  # a centre on a point takes the z of the points there
         with np.errstate(divide="ignore"):
             w = np.where(hit.any(axis=1, keepdims=True), hit * 1.0, 1.0 / d**POWER)
         return (w * vertices[i, 2]).sum(axis=1) / w.sum(axis=1)
 
     t_idw, values = timed(kd_idw)
-    return [
-        ("scipy LinearNDInterpolator", q.shape[0], {2: t_lin}),
-        ("scipy cKDTree IDW (k=12)", q.shape[0], {2: t_idw}),
-    ], values
+    return (
+        [
+            ("scipy LinearNDInterpolator", q.shape[0], {2: t_lin}),
+            ("scipy cKDTree IDW (k=12)", q.shape[0], {2: t_idw}),
+        ],
+        values,
+        tie,
+    )
 
 
 def gdal_row(xyz, rows, bounds, radius):
@@ -194,8 +200,9 @@ def run(n, rows, peer_rows, slow_cells):
     result = tin_rows(surface, rows, bounds)
     idw_rows, ours = tin_idw(surface, qx, qy)
     result += idw_rows
-    scipy_result, theirs = scipy_rows(xyz, surface.vertices, qx, qy)
-    idw_diff = float(np.nanmax(np.abs(ours - theirs)))
+    scipy_result, theirs, tie = scipy_rows(xyz, surface.vertices, qx, qy)
+    differ = np.abs(ours - theirs) > 1e-9
+    idw_diff = (int(differ.sum()), int((differ & tie).sum()))
     result += scipy_result
     result += startin_rows(xyz, qx, qy, 1000 * peer_rows, slow_cells, radius)
     result += gdal_row(xyz, rows, bounds, radius)
@@ -261,7 +268,9 @@ def main():
             ),  # fmt: skip
             "",
             *lines,
-            f"- tin idw against the cKDTree formula: max |difference| {idw_diff:.2e}",
+            f"- tin idw against the cKDTree formula: {idw_diff[0]} cells differ by more than "
+            f"1e-9, {idw_diff[1]} of them where the 12th and 13th vertices are equally far "
+            "(tin ranks ties by input order, cKDTree arbitrarily)",
             "",
         ]
     text = "\n".join(report)
