@@ -830,25 +830,19 @@ class TIN:
         bounds : (left, bottom, right, top), optional
             Outer edges of the grid; each side must be a whole number of cells. By default
             the grid covers the hull's bounding box, with edges on multiples of the cell size.
-        band : {"elevation", "slope", "aspect", "hillshade", "count", "density", "min", \
-"max", "mean"}
-            The surface at cell centres, or a statistic of the input points (duplicates
-            included) that fall in each cell, without interpolation: ``count``,
-            ``density`` (points per square CRS unit), and ``min``, ``max``, ``mean`` of
-            their z. A cell holds the points with ``left <= x < right`` and ``bottom < y
-            <= top`` (its left and top edges; the grid's right and bottom edges close its
-            last column and row), as ``numpy.histogram2d``. Empty cells are 0 for count
-            and density and nodata for the others; ``method`` and ``max_edge`` do not
-            apply to these bands.
+        band : str
+            ``"elevation"``, ``"slope"``, ``"aspect"``, ``"hillshade"`` (the surface at
+            cell centres), or ``"count"``, ``"density"`` (per square CRS unit), ``"min"``,
+            ``"max"``, ``"mean"`` of the input points in each cell, duplicates included
+            (the cell rule of :mod:`tin.analysis.binning`; empty cells 0 for count and
+            density, nodata for the others; ``method`` and ``max_edge`` do not apply).
         max_edge : float or "auto", optional
-            Triangles with an XY edge longer than this are not rasterized (LAStools
-            ``-kill``, PDAL ``max_triangle_edge_length``); their cells are nodata. None
-            (the default here) keeps every triangle; ``"auto"`` (the pipeline's and the
-            CLI's default) is :meth:`auto_max_edge`, 10 mean point spacings.
+            Triangles with a longer XY edge leave their cells nodata (LAStools ``-kill``,
+            PDAL ``max_triangle_edge_length``). None (the default here) keeps them all;
+            ``"auto"`` (the pipeline's and CLI's default) is :meth:`auto_max_edge`.
         nodata : float
-            Value of cells with no data: outside the hull, in a removed triangle, flat cells
-            of the ``aspect`` band (as ``gdaldem aspect``), and with ``slope_method="horn"``
-            cells whose 3x3 window is incomplete.
+            Value of cells with no data: outside the hull, in a removed triangle, flat
+            ``aspect`` cells (as gdaldem), and Horn cells whose 3x3 window is incomplete.
         slope_method : {"tin", "horn"}
             Gradient used by the slope, aspect and hillshade bands: ``"tin"`` takes the facet
             under the cell centre; ``"horn"`` applies Horn's 3x3 method to the elevation grid
@@ -861,31 +855,24 @@ class TIN:
         z_factor : float
             Vertical exaggeration applied to gradients for slope and hillshade (``gdaldem
             -z``; the reciprocal of ``gdaldem slope -s``).
-        method : {"linear", "nearest", "natural", "laplace"}
-            How the elevation of a cell centre is interpolated (see :meth:`interpolate`);
-            it is also the elevation Horn's method differentiates. ``slope_method="tin"``
-            takes the facet's gradient whatever the method. Cells stay those of the
-            linear TIN: inside the hull and in triangles ``max_edge`` keeps. Natural
-            neighbours run in raster order from the scan's triangle of each cell, so no
-            point location is needed.
-        idw_power, idw_radius, idw_k : float, float or None, int or None
-            ``power``, ``radius`` and ``k`` of ``method="idw"`` (see :meth:`interpolate`).
+        method : {"linear", "nearest", "natural", "laplace", "idw"}
+            How a cell centre's elevation is interpolated (:meth:`interpolate`; IDW with
+            ``idw_power``, ``idw_radius``, ``idw_k``), also the elevation Horn's method
+            differentiates (``slope_method="tin"`` takes the facet's gradient). The cells
+            are the linear TIN's: inside the hull, in triangles ``max_edge`` keeps.
 
         Slope, aspect and hillshade of a TIN whose CRS is geographic (XY in degrees) raise
-        :class:`tin.errors.UnitsError` (reproject the points first, see ``crs_out`` of the
-        readers).
-
-        Cell centres exactly on an edge shared by two triangles belong to the one on their
+        :class:`tin.errors.UnitsError` (reproject the points first: ``crs_out`` of the
+        readers). Cell centres exactly on an edge shared by two triangles belong to the one on their
         +x side (above, for a horizontal edge); centres on the hull boundary are inside.
         The scan runs on numba's threads (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``),
         in bands of rows; the result does not depend on the number of threads.
         """
         nodata = real_number("nodata", nodata, allow_nan=True)
         idw = (idw_power, idw_radius, idw_k)
-        options = BandOptions.checked(
+        options = self._band_options(
             band, slope_method, units, azimuth, altitude, z_factor, method, idw
         )
-        self._require_projected(band)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
         nrows, ncols = _grid_shape(grid, xres, yres, band)
@@ -936,10 +923,9 @@ class TIN:
 
         nodata = real_number("nodata", nodata, allow_nan=True)
         idw = (idw_power, idw_radius, idw_k)
-        options = BandOptions.checked(
+        options = self._band_options(
             band, slope_method, units, azimuth, altitude, z_factor, method, idw
         )
-        self._require_projected(band)
         xres, yres = self._resolution(resolution)
         grid = self._grid_bounds(bounds, xres, yres)
         limit = self._max_edge_limit(max_edge)  # a bad one fails before the file exists
@@ -963,6 +949,25 @@ class TIN:
                 if progress is not None and window[1] + window[3] == ncols:
                     progress(window[0] + window[2], nrows)
         return writer.path
+
+    def _band_options(
+        self,
+        band: str,
+        slope_method: str,
+        units: str,
+        azimuth: float,
+        altitude: float,
+        z_factor: float,
+        method: str,
+        idw: tuple[float, float | None, int | None],
+    ) -> BandOptions:
+        """The raster options, checked, and a band this TIN's CRS can give (UnitsError
+        for a slope, aspect or hillshade in degrees)."""
+        options = BandOptions.checked(
+            band, slope_method, units, azimuth, altitude, z_factor, method, idw
+        )
+        self._require_projected(band)
+        return options
 
     def _cells(
         self,

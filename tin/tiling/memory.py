@@ -170,6 +170,7 @@ def _context(
     return ctx, source, box
 
 
+# Longer than 80 lines only because its signature lists TIN.rasterize's options, one a line.
 def rasterize_tiled(
     xyz: Any,
     resolution: float | tuple[float, float],
