@@ -39,7 +39,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numba
@@ -55,18 +54,13 @@ from _common import (  # noqa: E402
     markdown_table,
     parse_count,
     terrain_z,
+    timed,
 )
 
 import tin  # noqa: E402
 
 K = 12
 POWER = 2.0
-
-
-def timed(fn):
-    t0 = time.perf_counter()
-    result = fn()
-    return time.perf_counter() - t0, result
 
 
 def centres(rows):

@@ -56,7 +56,7 @@ from tin.analysis import _idw
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["LEAF_SIZE", "InverseDistance", "idw"]
+__all__ = ["LEAF_SIZE", "InverseDistance", "checked_options", "idw"]
 
 LEAF_SIZE = 8
 """Most points in a KD-tree leaf (4 to 32 measured within 15 % of each other)."""
@@ -112,13 +112,8 @@ class InverseDistance:
         ``power`` >= 0; ``radius`` > 0 (CRS units) or None; ``k`` >= 1 or None;
         ``min_points`` >= 1 (and <= ``k``). See the module docstring for the rules.
         """
-        power = real_number("power", power, low=0.0)
-        r2 = math.inf if radius is None else real_number("radius", radius, positive=True) ** 2
-        if k is not None:
-            k = _positive("k", k)
-        min_points = _positive("min_points", min_points)
-        if k is not None and min_points > k:
-            raise ValueError(f"min_points ({min_points}) cannot exceed k ({k})")
+        power, radius, k, min_points = checked_options(power, radius, k, min_points)
+        r2 = math.inf if radius is None else radius**2
         x, y = np.asarray(qx, dtype=np.float64), np.asarray(qy, dtype=np.float64)
         if x.shape != y.shape:
             raise ValueError(f"qx and qy must have one shape, got {x.shape} and {y.shape}")
@@ -162,6 +157,22 @@ def idw(
     return InverseDistance(points_xy, z)(
         qx, qy, power=power, radius=radius, k=k, min_points=min_points
     )
+
+
+def checked_options(
+    power: float, radius: float | None, k: int | None, min_points: int = 1
+) -> tuple[float, float | None, int | None, int]:
+    """``(power, radius, k, min_points)`` as :meth:`InverseDistance.__call__` takes them,
+    checked (``ValueError`` naming the bad one): power >= 0, radius > 0 or None, k >= 1
+    or None, 1 <= min_points (<= k)."""
+    power = real_number("power", power, low=0.0)
+    radius = None if radius is None else real_number("radius", radius, positive=True)
+    if k is not None:
+        k = _positive("k", k)
+    min_points = _positive("min_points", min_points)
+    if k is not None and min_points > k:
+        raise ValueError(f"min_points ({min_points}) cannot exceed k ({k})")
+    return power, radius, k, min_points
 
 
 def _positive(name: str, value: object) -> int:

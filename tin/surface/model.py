@@ -336,11 +336,9 @@ def _idw_options(
     power: float, radius: float | None, k: int | None
 ) -> tuple[float, float | None, int | None]:
     """IDW's ``(power, radius, k)``, checked (``ValueError`` naming the bad one)."""
-    power = real_number("power", power, low=0.0)
-    radius = None if radius is None else real_number("radius", radius, positive=True)
-    if k is not None and (isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1):
-        raise ValueError(f"k must be an integer >= 1 or None, got {k!r}")
-    return power, radius, None if k is None else int(k)
+    from tin.analysis.idw import checked_options
+
+    return checked_options(power, radius, k)[:3]
 
 
 class BandOptions(NamedTuple):
