@@ -285,6 +285,11 @@ def _file_blocks(
     return nrows, ncols, windows
 
 
+def _cell_counts(grid: Bounds, xres: float, yres: float) -> tuple[int, int]:
+    """``(rows, cols)`` of a grid already checked to be whole cells."""
+    return int(round((grid.top - grid.bottom) / yres)), int(round((grid.right - grid.left) / xres))
+
+
 def point_band_cells(
     xy: np.ndarray,
     z: np.ndarray,
@@ -301,6 +306,7 @@ def point_band_cells(
     grid, so tiles and blocks of rows can compute it apart."""
     from tin.analysis.binning import bin_points
 
+    nrows, ncols = _cell_counts(grid, xres, yres)
     return bin_points(
         xy[:, 0],
         xy[:, 1],
@@ -309,8 +315,8 @@ def point_band_cells(
         top=grid.top,
         xres=xres,
         yres=yres,
-        nrows=int(round((grid.top - grid.bottom) / yres)),
-        ncols=int(round((grid.right - grid.left) / xres)),
+        nrows=nrows,
+        ncols=ncols,
         band=band,
         window=window,
     )
@@ -986,8 +992,7 @@ class TIN:
         if options.band in POINT_BANDS:
             return self._binned(grid, xres, yres, window, options.band)
         if options.band != "elevation" and options.slope_method == "horn":
-            nrows = int(round((grid.top - grid.bottom) / yres))
-            ncols = int(round((grid.right - grid.left) / xres))
+            nrows, ncols = _cell_counts(grid, xres, yres)
             r0, c0 = max(row_off - 1, 0), max(col_off - 1, 0)
             r1, c1 = min(row_off + rows + 1, nrows), min(col_off + cols + 1, ncols)
             scanned = (r0, c0, r1 - r0, c1 - c0)
