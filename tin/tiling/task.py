@@ -183,7 +183,10 @@ def _attempt(
     points = source.read_region(held)
     if out.attempts == 0:
         out.core_points = int(np.count_nonzero(_in_core(ctx, out.window, points)))
-    tin = _tile_tin(ctx, points)
+    surface_pending = any(
+        o.band not in POINT_BANDS and p.any() for o, p in zip(ctx.bands, out.pending, strict=True)
+    )  # point bands count the points: no TIN for a run of those alone
+    tin = _tile_tin(ctx, points) if surface_pending or out.mesh_pending else None
     holds_all = points.shape[0] >= ctx.total_points
     for options, values, pending in zip(ctx.bands, out.values, out.pending, strict=True):
         if not pending.any():
