@@ -169,3 +169,22 @@ def test_tiled_pipeline_takes_point_bands(tmp_path):
         {"pipeline": {"tile_size": 100.0}, "stages": stages}, base_dir=tmp_path
     )
     assert pipe.tiled and pipe.stages[2].options["band"] == "density"
+
+
+@pytest.mark.parametrize("band", ["count", "mean", "elevation"])
+def test_tin_owns_its_points_after_triangulation_insert(band):
+    """A TIN built from a Triangulation keeps answering for the rows it was built from:
+    inserting 50 more points into the triangulation afterwards changes neither the point
+    bands (``count`` used to count the new points, ``mean`` raised "z must have one value
+    per point (250), got 200") nor the surface bands."""
+    rng = np.random.default_rng(5)
+    xy = rng.random((200, 2)) * 100.0
+    z = rng.random(200) * 10.0
+    tri = tin.triangulate(xy)
+    surface = tin.TIN(tri, z)
+    before = surface.rasterize(5.0, band=band).data.copy()
+    tri.insert(rng.random((50, 2)) * 100.0)
+    after = surface.rasterize(5.0, band=band).data
+    np.testing.assert_array_equal(after, before)
+    if band == "count":
+        assert np.nansum(after) == 200

@@ -445,6 +445,9 @@ class TIN:
     duplicates_merged : int
         Number of input rows merged into another row with the same XY.
     crs : pyproj.CRS or None
+    triangulation : tin.Triangulation
+        The triangulation passed in, as given. It is the caller's: an ``insert()`` into it
+        changes it, never this TIN, which reads only its own arrays.
     """
 
     def __init__(
@@ -466,7 +469,11 @@ class TIN:
         z = self._check_z(z, points.shape[0])
         kept = np.asarray(triangulation.duplicates)
         z_kept = resolve_duplicates(z, kept, policy)
-        self._input_z = np.ascontiguousarray(z)  # every input row's z, for the point bands
+        # Every input row's XY and z (duplicates included), for the point bands. ``points``
+        # is a view whose rows [0, n) a later ``triangulation.insert()`` never changes
+        # (see Triangulation.insert), so it is the TIN's own snapshot at no copy cost.
+        self._input_xy = points
+        self._input_z = np.ascontiguousarray(z)
         # Each triangle starts at its lexicographically smallest vertex (and its neighbours
         # follow): the arithmetic on a triangle is then the same in any mesh that holds it.
         # Vertices are numbered in order of first use by the triangles (memory locality).
@@ -1016,8 +1023,7 @@ class TIN:
         """A point band on a window, as :meth:`_cells` returns it: the statistic of the
         input rows (duplicates included) in each cell (see :func:`point_band_cells`), no
         owner (-1) and the window itself."""
-        points = self.triangulation.points
-        data = point_band_cells(points, self._input_z, grid, xres, yres, window, band)
+        data = point_band_cells(self._input_xy, self._input_z, grid, xres, yres, window, band)
         return data, np.full(data.shape, -1, dtype=np.int32), window
 
     def _interpolated_cells(
