@@ -12,9 +12,8 @@ import rasterio
 from affine import Affine
 
 from tin import io
-from tin.io import geotiff
-from tin.io.geotiff import BandStatistics, GeoTiffWriter, bigtiff_option, write_vrt
-from tin.raster import Bounds
+from tin.raster import Bounds, geotiff
+from tin.raster.geotiff import BandStatistics, GeoTiffWriter, bigtiff_option, write_vrt
 from tin.surface import TIN
 from tin.surface import model as surface_model
 
@@ -501,7 +500,7 @@ def test_a_small_cog_still_has_overviews(tmp_path):
     expect them on every output (issue 10)."""
     from affine import Affine
 
-    from tin.io.geotiff import GeoTiffWriter, small_overview_count
+    from tin.raster.geotiff import GeoTiffWriter, small_overview_count
 
     assert small_overview_count(160, 140, 256) == 2 and small_overview_count(1000, 900, 256) == 0
     path = tmp_path / "small.tif"

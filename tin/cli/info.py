@@ -140,7 +140,7 @@ def _raster_facts(path: str) -> dict[str, Any]:
 
 def _band_stats(src: Any) -> tuple[int, tuple[float, float] | None]:
     """Valid cells of band 1 and their (min, max), read window by window (bounded memory)."""
-    from tin.io._raster_blocks import band_blocks
+    from tin.raster.blocks import band_blocks
 
     count, lo, hi = 0, math.inf, -math.inf
     for block in band_blocks(src, 1):

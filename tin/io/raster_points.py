@@ -19,7 +19,6 @@ from tin._checks import available_memory, format_bytes
 from tin._deprecation import UNSET, renamed_keyword
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
-from tin.io._raster_blocks import BandBlock, band_blocks
 from tin.io.points import (
     PointCloud,
     ReadStats,
@@ -29,6 +28,7 @@ from tin.io.points import (
     require_input_file,
 )
 from tin.progress import ProgressCallback
+from tin.raster.blocks import BandBlock, band_blocks
 from tin.units import linear_unit, units_of
 
 __all__ = ["read_raster_points", "RASTER_SUFFIXES"]

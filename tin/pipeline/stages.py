@@ -356,7 +356,7 @@ def write_las_stage(stage: Stage, state: RunState) -> str:
 
 
 def write_png_stage(stage: Stage, state: RunState) -> str:
-    from tin.pipeline.quicklook import render_quicklook
+    from tin.raster.plot import render_quicklook
 
     o = stage.options
     shade = _rasterize(stage, state, "hillshade", nodata=math.nan)

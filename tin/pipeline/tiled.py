@@ -105,7 +105,7 @@ def _stage_quicklooks(
     pipeline: Pipeline, state: RunState, targets: list[Any], crs: Any, unit: str | None
 ) -> dict[int, str]:
     """Render each write.png stage from its two mosaics; returns summaries by stage number."""
-    from tin.pipeline.quicklook import render_quicklook
+    from tin.raster.plot import render_quicklook
 
     lines = {}
     stages = [s for s in pipeline.stages if s.type == "write.png"]
@@ -179,7 +179,7 @@ def _stage_tile_rasters(
     the VRT, and write the VRT of them (paths relative to its folder)."""
     from affine import Affine
 
-    from tin.io.geotiff import write_vrt
+    from tin.raster.geotiff import write_vrt
     from tin.surface.model import _band_unit
 
     vrt: Path = stage.options["path"]

@@ -37,13 +37,38 @@ import numpy as np
 from tin._checks import real_number
 from tin._files import atomic_output, link_target
 from tin.crs import as_crs, to_rasterio
-from tin.raster import _TILE, _geotiff_dtype
 
 if TYPE_CHECKING:
     from affine import Affine
     from numpy.typing import ArrayLike, DTypeLike
 
-__all__ = ["GeoTiffWriter", "BandStatistics", "bigtiff_option", "write_vrt"]
+__all__ = [
+    "GEOTIFF_DTYPES",
+    "GEOTIFF_SUFFIXES",
+    "TILE",
+    "BandStatistics",
+    "GeoTiffWriter",
+    "bigtiff_option",
+    "geotiff_dtype",
+    "write_vrt",
+]
+
+TILE = 256  # GeoTIFF tile size (a multiple of 16, as the format requires)
+GEOTIFF_SUFFIXES = (".tif", ".tiff")
+# Sample types of GeoTIFF outputs: those every GeoTIFF reader handles (no float16).
+GEOTIFF_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
+
+
+def geotiff_dtype(dtype: DTypeLike) -> np.dtype:
+    """``dtype`` as a numpy dtype, if it is one of :data:`GEOTIFF_DTYPES`."""
+    try:
+        resolved = np.dtype(dtype)
+    except TypeError:
+        resolved = None
+    if resolved is None or resolved.name not in GEOTIFF_DTYPES:
+        raise ValueError(f"dtype must be one of {GEOTIFF_DTYPES}, got {dtype!r}")
+    return resolved
+
 
 _CLASSIC_TIFF_LIMIT = 2**32  # bytes a classic TIFF can address (32-bit offsets)
 _TIFF_HEADROOM = 2**20  # header, tags and metadata, beyond the tiles and their tables
@@ -60,7 +85,7 @@ def bigtiff_option(width: int, height: int, dtype: DTypeLike, *, cog: bool = Fal
     started. ``"IF_SAFER"`` otherwise (GDAL's own guess, which never applies here).
     """
     samples = float(width) * float(height) * np.dtype(dtype).itemsize
-    tiles = math.ceil(width / _TILE) * math.ceil(height / _TILE)
+    tiles = math.ceil(width / TILE) * math.ceil(height / TILE)
     size = samples * (1 + _COG_OVERVIEW_SHARE if cog else 1) + 16.0 * tiles + _TIFF_HEADROOM
     return "YES" if size > _CLASSIC_TIFF_LIMIT else "IF_SAFER"
 
@@ -236,9 +261,9 @@ class GeoTiffWriter:
         units: str | None = None,
         cog: bool = False,
         overwrite: bool = False,
-        block: int = _TILE,
+        block: int = TILE,
     ) -> None:
-        self.dtype = _geotiff_dtype(dtype)
+        self.dtype = geotiff_dtype(dtype)
         self.nodata = real_number("nodata", nodata, allow_nan=True)
         _check_nodata(self.nodata, self.dtype)
         if int(width) < 1 or int(height) < 1:
@@ -429,7 +454,7 @@ def write_vrt(
     Tile paths are written relative to the VRT's folder (absolute when on another drive).
     Cells no tile covers read as ``nodata``. Written atomically, like a GeoTIFF.
     """
-    dtype = _geotiff_dtype(dtype)
+    dtype = geotiff_dtype(dtype)
     nodata = real_number("nodata", nodata, allow_nan=True)
     target = link_target(Path(path))
     t = transform

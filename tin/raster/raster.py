@@ -28,11 +28,8 @@ if TYPE_CHECKING:
 
 __all__ = ["BoundingBox", "Bounds", "Raster"]
 
-_TILE = 256  # GeoTIFF tile size (a multiple of 16, as the format requires)
+
 _STRIP_CELLS = 4_000_000  # cells per window to_geotiff hands the writer (32 MB as float64)
-GEOTIFF_SUFFIXES = (".tif", ".tiff")
-# Sample types of GeoTIFF outputs: those every GeoTIFF reader handles (no float16).
-GEOTIFF_DTYPES = ("float32", "float64", "int16", "int32", "uint8", "uint16", "uint32")
 
 
 class BoundingBox(NamedTuple):
@@ -51,17 +48,6 @@ class BoundingBox(NamedTuple):
 
 Bounds = BoundingBox
 """The earlier name of :class:`BoundingBox` (the same class); ``tin.Bounds`` is deprecated."""
-
-
-def _geotiff_dtype(dtype: DTypeLike) -> np.dtype:
-    """``dtype`` as a numpy dtype, if it is one of :data:`GEOTIFF_DTYPES`."""
-    try:
-        resolved = np.dtype(dtype)
-    except TypeError:
-        resolved = None
-    if resolved is None or resolved.name not in GEOTIFF_DTYPES:
-        raise ValueError(f"dtype must be one of {GEOTIFF_DTYPES}, got {dtype!r}")
-    return resolved
 
 
 class Raster:
@@ -177,12 +163,12 @@ class Raster:
             (the file it points to is replaced; the link stays).
         cog : bool
             Write a Cloud Optimized GeoTIFF (with overviews), see
-            :class:`tin.io.geotiff.GeoTiffWriter`.
+            :class:`tin.raster.geotiff.GeoTiffWriter`.
 
         The band gets ``self.band`` as description, ``self.units`` (if any) as unit type
         and its statistics. Returns the path written, as a :class:`pathlib.Path`.
         """
-        from tin.io.geotiff import GeoTiffWriter
+        from tin.raster.geotiff import TILE, GeoTiffWriter
 
         fill = self.nodata if nodata is None else real_number("nodata", nodata, allow_nan=True)
         rows, cols = self.shape
@@ -200,7 +186,7 @@ class Raster:
             cog=cog,
             overwrite=overwrite,
         ) as writer:
-            step = max(_TILE, _STRIP_CELLS // max(cols, 1) // _TILE * _TILE)
+            step = max(TILE, _STRIP_CELLS // max(cols, 1) // TILE * TILE)
             for row in range(0, rows, step):  # in strips: a few copies of a strip at a time
                 strip = slice(row, row + step)
                 writer.write(row, 0, np.where(valid[strip], self.data[strip], np.nan))
@@ -240,8 +226,8 @@ class Raster:
         )
 
     def _repr_png_(self) -> bytes:
-        """A small preview for notebooks (see :func:`tin._preview.raster_png`)."""
-        from tin._preview import raster_png
+        """A small preview for notebooks (see :func:`tin.raster.plot.raster_png`)."""
+        from tin.raster.plot import raster_png
 
         return raster_png(self)
 

@@ -5,7 +5,7 @@
 * :mod:`tin.surface.options` — the choices (bands, duplicate policies, slope methods and
   units) as plain tuples, importable without numba;
 * :mod:`tin.surface.gradients` — the one plane-gradient formula every part shares;
-* :mod:`tin.surface.terrain` — slope, aspect, hillshade and Horn's gradient (gdaldem
+* :mod:`tin.raster.terrain` — slope, aspect, hillshade and Horn's gradient (gdaldem
   conventions);
 * :mod:`tin.surface.mesh` — PLY/OBJ/trimesh export;
 * ``_interpolate``, ``_scan``, ``_numbering`` — the compiled kernels behind them.

@@ -33,8 +33,8 @@ from affine import Affine
 from tin._checks import available_memory, format_bytes, real_number
 from tin._deprecation import UNSET, renamed_keyword
 from tin.crs import as_crs
-from tin.raster import Bounds, Raster
-from tin.surface import _interpolate, _scan, mesh, terrain
+from tin.raster import Bounds, Raster, terrain
+from tin.surface import _interpolate, _scan, mesh
 from tin.surface._canonical import canonical_mesh
 from tin.surface.gradients import facet_gradients
 from tin.surface.options import (
@@ -577,8 +577,8 @@ class TIN:
 
     def _repr_png_(self) -> bytes:
         """A small preview for notebooks: the elevation raster of the TIN at about
-        :data:`tin._preview.PREVIEW_PIXELS` cells along its longer side, shaded."""
-        from tin._preview import PREVIEW_PIXELS
+        :data:`tin.raster.plot.PREVIEW_PIXELS` cells along its longer side, shaded."""
+        from tin.raster.plot import PREVIEW_PIXELS
 
         box = self.bounds
         side = max(box.right - box.left, box.top - box.bottom)
@@ -928,9 +928,9 @@ class TIN:
         can be written. Options are those of :meth:`rasterize`; ``dtype``, ``cog`` and
         ``overwrite`` those of :meth:`tin.Raster.to_geotiff`. ``progress(rows_done,
         rows)`` is called after each block. The file appears only when complete (see
-        :class:`tin.io.geotiff.GeoTiffWriter`). Returns the path written.
+        :class:`tin.raster.geotiff.GeoTiffWriter`). Returns the path written.
         """
-        from tin.io.geotiff import GeoTiffWriter
+        from tin.raster.geotiff import GeoTiffWriter
 
         nodata = real_number("nodata", nodata, allow_nan=True)
         idw = (idw_power, idw_radius, idw_k)

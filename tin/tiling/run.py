@@ -352,7 +352,7 @@ def _mosaic(
 def _writer(
     target: RasterTarget, path: Path, shape: tuple[int, int], transform: Any, crs: Any
 ) -> Any:
-    from tin.io.geotiff import GeoTiffWriter
+    from tin.raster.geotiff import GeoTiffWriter
     from tin.surface.model import _band_unit
 
     return GeoTiffWriter(
