@@ -99,7 +99,7 @@ def tin_idw(surface, qx, qy):
         per_thread[threads], raster = timed(
             lambda: surface.rasterize(1.0, bounds=bounds, method="idw", idw_k=K)
         )
-    values = surface.interpolate(qx, qy, "idw", k=K)
+    values = surface.interpolate(qx, qy, "idw", idw_k=K)
     assert raster.data.shape == (rows, 1000)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return [("tin idw (k=12)", qx.size, per_thread)], values

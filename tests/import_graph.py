@@ -167,7 +167,7 @@ def package_of(module: str) -> str:
 def private_crossings(graph: Graph) -> list[Import]:
     """Imports that reach into another package's private parts.
 
-    An underscored module (``tin.surface._scan``) or name (``_band_unit``) is private to
+    An underscored module (``tin.mesh.scan``) or name (``_band_unit``) is private to
     the package that holds it (for a top-level module such as ``tin.raster``, to that
     module). The top-level ``tin._*`` modules (``_files``, ``_checks``, ``_version``, ...)
     are the shared private helpers of the whole of tin: any tin module may import their

@@ -12,7 +12,7 @@ import rasterio
 from affine import Affine
 
 from tin import io
-from tin.raster import Bounds, geotiff
+from tin.raster import geotiff
 from tin.raster.geotiff import BandStatistics, GeoTiffWriter, bigtiff_option, write_vrt
 from tin.surface import TIN
 from tin.surface import model as surface_model
@@ -404,7 +404,7 @@ CASES = [
 def test_write_raster_equals_rasterize_in_many_small_blocks(tmp_path, monkeypatch, kw, cells):
     """Budgets of ~600 cells (blocks of 2 rows: Horn's 3x3 windows cross block edges on
     every row) and ~150 cells (rows split into columns too: they cross column edges)."""
-    monkeypatch.setattr(surface_model, "_BLOCK_BYTES", cells * 84)
+    monkeypatch.setattr(surface_model, "BLOCK_BYTES", cells * 84)
     surface = rough_tin()
     bounds = (UTM[0] - 10, UTM[1] - 4, UTM[0] + 210, UTM[1] + 206)
     data = same_file(surface, tmp_path, 1.0, bounds=bounds, **kw)
@@ -414,26 +414,26 @@ def test_write_raster_equals_rasterize_in_many_small_blocks(tmp_path, monkeypatc
 
 @pytest.mark.parametrize("kw", CASES[:6], ids=lambda kw: "-".join(map(str, kw.values())))
 def test_write_raster_equals_rasterize_on_the_sample(sample_tin, tmp_path, monkeypatch, kw):
-    monkeypatch.setattr(surface_model, "_BLOCK_BYTES", 20_000 * 84)  # blocks of ~17 rows
+    monkeypatch.setattr(surface_model, "BLOCK_BYTES", 20_000 * 84)  # blocks of ~17 rows
     data = same_file(sample_tin, tmp_path, 5.0, **kw)
     assert data.shape[0] > 100
 
 
 @pytest.mark.parametrize("cells", [10**6, 3000, 700])
 def test_write_raster_blocks_cover_the_grid_once(monkeypatch, cells):
-    monkeypatch.setattr(surface_model, "_BLOCK_BYTES", cells * 84)
-    bounds = Bounds(0.0, 0.0, 1000.0, 30.0)
-    rows, cols, windows = surface_model._file_blocks(bounds, 1.0, 1.0, "slope")
+    monkeypatch.setattr(surface_model, "BLOCK_BYTES", cells * 84)
+    grid = Grid(BoundingBox(0.0, 0.0, 1000.0, 30.0), 1.0, 1.0)
+    rows, cols = grid.shape
+    per_cell = RasterSpec(band="slope").bytes_per_cell + surface_model.WRITER_BYTES_PER_CELL
     cover = np.zeros((rows, cols), dtype=int)
-    per_cell = surface_model._BYTES_PER_CELL["derived"] + surface_model._WRITER_BYTES_PER_CELL
-    for r, c, nr, nc in windows:
+    for r, c, nr, nc in grid.blocks(per_cell, surface_model.BLOCK_BYTES):
         assert nr * nc <= cells * 84 // per_cell
         cover[r : r + nr, c : c + nc] += 1
     assert (rows, cols) == (30, 1000) and (cover == 1).all()
 
 
 def test_write_raster_progress_cog_and_errors(tmp_path, monkeypatch):
-    monkeypatch.setattr(surface_model, "_BLOCK_BYTES", 5_000 * 84)
+    monkeypatch.setattr(surface_model, "BLOCK_BYTES", 5_000 * 84)
     surface = rough_tin()
     calls = []
     path = surface.write_raster(
@@ -481,7 +481,7 @@ def test_gdal_cache_is_bounded_while_writing_and_restored(tmp_path):
 
 
 def test_write_raster_interrupted_leaves_the_old_file(tmp_path, monkeypatch):
-    monkeypatch.setattr(surface_model, "_BLOCK_BYTES", 5_000 * 84)
+    monkeypatch.setattr(surface_model, "BLOCK_BYTES", 5_000 * 84)
     path = tmp_path / "dem.tif"
     path.write_bytes(b"previous")
 

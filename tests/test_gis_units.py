@@ -166,12 +166,12 @@ def test_a_geographic_mesh_exports_with_nan_slope(geo_tin, tmp_path):
 def test_tiled_run_from_files_refuses_geographic_slope_before_reading(tmp_path):
     from _lidar import write_las
 
-    from tin.surface.model import BandOptions
+    from tin.surface.bands import RasterSpec
     from tin.tiling.run import RasterTarget, TiledRun, run_tiled
 
     xyz = lonlat(utm_plane(300))
     path = write_las(tmp_path / "geo.las", xyz, crs=pyproj.CRS.from_epsg(4326), scale=1e-7)
-    slope = BandOptions.checked("slope", "tin", "degrees", 315, 45, 1.0)
+    slope = RasterSpec(band="slope")
     with pytest.raises(UnitsError):
         run_tiled(TiledRun([path], 0.0001, tile_size=0.001, executor="serial"),
                   [RasterTarget(tmp_path / "s.tif", slope)])  # fmt: skip

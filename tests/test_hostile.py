@@ -87,7 +87,7 @@ def test_usual_magnitudes_compute_unscaled():
     for factor in (1.0, 1000.0):
         xyz = _plane_points(1000.0, 10.0) * factor + np.array([5e5, 5e6, 0.0]) * factor
         surface = tin.TIN.from_points(xyz)
-        assert surface._xy_scale == 1.0 and surface._z_scale == 1.0
+        assert surface.frame.xy_scale == 1.0 and surface.frame.z_scale == 1.0
 
 
 # ---------------------------------------------------------------- item 11: argument checks

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tin.analysis.idw import InverseDistance, idw
+from tin.interpolate.idw import InverseDistance, idw
 
 
 def _direct(xy, z, q, *, power=2.0, radius=None, k=None, min_points=1):

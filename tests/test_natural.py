@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import tin
-from tin.analysis.natural import interpolate_natural
+from tin.interpolate.natural import interpolate_natural
 
 
 def _plane(xy, origin=(0.0, 0.0)):
@@ -19,7 +19,7 @@ def test_reproduces_planes(origin):
     xy = rng.random((3000, 2)) * 100 + origin
     surface = tin.TIN.from_points(np.column_stack([xy, _plane(xy, origin)]))
     q = rng.random((3000, 2)) * 100 + origin
-    value = interpolate_natural(surface, q[:, 0], q[:, 1])
+    value = interpolate_natural(surface.mesh, q[:, 0], q[:, 1])
     inside = surface.locate(q[:, 0], q[:, 1]) >= 0
     assert np.isnan(value[~inside]).all()
     assert np.abs(value[inside] - _plane(q[inside], origin)).max() <= 1e-9
@@ -31,9 +31,9 @@ def test_cocircular_grid_and_vertices():
     rng = np.random.default_rng(1)
     q = np.concatenate([rng.random((2000, 2)) * [19, 14], g + 0.5, g[:50]])  # centres: cocircular
     q = q[(q[:, 0] <= 19) & (q[:, 1] <= 14)]
-    value = interpolate_natural(surface, q[:, 0], q[:, 1])
+    value = interpolate_natural(surface.mesh, q[:, 0], q[:, 1])
     assert np.abs(value - _plane(q)).max() <= 1e-9  # hull boundary points included
-    vertex = interpolate_natural(surface, g[:, 0], g[:, 1])
+    vertex = interpolate_natural(surface.mesh, g[:, 0], g[:, 1])
     assert (vertex == _plane(g)).all()
 
 
@@ -46,7 +46,7 @@ def test_equals_startinpy_nni():
     dt = startinpy.DT()
     dt.insert(np.column_stack([xy, z]))
     q = rng.random((3000, 2)) * 80 + 10
-    ours = interpolate_natural(surface, q[:, 0], q[:, 1])
+    ours = interpolate_natural(surface.mesh, q[:, 0], q[:, 1])
     theirs = np.asarray(dt.interpolate({"method": "NNI"}, q))
     assert np.abs(ours - theirs).max() <= 1e-9
     linear = surface.interpolate(q[:, 0], q[:, 1])
@@ -55,16 +55,19 @@ def test_equals_startinpy_nni():
 
 def test_outside_and_strict():
     surface = tin.TIN.from_points(np.random.default_rng(3).random((100, 3)))
-    assert np.isnan(interpolate_natural(surface, [5.0], [5.0])).all()
+    assert np.isnan(interpolate_natural(surface.mesh, [5.0], [5.0])).all()
     with pytest.raises(ValueError, match="outside"):
-        interpolate_natural(surface, [5.0], [5.0], strict=True)
+        interpolate_natural(surface.mesh, [5.0], [5.0], strict=True)
     with pytest.raises(ValueError, match="same shape"):
-        interpolate_natural(surface, [0.5, 0.5], [0.5])
-    assert interpolate_natural(surface, np.full((2, 3), 0.5), np.full((2, 3), 0.5)).shape == (2, 3)
+        interpolate_natural(surface.mesh, [0.5, 0.5], [0.5])
+    assert interpolate_natural(surface.mesh, np.full((2, 3), 0.5), np.full((2, 3), 0.5)).shape == (
+        2,
+        3,
+    )
 
 
 # ---------------------------------------------------------------- Laplace, coordinates, rasters
-from tin.analysis.natural import natural_coordinates  # noqa: E402
+from tin.interpolate.natural import natural_coordinates  # noqa: E402
 
 
 def _terrain(n, seed, scale=100.0):
@@ -126,7 +129,7 @@ def test_coordinates_are_convex_and_linear(method, kind):
         q = q[(q < 11).all(axis=1) & (q[:, 1] > 0)]  # inside, off the hull boundary
     surface = tin.TIN.from_points(np.column_stack([xy, z]))
     for px, py in q:
-        ids, coords = natural_coordinates(surface, px, py, method=method)
+        ids, coords = natural_coordinates(surface.mesh, px, py, method=method)
         assert (coords >= 0).all()
         assert abs(coords.sum() - 1.0) <= 1e-12
         v = surface.vertices[ids, :2]
@@ -138,14 +141,14 @@ def test_coordinates_are_convex_and_linear(method, kind):
 def test_coordinates_errors():
     xy = np.mgrid[0:5, 0:5].reshape(2, -1).T.astype(np.float64)
     surface = tin.TIN.from_points(np.column_stack([xy, np.zeros(len(xy))]))
-    ids, coords = natural_coordinates(surface, 2.0, 3.0)
+    ids, coords = natural_coordinates(surface.mesh, 2.0, 3.0)
     assert coords.tolist() == [1.0] and np.array_equal(surface.vertices[ids[0], :2], [2, 3])
     with pytest.raises(ValueError, match="hull boundary"):
-        natural_coordinates(surface, 0.0, 2.5)
+        natural_coordinates(surface.mesh, 0.0, 2.5)
     with pytest.raises(ValueError, match="outside"):
-        natural_coordinates(surface, 9.0, 9.0)
+        natural_coordinates(surface.mesh, 9.0, 9.0)
     with pytest.raises(ValueError, match="method"):
-        natural_coordinates(surface, 2.5, 2.5, method="kriging")
+        natural_coordinates(surface.mesh, 2.5, 2.5, method="kriging")
 
 
 @pytest.mark.parametrize("method", ["natural", "laplace", "nearest"])
@@ -170,7 +173,7 @@ def test_write_raster_natural_equals_rasterize(tmp_path, monkeypatch):
 
     import tin.surface.model as model
 
-    monkeypatch.setattr(model, "_BLOCK_BYTES", 4096)  # many blocks of rows
+    monkeypatch.setattr(model, "BLOCK_BYTES", 4096)  # many blocks of rows
     _, xy, z = _terrain(3000, 9)
     surface = tin.TIN.from_points(np.column_stack([xy, z]))
     path = surface.write_raster(tmp_path / "n.tif", 0.5, method="natural", dtype="float64")

@@ -19,7 +19,7 @@ import pytest
 from exact import check_delaunay
 
 import tin
-from tin.delaunay.ordering import MIN_SORTED_QUERIES, brio_order, in_query_order, query_order
+from tin.ordering import MIN_SORTED_QUERIES, brio_order, in_query_order, query_order
 
 UTM = np.array([500_000.0, 5_000_000.0])
 

@@ -390,7 +390,7 @@ def test_max_edge_option_values(value, checked, problem):
 
 
 def test_auto_max_edge_is_ten_mean_spacings_to_three_digits():
-    from tin.surface.options import auto_max_edge
+    from tin.surface.bands import auto_max_edge
 
     assert auto_max_edge(100, 100.0) == 10.0
     assert auto_max_edge(3, 2.0) == 8.16  # 10 x sqrt(2 / 3) = 8.1650

@@ -18,15 +18,15 @@ from _lidar import X0, Y0, lidar_files, reference, surface, write_las
 from tin import io
 from tin.errors import ReadError
 from tin.surface import TIN
-from tin.surface.model import BandOptions
+from tin.surface.bands import RasterSpec
 from tin.tiling.run import RasterTarget, TiledRun, run_tiled
 
 
 def run(paths, tmp_path, resolution, tile_size, bands=("elevation",), method="linear", **kw):
     targets = [
         RasterTarget(tmp_path / f"{b}.tif",
-                     BandOptions.checked(b, "horn" if method != "linear" else "tin", "degrees",
-                                         315, 45, 1.0, method),
+                     RasterSpec(band=b, method=method,
+                                slope_method="horn" if method != "linear" else "tin"),
                      dtype="float64")
         for b in bands
     ]  # fmt: skip

@@ -2,7 +2,7 @@
 
 Every comparison is exact: np.array_equal with NaNs in the same cells, and the raw bytes.
 The cases that need certification are also run with it switched off (the private
-``_certify=False``) to show they differ then: each test could fail.
+``certify=False``) to show they differ then: each test could fail.
 """
 
 from __future__ import annotations
@@ -13,15 +13,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tin.errors import DegenerateInputError
+from tin.mesh import LocalFrame, local_frame
 from tin.raster import Bounds
 from tin.surface import TIN
-from tin.surface.model import LocalFrame, local_frame
 from tin.tiling import rasterize_tiled
 from tin.tiling.certify import BinGrid, Region, certified_triangles, convex_hull
 
 UTM = np.array([500_000.0, 5_000_000.0])
 TIN_KEYS = ("origin", "duplicate_policy")
-TILE_KEYS = ("buffer", "_certify")
+TILE_KEYS = ("buffer", "certify")
 
 
 def single_and_tiled(xyz, resolution, tile_size, **kw):
@@ -53,7 +53,7 @@ def assert_seamless(xyz, resolution, tile_size, min_tiles=16, **kw):
 
 
 def differs_without_certification(xyz, resolution, tile_size, **kw):
-    single, tiled, _ = single_and_tiled(xyz, resolution, tile_size, _certify=False, **kw)
+    single, tiled, _ = single_and_tiled(xyz, resolution, tile_size, certify=False, **kw)
     return not identical(tiled.data, single)
 
 
@@ -314,7 +314,7 @@ def test_facet_gradients_do_not_depend_on_row_order():
     for pts in (xyz, xyz[perm]):
         tin = TIN.from_points(pts, frame=frame)
         key = [tuple(map(tuple, tin.vertices[t, :2])) for t in tin.triangles]
-        gx, gy = tin._gradients()
+        gx, gy = tin.mesh.gradients()
         grads.append(dict(zip(key, zip(gx.tolist(), gy.tolist(), strict=True), strict=True)))
     assert grads[0] == grads[1]
 
@@ -334,16 +334,15 @@ def test_frame_and_origin_arguments():
 
 
 def test_a_window_equals_those_cells_of_the_whole_grid():
-    from tin.surface.model import BandOptions
+    from tin.surface.bands import RasterSpec
+    from tin.surface.cells import band_cells
 
     tin = TIN.from_points(utm_points(1500, 40.0, seed=15))
-    grid = tin._grid_bounds(None, 0.7, 0.7)
-    rows = int(round((grid.top - grid.bottom) / 0.7))
-    cols = int(round((grid.right - grid.left) / 0.7))
+    grid = tin.grid(0.7)
     for band, method in (("elevation", "tin"), ("slope", "tin"), ("hillshade", "horn")):
-        options = BandOptions.checked(band, method)
-        whole, _, _ = tin._cells(grid, 0.7, 0.7, (0, 0, rows, cols), options, 5.0)
-        part, _, _ = tin._cells(grid, 0.7, 0.7, (7, 11, 13, 17), options, 5.0)
+        spec = RasterSpec(band=band, slope_method=method)
+        whole = band_cells(tin.mesh, spec, grid, grid.full, 5.0).values
+        part = band_cells(tin.mesh, spec, grid, (7, 11, 13, 17), 5.0).values
         assert identical(part, whole[7:20, 11:28])
 
 

@@ -58,7 +58,7 @@ def test_mean_band_and_window_writer(tmp_path, monkeypatch):
     mean = surface.rasterize(5.0, band="mean")
     total = surface.rasterize(5.0, band="count").data
     assert np.nanmax(np.abs(mean.data * total - _sum(xy, z, mean))) <= 1e-9
-    monkeypatch.setattr(model, "_BLOCK_BYTES", 2048)  # many blocks of rows
+    monkeypatch.setattr(model, "BLOCK_BYTES", 2048)  # many blocks of rows
     for band in ("count", "mean"):
         path = surface.write_raster(tmp_path / f"{band}.tif", 5.0, band=band, dtype="float64")
         with rasterio.open(path) as src:
@@ -88,7 +88,9 @@ def test_idw_equals_numpy_formula():
     surface = tin.TIN.from_points(np.column_stack([xy, z]))
     q = rng.random((300, 2)) * 40 + 5 + (300_000.0, 5_000_000.0)
     for k, radius, power in [(12, None, 2.0), (5, 8.0, 1.5), (None, 6.0, 3.0)]:
-        ours = surface.interpolate(q[:, 0], q[:, 1], "idw", power=power, radius=radius, k=k)
+        ours = surface.interpolate(
+            q[:, 0], q[:, 1], "idw", idw_power=power, idw_radius=radius, idw_k=k
+        )
         d = np.hypot(*(q[:, None, :] - surface.vertices[None, :, :2]).transpose(2, 0, 1))
         order = np.argsort(d, axis=1, kind="stable")
         expected = np.empty(len(q))
@@ -103,7 +105,7 @@ def test_idw_equals_numpy_formula():
         assert np.allclose(ours, expected, rtol=1e-12, atol=1e-12, equal_nan=True)
     assert np.isnan(surface.interpolate([0.0], [0.0], "idw")).all()  # outside the hull
     with pytest.raises(ValueError, match="k must be"):
-        surface.interpolate(q[:, 0], q[:, 1], "idw", k=0)
+        surface.interpolate(q[:, 0], q[:, 1], "idw", idw_k=0)
 
 
 def test_rasterize_idw_equals_interpolate():
@@ -113,7 +115,7 @@ def test_rasterize_idw_equals_interpolate():
     rows, cols = np.nonzero(raster.valid)
     cx = raster.transform.c + (cols + 0.5) * 2.0
     cy = raster.transform.f - (rows + 0.5) * 2.0
-    expected = surface.interpolate(cx, cy, "idw", k=6, power=1.0)
+    expected = surface.interpolate(cx, cy, "idw", idw_k=6, idw_power=1.0)
     assert np.array_equal(raster.data[rows, cols], expected)
     assert np.array_equal(raster.valid, surface.rasterize(2.0, max_edge=20.0).valid)
 

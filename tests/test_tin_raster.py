@@ -378,7 +378,7 @@ def test_orientation_predicate_is_exact_near_degenerate_input():
     sign wrong, the filtered predicate with its exact fallback must not."""
     from fractions import Fraction
 
-    from tin.surface._scan import orient2d
+    from tin.mesh.scan import orient2d
 
     rng = np.random.default_rng(9)
     wrong_naive = 0
@@ -399,7 +399,7 @@ def test_orientation_predicate_is_exact_near_degenerate_input():
 
 
 def test_parallel_row_bands_give_identical_results():
-    from tin.surface import _scan as _rasterize
+    from tin.mesh import scan as _rasterize
 
     tin = rough_surface(n=2000)
     out = []
@@ -407,9 +407,9 @@ def test_parallel_row_bands_give_identical_results():
         owner = np.full((97, 103), -1, dtype=np.int32)
         elev = np.full((97, 103), np.nan)
         _rasterize.scan_triangles(
-            tin._x,
-            tin._y,
-            tin._z,
+            tin.mesh.local_x,
+            tin.mesh.local_y,
+            tin.mesh.local_z,
             tin.triangles,
             tin.neighbors,
             np.ones(tin.n_triangles, bool),

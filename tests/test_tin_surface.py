@@ -136,7 +136,7 @@ def paraboloid_errors(h, k=0.02, half=20.0, seed=0):
     t = tin.triangles
     centroid = p[t].mean(axis=1)
     exact = k * centroid
-    facet = np.column_stack(tin._gradients())
+    facet = np.column_stack(tin.mesh.gradients())
     err = np.linalg.norm(facet - exact, axis=1)
 
     edges = [p[t[:, (i + 1) % 3]] - p[t[:, i]] for i in range(3)]

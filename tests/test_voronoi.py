@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import tin
-from tin.analysis.voronoi import default_voronoi_bounds
+from tin.delaunay.voronoi import default_voronoi_bounds
 
 UTM = np.array([500_000.0, 5_000_000.0])
 

@@ -38,7 +38,9 @@ from tin.analysis import _binning
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["BANDS", "bin_points"]
+    from tin.raster.grid import Grid
+
+__all__ = ["BANDS", "bin_points", "point_band_cells"]
 
 BANDS: Final = ("count", "density", "min", "max", "mean")
 """The statistics :func:`bin_points` computes."""
@@ -100,6 +102,29 @@ def bin_points(
             out /= count
     out[empty] = np.nan
     return out
+
+
+def point_band_cells(
+    xy: np.ndarray, z: np.ndarray, grid: Grid, window: tuple[int, int, int, int], band: str
+) -> np.ndarray:
+    """One of :data:`BANDS` of the points ``(xy, z)`` (CRS and z units) on ``window =
+    (row_off, col_off, rows, cols)`` of ``grid``: the statistic of the points in each
+    cell, NaN for an empty cell's min, max or mean; equal to the same cells of the whole
+    grid, so tiles and blocks of rows can compute it apart."""
+    nrows, ncols = grid.shape
+    return bin_points(
+        xy[:, 0],
+        xy[:, 1],
+        z if band in ("min", "max", "mean") else None,
+        left=grid.bounds.left,
+        top=grid.bounds.top,
+        xres=grid.xres,
+        yres=grid.yres,
+        nrows=nrows,
+        ncols=ncols,
+        band=band,
+        window=window,
+    )
 
 
 def _count(name: str, value: object) -> int:

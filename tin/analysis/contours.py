@@ -32,7 +32,7 @@ from tin.analysis import _contours
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from tin.surface.model import TIN
+    from tin.mesh.lifted import LiftedMesh
 
 __all__ = ["Contours", "contour_levels", "contour_lines"]
 
@@ -124,22 +124,24 @@ def contour_levels(
 
 
 def contour_lines(
-    tin: TIN,
+    mesh: LiftedMesh,
     interval: float | None = None,
     base: float = 0.0,
     levels: ArrayLike | None = None,
-    max_edge: float | None = None,
+    keep: np.ndarray | None = None,
 ) -> Contours:
-    """Contours of ``tin`` every ``interval`` from ``base``, or at ``levels``; triangles with
-    an edge longer than ``max_edge`` (CRS units) are left out, as in ``rasterize``."""
-    z = tin.vertices[:, 2]
+    """Contours of ``mesh`` every ``interval`` from ``base``, or at ``levels`` (z units);
+    only the triangles flagged in ``keep`` (m,) are cut (all by default; a TIN passes
+    those its ``max_edge`` keeps, as in ``rasterize``)."""
+    z = mesh.z
     wanted = contour_levels(float(z.min()), float(z.max()), interval, base, levels)
-    keep = np.ascontiguousarray(tin._keep(max_edge))
-    frame = tin.frame
+    kept = np.ascontiguousarray(mesh.keep(None) if keep is None else keep, dtype=bool)
+    frame = mesh.frame
     local_levels = np.ascontiguousarray(wanted * frame.z_scale)
-    start, crossed = _contours.crossings_by_level(tin._z, tin.triangles, keep, local_levels)
+    x, y, lz = mesh.local_x, mesh.local_y, mesh.local_z
+    start, crossed = _contours.crossings_by_level(lz, mesh.triangles, kept, local_levels)
     xy, edges, offsets, level_index, closed = _contours.trace_levels(
-        tin._x, tin._y, tin._z, tin.triangles, tin.neighbors, keep, local_levels, start, crossed
+        x, y, lz, mesh.triangles, mesh.neighbors, kept, local_levels, start, crossed
     )
     if frame.xy_scale != 1.0:
         xy /= frame.xy_scale

@@ -227,7 +227,7 @@ def _add_info(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
 
 def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     from tin.io.las import RETURNS
-    from tin.surface.options import BANDS, INTERPOLATION_METHODS, SLOPE_METHODS, SLOPE_UNITS
+    from tin.surface.bands import BANDS, INTERPOLATION_METHODS, SLOPE_METHODS, SLOPE_UNITS
 
     dem = sub.add_parser(
         "dem",

@@ -3,7 +3,7 @@
 Seed steps: *initialise* the triangulation with the outer triangle p0 p-1 p-2 and D with
 its single leaf (:func:`_fresh_state`); choose the *random insertion order* - a seeded
 random permutation in dag mode, BRIO (biased randomized insertion order, rounds along a
-Hilbert curve) in walk mode (:mod:`tin.delaunay.ordering`); *insert the points*
+Hilbert curve) in walk mode (:mod:`tin.ordering`); *insert the points*
 (:func:`tin.delaunay._insert.insert_points`); and *discard the triangles touching p-1 and
 p-2* (:mod:`._finish`).
 
@@ -40,7 +40,7 @@ from tin.delaunay._finish import (
 from tin.delaunay._grid import new_grid
 from tin.delaunay._insert import ERR_WALK, OK, insert_points
 from tin.delaunay._symbolic import P_MINUS_1, P_MINUS_2, lex_max_row, no_row_above
-from tin.delaunay.ordering import brio_order, random_order
+from tin.ordering import brio_order, random_order
 
 if TYPE_CHECKING:
     from tin.progress import ProgressCallback

@@ -21,10 +21,10 @@ A cell is built one of two ways:
   definition of the cell restricted to the box; it handles unbounded cells, collinear
   hull runs and cells that cross the box edge alike.
 
-The steps (:func:`tin.analysis.voronoi.voronoi_cells` runs them), each one pass, O(n):
+The steps (:func:`tin.delaunay.voronoi.voronoi_cells` runs them), each one pass, O(n):
 
 1. :func:`bounding_box`, :func:`local_xy`: the local frame.
-2. :func:`centroid_sums` and :func:`tin.delaunay.ordering.query_order`: the triangles in
+2. :func:`centroid_sums` and :func:`tin.ordering.query_order`: the triangles in
    a Hilbert order of their centroids. The build leaves the triangles around one vertex
    far apart in memory; in space order the walks around the sites stay in cache.
 3. :func:`permute_mesh`: the mesh renumbered in that order, each triangle's vertices and

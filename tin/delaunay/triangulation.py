@@ -29,11 +29,11 @@ from tin.delaunay._build import (
     first_non_finite_row,
 )
 from tin.delaunay._finish import hull_cycle
-from tin.delaunay.ordering import in_query_order
 from tin.errors import DegenerateInputError
+from tin.ordering import in_query_order
 
 if TYPE_CHECKING:
-    from tin.analysis.voronoi import VoronoiDiagram
+    from tin.delaunay.voronoi import VoronoiDiagram
     from tin.progress import ProgressCallback
 
 __all__ = ["Triangulation", "locate_points", "triangulate"]
@@ -242,9 +242,9 @@ class Triangulation:
         ``(left, bottom, right, top)`` in CRS units; by default the points' bounding box
         grown by 10 % of its width and height on each side. Cells come in a space-filling
         order; ``sites[i]`` is the input row of cell ``i`` and ``site_cell(row)`` finds a
-        row's cell. See :mod:`tin.analysis.voronoi` for the conventions.
+        row's cell. See :mod:`tin.delaunay.voronoi` for the conventions.
         """
-        from tin.analysis.voronoi import voronoi_cells
+        from tin.delaunay.voronoi import voronoi_cells
 
         sites = np.flatnonzero(self.duplicates == np.arange(self.n_points))
         return voronoi_cells(self.points, self.triangles, self.neighbors, sites, bounds)

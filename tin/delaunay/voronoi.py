@@ -1,7 +1,7 @@
 """The Voronoi diagram, the dual of the Delaunay triangulation (the seed's last part).
 
 :func:`voronoi_cells` builds the cell of every distinct vertex of a mesh from its
-triangles' circumcentres (numba, :mod:`tin.analysis._voronoi`); :meth:`tin.Triangulation.
+triangles' circumcentres (numba, :mod:`tin.delaunay._voronoi`); :meth:`tin.Triangulation.
 voronoi` is the public entry point.
 
 Conventions
@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from tin.analysis import _voronoi
+from tin.delaunay import _voronoi
 from tin.raster import Bounds
 
 __all__ = ["VoronoiDiagram", "default_voronoi_bounds", "voronoi_cells"]
@@ -127,7 +127,7 @@ def _space_order(
     lx: np.ndarray, ly: np.ndarray, triangles: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A permutation (int32) of the triangles along a rank-space Hilbert curve of their
-    centroids (:func:`tin.delaunay.ordering.query_order`), and the two float64 buffers
+    centroids (:func:`tin.ordering.query_order`), and the two float64 buffers
     (one per triangle) the centroids were in, for reuse.
 
     A triangulation's triangles are numbered in the order the build happened to leave
@@ -136,7 +136,7 @@ def _space_order(
     and the cells come out in a space-filling order. (Measured at 10^6 lidar points, one
     thread: the walks about 1.4x faster; the order itself, centroids and sort, costs
     about 0.13 s.)"""
-    from tin.delaunay.ordering import query_order
+    from tin.ordering import query_order
 
     gx = _voronoi.empty(triangles.shape[0])
     gy = _voronoi.empty(triangles.shape[0])
@@ -156,7 +156,7 @@ def voronoi_cells(
     ``points`` (n, 2) float64, ``triangles`` (m, 3) CCW and ``neighbors`` (m, 3) as in
     :class:`tin.Triangulation`; ``sites`` are the rows that are distinct vertices of the
     mesh (each must appear in a triangle). ``bounds`` is the clip box, CRS units (see the
-    module docstring for the default). The steps are listed in :mod:`tin.analysis._voronoi`.
+    module docstring for the default). The steps are listed in :mod:`tin.delaunay._voronoi`.
     """
     points = np.ascontiguousarray(points, dtype=np.float64)
     sites = np.ascontiguousarray(sites, dtype=np.int64)
@@ -173,7 +173,7 @@ def voronoi_cells(
     local_box = np.array(
         [box.left - origin[0], box.bottom - origin[1], box.right - origin[0], box.top - origin[1]]
     )
-    empty = _voronoi.empty  # not np.empty: see tin.analysis._voronoi
+    empty = _voronoi.empty  # not np.empty: see tin.delaunay._voronoi
     lx, ly = empty(n), empty(n)
     _voronoi.local_xy(points, *origin, lx, ly)
     perm, r2, scratch = _space_order(lx, ly, triangles)  # the centroids' buffers, reused

@@ -291,7 +291,7 @@ def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, 
     """Natural-neighbour values at the cell centres of a raster window, in raster order.
 
     ``owner[i, j] >= 0`` is the triangle holding the centre (from the exact scan of
-    :mod:`tin.surface._scan`); other cells are left as they are. ``grid`` is ``(left,
+    :mod:`tin.mesh.scan`); other cells are left as they are. ``grid`` is ``(left,
     top, xres, yres, row_off, col_off)`` in local units, centres computed as the scan
     does. Cells on the hull boundary get NaN. Bands of rows run in parallel."""
     left, top, xres, yres, row_off, col_off = grid

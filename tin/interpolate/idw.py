@@ -2,7 +2,7 @@
 
 :func:`idw` is the one-shot entry point; :class:`InverseDistance` builds the KD-tree once
 for many calls (``TIN.interpolate(method="idw")`` and ``TIN.rasterize`` are for the lead
-to wire to them). The kernels are :mod:`tin.analysis._idw`.
+to wire to them). The kernels are :mod:`tin.interpolate._idw`.
 
 Conventions
 -----------
@@ -26,7 +26,7 @@ Conventions
   box, so that UTM-sized coordinates keep their precision (a coordinate difference is
   then exact when the subtraction is, as for points of one survey).
 
-The KD-tree is written in numba (:mod:`tin.analysis._idw`), not taken from
+The KD-tree is written in numba (:mod:`tin.interpolate._idw`), not taken from
 ``scipy.spatial.cKDTree``, by measurement. Runs of consecutive queries in a small box
 (a raster row) gather their points from the tree once and scan them column by column,
 falling back to the tree search where that cannot prove the answer; consecutive queries
@@ -50,13 +50,15 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
-from tin._checks import real_number
-from tin.analysis import _idw
+from tin.interpolate import _idw
+from tin.interpolate.options import checked_options
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["LEAF_SIZE", "InverseDistance", "checked_options", "idw"]
+    from tin.mesh.lifted import LiftedMesh
+
+__all__ = ["LEAF_SIZE", "InverseDistance", "checked_options", "idw", "mesh_idw"]
 
 LEAF_SIZE = 8
 """Most points in a KD-tree leaf (4 to 32 measured within 15 % of each other)."""
@@ -159,31 +161,18 @@ def idw(
     )
 
 
-def checked_options(
-    power: float, radius: float | None, k: int | None, min_points: int = 1
-) -> tuple[float, float | None, int | None, int]:
-    """``(power, radius, k, min_points)`` as :meth:`InverseDistance.__call__` takes them,
-    checked (``ValueError`` naming the bad one): power >= 0, radius > 0 or None, k >= 1
-    or None, 1 <= min_points (<= k)."""
-    power = real_number("power", power, low=0.0)
-    radius = None if radius is None else real_number("radius", radius, positive=True)
-    if k is not None:
-        k = _positive("k", k)
-    min_points = _positive("min_points", min_points)
-    if k is not None and min_points > k:
-        raise ValueError(f"min_points ({min_points}) cannot exceed k ({k})")
-    return power, radius, k, min_points
-
-
-def _positive(name: str, value: object) -> int:
-    """``value`` as an int >= 1, or ``ValueError`` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
-
-
 def _finite(name: str, values: np.ndarray) -> None:
     """``ValueError`` naming ``name`` if ``values`` holds NaN or inf."""
     bad = np.count_nonzero(~np.isfinite(values))
     if bad:
         raise ValueError(f"{name} has {bad} non-finite values (NaN or inf)")
+
+
+def mesh_idw(
+    mesh: LiftedMesh, x: np.ndarray, y: np.ndarray, idw: tuple[float, float | None, int | None]
+) -> np.ndarray:
+    """IDW of the mesh's vertices at ``(x, y)`` (CRS units), wherever they are, with
+    ``idw = (power, radius, k)``; the KD-tree is built once per mesh."""
+    tree = mesh.cached("idw", lambda: InverseDistance(mesh.xy, mesh.z))
+    power, radius, k = idw
+    return np.asarray(tree(x, y, power=power, radius=radius, k=k))

@@ -2,7 +2,7 @@
 without changing its triangulation.
 
 :meth:`tin.TIN.interpolate` and :meth:`tin.TIN.rasterize` with ``method="natural"`` or
-``"laplace"`` come here; the kernels are :mod:`tin.analysis._natural`.
+``"laplace"`` come here; the kernels are :mod:`tin.interpolate._natural`.
 
 Conventions
 -----------
@@ -24,25 +24,50 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
-from tin.analysis import _natural
+from tin.interpolate import _natural
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from tin.surface.model import TIN
+    from tin.mesh.lifted import LiftedMesh
 
-__all__ = ["NATURAL_METHODS", "interpolate_natural", "natural_cells", "natural_coordinates"]
+__all__ = [
+    "NATURAL_METHODS",
+    "circumcircles",
+    "interpolate_natural",
+    "natural_cells",
+    "natural_coordinates",
+    "support_certified",
+    "support_triangles",
+]
 
 NATURAL_METHODS = {"natural": _natural.SIBSON, "laplace": _natural.LAPLACE}
 """The interpolation methods of this module, by the name :meth:`tin.TIN.interpolate` takes."""
 
 
-def circumcircles(tin: TIN) -> np.ndarray:
-    """The TIN's circumcircle table (see :func:`tin.analysis._natural.circumcircles`),
-    computed once per TIN."""
-    return tin._cached(
-        "circumcircles", lambda: _natural.circumcircles(tin._x, tin._y, tin.triangles)
+def circumcircles(mesh: LiftedMesh) -> np.ndarray:
+    """The mesh's circumcircle table (see :func:`tin.interpolate._natural.circumcircles`),
+    computed once per mesh."""
+    return mesh.cached(
+        "circumcircles",
+        lambda: _natural.circumcircles(mesh.local_x, mesh.local_y, mesh.triangles),
     )
+
+
+_Arrays5 = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+_Arrays6 = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _kernel_mesh(mesh: LiftedMesh) -> _Arrays6:
+    """The arrays the value kernels take: local x, y, z, triangles, neighbours, circles."""
+    m = mesh
+    return (m.local_x, m.local_y, m.local_z, m.triangles, m.neighbors, circumcircles(m))
+
+
+def _kernel_plane(mesh: LiftedMesh) -> _Arrays5:
+    """The arrays the coordinate kernels take: :func:`_kernel_mesh` without z."""
+    m = mesh
+    return (m.local_x, m.local_y, m.triangles, m.neighbors, circumcircles(m))
 
 
 def _code(method: str) -> int:
@@ -52,48 +77,40 @@ def _code(method: str) -> int:
 
 
 def interpolate_natural(
-    tin: TIN, x: ArrayLike, y: ArrayLike, *, method: str = "natural", strict: bool = False
+    mesh: LiftedMesh, x: ArrayLike, y: ArrayLike, *, method: str = "natural", strict: bool = False
 ) -> np.ndarray:
-    """Sibson (``"natural"``) or Laplace (``"laplace"``) interpolation of ``tin`` at
+    """Sibson (``"natural"``) or Laplace (``"laplace"``) interpolation of ``mesh`` at
     ``(x, y)`` (array-likes of one shape); z units, NaN outside the hull."""
+    from tin.interpolate.linear import linear
+
     code = _code(method)
-    x, y, where, qx, qy = tin._queries(x, y, strict)
-    out = np.empty(where.size)
-    mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors, circumcircles(tin))
+    q = mesh.queries(x, y, strict)
+    out = np.empty(q.where.size)
     # scratch per chunk is a few arrays of the mesh's size: chunks only for big calls
-    chunks = max(1, min(numba.get_num_threads(), where.size // 50_000))
-    _natural.natural_values(*mesh, where, qx, qy, code, out, chunks)
-    if tin.frame.z_scale != 1.0:
-        out /= tin.frame.z_scale
-    on_hull = np.flatnonzero(np.isnan(out) & (where >= 0))
+    chunks = max(1, min(numba.get_num_threads(), q.where.size // 50_000))
+    _natural.natural_values(*_kernel_mesh(mesh), q.where, q.qx, q.qy, code, out, chunks)
+    if mesh.frame.z_scale != 1.0:
+        out /= mesh.frame.z_scale
+    on_hull = np.flatnonzero(np.isnan(out) & (q.where >= 0))
     if on_hull.size:
-        out[on_hull] = tin.interpolate(x.ravel()[on_hull], y.ravel()[on_hull])
-    return out.reshape(x.shape)
+        out[on_hull] = linear(mesh, q.x.ravel()[on_hull], q.y.ravel()[on_hull])
+    return out.reshape(q.x.shape)
 
 
 def natural_coordinates(
-    tin: TIN, x: float, y: float, *, method: str = "natural"
+    mesh: LiftedMesh, x: float, y: float, *, method: str = "natural"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The natural neighbours of the point ``(x, y)`` (row indices of ``tin.vertices``)
+    """The natural neighbours of the point ``(x, y)`` (vertex indices of ``mesh``, the
+    rows of ``tin.vertices`` for ``tin.mesh``)
     and their coordinates, which sum to 1: Sibson's (``"natural"``, the share of the
     point's would-be Voronoi cell taken from each neighbour's) or Laplace's.
 
-    Both are non-negative, and ``coordinates @ tin.vertices[ids, :2]`` is ``(x, y)``
+    Both are non-negative, and ``coordinates @ mesh.xy[ids]`` is ``(x, y)``
     (linear precision). A point on a vertex has that vertex alone. ``ValueError`` for a
     point outside the hull or on its boundary (where the cell is unbounded)."""
     code = _code(method)
-    _, _, where, qx, qy = tin._queries(np.asarray([x]), np.asarray([y]), True)
-    ids, raw = _natural.coordinates(
-        tin._x,
-        tin._y,
-        tin.triangles,
-        tin.neighbors,
-        circumcircles(tin),
-        where[0],
-        qx[0],
-        qy[0],
-        code,
-    )
+    q = mesh.queries(np.asarray([x]), np.asarray([y]), True)
+    ids, raw = _natural.coordinates(*_kernel_plane(mesh), q.where[0], q.qx[0], q.qy[0], code)
     total = float(raw.sum())
     if not (np.isfinite(total) and total > 0.0):
         raise ValueError(
@@ -103,7 +120,7 @@ def natural_coordinates(
 
 
 def natural_cells(
-    tin: TIN,
+    mesh: LiftedMesh,
     method: str,
     owner: np.ndarray,
     linear: np.ndarray,
@@ -113,15 +130,39 @@ def natural_cells(
 
     ``owner`` and ``linear`` are the scan's triangle per cell (``>= 0`` has a value) and
     linear elevation (z units) of the window; ``grid`` is ``(left, top, xres, yres,
-    row_off, col_off)`` in the TIN's local units. Cells on the hull boundary keep their
+    row_off, col_off)`` in the mesh's local units. Cells on the hull boundary keep their
     linear value (the limit of natural-neighbour coordinates there)."""
     code = _code(method)
     out = np.full(owner.shape, np.nan)
-    mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors, circumcircles(tin))
     bands = max(1, min(numba.get_num_threads(), owner.shape[0], owner.size // 20_000))
-    _natural.natural_window(*mesh, owner, grid, code, out, bands)
-    if tin.frame.z_scale != 1.0:
-        out /= tin.frame.z_scale
+    _natural.natural_window(*_kernel_mesh(mesh), owner, grid, code, out, bands)
+    if mesh.frame.z_scale != 1.0:
+        out /= mesh.frame.z_scale
     on_hull = np.isnan(out) & (owner >= 0)
     out[on_hull] = linear[on_hull]
     return out
+
+
+def support_triangles(
+    mesh: LiftedMesh, owner: np.ndarray, grid: tuple[float, float, float, float, int, int]
+) -> np.ndarray:
+    """(m,) bool: the triangles the natural-neighbour values of the window's cells rest
+    on (each cell's cavity and the triangles across its boundary; see
+    :func:`tin.interpolate._natural.support_triangles`). ``owner`` and ``grid`` are as
+    in :func:`natural_cells`."""
+    used = np.zeros(mesh.n_triangles, dtype=bool)
+    return _natural.support_triangles(*_kernel_plane(mesh), owner, grid, used)
+
+
+def support_certified(
+    mesh: LiftedMesh,
+    owner: np.ndarray,
+    grid: tuple[float, float, float, float, int, int],
+    good: np.ndarray,
+    hull_ok: np.ndarray,
+) -> np.ndarray:
+    """Per cell of the window: whether every triangle its value rests on is ``good``
+    and every hull edge of its cavity is ``hull_ok`` ((m, 3), per triangle edge)."""
+    rests = np.zeros(owner.shape, dtype=bool)
+    _natural.support_certified(*_kernel_plane(mesh), owner, grid, good, hull_ok, rests)
+    return rests

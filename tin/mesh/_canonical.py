@@ -4,11 +4,11 @@ Each triangle is rotated to start at its lexicographically smallest vertex (by x
 y, in input coordinates; vertices are distinct XY positions). The rotation keeps the CCW
 order, and each triangle's neighbours turn with it (neighbour ``k`` stays across the
 edge opposite vertex ``k``). It makes every formula that reads "the first vertex"
-(:func:`tin.surface.gradients.plane_gradient`, the scan's plane evaluation) depend on the
+(:func:`tin.mesh.gradients.plane_gradient`, the scan's plane evaluation) depend on the
 triangle only, never on how a triangulation happened to store it.
 
 Vertices are numbered in order of first use by the triangles
-(:func:`tin.surface._numbering.first_reference_order`): consecutive triangles are mostly
+(:func:`tin.mesh._numbering.first_reference_order`): consecutive triangles are mostly
 neighbours, so the rotation, and every later pass, reads nearby memory.
 """
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from tin.surface._numbering import first_reference_order
+from tin.mesh._numbering import first_reference_order
 
 __all__ = ["canonical_mesh"]
 

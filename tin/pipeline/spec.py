@@ -19,8 +19,7 @@ from tin.io.las import DEFAULT_CHUNK, GROUND_CLASS, LAS_SUFFIXES, NOISE_CLASSES,
 from tin.io.raster_points import RASTER_SUFFIXES
 from tin.io.text import DELIMITERS
 from tin.raster import GEOTIFF_DTYPES, GEOTIFF_SUFFIXES
-from tin.surface.mesh import EXPORT_FORMATS
-from tin.surface.options import (
+from tin.surface.bands import (
     BANDS,
     DUPLICATE_POLICIES,
     IDW_DEFAULTS,
@@ -28,6 +27,7 @@ from tin.surface.options import (
     SLOPE_METHODS,
     SLOPE_UNITS,
 )
+from tin.surface.export import EXPORT_FORMATS
 
 if TYPE_CHECKING:
     from tin.pipeline.model import Stage

@@ -37,31 +37,20 @@ def _stage(pipeline: Pipeline, kind: str) -> Stage | None:
 
 
 def _targets(pipeline: Pipeline, state: RunState) -> tuple[list[Stage], list[Any]]:
-    from tin.surface.model import BandOptions
+    from tin.surface.bands import RasterSpec
     from tin.tiling.run import RasterTarget
 
     stages = [s for s in pipeline.stages if s.type == "write.raster"]
     targets = []
     for stage in stages:
         o = stage.options
-        try:
-            options = BandOptions.checked(
-                o["band"], o["slope_method"], o["units"], o["azimuth"], o["altitude"], 1.0,
-                o["method"],
-            )  # fmt: skip
+        try:  # the spec the in-memory stage builds; the run's max_edge is resolved once
+            spec = RasterSpec.from_mapping({**o, "max_edge": None})
         except ValueError as exc:
             raise PipelineError(stage.label, str(exc)) from None
         path = state.staging.temp_path(o["path"])
         targets.append(
-            RasterTarget(
-                path,
-                options,
-                o["dtype"],
-                o["nodata"],
-                o["cog"],
-                final=o["path"],
-                layout=o["layout"],
-            )  # fmt: skip
+            RasterTarget(path, spec, o["dtype"], o["cog"], final=o["path"], layout=o["layout"])
         )
     return stages, targets
 
@@ -69,16 +58,15 @@ def _targets(pipeline: Pipeline, state: RunState) -> tuple[list[Stage], list[Any
 def _quicklook_targets(pipeline: Pipeline, folder: Path) -> list[Any]:
     """For each write.png stage, a hillshade and a slope (degrees) COG in ``folder``: the
     quicklook is drawn from their overviews once the tiles are done."""
-    from tin.surface.model import BandOptions
+    from tin.surface.bands import RasterSpec
     from tin.tiling.run import RasterTarget
 
     targets = []
     pngs = sum(s.type == "write.png" for s in pipeline.stages)
     for n in range(pngs):
         for band in ("hillshade", "slope"):
-            options = BandOptions.checked(band, "tin", "degrees", 315.0, 45.0, 1.0)
             path = folder / f"{n}_{band}.tif"
-            targets.append(RasterTarget(path, options, "float32", math.nan, cog=True))
+            targets.append(RasterTarget(path, RasterSpec(band=band), "float32", cog=True))
     return targets
 
 
@@ -180,7 +168,6 @@ def _stage_tile_rasters(
     from affine import Affine
 
     from tin.raster.geotiff import write_vrt
-    from tin.surface.model import _band_unit
 
     vrt: Path = stage.options["path"]
     tiles = []
@@ -194,8 +181,8 @@ def _stage_tile_rasters(
     transform = Affine(grid.xres, 0.0, grid.grid.left, 0.0, -grid.yres, grid.grid.top)
     write_vrt(
         target.path, tiles, width=grid.ncols, height=grid.nrows, transform=transform,
-        crs=done.crs, dtype=target.dtype, nodata=target.nodata, band=target.options.band,
-        units=_band_unit(target.options), overwrite=True,
+        crs=done.crs, dtype=target.dtype, nodata=target.spec.nodata, band=target.spec.band,
+        units=target.spec.unit, overwrite=True,
     )  # fmt: skip
     state.outputs.append((stage, vrt))
     return f"{stage.options['band']} -> {len(tiles)} tile GeoTIFFs and {vrt.name}"

@@ -24,8 +24,8 @@ from tin.pipeline.config import Document, Override
 from tin.pipeline.errors import ConfigError, Problem
 from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES, StageSpec
+from tin.raster.grid import is_whole_cells
 from tin.suggest import closest, did_you_mean
-from tin.surface.options import is_whole_cells
 
 __all__ = ["build_pipeline"]
 

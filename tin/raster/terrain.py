@@ -15,7 +15,8 @@ Conventions (the same as GDAL's ``gdaldem``)
   sun at ``azimuth`` (degrees clockwise from north, default 315 = north-west) and
   ``altitude`` (degrees above the horizon, default 45): the formula of
   ``gdaldem hillshade``, whose Byte output is this value rounded (0 is its nodata).
-* **Horn's method** estimates the gradient of a raster from the 3x3 window around each cell,
+* **Horn's method** estimates the gradient of a raster from the 3x3 window around each cell
+  (the compiled kernel is in ``_horn``, loaded on first use),
   exactly as ``gdaldem`` does by default: a cell gets a value only when it and all eight
   neighbours are valid, so the outermost ring of the raster and the ring next to nodata
   are nodata (``gdaldem`` without ``-compute_edges``).
@@ -26,12 +27,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
-
-from tin.surface.options import SLOPE_UNITS
 
 __all__ = [
+    "HILLSHADE_ALTITUDE",
+    "HILLSHADE_AZIMUTH",
     "SLOPE_UNITS",
+    "check_units",
     "aspect_from_gradient",
     "hillshade_from_gradient",
     "horn_gradient",
@@ -39,7 +40,18 @@ __all__ = [
 ]
 
 
+SLOPE_UNITS = ("degrees", "percent")
+"""Units of the slope band."""
+
+HILLSHADE_AZIMUTH = 315.0
+"""The default sun of a hillshade: azimuth in degrees clockwise from north (gdaldem's)."""
+
+HILLSHADE_ALTITUDE = 45.0
+"""The default sun of a hillshade: altitude in degrees above the horizon (gdaldem's)."""
+
+
 def check_units(units: str) -> None:
+    """``ValueError`` unless ``units`` is one of :data:`SLOPE_UNITS`."""
     if units not in SLOPE_UNITS:
         raise ValueError(f"slope units must be one of {SLOPE_UNITS}, got {units!r}")
 
@@ -67,7 +79,10 @@ def aspect_from_gradient(gx: np.ndarray, gy: np.ndarray, flat: float = np.nan) -
 
 
 def hillshade_from_gradient(
-    gx: np.ndarray, gy: np.ndarray, azimuth: float = 315.0, altitude: float = 45.0
+    gx: np.ndarray,
+    gy: np.ndarray,
+    azimuth: float = HILLSHADE_AZIMUTH,
+    altitude: float = HILLSHADE_ALTITUDE,
 ) -> np.ndarray:
     """Hillshade in ``[1, 255]`` (see the module notes); NaN gradients give NaN."""
     az = math.radians(azimuth)
@@ -76,21 +91,6 @@ def hillshade_from_gradient(
     sun_dot = math.sin(alt) - math.cos(alt) * (gx * math.sin(az) + gy * math.cos(az))
     cos_incidence = sun_dot / np.sqrt(1.0 + gx * gx + gy * gy)
     return 1.0 + 254.0 * np.maximum(cos_incidence, 0.0)
-
-
-@njit(cache=True)
-def _horn(elev: np.ndarray, xres: float, yres: float, gx: np.ndarray, gy: np.ndarray) -> None:
-    rows, cols = elev.shape
-    for i in range(1, rows - 1):
-        for j in range(1, cols - 1):
-            a, b, c = elev[i - 1, j - 1], elev[i - 1, j], elev[i - 1, j + 1]
-            d, e, f = elev[i, j - 1], elev[i, j], elev[i, j + 1]
-            g, h, k = elev[i + 1, j - 1], elev[i + 1, j], elev[i + 1, j + 1]
-            s = a + b + c + d + e + f + g + h + k
-            if math.isnan(s):  # any NaN (or +inf and -inf) in the window
-                continue
-            gx[i, j] = ((c + 2.0 * f + k) - (a + 2.0 * d + g)) / (8.0 * xres)
-            gy[i, j] = ((a + 2.0 * b + c) - (g + 2.0 * h + k)) / (8.0 * yres)
 
 
 def horn_gradient(elevation: np.ndarray, xres: float, yres: float) -> tuple[np.ndarray, np.ndarray]:
@@ -105,7 +105,9 @@ def horn_gradient(elevation: np.ndarray, xres: float, yres: float) -> tuple[np.n
         raise ValueError(f"elevation must be a 2-D array, got shape {elev.shape}")
     if not (xres > 0 and yres > 0):
         raise ValueError(f"cell sizes must be positive, got xres={xres!r}, yres={yres!r}")
+    from tin.raster._horn import horn_kernel
+
     gx = np.full(elev.shape, np.nan)
     gy = np.full(elev.shape, np.nan)
-    _horn(elev, float(xres), float(yres), gx, gy)
+    horn_kernel(elev, float(xres), float(yres), gx, gy)
     return gx, gy

@@ -15,10 +15,10 @@ a rounding error can only cost a bigger buffer, never a wrong cell.
 A cell is then certified when
 
 * its owner in the tile (the triangle under its centre, by the scan's +x rule, see
-  :mod:`tin.surface._scan`) is a certified triangle that owns it by that rule: the global
+  :mod:`tin.mesh.scan`) is a certified triangle that owns it by that rule: the global
   run gives the cell the same triangle, and with the run's one
-  :class:`~tin.surface.LocalFrame` and the triangle's canonical vertex order
-  (:class:`tin.surface.TIN`) the same bits;
+  :class:`~tin.mesh.LocalFrame` and the triangle's canonical vertex order
+  (:class:`tin.mesh.LiftedMesh`) the same bits;
 * or no triangle of the tile covers it and its centre lies outside the convex hull of all
   the points (exact test): nodata in both runs;
 * or the tile holds every point: its TIN is then the global TIN.
@@ -41,10 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from tin.mesh.lifted import LiftedMesh
+from tin.mesh.scan import INSIDE, cell_centre, cell_cover, scan_edge
 from tin.predicates import orient2d
 from tin.raster import Bounds
-from tin.surface._scan import INSIDE, _centre, _cover, _edge
-from tin.surface.model import TIN
 
 __all__ = ["convex_hull", "certified_triangles", "certified_cells", "window_certified"]
 
@@ -98,11 +98,11 @@ def _outside_hull(
     outside the closed CCW polygon ``hx, hy`` (local coordinates of the grid)."""
     m = hx.shape[0]
     for i in range(owner.shape[0]):
-        cy = _centre(top, i + row_off, -yres)
+        cy = cell_centre(top, i + row_off, -yres)
         for j in range(owner.shape[1]):
             if owner[i, j] != -1:
                 continue
-            cx = _centre(left, j + col_off, xres)
+            cx = cell_centre(left, j + col_off, xres)
             for k in range(m):
                 kk = k + 1 if k + 1 < m else 0
                 if orient2d(hx[k], hy[k], hx[kk], hy[kk], cx, cy) < 0.0:
@@ -126,19 +126,19 @@ def _owned_by_rule(
     out: np.ndarray,
 ) -> None:
     """``out[i, j]`` = True where the owner ``t >= 0`` holds the centre by the +x rule
-    (not only as a hull-only triangle, see :mod:`tin.surface._scan`)."""
+    (not only as a hull-only triangle, see :mod:`tin.mesh.scan`)."""
     for i in range(owner.shape[0]):
-        cy = _centre(top, i + row_off, -yres)
+        cy = cell_centre(top, i + row_off, -yres)
         for j in range(owner.shape[1]):
             t = owner[i, j]
             if t < 0:
                 continue
             a, b, c = tri[t, 0], tri[t, 1], tri[t, 2]
-            e0 = _edge(x, y, b, c, nbr[t, 0] < 0)
-            e1 = _edge(x, y, c, a, nbr[t, 1] < 0)
-            e2 = _edge(x, y, a, b, nbr[t, 2] < 0)
-            cx = _centre(left, j + col_off, xres)
-            out[i, j] = _cover(e0, e1, e2, cx, cy) == INSIDE
+            e0 = scan_edge(x, y, b, c, nbr[t, 0] < 0)
+            e1 = scan_edge(x, y, c, a, nbr[t, 1] < 0)
+            e2 = scan_edge(x, y, a, b, nbr[t, 2] < 0)
+            cx = cell_centre(left, j + col_off, xres)
+            out[i, j] = cell_cover(e0, e1, e2, cx, cy) == INSIDE
 
 
 # ---------------------------------------------------------------- circumdisks
@@ -330,7 +330,7 @@ def certified_triangles(
 
 # ---------------------------------------------------------------- cells
 def certified_cells(
-    tin: TIN | None,
+    mesh: LiftedMesh | None,
     held: Region,
     owner: np.ndarray,
     scanned: tuple[int, ...],
@@ -341,7 +341,7 @@ def certified_cells(
 ) -> np.ndarray:
     """Per scanned cell: is its value (and owner) certified? (See the module notes.)
 
-    ``tin`` is the tile's TIN of the points ``held`` holds (None when it has none),
+    ``mesh`` is the tile's TIN mesh of the points ``held`` holds (None when it has none),
     ``owner`` the scan's owner of each cell of the window ``scanned`` (row_off, col_off,
     rows, cols), ``local_grid`` the grid's ``(left, top, xres, yres)`` in the run's local
     frame, ``hull`` the CCW convex hull of all the run's points in that frame. ``need``
@@ -351,26 +351,27 @@ def certified_cells(
     row_off, col_off = scanned[0], scanned[1]
     ok = np.zeros(owner.shape, dtype=bool)
     _outside_hull(hull[0], hull[1], left, top, xres, yres, row_off, col_off, owner, ok)
-    if tin is None:
+    if mesh is None:
         return ok
     by_rule = np.zeros(owner.shape, dtype=bool)
     _owned_by_rule(
-        tin._x, tin._y, tin.triangles, tin.neighbors, left, top, xres, yres, row_off, col_off,
+        mesh.local_x, mesh.local_y, mesh.triangles, mesh.neighbors, left, top, xres, yres,
+        row_off, col_off,
         owner, by_rule,
     )  # fmt: skip
     removed = owner <= -2
     by_rule |= removed  # a removed triangle claims only the cells it owns by the rule
     tri = np.where(removed, -2 - owner, owner)
-    seen = np.zeros(tin.n_triangles, dtype=bool)
+    seen = np.zeros(mesh.n_triangles, dtype=bool)
     seen[tri[tri >= 0]] = True
     used = np.flatnonzero(seen)
-    good = np.zeros(tin.n_triangles, dtype=bool)
-    good[used] = certified_triangles(tin.vertices[:, :2][tin.triangles[used]], held, need)
+    good = np.zeros(mesh.n_triangles, dtype=bool)
+    good[used] = certified_triangles(mesh.xy[mesh.triangles[used]], held, need)
     return ok | (by_rule & (tri >= 0) & good[np.maximum(tri, 0)])
 
 
 def natural_cells_certified(
-    tin: TIN | None,
+    mesh: LiftedMesh | None,
     held: Region,
     owner: np.ndarray,
     scanned: tuple[int, ...],
@@ -382,28 +383,25 @@ def natural_cells_certified(
     """:func:`certified_cells` for natural-neighbour values (Sibson or Laplace): a cell
     needs, besides its owner, every triangle its value rests on certified (its cavity
     and the triangles across the cavity's boundary, see
-    :func:`tin.analysis._natural.support_triangles`), and the cavity's hull edges on the
+    :func:`tin.interpolate._natural.support_triangles`), and the cavity's hull edges on the
     global hull. The local cavity is then the global one, and the value the same bits.
     """
-    ok = certified_cells(tin, held, owner, scanned, local_grid=local_grid, hull=hull, need=need)
-    if tin is None or not (owner >= 0).any():
+    ok = certified_cells(mesh, held, owner, scanned, local_grid=local_grid, hull=hull, need=need)
+    if mesh is None or not (owner >= 0).any():
         return ok
-    from tin.analysis import _natural
-    from tin.analysis.natural import circumcircles
+    from tin.interpolate.natural import support_certified, support_triangles
 
     left, top, xres, yres = local_grid
     grid = (left, top, xres, yres, scanned[0], scanned[1])
-    mesh = (tin._x, tin._y, tin.triangles, tin.neighbors, circumcircles(tin))
-    used = _natural.support_triangles(*mesh, owner, grid, np.zeros(tin.n_triangles, bool))
-    good = np.zeros(tin.n_triangles, dtype=bool)
+    used = support_triangles(mesh, owner, grid)
+    good = np.zeros(mesh.n_triangles, dtype=bool)
     at = np.flatnonzero(used)
-    good[at] = certified_triangles(tin.vertices[:, :2][tin.triangles[at]], held, need)
-    hull_ok = np.zeros(tin.triangles.shape, dtype=bool)
-    for t, k in zip(*np.nonzero((tin.neighbors < 0) & used[:, None]), strict=True):
-        a, b = tin.triangles[t, (k + 1) % 3], tin.triangles[t, (k + 2) % 3]
-        hull_ok[t, k] = _on_global_hull(tin._x, tin._y, a, b, hull[0], hull[1])
-    rests = np.zeros(owner.shape, dtype=bool)
-    _natural.support_certified(*mesh, owner, grid, good, hull_ok, rests)
+    good[at] = certified_triangles(mesh.xy[mesh.triangles[at]], held, need)
+    hull_ok = np.zeros(mesh.triangles.shape, dtype=bool)
+    for t, k in zip(*np.nonzero((mesh.neighbors < 0) & used[:, None]), strict=True):
+        a, b = mesh.triangles[t, (k + 1) % 3], mesh.triangles[t, (k + 2) % 3]
+        hull_ok[t, k] = _on_global_hull(mesh.local_x, mesh.local_y, a, b, hull[0], hull[1])
+    rests = support_certified(mesh, owner, grid, good, hull_ok)
     return ok & (rests | (owner < 0))
 
 
@@ -437,7 +435,7 @@ def _on_global_hull(x, y, a, b, hx, hy):  # type: ignore[no-untyped-def]
 
 
 def stars_certified(
-    tin: TIN,
+    mesh: LiftedMesh,
     in_core: np.ndarray,
     held: Region,
     *,
@@ -451,29 +449,29 @@ def stars_certified(
     global hull: the triangles around the vertex then close a full cycle, or run from one
     global hull edge to the other, exactly as in the global triangulation.
     """
-    tri, nbr = tin.triangles, tin.neighbors
+    tri, nbr = mesh.triangles, mesh.neighbors
     touches = np.asarray(in_core[tri].any(axis=1), dtype=bool)
     if not touches.any():
         return True
     used = np.flatnonzero(touches)
-    p = tin.vertices[:, :2][tri[used]]
+    p = mesh.xy[tri[used]]
     if not certified_triangles(p, held, need).all():
         return False
     for t, k in zip(*np.nonzero((nbr < 0) & touches[:, None]), strict=True):
         a, b = tri[t, (k + 1) % 3], tri[t, (k + 2) % 3]
         if (in_core[a] or in_core[b]) and not _on_global_hull(
-            tin._x, tin._y, a, b, hull[0], hull[1]
+            mesh.local_x, mesh.local_y, a, b, hull[0], hull[1]
         ):
             return False
     return True
 
 
-def lowest_vertex_in(tin: TIN, in_core: np.ndarray) -> np.ndarray:
+def lowest_vertex_in(mesh: LiftedMesh, in_core: np.ndarray) -> np.ndarray:
     """Triangles whose lexicographically lowest vertex (by x, then y) is flagged
     ``in_core``: the triangles a tile writes, so that each global triangle is written by
     exactly one tile."""
-    tri = tin.triangles
-    x, y = tin.vertices[:, 0], tin.vertices[:, 1]
+    tri = mesh.triangles
+    x, y = mesh.xy[:, 0], mesh.xy[:, 1]
     lowest = tri[:, 0].copy()
     for k in (1, 2):
         v = tri[:, k]

@@ -12,13 +12,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from tin._checks import real_number
-from tin.raster import Bounds
-from tin.surface.model import LocalFrame
-from tin.surface.options import is_whole_cells
+from tin.mesh.frame import LocalFrame
+from tin.raster.grid import Grid, Window, is_whole_cells
+from tin.raster.raster import BoundingBox as Bounds
 
 __all__ = ["TileGrid", "Window"]
-
-Window = tuple[int, int, int, int]  # (row_off, col_off, rows, cols) of the output grid
 
 
 @dataclass(frozen=True)
@@ -49,6 +47,11 @@ class TileGrid:
         return cls(grid, xres, yres, cells[0], cells[1])
 
     @property
+    def output(self) -> Grid:
+        """The output grid the tiles cut."""
+        return Grid(self.grid, self.xres, self.yres)
+
+    @property
     def nrows(self) -> int:
         """Rows of cells of the output grid."""
         return int(round((self.grid.top - self.grid.bottom) / self.yres))
@@ -71,31 +74,16 @@ class TileGrid:
                     min(self.tile_rows, self.nrows - r0),
                     min(self.tile_cols, self.ncols - c0),
                 )
-                yield f"r{i}c{j}", (r0, c0, rows, cols)
+                yield f"r{i}c{j}", Window(r0, c0, rows, cols)
 
-    def bounds_of(self, window: Window) -> Bounds:
+    def bounds_of(self, window: tuple[int, int, int, int]) -> Bounds:
         """The rectangle (CRS units) covered by the cells of ``window``."""
-        r0, c0, rows, cols = window
-        g = self.grid
-        return Bounds(
-            g.left + c0 * self.xres,
-            g.top - (r0 + rows) * self.yres,
-            g.left + (c0 + cols) * self.xres,
-            g.top - r0 * self.yres,
-        )
+        return self.output.bounds_of(window)
 
-    def ring(self, window: Window) -> Window:
+    def ring(self, window: tuple[int, int, int, int]) -> Window:
         """``window`` and a ring of one cell around it, clipped to the grid."""
-        r0, c0 = max(window[0] - 1, 0), max(window[1] - 1, 0)
-        r1 = min(window[0] + window[2] + 1, self.nrows)
-        c1 = min(window[1] + window[3] + 1, self.ncols)
-        return (r0, c0, r1 - r0, c1 - c0)
+        return self.output.ring(window)
 
     def local(self, frame: LocalFrame) -> tuple[float, float, float, float]:
         """``(left, top, xres, yres)`` of the grid in the local coordinates of ``frame``."""
-        return (
-            (self.grid.left - frame.origin_x) * frame.xy_scale,
-            (self.grid.top - frame.origin_y) * frame.xy_scale,
-            self.xres * frame.xy_scale,
-            self.yres * frame.xy_scale,
-        )
+        return self.output.local(frame)

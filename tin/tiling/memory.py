@@ -16,20 +16,43 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from affine import Affine
 
 from tin._checks import real_number
 from tin.crs import as_crs
 from tin.errors import DegenerateInputError
-from tin.raster import Bounds, Raster
-from tin.surface.model import TIN, BandOptions, LocalFrame, grid_bounds, local_frame
-from tin.surface.options import DUPLICATE_POLICIES
+from tin.mesh.frame import LocalFrame, local_frame
+from tin.raster.grid import Grid, resolution_pair
+from tin.raster.raster import BoundingBox as Bounds
+from tin.raster.raster import Raster
+from tin.surface.bands import DUPLICATE_POLICIES, RasterSpec
 from tin.tiling.certify import BinGrid, Region, convex_hull
 from tin.tiling.grid import TileGrid
 from tin.tiling.task import TileContext, compute_tile
 from tin.units import require_projected_points
 
-__all__ = ["TileReport", "rasterize_tiled", "first_buffer", "hull_in_frame"]
+__all__ = [
+    "TILED_METHODS",
+    "TileReport",
+    "check_tileable",
+    "first_buffer",
+    "hull_in_frame",
+    "rasterize_tiled",
+]
+
+TILED_METHODS = ("linear", "natural", "laplace")
+"""The interpolation methods a tile can certify: a cell's value rests on triangles (its
+own, or its natural-neighbour cavity). ``nearest`` and ``idw`` rest on the k nearest
+vertices, which no certificate here bounds."""
+
+
+def check_tileable(spec: RasterSpec, key: str = "method") -> None:
+    """``ValueError`` naming ``key`` when tiles cannot certify ``spec.method``."""
+    if not spec.point_band and spec.method not in TILED_METHODS:
+        raise ValueError(
+            f"{key} = {spec.method!r} cannot run in tiles (a tile cannot certify "
+            f"{spec.method!r} values); use one of {TILED_METHODS}, or run in memory"
+        )
+
 
 _AUTO_SPACINGS = 4.0  # buffer="auto": this many mean point spacings
 BINS_PER_TILE = 8  # bins of the run's BinGrid along a tile's side
@@ -145,18 +168,19 @@ def _context(
     bounds: Any,
     tile_size: Any,
     origin: tuple[float, float] | None,
-    options: BandOptions,
-    max_edge: float | None,
+    spec: RasterSpec,
     duplicate_policy: str,
     certify: bool,
 ) -> tuple[TileContext, ArraySource, Bounds]:
     """Check the run's arguments; what its tiles share, where they read their points
     and the points' bounding box."""
     check_duplicate_policy(duplicate_policy)
-    if max_edge is not None:
-        max_edge = real_number("max_edge", max_edge, positive=True)
-    xres, yres = TIN._resolution(resolution)
-    tiles = TileGrid.checked(grid_bounds(bounds, points[:, :2], xres, yres), xres, yres, tile_size)
+    if spec.max_edge == "auto":
+        raise ValueError('max_edge="auto" needs the whole TIN: give a length in CRS units')
+    max_edge = spec.max_edge_length(lambda: None)
+    xres, yres = resolution_pair(resolution)
+    grid = Grid.of(bounds, points[:, :2], xres, yres).bounds
+    tiles = TileGrid.checked(grid, xres, yres, tile_size)
     frame = local_frame(points[:, :2], points[:, 2], origin)
     hull_x, hull_y = hull_in_frame(points[:, :2], frame)
     lo, hi = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
@@ -164,13 +188,12 @@ def _context(
     side = min(tiles.tile_cols * xres, tiles.tile_rows * yres) / BINS_PER_TILE
     source = ArraySource(points, math.floor(box.left), math.floor(box.bottom), side)
     ctx = TileContext(
-        tiles, frame, source.grid, hull_x, hull_y, (options,), max_edge, duplicate_policy,
+        tiles, frame, source.grid, hull_x, hull_y, (spec,), max_edge, duplicate_policy,
         points.shape[0], certify,
     )  # fmt: skip
     return ctx, source, box
 
 
-# Longer than 80 lines only because its signature lists TIN.rasterize's options, one a line.
 def rasterize_tiled(
     xyz: Any,
     resolution: float | tuple[float, float],
@@ -178,32 +201,27 @@ def rasterize_tiled(
     tile_size: float,
     buffer: float | str = "auto",
     bounds: tuple[float, float, float, float] | None = None,
-    band: str = "elevation",
-    max_edge: float | None = None,
-    nodata: float = np.nan,
     crs: Any = None,
     origin: tuple[float, float] | None = None,
     duplicate_policy: str = "first",
-    slope_method: str = "tin",
-    units: str = "degrees",
-    azimuth: float = 315.0,
-    altitude: float = 45.0,
-    z_factor: float = 1.0,
-    _certify: bool = True,
+    certify: bool = True,
+    spec: RasterSpec | None = None,
+    **options: Any,
 ) -> tuple[Raster, TileReport]:
     """Rasterize the TIN of ``xyz`` (n, 3) tile by tile, certified equal to one global run.
 
     The result is bit-identical to ``TIN.from_points(xyz, origin=origin,
-    duplicate_policy=...).rasterize(resolution, bounds=bounds, band=band, ...)`` (see
-    :mod:`tin.tiling.certify` for why), while each TIN holds only a tile's points.
+    duplicate_policy=...).rasterize(resolution, bounds=bounds, spec=spec, **options)``
+    (see :mod:`tin.tiling.certify` for why), while each TIN holds only a tile's points.
 
     Parameters
     ----------
     xyz : array-like (n, 3)
         Points in CRS units (x, y, z).
-    resolution, bounds, band, max_edge, nodata, slope_method, units, azimuth, altitude,
-    z_factor :
-        As in :meth:`tin.surface.TIN.rasterize`; the grid is the same.
+    resolution, bounds, spec, options :
+        As in :meth:`tin.TIN.rasterize`; the grid is the same. ``max_edge`` is a length
+        (``"auto"`` needs the whole TIN), and ``method`` is ``"linear"``, ``"natural"``
+        or ``"laplace"`` (tiles cannot certify ``"nearest"`` and ``"idw"``).
     tile_size : float
         Side of a tile in CRS units, a whole number of cells along x and y. Tiles start at
         the grid's top-left corner; the last row and column of tiles may be smaller.
@@ -217,22 +235,24 @@ def rasterize_tiled(
         The run's local origin (default: the floor of the minimum x and y); with the
         run's power-of-two scales it makes the :class:`LocalFrame` every tile computes in.
     duplicate_policy : str
-        As in :class:`tin.surface.TIN` (every XY duplicate of a point lands in the same
-        tiles, in input order, so the choice is the global one).
+        As in :class:`tin.TIN` (every XY duplicate of a point lands in the same tiles, in
+        input order, so the choice is the global one).
+    certify : bool
+        False makes each tile trust its first buffer (no certificate, no growth): only
+        for showing what certification prevents, as the tests do.
 
     Returns
     -------
     (Raster, TileReport)
     """
     started = time.perf_counter()
-    nodata = real_number("nodata", nodata, allow_nan=True)
-    options = BandOptions.checked(band, slope_method, units, azimuth, altitude, z_factor)
+    spec = RasterSpec.of(spec, **options)
+    check_tileable(spec)
     points = _as_xyz(xyz)
-    require_projected_points(as_crs(crs), band, points[:, :2])  # no slope of degrees
+    require_projected_points(as_crs(crs), spec.band, points[:, :2])  # no slope of degrees
     ctx, source, box = _context(
-        points, resolution, bounds, tile_size, origin, options, max_edge, duplicate_policy,
-        _certify,
-    )  # fmt: skip
+        points, resolution, bounds, tile_size, origin, spec, duplicate_policy, certify
+    )
     tiles = ctx.tiles
     first = first_buffer(buffer, box, points.shape[0])
     out = np.full((tiles.nrows, tiles.ncols), np.nan)
@@ -246,11 +266,10 @@ def rasterize_tiled(
         grown += tile.growth_steps > 0
         attempts += tile.attempts
         widest, most = max(widest, tile.buffer), max(most, tile.most_points)
-    data = np.where(np.isnan(out), nodata, out)
-    g = tiles.grid
+    data = np.where(np.isnan(out), spec.nodata, out)
     raster = Raster(
-        data, Affine(tiles.xres, 0.0, g.left, 0.0, -tiles.yres, g.top), crs=crs, nodata=nodata,
-        band=band,
+        data, tiles.output.transform, crs=crs, nodata=spec.nodata, band=spec.band,
+        units=spec.unit,
     )  # fmt: skip
     report = TileReport(count, grown, attempts, first, widest, most, time.perf_counter() - started)
     return raster, report

@@ -32,11 +32,19 @@ from typing import Any
 
 import numpy as np
 
+from tin.mesh.frame import local_frame
 from tin.raster import Bounds
-from tin.surface.model import BandOptions, grid_bounds, local_frame
+from tin.raster.grid import Grid, resolution_pair
+from tin.surface.bands import RasterSpec
 from tin.tiling.certify import BinGrid, Region
 from tin.tiling.grid import TileGrid, Window
-from tin.tiling.memory import BINS_PER_TILE, check_duplicate_policy, first_buffer, hull_in_frame
+from tin.tiling.memory import (
+    BINS_PER_TILE,
+    check_duplicate_policy,
+    check_tileable,
+    first_buffer,
+    hull_in_frame,
+)
 from tin.tiling.task import TileContext, TileMesh, compute_tile
 from tin.units import require_projected_points
 
@@ -50,9 +58,8 @@ class RasterTarget:
     """One output raster of a tiled run: where to write it and what it holds."""
 
     path: Path
-    options: BandOptions
+    spec: RasterSpec
     dtype: str = "float32"
-    nodata: float = math.nan
     cog: bool = False
     final: Path | None = None  # where ``path`` goes at the end (default: ``path`` itself)
     layout: str = "mosaic"  # or "tiles": a GeoTIFF per tile (TiledResult.tile_rasters)
@@ -150,7 +157,7 @@ def mesh_file(out_dir: Path, key: str) -> Path:
 def _save_mesh(job: TileJob, mesh: TileMesh) -> None:
     import pyproj
 
-    from tin.surface.mesh import write_ply
+    from tin.surface.export import write_ply
 
     if mesh.triangles.shape[0] == 0:
         return
@@ -235,18 +242,18 @@ def _context(
     """What every tile shares, from the streaming pass's summary and the store: the grid
     (as :meth:`TIN.rasterize` would make it for all the points), the run's frame, the
     store's bins and the global hull."""
-    from tin.surface.model import TIN
 
     check_duplicate_policy(run.duplicate_policy)
-    xres, yres = TIN._resolution(run.resolution)
+    xres, yres = resolution_pair(run.resolution)
     xmin, ymin, xmax, ymax = summary.data_box
     corners = np.array([[xmin, ymin], [xmax, ymax]], dtype=np.float64)
-    tiles = TileGrid.checked(grid_bounds(run.bounds, corners, xres, yres), xres, yres, tile_size)
+    grid = Grid.of(run.bounds, corners, xres, yres).bounds
+    tiles = TileGrid.checked(grid, xres, yres, tile_size)
     frame = local_frame(corners, np.array([summary.z_min, summary.z_max]), run.origin)
     hull_x, hull_y = hull_in_frame(np.asarray(summary.hull_candidates, dtype=np.float64), frame)
     bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins())
     return TileContext(
-        tiles, frame, bins, hull_x, hull_y, tuple(t.options for t in targets),
+        tiles, frame, bins, hull_x, hull_y, tuple(t.spec for t in targets),
         resolved_max_edge(run.max_edge, summary.points, hull_x, hull_y, frame.xy_scale),
         run.duplicate_policy, summary.points, mesh=run.mesh is not None,
     )  # fmt: skip
@@ -256,18 +263,18 @@ def resolved_max_edge(
     max_edge: float | str | None, points: int, hull_x: np.ndarray, hull_y: np.ndarray, scale: float
 ) -> float | None:
     """``max_edge`` as a length or None; ``"auto"`` from the whole run, as an in-memory run
-    gets it (:func:`tin.surface.options.auto_max_edge`): the points streamed and the area
+    gets it (:func:`tin.surface.bands.auto_max_edge`): the points streamed and the area
     of their hull (CCW corners ``hull_x, hull_y`` in a frame of XY scale ``scale``)."""
     if max_edge != "auto":
         return None if max_edge is None else float(max_edge)
-    from tin.surface.options import auto_max_edge
+    from tin.surface.bands import auto_max_edge
 
     twice = float(np.dot(hull_x, np.roll(hull_y, -1)) - np.dot(np.roll(hull_x, -1), hull_y))
     return auto_max_edge(points, 0.5 * twice / (scale * scale))
 
 
 def _mesh_shift(run: TiledRun, ctx: TileContext) -> tuple[float, float, float] | None:
-    """The offset subtracted from mesh coordinates (see :mod:`tin.surface.mesh`): for
+    """The offset subtracted from mesh coordinates (see :mod:`tin.surface.export`): for
     ``"origin"`` the run's local origin, the same in every tile."""
     if run.mesh is None:
         return None
@@ -317,7 +324,7 @@ def settings_record(
         "origin": run.origin,
         "reader": {k: repr(v) for k, v in sorted(run.reader_options.items())},
         "crs": repr(run.crs),
-        "bands": [repr(t.options) for t in targets],
+        "bands": [repr(t.spec) for t in targets],
         "mesh": None if run.mesh is None else repr(run.mesh.offset),
     }
 
@@ -353,12 +360,11 @@ def _writer(
     target: RasterTarget, path: Path, shape: tuple[int, int], transform: Any, crs: Any
 ) -> Any:
     from tin.raster.geotiff import GeoTiffWriter
-    from tin.surface.model import _band_unit
 
     return GeoTiffWriter(
         path, width=shape[0], height=shape[1], transform=transform, crs=crs,
-        dtype=target.dtype, nodata=target.nodata, band=target.options.band,
-        units=_band_unit(target.options), cog=target.cog, overwrite=True,
+        dtype=target.dtype, nodata=target.spec.nodata, band=target.spec.band,
+        units=target.spec.unit, cog=target.cog, overwrite=True,
     )  # fmt: skip
 
 
@@ -439,16 +445,17 @@ class _Plan:
 
 def _plan(run: TiledRun, targets: Sequence[RasterTarget]) -> _Plan:
     from tin.io.sources import common_crs, expand_inputs, survey
-    from tin.surface.model import TIN
 
+    for target in targets:  # what tiles cannot certify is refused before anything is read
+        check_tileable(target.spec)
     infos = survey(expand_inputs(run.inputs), crs=run.crs)
     crs = common_crs(infos)
     corners = np.array(
         [[i.bounds[0], i.bounds[1]] for i in infos] + [[i.bounds[3], i.bounds[4]] for i in infos]
     )
     for target in targets:  # no slope of degrees: refused before any point is read
-        require_projected_points(crs, target.options.band, corners)
-    xres, yres = TIN._resolution(run.resolution)
+        require_projected_points(crs, target.spec.band, corners)
+    xres, yres = resolution_pair(run.resolution)
     if run.tile_size == "auto":
         tile_size = _auto_tile_size(infos, xres, yres)
     else:

@@ -16,9 +16,11 @@ from typing import Protocol
 import numpy as np
 
 from tin.errors import DegenerateInputError
-from tin.raster import Bounds
-from tin.surface.model import TIN, BandOptions, LocalFrame, point_band_cells
-from tin.surface.options import POINT_BANDS
+from tin.mesh.frame import LocalFrame
+from tin.raster.raster import BoundingBox
+from tin.surface.bands import RasterSpec
+from tin.surface.cells import band_cells
+from tin.surface.model import TIN
 from tin.tiling.certify import (
     BinGrid,
     Region,
@@ -58,7 +60,7 @@ class TileContext:
     bins: BinGrid
     hull_x: np.ndarray
     hull_y: np.ndarray
-    bands: tuple[BandOptions, ...]
+    bands: tuple[RasterSpec, ...]
     max_edge: float | None
     duplicate_policy: str
     total_points: int
@@ -110,24 +112,16 @@ def _tile_tin(ctx: TileContext, points: np.ndarray) -> TIN | None:
         return None
 
 
-def _is_horn(options: BandOptions) -> bool:
-    return options.band != "elevation" and options.slope_method == "horn"
-
-
 def _band_cells(
-    ctx: TileContext, tin: TIN | None, points: np.ndarray, options: BandOptions, window: Window
+    ctx: TileContext, tin: TIN | None, points: np.ndarray, spec: RasterSpec, window: Window
 ) -> tuple[np.ndarray, np.ndarray, Window]:
     """Values of one band on ``window``, the owner of every scanned cell and the scanned
-    window (see :meth:`TIN._cells`); without a TIN, NaN and no owner. A point band
-    counts the tile's ``points`` (x, y, z rows) in each cell."""
-    t = ctx.tiles
-    if options.band in POINT_BANDS:  # the points of the core's cells: all held
-        cells = point_band_cells(points, points[:, 2], t.grid, t.xres, t.yres, window, options.band)
-        return cells, np.full(window[2:], -1, dtype=np.int32), window
-    if tin is not None:
-        return tin._cells(t.grid, t.xres, t.yres, window, options, ctx.max_edge)
-    scanned = t.ring(window) if _is_horn(options) else window
-    return np.full(window[2:], np.nan), np.full(scanned[2:], -1, dtype=np.int32), scanned
+    window (see :func:`tin.surface.cells.band_cells`); without a TIN, NaN and no owner.
+    A point band counts the tile's ``points`` (x, y, z rows) in each cell: the points of
+    the core's cells are all held."""
+    mesh = None if tin is None else tin.mesh
+    cells = band_cells(mesh, spec, ctx.tiles.output, window, ctx.max_edge, (points, points[:, 2]))
+    return cells.values, cells.owner, cells.scanned
 
 
 def _certified(
@@ -137,20 +131,20 @@ def _certified(
     owner: np.ndarray,
     scanned: Window,
     window: Window,
-    options: BandOptions,
+    spec: RasterSpec,
     holds_all: bool,
     need: np.ndarray,
 ) -> np.ndarray:
     """Which cells of ``window`` have certified values of this band (``need`` gets the
     bins the uncertified triangles may need)."""
-    if holds_all or not ctx.certify or options.band in POINT_BANDS:
+    if holds_all or not ctx.certify or spec.point_band:
         return np.ones(window[2:], dtype=bool)  # a point band's cells hold held points only
-    natural = options.method in ("natural", "laplace")
+    natural = spec.method in ("natural", "laplace")
     ok = (natural_cells_certified if natural else certified_cells)(
-        tin, held, owner, scanned,
+        None if tin is None else tin.mesh, held, owner, scanned,
         local_grid=ctx.tiles.local(ctx.frame), hull=(ctx.hull_x, ctx.hull_y), need=need,
     )  # fmt: skip
-    return window_certified(ok, scanned, window, _is_horn(options))
+    return window_certified(ok, scanned, window, spec.horn)
 
 
 def _pending_window(core: Window, pending: np.ndarray) -> tuple[Window, int, int]:
@@ -158,7 +152,7 @@ def _pending_window(core: Window, pending: np.ndarray) -> tuple[Window, int, int
     the core."""
     rr, cc = np.nonzero(pending)
     i0, j0 = int(rr.min()), int(cc.min())
-    window = (core[0] + i0, core[1] + j0, int(rr.max()) - i0 + 1, int(cc.max()) - j0 + 1)
+    window = Window(core[0] + i0, core[1] + j0, int(rr.max()) - i0 + 1, int(cc.max()) - j0 + 1)
     return window, i0, j0
 
 
@@ -184,16 +178,16 @@ def _attempt(
     if out.attempts == 0:
         out.core_points = int(np.count_nonzero(_in_core(ctx, out.window, points)))
     surface_pending = any(
-        o.band not in POINT_BANDS and p.any() for o, p in zip(ctx.bands, out.pending, strict=True)
+        not o.point_band and p.any() for o, p in zip(ctx.bands, out.pending, strict=True)
     )  # point bands count the points: no TIN for a run of those alone
     tin = _tile_tin(ctx, points) if surface_pending or out.mesh_pending else None
     holds_all = points.shape[0] >= ctx.total_points
-    for options, values, pending in zip(ctx.bands, out.values, out.pending, strict=True):
+    for spec, values, pending in zip(ctx.bands, out.values, out.pending, strict=True):
         if not pending.any():
             continue
         window, i0, j0 = _pending_window(out.window, pending)
-        cells, owner, scanned = _band_cells(ctx, tin, points, options, window)
-        ok = _certified(ctx, tin, held, owner, scanned, window, options, holds_all, need)
+        cells, owner, scanned = _band_cells(ctx, tin, points, spec, window)
+        ok = _certified(ctx, tin, held, owner, scanned, window, spec, holds_all, need)
         sub = pending[i0 : i0 + window[2], j0 : j0 + window[3]]
         take = sub & ok
         values[i0 : i0 + window[2], j0 : j0 + window[3]][take] = cells[take]
@@ -261,9 +255,9 @@ def _try_mesh(
     in_core = _in_core(ctx, out.window, tin.vertices)
     if not holds_all and ctx.certify:
         hull = (ctx.hull_x, ctx.hull_y)
-        if not stars_certified(tin, in_core, held, hull=hull, need=need):
+        if not stars_certified(tin.mesh, in_core, held, hull=hull, need=need):
             return
-    chosen = lowest_vertex_in(tin, in_core)
+    chosen = lowest_vertex_in(tin.mesh, in_core)
     faces = tin.triangles[chosen]
     used, renumbered = np.unique(faces, return_inverse=True)
     out.mesh = TileMesh(
@@ -327,5 +321,7 @@ def _nearest(held: Region, new: np.ndarray, reach: int) -> tuple[np.ndarray, int
         reach *= 2
 
 
-def _grown(core: Bounds, buffer: float) -> Bounds:
-    return Bounds(core.left - buffer, core.bottom - buffer, core.right + buffer, core.top + buffer)
+def _grown(core: BoundingBox, buffer: float) -> BoundingBox:
+    return BoundingBox(
+        core.left - buffer, core.bottom - buffer, core.right + buffer, core.top + buffer
+    )

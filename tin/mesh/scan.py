@@ -32,7 +32,7 @@ Windows
 -------
 The kernel fills a window ``[row_off, row_off + rows) x [col_off, col_off + cols)`` of a
 grid whose outer edges are ``left`` and ``top``. Centres are always computed from the
-grid's edges and the *grid* indices (:func:`_centre`), never from the window's own corner,
+grid's edges and the *grid* indices (:func:`cell_centre`), never from the window's own corner,
 so a window's cells are bit-identical to the same cells of the whole grid.
 """
 
@@ -42,8 +42,8 @@ import math
 
 from numba import njit, prange
 
+from tin.mesh.gradients import plane_gradient
 from tin.predicates import orient2d
-from tin.surface.gradients import plane_gradient
 
 # ---------------------------------------------------------------- coverage test
 OUTSIDE = 0
@@ -52,7 +52,7 @@ HULL_ONLY = 2  # on a hull edge, and the perturbation moves it out of the hull
 
 
 @njit(inline="always", cache=True)
-def _edge(x, y, a, b, on_hull):
+def scan_edge(x, y, a, b, on_hull):
     """Constants of the directed edge ``a -> b`` of a CCW triangle for :func:`_side`.
 
     The orientation is always evaluated in the canonical vertex order (lower index first)
@@ -84,7 +84,7 @@ def _side(edge, cx, cy):
 
 
 @njit(inline="always", cache=True)
-def _cover(e0, e1, e2, cx, cy):
+def cell_cover(e0, e1, e2, cx, cy):
     """OUTSIDE, INSIDE (owner by the perturbation rule) or HULL_ONLY for a triangle."""
     s0 = _side(e0, cx, cy)
     if s0 == OUTSIDE:
@@ -100,7 +100,7 @@ def _cover(e0, e1, e2, cx, cy):
 
 # ---------------------------------------------------------------- candidate ranges
 @njit(inline="always", cache=True)
-def _centre(origin, k, step):
+def cell_centre(origin, k, step):
     """Centre coordinate of cell ``k`` along an axis; the one formula used everywhere."""
     return origin + (k + 0.5) * step
 
@@ -160,17 +160,17 @@ def _scan_rows(x, y, z, tri, nbr, keep, grid, row0, row1, col0, col1, out_tri, o
         j0, j1 = _index_range(min(xa, xb, xc), max(xa, xb, xc), left, inv_x, col0, col1)
         if j0 == j1:
             continue
-        e0 = _edge(x, y, b, c, nbr[t, 0] < 0)
-        e1 = _edge(x, y, c, a, nbr[t, 1] < 0)
-        e2 = _edge(x, y, a, b, nbr[t, 2] < 0)
+        e0 = scan_edge(x, y, b, c, nbr[t, 0] < 0)
+        e1 = scan_edge(x, y, c, a, nbr[t, 1] < 0)
+        e2 = scan_edge(x, y, a, b, nbr[t, 2] < 0)
         za = z[a]
         gxt, gyt = plane_gradient(xa, ya, za, xb, yb, z[b], xc, yc, z[c])
         kept = keep[t]
         for i in range(i0, i1):
-            cy = _centre(top, i, -yres)
+            cy = cell_centre(top, i, -yres)
             for j in range(j0, j1):
-                cx = _centre(left, j, xres)
-                cover = _cover(e0, e1, e2, cx, cy)
+                cx = cell_centre(left, j, xres)
+                cover = cell_cover(e0, e1, e2, cx, cy)
                 if cover != OUTSIDE:
                     value = za + gxt * (cx - xa) + gyt * (cy - ya)
                     _write(t, kept, cover, value, i - row_off, j - col_off, out_tri, out_z)
