@@ -14,8 +14,11 @@ from affine import Affine
 from tin import io
 from tin.raster import geotiff
 from tin.raster.geotiff import BandStatistics, GeoTiffWriter, bigtiff_option, write_vrt
+from tin.raster.grid import Grid
+from tin.raster.raster import BoundingBox
 from tin.surface import TIN
 from tin.surface import model as surface_model
+from tin.surface.bands import RasterSpec
 
 UTM = (500_000.0, 4_100_000.0)
 TRANSFORM = Affine(2.0, 0.0, UTM[0], 0.0, -2.0, UTM[1])
