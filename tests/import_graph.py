@@ -4,9 +4,9 @@ Every ``import`` and ``from ... import`` in a module counts, at module level or 
 function (a lazy import is still a dependency at run time); those under ``if
 TYPE_CHECKING:`` do not (they never run). A module is a file: a
 package's ``__init__.py`` is the package's own module. Run it to print the summary that
-``docs/architecture.md`` quotes::
+``docs/architecture.md`` quotes (``--check``: exit 1 when the contract is broken)::
 
-    python tests/import_graph.py
+    python tests/import_graph.py [--check]
 
 The contract that ``tests/test_architecture.py`` checks is built on :func:`import_graph`.
 """
@@ -43,8 +43,8 @@ class Graph:
         return {(i.source, i.target) for i in self.imports if i.source != i.target}
 
 
-def module_name(path: Path) -> str:
-    rel = path.relative_to(PACKAGE_ROOT.parent).with_suffix("")
+def module_name(path: Path, root: Path = PACKAGE_ROOT) -> str:
+    rel = path.relative_to(root.parent).with_suffix("")
     parts = list(rel.parts)
     if parts[-1] == "__init__":
         parts.pop()
@@ -64,7 +64,7 @@ def _resolve(module: str, is_package: bool, node: ast.ImportFrom) -> str:
 def import_graph(root: Path = PACKAGE_ROOT) -> Graph:
     """Every tin module under ``root`` and every import between two of them."""
     files = sorted(root.rglob("*.py"))
-    modules = {module_name(p): p for p in files}
+    modules = {module_name(p, root): p for p in files}
     graph = Graph(sorted(modules))
     for name, path in modules.items():
         tree = ast.parse(path.read_text(encoding="utf-8"))
@@ -186,6 +186,91 @@ def private_crossings(graph: Graph) -> list[Import]:
     return found
 
 
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("__main__",),
+    ("cli",),
+    ("_warmup",),
+    ("pipeline",),
+    ("tiling",),
+    ("surface",),
+    ("analysis", "interpolate"),
+    ("mesh",),
+    ("io", "filters"),
+    ("delaunay",),
+    ("raster",),
+    ("ordering", "predicates"),
+    (
+        "_arrays", "_checks", "_deprecation", "_files", "_version", "crs", "errors",
+        "progress", "suggest", "units",
+    ),
+)  # fmt: skip
+"""tin's layers, top first (the picture in ``docs/architecture.md``). A package may import
+its own modules and any package of a lower layer; never one of a higher layer, nor
+another package of its own layer. ``tin`` itself (the lazy public face) is above all;
+the shared helpers of the last layer may import each other (the cycle check still
+holds)."""
+
+
+def layer_of(package: str) -> int:
+    for k, names in enumerate(LAYERS):
+        if package in names:
+            return k
+    raise KeyError(f"package {package!r} is in no layer of tests/import_graph.py LAYERS")
+
+
+def layer_violations(graph: Graph) -> list[Import]:
+    """Imports that go up a layer, or across to another package of the same layer."""
+    found = []
+    for imp in graph.imports:
+        a, b = package_of(imp.source), package_of(imp.target)
+        if a == b or a == "tin":
+            continue
+        shared = layer_of(a) == layer_of(b) == len(LAYERS) - 1
+        if layer_of(b) <= layer_of(a) and not shared:
+            found.append(imp)
+    return found
+
+
+def private_attribute_uses(root: Path = PACKAGE_ROOT) -> list[tuple[str, int, str]]:
+    """Reads of another package's private members: ``obj._name`` (``obj`` not ``self`` or
+    ``cls``) where ``_name`` is an attribute or method that only classes of *other*
+    packages define. Returns ``(module, line, expression)``."""
+    defined: dict[str, set[str]] = {}
+    trees = {}
+    for path in sorted(root.rglob("*.py")):
+        module = module_name(path, root)
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        trees[module] = tree
+        for cls in (n for n in ast.walk(tree) if isinstance(n, ast.ClassDef)):
+            for node in ast.walk(cls):
+                if isinstance(node, ast.FunctionDef):
+                    name = node.name
+                elif (
+                    isinstance(node, ast.Attribute)
+                    and isinstance(node.value, ast.Name)
+                    and node.value.id == "self"
+                ):
+                    name = node.attr
+                else:
+                    continue
+                if name.startswith("_") and not name.startswith("__"):
+                    defined.setdefault(name, set()).add(package_of(module))
+    found = []
+    for module, tree in trees.items():
+        package = package_of(module)
+        for node in ast.walk(tree):
+            if not (isinstance(node, ast.Attribute) and node.attr.startswith("_")):
+                continue
+            if node.attr.startswith("__"):
+                continue
+            if isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"):
+                continue
+            owners = defined.get(node.attr, set())
+            if owners and package not in owners:
+                found.append((module, node.lineno, ast.unparse(node)))
+    return found
+
+
 def main() -> None:
     graph = import_graph()
     edges = graph.edges
@@ -206,6 +291,16 @@ def main() -> None:
     for imp in priv:
         what = ", ".join(imp.names) or imp.target
         print(f"  {imp.source}:{imp.line} -> {imp.target} ({what})")
+    attrs = private_attribute_uses()
+    print(f"private members read across packages: {len(attrs)}")
+    for module, line, text in attrs:
+        print(f"  {module}:{line} {text}")
+    layers = layer_violations(graph)
+    print(f"imports against the layers: {len(layers)}")
+    for imp in layers:
+        print(f"  {imp.source}:{imp.line} -> {imp.target}")
+    if "--check" in sys.argv and (comps or priv or attrs or layers):
+        sys.exit("the import contract is broken (see above)")
 
 
 if __name__ == "__main__":

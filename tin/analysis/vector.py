@@ -29,9 +29,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from tin._arrays import empty
 from tin._files import atomic_output, output_target
+from tin.analysis._wkb import pack_polygons
 from tin.crs import as_crs
-from tin.delaunay._voronoi import empty, pack_polygons
 
 if TYPE_CHECKING:
     from tin.analysis.contours import Contours
@@ -103,7 +104,7 @@ def polygon_wkb(vertices: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     sizes = 13 + 16 * (np.diff(offsets) + 1)
     starts = np.zeros(sizes.size + 1, dtype=np.int64)
     np.cumsum(sizes, out=starts[1:])
-    buffer = empty(int(starts[-1]), np.uint8)  # not np.empty: see tin.delaunay._voronoi
+    buffer = empty(int(starts[-1]), np.uint8)  # not np.empty: see tin._arrays
     coords = np.ascontiguousarray(vertices, dtype="<f8").reshape(-1).view(np.uint8)
     pack_polygons(coords, offsets, starts, buffer)
     blob = buffer.tobytes()

@@ -19,6 +19,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NoReturn, cast
 
 from tin.cli import console
+from tin.cli.args import classes_arg, max_edge_arg
 from tin.cli.exits import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
 from tin.cli.info import cmd_info
 from tin.cli.interrupts import Interrupts, caused_by_interrupt
@@ -255,9 +256,7 @@ def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
         "--idw-radius", dest="idw_radius", type=float, help="--method idw: search radius"
     )
     dem.add_argument("--idw-k", dest="idw_k", type=int, help="--method idw: nearest points")
-    dem.add_argument(
-        "--classes", type=_classes_arg, help="LAS classes: auto (default), all, or 2,9"
-    )
+    dem.add_argument("--classes", type=classes_arg, help="LAS classes: auto (default), all, or 2,9")
     dem.add_argument("--returns", choices=RETURNS)
     dem.add_argument(
         "--max-edge",
@@ -334,17 +333,6 @@ def _add_stages(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> Non
     stages.set_defaults(func=cmd_stages)
 
 
-def _classes_arg(text: str) -> str | list[int]:
-    if text in ("auto", "all"):
-        return text
-    try:
-        return [int(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r}: expected auto, all or comma-separated class codes like 2,9"
-        ) from None
-
-
 def _length_arg(text: str) -> float | str:
     if text == "auto":
         return text
@@ -353,18 +341,6 @@ def _length_arg(text: str) -> float | str:
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"{text!r}: expected a length in CRS units or auto"
-        ) from None
-
-
-def max_edge_arg(text: str) -> float | str:
-    """``--max-edge``: a length (CRS units), ``auto`` or ``none``."""
-    if text.strip().lower() in ("auto", "none"):
-        return text.strip().lower()
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not a length, auto or none (e.g. --max-edge 20)"
         ) from None
 
 

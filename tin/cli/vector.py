@@ -23,7 +23,7 @@ _INPUTS = ".las/.laz, .xyz/.csv/.txt or .tif"
 
 def add_vector_commands(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     """Register ``contours`` and ``voronoi`` on the ``tin`` parser."""
-    from tin.cli.main import max_edge_arg  # loaded already: main calls this
+    from tin.cli.args import max_edge_arg
 
     contours = sub.add_parser(
         "contours",
@@ -70,7 +70,7 @@ def _common(parser: argparse.ArgumentParser) -> None:
 
 def _read_stage(args: argparse.Namespace) -> dict[str, Any]:
     from tin._files import input_file_problem
-    from tin.cli.main import _classes_arg
+    from tin.cli.args import classes_arg
     from tin.io import format_of
 
     problem = input_file_problem(args.input) if os.path.lexists(args.input) else None
@@ -81,7 +81,7 @@ def _read_stage(args: argparse.Namespace) -> dict[str, Any]:
     read: dict[str, Any] = {"type": f"read.{kind}", "path": args.input}
     if args.classes is not None:
         try:
-            read["classes"] = _classes_arg(args.classes)
+            read["classes"] = classes_arg(args.classes)
         except argparse.ArgumentTypeError as exc:
             raise Failure(EXIT_CONFIG, str(exc)) from None
     return read

@@ -43,7 +43,7 @@ Random gathers (a vertex's coordinates, a site's XY) are loops of their own wher
 was measured to pay: interleaved with a walk or with arithmetic, fewer of their cache
 misses overlap and the pass costs up to twice as much.
 
-The large arrays are allocated by the caller (:func:`empty`, in numba's allocator, not
+The large arrays are allocated by the caller (:func:`tin._arrays.empty`, in numba's allocator, not
 NumPy's) and filled here in place, so that they can be reused and none is a copy.
 NumPy asks the kernel for huge pages for arrays of 4 MB and more; where the kernel then
 compacts memory on the first touch (``transparent_hugepage/defrag = madvise``, as on the
@@ -68,11 +68,9 @@ __all__ = [
     "centroid_sums",
     "circumcentres",
     "close_pairs",
-    "empty",
     "gather_rows",
     "local_xy",
     "merge_circles",
-    "pack_polygons",
     "permute_mesh",
     "walk_order",
 ]
@@ -90,26 +88,6 @@ _MIN_CHUNK = 1 << 16  # items per chunk of a chunked parallel pass
 def _chunks(n: int) -> int:
     """Chunks for a parallel pass over n items: one per thread, fewer for small n."""
     return int(max(1, min(numba.get_num_threads(), n // _MIN_CHUNK)))
-
-
-@numba.njit(cache=True)
-def _bytes(size):
-    return np.empty(size, np.uint8)
-
-
-@numba.njit(cache=True)
-def _zero_bytes(size):
-    return np.zeros(size, np.uint8)
-
-
-def empty(
-    shape: int | tuple[int, ...], dtype: type = np.float64, *, zeroed: bool = False
-) -> np.ndarray:
-    """A C-contiguous array from numba's allocator (see the module docstring for why)."""
-    shape = (shape,) if isinstance(shape, int) else tuple(shape)
-    size = int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
-    raw = (_zero_bytes if zeroed else _bytes)(max(size, 1))[:size]
-    return raw.view(dtype).reshape(shape)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -571,28 +549,3 @@ def areas(vertices, offsets, ox, oy):
             s += x * yn - xn * y
         out[i] = 0.5 * s
     return out
-
-
-@numba.njit(cache=True, inline="always")
-def _put_u4(out, at, value):
-    for b in range(4):
-        out[at + b] = (value >> (8 * b)) & 0xFF
-
-
-@numba.njit(parallel=True, cache=True)
-def pack_polygons(coords, offsets, starts, out):
-    """Little-endian 2D WKB of the one-ring polygon of each open ring
-    ``offsets[i]:offsets[i + 1]`` (in vertices) of ``coords`` (the float64 vertices as
-    bytes), closed by repeating its first vertex, into ``out[starts[i]:starts[i + 1]]``
-    (for :func:`tin.analysis.vector.polygon_wkb`)."""
-    for i in numba.prange(offsets.shape[0] - 1):
-        at = starts[i]
-        k = offsets[i + 1] - offsets[i]
-        out[at] = 1  # little-endian
-        _put_u4(out, at + 1, 3)  # polygon
-        _put_u4(out, at + 5, 1)  # rings
-        _put_u4(out, at + 9, k + 1)  # points
-        at += 13
-        lo, size = 16 * offsets[i], 16 * k
-        out[at : at + size] = coords[lo : lo + size]
-        out[at + size : at + size + 16] = coords[lo : lo + 16]

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from tin._arrays import empty
 from tin.delaunay import _voronoi
 from tin.raster import Bounds
 
@@ -138,8 +139,8 @@ def _space_order(
     about 0.13 s.)"""
     from tin.ordering import query_order
 
-    gx = _voronoi.empty(triangles.shape[0])
-    gy = _voronoi.empty(triangles.shape[0])
+    gx = empty(triangles.shape[0])
+    gy = empty(triangles.shape[0])
     _voronoi.centroid_sums(lx, ly, triangles, gx, gy)
     return query_order(gx, gy), gx, gy
 
@@ -173,7 +174,7 @@ def voronoi_cells(
     local_box = np.array(
         [box.left - origin[0], box.bottom - origin[1], box.right - origin[0], box.top - origin[1]]
     )
-    empty = _voronoi.empty  # not np.empty: see tin.delaunay._voronoi
+    # empty, not np.empty: see tin._arrays
     lx, ly = empty(n), empty(n)
     _voronoi.local_xy(points, *origin, lx, ly)
     perm, r2, scratch = _space_order(lx, ly, triangles)  # the centroids' buffers, reused

@@ -80,7 +80,7 @@ def class_name(code: int) -> str:
     return CLASS_NAMES.get(code, "user defined" if code > 63 else "reserved")
 
 
-def _open(path: Path) -> Any:
+def open_las(path: Path) -> Any:
     import laspy
 
     require_input_file(path)
@@ -114,7 +114,7 @@ def _reason(exc: BaseException) -> str:
     return text.splitlines()[0]
 
 
-def _vertical_from_geokeys(header: Any) -> tuple[str, float | None, str] | None:
+def vertical_from_geokeys(header: Any) -> tuple[str, float | None, str] | None:
     """Vertical unit from GeoTIFF VerticalUnitsGeoKey (4099), if the file has one."""
     for vlr in header.vlrs:
         for key in getattr(vlr, "geo_keys", ()):
@@ -187,7 +187,7 @@ class _Filters:
     z_range: tuple[float, float] | None
 
 
-def _filters(
+def point_filters(
     classes: str | Iterable[int],
     returns: str,
     exclude_noise: bool,
@@ -245,8 +245,10 @@ def read_las(
     without an error); ``check_bounds=False`` accepts them, for files with stale bounds.
     """
     path = Path(path)
-    filters = _filters(classes, returns, exclude_noise, exclude_withheld, bbox, z_range, chunk_size)
-    with _open(path) as reader:
+    filters = point_filters(
+        classes, returns, exclude_noise, exclude_withheld, bbox, z_range, chunk_size
+    )
+    with open_las(path) as reader:
         header = reader.header
         file_crs = _resolve_crs(header, path, crs)
         stats = ReadStats(points_in_file=int(header.point_count))
@@ -278,10 +280,10 @@ def _las_cloud(
     """The cloud of ``read_las``: XY reprojected to ``crs_out`` if given (the header copy
     then gets scales and offsets that fit the new coordinates), units checked."""
     xyz, out_crs, vertical = reproject_xy(
-        xyz, file_crs, crs_out, path, stats, _vertical_from_geokeys(header)
+        xyz, file_crs, crs_out, path, stats, vertical_from_geokeys(header)
     )
     units = units_of(out_crs, vertical=vertical, z_factor=z_factor)
-    _warn_units(units, path)
+    warn_units(units, path)
     cloud = PointCloud(
         xyz=xyz,
         crs=out_crs,
@@ -308,7 +310,7 @@ def _check_not_emptied(path: Path, stats: ReadStats, filters: _Filters, chunk_si
     if not emptied:
         return
     counts = np.zeros(256, dtype=np.int64)
-    with _open(path) as reader:
+    with open_las(path) as reader:
         for chunk in reader.chunk_iterator(chunk_size):
             cls = np.asarray(chunk.classification).astype(np.int64)
             counts += np.bincount(cls, minlength=256)[:256]
@@ -358,7 +360,9 @@ def iter_las_xyz(
     removed per filter, notes), as ``read_las`` fills ``cloud.stats``. Options are
     checked at the call; file errors (:class:`ReadError`) come from the iteration.
     """
-    filters = _filters(classes, returns, exclude_noise, exclude_withheld, bbox, z_range, chunk_size)
+    filters = point_filters(
+        classes, returns, exclude_noise, exclude_withheld, bbox, z_range, chunk_size
+    )
     return _iter_xyz(Path(path), filters, z_factor, chunk_size, check_bounds, stats, progress)
 
 
@@ -371,7 +375,7 @@ def _iter_xyz(
     stats: ReadStats | None,
     progress: ProgressCallback | None,
 ) -> Iterator[tuple[np.ndarray, bool]]:
-    with _open(path) as reader:
+    with open_las(path) as reader:
         header = reader.header
         stats = ReadStats(0) if stats is None else stats
         stats.points_in_file = int(header.point_count)
@@ -495,7 +499,7 @@ class _ClassFilter:
         )
 
 
-def _warn_units(units: Units, path: Path) -> None:
+def warn_units(units: Units, path: Path) -> None:
     problem = units.mismatch()
     if problem:
         warnings.warn(f"{path}: {problem}", TinWarning, stacklevel=3)
@@ -709,7 +713,7 @@ def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None 
     path = Path(path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TinWarning)
-        with _open(path) as reader:
+        with open_las(path) as reader:
             header = reader.header
             crs = header_crs(header, path)
             total = int(header.point_count)
@@ -748,7 +752,7 @@ def las_info(path: str | os.PathLike[str], *, progress: ProgressCallback | None 
         scales=_triple(header.scales),
         offsets=_triple(header.offsets),
         crs=crs,
-        units=units_of(crs, vertical=_vertical_from_geokeys(header)),
+        units=units_of(crs, vertical=vertical_from_geokeys(header)),
         software=str(header.generating_software).strip("\x00 "),
         classes=dict(sorted(classes.items())),
         returns=dict(sorted(returns.items())),

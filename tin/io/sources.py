@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 from tin._files import input_file_problem
 from tin.errors import ReadError
-from tin.io.las import LAS_SUFFIXES, _open, _resolve_crs, _triple
+from tin.io.las import LAS_SUFFIXES, _resolve_crs, _triple, open_las
 
 if TYPE_CHECKING:
     import pyproj
@@ -118,7 +118,7 @@ def survey(paths: Sequence[Path], crs: Any = None) -> list[SourceInfo]:
     """
     infos = []
     for path in map(Path, paths):
-        with _open(path) as reader:
+        with open_las(path) as reader:
             header = reader.header
             mins = _triple(header.mins)
             maxs = _triple(header.maxs)

@@ -6,48 +6,16 @@ import time
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
-from pathlib import Path
 
 from tin.io import TinWarning
 from tin.pipeline.errors import PipelineError
-from tin.pipeline.model import Pipeline, Stage
+from tin.pipeline.model import Pipeline
 from tin.pipeline.outputs import OutputStaging
+from tin.pipeline.results import OutputFile, RunResult, StageResult
 from tin.pipeline.stages import RunState
 from tin.progress import Progress
 
 __all__ = ["StageResult", "OutputFile", "RunResult", "run_pipeline"]
-
-
-@dataclass(frozen=True)
-class StageResult:
-    stage: Stage
-    seconds: float
-    summary: str
-
-
-@dataclass(frozen=True)
-class OutputFile:
-    stage: Stage
-    path: Path
-    size: int
-
-
-@dataclass
-class RunResult:
-    """What a run did; ``counts`` has points_in, points_read, points_kept, duplicates,
-    vertices, triangles (those that apply)."""
-
-    pipeline: Pipeline
-    stages: list[StageResult] = field(default_factory=list)
-    outputs: list[OutputFile] = field(default_factory=list)
-    counts: dict[str, int] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)  # TinWarning messages
-    other_warnings: list[str] = field(default_factory=list)  # from libraries (numba, rasterio...)
-    crs_name: str | None = None
-    units: str | None = None
-    seconds: float = 0.0
-    commit_seconds: float = 0.0
 
 
 def run_pipeline(

@@ -19,7 +19,7 @@ from tin.pipeline.errors import PipelineError
 from tin.pipeline.model import Pipeline, Stage
 
 if TYPE_CHECKING:
-    from tin.pipeline.runner import RunResult
+    from tin.pipeline.results import RunResult
     from tin.pipeline.stages import RunState
     from tin.raster import Raster
     from tin.tiling.run import TiledResult
@@ -212,7 +212,7 @@ def _stage_meshes(stage: Stage, state: RunState, done: TiledResult) -> str:
 def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -> None:
     """Run ``pipeline`` tiled; fill ``result.stages`` and ``state`` as the in-memory
     runner would (the outputs are staged; the caller commits them)."""
-    from tin.pipeline.runner import StageResult
+    from tin.pipeline.results import StageResult
     from tin.tiling.run import run_tiled
 
     read = _stage(pipeline, "read.las")

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from tin.errors import ReadError
-from tin.io.las import _filters, _open, _vertical_from_geokeys, _warn_units, iter_las_xyz
+from tin.io.las import iter_las_xyz, open_las, point_filters, vertical_from_geokeys, warn_units
 from tin.io.points import ReadStats
 from tin.io.sources import SourceInfo, common_crs
 from tin.progress import ProgressCallback
@@ -141,7 +141,7 @@ def _check_options(reader_options: dict[str, Any]) -> None:
         hint = " (the CRS is given to survey())" if "crs" in unknown else ""
         raise TypeError(f"unknown reader options {unknown}{hint}; known: {list(READER_OPTIONS)}")
     get = reader_options.get
-    _filters(
+    point_filters(
         get("classes", "auto"),
         get("returns", "all"),
         get("exclude_noise", True),
@@ -180,10 +180,10 @@ def _stream_file(
             kept.merge(tentative)  # empty unless the file had no ground
             writer.commit_tentative()
         kept.reduce()
-        with _open(info.path) as reader:
-            vertical = _vertical_from_geokeys(reader.header)
+        with open_las(info.path) as reader:
+            vertical = vertical_from_geokeys(reader.header)
         units = units_of(info.crs, vertical=vertical, z_factor=reader_options.get("z_factor", 1.0))
-        _warn_units(units, info.path)
+        warn_units(units, info.path)
     shown = [(str(w.message), w.category) for w in caught]
     return _FileResult(kept, stats, units, shown)
 
