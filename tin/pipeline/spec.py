@@ -18,7 +18,8 @@ from tin.filters import THIN_MODES
 from tin.io.las import DEFAULT_CHUNK, GROUND_CLASS, LAS_SUFFIXES, NOISE_CLASSES, RETURNS
 from tin.io.raster_points import RASTER_SUFFIXES
 from tin.io.text import DELIMITERS
-from tin.raster import GEOTIFF_DTYPES, GEOTIFF_SUFFIXES
+from tin.raster.geotiff import GEOTIFF_DTYPES, GEOTIFF_SUFFIXES
+from tin.raster.terrain import HILLSHADE_ALTITUDE, HILLSHADE_AZIMUTH
 from tin.surface.bands import (
     BANDS,
     DUPLICATE_POLICIES,
@@ -607,9 +608,11 @@ STAGES: dict[str, StageSpec] = {
                 ),
                 units=Option(choice(*SLOPE_UNITS), "degrees", "units of the slope band"),
                 azimuth=Option(
-                    number(), 315.0, "hillshade sun azimuth (degrees clockwise from north)"
+                    number(),
+                    HILLSHADE_AZIMUTH,
+                    "hillshade sun azimuth (degrees clockwise from north)",
                 ),
-                altitude=Option(number(), 45.0, "hillshade sun altitude (degrees)"),
+                altitude=Option(number(), HILLSHADE_ALTITUDE, "hillshade sun altitude (degrees)"),
                 cog=Option(
                     boolean,
                     True,

@@ -21,6 +21,7 @@ from tin.pipeline.errors import PipelineError
 from tin.pipeline.model import Stage
 from tin.pipeline.outputs import OutputStaging
 from tin.progress import Progress
+from tin.surface.bands import RasterSpec
 from tin.units import abbreviate
 
 if TYPE_CHECKING:
@@ -242,9 +243,7 @@ def _grid_bounds(
 def _max_edge(value: float | str | None, state: RunState) -> float | None:
     """The ``max_edge`` option as a length (CRS units) or None (no limit): ``"auto"`` is
     :meth:`tin.TIN.auto_max_edge`, 10 mean point spacings."""
-    if value == "auto":
-        return state.surface.auto_max_edge()
-    return None if value is None else float(value)
+    return state.surface.max_edge_length(RasterSpec(max_edge=value))
 
 
 def _limit(value: float | str | None, state: RunState) -> str:
@@ -296,21 +295,11 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
         state.surface.write_raster(
             tmp,
             o["resolution"],
-            band=o["band"],
-            method=o["method"],
-            idw_power=o["idw_power"],
-            idw_radius=o["idw_radius"],
-            idw_k=o["idw_k"],
-            max_edge=_max_edge(o.get("max_edge"), state),
             bounds=_grid_bounds(o["bounds"], o["resolution"], state),
-            nodata=o["nodata"],
             dtype=o["dtype"],
-            slope_method=o["slope_method"],
-            units=o["units"],
-            azimuth=o["azimuth"],
-            altitude=o["altitude"],
             cog=o["cog"],
             progress=rows_done,
+            spec=RasterSpec.from_mapping(o),
         )
     except ValueError as exc:
         raise PipelineError(stage.label, str(exc)) from None
