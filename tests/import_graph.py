@@ -200,7 +200,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("raster",),
     ("ordering", "predicates"),
     (
-        "_arrays", "_checks", "_deprecation", "_files", "_version", "crs", "errors",
+        "_arrays", "_checks", "_files", "_version", "crs", "errors",
         "progress", "suggest", "units",
     ),
 )  # fmt: skip

@@ -1,7 +1,6 @@
-"""The public face: one exception root, one CRS type, deprecated names that still work."""
+"""The public face: one exception root, one CRS type, no deprecated aliases."""
 
 import pickle
-import warnings
 
 import numpy as np
 import pyproj
@@ -85,29 +84,16 @@ def test_geotiff_written_from_a_pyproj_crs_reads_back_with_it(tmp_path):
         assert src.crs.to_epsg() == 32633
 
 
-# ---------------------------------------------------------------- deprecated names
-def test_duplicates_keyword_is_deprecated_but_works():
+# ---------------------------------------------------------------- removed names
+def test_the_old_names_are_gone():
+    """The project was never released: the renamed spellings are removed, not kept as
+    deprecated aliases."""
     rows = np.vstack([PLANE, [[0.0, 0.0, -5.0]]])
-    with pytest.warns(DeprecationWarning, match="duplicates= is deprecated.*duplicate_policy="):
-        old = tin.TIN.from_points(rows, duplicates="lowest")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        new = tin.TIN.from_points(rows, duplicate_policy="lowest")
-    assert old.duplicate_policy == new.duplicate_policy == "lowest"
-    np.testing.assert_array_equal(old.vertices, new.vertices)
-    assert new.vertices[:, 2].min() == -5.0
-    with pytest.warns(DeprecationWarning):
-        tri = tin.triangulate(rows[:, :2])
-        assert tin.TIN(tri, rows[:, 2], duplicates="lowest").duplicate_policy == "lowest"
-
-
-def test_cell_centres_is_deprecated_spelling_of_cell_centers():
-    raster = tin.TIN.from_points(PLANE).rasterize(1.0)
-    with pytest.warns(DeprecationWarning, match=r"cell_centres\(\) is deprecated"):
-        old = raster.cell_centres()
-    new = raster.cell_centers()
-    for a, b in zip(old, new, strict=True):
-        np.testing.assert_array_equal(a, b)
+    with pytest.raises(TypeError, match="duplicates"):
+        tin.TIN.from_points(rows, duplicates="lowest")
+    assert tin.TIN.from_points(rows, duplicate_policy="lowest").vertices[:, 2].min() == -5.0
+    assert not hasattr(tin, "Bounds")
+    assert not hasattr(tin.TIN.from_points(PLANE).rasterize(1.0), "cell_centres")
 
 
 def test_version_is_defined_once():

@@ -234,12 +234,11 @@ def test_python_dash_m_and_exit_codes_through_a_real_process(
     assert "Traceback" not in bad.stderr
 
 
-def test_old_option_keys_work_with_a_warning(laz_project, capsys):
+def test_old_option_keys_are_refused(laz_project, capsys):
     code, out, err = tin(
         capsys, "run", laz_project / "p.toml", "--dry-run", "--set", "triangulate.duplicates=mean"
     )
-    assert code == 0 and "duplicate_policy='mean'" in out
-    assert "warning:" in err and "key 'duplicates' is deprecated; use 'duplicate_policy'" in err
+    assert code == 2 and 'key "duplicates"' in err
 
 
 def test_max_edge_argument_takes_a_length_auto_or_none():

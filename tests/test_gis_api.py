@@ -41,16 +41,6 @@ def test_bounds_is_one_boundingbox_property_everywhere(plane):
     assert repr(cloud.bounds).startswith("BoundingBox(left=")
 
 
-def test_old_bounds_spellings_warn(plane):
-    cloud = io.from_array(plane)
-    with pytest.warns(DeprecationWarning, match="PointCloud.bounds"):
-        old = cloud.bounds()
-    lo, hi = plane.min(axis=0), plane.max(axis=0)
-    assert old == (lo[0], lo[1], lo[2], hi[0], hi[1], hi[2])
-    with pytest.warns(DeprecationWarning, match="tin.BoundingBox"):
-        assert tin.Bounds is tin.BoundingBox
-
-
 def test_a_class_filter_keeping_nothing_lists_the_classes_of_the_file(sample_laz):
     with pytest.raises(ReadError, match=r"classes 1 \(83,893 points\), 2 \(26,107 points\)"):
         io.read_las(sample_laz, classes=[6])

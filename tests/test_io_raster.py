@@ -82,16 +82,8 @@ def test_one_unit_table_for_aliases_abbreviations_and_areas():
     )
 
 
-def test_band_is_the_deprecated_name_of_band_index(tmp_path, write_geotiff):
-    path = write_geotiff(tmp_path / "d.tif", np.arange(4.0).reshape(2, 2))
-    with pytest.warns(DeprecationWarning, match="use band_index"):
-        old = io.read_raster_points(path, band=1)
-    assert np.array_equal(old.xyz, io.read_raster_points(path, band_index=1).xyz)
-    with pytest.warns(DeprecationWarning), pytest.raises(io.ReadError, match="band 2 does not"):
-        io.read_raster_points(path, band=2)
-
-
-def test_read_raster_stage_takes_band_index_and_the_old_band_key(tmp_path, write_geotiff):
+def test_read_raster_stage_takes_band_index_not_band(tmp_path, write_geotiff):
+    from tin.errors import ConfigError
     from tin.pipeline import pipeline_from_dict, run_pipeline
 
     write_geotiff(tmp_path / "d.tif", np.arange(16.0).reshape(4, 4))
@@ -99,8 +91,10 @@ def test_read_raster_stage_takes_band_index_and_the_old_band_key(tmp_path, write
         {"type": "read.raster", "path": "d.tif", "band": 1},
         {"type": "write.las", "path": "out.las"},
     ]
-    with pytest.warns(DeprecationWarning, match="key 'band' is deprecated; use 'band_index'"):
-        pipe = pipeline_from_dict({"stages": stages}, base_dir=tmp_path)
-    assert pipe.stages[0].options["band_index"] == 1 and "band" not in pipe.stages[0].options
+    with pytest.raises(ConfigError, match='key "band": not an option of read.raster'):
+        pipeline_from_dict({"stages": stages}, base_dir=tmp_path)
+    stages[0] = {"type": "read.raster", "path": "d.tif", "band_index": 1}
+    pipe = pipeline_from_dict({"stages": stages}, base_dir=tmp_path)
+    assert pipe.stages[0].options["band_index"] == 1
     run_pipeline(pipe)
     assert len(io.read_las(tmp_path / "out.las", classes="all")) == 16

@@ -418,26 +418,11 @@ def test_open3d_filters_need_open3d_installed(project, no_open3d):
         pipeline_from_dict({"stages": stages}, base_dir=project)
 
 
-def test_renamed_keys_still_work_with_a_deprecation_warning(project):
+def test_old_key_names_are_refused(project):
     stages = [
         read_stage(),
         {"type": "triangulate", "duplicates": "lowest"},
         {"type": "write.mesh", "path": "tin.ply"},
     ]
-    with pytest.warns(
-        DeprecationWarning, match="'duplicates' is deprecated; use 'duplicate_policy'"
-    ):
-        pipe = pipeline_from_dict({"stages": stages}, base_dir=project, source="test.toml")
-    assert pipe.stages[1].options["duplicate_policy"] == "lowest"
-    assert "duplicates" not in pipe.stages[1].options
-    with pytest.warns(DeprecationWarning, match="stage 2 \\(triangulate\\): key 'duplicates'"):
-        pipe = pipeline_from_dict(
-            {"stages": stages[:1] + [{"type": "triangulate"}] + stages[2:]},
-            base_dir=project,
-            source="test.toml",
-            overrides=["triangulate.duplicates=mean"],
-        )
-    assert pipe.stages[1].options["duplicate_policy"] == "mean"
-    stages[1]["duplicate_policy"] = "first"
-    with pytest.raises(ConfigError, match="old name of duplicate_policy, which is also set"):
+    with pytest.raises(ConfigError, match=r"stage 2 \(triangulate\): key \"duplicates\""):
         pipeline_from_dict({"stages": stages}, base_dir=project, source="test.toml")

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from tin.errors import DegenerateInputError
 from tin.mesh import LocalFrame, local_frame
-from tin.raster import Bounds
+from tin.raster.raster import BoundingBox
 from tin.surface import TIN
 from tin.tiling import rasterize_tiled
 from tin.tiling.certify import BinGrid, Region, certified_triangles, convex_hull
@@ -243,19 +243,19 @@ def certified(tri, box, data):
 
 def test_certified_triangles_are_conservative_and_exact_on_easy_cases():
     tri = np.array([[[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]]])  # circumcircle centre (1, 1), r √2
-    data = Bounds(-100.0, -100.0, 100.0, 100.0)
-    assert certified(tri, Bounds(-0.5, -0.5, 2.5, 2.5), data).all()
-    assert not certified(tri, Bounds(-0.3, -0.5, 2.5, 2.5), data).any()
+    data = BoundingBox(-100.0, -100.0, 100.0, 100.0)
+    assert certified(tri, BoundingBox(-0.5, -0.5, 2.5, 2.5), data).all()
+    assert not certified(tri, BoundingBox(-0.3, -0.5, 2.5, 2.5), data).any()
     # the disk crosses the held box's left side, but there is no data beyond it
-    assert certified(tri, Bounds(-0.3, -0.5, 2.5, 2.5), Bounds(0, 0, 100, 100)).all()
+    assert certified(tri, BoundingBox(-0.3, -0.5, 2.5, 2.5), BoundingBox(0, 0, 100, 100)).all()
     # touching exactly is undecided, hence not certified
     touch = 1.0 - np.sqrt(2.0)
-    assert not certified(tri, Bounds(touch, -0.5, 2.5, 2.5), data).any()
+    assert not certified(tri, BoundingBox(touch, -0.5, 2.5, 2.5), data).any()
     sliver = np.array([[[0.0, 0.0], [1.0, 1e-17], [2.0, 0.0]]])  # a huge, ill-known circle
-    far = Bounds(-1e4, -1e4, 1e4, 1e4)
-    assert not certified(sliver, Bounds(-1e3, -1e3, 1e3, 1e3), far).any()
+    far = BoundingBox(-1e4, -1e4, 1e4, 1e4)
+    assert not certified(sliver, BoundingBox(-1e3, -1e3, 1e3, 1e3), far).any()
     # holding the whole data box certifies anything
-    assert certified(sliver, Bounds(-1e3, -1e3, 1e3, 1e3), data).all()
+    assert certified(sliver, BoundingBox(-1e3, -1e3, 1e3, 1e3), data).all()
 
 
 def test_convex_hull_drops_collinear_points():

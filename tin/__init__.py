@@ -62,11 +62,6 @@ _LAZY = {
 
 
 def __getattr__(name: str) -> Any:
-    if name == "Bounds":  # renamed: not cached, so that every use warns
-        from tin._deprecation import warn_renamed
-
-        warn_renamed("tin.Bounds", "tin.BoundingBox")
-        return import_module("tin.raster").BoundingBox
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'tin' has no attribute {name!r}")

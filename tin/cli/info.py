@@ -212,7 +212,7 @@ def _size_rows(f: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def _place_rows(f: dict[str, Any]) -> list[tuple[str, str]]:
-    """Bounds, CRS and units (with the unit mismatch warning, if any)."""
+    """BoundingBox, CRS and units (with the unit mismatch warning, if any)."""
     b = f["bounds"]
     bounds = f"x {b['x'][0]:,.2f} .. {b['x'][1]:,.2f}   y {b['y'][0]:,.2f} .. {b['y'][1]:,.2f}"
     if b.get("z"):

@@ -27,7 +27,7 @@ import numpy as np
 
 from tin._arrays import empty
 from tin.delaunay import _voronoi
-from tin.raster import Bounds
+from tin.raster.raster import BoundingBox
 
 __all__ = ["VoronoiDiagram", "default_voronoi_bounds", "voronoi_cells"]
 
@@ -53,7 +53,7 @@ class VoronoiDiagram:
         near each other in the arrays; :meth:`site_cell` finds a row's cell.
     site_xy : (c, 2) float64
         XY of each site.
-    bounds : Bounds
+    bounds : BoundingBox
         The clip box (left, bottom, right, top).
     origin : (float, float)
         The local origin the geometry was computed in.
@@ -63,7 +63,7 @@ class VoronoiDiagram:
     offsets: np.ndarray
     sites: np.ndarray
     site_xy: np.ndarray
-    bounds: Bounds
+    bounds: BoundingBox
     origin: tuple[float, float]
     _cell_of: np.ndarray | None = field(default=None, repr=False, compare=False)
 
@@ -106,17 +106,17 @@ class VoronoiDiagram:
         return out
 
 
-def default_voronoi_bounds(xy: np.ndarray) -> Bounds:
+def default_voronoi_bounds(xy: np.ndarray) -> BoundingBox:
     """The sites' bounding box grown on each side by :data:`MARGIN` of its extent."""
     left, bottom = xy.min(axis=0)
     right, top = xy.max(axis=0)
     dx, dy = (right - left) * MARGIN, (top - bottom) * MARGIN
-    return Bounds(float(left - dx), float(bottom - dy), float(right + dx), float(top + dy))
+    return BoundingBox(float(left - dx), float(bottom - dy), float(right + dx), float(top + dy))
 
 
-def _check_bounds(bounds: Any) -> Bounds:
+def _check_bounds(bounds: Any) -> BoundingBox:
     try:
-        box = Bounds(*(float(v) for v in bounds))
+        box = BoundingBox(*(float(v) for v in bounds))
     except (TypeError, ValueError) as exc:
         raise ValueError(f"bounds must be (left, bottom, right, top): {exc}") from None
     if not all(np.isfinite(box)) or not (box.left < box.right and box.bottom < box.top):

@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from tin._deprecation import warn_renamed
 from tin._files import input_file_problem
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
@@ -62,20 +61,6 @@ class ReadStats:
         return self.points_in_file - sum(self.removed.values())
 
 
-class _CallableBounds(BoundingBox):
-    """A :class:`BoundingBox` that can still be called as the old ``PointCloud.bounds()``
-    method (with a ``DeprecationWarning``), which returned a 6-tuple with z."""
-
-    z_range: tuple[float, float]
-
-    def __call__(self) -> tuple[float, float, float, float, float, float]:
-        warn_renamed("PointCloud.bounds()", "PointCloud.bounds (a property) and .z_range")
-        return (self.left, self.bottom, self.z_range[0], self.right, self.top, self.z_range[1])
-
-    def __repr__(self) -> str:
-        return repr(BoundingBox(*self))
-
-
 @dataclass(frozen=True)
 class SourceGrid:
     """The north-up grid whose cell centres a raster reader turned into points.
@@ -97,7 +82,7 @@ class SourceGrid:
         return self.aligned_bounds(self.xres, self.yres)
 
     def aligned_bounds(self, xres: float, yres: float) -> BoundingBox:
-        """Bounds of an output grid of ``xres`` x ``yres`` cells anchored at this grid's
+        """BoundingBox of an output grid of ``xres`` x ``yres`` cells anchored at this grid's
         top-left corner and covering it (the last column and row may stick out, as
         ``gdalwarp -tr`` does). At this grid's resolution it is this grid, cell for cell."""
         cols = max(1, math.ceil(self.width * self.xres / xres - 1e-9))
@@ -160,17 +145,12 @@ class PointCloud:
     @property
     def bounds(self) -> BoundingBox:
         """XY extent ``(left, bottom, right, top)`` as a :class:`tin.BoundingBox` (see
-        :attr:`z_range` for z); raises ``ValueError`` if empty.
-
-        ``cloud.bounds()``, the earlier method returning ``(xmin, ymin, zmin, xmax, ymax,
-        zmax)``, still works with a ``DeprecationWarning``."""
+        :attr:`z_range` for z); raises ``ValueError`` if empty."""
         if len(self) == 0:
             raise ValueError("an empty point cloud has no bounds")
         lo = self.xyz.min(axis=0)
         hi = self.xyz.max(axis=0)
-        box = _CallableBounds(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
-        box.z_range = (float(lo[2]), float(hi[2]))
-        return box
+        return BoundingBox(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
 
     @property
     def z_range(self) -> tuple[float, float]:

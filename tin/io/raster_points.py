@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from tin._checks import available_memory, format_bytes
-from tin._deprecation import UNSET, renamed_keyword
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io.points import (
@@ -52,7 +51,6 @@ def read_raster_points(
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
     progress: ProgressCallback | None = None,
-    band: Any = UNSET,
     crs_out: Any = None,
 ) -> PointCloud:
     """One point per valid cell of band ``band_index`` (1-based): x, y at the cell centre,
@@ -65,12 +63,10 @@ def read_raster_points(
     replaces it). A :class:`ReadError` gives the count and the bytes when the valid cells
     are more points than memory can hold. ``crs_out`` reprojects XY to it (Z kept, see
     :func:`tin.io.points.reproject_xy`).
-    ``band`` is the old name of ``band_index`` (deprecated).
     """
     import rasterio
     from rasterio.errors import RasterioIOError
 
-    band_index = renamed_keyword("band", band, "band_index", band_index)
     path = Path(path)
     require_input_file(path)
     try:

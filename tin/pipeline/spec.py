@@ -343,8 +343,6 @@ class StageSpec:
     needs: str | None = None  # "points" or "tin": what must exist before the stage runs
     requires: str | None = None  # an optional package the stage imports ("open3d")
     runner: str = ""
-    # Deprecated option keys still accepted, with a warning: old key -> the option it sets.
-    renamed: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         module, _, function = self.runner.partition(":")
@@ -478,7 +476,6 @@ STAGES: dict[str, StageSpec] = {
                 z_range=_Z_RANGE,
             ),
             runner="tin.pipeline.stages:read_raster_stage",
-            renamed={"band": "band_index"},
         ),
         StageSpec(
             "filter.thin",
@@ -546,7 +543,6 @@ STAGES: dict[str, StageSpec] = {
             ),
             needs="points",
             runner="tin.pipeline.stages:triangulate_stage",
-            renamed={"duplicates": "duplicate_policy"},
         ),
         StageSpec(
             "write.raster",

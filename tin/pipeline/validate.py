@@ -2,8 +2,7 @@
 
 :func:`build_pipeline` checks the document's structure, applies ``--set`` overrides,
 checks every stage's type, keys and values, the order of stages, that inputs exist and
-that outputs can be written. Deprecated option keys (``StageSpec.renamed``) still work
-and raise a ``DeprecationWarning`` naming the new key. It collects every problem and raises one
+that outputs can be written. It collects every problem and raises one
 :class:`~tin.pipeline.errors.ConfigError` holding them all, naming file, stage and key,
 with a "did you mean" for near misses. Nothing is read or written.
 """
@@ -13,7 +12,6 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
-import warnings
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -34,7 +32,6 @@ class _Collector:
     def __init__(self, source: str):
         self.source = source
         self.problems: list[Problem] = []
-        self.deprecated: list[str] = []  # deprecated keys used: warned when all is valid
 
     def add(self, stage: str | None, key: str | None, message: str) -> None:
         self.problems.append(Problem(self.source, stage, key, message))
@@ -69,8 +66,6 @@ def build_pipeline(
     _check_layouts(known, out, tiled=settings["tiled"])
     if out.problems:
         raise ConfigError(out.problems)
-    for text in out.deprecated:
-        warnings.warn(text, DeprecationWarning, stacklevel=2)
     return Pipeline(source=doc.source, base_dir=doc.base_dir, settings=settings, stages=known)
 
 
@@ -219,34 +214,11 @@ def _check_stage(
         return None
     spec = STAGES[kind]
     label = f"{label} ({kind})"
-    options, bad = _check_given(
-        doc, i, label, spec, _renamed_keys(doc, i, label, spec, raw, out), out
-    )
+    options, bad = _check_given(doc, i, label, spec, raw, out)
     _fill_defaults(label, spec, options, bad, settings, out)
     _resolve_paths(doc, i, spec, options, settings, cwd)
     _check_combinations(label, kind, options, out)
     return Stage(number=number, type=kind, spec=spec, options=options)
-
-
-def _renamed_keys(
-    doc: Document, i: int, label: str, spec: StageSpec, raw: dict, out: _Collector
-) -> dict:
-    """``raw`` with deprecated keys moved to their new names (with a deprecation note)."""
-    given = dict(raw)
-    for old, new in spec.renamed.items():
-        if old not in given:
-            continue
-        if new in given:
-            out.add(label, old, f"is the old name of {new}, which is also set; remove {old}")
-            continue
-        given[new] = given.pop(old)
-        if (i, old) in doc.from_cli:
-            doc.from_cli.add((i, new))
-        out.deprecated.append(
-            f"{out.source}: {label}: key {old!r} is deprecated; use {new!r} "
-            "(the old key still works in this release)"
-        )
-    return given
 
 
 def _check_given(

@@ -23,13 +23,12 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from tin.raster.geotiff import GEOTIFF_DTYPES, GEOTIFF_SUFFIXES
     from tin.raster.grid import Grid, Window
-    from tin.raster.raster import BoundingBox, Bounds, Raster
+    from tin.raster.raster import BoundingBox, Raster
 
 __all__ = [
     "GEOTIFF_DTYPES",
     "GEOTIFF_SUFFIXES",
     "BoundingBox",
-    "Bounds",
     "Grid",
     "Raster",
     "Window",
@@ -39,7 +38,6 @@ _HOME = {
     "GEOTIFF_DTYPES": "tin.raster.geotiff",
     "GEOTIFF_SUFFIXES": "tin.raster.geotiff",
     "BoundingBox": "tin.raster.raster",
-    "Bounds": "tin.raster.raster",
     "Raster": "tin.raster.raster",
     "Grid": "tin.raster.grid",
     "Window": "tin.raster.grid",

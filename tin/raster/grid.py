@@ -201,7 +201,7 @@ class Grid:
             self.yres * s,
         )
 
-    def cell_centres(
+    def cell_centers(
         self, window: tuple[int, int, int, int] | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """x of each column and y of each row of ``window`` (all cells by default)."""

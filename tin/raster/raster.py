@@ -19,14 +19,13 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from tin._checks import real_number
-from tin._deprecation import warn_renamed
 from tin.crs import as_crs
 
 if TYPE_CHECKING:
     from affine import Affine
     from numpy.typing import ArrayLike, DTypeLike
 
-__all__ = ["BoundingBox", "Bounds", "Raster"]
+__all__ = ["BoundingBox", "Raster"]
 
 
 _STRIP_CELLS = 4_000_000  # cells per window to_geotiff hands the writer (32 MB as float64)
@@ -44,10 +43,6 @@ class BoundingBox(NamedTuple):
     bottom: float
     right: float
     top: float
-
-
-Bounds = BoundingBox
-"""The earlier name of :class:`BoundingBox` (the same class); ``tin.Bounds`` is deprecated."""
 
 
 class Raster:
@@ -114,11 +109,6 @@ class Raster:
         left, top = self.transform.c, self.transform.f
         xres, yres = self.res
         return BoundingBox(left, top - rows * yres, left + cols * xres, top)
-
-    def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
-        """Deprecated spelling of :meth:`cell_centers`."""
-        warn_renamed("Raster.cell_centres()", "Raster.cell_centers()")
-        return self.cell_centers()
 
     def cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
         """Center x of each column and center y of each row, as two 1-D arrays."""

@@ -44,7 +44,7 @@ from numba import njit
 from tin.mesh.lifted import LiftedMesh
 from tin.mesh.scan import INSIDE, cell_centre, cell_cover, scan_edge
 from tin.predicates import orient2d
-from tin.raster import Bounds
+from tin.raster.raster import BoundingBox
 
 __all__ = ["convex_hull", "certified_triangles", "certified_cells", "window_certified"]
 
@@ -200,7 +200,7 @@ class BinGrid:
         counts[table[:, 0] - col0, table[:, 1] - row0] = table[:, 2]
         return cls(x0, y0, size, col0, row0, counts)
 
-    def meeting(self, box: Bounds) -> tuple[slice, slice]:
+    def meeting(self, box: BoundingBox) -> tuple[slice, slice]:
         """Index ranges of ``counts`` for the bins that meet the closed ``box``."""
         c0 = math.floor((box.left - self.x0) / self.size) - self.col0
         c1 = math.floor((box.right - self.x0) / self.size) - self.col0
@@ -218,12 +218,12 @@ class Region:
     """The points a tile holds: every point in the closed rectangle ``box``, and every
     point of the bins flagged in ``extra`` (a mask like ``grid.counts``)."""
 
-    box: Bounds
+    box: BoundingBox
     grid: BinGrid
     extra: np.ndarray
 
     @classmethod
-    def rectangle(cls, box: Bounds, grid: BinGrid) -> Region:
+    def rectangle(cls, box: BoundingBox, grid: BinGrid) -> Region:
         return cls(box, grid, np.zeros(grid.counts.shape, dtype=bool))
 
     def extra_bins(self) -> list[tuple[int, int]]:

@@ -14,7 +14,7 @@ from typing import Any
 from tin._checks import real_number
 from tin.mesh.frame import LocalFrame
 from tin.raster.grid import Grid, Window, is_whole_cells
-from tin.raster.raster import BoundingBox as Bounds
+from tin.raster.raster import BoundingBox
 
 __all__ = ["TileGrid", "Window"]
 
@@ -24,14 +24,14 @@ class TileGrid:
     """The output grid ``grid`` (CRS units, cells ``xres`` by ``yres``) cut into tiles of
     ``tile_rows`` by ``tile_cols`` cells; the last row and column of tiles may be smaller."""
 
-    grid: Bounds
+    grid: BoundingBox
     xres: float
     yres: float
     tile_rows: int
     tile_cols: int
 
     @classmethod
-    def checked(cls, grid: Bounds, xres: float, yres: float, tile_size: Any) -> TileGrid:
+    def checked(cls, grid: BoundingBox, xres: float, yres: float, tile_size: Any) -> TileGrid:
         """The tile grid for a ``tile_size`` in CRS units, a whole number of cells along
         x and y (ValueError otherwise)."""
         size = real_number("tile_size", tile_size, positive=True)
@@ -76,7 +76,7 @@ class TileGrid:
                 )
                 yield f"r{i}c{j}", Window(r0, c0, rows, cols)
 
-    def bounds_of(self, window: tuple[int, int, int, int]) -> Bounds:
+    def bounds_of(self, window: tuple[int, int, int, int]) -> BoundingBox:
         """The rectangle (CRS units) covered by the cells of ``window``."""
         return self.output.bounds_of(window)
 

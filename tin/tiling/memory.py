@@ -22,8 +22,7 @@ from tin.crs import as_crs
 from tin.errors import DegenerateInputError
 from tin.mesh.frame import LocalFrame, local_frame
 from tin.raster.grid import Grid, resolution_pair
-from tin.raster.raster import BoundingBox as Bounds
-from tin.raster.raster import Raster
+from tin.raster.raster import BoundingBox, Raster
 from tin.surface.bands import DUPLICATE_POLICIES, RasterSpec
 from tin.tiling.certify import BinGrid, Region, convex_hull
 from tin.tiling.grid import TileGrid
@@ -105,7 +104,7 @@ class ArraySource:
         self.grid = BinGrid.of(x0, y0, bin_size, ((c, r, int(n)) for (c, r), n in zip(
             self._keys, self._counts, strict=True)))  # fmt: skip
 
-    def _in_box(self, box: Bounds) -> np.ndarray:
+    def _in_box(self, box: BoundingBox) -> np.ndarray:
         lo = np.searchsorted(self.x_sorted, box.left, side="left")
         hi = np.searchsorted(self.x_sorted, box.right, side="right")
         rows = self.by_x[lo:hi]
@@ -119,7 +118,7 @@ class ArraySource:
         return self.xyz[np.unique(np.concatenate(parts))]
 
 
-def first_buffer(buffer: Any, data: Bounds, n: int) -> float:
+def first_buffer(buffer: Any, data: BoundingBox, n: int) -> float:
     """The first buffer in CRS units: ``"auto"`` is a few mean point spacings,
     ``sqrt(area / n)`` over the points' bounding box."""
     if isinstance(buffer, str):
@@ -171,7 +170,7 @@ def _context(
     spec: RasterSpec,
     duplicate_policy: str,
     certify: bool,
-) -> tuple[TileContext, ArraySource, Bounds]:
+) -> tuple[TileContext, ArraySource, BoundingBox]:
     """Check the run's arguments; what its tiles share, where they read their points
     and the points' bounding box."""
     check_duplicate_policy(duplicate_policy)
@@ -184,7 +183,7 @@ def _context(
     frame = local_frame(points[:, :2], points[:, 2], origin)
     hull_x, hull_y = hull_in_frame(points[:, :2], frame)
     lo, hi = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
-    box = Bounds(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    box = BoundingBox(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
     side = min(tiles.tile_cols * xres, tiles.tile_rows * yres) / BINS_PER_TILE
     source = ArraySource(points, math.floor(box.left), math.floor(box.bottom), side)
     ctx = TileContext(

@@ -33,8 +33,8 @@ from typing import Any
 import numpy as np
 
 from tin.mesh.frame import local_frame
-from tin.raster import Bounds
 from tin.raster.grid import Grid, resolution_pair
+from tin.raster.raster import BoundingBox
 from tin.surface.bands import RasterSpec
 from tin.tiling.certify import BinGrid, Region
 from tin.tiling.grid import TileGrid, Window
@@ -287,7 +287,7 @@ def _mesh_shift(run: TiledRun, ctx: TileContext) -> tuple[float, float, float] |
     return (ox, oy, oz)
 
 
-def _files_under(box: Bounds, infos: Sequence[Any]) -> tuple[str, ...]:
+def _files_under(box: BoundingBox, infos: Sequence[Any]) -> tuple[str, ...]:
     """Names of the input files whose header box meets ``box``."""
     return tuple(
         i.path.name
@@ -303,7 +303,7 @@ def _jobs(run: TiledRun, ctx: TileContext, store: Any, first: float, plan: _Plan
     wkt = plan.crs.to_wkt() if plan.crs is not None else None
     for key, window in ctx.tiles.windows():
         b = ctx.tiles.bounds_of(window)
-        held = Bounds(b.left - first, b.bottom - first, b.right + first, b.top + first)
+        held = BoundingBox(b.left - first, b.bottom - first, b.right + first, b.top + first)
         files = _files_under(held, plan.infos)
         jobs.append(TileJob(key, window, ctx, store, first, plan.tiles_dir, files, shift, wkt))
     return jobs
@@ -543,7 +543,7 @@ def run_tiled(
             seconds["read"] = time.perf_counter() - clock
             spilled = summary.bytes_spilled
             ctx = _context(run, summary, store, targets, plan.tile_size)
-            first = first_buffer(run.buffer, Bounds(*summary.data_box), summary.points)
+            first = first_buffer(run.buffer, BoundingBox(*summary.data_box), summary.points)
             jobs = _jobs(run, ctx, store, first, plan)
             runnable, lost = _without_failed_inputs(jobs, summary.failed)
             clock = time.perf_counter()
