@@ -316,8 +316,8 @@ def triangulate(
         Only the first two columns (x, y) are used, as float64.
     locate : {"walk", "dag"}
         Point location: ``"walk"`` (default) inserts in BRIO/Hilbert order and walks from
-        the last triangle touched; ``"dag"`` inserts in a seeded random order and descends
-        the history DAG of the seed algorithm.
+        the last triangle touched; ``"dag"`` inserts in a uniformly random order and
+        descends the history DAG, as the algorithm's source does (see docs/algorithm.md).
     seed : int, optional
         Seed of the random insertion order, an integer in [0, 2**63) (the result is
         deterministic for a given seed, also on cocircular input). ``None`` means 0.
