@@ -15,7 +15,8 @@
   ``_finish`` (drop the outer triangle, duplicates, neighbours, hull) and ``_counters``
   (Lemma 2's count of created triangles).
 
-``docs/architecture.md`` maps each step of the algorithm to the function that does it.
+``docs/algorithm.md`` explains the algorithm and maps each step to the function that
+does it.
 """
 
 from tin.delaunay.triangulation import LOCATE_MODES, Triangulation, locate_points, triangulate
