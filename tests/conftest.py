@@ -34,6 +34,9 @@ from pathlib import Path
 import pytest
 
 _REPO = Path(__file__).resolve().parents[1]
+# Test files live in tests/<package>/ (mirroring tin/); the shared helpers (_lidar, _jobs,
+# exact, import_graph) live here, so this folder is importable from every test.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 _PACKAGE = _REPO / "tin"
 _DATA_SAMPLES = _REPO / "data_samples"
 

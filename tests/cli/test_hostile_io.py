@@ -21,7 +21,7 @@ from tin import io
 from tin.cli import main
 from tin.errors import ReadError
 
-_REPO = Path(__file__).resolve().parents[1]
+_REPO = Path(__file__).resolve().parents[2]
 
 
 def _env() -> dict[str, str]:

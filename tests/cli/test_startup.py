@@ -19,7 +19,7 @@ import pytest
 
 from tin import _warmup
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 HEAVY = ("numba", "llvmlite", "scipy", "rasterio", "matplotlib", "open3d")
 
 

@@ -257,7 +257,7 @@ def test_real_lidar_tile_is_exactly_delaunay():
     laspy = pytest.importorskip("laspy")
     from pathlib import Path
 
-    las = laspy.read(Path(__file__).resolve().parents[1] / "data_samples" / "autzen_trim.laz")
+    las = laspy.read(Path(__file__).resolve().parents[2] / "data_samples" / "autzen_trim.laz")
     xy = np.column_stack([las.x, las.y])
     tri = tin.triangulate(xy)
     assert tri.stats["duplicates"] == 7

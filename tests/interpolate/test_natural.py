@@ -251,7 +251,7 @@ def test_equals_startinpy_on_the_terrain_sample(ours, theirs):
     startinpy = pytest.importorskip("startinpy")
     from pathlib import Path
 
-    xyz = np.loadtxt(Path(__file__).parent.parent / "data_samples/autzen_ground.csv",
+    xyz = np.loadtxt(Path(__file__).parents[2] / "data_samples/autzen_ground.csv",
                      delimiter=",", skiprows=1)  # fmt: skip
     corner = np.floor(xyz[:, :2].min(axis=0))
     surface = tin.TIN.from_points(xyz)

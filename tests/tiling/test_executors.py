@@ -30,7 +30,7 @@ from tin.tiling.executors import run_jobs
 dask = pytest.importorskip("dask")
 distributed = pytest.importorskip("distributed")
 
-_REPO = Path(__file__).resolve().parents[1]
+_REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ import tin.tiling.manifest as manifest_module
 from tin.tiling.executors import run_jobs
 from tin.tiling.manifest import Manifest, config_digest
 
-_REPO = Path(__file__).resolve().parents[1]
+_REPO = Path(__file__).resolve().parents[2]
 _CONFIG = {"resolution": 1.0, "tile_size": 256, "bands": ["z", "slope"], "out": Path("a.tif")}
 
 

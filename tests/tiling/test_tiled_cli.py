@@ -21,7 +21,7 @@ RESOLUTION = 1.0
 
 
 def tin_dem(inputs, out: Path, *extra: str, quiet: bool = True, **popen) -> subprocess.Popen:
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).parents[1]), COLUMNS="250")
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).parents[2]), COLUMNS="250")
     argv = [sys.executable, "-m", "tin", "dem", *map(str, inputs), str(out)]
     argv += ["-r", str(RESOLUTION), "--dtype", "float64", *extra]
     argv += ["--quiet"] if quiet else []
@@ -160,7 +160,7 @@ def test_the_example_tiled_pipeline_equals_one_run(tmp_path):
     from tin.pipeline import load_pipeline, run_pipeline
     from tin.surface import TIN
 
-    root = Path(__file__).parents[1]
+    root = Path(__file__).parents[2]
     pipe = load_pipeline(
         root / "pipelines" / "tiles_to_dem.toml", overrides=[f'pipeline.output_dir="{tmp_path}"']
     )
@@ -203,7 +203,7 @@ def test_layout_tiles_needs_a_tiled_run_and_a_vrt(tmp_path):
 
     def stages(path, layout):
         return [
-            {"type": "read.las", "path": str(Path(__file__).parents[1] / "data_samples"
+            {"type": "read.las", "path": str(Path(__file__).parents[2] / "data_samples"
                                              / "autzen_trim.laz")},
             {"type": "triangulate"},
             {"type": "write.raster", "path": path, "layout": layout, "resolution": 5.0},
