@@ -11,7 +11,7 @@ changed.
 
 from __future__ import annotations
 
-import glob
+import fnmatch
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -40,6 +40,13 @@ def expand_inputs(inputs: str | os.PathLike[str] | Sequence[str | os.PathLike[st
     * a folder: its ``*.las``/``*.laz`` files (not those of sub-folders), sorted by name;
     * a glob (``*``, ``?``, ``[...]``; ``**`` matches sub-folders too): the LAS/LAZ files
       it matches, sorted (other files it matches are left out).
+
+    What is followed: links to files are read through, as files. Links to folders are
+    followed too, but each real folder (its resolved path) is searched at most once for
+    each part of a pattern, so a link back up the tree (``a/back -> ..``, a loop) or a
+    second link to a folder already searched adds nothing and cannot make the search
+    endless. As in :mod:`glob`, names starting with ``.`` are matched only by a pattern
+    part that starts with ``.``, and ``**`` does not enter hidden folders.
 
     A list keeps its order; a file named twice (the same file once resolved, links
     included) is kept where it first appears. ``~`` is expanded. Raises
@@ -72,7 +79,7 @@ def _expand_one(path: Path) -> list[Path]:
             raise ReadError(path, "the folder holds no LAS/LAZ files (*.las, *.laz)")
         return found
     if not path.exists() and _GLOB_MAGIC & set(text):
-        matches = sorted(glob.glob(text, recursive=True))
+        matches = sorted(_glob(text))
         found = [Path(m) for m in matches if _is_las(Path(m)) and os.path.isfile(m)]
         if found:
             return found
@@ -87,6 +94,73 @@ def _expand_one(path: Path) -> list[Path]:
     if not _is_las(path):
         raise ReadError(path, f"not a LAS/LAZ file (suffix {path.suffix or 'none'!r})")
     return [path]
+
+
+def _glob(pattern: str) -> list[str]:
+    """The paths ``pattern`` matches (``**`` for any depth of folders), as
+    ``glob.glob(pattern, recursive=True)`` gives them but searching each real folder at
+    most once per part of the pattern (links to folders included): a loop of links ends.
+    """
+    parts = Path(pattern).parts
+    fixed = 0
+    while fixed < len(parts) and not _GLOB_MAGIC & set(parts[fixed]):
+        fixed += 1
+    root = os.path.join(*parts[:fixed]) if fixed else ""
+    found: list[str] = []
+    seen: set[tuple[str, int]] = set()  # (real folder, part of the pattern) searched
+
+    def walk(folder: str, i: int) -> None:
+        if i == len(parts):
+            found.append(folder)
+            return
+        key = (os.path.realpath(folder or os.curdir), i)
+        if key in seen:
+            return
+        seen.add(key)
+        part = parts[i]
+        last = i + 1 == len(parts)
+        if part == "**":  # any depth of folders, none included; last: every path below
+            if not last:
+                walk(folder, i + 1)
+            elif folder:
+                found.append(folder)
+            for name in _names(folder, dirs_only=not last):
+                path = os.path.join(folder, name)
+                if name.startswith("."):
+                    continue
+                if os.path.isdir(path):
+                    walk(path, i)
+                else:
+                    found.append(path)
+            return
+        for name in _names(folder, dirs_only=not last):
+            hidden_ok = part.startswith(".")
+            if (hidden_ok or not name.startswith(".")) and fnmatch.fnmatch(name, part):
+                walk(os.path.join(folder, name), i + 1)
+
+    if fixed == len(parts):
+        return [pattern] if os.path.lexists(pattern) else []
+    if root and not os.path.isdir(root):
+        return []
+    walk(root, fixed)
+    return found
+
+
+def _names(folder: str, *, dirs_only: bool) -> list[str]:
+    """The entries of ``folder`` (links followed to tell folders), sorted; [] if it cannot
+    be listed."""
+    try:
+        with os.scandir(folder or os.curdir) as entries:
+            return sorted(e.name for e in entries if not dirs_only or _is_dir(e))
+    except OSError:
+        return []
+
+
+def _is_dir(entry: os.DirEntry[str]) -> bool:
+    try:
+        return entry.is_dir()
+    except OSError:
+        return False
 
 
 @dataclass(frozen=True)
