@@ -40,8 +40,16 @@ def real_number(
     if positive and number <= 0:
         raise ValueError(f"{name} must be a positive number, got {value!r}")
     if (low is not None and number < low) or (high is not None and number > high):
-        raise ValueError(f"{name} must be between {low} and {high}, got {value!r}")
+        raise ValueError(f"{name} must be {_range_text(low, high)}, got {value!r}")
     return number
+
+
+def _range_text(low: float | None, high: float | None) -> str:
+    """``between 0 and 90``, ``at least 0`` or ``at most 1``: a closed range, or one open
+    at one end, in words."""
+    if low is not None and high is not None:
+        return f"between {low} and {high}"
+    return f"at least {low}" if low is not None else f"at most {high}"
 
 
 def available_memory() -> int | None:

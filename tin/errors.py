@@ -18,7 +18,8 @@ exception                  also a                      raised when
 =========================  ==========================  =====================================
 
 :class:`TinWarning` is the category of every warning about the data (no CRS, default
-classes, XY/Z unit mismatch).
+classes, XY/Z unit mismatch); :class:`ConfigWarning`, one of them, of a setting that is
+valid but has no effect or looks wrong (it holds the :class:`Problem`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from typing import Any
 
 __all__ = [
     "ConfigError",
+    "ConfigWarning",
     "DegenerateInputError",
     "PipelineError",
     "Problem",
@@ -101,6 +103,18 @@ class ConfigError(TinError, ValueError):
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return (type(self), (self.problems,))
+
+
+class ConfigWarning(TinWarning):
+    """A setting that is valid but ignored or suspicious (``idw_k`` with another method,
+    a raster of far more cells than points); ``problem`` says where, as for errors."""
+
+    def __init__(self, problem: Problem) -> None:
+        super().__init__(str(problem))
+        self.problem = problem
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return (type(self), (self.problem,))
 
 
 class PipelineError(TinError, RuntimeError):

@@ -108,7 +108,9 @@ def integer(minimum: int | None = None) -> Checker:
     return check
 
 
-def number(positive: bool = False, allow_nan: bool = False) -> Checker:
+def number(
+    positive: bool = False, allow_nan: bool = False, minimum: float | None = None
+) -> Checker:
     def check(value: Any) -> tuple[Any, str | None]:
         if allow_nan and isinstance(value, str) and value.strip().lower() == "nan":
             return math.nan, None
@@ -121,9 +123,16 @@ def number(positive: bool = False, allow_nan: bool = False) -> Checker:
             return value, "must be finite"
         if positive and not value > 0:
             return value, f"must be greater than 0, got {value:g}"
+        if minimum is not None and value < minimum:
+            return value, f"must be at least {minimum:g}, got {value:g}"
         return value, None
 
-    check.__doc__ = "number" + (" > 0" if positive else "") + (" or nan" if allow_nan else "")
+    check.__doc__ = (
+        "number"
+        + (" > 0" if positive else "")
+        + (f" >= {minimum:g}" if minimum is not None else "")
+        + (" or nan" if allow_nan else "")
+    )
     return check
 
 
@@ -290,6 +299,29 @@ def max_edge(value: Any) -> tuple[Any, str | None]:
             f"units, got {value!r}"
         )
     return checked, None
+
+
+SCHEDULER_SCHEMES = ("tcp", "tls", "inproc")
+
+
+def scheduler_address(value: Any) -> tuple[Any, str | None]:
+    """ "tcp://host:port" | "tls://host:port" | "inproc://..." """
+    if not isinstance(value, str):
+        return value, f"must be a string, got {_type_name(value)} {value!r}"
+    scheme, sep, rest = value.partition("://")
+    wanted = (
+        'must be a Dask scheduler address: "tcp://host:port" (e.g. "tcp://127.0.0.1:8786"), '
+        f'"tls://host:port" or "inproc://...", got {value!r}'
+    )
+    if not sep or scheme not in SCHEDULER_SCHEMES or not rest:
+        return value, wanted
+    if scheme == "inproc":
+        return value, None
+    host, colon, port = rest.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host  # IPv6
+    if not colon or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        return value, wanted
+    return value, None
 
 
 def or_none(checker: Checker) -> Checker:
@@ -578,7 +610,9 @@ STAGES: dict[str, StageSpec] = {
                     "Sibson's natural neighbours, Laplace's, or inverse distance weighting",
                 ),
                 idw_power=Option(
-                    number(), IDW_DEFAULTS[0], "method = idw: weights 1 / distance**power"
+                    number(minimum=0.0),
+                    IDW_DEFAULTS[0],
+                    "method = idw: weights 1 / distance**power",
                 ),
                 idw_radius=Option(
                     or_none(number(positive=True)),
@@ -751,7 +785,9 @@ PIPELINE_OPTIONS: dict[str, Option] = {
     "workers": Option(integer(1), None, "processes of a tiled run (default: every core)"),
     "executor": Option(choice("local", "dask"), "local", "where tiles run: a local pool or Dask"),
     "scheduler": Option(
-        string, None, 'Dask scheduler address "tcp://host:port" (default: a LocalCluster)'
+        scheduler_address,
+        None,
+        'Dask scheduler address "tcp://host:port" (executor = "dask"; default: a LocalCluster)',
     ),
     "on_error": Option(
         choice("fail", "skip"), "fail", "a failed tile stops the run, or is skipped"

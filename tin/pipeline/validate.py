@@ -5,7 +5,11 @@ checks every stage's type, keys and values, the order of stages, that inputs exi
 that outputs can be written. Deprecated option keys (``StageSpec.renamed``) still work
 and raise a ``DeprecationWarning`` naming the new key. It collects every problem and raises one
 :class:`~tin.pipeline.errors.ConfigError` holding them all, naming file, stage and key,
-with a "did you mean" for near misses. Nothing is read or written.
+with a "did you mean" for near misses. Settings that are valid but have no effect (the
+``idw_*`` options with another method, tiled-run settings in a run that is not tiled)
+raise a :class:`~tin.errors.ConfigWarning` each. Nothing is read or written: checks
+that need the machine (free space, the scheduler, the work folder) are
+:mod:`tin.pipeline.preflight`'s.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from tin._files import input_file_problem, link_target, user_writable
+from tin.errors import ConfigWarning
 from tin.io.las import NOISE_CLASSES
 from tin.pipeline.config import Document, Override
 from tin.pipeline.errors import ConfigError, Problem
@@ -35,9 +40,13 @@ class _Collector:
         self.source = source
         self.problems: list[Problem] = []
         self.deprecated: list[str] = []  # deprecated keys used: warned when all is valid
+        self.warnings: list[Problem] = []  # valid settings without effect: warned then too
 
     def add(self, stage: str | None, key: str | None, message: str) -> None:
         self.problems.append(Problem(self.source, stage, key, message))
+
+    def warn(self, stage: str | None, key: str | None, message: str) -> None:
+        self.warnings.append(Problem(self.source, stage, key, message))
 
 
 def build_pipeline(
@@ -56,6 +65,7 @@ def build_pipeline(
     settings = _structure_settings(doc, out)
     raw_stages = _structure_stages(doc, out)
     _apply_overrides(doc, settings, raw_stages, list(overrides), out)
+    given = set(settings)
     settings = _check_settings(doc, settings, cwd, out)
     stages = [_check_stage(doc, i, raw, settings, cwd, out) for i, raw in enumerate(raw_stages)]
     known = [s for s in stages if s is not None]
@@ -66,11 +76,14 @@ def build_pipeline(
     settings["tiled"] = _is_tiled(known, settings)
     if settings["tiled"]:
         _check_tiled(known, out)
+    _check_tiled_settings(settings, given, known, out)
     _check_layouts(known, out, tiled=settings["tiled"])
     if out.problems:
         raise ConfigError(out.problems)
     for text in out.deprecated:
         warnings.warn(text, DeprecationWarning, stacklevel=2)
+    for problem in out.warnings:
+        warnings.warn(ConfigWarning(problem), stacklevel=2)
     return Pipeline(source=doc.source, base_dir=doc.base_dir, settings=settings, stages=known)
 
 
@@ -224,7 +237,8 @@ def _check_stage(
     )
     _fill_defaults(label, spec, options, bad, settings, out)
     _resolve_paths(doc, i, spec, options, settings, cwd)
-    _check_combinations(label, kind, options, out)
+    given = {k for k in raw if k in spec.options} | {v for k, v in spec.renamed.items() if k in raw}
+    _check_combinations(label, kind, options, given, out)
     return Stage(number=number, type=kind, spec=spec, options=options)
 
 
@@ -322,7 +336,9 @@ def _resolve_paths(
             options[key] = _resolve(value, settings["output_dir"])
 
 
-def _check_combinations(label: str, kind: str, options: dict, out: _Collector) -> None:
+def _check_combinations(
+    label: str, kind: str, options: dict, given: set[str], out: _Collector
+) -> None:
     requires = STAGES[kind].requires
     if requires is not None and importlib.util.find_spec(requires) is None:
         out.add(
@@ -353,6 +369,12 @@ def _check_combinations(label: str, kind: str, options: dict, out: _Collector) -
                 + did_you_mean(options["cmap"], list(colormaps)),
             )
     if kind == "write.raster":
+        method = options.get("method")
+        for key in sorted(k for k in given if k.startswith("idw_")):
+            if method != "idw" and isinstance(method, str):
+                out.warn(
+                    label, key, f'applies to method "idw" only; ignored with method "{method}"'
+                )
         dtype = options.get("dtype", "float32")
         nodata = options.get("nodata")
         if isinstance(dtype, str) and not dtype.startswith("float") and isinstance(nodata, float):
@@ -507,6 +529,53 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                     f"{rasters[0].label} ({stage.options.get(key)!r} vs "
                     f"{rasters[0].options.get(key)!r})",
                 )
+
+
+_TILED_ONLY = ("buffer", "workers", "executor", "scheduler", "on_error", "work_dir")
+
+
+def _check_tiled_settings(
+    settings: dict, given: set[str], stages: list[Stage], out: _Collector
+) -> None:
+    """The [pipeline] settings of tiled runs: each ignored (a warning) when the run is
+    not tiled; a scheduler needs the Dask executor; a tile holds whole cells."""
+    where = "[pipeline]"
+    if not settings["tiled"]:
+        for key in (k for k in _TILED_ONLY if k in given):
+            out.warn(
+                where,
+                key,
+                "applies to tiled runs only (set tile_size, or read several files); "
+                "ignored in this run",
+            )
+    if settings.get("scheduler") is not None and settings.get("executor") != "dask":
+        out.add(
+            where,
+            "scheduler",
+            f'needs the Dask executor (executor = "dask", --executor dask); executor is '
+            f"{settings.get('executor')!r}",
+        )
+    size = settings.get("tile_size")
+    rasters = [s for s in stages if s.type in ("write.raster", "write.png")]
+    res = rasters[0].options.get("resolution") if rasters else None
+    if not settings["tiled"] or not isinstance(size, float) or not isinstance(res, float):
+        return
+    cells = size / res
+    if cells < 1 and not is_whole_cells(cells):
+        out.add(
+            where,
+            "tile_size",
+            f"{size:g} is smaller than one cell of the rasters (resolution {res:g}); "
+            "a tile is a whole number of cells",
+        )
+    elif not is_whole_cells(cells):
+        lower, upper = math.floor(cells) * res, math.ceil(cells) * res
+        out.add(
+            where,
+            "tile_size",
+            f"{size:g} is not a whole number of cells of resolution {res:g} "
+            f"({cells:.4g} cells); use {lower:g} or {upper:g}",
+        )
 
 
 def _check_layouts(stages: list[Stage], out: _Collector, *, tiled: bool) -> None:
