@@ -13,9 +13,13 @@ from tin.cli import console
 from tin.cli.exits import EXIT_CONFIG, EXIT_OK, Failure
 
 if TYPE_CHECKING:
+    from tin.errors import ConfigError, Problem
     from tin.pipeline import Pipeline, RunResult
 
 __all__ = ["cmd_dem", "cmd_run"]
+
+# (stage label or "[pipeline]", key) -> the command-line flag that set it (tin dem)
+Flags = dict[tuple[str, str], str]
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -61,8 +65,50 @@ def cmd_dem(args: argparse.Namespace) -> int:
     if tiled:
         settings.setdefault("tile_size", "auto")
     data = {"pipeline": settings, "stages": [read, {"type": "triangulate"}, write]}
-    pipeline = _validated(lambda: pipeline_from_dict(data, base_dir=Path.cwd(), source="tin dem"))
-    return _run_and_report(pipeline, args)
+    flags = _dem_flags(settings, read, write)
+    pipeline = _validated(
+        lambda: pipeline_from_dict(data, base_dir=Path.cwd(), source="tin dem"), flags
+    )
+    return _run_and_report(pipeline, args, flags)
+
+
+def _dem_flags(settings: dict[str, Any], read: dict[str, Any], write: dict[str, Any]) -> Flags:
+    """Which flag of ``tin dem`` set each key: problems name the flag, not the key."""
+    flags: Flags = {}
+    for where, options in (
+        ("[pipeline]", settings),
+        (f"stage 1 ({read['type']})", read),
+        ("stage 3 (write.raster)", write),
+    ):
+        for key in options:
+            if key not in ("type", "name"):
+                flags[(where, key)] = "--" + key.replace("_", "-")
+    flags[(f"stage 1 ({read['type']})", "path")] = "INPUT"
+    flags[("stage 3 (write.raster)", "path")] = "OUTPUT"
+    return flags
+
+
+def _flagged(problem: Problem, flags: Flags) -> Problem:
+    """``problem`` naming the flag that set its key, if a flag did."""
+    from tin.errors import Problem
+
+    flag = flags.get((problem.stage or "", problem.key or ""))
+    if flag is None:
+        return problem
+    return Problem(problem.source, flag, None, problem.message)
+
+
+def _flagged_error(exc: ConfigError, flags: Flags) -> ConfigError:
+    from tin.errors import ConfigError
+
+    return ConfigError([_flagged(p, flags) for p in exc.problems])
+
+
+def _flagged_text(text: str, flags: Flags) -> str:
+    """A warning's text (``source: stage: key "k": message``) naming the flag instead."""
+    for (stage, key), flag in flags.items():
+        text = text.replace(f'{stage}: key "{key}": ', f"{flag}: ", 1)
+    return text
 
 
 def _names_several(text: str) -> bool:
@@ -101,35 +147,65 @@ def _copy_given(args: argparse.Namespace, keys: tuple[str, ...], stage: dict[str
             stage[key] = value
 
 
-def _validated(build: Callable[[], Pipeline]) -> Pipeline:
-    """``build()``, printing its deprecation warnings (old option keys) as warnings."""
+def _validated(build: Callable[[], Pipeline], flags: Flags | None = None) -> Pipeline:
+    """``build()``, printing its deprecation warnings (old option keys) and its
+    warnings about settings without effect (:class:`~tin.errors.ConfigWarning`); problems
+    and warnings about keys a flag set name the flag."""
+    from tin.errors import ConfigError, ConfigWarning
+
+    flags = flags or {}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        pipeline = build()
+        try:
+            pipeline = build()
+        except ConfigError as exc:
+            raise _flagged_error(exc, flags) from None
     for w in caught:
         if issubclass(w.category, DeprecationWarning):
             console.warning(str(w.message))
+        elif isinstance(w.message, ConfigWarning):
+            console.warning(str(_flagged(w.message.problem, flags)))
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     return pipeline
 
 
-def _run_and_report(pipeline: Pipeline, args: argparse.Namespace) -> int:
+def _run_and_report(
+    pipeline: Pipeline, args: argparse.Namespace, flags: Flags | None = None
+) -> int:
+    """Check the pipeline against the machine (:func:`tin.pipeline.preflight.preflight`:
+    rc 2 before any point is read), then print the plan (``--dry-run``) or run it."""
+    from tin.errors import ConfigError
     from tin.pipeline import run_pipeline
+    from tin.pipeline.preflight import preflight
     from tin.progress import Progress, progress_enabled
 
+    flags = flags or {}
+    try:
+        checked = preflight(pipeline)
+    except ConfigError as exc:
+        raise _flagged_error(exc, flags) from None
+    for problem in checked.warnings:
+        console.warning(str(_flagged(problem, flags)))
     if args.dry_run:
-        console.stdout().print(console.escape(pipeline.describe()))
-        console.stdout().print("dry run: configuration is valid; nothing was read or written")
+        out = console.stdout()
+        out.print(console.escape(pipeline.describe()))
+        for line in checked.lines:
+            out.print(console.escape(line))
+        out.print("dry run: configuration is valid; nothing was read or written")
         return EXIT_OK
     progress = Progress(enabled=progress_enabled(args.quiet))
-    result = run_pipeline(
-        pipeline,
-        progress=progress,
-        on_warning=lambda text: (
-            progress.print(f"warning: {text}") if progress.enabled else console.warning(text)
-        ),
-    )
+
+    def warn(text: str) -> None:
+        text = _flagged_text(text, flags)
+        progress.print(f"warning: {text}") if progress.enabled else console.warning(text)
+
+    try:
+        result = run_pipeline(pipeline, progress=progress, on_warning=warn, checked=checked)
+    except ConfigError as exc:  # found once the points were read (a grid's free space)
+        raise Failure(
+            EXIT_CONFIG, f"{_flagged_error(exc, flags)}\nno outputs were written"
+        ) from None
     if args.debug:
         for text in result.other_warnings:
             console.warning(text)

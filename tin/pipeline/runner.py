@@ -9,10 +9,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tin.errors import ConfigWarning
 from tin.io import TinWarning
 from tin.pipeline.errors import PipelineError
 from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.outputs import OutputStaging
+from tin.pipeline.preflight import Preflight, preflight
 from tin.pipeline.stages import RunState
 from tin.progress import Progress
 
@@ -55,19 +57,32 @@ def run_pipeline(
     *,
     progress: Progress | None = None,
     on_warning: Callable[[str], None] | None = None,
+    checked: Preflight | None = None,
 ) -> RunResult:
     """Run every stage; rename the outputs into place only if all of them succeed.
 
+    First :func:`~tin.pipeline.preflight.preflight` checks the pipeline against the
+    machine (free space, work folder, scheduler) and raises
+    :class:`~tin.errors.ConfigError` before any point is read; ``checked`` is its
+    result when the caller already ran it (its warnings are then the caller's to show).
     On any exception (including ``KeyboardInterrupt``) the temporary files are deleted
     and the exception propagates; no final output is created or changed. ``on_warning``
     receives each :class:`~tin.io.TinWarning` message as it happens.
     """
     progress = progress or Progress(enabled=False)
+    result = RunResult(pipeline=pipeline)
+    if checked is None:
+        checked = preflight(pipeline)
+        with _warnings_to(result, on_warning):
+            for problem in checked.warnings:
+                warnings.warn(ConfigWarning(problem), stacklevel=2)
     staging = OutputStaging()
     state = RunState(
         staging=staging,
         progress=progress,
         rasters_total=2 * sum(s.type == "write.png" for s in pipeline.stages),
+        source=pipeline.source,
+        estimated=set(checked.estimated),
     )
     state.needs_gradient = next(
         (
@@ -78,7 +93,6 @@ def run_pipeline(
         ),
         None,
     )
-    result = RunResult(pipeline=pipeline)
     start = time.perf_counter()
     try:
         with progress:

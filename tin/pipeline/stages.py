@@ -46,6 +46,10 @@ class RunState:
     # The first stage that needs slope, aspect or hillshade, as (label, band): a
     # geographic CRS is refused right after reading, not after triangulating.
     needs_gradient: tuple[str, str] | None = None
+    source: str = "<pipeline>"  # the pipeline file, for messages
+    # Stages whose raster size the preflight estimated from the headers (the others are
+    # checked against the free space once their grid is known).
+    estimated: set[int] = field(default_factory=set)
 
     @property
     def points(self) -> io.PointCloud:
@@ -290,6 +294,7 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
     (:meth:`tin.TIN.write_raster`): the run never holds the whole raster. Its bar counts
     the rows written."""
     o = stage.options
+    _check_space(stage, state)
     tmp = state.staging.temp_path(o["path"])
     rows_done = state.progress.callback(f"rasterizing {o['path'].name} (rows)")
     try:
@@ -320,6 +325,25 @@ def write_raster_stage(stage: Stage, state: RunState) -> str:
         f"{_limit(o.get('max_edge'), state)}: "
         f"{_file_coverage(tmp)} -> {o['path'].name}"
     )
+
+
+def _check_space(stage: Stage, state: RunState) -> None:
+    """The grid is known now: its cells must fit in the free space (ConfigError), and a
+    grid the preflight could not estimate gets its cells-per-point warning here."""
+    from tin.pipeline.preflight import check_raster_space
+    from tin.surface.model import grid_bounds
+
+    res = stage.options["resolution"]
+    bounds = _grid_bounds(stage.options["bounds"], res, state)
+    try:
+        grid = grid_bounds(bounds, state.surface.vertices[:, :2], res, res)
+    except ValueError:
+        return  # write_raster names the problem
+    rows = max(1, round((grid.top - grid.bottom) / res))
+    cols = max(1, round((grid.right - grid.left) / res))
+    points = len(state.cloud) if state.cloud is not None else None
+    warn = stage.number not in state.estimated
+    check_raster_space(stage, state.source, rows, cols, points, warn=warn)
 
 
 def _method(method: str) -> str:
