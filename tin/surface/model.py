@@ -1089,11 +1089,11 @@ class TIN:
 
     def auto_max_edge(self) -> float | None:
         """The length ``max_edge="auto"`` stands for (CRS units): 10 times the mean point
-        spacing ``sqrt(hull area / points)``, points counting merged duplicates (see
-        :func:`tin.surface.options.auto_max_edge`)."""
+        spacing ``sqrt(hull area / vertices)``; input rows merged into a vertex with the
+        same XY do not count (see :func:`tin.surface.options.auto_max_edge`)."""
         from tin.surface.options import auto_max_edge
 
-        return auto_max_edge(self.n_vertices + self.duplicates_merged, self.area.planimetric)
+        return auto_max_edge(self.n_vertices, self.area.planimetric)
 
     def _max_edge_limit(self, max_edge: float | str | None) -> float | None:
         """``max_edge`` checked, as a length (``"auto"`` resolved) or None for no limit."""

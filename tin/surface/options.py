@@ -69,11 +69,13 @@ def auto_max_edge(points: int, area: float) -> float | None:
     """The length ``max_edge = "auto"`` stands for: :data:`AUTO_MAX_EDGE_SPACINGS` (10)
     times the mean point spacing ``sqrt(area / points)``, rounded to 3 significant digits.
 
-    ``points`` counts the points triangulated (duplicates included) and ``area`` is the
-    XY area of their convex hull (squared CRS units); the result is in CRS units. The
-    mean spacing depends only on the count and the hull, so an in-memory run and a tiled
-    run (whose streaming pass knows both) agree on it; the nearest-neighbour spacing
-    would not, and it is 2 to 3 times shorter than the mean along LiDAR scan lines.
+    ``points`` counts the distinct XY triangulated (the TIN's vertices: a point given
+    twice, say by two overlapping files, would make the spacing look 1.4 times denser)
+    and ``area`` is the XY area of their convex hull (squared CRS units); the result is
+    in CRS units. The mean spacing depends only on the count and the hull, so an
+    in-memory run and a tiled run (which counts the distinct XY of its store) agree on
+    it; the nearest-neighbour spacing would not, and it is 2 to 3 times shorter than the
+    mean along LiDAR scan lines.
     None (no limit) when there is no area (fewer than 3 points, or all collinear).
     """
     if points <= 0 or not area > 0.0 or not math.isfinite(area):

@@ -247,7 +247,11 @@ def _context(
     bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins())
     return TileContext(
         tiles, frame, bins, hull_x, hull_y, tuple(t.options for t in targets),
-        resolved_max_edge(run.max_edge, summary.points, hull_x, hull_y, frame.xy_scale),
+        resolved_max_edge(
+            run.max_edge,
+            store.distinct_xy() if run.max_edge == "auto" else summary.points,
+            hull_x, hull_y, frame.xy_scale,
+        ),
         run.duplicate_policy, summary.points, mesh=run.mesh is not None,
     )  # fmt: skip
 
@@ -256,7 +260,7 @@ def resolved_max_edge(
     max_edge: float | str | None, points: int, hull_x: np.ndarray, hull_y: np.ndarray, scale: float
 ) -> float | None:
     """``max_edge`` as a length or None; ``"auto"`` from the whole run, as an in-memory run
-    gets it (:func:`tin.surface.options.auto_max_edge`): the points streamed and the area
+    gets it (:func:`tin.surface.options.auto_max_edge`): the distinct XY stored and the area
     of their hull (CCW corners ``hull_x, hull_y`` in a frame of XY scale ``scale``)."""
     if max_edge != "auto":
         return None if max_edge is None else float(max_edge)

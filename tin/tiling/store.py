@@ -180,6 +180,18 @@ class PointStore:
                 out.append(xyz[~((x >= left) & (x <= right) & (y >= bottom) & (y <= top))])
         return np.concatenate(out)
 
+    def distinct_xy(self) -> int:
+        """How many distinct ``(x, y)`` the store holds: the vertices of one TIN of all
+        its points (points with the same XY are always in the same bin). Reads every bin
+        once, one at a time."""
+        total = 0
+        for (col, row), (_, held) in self._bins().items():
+            xyz = np.concatenate([self._read_bin_part(col, row, part) for part, _ in held])
+            key = xyz[:, 0] + 1j * xyz[:, 1]  # sorts by x, then y; -0.0 equals 0.0
+            key.sort()
+            total += 1 + int(np.count_nonzero(key[1:] != key[:-1]))  # no bin is empty
+        return total
+
     def _read_bin_part(self, col: int, row: int, part: int) -> np.ndarray:
         path = self.part_dir(part) / f"{col}_{row}{_FINAL}"
         return np.fromfile(path, dtype=_DTYPE).astype(np.float64, copy=False).reshape(-1, 3)
