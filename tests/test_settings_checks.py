@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import rasterio
 from _lidar import lidar_files, reference
 
@@ -77,3 +78,356 @@ def test_glob_follows_folder_links_once_and_keeps_glob_rules(tmp_path):
     assert [p.resolve() for p in got] == [one, two]
     assert got[0] == tmp_path / "d" / "link.las"  # sorted paths, each file once
     assert expand_inputs(str(tmp_path / "d" / ".*" / "*.las")) == [three]
+
+
+# ---------------------------------------------------------------------------- helpers
+@pytest.fixture
+def project(tmp_path, monkeypatch):
+    """A folder holding two small LAS files (400 points each, 30 m wide) as the cwd."""
+    files = lidar_files(tmp_path, np.random.default_rng(9), nx=2, ny=1, side=30.0, n=400)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path, files
+
+
+def cli(capsys, *args: object) -> tuple[int, str, str]:
+    """``tin ARGS`` in this process (the real parser and exit codes)."""
+    from tin.cli import main
+
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def only_error(err: str) -> str:
+    """The one ``error:`` line of ``err`` (fails if there are more)."""
+    lines = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def left(folder: Path, before: set[str]) -> set[str]:
+    """Names in ``folder`` that were not there ``before`` (hidden ones included)."""
+    return set(os.listdir(folder)) - before
+
+
+def no_points_read(monkeypatch):
+    """Make reading any point of a LAS file fail the test."""
+    import tin.io.las as las
+
+    def fail(*_args, **_kwargs):
+        raise AssertionError("points were read")
+
+    monkeypatch.setattr(las, "iter_las_xyz", fail)
+    monkeypatch.setattr(las, "read_las", fail)
+
+
+# ---------------------------------------------------------------------------- item 10
+# Each: rc 2 (or a warning) before any point is read, with --dry-run too, one line naming
+# the flag, and no .x.tif.tin-work folder (or anything else) left behind.
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--tile-size", "30", "--scheduler", "tcp://127.0.0.1:8786"],
+         '--scheduler: needs the Dask executor (executor = "dask", --executor dask)'),
+        (["--tile-size", "30", "--executor", "dask", "--scheduler", "notaurl"],
+         "--scheduler: must be a Dask scheduler address"),
+        (["--tile-size", "0.5"], "--tile-size: 0.5 is smaller than one cell of the rasters"),
+        (["--tile-size", "2.5"],
+         "--tile-size: 2.5 is not a whole number of cells of resolution 1 (2.5 cells); use 2 or 3"),
+        (["--method", "idw", "--idw-power", "-2"], "--idw-power: must be at least 0, got -2"),
+    ],
+    ids=["scheduler-with-local", "scheduler-not-an-address", "tile-below-a-cell",
+         "tile-not-whole-cells", "negative-idw-power"],
+)  # fmt: skip
+@pytest.mark.parametrize("dry_run", [False, True], ids=["run", "dry-run"])
+def test_bad_setting_is_rc_2_before_reading(project, capsys, monkeypatch, extra, message, dry_run):
+    folder, files = project
+    before = set(os.listdir(folder))
+    no_points_read(monkeypatch)
+    args = ["dem", files[0], "x.tif", "-r", "1", *extra] + (["--dry-run"] if dry_run else [])
+    code, _, err = cli(capsys, *args)
+    assert code == 2, err
+    assert f"error: tin dem: {message}" in only_error(err)
+    assert left(folder, before) == set()
+
+
+def test_idw_options_with_another_method_are_a_warning(project, capsys):
+    folder, files = project
+    code, out, err = cli(capsys, "dem", files[0], "x.tif", "-r", "1", "--idw-k", "5", "--dry-run")
+    assert code == 0, err
+    want = 'warning: tin dem: --idw-k: applies to method "idw" only; ignored with method "linear"'
+    assert want in err.splitlines() and not (folder / "x.tif").exists()
+    code, out, err = cli(capsys, "dem", files[0], "x.tif", "-r", "1", "--idw-power", "3")
+    assert code == 0, err
+    assert err.count("warning:") == 1 and "--idw-power: applies to" in err
+    with rasterio.open(folder / "x.tif") as src:  # the linear DEM, as without the option
+        dem = src.read(1)
+    np.testing.assert_array_equal(dem, reference(files[:1], 1.0, max_edge="auto").astype("f4"))
+
+
+def test_tiled_settings_in_a_run_that_is_not_tiled_are_warned(project, capsys):
+    folder, files = project
+    (folder / "p.toml").write_text(
+        f"""
+[pipeline]
+executor = "dask"
+work_dir = "work"
+on_error = "skip"
+
+[[stages]]
+type = "read.las"
+path = "{files[0].name}"
+
+[[stages]]
+type = "triangulate"
+
+[[stages]]
+type = "write.raster"
+path = "x.tif"
+resolution = 1.0
+"""
+    )
+    before = set(os.listdir(folder))
+    for dry_run in (["--dry-run"], []):
+        code, out, err = cli(capsys, "run", "p.toml", *dry_run)
+        assert code == 0, err
+        warned = [line for line in err.splitlines() if line.startswith("warning:")]
+        assert [w.split('key "')[1].split('"')[0] for w in warned] == [
+            "executor", "on_error", "work_dir"
+        ]  # fmt: skip
+        assert all(
+            "applies to tiled runs only (set tile_size, or read several files); ignored" in w
+            for w in warned
+        )
+    assert left(folder, before) == {"x.tif"}  # no work folder
+
+
+@pytest.mark.parametrize("where", ["under-a-file", "sys"])
+@pytest.mark.parametrize("dry_run", [False, True], ids=["run", "dry-run"])
+def test_work_dir_that_cannot_be_written_is_rc_2(project, capsys, monkeypatch, where, dry_run):
+    folder, files = project
+    (folder / "file.txt").write_text("x")
+    work = folder / "file.txt" / "work" if where == "under-a-file" else Path("/sys/tin-work")
+    if where == "sys" and not Path("/sys").is_dir():
+        pytest.skip("no /sys")
+    before = set(os.listdir(folder))
+    no_points_read(monkeypatch)
+    args = ["dem", *files, "x.tif", "-r", "1", "--work-dir", work]
+    code, _, err = cli(capsys, *args, *(["--dry-run"] if dry_run else []))
+    assert code == 2, err
+    line = only_error(err)
+    assert line.startswith(f"error: tin dem: --work-dir: {work}: cannot be created")
+    reason = "is not a folder" if where == "under-a-file" else "(Operation not permitted)"
+    assert reason in line and "Errno" not in line
+    assert left(folder, before) == set()
+
+
+def test_scheduler_where_nothing_answers_is_rc_2_at_once(project, capsys, monkeypatch):
+    import socket
+    import time
+
+    folder, files = project
+    with socket.socket() as probe:  # a port of this machine where nothing listens
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    before = set(os.listdir(folder))
+    no_points_read(monkeypatch)
+    for dry_run in ([], ["--dry-run"]):
+        began = time.monotonic()
+        code, _, err = cli(
+            capsys, "dem", *files, "x.tif", "-r", "1", "--executor", "dask",
+            "--scheduler", f"tcp://127.0.0.1:{port}", *dry_run,
+        )  # fmt: skip
+        assert time.monotonic() - began < 10
+        assert code == 2, err
+        assert only_error(err).startswith(
+            f"error: tin dem: --scheduler: no Dask scheduler answers at tcp://127.0.0.1:{port} "
+            "(Connection refused)"
+        )
+    assert left(folder, before) == set()
+
+
+def test_open_ranges_are_worded_as_such():
+    from tin._checks import real_number
+
+    with pytest.raises(ValueError, match=r"^power must be at least 0.0, got -2$"):
+        real_number("power", -2, low=0.0)
+    with pytest.raises(ValueError, match=r"^p must be at most 1.0, got 2$"):
+        real_number("p", 2, high=1.0)
+    with pytest.raises(ValueError, match=r"^a must be between 0.0 and 90.0, got 91$"):
+        real_number("a", 91, low=0.0, high=90.0)
+
+
+def test_config_errors_of_flags_name_the_flag(project, capsys):
+    _, files = project
+    code, _, err = cli(
+        capsys, "dem", files[0], "x.tif", "-r", "-1", "--tile-size", "-3", "--workers", "0",
+        "--dry-run",
+    )  # fmt: skip
+    assert code == 2
+    problems = [line.strip() for line in err.splitlines() if line.strip().startswith("- ")]
+    assert problems == [
+        '- tin dem: --tile-size: must be "auto" or a length > 0 in CRS units, got -3.0',
+        "- tin dem: --workers: must be at least 1, got 0",
+        "- tin dem: --resolution: must be greater than 0, got -1",
+    ]
+
+
+# ---------------------------------------------------------------------------- item 9
+def test_raster_larger_than_any_disk_is_refused_before_reading(tmp_path, sample_laz):
+    """-r 1e-4 on the sample: 6.6e13 cells, 240 TiB. It used to start writing (hours);
+    now rc 2 at once with the cells, bytes, free space and the finest resolution."""
+    before = set(os.listdir(tmp_path))
+    for extra in ([], ["--dry-run"], ["--tile-size", "100"]):
+        done = tin("dem", sample_laz, "huge.tif", "-r", "0.0001", *extra, cwd=tmp_path, timeout=60)
+        assert done.returncode == 2, done.stderr
+        (line,) = error_lines(done)
+        assert line.startswith("error: tin dem: --resolution: 11,774,601 x 5,627,000 = 6.63e+13")
+        assert "TiB uncompressed" in line and "is free on the file system of" in line
+        assert "the finest resolution that fits is about" in line
+        assert left(tmp_path, before) == set()
+
+
+def test_pipeline_raster_too_large_for_the_disk(tmp_path, sample_laz):
+    (tmp_path / "p.toml").write_text(
+        f"""
+[[stages]]
+type = "read.las"
+path = "{sample_laz}"
+
+[[stages]]
+type = "triangulate"
+
+[[stages]]
+type = "write.raster"
+path = "huge.tif"
+resolution = 0.0001
+"""
+    )
+    before = set(os.listdir(tmp_path))
+    done = tin("run", "p.toml", cwd=tmp_path, timeout=60)
+    assert done.returncode == 2, done.stderr
+    (line,) = error_lines(done)
+    assert line.startswith('error: p.toml: stage 3 (write.raster): key "resolution": 11,774,601')
+    assert left(tmp_path, before) == set()
+
+
+def _free(monkeypatch, free: int) -> None:
+    import shutil
+    from collections import namedtuple
+
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10 * free, 9 * free, free))
+
+
+@pytest.mark.parametrize("tiled", [False, True], ids=["in-memory", "tiled"])
+def test_finest_resolution_that_fits_does_fit(project, capsys, monkeypatch, tiled):
+    """With 200 kB free (shutil.disk_usage patched), -r 0.1 over 30 m is refused; the
+    resolution the message offers fits, runs, and the file reads back."""
+    folder, files = project
+    before = set(os.listdir(folder))
+    _free(monkeypatch, 200_000)
+    inputs = files if tiled else files[:1]
+    code, _, err = cli(capsys, "dem", *inputs, "x.tif", "-r", "0.1", "--max-edge", "none")
+    assert code == 2
+    line = only_error(err)
+    assert "but 195.3 KiB is free on the file system of" in line
+    assert left(folder, before) == set()
+    finest = float(line.rsplit("the finest resolution that fits is about ", 1)[1])
+    assert 0.1 < finest < 10
+    if tiled:  # the work folder needs the tiles' float64 cells and the store too
+        assert "the tiles' cells in .x.tif.tin-work" in line and "points in the store" in line
+    coarser = [
+        r for r in np.arange(0.1, 10, 0.05) if r >= finest and abs(30 / r - round(30 / r)) < 1e-9
+    ]
+    res = coarser[0]  # a tile size of 30 m must hold whole cells
+    args = ["dem", *inputs, "x.tif", "-r", res, "--max-edge", "none"]
+    code, out, err = cli(capsys, *args, *(["--tile-size", "30"] if tiled else []))
+    assert code == 0, err
+    with rasterio.open(folder / "x.tif") as src:
+        dem = src.read(1).astype(np.float64)
+    np.testing.assert_array_equal(dem, reference(inputs, res).astype(np.float32))
+
+
+def test_far_more_cells_than_points_is_warned_and_dry_run_prints_the_estimate(project, capsys):
+    """400 points, -r 0.01: 8.9e6 cells, over 10**4 a point, is warned (dry run and run);
+    the dry run's estimate (from the header's box) is the grid the run writes with every
+    class (the ground alone may cover less)."""
+    folder, files = project
+    for dry_run in (["--dry-run"], []):
+        args = ("dem", files[0], "x.tif", "-r", "0.01", "--classes", "all")
+        code, out, err = cli(capsys, *args, *dry_run)
+        assert code == 0, err
+        (warned,) = [line for line in err.splitlines() if line.startswith("warning:")]
+        assert warned.startswith(
+            "warning: tin dem: --resolution: 0.01 makes 8.9e+06 cells for 400 input points "
+            "(2.22e+04 cells per point): far finer than the points (mean spacing about 1.49)"
+        )
+        if dry_run:
+            assert (
+                "estimate: stage 3 (write.raster) x.tif: 2,993 x 2,973 cells of float32, "
+                "33.9 MiB uncompressed" in out
+            )
+            assert "free space: " in out and "(the run needs up to 33.9 MiB there)" in out
+    with rasterio.open(folder / "x.tif") as src:
+        assert (src.width, src.height) == (2993, 2973)
+    code, out, err = cli(capsys, "dem", files[0], "x.tif", "-r", "0.02", "--dry-run")
+    assert code == 0 and "warning" not in err  # 5,600 cells a point: no warning
+    code, out, err = cli(capsys, "dem", *files, "x.tif", "-r", "1", "--dry-run")
+    assert "estimate: the tiles' cells in .x.tif.tin-work: 60 x 30 cells of float64" in out
+    assert "estimate: 18.8 KiB for 800 points in the store of" in out
+
+
+def test_text_input_is_checked_once_its_grid_is_known(tmp_path, sample_ground_csv):
+    """A text file gives no extent before reading: the grid is checked when known, rc 2
+    and nothing written; the dry run says so."""
+    before = set(os.listdir(tmp_path))
+    args = ("dem", sample_ground_csv, "z.tif", "-r", "0.0001")
+    plan = tin(*args, "--dry-run", cwd=tmp_path, timeout=60)
+    assert plan.returncode == 0
+    assert "estimate: stage 3 (write.raster): the grid is known once the points are read" in (
+        plan.stdout
+    )
+    done = tin(*args, cwd=tmp_path, timeout=120)
+    assert done.returncode == 2, done.stderr
+    (line,) = error_lines(done)
+    assert line.startswith("error: tin dem: --resolution: 11,770,001 x 5,603,101 = 6.59e+13")
+    assert "warning: tin dem: --resolution: 0.0001 makes 6.59e+13 cells" in done.stderr
+    assert done.stderr.rstrip().endswith("no outputs were written")
+    assert left(tmp_path, before) == set()
+
+
+# ---------------------------------------------------------------------------- auto max_edge
+def test_auto_max_edge_does_not_count_duplicates(tmp_path, capsys, monkeypatch):
+    """Every point given twice (one file holding each twice, or two copies of a file)
+    used to make "auto" 1/sqrt(2) as long, emptying more triangles. Now the DEM is that
+    of the points given once, in memory and tiled alike."""
+    import shutil
+
+    from _lidar import write_las
+
+    from tin import io
+    from tin.surface import TIN
+
+    (once,) = lidar_files(tmp_path, np.random.default_rng(4), nx=1, ny=1, side=40.0, n=300)
+    xyz = io.read_las(once).xyz
+    assert TIN.from_points(np.vstack([xyz, xyz])).auto_max_edge() == (
+        TIN.from_points(xyz).auto_max_edge()
+    )
+    twice = write_las(tmp_path / "twice.las", np.vstack([xyz, xyz]))
+    shutil.copy(once, tmp_path / "copy.las")
+    monkeypatch.chdir(tmp_path)
+    from tin.surface.options import auto_max_edge
+
+    surface = TIN.from_points(xyz)
+    want = surface.rasterize(0.5, max_edge="auto").data.astype(np.float32)
+    counted_twice = auto_max_edge(2 * surface.n_vertices, surface.area.planimetric)
+    assert counted_twice < surface.auto_max_edge()  # and it empties more cells:
+    assert (
+        np.isnan(want).sum() < np.isnan(surface.rasterize(0.5, max_edge=counted_twice).data).sum()
+    )
+    for inputs in ([twice], [once, tmp_path / "copy.las"]):
+        code, out, err = cli(capsys, "dem", *inputs, "x.tif", "-r", "0.5")
+        assert code == 0, err
+        with rasterio.open(tmp_path / "x.tif") as src:
+            np.testing.assert_array_equal(src.read(1), want)
