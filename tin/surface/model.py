@@ -499,9 +499,9 @@ class TIN:
 
     def auto_max_edge(self) -> float | None:
         """The length ``max_edge="auto"`` stands for (CRS units): 10 times the mean point
-        spacing ``sqrt(hull area / points)``, points counting merged duplicates (see
-        :func:`tin.surface.bands.auto_max_edge`)."""
-        return auto_max_edge(self.n_vertices + self.duplicates_merged, self.area.planimetric)
+        spacing ``sqrt(hull area / vertices)``; input rows merged into a vertex with the
+        same XY do not count (see :func:`tin.surface.bands.auto_max_edge`)."""
+        return auto_max_edge(self.n_vertices, self.area.planimetric)
 
     def max_edge_length(self, spec: RasterSpec) -> float | None:
         """``spec.max_edge`` as a length for this TIN (``"auto"`` resolved), or None."""
