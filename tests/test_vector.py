@@ -200,3 +200,95 @@ def test_cli_contours_and_voronoi(surface, tmp_path, capsys, monkeypatch):
     assert main(["contours", "pts.xyz", "c.geojson", "-q"]) == 2  # --interval is required
     assert main(["voronoi", "nothing.xyz", "v2.geojson", "-q"]) == 2
     assert "nothing.xyz" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- issue 16.1
+VECTOR_FORMATS = [".gpkg", ".geojson", ".shp", ".fgb"]
+_SIDE = {".shp": [".cpg", ".dbf", ".prj", ".shp", ".shx"]}
+
+
+def _files_of(name, suffix):
+    """The file names one vector output ``name + suffix`` consists of."""
+    return sorted(name + part for part in _SIDE.get(suffix, [suffix]))
+
+
+@pytest.mark.parametrize("suffix", VECTOR_FORMATS)
+def test_cli_vector_outputs_read_back_by_pyogrio(surface, tmp_path, monkeypatch, suffix):
+    """``tin contours``/``tin voronoi`` and a pipeline of write.contours/write.voronoi to
+    every format: GDAL reads one layer named after the final file (not the staged
+    ``.c.tin-<hex>``), in the CRS, with every feature; nothing else is left behind."""
+    pyogrio = pytest.importorskip("pyogrio")
+    monkeypatch.chdir(tmp_path)
+    np.savetxt("pts.xyz", surface.vertices, fmt="%.6f")
+    crs = ["--crs", "EPSG:32633", "-q"]
+    assert main(["contours", "pts.xyz", f"c{suffix}", "--interval", "5", *crs]) == 0
+    assert main(["voronoi", "pts.xyz", f"v{suffix}", *crs]) == 0
+    (tmp_path / "run.toml").write_text(
+        '[[stages]]\ntype = "read.text"\npath = "pts.xyz"\ncrs = "EPSG:32633"\n'
+        '[[stages]]\ntype = "triangulate"\n'
+        f'[[stages]]\ntype = "write.contours"\npath = "pc{suffix}"\ninterval = 5\n'
+        f'[[stages]]\ntype = "write.voronoi"\npath = "pv{suffix}"\n'
+    )
+    assert main(["run", "run.toml", "-q"]) == 0
+    contours = surface.contours(5.0, max_edge=surface.auto_max_edge())
+    for name, count in (("c", len(contours)), ("pc", len(contours)),
+                        ("v", surface.n_vertices), ("pv", surface.n_vertices)):  # fmt: skip
+        path = tmp_path / f"{name}{suffix}"
+        layers = pyogrio.list_layers(path)
+        assert [str(n) for n in layers[:, 0]] == [name], path
+        info = pyogrio.read_info(path)
+        assert info["features"] == count > 3
+        assert info["crs"] == "EPSG:32633"
+    expected = ["pts.xyz", "run.toml"]
+    for name in ("c", "pc", "v", "pv"):
+        expected += _files_of(name, suffix)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(expected)
+
+
+def test_geojson_name_member_is_the_final_file(surface, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    np.savetxt("pts.xyz", surface.vertices, fmt="%.6f")
+    assert main(["voronoi", "pts.xyz", "cells.geojson", "-q"]) == 0
+    assert json.loads((tmp_path / "cells.geojson").read_text())["name"] == "cells"
+
+
+def test_gpkg_staging_keeps_the_extension_and_odd_stems_get_a_layer(surface, tmp_path):
+    """No GDAL warning about the temporary name's extension; a stem GeoPackage refuses
+    as a layer name (a leading dot or dash, "gpkg...") still gives a file."""
+    pyogrio = pytest.importorskip("pyogrio")
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        vector.write_tin_voronoi(surface, tmp_path / "cells.gpkg")
+    assert not [w for w in caught if "extension" in str(w.message)], [
+        str(w.message) for w in caught
+    ]
+    odd = {".hidden": "layer_hidden", "-x": "layer_x", "gpkg_out": "layer_gpkg_out"}
+    for stem, layer in odd.items():
+        path, _ = vector.write_tin_contours(surface, tmp_path / f"{stem}.gpkg", interval=10.0)
+        assert [str(n) for n in pyogrio.list_layers(path)[:, 0]] == [layer]
+
+
+def test_shapefile_parts_replace_together_and_fail_together(surface, tmp_path, monkeypatch):
+    """A new Shapefile without a CRS drops the earlier .prj; a write that fails after
+    GDAL made its files leaves the earlier Shapefile as it was and no sidecar."""
+    pyogrio = pytest.importorskip("pyogrio")
+    path = tmp_path / "c.shp"
+    vector.write_tin_contours(surface, path, interval=10.0)
+    assert (tmp_path / "c.prj").exists()
+    contours = surface.contours(20.0)
+    vector.write_contours(contours, path, overwrite=True)  # no crs
+    assert _files_of("c", ".shp") == sorted([*(p.name for p in tmp_path.iterdir()), "c.prj"])
+    assert pyogrio.read_info(path)["features"] == len(contours)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    real = pyogrio.raw.write
+
+    def write_then_fail(*args, **kwargs):
+        real(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pyogrio.raw, "write", write_then_fail)
+    with pytest.raises(KeyboardInterrupt):
+        vector.write_tin_contours(surface, path, interval=5.0, overwrite=True)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before

@@ -3,13 +3,35 @@
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import stat
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_output", "input_file_problem", "link_target", "output_target", "user_writable"]
+__all__ = [
+    "SHAPEFILE_PARTS",
+    "atomic_output",
+    "input_file_problem",
+    "link_target",
+    "output_parts",
+    "output_target",
+    "user_writable",
+]
+
+SHAPEFILE_PARTS = (".shp", ".shx", ".dbf", ".prj", ".cpg")
+"""The files of one ESRI Shapefile, the ``.shp`` first: GDAL writes them side by side."""
+
+
+def output_parts(path: Path) -> list[Path]:
+    """The files a write of ``path`` makes: ``path`` itself, and for a Shapefile its
+    sidecar files (in the case of its suffix: ``X.SHP`` has ``X.DBF``)."""
+    suffix = path.suffix
+    if suffix.lower() != ".shp":
+        return [path]
+    upper = suffix.isupper()
+    return [path.with_suffix(part.upper() if upper else part) for part in SHAPEFILE_PARTS]
 
 
 def link_target(path: Path) -> Path:
@@ -61,18 +83,28 @@ def atomic_output(path: str | os.PathLike[str], *, overwrite: bool = False) -> I
     """Yield a temporary path next to ``path``'s target; on success rename it into place.
 
     The temporary file lives in the target's folder (so ``os.replace`` is an atomic
-    rename) and is removed if the body raises (Ctrl-C included), so a failed write never
-    leaves a partial file or touches an earlier one. See :func:`output_target` for links
-    and read-only files.
+    rename) and is named ``.<name>.<hex>.tmp<suffix>``: it keeps the target's suffix, as
+    GDAL's drivers want (GeoPackage warns about any other). It is removed if the body
+    raises (Ctrl-C included), with whatever else the writer made beside it (names
+    starting ``.<name>.<hex>.``: a journal, a Shapefile's sidecars), so a failed write
+    never leaves a partial file or touches an earlier one. A Shapefile's files are
+    renamed together, and sidecars of an earlier one that the new one lacks (a ``.prj``)
+    removed. See :func:`output_target` for links and read-only files.
     """
     target = output_target(path, overwrite=overwrite)
-    tmp = target.with_name(f".{target.name}.{uuid.uuid4().hex[:12]}.tmp")
+    stem = f".{target.name}.{uuid.uuid4().hex[:12]}."
+    tmp = target.with_name(f"{stem}tmp{target.suffix}")
     try:
         yield tmp
-        os.replace(tmp, target)
+        for new, old in zip(output_parts(tmp), output_parts(target), strict=True):
+            if new.exists() or new == tmp:
+                os.replace(new, old)
+            elif old.exists():
+                old.unlink()
     except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+        for stray in target.parent.glob(f"{glob.escape(stem)}*"):
+            with contextlib.suppress(FileNotFoundError):
+                stray.unlink()
         raise
 
 

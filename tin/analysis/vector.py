@@ -1,7 +1,12 @@
-"""Vector files of Voronoi cells and contour lines: GeoPackage, GeoJSON, Shapefile.
+"""Vector files of Voronoi cells and contour lines: GeoPackage, GeoJSON, Shapefile,
+FlatGeobuf.
 
 The format follows the suffix: ``.gpkg`` (GeoPackage), ``.geojson`` / ``.json``
-(GeoJSON), ``.shp`` (ESRI Shapefile).
+(GeoJSON), ``.shp`` (ESRI Shapefile: ``.shp``, ``.shx``, ``.dbf``, ``.prj`` and ``.cpg``
+files, renamed into place together), ``.fgb`` (FlatGeobuf). The layer is named after
+the file (its name without the suffix; in a GeoPackage, whose layer names may not begin
+with punctuation or "gpkg", with such a start replaced by ``layer_``), also when a
+pipeline writes it under a temporary name first (``layer=``).
 
 Why pyogrio: it hands GDAL whole columns (geometries as WKB, attributes as NumPy arrays)
 in one call, so a million Voronoi cells cost one pass of GDAL, not a million Python
@@ -23,6 +28,7 @@ from __future__ import annotations
 
 import json
 import os
+import string
 import struct
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -40,6 +46,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "VECTOR_SUFFIXES",
+    "layer_name",
     "linestring_wkb",
     "polygon_wkb",
     "read_wkb",
@@ -56,6 +63,7 @@ VECTOR_SUFFIXES = {
     ".geojson": "GeoJSON",
     ".json": "GeoJSON",
     ".shp": "ESRI Shapefile",
+    ".fgb": "FlatGeobuf",
 }
 """Output suffix -> GDAL driver."""
 
@@ -119,6 +127,19 @@ def linestring_wkb(xy: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return _wkb(xy, offsets, _LINESTRING)
 
 
+def layer_name(path: str | os.PathLike[str], driver: str | None = None) -> str:
+    """The layer name of the vector file ``path``: its stem; for a GeoPackage
+    (``driver`` "GPKG", default from the suffix) a stem GDAL refuses as a table name
+    (starting with punctuation, or with "gpkg" or "sqlite_") is prefixed with ``layer_``,
+    its leading punctuation dropped."""
+    name = Path(path).stem
+    if (driver or VECTOR_SUFFIXES.get(Path(path).suffix.lower())) != "GPKG":
+        return name
+    if name[:1].isalnum() and not name.lower().startswith(("gpkg", "sqlite_")):
+        return name
+    return "layer_" + name.lstrip(string.punctuation)
+
+
 def _crs_wkt(crs: Any) -> str | None:
     resolved = as_crs(crs)
     return None if resolved is None else resolved.to_wkt()
@@ -131,8 +152,10 @@ def _write_layer(
     fields: dict[str, np.ndarray],
     crs: Any,
     overwrite: bool,
+    layer: str | None,
 ) -> Path:
     driver = vector_driver(path)
+    layer = layer_name(path, driver) if layer is None else layer
     try:
         from pyogrio.raw import write
     except ImportError:
@@ -141,19 +164,21 @@ def _write_layer(
                 f"writing {driver} needs pyogrio (pip install 'tin[vector]'); "
                 "GeoJSON (.geojson) works without it"
             ) from None
-        return write_geojson(path, kind, parts, fields, crs, overwrite=overwrite)
+        return write_geojson(path, kind, parts, fields, crs, overwrite=overwrite, layer=layer)
     encode = polygon_wkb if kind == "Polygon" else linestring_wkb
     geometry = encode(*parts)
     names, values = list(fields), [np.ascontiguousarray(v) for v in fields.values()]
     wkt = _crs_wkt(crs)
-    if driver == "ESRI Shapefile":  # several sibling files: no single atomic rename
-        target = output_target(path, overwrite=overwrite)
-        write(str(target), geometry, values, names, driver=driver, geometry_type=kind, crs=wkt)
-        return target
+    # a Shapefile's layer is its file name: the renamed files carry the final one
     with atomic_output(path, overwrite=overwrite) as tmp:
         write(str(tmp), geometry, values, names, driver=driver, geometry_type=kind, crs=wkt,
-              layer=Path(path).stem)  # fmt: skip
+              layer=layer, **_creation_options(driver))  # fmt: skip
     return output_target(path, overwrite=True)
+
+
+def _creation_options(driver: str) -> dict[str, str]:
+    """GDAL options per driver: a Shapefile's text in UTF-8 (the .cpg file says so)."""
+    return {"encoding": "UTF-8"} if driver == "ESRI Shapefile" else {}
 
 
 def write_geojson(
@@ -164,9 +189,11 @@ def write_geojson(
     crs: Any = None,
     *,
     overwrite: bool = False,
+    layer: str | None = None,
 ) -> Path:
     """A GeoJSON FeatureCollection of ``kind`` ("Polygon" with open rings, or
-    "LineString") without GDAL; the CRS goes into the legacy ``crs`` member."""
+    "LineString") without GDAL; the CRS goes into the legacy ``crs`` member, the layer
+    name (default: the file's stem) into ``name``, as GDAL writes them."""
     coords, offsets = parts
     names = list(fields)
     columns = [np.asarray(v).tolist() for v in fields.values()]
@@ -180,12 +207,13 @@ def write_geojson(
         )
         properties = {name: column[i] for name, column in zip(names, columns, strict=True)}
         features.append({"type": "Feature", "properties": properties, "geometry": geometry})
-    document: dict[str, Any] = {"type": "FeatureCollection", "features": features}
+    name = Path(path).stem if layer is None else layer
+    document: dict[str, Any] = {"type": "FeatureCollection", "name": name, "features": features}
     resolved = as_crs(crs)
     if resolved is not None:
         authority = resolved.to_authority()
-        name = f"urn:ogc:def:crs:{authority[0]}::{authority[1]}" if authority else resolved.to_wkt()
-        document["crs"] = {"type": "name", "properties": {"name": name}}
+        urn = f"urn:ogc:def:crs:{authority[0]}::{authority[1]}" if authority else resolved.to_wkt()
+        document["crs"] = {"type": "name", "properties": {"name": urn}}
     with atomic_output(path, overwrite=overwrite) as tmp:
         tmp.write_text(json.dumps(document, allow_nan=False))
     return output_target(path, overwrite=True)
@@ -199,11 +227,13 @@ def write_voronoi(
     site_ids: np.ndarray | None = None,
     crs: Any = None,
     overwrite: bool = False,
+    layer: str | None = None,
 ) -> Path:
     """Write the non-empty cells of ``diagram`` as polygons (see the module docstring).
 
     ``z`` (c,) is each cell's site elevation (the field is left out without it);
-    ``site_ids`` (c,) the ``site`` field (default ``diagram.sites``).
+    ``site_ids`` (c,) the ``site`` field (default ``diagram.sites``); ``layer`` the layer
+    name (default :func:`layer_name` of ``path``).
     """
     counts = np.diff(diagram.offsets)
     full = counts > 0
@@ -214,7 +244,8 @@ def write_voronoi(
     if z is not None:
         fields["z"] = np.asarray(z, dtype=np.float64)[full]
     fields["area"] = diagram.areas()[full]
-    return _write_layer(path, "Polygon", (diagram.vertices, offsets), fields, crs, overwrite)
+    parts = (diagram.vertices, offsets)
+    return _write_layer(path, "Polygon", parts, fields, crs, overwrite, layer)
 
 
 def write_contours(
@@ -223,14 +254,17 @@ def write_contours(
     *,
     crs: Any = None,
     overwrite: bool = False,
+    layer: str | None = None,
 ) -> Path:
-    """Write ``contours`` as line strings with ``elevation``, ``closed`` and ``length``."""
+    """Write ``contours`` as line strings with ``elevation``, ``closed`` and ``length``
+    (``layer``: as :func:`write_voronoi`)."""
     fields: dict[str, np.ndarray] = {
         "elevation": contours.elevation.astype(np.float64),
         "closed": contours.closed.astype(np.int32),
         "length": contours.lengths(),
     }
-    return _write_layer(path, "LineString", (contours.xy, contours.offsets), fields, crs, overwrite)
+    parts = (contours.xy, contours.offsets)
+    return _write_layer(path, "LineString", parts, fields, crs, overwrite, layer)
 
 
 def write_tin_voronoi(
@@ -239,9 +273,11 @@ def write_tin_voronoi(
     *,
     bounds: tuple[float, float, float, float] | None = None,
     overwrite: bool = False,
+    layer: str | None = None,
 ) -> tuple[Path, VoronoiDiagram]:
     """The Voronoi cells of ``tin``'s vertices with their z and the input row of each site,
-    in ``tin.crs``; returns the path written and the diagram."""
+    in ``tin.crs``; returns the path written and the diagram. ``layer``: as
+    :func:`write_voronoi` (a pipeline writing a temporary file passes the final name's)."""
     diagram = tin.voronoi(bounds)
     written = write_voronoi(
         diagram,
@@ -250,6 +286,7 @@ def write_tin_voronoi(
         site_ids=tin.vertex_rows[diagram.sites],
         crs=tin.crs,
         overwrite=overwrite,
+        layer=layer,
     )
     return written, diagram
 
@@ -263,10 +300,13 @@ def write_tin_contours(
     levels: Any = None,
     max_edge: float | None = None,
     overwrite: bool = False,
+    layer: str | None = None,
 ) -> tuple[Path, Contours]:
-    """``tin.contours(...)`` written in ``tin.crs``; returns the path and the lines."""
+    """``tin.contours(...)`` written in ``tin.crs``; returns the path and the lines
+    (``layer``: as :func:`write_voronoi`)."""
     contours = tin.contours(interval, base, levels, max_edge=max_edge)
-    return write_contours(contours, path, crs=tin.crs, overwrite=overwrite), contours
+    written = write_contours(contours, path, crs=tin.crs, overwrite=overwrite, layer=layer)
+    return written, contours
 
 
 def read_wkb(blob: bytes) -> np.ndarray:

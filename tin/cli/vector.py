@@ -28,7 +28,7 @@ def add_vector_commands(sub: _Subparsers, parents: list[argparse.ArgumentParser]
     contours = sub.add_parser(
         "contours",
         parents=parents,
-        help="points to contour lines (GeoPackage/GeoJSON)",
+        help="points to contour lines (GeoPackage/GeoJSON/Shapefile/FlatGeobuf)",
         description="Triangulate INPUT and write its contour lines to OUTPUT.",
     )
     _common(contours)
@@ -46,7 +46,7 @@ def add_vector_commands(sub: _Subparsers, parents: list[argparse.ArgumentParser]
     voronoi = sub.add_parser(
         "voronoi",
         parents=parents,
-        help="points to Voronoi cells (GeoPackage/GeoJSON)",
+        help="points to Voronoi cells (GeoPackage/GeoJSON/Shapefile/FlatGeobuf)",
         description="Triangulate INPUT and write the Voronoi cell of every point to OUTPUT.",
     )
     _common(voronoi)
@@ -62,7 +62,9 @@ def add_vector_commands(sub: _Subparsers, parents: list[argparse.ArgumentParser]
 
 def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("input", help=_INPUTS)
-    parser.add_argument("output", help="output .gpkg (needs pyogrio) or .geojson")
+    parser.add_argument(
+        "output", help="output .gpkg, .shp or .fgb (these need pyogrio) or .geojson"
+    )
     parser.add_argument("--classes", help="LAS classes: auto (default), all, or 2,9")
     parser.add_argument("--crs", help="assign a CRS (e.g. EPSG:2994)")
     parser.add_argument("--z-factor", dest="z_factor", type=float, help="multiply z (unit fix)")

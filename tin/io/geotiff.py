@@ -252,7 +252,8 @@ class GeoTiffWriter:
         self._stack = contextlib.ExitStack()
         self._tmp = self._stack.enter_context(atomic_output(self.path, overwrite=overwrite))
         self._stack.enter_context(_bounded_cache(self.width, self.block, self.dtype))
-        self._tiff = self._tmp.with_name(self._tmp.name[: -len(".tmp")] + ".gtiff.tmp")
+        # ".x.tif.<hex>.tmp.tif" -> ".x.tif.<hex>.gtiff.tmp" (removed with it on failure)
+        self._tiff = self._tmp.with_name(self._tmp.name.rsplit(".tmp", 1)[0] + ".gtiff.tmp")
         self._dataset: Any = None
         try:
             self._open(transform, crs)

@@ -12,6 +12,7 @@ a link (read-only outputs are refused earlier, by validation, unless ``overwrite
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import shutil
 import signal
@@ -21,7 +22,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from tin._files import link_target
+from tin._files import link_target, output_parts
 
 __all__ = ["OutputStaging"]
 
@@ -72,14 +73,26 @@ class OutputStaging:
             for final, tmp in self._staged.items():
                 if not tmp.exists():
                     raise FileNotFoundError(f"{final}: the writer produced no file")
+            # a Shapefile is several files: each part replaces its own, and an earlier
+            # part the new one lacks (a .prj) is removed, all undone together on failure
+            moves = [
+                (new, old)
+                for final, tmp in self._staged.items()
+                for new, old in zip(
+                    output_parts(tmp), output_parts(self._targets[final]), strict=True
+                )
+                if new == tmp or new.exists() or old.exists()
+            ]
             if pending.honoured:
                 raise KeyboardInterrupt
             backups: dict[Path, Path | None] = {}
             try:
-                for final, tmp in self._staged.items():
-                    target = self._targets[final]
+                for new, target in moves:
                     backups[target] = _keep_old(target)
-                    os.replace(tmp, target)
+                    if new.exists():
+                        os.replace(new, target)
+                    elif target.exists():
+                        target.unlink()
                 if pending.honoured:
                     raise KeyboardInterrupt
             except BaseException:
@@ -102,10 +115,13 @@ class OutputStaging:
 
     def _discard(self) -> None:
         for tmp in self._staged.values():
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
-            # writers that stage their own temporary file next to ours (".name.<hex>.tmp")
-            for stray in tmp.parent.glob(f".{tmp.name}.*.tmp") if tmp.parent.is_dir() else ():
+            for part in output_parts(tmp):  # a Shapefile's sidecars too
+                with contextlib.suppress(FileNotFoundError):
+                    part.unlink()
+            # what writers stage next to ours (tin._files.atomic_output's
+            # ".name.<hex>.tmp.gpkg", GeoTIFF's ".name.<hex>.gtiff.tmp", their sidecars)
+            strays = glob.escape(f".{tmp.name}.") + "*"
+            for stray in tmp.parent.glob(strays) if tmp.parent.is_dir() else ():
                 with contextlib.suppress(FileNotFoundError):
                     stray.unlink()
         self._staged.clear()

@@ -390,8 +390,9 @@ _MAX_EDGE = Option(
     '"auto": 10 x the mean point spacing sqrt(hull area / points); "none": no limit',
 )
 
-# vector outputs the run can stage as one file (a Shapefile is several)
-_VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json")
+# vector outputs (tin.analysis.vector.VECTOR_SUFFIXES; a Shapefile's sidecars are staged
+# and committed with its .shp by tin.pipeline.outputs)
+_VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json", ".shp", ".fgb")
 
 STAGES: dict[str, StageSpec] = {
     spec.type: spec
@@ -686,12 +687,12 @@ STAGES: dict[str, StageSpec] = {
         StageSpec(
             "write.voronoi",
             "write",
-            "the Voronoi cells of the TIN's vertices (site, z, area), GeoPackage or GeoJSON",
+            "the Voronoi cells of the TIN's vertices (site, z, area): .gpkg, .geojson, .shp, .fgb",
             _opts(
                 path=Option(
                     string,
                     REQUIRED,
-                    "output .gpkg/.geojson (relative to output_dir; .gpkg needs pyogrio)",
+                    "output .gpkg/.geojson/.shp/.fgb (in output_dir; .geojson needs no pyogrio)",
                     path="output",
                     suffixes=_VECTOR_SUFFIXES,
                 ),
@@ -707,12 +708,12 @@ STAGES: dict[str, StageSpec] = {
         StageSpec(
             "write.contours",
             "write",
-            "contour lines cut from the TIN (elevation, closed, length), GeoPackage or GeoJSON",
+            "contour lines of the TIN (elevation, closed, length): .gpkg, .geojson, .shp, .fgb",
             _opts(
                 path=Option(
                     string,
                     REQUIRED,
-                    "output .gpkg/.geojson (relative to output_dir; .gpkg needs pyogrio)",
+                    "output .gpkg/.geojson/.shp/.fgb (in output_dir; .geojson needs no pyogrio)",
                     path="output",
                     suffixes=_VECTOR_SUFFIXES,
                 ),

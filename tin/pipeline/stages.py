@@ -385,12 +385,14 @@ def write_png_stage(stage: Stage, state: RunState) -> str:
 # ---------------------------------------------------------------------------- vectors
 def write_voronoi_stage(stage: Stage, state: RunState) -> str:
     """The Voronoi cells of the TIN's vertices (:func:`tin.analysis.vector.write_tin_voronoi`)."""
-    from tin.analysis.vector import write_tin_voronoi
+    from tin.analysis.vector import layer_name, write_tin_voronoi
 
     o = stage.options
     tmp = state.staging.temp_path(o["path"])
     try:
-        _, diagram = write_tin_voronoi(state.surface, tmp, bounds=o["bounds"])
+        _, diagram = write_tin_voronoi(
+            state.surface, tmp, bounds=o["bounds"], layer=layer_name(o["path"])
+        )
     except (ValueError, ImportError) as exc:
         raise PipelineError(stage.label, str(exc)) from None
     state.outputs.append((stage, o["path"]))
@@ -399,7 +401,7 @@ def write_voronoi_stage(stage: Stage, state: RunState) -> str:
 
 def write_contours_stage(stage: Stage, state: RunState) -> str:
     """Contour lines of the TIN (:func:`tin.analysis.vector.write_tin_contours`)."""
-    from tin.analysis.vector import write_tin_contours
+    from tin.analysis.vector import layer_name, write_tin_contours
 
     o = stage.options
     tmp = state.staging.temp_path(o["path"])
@@ -410,6 +412,7 @@ def write_contours_stage(stage: Stage, state: RunState) -> str:
             interval=o["interval"],
             base=o["base"],
             max_edge=_max_edge(o.get("max_edge"), state),
+            layer=layer_name(o["path"]),  # not the temporary file's
         )
     except (ValueError, ImportError) as exc:
         raise PipelineError(stage.label, str(exc)) from None
