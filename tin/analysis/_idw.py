@@ -101,17 +101,45 @@ def _box_d2(boxes, node, qx, qy):
 
 
 @numba.njit(cache=True, inline="always")
-def _weight(d2, power):
-    """``1 / d**power`` from the squared distance ``d2 > 0``."""
+def _weight(d2, d2_min, power):
+    """``(d_min / d)**power`` from the squared distances ``d2 >= d2_min > 0``: the weight
+    ``1 / d**power`` scaled by the nearest one's, so that it is at most 1 (and 1 at the
+    nearest) and no power can overflow the sums (a far point's weight may underflow to 0,
+    as it should beside the nearest one's 1)."""
     if power == 2.0:
-        return 1.0 / d2
-    return d2 ** (-0.5 * power)
+        return d2_min / d2
+    return (d2_min / d2) ** (0.5 * power)
+
+
+# --- The k nearest so far ---------------------------------------------------------------
+#
+# ``bd``/``bi`` hold the k nearest points found so far (squared distances, tree positions),
+# ranked by (squared distance, input index ``pid``). Up to SORTED_MAX_K they are kept sorted
+# by insertion, the farthest last (fastest for small k: the points mostly come nearest
+# first); above it as a binary max-heap, the farthest at the root ``bd[0]`` (O(log k) per
+# point where insertion costs O(k)), sorted once per query before the sums. ``heap``
+# says which. :func:`_insert` is inlined into the scan loops and :func:`_push` is not:
+# with both inlined, the loops of the sorted form measured 30 % slower at k = 8.
+
+SORTED_MAX_K = 64
+"""Largest k whose neighbours are kept sorted by insertion; a heap above (measured: the
+two cost the same near k = 64; at k = 8 insertion is 3 times faster, at k = 1000 the
+heap 5 times)."""
+
+
+@numba.njit(cache=True, inline="always")
+def _kth(bd, k, heap):
+    """The squared distance of the k-th nearest (the farthest kept) of a full ``bd``."""
+    return bd[0] if heap else bd[k - 1]
 
 
 @numba.njit(cache=True, inline="always")
 def _insert(bd, bi, pid, m, k, d2, p):
     """Insert point ``p`` at squared distance ``d2`` into the ranked ``bd``/``bi`` of
-    ``m`` entries (at most ``k``: the last drops out); the new count."""
+    ``m`` entries (at most ``k``: the last drops out, or ``p`` if it ranks after it);
+    the new count."""
+    if m == k and (bd[k - 1] < d2 or (bd[k - 1] == d2 and pid[bi[k - 1]] < pid[p])):
+        return k
     s = m if m < k else k - 1
     while s > 0 and (bd[s - 1] > d2 or (bd[s - 1] == d2 and pid[bi[s - 1]] > pid[p])):
         bd[s] = bd[s - 1]
@@ -122,34 +150,97 @@ def _insert(bd, bi, pid, m, k, d2, p):
     return m + 1 if m < k else k
 
 
-@numba.njit(cache=True)
-def _knn(depth, boxes, px, py, pid, qx, qy, k, r2, bd, bi, m0, stack, stack_d2):
-    """The k nearest points within ``sqrt(r2)`` of q into ``bd`` (squared distances,
-    ascending) and ``bi`` (tree positions); their count.
+@numba.njit(cache=True, inline="always")
+def _sift_down(bd, bi, pid, s, m, d2, p):
+    """Put point ``p`` at squared distance ``d2`` at the slot ``s`` of the max-heap
+    ``bd[:m]``/``bi[:m]`` and move it down to its place."""
+    while True:
+        c = 2 * s + 1
+        if c >= m:
+            break
+        dc = bd[c]
+        if c + 1 < m:
+            dn = bd[c + 1]
+            if dn > dc or (dn == dc and pid[bi[c + 1]] > pid[bi[c]]):
+                c += 1
+                dc = dn
+        if dc < d2 or (dc == d2 and pid[bi[c]] < pid[p]):
+            break
+        bd[s] = dc
+        bi[s] = bi[c]
+        s = c
+    bd[s] = d2
+    bi[s] = p
 
-    On entry ``bi[:m0]`` are candidates (the previous query's neighbours, in raster
-    order close to the answer): ranking them first gives the search a tight bound from
-    its start. They are skipped when the search meets them again."""
+
+@numba.njit(cache=True, inline="always")
+def _push(bd, bi, pid, m, k, d2, p):
+    """:func:`_insert` for the max-heap: below k entries ``p`` is added; at k it
+    replaces the root if it ranks before it. O(log k); the new count."""
+    if m < k:
+        s = m
+        while s > 0:
+            up = (s - 1) >> 1
+            du = bd[up]
+            if du > d2 or (du == d2 and pid[bi[up]] > pid[p]):
+                break
+            bd[s] = du
+            bi[s] = bi[up]
+            s = up
+        bd[s] = d2
+        bi[s] = p
+        return m + 1
+    d0 = bd[0]
+    if d0 > d2 or (d0 == d2 and pid[bi[0]] > pid[p]):
+        _sift_down(bd, bi, pid, 0, k, d2, p)
+    return k
+
+
+@numba.njit(cache=True, inline="always")
+def _offer(bd, bi, pid, m, k, d2, p, heap):
+    """Rank point ``p`` at squared distance ``d2`` into the k nearest so far (``m`` of
+    them, in the form ``heap`` says); the new count."""
+    if heap:
+        return _push(bd, bi, pid, m, k, d2, p)
+    return _insert(bd, bi, pid, m, k, d2, p)
+
+
+@numba.njit(cache=True)
+def _sort_heap(bd, bi, pid, m):
+    """Sort the max-heap ``bd[:m]``/``bi[:m]`` in place into ascending rank (heapsort,
+    O(m log m)): the sums then run in one order whatever path filled the heap, so a value
+    does not depend on how the queries were split into blocks or threads."""
+    for end in range(m - 1, 0, -1):
+        d2, p = bd[end], bi[end]
+        bd[end], bi[end] = bd[0], bi[0]
+        _sift_down(bd, bi, pid, 0, end, d2, p)
+
+
+@numba.njit(cache=True)
+def _knn(depth, boxes, px, py, pid, qx, qy, k, r2, bd, bi, m0, stack, stack_d2, heap):
+    """The k nearest points within ``sqrt(r2)`` of q into ``bd``/``bi`` (sorted, or a
+    heap if ``heap``: see :data:`SORTED_MAX_K`); their count.
+
+    On entry ``bd[:m0]``/``bi[:m0]`` are the k nearest of a partial search (the block's
+    column scan): when it found k points, the k-th distance among them bounds the
+    answer's from the start, and its nearest point tells where to start in the tree.
+    The search then starts afresh with that bound (inclusive), so that no point is
+    ranked twice (no O(k) membership test per point)."""
     n = px.shape[0]
+    limit = _kth(bd, k, heap) if m0 == k else r2
+    near_p, near_d2 = -1, np.inf
+    for s in range(m0):
+        if bd[s] < near_d2:
+            near_p, near_d2 = bi[s], bd[s]
     m = 0
-    for s in range(m0):
-        stack[s] = bi[s]  # the stack as scratch for the candidates
-    for s in range(m0):
-        p = stack[s]
-        dx, dy = px[p] - qx, py[p] - qy
-        d2 = dx * dx + dy * dy
-        if d2 <= r2:
-            m = _insert(bd, bi, pid, m, k, d2, p)
-    m_seeded = m
     first = (1 << depth) - 1
-    bound = bd[k - 1] if m == k else r2
-    stack[0] = _subtree(depth, boxes, n, bi[0] if m else -1, qx, qy, bound)
+    stack[0] = _subtree(depth, boxes, n, near_p, qx, qy, limit)
     stack_d2[0] = 0.0
     top = 1
     while top > 0:
         top -= 1
         node = stack[top]
-        bound = bd[k - 1] if m == k else r2
+        bound = _kth(bd, k, heap) if m == k else limit
         if stack_d2[top] > bound:
             continue
         if node >= first:
@@ -157,12 +248,11 @@ def _knn(depth, boxes, px, py, pid, qx, qy, k, r2, bd, bi, m0, stack, stack_d2):
             for p in range((j * n) >> depth, ((j + 1) * n) >> depth):
                 dx, dy = px[p] - qx, py[p] - qy
                 d2 = dx * dx + dy * dy
-                if d2 > bound or (m == k and d2 == bound and pid[p] > pid[bi[k - 1]]):
+                if d2 > bound:
                     continue
-                if m_seeded and _ranked(bi, m, p):
-                    continue
-                m = _insert(bd, bi, pid, m, k, d2, p)
-                bound = bd[k - 1] if m == k else r2
+                m = _offer(bd, bi, pid, m, k, d2, p, heap)
+                if m == k:
+                    bound = _kth(bd, k, heap)
             continue
         near, far = 2 * node + 1, 2 * node + 2
         d_near, d_far = _box_d2(boxes, near, qx, qy), _box_d2(boxes, far, qx, qy)
@@ -198,21 +288,29 @@ def _subtree(depth, boxes, n, p, qx, qy, bound):
 
 
 @numba.njit(cache=True, inline="always")
-def _ranked(bi, m, p):
-    """Whether point ``p`` is among ``bi[:m]``."""
-    for s in range(m):
-        if bi[s] == p:
-            return True
-    return False
+def _accumulate(num, den, ref, d2, z, power):
+    """Add a point at squared distance ``d2 > 0`` with value ``z`` to ``num`` (sum of
+    w z) and ``den`` (sum of w), whose weights are scaled by the nearest point's so far
+    (``ref``, its squared distance; inf before any, see :func:`_weight`). A nearer point
+    rescales both sums to itself. Returns (num, den, ref)."""
+    if d2 < ref:
+        if den > 0.0:
+            factor = _weight(ref, d2, power)
+            num *= factor
+            den *= factor
+        ref = d2
+    w = _weight(d2, ref, power)
+    return num + w * z, den + w, ref
 
 
 @numba.njit(cache=True)
 def _sums(depth, boxes, px, py, pz, qx, qy, r2, power, stack):
     """(sum of w z, sum of w, count, sum of z at distance 0, count at distance 0) over
-    the points within ``sqrt(r2)`` of q."""
+    the points within ``sqrt(r2)`` of q, the weights scaled by the nearest's (so that
+    ``sum of w >= 1`` whenever a point is at a distance > 0; :func:`_accumulate`)."""
     n = px.shape[0]
     first = (1 << depth) - 1
-    num, den, m, zero_z, zeros = 0.0, 0.0, 0, 0.0, 0
+    num, den, m, zero_z, zeros, ref = 0.0, 0.0, 0, 0.0, 0, np.inf
     stack[0] = 0
     top = 1
     while top > 0:
@@ -236,9 +334,7 @@ def _sums(depth, boxes, px, py, pz, qx, qy, r2, power, stack):
                 zero_z += pz[p]
                 zeros += 1
             else:
-                w = _weight(d2, power)
-                num += w * pz[p]
-                den += w
+                num, den, ref = _accumulate(num, den, ref, d2, pz[p], power)
     return num, den, m, zero_z, zeros
 
 
@@ -375,36 +471,43 @@ def _block_points(depth, boxes, px, py, qx, qy, i, end, reach, slack, cand, stac
 
 
 @numba.njit(cache=True, inline="always")
-def _idw_value(bd, bi, pz, m, power, min_points):
-    """IDW of the ranked neighbours ``bd``/``bi`` (m of them); NaN below ``min_points``,
-    the mean z of those at distance 0 if any."""
+def _idw_value(bd, bi, pid, pz, m, power, min_points, heap):
+    """IDW of the neighbours ``bd``/``bi`` (m of them; a heap is sorted here, so that
+    the sums run nearest first); NaN below ``min_points``, the mean z of those at
+    distance 0 if any. The weights are scaled by the nearest one's (:func:`_weight`), so
+    any power works."""
     if m < min_points:
         return np.nan
-    if bd[0] == 0.0:
+    if heap:
+        _sort_heap(bd, bi, pid, m)
+    d2_min = bd[0]
+    if d2_min == 0.0:
         total, hits = 0.0, 0
         for s in range(m):
             if bd[s] == 0.0:
                 total += pz[bi[s]]
                 hits += 1
         return total / hits
-    num, den = 0.0, 0.0
+    num, den = 0.0, 0.0  # den >= 1: the nearest one's weight is 1
     for s in range(m):
-        w = _weight(bd[s], power)
+        w = _weight(bd[s], d2_min, power)
         num += w * pz[bi[s]]
         den += w
     return num / den
 
 
 @numba.njit(cache=True)
-def _scan_column(cs, b, qx, qy, k, r2, m, bd, bi, pid):
+def _scan_column(cs, b, qx, qy, k, r2, m, bd, bi, pid, heap):
     """Rank the points of column ``b`` into the k nearest of q so far (``m`` of them,
-    within ``sqrt(r2)``); the new count."""
+    within ``sqrt(r2)``); the new count. One loop per form (see :data:`SORTED_MAX_K`)."""
+    if heap:
+        return _scan_column_heap(cs, b, qx, qy, k, r2, m, bd, bi, pid)
     cx, cy, cp, start = cs
     bound = bd[k - 1] if m == k else r2
     for s in range(start[b], start[b + 1]):
         dx, dy = cx[s] - qx, cy[s] - qy
         d2 = dx * dx + dy * dy
-        if d2 > bound or (m == k and d2 == bound and pid[cp[s]] > pid[bi[k - 1]]):
+        if d2 > bound:
             continue
         m = _insert(bd, bi, pid, m, k, d2, cp[s])
         if m == k:
@@ -413,7 +516,23 @@ def _scan_column(cs, b, qx, qy, k, r2, m, bd, bi, pid):
 
 
 @numba.njit(cache=True)
-def _scan_knn(cs, left, width, nb, qx, qy, reach_box, slack, k, r2, bd, bi, pid):
+def _scan_column_heap(cs, b, qx, qy, k, r2, m, bd, bi, pid):
+    """:func:`_scan_column` of the heap."""
+    cx, cy, cp, start = cs
+    bound = bd[0] if m == k else r2
+    for s in range(start[b], start[b + 1]):
+        dx, dy = cx[s] - qx, cy[s] - qy
+        d2 = dx * dx + dy * dy
+        if d2 > bound:
+            continue
+        m = _push(bd, bi, pid, m, k, d2, cp[s])
+        if m == k:
+            bound = bd[0]
+    return m
+
+
+@numba.njit(cache=True)
+def _scan_knn(cs, left, width, nb, qx, qy, reach_box, slack, k, r2, bd, bi, pid, heap):
     """The k nearest of q (within ``sqrt(r2)``) among the block's columns within
     ``reach_box`` of it, into ``bd``/``bi``; their count. Columns are taken outward from
     q's own; a side stops at a column whose x-distance from q exceeds the k-th distance
@@ -422,34 +541,35 @@ def _scan_knn(cs, left, width, nb, qx, qy, reach_box, slack, k, r2, bd, bi, pid)
     c0 = _column_of(qx, left, width, nb)
     lo = _column_of(qx - reach_box, left, width, nb)
     hi = _column_of(qx + reach_box, left, width, nb)
-    m = _scan_column(cs, c0, qx, qy, k, r2, m, bd, bi, pid)
+    m = _scan_column(cs, c0, qx, qy, k, r2, m, bd, bi, pid, heap)
     west, east = c0 - 1, c0 + 1
     while west >= lo or east <= hi:
-        bound = bd[k - 1] if m == k else r2
+        bound = _kth(bd, k, heap) if m == k else r2
         if west >= lo:
             gap = qx - (left + (west + 1) * width) - slack
             if gap > 0.0 and gap * gap > bound:
                 west = -1
             else:
-                m = _scan_column(cs, west, qx, qy, k, r2, m, bd, bi, pid)
+                m = _scan_column(cs, west, qx, qy, k, r2, m, bd, bi, pid, heap)
                 west -= 1
-        bound = bd[k - 1] if m == k else r2
+        bound = _kth(bd, k, heap) if m == k else r2
         if east <= hi:
             gap = (left + east * width) - qx - slack
             if gap > 0.0 and gap * gap > bound:
                 east = nb
             else:
-                m = _scan_column(cs, east, qx, qy, k, r2, m, bd, bi, pid)
+                m = _scan_column(cs, east, qx, qy, k, r2, m, bd, bi, pid, heap)
                 east += 1
     return m
 
 
-@numba.njit(cache=True)
-def _knn_run(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out):
-    """IDW of the k nearest (within ``sqrt(r2)``) for queries ``lo..hi-1``, by blocks."""
+@numba.njit(cache=True, inline="always")
+def _knn_run(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out, heap):
+    """IDW of the k nearest (within ``sqrt(r2)``) for queries ``lo..hi-1``, by blocks;
+    ``heap`` the form of the k nearest so far (see :data:`SORTED_MAX_K`)."""
     depth, boxes, px, py, pz, pid = tree
     bd, bi = np.empty(k), np.empty(k, dtype=np.int64)
-    stack = np.empty(max(2 * depth + 2, k), dtype=np.int64)
+    stack = np.empty(2 * depth + 2, dtype=np.int64)
     stack_d2 = np.empty(stack.shape[0])
     cand = np.empty(1024, dtype=np.int64)
     cs = (np.empty(1024), np.empty(1024), np.empty(1024, dtype=np.int64), np.empty(64, np.int64))
@@ -463,22 +583,40 @@ def _knn_run(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, 
         for j in range(i, e):
             m = 0
             if c >= 0:
-                m = _scan_knn(cs, left, width, nb, qx[j], qy[j], r_box, slack, k, r2, bd, bi, pid)
-            if c < 0 or not (r >= radius_box or (m == k and bd[k - 1] < r * r)):
-                m = _knn(depth, boxes, px, py, pid, qx[j], qy[j], k, r2, bd, bi, m, stack, stack_d2)
+                m = _scan_knn(
+                    cs, left, width, nb, qx[j], qy[j], r_box, slack, k, r2, bd, bi, pid, heap
+                )
+            if c < 0 or not (r >= radius_box or (m == k and _kth(bd, k, heap) < r * r)):
+                m = _knn(depth, boxes, px, py, pid, qx[j], qy[j], k, r2, bd, bi, m, stack,
+                         stack_d2, heap)  # fmt: skip
             if m == k:
-                worst = max(worst, bd[k - 1])
-            out[j] = _idw_value(bd, bi, pz, m, power, min_points)
+                worst = max(worst, _kth(bd, k, heap))
+            out[j] = _idw_value(bd, bi, pid, pz, m, power, min_points, heap)
         if worst > 0.0:
             reach = np.sqrt(worst)
         i = e
 
 
 @numba.njit(cache=True)
+def _knn_run_sorted(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out):
+    """:func:`_knn_run` of the sorted form: compiled with ``heap`` a constant, which
+    measured 30 % faster at k = 8 than one loop testing it."""
+    heap = False
+    _knn_run(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out, heap)
+
+
+@numba.njit(cache=True)
+def _knn_run_heap(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out):
+    """:func:`_knn_run` of the heap."""
+    heap = True
+    _knn_run(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out, heap)
+
+
+@numba.njit(cache=True)
 def _scan_sums(cs, pz, left, width, nb, qx, qy, reach_box, r2, power):
     """:func:`_sums` over the block's columns within ``reach_box`` of q."""
     cx, cy, cp, start = cs
-    num, den, m, zero_z, zeros = 0.0, 0.0, 0, 0.0, 0
+    num, den, m, zero_z, zeros, ref = 0.0, 0.0, 0, 0.0, 0, np.inf
     lo = start[_column_of(qx - reach_box, left, width, nb)]
     hi = start[_column_of(qx + reach_box, left, width, nb) + 1]
     for s in range(lo, hi):
@@ -491,9 +629,7 @@ def _scan_sums(cs, pz, left, width, nb, qx, qy, reach_box, r2, power):
             zero_z += pz[cp[s]]
             zeros += 1
         else:
-            w = _weight(d2, power)
-            num += w * pz[cp[s]]
-            den += w
+            num, den, ref = _accumulate(num, den, ref, d2, pz[cp[s]], power)
     return num, den, m, zero_z, zeros
 
 
@@ -542,7 +678,11 @@ def idw_knn(tree, qx, qy, k, r2, radius_box, power, min_points, reach, slack, ou
     nq = qx.shape[0]
     for chunk in numba.prange(n_chunks):
         lo, hi = chunk * nq // n_chunks, (chunk + 1) * nq // n_chunks
-        _knn_run(tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out)
+        args = (tree, qx, qy, lo, hi, k, r2, radius_box, power, min_points, reach, slack, out)
+        if k > SORTED_MAX_K:
+            _knn_run_heap(*args)
+        else:
+            _knn_run_sorted(*args)
     return out
 
 
