@@ -45,13 +45,16 @@ time.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
 from tin._checks import real_number
+from tin._slices import in_slices
 from tin.analysis import _idw
+from tin.errors import TinWarning
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -111,8 +114,20 @@ class InverseDistance:
 
         ``power`` >= 0; ``radius`` > 0 (CRS units) or None; ``k`` >= 1 or None;
         ``min_points`` >= 1 (and <= ``k``). See the module docstring for the rules.
+        A ``k`` above the number of data points is clamped to it, with a
+        :class:`~tin.errors.TinWarning`. The kernel runs on slices of the queries of
+        about 0.1 s each (:func:`tin._slices.in_slices`), so that Ctrl-C is answered.
         """
         power, radius, k, min_points = checked_options(power, radius, k, min_points)
+        if k is not None and k >= self.size:
+            if k > self.size:
+                warnings.warn(
+                    f"IDW: k = {k:,} is more than the {self.size:,} data points; "
+                    f"all {self.size:,} are used (k = {self.size:,})",
+                    TinWarning,
+                    stacklevel=2,
+                )
+            k = None  # the k nearest are all of them: the sums need no ranking
         r2 = math.inf if radius is None else radius**2
         x, y = np.asarray(qx, dtype=np.float64), np.asarray(qy, dtype=np.float64)
         if x.shape != y.shape:
@@ -125,16 +140,23 @@ class InverseDistance:
             return out.reshape(shape)
         x = np.ascontiguousarray(x.ravel() - self.origin[0])
         y = np.ascontiguousarray(y.ravel() - self.origin[1])
-        chunks = max(1, min(8 * numba.get_num_threads(), x.size // 4096))
         slack = 64 * np.finfo(np.float64).eps * max(self._scale, np.abs(x).max(), np.abs(y).max())
         radius_box = math.inf if radius is None else radius * (1.0 + 1e-9) + slack
         tree = (self._depth, self._boxes, self._px, self._py, self._pz, self._pid)
-        if k is None:
-            _idw.idw_radius(tree, x, y, r2, radius_box, power, min_points, slack, out, chunks)
-        else:
-            reach = 1.5 * math.sqrt(k * self._area / (math.pi * self.size))
-            args = (r2, radius_box, power, min_points, reach, slack, out, chunks)
-            _idw.idw_knn(tree, x, y, k, *args)
+        threads = numba.get_num_threads()
+
+        def run(lo: int, hi: int) -> None:
+            qx, qy, part = x[lo:hi], y[lo:hi], out[lo:hi]
+            chunks = max(1, min(8 * threads, (hi - lo) // 4096))
+            if k is None:
+                _idw.idw_radius(tree, qx, qy, r2, radius_box, power, min_points, slack, part,
+                                chunks)  # fmt: skip
+            else:
+                reach = 1.5 * math.sqrt(k * self._area / (math.pi * self.size))
+                args = (r2, radius_box, power, min_points, reach, slack, part, chunks)
+                _idw.idw_knn(tree, qx, qy, k, *args)
+
+        in_slices(x.size, run, first=64)
         return out.reshape(shape)
 
 

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
+from tin._slices import in_slices
 from tin.analysis import _natural
 
 if TYPE_CHECKING:
@@ -60,9 +61,15 @@ def interpolate_natural(
     x, y, where, qx, qy = tin._queries(x, y, strict)
     out = np.empty(where.size)
     mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors, circumcircles(tin))
-    # scratch per chunk is a few arrays of the mesh's size: chunks only for big calls
-    chunks = max(1, min(numba.get_num_threads(), where.size // 50_000))
-    _natural.natural_values(*mesh, where, qx, qy, code, out, chunks)
+    threads = numba.get_num_threads()
+
+    def run(lo: int, hi: int) -> None:  # in slices of about 0.1 s: Ctrl-C is answered
+        # scratch per chunk is a few arrays of the mesh's size: chunks only for big calls
+        chunks = max(1, min(threads, (hi - lo) // 50_000))
+        part = (where[lo:hi], qx[lo:hi], qy[lo:hi], code, out[lo:hi], chunks)
+        _natural.natural_values(*mesh, *part)
+
+    in_slices(where.size, run)
     if tin.frame.z_scale != 1.0:
         out /= tin.frame.z_scale
     on_hull = np.flatnonzero(np.isnan(out) & (where >= 0))
@@ -118,8 +125,15 @@ def natural_cells(
     code = _code(method)
     out = np.full(owner.shape, np.nan)
     mesh = (tin._x, tin._y, tin._z, tin.triangles, tin.neighbors, circumcircles(tin))
-    bands = max(1, min(numba.get_num_threads(), owner.shape[0], owner.size // 20_000))
-    _natural.natural_window(*mesh, owner, grid, code, out, bands)
+    threads, cols = numba.get_num_threads(), max(owner.shape[1], 1)
+    left, top, xres, yres, row_off, col_off = grid
+
+    def run(r0: int, r1: int) -> None:  # bands of rows of about 0.1 s: Ctrl-C is answered
+        bands = max(1, min(threads, r1 - r0, (r1 - r0) * cols // 20_000))
+        rows = (left, top, xres, yres, row_off + r0, col_off)
+        _natural.natural_window(*mesh, owner[r0:r1], rows, code, out[r0:r1], bands)
+
+    in_slices(owner.shape[0], run, first=max(1, 4096 // cols))
     if tin.frame.z_scale != 1.0:
         out /= tin.frame.z_scale
     on_hull = np.isnan(out) & (owner >= 0)

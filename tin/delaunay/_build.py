@@ -257,6 +257,11 @@ def _location_failed(status: int, row: int) -> None:
     )
 
 
+INSERT_SLICE = 1 << 17
+"""Most points inserted by one call of the kernel, so that one call stays well under a
+second: Python acts on a pending Ctrl-C or SIGTERM only between calls."""
+
+
 def _insert_points(
     xy: np.ndarray,
     order: np.ndarray,
@@ -279,12 +284,14 @@ def _insert_points(
     flips to the counters per call). The kernel stays as it is, with no per-point test
     of a progress counter and no thread polling one (which would also need the loop to
     run without the GIL); the only cost is one call into numba per slice (about 3 µs
-    measured, 64 of them). Without a callback it is one call, as before.
+    measured, 64 of them). Without a callback the slices are of :data:`INSERT_SLICE`
+    points (at most that many with one too), so that Ctrl-C is answered.
     """
     n = order.shape[0]
     total = xy.shape[0]
     before = total - n  # points of xy already in the mesh (p0 for a fresh build)
     step = max(n if progress is None else -(-n // PROGRESS_STEPS), 1)
+    step = min(step, INSERT_SLICE)  # Ctrl-C is answered between slices (tin._slices)
     walk_from = state.start
     for lo in range(0, n, step):
         hi = min(lo + step, n)

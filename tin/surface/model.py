@@ -32,6 +32,7 @@ from affine import Affine
 
 from tin._checks import available_memory, format_bytes, real_number
 from tin._deprecation import UNSET, renamed_keyword
+from tin._slices import in_slices
 from tin.crs import as_crs
 from tin.raster import Bounds, Raster
 from tin.surface import _interpolate, _scan, mesh, terrain
@@ -1120,23 +1121,29 @@ class TIN:
         row_off, col_off, nrows, ncols = window
         owner = np.full((nrows, ncols), -1, dtype=np.int32)
         elevation = np.full((nrows, ncols), np.nan)
-        _scan.scan_window(
-            self._x,
-            self._y,
-            self._z,
-            self.triangles,
-            self.neighbors,
-            keep,
-            (grid.left - self.origin[0]) * self._xy_scale,
-            (grid.top - self.origin[1]) * self._xy_scale,
-            xres * self._xy_scale,
-            yres * self._xy_scale,
-            row_off,
-            col_off,
-            owner,
-            elevation,
-            max(1, min(numba.get_num_threads(), nrows)),
-        )
+        threads = numba.get_num_threads()
+
+        def run(r0: int, r1: int) -> None:  # bands of rows of about 0.1 s: Ctrl-C is answered
+            _scan.scan_window(
+                self._x,
+                self._y,
+                self._z,
+                self.triangles,
+                self.neighbors,
+                keep,
+                (grid.left - self.origin[0]) * self._xy_scale,
+                (grid.top - self.origin[1]) * self._xy_scale,
+                xres * self._xy_scale,
+                yres * self._xy_scale,
+                row_off + r0,
+                col_off,
+                owner[r0:r1],
+                elevation[r0:r1],
+                max(1, min(threads, r1 - r0)),
+            )
+
+        # each band tests every triangle's box: slices of 0.3 s keep that share small
+        in_slices(nrows, run, first=max(1, 2**18 // max(ncols, 1)), seconds=0.3)
         if self._z_scale != 1.0:
             elevation /= self._z_scale
         return owner, elevation
