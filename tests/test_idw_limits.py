@@ -148,3 +148,13 @@ def test_long_idw_dem_stops_on_signal(sample_laz, tmp_path, signum):
     assert proc.returncode == 130, err
     assert waited < 3.0 and "interrupted" in err
     assert _leftovers(work, set()) == []
+
+
+def test_cli_notes_the_clamped_k(tmp_path, capsys):
+    xy, z = _lattice(side=6)
+    np.savetxt(tmp_path / "p.xyz", np.column_stack([xy, z]), fmt="%.3f")
+    code = main(["dem", str(tmp_path / "p.xyz"), str(tmp_path / "d.tif"), "-r", "20",
+                 "--method", "idw", "--idw-k", "100000", "--crs", "EPSG:32633"])  # fmt: skip
+    assert code == 0
+    err = capsys.readouterr().err
+    assert "k = 100,000 is more than the 36 data points" in " ".join(err.split())
