@@ -119,7 +119,7 @@ class InverseDistance:
         about 0.1 s each (:func:`tin._slices.in_slices`), so that Ctrl-C is answered.
         """
         power, radius, k, min_points = checked_options(power, radius, k, min_points)
-        if k is not None and k >= self.size:
+        if k is not None and 0 < self.size <= k:
             if k > self.size:
                 warnings.warn(
                     f"IDW: k = {k:,} is more than the {self.size:,} data points; "
