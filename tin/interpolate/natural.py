@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 
+from tin._slices import in_slices
 from tin.interpolate import _natural
 
 if TYPE_CHECKING:
@@ -86,9 +87,15 @@ def interpolate_natural(
     code = _code(method)
     q = mesh.queries(x, y, strict)
     out = np.empty(q.where.size)
-    # scratch per chunk is a few arrays of the mesh's size: chunks only for big calls
-    chunks = max(1, min(numba.get_num_threads(), q.where.size // 50_000))
-    _natural.natural_values(*_kernel_mesh(mesh), q.where, q.qx, q.qy, code, out, chunks)
+    arrays, threads = _kernel_mesh(mesh), numba.get_num_threads()
+
+    def run(lo: int, hi: int) -> None:  # in slices of about 0.1 s: Ctrl-C is answered
+        # scratch per chunk is a few arrays of the mesh's size: chunks only for big calls
+        chunks = max(1, min(threads, (hi - lo) // 50_000))
+        part = (q.where[lo:hi], q.qx[lo:hi], q.qy[lo:hi], code, out[lo:hi], chunks)
+        _natural.natural_values(*arrays, *part)
+
+    in_slices(q.where.size, run)
     if mesh.frame.z_scale != 1.0:
         out /= mesh.frame.z_scale
     on_hull = np.flatnonzero(np.isnan(out) & (q.where >= 0))
@@ -134,8 +141,16 @@ def natural_cells(
     linear value (the limit of natural-neighbour coordinates there)."""
     code = _code(method)
     out = np.full(owner.shape, np.nan)
-    bands = max(1, min(numba.get_num_threads(), owner.shape[0], owner.size // 20_000))
-    _natural.natural_window(*_kernel_mesh(mesh), owner, grid, code, out, bands)
+    arrays = _kernel_mesh(mesh)
+    threads, cols = numba.get_num_threads(), max(owner.shape[1], 1)
+    left, top, xres, yres, row_off, col_off = grid
+
+    def run(r0: int, r1: int) -> None:  # bands of rows of about 0.1 s: Ctrl-C is answered
+        bands = max(1, min(threads, r1 - r0, (r1 - r0) * cols // 20_000))
+        rows = (left, top, xres, yres, row_off + r0, col_off)
+        _natural.natural_window(*arrays, owner[r0:r1], rows, code, out[r0:r1], bands)
+
+    in_slices(owner.shape[0], run, first=max(1, 4096 // cols))
     if mesh.frame.z_scale != 1.0:
         out /= mesh.frame.z_scale
     on_hull = np.isnan(out) & (owner >= 0)

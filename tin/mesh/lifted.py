@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numba
 import numpy as np
 
+from tin._slices import in_slices
 from tin.mesh import scan as _scan_kernel
 from tin.mesh._canonical import canonical_mesh
 from tin.mesh.frame import LocalFrame, check_frame, local_frame
@@ -232,23 +233,29 @@ class LiftedMesh:
         owner = np.full((nrows, ncols), -1, dtype=np.int32)
         elevation = np.full((nrows, ncols), np.nan)
         left, top, xres, yres = grid.local(self.frame)
-        _scan_kernel.scan_window(
-            self.local_x,
-            self.local_y,
-            self.local_z,
-            self.triangles,
-            self.neighbors,
-            keep,
-            left,
-            top,
-            xres,
-            yres,
-            row_off,
-            col_off,
-            owner,
-            elevation,
-            max(1, min(numba.get_num_threads(), nrows)),
-        )
+        threads = numba.get_num_threads()
+
+        def run(r0: int, r1: int) -> None:  # bands of rows of about 0.3 s: Ctrl-C is answered
+            _scan_kernel.scan_window(
+                self.local_x,
+                self.local_y,
+                self.local_z,
+                self.triangles,
+                self.neighbors,
+                keep,
+                left,
+                top,
+                xres,
+                yres,
+                row_off + r0,
+                col_off,
+                owner[r0:r1],
+                elevation[r0:r1],
+                max(1, min(threads, r1 - r0)),
+            )
+
+        # each band tests every triangle's box: slices of 0.3 s keep that share small
+        in_slices(nrows, run, first=max(1, 2**18 // max(ncols, 1)), seconds=0.3)
         if self.frame.z_scale != 1.0:
             elevation /= self.frame.z_scale
         return owner, elevation
