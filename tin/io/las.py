@@ -486,6 +486,8 @@ class _ClassFilter:
                 f"classes: ground (class {GROUND_CLASS}), the default for a file with ground points"
             )
             return
+        if self.tentative == 0:  # no point reached this filter: nothing to say of classes
+            return
         stats.notes.append(f"classes: all (the file has no class-{GROUND_CLASS} ground points)")
         warnings.warn(
             f"{path}: no ground (class {GROUND_CLASS}) points in the file, so all classes are "

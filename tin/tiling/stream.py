@@ -26,7 +26,14 @@ from typing import Any
 import numpy as np
 
 from tin.errors import ReadError
-from tin.io.las import _filters, _open, _vertical_from_geokeys, _warn_units, iter_las_xyz
+from tin.io.las import (
+    GROUND_CLASS,
+    _filters,
+    _open,
+    _vertical_from_geokeys,
+    _warn_units,
+    iter_las_xyz,
+)
 from tin.io.points import ReadStats
 from tin.io.sources import SourceInfo, common_crs
 from tin.progress import ProgressCallback
@@ -47,6 +54,8 @@ READER_OPTIONS = (
     "chunk_size",
     "check_bounds",
 )
+_NO_GROUND = f"no ground (class {GROUND_CLASS}) points in the file"  # las.py's warning
+_NOT_GROUND = f"not ground (class {GROUND_CLASS})"  # las.py's ReadStats.removed reason
 _HULL_REDUCE = 1 << 16  # candidates kept before they are reduced to their own hull
 
 
@@ -73,6 +82,9 @@ class StreamSummary:
         Size of the store on disk.
     failed : list of (path, cause)
         Files left out under ``on_error="skip"``.
+    no_ground : list of paths
+        With ``classes="auto"``, the files that hold points but no ground (class 2) while
+        other files do: ground is used everywhere, so none of their points is kept.
     """
 
     points: int
@@ -86,6 +98,7 @@ class StreamSummary:
     seconds: float
     bytes_spilled: int
     failed: list[tuple[Path, str]] = field(default_factory=list)
+    no_ground: list[Path] = field(default_factory=list)
 
 
 @dataclass
@@ -133,6 +146,7 @@ class _FileResult:
     units: Units
     warnings: list[tuple[str, type[Warning]]]
     failure: str | None = None  # on_error="skip": why the file was left out
+    ground: bool = False  # classes="auto": the file has ground points
 
 
 def _check_options(reader_options: dict[str, Any]) -> None:
@@ -185,7 +199,7 @@ def _stream_file(
         units = units_of(info.crs, vertical=vertical, z_factor=reader_options.get("z_factor", 1.0))
         _warn_units(units, info.path)
     shown = [(str(w.message), w.category) for w in caught]
-    return _FileResult(kept, stats, units, shown)
+    return _FileResult(kept, stats, units, shown, ground=not pending)
 
 
 def _stream_or_skip(
@@ -246,6 +260,7 @@ def stream_to_store(
             results = _run_here(infos, store, reader_options, progress, on_error == "skip")
         else:
             results = _run_pool(infos, store, reader_options, workers, progress, on_error == "skip")
+        no_ground = _ground_everywhere(infos, results, store, reader_options)
         store.finalize()
     except BaseException:
         store.cleanup()
@@ -253,7 +268,41 @@ def stream_to_store(
     for result in results:
         for message, category in result.warnings:
             warnings.warn(message, category, stacklevel=2)
-    return _summary(infos, results, crs, store, time.perf_counter() - started)
+    summary = _summary(infos, results, crs, store, time.perf_counter() - started)
+    summary.no_ground = no_ground
+    return summary
+
+
+def _ground_everywhere(
+    infos: Sequence[SourceInfo],
+    results: list[_FileResult],
+    store: PointStore,
+    reader_options: dict[str, Any],
+) -> list[Path]:
+    """``classes="auto"`` for the whole input set: when any file has ground points, ground
+    (class 2) is used in every file, so the files without ground keep no point (their
+    parts are removed; their "all classes are used" warnings dropped). Returns those
+    files. When no file has ground, every file keeps all its classes, as each warned."""
+    if reader_options.get("classes", "auto") != "auto" or not any(r.ground for r in results):
+        return []
+    left_out = []
+    for part, (info, result) in enumerate(zip(infos, results, strict=True)):
+        if result.ground or result.failure is not None:
+            continue
+        shutil.rmtree(store.part_dir(part), ignore_errors=True)
+        kept = result.extent.points
+        result.extent = _Extent()
+        result.warnings = [w for w in result.warnings if _NO_GROUND not in w[0]]
+        result.stats.notes = [
+            f"classes: ground (class {GROUND_CLASS}), as other inputs have ground; "
+            "this file has none"
+            if note.startswith("classes:") else note
+            for note in result.stats.notes
+        ]  # fmt: skip
+        if kept:
+            result.stats.removed[_NOT_GROUND] = result.stats.removed.get(_NOT_GROUND, 0) + kept
+            left_out.append(info.path)
+    return left_out
 
 
 def _run_here(
