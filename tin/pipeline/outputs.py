@@ -15,6 +15,7 @@ import contextlib
 import os
 import shutil
 import signal
+import stat
 import threading
 import uuid
 from collections.abc import Iterator
@@ -79,6 +80,7 @@ class OutputStaging:
                 for final, tmp in self._staged.items():
                     target = self._targets[final]
                     backups[target] = _keep_old(target)
+                    _keep_mode(tmp, target)
                     os.replace(tmp, target)
                 if pending.honoured:
                     raise KeyboardInterrupt
@@ -127,6 +129,16 @@ def _keep_old(target: Path) -> Path | None:
     except OSError:
         shutil.copy2(target, backup)
     return backup
+
+
+def _keep_mode(tmp: Path, target: Path) -> None:
+    """Give the new file the permissions of the one it replaces (``overwrite`` of a
+    read-only output leaves it read-only)."""
+    try:
+        mode = stat.S_IMODE(os.stat(target).st_mode)
+    except FileNotFoundError:
+        return
+    os.chmod(tmp, mode)
 
 
 def _put_back(backups: dict[Path, Path | None]) -> None:
