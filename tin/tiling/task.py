@@ -296,7 +296,7 @@ def compute_tile(
         out.most_points = max(out.most_points, _attempt(ctx, source, out, held, need))
         out.attempts += 1
         if out.done:
-            out.buffer = buffer
+            out.buffer = _reach(core, held, buffer)
             out.growth_steps = out.attempts - 1
             out.pending = []
             return out
@@ -325,6 +325,21 @@ def _nearest(held: Region, new: np.ndarray, reach: int) -> tuple[np.ndarray, int
         if (new & near).any():
             return new & near, reach * 2
         reach *= 2
+
+
+def _reach(core: Bounds, held: Region, buffer: float) -> float:
+    """How far beyond the core the held points may lie: the box's ``buffer``, or farther
+    where whole bins beyond the box were added (their far edges)."""
+    cc, rr = np.nonzero(held.extra)
+    if cc.size == 0:
+        return buffer
+    grid = held.grid
+    left = grid.x0 + (cc.min() + grid.col0) * grid.size
+    right = grid.x0 + (cc.max() + grid.col0 + 1) * grid.size
+    bottom = grid.y0 + (rr.min() + grid.row0) * grid.size
+    top = grid.y0 + (rr.max() + grid.row0 + 1) * grid.size
+    beyond = (core.left - left, right - core.right, core.bottom - bottom, top - core.top)
+    return float(max(buffer, *beyond))
 
 
 def _grown(core: Bounds, buffer: float) -> Bounds:
