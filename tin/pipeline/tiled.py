@@ -9,13 +9,12 @@ one, cell for cell; each stage gets its summary line and time as usual.
 from __future__ import annotations
 
 import math
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from tin.pipeline.errors import PipelineError
+from tin.pipeline.errors import ConfigError, PipelineError
 from tin.pipeline.model import Pipeline, Stage
 
 if TYPE_CHECKING:
@@ -66,19 +65,30 @@ def _targets(pipeline: Pipeline, state: RunState) -> tuple[list[Stage], list[Any
     return stages, targets
 
 
-def _quicklook_targets(pipeline: Pipeline, folder: Path) -> list[Any]:
-    """For each write.png stage, a hillshade and a slope (degrees) COG in ``folder``: the
-    quicklook is drawn from their overviews once the tiles are done."""
+def _quicklook_targets(pipeline: Pipeline) -> list[Any]:
+    """For each write.png stage, a hillshade and a slope (degrees) COG in the run's work
+    folder (beside the outputs, removed with it): the quicklook is drawn from their
+    overviews once the tiles are done."""
     from tin.surface.model import BandOptions
     from tin.tiling.run import RasterTarget
 
     targets = []
-    pngs = sum(s.type == "write.png" for s in pipeline.stages)
-    for n in range(pngs):
+    pngs = [s for s in pipeline.stages if s.type == "write.png"]
+    for n, stage in enumerate(pngs):
         for band in ("hillshade", "slope"):
             options = BandOptions.checked(band, "tin", "degrees", 315.0, 45.0, 1.0)
-            path = folder / f"{n}_{band}.tif"
-            targets.append(RasterTarget(path, options, "float32", math.nan, cog=True))
+            path = Path("quicklook") / f"{n}_{band}.tif"
+            targets.append(
+                RasterTarget(
+                    path,
+                    options,
+                    "float32",
+                    math.nan,
+                    cog=True,
+                    final=stage.options["path"],
+                    in_work=True,
+                )  # fmt: skip
+            )
     return targets
 
 
@@ -102,17 +112,19 @@ def _overview(path: Path, band: str) -> Raster:
 
 
 def _stage_quicklooks(
-    pipeline: Pipeline, state: RunState, targets: list[Any], crs: Any, unit: str | None
+    pipeline: Pipeline, state: RunState, done: TiledResult, targets: list[Any]
 ) -> dict[int, str]:
     """Render each write.png stage from its two mosaics; returns summaries by stage number."""
     from tin.pipeline.quicklook import render_quicklook
 
     lines = {}
+    crs = done.crs
+    unit = done.units.horizontal if done.units is not None else None
     stages = [s for s in pipeline.stages if s.type == "write.png"]
     for n, stage in enumerate(stages):
         o = stage.options
-        shade = _overview(targets[2 * n].path, "hillshade")
-        slope = _overview(targets[2 * n + 1].path, "slope")
+        shade = _overview(done.path_of(targets[2 * n]), "hillshade")
+        slope = _overview(done.path_of(targets[2 * n + 1]), "slope")
         render_quicklook(
             shade, slope, state.staging.temp_path(o["path"]),
             title=o["title"] if o["title"] is not None else pipeline.settings.get("name"),
@@ -160,10 +172,13 @@ def _summaries(pipeline: Pipeline, done: TiledResult, run: Any) -> dict[str, str
     resumed = f", {done.tiles_done_before} done by an earlier run" if done.tiles_done_before else ""
     failed = f", {len(done.failures)} FAILED and left nodata" if done.failures else ""
     executor = run.executor + (f" at {run.scheduler}" if run.scheduler else "")
+    left_out = "".join(f"; {_no_ground(p)}" for p in done.no_ground)
+    skipped = "".join(f"; {p.name} skipped: {cause}" for p, cause in done.skipped_inputs)
     return {
         "read.las": (
             f"{done.points_in_files:,} in {done.inputs} file{'s' if done.inputs != 1 else ''}, "
             f"kept {done.points:,} (spilled {done.spilled_bytes / 2**20:,.0f} MiB to the store)"
+            f"{left_out}{skipped}"
         ),
         "triangulate": (
             f"{done.tiles} tiles of {done.tile_size:g}{grew if done.tiles_grown else ''}"
@@ -225,23 +240,56 @@ def _stage_meshes(stage: Stage, state: RunState, done: TiledResult) -> str:
 def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -> None:
     """Run ``pipeline`` tiled; fill ``result.stages`` and ``state`` as the in-memory
     runner would (the outputs are staged; the caller commits them)."""
-    from tin.pipeline.runner import StageResult
     from tin.tiling.run import run_tiled
 
     read = _stage(pipeline, "read.las")
     assert read is not None  # validation: a tiled run reads LAS/LAZ
     rasters, targets = _targets(pipeline, state)
     run = _run_settings(pipeline, read, rasters[0] if rasters else None)
-    with tempfile.TemporaryDirectory(prefix=".tin-quicklook-", dir=pipeline.output_dir) as tmp:
-        quick = _quicklook_targets(pipeline, Path(tmp))
-        try:
-            done = run_tiled(run, targets + quick, progress=state.progress)
-        except ValueError as exc:
-            raise PipelineError((rasters or [read])[0].label, str(exc)) from None
-        unit = done.units.horizontal if done.units is not None else None
-        pngs = _stage_quicklooks(pipeline, state, quick, done.crs, unit)
+    quick = _quicklook_targets(pipeline)
+    try:
+        done = run_tiled(run, targets + quick, progress=state.progress)
+    except ConfigError:
+        raise  # the work folder is busy: exit 2, as bad settings
+    except ValueError as exc:
+        raise PipelineError((rasters or [read])[0].label, str(exc)) from None
+    try:
+        _finish(pipeline, state, result, done, run, (rasters, targets, quick))
+    except BaseException:
+        done.release()  # the outputs are not final: the work folder stays for a re-run
+        raise
+    state.after_commit.append(done.remove_work)
+
+
+def _report_inputs(state: RunState, done: TiledResult) -> None:
+    """Warnings for the inputs left out (no ground; unreadable under on_error="skip")
+    and for the failed tiles."""
+    for path, cause in done.skipped_inputs:
+        state.progress.print(f'warning: {path.name} skipped (on_error = "skip"): {cause}')
+    for path in done.no_ground:
+        state.progress.print(f"warning: {_no_ground(path)}")
     for failure in done.failures:
         state.progress.print(f"warning: {failure.description} failed: {failure.cause}")
+
+
+def _no_ground(path: Path) -> str:
+    return f"{path.name}: no ground points (class 2); its area has no data"
+
+
+def _finish(
+    pipeline: Pipeline,
+    state: RunState,
+    result: RunResult,
+    done: TiledResult,
+    run: Any,
+    outputs: tuple[list[Stage], list[Any], list[Any]],
+) -> None:
+    """Stage the outputs of a finished tiled run and fill ``result.stages``."""
+    from tin.pipeline.runner import StageResult
+
+    rasters, targets, quick = outputs
+    pngs = _stage_quicklooks(pipeline, state, done, quick)
+    _report_inputs(state, done)
     lines = _summaries(pipeline, done, run)
     seconds = {
         "read.las": done.seconds.get("read", 0.0),
@@ -267,4 +315,3 @@ def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -
     state.counts["points_kept"] = done.points
     result.crs_name = done.crs.name if done.crs is not None else None
     result.units = done.units.describe() if done.units is not None else None
-    state.after_commit.append(done.remove_work)

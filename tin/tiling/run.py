@@ -56,6 +56,9 @@ class RasterTarget:
     cog: bool = False
     final: Path | None = None  # where ``path`` goes at the end (default: ``path`` itself)
     layout: str = "mosaic"  # or "tiles": a GeoTIFF per tile (TiledResult.tile_rasters)
+    # A scratch raster the caller reads back before TiledResult.remove_work: ``path`` is
+    # then relative to the work folder (TiledResult.path_of gives where it went).
+    in_work: bool = False
 
 
 @dataclass(frozen=True)
@@ -204,10 +207,25 @@ class TiledResult:
     # layout "tiles": target index -> (tile key, its GeoTIFF in work_dir, its window)
     tile_rasters: dict[int, list[tuple[str, Path, Window]]] = field(default_factory=dict)
     grid: TileGrid | None = None
+    no_ground: list[Path] = field(default_factory=list)  # classes="auto": left out
+    skipped_inputs: list[tuple[Path, str]] = field(default_factory=list)  # on_error="skip"
+    lock: Any = None  # the work folder's WorkLock, held until remove_work or release
+
+    def path_of(self, target: RasterTarget) -> Path:
+        """Where ``target`` was written (inside the work folder for ``in_work``)."""
+        return self.work_dir / target.path if target.in_work else target.path
 
     def remove_work(self) -> None:
-        """Remove the work folder (tiles and manifest): call once the outputs are final."""
+        """Remove the work folder (tiles and manifest): call once the outputs are final.
+        Releases the work folder's lock."""
         shutil.rmtree(self.work_dir, ignore_errors=True)
+        self.release()
+
+    def release(self) -> None:
+        """Release the work folder's lock without removing it (a failure after the run:
+        a re-run resumes)."""
+        if self.lock is not None:
+            self.lock.release()
 
 
 def _auto_tile_size(infos: Sequence[Any], xres: float, yres: float) -> float:
@@ -405,10 +423,12 @@ def _tile_rasters(
 def _work_dir(run: TiledRun, targets: Sequence[RasterTarget]) -> Path:
     if run.work_dir is not None:
         return Path(run.work_dir)
-    if not targets and run.mesh is not None:
+    outputs = [t for t in targets if not t.in_work]
+    if not outputs and run.mesh is not None:
         first = run.mesh.pattern.parent / run.mesh.pattern.name.replace("{tile}", "tiles")
         return first.parent / f".{first.name}.tin-work"
-    first = Path(targets[0].final or targets[0].path)
+    named = (outputs or list(targets))[0]
+    first = Path(named.final or named.path)
     return first.parent / f".{first.name}.tin-work"
 
 
@@ -431,17 +451,40 @@ class _Plan:
     crs: Any
     tile_size: float
     work: Path
+    unreadable: list[tuple[Path, str]] = field(default_factory=list)  # on_error="skip"
 
     @property
     def tiles_dir(self) -> Path:
         return self.work / "tiles"
 
 
-def _plan(run: TiledRun, targets: Sequence[RasterTarget]) -> _Plan:
-    from tin.io.sources import common_crs, expand_inputs, survey
+def _survey(run: TiledRun) -> tuple[list[Any], list[tuple[Path, str]]]:
+    """The inputs' headers; under ``on_error="skip"`` a file whose header cannot be read
+    is left out (and returned with the cause) instead of failing the run."""
+    from tin.errors import ReadError
+    from tin.io.sources import expand_inputs, survey
+
+    paths = expand_inputs(run.inputs)
+    if run.on_error != "skip":
+        return survey(paths, crs=run.crs), []
+    infos, unreadable = [], []
+    for path in paths:
+        try:
+            infos += survey([path], crs=run.crs)
+        except ReadError as exc:
+            unreadable.append((path, exc.problem))
+    if not infos:
+        raise ReadError(paths[0] if len(paths) == 1 else "<inputs>",
+                        "no input file could be read: " + "; ".join(
+                            f"{p.name}: {cause}" for p, cause in unreadable))  # fmt: skip
+    return infos, unreadable
+
+
+def _plan(run: TiledRun, targets: Sequence[RasterTarget], progress: Any = None) -> _Plan:
+    from tin.io.sources import common_crs
     from tin.surface.model import TIN
 
-    infos = survey(expand_inputs(run.inputs), crs=run.crs)
+    infos, unreadable = _survey(run)
     crs = common_crs(infos)
     corners = np.array(
         [[i.bounds[0], i.bounds[1]] for i in infos] + [[i.bounds[3], i.bounds[4]] for i in infos]
@@ -453,7 +496,48 @@ def _plan(run: TiledRun, targets: Sequence[RasterTarget]) -> _Plan:
         tile_size = _auto_tile_size(infos, xres, yres)
     else:
         tile_size = float(run.tile_size)
-    return _Plan(infos, crs, tile_size, _work_dir(run, targets))
+        _warn_small_tiles(infos, tile_size, run.bounds, progress)
+    return _Plan(infos, crs, tile_size, _work_dir(run, targets), unreadable)
+
+
+_MANY_TILES = 1_000  # warn above this many tiles ...
+_FEW_POINTS = 1_000  # ... of fewer points each (a tile costs milliseconds at least)
+
+
+def _warn_small_tiles(
+    infos: Sequence[Any],
+    tile_size: float,
+    bounds: tuple[float, float, float, float] | None,
+    progress: Any = None,
+) -> None:
+    """A warning before any point is read when ``tile_size`` makes very many tiles of very
+    few points (from the headers' boxes and point counts): printed at once through
+    ``progress`` when there is one (a pipeline shows warnings at its end), else a
+    :class:`~tin.errors.TinWarning`."""
+    import warnings
+
+    from tin.errors import TinWarning
+
+    if bounds is not None:
+        left, bottom, right, top = bounds
+    else:
+        left, bottom = min(i.bounds[0] for i in infos), min(i.bounds[1] for i in infos)
+        right, top = max(i.bounds[3] for i in infos), max(i.bounds[4] for i in infos)
+    cols = max(1, math.ceil((right - left) / tile_size))
+    rows = max(1, math.ceil((top - bottom) / tile_size))
+    tiles = cols * rows
+    per_tile = sum(i.point_count for i in infos) / tiles
+    if tiles <= _MANY_TILES or per_tile >= _FEW_POINTS:
+        return
+    text = (
+        f"tile_size {tile_size:g} makes about {tiles:,} tiles ({cols:,} x {rows:,}) of "
+        f"{per_tile:,.1f} points each (from the headers); each tile has a fixed cost, so "
+        "this run will be slow: give a larger tile_size, or leave it to 'auto'"
+    )
+    if progress is not None:
+        progress.print(f"warning: {text}")
+    else:
+        warnings.warn(text, TinWarning, stacklevel=3)
 
 
 def _without_failed_inputs(
@@ -510,21 +594,55 @@ def run_tiled(
     ``progress`` is a :class:`tin.progress.Progress` (bars for reading, tiles and
     mosaics). Raises :class:`~tin.errors.ReadError` for unreadable inputs or inputs in
     different CRSs, :class:`~tin.errors.PipelineError` for a failed tile under
-    ``on_error="fail"``.
+    ``on_error="fail"``, :class:`~tin.tiling.lock.WorkFolderBusy` when another run holds
+    the work folder.
+
+    The work folder is locked (:mod:`tin.tiling.lock`) for the whole run; on success the
+    returned result holds the lock until :meth:`TiledResult.remove_work` (or
+    :meth:`TiledResult.release`), so that no other run takes the folder before the
+    outputs are final.
     """
+    from tin.tiling.lock import WorkLock
+
+    plan = _plan(run, targets, progress)
+    lock = WorkLock.acquire(plan.work)
+    try:
+        result = _locked_run(run, targets, plan, progress)
+    except BaseException:
+        lock.release()
+        raise
+    result.lock = lock
+    return result
+
+
+def _in_place(targets: Sequence[RasterTarget], work: Path) -> list[RasterTarget]:
+    """The targets with every ``in_work`` path made absolute (its folder created)."""
+    from dataclasses import replace
+
+    out = []
+    for target in targets:
+        if target.in_work:
+            target = replace(target, path=work / target.path, in_work=False)
+            target.path.parent.mkdir(parents=True, exist_ok=True)
+        out.append(target)
+    return out
+
+
+def _locked_run(
+    run: TiledRun, targets: Sequence[RasterTarget], plan: _Plan, progress: Any
+) -> TiledResult:
     from tin.tiling.manifest import Manifest
     from tin.tiling.store import PointStore
     from tin.tiling.stream import stream_to_store
 
     seconds: dict[str, float] = {}
     clock = time.perf_counter()
-    plan = _plan(run, targets)
-    plan.work.mkdir(parents=True, exist_ok=True)
     inputs = [(str(i.path), i.size, i.mtime_ns) for i in plan.infos]
     record = settings_record(run, targets, plan.tile_size)
     store = PointStore(
         plan.work / "store", *_store_anchor(plan.infos), plan.tile_size / BINS_PER_TILE
     )
+    store.cleanup()  # a store left by a killed run (we hold the lock: no live run owns it)
     with Manifest.open(plan.work / "manifest.jsonl", inputs=inputs, config=record) as manifest:
         _fresh_tiles(plan.tiles_dir, manifest)
         try:
@@ -534,7 +652,6 @@ def run_tiled(
                 on_error=run.on_error,
             )  # fmt: skip
             seconds["read"] = time.perf_counter() - clock
-            spilled = summary.bytes_spilled
             ctx = _context(run, summary, store, targets, plan.tile_size)
             first = first_buffer(run.buffer, Bounds(*summary.data_box), summary.points)
             jobs = _jobs(run, ctx, store, first, plan)
@@ -547,7 +664,8 @@ def run_tiled(
             store.cleanup()
     clock = time.perf_counter()
     windows = [(j.key, j.window) for j in jobs]
-    per_tile = _mosaic(ctx, targets, plan.tiles_dir, windows, plan.crs, _bar(progress, "mosaic"))
+    placed = _in_place(targets, plan.work)
+    per_tile = _mosaic(ctx, placed, plan.tiles_dir, windows, plan.crs, _bar(progress, "mosaic"))
     seconds["mosaic"] = time.perf_counter() - clock
     return TiledResult(
         inputs=len(plan.infos),
@@ -560,7 +678,7 @@ def run_tiled(
         first_buffer=first,
         tile_size=plan.tile_size,
         failures=list(outcome.failures),
-        spilled_bytes=spilled,
+        spilled_bytes=summary.bytes_spilled,
         seconds=seconds,
         work_dir=plan.work,
         crs=plan.crs,
@@ -572,4 +690,6 @@ def run_tiled(
             for j in jobs
             if run.mesh is not None and mesh_file(plan.tiles_dir, j.key).exists()
         },
+        no_ground=list(summary.no_ground),
+        skipped_inputs=plan.unreadable + list(summary.failed),
     )
