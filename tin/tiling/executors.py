@@ -63,10 +63,12 @@ server lives until the parent exits (it is the parent's child; so are its worker
 from __future__ import annotations
 
 import contextlib
+import logging
 import multiprocessing
 import os
 import pickle
 import signal
+import threading
 import time
 import traceback
 import uuid
@@ -305,6 +307,7 @@ def _run_serial(fn: Callable[[Any], Any], jobs: Sequence[Job], book: _Book) -> N
 def _worker_main(conn: Connection, fn: Callable[[Any], Any]) -> None:
     """A pool worker: receive ``(index, pickled job)``, reply ``(index, reply)``; None ends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when workers stop
+    no_named_semaphores()
     while True:
         try:
             message = conn.recv()
@@ -328,6 +331,16 @@ def _worker_main(conn: Connection, fn: Callable[[Any], Any]) -> None:
             conn.send((index, ("error", cause, "")))
 
 
+def no_named_semaphores() -> None:
+    """In a worker process: make ``spawn`` its default start method (it starts no
+    process of its own). numba's threading layer creates a named multiprocessing lock
+    when the start method's name holds "fork" (ours is "forkserver"); registered with the
+    parent's resource tracker and never released by a worker that is terminated, each
+    made the tracker print "There appear to be N leaked semaphore objects" at the end of
+    a run after a Ctrl-C or a dead worker. Under "spawn" numba uses no such lock."""
+    multiprocessing.set_start_method("spawn", force=True)
+
+
 def _death_cause(exitcode: int | None) -> str:
     """What became of a worker process, from its exit code (negative: killed by a signal)."""
     if exitcode is not None and exitcode < 0:
@@ -342,15 +355,42 @@ def _death_cause(exitcode: int | None) -> str:
 
 def _pool_context(fn: Callable[[Any], Any]) -> multiprocessing.context.BaseContext:
     """The forkserver context (spawn where there is none); see the module docstring."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("spawn")
-    context = multiprocessing.get_context("forkserver")
     preload = [__name__]
     module = getattr(fn, "__module__", None)
     if module and module != "__main__":
         preload.append(module)
-    # Only takes effect if the fork server is not running yet (it starts once per process).
-    context.set_forkserver_preload(preload)
+    return process_context(preload)
+
+
+def process_context(preload: Sequence[str]) -> multiprocessing.context.BaseContext:
+    """The forkserver context, its server started now with ``preload`` imported (only if
+    it is not running yet: it starts once per process), else the spawn context.
+
+    The fork server (and the resource tracker it starts first) is started with SIGINT
+    ignored, which survives ``exec`` (Python then installs no handler of its own): a
+    Ctrl-C sent to the terminal's process group while the server imports ``preload``
+    (numba: seconds) no longer prints its ``KeyboardInterrupt`` traceback, and the
+    workers forked from it ignore SIGINT too (the parent stops them). SIGINT is blocked
+    meanwhile, so one that comes during the start is delivered to the parent after --
+    unless another thread of the parent (the progress bar's) takes it: a Ctrl-C in the
+    few milliseconds the start takes may then be lost (press it again).
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    from multiprocessing import forkserver
+
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(list(preload))
+    if threading.current_thread() is not threading.main_thread():
+        forkserver.ensure_running()
+        return context
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_DFL if handler is None else handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
     return context
 
 
@@ -585,6 +625,7 @@ def _dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
     rules = {
         "distributed.scheduler.allowed-failures": _RETRIES_AFTER_DEATH,
         "distributed.scheduler.worker-saturation": 1.0,
+        "distributed.worker.preload": ["tin.tiling._dask_worker"],  # workers ignore Ctrl-C
     }
     with dask.config.set(rules):
         cluster = distributed.LocalCluster(
@@ -599,6 +640,8 @@ def _dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
         try:
             yield client
         except BaseException:  # failure or Ctrl-C: do not wait for the running jobs
+            # The nannies log a warning per worker they kill: the run's own message says it.
+            logging.getLogger("distributed").setLevel(logging.ERROR)
             _stop_workers_now(cluster)
             raise
 

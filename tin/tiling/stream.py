@@ -13,11 +13,14 @@ memory, which may hold large arrays.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import shutil
+import signal
+import threading
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_EXCEPTION, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -346,10 +349,11 @@ def _run_pool(
         max_workers=min(workers, len(infos)), mp_context=context, initializer=_one_thread_each
     )
     try:
-        futures: dict[Future[_FileResult], int] = {
-            pool.submit(_stream_or_skip, infos[k], k, store, reader_options, None, skip): k
-            for k in biggest_first
-        }
+        with _sigint_held():  # each worker is in pool._processes before a Ctrl-C counts
+            futures: dict[Future[_FileResult], int] = {
+                pool.submit(_stream_or_skip, infos[k], k, store, reader_options, None, skip): k
+                for k in biggest_first
+            }
         waiting = set(futures)
         while waiting:
             finished, waiting = wait(waiting, return_when=FIRST_EXCEPTION)
@@ -366,34 +370,55 @@ def _run_pool(
     return [results[k] for k in range(len(infos))]
 
 
+@contextlib.contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Hold a Ctrl-C back while the block runs (main thread only), then hand it to the
+    previous handler. The pool starts its workers in ``submit``, waiting for the fork
+    server (seconds while it imports numba): a Ctrl-C in that wait left a worker that
+    the pool did not know yet, which then failed on the queues removed behind it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught and callable(previous):
+            previous(signal.SIGINT, None)
+
+
 def _stop(pool: ProcessPoolExecutor) -> None:
-    """Cancel what has not started, kill the workers (a failed run should not wait for
-    the files in progress, nor Ctrl-C for minutes) and wait until they are gone, so that
-    none writes into the store after the caller removes it."""
-    processes = list(getattr(pool, "_processes", {}).values())  # private, hence getattr
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
+    """Kill the workers (a failed run should not wait for the files in progress, nor
+    Ctrl-C for minutes), wait until they are gone, so that none writes into the store
+    after the caller removes it, then cancel what has not started. The workers go before
+    the pool's queues: a worker still starting when its queues' semaphores are removed
+    printed a ``FileNotFoundError`` traceback."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # private: getattr
+    for process in processes:  # first: a worker still starting must not outlive the queues
         process.terminate()
     for process in processes:
         process.join()
-    pool.shutdown(wait=True)
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _one_thread_each() -> None:
-    """Worker set-up: one decoding thread per worker, as the workers fill the cores."""
+    """Worker set-up: one decoding thread per worker, as the workers fill the cores; no
+    named semaphore (:func:`tin.tiling.executors.no_named_semaphores`)."""
     from tin.io import las
+    from tin.tiling.executors import no_named_semaphores
 
     las._LAZ_THREADS = False
+    no_named_semaphores()
 
 
 def _context() -> multiprocessing.context.BaseContext:
     """The forkserver context where there is one (its server imports this module and the
     hull kernel once, and each worker forks from it ready to go), else spawn."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("spawn")
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload([__name__, "tin.tiling.certify"])  # no effect once it started
-    return context
+    from tin.tiling.executors import process_context
+
+    return process_context([__name__, "tin.tiling.certify"])
 
 
 def _summary(
