@@ -233,3 +233,41 @@ def test_tiny_tiles_are_warned_about_before_reading(tmp_path):
     proc.send_signal(signal.SIGINT)
     finish(proc)
     assert b"makes about 160,000 tiles" in seen, seen
+
+
+def _forkserver_of(proc: subprocess.Popen) -> bool:
+    import psutil
+
+    try:
+        kids = psutil.Process(proc.pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return False
+    return any("forkserver" in " ".join(k.cmdline()) for k in kids)
+
+
+@pytest.mark.parametrize("when", ["fork server starting", "tiles running"])
+def test_ctrl_c_prints_one_line_that_says_a_rerun_resumes(files, tmp_path, when):
+    """A terminal's Ctrl-C (SIGINT to the whole process group) with --workers 2: while
+    the fork server imports tin (before: its KeyboardInterrupt traceback), and while tiles
+    run (before: "resource_tracker: There appear to be N leaked semaphore objects")."""
+    out = tmp_path / "dem.tif"
+    argv = [*files, out, "-r", "1", "--tile-size", "10", "--workers", "2", "--quiet"]
+    env = dict(os.environ, PYTHONPATH=str(_ROOT), COLUMNS="250")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tin", "dem", *map(str, argv)], env=env,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    if when == "tiles running":
+        _wait_for(tmp_path / ".dem.tif.tin-work", proc, tiles=2)
+    else:
+        while not _forkserver_of(proc) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.3)  # the server imports numba and tin's kernels: seconds
+    os.killpg(proc.pid, signal.SIGINT)
+    code, text = finish(proc)
+    assert code == 130, text
+    assert text.strip().splitlines() == [
+        "error: interrupted; no outputs were written and earlier outputs are untouched; "
+        "run the same command again to resume (finished tiles are kept)"
+    ], text

@@ -64,10 +64,14 @@ def _expected_errors() -> tuple[type[BaseException], ...]:
     return (ReadError, PipelineError, DegenerateInputError, OSError)
 
 
-def _interrupted(debug: bool) -> int:
+def _interrupted(debug: bool, resumable: bool = False) -> int:
     if debug:
         traceback.print_exc()
-    console.error("interrupted; no outputs were written and earlier outputs are untouched")
+    resume = "; run the same command again to resume (finished tiles are kept)"
+    console.error(
+        "interrupted; no outputs were written and earlier outputs are untouched"
+        + (resume if resumable else "")
+    )
     return EXIT_INTERRUPTED
 
 
@@ -86,7 +90,7 @@ def _guarded(func: Command, args: argparse.Namespace, interrupts: Interrupts) ->
         if isinstance(exc, (SystemExit, GeneratorExit)):
             raise
         if interrupts.seen or caused_by_interrupt(exc):
-            return _interrupted(args.debug)
+            return _interrupted(args.debug, getattr(args, "resumable", False))
         if isinstance(exc, ConfigError):
             _traceback_if(args)
             _print_config_error(exc)

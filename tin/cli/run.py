@@ -123,6 +123,7 @@ def _run_and_report(pipeline: Pipeline, args: argparse.Namespace) -> int:
         console.stdout().print("dry run: configuration is valid; nothing was read or written")
         return EXIT_OK
     progress = Progress(enabled=progress_enabled(args.quiet))
+    args.resumable = pipeline.tiled  # a Ctrl-C message says a re-run resumes
     result = run_pipeline(
         pipeline,
         progress=progress,
