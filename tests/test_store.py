@@ -188,7 +188,8 @@ def test_stream_equals_read_las_file_by_file(tmp_path, three_files, workers):
     infos = survey(three_files)
     store = PointStore(tmp_path / "store", -3.0, 1.0, 7.5)
     done = []
-    with pytest.warns(TinWarning, match="c.las: no ground"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TinWarning)  # c.las has no ground: left out, silently
         summary = stream_to_store(
             infos,
             store,
@@ -196,12 +197,13 @@ def test_stream_equals_read_las_file_by_file(tmp_path, three_files, workers):
             workers=workers,
             progress=lambda d, t: done.append((d, t)),
         )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", TinWarning)
-        clouds = [read_las(p, chunk_size=700) for p in three_files]
+    # classes="auto" is decided for all the files: a and b have ground, so ground everywhere
+    clouds = [read_las(p, chunk_size=700) for p in three_files[:2]]
     every = np.concatenate([c.xyz for c in clouds])
     assert summary.points == len(every)
-    assert [s.removed for s in summary.stats] == [c.stats.removed for c in clouds]
+    assert [s.removed for s in summary.stats[:2]] == [c.stats.removed for c in clouds]
+    assert summary.no_ground == [three_files[2]]
+    assert summary.stats[2].removed["not ground (class 2)"] == 1000
     assert summary.data_box == (*every[:, :2].min(axis=0), *every[:, :2].max(axis=0))
     assert (summary.z_min, summary.z_max) == (every[:, 2].min(), every[:, 2].max())
     assert summary.crs.to_epsg() == 32610
@@ -220,6 +222,14 @@ def test_stream_equals_read_las_file_by_file(tmp_path, three_files, workers):
     assert sorted_rows(got).tobytes() == sorted_rows(want).tobytes()
     for x, y in {(x, y) for x, y, _ in want.tolist()}:
         assert at_xy(got, x, y).tobytes() == at_xy(want, x, y).tobytes()
+    store.cleanup()
+
+
+def test_auto_classes_keep_every_class_when_no_file_has_ground(tmp_path, three_files):
+    store = PointStore(tmp_path / "store", -3.0, 1.0, 7.5)
+    with pytest.warns(TinWarning, match="c.las: no ground"):
+        summary = stream_to_store(survey(three_files[2:]), store, reader_options={})
+    assert summary.points == 1000 and summary.no_ground == []
     store.cleanup()
 
 
