@@ -61,7 +61,7 @@ def leftovers(folder: Path) -> list[str]:
     return sorted(
         str(p.relative_to(folder))
         for p in folder.rglob("*")
-        if p.name.endswith((".part", ".tmp")) or p.name == "store" or ".tin-tmp" in p.name
+        if p.name.endswith(".part") or ".tmp" in p.name or p.name == "store" or ".tin-tmp" in p.name
     )
 
 

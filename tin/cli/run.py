@@ -195,6 +195,7 @@ def _run_and_report(
         out.print("dry run: configuration is valid; nothing was read or written")
         return EXIT_OK
     progress = Progress(enabled=progress_enabled(args.quiet))
+    args.resumable = pipeline.tiled  # a Ctrl-C message says a re-run resumes
 
     def warn(text: str) -> None:
         text = _flagged_text(text, flags)

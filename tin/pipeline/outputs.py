@@ -16,6 +16,7 @@ import glob
 import os
 import shutil
 import signal
+import stat
 import threading
 import uuid
 from collections.abc import Iterator
@@ -90,6 +91,7 @@ class OutputStaging:
                 for new, target in moves:
                     backups[target] = _keep_old(target)
                     if new.exists():
+                        _keep_mode(new, target)
                         os.replace(new, target)
                     elif target.exists():
                         target.unlink()
@@ -143,6 +145,16 @@ def _keep_old(target: Path) -> Path | None:
     except OSError:
         shutil.copy2(target, backup)
     return backup
+
+
+def _keep_mode(tmp: Path, target: Path) -> None:
+    """Give the new file the permissions of the one it replaces (``overwrite`` of a
+    read-only output leaves it read-only)."""
+    try:
+        mode = stat.S_IMODE(os.stat(target).st_mode)
+    except FileNotFoundError:
+        return
+    os.chmod(tmp, mode)
 
 
 def _put_back(backups: dict[Path, Path | None]) -> None:

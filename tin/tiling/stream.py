@@ -13,11 +13,14 @@ memory, which may hold large arrays.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import shutil
+import signal
+import threading
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_EXCEPTION, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +29,14 @@ from typing import Any
 import numpy as np
 
 from tin.errors import ReadError
-from tin.io.las import iter_las_xyz, open_las, point_filters, vertical_from_geokeys, warn_units
+from tin.io.las import (
+    GROUND_CLASS,
+    iter_las_xyz,
+    open_las,
+    point_filters,
+    vertical_from_geokeys,
+    warn_units,
+)
 from tin.io.points import ReadStats
 from tin.io.sources import SourceInfo, common_crs
 from tin.progress import ProgressCallback
@@ -47,6 +57,8 @@ READER_OPTIONS = (
     "chunk_size",
     "check_bounds",
 )
+_NO_GROUND = f"no ground (class {GROUND_CLASS}) points in the file"  # las.py's warning
+_NOT_GROUND = f"not ground (class {GROUND_CLASS})"  # las.py's ReadStats.removed reason
 _HULL_REDUCE = 1 << 16  # candidates kept before they are reduced to their own hull
 
 
@@ -73,6 +85,9 @@ class StreamSummary:
         Size of the store on disk.
     failed : list of (path, cause)
         Files left out under ``on_error="skip"``.
+    no_ground : list of paths
+        With ``classes="auto"``, the files that hold points but no ground (class 2) while
+        other files do: ground is used everywhere, so none of their points is kept.
     """
 
     points: int
@@ -86,6 +101,7 @@ class StreamSummary:
     seconds: float
     bytes_spilled: int
     failed: list[tuple[Path, str]] = field(default_factory=list)
+    no_ground: list[Path] = field(default_factory=list)
 
 
 @dataclass
@@ -133,6 +149,7 @@ class _FileResult:
     units: Units
     warnings: list[tuple[str, type[Warning]]]
     failure: str | None = None  # on_error="skip": why the file was left out
+    ground: bool = False  # classes="auto": the file has ground points
 
 
 def _check_options(reader_options: dict[str, Any]) -> None:
@@ -185,7 +202,7 @@ def _stream_file(
         units = units_of(info.crs, vertical=vertical, z_factor=reader_options.get("z_factor", 1.0))
         warn_units(units, info.path)
     shown = [(str(w.message), w.category) for w in caught]
-    return _FileResult(kept, stats, units, shown)
+    return _FileResult(kept, stats, units, shown, ground=not pending)
 
 
 def _stream_or_skip(
@@ -246,6 +263,7 @@ def stream_to_store(
             results = _run_here(infos, store, reader_options, progress, on_error == "skip")
         else:
             results = _run_pool(infos, store, reader_options, workers, progress, on_error == "skip")
+        no_ground = _ground_everywhere(infos, results, store, reader_options)
         store.finalize()
     except BaseException:
         store.cleanup()
@@ -253,7 +271,41 @@ def stream_to_store(
     for result in results:
         for message, category in result.warnings:
             warnings.warn(message, category, stacklevel=2)
-    return _summary(infos, results, crs, store, time.perf_counter() - started)
+    summary = _summary(infos, results, crs, store, time.perf_counter() - started)
+    summary.no_ground = no_ground
+    return summary
+
+
+def _ground_everywhere(
+    infos: Sequence[SourceInfo],
+    results: list[_FileResult],
+    store: PointStore,
+    reader_options: dict[str, Any],
+) -> list[Path]:
+    """``classes="auto"`` for the whole input set: when any file has ground points, ground
+    (class 2) is used in every file, so the files without ground keep no point (their
+    parts are removed; their "all classes are used" warnings dropped). Returns those
+    files. When no file has ground, every file keeps all its classes, as each warned."""
+    if reader_options.get("classes", "auto") != "auto" or not any(r.ground for r in results):
+        return []
+    left_out = []
+    for part, (info, result) in enumerate(zip(infos, results, strict=True)):
+        if result.ground or result.failure is not None:
+            continue
+        shutil.rmtree(store.part_dir(part), ignore_errors=True)
+        kept = result.extent.points
+        result.extent = _Extent()
+        result.warnings = [w for w in result.warnings if _NO_GROUND not in w[0]]
+        result.stats.notes = [
+            f"classes: ground (class {GROUND_CLASS}), as other inputs have ground; "
+            "this file has none"
+            if note.startswith("classes:") else note
+            for note in result.stats.notes
+        ]  # fmt: skip
+        if kept:
+            result.stats.removed[_NOT_GROUND] = result.stats.removed.get(_NOT_GROUND, 0) + kept
+            left_out.append(info.path)
+    return left_out
 
 
 def _run_here(
@@ -297,10 +349,11 @@ def _run_pool(
         max_workers=min(workers, len(infos)), mp_context=context, initializer=_one_thread_each
     )
     try:
-        futures: dict[Future[_FileResult], int] = {
-            pool.submit(_stream_or_skip, infos[k], k, store, reader_options, None, skip): k
-            for k in biggest_first
-        }
+        with _sigint_held():  # each worker is in pool._processes before a Ctrl-C counts
+            futures: dict[Future[_FileResult], int] = {
+                pool.submit(_stream_or_skip, infos[k], k, store, reader_options, None, skip): k
+                for k in biggest_first
+            }
         waiting = set(futures)
         while waiting:
             finished, waiting = wait(waiting, return_when=FIRST_EXCEPTION)
@@ -317,34 +370,55 @@ def _run_pool(
     return [results[k] for k in range(len(infos))]
 
 
+@contextlib.contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Hold a Ctrl-C back while the block runs (main thread only), then hand it to the
+    previous handler. The pool starts its workers in ``submit``, waiting for the fork
+    server (seconds while it imports numba): a Ctrl-C in that wait left a worker that
+    the pool did not know yet, which then failed on the queues removed behind it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught and callable(previous):
+            previous(signal.SIGINT, None)
+
+
 def _stop(pool: ProcessPoolExecutor) -> None:
-    """Cancel what has not started, kill the workers (a failed run should not wait for
-    the files in progress, nor Ctrl-C for minutes) and wait until they are gone, so that
-    none writes into the store after the caller removes it."""
-    processes = list(getattr(pool, "_processes", {}).values())  # private, hence getattr
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
+    """Kill the workers (a failed run should not wait for the files in progress, nor
+    Ctrl-C for minutes), wait until they are gone, so that none writes into the store
+    after the caller removes it, then cancel what has not started. The workers go before
+    the pool's queues: a worker still starting when its queues' semaphores are removed
+    printed a ``FileNotFoundError`` traceback."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # private: getattr
+    for process in processes:  # first: a worker still starting must not outlive the queues
         process.terminate()
     for process in processes:
         process.join()
-    pool.shutdown(wait=True)
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _one_thread_each() -> None:
-    """Worker set-up: one decoding thread per worker, as the workers fill the cores."""
+    """Worker set-up: one decoding thread per worker, as the workers fill the cores; no
+    named semaphore (:func:`tin.tiling.executors.no_named_semaphores`)."""
     from tin.io import las
+    from tin.tiling.executors import no_named_semaphores
 
     las._LAZ_THREADS = False
+    no_named_semaphores()
 
 
 def _context() -> multiprocessing.context.BaseContext:
     """The forkserver context where there is one (its server imports this module and the
     hull kernel once, and each worker forks from it ready to go), else spawn."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("spawn")
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload([__name__, "tin.tiling.certify"])  # no effect once it started
-    return context
+    from tin.tiling.executors import process_context
+
+    return process_context([__name__, "tin.tiling.certify"])
 
 
 def _summary(
