@@ -271,7 +271,7 @@ def _finish(
     outputs: tuple[list[Stage], list[Any], list[Any]],
 ) -> None:
     """Stage the outputs of a finished tiled run and fill ``result.stages``."""
-    from tin.pipeline.runner import StageResult
+    from tin.pipeline.results import StageResult
 
     rasters, targets, quick = outputs
     pngs = _stage_quicklooks(pipeline, state, done, quick)
