@@ -1,4 +1,5 @@
-"""``tin info FILE``: the facts of a LAS/LAZ, GeoTIFF or text point file, or JSON."""
+"""``tin info FILE``: the facts of a LAS/LAZ, GeoTIFF or text point file, or of a vector
+file's layers (GeoPackage, Shapefile, GeoJSON, FlatGeobuf); as text or JSON."""
 
 from __future__ import annotations
 
@@ -22,13 +23,19 @@ def cmd_info(args: argparse.Namespace) -> int:
     """``tin info FILE [--json]``: print what the file holds."""
     from tin.io import format_of
     from tin.io.points import require_input_file
+    from tin.io.vectors import VECTOR_SUFFIXES
 
     # A folder (or a file that cannot be read) is the same problem whatever its name
     # ends in; a name that is not there at all is judged by its suffix first.
     if os.path.lexists(args.file):
         require_input_file(Path(args.file))
     kind = format_of(args.file)
-    if kind == "las":
+    if Path(args.file).suffix.lower() in VECTOR_SUFFIXES:
+        facts = _vector_facts(args.file)
+        if not args.json:
+            _print_vector_facts(facts)
+            return EXIT_OK
+    elif kind == "las":
         facts = _las_facts(args.file)
     elif kind == "raster":
         facts = _raster_facts(args.file)
@@ -173,6 +180,65 @@ def _text_facts(path: str) -> dict[str, Any]:
         "area": area,
         "density": len(cloud) / area if area > 0 else None,
     }
+
+
+def _vector_facts(path: str) -> dict[str, Any]:
+    from tin.io.vectors import VECTOR_SUFFIXES, vector_layers
+
+    layers = [
+        {
+            "name": layer.name,
+            "geometry_type": layer.geometry_type,
+            "features": layer.features,
+            "crs": _crs_facts(layer.crs),
+            "fields": list(layer.fields),
+            "bounds": None
+            if layer.bounds is None
+            else {"x": [layer.bounds[0], layer.bounds[2]], "y": [layer.bounds[1], layer.bounds[3]]},
+        }
+        for layer in vector_layers(path)
+    ]
+    return {
+        "file": str(path),
+        "format": VECTOR_SUFFIXES[Path(path).suffix.lower()],
+        "size": Path(path).stat().st_size,
+        "layers": layers,
+    }
+
+
+def _print_vector_facts(f: dict[str, Any]) -> None:
+    """A heading, then one block of ``key  value`` lines per layer."""
+    out = console.stdout()
+    count = len(f["layers"])
+    head = f"{Path(f['file']).name}  ({f['format']}, {console.human_size(f['size'])}, "
+    out.print(console.escape(head + f"{count} layer{'s' if count != 1 else ''})"))
+    for layer in f["layers"]:
+        crs = layer["crs"]
+        if crs["name"]:
+            crs_text = crs["name"] + (
+                f" (EPSG:{crs['epsg']})" if crs["epsg"] else " (no EPSG code)"
+            )
+        else:
+            crs_text = "none recorded"
+        rows = [
+            ("layer", layer["name"]),
+            ("geometry", layer["geometry_type"] or "none (a table of attributes)"),
+            ("features", f"{layer['features']:,}"),
+            ("CRS", crs_text),
+            ("fields", ", ".join(layer["fields"]) or "none"),
+        ]
+        b = layer["bounds"]
+        if b is not None:
+            rows.append(
+                (
+                    "bounds",
+                    f"x {b['x'][0]:,.2f} .. {b['x'][1]:,.2f}   y {b['y'][0]:,.2f} .. "
+                    f"{b['y'][1]:,.2f}",
+                )
+            )
+        out.print("")
+        for key, value in rows:
+            out.print(f"  {key:<8}  {console.escape(value)}")
 
 
 def _print_facts(f: dict[str, Any]) -> None:

@@ -220,7 +220,9 @@ def _add_run(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
 
 
 def _add_info(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
-    info = sub.add_parser("info", parents=parents, help="describe a LAS/LAZ, GeoTIFF or text file")
+    info = sub.add_parser(
+        "info", parents=parents, help="describe a LAS/LAZ, GeoTIFF, text or vector file"
+    )
     info.add_argument("file")
     info.add_argument("--json", action="store_true", help="print the facts as JSON")
     info.set_defaults(func=cmd_info)

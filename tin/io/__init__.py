@@ -1,4 +1,5 @@
-"""Readers and writers of points: LAS/LAZ, text XYZ/CSV, GeoTIFF DEMs and NumPy arrays.
+"""Readers and writers of points: LAS/LAZ, text XYZ/CSV, GeoTIFF DEMs and NumPy arrays;
+readers of lines and polygons (breaklines, boundaries, lakes: :mod:`tin.io.vectors`).
 
 Every reader returns a :class:`PointCloud` (``xyz`` float64 array, ``crs``, ``units``,
 ``stats``) and raises :class:`ReadError` with the file name and the problem::
@@ -9,6 +10,8 @@ Every reader returns a :class:`PointCloud` (``xyz`` float64 array, ``crs``, ``un
     >>> cloud = io.read_raster_points("dem.tif")                      # cell centres
     >>> cloud = io.from_array(xyz, crs="EPSG:2994")
     >>> cloud = io.read("anything.laz")                               # by file suffix
+    >>> lines = io.read_lines("breaklines.gpkg", crs=cloud.crs)       # Polyline list
+    >>> lakes = io.read_polygons("lakes.shp", crs=cloud.crs)          # Polygon list
 
 Readers announce data problems (no CRS, default classes, XY/Z unit mismatch) as
 :class:`TinWarning` warnings.
@@ -34,6 +37,15 @@ from tin.io.las import (
 from tin.io.points import PointCloud, ReadStats, SourceGrid, from_array
 from tin.io.raster_points import RASTER_SUFFIXES, read_raster_points
 from tin.io.text import TEXT_SUFFIXES, TextFormat, detect_format, read_text
+from tin.io.vectors import (
+    VECTOR_SUFFIXES,
+    Polygon,
+    Polyline,
+    VectorLayer,
+    read_lines,
+    read_polygons,
+    vector_layers,
+)
 from tin.units import Units, units_of
 
 __all__ = [
@@ -41,12 +53,16 @@ __all__ = [
     "NOISE_CLASSES",
     "LasInfo",
     "PointCloud",
+    "Polygon",
+    "Polyline",
     "ReadError",
     "ReadStats",
     "SourceGrid",
     "TextFormat",
     "TinWarning",
     "Units",
+    "VECTOR_SUFFIXES",
+    "VectorLayer",
     "as_crs",
     "detect_format",
     "format_of",
@@ -54,9 +70,12 @@ __all__ = [
     "las_info",
     "read",
     "read_las",
+    "read_lines",
+    "read_polygons",
     "read_raster_points",
     "read_text",
     "units_of",
+    "vector_layers",
     "write_las",
 ]
 
