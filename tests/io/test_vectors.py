@@ -376,3 +376,22 @@ def test_vector_layers_of_the_bundled_breaklines(sample_laz):
     (layer,) = vector_layers(sample_laz.parent / "autzen_breaklines.gpkg")
     assert (layer.name, layer.geometry_type, layer.features) == ("contours", "LineString Z", 8)
     assert layer.crs.to_epsg() == 2994 and layer.fields == ("elevation",)
+
+
+def test_reprojection_of_mixed_dimensions_and_a_vertex_that_cannot_be_placed(tmp_path):
+    flat = np.array([[-122.45, 37.75], [-122.44, 37.76]])
+    high = np.array([[-122.43, 37.74, 9.0], [-122.42, 37.73, 8.0]])
+    path = tmp_path / "mixed.geojson"
+    two = [shapely.LineString(flat), shapely.LineString(high)]
+    write(path, two, geometry_type="Unknown", crs="EPSG:4326")
+    a, b = read_lines(path, crs="EPSG:32610")
+    to_utm = pyproj.Transformer.from_crs("EPSG:4326", "EPSG:32610", always_xy=True)
+    assert a.coords.shape == (2, 2) and b.coords.shape == (2, 3)
+    np.testing.assert_array_equal(a.coords, np.column_stack(to_utm.transform(*flat.T)))
+    np.testing.assert_array_equal(b.coords[:, :2], np.column_stack(to_utm.transform(*high.T[:2])))
+    np.testing.assert_array_equal(b.coords[:, 2], high[:, 2])
+    beyond = write(tmp_path / "pole.gpkg", [shapely.LineString(flat), shapely.LineString(
+        [(-122.0, 37.0), (-122.0, 95.0)])], crs="EPSG:4326")  # fmt: skip
+    cannot = r"pole\.gpkg: layer 'pole', feature 1 \(FID 2\): vertex 1 cannot be reprojected"
+    with pytest.raises(ReadError, match=cannot):
+        read_lines(beyond, crs="EPSG:32610")

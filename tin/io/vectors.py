@@ -268,6 +268,8 @@ def _file_features(
         with warnings.catch_warnings():  # NaN coordinates: refused below, one line
             warnings.simplefilter("ignore", RuntimeWarning)
             geometries = shapely.from_wkb(wkb)
+        if transform is not None:
+            geometries, transform = _reprojected(geometries, transform)
         for i, geometry in enumerate(geometries):
             fid = "" if fids is None else f" (FID {int(fids[i])})"
             where = f"layer {layer_name!r}, feature {i}{fid}"
@@ -414,6 +416,30 @@ def _transformer(path: object, layer: str, file_crs: Any, crs: Any) -> Any:
     return pyproj.Transformer.from_crs(source, crs, always_xy=True)
 
 
+def _reprojected(geometries: np.ndarray, transform: Any) -> tuple[np.ndarray, Any]:
+    """The layer's geometries reprojected (XY) in one call to pyproj: ``(geometries,
+    None)``. When a finite vertex fails to reproject, ``(geometries, transform)``
+    unchanged, so that each feature is reprojected on its own and the failure named."""
+    import shapely
+
+    failed = []
+
+    def xy_only(coords: np.ndarray) -> np.ndarray:
+        out = coords.copy()
+        out[:, 0], out[:, 1] = transform.transform(coords[:, 0], coords[:, 1])
+        failed.append(bool((np.isfinite(coords).all(1) & ~np.isfinite(out).all(1)).any()))
+        return out
+
+    present = geometries[~shapely.is_missing(geometries)]
+    has_z = shapely.has_z(present)
+    # one call for the layer when every geometry has the same dimension (None: per geometry)
+    include_z = bool(has_z[0]) if has_z.size and (has_z == has_z[0]).all() else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        moved = shapely.transform(geometries, xy_only, include_z=include_z)
+    return (geometries, transform) if any(failed) else (moved, None)
+
+
 # ---------------------------------------------------------------------------- parts
 def _parts(feature: _Feature, kind: _Kind) -> list[list[np.ndarray]]:
     """The parts of a feature: for lines ``[[coords]]`` each, for polygons ``[[exterior,
@@ -469,9 +495,9 @@ def _shapely_coords(feature: _Feature, g: Any) -> np.ndarray:
 
 def _placed(feature: _Feature, coords: np.ndarray, part: str) -> np.ndarray:
     """``coords`` checked for NaN/inf, reprojected (XY) and checked again."""
-    bad = ~np.isfinite(coords).all(axis=1)
-    if bad.any():
-        feature.fail(f"{part}NaN or infinite coordinate at vertex {int(np.flatnonzero(bad)[0])}")
+    if not np.isfinite(coords).all():
+        bad = np.flatnonzero(~np.isfinite(coords).all(axis=1))[0]
+        feature.fail(f"{part}NaN or infinite coordinate at vertex {int(bad)}")
     if feature.transform is None:
         return coords
     x, y = feature.transform.transform(coords[:, 0], coords[:, 1])
@@ -499,10 +525,8 @@ def _lines_of(feature: _Feature) -> list[Polyline]:
     for k, (raw,) in enumerate(parts):
         where = _label(feature, k, len(parts))
         coords = _placed(feature, raw, "" if len(parts) == 1 else f"part {k}: ")
-        if _distinct(coords) < 2:
-            _at(feature, where).fail(
-                f"a line needs at least 2 distinct vertices (XY), it has {_distinct(coords)}"
-            )
+        if not (coords[1:, :2] != coords[0, :2]).any():  # every vertex at one XY
+            _at(feature, where).fail("a line needs at least 2 distinct vertices (XY), it has 1")
         if feature.value is not None:
             coords = np.column_stack([coords[:, :2], np.full(len(coords), feature.value)])
         out.append(Polyline(_frozen(coords), where))
@@ -533,10 +557,10 @@ def _ring(feature: _Feature, coords: np.ndarray, role: str) -> np.ndarray:
     """``coords`` as an open ring; refuses fewer than 3 distinct vertices or no area."""
     if len(coords) > 1 and np.array_equal(coords[0, :2], coords[-1, :2]):
         coords = coords[:-1]
-    n = _distinct(coords)
-    if n < 3:
-        feature.fail(f"{role}: a ring needs at least 3 distinct vertices (XY), it has {n}")
-    if _area(coords) == 0.0:
+    if _area(coords) == 0.0:  # a ring with an area has 3 distinct vertices or more
+        n = _distinct(coords)
+        if n < 3:
+            feature.fail(f"{role}: a ring needs at least 3 distinct vertices (XY), it has {n}")
         feature.fail(f"{role}: the ring has no area (its vertices are collinear)")
     return coords
 
