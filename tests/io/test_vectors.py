@@ -390,8 +390,53 @@ def test_reprojection_of_mixed_dimensions_and_a_vertex_that_cannot_be_placed(tmp
     np.testing.assert_array_equal(a.coords, np.column_stack(to_utm.transform(*flat.T)))
     np.testing.assert_array_equal(b.coords[:, :2], np.column_stack(to_utm.transform(*high.T[:2])))
     np.testing.assert_array_equal(b.coords[:, 2], high[:, 2])
-    beyond = write(tmp_path / "pole.gpkg", [shapely.LineString(flat), shapely.LineString(
-        [(-122.0, 37.0), (-122.0, 95.0)])], crs="EPSG:4326")  # fmt: skip
+    beyond = write(
+        tmp_path / "pole.gpkg",
+        [shapely.LineString(flat), shapely.LineString([(-122.0, 37.0), (-122.0, 95.0)])],
+        crs="EPSG:4326",
+    )
     cannot = r"pole\.gpkg: layer 'pole', feature 1 \(FID 2\): vertex 1 cannot be reprojected"
     with pytest.raises(ReadError, match=cannot):
         read_lines(beyond, crs="EPSG:32610")
+
+
+def test_a_geojson_without_crs_in_feet_is_not_taken_for_degrees(tmp_path):
+    """GDAL reads a GeoJSON file without a "crs" member as WGS 84 (RFC 7946); projected
+    coordinates in it cannot be reprojected, and the message says why."""
+    feature = {
+        "type": "Feature",
+        "properties": {},
+        "geometry": {"type": "LineString", "coordinates": [[636100, 849000], [636200, 849100]]},
+    }
+    path = tmp_path / "feet.geojson"
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": [feature]}))
+    assert pyogrio.read_info(path)["crs"] == "EPSG:4326"
+    message = (
+        r"feet\.geojson: layer 'feet', feature 0 \(FID 0\): vertex 0 cannot be reprojected "
+        r"to the CRS asked: \(636100, 849000\) are not degrees, yet the layer says 'WGS 84'"
+    )
+    with pytest.raises(ReadError, match=message):
+        read_lines(path, crs="EPSG:2994")
+
+
+def test_attribute_tables_are_skipped_and_null_integer_levels_are_none(tmp_path, capsys):
+    path = tmp_path / "mixed.gpkg"
+    squares = shapely.to_wkb(np.array([shapely.box(0, 0, 1, 1), shapely.box(2, 0, 3, 1)]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pyogrio.raw.write(
+            path,
+            squares,
+            [np.array([5, 0])],
+            ["z"],
+            layer="lakes",
+            field_mask=[np.array([False, True])],
+            geometry_type="Polygon",
+            crs="EPSG:32610",
+        )
+        pyogrio.raw.write(path, None, [np.array([1.0])], ["v"], layer="notes", append=True)
+    assert [p.z for p in read_polygons(path, crs="EPSG:32610")] == [5.0, None]  # not 0
+    with pytest.raises(ReadError, match=r"layer 'notes' has no geometries \(a table"):
+        read_polygons(path, crs="EPSG:32610", layer="notes")
+    assert main(["info", str(path)]) == 0
+    assert "geometry  none (a table of attributes)" in capsys.readouterr().out

@@ -505,10 +505,22 @@ def _placed(feature: _Feature, coords: np.ndarray, part: str) -> np.ndarray:
     out[:, 0], out[:, 1] = x, y
     bad = ~np.isfinite(out[:, :2]).all(axis=1)
     if bad.any():
-        feature.fail(
-            f"{part}vertex {int(np.flatnonzero(bad)[0])} cannot be reprojected to the CRS asked"
-        )
+        k = int(np.flatnonzero(bad)[0])
+        problem = f"{part}vertex {k} cannot be reprojected to the CRS asked"
+        feature.fail(problem + _not_degrees(feature.transform.source_crs, coords[k]))
     return out
+
+
+def _not_degrees(source: Any, vertex: np.ndarray) -> str:
+    """Why a vertex of a geographic layer failed, when it is plainly not lon/lat."""
+    x, y = float(vertex[0]), float(vertex[1])
+    if source is None or not source.is_geographic or (abs(x) <= 360 and abs(y) <= 90):
+        return ""
+    name = source.name.removesuffix(" (with axis order normalized for visualization)")
+    return (
+        f": ({x:.10g}, {y:.10g}) are not degrees, yet the layer says {name!r} (a "
+        'GeoJSON file without a "crs" member is taken as WGS 84); give the file its real CRS'
+    )
 
 
 def _distinct(coords: np.ndarray) -> int:
