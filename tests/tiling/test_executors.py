@@ -24,7 +24,7 @@ import psutil
 import pytest
 from _jobs import ToyJob, expected, jobs, process_id, square, started_pids
 
-from tin.errors import PipelineError
+from tin.errors import PipelineError, TinWarning
 from tin.tiling.executors import run_jobs
 
 dask = pytest.importorskip("dask")
@@ -140,7 +140,7 @@ def test_dask_scheduler_with_default_rules_warns() -> None:
         protocol="tcp",
         host="127.0.0.1",
     ) as cluster:
-        with pytest.warns(RuntimeWarning, match=r"allows 3 failures per task.*saturation of 1.1"):
+        with pytest.warns(TinWarning, match=r"allows 3 failures per task.*saturation of 1.1"):
             outcome = run_jobs(
                 square, jobs(2), executor="dask", scheduler=cluster.scheduler_address
             )

@@ -36,8 +36,8 @@ Faults:
   (``allowed-failures = 3``, ``worker-saturation = 1.1``) a job that kills its worker is
   tried four times, and a worker with one thread holds up to two tasks, so the job queued
   behind a killer is charged too (and reported as "worker died" after four such deaths).
-  :func:`run_jobs` warns (RuntimeWarning) when the scheduler's values differ; set those
-  two on the scheduler for tin's rule. A worker with several threads runs several jobs in
+  :func:`run_jobs` warns (:class:`tin.errors.TinWarning`, shown by the CLI) when the
+  scheduler's values differ; set those two on the scheduler for tin's rule. A worker with several threads runs several jobs in
   one process: its death is charged to all of them whatever the settings.
 * A job may run more than once, even on success: after its worker died, and on dask when a
   worker dies just as the job finishes. A job must therefore write its outputs atomically
@@ -80,7 +80,7 @@ from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from typing import Any, Literal, Protocol, TypeVar
 
-from tin.errors import PipelineError
+from tin.errors import PipelineError, TinWarning
 
 __all__ = ["EXECUTORS", "Job", "Outcome", "TaskFailure", "run_jobs"]
 
@@ -684,7 +684,7 @@ def _check_scheduler_rules(client: Any, address: str) -> None:
         "those deaths too. tin's rule (one retry, only the job that ran is charged) needs "
         "distributed.scheduler.allowed-failures = 1 and "
         "distributed.scheduler.worker-saturation = 1.0 on the scheduler.",
-        RuntimeWarning,
+        TinWarning,  # a TinWarning is shown by the CLI without --debug
         stacklevel=6,  # run_jobs, _run_dask, contextlib, _dask_client, here
     )
 
