@@ -37,8 +37,9 @@ Faults:
   tried four times, and a worker with one thread holds up to two tasks, so the job queued
   behind a killer is charged too (and reported as "worker died" after four such deaths).
   :func:`run_jobs` warns (:class:`tin.errors.TinWarning`, shown by the CLI) when the
-  scheduler's values differ; set those two on the scheduler for tin's rule. A worker with several threads runs several jobs in
-  one process: its death is charged to all of them whatever the settings.
+  scheduler's values differ; set those two on the scheduler for tin's rule. A worker with
+  several threads runs several jobs in one process: its death is charged to all of them
+  whatever the settings.
 * A job may run more than once, even on success: after its worker died, and on dask when a
   worker dies just as the job finishes. A job must therefore write its outputs atomically
   (a temporary name, renamed into place) so that a second run replaces the first.
