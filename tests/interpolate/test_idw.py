@@ -144,7 +144,7 @@ def test_bad_input_is_named():
         idw(xy, z, [0.0], [0.0], k=0)
     with pytest.raises(ValueError, match="radius must be a positive"):
         idw(xy, z, [0.0], [0.0], radius=-1.0)
-    with pytest.raises(ValueError, match="power must be between"):
+    with pytest.raises(ValueError, match="power must be at least 0"):
         idw(xy, z, [0.0], [0.0], power=-2.0)
     with pytest.raises(ValueError, match="cannot exceed k"):
         idw(xy, z, [0.0], [0.0], k=2, min_points=3)

@@ -65,7 +65,7 @@ def test_tin_interpolate_power_200():
     xy, z = _lattice()
     surface = tin.TIN.from_points(np.column_stack([xy, z]), crs="EPSG:32633")
     q = xy[27:30] + 20.0
-    got = surface.interpolate(q[:, 0], q[:, 1], method="idw", power=200)
+    got = surface.interpolate(q[:, 0], q[:, 1], method="idw", idw_power=200)
     np.testing.assert_allclose(got, _reference(xy, z, q, 200.0, 12), rtol=1e-12)
 
 

@@ -456,7 +456,9 @@ def test_write_raster_progress_cog_and_errors(tmp_path, monkeypatch):
 
 
 def test_rasterize_too_large_points_to_write_raster(monkeypatch):
-    monkeypatch.setattr(surface_model, "available_memory", lambda: 10_000_000)
+    from tin.raster import grid
+
+    monkeypatch.setattr(grid, "available_memory", lambda: 10_000_000)
     with pytest.raises(ValueError, match=r"too large to rasterize.*TIN\.write_raster\(\)"):
         rough_tin(n=100).rasterize(0.1)
 

@@ -538,6 +538,8 @@ def _las_extent(path: Any, crs: Any) -> _Extent:
     from tin.io.sources import expand_inputs, survey
 
     infos = survey(expand_inputs(path), crs=crs)
+    # an empty file's header box says nothing of where points are (often 0, 0)
+    infos = [i for i in infos if i.point_count > 0] or infos
     return _Extent(
         min(i.bounds[0] for i in infos),
         min(i.bounds[1] for i in infos),

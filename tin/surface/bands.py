@@ -229,8 +229,6 @@ def _max_edge(value: Any) -> float | str | None:
     """``max_edge`` checked: None, ``"auto"`` or a positive length."""
     if value is None or (isinstance(value, str) and value == "auto"):
         return value
-    if isinstance(value, str):
-        raise ValueError(f'max_edge must be a positive number or "auto", got {value!r}')
     return real_number("max_edge", value, positive=True)
 
 
