@@ -254,8 +254,10 @@ class LiftedMesh:
                 max(1, min(threads, r1 - r0)),
             )
 
-        # each band tests every triangle's box: slices of 0.3 s keep that share small
-        in_slices(nrows, run, first=max(1, 2**18 // max(ncols, 1)), seconds=0.3)
+        # Each call tests every triangle's box, so slices are large: the first of 2**22
+        # cells (a 2048 x 2048 window is one call, about 0.3 s at 10 M cells/s), the next
+        # of about 0.3 s; a window of 2**18 cells cost 10 % more in two calls.
+        in_slices(nrows, run, first=max(1, 2**22 // max(ncols, 1)), seconds=0.3)
         if self.frame.z_scale != 1.0:
             elevation /= self.frame.z_scale
         return owner, elevation
