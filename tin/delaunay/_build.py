@@ -50,8 +50,10 @@ MAX_DAG_POINTS = (2**31 - 1) // 16  # DAG node ids (about 9n expected) fit in in
 _NO_GRID = np.empty(0, np.int32)  # stand-ins for _extend_all: no grid, no neighbour table
 _NO_FRAME = np.zeros(6, np.float64)
 _NO_NEIGHBORS = np.empty((0, 3), np.int32)
+_NO_FLAGS = np.empty(0, np.int32)  # no per-corner constraints (an unconstrained mesh)
 SPARE_DIVISOR = 4  # a fresh build has address space for n // 4 more points (_spare_rows)
 PROGRESS_STEPS = 64  # a build with a progress callback reports every 1/64 (1.6 %) of points
+CONSTRAINT_STATS = ("segments_dropped", "segment_splits", "segment_crossings")  # cstats
 
 
 @dataclass
@@ -75,6 +77,11 @@ class MeshState:
     (:mod:`._grid`, built for ``grid_points`` points on first use); ``counters``: the
     kernel's (:mod:`._counters`), accumulated over the build and every insert;
     ``scratch``: counters of walks that are not reported.
+
+    A constrained mesh (:mod:`._constrain`) also has ``seg_of``, the per-corner
+    constraints (``S`` in the kernels; None for an unconstrained mesh), ``seg_xy``, the
+    input segments' endpoints, and
+    ``cstats``, its counters; its history DAG is no longer used (nor kept up to date).
     """
 
     xy: np.ndarray
@@ -97,12 +104,18 @@ class MeshState:
     grid_points: int = 0
     counters: np.ndarray = field(default_factory=new_counters)
     scratch: np.ndarray = field(default_factory=new_counters)
+    seg_of: np.ndarray | None = None
+    seg_xy: np.ndarray | None = None
+    cstats: np.ndarray | None = None
 
     def stats(self) -> dict[str, int]:
         """``Triangulation.stats``: the counters (over the build and every insert since)
-        and the number of rows merged as duplicates."""
+        and the number of rows merged as duplicates (and the constraint counters)."""
         stats = stats_of(self.counters, self.use_dag, self.n_nodes)
         stats["duplicates"] = self.n_merged
+        if self.cstats is not None:
+            for name, value in zip(CONSTRAINT_STATS, self.cstats, strict=True):
+                stats[name] = int(value)
         return stats
 
     def points_view(self) -> np.ndarray:
@@ -230,7 +243,9 @@ def _grow_slots(state: MeshState, slot_cap: int) -> None:
     """Move the per-slot buffers (V, H, the DAG's leaves, neighbours) to ``slot_cap``."""
     state.V = _grown(state.V, 3 * state.n_slots, 3 * slot_cap)
     state.H = _grown(state.H, 3 * state.n_slots, 3 * slot_cap)
-    if state.use_dag:
+    if state.seg_of is not None:
+        state.seg_of = _grown(state.seg_of, 3 * state.n_slots, 3 * slot_cap)
+    if state.use_dag and state.seg_of is None:  # a constrained mesh no longer uses its DAG
         nodes, node_slot, leaf = state.dag
         state.dag = (nodes, node_slot, _grown(leaf, state.n_slots, slot_cap))
     if state.neighbors is not None:
@@ -312,7 +327,9 @@ def _insert_points(
 
 def _finish(state: MeshState) -> MeshState:
     """Drop the triangles touching p-1/p-2, merge duplicates."""
-    state.m = _partition_real_first(state.V, state.H, 0, state.n_slots, state.use_dag, state.dag)
+    state.m = _partition_real_first(
+        state.V, state.H, 0, state.n_slots, state.use_dag, state.dag, _NO_FLAGS
+    )
     nodes = state.dag[0]
     n = state.n_points
     state.duplicates = np.empty(state.dup_of.shape[0], np.int32)

@@ -21,6 +21,7 @@ of entering numba (about 1 µs a call, with this many arrays) matters.
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 from tin.delaunay._finish import (
     _fill_neighbors,
@@ -75,7 +76,8 @@ def _extend_all(
     start = min(start, n_slots - 1)
     if grid.shape[0] > 0:
         grid_remember(grid, frame, xy, order[order.shape[0] - 1], start)
-    m = _partition_real_first(V, H, m_old, n_slots, use_dag, dag)
+    no_flags = np.empty(0, np.int32)  # an unconstrained mesh
+    m = _partition_real_first(V, H, m_old, n_slots, use_dag, dag, no_flags)
     merged = _resolve_new_duplicates(dup_of, duplicates, n_old, xy.shape[0])
     if neighbors.shape[0] > 0:
         if 16 * order.shape[0] >= m or not _update_neighbors(

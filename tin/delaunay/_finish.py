@@ -42,8 +42,11 @@ def _swapped_corner(h, i, j):
 
 
 @nb.njit(cache=True)
-def _swap_slots(V, H, i, j, leaf, use_dag):
-    """Exchange the contents of triangle slots i and j, keeping all twin links valid."""
+def _swap_slots(V, H, i, j, leaf, use_dag, S):
+    """Exchange the contents of triangle slots i and j, keeping all twin links valid.
+
+    ``S`` is the per-corner constraint array of a constrained mesh (:mod:`._constrain`),
+    swapped along with ``V``; an empty array for an unconstrained mesh."""
     if i == j:
         return
     # where each twin lives after the swap (a twin inside i or j moves with it)
@@ -57,6 +60,11 @@ def _swap_slots(V, H, i, j, leaf, use_dag):
         vi = V[3 * i + k]
         V[3 * i + k] = V[3 * j + k]
         V[3 * j + k] = vi
+    if S.shape[0] > 0:
+        for k in range(3):
+            oi = S[3 * i + k]
+            S[3 * i + k] = S[3 * j + k]
+            S[3 * j + k] = oi
     H[3 * j], H[3 * j + 1], H[3 * j + 2] = hi0, hi1, hi2
     H[3 * i], H[3 * i + 1], H[3 * i + 2] = hj0, hj1, hj2
     for k, h in ((0, hi0), (1, hi1), (2, hi2)):
@@ -72,8 +80,11 @@ def _swap_slots(V, H, i, j, leaf, use_dag):
 
 
 @nb.njit(cache=True)
-def _partition_real_first(V, H, lo, n_slots, use_dag, dag):
+def _partition_real_first(V, H, lo, n_slots, use_dag, dag, S):
     """Move triangles with only real vertices to slots [0, m); return m.
+
+    ``S``: the per-corner constraints of a constrained mesh, moved with the slots (an
+    empty array for none).
 
     Slots [0, lo) must hold real triangles already (0 for a fresh build; the previous m
     after an ``insert()``: a real triangle stays real through splits and flips, see
@@ -95,7 +106,7 @@ def _partition_real_first(V, H, lo, n_slots, use_dag, dag):
         # slot i (symbolic) must go out; find a real slot beyond m to bring in
         while not _is_real(V, j):
             j += 1
-        _swap_slots(V, H, i, j, leaf, use_dag)
+        _swap_slots(V, H, i, j, leaf, use_dag, S)
         j += 1
     if use_dag:
         node_slot = dag[1]

@@ -9,6 +9,10 @@ Conventions
 * Exact XY duplicates are merged; the first input row of each group is kept and
   ``duplicates[i]`` gives the row kept for input row ``i`` (``duplicates[i] == i`` for kept
   rows). Rows that were merged away appear in no triangle.
+* With ``segments`` the result is the constrained Delaunay triangulation (CDT): each
+  segment is a chain of edges (``Triangulation.segments``), every other edge is locally
+  Delaunay among the vertices visible across it. Crossing points of segments are new
+  rows of ``points``, after the input rows (:mod:`tin.delaunay._constrain`).
 """
 
 from __future__ import annotations
@@ -23,10 +27,18 @@ from tin.delaunay import _locate
 from tin.delaunay._build import (
     MeshState,
     _check_size,
+    _read_only,
     can_extend,
     delaunay,
     extend,
     first_non_finite_row,
+)
+from tin.delaunay._constrain import (
+    add_constraints,
+    canonical_segments,
+    constrained_edges,
+    extend_constrained,
+    segment_coordinates,
 )
 from tin.delaunay._finish import hull_cycle
 from tin.delaunay.ordering import in_query_order
@@ -74,6 +86,32 @@ def _as_xy(points: ArrayLike, what: str = "points") -> np.ndarray:
     return xy
 
 
+def _as_segments(segments: ArrayLike, n: int) -> np.ndarray:
+    """Validate ``segments`` against ``n`` points: a (k, 2) int64 array of row pairs, or
+    ValueError naming the problem (and the first row that has it)."""
+    arr = np.asarray(segments)
+    if arr.size == 0:
+        return np.empty((0, 2), np.int64)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"segments must have shape (k, 2) (pairs of point rows); got {arr.shape}")
+    if arr.dtype.kind not in "iu":
+        raise ValueError(f"segments must be integer row indices of points; got dtype {arr.dtype}")
+    outside = np.flatnonzero(((arr < 0) | (arr >= n)).any(axis=1))
+    if outside.size:
+        row = int(outside[0])
+        raise ValueError(
+            f"segments row {row} = {arr[row].tolist()} has an index out of range for "
+            f"{n} points (valid: 0 to {n - 1})"
+        )
+    same = np.flatnonzero(arr[:, 0] == arr[:, 1])
+    if same.size:
+        row = int(same[0])
+        raise ValueError(
+            f"segments row {row} = {arr[row].tolist()} joins point {int(arr[row, 0])} to itself"
+        )
+    return arr.astype(np.int64)
+
+
 def locate_points(
     points: np.ndarray, triangles: np.ndarray, neighbors: np.ndarray, x: ArrayLike, y: ArrayLike
 ) -> np.ndarray:
@@ -119,6 +157,9 @@ class Triangulation:
         Vertices on the convex hull boundary in CCW order (collinear ones included).
     duplicates : (n,) int32
         Row kept for each input row.
+    segments : (s, 2) int32
+        The constrained edges (empty without ``segments``): each edge of the mesh that
+        lies on an input segment, once, as rows (i, j) of ``points`` with i < j, sorted.
     stats : dict
         Counters, accumulated over the build and every later :meth:`insert`:
         ``triangles_created`` (the seed's Lemma 2 quantity: the outer triangle, 3 per
@@ -126,7 +167,10 @@ class Triangulation:
         ``flips``, ``dag_nodes`` (dag mode), ``walk_steps`` (walk mode),
         ``locate_fallbacks`` (exhaustive searches after a walk hit its step bound or a
         DAG leaf did not hold the point; never expected, kept as a guard) and
-        ``duplicates`` (input rows merged into an earlier row).
+        ``duplicates`` (input rows merged into an earlier row). With ``segments``
+        also ``segments_dropped`` (zero-length or repeated input segments),
+        ``segment_splits`` (times a segment was cut at a vertex on it or at a
+        crossing) and ``segment_crossings`` (crossing points of two segments).
     """
 
     def __init__(
@@ -148,6 +192,7 @@ class Triangulation:
         self._state = state  # the kernel's mesh, kept for insert()
         self._hull: np.ndarray | None = None
         self._neighbors: np.ndarray | None = None
+        self._segments: np.ndarray | None = None
 
     # ------------------------------------------------------------------ derived
     # The arrays are read-only views of the mesh's buffers, made on first use after each
@@ -177,6 +222,13 @@ class Triangulation:
         return self._stats
 
     @property
+    def segments(self) -> np.ndarray:
+        if self._segments is None:
+            edges = constrained_edges(self._mesh())[:, :2]
+            self._segments = _read_only(np.ascontiguousarray(edges))
+        return self._segments
+
+    @property
     def n_points(self) -> int:
         return int(self.points.shape[0])
 
@@ -203,6 +255,7 @@ class Triangulation:
         self._stats = None
         self._hull = None
         self._neighbors = None
+        self._segments = None
 
     @property
     def hull(self) -> np.ndarray:
@@ -243,9 +296,18 @@ class Triangulation:
         grown by 10 % of its width and height on each side. Cells come in a space-filling
         order; ``sites[i]`` is the input row of cell ``i`` and ``site_cell(row)`` finds a
         row's cell. See :mod:`tin.analysis.voronoi` for the conventions.
+
+        With constraints (``segments``) it is still the ordinary, unconstrained Voronoi
+        diagram of all rows of ``points`` (crossing points included): the constraints
+        are ignored, and it is computed from a fresh unconstrained Delaunay
+        triangulation of the points (O(n log n)); the constrained Voronoi diagram is not
+        offered.
         """
         from tin.analysis.voronoi import voronoi_cells
 
+        if self._mesh().seg_of is not None:
+            plain = triangulate(self.points, locate=self.locate_mode, seed=self.seed)
+            return plain.voronoi(bounds)
         sites = np.flatnonzero(self.duplicates == np.arange(self.n_points))
         return voronoi_cells(self.points, self.triangles, self.neighbors, sites, bounds)
 
@@ -273,6 +335,12 @@ class Triangulation:
         a new array after every insert (recomputed from all triangles, O(n), when next
         read). If the kernel fails half-way (an internal error, never expected) the
         Triangulation is left unusable.
+
+        With constraints, the constrained edges stay: a new point on one splits it into
+        two constrained edges, and no flip removes one; the result is the CDT of all
+        points and the constrained edges. The points are then located by a stochastic
+        walk (never the history DAG), and a neighbour table already read is recomputed
+        whole (O(n)).
         """
         new_xy = _as_xy(points)
         state = self._mesh()
@@ -283,12 +351,22 @@ class Triangulation:
         if can_extend(state, new_xy):
             _check_size(first + new_xy.shape[0], state.use_dag)  # before anything changes
             self._state = None  # until the kernel is done with the mesh
-            extend(state, new_xy, self.seed)
+            if state.seg_of is None:
+                extend(state, new_xy, self.seed)
+            else:
+                extend_constrained(state, new_xy, self.seed)
         else:  # a point above p0: rebuild around the new outer triangle
             rebuilt = _kernel_build(
                 np.concatenate([self.points, new_xy]), self.locate_mode, self.seed
             )
             rebuilt.counters += state.counters  # the stats count all the work done
+            if state.seg_of is not None:  # and put the constrained edges back
+                assert state.seg_xy is not None and state.cstats is not None
+                edges = constrained_edges(state)
+                rebuilt.seg_xy = state.seg_xy
+                self._state = None
+                add_constraints(rebuilt, edges, np.arange(state.seg_xy.shape[0]))
+                rebuilt.cstats += state.cstats
             state = rebuilt
         self._adopt(state)
         return rows
@@ -303,17 +381,31 @@ class Triangulation:
 
 def triangulate(
     points: ArrayLike,
+    segments: ArrayLike | None = None,
     *,
     locate: str = "walk",
     seed: int | None = None,
     progress: ProgressCallback | None = None,
 ) -> Triangulation:
-    """Delaunay triangulation of the XY of ``points`` (randomized incremental, exact).
+    """Delaunay triangulation of the XY of ``points`` (randomized incremental, exact),
+    constrained by ``segments`` if given.
 
     Parameters
     ----------
     points : array-like, shape (n, 2) or (n, >=3)
         Only the first two columns (x, y) are used, as float64.
+    segments : array-like of int, shape (k, 2), optional
+        Constraints: each row joins two rows of ``points``. The result is then the
+        constrained Delaunay triangulation (exact predicates; cocircular ties broken
+        by the same canonical rule, so it depends neither on the order of the points
+        nor on that of the segments). Two segments that cross are split at their
+        crossing point, computed from their input endpoints and rounded to the
+        nearest double, which becomes a new row of ``Triangulation.points`` (rows n
+        and up, in lexicographic order of x, then y); a segment through a point is
+        split there; overlapping collinear segments are merged; segments of zero
+        length (between duplicate points, which map to the row kept) or repeated are
+        dropped (``stats["segments_dropped"]``). ``Triangulation.segments`` lists the
+        constrained edges.
     locate : {"walk", "dag"}
         Point location: ``"walk"`` (default) inserts in BRIO/Hilbert order and walks from
         the last triangle touched; ``"dag"`` inserts in a seeded random order and descends
@@ -331,7 +423,9 @@ def triangulate(
     ------
     ValueError
         If a row holds NaN or inf (the message names the first such row), the points are
-        complex or not numbers, or ``seed`` is not an integer in [0, 2**63).
+        complex or not numbers, or ``seed`` is not an integer in [0, 2**63); if
+        ``segments`` is not a (k, 2) integer array, or a row of it has an index out of
+        range or joins a point to itself (the message names the row). Nothing is built.
     tin.DegenerateInputError
         If there are fewer than 3 distinct points or all points are collinear.
     """
@@ -339,7 +433,14 @@ def triangulate(
         raise ValueError(f"locate must be one of {LOCATE_MODES}, got {locate!r}")
     seed_value = _as_seed(seed)
     xy = _as_xy(points)
+    pairs = None if segments is None else _as_segments(segments, xy.shape[0])
     state = _kernel_build(xy, locate, seed_value, progress)
+    if pairs is not None:
+        segs, first_row, dropped = canonical_segments(state, pairs)
+        state.seg_xy = segment_coordinates(state.xy, segs)
+        add_constraints(state, segs, first_row)
+        assert state.cstats is not None
+        state.cstats[0] = dropped
     return Triangulation(
         state.points_view(),
         state.triangles_view(),
