@@ -16,8 +16,7 @@ float64 is a dyadic rational: :mod:`tests.exact`), that ``tri`` is a valid CDT:
 from __future__ import annotations
 
 import numpy as np
-
-from tests.exact import exact_integer_coords, incircle, orient
+from exact import exact_integer_coords, incircle, orient
 
 
 def _edge_key(u: int, v: int) -> tuple[int, int]:

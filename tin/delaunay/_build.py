@@ -43,7 +43,11 @@ from tin.delaunay._symbolic import P_MINUS_1, P_MINUS_2, lex_max_row, no_row_abo
 from tin.delaunay.ordering import brio_order, random_order
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from tin.progress import ProgressCallback
+
+    Constrain = Callable[["MeshState", np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 MAX_POINTS = (2**31 - 1) // 6 - 1  # corners (3 per slot, 2n+1 slots) fit in int32
 MAX_DAG_POINTS = (2**31 - 1) // 16  # DAG node ids (about 9n expected) fit in int32
@@ -327,9 +331,14 @@ def _insert_points(
 
 def _finish(state: MeshState) -> MeshState:
     """Drop the triangles touching p-1/p-2, merge duplicates."""
-    state.m = _partition_real_first(
-        state.V, state.H, 0, state.n_slots, state.use_dag, state.dag, _NO_FLAGS
-    )
+    if state.seg_of is None:
+        state.m = _partition_real_first(
+            state.V, state.H, 0, state.n_slots, state.use_dag, state.dag, _NO_FLAGS
+        )
+    else:  # constrained: the DAG is not kept (its leaves do not know the new slots)
+        state.m = _partition_real_first(
+            state.V, state.H, 0, state.n_slots, False, state.dag, state.seg_of
+        )
     nodes = state.dag[0]
     n = state.n_points
     state.duplicates = np.empty(state.dup_of.shape[0], np.int32)
@@ -341,10 +350,20 @@ def _finish(state: MeshState) -> MeshState:
 
 
 def _build_fresh(
-    xy: np.ndarray, use_dag: bool, seed: int, progress: ProgressCallback | None = None
+    xy: np.ndarray,
+    use_dag: bool,
+    seed: int,
+    progress: ProgressCallback | None = None,
+    constrain: Constrain | None = None,
 ) -> MeshState:
     """Triangulate ``xy`` from the outer triangle up; ``progress(done, total)`` gets the
-    points inserted so far (:func:`_insert_points`)."""
+    points inserted so far (:func:`_insert_points`).
+
+    ``constrain(state, work_xy, perm)``, if given, runs after the points are in, on the
+    internal numbering (points close in the plane are close in memory there); it may
+    add rows (crossing points) to ``work_xy`` and ``perm`` and returns both
+    (:func:`tin.delaunay._constrain.constrain_fresh`).
+    """
     n = xy.shape[0]
     if progress is not None:
         progress(0, n)  # the bar has its total while the insertion order is made
@@ -357,6 +376,11 @@ def _build_fresh(
     work_xy = _gather_rows(xy, perm)  # internal id i is input row perm[i]
     state.counters[C_CREATED] = 1  # the outer triangle p0 p-1 p-2
     _insert_points(work_xy, np.arange(1, n, dtype=np.int32), state, perm, progress)
+    if constrain is not None:
+        work_xy, perm = constrain(state, work_xy, perm)
+        if state.n_points > n:  # crossing points: rows n and up, in input rows too
+            state.xy = np.concatenate([xy, work_xy[n : state.n_points]])
+            n = state.n_points
     del work_xy
     dup_ext = np.empty(n + _spare_rows(n), np.int32)
     dup_ext[:n] = -1
@@ -430,8 +454,13 @@ def extend(state: MeshState, new_xy: np.ndarray, seed: int) -> None:
 
 
 def delaunay(
-    xy: np.ndarray, use_dag: bool, seed: int, progress: ProgressCallback | None = None
+    xy: np.ndarray,
+    use_dag: bool,
+    seed: int,
+    progress: ProgressCallback | None = None,
+    constrain: Constrain | None = None,
 ) -> MeshState:
     """Triangulate ``xy`` from scratch (:func:`extend` inserts into an existing mesh);
-    ``progress(done, total)`` gets the points inserted so far."""
-    return _build_fresh(xy, use_dag, seed, progress)
+    ``progress(done, total)`` gets the points inserted so far; ``constrain`` as in
+    :func:`_build_fresh`."""
+    return _build_fresh(xy, use_dag, seed, progress, constrain)

@@ -766,6 +766,15 @@ def _constrain_all(xy, n_points, V, H, S, n_slots, segs, seg_xy, counters, cstat
 
 
 @nb.njit(cache=True)
+def _has_real_triangle(V, n_slots):
+    """Does the mesh have a triangle without p-1 and p-2?"""
+    for t in range(n_slots):
+        if V[3 * t] >= 0 and V[3 * t + 1] >= 0 and V[3 * t + 2] >= 0:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
 def _canonical_new_rows(xy, first, n_points, V, n_slots):
     """Renumber the crossing points (rows [first, n_points)) in lexicographic order of
     their coordinates (x, then y): their rows do not depend on the order of input."""
@@ -857,24 +866,13 @@ _ERRORS = {
 
 def canonical_segments(state: MeshState, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     """The distinct segments of validated input ``pairs`` ((k, 2) rows of ``state``'s
-    points): endpoints mapped to the row kept for their XY, zero-length and repeated
-    ones dropped.
+    points, ``state`` finished): endpoints mapped to the row kept for their XY,
+    zero-length and repeated ones dropped.
 
     Returns (segs, first_row, dropped): ``segs`` (s, 3) int32 rows (a, b, id) with a < b
     and id = its row in ``segs``; ``first_row[id]`` the first input row giving it.
     """
-    dup = state.duplicates[: state.n_points]
-    a = dup[pairs[:, 0]].astype(np.int64)
-    b = dup[pairs[:, 1]].astype(np.int64)
-    keep = np.flatnonzero(a != b)
-    lo = np.minimum(a[keep], b[keep])
-    hi = np.maximum(a[keep], b[keep])
-    keys, first = np.unique((lo << 32) | hi, return_index=True)
-    segs = np.empty((keys.shape[0], 3), np.int32)
-    segs[:, 0] = keys >> 32
-    segs[:, 1] = keys & 0xFFFFFFFF
-    segs[:, 2] = np.arange(keys.shape[0], dtype=np.int32)
-    return segs, keep[first], int(pairs.shape[0] - keys.shape[0])
+    return _distinct_segments(state.duplicates[: state.n_points][pairs], pairs.shape[0])
 
 
 def segment_coordinates(xy: np.ndarray, segs: np.ndarray) -> np.ndarray:
@@ -888,21 +886,25 @@ def segment_coordinates(xy: np.ndarray, segs: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.hstack([first, second]))
 
 
-def add_constraints(state: MeshState, segs: np.ndarray, first_row: np.ndarray) -> None:
-    """Constrain ``segs`` ((s, 3) rows a, b, id into ``state.seg_xy``) in the finished
-    mesh ``state``, in place; crossing points become rows n_points and up.
-
-    ``first_row[id]`` is the input row of segment id, for error messages. Raises
-    RuntimeError on an internal error (the state is then half-changed: drop it).
+def _run_kernel(
+    state: MeshState, xy: np.ndarray, segs: np.ndarray, first_row: np.ndarray, p0: int
+) -> tuple[np.ndarray, int]:
+    """:func:`_constrain_all` on ``state``'s mesh, whose vertex ids are rows of ``xy``;
+    ``state.seg_xy`` holds the segments' endpoints. Updates the mesh arrays of
+    ``state`` (``n_points`` too) and returns (xy, grown if crossing points needed room;
+    first row past the crossing points). Raises RuntimeError on an internal error
+    (the state is then half-changed: drop it); ``first_row[id]`` is the input row of
+    segment id, for the message; ``p0`` the id of p0 in ``xy``'s numbering.
     """
     if state.seg_of is None:
         state.seg_of = np.full(state.V.shape[0], -1, np.int32)
         state.cstats = np.zeros(N_CSTATS, np.int64)
     assert state.seg_xy is not None and state.cstats is not None
-    first = state.n_points
-    p0 = state.xy[state.p0]
+    if not xy.flags.writeable:  # the caller's read-only array: crossing points go past
+        xy = xy.copy()  # its rows, but numba needs a writeable type
+    top = xy[p0]
     status, bad, xy, n_points, V, H, S, n_slots = _constrain_all(
-        state.xy,
+        xy,
         state.n_points,
         state.V,
         state.H,
@@ -912,8 +914,8 @@ def add_constraints(state: MeshState, segs: np.ndarray, first_row: np.ndarray) -
         state.seg_xy,
         state.counters,
         state.cstats,
-        float(p0[0]),
-        float(p0[1]),
+        float(top[0]),
+        float(top[1]),
     )
     if status != OK:
         row = int(first_row[segs[bad, 2]])
@@ -926,20 +928,85 @@ def add_constraints(state: MeshState, segs: np.ndarray, first_row: np.ndarray) -
             f"internal error: {_ERRORS[status]} while inserting segments row {row}; "
             "please report this input"
         )
-    state.xy, state.V, state.H, state.seg_of = xy, V, H, S
+    state.V, state.H, state.seg_of, state.n_slots = V, H, S, n_slots
+    state.n_points = n_points
+    return xy, n_points
+
+
+def constrain_fresh(
+    state: MeshState, work_xy: np.ndarray, perm: np.ndarray, pairs: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Constrain the validated input ``pairs`` during a fresh build, on its internal
+    numbering (id i is input row ``perm[i]``; points close in the plane are close in
+    memory there, which makes the walks cache-friendly).
+
+    Endpoints are mapped to the mesh vertex of their XY (a duplicate to the vertex it
+    met); zero-length and repeated segments are dropped (counted). Crossing points get
+    ids n and up, which are also their input rows (``perm`` is extended by the
+    identity). Returns (work_xy, perm).
+    """
+    n = perm.shape[0]
+    if not _has_real_triangle(state.V, state.n_slots):
+        return work_xy, perm  # collinear points: the build raises DegenerateInputError
+    inverse = np.empty(n, np.int64)
+    inverse[perm] = np.arange(n)
+    ids = inverse[pairs]
+    met = state.dup_of[:n][ids]
+    vertex = np.where(met >= 0, met, ids)
+    segs, first_row, dropped = _distinct_segments(vertex, pairs.shape[0])
+    state.seg_xy = segment_coordinates(work_xy, segs)
+    work_xy, n_points = _run_kernel(state, work_xy, segs, first_row, 0)  # p0 is id 0
+    assert state.cstats is not None
+    state.cstats[S_DROPPED] += dropped
+    if n_points > n:
+        perm = np.concatenate([perm, np.arange(n, n_points, dtype=perm.dtype)])
+        dup_of = np.full(n_points, -1, np.int32)
+        dup_of[:n] = state.dup_of[:n]
+        state.dup_of = dup_of
+    return work_xy, perm
+
+
+def add_constraints(state: MeshState, segs: np.ndarray, first_row: np.ndarray) -> None:
+    """Constrain ``segs`` ((s, 3) rows a, b, id into ``state.seg_xy``) in the finished
+    mesh ``state`` (input rows), in place; crossing points become rows n_points and up.
+    ``first_row[id]`` is the input row of segment id, for error messages."""
+    first = state.n_points
+    m_old = state.m
+    state.xy, n_points = _run_kernel(state, state.xy, segs, first_row, state.p0)
     if n_points > first:
         _grow_rows(state, n_points)
         state.dup_of[first:n_points] = -1
         state.duplicates[first:n_points] = np.arange(first, n_points, dtype=np.int32)
-        _canonical_new_rows(state.xy, first, n_points, state.V, n_slots)
-    if state.neighbors is not None and state.neighbors.shape[0] < V.shape[0] // 3:
-        state.neighbors = np.empty((V.shape[0] // 3, 3), np.int32)
-    state.n_points = n_points
-    state.n_slots = n_slots
-    state.m = _partition_real_first(V, H, state.m, n_slots, False, state.dag, S)
-    state.start = min(state.start, n_slots - 1)
-    if state.neighbors is not None:
-        _fill_neighbors(state.H, state.m, state.neighbors)
+        canonical_rows(state, first)
+    assert state.seg_of is not None
+    state.m = _partition_real_first(
+        state.V, state.H, m_old, state.n_slots, False, state.dag, state.seg_of
+    )
+    state.start = min(state.start, state.n_slots - 1)
+    state.neighbors = None
+
+
+def canonical_rows(state: MeshState, first: int) -> None:
+    """Put the crossing points (rows ``first`` and up of the finished ``state``) in
+    lexicographic order of (x, y), so that their rows do not depend on the input order."""
+    if state.n_points > first:
+        _canonical_new_rows(state.xy, first, state.n_points, state.V, state.n_slots)
+
+
+def _distinct_segments(vertex: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Segments between the mesh vertices ``vertex`` ((k, 2)), zero-length and repeated
+    ones dropped: (segs, first_row, dropped) as in :func:`canonical_segments`."""
+    a = vertex[:, 0].astype(np.int64)
+    b = vertex[:, 1].astype(np.int64)
+    keep = np.flatnonzero(a != b)
+    lo = np.minimum(a[keep], b[keep])
+    hi = np.maximum(a[keep], b[keep])
+    keys, first = np.unique((lo << 32) | hi, return_index=True)
+    segs = np.empty((keys.shape[0], 3), np.int32)
+    segs[:, 0] = keys >> 32
+    segs[:, 1] = keys & 0xFFFFFFFF
+    segs[:, 2] = np.arange(keys.shape[0], dtype=np.int32)
+    return segs, keep[first], int(k - keys.shape[0])
 
 
 def extend_constrained(state: MeshState, new_xy: np.ndarray, seed: int) -> None:

@@ -35,10 +35,10 @@ from tin.delaunay._build import (
 )
 from tin.delaunay._constrain import (
     add_constraints,
-    canonical_segments,
+    canonical_rows,
+    constrain_fresh,
     constrained_edges,
     extend_constrained,
-    segment_coordinates,
 )
 from tin.delaunay._finish import hull_cycle
 from tin.delaunay.ordering import in_query_order
@@ -46,6 +46,7 @@ from tin.errors import DegenerateInputError
 
 if TYPE_CHECKING:
     from tin.analysis.voronoi import VoronoiDiagram
+    from tin.delaunay._build import Constrain
     from tin.progress import ProgressCallback
 
 __all__ = ["Triangulation", "locate_points", "triangulate"]
@@ -433,14 +434,18 @@ def triangulate(
         raise ValueError(f"locate must be one of {LOCATE_MODES}, got {locate!r}")
     seed_value = _as_seed(seed)
     xy = _as_xy(points)
-    pairs = None if segments is None else _as_segments(segments, xy.shape[0])
-    state = _kernel_build(xy, locate, seed_value, progress)
-    if pairs is not None:
-        segs, first_row, dropped = canonical_segments(state, pairs)
-        state.seg_xy = segment_coordinates(state.xy, segs)
-        add_constraints(state, segs, first_row)
-        assert state.cstats is not None
-        state.cstats[0] = dropped
+    if segments is None:
+        state = _kernel_build(xy, locate, seed_value, progress)
+    else:
+        pairs = _as_segments(segments, xy.shape[0])
+        state = _kernel_build(
+            xy,
+            locate,
+            seed_value,
+            progress,
+            lambda state, work_xy, perm: constrain_fresh(state, work_xy, perm, pairs),
+        )
+        canonical_rows(state, xy.shape[0])
     return Triangulation(
         state.points_view(),
         state.triangles_view(),
@@ -453,13 +458,18 @@ def triangulate(
 
 
 def _kernel_build(
-    xy: np.ndarray, locate: str, seed: int, progress: ProgressCallback | None = None
+    xy: np.ndarray,
+    locate: str,
+    seed: int,
+    progress: ProgressCallback | None = None,
+    constrain: Constrain | None = None,
 ) -> MeshState:
-    """Triangulate ``xy`` from scratch, or raise DegenerateInputError."""
+    """Triangulate ``xy`` from scratch (constrained by ``constrain``, see
+    :func:`tin.delaunay._build._build_fresh`), or raise DegenerateInputError."""
     n = xy.shape[0]
     if n < 3:
         raise DegenerateInputError(f"need at least 3 distinct points, got {n} point(s)")
-    state = delaunay(xy, locate == "dag", seed, progress)
+    state = delaunay(xy, locate == "dag", seed, progress, constrain)
     if state.m == 0:
         n_distinct = n - state.n_merged
         if n_distinct < 3:
