@@ -9,8 +9,10 @@ float64 is a dyadic rational: :mod:`tests.exact`), that ``tri`` is a valid CDT:
 * every edge that is not constrained is locally Delaunay: the vertex across it is not
   strictly inside the circumcircle (constrained edges are exempt);
 * every input segment (rows into the input points) is covered by constrained edges:
-  the vertices on it - exactly on it, or crossing points (rows >= ``n_input``) within
-  rounding of it - sorted along it, consecutive ones joined by a constrained edge.
+  the vertices on it - exactly on it, or within rounding of it and either a crossing
+  point (rows ``n_input`` to ``crossings_end``, by default to the end) or a vertex of a
+  constrained edge (a crossing that rounded onto a vertex) - sorted along it,
+  consecutive ones joined by a constrained edge.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ def _edge_key(u: int, v: int) -> tuple[int, int]:
     return (u, v) if u < v else (v, u)
 
 
-def check_cdt(tri, n_input: int, segments) -> dict:
+def check_cdt(tri, n_input: int, segments, crossings_end: int | None = None) -> dict:
     xy = np.asarray(tri.points)
     P = exact_integer_coords(xy)
     T = np.asarray(tri.triangles)
@@ -72,17 +74,46 @@ def check_cdt(tri, n_input: int, segments) -> dict:
     for i in range(hull.size):
         a, b, c = (P[hull[(i + k) % hull.size]] for k in range(3))
         assert orient(a, b, c) >= 0, "hull not convex"
-    covered = _check_coverage(tri, P, xy, n_input, segments, constrained)
+    end = xy.shape[0] if crossings_end is None else crossings_end
+    covered = _check_coverage(tri, P, xy, n_input, end, segments, constrained)
     return {"triangles": m, "checked_edges": checked, "covered_pieces": covered}
 
 
-def _check_coverage(tri, P, xy, n_input, segments, constrained) -> int:
+def _near(pa, pb, pv, o, length2) -> bool:
+    """Is pv within rounding (relative 1e-12 of the coordinates) of the line pa-pb?"""
+    dist = abs(o) / length2**0.5
+    scale = max(abs(c) for c in (*pa, *pb, *pv))
+    return dist <= 1e-12 * scale
+
+
+def _chain_length(on, a, b, constrained) -> int:
+    """Edges of a chain of constrained edges from a to b through the candidates ``on``
+    ((t, required, vertex) sorted along the segment), in order, skipping no required
+    vertex (those exactly on the segment); AssertionError if there is none."""
+    verts = [v for _, _, v in on]
+    required = [r for _, r, _ in on]
+    assert verts[0] == a and verts[-1] == b, f"segment {a}-{b}: ends not on the chain"
+    best = [-1] * len(verts)  # edges of a chain from a to candidate i, -1: none
+    best[0] = 0
+    for i in range(len(verts)):
+        if best[i] < 0:
+            continue
+        for j in range(i + 1, len(verts)):
+            if _edge_key(verts[i], verts[j]) in constrained:
+                best[j] = max(best[j], best[i] + 1)
+            if required[j]:
+                break  # a chain cannot skip a vertex exactly on the segment
+    assert best[-1] > 0, f"segment {a}-{b}: no chain of constrained edges covers it"
+    return best[-1]
+
+
+def _check_coverage(tri, P, xy, n_input, end, segments, constrained) -> int:
     """Every input segment is a chain of constrained edges (see the module doc)."""
     if segments is None or len(segments) == 0:
         return 0
     dup = np.asarray(tri.duplicates)
     kept = np.flatnonzero(dup == np.arange(xy.shape[0]))
-    crossing_rows = kept[kept >= n_input]
+    on_constraint = {v for e in constrained for v in e}
     pieces = 0
     for a, b in np.asarray(segments):
         a, b = int(dup[a]), int(dup[b])
@@ -91,7 +122,7 @@ def _check_coverage(tri, P, xy, n_input, segments, constrained) -> int:
         pa, pb = P[a], P[b]
         dx, dy = pb[0] - pa[0], pb[1] - pa[1]
         length2 = dx * dx + dy * dy
-        on = []
+        on = []  # (t along the segment, must be on the chain, vertex)
         for v in kept:
             pv = P[v]
             o = orient(pa, pb, pv)
@@ -99,20 +130,10 @@ def _check_coverage(tri, P, xy, n_input, segments, constrained) -> int:
             if not 0 <= t <= length2:
                 continue
             if o == 0:
-                on.append((t, int(v)))
-            elif v >= n_input:
-                # a crossing point: within rounding of the segment (relative 1e-12)
-                dist = abs(o) / length2**0.5
-                scale = max(abs(c) for c in (*pa, *pb, *pv))
-                if dist <= 1e-12 * scale:
-                    on.append((t, int(v)))
-        on.sort()
-        chain = [v for _, v in on]
-        assert chain[0] == a and chain[-1] == b, f"segment {a}-{b}: ends not on the chain"
-        for u, v in zip(chain[:-1], chain[1:], strict=True):
-            assert _edge_key(u, v) in constrained, (
-                f"segment {a}-{b}: the piece {u}-{v} is not a constrained edge"
-            )
-            pieces += 1
-    del crossing_rows
+                on.append((t, True, int(v)))
+            elif (n_input <= v < end or v in on_constraint) and _near(pa, pb, pv, o, length2):
+                # a crossing point, or a vertex a crossing point rounded onto
+                on.append((t, False, int(v)))
+        on.sort(key=lambda item: (item[0], item[2] == b, item[2] != a))  # ties: a first, b last
+        pieces += _chain_length(on, a, b, constrained)
     return pieces

@@ -216,18 +216,19 @@ def test_insert_after_constraints_keeps_them() -> None:
     xy[:4] = [[0.0, 0.0], [64.0, 64.0], [0.0, 64.0], [64.0, 0.5]]
     segments = np.array([[0, 1], [2, 3]])
     tri = tin.triangulate(xy, segments)
+    assert tri.n_points == 201  # the two segments cross
     new = np.vstack([rng.uniform(0, 64, (50, 2)), [[16.0, 16.0], [48.0, 48.0]]])  # on 0-1
     rows = tri.insert(new)
     assert rows.tolist() == list(range(tri.n_points - 52, tri.n_points))
     all_xy = np.asarray(tri.points)
     fresh = tin.triangulate(all_xy[:200], segments)
-    fresh.insert(all_xy[200:])
+    fresh.insert(all_xy[201:])
     again = tin.triangulate(all_xy, segments)
     assert triangle_set(tri) == triangle_set(again) == triangle_set(fresh)
     seg = {tuple(map(int, e)) for e in tri.segments}
     on_diagonal = [int(r) for r in rows[-2:]]
     assert all(any(r in e for e in seg) for r in on_diagonal)
-    check_cdt(tri, 200, segments)
+    check_cdt(tri, 200, segments, crossings_end=201)
 
 
 def test_insert_above_the_top_point_rebuilds_with_the_constraints() -> None:
@@ -235,11 +236,12 @@ def test_insert_above_the_top_point_rebuilds_with_the_constraints() -> None:
     xy = rng.uniform(0, 10, (100, 2))
     segments = np.array([[0, 1], [2, 3], [4, 5]])
     tri = tin.triangulate(xy, segments)
-    before = {tuple(xy[list(e)].ravel()) for e in tri.segments}
+    crossings_end = tri.n_points
+    before = {tuple(tri.points[list(e)].ravel()) for e in tri.segments}
     tri.insert([[5.0, 20.0], [3.0, 4.0]])  # above every point: a rebuild
     after = {tuple(tri.points[list(e)].ravel()) for e in tri.segments}
-    assert before <= after or len(after) >= len(before)
-    check_cdt(tri, 100, segments)
+    assert before == after  # no new point lies on a segment
+    check_cdt(tri, 100, segments, crossings_end)
     assert triangle_set(tri) == triangle_set(tin.triangulate(tri.points, segments))
 
 

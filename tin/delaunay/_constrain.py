@@ -58,6 +58,7 @@ from tin.delaunay._insert import ERR_WALK, _flip, _rename_vertex, _split_edge, _
 from tin.delaunay._locate import INSIDE, ON_VERTEX, OUTSIDE, _classify
 from tin.delaunay._mesh import _grow_int32, _link, _next, _prev, _tri
 from tin.delaunay._symbolic import _is_illegal, _lex_less, orient_sym
+from tin.delaunay.ordering import query_order
 from tin.predicates import incircle, orient2d, orient2d_exact
 
 # statuses of the kernels
@@ -551,10 +552,15 @@ def _find_wedge(xy, V, H, c, a, b):
 
 @nb.njit(cache=True)
 def _on_input_line(xy, seg_xy, o, v):
-    """Is vertex v exactly on the line of input segment o?"""
-    return (
-        orient2d(seg_xy[o, 0], seg_xy[o, 1], seg_xy[o, 2], seg_xy[o, 3], xy[v, 0], xy[v, 1]) == 0.0
-    )
+    """Is vertex v exactly on input segment o, strictly between its endpoints? (Its
+    endpoints are in lexicographic order, which is the order along it.)"""
+    x = xy[v, 0]
+    y = xy[v, 1]
+    if x < seg_xy[o, 0] or (x == seg_xy[o, 0] and y <= seg_xy[o, 1]):
+        return False
+    if x > seg_xy[o, 2] or (x == seg_xy[o, 2] and y >= seg_xy[o, 3]):
+        return False
+    return orient2d(seg_xy[o, 0], seg_xy[o, 1], seg_xy[o, 2], seg_xy[o, 3], x, y) == 0.0
 
 
 @nb.njit(cache=True, inline="always")
@@ -566,8 +572,9 @@ def _record(sc, rh, ro, ri, at, H, S, corner):
 
 
 @nb.njit(cache=True)
-def _insert_piece(xy, V, H, S, vcorner, c, a, b, o, sc, seg_xy, mark, stamp, stack):
-    """Constrain the piece a -> b of segment o, from corner c at a (see the module doc).
+def _insert_piece(xy, V, H, S, vcorner, c, a, b, o, bent, sc, seg_xy, mark, stamp, stack):
+    """Constrain the piece a -> b of segment o, from corner c at a (see the module doc);
+    ``bent``: the piece ends at a crossing point, so it may not lie on the line of o.
 
     Returns (result, value, stack): _DONE; _GO_ON with the vertex s where a vertex on
     the segment cut it (a -> s is constrained); _CROSS with the corner of a constrained
@@ -586,7 +593,6 @@ def _insert_piece(xy, V, H, S, vcorner, c, a, b, o, sc, seg_xy, mark, stamp, sta
         p = V[_next(c)]
         return (_DONE, 0, stack) if p == b else (_GO_ON, p, stack)
     cap = sc.shape[1]
-    bent = not (_on_input_line(xy, seg_xy, o, a) and _on_input_line(xy, seg_xy, o, b))
     if bent:
         for v in (V[_next(c)], V[_prev(c)]):
             if v >= 0 and _on_input_line(xy, seg_xy, o, v):
@@ -676,25 +682,23 @@ def _constrain_all(xy, n_points, V, H, S, n_slots, segs, seg_xy, counters, cstat
     """
     vcorner = _vertex_corners(V, n_slots, xy.shape[0])
     k = segs.shape[0]
-    keys = np.empty(k, np.int64)
-    for i in range(k):  # in mesh order (the slots follow the build's Hilbert order)
-        keys[i] = vcorner[segs[i, 0]]
-    order = np.argsort(keys)
     sc = np.empty((_N_ROWS, 64), np.int32)
     pieces = np.empty(48, np.int32)
     stack = np.empty(64, np.int32)
     mark = np.zeros(V.shape[0] // 3, np.int32)  # slots crossed by piece number `stamp`
     stamp = 0
     t_last = 0
-    for ii in range(k):
-        i = order[ii]
-        pieces, top = _push(pieces, 0, segs[i, 0], segs[i, 1], segs[i, 2])
+    for i in range(k):  # in the caller's order (a Hilbert order: see _run_kernel)
+        # a piece is (a, b, 2 * segment id + bent): bent if it ends at a crossing point
+        pieces, top = _push(pieces, 0, segs[i, 0], segs[i, 1], 2 * segs[i, 2])
         budget = 16 * (n_points + k) + 1024  # a guard only: pieces never cycle
         while top > 0:
             top -= 1
             a = pieces[3 * top]
             b = pieces[3 * top + 1]
-            o = pieces[3 * top + 2]
+            code = pieces[3 * top + 2]
+            o = code >> 1
+            bent = (code & 1) == 1
             if a == b:
                 continue
             budget -= 1
@@ -708,22 +712,22 @@ def _constrain_all(xy, n_points, V, H, S, n_slots, segs, seg_xy, counters, cstat
                 vcorner[a] = c
             stamp += 1
             res, val, stack = _insert_piece(
-                xy, V, H, S, vcorner, c, a, b, o, sc, seg_xy, mark, stamp, stack
+                xy, V, H, S, vcorner, c, a, b, o, bent, sc, seg_xy, mark, stamp, stack
             )
             while res == _ROOM:
                 sc = np.empty((_N_ROWS, 2 * sc.shape[1]), np.int32)
                 res, val, stack = _insert_piece(
-                    xy, V, H, S, vcorner, c, a, b, o, sc, seg_xy, mark, stamp, stack
+                    xy, V, H, S, vcorner, c, a, b, o, bent, sc, seg_xy, mark, stamp, stack
                 )
             if res == _NO_WEDGE:
                 return ERR_WEDGE, i, xy, n_points, V, H, S, n_slots
             if res == _GO_ON:
                 cstats[S_SPLITS] += 1
-                pieces, top = _push(pieces, top, val, b, o)
+                pieces, top = _push(pieces, top, val, b, code)
             elif res == _CUT:
                 cstats[S_SPLITS] += 1
-                pieces, top = _push(pieces, top, val, b, o)
-                pieces, top = _push(pieces, top, a, val, o)
+                pieces, top = _push(pieces, top, val, b, code)
+                pieces, top = _push(pieces, top, a, val, code)
             elif res == _CROSS:
                 e = val
                 p = V[e]
@@ -758,11 +762,34 @@ def _constrain_all(xy, n_points, V, H, S, n_slots, segs, seg_xy, counters, cstat
                 vcorner[w] = wc if V[wc] == w else -1
                 cstats[S_CROSSINGS] += 1
                 cstats[S_SPLITS] += 2
-                pieces, top = _push(pieces, top, w, b, o)
-                pieces, top = _push(pieces, top, a, w, o)
-                pieces, top = _push(pieces, top, w, q, o2)
-                pieces, top = _push(pieces, top, p, w, o2)
+                pieces, top = _push(pieces, top, w, b, 2 * o + 1)
+                pieces, top = _push(pieces, top, a, w, 2 * o + 1)
+                pieces, top = _push(pieces, top, w, q, 2 * o2 + 1)
+                pieces, top = _push(pieces, top, p, w, 2 * o2 + 1)
+    if cstats[S_CROSSINGS] > 0:
+        stack = _legalize_all(xy, V, H, S, n_slots, stack)
     return OK, -1, xy, n_points, V, H, S, n_slots
+
+
+@nb.njit(cache=True)
+def _legalize_all(xy, V, H, S, n_slots, stack):
+    """Lawson's flips over every unconstrained edge of the mesh (returns the stack).
+
+    Needed after crossings: a constrained edge p-q is released while its crossing point
+    X, rounded off the line p-q, goes in; p-X-q then blocks visibility slightly
+    differently than p-q did, which can leave an edge not locally Delaunay anywhere
+    along it. O(n), and only when there were crossings.
+    """
+    stack = _grow_int32(stack, 3 * n_slots)
+    sp = 0
+    for c in range(3 * n_slots):
+        h = H[c]
+        if h < 0 or S[c] >= 0 or V[c] < 0 or V[_next(c)] < 0 or V[_prev(c)] < 0:
+            continue
+        if c < h or V[_prev(h)] < 0:
+            stack[sp] = c
+            sp += 1
+    return _lawson(xy, V, H, S, stack, sp)
 
 
 @nb.njit(cache=True)
@@ -903,6 +930,10 @@ def _run_kernel(
     if not xy.flags.writeable:  # the caller's read-only array: crossing points go past
         xy = xy.copy()  # its rows, but numba needs a writeable type
     top = xy[p0]
+    # in a Hilbert order of their first endpoints: the vertices and triangles each
+    # segment reads are then near those of the one before, in the plane and in memory
+    ends = xy[segs[:, 0]]
+    segs = segs[query_order(np.ascontiguousarray(ends[:, 0]), np.ascontiguousarray(ends[:, 1]))]
     status, bad, xy, n_points, V, H, S, n_slots = _constrain_all(
         xy,
         state.n_points,

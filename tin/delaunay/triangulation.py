@@ -339,7 +339,11 @@ class Triangulation:
 
         With constraints, the constrained edges stay: a new point on one splits it into
         two constrained edges, and no flip removes one; the result is the CDT of all
-        points and the constrained edges. The points are then located by a stochastic
+        points and the constrained edges. (A constrained edge that ends at a crossing
+        point is split only by a point exactly on that edge: the rounded crossing point
+        puts it slightly off the input segment's line, so a point exactly on the input
+        segment there is not on the edge; :func:`triangulate` of all points would
+        split the segment at it.) The points are then located by a stochastic
         walk (never the history DAG), and a neighbour table already read is recomputed
         whole (O(n)).
         """
