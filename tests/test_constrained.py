@@ -115,7 +115,7 @@ def test_overlapping_collinear_segments_merge() -> None:
     check_cdt(tri, 8, [[0, 3], [1, 5], [2, 4]])
 
 
-def test_crossing_point_is_a_new_row_rounded_to_nearest() -> None:
+def test_crossing_point_is_a_new_row_near_the_exact_crossing() -> None:
     xy = np.array([[0.0, 0.0], [3.0, 1.0], [0.1, 1.0], [2.0, -0.7], [1.0, 3.0], [1.5, -2.0]])
     tri = tin.triangulate(xy, [[0, 1], [2, 3]])
     assert tri.n_points == 7 and tri.stats["segment_crossings"] == 1

@@ -1,7 +1,10 @@
 """Constrained Delaunay triangulation: forcing segments into a finished mesh.
 
-Not a step of the seed: issue 18's constraints, inserted after the points (the mesh of
-:mod:`._build`, p-1/p-2 triangles included, in input rows).
+Not a step of the seed: issue 18's constraints, inserted after the points into the mesh
+of :mod:`._build` (p-1/p-2 triangles included): during a fresh build on its internal
+numbering, where points close in the plane are close in memory
+(:func:`constrain_fresh`), or into a finished mesh in input rows (:func:`add_constraints`,
+when ``insert()`` rebuilds).
 
 Constraints live in one int32 array ``S`` over corners, beside ``V`` and ``H``:
 ``S[c] >= 0`` marks half-edge c as constrained, and names the input segment it lies on
@@ -9,8 +12,8 @@ Constraints live in one int32 array ``S`` over corners, beside ``V`` and ``H``:
 along: :func:`_csplit_triangle`, :func:`_csplit_edge`, :func:`_cflip` here,
 :func:`tin.delaunay._finish._swap_slots` for the partition.
 
-A segment a-b goes in as a *piece* (a, b, segment id) on a work stack
-(:func:`_constrain_all`):
+A segment a-b goes in as a *piece* (a, b, segment id, bent) on a work stack
+(:func:`_constrain_all`, segments in a Hilbert order of their first endpoints):
 
 1. from a corner at a, turn around a to the triangle whose wedge holds b
    (:func:`_insert_piece`); an edge a-p along the ray a->b is marked and the piece goes
@@ -22,11 +25,20 @@ A segment a-b goes in as a *piece* (a, b, segment id) on a work stack
    crossed triangles, each by the constrained Delaunay recursion of Anglada (1997) /
    Shewchuk & Brown (2015): the chain vertex whose circle through the base edge holds
    no other chain vertex forms the triangle, then recurse on both sides
-   (:func:`_fill_polygon`). Every unconstrained edge stays locally Delaunay;
+   (:func:`_fill_polygon`). Every unconstrained edge stays locally Delaunay. A polygon
+   that wraps around a vertex (the segment crosses its whole star) has the edge to it
+   on its boundary twice; both sides are made and Lawson's flips finish the polygon;
 4. a crossed edge that is itself constrained is a crossing: the intersection point of
-   the two input segments (from their input endpoints, whatever pieces they are now
-   in) is rounded to the nearest double (:func:`_crossing_point`), inserted as a new
-   point (or an existing vertex there is used), and the four halves are pushed.
+   the two input segments (from their input endpoints in a canonical order, whatever
+   pieces they are now in, so the same pair always gives the same point) is computed
+   from exact orientation values and rounded to a double - within about an ulp of the
+   exact point, not always the nearest double (:func:`_crossing_point`) - and inserted
+   as a new point (or an existing vertex there is used); the four halves are pushed as
+   *bent* pieces (their ends are off the segment's line by the rounding), which are cut
+   at every vertex exactly on their input segment, so that such vertices are on its
+   chain whatever the order of insertion. After crossings one Lawson pass over the mesh
+   (:func:`_legalize_all`) restores local Delaunay: releasing the crossed edge p-q for
+   p-X-q changes visibility slightly along it.
 
 Points inserted into a constrained mesh (crossing points, ``insert()``) use
 :func:`_cinsert_point`: a stochastic walk (a visibility walk may cycle in a non-Delaunay

@@ -404,9 +404,10 @@ def triangulate(
         constrained Delaunay triangulation (exact predicates; cocircular ties broken
         by the same canonical rule, so it depends neither on the order of the points
         nor on that of the segments). Two segments that cross are split at their
-        crossing point, computed from their input endpoints and rounded to the
-        nearest double, which becomes a new row of ``Triangulation.points`` (rows n
-        and up, in lexicographic order of x, then y); a segment through a point is
+        crossing point, computed from their input endpoints (exact orientation values,
+        then rounded to a double within about an ulp of the exact point), which
+        becomes a new row of ``Triangulation.points`` (rows n and up, in
+        lexicographic order of x, then y); a segment through a point is
         split there; overlapping collinear segments are merged; segments of zero
         length (between duplicate points, which map to the row kept) or repeated are
         dropped (``stats["segments_dropped"]``). ``Triangulation.segments`` lists the
