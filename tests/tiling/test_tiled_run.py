@@ -267,3 +267,21 @@ def test_tiled_natural_neighbours_equal_one_run(tmp_path, method):
     horn = surface_.rasterize(1.0, band="slope", slope_method="horn", method=method)
     assert same_bits(slope, horn.data)
     assert not same_bits(dem, reference(paths, 1.0))  # not the linear DEM
+
+
+@pytest.mark.parametrize("method", ["nearest", "idw"])
+def test_run_tiled_itself_refuses_what_tiles_cannot_certify(tmp_path, method):
+    """The rule lived only in the pipeline validator, so run_tiled called from Python
+    computed uncertified nearest/idw tiles; now run_tiled and rasterize_tiled refuse them
+    before anything is read or written."""
+    from tin.tiling import rasterize_tiled
+
+    paths = lidar_files(tmp_path, np.random.default_rng(3), nx=2, ny=1, n=300)
+    target = RasterTarget(tmp_path / "dem.tif", RasterSpec(method=method))
+    with pytest.raises(ValueError, match=f"method = '{method}' cannot run in tiles"):
+        run_tiled(TiledRun(paths, 2.0, tile_size=20.0, executor="serial"), [target])
+    assert not (tmp_path / "dem.tif").exists()
+    assert not list(tmp_path.glob(".*.tin-work"))
+    xyz = io.read(paths[0]).xyz
+    with pytest.raises(ValueError, match=f"method = '{method}' cannot run in tiles"):
+        rasterize_tiled(xyz, 2.0, tile_size=20.0, method=method)
