@@ -217,6 +217,95 @@ def surfaces(x: np.ndarray, y: np.ndarray, seed: int) -> tuple[np.ndarray, np.nd
     )
 
 
+# ----------------------------------------------------------------------------- labelled scenes
+SCENES = ("forest", "city", "steep", "outliers", "mixed")
+
+
+def _buildings(x: np.ndarray, y: np.ndarray, rng: np.random.Generator, side: float, count: int):
+    """Roof height above the ground (0 outside) of ``count`` random boxes on a square of
+    ``side`` m: 8 to 45 m wide, 3 to 25 m tall, flat or gabled roofs, some rotated."""
+    height = np.zeros(x.shape[0])
+    for _ in range(count):
+        cx, cy = rng.uniform(0.1 * side, 0.9 * side, 2)
+        w, d = rng.uniform(8.0, 45.0, 2)
+        h = rng.uniform(3.0, 25.0)
+        a = rng.uniform(0.0, math.pi)
+        u = (x - cx) * math.cos(a) + (y - cy) * math.sin(a)
+        v = -(x - cx) * math.sin(a) + (y - cy) * math.cos(a)
+        inside = (np.abs(u) < w / 2) & (np.abs(v) < d / 2)
+        roof = h + (rng.random() < 0.5) * 0.4 * (d / 2 - np.abs(v))  # gabled: 22 degrees
+        height = np.where(inside, np.maximum(height, roof), height)
+    return height
+
+
+def scene(
+    kind: str, *, side: float = 200.0, density: float = 4.0, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """A labelled scene for the ground-filter tests and benchmark: ``(xyz, ground)``.
+
+    ``xyz`` (n, 3) metres, ``ground`` (n,) bool, the true labels. The ground surface is the
+    one of the tiles (``surfaces``, 3 cm noise) at an origin picked per kind; points are
+    uniform random at ``density`` points/m^2 on a square of ``side`` m; building walls
+    are not modelled (the laser sees roofs); every kind has some vegetation:
+
+    * ``forest``: the tiles' cover and canopy (4 to 30 m), about 37 % vegetation;
+    * ``city``: flat-ish ground (a tenth of the relief), 25 buildings per hectare-scale
+      square (up to 45 m wide, 25 m tall), sparse trees and 1 % low clutter (cars,
+      hedges: 0.3 to 2 m);
+    * ``steep``: the relief multiplied so that slopes reach 30 to 45 degrees, forest on it;
+    * ``outliers``: forest with 0.3 % low outliers (2 to 40 m below ground, a third of them
+      in clusters of 5 within 1 m) and 0.2 % high ones;
+    * ``mixed``: buildings in one half, forest in the other, relief of the tiles.
+    """
+    if kind not in SCENES:
+        raise ValueError(f"kind must be one of {SCENES}, got {kind!r}")
+    rng = np.random.default_rng([seed, SCENES.index(kind)])
+    n = int(round(side * side * density))
+    x0, y0 = X0 + 1000.0 * (1 + SCENES.index(kind)), Y0 + 777.0
+    x = np.round(rng.uniform(0.0, side, n), 2)
+    y = np.round(rng.uniform(0.0, side, n), 2)
+    ground, cover, canopy = surfaces(x + x0, y + y0, seed)
+    ground -= ground.mean()
+    if kind == "city":
+        ground *= 0.1
+    elif kind == "steep":
+        ground *= 6.0
+    ground += rng.normal(0.0, GROUND_NOISE, n)
+    if kind == "city":
+        cover = np.full(n, 0.08)
+    is_veg = rng.random(n) < cover
+    fraction = np.clip(rng.beta(2.0, 1.2, n), 0.02, 1.0)
+    z = np.where(is_veg, ground + fraction * canopy, ground)
+    label = ~is_veg
+    if kind in ("city", "mixed"):
+        roof = _buildings(x, y, rng, side, 25 if kind == "city" else 12)
+        if kind == "mixed":
+            roof[x > side / 2] = 0.0
+        on = roof > 0
+        z[on] = ground[on] + roof[on]
+        label[on] = False
+    if kind == "city":
+        clutter = (rng.random(n) < 0.01) & label
+        z[clutter] += rng.uniform(0.3, 2.0, int(clutter.sum()))
+        label[clutter] = False
+    if kind == "outliers":
+        low = rng.random(n) < 0.003
+        z[low] = ground[low] - rng.uniform(2.0, 40.0, int(low.sum()))
+        idx = np.flatnonzero(low)[::3]
+        for i in idx:  # clusters of 5 within 1 m
+            near = rng.integers(0, n, 4)
+            x[near] = x[i] + rng.uniform(-0.5, 0.5, 4)
+            y[near] = y[i] + rng.uniform(-0.5, 0.5, 4)
+            z[near] = z[i] + rng.uniform(-0.3, 0.3, 4)
+            label[near] = False
+        label[low] = False
+        high = rng.random(n) < 0.002
+        z[high] = ground[high] + rng.uniform(20.0, 120.0, int(high.sum()))
+        label[high] = False
+    xyz = np.column_stack([x + x0, y + y0, z + BASE_Z])
+    return xyz, label
+
+
 # ----------------------------------------------------------------------------- layout
 @dataclass(frozen=True)
 class Params:

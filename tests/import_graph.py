@@ -195,6 +195,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("surface",),
     ("analysis", "interpolate"),
     ("mesh",),
+    ("ground",),
     ("io", "filters"),
     ("delaunay",),
     ("raster",),

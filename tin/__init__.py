@@ -31,9 +31,10 @@ from tin.errors import (
 )
 
 if TYPE_CHECKING:
-    from tin import filters, io
+    from tin import filters, ground, io
     from tin.crs import as_crs
     from tin.delaunay import Triangulation, triangulate
+    from tin.ground import classify_ground
     from tin.io import PointCloud, from_array, read, read_las, read_raster_points, read_text
     from tin.pipeline import load_pipeline, run_pipeline
     from tin.raster import BoundingBox, Raster
@@ -43,6 +44,8 @@ if TYPE_CHECKING:
 # numba, numpy and pyproj: name -> the module that defines it.
 _LAZY = {
     "filters": "tin.filters",
+    "ground": "tin.ground",
+    "classify_ground": "tin.ground",
     "io": "tin.io",
     "as_crs": "tin.crs",
     "Triangulation": "tin.delaunay",
@@ -91,8 +94,10 @@ __all__ = [
     "UnitsError",
     "__version__",
     "as_crs",
+    "classify_ground",
     "filters",
     "from_array",
+    "ground",
     "io",
     "load_pipeline",
     "read",
