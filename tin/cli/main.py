@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, NoReturn, cast
 from tin.cli import console
 from tin.cli.args import classes_arg, max_edge_arg
 from tin.cli.exits import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
+from tin.cli.ground import add_ground_command
 from tin.cli.info import cmd_info
 from tin.cli.interrupts import Interrupts, caused_by_interrupt
 from tin.cli.run import cmd_dem, cmd_run
@@ -200,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_dem(sub, [common, runopts])
     _add_stages(sub, [common])
     add_vector_commands(sub, [common, runopts])  # tin contours, tin voronoi
+    add_ground_command(sub, [common, runopts])
     return parser
 
 

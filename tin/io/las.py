@@ -485,6 +485,7 @@ class _ClassFilter:
         """For ``"auto"``: the note on the classes used (and a warning without ground)."""
         if self.wanted != "auto":
             return
+        stats.ground_class = self.seen_ground if self.seen_ground or self.tentative else None
         if self.seen_ground:
             stats.notes.append(
                 f"classes: ground (class {GROUND_CLASS}), the default for a file with ground points"

@@ -55,6 +55,7 @@ class ReadStats:
     points_in_file: int
     removed: dict[str, int] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    ground_class: bool | None = None  # classes="auto": whether the file had ground points
 
     @property
     def points_kept(self) -> int:

@@ -152,6 +152,16 @@ def choice(*choices: str) -> Checker:
     return check
 
 
+def angle(value: Any) -> tuple[Any, str | None]:
+    value, problem = number(positive=True)(value)
+    if problem is None and value >= 90.0:
+        problem = f"must be below 90 degrees, got {value:g}"
+    return value, problem
+
+
+angle.__doc__ = "degrees, 0 < angle < 90"
+
+
 def numbers(count: int, what: str, ordered: tuple[tuple[int, int], ...] = ()) -> Checker:
     def check(value: Any) -> tuple[Any, str | None]:
         if (
@@ -443,7 +453,8 @@ STAGES: dict[str, StageSpec] = {
                 classes=Option(
                     classes,
                     "auto",
-                    f"classes to keep; auto = ground ({GROUND_CLASS}) if present, else all",
+                    f"classes to keep; auto = ground ({GROUND_CLASS}) if present, else the "
+                    "ground found by tin.classify_ground (tiled runs: all)",
                 ),
                 returns=Option(choice(*RETURNS), "all", "which returns to keep"),
                 exclude_noise=Option(
@@ -562,6 +573,25 @@ STAGES: dict[str, StageSpec] = {
             needs="points",
             requires="open3d",
             runner="tin.pipeline.stages:voxel_stage",
+        ),
+        StageSpec(
+            "filter.ground",
+            "filter",
+            "keep the ground points: progressive TIN densification (tin.classify_ground)",
+            _opts(
+                cell=Option(number(positive=True), None, "seed cell in metres (default 40)"),
+                max_angle=Option(
+                    angle, None, "degrees, below 90 (default: 10 + the seed TIN's slope)"
+                ),
+                max_distance=Option(
+                    number(positive=True), None, "metres to the TIN while densifying (1.2)"
+                ),
+                tolerance=Option(
+                    number(positive=True), None, "metres above the final TIN that are ground (0.15)"
+                ),
+            ),
+            needs="points",
+            runner="tin.pipeline.stages:ground_stage",
         ),
         StageSpec(
             "triangulate",

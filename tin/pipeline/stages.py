@@ -11,10 +11,13 @@ final path: they write the temporary path the
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from tin import filters, io
 from tin.pipeline.errors import PipelineError
@@ -29,6 +32,10 @@ if TYPE_CHECKING:
     from tin.surface import TIN
 
 __all__ = ["RunState"]
+
+GROUND_OPTIONS = ("cell", "max_angle", "max_distance", "tolerance")
+WATER_CLASSES = (9,)  # never ground; noise (7, 18) is dropped by the reader already
+NO_GROUND_WARNING = "no ground (class 2) points in the file"
 
 
 @dataclass
@@ -76,17 +83,64 @@ def read_las_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
     kwargs = _reader_kwargs(stage, ("bbox", "z_range", "crs", "crs_out", "z_factor", "chunk_size"))
     classes = o["classes"] if isinstance(o["classes"], str) else list(o["classes"])
-    cloud = io.read_las(
-        o["path"],
-        classes=classes,
-        returns=o["returns"],
-        exclude_noise=o["exclude_noise"],
-        exclude_withheld=o["exclude_withheld"],
-        check_bounds=o["check_bounds"],
-        progress=state.progress.callback("reading"),
-        **kwargs,
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        cloud = io.read_las(
+            o["path"],
+            classes=classes,
+            returns=o["returns"],
+            exclude_noise=o["exclude_noise"],
+            exclude_withheld=o["exclude_withheld"],
+            check_bounds=o["check_bounds"],
+            progress=state.progress.callback("reading"),
+            **kwargs,
+        )
+    no_ground = classes == "auto" and cloud.stats.ground_class is False
+    for w in caught:  # "all classes are used" is not true when we classify
+        if not (no_ground and NO_GROUND_WARNING in str(w.message)):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if not no_ground:
+        return _after_read(cloud, state)
+    text = _after_read(cloud, state)
+    return f"{text}; {_classify_read(cloud, state)}"
+
+
+def _classify_read(cloud: io.PointCloud, state: RunState) -> str:
+    """``classes = "auto"`` on a file without ground: keep the ground tin finds."""
+    from tin.ground import classify
+
+    water = np.isin(cloud.field("classification"), WATER_CLASSES)
+    try:
+        result = classify(cloud, exclude=water, progress=state.progress.callback("ground"))
+    except ValueError as exc:
+        raise PipelineError(f"read.las ({Path(cloud.source).name})", str(exc)) from None
+    kept = int(np.count_nonzero(result.ground))
+    note = (
+        f"no ground class in {Path(cloud.source).name}: classified {kept:,} of "
+        f"{len(cloud):,} points as ground"
     )
-    return _after_read(cloud, state)
+    cloud.stats.notes[:] = [n for n in cloud.stats.notes if not n.startswith("classes:")]
+    cloud.stats.notes.append(note)
+    state.cloud = cloud.take(np.flatnonzero(result.ground))
+    state.counts["points_read"] = kept
+    return note
+
+
+def ground_stage(stage: Stage, state: RunState) -> str:
+    from tin.ground import classify
+
+    cloud = state.points
+    params = {k: stage.options[k] for k in GROUND_OPTIONS if stage.options.get(k) is not None}
+    try:
+        result = classify(cloud, progress=state.progress.callback("ground"), **params)
+    except ValueError as exc:
+        raise PipelineError(stage.label, str(exc)) from None
+    kept = np.flatnonzero(result.ground)
+    state.cloud = cloud.take(kept)
+    state.counts[f"removed:{stage.number}"] = len(cloud) - kept.size
+    return (
+        f"ground: kept {kept.size:,} of {len(cloud):,} points, removed {len(cloud) - kept.size:,}"
+    )
 
 
 def read_text_stage(stage: Stage, state: RunState) -> str:

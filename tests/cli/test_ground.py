@@ -1,0 +1,148 @@
+"""``tin ground`` through a real process, read back with laspy: every dimension but the
+classification is unchanged, the classes are 2 or 1 (noise and water kept), errors."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import laspy
+import numpy as np
+import pyproj
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import make_lidar  # noqa: E402
+
+from tin.ground import agreement  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run(*args: object) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, "-m", "tin", "ground", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
+
+
+@pytest.fixture(scope="module")
+def scene_laz(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, np.ndarray]:
+    """A LAS 1.4 format 7 file (RGB, GPS time) with an extra-bytes dimension and a VLR of
+    its own: the mixed scene, classes 6/5 for the non-ground, some noise and water."""
+    xyz, truth = make_lidar.scene("mixed", side=80.0, seed=2)
+    n = len(xyz)
+    rng = np.random.default_rng(5)
+    header = laspy.LasHeader(point_format=7, version="1.4")
+    header.scales = np.array([0.01, 0.01, 0.01])
+    header.offsets = np.floor(xyz.min(axis=0))
+    header.add_crs(pyproj.CRS.from_epsg(32610))
+    header.add_extra_dim(laspy.ExtraBytesParams(name="reflectance", type=np.float32))
+    header.vlrs.append(laspy.VLR("tin_test", 42, "a VLR of our own", b"\x01\x02\x03"))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    classes = np.where(truth, 2, rng.choice([1, 5, 6], n)).astype(np.uint8)
+    special = rng.choice(n, 60, replace=False)
+    classes[special[:20]], classes[special[20:40]], classes[special[40:]] = 7, 18, 9
+    las.classification = classes
+    las.intensity = rng.integers(0, 65535, n, dtype=np.uint16)
+    las.return_number = rng.integers(1, 4, n)
+    las.number_of_returns = np.full(n, 3, np.uint8)
+    las.gps_time = np.sort(rng.uniform(0, 1e5, n))
+    las.red = rng.integers(0, 65535, n, dtype=np.uint16)
+    las.user_data = rng.integers(0, 255, n, dtype=np.uint8)
+    las.reflectance = rng.random(n).astype(np.float32)
+    las.withheld = rng.random(n) < 0.01
+    path = tmp_path_factory.mktemp("ground") / "scene.laz"
+    las.write(path)
+    return path, truth
+
+
+def assert_only_classes_changed(src: Path, dst: Path) -> tuple[np.ndarray, np.ndarray]:
+    a, b = laspy.read(src), laspy.read(dst)
+    assert a.header.point_format.id == b.header.point_format.id
+    assert len(a.points) == len(b.points)
+    for name in a.point_format.dimension_names:
+        if name == "classification":
+            continue
+        assert np.array_equal(np.asarray(a[name]), np.asarray(b[name])), name
+    assert np.array_equal(a.header.scales, b.header.scales)
+    assert np.array_equal(a.header.offsets, b.header.offsets)
+    assert [(v.user_id, v.record_id, v.record_data_bytes()) for v in a.header.vlrs] == [
+        (v.user_id, v.record_id, v.record_data_bytes()) for v in b.header.vlrs
+    ]
+    assert a.header.parse_crs() == b.header.parse_crs()
+    return np.asarray(a.classification), np.asarray(b.classification)
+
+
+def test_every_attribute_but_the_class_is_unchanged(scene_laz, tmp_path):
+    src, truth = scene_laz
+    out = tmp_path / "out.laz"
+    done = run(src, out)
+    assert done.returncode == 0, done.stderr
+    assert "points in" in done.stdout and "ground" in done.stdout
+    before, after = assert_only_classes_changed(src, out)
+    special = np.isin(before, (7, 9, 18))
+    assert np.array_equal(after[special], before[special])  # noise and water kept
+    assert set(np.unique(after[~special])) <= {1, 2}
+    score = agreement(after[~special] == 2, truth[~special])
+    assert score.kappa > 0.9, str(score)
+    assert not list(tmp_path.glob(".*"))  # no temporary file left
+
+
+def test_reclassify_classifies_noise_and_water(scene_laz, tmp_path):
+    src, _ = scene_laz
+    out = tmp_path / "out.las"
+    done = run(src, out, "--reclassify", "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == ""
+    _, after = assert_only_classes_changed(src, out)
+    assert set(np.unique(after)) == {1, 2}
+
+
+def test_autzen_format_3_round_trip(sample_laz, tmp_path):
+    out = tmp_path / "autzen.laz"
+    done = run(sample_laz, out)
+    assert done.returncode == 0, done.stderr
+    _, after = assert_only_classes_changed(sample_laz, out)
+    assert 0.6 < (after == 2).mean() < 0.85  # about 77,000 points lie at ground level
+
+
+def test_output_equal_to_input_needs_overwrite(scene_laz, tmp_path):
+    src = tmp_path / "same.laz"
+    src.write_bytes(scene_laz[0].read_bytes())
+    done = run(src, src)
+    assert done.returncode == 2 and "--overwrite" in done.stderr
+    assert src.read_bytes() == scene_laz[0].read_bytes()
+    done = run(src, src, "--overwrite", "-q")
+    assert done.returncode == 0, done.stderr
+    assert_only_classes_changed(scene_laz[0], src)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--max-angle", "95"], "--max-angle: max_angle must be below 90"),
+        (["--cell", "-3"], "--cell: cell must be a positive number"),
+    ],
+)
+def test_bad_options_exit_2_and_write_nothing(scene_laz, tmp_path, args, message):
+    out = tmp_path / "out.laz"
+    done = run(scene_laz[0], out, *args)
+    assert done.returncode == 2 and message in done.stderr, done.stderr
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_bad_inputs_exit_2(tmp_path):
+    text = tmp_path / "points.xyz"
+    text.write_text("1 2 3\n")
+    done = run(text, tmp_path / "out.laz")
+    assert done.returncode == 2 and "reads .las or .laz" in done.stderr
+    done = run(tmp_path / "missing.laz", tmp_path / "out.laz")
+    assert done.returncode == 2 and "no such file" in done.stderr
