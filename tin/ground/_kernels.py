@@ -223,3 +223,18 @@ def low_outliers(x, y, z, ids, order, starts, nx, ny, radius, rise, slope, k_min
                 break
         out[i] = found < k_min
     return out
+
+
+@nb.njit(cache=True)
+def changed(loc, owner, tri):
+    """Candidates whose triangle (slot ``loc``, vertices ``owner``) is gone from ``tri``:
+    only they can pass the densification test now (the others failed it in a triangle
+    that is still there)."""
+    n = loc.shape[0]
+    out = np.ones(n, np.bool_)
+    m = tri.shape[0]
+    for i in range(n):
+        t = loc[i]
+        if 0 <= t < m and tri[t, 0] == owner[i, 0] and tri[t, 1] == owner[i, 1]:
+            out[i] = tri[t, 2] != owner[i, 2]
+    return out

@@ -146,25 +146,31 @@ def progressive_tin(
     rest = candidates[~in_tin[candidates]]
     sin_angle = math.sin(math.radians(max_angle))
     rounds: list[int] = []
+    loc = np.full(rest.size, -1, np.int64)  # each candidate's triangle and its vertices
+    owner = np.full((rest.size, 3), -1, np.int32)
     for it in range(max_iterations):
         if progress is not None:
             progress(it, max_iterations)
         triangles = np.ascontiguousarray(tri.triangles)
-        loc = tri.locate(x[rest], y[rest])
+        sub = np.flatnonzero(k.changed(loc, owner, triangles))
+        loc[sub] = tri.locate(x[rest[sub]], y[rest[sub]])
+        owner[sub] = triangles[loc[sub]]
+        mine = rest[sub]
         picked = k.densify_step(
-            x[rest], y[rest], z[rest], loc, triangles, vx, vy, vz,
+            x[mine], y[mine], z[mine], loc[sub], triangles, vx, vy, vz,
             max_distance, sin_angle, triangles.shape[0],
         )  # fmt: skip
         if picked.size == 0:
             break
-        new = rest[picked]
+        new = mine[picked]
         rounds.append(int(new.size))
         tri.insert(np.column_stack([x[new], y[new]]))
         vx = np.concatenate([vx, x[new]])
         vy = np.concatenate([vy, y[new]])
         vz = np.concatenate([vz, z[new]])
         in_tin[new] = True
-        rest = rest[~in_tin[rest]]
+        keep = ~in_tin[rest]
+        rest, loc, owner = rest[keep], loc[keep], owner[keep]
     if progress is not None:
         progress(max_iterations, max_iterations)
 
