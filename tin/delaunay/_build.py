@@ -22,6 +22,7 @@ otherwise ``insert()`` rebuilds from scratch, O(n).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -30,14 +31,14 @@ import numpy as np
 
 from tin.delaunay._counters import C_CREATED, new_counters, stats_of
 from tin.delaunay._dag import DagArrays, new_dag, no_dag
-from tin.delaunay._extend import _extend_all
+from tin.delaunay._extend import N_INTS, extend_points
 from tin.delaunay._finish import (
     _fill_neighbors,
     _partition_real_first,
     _resolve_duplicates,
     _to_input_ids,
 )
-from tin.delaunay._grid import new_grid
+from tin.delaunay._grid import NO_FRAME, NO_GRID, new_grid
 from tin.delaunay._insert import ERR_WALK, OK, insert_points
 from tin.delaunay._symbolic import P_MINUS_1, P_MINUS_2, lex_max_row, no_row_above
 from tin.ordering import brio_order, random_order
@@ -51,11 +52,11 @@ if TYPE_CHECKING:
 
 MAX_POINTS = (2**31 - 1) // 6 - 1  # corners (3 per slot, 2n+1 slots) fit in int32
 MAX_DAG_POINTS = (2**31 - 1) // 16  # DAG node ids (about 9n expected) fit in int32
-_NO_GRID = np.empty(0, np.int32)  # stand-ins for _extend_all: no grid, no neighbour table
-_NO_FRAME = np.zeros(6, np.float64)
 _NO_NEIGHBORS = np.empty((0, 3), np.int32)
+_NO_ORDER = np.empty(0, np.int32)  # extend_points: the new rows in their own order
 _NO_FLAGS = np.empty(0, np.int32)  # no per-corner constraints (an unconstrained mesh)
 SPARE_DIVISOR = 4  # a fresh build has address space for n // 4 more points (_spare_rows)
+FEW_ROWS = 8  # an insert() of this many rows or fewer checks them in Python
 PROGRESS_STEPS = 64  # a build with a progress callback reports every 1/64 (1.6 %) of points
 CONSTRAINT_STATS = ("segments_dropped", "segment_splits", "segment_crossings")  # cstats
 
@@ -78,9 +79,12 @@ class MeshState:
 
     ``p0``: input row of the outer triangle's real vertex; ``start``: slot the next walk
     starts from; ``grid``, ``grid_frame``: where the walk of a small ``insert()`` starts
-    (:mod:`._grid`, built for ``grid_points`` points on first use); ``counters``: the
+    (:mod:`._grid`, built for ``grid_points`` points on first use; ``grid_spent``: the
+    cells of the small grids ``locate()`` made while there was none); ``counters``: the
     kernel's (:mod:`._counters`), accumulated over the build and every insert;
-    ``scratch``: counters of walks that are not reported.
+    ``scratch``: counters of walks that are not reported; ``ints``: the integers an
+    ``insert()`` gets back from its kernel (:mod:`._extend`); ``top``: p0's x and y,
+    once asked for (p0 stays until a rebuild makes a new state).
 
     A constrained mesh (:mod:`._constrain`) also has ``seg_of``, the per-corner
     constraints (``S`` in the kernels; None for an unconstrained mesh), ``seg_xy``, the
@@ -106,8 +110,11 @@ class MeshState:
     grid: np.ndarray | None = None
     grid_frame: np.ndarray | None = None
     grid_points: int = 0
+    grid_spent: int = 0
     counters: np.ndarray = field(default_factory=new_counters)
     scratch: np.ndarray = field(default_factory=new_counters)
+    ints: np.ndarray = field(default_factory=lambda: np.zeros(N_INTS, np.int64))
+    top: tuple[float, float] | None = None
     seg_of: np.ndarray | None = None
     seg_xy: np.ndarray | None = None
     cstats: np.ndarray | None = None
@@ -163,9 +170,21 @@ def _grown(arr: np.ndarray, used: int, cap: int) -> np.ndarray:
     return out
 
 
-@nb.njit(cache=True)
 def first_non_finite_row(xy: np.ndarray) -> int:
-    """Index of the first row of an (n, 2) array holding NaN or inf, or -1."""
+    """Index of the first row of an (n, 2) array holding NaN or inf, or -1 (a few rows
+    are checked in Python: cheaper than entering numba for them)."""
+    if xy.shape[0] <= FEW_ROWS:
+        for i, (x, y) in enumerate(xy.tolist()):
+            if not (math.isfinite(x) and math.isfinite(y)):
+                return i
+        return -1
+    row: int = _first_non_finite_row(xy)
+    return row
+
+
+@nb.njit(cache=True)
+def _first_non_finite_row(xy: np.ndarray) -> int:
+    """:func:`first_non_finite_row` in numba."""
     for i in range(xy.shape[0]):
         if not (np.isfinite(xy[i, 0]) and np.isfinite(xy[i, 1])):
             return i
@@ -398,21 +417,42 @@ def _build_fresh(
     return _finish(state)
 
 
-def _extension_order(xy: np.ndarray, first: int, use_dag: bool, seed: int) -> np.ndarray:
-    """The insertion order of rows ``first:`` of ``xy``; the BRIO grid spans those rows
-    only (its cost must not depend on the rows already triangulated)."""
-    k = xy.shape[0] - first
+def _extension_order(new_xy: np.ndarray, first: int, use_dag: bool, seed: int) -> np.ndarray:
+    """The insertion order of the rows ``new_xy`` (rows ``first:`` of the points); the
+    BRIO grid spans those rows only (its cost must not depend on the rows already
+    triangulated)."""
+    k = new_xy.shape[0]
     if k == 1:
         return np.array([first], np.int32)
     local = np.arange(k, dtype=np.int32)
-    order = random_order(local, seed) if use_dag else brio_order(xy[first:], local, seed)
+    order = random_order(local, seed) if use_dag else brio_order(new_xy, local, seed)
     return order + np.int32(first)
 
 
 def can_extend(state: MeshState, new_xy: np.ndarray) -> bool:
-    """True if ``new_xy`` can be inserted into ``state`` in place: no point above p0."""
-    top = state.xy[state.p0]
-    return bool(no_row_above(new_xy, top[0], top[1]))
+    """True if ``new_xy`` can be inserted into ``state`` in place: no point above p0.
+
+    A few rows are compared in Python: cheaper than entering numba for them."""
+    if state.top is None:
+        state.top = tuple(state.xy[state.p0].tolist())
+    x0, y0 = state.top
+    if new_xy.shape[0] <= FEW_ROWS:
+        return not any(y > y0 or (y == y0 and x > x0) for x, y in new_xy.tolist())
+    return bool(no_row_above(new_xy, x0, y0))
+
+
+def refresh_grid(state: MeshState, k: int) -> None:
+    """Before an ``insert()`` of k points in walk mode: make the grid of walk starts
+    (:mod:`._grid`) if there is none or the mesh has doubled since it was made, for a
+    small call only (a batch of 1/16 of the mesh or more walks in BRIO order)."""
+    if state.grid is not None and state.n_points <= 2 * state.grid_points:
+        return
+    if state.use_dag and state.seg_of is None:  # the DAG locates
+        return
+    if 16 * k < state.m:
+        n_old = state.n_points
+        state.grid, state.grid_frame = new_grid(state.xy[:n_old], state.V, state.m)
+        state.grid_points = n_old
 
 
 def extend(state: MeshState, new_xy: np.ndarray, seed: int) -> None:
@@ -423,40 +463,40 @@ def extend(state: MeshState, new_xy: np.ndarray, seed: int) -> None:
     what the insertion changed (:mod:`._extend`).
     """
     n_old = state.n_points
-    n = n_old + new_xy.shape[0]
-    _reserve(state, n)
-    state.xy[n_old:n] = new_xy
-    state.dup_of[n_old:n] = -1
-    state.n_points = n
-    xy = state.xy[:n]
-    order = _extension_order(xy, n_old, state.use_dag, seed)
-    if state.grid is None or n_old > 2 * state.grid_points:
-        if not state.use_dag and 16 * order.shape[0] < state.m:  # small calls only
-            state.grid, state.grid_frame = new_grid(xy[:n_old], state.V, state.m)
-            state.grid_points = n_old
-    status, bad, n_slots, m, n_nodes, dag, start, merged = _extend_all(
-        xy,
+    k = new_xy.shape[0]
+    refresh_grid(state, k)
+    _reserve(state, n_old + k)
+    # a few rows go in in their own order (each walk starts from the grid), more in BRIO
+    order = _NO_ORDER if k <= FEW_ROWS else _extension_order(new_xy, n_old, state.use_dag, seed)
+    ints = state.ints
+    status, dag = extend_points(
+        state.xy,
+        new_xy,
         order,
         state.V,
         state.H,
-        state.n_slots,
-        state.m,
-        state.use_dag,
-        state.dag,
-        state.n_nodes,
         state.dup_of,
         state.duplicates,
-        n_old,
         state.counters,
-        state.start,
-        _NO_GRID if state.grid is None else state.grid,
-        _NO_FRAME if state.grid_frame is None else state.grid_frame,
-        _NO_NEIGHBORS if state.neighbors is None else state.neighbors,
         state.scratch,
+        NO_GRID if state.grid is None else state.grid,
+        NO_FRAME if state.grid_frame is None else state.grid_frame,
+        _NO_NEIGHBORS if state.neighbors is None else state.neighbors,
+        ints,
+        state.dag if state.use_dag else None,
+        state.n_slots,
+        state.m,
+        state.n_nodes,
+        state.start,
+        n_old,
     )
+    state.n_points = n_old + k
+    n_slots, m, n_nodes, start, merged, bad = ints.tolist()
     if status != OK:
         _location_failed(status, bad)
-    state.n_slots, state.m, state.n_nodes, state.dag, state.start = n_slots, m, n_nodes, dag, start
+    if dag is not None:
+        state.dag = dag
+    state.n_slots, state.m, state.n_nodes, state.start = n_slots, m, n_nodes, start
     state.n_merged += merged
 
 

@@ -63,11 +63,13 @@ from tin.delaunay._build import (
     _grow_rows,
     _location_failed,
     _reserve,
+    refresh_grid,
 )
 from tin.delaunay._counters import C_CREATED, C_FLIPS
 from tin.delaunay._finish import _fill_neighbors, _partition_real_first, _resolve_new_duplicates
+from tin.delaunay._grid import NO_FRAME, NO_GRID, _cell_xy
 from tin.delaunay._insert import ERR_WALK, _flip, _rename_vertex, _split_edge, _split_triangle
-from tin.delaunay._locate import INSIDE, ON_VERTEX, OUTSIDE, _classify
+from tin.delaunay._locate import INSIDE, ON_VERTEX, OUTSIDE, _classify, _locate_by_scan
 from tin.delaunay._mesh import _grow_int32, _link, _next, _prev, _tri
 from tin.delaunay._symbolic import _is_illegal, _lex_less, orient_sym
 from tin.ordering import query_order
@@ -237,6 +239,8 @@ def _cinsert_point(xy, V, H, S, n_slots, r, t, stack, counters):
     the walk failed. ``V``, ``H``, ``S`` need room for two more slots.
     """
     t, kind, c = _cwalk(xy, V, H, t, r, 4 * n_slots + 64)
+    if t < 0:  # past the step bound (never expected): search rather than guess
+        t, kind, c = _locate_by_scan(xy, V, n_slots, r, counters)
     if t < 0:
         return -1, n_slots, 0, 0, stack
     if kind == ON_VERTEX:
@@ -837,18 +841,33 @@ def _canonical_new_rows(xy, first, n_points, V, n_slots):
 
 
 @nb.njit(cache=True)
-def _cinsert_all(xy, order, V, H, S, n_slots, dup_of, counters, start):
+def _cinsert_all(xy, order, V, H, S, n_slots, dup_of, counters, start, grid, frame):
     """``insert()`` into a constrained mesh: the points ``order`` one at a time
     (:func:`_cinsert_point`); a duplicate is recorded in ``dup_of`` as in
-    :func:`tin.delaunay._insert._insert_loop_body`. ``V``, ``H``, ``S`` have room for two
-    more slots per point. Returns (status, bad point, n_slots, start)."""
+    :func:`tin.delaunay._insert._insert_loop_body`, and the walks start as there (from
+    the last point, or after a jump from the slot ``grid`` holds for the point's cell:
+    :mod:`._grid`). ``V``, ``H``, ``S`` have room for two more slots per point.
+    Returns (status, bad point, n_slots, start)."""
     stack = np.empty(64, np.int32)
     t = start
+    use_grid = grid.shape[0] > 0
+    last_ix = -2
+    last_iy = -2
+    cell = 0
     for i in range(order.shape[0]):
         r = order[i]
+        if use_grid:
+            ix, iy = _cell_xy(frame, xy[r, 0], xy[r, 1])
+            cell = iy * int(frame[4]) + ix
+            if (abs(ix - last_ix) > 1 or abs(iy - last_iy) > 1) and grid[cell] >= 0:
+                t = grid[cell]
+            last_ix = ix
+            last_iy = iy
         w, n_slots, t, c, stack = _cinsert_point(xy, V, H, S, n_slots, r, t, stack, counters)
         if w < 0:
             return ERR_LOCATE, r, n_slots, start
+        if use_grid:
+            grid[cell] = t
         if w != r:
             if r < w:  # a new vertex met an earlier row of the batch
                 _rename_vertex(V, H, c, r)
@@ -1060,12 +1079,13 @@ def extend_constrained(state: MeshState, new_xy: np.ndarray, seed: int) -> None:
     assert state.seg_of is not None
     n_old = state.n_points
     n = n_old + new_xy.shape[0]
+    refresh_grid(state, new_xy.shape[0])
     _reserve(state, n)
     state.xy[n_old:n] = new_xy
     state.dup_of[n_old:n] = -1
     state.n_points = n
     xy = state.xy[:n]
-    order = _extension_order(xy, n_old, False, seed)
+    order = _extension_order(new_xy, n_old, False, seed)
     status, bad, n_slots, start = _cinsert_all(
         xy,
         order,
@@ -1076,6 +1096,8 @@ def extend_constrained(state: MeshState, new_xy: np.ndarray, seed: int) -> None:
         state.dup_of,
         state.counters,
         state.start,
+        NO_GRID if state.grid is None else state.grid,
+        NO_FRAME if state.grid_frame is None else state.grid_frame,
     )
     if status != OK:
         _location_failed(ERR_WALK, int(bad))

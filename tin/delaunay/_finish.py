@@ -18,6 +18,7 @@ import numba as nb
 import numpy as np
 
 from tin.delaunay._dag import FIRST_VERTEX_FIELD, NODE_SIZE
+from tin.delaunay._grid import grid_start
 from tin.delaunay._locate import ON_VERTEX, _walk
 from tin.delaunay._mesh import _prev, _tri
 
@@ -222,15 +223,17 @@ def _fill_neighbors(H, m, nbr):
 
 
 @nb.njit(cache=True)
-def _update_neighbors(xy, V, H, m, m_old, nbr, order, dup_of, start, counters):
+def _update_neighbors(xy, V, H, m, m_old, nbr, order, dup_of, start, counters, grid, frame):
     """Bring the neighbour table ``nbr`` (right for the mesh before an ``insert()``) up
     to date after the points ``order`` were inserted and the slots partitioned.
 
     Every slot an insertion rewrote holds, in the end, the point whose insertion wrote it
     last, and every other slot whose twins changed borders such a slot: so the rows to
     rewrite are the stars of the new vertices and their neighbours (plus the new rows
-    [m_old, m)). Each star is found by a walk to its vertex from the last one. Returns
-    False if a walk did not end at the vertex (never expected): recompute all rows then.
+    [m_old, m)). Each star is found by a walk to its vertex from the last one, or from
+    the slot ``grid`` (:mod:`._grid`, empty for none) holds for the vertex's cell.
+    Returns False if a walk did not end at the vertex (never expected): recompute all
+    rows then.
     """
     for t in range(m_old, m):
         _neighbor_row(H, m, nbr, t)
@@ -240,6 +243,8 @@ def _update_neighbors(xy, V, H, m, m_old, nbr, order, dup_of, start, counters):
         r = order[i]
         if dup_of[r] >= 0:
             continue  # merged into another vertex: not in the mesh
+        if grid.shape[0] > 0:
+            t = grid_start(grid, frame, xy, r, t)
         t, kind, c = _walk(xy, V, H, t, r, limit, counters)
         if t < 0 or kind != ON_VERTEX or V[c] != r:
             return False

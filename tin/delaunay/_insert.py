@@ -4,7 +4,7 @@ Seed steps: *point g lies inside a triangle* - draw edges to its three vertices
 (:func:`_split_triangle`, 1 -> 3); *g falls on an edge* - connect it to the opposite
 vertices of the two triangles sharing the edge (:func:`_split_edge`, 2 -> 4); then
 *legalize the edges recursively by flipping* (:func:`_legalize`, :func:`_flip`) until no
-illegal edge is left (Lemma 1: every edge created is Delaunay). :func:`_insert_all` runs
+illegal edge is left (Lemma 1: every edge created is Delaunay). :func:`_insert_loop_body` runs
 these steps for each point in turn, after locating it (:mod:`._locate`), and keeps the
 history DAG up to date (:mod:`._dag`) in dag mode.
 
@@ -14,7 +14,7 @@ inside its triangle, beside the half-edge it names.
 
 Speed (numba): the helpers the loop calls per point take arrays and return only integers.
 Helpers numba inlines (``inline="always"``) are only the ones without array results, and
-the locate step is spelled out in :func:`_insert_all` with direct calls: an inlined
+the locate step is spelled out in :func:`_insert_loop_body` with direct calls: an inlined
 ``_locate`` helper (or helpers returning the grown stack/DAG) cost 10-25 % in walk mode
 through the reference counting of the arrays passed in and out.
 """
@@ -26,6 +26,7 @@ import numpy as np
 
 from tin.delaunay._counters import C_CREATED, C_FLIPS
 from tin.delaunay._dag import DagArrays, _dag_flip, _dag_split_edge, _dag_split_triangle, _grow_dag
+from tin.delaunay._grid import NO_FRAME, NO_GRID, _cell_xy
 from tin.delaunay._locate import (
     INSIDE,
     ON_VERTEX,
@@ -230,9 +231,24 @@ def _make_insert_loop(use_dag):
     """
 
     @nb.njit(cache=True)
-    def insert_loop(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, walk_from):
+    def insert_loop(
+        xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, walk_from, grid, frame
+    ):
         return _insert_loop_body(
-            xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start, walk_from
+            xy,
+            order,
+            V,
+            H,
+            n_slots,
+            use_dag,
+            dag,
+            n_nodes,
+            dup_of,
+            counters,
+            start,
+            walk_from,
+            grid,
+            frame,
         )
 
     return insert_loop
@@ -240,7 +256,7 @@ def _make_insert_loop(use_dag):
 
 @nb.njit(cache=True, inline="always")
 def _insert_loop_body(
-    xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start, walk_from
+    xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start, walk_from, grid, frame
 ):
     """Insert the points ``order`` one at a time: locate, split, legalize.
 
@@ -248,7 +264,10 @@ def _insert_loop_body(
     ``use_dag`` says whether it is kept and used to locate) and ``counters`` are updated
     in place; a point equal to a vertex v is not inserted but recorded as ``dup_of[r] =
     v`` (or, if r < v, v is renamed r and ``dup_of[v] = r``: a group keeps its first
-    row). The walk of walk mode starts from slot ``walk_from``.
+    row). The walk of walk mode starts from slot ``walk_from``; with a ``grid`` of walk
+    starts (:mod:`._grid`; empty for none, as in a fresh build) a point whose cell is
+    not the previous point's or next to it starts from its cell's slot instead, and
+    each point's slot is recorded in its cell.
 
     Returns (status, bad_point, n_slots, n_nodes, dag, start, walk_from): ``dag`` may
     have been grown; ``start`` is the slot of the last point inserted (``start`` as given
@@ -261,8 +280,19 @@ def _insert_loop_body(
     stack = np.empty(64, np.int32)
     n_flips = 0
     t = walk_from
+    use_grid = not use_dag and grid.shape[0] > 0
+    last_ix = -2
+    last_iy = -2
+    cell = 0
     for i in range(order.shape[0]):
         r = order[i]
+        if use_grid:
+            ix, iy = _cell_xy(frame, xy[r, 0], xy[r, 1])
+            cell = iy * int(frame[4]) + ix
+            if (abs(ix - last_ix) > 1 or abs(iy - last_iy) > 1) and grid[cell] >= 0:
+                t = grid[cell]
+            last_ix = ix
+            last_iy = iy
         if use_dag:
             t = _descend(xy, dag[0], dag[1], r)
             kind, c = _classify(xy, V, t, r)
@@ -272,6 +302,8 @@ def _insert_loop_body(
             t, kind, c = _locate_by_scan(xy, V, n_slots, r, counters)
             if t < 0:
                 return ERR_DAG if use_dag else ERR_WALK, r, n_slots, n_nodes, dag, start, t
+        if use_grid:
+            grid[cell] = t  # a slot at r (after the split too: it keeps a corner at r)
         if kind == ON_VERTEX:
             g = V[c]
             if r < g:  # only in an insert(): a new vertex meets an earlier row of the batch
@@ -315,21 +347,6 @@ _insert_walk = _make_insert_loop(False)
 _insert_dag = _make_insert_loop(True)
 
 
-@nb.njit(cache=True)
-def _insert_all(xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start):
-    """The insertion loop of :func:`_insert_loop_body` for the locate mode ``use_dag``
-    chosen at run time (``insert()``, in :mod:`._extend`), walking from ``start``; a
-    fresh build calls :func:`insert_points` from Python, which compiles only the mode it
-    uses. Returns the loop's result without ``walk_from``."""
-    if use_dag:
-        result = _insert_dag(xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, start)
-    else:
-        result = _insert_walk(
-            xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, start
-        )
-    return result[0], result[1], result[2], result[3], result[4], result[5]
-
-
 def insert_points(
     xy: np.ndarray,
     order: np.ndarray,
@@ -344,10 +361,22 @@ def insert_points(
     start: int,
     walk_from: int,
 ) -> tuple[int, int, int, int, DagArrays, int, int]:
-    """:func:`_insert_loop_body` called from Python: only the loop of ``use_dag``'s mode
-    is compiled (the arguments and the result as there)."""
+    """:func:`_insert_loop_body` of a fresh build, called from Python: only the loop of
+    ``use_dag``'s mode is compiled (the arguments and the result as there; no grid)."""
     loop = _insert_dag if use_dag else _insert_walk
     result: tuple[int, int, int, int, DagArrays, int, int] = loop(
-        xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, walk_from
+        xy,
+        order,
+        V,
+        H,
+        n_slots,
+        dag,
+        n_nodes,
+        dup_of,
+        counters,
+        start,
+        walk_from,
+        NO_GRID,
+        NO_FRAME,
     )
     return result

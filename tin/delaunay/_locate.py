@@ -28,6 +28,7 @@ from tin.delaunay._dag import (
     TRI_B,
     TRI_C,
 )
+from tin.delaunay._grid import _cell_xy, small_grid
 from tin.delaunay._mesh import _next, _tri
 from tin.delaunay._symbolic import _orient_symbolic, orient_sym
 from tin.predicates import orient2d
@@ -182,21 +183,36 @@ def _locate_by_scan(xy, V, n_slots, r, counters):
 
 
 @nb.njit(cache=True)
-def _locate_many(xy, tri, nbr, qx, qy):
+def _locate_many(xy, tri, nbr, qx, qy, grid, frame):
     """Triangle of the finished mesh (``tri``, ``nbr``) holding each query point, or -1.
 
-    A walk with a randomized choice of the edge to leave by, from the last answer.
+    A walk with a randomized choice of the edge to leave by. It starts from the last
+    answer while the queries stay in one cell of ``grid`` (:mod:`._grid`) or go to a
+    neighbouring one, and from the slot the grid holds for the query's cell when they
+    jump further (an empty ``grid``: always from the last answer). Past its step bound
+    the walk is replaced by an exhaustive search: it cannot loop forever.
     """
     m = tri.shape[0]
     out = np.full(qx.shape[0], -1, np.int64)
     t = 0
     rng = 2463534242
     limit = 4 * m + 64
+    use_grid = grid.shape[0] > 0
+    last_ix = -2
+    last_iy = -2
     for i in range(qx.shape[0]):
         px = qx[i]
         py = qy[i]
         if not (np.isfinite(px) and np.isfinite(py)):
             continue
+        if use_grid:
+            ix, iy = _cell_xy(frame, px, py)
+            if abs(ix - last_ix) > 1 or abs(iy - last_iy) > 1:
+                g = grid[iy * int(frame[4]) + ix]
+                if 0 <= g < m:  # a stale entry of insert()'s grid may be a symbolic slot
+                    t = g
+            last_ix = ix
+            last_iy = iy
         came = -1
         steps = 0
         found = -1
@@ -252,10 +268,20 @@ def locate_many(
     neighbors: np.ndarray,
     qx: np.ndarray,
     qy: np.ndarray,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Triangle holding each query point (qx[i], qy[i]), -1 outside the hull or if not
-    finite; int64, one per query."""
-    if triangles.shape[0] == 0:
+    finite; int64, one per query.
+
+    ``start`` is a (grid, frame) of walk starts (:mod:`._grid`) over the slots of
+    ``triangles``; without it, a grid sized to the call is made (:func:`small_grid`).
+    """
+    m = triangles.shape[0]
+    if m == 0:
         return np.full(qx.shape[0], -1, np.int64)
-    result: np.ndarray = _locate_many(points, triangles, neighbors, qx, qy)
+    if start is None:
+        corners = np.ascontiguousarray(triangles).reshape(-1)
+        start = small_grid(points, corners, m, max(1, qx.shape[0]))
+    grid, frame = start
+    result: np.ndarray = _locate_many(points, triangles, neighbors, qx, qy, grid, frame)
     return result

@@ -41,6 +41,7 @@ from tin.delaunay._constrain import (
     extend_constrained,
 )
 from tin.delaunay._finish import hull_cycle
+from tin.delaunay._grid import full_cells, new_grid, small_grid_cells
 from tin.errors import DegenerateInputError
 from tin.ordering import in_query_order
 
@@ -68,16 +69,20 @@ def _as_seed(seed: object) -> int:
 
 
 def _as_xy(points: ArrayLike, what: str = "points") -> np.ndarray:
-    """Validate ``points`` and return a C-contiguous (n, 2) float64 copy of its XY columns."""
+    """Validate ``points`` and return its XY columns as a C-contiguous (n, 2) float64 array
+    (the input itself if it is one already, else a copy)."""
     arr = np.asarray(points)
     if arr.ndim != 2 or arr.shape[1] < 2:
         raise ValueError(f"{what} must have shape (n, 2) or (n, >=3); got {arr.shape}")
-    if np.iscomplexobj(arr):  # the cast below would drop the imaginary part with a warning
+    if arr.dtype.kind == "c":  # the cast below would drop the imaginary part with a warning
         raise ValueError(f"{what} must be real numbers; got complex values ({arr.dtype})")
-    try:
-        xy = np.ascontiguousarray(arr[:, :2], dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{what} must be numeric: {exc}") from None
+    if arr.dtype == np.float64 and arr.shape[1] == 2 and arr.flags.c_contiguous:
+        xy = arr  # as it is (the slice and cast below cost more than the rest for one row)
+    else:
+        try:
+            xy = np.ascontiguousarray(arr[:, :2], dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{what} must be numeric: {exc}") from None
     row = first_non_finite_row(xy) if xy.shape[0] else -1
     if row >= 0:
         raise ValueError(
@@ -123,16 +128,36 @@ def locate_points(
     a TIN's own copy). ``x`` and ``y`` are array-likes of one shape (scalars allowed);
     the result has that shape. A point on an edge or vertex gets one of the triangles
     touching it (which one may depend on the other queries of the call). Any order of
-    queries is fast: they are answered in a Hilbert order internally.
+    queries is fast: they are answered in a Hilbert order internally, and a few points
+    far apart start their walks from a coarse grid of triangles made for the call.
     """
+    return _locate_points(points, triangles, neighbors, x, y, None)
+
+
+def _query_arrays(x: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """``x`` and ``y`` as float64 arrays of one shape, or ValueError."""
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     if x.shape != y.shape:
         raise ValueError(f"x and y must have the same shape, got {x.shape} and {y.shape}")
-    # answered in a Hilbert order of the queries (each walk starts at the last answer),
-    # then put back in the caller's order: any query order is fast
+    return x, y
+
+
+def _locate_points(
+    points: np.ndarray,
+    triangles: np.ndarray,
+    neighbors: np.ndarray,
+    x: ArrayLike,
+    y: ArrayLike,
+    start: tuple[np.ndarray, np.ndarray] | None,
+) -> np.ndarray:
+    """:func:`locate_points` with the walks started from ``start``, a (grid, frame) of
+    slots of ``triangles`` (:mod:`._grid`; None: one sized to the call)."""
+    x, y = _query_arrays(x, y)
+    # answered in a Hilbert order of the queries (each walk starts at the last answer,
+    # or at the grid's slot after a jump), then put back in the caller's order
     flat = in_query_order(
-        lambda qx, qy: _locate.locate_many(points, triangles, neighbors, qx, qy),
+        lambda qx, qy: _locate.locate_many(points, triangles, neighbors, qx, qy, start),
         np.ascontiguousarray(x.ravel()),
         np.ascontiguousarray(y.ravel()),
     )
@@ -284,9 +309,30 @@ class Triangulation:
 
         ``x`` and ``y`` are array-likes of the same shape (scalars allowed); the result has
         that shape. A point on an edge or vertex gets one of the triangles touching it.
-        Any order of queries is fast: they are answered in a Hilbert order internally.
+        Any order of queries is fast: they are answered in a Hilbert order internally,
+        and a point far from the previous one starts its walk from a coarse grid of
+        triangles (:mod:`tin.delaunay._grid`), so one point costs O(1) expected wherever
+        it is.
         """
-        return locate_points(self.points, self.triangles, self.neighbors, x, y)
+        x, y = _query_arrays(x, y)
+        start = self._walk_starts(x.size)
+        return _locate_points(self.points, self.triangles, self.neighbors, x, y, start)
+
+    def _walk_starts(self, k: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """The grid of walk starts for a locate() of k points: the mesh's own (the one
+        insert() keeps), or None (one sized to the call). The mesh's grid is made once
+        the small grids of earlier calls have cost as much as it does (ski rental: a
+        lone locate() never pays for the full grid, many pay at most twice its cost)."""
+        state = self._mesh()
+        if state.grid is not None and state.grid_frame is not None:
+            return state.grid, state.grid_frame
+        full = full_cells(state.m)
+        state.grid_spent += small_grid_cells(k, state.m)
+        if state.grid_spent < full:
+            return None
+        state.grid, state.grid_frame = new_grid(state.xy[: state.n_points], state.V, state.m)
+        state.grid_points = state.n_points
+        return state.grid, state.grid_frame
 
     def voronoi(self, bounds: tuple[float, float, float, float] | None = None) -> VoronoiDiagram:
         """The Voronoi diagram of the distinct points, the dual of this triangulation.
