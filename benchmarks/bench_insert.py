@@ -117,6 +117,7 @@ def worker(args: argparse.Namespace) -> dict:
         tri.insert(_insert_points(500, 3, warm[:, 1].max()))
         tri.locate(500.0, 500.0)
         tri.locate(*_insert_points(100, 4, warm[:, 1].max()).T)
+        tri.locate(*_insert_points(1000, 5, warm[:, 1].max()).T)
     base = common.make_points("uniform", args.n, 0)
     y_max = float(base[:, 1].max())
     first = _insert_points(1, 9, y_max)

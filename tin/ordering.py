@@ -31,6 +31,7 @@ SAMPLE_SIZE = 1 << 15  # points sampled for the quantiles of each axis
 N_KNOTS = 1 << 10  # quantile intervals of the rank map (a power of two)
 _HALVES = tuple(N_KNOTS >> k for k in range(1, N_KNOTS.bit_length()))  # 512, 256, ..., 1
 MIN_SORTED_QUERIES = 64  # query_order leaves fewer queries as they are
+MIN_PARALLEL_QUERIES = 1 << 16  # fewer points (queries, rows) get their keys on one thread
 
 
 @nb.njit(cache=True)
@@ -137,6 +138,19 @@ def _hilbert_index(qx, qy, bits):
     return ((_interleave16(i1) << 1) | _interleave16(i0)) >> (32 - 2 * bits)
 
 
+@nb.njit(cache=True, inline="always")
+def _brio_key(x, y, i, knots_x, knots_y, per_knot, top, bits, n_rounds, base):
+    """The BRIO key of the point (x, y) at position i (see :func:`_brio_keys`)."""
+    qx = _rank_cell(x, knots_x, per_knot, top)
+    qy = _rank_cell(y, knots_y, per_knot, top)
+    d = _hilbert_index(qx, qy, bits)
+    # trailing zeros of a random word: 0 w.p. 1/2, 1 w.p. 1/4, ... (at most 31)
+    word = _splitmix64(base + np.uint64(i) * np.uint64(0xD1B54A32D192ED03))
+    lv = _trailing_zeros32(np.uint32(word & np.uint64(0xFFFFFFFF)) | np.uint32(1 << 31))
+    rnd = n_rounds - 1 - min(lv, n_rounds - 1)
+    return np.uint32((rnd << (2 * bits)) | d)
+
+
 @nb.njit(cache=True, parallel=True)
 def _brio_keys(xy, rows, knots_x, knots_y, bits, n_rounds, seed):
     """Sort key of each row: its BRIO round above its rank-space Hilbert index.
@@ -151,14 +165,26 @@ def _brio_keys(xy, rows, knots_x, knots_y, bits, n_rounds, seed):
     base = np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15)
     for i in nb.prange(n):
         r = rows[i]
-        qx = _rank_cell(xy[r, 0], knots_x, per_knot, top)
-        qy = _rank_cell(xy[r, 1], knots_y, per_knot, top)
-        d = _hilbert_index(qx, qy, bits)
-        # trailing zeros of a random word: 0 w.p. 1/2, 1 w.p. 1/4, ... (at most 31)
-        word = _splitmix64(base + np.uint64(i) * np.uint64(0xD1B54A32D192ED03))
-        lv = _trailing_zeros32(np.uint32(word & np.uint64(0xFFFFFFFF)) | np.uint32(1 << 31))
-        rnd = n_rounds - 1 - min(lv, n_rounds - 1)
-        keys[i] = np.uint32((rnd << (2 * bits)) | d)
+        keys[i] = _brio_key(
+            xy[r, 0], xy[r, 1], i, knots_x, knots_y, per_knot, top, bits, n_rounds, base
+        )
+    return keys
+
+
+@nb.njit(cache=True)
+def _brio_keys_serial(xy, rows, knots_x, knots_y, bits, n_rounds, seed):
+    """:func:`_brio_keys` on one thread, for a few rows (the same keys): a parallel
+    region costs waking the other threads, up to 30 ms on a loaded machine."""
+    n = rows.shape[0]
+    keys = np.empty(n, np.uint32)
+    top = (1 << bits) - 1
+    per_knot = (1 << bits) / (knots_x.shape[0] - 1)
+    base = np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15)
+    for i in range(n):
+        r = rows[i]
+        keys[i] = _brio_key(
+            xy[r, 0], xy[r, 1], i, knots_x, knots_y, per_knot, top, bits, n_rounds, base
+        )
     return keys
 
 
@@ -170,6 +196,21 @@ def _query_keys(qx, qy, knots_x, knots_y, bits):
     top = (1 << bits) - 1
     per_knot = (1 << bits) / (knots_x.shape[0] - 1)
     for i in nb.prange(n):
+        cx = _rank_cell(qx[i], knots_x, per_knot, top)
+        cy = _rank_cell(qy[i], knots_y, per_knot, top)
+        keys[i] = np.uint32(_hilbert_index(cx, cy, bits))
+    return keys
+
+
+@nb.njit(cache=True)
+def _query_keys_serial(qx, qy, knots_x, knots_y, bits):
+    """:func:`_query_keys` on one thread, for a few queries: a parallel region costs
+    waking the other threads, up to 30 ms for 1,000 queries on a loaded machine."""
+    n = qx.shape[0]
+    keys = np.empty(n, np.uint32)
+    top = (1 << bits) - 1
+    per_knot = (1 << bits) / (knots_x.shape[0] - 1)
+    for i in range(n):
         cx = _rank_cell(qx[i], knots_x, per_knot, top)
         cy = _rank_cell(qy[i], knots_y, per_knot, top)
         keys[i] = np.uint32(_hilbert_index(cx, cy, bits))
@@ -258,7 +299,8 @@ def brio_order(xy: np.ndarray, rows: np.ndarray, seed: int) -> np.ndarray:
     bits = _grid_bits(n, 13)
     # about 64+ points in the first round; at most 32 rounds so keys fit in 32 bits
     n_rounds = min(32, max(1, int(np.log2(n)) - 5))
-    keys = _brio_keys(xy, rows, knots_x, knots_y, bits, n_rounds, seed)
+    keys_of = _brio_keys if n >= MIN_PARALLEL_QUERIES else _brio_keys_serial
+    keys = keys_of(xy, rows, knots_x, knots_y, bits, n_rounds, seed)
     order = _radix_argsort(keys)
     del keys
     return rows[order]
@@ -275,7 +317,8 @@ def query_order(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
     pos = _sample_positions(n)
     knots_x = _quantile_knots(qx[pos])
     knots_y = _quantile_knots(qy[pos])
-    keys = _query_keys(qx, qy, knots_x, knots_y, _grid_bits(n, 16))
+    keys_of = _query_keys if n >= MIN_PARALLEL_QUERIES else _query_keys_serial
+    keys = keys_of(qx, qy, knots_x, knots_y, _grid_bits(n, 16))
     return _radix_argsort(keys)
 
 

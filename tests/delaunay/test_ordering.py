@@ -177,9 +177,9 @@ def query_tour(monkeypatch, query, qx, qy) -> tuple[np.ndarray, float]:
     original = kernel.locate_many
     tours = []
 
-    def recording(points, triangles, neighbors, x, y):
+    def recording(points, triangles, neighbors, x, y, *start):  # start: the walk grid
         tours.append(float(np.hypot(np.diff(x), np.diff(y)).sum()))
-        return original(points, triangles, neighbors, x, y)
+        return original(points, triangles, neighbors, x, y, *start)
 
     monkeypatch.setattr(kernel, "locate_many", recording)
     answers = query(qx, qy)

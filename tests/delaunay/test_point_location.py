@@ -112,14 +112,15 @@ def test_small_batches_and_constrained_inserts_jump_too():
     """A batch of a few far-apart points, and inserts into a constrained mesh: walks
     start from the grid (the constrained walk used to start from the last point)."""
     rng = np.random.default_rng(2)
-    xy = rng.random((20_000, 2))
+    xy = rng.random((3000, 2))
     segs = np.array([[0, 1], [2, 3], [4, 5]])
     tri = tin.triangulate(xy, segs)
-    tri.insert([[0.5, 0.5]])
-    assert tri._state.grid is not None
-    extra = rng.random((300, 2)) * 0.98 + 0.01
-    for i in range(0, 300, 3):
-        tri.insert(extra[i : i + 3])
+    extra = rng.random((150, 2)) * 0.98 + 0.01
+    with fine_grid():
+        tri.insert([[0.5, 0.5]])
+        assert tri._state.grid is not None
+        for i in range(0, 150, 3):
+            tri.insert(extra[i : i + 3])
     assert_equals_fresh(tri, segs)
 
 
