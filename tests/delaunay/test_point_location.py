@@ -97,8 +97,8 @@ def test_random_single_inserts_equal_triangulate_scipy_and_triangle():
 
 
 def test_random_inserts_walk_a_few_steps_each():
-    """The regression: each walk started where the last point was, about sqrt(n) steps
-    (some 160 here); from the grid it is a handful."""
+    """Each walk starts from the grid, not where the last point was (that is about
+    sqrt(n) steps, some 160 here): a handful of steps per insert."""
     rng = np.random.default_rng(1)
     tri = tin.triangulate(rng.random((40_000, 2)))
     tri.insert([[0.5, 0.5]])  # makes the grid
