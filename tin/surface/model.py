@@ -37,7 +37,7 @@ from tin.mesh.lifted import LiftedMesh
 from tin.raster import terrain
 from tin.raster.grid import Grid, resolution_pair
 from tin.raster.raster import BoundingBox, Raster
-from tin.surface import export
+from tin.surface import constraints, export
 from tin.surface.bands import IDW_DEFAULTS, POINT_BANDS, RasterSpec, auto_max_edge
 from tin.surface.cells import band_cells
 from tin.surface.duplicates import check_policy, resolve_duplicates
@@ -179,6 +179,10 @@ class TIN:
         cls,
         xyz: ArrayLike | PointCloud,
         *,
+        breaklines: Any = None,
+        boundary: Any = None,
+        holes: Any = None,
+        lakes: Any = None,
         crs: Any = None,
         duplicate_policy: str = "first",
         origin: tuple[float, float] | None = None,
@@ -192,6 +196,26 @@ class TIN:
         chooses the z of XY duplicates; ``origin`` and ``frame`` the arithmetic frame (see
         :class:`TIN`); ``progress(done, total)`` gets the points triangulated so far (see
         :func:`tin.triangulate`).
+
+        Constraints make it a constrained Delaunay TIN (:mod:`tin.surface.constraints`
+        states every rule). Each is a path to a vector file (GeoPackage, Shapefile,
+        GeoJSON, FlatGeobuf; reprojected to the points' CRS, refused when one of the two
+        CRSs is missing), an array, a shapely geometry, or a list of these (see
+        :mod:`tin.io.vectors`):
+
+        * ``breaklines``: lines whose edges become TIN edges. An (n, 3) line (3D geometry)
+          is *hard*: its vertices keep their z. An (n, 2) one is *soft*: its vertices take
+          the height of the TIN of the points.
+        * ``boundary``: polygons; triangles outside them are removed (raster cells there
+          are nodata), their rings are constrained edges.
+        * ``holes``: polygons whose inside is removed.
+        * ``lakes``: polygons flattened to one level (their ``z`` attribute, else the
+          lowest height of the points' TIN along the shoreline); points inside are
+          dropped and every raster cell inside has the level exactly.
+
+        A constrained TIN is evaluated with ``method="linear"`` only (the other methods
+        are refused with a ``ValueError``: their weights reach across constrained
+        edges); ``max_edge`` counts only unconstrained edges.
         """
         from tin.delaunay import triangulate
         from tin.io.points import PointCloud
@@ -203,6 +227,20 @@ class TIN:
         if arr.ndim != 2 or arr.shape[1] != 3:
             raise ValueError(f"xyz must have shape (n, 3); got {arr.shape}")
         check_policy(duplicate_policy)
+        if constraints.has_constraints(breaklines, boundary, holes, lakes):
+            return constraints.constrained_tin(
+                cls,
+                arr,
+                crs=crs,
+                breaklines=breaklines,
+                boundary=boundary,
+                holes=holes,
+                lakes=lakes,
+                duplicate_policy=duplicate_policy,
+                origin=origin,
+                frame=frame,
+                progress=progress,
+            )
         return cls(
             triangulate(arr[:, :2], progress=progress),
             arr[:, 2],
@@ -231,6 +269,30 @@ class TIN:
                 f"z of row {row} is not finite ({float(z[row])!r}); {int(bad.sum())} row(s) in all"
             )
         return z
+
+    # ------------------------------------------------------------------ constraints
+    _segments: np.ndarray = constraints.NO_SEGMENTS
+    _lake_levels: np.ndarray = constraints.NO_LEVELS
+    _constraint_stats: dict[str, int] = {}  # noqa: RUF012 (never changed: replaced)
+
+    @property
+    def segments(self) -> np.ndarray:
+        """(s, 2) int32, read-only: the constrained edges of the TIN (breaklines, boundary,
+        hole and lake rings, split at vertices and crossings) as pairs of rows of
+        :attr:`vertices`, ``i < j``, sorted; empty for an unconstrained TIN."""
+        return self._segments
+
+    @property
+    def lake_levels(self) -> np.ndarray:
+        """(k,) float64, read-only: the flat level of each lake given to
+        :meth:`from_points`, in z units (the CRS's vertical unit: feet for Autzen), in
+        input order (one per polygon part); empty without lakes."""
+        return self._lake_levels
+
+    @property
+    def constrained(self) -> bool:
+        """True when the TIN was built with breaklines, a boundary, holes or lakes."""
+        return self._segments.shape[0] > 0 or isinstance(self.mesh, constraints.ConstrainedMesh)
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -380,6 +442,8 @@ class TIN:
         from tin.interpolate.methods import interpolate
 
         spec = RasterSpec(method=method, idw_power=idw_power, idw_radius=idw_radius, idw_k=idw_k)
+        if self.constrained:
+            constraints.refuse_method(spec.method, "method")
         return interpolate(self.mesh, x, y, spec.method, strict=strict, idw=spec.idw)
 
     # ------------------------------------------------------------------ rasters
@@ -481,6 +545,8 @@ class TIN:
         slope, aspect or hillshade in degrees)."""
         spec = RasterSpec.of(spec, **options)
         self._require_projected(spec.band)
+        if self.constrained and not spec.point_band:
+            constraints.refuse_method(spec.method, "method")
         return spec
 
     def _points(self) -> tuple[np.ndarray, np.ndarray]:
