@@ -9,7 +9,8 @@ heights, and the triangles outside the boundary or inside a hole are removed.
 Heights (z units) of the TIN's vertices
 ---------------------------------------
 * an input point: its z. Points inside or on a lake's shoreline are dropped, and so is
-  a point at the XY of a hard or lake vertex (the constraint's height wins);
+  a point at the XY of a hard or lake vertex (the constraint's height wins); a point
+  exactly on a hard breakline segment takes the height interpolated along it;
 * a vertex of a **hard** breakline ((n, 3) array, 3D geometry): its own z;
 * a vertex of a **soft** breakline ((n, 2)), of the boundary or of a hole: the height
   of the TIN of the points alone (linear) at that XY. It must lie inside that TIN's hull;
@@ -26,8 +27,9 @@ Heights (z units) of the TIN's vertices
   the points' TIN's height there, as for a soft vertex.
 
 Two constraint vertices at one XY take the hard (or lake) height; two hard ones, or a
-hard one and a lake, with different heights are refused. A hard breakline vertex inside
-a lake at another height than its level is refused (hydro-flattening would break it).
+hard one and a lake, with different heights are refused. A hard breakline with a vertex
+inside a lake, or crossing a shoreline, at another height than the lake's level is
+refused (hydro-flattening would break it).
 
 Triangles kept: with a ``boundary``, those inside one of its polygons (a polygon's own
 holes excluded); never those inside a ``holes`` polygon. The triangles are classified
@@ -168,6 +170,13 @@ class _Vertices:
         self.count += n
 
 
+def _label(name: str, i: int, where: str) -> str:
+    """How messages name feature ``i`` of ``name`` (``where`` says its file and row)."""
+    if where.startswith(name):
+        return where
+    return f"{name}[{i}] ({where})" if where else f"{name}[{i}]"
+
+
 def _read(source: Any, kind: str, crs: Any, name: str) -> list[Any]:
     from tin.io.vectors import read_lines, read_polygons
 
@@ -238,7 +247,7 @@ def build_constrained(
     # lakes first: their levels
     levels = []
     for i, lake in enumerate(lake_polys):
-        what = f"lakes[{i}] {lake.where}".rstrip()
+        what = _label("lakes", i, lake.where)
         for ring in lake.rings:
             _check_finite(ring, what)
             _check_simple(ring, what)
@@ -257,7 +266,7 @@ def build_constrained(
 
     verts = _Vertices([], [], [], [], [], [])
     for i, line in enumerate(lines):
-        what = f"breaklines[{i}] {line.where}".rstrip()
+        what = _label("breaklines", i, line.where)
         _check_finite(line.coords, what)
         if line.has_z:
             verts.add(line.coords, line.coords[:, 2], _HARD, what, closed=False)
@@ -265,13 +274,13 @@ def build_constrained(
             verts.add(line.coords, np.full(len(line), np.nan), _SOFT, what, closed=False)
     for name, polys in (("boundary", bounds), ("holes", hole_polys)):
         for i, poly in enumerate(polys):
-            what = f"{name}[{i}] {poly.where}".rstrip()
+            what = _label(name, i, poly.where)
             for ring in poly.rings:
                 _check_finite(ring, what)
                 _check_simple(ring, what)
                 verts.add(ring, np.full(len(ring), np.nan), _SOFT, what, closed=True)
     for i, lake in enumerate(lake_polys):
-        what = f"lakes[{i}] {lake.where}".rstrip()
+        what = _label("lakes", i, lake.where)
         for ring in lake.rings:
             verts.add(ring, np.full(len(ring), lake_levels[i]), _LAKE, what, closed=True)
 
@@ -322,12 +331,11 @@ def build_constrained(
 
     # the points: those in or on a lake are dropped, so are those under a hard/lake vertex
     n = xyz.shape[0]
-    keep = np.ones(n, dtype=bool)
+    in_lake = np.zeros(n, dtype=bool)
     for lake in lake_polys:
-        keep &= polygon_side(xyz[:, :2], lake) < 0
-    fixed = ukind != _SOFT
-    if fixed.any():
-        keep &= ~_rows_in(xyz[:, :2], uxy[fixed])
+        in_lake |= polygon_side(xyz[:, :2], lake) >= 0
+    under = _rows_in(xyz[:, :2], uxy[ukind != _SOFT]) & ~in_lake
+    keep = ~in_lake & ~under
     kept_rows = np.flatnonzero(keep)
     points = xyz[kept_rows]
     nk = points.shape[0]
@@ -340,10 +348,24 @@ def build_constrained(
     z = np.concatenate([points[:, 2], uz])
 
     crossings = cdt.points[all_xy.shape[0] :]
+    hard_pairs = (
+        inverse[np.vstack(verts.hard_segments)] if verts.hard_segments else np.zeros((0, 2))
+    )
+    hard_pairs = hard_pairs[hard_pairs[:, 0] != hard_pairs[:, 1]]
+    if hard_pairs.shape[0]:
+        # an input point exactly on a hard breakline (the triangulation split the segment
+        # there) takes the breakline's height, as a crossing point does
+        ends = np.unique(np.asarray(cdt.segments))
+        on = ends[ends < nk]
+        if on.size:
+            zp = _crossing_z(cdt.points[on], uxy, uz, hard_pairs.astype(np.int64), [], lake_levels)
+            hit = ~np.isnan(zp)
+            if hit.any():
+                z[on[hit]] = zp[hit]
+                dup = np.asarray(cdt.duplicates)[:nk]
+                merged = np.isin(dup, on[hit])
+                z[:nk][merged] = z[dup[merged]]
     if crossings.shape[0]:
-        hard_pairs = (
-            inverse[np.vstack(verts.hard_segments)] if verts.hard_segments else np.zeros((0, 2))
-        )
         zc = _crossing_z(crossings, uxy, uz, hard_pairs.astype(np.int64), lake_polys, lake_levels)
         todo = np.isnan(zc)
         if todo.any():
@@ -359,9 +381,8 @@ def build_constrained(
         if not region.any():
             raise ValueError("no triangle is left inside the boundary and outside the holes")
     stats = {
-        "points_in_lakes": int(n - keep.sum() - _rows_in(xyz[keep][:, :2], uxy[fixed]).sum())
-        if fixed.any()
-        else int(n - keep.sum()),
+        "points_in_lakes": int(in_lake.sum()),
+        "points_under_constraints": int(under.sum()),
         "constraint_vertices": len(uxy),
         "crossings": int(crossings.shape[0]),
     }
@@ -452,19 +473,27 @@ def _crossing_z(
         inside = polygon_side(crossings, lake) >= 0
         for ring in lake.rings:
             a, b = ring[:, :2], np.roll(ring[:, :2], -1, axis=0)
-            for k in np.flatnonzero(~inside):
-                inside[k] = bool(_near_segment(crossings[k], a, b)[0].any())
+            for j in np.flatnonzero(~inside):
+                inside[j] = bool(_near_segment(crossings[j], a, b)[0].any())
         out[inside] = levels[i]
     if hard.shape[0]:
         a, b = uxy[hard[:, 0]], uxy[hard[:, 1]]
         za, zb = uz[hard[:, 0]], uz[hard[:, 1]]
-        for k in np.flatnonzero(np.isnan(out)):
+        for k in range(crossings.shape[0]):
             on, t = _near_segment(crossings[k], a, b)
             if not on.any():
                 continue
             zs = (za + t * (zb - za))[on]
+            x, y = crossings[k]
+            if not np.isnan(out[k]):  # on a shoreline or in a lake
+                if np.abs(zs - out[k]).max() > 1e-9 * max(1.0, abs(float(out[k]))):
+                    raise ValueError(
+                        f"a hard breakline crosses a lake shoreline at ({float(x)!r}, "
+                        f"{float(y)!r}) at z={float(zs[0])!r}, not at the lake level "
+                        f"{float(out[k])!r}: a hard breakline cannot enter a flat lake"
+                    )
+                continue
             if np.ptp(zs) > 1e-9 * max(1.0, float(np.abs(zs).max())):
-                x, y = crossings[k]
                 raise ValueError(
                     f"two hard breaklines cross at ({float(x)!r}, {float(y)!r}) at different "
                     f"heights ({float(zs.min())!r} and {float(zs.max())!r}); a TIN has one "
@@ -488,7 +517,8 @@ def _region(cdt: Triangulation, bounds: list[Polygon], holes: list[Polygon]) -> 
     label = components(np.ascontiguousarray(nbr), blocked)
     p = cdt.points
     pa, pb, pc = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
-    area = np.abs(np.cross(pb - pa, pc - pa))
+    u, v = pb - pa, pc - pa
+    area = np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
     order = np.lexsort((-area, label))
     starts = np.flatnonzero(np.r_[True, label[order][1:] != label[order][:-1]])
     rep = order[starts]  # the largest triangle of each component

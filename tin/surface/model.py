@@ -290,6 +290,14 @@ class TIN:
         return self._lake_levels
 
     @property
+    def constraint_stats(self) -> dict[str, int]:
+        """Counts of a constrained build: ``points_in_lakes`` (input points dropped inside or
+        on a shoreline), ``points_under_constraints`` (points dropped at the XY of a hard or
+        lake vertex), ``constraint_vertices`` (distinct XY of the features' vertices) and
+        ``crossings`` (new vertices where constraints cross); empty otherwise. A copy."""
+        return dict(self._constraint_stats)
+
+    @property
     def constrained(self) -> bool:
         """True when the TIN was built with breaklines, a boundary, holes or lakes."""
         return self._segments.shape[0] > 0 or isinstance(self.mesh, constraints.ConstrainedMesh)
