@@ -9,6 +9,8 @@
 * :mod:`tin.surface.cells` — the cells of one band on a window of a grid (the scan, the
   interpolation method, the derived bands, the point bands);
 * :mod:`tin.surface.duplicates` — the z of merged XY duplicates;
+* :mod:`tin.surface.constraints` — breaklines, boundary, holes and lakes of
+  :meth:`TIN.from_points` (the constrained TIN);
 * :mod:`tin.surface.export` — PLY/OBJ/trimesh export.
 
 The names below load :mod:`tin.surface.model` (and so numba) on first use, so that

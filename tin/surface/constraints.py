@@ -414,8 +414,12 @@ def _lowest_crossing(base: TIN, ring: np.ndarray) -> float:
     nowhere): with the ring's vertices, the minimum of the surface on the ring."""
     xy, zv = base.vertices[:, :2], base.vertices[:, 2]
     t = base.triangles
-    e = np.sort(np.vstack([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
-    e = np.unique(e, axis=0)
+    e = base.mesh.cached(
+        "unique_edges",
+        lambda: np.unique(
+            np.sort(np.vstack([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1), axis=0
+        ),
+    )
     o = np.floor(ring.min(axis=0))
     a, b = xy[e[:, 0]] - o, xy[e[:, 1]] - o
     lo, hi = np.minimum(a, b), np.maximum(a, b)
