@@ -420,3 +420,17 @@ def test_vector_file_in_another_crs_is_reprojected(tmp_path):
     np.testing.assert_allclose(tin.interpolate(np.asarray(x), np.asarray(y)), line[0, 2], atol=1e-5)
     with pytest.raises(OSError, match="crs"):
         TIN.from_points(cloud.xyz, breaklines=str(path))  # the points have no CRS
+
+
+def test_overlapping_hard_breaklines_must_agree():
+    xyz = _points(400)
+    a = np.array([[20.0, 50.0, 5.0], [80.0, 50.0, 5.0]])
+    inside = np.array([[40.0, 50.0, 5.0], [60.0, 50.0, 5.0]])  # collinear, overlapping
+    tin = TIN.from_points(xyz, breaklines=[a, inside])
+    np.testing.assert_allclose(tin.interpolate(np.linspace(21, 79, 30), np.full(30, 50.0)), 5.0)
+    higher = np.array([[40.0, 50.0, 9.0], [60.0, 50.0, 9.0]])
+    with pytest.raises(ValueError, match="different heights"):
+        TIN.from_points(xyz, breaklines=[a, higher])
+    soft = np.array([[50.0, 20.0], [50.0, 50.0], [50.0, 80.0]])  # a soft vertex on a
+    tin = TIN.from_points(xyz, breaklines=[a, soft])
+    assert tin.interpolate(50.0, 50.0) == pytest.approx(5.0, abs=1e-12)

@@ -353,18 +353,22 @@ def build_constrained(
     )
     hard_pairs = hard_pairs[hard_pairs[:, 0] != hard_pairs[:, 1]]
     if hard_pairs.shape[0]:
-        # an input point exactly on a hard breakline (the triangulation split the segment
-        # there) takes the breakline's height, as a crossing point does
+        # an input point or soft vertex exactly on a hard breakline (the triangulation
+        # split the segment there) takes the breakline's height, as a crossing point
+        # does; a hard or lake vertex on another hard segment must agree with it
         ends = np.unique(np.asarray(cdt.segments))
-        on = ends[ends < nk]
+        ends = ends[ends < all_xy.shape[0]]
+        zp = _crossing_z(
+            cdt.points[ends], uxy, uz, hard_pairs.astype(np.int64), lake_polys, lake_levels
+        )
+        free = (ends < nk) | (ukind[np.maximum(ends - nk, 0)] == _SOFT)
+        on = ends[free & ~np.isnan(zp)]
+        zp = zp[free & ~np.isnan(zp)]
         if on.size:
-            zp = _crossing_z(cdt.points[on], uxy, uz, hard_pairs.astype(np.int64), [], lake_levels)
-            hit = ~np.isnan(zp)
-            if hit.any():
-                z[on[hit]] = zp[hit]
-                dup = np.asarray(cdt.duplicates)[:nk]
-                merged = np.isin(dup, on[hit])
-                z[:nk][merged] = z[dup[merged]]
+            z[on] = zp
+            dup = np.asarray(cdt.duplicates)[:nk]
+            merged = np.isin(dup, on)
+            z[:nk][merged] = z[dup[merged]]
     if crossings.shape[0]:
         zc = _crossing_z(crossings, uxy, uz, hard_pairs.astype(np.int64), lake_polys, lake_levels)
         todo = np.isnan(zc)
@@ -481,9 +485,18 @@ def _crossing_z(
                 inside[j] = bool(_near_segment(crossings[j], a, b)[0].any())
         out[inside] = levels[i]
     if hard.shape[0]:
-        a, b = uxy[hard[:, 0]], uxy[hard[:, 1]]
-        za, zb = uz[hard[:, 0]], uz[hard[:, 1]]
+        # segments by their lowest x: those that can hold a point are a slice
+        x_lo = np.minimum(uxy[hard[:, 0], 0], uxy[hard[:, 1], 0])
+        order = np.argsort(x_lo, kind="stable")
+        hard, x_lo = hard[order], x_lo[order]
+        width = float(np.abs(uxy[hard[:, 0], 0] - uxy[hard[:, 1], 0]).max())
         for k in range(crossings.shape[0]):
+            px = crossings[k, 0]
+            pad = _ULPS * float(np.spacing(abs(px) + width))
+            lo, hi = np.searchsorted(x_lo, [px - width - pad, px + pad], side="left")
+            sub = hard[lo : hi + 1]
+            a, b = uxy[sub[:, 0]], uxy[sub[:, 1]]
+            za, zb = uz[sub[:, 0]], uz[sub[:, 1]]
             on, t = _near_segment(crossings[k], a, b)
             if not on.any():
                 continue
