@@ -19,7 +19,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NoReturn, cast
 
 from tin.cli import console
-from tin.cli.args import classes_arg, max_edge_arg
+from tin.cli.args import add_constraint_options, classes_arg, max_edge_arg
 from tin.cli.exits import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
 from tin.cli.info import cmd_info
 from tin.cli.interrupts import Interrupts, caused_by_interrupt
@@ -277,6 +277,7 @@ def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     dem.add_argument("--crs", help="assign a CRS (e.g. EPSG:2994)")
     dem.add_argument("--z-factor", dest="z_factor", type=float, help="multiply z (unit fix)")
     _add_dem_grid_options(dem, SLOPE_UNITS)
+    add_constraint_options(dem)
     _add_tiling(dem)
     dem.set_defaults(func=cmd_dem)
 

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from tin.cli import console
+from tin.cli.args import triangulate_stage
 from tin.cli.exits import EXIT_CONFIG, EXIT_OK, Failure
 
 if TYPE_CHECKING:
@@ -64,27 +65,35 @@ def cmd_dem(args: argparse.Namespace) -> int:
     _copy_given(args, _TILING_KEYS, settings)
     if tiled:
         settings.setdefault("tile_size", "auto")
-    data = {"pipeline": settings, "stages": [read, {"type": "triangulate"}, write]}
-    flags = _dem_flags(settings, read, write)
+    tri = triangulate_stage(args)
+    data = {"pipeline": settings, "stages": [read, tri, write]}
+    flags = _dem_flags(settings, read, write, tri)
     pipeline = _validated(
         lambda: pipeline_from_dict(data, base_dir=Path.cwd(), source="tin dem"), flags
     )
     return _run_and_report(pipeline, args, flags)
 
 
-def _dem_flags(settings: dict[str, Any], read: dict[str, Any], write: dict[str, Any]) -> Flags:
-    """Which flag of ``tin dem`` set each key: problems name the flag, not the key."""
+def _dem_flags(
+    settings: dict[str, Any],
+    read: dict[str, Any],
+    write: dict[str, Any],
+    tri: dict[str, Any] | None = None,
+) -> Flags:
+    """Which flag of ``tin dem`` (or ``tin contours``) set each key: problems name the
+    flag, not the key."""
     flags: Flags = {}
     for where, options in (
         ("[pipeline]", settings),
         (f"stage 1 ({read['type']})", read),
-        ("stage 3 (write.raster)", write),
+        ("stage 2 (triangulate)", tri or {}),
+        (f"stage 3 ({write['type']})", write),
     ):
         for key in options:
             if key not in ("type", "name"):
                 flags[(where, key)] = "--" + key.replace("_", "-")
     flags[(f"stage 1 ({read['type']})", "path")] = "INPUT"
-    flags[("stage 3 (write.raster)", "path")] = "OUTPUT"
+    flags[(f"stage 3 ({write['type']})", "path")] = "OUTPUT"
     return flags
 
 

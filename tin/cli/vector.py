@@ -42,6 +42,9 @@ def add_vector_commands(sub: _Subparsers, parents: list[argparse.ArgumentParser]
         type=max_edge_arg,
         help="leave triangles with a longer edge out: a length, auto (default) or none",
     )
+    from tin.cli.args import add_constraint_options
+
+    add_constraint_options(contours)
     contours.set_defaults(func=cmd_contours)
     voronoi = sub.add_parser(
         "voronoi",
@@ -90,7 +93,8 @@ def _read_stage(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _run(args: argparse.Namespace, write: dict[str, Any], keys: tuple[str, ...]) -> int:
-    from tin.cli.run import _copy_given, _run_and_report, _validated
+    from tin.cli.args import triangulate_stage
+    from tin.cli.run import _copy_given, _dem_flags, _run_and_report, _validated
     from tin.pipeline import pipeline_from_dict
 
     read = _read_stage(args)
@@ -98,10 +102,14 @@ def _run(args: argparse.Namespace, write: dict[str, Any], keys: tuple[str, ...])
     _copy_given(args, keys, write)
     write["path"] = args.output
     settings = {"name": f"tin {args.command} {Path(args.input).name}", "overwrite": args.overwrite}
-    data = {"pipeline": settings, "stages": [read, {"type": "triangulate"}, write]}
+    tri = triangulate_stage(args)
+    data = {"pipeline": settings, "stages": [read, tri, write]}
     source = f"tin {args.command}"
-    pipeline = _validated(lambda: pipeline_from_dict(data, base_dir=Path.cwd(), source=source))
-    return _run_and_report(pipeline, args)
+    flags = _dem_flags(settings, read, write, tri)
+    pipeline = _validated(
+        lambda: pipeline_from_dict(data, base_dir=Path.cwd(), source=source), flags
+    )
+    return _run_and_report(pipeline, args, flags)
 
 
 def cmd_contours(args: argparse.Namespace) -> int:

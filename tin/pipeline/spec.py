@@ -42,6 +42,7 @@ __all__ = [
     "REQUIRED",
     "INHERITED",
     "CATEGORY_ORDER",
+    "VectorSource",
 ]
 
 
@@ -325,6 +326,55 @@ def scheduler_address(value: Any) -> tuple[Any, str | None]:
     return value, None
 
 
+@dataclass(frozen=True)
+class VectorSource:
+    """One vector file of a constraint key (``breaklines``, ``boundary``, ``holes``,
+    ``lakes``): its path (absolute once validated) and the layer to read (None: every
+    layer with geometries)."""
+
+    path: Any  # str as written, a pathlib.Path once validated
+    layer: str | int | None = None
+
+    def __str__(self) -> str:
+        return str(self.path) if self.layer is None else f"{self.path} (layer {self.layer!r})"
+
+
+def vector_sources(value: Any) -> tuple[Any, str | None]:
+    """path | {path, layer} | [paths or tables]"""
+    items = value if isinstance(value, list) else [value]
+    wanted = (
+        'must be a vector file path ("roads.gpkg"), a table {path = "...", layer = "..."} '
+        f"or a list of them, got {_type_name(value)} {value!r}"
+    )
+    if not items:
+        return value, wanted
+    sources = []
+    for i, item in enumerate(items):
+        at = f"item {i}: " if isinstance(value, list) else ""
+        if isinstance(item, str):
+            if not item:
+                return value, f"{at}the path is empty"
+            sources.append(VectorSource(item))
+            continue
+        if not isinstance(item, dict):
+            return value, (at + wanted) if at else wanted
+        from tin.suggest import did_you_mean
+
+        for key in item:
+            if key not in ("path", "layer"):
+                hint = did_you_mean(str(key), ("path", "layer"))
+                return value, f"{at}unknown key {key!r} (a table has path and layer){hint}"
+        path, layer = item.get("path"), item.get("layer")
+        if not isinstance(path, str) or not path:
+            return value, f'{at}the table needs path = "file.gpkg", got {path!r}'
+        if layer is not None and (
+            isinstance(layer, bool) or not isinstance(layer, (str, int)) or layer == ""
+        ):
+            return value, f"{at}layer must be a layer name or a 0-based index, got {layer!r}"
+        sources.append(VectorSource(path, layer))
+    return tuple(sources), None
+
+
 def or_none(checker: Checker) -> Checker:
     """``checker``, or the string "none" for no limit (read as None)."""
 
@@ -346,7 +396,7 @@ class Option:
     check: Checker
     default: Any = None
     help: str = ""
-    path: str | None = None  # "input" or "output" for file paths
+    path: str | None = None  # "input", "output" or "vectors" (VectorSource items) for paths
     suffixes: tuple[str, ...] = ()  # allowed file suffixes of a path
 
     @property
@@ -566,12 +616,39 @@ STAGES: dict[str, StageSpec] = {
         StageSpec(
             "triangulate",
             "triangulate",
-            "exact Delaunay TIN of the points (tin.TIN)",
+            "exact Delaunay TIN of the points (tin.TIN), constrained by breaklines, a "
+            "boundary, holes and lakes (vector files: .gpkg, .shp, .geojson, .fgb)",
             _opts(
                 duplicate_policy=Option(
                     choice(*DUPLICATE_POLICIES),
                     "first",
                     "z kept for points with the same XY",
+                ),
+                breaklines=Option(
+                    vector_sources,
+                    None,
+                    "line files whose edges become TIN edges: 3D lines keep their z (hard), "
+                    "2D lines take z from the TIN (soft); reprojected to the points' CRS",
+                    path="vectors",
+                ),
+                boundary=Option(
+                    vector_sources,
+                    None,
+                    "polygon file: the TIN is clipped to it, rasters are nodata outside",
+                    path="vectors",
+                ),
+                holes=Option(
+                    vector_sources,
+                    None,
+                    "polygon file: triangles inside are removed",
+                    path="vectors",
+                ),
+                lakes=Option(
+                    vector_sources,
+                    None,
+                    "polygon file: points inside are dropped, the lake is flat at its z "
+                    "attribute (else the lowest TIN height on its shore)",
+                    path="vectors",
                 ),
             ),
             needs="points",

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from tin import filters, io
+from tin.pipeline.constraints import read_constraints
 from tin.pipeline.errors import PipelineError
 from tin.pipeline.model import Stage
 from tin.pipeline.outputs import OutputStaging
@@ -193,9 +194,13 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
             "z_range and the filters)",
         )
     policy = stage.options["duplicate_policy"]
+    constraints = read_constraints(stage.options, cloud.crs)
     try:  # a bar of the points inserted so far
         tin = TIN.from_points(
-            cloud, duplicate_policy=policy, progress=state.progress.callback("triangulating")
+            cloud,
+            duplicate_policy=policy,
+            progress=state.progress.callback("triangulating"),
+            **constraints,
         )
     except DegenerateInputError as exc:
         raise PipelineError(stage.label, f"cannot triangulate the points: {exc}") from None

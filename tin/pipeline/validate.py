@@ -8,7 +8,9 @@ with a "did you mean" for near misses. Settings that are valid but have no effec
 ``idw_*`` options with another method, tiled-run settings in a run that is not tiled)
 raise a :class:`~tin.errors.ConfigWarning` each. Nothing is read or written: checks
 that need the machine (free space, the scheduler, the work folder) are
-:mod:`tin.pipeline.preflight`'s.
+:mod:`tin.pipeline.preflight`'s. The one exception: the vector files of a triangulate
+stage's breaklines, boundary, holes and lakes are read here, every feature checked
+(:mod:`tin.pipeline.constraints`), before any point is read.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import math
 import os
 import warnings
 from collections.abc import Iterable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +28,7 @@ from tin._files import input_file_problem, link_target, user_writable
 from tin.errors import ConfigWarning
 from tin.io.las import NOISE_CLASSES
 from tin.pipeline.config import Document, Override
+from tin.pipeline.constraints import CONSTRAINT_KEYS, check_sources, points_crs
 from tin.pipeline.errors import ConfigError, Problem
 from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES, StageSpec
@@ -74,6 +78,8 @@ def build_pipeline(
     settings["tiled"] = _is_tiled(known, settings)
     if settings["tiled"]:
         _check_tiled(known, out)
+    else:
+        _check_constraints(known, out)
     _check_tiled_settings(settings, given, known, out)
     _check_layouts(known, out, tiled=settings["tiled"])
     if out.problems:
@@ -297,9 +303,12 @@ def _resolve_paths(
 ) -> None:
     for key, opt in spec.options.items():
         value = options.get(key)
-        if opt.path is None or not isinstance(value, str | list):
+        if opt.path is None or not isinstance(value, str | list | tuple):
             continue
-        if opt.path == "input":
+        if opt.path == "vectors" and isinstance(value, tuple):
+            base = cwd if (i, key) in doc.from_cli else doc.base_dir
+            options[key] = tuple(replace(v, path=_resolve(v.path, base)) for v in value)
+        elif opt.path == "input" and isinstance(value, str | list):
             base = cwd if (i, key) in doc.from_cli else doc.base_dir
             if isinstance(value, list):
                 options[key] = [_resolve(v, base) for v in value]
@@ -478,6 +487,16 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                 "the facets and natural neighbours only); use linear, natural or laplace, "
                 "or remove tile_size to run in memory",
             )
+    for stage in stages:
+        for key in CONSTRAINT_KEYS:
+            if stage.type == "triangulate" and stage.options.get(key):
+                out.add(
+                    stage.label,
+                    key,
+                    "breaklines, boundaries, holes and lakes are not available in a tiled "
+                    "run yet (tiles do not certify constrained triangles); read one file "
+                    "and remove tile_size to use them",
+                )
     meshes = [s for s in stages if s.type == "write.mesh"]
     for stage in meshes:
         path = stage.options.get("path")
@@ -567,6 +586,22 @@ def _check_layouts(stages: list[Stage], out: _Collector, *, tiled: bool) -> None
                 'layout = "tiles" writes a .vrt (with a GeoTIFF per tile beside it); '
                 "a mosaic is a .tif",
             )
+
+
+def _check_constraints(stages: list[Stage], out: _Collector) -> None:
+    """The vector files of the triangulate stage's constraint keys: each read (in the
+    points' CRS when known before reading), every problem under the stage and key."""
+    reader = next((s for s in stages if s.category == "read"), None)
+    for stage in stages:
+        if stage.type != "triangulate":
+            continue
+        given = [k for k in CONSTRAINT_KEYS if stage.options.get(k)]
+        if not given:
+            continue
+        crs = points_crs(reader) if reader is not None else None
+        for key in given:
+            for problem in check_sources(key, stage.options[key], crs):
+                out.add(stage.label, key, problem)
 
 
 def _check_inputs(stage: Stage, key: str, value: Any, out: _Collector) -> list[Path]:
