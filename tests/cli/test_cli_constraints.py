@@ -137,3 +137,88 @@ def test_the_flags_are_in_the_help(capsys):
         text = capsys.readouterr().out
         for flag in ("--breaklines FILE", "--boundary FILE", "--holes FILE", "--lakes FILE"):
             assert flag in text
+
+
+# ---------------------------------------------------------------------------- end to end
+RAISE = 3.0  # ft: the bundled contour lines lifted into a levee the ground points lack
+
+
+def run_tin(*args):
+    done = subprocess.run(
+        [sys.executable, "-m", "tin", *map(str, args), "--quiet"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        timeout=900,
+    )
+    assert done.returncode == 0, done.stderr
+    return done
+
+
+def test_dem_follows_hard_breaklines_and_the_boundary(tmp_path, sample_laz):
+    """The bundled contour lines lie on the TIN of the ground points, so the lines are
+    raised by 3 ft into a levee first: the unconstrained DEM along them is the ground
+    (their level), the constrained one the levee (level + 3). Cells are read back with
+    rasterio, the lines and the boundary with pyogrio and shapely."""
+    import rasterio
+
+    meta, _, wkb, (levels,) = pyogrio.raw.read(BREAKLINES, columns=["elevation"])
+    lines = shapely.from_wkb(wkb)
+    raised = [
+        shapely.LineString(
+            np.column_stack(
+                [shapely.get_coordinates(g), np.full(len(shapely.get_coordinates(g)), v + RAISE)]
+            )
+        )
+        for g, v in zip(lines, levels, strict=True)
+    ]
+    pyogrio.raw.write(
+        str(tmp_path / "levee.gpkg"),
+        shapely.to_wkb(np.array(raised, dtype=object)),
+        [levels + RAISE],
+        ["elevation"],
+        layer="levee",
+        driver="GPKG",
+        geometry_type="LineString Z",
+        crs=meta["crs"],
+    )
+    x0, y0, x1, y1 = shapely.total_bounds(lines)
+    bounds = [np.floor(x0), np.floor(y0), np.ceil(x1), np.ceil(y1)]
+    common = [sample_laz, "-r", "1", "--bounds", *bounds, "--max-edge", "none"]
+    run_tin("dem", common[0], tmp_path / "plain.tif", *common[1:])
+    run_tin(
+        "dem", common[0], tmp_path / "levee.tif", *common[1:],
+        "--breaklines", tmp_path / "levee.gpkg", "--boundary", BOUNDARY,
+    )  # fmt: skip
+    with rasterio.open(tmp_path / "plain.tif") as src:
+        plain = src.read(1).astype(np.float64)
+        transform = src.transform
+    with rasterio.open(tmp_path / "levee.tif") as src:
+        levee = src.read(1).astype(np.float64)
+        assert src.transform == transform and src.crs.to_epsg() == 2994
+    rows, cols = np.indices(plain.shape)
+    x, y = rasterio.transform.xy(transform, rows.ravel(), cols.ravel())
+    centres = shapely.points(np.asarray(x), np.asarray(y))
+
+    # outside the boundary: nodata; inside: data (the unconstrained DEM covers the hull)
+    (outline,) = shapely.from_wkb(pyogrio.raw.read(BOUNDARY)[2])
+    inside = shapely.contains_xy(outline, np.asarray(x), np.asarray(y)).reshape(plain.shape)
+    far = shapely.distance(outline.exterior, centres).reshape(plain.shape) > 1e-6
+    assert np.isnan(levee[~inside & far]).all() and (~inside & far).sum() > 1000
+    assert not np.isnan(levee[inside & far]).any()
+
+    # within 0.05 ft of a line (and inside the boundary): the levee, not the ground. A
+    # cell centre next to a line is not on it: where a ground point lies a hair from the
+    # line the facet between is steep, so the levee is asked of most cells, not all.
+    for line, level in zip(lines, levels, strict=True):
+        near = (shapely.distance(line, centres).reshape(plain.shape) < 0.05) & inside & far
+        assert near.sum() >= 10, level
+        off = np.abs(levee[near] - (level + RAISE))
+        assert np.median(off) < 0.05 and np.quantile(off, 0.9) < 0.3, (level, off.max())
+        assert np.abs(plain[near] - level).max() < 0.1  # the lines lie on the ground TIN
+        assert np.median(levee[near] - plain[near]) > RAISE - 0.05
+    # farther than 60 ft from every line and from the boundary's edges: untouched
+    everything = shapely.union(shapely.MultiLineString(list(lines)), outline.exterior)
+    away = (shapely.distance(everything, centres).reshape(plain.shape) > 60) & inside
+    assert away.sum() > 10_000
+    np.testing.assert_array_equal(levee[away], plain[away])

@@ -226,3 +226,40 @@ def test_valid_constraints_pass(project):
         base_dir=project,
     )
     assert pipe.stages[1].options["boundary"] == (VectorSource(project / "outline.gpkg"),)
+
+
+# ---------------------------------------------------------------------------- hand-over
+def test_what_the_stage_hands_to_the_tin(project):
+    """A file without a layer goes as its path (the TIN reads it in the points' CRS); a
+    chosen layer is read here: lines as arrays, polygons as shapely polygons."""
+    from tin.io import read_lines, read_polygons
+    from tin.pipeline.constraints import read_constraints
+
+    options = {
+        "breaklines": (
+            VectorSource(project / "lines.gpkg"),
+            VectorSource(project / "lines.gpkg", 0),
+        ),
+        "boundary": (VectorSource(project / "outline.gpkg", "boundary"),),
+        "holes": None,
+        "lakes": (VectorSource(project / "outline.gpkg"),),
+    }
+    got = read_constraints(options, "EPSG:2994")
+    assert set(got) == {"breaklines", "boundary", "lakes"}
+    path, *arrays = got["breaklines"]
+    assert path == str(project / "lines.gpkg") and got["lakes"] == [str(project / "outline.gpkg")]
+    expected = read_lines(project / "lines.gpkg", crs="EPSG:2994")
+    assert len(arrays) == len(expected) == 8
+    for a, line in zip(arrays, expected, strict=True):
+        np.testing.assert_array_equal(a, line.coords)
+    (polygon,) = got["boundary"]
+    (ring,) = read_polygons(project / "outline.gpkg", crs="EPSG:2994")
+    np.testing.assert_array_equal(shapely.get_coordinates(polygon)[:-1], ring.exterior)
+
+
+def test_a_lake_layer_with_levels_must_come_whole(project):
+    lake = shapely.Polygon([(636500, 849100), (636600, 849100), (636600, 849200)])
+    write_vector(project / "hydro.gpkg", [lake], layer="lakes", fields={"z": np.array([410.0])})
+    (found,) = problems_of(stages({"lakes": {"path": "hydro.gpkg", "layer": "lakes"}}), project)
+    assert "hydro.gpkg: layer 'lakes' has a z field (the lake levels)" in found
+    pipeline_from_dict(stages({"lakes": "hydro.gpkg"}), base_dir=project)

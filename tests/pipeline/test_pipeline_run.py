@@ -133,6 +133,41 @@ def test_dem_to_tin(tmp_path, example_pipelines, sample_dem):
     assert (tmp_path / "quicklook.png").stat().st_size > 0
 
 
+def test_breaklines_to_dem(tmp_path, example_pipelines):
+    """The constrained example: every output written; the DEM is nodata outside the
+    bundled boundary and at the breaklines' levels next to them (read back with rasterio,
+    the lines and boundary with pyogrio and shapely); contours are written at every 5 ft."""
+    pyogrio = pytest.importorskip("pyogrio")
+    shapely = pytest.importorskip("shapely")
+
+    result = run_example(example_pipelines / "breaklines_to_dem.toml", tmp_path)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["contours.gpkg", "dem.tif", "hillshade.tif"]
+    samples = example_pipelines.parent / "data_samples"
+    _, _, wkb, (levels,) = pyogrio.raw.read(
+        samples / "autzen_breaklines.gpkg", columns=["elevation"]
+    )
+    lines = shapely.from_wkb(wkb)
+    (outline,) = shapely.from_wkb(pyogrio.raw.read(samples / "autzen_boundary.gpkg")[2])
+    with rasterio.open(tmp_path / "dem.tif") as src:
+        dem = src.read(1).astype(np.float64)
+        rows, cols = np.indices(dem.shape)
+        x, y = (np.asarray(v) for v in src.xy(rows.ravel(), cols.ravel()))
+        assert src.res == (5.0, 5.0) and src.crs.to_epsg() == 2994
+    centres = shapely.points(x, y)
+    inside = shapely.contains_xy(outline, x, y).reshape(dem.shape)
+    edge = (shapely.distance(outline.exterior, centres) < 1e-6).reshape(dem.shape)
+    assert np.isnan(dem[~inside & ~edge]).all() and (~inside).sum() > 100
+    for line, level in zip(lines, levels, strict=True):
+        near = (shapely.distance(line, centres) < 0.25).reshape(dem.shape) & inside
+        near &= ~np.isnan(dem)
+        off = np.abs(dem[near] - level)  # cell centres 0.25 ft off a line on slopes < 1.2
+        assert near.sum() >= 3 and np.median(off) < 0.1 and off.max() < 0.3
+    assert result.counts["vertices"] > result.counts["points_kept"] - result.counts["duplicates"]
+    _, _, _, (elevation,) = pyogrio.raw.read(tmp_path / "contours.gpkg", columns=["elevation"])
+    assert set(levels) <= set(elevation)
+
+
 # ---------------------------------------------------------------------------- failures
 def snapshot(folder: Path) -> dict:
     return {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sorted(folder.iterdir())}

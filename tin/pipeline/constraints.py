@@ -19,6 +19,8 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from tin._files import input_file_problem
 from tin.crs import as_crs
 from tin.errors import ReadError
@@ -90,6 +92,8 @@ def check_sources(key: str, sources: tuple[Any, ...], crs: Any) -> list[str]:
             names = _layers_read(path, source.layer, layers)
             for name in names:
                 problem = _crs_problem(path, name, layers[name].crs, crs)
+                if key == "lakes" and source.layer is not None:
+                    problem = problem or _lake_level_problem(path, name, layers[name].fields)
                 if problem:
                     problems.append(problem)
                     continue
@@ -145,12 +149,41 @@ def _read(key: str, path: Path, layer: str | int | None, crs: Any) -> list[Any]:
 
 def read_constraints(options: dict[str, Any], crs: Any) -> dict[str, Any]:
     """The constraint keyword arguments of :meth:`tin.TIN.from_points` for a validated
-    ``triangulate`` stage's ``options``, read in the points' ``crs``: ``breaklines`` a
-    list of :class:`~tin.io.Polyline`, the others lists of :class:`~tin.io.Polygon`. Keys
-    that are not set are left out."""
+    ``triangulate`` stage's ``options``; keys not set are left out.
+
+    A file without a layer is handed over as its path (the TIN reads every layer in the
+    points' CRS, a lake's level from its ``z`` field). A ``{path, layer}`` is read here
+    in ``crs``: lines as (n, 2) / (n, 3) arrays, polygons as shapely polygons (a lake
+    layer with a ``z`` field is refused during validation: a shapely polygon has no
+    attribute to carry the level)."""
     out: dict[str, Any] = {}
     for key in CONSTRAINT_KEYS:
         sources = options.get(key)
-        if sources:
-            out[key] = [item for s in sources for item in _read(key, s.path, s.layer, crs)]
+        if not sources:
+            continue
+        items: list[Any] = []
+        for source in sources:
+            if source.layer is None:
+                items.append(str(source.path))
+                continue
+            read = _read(key, Path(source.path), source.layer, crs)
+            items.extend(_as_geometry(key, item) for item in read)
+        out[key] = items
     return out
+
+
+def _as_geometry(key: str, item: Any) -> Any:
+    if key in LINE_KEYS:
+        return np.array(item.coords)
+    import shapely
+
+    return shapely.Polygon(item.exterior, item.holes)
+
+
+def _lake_level_problem(path: Path, layer: str, fields: tuple[str, ...]) -> str | None:
+    if "z" not in fields:
+        return None
+    return (
+        f"{path}: layer {layer!r} has a z field (the lake levels), which a chosen layer "
+        "cannot pass on yet; give the lakes in a file of their own, without layer"
+    )
