@@ -222,3 +222,22 @@ def test_dem_follows_hard_breaklines_and_the_boundary(tmp_path, sample_laz):
     away = (shapely.distance(everything, centres).reshape(plain.shape) > 60) & inside
     assert away.sum() > 10_000
     np.testing.assert_array_equal(levee[away], plain[away])
+
+
+def test_tin_stages_documents_the_keys(capsys):
+    assert main(["stages", "triangulate"]) == 0
+    out = capsys.readouterr().out
+    for key in ("breaklines", "boundary", "holes", "lakes"):
+        line = next(line for line in out.splitlines() if line.split()[:1] == [key])
+        assert "path | {path, layer} | [paths or tables]; optional." in line
+
+
+def test_other_methods_are_refused_up_front(tmp_path, sample_laz, no_reading, capsys):
+    out = tmp_path / "dem.tif"
+    code = main(
+        ["dem", str(sample_laz), str(out), "-r", "10", "--method", "natural"]
+        + ["--breaklines", str(BREAKLINES)]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and not out.exists()
+    assert "error: tin dem: --method: method = 'natural' is not available with breaklines" in err

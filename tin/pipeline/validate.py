@@ -598,6 +598,15 @@ def _check_constraints(stages: list[Stage], out: _Collector) -> None:
         given = [k for k in CONSTRAINT_KEYS if stage.options.get(k)]
         if not given:
             continue
+        for writer in stages:
+            method = writer.options.get("method") if writer.type == "write.raster" else None
+            if isinstance(method, str) and method != "linear":
+                out.add(
+                    writer.label,
+                    "method",
+                    f"method = {method!r} is not available with {', '.join(given)} (a "
+                    'constrained TIN is interpolated along its facets): use "linear"',
+                )
         crs = points_crs(reader) if reader is not None else None
         for key in given:
             for problem in check_sources(key, stage.options[key], crs):
