@@ -616,26 +616,43 @@ class ConstrainedMesh(LiftedMesh):
             flat = out.reshape(-1)
             xs = np.broadcast_to(np.asarray(x, dtype=np.float64), full.shape).ravel()
             ys = np.broadcast_to(np.asarray(y, dtype=np.float64), full.shape).ravel()
+            removed = full.ravel()
             for k in miss:
-                flat[k] = self._on_cut(xs[k], ys[k])
+                flat[k] = self._on_cut(int(removed[k]), xs[k], ys[k])
         return out
 
-    def _on_cut(self, x: float, y: float) -> int:
-        """A kept triangle holding (x, y) on its closure, or -1."""
-        xy, t = self.xy, self.triangles
-        near = np.flatnonzero(np.hypot(xy[:, 0] - x, xy[:, 1] - y) == 0.0)
-        cand = np.flatnonzero(np.isin(t, near).any(axis=1)) if near.size else np.zeros(0, int)
-        lo = xy[t].min(axis=1)
-        hi = xy[t].max(axis=1)
-        box = np.flatnonzero((lo[:, 0] <= x) & (hi[:, 0] >= x) & (lo[:, 1] <= y) & (hi[:, 1] >= y))
-        for s in np.concatenate([cand, box]):
-            a, b, c = xy[t[s, 0]], xy[t[s, 1]], xy[t[s, 2]]
-            if (
-                orient2d(a[0], a[1], b[0], b[1], x, y) >= 0
-                and orient2d(b[0], b[1], c[0], c[1], x, y) >= 0
-                and orient2d(c[0], c[1], a[0], a[1], x, y) >= 0
-            ):
-                return int(s)
+    def _fans(self) -> tuple[np.ndarray, np.ndarray]:
+        """(start, triangles): the whole triangulation's triangles around each vertex v
+        are ``triangles[start[v]:start[v + 1]]`` (built once, on the first cut point)."""
+        fans = self.__dict__.get("_fan_index")
+        if fans is None:
+            assert self.locator is not None
+            _, tri, _, _ = self.locator
+            corners = np.asarray(tri, dtype=np.int64).ravel()
+            order = np.argsort(corners, kind="stable")
+            start = np.searchsorted(corners[order], np.arange(int(corners.max()) + 2))
+            fans = (start, order // 3)
+            object.__setattr__(self, "_fan_index", fans)
+        return fans
+
+    def _on_cut(self, removed: int, x: float, y: float) -> int:
+        """A kept triangle holding (x, y) on its closure, or -1. (x, y) was located in the
+        whole triangulation's triangle ``removed``, which the clip left out: the point is
+        on its closure, so a kept triangle holding it shares a vertex with ``removed``."""
+        assert self.locator is not None
+        points, tri, _, full_to_kept = self.locator
+        start, fan = self._fans()
+        for v in tri[removed]:
+            for s in fan[start[v] : start[v + 1]]:
+                if full_to_kept[s] < 0:
+                    continue
+                a, b, c = points[tri[s, 0]], points[tri[s, 1]], points[tri[s, 2]]
+                if (
+                    orient2d(a[0], a[1], b[0], b[1], x, y) >= 0
+                    and orient2d(b[0], b[1], c[0], c[1], x, y) >= 0
+                    and orient2d(c[0], c[1], a[0], a[1], x, y) >= 0
+                ):
+                    return int(full_to_kept[s])
         return -1
 
 
