@@ -53,6 +53,7 @@ if TYPE_CHECKING:
     from tin.delaunay.voronoi import VoronoiDiagram
     from tin.io.points import PointCloud
     from tin.progress import ProgressCallback
+    from tin.surface.simplify import Simplification
 
 __all__ = ["Area", "TIN"]
 
@@ -173,6 +174,7 @@ class TIN:
         self.duplicates_merged = int(np.count_nonzero(kept != np.arange(kept.size)))
         self.duplicate_policy = policy
         self.crs = as_crs(crs)
+        self.simplification: Simplification | None = None
 
     @classmethod
     def from_points(
@@ -536,6 +538,39 @@ class TIN:
 
         sites = np.arange(self.n_vertices)
         return voronoi_cells(self.mesh.xy, self.triangles, self.neighbors, sites, bounds)
+
+    # ------------------------------------------------------------------ simplification
+    def simplify(
+        self,
+        max_error: float,
+        *,
+        max_triangles: int | None = None,
+        max_vertices: int | None = None,
+    ) -> TIN:
+        """A new TIN on a subset of these vertices, within ``max_error`` (z units)
+        vertically of every vertex of this one: greedy insertion (Garland & Heckbert) from
+        the corners of the convex hull, each step inserting the vertex farthest from the
+        surface so far, until none is farther than ``max_error``.
+
+        The result is the Delaunay triangulation of the vertices kept (what
+        :func:`tin.triangulate` gives for them), in this TIN's frame and CRS, and the
+        same for the same input. Its :attr:`max_error` is the bound reached, computed at
+        every vertex of this TIN; ``max_triangles`` / ``max_vertices`` stop it earlier
+        (the bound may then be larger than asked: see ``simplification.stopped_by``).
+        ``ValueError`` for a ``max_error`` that is not a positive number, or a limit below
+        what the hull alone needs (the message gives the smallest possible count); see
+        :mod:`tin.surface.simplify`.
+        """
+        from tin.surface.simplify import simplify
+
+        return simplify(self, max_error, max_triangles, max_vertices)
+
+    @property
+    def max_error(self) -> float | None:
+        """For a TIN made by :meth:`simplify`: the largest vertical distance (z units)
+        between a vertex of the TIN it was made from and this TIN's surface, computed at
+        every such vertex. None for a TIN that was not simplified."""
+        return None if self.simplification is None else self.simplification.max_error
 
     # ------------------------------------------------------------------ meshes
     def to_trimesh(self, offset: Any = None) -> trimesh.Trimesh:

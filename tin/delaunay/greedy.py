@@ -1,0 +1,151 @@
+"""Greedy insertion: the Delaunay triangulation of the fewest points that keep a surface
+within a vertical tolerance (Garland & Heckbert 1995), on this package's own incremental
+kernel (:mod:`tin.delaunay._greedy`).
+
+:func:`greedy_triangulation` is the entry point of :meth:`tin.TIN.simplify` and
+:meth:`tin.TIN.from_raster`: it takes the points, their elevations in a local frame and
+the hull's corners, and returns a :class:`~tin.delaunay.Triangulation` of the points it
+kept (in the order of their rows), the error it certifies and why it stopped.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from tin.delaunay._build import MeshState, _check_size
+from tin.delaunay._dag import no_dag
+from tin.delaunay._finish import _partition_real_first, hull_cycle
+from tin.delaunay._greedy import (
+    ERR_LOCATE,
+    STOP_ERROR,
+    STOP_TRIANGLES,
+    STOP_VERTICES,
+    convex_corners,
+    greedy_insert,
+    renumber_corners,
+)
+from tin.delaunay._symbolic import P_MINUS_1, P_MINUS_2, lex_max_row
+from tin.delaunay.triangulation import Triangulation
+
+__all__ = [
+    "STOP_REASONS",
+    "GreedyResult",
+    "greedy_triangulation",
+    "hull_corners",
+    "mesh_hull_corners",
+]
+
+STOP_REASONS = {STOP_ERROR: "max_error", STOP_TRIANGLES: "max_triangles", STOP_VERTICES: "max_vertices"}
+"""What ``GreedyResult.stopped_by`` says: the tolerance was met, or a count limit came
+first."""
+
+
+class GreedyResult(NamedTuple):
+    """What :func:`greedy_triangulation` returns.
+
+    ``triangulation``: the Delaunay triangulation of ``xy[kept]`` (its row ``i`` is input
+    row ``kept[i]``); ``kept``: the rows kept, sorted; ``order``: the same rows in the
+    order they were inserted (the hull's corners first); ``error``: the largest vertical
+    distance, in the units of ``z`` given, between any row not kept and the triangle that
+    holds it (0.0 if every row is kept); ``stopped_by``: ``"max_error"``,
+    ``"max_triangles"`` or ``"max_vertices"``."""
+
+    triangulation: Triangulation
+    kept: np.ndarray
+    order: np.ndarray
+    error: float
+    stopped_by: str
+
+
+def hull_corners(xy: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """The corners of the convex hull ``ring`` (a CCW cycle of rows of ``xy``, collinear
+    vertices included): the vertices where it turns, found with exact orientations."""
+    return np.asarray(convex_corners(xy, np.ascontiguousarray(ring, dtype=np.int32)))
+
+
+def mesh_hull_corners(xy: np.ndarray, triangles: np.ndarray, neighbors: np.ndarray) -> np.ndarray:
+    """:func:`hull_corners` of the hull of a finished mesh (``triangles`` into ``xy``)."""
+    return hull_corners(xy, hull_cycle(triangles, neighbors))
+
+
+def greedy_triangulation(
+    xy: np.ndarray,
+    local: tuple[np.ndarray, np.ndarray, np.ndarray],
+    corners: np.ndarray,
+    max_error: float,
+    max_triangles: int | None = None,
+    max_vertices: int | None = None,
+) -> GreedyResult:
+    """Greedy insertion of the rows of ``xy`` (n, 2) float64, distinct points.
+
+    ``local`` = (x, y, z) of the same rows in a local frame (where the vertical errors
+    are measured, in the unit of that z); ``corners``: the rows at the corners of their
+    convex hull (:func:`hull_corners`), inserted first; ``max_error`` in the unit of the
+    local z; ``max_triangles``, ``max_vertices``: stop before passing them (checked by
+    the caller against the hull's own counts). Deterministic: no random choice anywhere.
+    """
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    n = xy.shape[0]
+    _check_size(n, False)
+    lx, ly, lz = (np.ascontiguousarray(a, dtype=np.float64) for a in local)
+    p0 = lex_max_row(xy)
+    cap = 2 * n + 1
+    V = np.empty(3 * cap, np.int32)
+    H = np.empty(3 * cap, np.int32)
+    V[0], V[1], V[2] = p0, P_MINUS_2, P_MINUS_1
+    H[0], H[1], H[2] = -1, -1, -1
+    status, stop, order, n_kept, n_slots, _, worst = greedy_insert(
+        xy,
+        lx,
+        ly,
+        lz,
+        np.ascontiguousarray(corners, dtype=np.int32),
+        p0,
+        float(max_error),
+        int(max_triangles or 0),
+        int(max_vertices or 0),
+        V,
+        H,
+        no_dag(),
+    )
+    if status == ERR_LOCATE:
+        raise RuntimeError(
+            f"internal error: greedy insertion could not place row {stop}; please report this input"
+        )
+    order = np.array(order[:n_kept])
+    kept = np.sort(order)
+    new_id = np.full(n, -1, np.int32)
+    new_id[kept] = np.arange(kept.size, dtype=np.int32)
+    renumber_corners(V, 3 * n_slots, new_id)
+    k = kept.size
+    sub_xy = np.ascontiguousarray(xy[kept])
+    state = MeshState(
+        sub_xy,
+        k,
+        V,
+        H,
+        n_slots,
+        0,
+        int(new_id[p0]),
+        False,
+        no_dag(),
+        0,
+        np.full(k, -1, np.int32),
+        np.arange(k, dtype=np.int32),
+        0,
+        None,
+        0,
+    )
+    state.m = _partition_real_first(V, H, 0, n_slots, False, state.dag, np.empty(0, np.int32))
+    tri = Triangulation(
+        state.points_view(),
+        state.triangles_view(),
+        state.duplicates_view(),
+        state.stats(),
+        "walk",
+        0,
+        state,
+    )
+    return GreedyResult(tri, kept, order, float(worst), STOP_REASONS[int(stop)])
