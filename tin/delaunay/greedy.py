@@ -18,6 +18,7 @@ from tin.delaunay._build import MeshState, _check_size
 from tin.delaunay._dag import no_dag
 from tin.delaunay._finish import _partition_real_first, hull_cycle
 from tin.delaunay._greedy import (
+    greedy_grid,
     ERR_LOCATE,
     STOP_ERROR,
     STOP_TRIANGLES,
@@ -91,11 +92,7 @@ def greedy_triangulation(
     _check_size(n, False)
     lx, ly, lz = (np.ascontiguousarray(a, dtype=np.float64) for a in local)
     p0 = lex_max_row(xy)
-    cap = 2 * n + 1
-    V = np.empty(3 * cap, np.int32)
-    H = np.empty(3 * cap, np.int32)
-    V[0], V[1], V[2] = p0, P_MINUS_2, P_MINUS_1
-    H[0], H[1], H[2] = -1, -1, -1
+    V, H = _fresh_mesh(n, p0, 2 * n + 1)
     status, stop, order, n_kept, n_slots, _, worst = greedy_insert(
         xy,
         lx,
@@ -110,6 +107,23 @@ def greedy_triangulation(
         H,
         no_dag(),
     )
+    return _result(xy, p0, V, H, status, stop, order, n_kept, n_slots, worst)
+
+
+def _result(
+    xy: np.ndarray,
+    p0: int,
+    V: np.ndarray,
+    H: np.ndarray,
+    status: int,
+    stop: int,
+    order: np.ndarray,
+    n_kept: int,
+    n_slots: int,
+    worst: float,
+) -> GreedyResult:
+    """The kernel's mesh as a Triangulation of the rows kept (renumbered in row order)."""
+    n = xy.shape[0]
     if status == ERR_LOCATE:
         raise RuntimeError(
             f"internal error: greedy insertion could not place row {stop}; please report this input"
@@ -149,3 +163,48 @@ def greedy_triangulation(
         state,
     )
     return GreedyResult(tri, kept, order, float(worst), STOP_REASONS[int(stop)])
+
+
+def _fresh_mesh(n: int, p0: int, slots: int) -> tuple[np.ndarray, np.ndarray]:
+    """Corner arrays for ``slots`` slots, the outer triangle p0 p-1 p-2 in slot 0."""
+    V = np.empty(3 * slots, np.int32)
+    H = np.empty(3 * slots, np.int32)
+    V[0], V[1], V[2] = p0, P_MINUS_2, P_MINUS_1
+    H[0], H[1], H[2] = -1, -1, -1
+    return V, H
+
+
+def greedy_grid_triangulation(
+    xy: np.ndarray,
+    z: np.ndarray,
+    ncols: int,
+    max_error: float,
+    max_triangles: int | None = None,
+    max_vertices: int | None = None,
+) -> GreedyResult:
+    """:func:`greedy_triangulation` of the cells of a full north-up grid of ``ncols``
+    columns, scanned on the grid (no buckets, no full triangulation): ``xy`` (n, 2) the
+    cell centres in row-major order (row 0 at the top), ``z`` (n,) their values in local
+    units. Starts from the four corner cells."""
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    n = xy.shape[0]
+    _check_size(n, False)
+    nrows = n // ncols
+    # the top-right cell is the lexicographically highest (largest y, then x): p0
+    p0 = ncols - 1
+    corners = np.array([p0, 0, (nrows - 1) * ncols, n - 1], np.int32)
+    slots = 2 * (n if max_vertices is None else min(n, max_vertices)) + 1
+    V, H = _fresh_mesh(n, p0, slots)
+    status, stop, order, n_kept, n_slots, _, worst = greedy_grid(
+        xy,
+        np.ascontiguousarray(z, dtype=np.float64),
+        ncols,
+        corners,
+        float(max_error),
+        int(max_triangles or 0),
+        int(max_vertices or 0),
+        V,
+        H,
+        no_dag(),
+    )
+    return _result(xy, p0, V, H, status, stop, order, n_kept, n_slots, worst)
