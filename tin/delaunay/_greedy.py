@@ -328,7 +328,7 @@ def greedy_insert(xy, lx, ly, lz, seeds, p0, max_err, max_tri, max_vert, V, H, d
             px = xy[p, 0]
             py = xy[p, 1]
             found = -1
-            for step in range(k):
+            for _step in range(k):
                 cc = star_c[j]
                 vi = V[_next(cc)]
                 vj = V[_prev(cc)]

@@ -18,12 +18,12 @@ from tin.delaunay._build import MeshState, _check_size
 from tin.delaunay._dag import no_dag
 from tin.delaunay._finish import _partition_real_first, hull_cycle
 from tin.delaunay._greedy import (
-    greedy_grid,
     ERR_LOCATE,
     STOP_ERROR,
     STOP_TRIANGLES,
     STOP_VERTICES,
     convex_corners,
+    greedy_grid,
     greedy_insert,
     renumber_corners,
 )
@@ -38,7 +38,11 @@ __all__ = [
     "mesh_hull_corners",
 ]
 
-STOP_REASONS = {STOP_ERROR: "max_error", STOP_TRIANGLES: "max_triangles", STOP_VERTICES: "max_vertices"}
+STOP_REASONS = {
+    STOP_ERROR: "max_error",
+    STOP_TRIANGLES: "max_triangles",
+    STOP_VERTICES: "max_vertices",
+}
 """What ``GreedyResult.stopped_by`` says: the tolerance was met, or a count limit came
 first."""
 

@@ -563,7 +563,10 @@ class TIN:
         """
         from tin.surface.simplify import simplify
 
-        return simplify(self, max_error, max_triangles, max_vertices)
+        triangulation, z, record = simplify(self, max_error, max_triangles, max_vertices)
+        out = TIN(triangulation, z, crs=self.crs, frame=self.frame)
+        out.simplification = record
+        return out
 
     @property
     def max_error(self) -> float | None:

@@ -23,6 +23,7 @@ import numpy as np
 from tin._checks import real_number
 
 if TYPE_CHECKING:
+    from tin.delaunay import Triangulation
     from tin.surface.model import TIN
 
 __all__ = ["Simplification", "check_limits", "simplify"]
@@ -78,10 +79,10 @@ def simplify(
     max_error: float,
     max_triangles: int | None = None,
     max_vertices: int | None = None,
-) -> TIN:
-    """The TIN of :meth:`tin.TIN.simplify`: see there."""
+) -> tuple[Triangulation, np.ndarray, Simplification]:
+    """What :meth:`tin.TIN.simplify` builds its TIN from: the triangulation of the kept
+    vertices, their z, and the :class:`Simplification` record."""
     from tin.delaunay.greedy import greedy_triangulation, mesh_hull_corners
-    from tin.surface.model import TIN
 
     if tin.triangulation.segments.shape[0]:
         raise ValueError(
@@ -101,8 +102,5 @@ def simplify(
         triangles,
         vertices,
     )
-    out = TIN(result.triangulation, mesh.z[result.kept], crs=tin.crs, frame=tin.frame)
-    out.simplification = Simplification(
-        result.error / z_scale, error, result.stopped_by, tin.n_vertices
-    )
-    return out
+    record = Simplification(result.error / z_scale, error, result.stopped_by, tin.n_vertices)
+    return result.triangulation, mesh.z[result.kept], record
