@@ -189,3 +189,56 @@ def test_hypothesis_terrains(case):
     again = source.simplify(max_error)
     assert np.array_equal(again.vertices, simple.vertices)
     assert np.array_equal(again.triangles, simple.triangles)
+
+
+# ---------------------------------------------------------------------------- from_raster
+def _raster(n_rows: int, n_cols: int, seed: int = 0) -> tin.Raster:
+    from affine import Affine
+
+    rng = np.random.default_rng(seed)
+    r, c = np.mgrid[0:n_rows, 0:n_cols]
+    data = 10 * np.sin(c / 7.0) * np.cos(r / 5.0) + rng.normal(0, 0.2, (n_rows, n_cols))
+    return tin.Raster(data, Affine(2.0, 0, 636000.0, 0, -2.0, 850000.0), crs="EPSG:26910")
+
+
+def test_from_raster_full_grid_equals_simplify_of_the_full_tin():
+    grid = _raster(40, 55)
+    full = tin.TIN.from_raster(grid)
+    assert full.n_vertices == 40 * 55 and full.max_error is None
+    direct = tin.TIN.from_raster(grid, 0.3)
+    via_full = full.simplify(0.3)
+    # the grid scan keeps the same vertices, in the same mesh, as the point kernel
+    assert _triangle_set(direct.vertices, direct.triangles) == _triangle_set(
+        via_full.vertices, via_full.triangles
+    )
+    assert direct.max_error == pytest.approx(via_full.max_error, rel=1e-9)
+    assert _measured_error(full, direct) == pytest.approx(direct.max_error, rel=1e-9)
+    assert direct.max_error <= 0.3 and direct.crs == full.crs
+    xy = direct.vertices[:, :2]
+    assert _triangle_set(xy, direct.triangles) == _triangle_set(xy, tin.triangulate(xy).triangles)
+
+
+def test_from_raster_autzen_dem_with_nodata(sample_dem):
+    full = tin.TIN.from_raster(sample_dem)
+    valid = read_raster_points(sample_dem)
+    assert full.n_vertices == valid.xyz.shape[0]
+    simple = tin.TIN.from_raster(sample_dem, 0.5)
+    assert simple.simplification.source_vertices == full.n_vertices
+    assert _measured_error(full, simple) == pytest.approx(simple.max_error, rel=1e-9, abs=1e-9)
+    assert simple.max_error <= 0.5 and simple.n_vertices < full.n_vertices
+    by_tri = tin.TIN.from_raster(sample_dem, 0.01, max_triangles=200)
+    assert by_tri.n_triangles <= 200 and by_tri.simplification.stopped_by == "max_triangles"
+
+
+def test_from_raster_errors():
+    grid = _raster(6, 6)
+    with pytest.raises(ValueError, match="max_error"):
+        tin.TIN.from_raster(grid, 0)
+    with pytest.raises(ValueError, match="smallest possible max_triangles is 2"):
+        tin.TIN.from_raster(grid, 0.1, max_triangles=1)
+    sparse = tin.Raster(np.full((4, 4), np.nan), grid.transform)
+    sparse.data[0, 0] = sparse.data[2, 3] = 1.0
+    with pytest.raises(tin.DegenerateInputError, match="2 valid cell"):
+        tin.TIN.from_raster(sparse, 0.5)
+    with pytest.raises(TypeError, match="DEM path or a tin.Raster"):
+        tin.TIN.from_raster(42, 0.5)

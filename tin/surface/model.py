@@ -214,6 +214,42 @@ class TIN:
             frame=frame,
         )
 
+    @classmethod
+    def from_raster(
+        cls,
+        source: str | os.PathLike[str] | Raster,
+        max_error: float | None = None,
+        *,
+        max_triangles: int | None = None,
+        max_vertices: int | None = None,
+        crs: Any = None,
+    ) -> TIN:
+        """A TIN of the cell centres of a DEM (a GeoTIFF path or a :class:`tin.Raster`),
+        nodata cells left out; ``crs`` for a file without one.
+
+        With ``max_error`` (and optionally ``max_triangles`` / ``max_vertices``, as in
+        :meth:`simplify`) it is simplified while it is built, without a TIN of every cell
+        first; :attr:`max_error` is then the bound certified at every valid cell. The TIN
+        spans the convex hull of the valid cells (see :mod:`tin.surface.dem`).
+        """
+        from tin.surface.dem import dem_grid, dem_triangulation
+
+        grid = dem_grid(source, crs)
+        if max_error is None:
+            if max_triangles is not None or max_vertices is not None:
+                raise ValueError("max_triangles and max_vertices need max_error")
+            valid = ~np.isnan(grid.data)
+            x, y = grid.cell_centers()
+            r, c = np.nonzero(valid)
+            xyz = np.column_stack([x[c], y[r], grid.data[valid]])
+            return cls.from_points(xyz, crs=grid.crs)
+        triangulation, z, frame, record = dem_triangulation(
+            grid, max_error, max_triangles, max_vertices
+        )
+        out = cls(triangulation, z, crs=grid.crs, frame=frame)
+        out.simplification = record
+        return out
+
     @staticmethod
     def _check_z(z: ArrayLike, n: int) -> np.ndarray:
         if np.iscomplexobj(z):
