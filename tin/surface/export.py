@@ -1,4 +1,5 @@
-"""Mesh export of a TIN: a :class:`trimesh.Trimesh`, binary PLY and Wavefront OBJ files.
+"""Mesh export of a TIN: a :class:`trimesh.Trimesh`, binary PLY, Wavefront OBJ and glTF
+binary (GLB) files.
 
 Coordinates and ``offset``
 --------------------------
@@ -21,6 +22,15 @@ as float32, which rounds projected coordinates to centimetres or worse (636001.7
 636001.75), so the PLY is written here directly; trimesh and other PLY readers load it.
 OBJ files hold positions and faces only, written by trimesh with enough decimals to
 reproduce every float64 coordinate.
+
+GLB files (glTF 2.0 binary, for web viewers and Blender) store float32 positions, so
+they are always written relative to an origin: ``offset=None`` means ``"origin"`` there
+(the TIN's ``(x0, y0, 0)``). glTF is y-up: a vertex ``(x, y, z)`` is stored as ``(x - ox,
+z - oz, -(y - oy))`` (a rotation: the faces stay counter-clockwise seen from above, their
+normals point to +y). The scene's ``extras`` (trimesh's ``Scene.metadata``) hold
+``{"tin": {"origin": [ox, oy, oz], "axes": "x, z, -y", "crs": WKT or null}}`` plus
+``"max_error"`` for a simplified TIN: ``x = X + ox``, ``y = oy - Z``, ``z = Y + oz``.
+UTM-sized coordinates then keep about 1 mm of precision over a 16 km extent.
 """
 
 from __future__ import annotations
@@ -40,9 +50,19 @@ if TYPE_CHECKING:
 
     from tin.surface.model import TIN
 
-__all__ = ["EXPORT_FORMATS", "export", "resolve_offset", "to_trimesh", "write_ply"]
+__all__ = [
+    "EXPORT_FORMATS",
+    "GLB_AXES",
+    "export",
+    "glb_bytes",
+    "resolve_offset",
+    "to_trimesh",
+    "write_ply",
+]
 
-EXPORT_FORMATS = (".ply", ".obj")
+EXPORT_FORMATS = (".ply", ".obj", ".glb")
+
+GLB_AXES = "x, z, -y"  # how a glTF position (X, Y, Z) maps to the TIN's axes
 
 
 def resolve_offset(tin: TIN, offset: Any) -> np.ndarray:
@@ -96,7 +116,8 @@ def to_trimesh(tin: TIN, offset: Any = None) -> trimesh.Trimesh:
 def export(
     tin: TIN, path: str | os.PathLike[str], offset: Any = None, *, overwrite: bool = False
 ) -> Path:
-    """Write the TIN to ``path`` (``.ply`` or ``.obj``, chosen by suffix); return the path.
+    """Write the TIN to ``path`` (``.ply``, ``.obj`` or ``.glb``, chosen by suffix); return
+    the path.
 
     The file is written to a temporary file in the same folder and renamed when complete.
     """
@@ -107,13 +128,43 @@ def export(
             f"cannot export {str(path)!r}: the suffix must be one of "
             f"{EXPORT_FORMATS}, got {path.suffix!r}"
         )
+    if suffix == ".glb" and offset is None:
+        offset = "origin"  # float32 positions: never absolute UTM values
     shift = resolve_offset(tin, offset)
     with atomic_output(path, overwrite=overwrite) as tmp:
         if suffix == ".ply":
             _write_ply(tin, tmp, shift)
+        elif suffix == ".glb":
+            _write_glb(tin, tmp, shift)
         else:
             _write_obj(tin, tmp, shift)
     return path
+
+
+def glb_bytes(tin: TIN, shift: np.ndarray) -> bytes:
+    """The GLB file of the module notes, ``shift`` (3,) the origin subtracted."""
+    import trimesh
+    from trimesh.exchange.gltf import export_glb
+
+    local = tin.vertices - shift
+    positions = np.column_stack([local[:, 0], local[:, 2], -local[:, 1]])
+    mesh = trimesh.Trimesh(vertices=positions, faces=tin.triangles, process=False, validate=False)
+    scene = trimesh.Scene(mesh)
+    info: dict[str, Any] = {
+        "origin": [float(v) for v in shift],
+        "axes": GLB_AXES,
+        "crs": tin.crs.to_wkt() if tin.crs is not None else None,
+    }
+    if tin.max_error is not None:
+        info["max_error"] = tin.max_error
+    scene.metadata["tin"] = info
+    data: bytes = export_glb(scene, include_normals=False)
+    return data
+
+
+def _write_glb(tin: TIN, path: Path, shift: np.ndarray) -> None:
+    with open(path, "wb") as f:
+        f.write(glb_bytes(tin, shift))
 
 
 def ascii_wkt(crs: pyproj.CRS) -> str:

@@ -620,9 +620,11 @@ class TIN:
     def export(
         self, path: str | os.PathLike[str], offset: Any = None, *, overwrite: bool = False
     ) -> Path:
-        """Write a binary ``.ply`` (with elevation, slope and aspect) or an ``.obj``.
+        """Write a binary ``.ply`` (with elevation, slope and aspect), an ``.obj`` or a
+        glTF binary ``.glb`` (y-up, float32, relative to an origin kept in its extras).
 
-        ``offset=None`` writes coordinates at full precision; ``"origin"`` or ``(ox, oy, oz)``
-        shifts them and records the offset in the file (see :mod:`tin.surface.export`).
+        ``offset=None`` writes coordinates at full precision (a ``.glb``: relative to the
+        TIN's origin); ``"origin"`` or ``(ox, oy, oz)`` shifts them and records the offset
+        in the file (see :mod:`tin.surface.export`).
         """
         return export.export(self, path, offset=offset, overwrite=overwrite)
