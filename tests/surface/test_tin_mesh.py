@@ -77,7 +77,7 @@ def test_obj_round_trip(tin, tmp_path, offset):
 
 
 def test_export_errors(tin, tmp_path):
-    with pytest.raises(ValueError, match=r"suffix must be one of \('.ply', '.obj'\)"):
+    with pytest.raises(ValueError, match=r"suffix must be one of \('.ply', '.obj', '.glb'\)"):
         tin.export(tmp_path / "tin.stl")
     with pytest.raises(ValueError, match="offset must be None, 'origin'"):
         tin.export(tmp_path / "tin.ply", offset="centre")

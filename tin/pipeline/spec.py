@@ -656,12 +656,12 @@ STAGES: dict[str, StageSpec] = {
         StageSpec(
             "write.mesh",
             "write",
-            "the TIN as a PLY or OBJ mesh",
+            "the TIN as a PLY, OBJ or GLB mesh",
             _opts(
                 path=Option(
                     string,
                     REQUIRED,
-                    "output .ply/.obj (relative to output_dir)",
+                    "output .ply/.obj/.glb (relative to output_dir)",
                     path="output",
                     suffixes=EXPORT_FORMATS,
                 ),
