@@ -53,6 +53,7 @@ if TYPE_CHECKING:
     from tin.delaunay.voronoi import VoronoiDiagram
     from tin.io.points import PointCloud
     from tin.progress import ProgressCallback
+    from tin.surface.simplify import Simplification
 
 __all__ = ["Area", "TIN"]
 
@@ -173,6 +174,7 @@ class TIN:
         self.duplicates_merged = int(np.count_nonzero(kept != np.arange(kept.size)))
         self.duplicate_policy = policy
         self.crs = as_crs(crs)
+        self.simplification: Simplification | None = None
 
     @classmethod
     def from_points(
@@ -249,6 +251,42 @@ class TIN:
             origin=origin,
             frame=frame,
         )
+
+    @classmethod
+    def from_raster(
+        cls,
+        source: str | os.PathLike[str] | Raster,
+        max_error: float | None = None,
+        *,
+        max_triangles: int | None = None,
+        max_vertices: int | None = None,
+        crs: Any = None,
+    ) -> TIN:
+        """A TIN of the cell centres of a DEM (a GeoTIFF path or a :class:`tin.Raster`),
+        nodata cells left out; ``crs`` for a file without one.
+
+        With ``max_error`` (and optionally ``max_triangles`` / ``max_vertices``, as in
+        :meth:`simplify`) it is simplified while it is built, without a TIN of every cell
+        first; :attr:`max_error` is then the bound certified at every valid cell. The TIN
+        spans the convex hull of the valid cells (see :mod:`tin.surface.dem`).
+        """
+        from tin.surface.dem import dem_grid, dem_triangulation
+
+        grid = dem_grid(source, crs)
+        if max_error is None:
+            if max_triangles is not None or max_vertices is not None:
+                raise ValueError("max_triangles and max_vertices need max_error")
+            valid = ~np.isnan(grid.data)
+            x, y = grid.cell_centers()
+            r, c = np.nonzero(valid)
+            xyz = np.column_stack([x[c], y[r], grid.data[valid]])
+            return cls.from_points(xyz, crs=grid.crs)
+        triangulation, z, frame, record = dem_triangulation(
+            grid, max_error, max_triangles, max_vertices
+        )
+        out = cls(triangulation, z, crs=grid.crs, frame=frame)
+        out.simplification = record
+        return out
 
     @staticmethod
     def _check_z(z: ArrayLike, n: int) -> np.ndarray:
@@ -611,6 +649,42 @@ class TIN:
         sites = np.arange(self.n_vertices)
         return voronoi_cells(self.mesh.xy, self.triangles, self.neighbors, sites, bounds)
 
+    # ------------------------------------------------------------------ simplification
+    def simplify(
+        self,
+        max_error: float,
+        *,
+        max_triangles: int | None = None,
+        max_vertices: int | None = None,
+    ) -> TIN:
+        """A new TIN on a subset of these vertices, within ``max_error`` (z units)
+        vertically of every vertex of this one: greedy insertion (Garland & Heckbert) from
+        the corners of the convex hull, each step inserting the vertex farthest from the
+        surface so far, until none is farther than ``max_error``.
+
+        The result is the Delaunay triangulation of the vertices kept (what
+        :func:`tin.triangulate` gives for them), in this TIN's frame and CRS, and the
+        same for the same input. Its :attr:`max_error` is the bound reached, computed at
+        every vertex of this TIN; ``max_triangles`` / ``max_vertices`` stop it earlier
+        (the bound may then be larger than asked: see ``simplification.stopped_by``).
+        ``ValueError`` for a ``max_error`` that is not a positive number, or a limit below
+        what the hull alone needs (the message gives the smallest possible count); see
+        :mod:`tin.surface.simplify`.
+        """
+        from tin.surface.simplify import simplify
+
+        triangulation, z, record = simplify(self, max_error, max_triangles, max_vertices)
+        out = TIN(triangulation, z, crs=self.crs, frame=self.frame)
+        out.simplification = record
+        return out
+
+    @property
+    def max_error(self) -> float | None:
+        """For a TIN made by :meth:`simplify`: the largest vertical distance (z units)
+        between a vertex of the TIN it was made from and this TIN's surface, computed at
+        every such vertex. None for a TIN that was not simplified."""
+        return None if self.simplification is None else self.simplification.max_error
+
     # ------------------------------------------------------------------ meshes
     def to_trimesh(self, offset: Any = None) -> trimesh.Trimesh:
         """The TIN as a :class:`trimesh.Trimesh`; see :mod:`tin.surface.export` for
@@ -620,9 +694,11 @@ class TIN:
     def export(
         self, path: str | os.PathLike[str], offset: Any = None, *, overwrite: bool = False
     ) -> Path:
-        """Write a binary ``.ply`` (with elevation, slope and aspect) or an ``.obj``.
+        """Write a binary ``.ply`` (with elevation, slope and aspect), an ``.obj`` or a
+        glTF binary ``.glb`` (y-up, float32, relative to an origin kept in its extras).
 
-        ``offset=None`` writes coordinates at full precision; ``"origin"`` or ``(ox, oy, oz)``
-        shifts them and records the offset in the file (see :mod:`tin.surface.export`).
+        ``offset=None`` writes coordinates at full precision (a ``.glb``: relative to the
+        TIN's origin); ``"origin"`` or ``(ox, oy, oz)`` shifts them and records the offset
+        in the file (see :mod:`tin.surface.export`).
         """
         return export.export(self, path, offset=offset, overwrite=overwrite)
