@@ -265,3 +265,23 @@ def test_equals_startinpy_on_the_terrain_sample(ours, theirs):
     ref = np.asarray(dt.interpolate({"method": theirs}, q - corner))
     assert np.isfinite(mine).all()
     assert np.abs(mine - ref).max() <= 1e-9
+
+
+@pytest.mark.parametrize("method", ["natural", "laplace"])
+def test_cavities_longer_than_the_scratch_lists(method):
+    """Points on a circle: a query inside has 40 to 300 natural neighbours and a cavity
+    of as many triangles, more than the first scratch lists hold (32 neighbours, 64
+    triangles), so the query runs again with longer ones. On main that second run saw
+    the first run's stamps and gave NaN (40 points) or garbage; now it reproduces the
+    plane, at points and on raster cells."""
+    for n in (40, 100, 300):
+        a = np.arange(n) * 2 * np.pi / n
+        xy = np.round(np.column_stack([np.cos(a), np.sin(a)]) * 10.0, 6)
+        surface = tin.TIN.from_points(np.column_stack([xy, _plane(xy)]))
+        q = np.array([[0.01, 0.02], [0.3, -0.2], [-2.0, 1.5]])
+        value = surface.interpolate(q[:, 0], q[:, 1], method)
+        assert np.abs(value - _plane(q)).max() <= 1e-9, (n, value)
+        raster = surface.rasterize(1.0, bounds=(-3.0, -3.0, 3.0, 3.0), method=method)
+        cx, cy = np.meshgrid(np.arange(6) - 2.5, 2.5 - np.arange(6))
+        expect = _plane(np.column_stack([cx.ravel(), cy.ravel()])).reshape(6, 6)
+        assert np.abs(raster.data - expect).max() <= 1e-9, n

@@ -102,12 +102,17 @@ def _holds(x, y, triangles, circles, u, qx, qy):
 
 
 FULL = -1  # a scratch list is full: the caller doubles it and runs the query again
+MARK = -2  # ``mark`` is not allocated yet: the caller allocates it and runs the query again
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
 def _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity):
     """Triangles whose circumcircle holds q strictly, from t0 (always in), into
-    ``cavity``; their count, or FULL. Members get ``mark[t] = stamp``."""
+    ``cavity`` (in the order of a breadth-first search from t0); their count, or FULL
+    (or MARK when ``mark`` is empty: the caller allocates it). Members get
+    ``mark[t] = stamp``."""
+    if mark.shape[0] == 0:
+        return MARK
     cavity[0] = t0
     mark[t0] = stamp
     n = 1
@@ -226,30 +231,43 @@ def _weights(
 def _one_query(
     x, y, z, triangles, neighbors, circles, t0, qx, qy, method, stamp, mark, cavity, lists
 ):
-    """Natural-neighbour value at (qx, qy) in triangle t0, and whether a scratch list
-    was too short (the value is then to be recomputed with longer lists, see
-    :func:`_lists`). NaN on the hull boundary (the cell would be unbounded), left to the
-    caller."""
+    """Natural-neighbour value at (qx, qy) in triangle t0, and 0, or FULL when a
+    scratch list was too short, or MARK when the cavity needs ``mark`` (the value is
+    then to be recomputed, see :func:`_retry`). NaN on the hull boundary (the cell
+    would be unbounded), left to the caller."""
     for k in range(3):
         v = triangles[t0, k]
         if x[v] == qx and y[v] == qy:
-            return z[v], False
+            return z[v], 0
     n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity)
-    if n == FULL:
-        return np.nan, True
+    if n < 0:
+        return np.nan, n
     nbrs, weight, g = lists
     count = _weights(x, y, triangles, neighbors, circles, mark, nbrs, weight, g, n, cavity,
         qx, qy, method, stamp)  # fmt: skip
     if count == FULL:
-        return np.nan, True
+        return np.nan, FULL
     total = 0.0
     value = 0.0
     for i in range(count):
         total += weight[i]
         value += weight[i] * z[nbrs[i]]
     if total > 0.0 and np.isfinite(total) and np.isfinite(value):
-        return value / total, False
-    return np.nan, False
+        return value / total, 0
+    return np.nan, 0
+
+
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _retry(status, m, mark, cavity, lists):
+    """Scratch for running a query again after ``status`` (FULL: longer lists; MARK: a
+    ``mark`` array for m triangles). ``mark`` is always new: the failed run may have
+    stamped triangles with the query's stamp, which the next run must not see."""
+    if status == FULL:
+        cavity = np.empty(2 * cavity.size, dtype=np.int64)
+        lists = _lists(2 * lists[0].size)
+    if status == MARK or mark.shape[0] > 0:
+        mark = np.full(m, -1, dtype=np.int64)
+    return mark, cavity, lists
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
@@ -269,20 +287,19 @@ def natural_values(x, y, z, triangles, neighbors, circles, where, qx, qy, method
     gets its z; one on the hull boundary gets NaN and is left to the caller."""
     nq = qx.shape[0]
     for chunk in numba.prange(n_chunks):
-        mark = np.full(triangles.shape[0], -1, dtype=np.int64)
+        mark = np.empty(0, dtype=np.int64)  # allocated by the first large cavity
         cavity = np.empty(64, dtype=np.int64)
         lists = _lists(32)
         for i in range(chunk * nq // n_chunks, (chunk + 1) * nq // n_chunks):
             if where[i] < 0:
                 out[i] = np.nan
                 continue
-            full = True
-            while full:
-                out[i], full = _one_query(x, y, z, triangles, neighbors, circles, where[i], qx[i],
-                    qy[i], method, i, mark, cavity, lists)  # fmt: skip
-                if full:
-                    cavity = np.empty(2 * cavity.size, dtype=np.int64)
-                    lists = _lists(2 * lists[0].size)
+            status = FULL
+            while status != 0:
+                out[i], status = _one_query(x, y, z, triangles, neighbors, circles, where[i],
+                    qx[i], qy[i], method, i, mark, cavity, lists)  # fmt: skip
+                if status != 0:
+                    mark, cavity, lists = _retry(status, triangles.shape[0], mark, cavity, lists)
     return out
 
 
@@ -297,7 +314,7 @@ def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, 
     left, top, xres, yres, row_off, col_off = grid
     rows, cols = owner.shape
     for band in numba.prange(n_bands):
-        mark = np.full(triangles.shape[0], -1, dtype=np.int64)
+        mark = np.empty(0, dtype=np.int64)  # allocated by the first large cavity
         cavity = np.empty(64, dtype=np.int64)
         lists = _lists(32)
         for i in range(band * rows // n_bands, (band + 1) * rows // n_bands):
@@ -306,13 +323,13 @@ def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, 
                 if owner[i, j] < 0:
                     continue
                 cx = left + (j + col_off + 0.5) * xres
-                full = True
-                while full:
-                    out[i, j], full = _one_query(x, y, z, triangles, neighbors, circles,
+                status = FULL
+                while status != 0:
+                    out[i, j], status = _one_query(x, y, z, triangles, neighbors, circles,
                         owner[i, j], cx, cy, method, i * cols + j, mark, cavity, lists)  # fmt: skip
-                    if full:
-                        cavity = np.empty(2 * cavity.size, dtype=np.int64)
-                        lists = _lists(2 * lists[0].size)
+                    if status != 0:
+                        m = triangles.shape[0]
+                        mark, cavity, lists = _retry(status, m, mark, cavity, lists)
     return out
 
 
@@ -332,7 +349,7 @@ def coordinates(x, y, triangles, neighbors, circles, t0, qx, qy, method):
         nbrs, weight, g = _lists(size)
         n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, 0, cavity)
         count = FULL
-        if n != FULL:
+        if n >= 0:
             count = _weights(x, y, triangles, neighbors, circles, mark, nbrs, weight, g, n,
                 cavity, qx, qy, method, 0)  # fmt: skip
         if count != FULL:
@@ -344,11 +361,15 @@ def coordinates(x, y, triangles, neighbors, circles, t0, qx, qy, method):
 
 @numba.njit(cache=True, error_model="numpy")
 def _cell_cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity):
-    """:func:`_cavity`, its buffer doubled until it fits; the count and the buffer."""
+    """:func:`_cavity`, its buffer doubled until it fits; the count and the buffer.
+    ``mark`` has a slot per triangle; a run cut short (FULL) leaves its stamps there,
+    so they are cleared before the next."""
     while True:
         n = _cavity(x, y, triangles, neighbors, circles, t0, qx, qy, mark, stamp, cavity)
-        if n != FULL:
+        if n >= 0:
             return n, cavity
+        for c in range(cavity.shape[0]):
+            mark[cavity[c]] = -1
         cavity = np.empty(2 * cavity.size, dtype=np.int64)
 
 
