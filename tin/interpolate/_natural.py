@@ -303,6 +303,14 @@ def natural_values(x, y, z, triangles, neighbors, circles, where, qx, qy, method
     return out
 
 
+BLOCK_COLUMNS = 32
+""":func:`natural_window` takes a band's cells in blocks of this many columns (all its
+rows of one block, then the next block): the cavities of a cell and of the cell below
+share triangles, which are then still in cache (raster order visits 1000 other cells
+between the two on a 1000-column grid). Every cell's value is its own, so the order
+does not change a bit."""
+
+
 @numba.njit(parallel=True, cache=True, error_model="numpy")
 def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, out, n_bands):
     """Natural-neighbour values at the cell centres of a raster window, in raster order.
@@ -317,19 +325,21 @@ def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, 
         mark = np.empty(0, dtype=np.int64)  # allocated by the first large cavity
         cavity = np.empty(64, dtype=np.int64)
         lists = _lists(32)
-        for i in range(band * rows // n_bands, (band + 1) * rows // n_bands):
-            cy = top + (i + row_off + 0.5) * -yres
-            for j in range(cols):
-                if owner[i, j] < 0:
-                    continue
-                cx = left + (j + col_off + 0.5) * xres
-                status = FULL
-                while status != 0:
-                    out[i, j], status = _one_query(x, y, z, triangles, neighbors, circles,
-                        owner[i, j], cx, cy, method, i * cols + j, mark, cavity, lists)  # fmt: skip
-                    if status != 0:
-                        m = triangles.shape[0]
-                        mark, cavity, lists = _retry(status, m, mark, cavity, lists)
+        for j0 in range(0, cols, BLOCK_COLUMNS):
+            for i in range(band * rows // n_bands, (band + 1) * rows // n_bands):
+                cy = top + (i + row_off + 0.5) * -yres
+                for j in range(j0, min(j0 + BLOCK_COLUMNS, cols)):
+                    if owner[i, j] < 0:
+                        continue
+                    cx = left + (j + col_off + 0.5) * xres
+                    status = FULL
+                    while status != 0:
+                        stamp = i * cols + j
+                        out[i, j], status = _one_query(x, y, z, triangles, neighbors, circles,
+                            owner[i, j], cx, cy, method, stamp, mark, cavity, lists)  # fmt: skip
+                        if status != 0:
+                            m = triangles.shape[0]
+                            mark, cavity, lists = _retry(status, m, mark, cavity, lists)
     return out
 
 
