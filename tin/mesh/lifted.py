@@ -174,7 +174,10 @@ class LiftedMesh:
         units); all of them for None."""
         if max_edge is None:
             return np.ones(self.n_triangles, dtype=bool)
-        return np.ascontiguousarray(self.edge_lengths().max(axis=1) <= max_edge)
+        return _keep_kernel(
+            self.local_x, self.local_y, self.triangles, float(self.frame.xy_scale),
+            float(max_edge),
+        )  # fmt: skip
 
     def adjacency(self) -> tuple[np.ndarray, np.ndarray]:
         """Vertex adjacency in CSR form ``(start, neighbours)``, int64."""
@@ -261,3 +264,23 @@ class LiftedMesh:
         if self.frame.z_scale != 1.0:
             elevation /= self.frame.z_scale
         return owner, elevation
+
+
+@numba.njit(cache=True)
+def _keep_kernel(x, y, tri, scale, max_edge):  # type: ignore[no-untyped-def]
+    """:meth:`LiftedMesh.keep` in one pass without the (m, 3) lengths: the same lengths
+    (``hypot`` of the local differences, divided by ``scale`` unless it is 1), so the
+    same triangles (a NaN length keeps none, as ``max`` then gives NaN)."""
+    m = tri.shape[0]
+    out = np.empty(m, dtype=np.bool_)
+    for t in range(m):
+        ok = True
+        for k in range(3):
+            a, b = tri[t, (k + 1) % 3], tri[t, (k + 2) % 3]
+            length = np.hypot(x[b] - x[a], y[b] - y[a])
+            if scale != 1.0:
+                length = length / scale
+            if not length <= max_edge:
+                ok = False
+        out[t] = ok
+    return out
