@@ -21,7 +21,17 @@ A cell is then certified when
   (:class:`tin.mesh.LiftedMesh`) the same bits;
 * or no triangle of the tile covers it and its centre lies outside the convex hull of all
   the points (exact test): nodata in both runs;
-* or the tile holds every point: its TIN is then the global TIN.
+* or the tile holds every point: its TIN is then the global TIN;
+* or, with ``max_edge`` ``L``, no kept triangle of the tile holds its centre and either
+  the region holds every point within ``L`` of it, or every point of the run provably
+  lies farther than ``L / sqrt(3)`` from it (:func:`nodata_cells`): nodata in both runs.
+  (Every point of a triangle whose edges are all at most ``L`` lies within ``L / sqrt(3)``
+  of one of its corners: the circumradius of an acute triangle is ``a / (2 sin A)`` with
+  ``A >= 60`` degrees its largest angle, ``a <= L``; in a right or obtuse one, half the
+  longest edge.) The cell then has no owner, no elevation and no gradient in either run,
+  whichever removed triangle the scans give it. This keeps tiles beside empty areas (a
+  lake, the edge of a survey inside the data's convex hull) from growing to far-away
+  points to certify the long triangles across them.
 
 A centre that a triangle holds only because it sits on the tile's hull (the "hull-only"
 rule of the scan) is not certified until the buffer reaches all points: its global owner
@@ -46,7 +56,13 @@ from tin.mesh.scan import INSIDE, cell_centre, cell_cover, scan_edge
 from tin.predicates import orient2d
 from tin.raster.raster import BoundingBox
 
-__all__ = ["convex_hull", "certified_triangles", "certified_cells", "window_certified"]
+__all__ = [
+    "certified_cells",
+    "certified_triangles",
+    "convex_hull",
+    "nodata_cells",
+    "window_certified",
+]
 
 _U = 2.0**-53  # unit roundoff of float64
 
@@ -326,6 +342,162 @@ def certified_triangles(
         grid.row0, grid.counts, region.extra, ok, scratch,
     )  # fmt: skip
     return ok
+
+
+# ---------------------------------------------------------------- empty areas
+#: How much farther than ``max_edge / sqrt(3)`` the nearest point must provably be: a
+#: relative margin for the rounding of the edge lengths that ``max_edge`` is tested on,
+#: and an absolute one (times the coordinates' size) for that of cell centres.
+_FAR_RELATIVE = 1e-9
+_FAR_ABSOLUTE = 1e-12
+
+
+@njit(cache=True)
+def _disk_held(  # type: ignore[no-untyped-def]
+    x, y, reach, box, x0, y0, size, col0, row0, counts, extra, need, mark
+):
+    """Whether the disk of radius ``reach`` around ``(x, y)`` misses the part outside the
+    held ``box`` of every non-empty bin not in ``extra`` (so the region holds every point
+    of the run in it); with ``mark``, ``need`` gets the bins it may meet."""
+    ncols, nrows = counts.shape
+    left, bottom, right, top = box[0], box[1], box[2], box[3]
+    margin = 8 * _U * (abs(x) + abs(y) + reach) + 1e-300
+    if x - reach - margin > left and x + reach + margin < right:
+        if y - reach - margin > bottom and y + reach + margin < top:
+            return True  # the disk lies in the held box
+    clear = True
+    c0 = max(int(math.floor((x - reach - x0) / size)) - 1 - col0, 0)
+    c1 = min(int(math.floor((x + reach - x0) / size)) + 1 - col0, ncols - 1)
+    r0 = max(int(math.floor((y - reach - y0) / size)) - 1 - row0, 0)
+    r1 = min(int(math.floor((y + reach - y0) / size)) + 1 - row0, nrows - 1)
+    for c in range(c0, c1 + 1):
+        bl = x0 + (c + col0) * size
+        pad = 8 * _U * (abs(bl) + abs(x0) + 2.0 * size)  # rounding of floor((x-x0)/size)
+        bl, br = bl - pad, bl + size + 2 * pad
+        for rr in range(r0, r1 + 1):
+            if counts[c, rr] == 0 or extra[c, rr]:
+                continue
+            bb = y0 + (rr + row0) * size
+            pady = 8 * _U * (abs(bb) + abs(y0) + 2.0 * size)
+            bb, bt = bb - pady, bb + size + 2 * pady
+            if bl >= left and br <= right and bb >= bottom and bt <= top:
+                continue  # the whole bin is in the box: its points are held
+            bin_box = (bl - x, bb - y, br - x, bt - y)
+            held = (left - x, bottom - y, right - x, top - y)
+            if _meets_outside(0.0, 0.0, reach, 0.0, bin_box, held):
+                clear = False
+                if not mark:
+                    return False
+                need[c, rr] = True
+    return clear
+
+
+@njit(cache=True)
+def _nodata_kernel(  # type: ignore[no-untyped-def]
+    px, py, cx, cy, max_edge, box, x0, y0, size, col0, row0, counts, extra, out, need
+):
+    """``out[k]`` = True when centre ``k`` provably has no kept triangle in the global run
+    (see :func:`nodata_cells`); ``need`` gets the bins that would decide the others."""
+    n = cx.shape[0]
+    if n == 0:
+        return
+    bx0, by0, bx1, by1 = cx.min(), cy.min(), cx.max(), cy.max()
+    size_xy = max(abs(bx0), abs(bx1), abs(by0), abs(by1))
+    slack = _FAR_ABSOLUTE * size_xy
+    whole = max_edge * (1.0 + _FAR_RELATIVE) + slack  # every point this near is held
+    reach = max_edge / math.sqrt(3.0) * (1.0 + _FAR_RELATIVE) + slack  # no point this near
+    gx0, gy0 = bx0 - reach, by0 - reach
+    # Buckets of side above ``reach`` (with slack for rounding: a point within reach of a
+    # centre is in the 3 x 3 buckets around the centre's), no more of them than points.
+    area = (bx1 - gx0 + reach) * (by1 - gy0 + reach)
+    side = max(reach * (1.0 + 1e-6), math.sqrt(area / (4 * (n + px.shape[0]) + 16)), 1e-300)
+    gw = int((bx1 + reach - gx0) / side) + 1
+    gh = int((by1 + reach - gy0) / side) + 1
+    start = np.zeros(gw * gh + 1, dtype=np.int64)
+    bucket = np.full(px.shape[0], -1, dtype=np.int64)
+    for i in range(px.shape[0]):
+        u, v = (px[i] - gx0) / side, (py[i] - gy0) / side
+        if u < -1.0 or v < -1.0 or u > gw + 1.0 or v > gh + 1.0:
+            continue  # farther than reach from every centre
+        a, b = min(max(int(math.floor(u)), 0), gw - 1), min(max(int(math.floor(v)), 0), gh - 1)
+        bucket[i] = b * gw + a
+        start[bucket[i] + 1] += 1
+    for k in range(gw * gh):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    order = np.empty(start[-1], dtype=np.int64)
+    for i in range(px.shape[0]):
+        if bucket[i] >= 0:
+            order[fill[bucket[i]]] = i
+            fill[bucket[i]] += 1
+    for k in range(n):
+        x, y = cx[k], cy[k]
+        if _disk_held(x, y, whole, box, x0, y0, size, col0, row0, counts, extra, need, False):
+            out[k] = True
+            continue
+        far = True
+        a = int(math.floor((x - gx0) / side))
+        b = int(math.floor((y - gy0) / side))
+        for bb in range(max(b - 1, 0), min(b + 2, gh)):
+            for aa in range(max(a - 1, 0), min(a + 2, gw)):
+                cell = bb * gw + aa
+                for m in range(start[cell], start[cell + 1]):
+                    i = order[m]
+                    if math.hypot(px[i] - x, py[i] - y) <= reach:
+                        far = False
+                        break
+                if not far:
+                    break
+            if not far:
+                break
+        if far:  # the points the tile does not hold: the bins they may be in
+            far = _disk_held(x, y, reach, box, x0, y0, size, col0, row0, counts, extra, need, False)
+        if not far:
+            _disk_held(x, y, whole, box, x0, y0, size, col0, row0, counts, extra, need, True)
+        out[k] = far
+
+
+def nodata_cells(
+    held: Region,
+    xy: np.ndarray,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    max_edge: float,
+    need: np.ndarray | None = None,
+) -> np.ndarray:
+    """Per centre ``(cx[k], cy[k])`` (CRS units) of a cell that no kept triangle of the
+    tile holds: True when no kept triangle holds it in the global run either, because
+
+    * the region holds every point within ``max_edge`` of it: a kept global triangle
+      holding it has its corners within ``max_edge`` of it, so in the tile, where its
+      circumdisk is empty too (a subset of the points), and the tile's scan would have
+      given the cell to it (or, on an edge or a corner, to the same side as the global
+      scan: the triangle across is then the same in both);
+    * or every point of the run lies farther than ``max_edge / sqrt(3)`` from it (see the
+      module notes).
+
+    ``xy`` (n, 2 or more columns) are the points ``held`` holds; the others are known
+    only by their bins, whose parts outside the held box must clear the disks. Undecidable
+    cases (a point or a bin within the margins of a radius) are False; ``need`` gets the
+    bins that the disk of ``max_edge`` around each of those may meet.
+    """
+    out = np.zeros(cx.shape[0], dtype=bool)
+    if cx.shape[0] == 0 or not (max_edge > 0 and math.isfinite(max_edge)):
+        return out
+    grid = held.grid
+    if grid.counts.size == 0:
+        counts, extra = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1), dtype=bool)
+    else:
+        counts, extra = grid.counts, held.extra
+    scratch = np.zeros(counts.shape, dtype=bool) if need is None or need.size == 0 else need
+    _nodata_kernel(
+        np.ascontiguousarray(xy[:, 0], dtype=np.float64),
+        np.ascontiguousarray(xy[:, 1], dtype=np.float64),
+        np.ascontiguousarray(cx, dtype=np.float64), np.ascontiguousarray(cy, dtype=np.float64),
+        float(max_edge), np.array(held.box, dtype=np.float64), grid.x0, grid.y0, grid.size,
+        grid.col0, grid.row0, counts, extra, out, scratch,
+    )  # fmt: skip
+    return out
 
 
 # ---------------------------------------------------------------- cells

@@ -27,6 +27,7 @@ from tin.tiling.certify import (
     certified_cells,
     lowest_vertex_in,
     natural_cells_certified,
+    nodata_cells,
     stars_certified,
     window_certified,
 )
@@ -134,17 +135,44 @@ def _certified(
     spec: RasterSpec,
     holds_all: bool,
     need: np.ndarray,
+    points: np.ndarray,
 ) -> np.ndarray:
     """Which cells of ``window`` have certified values of this band (``need`` gets the
     bins the uncertified triangles may need)."""
     if holds_all or not ctx.certify or spec.point_band:
         return np.ones(window[2:], dtype=bool)  # a point band's cells hold held points only
+    far = _far_cells(ctx, held, owner, scanned, points, need)
+    if far.any():  # nodata in both runs: their triangles need no certificate
+        owner = np.where(far, np.int32(-1), owner)
     natural = spec.method in ("natural", "laplace")
     ok = (natural_cells_certified if natural else certified_cells)(
         None if tin is None else tin.mesh, held, owner, scanned,
         local_grid=ctx.tiles.local(ctx.frame), hull=(ctx.hull_x, ctx.hull_y), need=need,
     )  # fmt: skip
-    return window_certified(ok, scanned, window, spec.horn)
+    return window_certified(ok | far, scanned, window, spec.horn)
+
+
+def _far_cells(
+    ctx: TileContext,
+    held: Region,
+    owner: np.ndarray,
+    scanned: Window,
+    points: np.ndarray,
+    need: np.ndarray,
+) -> np.ndarray:
+    """The scanned cells without a kept triangle in the tile that certainly have none in
+    the global run either (:func:`tin.tiling.certify.nodata_cells`): nodata in both."""
+    far = np.zeros(owner.shape, dtype=bool)
+    if ctx.max_edge is None:
+        return far
+    rows, cols = np.nonzero(owner < 0)
+    if rows.size == 0:
+        return far
+    t = ctx.tiles
+    cx = t.grid.left + (cols + scanned[1] + 0.5) * t.xres
+    cy = t.grid.top - (rows + scanned[0] + 0.5) * t.yres
+    far[rows, cols] = nodata_cells(held, points, cx, cy, ctx.max_edge, need)
+    return far
 
 
 def _pending_window(core: Window, pending: np.ndarray) -> tuple[Window, int, int]:
@@ -187,7 +215,7 @@ def _attempt(
             continue
         window, i0, j0 = _pending_window(out.window, pending)
         cells, owner, scanned = _band_cells(ctx, tin, points, spec, window)
-        ok = _certified(ctx, tin, held, owner, scanned, window, spec, holds_all, need)
+        ok = _certified(ctx, tin, held, owner, scanned, window, spec, holds_all, need, points)
         sub = pending[i0 : i0 + window[2], j0 : j0 + window[3]]
         take = sub & ok
         values[i0 : i0 + window[2], j0 : j0 + window[3]][take] = cells[take]
