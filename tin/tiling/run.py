@@ -48,7 +48,15 @@ from tin.tiling.memory import (
 from tin.tiling.task import TileContext, TileMesh, compute_tile
 from tin.units import require_projected_points
 
-__all__ = ["RasterTarget", "TiledRun", "TiledResult", "TileJob", "run_tile", "run_tiled"]
+__all__ = [
+    "RasterTarget",
+    "TileJob",
+    "TiledResult",
+    "TiledRun",
+    "largest_first",
+    "run_tile",
+    "run_tiled",
+]
 
 _POINTS_PER_TILE = 2**20  # tile_size="auto": about this many points in a tile's core
 
@@ -331,6 +339,23 @@ def _jobs(run: TiledRun, ctx: TileContext, store: Any, first: float, plan: _Plan
     return jobs
 
 
+def largest_first(jobs: Sequence[TileJob]) -> list[TileJob]:
+    """The jobs by the points of the bins their first region meets, most first (ties in
+    grid order): the longest tiles start first, so that no worker is left with a big
+    tile at the end while the others wait."""
+
+    def points(job: TileJob) -> int:
+        b = job.ctx.tiles.bounds_of(job.window)
+        f = job.first_buffer
+        cols, rows = job.ctx.bins.meeting(
+            BoundingBox(b.left - f, b.bottom - f, b.right + f, b.top + f)
+        )
+        return int(job.ctx.bins.counts[cols, rows].sum())
+
+    cost = {job.key: points(job) for job in jobs}
+    return sorted(jobs, key=lambda job: -cost[job.key])
+
+
 def settings_record(
     run: TiledRun, targets: Sequence[RasterTarget], tile_size: float
 ) -> dict[str, Any]:
@@ -579,7 +604,7 @@ def _run_tiles(
 
     earlier = [j for j in jobs if manifest.is_done(j.key) and tile_file(j.out_dir, j.key).exists()]
     before = {j.key for j in earlier}
-    todo = [j for j in jobs if j.key not in before]
+    todo = largest_first([j for j in jobs if j.key not in before])
     advance = progress.counter("tiles", len(todo), "points") if progress else None
 
     def finished(key: str, done: TileDone) -> None:
