@@ -104,7 +104,7 @@ def _wait_for_tiles(work: Path, proc: subprocess.Popen, count: int = 1) -> None:
 
 def test_a_killed_worker_is_retried(files, expected, tmp_path):
     out = tmp_path / "dem.tif"
-    proc = tin_dem(files, out, "--tile-size", "6", "--workers", "2")
+    proc = tin_dem(files, out, "--tile-size", "12", "--workers", "2")
     _wait_for_tiles(tmp_path / ".dem.tif.tin-work", proc)
     victims = _workers_of(proc)
     assert victims, "no pool worker found"
@@ -118,7 +118,7 @@ def test_a_killed_worker_is_retried(files, expected, tmp_path):
 def test_ctrl_c_then_resume(files, expected, tmp_path):
     out = tmp_path / "dem.tif"
     work = tmp_path / ".dem.tif.tin-work"
-    proc = tin_dem(files, out, "--tile-size", "6", "--workers", "2")
+    proc = tin_dem(files, out, "--tile-size", "12", "--workers", "2")
     _wait_for_tiles(work, proc, count=3)
     proc.send_signal(signal.SIGINT)
     code, text = finish(proc)
@@ -128,7 +128,7 @@ def test_ctrl_c_then_resume(files, expected, tmp_path):
     manifest = (work / "manifest.jsonl").read_text().splitlines()
     finished = len(manifest) - 1  # a header line, then one per tile the parent recorded
     assert finished >= 1
-    proc = tin_dem(files, out, "--tile-size", "6", "--workers", "2", quiet=False)
+    proc = tin_dem(files, out, "--tile-size", "12", "--workers", "2", quiet=False)
     code, text = finish(proc)
     assert code == 0, text
     assert f"{finished} done by an earlier run" in text
