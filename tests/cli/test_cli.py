@@ -250,3 +250,22 @@ def test_max_edge_argument_takes_a_length_auto_or_none():
     assert max_edge_arg("auto") == "auto" and max_edge_arg("None") == "none"
     with pytest.raises(argparse.ArgumentTypeError, match="auto or none"):
         max_edge_arg("far")
+
+
+def test_a_reader_that_leaves_early_ends_the_command_quietly(sample_laz):
+    """``tin info --json FILE | head -1``: the pipe closes before tin writes. tin stops
+    with 141 (128 + SIGPIPE, as a command killed by it) and no error or traceback."""
+    from pathlib import Path
+
+    env = {"PYTHONPATH": str(Path(__file__).parents[2]), "PATH": "/usr/bin:/bin"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tin", "info", str(sample_laz), "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # the reader is gone before tin has written anything
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141, err
+    assert err == ""

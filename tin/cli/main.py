@@ -13,6 +13,7 @@ while running; 130 interrupted (Ctrl-C). Expected errors print one clear message
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from collections.abc import Callable
@@ -20,7 +21,7 @@ from typing import TYPE_CHECKING, Any, NoReturn, cast
 
 from tin.cli import console
 from tin.cli.args import add_constraint_options, classes_arg, max_edge_arg
-from tin.cli.exits import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
+from tin.cli.exits import EXIT_BROKEN_PIPE, EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
 from tin.cli.ground import add_ground_command
 from tin.cli.info import cmd_info
 from tin.cli.interrupts import Interrupts, caused_by_interrupt
@@ -66,6 +67,15 @@ def _expected_errors() -> tuple[type[BaseException], ...]:
     return (ReadError, PipelineError, DegenerateInputError, OSError)
 
 
+def _reader_left() -> int:
+    """stdout's reader closed the pipe: stop quietly, as a command killed by SIGPIPE does
+    (exit 141), with stdout pointed at /dev/null so the final flush cannot fail again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+    return EXIT_BROKEN_PIPE
+
+
 def _interrupted(debug: bool, resumable: bool = False) -> int:
     if debug:
         traceback.print_exc()
@@ -87,10 +97,14 @@ def _guarded(func: Command, args: argparse.Namespace, interrupts: Interrupts) ->
 
     try:
         with compile_notice(args):  # a cold numba cache: say so before the stall
-            return func(args)
+            code = func(args)
+        sys.stdout.flush()  # a pipe is block-buffered: a closed reader shows here, not at exit
+        return code
     except BaseException as exc:
         if isinstance(exc, (SystemExit, GeneratorExit)):
             raise
+        if isinstance(exc, BrokenPipeError):  # `tin info --json | head`: the reader left
+            return _reader_left()
         if interrupts.seen or caused_by_interrupt(exc):
             return _interrupted(args.debug, getattr(args, "resumable", False))
         if isinstance(exc, ConfigError):
