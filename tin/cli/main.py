@@ -24,6 +24,7 @@ from tin.cli.exits import EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
 from tin.cli.ground import add_ground_command
 from tin.cli.info import cmd_info
 from tin.cli.interrupts import Interrupts, caused_by_interrupt
+from tin.cli.mesh import add_mesh_command
 from tin.cli.run import cmd_dem, cmd_run
 from tin.cli.stages import cmd_stages
 from tin.cli.vector import add_vector_commands
@@ -202,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_stages(sub, [common])
     add_vector_commands(sub, [common, runopts])  # tin contours, tin voronoi
     add_ground_command(sub, [common, runopts])
+    add_mesh_command(sub, [common, runopts])
     return parser
 
 

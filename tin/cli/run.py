@@ -180,10 +180,14 @@ def _validated(build: Callable[[], Pipeline], flags: Flags | None = None) -> Pip
 
 
 def _run_and_report(
-    pipeline: Pipeline, args: argparse.Namespace, flags: Flags | None = None
+    pipeline: Pipeline,
+    args: argparse.Namespace,
+    flags: Flags | None = None,
+    after: Callable[[RunResult], list[str]] | None = None,
 ) -> int:
     """Check the pipeline against the machine (:func:`tin.pipeline.preflight.preflight`:
-    rc 2 before any point is read), then print the plan (``--dry-run``) or run it."""
+    rc 2 before any point is read), then print the plan (``--dry-run``) or run it;
+    ``after`` gives lines that close the summary (``tin mesh``: the mesh written)."""
     from tin.errors import ConfigError
     from tin.pipeline import run_pipeline
     from tin.pipeline.preflight import preflight
@@ -221,6 +225,8 @@ def _run_and_report(
             console.warning(text)
     if not args.quiet:
         _print_summary(result)
+        for line in after(result) if after is not None else ():
+            console.stdout().print(console.escape(line))
     return EXIT_OK
 
 

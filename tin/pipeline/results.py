@@ -28,7 +28,8 @@ class OutputFile:
 @dataclass
 class RunResult:
     """What a run did; ``counts`` has points_in, points_read, points_kept, duplicates,
-    vertices, triangles (those that apply)."""
+    vertices, triangles, and mesh_vertices, mesh_triangles of a simplify stage (those that
+    apply)."""
 
     pipeline: Pipeline
     stages: list[StageResult] = field(default_factory=list)
@@ -39,4 +40,5 @@ class RunResult:
     crs_name: str | None = None
     units: str | None = None
     seconds: float = 0.0
+    max_error: float | None = None  # the bound certified by a simplify stage
     commit_seconds: float = 0.0

@@ -85,6 +85,7 @@ def run_pipeline(
         finish()
     result.seconds = time.perf_counter() - start
     result.counts = dict(state.counts)
+    result.max_error = state.max_error
     if state.cloud is not None:
         result.counts["points_kept"] = len(state.cloud)
     result.outputs = [OutputFile(stage, path, path.stat().st_size) for stage, path in state.outputs]

@@ -42,6 +42,7 @@ __all__ = [
     "REQUIRED",
     "INHERITED",
     "CATEGORY_ORDER",
+    "SIMPLIFY_APPLY_TO",
     "VectorSource",
 ]
 
@@ -484,6 +485,7 @@ _MAX_EDGE = Option(
 # vector outputs (tin.analysis.vector.VECTOR_SUFFIXES; a Shapefile's sidecars are staged
 # and committed with its .shp by tin.pipeline.outputs)
 _VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json", ".shp", ".fgb")
+SIMPLIFY_APPLY_TO = ("mesh", "all")
 
 STAGES: dict[str, StageSpec] = {
     spec.type: spec
@@ -685,6 +687,35 @@ STAGES: dict[str, StageSpec] = {
             runner="tin.pipeline.stages:triangulate_stage",
         ),
         StageSpec(
+            "simplify",
+            "simplify",
+            "a smaller TIN within max_error of every vertex (TIN.simplify: greedy insertion, "
+            "certified; a read.raster input uses the grid kernel of TIN.from_raster); after "
+            "triangulate, before the writers",
+            _opts(
+                max_error=Option(
+                    number(positive=True),
+                    None,
+                    "largest vertical distance (z units) from any vertex of the full TIN; "
+                    "default: none (only the count limits stop it)",
+                ),
+                max_triangles=Option(
+                    integer(1), None, "stop at this many triangles (at least the hull's)"
+                ),
+                max_vertices=Option(
+                    integer(3), None, "stop at this many vertices (at least the hull's corners)"
+                ),
+                apply_to=Option(
+                    choice(*SIMPLIFY_APPLY_TO),
+                    "mesh",
+                    'which writers see the simplified TIN: "mesh" (write.mesh only; rasters, '
+                    'contours and Voronoi cells keep the full TIN) or "all"',
+                ),
+            ),
+            needs="tin",
+            runner="tin.pipeline.stages:simplify_stage",
+        ),
+        StageSpec(
             "write.raster",
             "write",
             "a GeoTIFF of elevation, slope, aspect, hillshade; or the count, density, min, "
@@ -867,7 +898,7 @@ STAGES: dict[str, StageSpec] = {
     )
 }
 
-CATEGORY_ORDER = ("read", "filter", "triangulate", "write")
+CATEGORY_ORDER = ("read", "filter", "triangulate", "simplify", "write")
 
 PIPELINE_OPTIONS: dict[str, Option] = {
     "name": Option(string, None, "a name for the pipeline"),

@@ -59,6 +59,13 @@ class RunState:
     # Stages whose raster size the preflight estimated from the headers (the others are
     # checked against the free space once their grid is known).
     estimated: set[int] = field(default_factory=set)
+    # The simplified TIN of a simplify stage: what write.mesh writes (apply_to = "mesh";
+    # with "all" it replaces ``tin`` too), and the bound certified for it.
+    mesh_tin: TIN | None = None
+    max_error: float | None = None
+    # A read.raster that read the file as it is (band 1, no bbox, z_range, z_factor or
+    # reprojection): its path and CRS option, so simplify can run the grid kernel.
+    raster_source: tuple[Path, Any] | None = None
 
     @property
     def points(self) -> io.PointCloud:
@@ -167,6 +174,9 @@ def read_raster_stage(stage: Stage, state: RunState) -> str:
         progress=state.progress.callback("reading"),
         **_reader_kwargs(stage, ("bbox", "z_range", "crs", "crs_out", "z_factor")),
     )
+    as_is = o["band_index"] == 1 and o["z_factor"] == 1.0
+    as_is = as_is and all(o.get(k) is None for k in ("bbox", "z_range", "crs_out"))
+    state.raster_source = (o["path"], o.get("crs")) if as_is else None
     return _after_read(cloud, state)
 
 
@@ -268,6 +278,44 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
     return (
         f"{tin.n_vertices:,} vertices, {tin.n_triangles:,} triangles, "
         f"{tin.duplicates_merged:,} duplicates merged ({policy})"
+    )
+
+
+def simplify_stage(stage: Stage, state: RunState) -> str:
+    """``TIN.simplify`` of the TIN (or ``TIN.from_raster(max_error=)``, the grid kernel,
+    for a raster read as it is: the same bound, certified at every valid cell, which are
+    the full TIN's vertices). Without ``max_error`` only the count limits stop it (the
+    smallest positive bound). A count below the hull's is a ConfigError (exit 2)."""
+    from tin.pipeline.errors import ConfigError, Problem
+    from tin.surface import TIN
+
+    o = stage.options
+    full = state.surface
+    error = o["max_error"] if o["max_error"] is not None else float(np.finfo(float).tiny)
+    limits = {"max_triangles": o["max_triangles"], "max_vertices": o["max_vertices"]}
+    try:
+        if state.raster_source is not None:
+            path, crs = state.raster_source
+            small = TIN.from_raster(path, error, crs=crs, **limits)
+        else:
+            small = full.simplify(error, **limits)
+    except ValueError as exc:
+        text = str(exc)
+        key = next((k for k in limits if text.startswith(k)), "max_error")
+        raise ConfigError([Problem(state.source, stage.label, key, text)]) from None
+    state.mesh_tin = small
+    state.max_error = small.max_error
+    if o["apply_to"] == "all":
+        state.tin = small
+    state.counts.update(mesh_vertices=small.n_vertices, mesh_triangles=small.n_triangles)
+    record = small.simplification
+    assert record is not None
+    stopped = "" if record.stopped_by == "max_error" else f", stopped by {record.stopped_by}"
+    return (
+        f"{small.n_vertices:,} of {full.n_vertices:,} vertices, {small.n_triangles:,} "
+        f"triangles, max error {record.max_error:.6g}{stopped}"
+        + (" (grid kernel)" if state.raster_source is not None else "")
+        + ("" if o["apply_to"] == "mesh" else "; every writer uses it")
     )
 
 
@@ -409,9 +457,10 @@ def write_mesh_stage(stage: Stage, state: RunState) -> str:
     o = stage.options
     offset = None if o["offset"] == "none" else o["offset"]
     tmp = state.staging.temp_path(o["path"])
-    state.surface.export(tmp, offset=offset)
+    mesh = state.mesh_tin if state.mesh_tin is not None else state.surface
+    mesh.export(tmp, offset=offset)
     state.outputs.append((stage, o["path"]))
-    return f"{state.surface.n_triangles:,} triangles -> {o['path'].name}"
+    return f"{mesh.n_triangles:,} triangles, {mesh.n_vertices:,} vertices -> {o['path'].name}"
 
 
 def write_las_stage(stage: Stage, state: RunState) -> str:

@@ -340,6 +340,13 @@ def _check_combinations(
                     f"keeps noise class {noise} but exclude_noise is "
                     "true; set exclude_noise = false to keep noise points",
                 )
+    if kind == "simplify" and all(options.get(k) is None for k in _SIMPLIFY_LIMITS):
+        if not given & set(_SIMPLIFY_LIMITS):  # a bad value is reported already
+            out.add(
+                label,
+                "max_error",
+                "missing: simplify needs max_error, max_triangles or max_vertices",
+            )
     if kind == "write.png" and isinstance(options.get("cmap"), str):
         from matplotlib import colormaps
 
@@ -380,6 +387,9 @@ def _check_combinations(
                         f"{what} {span:g} is not a whole number of cells "
                         f"of resolution {res:g} ({cells:.4f} cells)",
                     )
+
+
+_SIMPLIFY_LIMITS = ("max_error", "max_triangles", "max_vertices")
 
 
 # ---------------------------------------------------------------------------- pipeline
@@ -431,12 +441,33 @@ def _check_order(stages: list[Stage], out: _Collector) -> None:
             out.add(stage.label, "type", f"filters must come before triangulate (stage {tri_at})")
         if stage.spec.needs == "tin" and (tri_at is None or stage.number < tri_at):
             out.add(stage.label, "type", "needs a TIN: put a triangulate stage before it")
+    _check_simplify_order(stages, out)
     if not any(s.category == "write" for s in stages):
         out.add(
             None,
             "stages",
             "the pipeline writes nothing; add a write.* stage "
             "(write.raster, write.mesh, write.las, write.png)",
+        )
+
+
+def _check_simplify_order(stages: list[Stage], out: _Collector) -> None:
+    """One simplify stage at most, after triangulate (its ``needs``) and before every
+    writer of the TIN (which TIN a writer sees must not depend on where it stands)."""
+    simplify = [s for s in stages if s.type == "simplify"]
+    for extra in simplify[1:]:
+        out.add(extra.label, "type", f"the TIN is already simplified by stage {simplify[0].number}")
+    if not simplify:
+        return
+    first = simplify[0]
+    early = [s for s in stages if s.spec.needs == "tin" and s.category == "write"]
+    early = [s for s in early if s.number < first.number]
+    if early:
+        out.add(
+            first.label,
+            "type",
+            "simplify must come before the writers of the TIN (right after triangulate); "
+            f"{early[0].label} comes before it",
         )
 
 
@@ -462,7 +493,15 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
     """A tiled run reads LAS/LAZ files, triangulates and writes rasters on one grid."""
     rasters = [s for s in stages if s.type in ("write.raster", "write.png")]
     for stage in stages:
-        if stage.type not in _TILED_STAGES:
+        if stage.type == "simplify":
+            out.add(
+                stage.label,
+                "type",
+                "simplify is not available in a tiled run yet (tile meshes simplified on "
+                "their own would not join watertight); read one file and remove tile_size "
+                "to use it",
+            )
+        elif stage.type not in _TILED_STAGES:
             out.add(
                 stage.label,
                 "type",
@@ -598,6 +637,13 @@ def _check_constraints(stages: list[Stage], out: _Collector) -> None:
         given = [k for k in CONSTRAINT_KEYS if stage.options.get(k)]
         if not given:
             continue
+        for simplify in (s for s in stages if s.type == "simplify"):
+            out.add(
+                simplify.label,
+                "type",
+                f"simplify does not keep constrained edges yet; remove {', '.join(given)} "
+                f"from {stage.label} or the simplify stage",
+            )
         for writer in stages:
             method = writer.options.get("method") if writer.type == "write.raster" else None
             if isinstance(method, str) and method != "linear":
