@@ -90,7 +90,9 @@ def cmd_mesh(args: argparse.Namespace) -> int:
     name = Path(args.input[0]).name + (
         f" and {len(args.input) - 1} more" if len(args.input) > 1 else ""
     )
-    settings = {"name": f"tin mesh {name}", "overwrite": args.overwrite}
+    settings: dict[str, Any] = {"name": f"tin mesh {name}", "overwrite": args.overwrite}
+    if tiled:
+        settings["tile_size"] = "auto"  # as tin dem
     data = {"pipeline": settings, "stages": stages}
     flags = _flags(settings, stages)
     pipeline = _validated(

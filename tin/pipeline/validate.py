@@ -460,6 +460,16 @@ def _check_simplify_order(stages: list[Stage], out: _Collector) -> None:
     if not simplify:
         return
     first = simplify[0]
+    if first.options.get("apply_to") == "all":
+        for writer in stages:
+            if writer.number > first.number and writer.options.get("max_edge") == "auto":
+                out.warn(
+                    writer.label,
+                    "max_edge",
+                    '"auto" is 10 x the mean spacing of the simplified TIN\'s vertices, '
+                    "which its large flat triangles exceed (they become nodata); with "
+                    'simplify apply_to = "all" set max_edge to a length or "none"',
+                )
     early = [s for s in stages if s.spec.needs == "tin" and s.category == "write"]
     early = [s for s in early if s.number < first.number]
     if early:

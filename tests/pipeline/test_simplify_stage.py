@@ -1,0 +1,195 @@
+"""The ``simplify`` stage: up-front validation (key and value in the message), its place
+in the pipeline, the tiled-run refusal, and, through ``tin run`` in a real process with
+the outputs read back by rasterio and trimesh, which writers see the simplified TIN."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rasterio
+import trimesh
+
+import tin
+from tin.pipeline import ConfigError, pipeline_from_dict
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def stages(csv: Path, *middle: dict, writers: list[dict] | None = None) -> list[dict]:
+    return [
+        {"type": "read.text", "path": str(csv)},
+        {"type": "triangulate"},
+        *middle,
+        *(writers or [{"type": "write.mesh", "path": "m.ply"}]),
+    ]
+
+
+def problems(tmp_path: Path, data: dict) -> list[str]:
+    with pytest.raises(ConfigError) as caught:
+        pipeline_from_dict(data, base_dir=tmp_path, source="p.toml")
+    return [str(p) for p in caught.value.problems]
+
+
+@pytest.mark.parametrize(
+    ("options", "key", "text"),
+    [
+        ({"max_error": 0}, "max_error", "must be greater than 0, got 0"),
+        ({"max_error": -1.5}, "max_error", "must be greater than 0, got -1.5"),
+        ({"max_error": math.nan}, "max_error", "must be a number, not nan"),
+        ({"max_error": "0.1"}, "max_error", "must be a number, got a string '0.1'"),
+        ({"max_triangles": 0}, "max_triangles", "must be at least 1, got 0"),
+        ({"max_vertices": 2.5}, "max_vertices", "must be an integer, got a number 2.5"),
+        ({"max_error": 1, "apply_to": "rasters"}, "apply_to", "must be one of 'mesh', 'all'"),
+        ({}, "max_error", "needs max_error, max_triangles or max_vertices"),
+        ({"max_eror": 1}, "max_eror", 'did you mean "max_error"?'),
+    ],
+)
+def test_bad_options_are_refused_up_front_with_key_and_value(
+    tmp_path, sample_ground_csv, options, key, text
+):
+    data = {"stages": stages(sample_ground_csv, {"type": "simplify", **options})}
+    found = problems(tmp_path, data)
+    assert any(f'stage 3 (simplify): key "{key}": ' in p and text in p for p in found), found
+
+
+def test_simplify_goes_after_triangulate_and_before_the_writers(tmp_path, sample_ground_csv):
+    read, tri, write = stages(sample_ground_csv)
+    simplify = {"type": "simplify", "max_error": 0.1}
+    found = problems(tmp_path, {"stages": [read, simplify, tri, write]})
+    assert any("stage 2 (simplify)" in p and "needs a TIN" in p for p in found), found
+    found = problems(tmp_path, {"stages": [read, tri, write, simplify]})
+    assert any("simplify must come before the writers" in p for p in found), found
+    found = problems(tmp_path, {"stages": [read, tri, simplify, dict(simplify), write]})
+    assert any("already simplified by stage 3" in p for p in found), found
+
+
+def test_a_tiled_run_refuses_simplify_up_front(tmp_path, sample_laz):
+    data = {
+        "pipeline": {"tile_size": 500.0},
+        "stages": [
+            {"type": "read.las", "path": str(sample_laz)},
+            {"type": "triangulate"},
+            {"type": "simplify", "max_error": 0.1},
+            {"type": "write.mesh", "path": "mesh/tin_{tile}.ply"},
+        ],
+    }
+    found = problems(tmp_path, data)
+    assert found == [
+        'p.toml: stage 3 (simplify): key "type": simplify is not available in a tiled run '
+        "yet (tile meshes simplified on their own would not join watertight); read one file "
+        "and remove tile_size to use it"
+    ]
+
+
+def test_constrained_triangulation_refuses_simplify(tmp_path, sample_laz):
+    breaklines = REPO / "data_samples" / "autzen_breaklines.gpkg"
+    data = {
+        "stages": [
+            {"type": "read.las", "path": str(sample_laz)},
+            {"type": "triangulate", "breaklines": str(breaklines)},
+            {"type": "simplify", "max_error": 0.1},
+            {"type": "write.mesh", "path": "m.ply"},
+        ]
+    }
+    found = problems(tmp_path, data)
+    assert any("simplify does not keep constrained edges yet" in p for p in found), found
+
+
+def test_apply_to_all_warns_about_max_edge_auto(tmp_path, sample_ground_csv):
+    from tin.errors import ConfigWarning
+
+    writers = [{"type": "write.raster", "path": "dem.tif", "resolution": 10.0}]
+    simplify = {"type": "simplify", "max_error": 0.5, "apply_to": "all"}
+    data = {"stages": stages(sample_ground_csv, simplify, writers=writers)}
+    with pytest.warns(ConfigWarning, match='stage 4 \\(write.raster\\): key "max_edge"'):
+        pipeline_from_dict(data, base_dir=tmp_path, source="p.toml")
+    simplify["apply_to"] = "mesh"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        pipeline_from_dict(data, base_dir=tmp_path, source="p.toml")
+
+
+def test_stages_command_documents_simplify():
+    done = subprocess.run(
+        [sys.executable, "-m", "tin", "stages", "simplify"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+    )
+    assert done.returncode == 0
+    for key in ("max_error", "max_triangles", "max_vertices", "apply_to"):
+        assert key in done.stdout
+
+
+def _run(tmp_path: Path, name: str, csv: Path, simplify: str) -> Path:
+    out = tmp_path / name
+    toml = f"""
+[pipeline]
+output_dir = "{out}"
+resolution = 10.0
+max_edge = "none"
+
+[[stages]]
+type = "read.text"
+path = "{csv}"
+
+[[stages]]
+type = "triangulate"
+{simplify}
+[[stages]]
+type = "write.mesh"
+path = "mesh.ply"
+
+[[stages]]
+type = "write.raster"
+path = "dem.tif"
+"""
+    config = tmp_path / f"{name}.toml"
+    config.write_text(toml)
+    done = subprocess.run(
+        [sys.executable, "-m", "tin", "run", config, "-q"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+    )
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def test_apply_to_mesh_keeps_the_full_tins_raster_and_all_does_not(tmp_path, sample_ground_csv):
+    full = _run(tmp_path, "full", sample_ground_csv, "")
+    stage = '[[stages]]\ntype = "simplify"\nmax_error = 0.5\n'
+    mesh_only = _run(tmp_path, "mesh", sample_ground_csv, stage)
+    everywhere = _run(tmp_path, "all", sample_ground_csv, stage + 'apply_to = "all"\n')
+
+    def raster(folder: Path) -> np.ndarray:
+        with rasterio.open(folder / "dem.tif") as src:
+            return src.read(1)
+
+    def vertices(folder: Path) -> int:
+        return len(trimesh.load(folder / "mesh.ply", process=False).vertices)
+
+    reference = raster(full)
+    np.testing.assert_array_equal(raster(mesh_only), reference)
+    simplified = raster(everywhere)
+    both = ~np.isnan(reference)
+    np.testing.assert_array_equal(np.isnan(simplified), ~both)  # one hull, no max_edge
+    difference = np.abs(simplified[both] - reference[both])
+    assert difference.max() > 0.01  # a different surface ...
+    # ... which is the simplified TIN's (the bound holds at the vertices, not between)
+    xyz = np.loadtxt(sample_ground_csv, delimiter=",", skiprows=1)
+    small = tin.TIN.from_points(xyz).simplify(0.5)
+    with rasterio.open(everywhere / "dem.tif") as src:
+        expected = small.rasterize(10.0, max_edge=None, bounds=tuple(src.bounds)).data
+    np.testing.assert_allclose(simplified, expected.astype(np.float32), rtol=0, atol=1e-3)
+    assert vertices(full) == 9_395
+    assert vertices(mesh_only) == vertices(everywhere) < 9_395 / 2
