@@ -15,9 +15,11 @@ import numpy as np
 import pytest
 import rasterio
 import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import tin
-from tin.pipeline import ConfigError, pipeline_from_dict
+from tin.pipeline import ConfigError, pipeline_from_dict, run_pipeline
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -193,3 +195,46 @@ def test_apply_to_mesh_keeps_the_full_tins_raster_and_all_does_not(tmp_path, sam
     np.testing.assert_allclose(simplified, expected.astype(np.float32), rtol=0, atol=1e-3)
     assert vertices(full) == 9_395
     assert vertices(mesh_only) == vertices(everywhere) < 9_395 / 2
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    value=st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.integers(-10, 10),
+        st.text(max_size=4),
+        st.booleans(),
+        st.lists(st.floats(), max_size=2),
+    )
+)
+def test_any_max_error_is_accepted_only_when_positive_and_finite(tmp_path_factory, value):
+    csv = REPO / "data_samples" / "autzen_ground.csv"
+    data = {"stages": stages(csv, {"type": "simplify", "max_error": value})}
+    good = (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and value > 0
+    )
+    base = tmp_path_factory.getbasetemp()
+    if good:
+        pipe = pipeline_from_dict(data, base_dir=base, source="p.toml")
+        assert pipe.stages[2].options["max_error"] == float(value)
+    else:
+        found = problems(base, data)
+        assert len(found) == 1 and 'key "max_error": ' in found[0], found
+
+
+def test_a_count_below_the_hulls_stops_the_run_as_a_config_error(tmp_path, sample_ground_csv):
+    simplify = {"type": "simplify", "max_error": 0.1, "max_vertices": 3}
+    data = {
+        "pipeline": {"output_dir": str(tmp_path / "out")},
+        "stages": stages(sample_ground_csv, simplify),
+    }
+    pipe = pipeline_from_dict(data, base_dir=tmp_path, source="p.toml")
+    with pytest.raises(ConfigError) as caught:
+        run_pipeline(pipe)
+    (problem,) = caught.value.problems
+    assert problem.key == "max_vertices" and problem.stage == "stage 3 (simplify)"
+    assert "the smallest possible max_vertices is 21" in problem.message
+    assert not (tmp_path / "out").exists() or list((tmp_path / "out").iterdir()) == []
