@@ -210,8 +210,16 @@ def test_dem_follows_hard_breaklines_and_the_boundary(tmp_path, sample_laz):
     # within 0.05 ft of a line (and inside the boundary): the levee, not the ground. A
     # cell centre next to a line is not on it: where a ground point lies a hair from the
     # line the facet between is steep, so the levee is asked of most cells, not all.
+    def within(geometry, distance: float) -> np.ndarray:
+        # cells whose centre is within `distance` of `geometry`: a prepared buffer (32
+        # segments a quarter circle: 0.2 % short of the distance at the round ends) is
+        # ~1000 x faster than shapely.distance on every cell
+        zone = shapely.buffer(geometry, distance, quad_segs=32)
+        shapely.prepare(zone)
+        return shapely.contains_xy(zone, np.asarray(x), np.asarray(y)).reshape(plain.shape)
+
     for line, level in zip(lines, levels, strict=True):
-        near = (shapely.distance(line, centres).reshape(plain.shape) < 0.05) & inside & far
+        near = within(line, 0.05) & inside & far
         assert near.sum() >= 10, level
         off = np.abs(levee[near] - (level + RAISE))
         assert np.median(off) < 0.05 and np.quantile(off, 0.9) < 0.3, (level, off.max())
@@ -219,7 +227,7 @@ def test_dem_follows_hard_breaklines_and_the_boundary(tmp_path, sample_laz):
         assert np.median(levee[near] - plain[near]) > RAISE - 0.05
     # farther than 60 ft from every line and from the boundary's edges: untouched
     everything = shapely.union(shapely.MultiLineString(list(lines)), outline.exterior)
-    away = (shapely.distance(everything, centres).reshape(plain.shape) > 60) & inside
+    away = ~within(everything, 60.5) & inside
     assert away.sum() > 10_000
     np.testing.assert_array_equal(levee[away], plain[away])
 
