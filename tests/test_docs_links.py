@@ -152,10 +152,10 @@ def test_readme_is_short_and_starts_with_the_set_up_commands() -> None:
     block = lines[2:6]
     assert block[0] == "```bash" and block[3] == "```", block
     assert block[1].startswith("bash .ci/setup.sh && .venv/bin/tin run pipelines/lidar_to_dem.toml")
-    assert block[2].startswith("bash .ci/setup.sh && .venv/bin/python -m pytest -q")
+    assert block[2].startswith("bash .ci/setup.sh && .venv/bin/python -m pytest -q -n 2")
     # CI runs the README's test command: the same one as in .ci/run
     ci = (REPO / ".ci" / "run").read_text(encoding="utf-8").splitlines()
-    assert ".venv/bin/python -m pytest -q" in ci
+    assert any(line.startswith(".venv/bin/python -m pytest -q -n 2") for line in ci)
 
 
 def _python_blocks(path: Path) -> list[str]:
