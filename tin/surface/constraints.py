@@ -624,15 +624,16 @@ class ConstrainedMesh(LiftedMesh):
     def _fans(self) -> tuple[np.ndarray, np.ndarray]:
         """(start, triangles): the whole triangulation's triangles around each vertex v
         are ``triangles[start[v]:start[v + 1]]`` (built once, on the first cut point)."""
-        fans = self.__dict__.get("_fan_index")
-        if fans is None:
-            assert self.locator is not None
-            _, tri, _, _ = self.locator
+        assert self.locator is not None
+        _, tri, _, _ = self.locator
+
+        def compute() -> tuple[np.ndarray, np.ndarray]:
             corners = np.asarray(tri, dtype=np.int64).ravel()
             order = np.argsort(corners, kind="stable")
             start = np.searchsorted(corners[order], np.arange(int(corners.max()) + 2))
-            fans = (start, order // 3)
-            object.__setattr__(self, "_fan_index", fans)
+            return start, order // 3
+
+        fans: tuple[np.ndarray, np.ndarray] = self.cached("cut_fans", compute)
         return fans
 
     def _on_cut(self, removed: int, x: float, y: float) -> int:
