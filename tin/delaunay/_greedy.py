@@ -410,10 +410,12 @@ def _on_line(x0, y0, x1, y1, x2, y2, col, row):
 
 
 @nb.njit(cache=True)
-def _raster_best(xy, z, ncols, a, b, d):
+def _raster_best(xy, z, ncols, a, b, d, nodata):
     """The cell of triangle (a, b, d) (cell ids row * ncols + col) farthest from its
-    plane, and that distance; (-1, -1.0) if it holds no cell but its vertices (a Delaunay
-    triangle holds no other vertex, so they are the only ones skipped).
+    plane, that distance, and whether it holds a nodata cell (z NaN, looked for only if
+    ``nodata``); (-1, -1.0, hole) if it holds no valid cell but its vertices (a Delaunay
+    triangle holds no other vertex, so they are the only ones skipped). Ties go to the
+    smallest cell id (the first one in row order).
 
     The rows it covers are scanned; each row's run of columns comes from the edges in
     cell units, exactly (integer floor division). A cell on the line of an edge in cell
@@ -447,6 +449,7 @@ def _raster_best(xy, z, ncols, a, b, d):
     chi = np.int64(max(ca, cb, cd))
     best = -1.0
     bp = -1
+    hole = False
     for row in range(rlo, rhi + 1):
         r64 = np.int64(row)
         lo = clo
@@ -494,21 +497,350 @@ def _raster_best(xy, z, ncols, a, b, d):
                 continue
             if flat and not _in_triangle(xy, a, b, d, p):
                 continue
-            e = abs(z[p] - (za + gx * (col - ca) + dzy))
+            zp = z[p]
+            if nodata and zp != zp:
+                hole = True
+                continue
+            e = abs(zp - (za + gx * (col - ca) + dzy))
             if e > best:
                 best = e
                 bp = p
-    return bp, best
+    return bp, best, hole
+
+
+BLOCK = 8  # side of the blocks of :func:`block_stats` (cells)
+BLOCK_MIN_AREA = 1024  # bounding boxes at least this large (cells) are scanned by blocks
 
 
 @nb.njit(cache=True)
-def greedy_grid(xy, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag):
+def block_stats(z, ncols, bs):
+    """Per block of ``bs`` x ``bs`` cells (row-major blocks; the last ones may be
+    smaller): (B0, bgx, bgy, rmin, rmax), a plane fitted to the block's z by least
+    squares, ``B0`` its value at the block's centre, and the range of the residuals
+    ``z - plane`` as computed in float64. A block with a NaN cell gets rmin = -inf and
+    rmax = inf (it is always scanned). :func:`_scan_exact` bounds each block's errors
+    from them."""
+    nrows = z.shape[0] // ncols
+    nbr = (nrows + bs - 1) // bs
+    nbc = (ncols + bs - 1) // bs
+    out = np.empty((nbr * nbc, 5), np.float64)
+    for br in range(nbr):
+        r0 = br * bs
+        r1 = min(r0 + bs, nrows) - 1
+        cy = 0.5 * (r0 + r1)
+        for bc in range(nbc):
+            c0 = bc * bs
+            c1 = min(c0 + bs, ncols) - 1
+            cx = 0.5 * (c0 + c1)
+            sz = 0.0
+            sxz = 0.0
+            syz = 0.0
+            sxx = 0.0
+            syy = 0.0
+            cnt = 0
+            bad = False
+            for row in range(r0, r1 + 1):
+                for col in range(c0, c1 + 1):
+                    v = z[row * ncols + col]
+                    if v != v:
+                        bad = True
+                    dx = col - cx
+                    dy = row - cy
+                    sz += v
+                    sxz += dx * v
+                    syz += dy * v
+                    sxx += dx * dx
+                    syy += dy * dy
+                    cnt += 1
+            k = br * nbc + bc
+            if bad:
+                out[k, 0] = 0.0
+                out[k, 1] = 0.0
+                out[k, 2] = 0.0
+                out[k, 3] = -np.inf
+                out[k, 4] = np.inf
+                continue
+            b0 = sz / cnt
+            bgx = sxz / sxx if sxx > 0.0 else 0.0
+            bgy = syz / syy if syy > 0.0 else 0.0
+            rmin = np.inf
+            rmax = -np.inf
+            for row in range(r0, r1 + 1):
+                for col in range(c0, c1 + 1):
+                    res = z[row * ncols + col] - (b0 + bgx * (col - cx) + bgy * (row - cy))
+                    rmin = min(rmin, res)
+                    rmax = max(rmax, res)
+            out[k, 0] = b0
+            out[k, 1] = bgx
+            out[k, 2] = bgy
+            out[k, 3] = rmin
+            out[k, 4] = rmax
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _edge_start(sx, sy, ex, ey, row):
+    """The stepping state of edge s -> e at ``row`` (see :func:`_scan_exact`): floor and
+    remainder of ``num / |dy|``, their steps per row, ``|dy|`` (1 for a horizontal
+    edge) and the sign of ``dy`` (0: the edge bounds no run)."""
+    dy = ey - sy
+    if dy == 0:
+        return np.int64(0), np.int64(0), np.int64(0), np.int64(0), np.int64(1), np.int64(0)
+    dd = abs(dy)
+    dx = ex - sx
+    num = dx * (row - sy)
+    f = num // dd
+    q = dx // dd
+    return f, num - f * dd, q, dx - q * dd, dd, np.int64(1 if dy > 0 else -1)
+
+
+@nb.njit(cache=True)
+def _scan_exact(z, ncols, a, b, d, nodata, blk, zabs, runs, ubs):
+    """:func:`_raster_best` for a grid whose cell centres are exactly ``(x0 + col * dx,
+    y0 - row * dy)`` (``dx``, ``dy`` > 0): there the exact orientation of three centres
+    has the sign of the integer one in cell units, so each row's run of columns, computed
+    exactly in integers, is the set of cells :func:`._locate._classify` puts in the
+    closed triangle, ends and horizontal edges included: no float test is needed. Same
+    results, bit for bit: the same plane arithmetic, and the largest error with ties to
+    the smallest cell id, as the row-order scan gives.
+
+    A large triangle is scanned by blocks (:func:`block_stats`: ``blk``), the one with
+    the largest upper bound first; a block whose bound (plus a rounding margin from
+    ``zabs``, the largest ``|z|``) is below the best error found so far cannot hold the
+    worst cell and is skipped. A small one is scanned row by row: one pass
+    for the row's largest error, a second one only if it may beat the best so far.
+    ``runs`` (nrows, 2) and ``ubs`` (n_blocks, 3) are scratch."""
+    ra = a // ncols
+    ca = a - ra * ncols
+    rb = b // ncols
+    cb = b - rb * ncols
+    rd = d // ncols
+    cd = d - rd * ncols
+    # (x, y) = (col, row) is a mirror image (row grows down): (a, d, b) is CCW there
+    x0, y0 = np.int64(ca), np.int64(ra)
+    x1, y1 = np.int64(cd), np.int64(rd)
+    x2, y2 = np.int64(cb), np.int64(rb)
+    za = z[a]
+    ux = cb - ca
+    uy = rb - ra
+    uz = z[b] - za
+    wx = cd - ca
+    wy = rd - ra
+    wz = z[d] - za
+    det = float(ux * wy - wx * uy)
+    gx = (uz * wy - wz * uy) / det
+    gy = (wz * ux - uz * wx) / det
+    rlo = min(ra, rb, rd)
+    rhi = max(ra, rb, rd)
+    clo = np.int64(min(ca, cb, cd))
+    chi = np.int64(max(ca, cb, cd))
+    best = -1.0
+    bp = -1
+    hole = False
+    blocks = (rhi - rlo + 1) * (chi - clo + 1) >= BLOCK_MIN_AREA
+    # each edge (s -> e) bounds the row's run: inside is (ex - sx) * (row - sy) >=
+    # (ey - sy) * (col - sx), so col <= sx + floor(num / dy) if dy > 0 and col >= sx -
+    # floor(num / -dy) if dy < 0, num = (ex - sx) * (row - sy); floor(num / |dy|) is
+    # stepped from row to row exactly (quotient and remainder), without a division
+    fa, ra_, qa, sa, da, ka = _edge_start(x0, y0, x1, y1, rlo)
+    fb, rb_, qb, sb, db, kb = _edge_start(x1, y1, x2, y2, rlo)
+    fc, rc_, qc, sc, dc_, kc = _edge_start(x2, y2, x0, y0, rlo)
+    for row in range(rlo, rhi + 1):
+        if row > rlo:
+            fa += qa
+            ra_ += sa
+            if ra_ >= da:
+                ra_ -= da
+                fa += 1
+            fb += qb
+            rb_ += sb
+            if rb_ >= db:
+                rb_ -= db
+                fb += 1
+            fc += qc
+            rc_ += sc
+            if rc_ >= dc_:
+                rc_ -= dc_
+                fc += 1
+        lo = clo
+        hi = chi
+        if ka > 0:
+            hi = min(hi, x0 + fa)
+        elif ka < 0:
+            lo = max(lo, x0 - fa)
+        if kb > 0:
+            hi = min(hi, x1 + fb)
+        elif kb < 0:
+            lo = max(lo, x1 - fb)
+        if kc > 0:
+            hi = min(hi, x2 + fc)
+        elif kc < 0:
+            lo = max(lo, x2 - fc)
+        if blocks:
+            runs[row, 0] = lo
+            runs[row, 1] = hi
+            continue
+        if lo > hi:
+            continue
+        base = row * ncols
+        dzy = (row - ra) * gy
+        if nodata or row == ra or row == rb or row == rd:
+            for col in range(lo, hi + 1):
+                p = base + col
+                if p == a or p == b or p == d:
+                    continue
+                zp = z[p]
+                if zp != zp:
+                    hole = True
+                    continue
+                e = abs(zp - (za + gx * (col - ca) + dzy))
+                if e > best:
+                    best = e
+                    bp = p
+            continue
+        m = -1.0
+        for col in range(lo, hi + 1):
+            e = abs(z[base + col] - (za + gx * (col - ca) + dzy))
+            if e > m:
+                m = e
+        if m > best:
+            for col in range(lo, hi + 1):
+                if abs(z[base + col] - (za + gx * (col - ca) + dzy)) == m:
+                    best = m
+                    bp = base + col
+                    break
+    if not blocks:
+        return bp, best, hole
+    # the blocks the rows' runs touch, each with an upper bound of its errors
+    bs = BLOCK
+    nrows = runs.shape[0]
+    nbc = (ncols + bs - 1) // bs
+    nb_ = 0
+    for br in range(rlo // bs, rhi // bs + 1):
+        r0 = max(br * bs, rlo)
+        r1 = min(br * bs + bs - 1, rhi)
+        cmin = chi + 1
+        cmax = clo - 1
+        for row in range(r0, r1 + 1):
+            if runs[row, 0] <= runs[row, 1]:
+                cmin = min(cmin, runs[row, 0])
+                cmax = max(cmax, runs[row, 1])
+        if cmin > cmax:
+            continue
+        q0 = br * bs
+        q1 = min(q0 + bs, nrows) - 1
+        cy = 0.5 * (q0 + q1)
+        hh = 0.5 * (q1 - q0)
+        for bc in range(cmin // bs, cmax // bs + 1):
+            k = br * nbc + bc
+            c0 = bc * bs
+            c1 = min(c0 + bs, ncols) - 1
+            cx = 0.5 * (c0 + c1)
+            hw = 0.5 * (c1 - c0)
+            dc = blk[k, 0] - (za + gx * (cx - ca) + gy * (cy - ra))
+            ub = max(blk[k, 4] + dc, -blk[k, 3] - dc)
+            ub += abs(blk[k, 1] - gx) * hw + abs(blk[k, 2] - gy) * hh
+            ubs[nb_, 0] = ub
+            ubs[nb_, 1] = br
+            ubs[nb_, 2] = bc
+            nb_ += 1
+    if nb_ == 0:
+        return bp, best, hole
+    margin = 1e-9 * (1.0 + zabs + abs(za) + (abs(gx) + abs(gy)) * (ncols + nrows))
+    top = 0
+    for i in range(1, nb_):
+        if ubs[i, 0] > ubs[top, 0]:
+            top = i
+    for i in range(-1, nb_):
+        o = top if i < 0 else i
+        if (i >= 0 and o == top) or ubs[o, 0] + margin < best:
+            continue  # a block whose errors are all below best (or the first one, done)
+        br = np.int64(ubs[o, 1])
+        bc = np.int64(ubs[o, 2])
+        c0 = bc * bs
+        c1 = c0 + bs - 1
+        for row in range(max(br * bs, rlo), min(br * bs + bs - 1, rhi) + 1):
+            lo = max(runs[row, 0], c0)
+            hi = min(runs[row, 1], c1)
+            base = row * ncols
+            dzy = (row - ra) * gy
+            for col in range(lo, hi + 1):
+                p = base + col
+                if p == a or p == b or p == d:
+                    continue
+                zp = z[p]
+                if zp != zp:
+                    hole = True
+                    continue
+                e = abs(zp - (za + gx * (col - ca) + dzy))
+                if e > best or (e == best and p < bp):
+                    best = e
+                    bp = p
+    return bp, best, hole
+
+
+@nb.njit(cache=True)
+def _scan_scratch(z, ncols, exact):
+    """What :func:`_scan` needs besides the triangle: the block statistics, the largest
+    ``|z|`` (NaN left out), the row runs and the block bounds (empty if not ``exact``)."""
+    if not exact:
+        return np.empty((0, 5)), 0.0, np.empty((0, 2), np.int64), np.empty((0, 3))
+    zabs = 0.0
+    for v in z:
+        if abs(v) > zabs:
+            zabs = abs(v)
+    blk = block_stats(z, ncols, BLOCK)
+    runs = np.empty((z.shape[0] // ncols, 2), np.int64)
+    return blk, zabs, runs, np.empty((blk.shape[0], 3))
+
+
+@nb.njit(cache=True)
+def _scan(xy, z, ncols, a, b, d, exact, nodata, blk, zabs, runs, ubs):
+    """The scan of triangle (a, b, d): :func:`_scan_exact` or :func:`_raster_best`.
+    Returns (cell, error, hole); a hole triangle that holds a valid cell gets error inf
+    (it must be split before anything else)."""
+    if exact:
+        bp, best, hole = _scan_exact(z, ncols, a, b, d, nodata, blk, zabs, runs, ubs)
+    else:
+        bp, best, hole = _raster_best(xy, z, ncols, a, b, d, nodata)
+    if hole and bp >= 0:
+        best = np.inf
+    return bp, best, hole
+
+
+@nb.njit(cache=True)
+def triangles_over_nodata(xy, z, ncols, tri, exact):
+    """(m,) bool: the triangles (rows of cell ids, CCW in xy) that hold a nodata cell
+    centre (z NaN) in their closure."""
+    out = np.zeros(tri.shape[0], np.bool_)
+    blk, zabs, runs, ubs = _scan_scratch(z, ncols, exact)
+    for i in range(tri.shape[0]):
+        _, _, hole = _scan(
+            xy, z, ncols, tri[i, 0], tri[i, 1], tri[i, 2], exact, True, blk, zabs, runs, ubs
+        )
+        out[i] = hole
+    return out
+
+
+@nb.njit(cache=True)
+def greedy_grid(xy, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag, exact, nodata):
     """:func:`greedy_insert` for the cells of a full grid: cell ids ``row * ncols +
     col``, ``xy`` their centres (exact predicates run on them; north up, so row grows
     down), ``z`` (flat, local units) their values. Instead of buckets, each new triangle
-    is scanned over the cells it covers (:func:`_raster_best`). Same results as there.
-    ``corners[0]`` must be the lexicographically highest cell (p0, already in slot 0)."""
+    is scanned over the cells it covers (:func:`_scan`: :func:`_scan_exact` if ``exact``,
+    the centres being an exact affine image of the cell indices, else
+    :func:`_raster_best`). Same results as there. ``corners`` (the corners of the convex
+    hull of the valid cells) go in first; ``corners[0]`` must be the lexicographically
+    highest valid cell (p0, already in slot 0).
+
+    ``nodata``: z is NaN at some cells. They are never candidates, and a triangle that
+    holds one in its closure and also a valid cell that is not its vertex is split first
+    (error inf) at its worst valid cell, so when the loop stops on ``max_err`` every
+    triangle over a nodata centre holds no valid cell but its vertices: dropping those
+    (:func:`triangles_over_nodata`) leaves every valid cell in a kept triangle, within
+    the bound returned."""
     n = xy.shape[0]
+    blk, zabs, runs, ubs = _scan_scratch(z, ncols, exact)
     cand = np.full(V.shape[0] // 3, -1, np.int32)
     kept = np.empty(min(n, max(4 * corners.shape[0], 1024)), np.int32)
     counters = np.zeros(4, np.int64)
@@ -538,7 +870,10 @@ def greedy_grid(xy, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag):
         if not _real(V, s):
             continue
         n_tri += 1
-        bp, best = _raster_best(xy, z, ncols, V[3 * s], V[3 * s + 1], V[3 * s + 2])
+        a = V[3 * s]
+        b = V[3 * s + 1]
+        d = V[3 * s + 2]
+        bp, best, _ = _scan(xy, z, ncols, a, b, d, exact, nodata, blk, zabs, runs, ubs)
         if bp >= 0:
             cand[s] = bp
             size = _heap_set(he, hs, hpos, size, s, best)
@@ -585,7 +920,10 @@ def greedy_grid(xy, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag):
             cand[q] = -1
             bp = -1
             if _real(V, q):
-                bp, best = _raster_best(xy, z, ncols, V[3 * q], V[3 * q + 1], V[3 * q + 2])
+                a = V[3 * q]
+                b = V[3 * q + 1]
+                d = V[3 * q + 2]
+                bp, best, _ = _scan(xy, z, ncols, a, b, d, exact, nodata, blk, zabs, runs, ubs)
             if bp >= 0:
                 cand[q] = bp
                 size = _heap_set(he, hs, hpos, size, q, best)

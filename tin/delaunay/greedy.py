@@ -26,6 +26,7 @@ from tin.delaunay._greedy import (
     greedy_grid,
     greedy_insert,
     renumber_corners,
+    triangles_over_nodata,
 )
 from tin.delaunay._symbolic import P_MINUS_1, P_MINUS_2, lex_max_row
 from tin.delaunay.triangulation import Triangulation
@@ -33,7 +34,10 @@ from tin.delaunay.triangulation import Triangulation
 __all__ = [
     "STOP_REASONS",
     "GreedyResult",
+    "exact_grid_centres",
+    "greedy_grid_triangulation",
     "greedy_triangulation",
+    "grid_triangles_over_nodata",
     "hull_corners",
     "mesh_hull_corners",
 ]
@@ -178,6 +182,27 @@ def _fresh_mesh(n: int, p0: int, slots: int) -> tuple[np.ndarray, np.ndarray]:
     return V, H
 
 
+def exact_grid_centres(x: np.ndarray, y: np.ndarray) -> bool:
+    """True if the cell centres ``x`` (per column) and ``y`` (per row, north up) are
+    exactly ``x[0] + col * dx`` and ``y[0] - row * dy`` with ``dx``, ``dy`` > 0 (checked
+    in rational arithmetic): then the grid kernel decides which cells a triangle holds
+    in integers (:func:`._greedy._scan_exact`), with the same answers as the exact
+    predicates on the centres."""
+    from fractions import Fraction
+
+    if x.size < 2 or y.size < 2:
+        return False
+    fx = [Fraction(float(v)) for v in x]
+    fy = [Fraction(float(v)) for v in y]
+    dx = fx[1] - fx[0]
+    dy = fy[0] - fy[1]
+    if dx <= 0 or dy <= 0:
+        return False
+    return all(v == fx[0] + i * dx for i, v in enumerate(fx)) and all(
+        v == fy[0] - i * dy for i, v in enumerate(fy)
+    )
+
+
 def greedy_grid_triangulation(
     xy: np.ndarray,
     z: np.ndarray,
@@ -185,23 +210,36 @@ def greedy_grid_triangulation(
     max_error: float,
     max_triangles: int | None = None,
     max_vertices: int | None = None,
+    *,
+    corners: np.ndarray | None = None,
+    exact: bool = False,
 ) -> GreedyResult:
-    """:func:`greedy_triangulation` of the cells of a full north-up grid of ``ncols``
-    columns, scanned on the grid (no buckets, no full triangulation): ``xy`` (n, 2) the
-    cell centres in row-major order (row 0 at the top), ``z`` (n,) their values in local
-    units. Starts from the four corner cells."""
+    """:func:`greedy_triangulation` of the cells of a north-up grid of ``ncols`` columns,
+    scanned on the grid (no buckets, no full triangulation): ``xy`` (n, 2) the cell
+    centres in row-major order (row 0 at the top), ``z`` (n,) their values in local
+    units, NaN at nodata cells. Starts from ``corners`` (the corners of the convex hull
+    of the valid cells, the lexicographically highest first; default: the four corner
+    cells of a grid without nodata). ``exact``: the centres are an exact affine image of
+    the cell indices (:func:`exact_grid_centres`), so the scan runs in integers.
+
+    With nodata, no triangle of the result holds a nodata cell centre in its closure
+    when it stops on ``max_error`` (see :func:`._greedy.greedy_grid`); the triangles that
+    do are still in it (drop them with :func:`grid_triangles_over_nodata`)."""
     xy = np.ascontiguousarray(xy, dtype=np.float64)
+    z = np.ascontiguousarray(z, dtype=np.float64)
     n = xy.shape[0]
     _check_size(n, False)
     nrows = n // ncols
-    # the top-right cell is the lexicographically highest (largest y, then x): p0
-    p0 = ncols - 1
-    corners = np.array([p0, 0, (nrows - 1) * ncols, n - 1], np.int32)
+    if corners is None:
+        # the top-right cell is the lexicographically highest (largest y, then x): p0
+        corners = np.array([ncols - 1, 0, (nrows - 1) * ncols, n - 1], np.int32)
+    corners = np.ascontiguousarray(corners, dtype=np.int32)
+    p0 = int(corners[0])
     slots = 2 * (n if max_vertices is None else min(n, max_vertices)) + 1
     V, H = _fresh_mesh(n, p0, slots)
     status, stop, order, n_kept, n_slots, _, worst = greedy_grid(
         xy,
-        np.ascontiguousarray(z, dtype=np.float64),
+        z,
         ncols,
         corners,
         float(max_error),
@@ -210,5 +248,24 @@ def greedy_grid_triangulation(
         V,
         H,
         no_dag(),
+        bool(exact),
+        bool(np.isnan(z).any()),
     )
     return _result(xy, p0, V, H, status, stop, order, n_kept, n_slots, worst)
+
+
+def grid_triangles_over_nodata(
+    xy: np.ndarray, z: np.ndarray, ncols: int, triangles: np.ndarray, exact: bool = False
+) -> np.ndarray:
+    """(m,) bool: which ``triangles`` (rows of cell ids of a grid as in
+    :func:`greedy_grid_triangulation`, CCW) hold a nodata cell centre (z NaN) in their
+    closure, by the same scan as the grid kernel."""
+    return np.asarray(
+        triangles_over_nodata(
+            np.ascontiguousarray(xy, dtype=np.float64),
+            np.ascontiguousarray(z, dtype=np.float64),
+            ncols,
+            np.ascontiguousarray(triangles, dtype=np.int64),
+            bool(exact),
+        )
+    )

@@ -55,6 +55,24 @@ def dem_grid(source: str | os.PathLike[str] | Raster, crs: Any = None) -> Raster
     return Raster(data, Affine(g.xres, 0.0, g.left, 0.0, -g.yres, g.top), crs=cloud.crs)
 
 
+def _grid_centres(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(rows * cols, 2): the centres of every cell in row-major order (x per column, y
+    per row)."""
+    out = np.empty((y.size, x.size, 2), np.float64)
+    out[:, :, 0] = x[None, :]
+    out[:, :, 1] = y[:, None]
+    return out.reshape(-1, 2)
+
+
+def _grid_frame(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> LocalFrame:
+    """:func:`local_frame` of every cell centre (x per column, y per row) and ``z``, from
+    the four corner centres and the extremes of z (the frame reads only the extremes of
+    x and y and the largest ``|z|``)."""
+    xs = np.array([x.min(), x.max()])
+    ys = np.array([y.min(), y.max()])
+    return local_frame(np.column_stack([np.repeat(xs, 2), np.tile(ys, 2)]), [z.min(), z.max()])
+
+
 def _hull_candidates(valid: np.ndarray) -> np.ndarray:
     """Flat cell ids of each row's first and last valid cell (the hull's corners are
     among them)."""
@@ -98,7 +116,12 @@ def dem_triangulation(
 ) -> tuple[Triangulation, np.ndarray, LocalFrame, Simplification]:
     """The simplified TIN of :meth:`tin.TIN.from_raster` as pieces: the triangulation of
     the kept cell centres, their z, the frame (of all valid cells) and the record."""
-    from tin.delaunay.greedy import greedy_grid_triangulation, greedy_triangulation, hull_corners
+    from tin.delaunay.greedy import (
+        exact_grid_centres,
+        greedy_grid_triangulation,
+        greedy_triangulation,
+        hull_corners,
+    )
     from tin.errors import DegenerateInputError
     from tin.surface.simplify import Simplification, check_limits
 
@@ -113,12 +136,18 @@ def dem_triangulation(
             raise DegenerateInputError(
                 f"the DEM is {rows} x {cols} cells: its cell centres are collinear"
             )
-        xy = np.column_stack([np.tile(x, rows), np.repeat(y, cols)])
+        xy = _grid_centres(x, y)
         z = grid.data.ravel()
-        frame = local_frame(xy, z)
+        frame = _grid_frame(x, y, z)
         error, triangles, vertices = check_limits(max_error, max_triangles, max_vertices, 4)
         result = greedy_grid_triangulation(
-            xy, z * frame.z_scale, cols, error * frame.z_scale, triangles, vertices
+            xy,
+            z * frame.z_scale,
+            cols,
+            error * frame.z_scale,
+            triangles,
+            vertices,
+            exact=exact_grid_centres(x, y),
         )
     else:
         ids = np.flatnonzero(valid.ravel())
