@@ -755,16 +755,15 @@ def _scan_exact(z, ncols, a, b, d, nodata, blk, zabs, runs, ubs):
         o = top if i < 0 else i
         if (i >= 0 and o == top) or ubs[o, 0] + margin < best:
             continue  # a block whose errors are all below best (or the first one, done)
-        br = np.int64(ubs[o, 1])
-        bc = np.int64(ubs[o, 2])
-        c0 = bc * bs
-        c1 = c0 + bs - 1
-        for row in range(max(br * bs, rlo), min(br * bs + bs - 1, rhi) + 1):
-            lo = max(runs[row, 0], c0)
-            hi = min(runs[row, 1], c1)
+        blr = int(ubs[o, 1])
+        u0 = int(ubs[o, 2]) * bs
+        u1 = u0 + bs - 1
+        for row in range(max(blr * bs, rlo), min(blr * bs + bs - 1, rhi) + 1):
+            w0 = max(int(runs[row, 0]), u0)
+            w1 = min(int(runs[row, 1]), u1)
             base = row * ncols
             dzy = (row - ra) * gy
-            for col in range(lo, hi + 1):
+            for col in range(w0, w1 + 1):
                 p = base + col
                 if p == a or p == b or p == d:
                     continue

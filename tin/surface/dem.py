@@ -1,16 +1,21 @@
 """A DEM (a GeoTIFF path or a :class:`tin.Raster`) as a TIN of its cell centres
 (:meth:`tin.TIN.from_raster`).
 
-Nodata cells are left out. With ``max_error`` the TIN is simplified as it is built
-(:mod:`tin.delaunay.greedy`), never triangulating every cell first: a grid without nodata
-is scanned cell by cell on the grid (the heightmap case of hmm and pydelatin); one with
-nodata runs the point kernel on the valid cells, from the corners of their convex hull
-(found from each row's first and last valid cells). Either way the bound is certified
-at every valid cell (see :mod:`tin.surface.simplify`).
+Nodata cells are left out, and their holes stay holes: no triangle of the TIN holds a
+nodata cell centre, on its edges included. Without ``max_error`` the TIN is the Delaunay
+triangulation of the valid cells, less the triangles over a nodata centre. With
+``max_error`` it is simplified as it is built, on the grid (:mod:`tin.delaunay.greedy`,
+the heightmap case of hmm and pydelatin), never triangulating every cell first: from the
+corners of the convex hull of the valid cells, each new triangle scanned over its cells;
+a triangle over a nodata centre that still holds a valid cell (not a vertex) is split
+first, at its worst valid cell, and those left at the end hold no valid cell but their
+vertices, and are dropped. The bound is certified at every valid cell the TIN covers
+(see :mod:`tin.surface.simplify`).
 
-Limitation: the TIN covers the convex hull of the valid cells, so triangles may span a
-nodata hole or notch (every valid cell is still within the bound; the hole's area is
-not). Rasterize with ``max_edge`` to keep such triangles out of rasters.
+Valid cells that no triangle free of nodata can reach (a lone cell, a one-cell line
+between nodata) are in no triangle, so not in the TIN. If ``max_triangles`` or
+``max_vertices`` stops the simplification while a triangle over nodata still holds
+valid cells, those cells are not covered and the certified ``max_error`` is inf.
 """
 
 from __future__ import annotations
@@ -26,9 +31,10 @@ from tin.raster.raster import Raster
 
 if TYPE_CHECKING:
     from tin.delaunay import Triangulation
+    from tin.surface.model import TIN
     from tin.surface.simplify import Simplification
 
-__all__ = ["dem_grid", "dem_triangulation"]
+__all__ = ["clipped_tin", "dem_grid", "dem_triangulation", "full_triangles_over_nodata"]
 
 
 def dem_grid(source: str | os.PathLike[str] | Raster, crs: Any = None) -> Raster:
@@ -113,13 +119,14 @@ def dem_triangulation(
     max_error: float,
     max_triangles: int | None = None,
     max_vertices: int | None = None,
-) -> tuple[Triangulation, np.ndarray, LocalFrame, Simplification]:
+) -> tuple[Triangulation, np.ndarray, LocalFrame, Simplification, np.ndarray | None]:
     """The simplified TIN of :meth:`tin.TIN.from_raster` as pieces: the triangulation of
-    the kept cell centres, their z, the frame (of all valid cells) and the record."""
+    the kept cell centres, their z, the frame (of all valid cells), the record and the
+    triangles to keep (None: all; else those not over a nodata centre)."""
     from tin.delaunay.greedy import (
         exact_grid_centres,
         greedy_grid_triangulation,
-        greedy_triangulation,
+        grid_triangles_over_nodata,
         hull_corners,
     )
     from tin.errors import DegenerateInputError
@@ -131,46 +138,103 @@ def dem_triangulation(
         raise DegenerateInputError(f"the DEM has {n_valid} valid cell(s); a TIN needs at least 3")
     rows, cols = grid.shape
     x, y = grid.cell_centers()
+    z = grid.data.ravel()
+    exact = exact_grid_centres(x, y)
     if n_valid == rows * cols:
         if rows < 2 or cols < 2:
             raise DegenerateInputError(
                 f"the DEM is {rows} x {cols} cells: its cell centres are collinear"
             )
-        xy = _grid_centres(x, y)
-        z = grid.data.ravel()
         frame = _grid_frame(x, y, z)
-        error, triangles, vertices = check_limits(max_error, max_triangles, max_vertices, 4)
-        result = greedy_grid_triangulation(
-            xy,
-            z * frame.z_scale,
-            cols,
-            error * frame.z_scale,
-            triangles,
-            vertices,
-            exact=exact_grid_centres(x, y),
-        )
+        corners = None
+        n_corners = 4
     else:
         ids = np.flatnonzero(valid.ravel())
         r, c = np.divmod(ids, cols)
-        xy = np.column_stack([x[c], y[r]])
-        z = grid.data.ravel()[ids]
-        frame = local_frame(xy, z)
+        vxy = np.column_stack([x[c], y[r]])
+        frame = local_frame(vxy, z[ids])
         cand = np.searchsorted(ids, _hull_candidates(valid))
-        ring = cand[_convex_ring(xy[cand])]
-        corners = hull_corners(xy, ring)
+        ring = cand[_convex_ring(vxy[cand])]
+        corners = ids[hull_corners(vxy, ring)]
         if corners.size < 3:
             raise DegenerateInputError("the valid cells of the DEM are collinear")
-        error, triangles, vertices = check_limits(
-            max_error, max_triangles, max_vertices, corners.size
-        )
-        s = frame.xy_scale
-        local = (
-            (xy[:, 0] - frame.origin_x) * s,
-            (xy[:, 1] - frame.origin_y) * s,
-            z * frame.z_scale,
-        )
-        result = greedy_triangulation(
-            xy, local, corners, error * frame.z_scale, triangles, vertices
-        )
+        # the lexicographically highest valid cell (largest y, then x) goes first: the
+        # last valid cell of the first row that has one
+        p0 = ids[np.searchsorted(r, r[0], side="right") - 1]
+        corners = np.roll(corners, -int(np.flatnonzero(corners == p0)[0]))
+        n_corners = corners.size
+    error, triangles, vertices = check_limits(max_error, max_triangles, max_vertices, n_corners)
+    xy = _grid_centres(x, y)
+    result = greedy_grid_triangulation(
+        xy,
+        z * frame.z_scale,
+        cols,
+        error * frame.z_scale,
+        triangles,
+        vertices,
+        corners=corners,
+        exact=exact,
+    )
+    region = None
+    if corners is not None:
+        cells = result.kept[np.asarray(result.triangulation.triangles)]
+        over = grid_triangles_over_nodata(xy, z, cols, cells, exact)
+        if over.any():
+            region = ~over
     record = Simplification(result.error / frame.z_scale, error, result.stopped_by, n_valid)
-    return result.triangulation, z[result.kept], frame, record
+    return result.triangulation, z[result.kept], frame, record, region
+
+
+def full_triangles_over_nodata(grid: Raster, triangulation: Triangulation) -> np.ndarray | None:
+    """For the Delaunay triangulation of the valid cell centres of ``grid`` (in row-major
+    order, as :meth:`tin.TIN.from_raster` builds it): which triangles to keep (those
+    over no nodata centre), or None if there is no nodata."""
+    from tin.delaunay.greedy import exact_grid_centres, grid_triangles_over_nodata
+
+    valid = ~np.isnan(grid.data)
+    if valid.all():
+        return None
+    x, y = grid.cell_centers()
+    ids = np.flatnonzero(valid.ravel())
+    cells = ids[np.asarray(triangulation.triangles)]
+    over = grid_triangles_over_nodata(
+        _grid_centres(x, y), grid.data.ravel(), grid.shape[1], cells, exact_grid_centres(x, y)
+    )
+    return ~over if over.any() else None
+
+
+def clipped_tin(
+    cls: type[TIN],
+    triangulation: Triangulation,
+    z: np.ndarray,
+    region: np.ndarray,
+    crs: Any,
+    frame: LocalFrame | None,
+) -> TIN:
+    """The TIN of ``triangulation`` with only the triangles of ``region`` (a mesh with
+    holes: its locate walks the whole triangulation, as a clipped constrained TIN's)."""
+    from tin.errors import DegenerateInputError
+    from tin.surface.constraints import Clipped, ConstrainedMesh
+
+    if not region.any():
+        raise DegenerateInputError("every triangle of the DEM's valid cells holds a nodata cell")
+    clipped = Clipped(triangulation, region)
+    tin = cls(clipped, z, crs=crs, frame=frame)  # type: ignore[arg-type]  # what TIN reads
+    m = tin.mesh
+    mesh = ConstrainedMesh(m.xy, m.z, m.triangles, m.neighbors, m.frame)
+    locator = (
+        triangulation.points,
+        triangulation.triangles,
+        triangulation.neighbors,
+        clipped.full_to_kept,
+    )
+    mesh.attach(np.zeros(m.triangles.shape, dtype=bool), locator)
+    tin.mesh = mesh
+    tin.triangles, tin.neighbors = mesh.triangles, mesh.neighbors
+    tin.triangulation = triangulation
+    # the point bands bin the cells the TIN holds: its vertices
+    rows = tin.vertex_rows
+    points = np.asarray(triangulation.points)
+    tin._input_xy = np.ascontiguousarray(points[rows])
+    tin._input_z = np.ascontiguousarray(np.asarray(z, dtype=np.float64)[rows])
+    return tin

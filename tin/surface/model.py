@@ -267,10 +267,16 @@ class TIN:
 
         With ``max_error`` (and optionally ``max_triangles`` / ``max_vertices``, as in
         :meth:`simplify`) it is simplified while it is built, without a TIN of every cell
-        first; :attr:`max_error` is then the bound certified at every valid cell. The TIN
-        spans the convex hull of the valid cells (see :mod:`tin.surface.dem`).
+        first; :attr:`max_error` is then the bound certified at every valid cell. No
+        triangle holds a nodata cell centre: nodata holes and borders stay holes (see
+        :mod:`tin.surface.dem`).
         """
-        from tin.surface.dem import dem_grid, dem_triangulation
+        from tin.surface.dem import (
+            clipped_tin,
+            dem_grid,
+            dem_triangulation,
+            full_triangles_over_nodata,
+        )
 
         grid = dem_grid(source, crs)
         if max_error is None:
@@ -280,11 +286,18 @@ class TIN:
             x, y = grid.cell_centers()
             r, c = np.nonzero(valid)
             xyz = np.column_stack([x[c], y[r], grid.data[valid]])
-            return cls.from_points(xyz, crs=grid.crs)
-        triangulation, z, frame, record = dem_triangulation(
+            full = cls.from_points(xyz, crs=grid.crs)
+            keep = full_triangles_over_nodata(grid, full.triangulation)
+            if keep is None:
+                return full
+            return clipped_tin(cls, full.triangulation, xyz[:, 2], keep, grid.crs, full.frame)
+        triangulation, z, frame, record, keep = dem_triangulation(
             grid, max_error, max_triangles, max_vertices
         )
-        out = cls(triangulation, z, crs=grid.crs, frame=frame)
+        if keep is None:
+            out = cls(triangulation, z, crs=grid.crs, frame=frame)
+        else:
+            out = clipped_tin(cls, triangulation, z, keep, grid.crs, frame)
         out.simplification = record
         return out
 
