@@ -134,7 +134,9 @@ def test_dem_mesh_with_a_count_limit_uses_the_grid_kernel(tmp_path, sample_dem):
         "mesh", sample_dem, out, "--max-error", 0.01, "--max-triangles", 300, cwd=tmp_path
     )
     assert done.returncode == 0, done.stderr
-    assert "stopped by max_triangles (grid kernel)" in done.stdout
+    # the summary table wraps a long result onto a second line (how long depends on the
+    # width of the time column): compare with the whitespace collapsed
+    assert "stopped by max_triangles (grid kernel)" in " ".join(done.stdout.split())
     triangles, _ = mesh_counts(done.stdout)
     assert triangles <= 300
     expected = tin.TIN.from_raster(sample_dem, 0.01, max_triangles=300)
