@@ -43,37 +43,80 @@ def csr(ids, n_cells):
 
 
 @nb.njit(cache=True)
-def isolated(x, y, z, ids, order, starts, nx, ny, cell, radius_z, k_min, usable):
+def _sorted_by_cell(x, y, z, order):
+    """The coordinates in cell order (the neighbour scans then read memory in runs)."""
+    n = order.shape[0]
+    sx = np.empty(n)
+    sy = np.empty(n)
+    sz = np.empty(n)
+    for s in range(n):
+        j = order[s]
+        sx[s] = x[j]
+        sy[s] = y[j]
+        sz[s] = z[j]
+    return sx, sy, sz
+
+
+@nb.njit(cache=True)
+def _count_near(sx, sy, sz, su, starts, nx, ny, cx, cy, s, r2, rise, slope, two_sided, k_min):
+    """How many usable points (up to ``k_min``) other than slot s lie within ``sqrt(r2)``
+    in XY and within ``rise + slope * distance`` in Z (both ways if ``two_sided``, else
+    only upwards), from the 3 x 3 cells around (cx, cy), its own cell first."""
+    px = sx[s]
+    py = sy[s]
+    pz = sz[s]
+    found = 0
+    for step in range(10):
+        if step == 0:
+            jx, jy = cx, cy
+        else:
+            k = step - 1  # the 8 others, skipping the centre (k = 4)
+            jx = cx - 1 + k % 3
+            jy = cy - 1 + k // 3
+            if k == 4 or jx < 0 or jy < 0 or jx >= nx or jy >= ny:
+                continue
+        c = jy * nx + jx
+        for t in range(starts[c], starts[c + 1]):
+            if t == s or not su[t]:
+                continue
+            dx = sx[t] - px
+            dy = sy[t] - py
+            d2 = dx * dx + dy * dy
+            if d2 > r2:
+                continue
+            dz = sz[t] - pz
+            if two_sided:
+                dz = abs(dz)
+            if dz <= (rise if slope == 0.0 else rise + slope * math.sqrt(d2)):
+                found += 1
+                if found >= k_min:
+                    return found
+    return found
+
+
+@nb.njit(cache=True)
+def isolated(x, y, z, order, starts, nx, ny, cell, radius_z, k_min, usable):
     """Points with fewer than ``k_min`` other usable points within ``cell`` in XY (from
     the 3 x 3 cells around) and ``radius_z`` in Z: isolated returns (spikes, multipath,
-    birds), which must never seed nor join the ground."""
+    birds), which must never seed nor join the ground. ``order``, ``starts``: the CSR
+    table of the grid of ``nx`` x ``ny`` cells of side ``cell``."""
     n = x.shape[0]
     out = np.zeros(n, np.bool_)
+    sx, sy, sz = _sorted_by_cell(x, y, z, order)
+    su = np.empty(n, np.bool_)
+    for s in range(n):
+        su[s] = usable[order[s]]
     c2 = cell * cell
-    for i in range(n):
-        if not usable[i]:
-            continue
-        cx = ids[i] % nx
-        cy = ids[i] // nx
-        found = 0
-        for jy in range(max(cy - 1, 0), min(cy + 2, ny)):
-            for jx in range(max(cx - 1, 0), min(cx + 2, nx)):
-                c = jy * nx + jx
-                for s in range(starts[c], starts[c + 1]):
-                    j = order[s]
-                    if j == i or not usable[j]:
-                        continue
-                    dx = x[j] - x[i]
-                    dy = y[j] - y[i]
-                    if dx * dx + dy * dy <= c2 and abs(z[j] - z[i]) <= radius_z:
-                        found += 1
-                        if found >= k_min:
-                            break
-                if found >= k_min:
-                    break
-            if found >= k_min:
-                break
-        out[i] = found < k_min
+    for c in range(nx * ny):
+        cx = c % nx
+        cy = c // nx
+        for s in range(starts[c], starts[c + 1]):
+            if not su[s]:
+                continue
+            found = _count_near(
+                sx, sy, sz, su, starts, nx, ny, cx, cy, s, c2, radius_z, 0.0, True, k_min
+            )
+            out[order[s]] = found < k_min
     return out
 
 
@@ -117,64 +160,6 @@ def _plane(tri, vx, vy, vz, t):
 
 
 @nb.njit(cache=True)
-def densify_step(px, py, pz, loc, tri, vx, vy, vz, max_d, sin_angle, n_tri):
-    """Axelsson's test of every candidate against the triangle it lies in: its distance
-    to the triangle's plane at most ``max_d`` and the largest angle between the plane
-    and the lines to the three vertices at most ``asin(sin_angle)``. Of the candidates
-    that pass, each triangle takes the one nearest its plane. Returns their indices."""
-    best = np.full(n_tri, -1, np.int64)
-    best_d = np.full(n_tri, np.inf)
-    for i in range(px.shape[0]):
-        t = loc[i]
-        if t < 0:
-            continue
-        nx_, ny_, nz_, a = _plane(tri, vx, vy, vz, t)
-        if nz_ == 0.0:
-            continue
-        d = abs((px[i] - vx[a]) * nx_ + (py[i] - vy[a]) * ny_ + (pz[i] - vz[a]) * nz_)
-        if d > max_d or d >= best_d[t]:
-            continue
-        ok = True
-        for k in range(3):
-            v = tri[t, k]
-            ex = px[i] - vx[v]
-            ey = py[i] - vy[v]
-            ez = pz[i] - vz[v]
-            r = math.sqrt(ex * ex + ey * ey + ez * ez)
-            if r == 0.0 or d > sin_angle * r:
-                ok = False
-                break
-        if ok:
-            best[t] = i
-            best_d[t] = d
-    k = 0
-    for t in range(n_tri):
-        if best[t] >= 0:
-            best[k] = best[t]
-            k += 1
-    return best[:k]
-
-
-@nb.njit(cache=True)
-def height_above(px, py, pz, loc, tri, vx, vy, vz):
-    """``(dz, gradient)``: each point's height above the TIN's facet (vertical, NaN
-    outside the TIN) and that facet's gradient (rise over run)."""
-    n = px.shape[0]
-    dz = np.full(n, np.nan)
-    grad = np.zeros(n)
-    for i in range(n):
-        t = loc[i]
-        if t < 0:
-            continue
-        nx_, ny_, nz_, a = _plane(tri, vx, vy, vz, t)
-        if nz_ == 0.0:
-            continue
-        dz[i] = pz[i] - (vz[a] - ((px[i] - vx[a]) * nx_ + (py[i] - vy[a]) * ny_) / nz_)
-        grad[i] = math.sqrt(nx_ * nx_ + ny_ * ny_) / nz_
-    return dz, grad
-
-
-@nb.njit(cache=True)
 def facet_slopes(tri, vx, vy, vz):
     """Gradient (rise over run) and XY area of every triangle."""
     m = tri.shape[0]
@@ -191,50 +176,22 @@ def facet_slopes(tri, vx, vy, vz):
 
 
 @nb.njit(cache=True)
-def low_outliers(x, y, z, ids, order, starts, nx, ny, radius, rise, slope, k_min):
+def low_outliers(x, y, z, order, starts, nx, ny, radius, rise, slope, k_min):
     """Points with fewer than ``k_min`` others within ``radius`` in XY that are not much
     higher: ``z_j - z_i <= rise + slope * distance_xy``. A cluster of returns below the
     ground (multipath) passes the isolation test but fails this one, for all its
     neighbours are the ground far above it; any point with lower neighbours passes."""
     n = x.shape[0]
     out = np.zeros(n, np.bool_)
+    sx, sy, sz = _sorted_by_cell(x, y, z, order)
+    su = np.ones(n, np.bool_)
     r2 = radius * radius
-    for i in range(n):
-        cx = ids[i] % nx
-        cy = ids[i] // nx
-        found = 0
-        for jy in range(max(cy - 1, 0), min(cy + 2, ny)):
-            for jx in range(max(cx - 1, 0), min(cx + 2, nx)):
-                c = jy * nx + jx
-                for s in range(starts[c], starts[c + 1]):
-                    j = order[s]
-                    if j == i:
-                        continue
-                    dx = x[j] - x[i]
-                    dy = y[j] - y[i]
-                    d2 = dx * dx + dy * dy
-                    if d2 <= r2 and z[j] - z[i] <= rise + slope * math.sqrt(d2):
-                        found += 1
-                        if found >= k_min:
-                            break
-                if found >= k_min:
-                    break
-            if found >= k_min:
-                break
-        out[i] = found < k_min
-    return out
-
-
-@nb.njit(cache=True)
-def changed(loc, owner, tri):
-    """Candidates whose triangle (slot ``loc``, vertices ``owner``) is gone from ``tri``:
-    only they can pass the densification test now (the others failed it in a triangle
-    that is still there)."""
-    n = loc.shape[0]
-    out = np.ones(n, np.bool_)
-    m = tri.shape[0]
-    for i in range(n):
-        t = loc[i]
-        if 0 <= t < m and tri[t, 0] == owner[i, 0] and tri[t, 1] == owner[i, 1]:
-            out[i] = tri[t, 2] != owner[i, 2]
+    for c in range(nx * ny):
+        cx = c % nx
+        cy = c // nx
+        for s in range(starts[c], starts[c + 1]):
+            found = _count_near(
+                sx, sy, sz, su, starts, nx, ny, cx, cy, s, r2, rise, slope, False, k_min
+            )
+            out[order[s]] = found < k_min
     return out

@@ -1,6 +1,6 @@
 """Progressive TIN densification (Axelsson 2000) on tin's incremental exact triangulation.
 
-The steps, each a numba kernel over all points (no Python loop per point):
+The steps, each a numba kernel (no Python loop per point or per round):
 
 1. **Spacing.** The mean point spacing ``s`` from the cells of a grid that hold points
    (so gaps and water do not count), unless given.
@@ -12,14 +12,23 @@ The steps, each a numba kernel over all points (no Python loop per point):
 4. **Seeds.** The lowest candidate of every cell of side ``cell`` (larger than the largest
    building), triangulated with four virtual corners outside the data (z of the nearest
    seed) so that every point lies in a triangle.
-5. **Densification.** Each round locates every candidate in the TIN, tests its distance to
-   its triangle's plane (``max_distance``) and the largest angle between that plane and
-   the lines to the triangle's three vertices (``max_angle``), and inserts, per
-   triangle, the passing candidate nearest the plane (``Triangulation.insert``). Rounds
-   go on until none passes (or ``max_iterations``).
+5. **Densification** (:func:`tin.delaunay.densify.progressive_densification`, one
+   compiled call). Each round tests the candidates of the triangles that changed in the
+   round before (all of them in the first): the distance to the triangle's plane
+   (``max_distance``) and the largest angle between that plane and the lines to the
+   triangle's three vertices (``max_angle``); each triangle takes the passing candidate
+   nearest its plane. The picks are inserted into the incremental exact triangulation
+   and the candidates of the triangles they rewrote are put back into the new ones (a
+   short walk from their old slot, once a round). Rounds go on until none passes (or
+   ``max_iterations``).
 6. **All points.** Every usable point whose height above the final TIN lies within
    ``[-max_distance, tolerance + gradient * 2 s]`` is ground: the candidates carried the
-   surface, this puts back the points the thinning left out.
+   surface, this puts back the points the thinning left out (each located by a walk
+   from the previous one, in cell order).
+
+Every row goes to the kernel in cell order (the grid of step 3): the walks are short and
+memory is read in runs, which alone halved the time. ``GroundResult.stages`` gives the
+CPU seconds of each step.
 
 Defaults from the data: ``max_angle`` from the 90th percentile of the seed TIN's facet
 slopes (10 to 40 degrees); lengths in metres, converted with the points' unit.
@@ -34,6 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tin.delaunay import triangulate
+from tin.delaunay.densify import progressive_densification
 from tin.ground import _kernels as k
 from tin.progress import ProgressCallback
 
@@ -57,7 +67,9 @@ class GroundParameters:
 
 @dataclass
 class GroundResult:
-    """What :func:`progressive_tin` found: the ground mask and how it got there."""
+    """What :func:`progressive_tin` found: the ground mask and how it got there.
+
+    ``stages``: CPU seconds (``time.process_time``) of each step, in order."""
 
     ground: np.ndarray
     outliers: np.ndarray
@@ -67,6 +79,7 @@ class GroundResult:
     tin_points: int = 0
     seconds: float = 0.0
     rounds: list[int] = field(default_factory=list)
+    stages: dict[str, float] = field(default_factory=dict)
 
 
 class _Grid:
@@ -112,80 +125,95 @@ def progressive_tin(
 ) -> GroundResult:
     """Classify ``xyz`` (finite, checked) into ground and not; ``usable`` rows only."""
     started = time.perf_counter()
+    clock = _Clock()
     x, y, z = (np.ascontiguousarray(xyz[:, j]) for j in range(3))
     x0, y0 = float(x.min()), float(y.min())
     fine = _Grid(x, y, 4.0 * spacing, x0, y0)
     outliers = k.isolated(
-        x, y, z, fine.ids, fine.order, fine.starts, fine.nx, fine.ny,
-        fine.cell, outlier_height, 3, usable,
-    )  # fmt: skip
+        x, y, z, fine.order, fine.starts, fine.nx, fine.ny, fine.cell, outlier_height, 3, usable
+    )
     if np.count_nonzero(usable & ~outliers) >= 3:  # else too few points to judge
         usable = usable & ~outliers
     else:
         outliers[:] = False
+    clock.lap("isolated points")
     thin = _Grid(x, y, 2.0 * spacing, x0, y0)
     candidates = k.lowest_per_cell(z, thin.order, thin.starts, usable)
+    clock.lap("candidates")
     candidates = _drop_low_outliers(x, y, z, candidates, spacing, outlier_height, outliers)
+    clock.lap("low outliers")
     coarse = _Grid(x[candidates], y[candidates], cell, x0, y0)
     seeds = candidates[
         k.lowest_per_cell(z[candidates], coarse.order, coarse.starts, usable[candidates])
     ]
-
     corners = _corners(x, y, z, seeds, max(cell, 10.0 * spacing))
-    vx = np.concatenate([x[seeds], corners[:, 0]])
-    vy = np.concatenate([y[seeds], corners[:, 1]])
-    vz = np.concatenate([z[seeds], corners[:, 2]])
-    tri = triangulate(np.column_stack([vx, vy]))
     if max_angle is None:
-        max_angle = _default_angle(tri.triangles, vx, vy, vz, len(seeds))
+        vx = np.concatenate([x[seeds], corners[:, 0]])
+        vy = np.concatenate([y[seeds], corners[:, 1]])
+        vz = np.concatenate([z[seeds], corners[:, 2]])
+        seed_tin = triangulate(np.column_stack([vx, vy]))
+        max_angle = _default_angle(seed_tin.triangles, vx, vy, vz, len(seeds))
     params = GroundParameters(
         spacing, cell, max_distance, max_angle, tolerance, outlier_height, max_iterations
     )
-    in_tin = np.zeros(x.shape[0], np.bool_)
-    in_tin[seeds] = True
-    rest = candidates[~in_tin[candidates]]
-    sin_angle = math.sin(math.radians(max_angle))
-    rounds: list[int] = []
-    loc = np.full(rest.size, -1, np.int64)  # each candidate's triangle and its vertices
-    owner = np.full((rest.size, 3), -1, np.int32)
-    for it in range(max_iterations):
-        if progress is not None:
-            progress(it, max_iterations)
-        triangles = np.ascontiguousarray(tri.triangles)
-        sub = np.flatnonzero(k.changed(loc, owner, triangles))
-        loc[sub] = tri.locate(x[rest[sub]], y[rest[sub]])
-        owner[sub] = triangles[loc[sub]]
-        mine = rest[sub]
-        picked = k.densify_step(
-            x[mine], y[mine], z[mine], loc[sub], triangles, vx, vy, vz,
-            max_distance, sin_angle, triangles.shape[0],
-        )  # fmt: skip
-        if picked.size == 0:
-            break
-        new = mine[picked]
-        rounds.append(int(new.size))
-        tri.insert(np.column_stack([x[new], y[new]]))
-        vx = np.concatenate([vx, x[new]])
-        vy = np.concatenate([vy, y[new]])
-        vz = np.concatenate([vz, z[new]])
-        in_tin[new] = True
-        keep = ~in_tin[rest]
-        rest, loc, owner = rest[keep], loc[keep], owner[keep]
+    clock.lap("seeds")
+    if progress is not None:
+        progress(0, max_iterations)
+    # the rows of the TIN's kernel: the corners, the seeds, the other candidates, then
+    # every usable point to measure; all in cell order (short walks, memory in runs)
+    is_seed = np.zeros(x.shape[0], np.bool_)
+    is_seed[seeds] = True
+    rest = candidates[~is_seed[candidates]]
+    queries = thin.order[usable[thin.order]]
+    ids = np.concatenate([seeds, rest, queries])
+    rows = np.concatenate([corners, xyz[ids]])
+    n_fixed = 4 + seeds.size
+    n_cand = n_fixed + rest.size
+    out = progressive_densification(
+        rows,
+        np.arange(n_fixed),
+        np.arange(n_fixed, n_cand),
+        max_distance=max_distance,
+        max_angle=max_angle,
+        max_rounds=max_iterations,
+        queries=np.arange(n_cand, rows.shape[0]),
+    )
+    clock.lap("densification and final pass")
     if progress is not None:
         progress(max_iterations, max_iterations)
-
-    ground = _final_pass(x, y, z, usable, tri, vx, vy, vz, params)
+    in_tin = np.zeros(x.shape[0], np.bool_)
+    kept = ids[out.kept[out.kept >= 4] - 4]
+    in_tin[kept] = True
+    above = tolerance + out.gradient * 2.0 * spacing
+    keep = (out.dz >= -max_distance) & (out.dz <= above)
+    ground = np.zeros(x.shape[0], np.bool_)
+    ground[queries[keep]] = True
     ground[in_tin] = True
+    clock.lap("result")
     return GroundResult(
         ground=ground,
         outliers=outliers,
         parameters=params,
         seeds=int(seeds.size),
-        iterations=len(rounds),
-        tin_points=int(np.count_nonzero(in_tin)),
+        iterations=len(out.rounds),
+        tin_points=int(kept.size),
         seconds=time.perf_counter() - started,
-        rounds=rounds,
+        rounds=out.rounds,
+        stages=clock.stages,
     )
+
+
+class _Clock:
+    """CPU seconds per stage (``time.process_time``), for :attr:`GroundResult.stages`."""
+
+    def __init__(self) -> None:
+        self.stages: dict[str, float] = {}
+        self._last = time.process_time()
+
+    def lap(self, name: str) -> None:
+        now = time.process_time()
+        self.stages[name] = self.stages.get(name, 0.0) + now - self._last
+        self._last = now
 
 
 def _drop_low_outliers(x, y, z, candidates, spacing, rise, outliers):  # type: ignore[no-untyped-def]
@@ -194,9 +222,8 @@ def _drop_low_outliers(x, y, z, candidates, spacing, rise, outliers):  # type: i
     cx, cy, cz = x[candidates], y[candidates], z[candidates]
     grid = _Grid(cx, cy, 8.0 * spacing, float(x.min()), float(y.min()))
     low = k.low_outliers(
-        cx, cy, cz, grid.ids, grid.order, grid.starts, grid.nx, grid.ny,
-        grid.cell, rise, 1.0, 8,
-    )  # fmt: skip
+        cx, cy, cz, grid.order, grid.starts, grid.nx, grid.ny, grid.cell, rise, 1.0, 8
+    )
     if np.count_nonzero(~low) < 3:  # too few points to judge
         return candidates
     outliers[candidates[low]] = True
@@ -229,17 +256,3 @@ def _default_angle(
     weights = np.cumsum(area[order])
     p90 = grad[order][min(int(np.searchsorted(weights, 0.9 * weights[-1])), grad.size - 1)]
     return float(min(10.0 + math.degrees(math.atan(p90)), 40.0))
-
-
-def _final_pass(x, y, z, usable, tri, vx, vy, vz, params: GroundParameters) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """Ground: usable points within ``[-max_distance, tolerance + gradient * 2 s]`` of
-    the final TIN (vertically)."""
-    idx = np.flatnonzero(usable)
-    loc = tri.locate(x[idx], y[idx])
-    triangles = np.ascontiguousarray(tri.triangles)
-    dz, grad = k.height_above(x[idx], y[idx], z[idx], loc, triangles, vx, vy, vz)
-    above = params.tolerance + grad * 2.0 * params.spacing
-    keep = (dz >= -params.max_distance) & (dz <= above)
-    ground = np.zeros(x.shape[0], np.bool_)
-    ground[idx[keep]] = True
-    return ground
