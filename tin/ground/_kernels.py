@@ -43,28 +43,53 @@ def csr(ids, n_cells):
 
 
 @nb.njit(cache=True)
-def _sorted_by_cell(x, y, z, order):
-    """The coordinates in cell order (the neighbour scans then read memory in runs)."""
+def _sorted_by_cell(x, y, z, order, starts):
+    """``(sx, sy, sz, perm)``: the coordinates in cell order and, within each cell, by z
+    (``perm[s]`` the point at slot s), so the neighbour scans read memory in runs and
+    look only at the z range they need."""
     n = order.shape[0]
+    perm = order.copy()
+    for c in range(starts.shape[0] - 1):
+        lo = starts[c]
+        hi = starts[c + 1]
+        if hi - lo <= 32:  # insertion sort of a small cell (stable)
+            for i in range(lo + 1, hi):
+                j = perm[i]
+                zj = z[j]
+                k = i - 1
+                while k >= lo and z[perm[k]] > zj:
+                    perm[k + 1] = perm[k]
+                    k -= 1
+                perm[k + 1] = j
+        else:
+            part = perm[lo:hi].copy()
+            local = np.argsort(z[part], kind="mergesort")
+            for i in range(hi - lo):
+                perm[lo + i] = part[local[i]]
     sx = np.empty(n)
     sy = np.empty(n)
     sz = np.empty(n)
     for s in range(n):
-        j = order[s]
+        j = perm[s]
         sx[s] = x[j]
         sy[s] = y[j]
         sz[s] = z[j]
-    return sx, sy, sz
+    return sx, sy, sz, perm
 
 
 @nb.njit(cache=True)
 def _count_near(sx, sy, sz, su, starts, nx, ny, cx, cy, s, r2, rise, slope, two_sided, k_min):
     """How many usable points (up to ``k_min``) other than slot s lie within ``sqrt(r2)``
     in XY and within ``rise + slope * distance`` in Z (both ways if ``two_sided``, else
-    only upwards), from the 3 x 3 cells around (cx, cy), its own cell first."""
+    only upwards), from the 3 x 3 cells around (cx, cy), its own cell first. Each cell's
+    slots are sorted by z: only the z range ``rise + slope * sqrt(r2)`` around is read."""
     px = sx[s]
     py = sy[s]
     pz = sz[s]
+    # widened by a rounding margin: the exact test below decides
+    reach = (rise + slope * math.sqrt(r2)) * (1.0 + 1e-9) + 1e-9 * abs(pz)
+    z_lo = pz - reach if two_sided else -np.inf
+    z_hi = pz + reach
     found = 0
     for step in range(10):
         if step == 0:
@@ -76,7 +101,20 @@ def _count_near(sx, sy, sz, su, starts, nx, ny, cx, cy, s, r2, rise, slope, two_
             if k == 4 or jx < 0 or jy < 0 or jx >= nx or jy >= ny:
                 continue
         c = jy * nx + jx
-        for t in range(starts[c], starts[c + 1]):
+        lo = starts[c]
+        hi = starts[c + 1]
+        if two_sided:  # the first slot at z >= z_lo
+            while lo < hi:
+                mid = (lo + hi) >> 1
+                if sz[mid] < z_lo:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            hi = starts[c + 1]
+        for t in range(lo, hi):
+            dz = sz[t] - pz
+            if sz[t] > z_hi:
+                break
             if t == s or not su[t]:
                 continue
             dx = sx[t] - px
@@ -84,7 +122,6 @@ def _count_near(sx, sy, sz, su, starts, nx, ny, cx, cy, s, r2, rise, slope, two_
             d2 = dx * dx + dy * dy
             if d2 > r2:
                 continue
-            dz = sz[t] - pz
             if two_sided:
                 dz = abs(dz)
             if dz <= (rise if slope == 0.0 else rise + slope * math.sqrt(d2)):
@@ -102,10 +139,10 @@ def isolated(x, y, z, order, starts, nx, ny, cell, radius_z, k_min, usable):
     table of the grid of ``nx`` x ``ny`` cells of side ``cell``."""
     n = x.shape[0]
     out = np.zeros(n, np.bool_)
-    sx, sy, sz = _sorted_by_cell(x, y, z, order)
+    sx, sy, sz, perm = _sorted_by_cell(x, y, z, order, starts)
     su = np.empty(n, np.bool_)
     for s in range(n):
-        su[s] = usable[order[s]]
+        su[s] = usable[perm[s]]
     c2 = cell * cell
     for c in range(nx * ny):
         cx = c % nx
@@ -116,7 +153,7 @@ def isolated(x, y, z, order, starts, nx, ny, cell, radius_z, k_min, usable):
             found = _count_near(
                 sx, sy, sz, su, starts, nx, ny, cx, cy, s, c2, radius_z, 0.0, True, k_min
             )
-            out[order[s]] = found < k_min
+            out[perm[s]] = found < k_min
     return out
 
 
@@ -183,7 +220,7 @@ def low_outliers(x, y, z, order, starts, nx, ny, radius, rise, slope, k_min):
     neighbours are the ground far above it; any point with lower neighbours passes."""
     n = x.shape[0]
     out = np.zeros(n, np.bool_)
-    sx, sy, sz = _sorted_by_cell(x, y, z, order)
+    sx, sy, sz, perm = _sorted_by_cell(x, y, z, order, starts)
     su = np.ones(n, np.bool_)
     r2 = radius * radius
     for c in range(nx * ny):
@@ -193,5 +230,5 @@ def low_outliers(x, y, z, order, starts, nx, ny, radius, rise, slope, k_min):
             found = _count_near(
                 sx, sy, sz, su, starts, nx, ny, cx, cy, s, r2, rise, slope, False, k_min
             )
-            out[order[s]] = found < k_min
+            out[perm[s]] = found < k_min
     return out
