@@ -34,7 +34,8 @@ class DensifyResult(NamedTuple):
 
 
 def progressive_densification(
-    xyz: np.ndarray,
+    xy: np.ndarray,
+    z: np.ndarray,
     fixed: np.ndarray,
     candidates: np.ndarray,
     *,
@@ -43,21 +44,24 @@ def progressive_densification(
     max_rounds: int,
     queries: np.ndarray,
 ) -> DensifyResult:
-    """Grow the Delaunay TIN of the rows ``fixed`` of ``xyz`` (n, 3) by ``candidates``.
+    """Grow the Delaunay TIN of the rows ``fixed`` of ``xy`` (n, 2), heights ``z`` (n,),
+    by rows of ``candidates``.
 
-    ``fixed`` must hold the lexicographically highest row (largest y, then x) of ``xyz``
+    ``fixed`` must hold the lexicographically highest row (largest y, then x) of ``xy``
     and enclose every other row in its convex hull (a frame of corners outside the data
     does). Each round tests the candidates of every triangle that changed in the round
     before (all in the first): distance to the triangle's plane at most
     ``max_distance`` and angles between the plane and the lines to its three vertices at
     most ``max_angle`` (degrees); each triangle inserts its passing candidate nearest the
     plane. Rounds stop when none passes, or after ``max_rounds``. Candidates equal in XY
-    to a vertex are never inserted. Rows in a spatially coherent order (``candidates``,
-    ``queries``) make the walks short. Deterministic.
+    to a vertex are never inserted. ``queries`` are the rows measured against the final
+    TIN. Rows in a spatially coherent order (``candidates``, ``queries``) make the walks
+    short. Deterministic.
     """
-    xyz = np.asarray(xyz, dtype=np.float64)
-    xy = np.ascontiguousarray(xyz[:, :2])
-    z = np.ascontiguousarray(xyz[:, 2])
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    z = np.ascontiguousarray(z, dtype=np.float64)
+    if xy.ndim != 2 or xy.shape[1] != 2 or z.shape != (xy.shape[0],):
+        raise ValueError(f"xy must be (n, 2) and z (n,), got {xy.shape} and {z.shape}")
     fixed = np.ascontiguousarray(fixed, dtype=np.int32)
     candidates = np.ascontiguousarray(candidates, dtype=np.int32)
     queries = np.ascontiguousarray(queries, dtype=np.int32)

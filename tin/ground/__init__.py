@@ -143,7 +143,10 @@ def _points(points: Any, metres_per_unit: float | None) -> tuple[np.ndarray, flo
         raise DegenerateInputError(
             f"ground classification needs at least 3 points, got {xyz.shape[0]}"
         )
-    bad = np.flatnonzero(~np.isfinite(xyz).all(axis=1))
+    # a sum of finite values is finite unless it overflows: then look row by row
+    bad = np.empty(0, np.int64)
+    if not math.isfinite(float(xyz.sum())):
+        bad = np.flatnonzero(~np.isfinite(xyz).all(axis=1))
     if bad.size:
         row = int(bad[0])
         raise DegenerateInputError(

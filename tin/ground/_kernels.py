@@ -232,3 +232,22 @@ def low_outliers(x, y, z, order, starts, nx, ny, radius, rise, slope, k_min):
             )
             out[perm[s]] = found < k_min
     return out
+
+
+@nb.njit(cache=True)
+def gather_rows(x, y, z, head, ids):
+    """``(xy, z)`` of the rows ``head`` (k, 3) followed by the points ``ids``, in one pass."""
+    k = head.shape[0]
+    n = k + ids.shape[0]
+    xy = np.empty((n, 2))
+    zz = np.empty(n)
+    for i in range(k):
+        xy[i, 0] = head[i, 0]
+        xy[i, 1] = head[i, 1]
+        zz[i] = head[i, 2]
+    for i in range(ids.shape[0]):
+        j = ids[i]
+        xy[k + i, 0] = x[j]
+        xy[k + i, 1] = y[j]
+        zz[k + i] = z[j]
+    return xy, zz

@@ -166,17 +166,18 @@ def progressive_tin(
     rest = candidates[~is_seed[candidates]]
     queries = thin.order[usable[thin.order]]
     ids = np.concatenate([seeds, rest, queries])
-    rows = np.concatenate([corners, xyz[ids]])
+    rows_xy, rows_z = k.gather_rows(x, y, z, corners, ids)
     n_fixed = 4 + seeds.size
     n_cand = n_fixed + rest.size
     out = progressive_densification(
-        rows,
+        rows_xy,
+        rows_z,
         np.arange(n_fixed),
         np.arange(n_fixed, n_cand),
         max_distance=max_distance,
         max_angle=max_angle,
         max_rounds=max_iterations,
-        queries=np.arange(n_cand, rows.shape[0]),
+        queries=np.arange(n_cand, rows_z.shape[0]),
     )
     clock.lap("densification and final pass")
     if progress is not None:
