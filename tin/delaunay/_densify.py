@@ -51,8 +51,9 @@ def _normal(xy, z, a, b, d):
 
 
 @nb.njit(cache=True)
-def _best_of(xy, z, V, head, nxt, s, max_d, sin_angle):
-    """The candidate of slot s's bucket that passes the test nearest the plane, or -1."""
+def _best_of(xy, z, V, head, nxt, out, s, max_d, sin_angle):
+    """The candidate of slot s's bucket that passes the test nearest the plane, or -1
+    (those marked ``out`` are no longer candidates)."""
     a = V[3 * s]
     b = V[3 * s + 1]
     d = V[3 * s + 2]
@@ -69,6 +70,9 @@ def _best_of(xy, z, V, head, nxt, s, max_d, sin_angle):
         px = xy[p, 0]
         py = xy[p, 1]
         pz = z[p]
+        if out[p]:
+            p = nxt[p]
+            continue
         dist = abs((px - ax) * nx_ + (py - ay) * ny_ + (pz - az) * nz_)
         if dist <= max_d and dist < best_d:
             ok = True
@@ -101,7 +105,8 @@ def densify(xy, z, fixed, cand, max_d, sin_angle, max_rounds, queries, V, H, dag
     Returns (status, bad, kept, n_kept, rounds, n_rounds, n_slots, dz, grad): ``kept[:n_kept]``
     the vertices in insertion order (fixed ones first), ``rounds[:n_rounds]`` the number
     inserted per round; ``dz``, ``grad`` per query (NaN, 0 where no facet holds it).
-    ``status`` 0, or ERR_LOCATE with ``bad`` the row that could not be placed.
+    ``status`` 0, or ERR_LOCATE with ``bad`` the row that could not be placed. A
+    candidate equal in XY to a vertex is dropped (``is_vertex``, no longer a candidate).
     """
     n = xy.shape[0]
     n_cap = V.shape[0] // 3
@@ -173,26 +178,35 @@ def densify(xy, z, fixed, cand, max_d, sin_angle, max_rounds, queries, V, H, dag
             is_dirty[s] = False
             if head[s] < 0 or not _real(V, s):
                 continue
-            p = _best_of(xy, z, V, head, nxt, s, max_d, sin_angle)
+            p = _best_of(xy, z, V, head, nxt, is_vertex, s, max_d, sin_angle)
             if p >= 0:
                 picks[n_picks] = p
                 n_picks += 1
         n_dirty = 0
         if n_picks == 0:
             break
-        rounds[n_rounds] = n_picks
-        n_rounds += 1
         n_moved = 0
+        n_new = 0
         for i in range(n_picks):
             r = picks[i]
             # where[r] is r's slot, or (r was moved out of it by an insertion of this
             # round) a slot of that insertion's star, next to r: a short walk
             t, kind, c = _walk(xy, V, H, where[r], r, limit, counters)
-            if kind == OUTSIDE or kind == ON_VERTEX:
+            if kind == OUTSIDE:
                 return ERR_LOCATE, r, kept, n_kept, rounds, n_rounds, n_slots, dz, grad
-            is_vertex[r] = True
+            is_vertex[r] = True  # a vertex now, or no longer a candidate
+            if kind == ON_VERTEX:
+                # equal in XY to a pick of this round from the triangle across an edge
+                # both lie on: dropped, and its slot's other candidates tested again
+                q = where[r]
+                if not is_dirty[q]:
+                    is_dirty[q] = True
+                    dirty[n_dirty] = q
+                    n_dirty += 1
+                continue
             kept[n_kept] = r
             n_kept += 1
+            n_new += 1
             n_slots, stack, _, c0 = _insert_one(xy, V, H, t, kind, c, r, n_slots, stack, dag)
             # the star of r: its slots are all the insertion rewrote; their points are
             # put back once the round is over (each at most once a round)
@@ -210,6 +224,9 @@ def densify(xy, z, fixed, cand, max_d, sin_angle, max_rounds, queries, V, H, dag
                 c = H[_prev(c)]
                 if c == c0:
                     break
+        if n_new > 0:  # a round of only dropped picks is not counted
+            rounds[n_rounds] = n_new
+            n_rounds += 1
         # the moved points into the buckets of their new triangles, to be tested next
         # round (a triangle no insertion touched keeps its candidates: they failed)
         for i in range(n_moved):
