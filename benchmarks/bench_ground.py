@@ -19,6 +19,8 @@ its *best single set* is the one with the lowest mean total error over all scene
 
 Scores (tin.ground.agreement): total error, Type I, Type II, Cohen's kappa; points/s is
 the points of a scene over the wall time of one classification (the best of --repeat),
+points/CPU s the same over its CPU time (``time.process_time``, the figure that holds on
+a loaded machine),
 on one thread (numba runs single-threaded here; CSF is built with OpenMP: OMP_NUM_THREADS
 is set to 1 before it is imported).
 """
@@ -91,13 +93,16 @@ def run_csf(xyz: np.ndarray, unit: float, params: dict) -> np.ndarray:
     return mask
 
 
-def timed(repeat: int, fn, *args) -> tuple[np.ndarray, float]:
-    best, result = np.inf, None
+def timed(repeat: int, fn, *args) -> tuple[np.ndarray, float, float]:
+    """The result, the best wall time and the best CPU time (``time.process_time``: on a
+    loaded machine the wall time is mostly waiting for a core)."""
+    best, cpu, result = np.inf, np.inf, None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         result = fn(*args)
         best = min(best, time.perf_counter() - t)
-    return result, best
+        cpu = min(cpu, time.process_time() - c)
+    return result, best, cpu
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,11 +116,13 @@ def main(argv: list[str] | None = None) -> int:
     rows: dict[str, dict[str, tuple]] = {"tin": {}}
     rows.update({f"CSF {k}": {} for k in CSF_SETS})
     for name, (xyz, truth, judged, unit) in data.items():
-        mask, seconds = timed(args.repeat, run_tin, xyz, unit)
-        rows["tin"][name] = (agreement(mask[judged], truth[judged]), len(xyz) / seconds)
+        mask, seconds, cpu = timed(args.repeat, run_tin, xyz, unit)
+        score = agreement(mask[judged], truth[judged])
+        rows["tin"][name] = (score, len(xyz) / seconds, len(xyz) / cpu)
         for key, params in CSF_SETS.items():
-            mask, seconds = timed(args.repeat, run_csf, xyz, unit, params)
-            rows[f"CSF {key}"][name] = (agreement(mask[judged], truth[judged]), len(xyz) / seconds)
+            mask, seconds, cpu = timed(args.repeat, run_csf, xyz, unit, params)
+            score = agreement(mask[judged], truth[judged])
+            rows[f"CSF {key}"][name] = (score, len(xyz) / seconds, len(xyz) / cpu)
         print(f"# {name}: {len(xyz):,} points, {int(judged.sum()):,} judged", flush=True)
 
     names = list(data)
@@ -126,18 +133,23 @@ def main(argv: list[str] | None = None) -> int:
         f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; side {args.side:g} m, "
         f"seed {args.seed}"
     )
-    print("\n| method | " + " | ".join(names) + " | mean TE | mean kappa | mean points/s |")
-    print("| --- |" + " ---: |" * (len(names) + 3))
+    print(
+        "\n| method | "
+        + " | ".join(names)
+        + " | mean TE | mean kappa | mean points/s | mean points/CPU s |"
+    )
+    print("| --- |" + " ---: |" * (len(names) + 4))
     for key, per in rows.items():
         cells = [f"{100 * per[n][0].total_error:.2f} / {100 * per[n][0].kappa:.1f}" for n in names]
         te = np.mean([per[n][0].total_error for n in names])
         kappa = np.mean([per[n][0].kappa for n in names])
         rate = np.mean([per[n][1] for n in names])
+        cpu_rate = np.mean([per[n][2] for n in names])
         mark = " (best CSF)" if key == best else ""
         print(
             f"| {key}{mark} | "
             + " | ".join(cells)
-            + f" | {100 * te:.2f} | {100 * kappa:.1f} | {rate:,.0f} |"
+            + f" | {100 * te:.2f} | {100 * kappa:.1f} | {rate:,.0f} | {cpu_rate:,.0f} |"
         )
     print("\ncells: total error % / kappa %")
     print("\n| method | scene | type I % | type II % |")
@@ -146,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
         for n in names:
             s = rows[key][n][0]
             print(f"| {key} | {n} | {100 * s.type_i:.2f} | {100 * s.type_ii:.2f} |")
+    for n in names:
+        ratio = rows["tin"][n][2] / rows[best][n][2]
+        print(f"{n}: tin {rows['tin'][n][2]:,.0f} points/CPU s, {ratio:.1f}x the best CSF set's")
     tin_te = np.mean([rows["tin"][n][0].total_error for n in names])
     print(f"\nratio: tin mean total error / best CSF set's = {tin_te / csf_mean[best]:.2f}")
     return 0

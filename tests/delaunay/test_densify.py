@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from tin.delaunay import triangulate
@@ -150,6 +150,7 @@ def test_bad_input_is_refused():
     side=st.sampled_from([2, 3, 5]),
     step=st.sampled_from([0.0, 0.5, 1.0]),
 )
+@example(n=51, seed=51, side=2, step=0.0)  # two picks of one round at one XY (a fixed bug)
 def test_grids_and_duplicates_keep_the_rounds_right(n: int, seed: int, side: int, step: float):
     """Integer grids: many points on edges, cocircular and duplicate in XY; terraced z."""
     rng = np.random.default_rng(seed)

@@ -173,3 +173,18 @@ def test_agreement_scores_by_hand():
     assert s.type_i == pytest.approx(0.25) and s.type_ii == pytest.approx(1 / 6)
     # p_o = 0.8, p_e = (4 * 4 + 6 * 6) / 100 = 0.52
     assert s.kappa == pytest.approx((0.8 - 0.52) / 0.48)
+
+
+def test_the_result_gives_cpu_seconds_per_step():
+    result = classify(_plane(2000))
+    assert list(result.stages) == [
+        "isolated points",
+        "candidates",
+        "low outliers",
+        "seeds",
+        "densification and final pass",
+        "result",
+    ]
+    assert all(v >= 0.0 for v in result.stages.values())
+    assert result.iterations == len(result.rounds) and sum(result.rounds) > 0
+    assert result.tin_points == result.seeds + sum(result.rounds)
