@@ -319,6 +319,16 @@ def test_info_on_a_folder_says_the_same_whatever_its_name(tmp_path, capsys, suff
     assert f"{folder}: the folder holds no LAS/LAZ files" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("name", ["gone.laz", "gone.tif", "gone.csv", "gone.gpkg"])
+def test_info_on_a_missing_file_exits_2_as_the_other_commands(tmp_path, name):
+    """A wrong name is an argument error (exit 2, as ``tin dem`` and ``tin ground``
+    give), not a failure while running (1)."""
+    done = _tin_process("info", tmp_path / name)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.strip() == f"error: {tmp_path / name}: no such file"
+    assert done.stdout == ""
+
+
 # ---------------------------------------------------------------------------- 13. outputs
 def test_read_only_output_is_refused_before_any_work_unless_overwrite(laz_project, capsys):
     out = laz_project / "out"

@@ -30,6 +30,9 @@ def cmd_info(args: argparse.Namespace) -> int:
     if os.path.lexists(args.file):
         require_input_file(Path(args.file))
     kind = format_of(args.file)
+    known = kind is not None or Path(args.file).suffix.lower() in VECTOR_SUFFIXES
+    if known and not os.path.lexists(args.file):  # a wrong name: an argument error, as dem's
+        raise Failure(EXIT_CONFIG, f"{args.file}: no such file")
     if Path(args.file).suffix.lower() in VECTOR_SUFFIXES:
         facts = _vector_facts(args.file)
         if not args.json:
