@@ -146,3 +146,23 @@ def test_bad_inputs_exit_2(tmp_path):
     assert done.returncode == 2 and "reads .las or .laz" in done.stderr
     done = run(tmp_path / "missing.laz", tmp_path / "out.laz")
     assert done.returncode == 2 and "no such file" in done.stderr
+
+
+def test_a_file_without_crs_warns_once_as_a_line_and_keeps_no_crs(tmp_path):
+    """No raw Python warning (file:line: TinWarning) and no advice to "set the crs
+    option", which tin ground does not have: one ``warning:`` line saying what the
+    missing CRS means here (lengths in metres), and an output still without a CRS."""
+    xyz, _ = make_lidar.scene("mixed", side=40.0, seed=3)
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.scales = np.array([0.01, 0.01, 0.01])
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    src = tmp_path / "nocrs.las"
+    las.write(src)
+    done = run(src, tmp_path / "out.las")
+    assert done.returncode == 0, done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert lines == [f"warning: {src}: the header records no CRS; its units are taken as metres"]
+    out = laspy.read(tmp_path / "out.las")
+    assert out.header.parse_crs() is None
+    assert set(np.unique(out.classification)) <= {1, 2}

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -84,6 +85,7 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_ground(args: argparse.Namespace) -> int:
+    from tin.errors import TinWarning
     from tin.ground import check_parameters
 
     pairs = _targets(args)
@@ -95,7 +97,14 @@ def cmd_ground(args: argparse.Namespace) -> int:
             raise Failure(EXIT_CONFIG, f"--{name.replace('_', '-')}: {exc}") from None
     out = console.stdout()
     for src, dst in pairs:
-        summary = classify_file(src, dst, params, args)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", TinWarning)
+            summary = classify_file(src, dst, params, args)
+        for w in caught:  # one "warning: ..." line each, as the other commands print them
+            if issubclass(w.category, TinWarning):
+                console.warning(str(w.message))
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         if not args.quiet:
             out.print(summary)
     return EXIT_OK
@@ -107,7 +116,7 @@ def classify_file(src: Path, dst: Path, params: dict[str, Any], args: argparse.N
     import numpy as np
 
     from tin._files import atomic_output
-    from tin.errors import ReadError
+    from tin.errors import ReadError, TinWarning
     from tin.ground import classify
     from tin.io import read_las
     from tin.progress import Progress
@@ -117,7 +126,13 @@ def classify_file(src: Path, dst: Path, params: dict[str, Any], args: argparse.N
         las = laspy.read(src)
     except Exception as exc:  # laspy raises its own errors for damaged files
         raise ReadError(src, f"cannot read as LAS/LAZ: {exc}") from None
-    cloud = read_las(src, classes="all", exclude_noise=False, exclude_withheld=False)
+    with warnings.catch_warnings():  # the readers' advice on a CRS does not apply here
+        warnings.filterwarnings(
+            "ignore", message=".*the header records no CRS", category=TinWarning
+        )
+        cloud = read_las(src, classes="all", exclude_noise=False, exclude_withheld=False)
+    if cloud.crs is None:
+        console.warning(f"{src}: the header records no CRS; its units are taken as metres")
     if len(cloud) != len(las.points):
         raise ReadError(src, f"{len(las.points)} points but {len(cloud)} read")
     classes = np.asarray(las.classification)
