@@ -329,6 +329,23 @@ def test_info_on_a_missing_file_exits_2_as_the_other_commands(tmp_path, name):
     assert done.stdout == ""
 
 
+def test_an_empty_las_file_is_named_as_empty_not_blamed_on_the_filters(tmp_path):
+    """A LAS file of 0 points: the message says the file is empty, instead of asking
+    to check classes, returns, bbox and filters that removed nothing."""
+    import laspy
+
+    empty = tmp_path / "empty.las"
+    laspy.LasData(laspy.LasHeader(point_format=3, version="1.2")).write(empty)
+    assert laspy.read(empty).header.point_count == 0
+    done = _tin_process(
+        "dem", empty, tmp_path / "dem.tif", "-r", "1", "--crs", "EPSG:32633", timeout=600
+    )
+    assert done.returncode == 1, done.stderr
+    assert "stage 2 (triangulate): empty.las holds no points; a TIN needs at least 3" in done.stderr
+    assert "check classes" not in done.stderr and "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty.las"]
+
+
 # ---------------------------------------------------------------------------- 13. outputs
 def test_read_only_output_is_refused_before_any_work_unless_overwrite(laz_project, capsys):
     out = laz_project / "out"

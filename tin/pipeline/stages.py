@@ -251,6 +251,9 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
 
     cloud = state.points
     if len(cloud) < 3:
+        if state.counts.get("points_in") == 0:  # not the filters: the file is empty
+            name = Path(cloud.source).name
+            raise PipelineError(stage.label, f"{name} holds no points; a TIN needs at least 3")
         raise PipelineError(
             stage.label,
             f"only {len(cloud)} point(s) left after reading and "
