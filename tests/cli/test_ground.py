@@ -166,3 +166,41 @@ def test_a_file_without_crs_warns_once_as_a_line_and_keeps_no_crs(tmp_path):
     out = laspy.read(tmp_path / "out.las")
     assert out.header.parse_crs() is None
     assert set(np.unique(out.classification)) <= {1, 2}
+
+
+def _small_laz(path: Path, seed: int) -> Path:
+    xyz, _ = make_lidar.scene("mixed", side=40.0, seed=seed)
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.scales = np.array([0.01, 0.01, 0.01])
+    header.add_crs(pyproj.CRS.from_epsg(32610))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    las.write(path)
+    return path
+
+
+def test_outputs_in_a_missing_folder_are_written_there(tmp_path):
+    """As docs/cli.md shows (``tin ground a.laz b.laz classified/``) and as tin dem does:
+    a missing output folder is made, for one output file or for several inputs; before,
+    one input classified every point and then failed, several were refused."""
+    a, b = _small_laz(tmp_path / "a.laz", 4), _small_laz(tmp_path / "b.laz", 5)
+    done = run(a, b, tmp_path / "classified")
+    assert done.returncode == 0, done.stderr
+    for src in (a, b):
+        assert_only_classes_changed(src, tmp_path / "classified" / src.name)
+    done = run(a, tmp_path / "deep" / "er" / "a.laz")
+    assert done.returncode == 0, done.stderr
+    assert_only_classes_changed(a, tmp_path / "deep" / "er" / "a.laz")
+
+
+def test_two_inputs_of_one_name_are_refused_before_any_work(tmp_path):
+    """x/a.laz and y/a.laz would both be written to out/a.laz, the second over the first."""
+    a1, a2 = _small_laz(tmp_path / "x" / "a.laz", 4), _small_laz(tmp_path / "y" / "a.laz", 5)
+    done = run(a1, a2, tmp_path / "out")
+    assert done.returncode == 2, done.stderr
+    assert (
+        done.stderr.strip()
+        == f"error: {a2} and {a1} would both be written to {tmp_path / 'out' / 'a.laz'}"
+    )
+    assert not (tmp_path / "out").exists()

@@ -67,10 +67,18 @@ def _targets(args: argparse.Namespace) -> list[tuple[Path, Path]]:
         pairs = [(inputs[0], output)]
         if output.suffix.lower() not in (".las", ".laz"):
             raise Failure(EXIT_CONFIG, f"{output}: the output must be a .las or .laz file")
-    else:
-        if not output.is_dir():
-            raise Failure(EXIT_CONFIG, f"{output}: several inputs need an existing output folder")
+    else:  # a folder, made when the first file is written (as tin dem makes its folders)
+        if output.exists() and not output.is_dir():
+            raise Failure(EXIT_CONFIG, f"{output}: several inputs need an output folder")
         pairs = [(p, output / p.name) for p in inputs]
+        seen: dict[str, Path] = {}
+        for src, _ in pairs:
+            if src.name in seen and seen[src.name].resolve() != src.resolve():
+                raise Failure(
+                    EXIT_CONFIG,
+                    f"{src} and {seen[src.name]} would both be written to {output / src.name}",
+                )
+            seen.setdefault(src.name, src)
     for src, dst in pairs:
         if dst.exists() and dst.resolve() == src.resolve() and not args.overwrite:
             raise Failure(
@@ -142,6 +150,7 @@ def classify_file(src: Path, dst: Path, params: dict[str, Any], args: argparse.N
     new = np.where(result.ground, GROUND, UNCLASSIFIED).astype(classes.dtype)
     new[kept] = classes[kept]
     las.classification = new
+    dst.parent.mkdir(parents=True, exist_ok=True)  # as tin dem makes its output's folder
     with atomic_output(dst, overwrite=args.overwrite) as tmp:
         las.write(tmp, do_compress=dst.suffix.lower() == ".laz")
     n_ground = int(np.count_nonzero(new == GROUND))
