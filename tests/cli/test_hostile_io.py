@@ -319,6 +319,33 @@ def test_info_on_a_folder_says_the_same_whatever_its_name(tmp_path, capsys, suff
     assert f"{folder}: the folder holds no LAS/LAZ files" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("name", ["gone.laz", "gone.tif", "gone.csv", "gone.gpkg"])
+def test_info_on_a_missing_file_exits_2_as_the_other_commands(tmp_path, name):
+    """A wrong name is an argument error (exit 2, as ``tin dem`` and ``tin ground``
+    give), not a failure while running (1)."""
+    done = _tin_process("info", tmp_path / name)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.strip() == f"error: {tmp_path / name}: no such file"
+    assert done.stdout == ""
+
+
+def test_an_empty_las_file_is_named_as_empty_not_blamed_on_the_filters(tmp_path):
+    """A LAS file of 0 points: the message says the file is empty, instead of asking
+    to check classes, returns, bbox and filters that removed nothing."""
+    import laspy
+
+    empty = tmp_path / "empty.las"
+    laspy.LasData(laspy.LasHeader(point_format=3, version="1.2")).write(empty)
+    assert laspy.read(empty).header.point_count == 0
+    done = _tin_process(
+        "dem", empty, tmp_path / "dem.tif", "-r", "1", "--crs", "EPSG:32633", timeout=600
+    )
+    assert done.returncode == 1, done.stderr
+    assert "stage 2 (triangulate): empty.las holds no points; a TIN needs at least 3" in done.stderr
+    assert "check classes" not in done.stderr and "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty.las"]
+
+
 # ---------------------------------------------------------------------------- 13. outputs
 def test_read_only_output_is_refused_before_any_work_unless_overwrite(laz_project, capsys):
     out = laz_project / "out"
