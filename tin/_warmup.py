@@ -10,7 +10,10 @@ with nothing else to show. So:
   elevation, slope and hillshade rasters, the PLY mesh and the PNG quicklook), so that
   the README's main command then runs warm;
 * :func:`compile_notice` wraps a CLI command: when the cache is cold it says so once on
-  stderr, before the stall, and afterwards records that the cache is warm.
+  stderr, before the stall, and afterwards records that the cache is warm. ``run`` and
+  ``dem`` share the main pipeline's stamp (the one the warm-up writes); ``contours``,
+  ``voronoi``, ``mesh`` and ``ground`` call kernels the warm-up does not, so each has a
+  stamp of its own and says so on its own first run.
 
 Whether the cache is cold is decided without importing a kernel (importing
 :mod:`tin.predicates` already compiles its eagerly typed kernels): a *stamp* file beside
@@ -51,13 +54,33 @@ __all__ = [
 COMPILE_SECONDS = 20
 
 #: The packages whose modules hold numba kernels with ``cache=True``.
-KERNEL_PACKAGES = ("predicates", "delaunay", "surface")
+KERNEL_PACKAGES = (
+    "predicates",
+    "delaunay",
+    "surface",
+    "mesh",
+    "interpolate",
+    "analysis",
+    "ground",
+    "raster",
+    "tiling",
+)
 
-#: CLI commands that run kernels (``--dry-run`` does not).
-COMPILING_COMMANDS = ("run", "dem")
+#: CLI commands that run kernels (``--dry-run`` does not), each with the stamp it checks:
+#: ``"main"`` is the main pipeline's, which the warm-up writes.
+COMPILING_COMMANDS = {
+    "run": "main",
+    "dem": "main",
+    "contours": "contours",
+    "voronoi": "voronoi",
+    "mesh": "mesh",
+    "ground": "ground",
+}
 
 STAMP_NAME = "tin-kernels.stamp"
 NOTICE = "compiling tin's kernels, first run only, about {seconds} s"
+#: The notice of a command beyond the main pipeline (its compile time is not measured).
+COMMAND_NOTICE = "compiling tin's kernels for `tin {command}`, first run only"
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -97,9 +120,10 @@ def kernel_cache_dirs() -> list[Path]:
     return dirs
 
 
-def _stamp_path() -> Path:
+def _stamp_path(group: str = "main") -> Path:
     root = _cache_root()
-    return (_PACKAGE_DIR / "__pycache__" if root is None else root) / STAMP_NAME
+    name = STAMP_NAME if group == "main" else f"tin-kernels-{group}.stamp"
+    return (_PACKAGE_DIR / "__pycache__" if root is None else root) / name
 
 
 def _numba_version() -> str:
@@ -126,10 +150,11 @@ def _index_files() -> list[Path]:
     return sorted(p for d in kernel_cache_dirs() if d.is_dir() for p in d.glob("*.nbi"))
 
 
-def cache_is_cold() -> bool:
-    """True unless the stamp matches :func:`stamp_key` and lists index files that exist."""
+def cache_is_cold(group: str = "main") -> bool:
+    """True unless the stamp of ``group`` (a value of :data:`COMPILING_COMMANDS`) matches
+    :func:`stamp_key` and lists index files that exist."""
     try:
-        lines = _stamp_path().read_text().splitlines()
+        lines = _stamp_path(group).read_text().splitlines()
     except (OSError, UnicodeDecodeError):
         return True
     if not lines or lines[0] != stamp_key() or len(lines) < 2:
@@ -137,15 +162,16 @@ def cache_is_cold() -> bool:
     return not all(os.path.exists(line) for line in lines[1:])
 
 
-def mark_warm() -> None:
-    """Record that the kernels are cached: the key and the index files there now.
+def mark_warm(group: str = "main") -> None:
+    """Record that the kernels of ``group`` are cached: the key and the index files there
+    now.
 
     Best effort: a cache folder that cannot be written only means the notice shows again.
     """
     indexes = _index_files()
     if not indexes:
         return
-    stamp = _stamp_path()
+    stamp = _stamp_path(group)
     try:
         stamp.parent.mkdir(parents=True, exist_ok=True)
         tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
@@ -155,10 +181,11 @@ def mark_warm() -> None:
         pass
 
 
-def _compiles(args: argparse.Namespace) -> bool:
-    return getattr(args, "command", None) in COMPILING_COMMANDS and not getattr(
-        args, "dry_run", False
-    )
+def _stamp_group(args: argparse.Namespace) -> str | None:
+    """The stamp a command checks; None for a command (or a dry run) that runs no kernel."""
+    if getattr(args, "dry_run", False):
+        return None
+    return COMPILING_COMMANDS.get(getattr(args, "command", None) or "")
 
 
 @contextmanager
@@ -168,13 +195,19 @@ def compile_notice(args: argparse.Namespace, stream: TextIO | None = None) -> It
     Only commands that run kernels are checked; the notice is one line on ``stream``
     (stderr by default), and the stamp is written only if the command returned.
     """
-    cold = _compiles(args) and cache_is_cold()
+    group = _stamp_group(args)
+    cold = group is not None and cache_is_cold(group)
     if cold:
         out = stream if stream is not None else sys.stderr
-        print(NOTICE.format(seconds=COMPILE_SECONDS), file=out, flush=True)
+        if group == "main":
+            notice = NOTICE.format(seconds=COMPILE_SECONDS)
+        else:
+            notice = COMMAND_NOTICE.format(command=args.command)
+        print(notice, file=out, flush=True)
     yield
     if cold:
-        mark_warm()
+        assert group is not None
+        mark_warm(group)
 
 
 def _sample_points(n_side: int = 48) -> np.ndarray:

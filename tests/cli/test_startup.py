@@ -145,6 +145,19 @@ def test_empty_cache_is_cold_then_warm_after_a_run(empty_cache: Path) -> None:
     assert _notice("dem") == ""
 
 
+def test_commands_beyond_the_main_pipeline_have_their_own_stamp(empty_cache: Path) -> None:
+    """The warm-up compiles the main pipeline only: a first `tin voronoi` (or mesh,
+    ground, contours) still compiles kernels of its own and says so, once."""
+    _fake_index(empty_cache)
+    _warmup.mark_warm()  # what the set-up's warm-up leaves
+    assert _notice("dem") == ""
+    for command in ("voronoi", "mesh", "ground", "contours"):
+        notice = _notice(command)
+        assert notice == _warmup.COMMAND_NOTICE.format(command=command) + "\n"
+        assert _notice(command) == ""  # once: the command's stamp is written
+    assert not _warmup.cache_is_cold()
+
+
 def test_no_notice_for_commands_without_kernels(empty_cache: Path) -> None:
     assert _notice("info") == ""
     assert _notice("stages") == ""
