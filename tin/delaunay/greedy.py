@@ -33,6 +33,7 @@ from tin.delaunay.triangulation import Triangulation
 __all__ = [
     "STOP_REASONS",
     "GreedyResult",
+    "greedy_constrained",
     "greedy_triangulation",
     "hull_corners",
     "mesh_hull_corners",
@@ -212,3 +213,110 @@ def greedy_grid_triangulation(
         no_dag(),
     )
     return _result(xy, p0, V, H, status, stop, order, n_kept, n_slots, worst)
+
+
+def greedy_constrained(
+    xy: np.ndarray,
+    local: tuple[np.ndarray, np.ndarray, np.ndarray],
+    seed: Triangulation,
+    seeds: np.ndarray,
+    max_error: float,
+    max_triangles: int | None = None,
+    max_vertices: int | None = None,
+    counts: tuple[int, int] = (0, 0),
+) -> GreedyResult:
+    """Greedy insertion of the rows of ``xy`` (n, 2), distinct points, into ``seed``: the
+    constrained Delaunay triangulation of ``xy[seeds]`` (``seeds`` sorted rows; the
+    corners of the convex hull of ``xy`` among them) with its segments, which
+    :func:`tin.triangulate` made. Every other row is a candidate; legalization never
+    flips a constrained edge, so the result is the CDT of the rows kept with the same
+    segments, in row order (``Triangulation.segments`` included).
+
+    ``local``, ``max_error`` as in :func:`greedy_triangulation`; ``max_triangles`` and
+    ``max_vertices`` stop before the counts ``counts`` = (triangles, vertices) of the
+    seed, which the caller counts (e.g. only the triangles of a clipped region), plus 2
+    triangles per insertion (1 on a hull edge) and 1 vertex, would pass them.
+    """
+    from tin.delaunay._greedy_cdt import greedy_cdt
+    from tin.ordering import query_order
+
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    n = xy.shape[0]
+    seeds = np.asarray(seeds, dtype=np.int64)
+    state = seed._mesh()
+    if state.n_points != seeds.size:
+        raise RuntimeError("internal error: the seed triangulation gained points")
+    lx, ly, lz = (np.ascontiguousarray(a, dtype=np.float64) for a in local)
+    is_seed = np.zeros(n, dtype=bool)
+    is_seed[seeds] = True
+    points = np.flatnonzero(~is_seed)
+    points = points[query_order(np.ascontiguousarray(xy[points, 0]), xy[points, 1].copy())]
+    points = points.astype(np.int32)
+    used = 3 * state.n_slots
+    cap = used + 6 * points.size + 3
+    V = np.empty(cap, np.int32)
+    H = np.empty(cap, np.int32)
+    S = np.full(cap, -1, np.int32)
+    old = state.V[:used]
+    V[:used] = np.where(old >= 0, seeds[np.maximum(old, 0)], old)
+    H[:used] = state.H[:used]
+    if state.seg_of is not None:
+        S[:used] = state.seg_of[:used]
+    status, stop, inserted, n_new, n_slots, worst = greedy_cdt(
+        xy,
+        lx,
+        ly,
+        lz,
+        points,
+        V,
+        H,
+        S,
+        state.n_slots,
+        float(max_error),
+        int(max_triangles or 0),
+        int(max_vertices or 0),
+        int(counts[0]),
+        int(counts[1]),
+    )
+    if status == ERR_LOCATE:
+        raise RuntimeError(
+            f"internal error: greedy insertion could not place row {stop}; please report this input"
+        )
+    order = np.concatenate([seeds, np.asarray(inserted[:n_new], dtype=np.int64)])
+    kept = np.sort(order)
+    new_id = np.full(n, -1, np.int32)
+    new_id[kept] = np.arange(kept.size, dtype=np.int32)
+    renumber_corners(V, 3 * n_slots, new_id)
+    k = kept.size
+    p0 = lex_max_row(xy[seeds])
+    mesh = MeshState(
+        np.ascontiguousarray(xy[kept]),
+        k,
+        V,
+        H,
+        n_slots,
+        0,
+        int(new_id[seeds[p0]]),
+        False,
+        no_dag(),
+        0,
+        np.full(k, -1, np.int32),
+        np.arange(k, dtype=np.int32),
+        0,
+        None,
+        0,
+        seg_of=S,
+        seg_xy=None if state.seg_xy is None else state.seg_xy.copy(),
+        cstats=None if state.cstats is None else state.cstats.copy(),
+    )
+    mesh.m = _partition_real_first(V, H, 0, n_slots, False, mesh.dag, S)
+    tri = Triangulation(
+        mesh.points_view(),
+        mesh.triangles_view(),
+        mesh.duplicates_view(),
+        mesh.stats(),
+        "walk",
+        0,
+        mesh,
+    )
+    return GreedyResult(tri, kept, order, float(worst), STOP_REASONS[int(stop)])

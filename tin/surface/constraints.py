@@ -705,11 +705,52 @@ def constrained_tin(
     built = build_constrained(
         cls, xyz, as_crs(crs), breaklines, boundary, holes, lakes, duplicate_policy, progress
     )
-    cdt = built.triangulation
-    clipped = Clipped(cdt, built.region)
+    tin = clipped_tin(
+        cls,
+        built.triangulation,
+        built.z,
+        built.region,
+        crs=crs,
+        duplicate_policy=duplicate_policy,
+        origin=origin,
+        frame=frame,
+    )
+    mesh = tin.mesh
+    # the point bands bin the input points the TIN kept: inside the boundary, outside
+    # the holes and lakes
+    rows = built.kept_rows
+    inside = np.ones(rows.size, dtype=bool)
+    if built.region is not None:
+        inside = mesh.locate(xyz[rows, 0], xyz[rows, 1]) >= 0
+    rows = rows[inside]
+    tin._input_xy = np.ascontiguousarray(xyz[rows, :2])
+    tin._input_z = np.ascontiguousarray(xyz[rows, 2])
+    levels = built.lake_levels.view()
+    levels.flags.writeable = False
+    tin._lake_levels = levels
+    tin._constraint_stats = dict(built.stats)
+    return tin
+
+
+def clipped_tin(
+    cls: type[TIN],
+    cdt: Triangulation,
+    z: np.ndarray,
+    region: np.ndarray | None,
+    *,
+    crs: Any,
+    duplicate_policy: str = "first",
+    origin: tuple[float, float] | None = None,
+    frame: Any = None,
+) -> TIN:
+    """The TIN of the constrained triangulation ``cdt`` lifted by ``z`` (one per row),
+    only the triangles of ``region`` kept (all if None), with a :class:`ConstrainedMesh`
+    and :attr:`tin.TIN.segments` (its point bands, lake levels and statistics are the
+    caller's to set)."""
+    clipped = Clipped(cdt, region)
     tin = cls(
         clipped,  # type: ignore[arg-type]  # what TIN reads of a Triangulation
-        built.z,
+        z,
         crs=crs,
         duplicate_policy=duplicate_policy,
         origin=origin,
@@ -730,27 +771,54 @@ def constrained_tin(
         np.unique(edges, axis=0).astype(np.int32) if edges.size else np.zeros((0, 2), np.int32)
     )
     locator = None
-    if built.region is not None:
+    if region is not None:
         locator = (cdt.points, cdt.triangles, cdt.neighbors, clipped.full_to_kept)
     mesh.attach(flags, locator)
     tin.mesh = mesh
     tin.triangles, tin.neighbors = mesh.triangles, mesh.neighbors
     tin.triangulation = cdt
-    # the point bands bin the input points the TIN kept: inside the boundary, outside
-    # the holes and lakes
-    rows = built.kept_rows
-    inside = np.ones(rows.size, dtype=bool)
-    if built.region is not None:
-        inside = mesh.locate(xyz[rows, 0], xyz[rows, 1]) >= 0
-    rows = rows[inside]
-    tin._input_xy = np.ascontiguousarray(xyz[rows, :2])
-    tin._input_z = np.ascontiguousarray(xyz[rows, 2])
     tin._segments = _frozen_int(segments)
-    levels = built.lake_levels.view()
-    levels.flags.writeable = False
-    tin._lake_levels = levels
-    tin._constraint_stats = dict(built.stats)
     return tin
+
+
+def kept_faces(
+    triangles: np.ndarray,
+    neighbors: np.ndarray,
+    segments: np.ndarray,
+    n: int,
+    kept_sides: np.ndarray,
+) -> np.ndarray:
+    """(m,) bool: the triangles (a mesh of ``n`` vertices, constrained edges
+    ``segments``) in the regions bounded by constrained edges that lie on the kept side
+    of one: a region is kept when one of its triangles has a constrained edge u -> v
+    (counter-clockwise in it) whose key ``u * n + v`` is in ``kept_sides`` (sorted; the
+    directed edges of the triangles of the region kept in another mesh with the same
+    constrained edges). A region with no constrained edge is kept. Exact: no
+    coordinates are read."""
+    tri = np.asarray(triangles, dtype=np.int64)
+    blocked = constrained_edges(tri, segments, n)
+    label = components(np.ascontiguousarray(neighbors, dtype=np.int32), blocked)
+    n_labels = int(label.max()) + 1 if label.size else 0
+    keep = np.ones(n_labels, dtype=bool)
+    for k in range(3):
+        rows = np.flatnonzero(blocked[:, k])
+        keys = tri[rows, (k + 1) % 3] * n + tri[rows, (k + 2) % 3]
+        hit = np.zeros(rows.size, dtype=bool)
+        if kept_sides.size:
+            pos = np.minimum(np.searchsorted(kept_sides, keys), kept_sides.size - 1)
+            hit = kept_sides[pos] == keys
+        # every constrained edge of a region agrees: a region is on one side of the cut
+        keep[label[rows]] = hit
+    out: np.ndarray = keep[label]
+    return out
+
+
+def directed_edges(triangles: np.ndarray, n: int) -> np.ndarray:
+    """The sorted keys ``u * n + v`` of the counter-clockwise edges u -> v of
+    ``triangles`` (a mesh of ``n`` vertices): what :func:`kept_faces` reads."""
+    tri = np.asarray(triangles, dtype=np.int64)
+    keys = np.concatenate([tri[:, k] * n + tri[:, (k + 1) % 3] for k in range(3)])
+    return np.sort(keys)
 
 
 def _frozen_int(a: np.ndarray) -> np.ndarray:

@@ -673,10 +673,7 @@ class TIN:
         """
         from tin.surface.simplify import simplify
 
-        triangulation, z, record = simplify(self, max_error, max_triangles, max_vertices)
-        out = TIN(triangulation, z, crs=self.crs, frame=self.frame)
-        out.simplification = record
-        return out
+        return simplify(self, max_error, max_triangles, max_vertices)
 
     @property
     def max_error(self) -> float | None:

@@ -50,31 +50,54 @@ class Simplification:
         return self.max_error <= self.requested
 
 
-def _count(name: str, value: object, smallest: int, what: str) -> int | None:
+def _count(name: str, value: object, smallest: int, what: str, start: str) -> int | None:
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ValueError(f"{name} must be an integer or None, got {value!r}")
     if int(value) < smallest:
         raise ValueError(
-            f"{name}={int(value)} is below the {smallest} {what} of the convex hull alone; "
+            f"{name}={int(value)} is below the {smallest} {what} of {start}; "
             f"the smallest possible {name} is {smallest}"
         )
     return int(value)
 
 
 def check_limits(
-    max_error: object, max_triangles: object, max_vertices: object, corners: int
+    max_error: object,
+    max_triangles: object,
+    max_vertices: object,
+    corners: int,
+    start: tuple[int, int, str] | None = None,
 ) -> tuple[float, int | None, int | None]:
     """The arguments of :meth:`tin.TIN.simplify` checked, for a hull of ``corners``
-    corners (its triangulation has ``corners - 2`` triangles): ValueError naming one."""
+    corners (its triangulation has ``corners - 2`` triangles), or for a start of
+    ``start`` = (triangles, vertices, what it is): ValueError naming one."""
     error = real_number("max_error", max_error, positive=True)
-    triangles = _count("max_triangles", max_triangles, corners - 2, "triangles")
-    vertices = _count("max_vertices", max_vertices, corners, "vertices")
+    tri0, vert0, what = (corners - 2, corners, "the convex hull alone") if start is None else start
+    triangles = _count("max_triangles", max_triangles, tri0, "triangles", what)
+    vertices = _count("max_vertices", max_vertices, vert0, "vertices", what)
     return error, triangles, vertices
 
 
 def simplify(
+    tin: TIN,
+    max_error: float,
+    max_triangles: int | None = None,
+    max_vertices: int | None = None,
+) -> TIN:
+    """:meth:`tin.TIN.simplify`: the simplified TIN, its ``simplification`` set."""
+    from tin.surface.model import TIN
+
+    if tin.constrained or tin.triangulation.segments.shape[0]:
+        return _simplify_constrained(tin, max_error, max_triangles, max_vertices)
+    triangulation, z, record = _simplify(tin, max_error, max_triangles, max_vertices)
+    out = TIN(triangulation, z, crs=tin.crs, frame=tin.frame)
+    out.simplification = record
+    return out
+
+
+def _simplify(
     tin: TIN,
     max_error: float,
     max_triangles: int | None = None,
@@ -84,11 +107,6 @@ def simplify(
     vertices, their z, and the :class:`Simplification` record."""
     from tin.delaunay.greedy import greedy_triangulation, mesh_hull_corners
 
-    if tin.triangulation.segments.shape[0]:
-        raise ValueError(
-            "simplify() does not keep constrained edges yet; this TIN has "
-            f"{tin.triangulation.segments.shape[0]} of them"
-        )
     mesh = tin.mesh
     xy = np.ascontiguousarray(mesh.xy)
     corners = mesh_hull_corners(xy, tin.triangles, tin.neighbors)
@@ -104,3 +122,87 @@ def simplify(
     )
     record = Simplification(result.error / z_scale, error, result.stopped_by, tin.n_vertices)
     return result.triangulation, mesh.z[result.kept], record
+
+
+def _simplify_constrained(
+    tin: TIN,
+    max_error: float,
+    max_triangles: int | None,
+    max_vertices: int | None,
+) -> TIN:
+    """Greedy insertion into the CDT of the constrained vertices and segments and the
+    corners of the hull of the vertices (:func:`tin.delaunay.greedy.greedy_constrained`),
+    in this TIN's vertex numbering; the regions of a clipped TIN kept as they are."""
+    from tin.delaunay import triangulate
+    from tin.delaunay.greedy import greedy_constrained, hull_corners, mesh_hull_corners
+    from tin.surface import constraints
+    from tin.surface.model import TIN
+
+    mesh = tin.mesh
+    nv = mesh.n_vertices
+    xy = np.ascontiguousarray(mesh.xy)
+    segs = np.asarray(tin.segments, dtype=np.int64)
+    if segs.shape[0] == 0:  # a TIN of a constrained Triangulation, made directly
+        vertex_of = np.full(tin.triangulation.points.shape[0], -1, np.int64)
+        vertex_of[tin.vertex_rows] = np.arange(nv)
+        segs = vertex_of[np.asarray(tin.triangulation.segments, dtype=np.int64)]
+        segs = segs[(segs >= 0).all(axis=1)]
+    clipped = isinstance(mesh, constraints.ConstrainedMesh) and mesh.locator is not None
+    if clipped:  # not convex: the hull of its boundary's vertices
+        tri = np.asarray(tin.triangles)
+        open_edge = np.asarray(tin.neighbors) < 0
+        ends = [tri[open_edge[:, k], (k + j) % 3] for k in range(3) for j in (1, 2)]
+        rim = np.unique(np.concatenate(ends))
+        corners = rim[hull_corners(xy[rim], triangulate(xy[rim]).hull)]
+    else:
+        corners = mesh_hull_corners(xy, tin.triangles, tin.neighbors)
+    seeds = np.unique(np.concatenate([corners.astype(np.int64), segs.ravel()]))
+    seed_id = np.full(nv, -1, np.int64)
+    seed_id[seeds] = np.arange(seeds.size)
+    seed = triangulate(xy[seeds], seed_id[segs] if segs.size else None)
+    if seed.points.shape[0] != seeds.size or seed.segments.shape[0] != segs.shape[0]:
+        raise RuntimeError("internal error: the constrained edges of this TIN do not form a CDT")
+    kept_sides = constraints.directed_edges(tin.triangles, nv) if clipped else None
+
+    def region(tri: Triangulation, rows: np.ndarray) -> np.ndarray | None:
+        if kept_sides is None:
+            return None
+        vertices = rows[np.asarray(tri.triangles, dtype=np.int64)]
+        return constraints.kept_faces(vertices, tri.neighbors, segs, nv, kept_sides)
+
+    seed_region = region(seed, seeds)
+    seed_tri = np.asarray(seed.triangles)
+    if seed_region is not None:
+        seed_tri = seed_tri[seed_region]
+    start = (seed_tri.shape[0], int(np.unique(seed_tri).size), "the constraints and hull alone")
+    error, triangles, vertices = check_limits(max_error, max_triangles, max_vertices, 0, start)
+    z_scale = tin.frame.z_scale
+    result = greedy_constrained(
+        xy,
+        (mesh.local_x, mesh.local_y, mesh.local_z),
+        seed,
+        seeds,
+        error * z_scale,
+        triangles,
+        vertices,
+        start[:2],
+    )
+    record = Simplification(result.error / z_scale, error, result.stopped_by, tin.n_vertices)
+    z = mesh.z[result.kept]
+    if isinstance(mesh, constraints.ConstrainedMesh):
+        out = constraints.clipped_tin(
+            TIN,
+            result.triangulation,
+            z,
+            region(result.triangulation, result.kept),
+            crs=tin.crs,
+            frame=tin.frame,
+        )
+        out._input_xy = np.ascontiguousarray(out.mesh.xy)
+        out._input_z = np.ascontiguousarray(out.mesh.z)
+        out._lake_levels = tin._lake_levels
+        out._constraint_stats = dict(tin._constraint_stats)
+    else:
+        out = TIN(result.triangulation, z, crs=tin.crs, frame=tin.frame)
+    out.simplification = record
+    return out
