@@ -90,18 +90,39 @@ def test_a_tiled_run_refuses_simplify_up_front(tmp_path, sample_laz):
     ]
 
 
-def test_constrained_triangulation_refuses_simplify(tmp_path, sample_laz):
+def test_simplify_after_a_constrained_triangulate_keeps_the_breaklines(tmp_path, sample_dem):
+    """A DEM read as it is would go to the grid kernel, which knows no constraints: with
+    breaklines the stage simplifies the constrained TIN instead. The PLY read back with
+    trimesh is the in-process TIN.simplify of the constrained TIN (same vertices), and
+    every breakline vertex is a vertex of it."""
+    from tin.io import read_lines
+
     breaklines = REPO / "data_samples" / "autzen_breaklines.gpkg"
     data = {
+        "pipeline": {"output_dir": str(tmp_path)},
         "stages": [
-            {"type": "read.las", "path": str(sample_laz)},
+            {"type": "read.raster", "path": str(sample_dem)},
             {"type": "triangulate", "breaklines": str(breaklines)},
-            {"type": "simplify", "max_error": 0.1},
+            {"type": "simplify", "max_error": 1.0},
             {"type": "write.mesh", "path": "m.ply"},
-        ]
+        ],
     }
-    found = problems(tmp_path, data)
-    assert any("simplify does not keep constrained edges yet" in p for p in found), found
+    result = run_pipeline(pipeline_from_dict(data, base_dir=tmp_path, source="p.toml"))
+    mesh = trimesh.load(tmp_path / "m.ply", process=False)
+    with rasterio.open(sample_dem) as src:
+        band = src.read(1, masked=True)
+        rows, cols = np.nonzero(~np.ma.getmaskarray(band))
+        x, y = src.xy(rows, cols)
+        xyz = np.column_stack([x, y, band.data[rows, cols]]).astype(np.float64)
+    full = tin.TIN.from_points(xyz, breaklines=str(breaklines), crs="EPSG:2994")
+    small = full.simplify(1.0)
+    assert result.max_error == small.max_error <= 1.0
+    assert len(mesh.vertices) == small.n_vertices and len(mesh.faces) == small.n_triangles
+    got = {tuple(p) for p in np.round(np.asarray(mesh.vertices)[:, :2], 3).tolist()}
+    assert got == {tuple(p) for p in np.round(small.vertices[:, :2], 3).tolist()}
+    lines = read_lines(breaklines, crs="EPSG:2994")
+    ends = np.vstack([line.coords[:, :2] for line in lines])
+    assert all(tuple(p) in got for p in np.round(ends, 3).tolist())
 
 
 def test_apply_to_all_warns_about_max_edge_auto(tmp_path, sample_ground_csv):

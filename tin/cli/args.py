@@ -12,7 +12,7 @@ CONSTRAINT_FLAGS = {
     "holes": "polygon file whose inside is left out; repeatable",
     "lakes": "polygon file: flat at its z attribute, else the lowest shore height; repeatable",
 }
-"""The constraint flags of ``tin dem`` and ``tin contours``: the keys of the
+"""The constraint flags of ``tin dem``, ``tin contours`` and ``tin mesh``: the keys of the
 ``triangulate`` stage of the same name (:mod:`tin.pipeline.constraints`)."""
 
 

@@ -3,9 +3,11 @@
 The pipeline read -> triangulate -> ``simplify`` (with ``--max-error``,
 ``--max-triangles`` or ``--max-vertices``) -> ``write.mesh``, run like ``tin dem``: the
 same readers and reader options (LAS/LAZ keep the ground class by default), validation,
-progress, temporary file renamed into place and exit codes. A GeoTIFF with a limit is
-simplified on its grid (:meth:`tin.TIN.from_raster`). The summary ends with the mesh's
-triangles, vertices, the certified max error and the file written.
+progress, temporary file renamed into place and exit codes, and the same constraint
+flags (``--breaklines``, ``--boundary``, ``--holes``, ``--lakes``: a constrained TIN,
+whose constrained vertices and edges the simplification keeps). A GeoTIFF with a limit
+and no constraints is simplified on its grid (:meth:`tin.TIN.from_raster`). The summary
+ends with the mesh's triangles, vertices, the certified max error and the file written.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ _LIMITS = ("max_error", "max_triangles", "max_vertices")
 
 def add_mesh_command(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     """Register ``tin mesh`` on the ``tin`` parser."""
-    from tin.cli.args import classes_arg
+    from tin.cli.args import add_constraint_options, classes_arg
     from tin.io.las import RETURNS
 
     mesh = sub.add_parser(
@@ -61,11 +63,14 @@ def add_mesh_command(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -
     mesh.add_argument("--returns", choices=RETURNS)
     mesh.add_argument("--crs", help="assign a CRS (e.g. EPSG:2994)")
     mesh.add_argument("--z-factor", dest="z_factor", type=float, help="multiply z (unit fix)")
+    add_constraint_options(mesh)
     mesh.set_defaults(func=cmd_mesh)
 
 
 def cmd_mesh(args: argparse.Namespace) -> int:
-    """``tin mesh INPUT... OUTPUT [--max-error E] [--max-triangles N] [--max-vertices N]``."""
+    """``tin mesh INPUT... OUTPUT [--max-error E] [--max-triangles N] [--max-vertices N]
+    [--breaklines FILE] [--boundary FILE] [--holes FILE] [--lakes FILE]``."""
+    from tin.cli.args import triangulate_stage
     from tin.cli.run import (
         _copy_given,
         _names_several,
@@ -81,7 +86,7 @@ def cmd_mesh(args: argparse.Namespace) -> int:
     if args.classes is not None:
         read["classes"] = args.classes
     _copy_given(args, ("returns", "crs", "z_factor"), read)
-    stages: list[dict[str, Any]] = [read, {"type": "triangulate"}]
+    stages: list[dict[str, Any]] = [read, triangulate_stage(args)]
     if any(getattr(args, k) is not None for k in _LIMITS):
         simplify: dict[str, Any] = {"type": "simplify"}
         _copy_given(args, _LIMITS, simplify)

@@ -14,6 +14,8 @@ A point to insert is never on a constrained edge (a point exactly on a segment i
 constrained vertex, in the mesh from the start), so no segment is ever split here.
 """
 
+# mypy: allow-untyped-defs
+# (numba kernels: numba ignores annotations)
 from __future__ import annotations
 
 import numba as nb

@@ -284,8 +284,9 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
 def simplify_stage(stage: Stage, state: RunState) -> str:
     """``TIN.simplify`` of the TIN (or ``TIN.from_raster(max_error=)``, the grid kernel,
     for a raster read as it is: the same bound, certified at every valid cell, which are
-    the full TIN's vertices). Without ``max_error`` only the count limits stop it (the
-    smallest positive bound). A count below the hull's is a ConfigError (exit 2)."""
+    the full TIN's vertices; not for a constrained TIN, whose constrained vertices and
+    edges :meth:`TIN.simplify` keeps). Without ``max_error`` only the count limits stop it
+    (the smallest positive bound). A count below the hull's is a ConfigError (exit 2)."""
     from tin.pipeline.errors import ConfigError, Problem
     from tin.surface import TIN
 
@@ -293,9 +294,10 @@ def simplify_stage(stage: Stage, state: RunState) -> str:
     full = state.surface
     error = o["max_error"] if o["max_error"] is not None else float(np.finfo(float).tiny)
     limits = {"max_triangles": o["max_triangles"], "max_vertices": o["max_vertices"]}
+    grid = None if full.constrained else state.raster_source  # constraints: not on a grid
     try:
-        if state.raster_source is not None:
-            path, crs = state.raster_source
+        if grid is not None:
+            path, crs = grid
             small = TIN.from_raster(path, error, crs=crs, **limits)
         else:
             small = full.simplify(error, **limits)
@@ -314,7 +316,7 @@ def simplify_stage(stage: Stage, state: RunState) -> str:
     return (
         f"{small.n_vertices:,} of {full.n_vertices:,} vertices, {small.n_triangles:,} "
         f"triangles, max error {record.max_error:.6g}{stopped}"
-        + (" (grid kernel)" if state.raster_source is not None else "")
+        + (" (grid kernel)" if grid is not None else "")
         + ("" if o["apply_to"] == "mesh" else "; every writer uses it")
     )
 

@@ -647,13 +647,6 @@ def _check_constraints(stages: list[Stage], out: _Collector) -> None:
         given = [k for k in CONSTRAINT_KEYS if stage.options.get(k)]
         if not given:
             continue
-        for simplify in (s for s in stages if s.type == "simplify"):
-            out.add(
-                simplify.label,
-                "type",
-                f"simplify does not keep constrained edges yet; remove {', '.join(given)} "
-                f"from {stage.label} or the simplify stage",
-            )
         for writer in stages:
             method = writer.options.get("method") if writer.type == "write.raster" else None
             if isinstance(method, str) and method != "linear":

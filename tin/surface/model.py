@@ -670,6 +670,12 @@ class TIN:
         ``ValueError`` for a ``max_error`` that is not a positive number, or a limit below
         what the hull alone needs (the message gives the smallest possible count); see
         :mod:`tin.surface.simplify`.
+
+        A constrained TIN stays one: it starts from the CDT of its constrained vertices
+        and edges (and the hull's corners), keeps every one of them, is the constrained
+        Delaunay TIN of the vertices kept with the same segments, and is clipped as this
+        one is (removed regions stay removed, lakes flat at their level); the limits then
+        count from that start.
         """
         from tin.surface.simplify import simplify
 

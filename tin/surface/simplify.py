@@ -7,6 +7,21 @@ it, or a count limit comes first. The result is the Delaunay triangulation of th
 vertices kept (the same mesh :func:`tin.triangulate` gives for them), in the same
 arithmetic frame as the original, and deterministic.
 
+A constrained TIN (breaklines, boundary, holes, lakes: :mod:`tin.surface.constraints`,
+or a TIN of ``tin.triangulate(points, segments=)``) starts instead from the constrained
+Delaunay triangulation of its constrained vertices (every endpoint of a constrained
+edge: breakline, ring and crossing vertices, points on a segment) and of the corners of
+the convex hull of its vertices, with its constrained edges; the greedy loop then
+inserts with flips that never remove a constrained edge
+(:func:`tin.delaunay.greedy.greedy_constrained`). So every constrained vertex and edge
+is kept, and the result is the CDT of the kept vertices with the same segments (what
+``TIN.from_points`` builds from them with the same features). A clipped TIN stays
+clipped the same way: each region of the new mesh bounded by constrained edges is kept
+when it lies on the kept side of one of them in the source (an exact, combinatorial
+test), so removed regions stay removed; lakes have no vertex inside but constrained
+ones, all at the level, so they stay flat. The bound is certified at every vertex of
+the source, which are all in its kept region.
+
 ``Simplification`` records what was asked and what came out: ``max_error`` is the largest
 vertical distance between an original vertex and the simplified surface, computed at
 every vertex (not estimated) in the mesh's local frame, in z units.
@@ -86,13 +101,12 @@ def simplify(
     max_triangles: int | None = None,
     max_vertices: int | None = None,
 ) -> TIN:
-    """:meth:`tin.TIN.simplify`: the simplified TIN, its ``simplification`` set."""
-    from tin.surface.model import TIN
-
+    """:meth:`tin.TIN.simplify`: the simplified TIN (of the class of ``tin``), its
+    ``simplification`` set."""
     if tin.constrained or tin.triangulation.segments.shape[0]:
         return _simplify_constrained(tin, max_error, max_triangles, max_vertices)
     triangulation, z, record = _simplify(tin, max_error, max_triangles, max_vertices)
-    out = TIN(triangulation, z, crs=tin.crs, frame=tin.frame)
+    out = type(tin)(triangulation, z, crs=tin.crs, frame=tin.frame)
     out.simplification = record
     return out
 
@@ -136,8 +150,8 @@ def _simplify_constrained(
     from tin.delaunay import triangulate
     from tin.delaunay.greedy import greedy_constrained, hull_corners, mesh_hull_corners
     from tin.surface import constraints
-    from tin.surface.model import TIN
 
+    cls = type(tin)
     mesh = tin.mesh
     nv = mesh.n_vertices
     xy = np.ascontiguousarray(mesh.xy)
@@ -191,7 +205,7 @@ def _simplify_constrained(
     z = mesh.z[result.kept]
     if isinstance(mesh, constraints.ConstrainedMesh):
         out = constraints.clipped_tin(
-            TIN,
+            cls,
             result.triangulation,
             z,
             region(result.triangulation, result.kept),
@@ -203,6 +217,6 @@ def _simplify_constrained(
         out._lake_levels = tin._lake_levels
         out._constraint_stats = dict(tin._constraint_stats)
     else:
-        out = TIN(result.triangulation, z, crs=tin.crs, frame=tin.frame)
+        out = cls(result.triangulation, z, crs=tin.crs, frame=tin.frame)
     out.simplification = record
     return out
