@@ -155,14 +155,6 @@ def test_limits_below_the_hull():
     assert hull_only.n_triangles == 2
 
 
-def test_constrained_tin_is_refused():
-    pts = np.array([[0, 0], [2, 0], [2, 2], [0, 2], [1, 0.5], [1, 1.5]], float)
-    tri = tin.triangulate(pts, segments=[[4, 5]])
-    source = tin.TIN(tri, np.arange(6.0))
-    with pytest.raises(ValueError, match="constrained"):
-        source.simplify(0.1)
-
-
 terrain = st.integers(3, 9).flatmap(
     lambda n: st.tuples(
         st.just(n),

@@ -258,3 +258,16 @@ def test_hypothesis_grids_with_segments(case):
     assert _xy_triangles(vxy, simple.triangles) == _xy_triangles(vxy, ref.triangles)
     out = simple.triangulation
     assert _xy_edges(np.asarray(out.points), out.segments) == _xy_edges(sxy, tri.segments)
+
+
+def test_the_simplified_triangulation_takes_inserts():
+    """The kernel's mesh is a working constrained Triangulation: insert() keeps its
+    segments and gives the CDT of all its points (a fresh tin.triangulate)."""
+    source = TIN.from_points(_points(400), breaklines=[HARD, SOFT])
+    tri = source.simplify(0.3).triangulation
+    segments = np.array(tri.segments)
+    tri.insert(np.array([[33.3, 44.4], [71.1, 12.2], [50.5, 50.5]]))
+    xy = np.asarray(tri.points)
+    assert _xy_edges(xy, tri.segments) == _xy_edges(xy, segments)
+    ref = tin.triangulate(xy, segments=segments)
+    assert _xy_triangles(xy, tri.triangles) == _xy_triangles(xy, ref.triangles)

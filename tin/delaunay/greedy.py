@@ -288,7 +288,6 @@ def greedy_constrained(
     new_id[kept] = np.arange(kept.size, dtype=np.int32)
     renumber_corners(V, 3 * n_slots, new_id)
     k = kept.size
-    p0 = lex_max_row(xy[seeds])
     mesh = MeshState(
         np.ascontiguousarray(xy[kept]),
         k,
@@ -296,7 +295,7 @@ def greedy_constrained(
         H,
         n_slots,
         0,
-        int(new_id[seeds[p0]]),
+        int(new_id[seeds[state.p0]]),  # the outer triangle's real vertex
         False,
         no_dag(),
         0,

@@ -690,7 +690,8 @@ STAGES: dict[str, StageSpec] = {
             "simplify",
             "simplify",
             "a smaller TIN within max_error of every vertex (TIN.simplify: greedy insertion, "
-            "certified; a read.raster input uses the grid kernel of TIN.from_raster); after "
+            "certified; a read.raster input uses the grid kernel of TIN.from_raster; a "
+            "constrained TIN keeps every constrained vertex and edge and its clip); after "
             "triangulate, before the writers",
             _opts(
                 max_error=Option(
