@@ -95,6 +95,22 @@ def test_nodata_hole_and_border_stay_holes(max_error):
     assert np.isnan(t.interpolate(px[bad], py[bad])).all()
 
 
+@pytest.mark.parametrize("max_error", [0.5, 0.1])
+def test_simplify_of_a_tin_with_nodata_holes_keeps_them(max_error):
+    """TIN.simplify of the full TIN of a DEM with nodata keeps its holes and border (it
+    filled them, over the convex hull, before): the outline is kept as constrained
+    edges, and the bound holds at every valid cell."""
+    grid = _dem()
+    full = tin.TIN.from_raster(grid)
+    small = full.simplify(max_error)
+    assert _nodata_covered(small, grid) == 0
+    err = _errors_at_valid_cells(small, grid)
+    assert not np.isnan(err).any(), "a valid cell is in no triangle"
+    assert small.max_error <= max_error
+    assert err.max() <= small.max_error * (1 + 1e-9) + 1e-12
+    assert small.n_vertices < full.n_vertices
+
+
 def test_nodata_limit_stop_keeps_holes():
     grid = _dem()
     t = tin.TIN.from_raster(grid, 0.01, max_triangles=60)

@@ -165,6 +165,8 @@ def _simplify_constrained(
     if clipped:  # not convex: the hull of its boundary's vertices
         tri = np.asarray(tin.triangles)
         open_edge = np.asarray(tin.neighbors) < 0
+        if segs.shape[0] == 0:  # clipped without constrained edges (a DEM with nodata):
+            segs = _open_edges(tri, open_edge)  # its outline is kept as constrained edges
         ends = [tri[open_edge[:, k], (k + j) % 3] for k in range(3) for j in (1, 2)]
         rim = np.unique(np.concatenate(ends))
         corners = rim[hull_corners(xy[rim], triangulate(xy[rim]).hull)]
@@ -220,3 +222,11 @@ def _simplify_constrained(
         out = cls(result.triangulation, z, crs=tin.crs, frame=tin.frame)
     out.simplification = record
     return out
+
+
+def _open_edges(triangles: np.ndarray, open_edge: np.ndarray) -> np.ndarray:
+    """(e, 2) int64, each row ``i < j``, sorted: the edges of ``triangles`` without a
+    neighbour (``open_edge[t, k]``: the edge opposite corner ``k`` of triangle ``t``)."""
+    t, k = np.nonzero(open_edge)
+    edges = np.column_stack([triangles[t, (k + 1) % 3], triangles[t, (k + 2) % 3]])
+    return np.unique(np.sort(edges.astype(np.int64), axis=1), axis=0)
