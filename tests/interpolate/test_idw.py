@@ -220,3 +220,34 @@ def test_parallel_chunks_equal_one_chunk():
         some = rng.choice(qx.size, 200, replace=False)
         q = np.column_stack([qx[some], qy[some]])
         _assert_close(whole[some], _direct(xy, z, q, **search))
+
+
+@pytest.mark.parametrize("search", [dict(radius=2.0), dict(radius=3.5, power=1.5), dict(k=12)])
+def test_same_bits_whatever_the_split(search):
+    """A query's value does not depend on the other queries of the call, on where a call
+    starts, or on the threads: the same bits for a raster of queries in one call and in
+    pieces that start mid-row. (Radius-only sums used to run in the order of columns
+    placed from each block's first query, which moved with the slices: last-bit
+    differences from run to run.)"""
+    import numba
+
+    rng = np.random.default_rng(8)
+    xy = np.round(rng.uniform(0.0, 120.0, (12_000, 2)) + (500_000.0, 5_000_000.0), 2)
+    z = 80.0 + np.sin(xy[:, 0] / 9.0) + rng.normal(0.0, 0.05, xy.shape[0])
+    tree = InverseDistance(xy, z)
+    gx, gy = np.meshgrid(500_000.0 + np.arange(130) * 0.93, 5_000_119.0 - np.arange(70) * 1.7)
+    qx, qy = gx.ravel(), gy.ravel()
+    whole = tree(qx, qy, **search)
+    cuts = [0, 1, 777, 778, 3001, 5003, qx.size]
+    pieces = np.concatenate([tree(qx[a:b], qy[a:b], **search) for a, b in zip(cuts, cuts[1:])])
+    saved = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        one_thread = tree(qx, qy, **search)
+    finally:
+        numba.set_num_threads(saved)
+    ok = ~np.isnan(whole)
+    assert ok.sum() > 8000
+    for other in (pieces, one_thread):
+        assert (np.isnan(other) == ~ok).all()
+        assert (other[ok].view(np.int64) == whole[ok].view(np.int64)).all()

@@ -12,8 +12,10 @@ the reference has NaN), on numba's threads and on one.
 One exception, found while saving the reference: IDW with a radius and no ``k``
 (``idw5``) sums its points in the order of the block of queries they were gathered
 for, and blocks follow the slices of :func:`tin._slices.in_slices`, which are sized by
-time. Its last bits already vary from run to run on main (seen: up to 2.8e-13 on
-values near 400), so those cases are compared to a relative 1e-12 instead.
+time. Its last bits varied from run to run on main (seen: up to 2.8e-13 on values
+near 400), so those cases are compared to a relative 1e-12 instead. Since issue 19's
+second pass the order is that of columns on a global lattice, the same in every run
+(``test_idw.py::test_same_bits_whatever_the_split``), but not the reference's order.
 """
 
 from __future__ import annotations

@@ -396,11 +396,12 @@ def _gather(depth, boxes, px, py, x0, y0, x1, y1, cand, stack):
 
 @numba.njit(cache=True, inline="always")
 def _column_of(v, left, width, nb):
-    """Column of ``v`` among ``nb`` of ``width`` (a power of 2, so that the product by its
-    inverse is the exact quotient) from ``left``, clipped (monotone in v)."""
-    if v <= left:
-        return 0
-    return min(int((v - left) * (1.0 / width)), nb - 1)
+    """Column of ``v`` among ``nb`` of ``width`` (a power of 2) from ``left`` (a multiple
+    of it): ``floor(v / width) - left / width``, clipped (monotone in v). The quotients
+    are exact (a product by a power of 2), so a point's column lies on one global lattice
+    whatever the block: the radius sums then run in an order of the query alone."""
+    inv = 1.0 / width
+    return min(max(int(np.floor(v * inv)) - int(left * inv), 0), nb - 1)
 
 
 @numba.njit(cache=True)
@@ -463,8 +464,11 @@ def _block_points(depth, boxes, px, py, qx, qy, i, end, reach, slack, cand, stac
         cand,
         stack,
     )
-    left, width = x0 - reach_box, 2.0 ** np.floor(np.log2(0.25 * reach))
-    nb = min(int((x1 - x0 + 2.0 * reach_box) / width) + 1, 1 << 16)
+    width = 2.0 ** np.floor(np.log2(0.25 * reach))
+    if max(abs(x0), abs(x1)) + reach_box > 2.0**50 * width:
+        return e, -1, cand, cs, 0.0, width, 1, reach_box  # columns too fine to count
+    left = np.floor((x0 - reach_box) / width) * width
+    nb = min(int(np.floor((x1 + reach_box) / width) - left / width) + 1, 1 << 16)
     if c >= 0:
         cs = _columns(px, py, cand, c, left, width, nb, cs)
     return e, c, cand, cs, left, width, nb, reach_box
@@ -636,7 +640,12 @@ def _scan_sums(cs, pz, left, width, nb, qx, qy, reach_box, r2, power):
 @numba.njit(cache=True)
 def _radius_run(tree, qx, qy, lo, hi, r2, radius_box, power, min_points, slack, out):
     """IDW of all the points within ``sqrt(r2)`` for queries ``lo..hi-1``: by blocks
-    when r2 is finite (exact: the reach covers the radius), else one by one."""
+    when r2 is finite (exact: the reach covers the radius), else one by one. A block
+    with too many points is tried again as a block of its first query alone, which uses
+    the tree only if its own box has too many. So a query's path, and the order of its
+    sums (columns on the global lattice of :func:`_column_of`, then the tree's
+    depth-first order), depend on the query alone, not on the slices, chunks or threads
+    its block came from: the result is deterministic."""
     depth, boxes, px, py, pz, pid = tree
     stack = np.empty(2 * depth + 2, dtype=np.int64)
     cand = np.empty(1024, dtype=np.int64)
@@ -649,6 +658,10 @@ def _radius_run(tree, qx, qy, lo, hi, r2, radius_box, power, min_points, slack, 
             e, c, cand, cs, left, width, nb, r_box = _block_points(
                 depth, boxes, px, py, qx, qy, i, hi, radius_box, slack, cand, stack, cs
             )
+            if c < 0 and e > i + 1:
+                e, c, cand, cs, left, width, nb, r_box = _block_points(
+                    depth, boxes, px, py, qx, qy, i, i + 1, radius_box, slack, cand, stack, cs
+                )
         for j in range(i, e):
             if c >= 0:
                 num, den, m, zero_z, zeros = _scan_sums(
