@@ -239,7 +239,8 @@ def test_same_bits_whatever_the_split(search):
     qx, qy = gx.ravel(), gy.ravel()
     whole = tree(qx, qy, **search)
     cuts = [0, 1, 777, 778, 3001, 5003, qx.size]
-    pieces = np.concatenate([tree(qx[a:b], qy[a:b], **search) for a, b in zip(cuts, cuts[1:])])
+    parts = [tree(qx[a:b], qy[a:b], **search) for a, b in zip(cuts, cuts[1:], strict=False)]
+    pieces = np.concatenate(parts)
     saved = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
