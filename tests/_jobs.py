@@ -92,3 +92,37 @@ def jobs(count: int, **special: dict[str, Any]) -> list[ToyJob]:
 
 def expected(job_list: list[ToyJob]) -> dict[str, Any]:
     return {job.key: {"key": job.key, "square": job.value**2} for job in job_list}
+
+
+@dataclass(frozen=True)
+class SharingJob:
+    """A job whose ``shared`` field is the same object in every job of a run."""
+
+    key: str
+    value: int
+    shared: tuple[int, ...]
+
+    def describe(self) -> str:
+        return f"sharing job {self.key}"
+
+
+#: What :func:`where_shared` saw, kept alive so that no two objects it saw share an id.
+_SEEN: list[Any] = []
+
+
+def where_shared(job: SharingJob) -> dict[str, Any]:
+    """The process, the identity of ``job.shared`` there, the start time, and whether the
+    process runs with dask's ``MALLOC_TRIM_THRESHOLD_``."""
+    _SEEN.append(job.shared)
+    return {
+        "pid": os.getpid(),
+        "shared id": id(job.shared),
+        "sum": sum(job.shared) + job.value,
+        "started": time.monotonic(),
+        "malloc trim": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+    }
+
+
+def sharing_jobs(count: int, size: int = 50_000) -> list[SharingJob]:
+    shared = tuple(range(size))
+    return [SharingJob(f"s{i}", i, shared) for i in range(count)]

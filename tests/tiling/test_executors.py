@@ -22,10 +22,19 @@ from typing import Any
 
 import psutil
 import pytest
-from _jobs import ToyJob, expected, jobs, process_id, square, started_pids
+from _jobs import (
+    ToyJob,
+    expected,
+    jobs,
+    process_id,
+    sharing_jobs,
+    square,
+    started_pids,
+    where_shared,
+)
 
 from tin.errors import PipelineError, TinWarning
-from tin.tiling.executors import run_jobs
+from tin.tiling.executors import _Book, _pickle_sharing, run_jobs
 
 dask = pytest.importorskip("dask")
 distributed = pytest.importorskip("distributed")
@@ -128,6 +137,74 @@ def test_dask_external_scheduler_same_results(dask_scheduler: str) -> None:
         )
     assert outcome.results == expected(job_list)
     assert list(outcome.results) == finished
+
+
+def test_dask_shared_objects_cross_once_per_worker(dask_scheduler: str) -> None:
+    """A field that is the same object in every job goes to each worker once: the jobs a
+    worker runs get one copy of it (one identity), and each task carries only the rest."""
+    job_list = sharing_jobs(10)
+    outcome = run_jobs(where_shared, job_list, executor="dask", scheduler=dask_scheduler)
+    results = outcome.results.values()
+    assert [r["sum"] for r in results] == [sum(range(50_000)) + int(k[1:]) for k in outcome.results]
+    copies: dict[int, set[int]] = {}
+    for r in results:
+        copies.setdefault(r["pid"], set()).add(r["shared id"])
+    assert all(len(ids) == 1 for ids in copies.values()), copies
+
+
+def test_job_pickles_refer_to_the_shared_objects() -> None:
+    job_list = sharing_jobs(3)
+    shared, payloads = _pickle_sharing(job_list, _Book(job_list, "fail", None, None))
+    assert sorted(payloads) == [0, 1, 2]
+    assert len(shared) > 50_000  # the shared tuple, once
+    assert all(len(payload) < 200 for payload in payloads.values())
+
+
+def test_dask_own_cluster_runs_jobs_in_order_without_dask_malloc_trim() -> None:
+    """Jobs start in the order given (tiled runs give the largest first; dask's own order
+    of independent tasks is by key, from the last), and the LocalCluster's workers run
+    without dask's MALLOC_TRIM_THRESHOLD_ (it costs a tile a third more CPU time)."""
+    job_list = sharing_jobs(12, size=10)
+    outcome = run_jobs(where_shared, job_list, executor="dask", workers=1)
+    by_start = sorted(outcome.results, key=lambda key: outcome.results[key]["started"])
+    assert by_start == [job.key for job in job_list]
+    assert {r["malloc trim"] for r in outcome.results.values()} == {None}
+
+
+_MALLOC_PROBE = """
+import resource, sys
+import numpy as np
+from tin.tiling._dask_worker import restore_malloc
+restored = restore_malloc() if sys.argv[1] == "restore" else False
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(100):
+    a = np.ones(1 << 18)  # 2 MiB, allocated and freed again
+    del a
+print(restored, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
+def test_restore_malloc_undoes_dask_trim_threshold() -> None:
+    """With MALLOC_TRIM_THRESHOLD_ set (as dask's nanny does) every 2 MiB array is a fresh
+    mmap, page faults each time; restore_malloc brings the reuse of freed memory back."""
+
+    def probe(mode: str, trim: str | None) -> tuple[str, int]:
+        env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
+        env["PYTHONPATH"] = str(_REPO)
+        if trim is not None:
+            env["MALLOC_TRIM_THRESHOLD_"] = trim
+        argv = [sys.executable, "-c", _MALLOC_PROBE, mode]
+        out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True).stdout
+        restored, faults = out.split()
+        return restored, int(faults)
+
+    assert probe("restore", None)[0] == "False"  # no variable: nothing to undo
+    trimmed = probe("keep", "65536")
+    restored = probe("restore", "65536")
+    assert restored[0] == "True"
+    assert trimmed[1] > 100 * 512 * 0.9  # every array's 512 pages faulted in again
+    assert restored[1] < trimmed[1] / 10
 
 
 def test_dask_scheduler_with_default_rules_warns() -> None:
@@ -241,7 +318,7 @@ def test_bad_arguments() -> None:
 _INTERRUPTED_SCRIPT = """
 import sys
 from _jobs import jobs, square
-from tin.tiling.executors import run_jobs
+from tin.tiling.executors import _Book, _pickle_sharing, run_jobs
 
 if __name__ == "__main__":
     job_list = jobs(6, **{{f"j{{i}}": {{"seconds": 60, "started": {started!r}}} for i in range(6)}})

@@ -20,7 +20,11 @@ Three executors:
     dask.distributed, one task per job. With ``scheduler="tcp://host:port"`` it connects to
     that cluster; without it, it starts a :class:`distributed.LocalCluster` of ``workers``
     single-threaded worker processes on loopback and closes it at the end, on failure and on
-    Ctrl-C too.
+    Ctrl-C too. Jobs start in the order given (a priority each). What every job shares
+    (the same object as an attribute of each) goes to each worker once, in a worker
+    plugin registered for the run (:class:`tin.tiling._dask_worker.RunPlugin`, which also
+    imports ``fn``'s module there and undoes dask's ``MALLOC_TRIM_THRESHOLD_``); a task
+    carries the rest of its job, pickled with references to the shared objects.
 
 Faults:
 
@@ -64,6 +68,8 @@ server lives until the parent exits (it is the parent's child; so are its worker
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import io
 import logging
 import multiprocessing
 import os
@@ -531,21 +537,35 @@ def _run_dask(
     scheduler: str | None,
     book: _Book,
 ) -> None:
-    """One dask task per job, results taken as they complete (see the module docstring)."""
+    """One dask task per job, results taken as they complete (see the module docstring).
+
+    What every job shares (the same object in each: a tiled run's context and store)
+    goes to each worker once, in a worker plugin that also imports ``fn``'s module there;
+    a task carries only its job's own fields, pickled with references to the shared ones.
+    Tasks run in the order of ``jobs`` (a priority each: dask's own order for
+    independent tasks is by key, from the last)."""
     import distributed
     from dask._task_spec import Task
 
+    from tin.tiling._dask_worker import RunPlugin
+
+    shared, payloads = _pickle_sharing(jobs, book)
+    if not payloads:  # every job failed to pickle (under on_error="skip")
+        return
     with _dask_client(workers, scheduler) as client:
         token = uuid.uuid4().hex[:12]
-        keys = [f"tin-job-{token}-{index}" for index in range(len(jobs))]
+        plugin = f"tin-run-{token}"
+        client.register_plugin(RunPlugin(plugin, _modules_of(fn), shared), name=plugin)
+        keys = {index: f"tin-job-{token}-{index}" for index in payloads}
         # A data producer is "root-ish": the scheduler queues it and sends it to a worker
         # only when a thread is free, so a worker holds one job at a time.
         graph = {
-            key: Task(key, _call_pickled, fn, job, _data_producer=True)
-            for key, job in zip(keys, jobs, strict=True)
+            key: Task(key, _call_shared, fn, plugin, payloads[index], _data_producer=True)
+            for index, key in keys.items()
         }
-        futures = client.get(graph, keys, sync=False)
-        index_of = {key: index for index, key in enumerate(keys)}
+        priority = {key: len(jobs) - index for index, key in keys.items()}
+        futures = client.get(graph, list(graph), sync=False, priority=priority.get)
+        index_of = {key: index for index, key in keys.items()}
         # with_results: the client fetches results as tasks finish, not one round trip each.
         finished = distributed.as_completed(futures, with_results=True, raise_errors=False)
         try:
@@ -555,6 +575,76 @@ def _run_dask(
             with contextlib.suppress(Exception):
                 client.cancel([future for future in futures if not future.done()])
             raise
+        finally:
+            with contextlib.suppress(Exception):
+                client.unregister_worker_plugin(plugin)
+
+
+def _modules_of(fn: Callable[[Any], Any]) -> list[str]:
+    module = getattr(fn, "__module__", None)
+    return [module] if module and module != "__main__" else []
+
+
+_NUMBERS = (int, float, complex, bool, type(None))
+#: Strings shorter than this are not worth a reference (and may be the same object by
+#: interning only).
+_SHORT = 256
+
+
+def _small_value(value: Any) -> bool:
+    if isinstance(value, (str, bytes)):
+        return len(value) < _SHORT
+    return isinstance(value, _NUMBERS)
+
+
+def _shared_objects(jobs: Sequence[Job]) -> list[Any]:
+    """The objects that are the same attribute value of every job (two jobs or more),
+    numbers and short strings left out: those pickle small anyway."""
+    if len(jobs) < 2:
+        return []
+
+    def values(job: Any) -> list[Any]:
+        if dataclasses.is_dataclass(job):
+            return [getattr(job, f.name) for f in dataclasses.fields(job)]
+        return list(getattr(job, "__dict__", {}).values())
+
+    candidates = {id(v): v for v in values(jobs[0]) if not _small_value(v)}
+    for job in jobs[1:]:
+        ids = {id(v) for v in values(job)}
+        candidates = {i: v for i, v in candidates.items() if i in ids}
+    return list(candidates.values())
+
+
+class _SharingPickler(pickle.Pickler):
+    """Pickles the objects of ``ids`` as their index (see :func:`_dask_worker.load_job`)."""
+
+    def __init__(self, file: io.BytesIO, ids: dict[int, int]) -> None:
+        super().__init__(file, protocol=pickle.HIGHEST_PROTOCOL)
+        self.ids = ids
+
+    def persistent_id(self, obj: Any) -> int | None:
+        return self.ids.get(id(obj))
+
+
+def _pickle_sharing(jobs: Sequence[Job], book: _Book) -> tuple[bytes, dict[int, bytes]]:
+    """The pickle of the shared objects, and each job's pickle by index: a job that does
+    not pickle is a failure (as on the local pool), the others run."""
+    shared = _shared_objects(jobs)
+    try:
+        shared_pickle = pickle.dumps(shared, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:  # then each job's own pickle names the problem
+        shared, shared_pickle = [], pickle.dumps([])
+    ids = {id(obj): n for n, obj in enumerate(shared)}
+    payloads = {}
+    for index, job in enumerate(jobs):
+        buffer = io.BytesIO()
+        try:
+            _SharingPickler(buffer, ids).dump(job)
+        except Exception as exc:
+            book.fail(index, f"the job could not be pickled: {_error_text(exc)}", "error")
+            continue
+        payloads[index] = buffer.getvalue()
+    return shared_pickle, payloads
 
 
 def _take_dask_batch(
@@ -597,6 +687,18 @@ def _call_pickled(fn: Callable[[Any], Any], job: Any) -> _Reply:
         return ("error", f"the result could not be sent to the parent: {_error_text(exc)}", "")
 
 
+def _call_shared(fn: Callable[[Any], Any], plugin: str, payload: bytes) -> _Reply:
+    """On a dask worker: unpickle the job (its shared objects from the run's plugin) and
+    run it as :func:`_call_pickled` does."""
+    from tin.tiling._dask_worker import load_job
+
+    try:
+        job = load_job(plugin, payload)
+    except Exception as exc:
+        return ("error", f"the job could not be unpickled: {_error_text(exc)}", "")
+    return _call_pickled(fn, job)
+
+
 def _unpickled(reply: _Reply) -> _Reply:
     if reply[0] != "ok":
         return reply
@@ -627,6 +729,9 @@ def _dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
         "distributed.scheduler.allowed-failures": _RETRIES_AFTER_DEATH,
         "distributed.scheduler.worker-saturation": 1.0,
         "distributed.worker.preload": ["tin.tiling._dask_worker"],  # workers ignore Ctrl-C
+        # glibc's own allocator thresholds, as in the local pool's workers (dask's 65536
+        # costs a tile 1.35x its CPU time: see tin.tiling._dask_worker.restore_malloc).
+        "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
     }
     with dask.config.set(rules):
         cluster = distributed.LocalCluster(
