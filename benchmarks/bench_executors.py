@@ -1,6 +1,7 @@
 """Overhead of tin.tiling.executors: worker start-up and the cost per job of each executor.
 
     PYTHONPATH=$PWD python benchmarks/bench_executors.py [--jobs 200] [--workers 2]
+    PYTHONPATH=$PWD python benchmarks/bench_executors.py --data DIR [--workers 2] [--repeat 2]
 
 Prints, for trivial jobs (a job that returns its number):
 
@@ -10,17 +11,37 @@ Prints, for trivial jobs (a job that returns its number):
 * wall time and time per job of ``--jobs`` jobs on ``serial``, ``local`` (``--workers``
   processes) and ``dask``: an existing LocalCluster (``scheduler=``) and one started by the
   call (start-up and shut-down included).
+
+With ``--data DIR`` (a folder of LAZ tiles, e.g. from ``make_lidar.py``) it times tiled
+``tin dem DIR OUT.tif -r 1 --cog --workers N --quiet`` runs instead, in subprocesses, on
+three executors in the same run, rounds interleaved (local, LocalCluster, external) so
+that a change of the machine's load hits all three:
+
+* ``--executor local``: tin's process pool;
+* ``--executor dask``: the LocalCluster tin starts (its start and close included);
+* ``--executor dask --scheduler tcp://...``: a real ``dask scheduler`` and ``dask worker``
+  processes started here on loopback before the rounds (``--nworkers N --nthreads 1``,
+  tin's rules given to the scheduler through ``DASK_DISTRIBUTED__SCHEDULER__*``); its
+  start is not timed, only its runs.
+
+It prints each run's wall time, the best of ``--repeat`` per executor and the ratio to
+the local pool (the issue's target is Dask <= 1.15x), and checks that the three DEMs
+hold the same cells.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import multiprocessing
+import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from tin.tiling.executors import run_jobs
 
@@ -70,12 +91,130 @@ def _timed(label: str, jobs: list[TrivialJob], **options: object) -> None:
     print(f"  {label:<44} {outcome.seconds:7.2f} s   {per_job:6.2f} ms/job")
 
 
+ROOT = Path(__file__).resolve().parents[1]
+#: tin's fault rules on a scheduler it does not start (docs/tiling.md, "On a Dask cluster").
+RULES_ENV = {
+    "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1",
+    "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": "1.0",
+}
+
+
+def _dask_command(name: str) -> str:
+    return str(Path(sys.executable).with_name(name))
+
+
+class ExternalCluster:
+    """``dask scheduler`` and ``dask worker`` processes on loopback, until closed."""
+
+    def __init__(self, folder: Path, workers: int) -> None:
+        env = dict(os.environ, **RULES_ENV, PYTHONPATH=str(ROOT))
+        info = folder / "scheduler.json"
+        began = time.perf_counter()
+        self.scheduler = subprocess.Popen(
+            [_dask_command("dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
+             "--no-dashboard", "--scheduler-file", str(info)],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        while not info.exists():
+            time.sleep(0.05)
+        time.sleep(0.2)  # the file is written in one go, but give the writer its close
+        self.address = json.loads(info.read_text())["address"]
+        self.workers = subprocess.Popen(
+            [_dask_command("dask"), "worker", "--scheduler-file", str(info), "--nworkers",
+             str(workers), "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        import distributed
+
+        with distributed.Client(self.address) as client:
+            client.wait_for_workers(workers, timeout=300)
+        self.start_seconds = time.perf_counter() - began
+
+    def close(self) -> None:
+        for proc in (self.workers, self.scheduler):
+            proc.terminate()
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def _tin_dem(data: Path, out: Path, workers: int, *executor: str) -> float:
+    argv = [sys.executable, "-m", "tin", "dem", str(data), str(out), "-r", "1", "--cog",
+            "--workers", str(workers), "--quiet", *executor]  # fmt: skip
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    began = time.perf_counter()
+    done = subprocess.run(argv, env=env, capture_output=True, text=True)
+    seconds = time.perf_counter() - began
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(argv)} failed:\n{done.stderr}")
+    return seconds
+
+
+def _load() -> str:
+    return " ".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def tiled(data: Path, workers: int, repeat: int) -> None:
+    import numpy as np
+    import rasterio
+
+    points = 0
+    import laspy
+
+    for path in sorted(data.glob("*.la[sz]")):
+        with laspy.open(path) as reader:
+            points += reader.header.point_count
+    print(f"tiled tin dem of {data} ({points:,} points), {workers} workers, load {_load()}")
+    with tempfile.TemporaryDirectory(prefix="tin-bench-exec-") as tmp:
+        folder = Path(tmp)
+        cluster = ExternalCluster(folder, workers)
+        print(f"  external dask scheduler + {workers} workers at {cluster.address}: "
+              f"started in {cluster.start_seconds:.1f} s (not timed below)")  # fmt: skip
+        cases = {
+            "local pool": (),
+            "dask, LocalCluster started by tin": ("--executor", "dask"),
+            "dask, external scheduler + workers": ("--executor", "dask", "--scheduler",
+                                                   cluster.address),
+        }  # fmt: skip
+        times: dict[str, list[float]] = {name: [] for name in cases}
+        try:
+            for round_ in range(repeat):
+                for n, (name, options) in enumerate(cases.items()):
+                    out = folder / f"dem-{n}.tif"
+                    seconds = _tin_dem(data, out, workers, *options)
+                    times[name].append(seconds)
+                    rate = points / seconds / 1e6
+                    print(f"  round {round_ + 1}: {name:<36} {seconds:7.2f} s  "
+                          f"{rate:5.2f} M points/s  (load {_load()})")  # fmt: skip
+        finally:
+            cluster.close()
+        grids = []
+        for n in range(len(cases)):
+            with rasterio.open(folder / f"dem-{n}.tif") as src:
+                grids.append(src.read(1))
+        same = all(np.array_equal(grids[0], g, equal_nan=True) for g in grids[1:])
+        best = {name: min(values) for name, values in times.items()}
+        pool = best["local pool"]
+        print(f"best of {repeat}:")
+        for name, seconds in best.items():
+            print(f"  {name:<36} {seconds:7.2f} s  {points / seconds / 1e6:5.2f} M points/s  "
+                  f"{seconds / pool:5.2f}x the local pool")  # fmt: skip
+        print(f"  the three DEMs hold the same cells: {same}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--jobs", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--data", type=Path, help="time tiled tin dem runs of this folder")
+    parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--start-up", help=argparse.SUPPRESS)  # one method, in a fresh process
     args = parser.parse_args()
+    if args.data is not None:
+        tiled(args.data, args.workers, args.repeat)
+        return
     if args.start_up:
         import tin.raster
         import tin.surface  # noqa: F401  (the parent of a tiled run has them)

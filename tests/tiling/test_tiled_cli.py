@@ -1,9 +1,11 @@
-"""``tin dem`` over several LAS files, end to end in a subprocess: the local pool and a
-real Dask LocalCluster give the rasters of one global run; a worker killed by SIGKILL is
-retried; Ctrl-C exits 130 and the re-run resumes with only the unfinished tiles."""
+"""``tin dem`` over several LAS files, end to end in a subprocess: the local pool, a real
+Dask LocalCluster and a real ``dask scheduler`` with ``dask worker`` processes give the
+rasters of one global run; a worker killed by SIGKILL is retried; Ctrl-C exits 130 and
+the re-run resumes with only the unfinished tiles."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -81,6 +83,59 @@ def test_local_pool_and_dask_equal_one_run(files, expected, expected_none, tmp_p
     assert dask.tobytes() == expected_none.tobytes()
     assert leftovers(tmp_path) == []
     assert not list(tmp_path.glob(".*.tin-work"))  # resume state removed after success
+
+
+def _dask(*argv: str, env: dict[str, str]) -> subprocess.Popen:
+    dask = str(Path(sys.executable).with_name("dask"))
+    return subprocess.Popen([dask, *argv], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)  # fmt: skip
+
+
+def _scheduler_address(info: Path, scheduler: subprocess.Popen) -> str:
+    deadline = time.monotonic() + 120
+    while True:
+        try:
+            return str(json.loads(info.read_text())["address"])
+        except (OSError, ValueError, KeyError):  # not written yet, or half written
+            assert scheduler.poll() is None and time.monotonic() < deadline, "no scheduler"
+            time.sleep(0.05)
+
+
+def test_dask_scheduler_and_worker_processes_equal_the_local_pool(files, expected, tmp_path):
+    """``--scheduler`` with a ``dask scheduler`` and a ``dask worker`` (and its nanny)
+    started here with tin's rules: the DEM file is the local pool's, byte for byte."""
+    pytest.importorskip("distributed")
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).parents[2]))
+    env["DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES"] = "1"
+    env["DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION"] = "1.0"
+    info = tmp_path / "scheduler.json"
+    scheduler = _dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                      "--scheduler-file", str(info), env=env)  # fmt: skip
+    worker = None
+    try:
+        address = _scheduler_address(info, scheduler)
+        worker = _dask("worker", "--scheduler-file", str(info), "--nworkers", "1",
+                       "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1",
+                       env=env)  # fmt: skip
+        code, text = finish(tin_dem(files, tmp_path / "dask.tif", "--tile-size", "12",
+                                    "--executor", "dask", "--scheduler", address),
+                            timeout=600)  # fmt: skip
+        assert code == 0, text
+        assert "warning" not in text  # the scheduler has tin's rules
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                try:
+                    proc.wait(30)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+    code, text = finish(tin_dem(files, tmp_path / "pool.tif", "--tile-size", "12",
+                                "--workers", "2"))  # fmt: skip
+    assert code == 0, text
+    assert (tmp_path / "dask.tif").read_bytes() == (tmp_path / "pool.tif").read_bytes()
+    assert cells(tmp_path / "dask.tif").tobytes() == expected.tobytes()
 
 
 def _workers_of(proc: subprocess.Popen) -> list[psutil.Process]:
