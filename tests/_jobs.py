@@ -111,8 +111,10 @@ _SEEN: list[Any] = []
 
 
 def where_shared(job: SharingJob) -> dict[str, Any]:
-    """The process, the identity of ``job.shared`` there, the start time, and whether the
-    process runs with dask's ``MALLOC_TRIM_THRESHOLD_``."""
+    """The process, the identity of ``job.shared`` there, the start time, whether the
+    process runs with dask's ``MALLOC_TRIM_THRESHOLD_`` and whether tin undid it."""
+    from tin.tiling._dask_worker import malloc_restored
+
     _SEEN.append(job.shared)
     return {
         "pid": os.getpid(),
@@ -120,6 +122,7 @@ def where_shared(job: SharingJob) -> dict[str, Any]:
         "sum": sum(job.shared) + job.value,
         "started": time.monotonic(),
         "malloc trim": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+        "malloc restored": malloc_restored(),
     }
 
 

@@ -150,6 +150,8 @@ def test_dask_shared_objects_cross_once_per_worker(dask_scheduler: str) -> None:
     for r in results:
         copies.setdefault(r["pid"], set()).add(r["shared id"])
     assert all(len(ids) == 1 for ids in copies.values()), copies
+    # the fixture's nannies set dask's MALLOC_TRIM_THRESHOLD_; the run's plugin undid it
+    assert all(r["malloc trim"] == "65536" and r["malloc restored"] for r in results)
 
 
 def test_job_pickles_refer_to_the_shared_objects() -> None:
@@ -168,7 +170,9 @@ def test_dask_own_cluster_runs_jobs_in_order_without_dask_malloc_trim() -> None:
     outcome = run_jobs(where_shared, job_list, executor="dask", workers=1)
     by_start = sorted(outcome.results, key=lambda key: outcome.results[key]["started"])
     assert by_start == [job.key for job in job_list]
-    assert {r["malloc trim"] for r in outcome.results.values()} == {None}
+    # None, unless this process's environment has it from an earlier LocalCluster's nanny
+    # (the fixture's: nannies write it into os.environ); then the plugin undid it
+    assert all(r["malloc trim"] is None or r["malloc restored"] for r in outcome.results.values())
 
 
 _MALLOC_PROBE = """

@@ -69,9 +69,20 @@ def restore_malloc() -> bool:
         return False
     mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
     mallopt.restype = ctypes.c_int
-    return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD)) and bool(
+    done = bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD)) and bool(
         mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD)
     )
+    _MALLOC["restored"] = _MALLOC["restored"] or done
+    return done
+
+
+#: Whether :func:`restore_malloc` raised the thresholds in this process.
+_MALLOC = {"restored": False}
+
+
+def malloc_restored() -> bool:
+    """Whether this process had ``MALLOC_TRIM_THRESHOLD_`` undone by :func:`restore_malloc`."""
+    return _MALLOC["restored"]
 
 
 class RunPlugin(WorkerPlugin):
