@@ -25,8 +25,10 @@ that a change of the machine's load hits all three:
   start is not timed, only its runs.
 
 It prints each run's wall time, the best of ``--repeat`` per executor and the ratio to
-the local pool (the issue's target is Dask <= 1.15x), and checks that the three DEMs
-hold the same cells.
+the local pool (the issue's target is Dask <= 1.15x), and checks that the DEMs hold
+the same cells. ``--baseline DIR`` (another checkout of tin, e.g. a ``git worktree`` of
+an older commit, its numba cache warmed by one run) adds the same three runs of that
+tree to every round.
 """
 
 from __future__ import annotations
@@ -104,10 +106,11 @@ def _dask_command(name: str) -> str:
 
 
 class ExternalCluster:
-    """``dask scheduler`` and ``dask worker`` processes on loopback, until closed."""
+    """``dask scheduler`` and ``dask worker`` processes on loopback (running ``root``'s
+    tin), until closed."""
 
-    def __init__(self, folder: Path, workers: int) -> None:
-        env = dict(os.environ, **RULES_ENV, PYTHONPATH=str(ROOT))
+    def __init__(self, folder: Path, workers: int, root: Path) -> None:
+        env = dict(os.environ, **RULES_ENV, PYTHONPATH=str(root))
         info = folder / "scheduler.json"
         began = time.perf_counter()
         self.scheduler = subprocess.Popen(
@@ -115,10 +118,12 @@ class ExternalCluster:
              "--no-dashboard", "--scheduler-file", str(info)],
             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
-        while not info.exists():
-            time.sleep(0.05)
-        time.sleep(0.2)  # the file is written in one go, but give the writer its close
-        self.address = json.loads(info.read_text())["address"]
+        while True:
+            try:
+                self.address = json.loads(info.read_text())["address"]
+                break
+            except (OSError, ValueError, KeyError):  # not (fully) written yet
+                time.sleep(0.05)
         self.workers = subprocess.Popen(
             [_dask_command("dask"), "worker", "--scheduler-file", str(info), "--nworkers",
              str(workers), "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"],
@@ -140,10 +145,11 @@ class ExternalCluster:
                 proc.wait()
 
 
-def _tin_dem(data: Path, out: Path, workers: int, *executor: str) -> float:
+def _tin_dem(data: Path, out: Path, workers: int, root: Path, *executor: str) -> float:
+    """Wall seconds of one ``tin dem`` run (``root``'s tin)."""
     argv = [sys.executable, "-m", "tin", "dem", str(data), str(out), "-r", "1", "--cog",
             "--workers", str(workers), "--quiet", *executor]  # fmt: skip
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = dict(os.environ, PYTHONPATH=str(root))
     began = time.perf_counter()
     done = subprocess.run(argv, env=env, capture_output=True, text=True)
     seconds = time.perf_counter() - began
@@ -156,52 +162,56 @@ def _load() -> str:
     return " ".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def tiled(data: Path, workers: int, repeat: int) -> None:
+def tiled(data: Path, workers: int, repeat: int, baseline: Path | None) -> None:
+    import laspy
     import numpy as np
     import rasterio
 
     points = 0
-    import laspy
-
     for path in sorted(data.glob("*.la[sz]")):
         with laspy.open(path) as reader:
             points += reader.header.point_count
     print(f"tiled tin dem of {data} ({points:,} points), {workers} workers, load {_load()}")
+    roots = {"": ROOT} if baseline is None else {"": ROOT, f" [{baseline.name}]": baseline}
     with tempfile.TemporaryDirectory(prefix="tin-bench-exec-") as tmp:
         folder = Path(tmp)
-        cluster = ExternalCluster(folder, workers)
-        print(f"  external dask scheduler + {workers} workers at {cluster.address}: "
-              f"started in {cluster.start_seconds:.1f} s (not timed below)")  # fmt: skip
-        cases = {
-            "local pool": (),
-            "dask, LocalCluster started by tin": ("--executor", "dask"),
-            "dask, external scheduler + workers": ("--executor", "dask", "--scheduler",
-                                                   cluster.address),
-        }  # fmt: skip
-        times: dict[str, list[float]] = {name: [] for name in cases}
+        clusters = {}
+        cases: dict[str, tuple[Path, tuple[str, ...]]] = {}
         try:
+            for n, (tag, root) in enumerate(roots.items()):
+                (folder / str(n)).mkdir()
+                cluster = clusters[tag] = ExternalCluster(folder / str(n), workers, root)
+                print(f"  external dask scheduler + {workers} workers{tag} at "
+                      f"{cluster.address}: started in {cluster.start_seconds:.1f} s "
+                      "(not timed below)")  # fmt: skip
+                cases[f"local pool{tag}"] = (root, ())
+                cases[f"dask, LocalCluster started by tin{tag}"] = (root, ("--executor", "dask"))
+                cases[f"dask, external scheduler + workers{tag}"] = (
+                    root, ("--executor", "dask", "--scheduler", cluster.address)
+                )  # fmt: skip
+            times: dict[str, list[float]] = {name: [] for name in cases}
             for round_ in range(repeat):
-                for n, (name, options) in enumerate(cases.items()):
-                    out = folder / f"dem-{n}.tif"
-                    seconds = _tin_dem(data, out, workers, *options)
+                for n, (name, (root, options)) in enumerate(cases.items()):
+                    seconds = _tin_dem(data, folder / f"dem-{n}.tif", workers, root, *options)
                     times[name].append(seconds)
                     rate = points / seconds / 1e6
-                    print(f"  round {round_ + 1}: {name:<36} {seconds:7.2f} s  "
+                    print(f"  round {round_ + 1}: {name:<46} {seconds:7.2f} s  "
                           f"{rate:5.2f} M points/s  (load {_load()})")  # fmt: skip
         finally:
-            cluster.close()
+            for cluster in clusters.values():
+                cluster.close()
         grids = []
         for n in range(len(cases)):
             with rasterio.open(folder / f"dem-{n}.tif") as src:
                 grids.append(src.read(1))
         same = all(np.array_equal(grids[0], g, equal_nan=True) for g in grids[1:])
-        best = {name: min(values) for name, values in times.items()}
-        pool = best["local pool"]
-        print(f"best of {repeat}:")
-        for name, seconds in best.items():
-            print(f"  {name:<36} {seconds:7.2f} s  {points / seconds / 1e6:5.2f} M points/s  "
-                  f"{seconds / pool:5.2f}x the local pool")  # fmt: skip
-        print(f"  the three DEMs hold the same cells: {same}")
+        print(f"best of {repeat}, ratio to the local pool of the same tree:")
+        for name, values in times.items():
+            tag = next((t for t in roots if t and name.endswith(t)), "")
+            wall, pool = min(values), min(times[f"local pool{tag}"])
+            print(f"  {name:<46} {wall:7.2f} s {wall / pool:5.2f}x  "
+                  f"{points / wall / 1e6:5.2f} M points/s")  # fmt: skip
+        print(f"  the DEMs hold the same cells: {same}")
 
 
 def main() -> None:
@@ -210,10 +220,11 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--data", type=Path, help="time tiled tin dem runs of this folder")
     parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--baseline", type=Path, help="with --data: also this tin checkout")
     parser.add_argument("--start-up", help=argparse.SUPPRESS)  # one method, in a fresh process
     args = parser.parse_args()
     if args.data is not None:
-        tiled(args.data, args.workers, args.repeat)
+        tiled(args.data, args.workers, args.repeat, args.baseline)
         return
     if args.start_up:
         import tin.raster
