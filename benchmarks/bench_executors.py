@@ -116,7 +116,7 @@ class ExternalCluster:
         self.scheduler = subprocess.Popen(
             [_dask_command("dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
              "--no-dashboard", "--scheduler-file", str(info)],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            env=env, cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         while True:
             try:
@@ -127,7 +127,7 @@ class ExternalCluster:
         self.workers = subprocess.Popen(
             [_dask_command("dask"), "worker", "--scheduler-file", str(info), "--nworkers",
              str(workers), "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            env=env, cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         import distributed
 
@@ -151,7 +151,8 @@ def _tin_dem(data: Path, out: Path, workers: int, root: Path, *executor: str) ->
             "--workers", str(workers), "--quiet", *executor]  # fmt: skip
     env = dict(os.environ, PYTHONPATH=str(root))
     began = time.perf_counter()
-    done = subprocess.run(argv, env=env, capture_output=True, text=True)
+    # cwd: ``python -m`` puts the current folder before PYTHONPATH
+    done = subprocess.run(argv, env=env, cwd=root, capture_output=True, text=True)
     seconds = time.perf_counter() - began
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(argv)} failed:\n{done.stderr}")
@@ -167,6 +168,7 @@ def tiled(data: Path, workers: int, repeat: int, baseline: Path | None) -> None:
     import numpy as np
     import rasterio
 
+    data = data.resolve()  # the runs start in the tree they time
     points = 0
     for path in sorted(data.glob("*.la[sz]")):
         with laspy.open(path) as reader:
