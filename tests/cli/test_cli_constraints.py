@@ -249,3 +249,28 @@ def test_other_methods_are_refused_up_front(tmp_path, sample_laz, no_reading, ca
     err = capsys.readouterr().err
     assert code == 2 and not out.exists()
     assert "error: tin dem: --method: method = 'natural' is not available with breaklines" in err
+
+
+def test_a_boundary_beyond_the_points_is_a_plain_error(tmp_path):
+    """A boundary vertex outside the points' hull is a data problem, said in one line
+    naming the feature, not an "internal error" (it was, through ``tin dem``)."""
+    rng = np.random.default_rng(3)
+    xyz = np.column_stack([rng.uniform(0, 100, 400), rng.uniform(0, 100, 400), rng.random(400)])
+    points = tmp_path / "points.csv"
+    np.savetxt(points, xyz, delimiter=",", header="x,y,z", comments="", fmt="%.3f")
+    ring = shapely.Polygon([(10, 10), (150, 10), (90, 90), (10, 90)])  # (150, 10): beyond
+    boundary = write_gpkg(tmp_path / "outline.gpkg", [ring], "EPSG:32633")
+    out = tmp_path / "dem.tif"
+    done = subprocess.run(
+        [sys.executable, "-m", "tin", "dem", str(points), str(out), "-r", "5"]
+        + ["--crs", "EPSG:32633", "--boundary", str(boundary), "--quiet"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        timeout=900,
+    )
+    assert done.returncode == 1, done.stderr
+    assert "internal error" not in done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and "boundary[0]" in lines[0] and "convex hull" in lines[0], lines
+    assert not out.exists() and list(tmp_path.glob("dem*")) == []

@@ -271,6 +271,12 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
         )
     except DegenerateInputError as exc:
         raise PipelineError(stage.label, f"cannot triangulate the points: {exc}") from None
+    except ValueError as exc:
+        if not any(v is not None for v in constraints.values()):
+            raise
+        # a feature the points cannot hold (a vertex outside their hull, conflicting
+        # heights): the message names the key, layer and feature
+        raise PipelineError(stage.label, str(exc)) from None
     state.tin = tin
     state.counts.update(
         points_kept=len(cloud),
