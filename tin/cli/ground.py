@@ -4,9 +4,12 @@ Every point keeps every attribute byte for byte (coordinates, intensity, returns
 time, extra bytes, the VLRs and so the CRS); only the classification becomes 2 (ground)
 or 1 (unclassified). Noise (7, 18) and water (9) keep their class and take no part unless
 ``--reclassify``. One input gives the file OUTPUT; several give one file each, of the same
-name, in the folder OUTPUT (each classified on its own). Each output is written to a
-temporary name and renamed when complete; an output that is an input is refused unless
-``--overwrite``.
+name, in the folder OUTPUT. Several inputs, a folder or a glob (or ``--tile-size``) make
+a tiled run (:mod:`tin.tiling.ground`): the files are classified together, in tiles with a
+buffer, so that tile and file borders give the classes of one run over all the points,
+with memory bounded by a tile. Each output is written to a temporary name and renamed when
+complete (a tiled run renames all of them once all are written); an output that is an
+input is refused unless ``--overwrite``.
 """
 
 from __future__ import annotations
@@ -34,7 +37,11 @@ def add_ground_command(sub: Any, parents: list[argparse.ArgumentParser]) -> None
         "progressive TIN densification, and write OUTPUT with every other attribute "
         "unchanged. Noise (7, 18) and water (9) keep their class unless --reclassify.",
     )
-    ground.add_argument("input", nargs="+", help=".las/.laz files (several: OUTPUT is a folder)")
+    ground.add_argument(
+        "input",
+        nargs="+",
+        help=".las/.laz files, folders or globs (several, or a folder: OUTPUT is a folder)",
+    )
     ground.add_argument("output", help="output .las/.laz, or a folder for several inputs")
     ground.add_argument(
         "--reclassify",
@@ -51,7 +58,42 @@ def add_ground_command(sub: Any, parents: list[argparse.ArgumentParser]) -> None
     ground.add_argument(
         "--tolerance", type=float, help="metres above the ground TIN still ground (0.15)"
     )
+    tiled = ground.add_argument_group("tiled runs (several files, a folder, or --tile-size)")
+    tiled.add_argument(
+        "--tile-size", dest="tile_size", type=_length_arg, help="tile side in CRS units, or auto"
+    )
+    tiled.add_argument(
+        "--buffer",
+        type=_length_arg,
+        help="points around each tile classified with it, CRS units (default auto: 2 seed cells)",
+    )
+    tiled.add_argument("--workers", type=int, help="worker processes (default: every core)")
+    tiled.add_argument("--executor", choices=("local", "dask"), help="local pool (default) or Dask")
+    tiled.add_argument("--scheduler", help="Dask scheduler address tcp://host:port")
+    tiled.add_argument("--work-dir", dest="work_dir", help="folder for the temporary point store")
     ground.set_defaults(func=cmd_ground)
+
+
+def _length_arg(text: str) -> float | str:
+    if text == "auto":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a length or auto, got {text!r}") from None
+    if not (value >= 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a length >= 0 or auto, got {text!r}")
+    return value
+
+
+def _is_tiled(args: argparse.Namespace) -> bool:
+    """Several inputs, a folder or a glob, or --tile-size: one tiled run over all of them."""
+    given = [str(p) for p in args.input]
+    return (
+        args.tile_size is not None
+        or len(given) > 1
+        or any(Path(p).is_dir() or any(c in p for c in "*?[") for p in given)
+    )
 
 
 def _targets(args: argparse.Namespace) -> list[tuple[Path, Path]]:
@@ -86,13 +128,22 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_ground(args: argparse.Namespace) -> int:
     from tin.ground import check_parameters
 
-    pairs = _targets(args)
     params = _params(args)
     for name, value in params.items():  # checked before any file is read
         try:
             check_parameters({name: value})
         except ValueError as exc:
             raise Failure(EXIT_CONFIG, f"--{name.replace('_', '-')}: {exc}") from None
+    if _is_tiled(args):
+        return _cmd_tiled(args, params)
+    for flag in ("buffer", "workers", "executor", "scheduler", "work_dir"):
+        if getattr(args, flag) is not None:
+            raise Failure(
+                EXIT_CONFIG,
+                f"--{flag.replace('_', '-')} is for tiled runs (several inputs, a folder, or "
+                "--tile-size)",
+            )
+    pairs = _targets(args)
     out = console.stdout()
     for src, dst in pairs:
         summary = classify_file(src, dst, params, args)
@@ -136,3 +187,80 @@ def classify_file(src: Path, dst: Path, params: dict[str, Any], args: argparse.N
         f"{int(np.count_nonzero(new == UNCLASSIFIED)):,} unclassified, "
         f"{int(kept.sum()):,} kept (noise, water) in {seconds:.1f} s"
     )
+
+
+def _tiled_targets(args: argparse.Namespace) -> tuple[list[Path], list[Path]]:
+    """The input files and their outputs; refuses an output that is an input."""
+    from tin.errors import ReadError
+    from tin.io.sources import expand_inputs
+
+    try:
+        inputs = expand_inputs(args.input)
+    except ReadError as exc:
+        raise Failure(EXIT_CONFIG, str(exc)) from None
+    output = Path(args.output)
+    if len(inputs) == 1 and not output.is_dir() and len(args.input) == 1:
+        if output.suffix.lower() not in (".las", ".laz"):
+            raise Failure(EXIT_CONFIG, f"{output}: the output must be a .las or .laz file")
+        outputs = [output]
+    elif not output.is_dir():
+        raise Failure(EXIT_CONFIG, f"{output}: several inputs need an existing output folder")
+    else:
+        outputs = [output / p.name for p in inputs]
+    names: dict[Path, Path] = {}
+    for src, dst in zip(inputs, outputs, strict=True):
+        if dst in names:
+            raise Failure(EXIT_CONFIG, f"{dst}: two inputs have this name ({names[dst]} and {src})")
+        names[dst] = src
+        if dst.exists() and dst.resolve() == src.resolve() and not args.overwrite:
+            raise Failure(
+                EXIT_CONFIG,
+                f"{dst}: the output is the input (output folder = input folder); "
+                "give --overwrite to replace the inputs",
+            )
+    return inputs, outputs
+
+
+def _cmd_tiled(args: argparse.Namespace, params: dict[str, Any]) -> int:
+    from tin.progress import Progress
+    from tin.tiling.ground import GroundTiled, classify_tiled
+
+    inputs, outputs = _tiled_targets(args)
+    if args.workers is not None and args.workers < 1:
+        raise Failure(EXIT_CONFIG, f"--workers must be 1 or more, got {args.workers}")
+    if args.scheduler is not None and args.executor != "dask":
+        raise Failure(EXIT_CONFIG, "--scheduler needs --executor dask")
+    if args.work_dir is not None and not Path(args.work_dir).is_dir():
+        raise Failure(EXIT_CONFIG, f"--work-dir {args.work_dir}: no such folder")
+    run = GroundTiled(
+        inputs=tuple(inputs),
+        outputs=tuple(outputs),
+        params=params,
+        reclassify=args.reclassify,
+        tile_size=args.tile_size if args.tile_size is not None else "auto",
+        buffer=args.buffer if args.buffer is not None else "auto",
+        workers=args.workers,
+        executor=args.executor or "local",
+        scheduler=args.scheduler,
+        work_dir=Path(args.work_dir) if args.work_dir else None,
+        overwrite=args.overwrite,
+    )
+    with Progress(enabled=None if not args.quiet else False) as progress:
+        result = classify_tiled(run, progress=progress.callback)
+    if not args.quiet:
+        out = console.stdout()
+        for note in result.notes:
+            out.print(note)
+        folder = {f.output.parent for f in result.files}
+        where = console.shown_path(next(iter(folder))) if len(folder) == 1 else "their folders"
+        out.print(
+            f"{len(result.files)} file(s) written to {where}: {result.points:,} points in, "
+            f"{result.ground:,} ground, {result.unclassified:,} unclassified, "
+            f"{result.kept:,} kept (noise, water) in {result.seconds:.1f} s"
+        )
+        out.print(
+            f"{result.tiles} tile(s) of {result.tile_size:.6g} with a buffer of "
+            f"{result.buffer:.6g} (CRS units); spacing {result.spacing:.4g}, seed cell "
+            f"{result.cell:.6g}, max angle {result.max_angle:.3g} degrees"
+        )
+    return EXIT_OK

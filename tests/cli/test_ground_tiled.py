@@ -1,0 +1,218 @@
+"""``tin ground FOLDER OUTPUT`` (a tiled run) through a real process, read back with
+laspy: one output per input, every dimension, VLR and EVLR unchanged but the class, the
+classes those of one run over all the files, and the errors (exit 2, nothing written)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import laspy
+import numpy as np
+import pyproj
+import pytest
+from laspy.vlrs.vlrlist import VLRList
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import make_lidar  # noqa: E402
+
+from tin.ground import agreement  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run(*args: object) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, "-m", "tin", "ground", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
+
+
+@pytest.fixture(scope="module")
+def scene_folder(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, np.ndarray]]:
+    """Three LAS 1.4 format 7 files side by side (a forest scene cut in strips): RGB, GPS
+    time, an extra-bytes dimension, a VLR and an EVLR of their own, some noise and water
+    points; the known ground labels of each file."""
+    xyz, truth = make_lidar.scene("forest", side=90.0, seed=4)
+    rng = np.random.default_rng(6)
+    folder = tmp_path_factory.mktemp("ground_tiles") / "in"
+    folder.mkdir()
+    labels = {}
+    for k in range(3):
+        part = (xyz[:, 0] - xyz[:, 0].min()) // 30.0 == k
+        n = int(part.sum())
+        header = laspy.LasHeader(point_format=7, version="1.4")
+        header.scales = np.array([0.01, 0.01, 0.01])
+        header.offsets = np.floor(xyz.min(axis=0))
+        header.add_crs(pyproj.CRS.from_epsg(32610))
+        header.add_extra_dim(laspy.ExtraBytesParams(name="reflectance", type=np.float32))
+        header.vlrs.append(laspy.VLR("tin_test", 42, "a VLR of our own", b"\x01\x02\x03"))
+        las = laspy.LasData(header)
+        las.x, las.y, las.z = xyz[part, 0], xyz[part, 1], xyz[part, 2]
+        classes = rng.choice([1, 2, 5], n).astype(np.uint8)
+        special = rng.choice(n, 30, replace=False)
+        classes[special[:10]], classes[special[10:20]], classes[special[20:]] = 7, 18, 9
+        las.classification = classes
+        las.intensity = rng.integers(0, 65535, n, dtype=np.uint16)
+        las.return_number = rng.integers(1, 4, n)
+        las.number_of_returns = np.full(n, 3, np.uint8)
+        las.gps_time = np.sort(rng.uniform(0, 1e5, n))
+        las.red = rng.integers(0, 65535, n, dtype=np.uint16)
+        las.reflectance = rng.random(n).astype(np.float32)
+        las.withheld = rng.random(n) < 0.01
+        las.evlrs = VLRList([laspy.VLR("tin_test", 7, "an EVLR", b"evlr bytes")])
+        las.write(folder / f"strip_{k}.laz")
+        labels[f"strip_{k}.laz"] = truth[part]
+    return folder, labels
+
+
+def assert_only_classes_changed(src: Path, dst: Path) -> tuple[np.ndarray, np.ndarray]:
+    a, b = laspy.read(src), laspy.read(dst)
+    assert a.header.point_format.id == b.header.point_format.id
+    assert a.header.version == b.header.version
+    assert len(a.points) == len(b.points)
+    for name in a.point_format.dimension_names:
+        if name == "classification":
+            continue
+        assert np.array_equal(np.asarray(a[name]), np.asarray(b[name])), name
+    assert np.array_equal(a.header.scales, b.header.scales)
+    assert np.array_equal(a.header.offsets, b.header.offsets)
+    assert np.array_equal(a.header.mins, b.header.mins)
+    assert np.array_equal(a.header.maxs, b.header.maxs)
+    for old, new in ((a.header.vlrs, b.header.vlrs), (a.header.evlrs, b.header.evlrs)):
+        assert [(v.user_id, v.record_id, v.record_data_bytes()) for v in old or []] == [
+            (v.user_id, v.record_id, v.record_data_bytes()) for v in new or []
+        ]
+    assert a.header.parse_crs() == b.header.parse_crs()
+    return np.asarray(a.classification), np.asarray(b.classification)
+
+
+def test_a_folder_gives_one_file_per_input_with_only_the_class_changed(scene_folder, tmp_path):
+    folder, labels = scene_folder
+    out = tmp_path / "out"
+    out.mkdir()
+    done = run(folder, out, "--tile-size", "25", "--workers", "2")
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(labels)  # no temporary left
+    total = sum(len(t) for t in labels.values())
+    assert f"{total:,} points in" in done.stdout and "unclassified" in done.stdout
+    assert "3 file(s) written to" in done.stdout and "tile(s) of 25" in done.stdout
+    for name, truth in labels.items():
+        before, after = assert_only_classes_changed(folder / name, out / name)
+        special = np.isin(before, (7, 9, 18))
+        assert np.array_equal(after[special], before[special])  # noise and water kept
+        assert set(np.unique(after[~special])) <= {1, 2}
+        score = agreement(after[~special] == 2, truth[~special])
+        assert score.kappa > 0.9, f"{name}: {score}"
+
+
+def test_tiled_classes_equal_one_run_over_the_merged_file(scene_folder, tmp_path):
+    """A buffer wider than the data: each tile is one global run with the parameters the
+    summary prints, so the merged file classified in memory with them agrees."""
+    folder, _ = scene_folder
+    out = tmp_path / "out"
+    out.mkdir()
+    done = run(folder, out, "--tile-size", "40", "--buffer", "500", "-q", "--executor", "local")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == ""
+    names = sorted(p.name for p in folder.iterdir())
+    merged = laspy.read(folder / names[0])
+    merged.points = laspy.ScaleAwarePointRecord(
+        np.concatenate([laspy.read(folder / n).points.array for n in names]),
+        merged.point_format, merged.header.scales, merged.header.offsets,
+    )  # fmt: skip
+    single = tmp_path / "merged.las"
+    merged.write(single)
+    reference = tmp_path / "merged_ground.las"
+    done = run(single, reference, "-q")
+    assert done.returncode == 0, done.stderr
+    tiled = np.concatenate([laspy.read(out / n).classification for n in names])
+    alone = np.asarray(laspy.read(reference).classification)
+    # the in-memory run uses its own defaults (seed cell 40 m, not rounded up)
+    assert (tiled == alone).mean() >= 0.98
+
+
+def test_reclassify_in_a_tiled_run(scene_folder, tmp_path):
+    folder, _ = scene_folder
+    out = tmp_path / "out"
+    out.mkdir()
+    done = run(*sorted(folder.iterdir()), out, "--reclassify", "-q", "--workers", "1")
+    assert done.returncode == 0, done.stderr
+    for path in sorted(folder.iterdir()):
+        _, after = assert_only_classes_changed(path, out / path.name)
+        assert set(np.unique(after)) == {1, 2}
+
+
+def test_output_folder_equal_to_input_folder_needs_overwrite(scene_folder, tmp_path):
+    folder, labels = scene_folder
+    copy = tmp_path / "in"
+    copy.mkdir()
+    for name in labels:
+        (copy / name).write_bytes((folder / name).read_bytes())
+    done = run(copy, copy)
+    assert done.returncode == 2, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "--overwrite" in done.stderr
+    for name in labels:
+        assert (copy / name).read_bytes() == (folder / name).read_bytes()
+    done = run(copy, copy, "--overwrite", "-q", "--tile-size", "45")
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in copy.iterdir()) == sorted(labels)
+    for name in labels:
+        assert_only_classes_changed(folder / name, copy / name)
+
+
+def test_a_damaged_input_writes_nothing(scene_folder, tmp_path):
+    folder, labels = scene_folder
+    bad = tmp_path / "in"
+    bad.mkdir()
+    for name in labels:
+        (bad / name).write_bytes((folder / name).read_bytes())
+    data = (bad / "strip_2.laz").read_bytes()
+    (bad / "strip_2.laz").write_bytes(data[: len(data) // 2])  # truncated points
+    out = tmp_path / "out"
+    out.mkdir()
+    done = run(bad, out, "--workers", "1")
+    assert done.returncode in (1, 2), done.stderr
+    assert "strip_2.laz" in done.stderr
+    assert list(out.iterdir()) == []  # no output, no temporary, no work folder
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--buffer", "-1"], "--buffer: expected a length >= 0"),
+        (["--tile-size", "x"], "--tile-size: expected a length or auto"),
+        (["--workers", "0"], "--workers must be 1 or more"),
+        (["--scheduler", "tcp://h:1"], "--scheduler needs --executor dask"),
+        (["--max-angle", "90"], "--max-angle: max_angle must be below 90"),
+    ],
+)
+def test_bad_tiled_options_exit_2(scene_folder, tmp_path, args, message):
+    folder, _ = scene_folder
+    out = tmp_path / "out"
+    out.mkdir()
+    done = run(folder, out, *args)
+    assert done.returncode == 2 and message in done.stderr, done.stderr
+    assert list(out.iterdir()) == []
+
+
+def test_tiled_targets_are_checked_first(scene_folder, tmp_path):
+    folder, _ = scene_folder
+    done = run(folder, tmp_path / "missing")
+    assert done.returncode == 2 and "need an existing output folder" in done.stderr
+    done = run(folder / "strip_0.laz", tmp_path / "x.laz", "--buffer", "5")
+    assert done.returncode == 2 and "--buffer is for tiled runs" in done.stderr
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "strip_0.laz").write_bytes((folder / "strip_0.laz").read_bytes())
+    out = tmp_path / "out"
+    out.mkdir()
+    done = run(folder / "strip_0.laz", other / "strip_0.laz", out)
+    assert done.returncode == 2 and "two inputs have this name" in done.stderr
+    assert list(out.iterdir()) == []
