@@ -8,7 +8,10 @@ one, cell for cell; each stage gets its summary line and time as usual.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import shutil
+import uuid
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -233,18 +236,64 @@ def run_tiled_pipeline(pipeline: Pipeline, state: RunState, result: RunResult) -
     rasters, targets = _targets(pipeline, state)
     run = _run_settings(pipeline, read, rasters[0] if rasters else None)
     quick = _quicklook_targets(pipeline)
+    scratch = pipeline.output_dir / f".tin-ground-{uuid.uuid4().hex[:12]}"
     try:
-        done = run_tiled(run, targets + quick, progress=state.progress)
-    except ConfigError:
-        raise  # the work folder is busy: exit 2, as bad settings
-    except ValueError as exc:
-        raise PipelineError((rasters or [read])[0].label, str(exc)) from None
-    try:
-        _finish(pipeline, state, result, done, run, (rasters, targets, quick))
-    except BaseException:
-        done.release()  # the outputs are not final: the work folder stays for a re-run
-        raise
+        run, notes = _classify_unclassified(run, scratch, state, read)
+        try:
+            done = run_tiled(run, targets + quick, progress=state.progress)
+        except ConfigError:
+            raise  # the work folder is busy: exit 2, as bad settings
+        except ValueError as exc:
+            raise PipelineError((rasters or [read])[0].label, str(exc)) from None
+        try:
+            _finish(pipeline, state, result, done, run, (rasters, targets, quick))
+        except BaseException:
+            done.release()  # the outputs are not final: the work folder stays for a re-run
+            raise
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    result.stages[:] = [
+        dataclasses.replace(r, summary="; ".join([r.summary, *notes]))
+        if notes and r.stage.type == "read.las" else r
+        for r in result.stages
+    ]  # fmt: skip
     state.after_commit.append(done.remove_work)
+
+
+def _classify_unclassified(
+    run: Any, scratch: Path, state: RunState, read: Stage
+) -> tuple[Any, list[str]]:
+    """``classes = "auto"``: the inputs without ground (class 2) are classified first, all
+    together in tiles with a buffer (:func:`tin.tiling.ground.classify_tiled`, the rules
+    of ``tin ground``), into LAS copies in ``scratch`` that the run reads instead; the
+    files with ground keep theirs. Returns the run and one note per classified file."""
+    from tin.io.sources import expand_inputs
+    from tin.tiling.ground import GroundTiled, classify_tiled, has_class
+
+    if run.reader_options.get("classes", "auto") != "auto":
+        return run, []
+    paths = expand_inputs(run.inputs)
+    missing = [p for p in paths if not has_class(p)]
+    if not missing:
+        return run, []
+    copies = [scratch / str(k) / f"{p.stem}.las" for k, p in enumerate(missing)]
+    for copy in copies:
+        copy.parent.mkdir(parents=True, exist_ok=True)
+    ground = GroundTiled(
+        inputs=tuple(missing), outputs=tuple(copies), crs=run.crs, workers=run.workers,
+        executor=run.executor, scheduler=run.scheduler, work_dir=scratch,
+    )  # fmt: skip
+    try:
+        done = classify_tiled(ground, progress=state.progress.callback)
+    except ValueError as exc:
+        raise PipelineError(read.label, f"classifying the ground: {exc}") from None
+    notes = [
+        f"no ground class in {f.source.name}: classified {f.ground:,} of {f.points:,} points "
+        f"as ground (in {done.tiles} tile(s) with a buffer of {done.buffer:.4g})"
+        for f in done.files
+    ]
+    swap = dict(zip(missing, copies, strict=True))
+    return dataclasses.replace(run, inputs=[swap.get(p, p) for p in paths]), notes
 
 
 def _report_inputs(state: RunState, done: TiledResult) -> None:

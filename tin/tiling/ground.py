@@ -66,6 +66,7 @@ __all__ = [
     "GroundTiledResult",
     "aligned_cell",
     "classify_tiled",
+    "has_class",
     "seed_angle",
     "survey_angle",
     "survey_spacing",
@@ -674,3 +675,13 @@ def classify_tiled(
         files, len(tiles), size, buffer, spacing, cell, max_angle,
         time.perf_counter() - started, notes,
     )  # fmt: skip
+
+
+def has_class(path: Path, value: int = GROUND) -> bool:
+    """Whether any point of the LAS/LAZ file ``path`` has class ``value`` (reads chunk by
+    chunk and stops at the first)."""
+    with open_las(Path(path)) as reader:
+        for chunk in reader.chunk_iterator(CHUNK):
+            if np.any(np.asarray(chunk.classification) == value):
+                return True
+    return False
