@@ -6,6 +6,7 @@ output overwritten, absurdly small tiles."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import stat
 import subprocess
@@ -64,14 +65,17 @@ def quarters(tmp_path_factory) -> Path:
     return folder
 
 
-def test_auto_classes_are_decided_for_the_whole_folder(quarters, tmp_path):
-    """One file without ground does not fall back to every class: its area is nodata
-    and the summary says so (before: a surface model there, up to 19.8 m above ground)."""
+def test_auto_classes_classify_a_file_without_ground(quarters, tmp_path):
+    """One file without ground does not fall back to every class (before: a surface model
+    there, up to 19.8 m above ground) nor is its area left empty (the next behaviour): its
+    ground is classified (tin.tiling.ground) and the summary says so."""
     out = tmp_path / "dem.tif"
     code, text = finish(tin("dem", quarters, out, "-r", "5", "--tile-size", "300"))
     assert code == 0, text
-    assert "p3.laz: no ground points (class 2); its area has no data" in text
-    assert "all classes are used" not in text
+    flat = " ".join(text.split())
+    found = re.search(r"no ground class in p3.laz: (?:[\d.]+ s )?classified ([\d,]+) of", flat)
+    assert found, flat
+    assert "its area has no data" not in text and "all classes are used" not in text
     dem, transform = cells(out)
     rows, cols = np.indices(dem.shape)
     xs = transform.c + (cols + 0.5) * transform.a
@@ -80,11 +84,11 @@ def test_auto_classes_are_decided_for_the_whole_folder(quarters, tmp_path):
     inside = (xs > p3.mins[0] + 10) & (xs < p3.maxs[0] - 10)
     inside &= (ys > p3.mins[1] + 10) & (ys < p3.maxs[1] - 10)
     assert inside.sum() > 1000
-    assert np.isnan(dem[inside]).all()
-    # the rest is the ground of the other three files, as one in-memory run of class 2
+    assert np.isfinite(dem[inside]).mean() > 0.5
+    # the other three files keep the provider's ground (class 2), p3 adds its own
     ground = [laspy.read(quarters / f"p{k}.laz") for k in range(3)]
     kept = sum(int((np.asarray(g.classification) == 2).sum()) for g in ground)
-    assert f"kept {kept:,}" in text
+    assert f"kept {kept + int(found.group(1).replace(',', '')):,}" in flat
 
 
 def test_an_empty_file_does_not_warn_of_missing_ground(quarters, tmp_path):

@@ -267,13 +267,14 @@ def _classify_unclassified(
     together in tiles with a buffer (:func:`tin.tiling.ground.classify_tiled`, the rules
     of ``tin ground``), into LAS copies in ``scratch`` that the run reads instead; the
     files with ground keep theirs. Returns the run and one note per classified file."""
-    from tin.io.sources import expand_inputs
+    from tin.io.sources import expand_inputs, survey
     from tin.tiling.ground import GroundTiled, classify_tiled, has_class
 
     if run.reader_options.get("classes", "auto") != "auto":
         return run, []
     paths = expand_inputs(run.inputs)
-    missing = [p for p in paths if not has_class(p)]
+    counts = {info.path: info.point_count for info in survey(paths, run.crs)}
+    missing = [p for p in paths if counts[p] and not has_class(p)]  # empty files: nothing
     if not missing:
         return run, []
     copies = [scratch / str(k) / f"{p.stem}.las" for k, p in enumerate(missing)]
