@@ -191,6 +191,7 @@ def test_a_damaged_input_writes_nothing(scene_folder, tmp_path):
         (["--workers", "0"], "--workers must be 1 or more"),
         (["--scheduler", "tcp://h:1"], "--scheduler needs --executor dask"),
         (["--max-angle", "90"], "--max-angle: max_angle must be below 90"),
+        (["--tile-size", "0"], "tile_size must be a positive length"),
     ],
 )
 def test_bad_tiled_options_exit_2(scene_folder, tmp_path, args, message):

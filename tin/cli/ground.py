@@ -245,8 +245,11 @@ def _cmd_tiled(args: argparse.Namespace, params: dict[str, Any]) -> int:
         work_dir=Path(args.work_dir) if args.work_dir else None,
         overwrite=args.overwrite,
     )
-    with Progress(enabled=None if not args.quiet else False) as progress:
-        result = classify_tiled(run, progress=progress.callback)
+    try:
+        with Progress(enabled=None if not args.quiet else False) as progress:
+            result = classify_tiled(run, progress=progress.callback)
+    except ValueError as exc:  # a setting (--tile-size 0) or the points (fewer than 3)
+        raise Failure(EXIT_CONFIG, f"tin ground: {exc}") from None
     if not args.quiet:
         out = console.stdout()
         for note in result.notes:
