@@ -206,18 +206,23 @@ def test_lines_that_cannot_be_reprojected(project):
     assert "wgs.gpkg: layer 'features', feature 0 (FID 1): vertex 0 cannot be reprojected" in found
 
 
-def test_a_tiled_run_with_constraints_is_refused(project, sample_laz):
+def test_a_tiled_run_takes_constraints_but_not_a_lake_without_z(project, sample_laz):
+    """Breaklines and a boundary pass in a tiled run; a lake without a z attribute and
+    max_edge = "auto" are refused, each with what to give instead."""
     read = {"type": "read.las", "path": [str(sample_laz), str(sample_laz)]}
     data = stages({"breaklines": "lines.gpkg", "lakes": "outline.gpkg"}, read)
     data["stages"][2] = {"type": "write.raster", "path": "dem.tif", "resolution": 10.0}
     found = problems_of(data, project)
-    assert [f for f in found if "not available in a tiled run yet" in f] == [
-        f for f in found if "triangulate" in f
-    ]
-    assert {f.split(": ")[2] for f in found if "triangulate" in f} == {
-        'key "breaklines"',
-        'key "lakes"',
-    }
+    assert len(found) == 2
+    (lake,) = [f for f in found if 'key "lakes"' in f]
+    assert "outline.gpkg" in lake and "give the lake a z attribute" in lake
+    (edge,) = [f for f in found if 'key "max_edge"' in f]
+    assert "give max_edge as a length, or none" in edge
+    data = stages({"breaklines": "lines.gpkg", "boundary": "outline.gpkg"}, read)
+    data["stages"][2] = {"type": "write.raster", "path": "dem.tif", "resolution": 10.0,
+                         "max_edge": 60.0}  # fmt: skip
+    pipe = pipeline_from_dict(data, base_dir=project)
+    assert pipe.stages[1].options["boundary"] == (VectorSource(project / "outline.gpkg"),)
 
 
 def test_valid_constraints_pass(project):

@@ -151,7 +151,23 @@ def _run_settings(pipeline: Pipeline, read: Stage, first_raster: Stage | None) -
         on_error=s.get("on_error", "fail"),
         work_dir=None if work_dir is None else pipeline.output_dir / work_dir,
         mesh=None if mesh is None else MeshTarget(mesh.options["path"], mesh.options["offset"]),
+        constraints=_constraints(tri),
     )
+
+
+def _constraints(tri: Stage | None) -> dict[str, Any] | None:
+    """The triangulate stage's breaklines, boundary, holes and lakes as ``(path, layer)``
+    pairs (a tiled run reads them once the points' CRS is known)."""
+    from tin.pipeline.constraints import CONSTRAINT_KEYS
+
+    if tri is None:
+        return None
+    out = {
+        key: tuple((str(s.path), s.layer) for s in tri.options[key])
+        for key in CONSTRAINT_KEYS
+        if tri.options.get(key)
+    }
+    return out or None
 
 
 def _summaries(pipeline: Pipeline, done: TiledResult, run: Any) -> dict[str, str]:

@@ -34,6 +34,7 @@ from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES, StageSpec
 from tin.raster.grid import is_whole_cells
 from tin.suggest import closest, did_you_mean
+from tin.surface.bands import POINT_BANDS
 
 __all__ = ["build_pipeline"]
 
@@ -537,15 +538,8 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                 "or remove tile_size to run in memory",
             )
     for stage in stages:
-        for key in CONSTRAINT_KEYS:
-            if stage.type == "triangulate" and stage.options.get(key):
-                out.add(
-                    stage.label,
-                    key,
-                    "breaklines, boundaries, holes and lakes are not available in a tiled "
-                    "run yet (tiles do not certify constrained triangles); read one file "
-                    "and remove tile_size to use them",
-                )
+        if stage.type == "triangulate":
+            _check_tiled_constraints(stage, stages, out)
     meshes = [s for s in stages if s.type == "write.mesh"]
     for stage in meshes:
         path = stage.options.get("path")
@@ -635,6 +629,62 @@ def _check_layouts(stages: list[Stage], out: _Collector, *, tiled: bool) -> None
                 'layout = "tiles" writes a .vrt (with a GeoTIFF per tile beside it); '
                 "a mosaic is a .tif",
             )
+
+
+def _check_tiled_constraints(tri: Stage, stages: list[Stage], out: _Collector) -> None:
+    """What a tiled run with breaklines, boundaries, holes or lakes cannot do (yet): a lake
+    without a ``z`` level, ``max_edge = "auto"``, point bands, tile meshes."""
+    given = [k for k in CONSTRAINT_KEYS if tri.options.get(k)]
+    if not given:
+        return
+    what = ", ".join(given)
+    for source in tri.options.get("lakes") or ():
+        for i, lake in enumerate(_lakes_of(source)):
+            if lake.z is None:
+                out.add(
+                    tri.label,
+                    "lakes",
+                    f"{source.path}: {lake.where or f'lake {i}'} has no z attribute; a "
+                    "tiled run cannot find the lowest height along a shoreline: give the "
+                    "lake a z attribute (its water level)",
+                )
+                break
+    for stage in stages:
+        if stage.type == "write.mesh":
+            out.add(
+                stage.label,
+                "type",
+                f"tile meshes are not available with {what} in a tiled run yet; remove "
+                "write.mesh, or remove tile_size and read one file",
+            )
+        if stage.type not in ("write.raster", "write.png"):
+            continue
+        if stage.options.get("max_edge") == "auto":
+            out.add(
+                stage.label,
+                "max_edge",
+                f'max_edge = "auto" is not available with {what} in a tiled run (it '
+                "depends on the clipped TIN's area); give max_edge as a length, or none",
+            )
+        if stage.options.get("band") in POINT_BANDS:
+            out.add(
+                stage.label,
+                "band",
+                f"band {stage.options['band']!r} is not available with {what} in a tiled "
+                "run yet; remove tile_size and read one file to use it",
+            )
+
+
+def _lakes_of(source: Any) -> list[Any]:
+    """The polygons of a lake file (in its own CRS), or none when it cannot be read
+    (:func:`_check_constraints` reports that)."""
+    from tin.errors import ReadError
+    from tin.io.vectors import read_polygons
+
+    try:
+        return read_polygons(source.path, layer=source.layer, z_field="z")
+    except (ReadError, ValueError, OSError):
+        return []
 
 
 def _check_constraints(stages: list[Stage], out: _Collector) -> None:

@@ -41,6 +41,7 @@ there is the level bit for bit (the facet gradient is exactly zero).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -57,7 +58,11 @@ if TYPE_CHECKING:
     from tin.io.vectors import Polygon, Polyline
     from tin.surface.model import TIN
 
-__all__ = ["ConstrainedMesh", "build_constrained", "has_constraints"]
+__all__ = ["ConstrainedMesh", "SoftHeights", "build_constrained", "has_constraints"]
+
+SoftHeights = Callable[[np.ndarray, list[str]], np.ndarray]
+"""``soft_z(xy, what)``: the heights (k,) at ``xy`` (k, 2) that the points' TIN would give
+(``what`` names each for messages)."""
 
 # priority of a constraint vertex's height: a lake level beats a hard z beats a soft one
 _SOFT, _HARD, _LAKE = 0, 1, 2
@@ -178,10 +183,13 @@ def _label(name: str, i: int, where: str) -> str:
 
 
 def _read(source: Any, kind: str, crs: Any, name: str) -> list[Any]:
-    from tin.io.vectors import read_lines, read_polygons
+    from tin.io.vectors import Polygon, Polyline, read_lines, read_polygons
 
     if source is None:
         return []
+    read = Polyline if kind == "line" else Polygon
+    if isinstance(source, (list, tuple)) and all(isinstance(s, read) for s in source):
+        return list(source)  # read already (a tiled run reads them once, in its CRS)
     if kind == "line":
         return list(read_lines(source, crs=crs, name=name))
     # a lake's level comes from its ``z`` attribute; a boundary's or hole's has no use
@@ -211,9 +219,11 @@ def build_constrained(
     lakes: Any,
     duplicate_policy: str,
     progress: Any = None,
+    soft_z: SoftHeights | None = None,
 ) -> Built:
     """The constrained triangulation of ``xyz`` (n, 3) and the heights of its rows (see
-    the module notes)."""
+    the module notes). ``soft_z(xy, what)``, when given, stands for the points' TIN in
+    every height taken from it (a tile's certified heights; lakes then need a ``z``)."""
     from tin.delaunay import triangulate
 
     lines: list[Polyline] = _read(breaklines, "line", crs, "breaklines")
@@ -234,6 +244,8 @@ def build_constrained(
         return base_tin[0]
 
     def base_z(xy: np.ndarray, what: list[str]) -> np.ndarray:
+        if soft_z is not None:
+            return soft_z(xy, what)
         z = base().interpolate(xy[:, 0], xy[:, 1])
         out = np.isnan(z)
         if out.any():
@@ -257,6 +269,11 @@ def build_constrained(
             if not math.isfinite(lake.z):
                 raise ValueError(f"{what}: its z attribute is not finite ({lake.z!r})")
             levels.append(float(lake.z))
+        elif soft_z is not None:
+            raise ValueError(
+                f"{what} has no z attribute: its level, the lowest height of the TIN on its "
+                "shoreline, needs every point at once; give the lake a z attribute"
+            )
         else:
             lows = [float(zs.min())]
             for ring in lake.rings:
@@ -697,14 +714,17 @@ def constrained_tin(
     origin: tuple[float, float] | None,
     frame: Any,
     progress: Any,
+    soft_z: SoftHeights | None = None,
 ) -> TIN:
-    """The TIN of ``xyz`` with constraints: what :meth:`tin.TIN.from_points` returns."""
+    """The TIN of ``xyz`` with constraints: what :meth:`tin.TIN.from_points` returns
+    (``soft_z``: see :func:`build_constrained`)."""
     from tin.crs import as_crs
 
     xyz = np.asarray(xyz, dtype=np.float64)
     built = build_constrained(
-        cls, xyz, as_crs(crs), breaklines, boundary, holes, lakes, duplicate_policy, progress
-    )
+        cls, xyz, as_crs(crs), breaklines, boundary, holes, lakes, duplicate_policy, progress,
+        soft_z,
+    )  # fmt: skip
     cdt = built.triangulation
     clipped = Clipped(cdt, built.region)
     tin = cls(

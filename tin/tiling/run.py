@@ -106,6 +106,9 @@ class TiledRun:
     on_error: str = "fail"
     work_dir: Path | None = None
     mesh: MeshTarget | None = None
+    # breaklines, boundary, holes, lakes: key -> ((path, layer), ...) of vector files,
+    # read in the points' CRS (see tin.tiling.constrained)
+    constraints: dict[str, tuple[tuple[str, str | int | None], ...]] | None = None
 
 
 @dataclass(frozen=True)
@@ -263,29 +266,48 @@ def _store_anchor(infos: Sequence[Any]) -> tuple[float, float]:
 
 
 def _context(
-    run: TiledRun, summary: Any, store: Any, targets: Sequence[RasterTarget], tile_size: float
+    run: TiledRun,
+    summary: Any,
+    store: Any,
+    targets: Sequence[RasterTarget],
+    tile_size: float,
+    crs: Any = None,
 ) -> TileContext:
     """What every tile shares, from the streaming pass's summary and the store: the grid
     (as :meth:`TIN.rasterize` would make it for all the points), the run's frame, the
-    store's bins and the global hull."""
+    store's bins and the global hull; with constraints, those read in ``crs`` and the
+    frame and hull of the points and their vertices together."""
 
     check_duplicate_policy(run.duplicate_policy)
     xres, yres = resolution_pair(run.resolution)
     xmin, ymin, xmax, ymax = summary.data_box
     corners = np.array([[xmin, ymin], [xmax, ymax]], dtype=np.float64)
+    z_range = np.array([summary.z_min, summary.z_max])
+    candidates = np.asarray(summary.hull_candidates, dtype=np.float64)
+    frame = local_frame(corners, z_range, run.origin)
+    hull_x, hull_y = hull_in_frame(candidates, frame)
+    max_edge = resolved_max_edge(
+        run.max_edge, store.distinct_xy() if run.max_edge == "auto" else summary.points,
+        hull_x, hull_y, frame.xy_scale,
+    )  # fmt: skip
+    constraints = None
+    if run.constraints:  # the frame, grid and hull of the constrained TIN's vertices
+        from tin.tiling.constrained import kept_corners, read_tile_constraints
+
+        points_frame = local_frame(corners, z_range)  # as TIN.from_points of the points
+        constraints = read_tile_constraints(
+            run.constraints, crs, points_frame, hull_in_frame(candidates, points_frame)
+        )
+        corners = kept_corners(constraints, corners)
+        frame = local_frame(corners, np.concatenate([z_range, constraints.z]), run.origin)
+        hull_x, hull_y = hull_in_frame(np.vstack([candidates[:, :2], constraints.xy]), frame)
     grid = Grid.of(run.bounds, corners, xres, yres).bounds
     tiles = TileGrid.checked(grid, xres, yres, tile_size)
-    frame = local_frame(corners, np.array([summary.z_min, summary.z_max]), run.origin)
-    hull_x, hull_y = hull_in_frame(np.asarray(summary.hull_candidates, dtype=np.float64), frame)
     bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins())
     return TileContext(
-        tiles, frame, bins, hull_x, hull_y, tuple(t.spec for t in targets),
-        resolved_max_edge(
-            run.max_edge,
-            store.distinct_xy() if run.max_edge == "auto" else summary.points,
-            hull_x, hull_y, frame.xy_scale,
-        ),
+        tiles, frame, bins, hull_x, hull_y, tuple(t.spec for t in targets), max_edge,
         run.duplicate_policy, summary.points, mesh=run.mesh is not None,
+        constraints=constraints,
     )  # fmt: skip
 
 
@@ -373,7 +395,22 @@ def settings_record(
         "crs": repr(run.crs),
         "bands": [repr(t.spec) for t in targets],
         "mesh": None if run.mesh is None else repr(run.mesh.offset),
+        "constraints": _constraint_files(run.constraints),
     }
+
+
+def _constraint_files(constraints: dict[str, Any] | None) -> Any:
+    """Each constraint file with its layer, size and time: a changed file starts afresh."""
+    if not constraints:
+        return None
+    out = {}
+    for key, sources in sorted(constraints.items()):
+        rows = []
+        for path, layer in sources:
+            st = os.stat(path)
+            rows.append([str(Path(path).resolve()), repr(layer), st.st_size, st.st_mtime_ns])
+        out[key] = rows
+    return out
 
 
 def _mosaic(
@@ -520,6 +557,8 @@ def _plan(run: TiledRun, targets: Sequence[RasterTarget], progress: Any = None) 
 
     for target in targets:  # what tiles cannot certify is refused before anything is read
         check_tileable(target.spec)
+    if run.constraints:
+        _check_constrained(run, targets)
     infos, unreadable = _survey(run)
     crs = common_crs(infos)
     corners = np.array(
@@ -534,6 +573,27 @@ def _plan(run: TiledRun, targets: Sequence[RasterTarget], progress: Any = None) 
         tile_size = float(run.tile_size)
         _warn_small_tiles(infos, tile_size, run.bounds, progress)
     return _Plan(infos, crs, tile_size, _work_dir(run, targets), unreadable)
+
+
+def _check_constrained(run: TiledRun, targets: Sequence[RasterTarget]) -> None:
+    """``ValueError`` for what a tiled run with constraints cannot do (yet)."""
+    if run.mesh is not None:
+        raise ValueError(
+            "tile meshes are not available with breaklines, boundaries, holes or lakes in a "
+            "tiled run yet; write the rasters only, or run in memory"
+        )
+    if run.max_edge == "auto":
+        raise ValueError(
+            'max_edge = "auto" is not available with breaklines, boundaries, holes or lakes '
+            "in a tiled run (it depends on the clipped TIN's area and vertices); give "
+            "max_edge as a length, or none"
+        )
+    for target in targets:
+        if target.spec.point_band:
+            raise ValueError(
+                f"band {target.spec.band!r} (points per cell) is not available with "
+                "breaklines, boundaries, holes or lakes in a tiled run yet; run in memory"
+            )
 
 
 _MANY_TILES = 1_000  # warn above this many tiles ...
@@ -688,7 +748,7 @@ def _locked_run(
                 on_error=run.on_error,
             )  # fmt: skip
             seconds["read"] = time.perf_counter() - clock
-            ctx = _context(run, summary, store, targets, plan.tile_size)
+            ctx = _context(run, summary, store, targets, plan.tile_size, plan.crs)
             first = first_buffer(run.buffer, BoundingBox(*summary.data_box), summary.points)
             jobs = _jobs(run, ctx, store, first, plan)
             runnable, lost = _without_failed_inputs(jobs, summary.failed)

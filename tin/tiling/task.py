@@ -11,7 +11,7 @@ is then the global one).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -33,6 +33,9 @@ from tin.tiling.certify import (
 )
 from tin.tiling.grid import TileGrid, Window
 
+if TYPE_CHECKING:
+    from tin.tiling.constrained import TileConstraints
+
 __all__ = ["PointSource", "TileContext", "TileMesh", "TileOutput", "compute_tile"]
 
 
@@ -53,7 +56,8 @@ class TileContext:
     ``bins`` tells which bins of the plane hold points (certification tests against
     them), ``hull_x, hull_y`` are the CCW convex hull of all the run's points in the local
     coordinates of ``frame``, and ``total_points`` their number: a tile that holds that
-    many holds them all.
+    many holds them all. With ``constraints`` (:mod:`tin.tiling.constrained`) every tile's
+    TIN holds all of them, and ``frame`` and the hull include their vertices.
     """
 
     tiles: TileGrid
@@ -67,6 +71,7 @@ class TileContext:
     total_points: int
     certify: bool = True
     mesh: bool = False  # also the tile's share of the global mesh (TileMesh)
+    constraints: TileConstraints | None = None
 
 
 @dataclass
@@ -103,14 +108,24 @@ class TileOutput:
         return not self.mesh_pending and not any(p.any() for p in self.pending)
 
 
-def _tile_tin(ctx: TileContext, points: np.ndarray) -> TIN | None:
-    """The TIN of a tile's points in the run's frame; None when they make no triangle."""
+def _tile_tin(
+    ctx: TileContext, points: np.ndarray, held: Region, holds_all: bool, need: np.ndarray
+) -> tuple[TIN | None, np.ndarray | None]:
+    """The TIN of a tile's points in the run's frame (None when they make no triangle)
+    and, with constraints, which of its triangles have a vertex of unknown height (see
+    :func:`tin.tiling.constrained.tile_tin`)."""
+    if ctx.constraints is not None:
+        from tin.tiling.constrained import tile_tin
+
+        return tile_tin(ctx.constraints, points, ctx.frame, ctx.duplicate_policy, held,
+                        holds_all or not ctx.certify, need)  # fmt: skip
     if points.shape[0] < 3:
-        return None
+        return None, None
     try:
-        return TIN.from_points(points, frame=ctx.frame, duplicate_policy=ctx.duplicate_policy)
+        tin = TIN.from_points(points, frame=ctx.frame, duplicate_policy=ctx.duplicate_policy)
     except DegenerateInputError:
-        return None
+        return None, None
+    return tin, None
 
 
 def _band_cells(
@@ -136,12 +151,16 @@ def _certified(
     holds_all: bool,
     need: np.ndarray,
     points: np.ndarray,
+    unsure: np.ndarray | None = None,
 ) -> np.ndarray:
     """Which cells of ``window`` have certified values of this band (``need`` gets the
-    bins the uncertified triangles may need)."""
+    bins the uncertified triangles may need; ``unsure`` flags the triangles that never
+    certify a cell)."""
     if holds_all or not ctx.certify or spec.point_band:
         return np.ones(window[2:], dtype=bool)  # a point band's cells hold held points only
     far = _far_cells(ctx, held, owner, scanned, points, need)
+    if ctx.constraints is not None:
+        far = _outside_boundary(ctx, owner, scanned)
     if far.any():  # nodata in both runs: their triangles need no certificate
         owner = np.where(far, np.int32(-1), owner)
     natural = spec.method in ("natural", "laplace")
@@ -149,7 +168,31 @@ def _certified(
         None if tin is None else tin.mesh, held, owner, scanned,
         local_grid=ctx.tiles.local(ctx.frame), hull=(ctx.hull_x, ctx.hull_y), need=need,
     )  # fmt: skip
+    if unsure is not None:
+        tri = np.where(owner <= -2, -2 - owner, owner)
+        ok &= ~((tri >= 0) & unsure[np.maximum(tri, 0)])
     return window_certified(ok | far, scanned, window, spec.horn)
+
+
+def _centres(ctx: TileContext, rows: np.ndarray, cols: np.ndarray, scanned: Window) -> tuple:
+    t = ctx.tiles
+    cx = t.grid.left + (cols + scanned[1] + 0.5) * t.xres
+    cy = t.grid.top - (rows + scanned[0] + 0.5) * t.yres
+    return cx, cy
+
+
+def _outside_boundary(ctx: TileContext, owner: np.ndarray, scanned: Window) -> np.ndarray:
+    """The scanned cells without a triangle whose centre lies outside the boundary or in
+    a hole (:func:`tin.tiling.constrained.outside_kept`): nodata in both runs."""
+    from tin.tiling.constrained import outside_kept
+
+    assert ctx.constraints is not None
+    out = np.zeros(owner.shape, dtype=bool)
+    rows, cols = np.nonzero(owner == -1)
+    cx, cy = _centres(ctx, rows, cols, scanned)
+    cell = min(ctx.tiles.xres, ctx.tiles.yres)
+    out[rows, cols] = outside_kept(ctx.constraints, cx, cy, cell)
+    return out
 
 
 def _far_cells(
@@ -161,16 +204,16 @@ def _far_cells(
     need: np.ndarray,
 ) -> np.ndarray:
     """The scanned cells without a kept triangle in the tile that certainly have none in
-    the global run either (:func:`tin.tiling.certify.nodata_cells`): nodata in both."""
+    the global run either (:func:`tin.tiling.certify.nodata_cells`): nodata in both.
+    Not with constraints: a kept triangle with constrained edges (exempt from
+    ``max_edge``) may hold a centre far from all its corners."""
     far = np.zeros(owner.shape, dtype=bool)
-    if ctx.max_edge is None:
+    if ctx.max_edge is None or ctx.constraints is not None:
         return far
     rows, cols = np.nonzero(owner < 0)
     if rows.size == 0:
         return far
-    t = ctx.tiles
-    cx = t.grid.left + (cols + scanned[1] + 0.5) * t.xres
-    cy = t.grid.top - (rows + scanned[0] + 0.5) * t.yres
+    cx, cy = _centres(ctx, rows, cols, scanned)
     far[rows, cols] = nodata_cells(held, points, cx, cy, ctx.max_edge, need)
     return far
 
@@ -208,14 +251,20 @@ def _attempt(
     surface_pending = any(
         not o.point_band and p.any() for o, p in zip(ctx.bands, out.pending, strict=True)
     )  # point bands count the points: no TIN for a run of those alone
-    tin = _tile_tin(ctx, points) if surface_pending or out.mesh_pending else None
     holds_all = points.shape[0] >= ctx.total_points
+    tin, unsure = (
+        _tile_tin(ctx, points, held, holds_all, need)
+        if surface_pending or out.mesh_pending
+        else (None, None)
+    )
     for spec, values, pending in zip(ctx.bands, out.values, out.pending, strict=True):
         if not pending.any():
             continue
         window, i0, j0 = _pending_window(out.window, pending)
         cells, owner, scanned = _band_cells(ctx, tin, points, spec, window)
-        ok = _certified(ctx, tin, held, owner, scanned, window, spec, holds_all, need, points)
+        ok = _certified(
+            ctx, tin, held, owner, scanned, window, spec, holds_all, need, points, unsure
+        )
         sub = pending[i0 : i0 + window[2], j0 : j0 + window[3]]
         take = sub & ok
         values[i0 : i0 + window[2], j0 : j0 + window[3]][take] = cells[take]
