@@ -113,20 +113,21 @@ def field(tmp_path_factory):
             write_vector(folder / "hard.gpkg", [hard]),
         ],  # fmt: skip
     }
-    return paths, np.concatenate([xyz[left], xyz[~left]]), constraints, lake, hole
+    xyz = np.concatenate([io.read_las(p).xyz for p in paths])  # as stored (1 cm steps)
+    return paths, xyz, constraints, lake, hole
 
 
 @pytest.fixture(scope="module")
 def field_dem(field):
     _, xyz, constraints, _, _ = field
-    return in_memory(xyz, constraints, CRS).rasterize(1.0, max_edge=20.0)
+    return in_memory(xyz, constraints, CRS).rasterize(1.0)
 
 
 @pytest.mark.parametrize("tile_size", [20.0, 45.0])
 def test_lake_hole_and_breaklines_across_tiles_equal_one_run(field, field_dem, tmp_path, tile_size):
     """Tiles smaller than the breaklines, the lake and the hole, and larger ones."""
     paths, _, constraints, lake, hole = field
-    _, (dem,) = tiled(paths, tmp_path, 1.0, tile_size, constraints, max_edge=20.0)
+    _, (dem,) = tiled(paths, tmp_path, 1.0, tile_size, constraints)
     ref = field_dem
     assert same_bits(dem, ref.data)
     # the lake is flat at its level, the hole has no data (cell centres well inside)

@@ -676,13 +676,20 @@ def _check_tiled_constraints(tri: Stage, stages: list[Stage], out: _Collector) -
 
 
 def _lakes_of(source: Any) -> list[Any]:
-    """The polygons of a lake file (in its own CRS), or none when it cannot be read
-    (:func:`_check_constraints` reports that)."""
+    """The polygons of a lake file, each layer in its own CRS, or none when it cannot be
+    read (:func:`_check_constraints` reports that)."""
     from tin.errors import ReadError
-    from tin.io.vectors import read_polygons
+    from tin.io.vectors import read_polygons, vector_layers
 
     try:
-        return read_polygons(source.path, layer=source.layer, z_field="z")
+        layers = [x for x in vector_layers(source.path) if x.geometry_type is not None]
+        if source.layer is not None:
+            layers = [x for i, x in enumerate(layers) if source.layer in (i, x.name)]
+        return [
+            lake
+            for x in layers
+            for lake in read_polygons(source.path, crs=x.crs, layer=x.name, z_field="z")
+        ]
     except (ReadError, ValueError, OSError):
         return []
 
