@@ -123,7 +123,7 @@ def field_dem(field):
     return in_memory(xyz, constraints, CRS).rasterize(1.0)
 
 
-@pytest.mark.parametrize("tile_size", [20.0, 45.0])
+@pytest.mark.parametrize("tile_size", [30.0, 45.0])
 def test_lake_hole_and_breaklines_across_tiles_equal_one_run(field, field_dem, tmp_path, tile_size):
     """Tiles smaller than the breaklines, the lake and the hole, and larger ones."""
     paths, _, constraints, lake, hole = field

@@ -41,6 +41,12 @@ vertices of its mesh, clipped by the boundary (:func:`kept_corners`), and its hu
 the points and the constraint vertices together; the run's context does the same. (Its
 frame's scales, powers of two, may differ when a point dropped in a lake has the run's
 largest ``|z|``: a power-of-two scale changes no bit of a result.)
+
+Limits: a tile along a long constrained edge holds the points along all of it (its
+triangles' circumdisks are as wide as the edge). Where a soft vertex lies exactly on an
+edge of the points' TIN, the in-memory height is that of whichever of the two triangles
+its walk finds (the same value but perhaps not the same last bit); a tile then waits
+until it holds every point, and uses its own walk's triangle.
 """
 
 from __future__ import annotations

@@ -158,9 +158,10 @@ def _certified(
     certify a cell)."""
     if holds_all or not ctx.certify or spec.point_band:
         return np.ones(window[2:], dtype=bool)  # a point band's cells hold held points only
-    far = _far_cells(ctx, held, owner, scanned, points, need)
     if ctx.constraints is not None:
         far = _outside_boundary(ctx, owner, scanned)
+    else:
+        far = _far_cells(ctx, held, owner, scanned, points, need)
     if far.any():  # nodata in both runs: their triangles need no certificate
         owner = np.where(far, np.int32(-1), owner)
     natural = spec.method in ("natural", "laplace")
@@ -174,7 +175,10 @@ def _certified(
     return window_certified(ok | far, scanned, window, spec.horn)
 
 
-def _centres(ctx: TileContext, rows: np.ndarray, cols: np.ndarray, scanned: Window) -> tuple:
+def _centres(
+    ctx: TileContext, rows: np.ndarray, cols: np.ndarray, scanned: Window
+) -> tuple[np.ndarray, np.ndarray]:
+    """The centres (CRS units) of the cells ``rows, cols`` of the window ``scanned``."""
     t = ctx.tiles
     cx = t.grid.left + (cols + scanned[1] + 0.5) * t.xres
     cy = t.grid.top - (rows + scanned[0] + 0.5) * t.yres
@@ -208,7 +212,7 @@ def _far_cells(
     Not with constraints: a kept triangle with constrained edges (exempt from
     ``max_edge``) may hold a centre far from all its corners."""
     far = np.zeros(owner.shape, dtype=bool)
-    if ctx.max_edge is None or ctx.constraints is not None:
+    if ctx.max_edge is None:
         return far
     rows, cols = np.nonzero(owner < 0)
     if rows.size == 0:
