@@ -92,7 +92,8 @@ def test_autzen_breaklines_and_boundary_tiled_equal_one_run(autzen, tmp_path):
 @pytest.fixture(scope="module")
 def field(tmp_path_factory):
     """Two LAS files (a 120 x 80 m field split at x = 60), a lake with a z level across
-    the split and the tile borders, a hole, a soft breakline and a hard one."""
+    the split and the tile borders, a hole, two crossing soft breaklines (one into the
+    lake) and a hard one."""
     folder = tmp_path_factory.mktemp("field")
     rng = np.random.default_rng(7)
     xy = np.round(np.column_stack([X0 + 120 * rng.random(3000), Y0 + 80 * rng.random(3000)]), 2)
@@ -104,12 +105,15 @@ def field(tmp_path_factory):
     hole = shapely.Polygon([(X0 + 90.2, Y0 + 50.1), (X0 + 110.7, Y0 + 55.3),
                             (X0 + 100.5, Y0 + 72.8)])  # fmt: skip
     soft = shapely.LineString([(X0 + 5.3, Y0 + 60.1), (X0 + 85.7, Y0 + 75.4)])
+    # crosses the first (a crossing point off hard lines: the points' TIN's height) and
+    # the shoreline, and ends in the lake (both at the lake's level)
+    into = shapely.LineString([(X0 + 20.5, Y0 + 70.3), (X0 + 60.2, Y0 + 35.1)])
     hard = shapely.LineString([(X0 + 10.2, Y0 + 5.9, 118.0), (X0 + 110.9, Y0 + 30.3, 126.0)])
     constraints = {
         "lakes": [write_vector(folder / "lake.gpkg", [lake], fields={"z": [119.25]})],
         "holes": [write_vector(folder / "hole.gpkg", [hole])],
         "breaklines": [
-            write_vector(folder / "soft.gpkg", [soft]),
+            write_vector(folder / "soft.gpkg", [soft, into]),
             write_vector(folder / "hard.gpkg", [hard]),
         ],  # fmt: skip
     }
