@@ -161,7 +161,11 @@ def test_a_file_without_crs_warns_once_as_a_line_and_keeps_no_crs(tmp_path):
     las.write(src)
     done = run(src, tmp_path / "out.las")
     assert done.returncode == 0, done.stderr
-    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    lines = [
+        line
+        for line in done.stderr.splitlines()
+        if line.strip() and not line.startswith("compiling tin's kernels")
+    ]
     assert lines == [f"warning: {src}: the header records no CRS; its units are taken as metres"]
     out = laspy.read(tmp_path / "out.las")
     assert out.header.parse_crs() is None
@@ -200,7 +204,7 @@ def test_two_inputs_of_one_name_are_refused_before_any_work(tmp_path):
     done = run(a1, a2, tmp_path / "out")
     assert done.returncode == 2, done.stderr
     assert (
-        done.stderr.strip()
+        "\n".join(ln for ln in done.stderr.strip().splitlines() if not ln.startswith("compiling"))
         == f"error: {a2} and {a1} would both be written to {tmp_path / 'out' / 'a.laz'}"
     )
     assert not (tmp_path / "out").exists()

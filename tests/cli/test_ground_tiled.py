@@ -157,7 +157,8 @@ def test_output_folder_equal_to_input_folder_needs_overwrite(scene_folder, tmp_p
         (copy / name).write_bytes((folder / name).read_bytes())
     done = run(copy, copy)
     assert done.returncode == 2, done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1 and "--overwrite" in done.stderr
+    errors = [ln for ln in done.stderr.strip().splitlines() if not ln.startswith("compiling")]
+    assert len(errors) == 1 and "--overwrite" in done.stderr
     for name in labels:
         assert (copy / name).read_bytes() == (folder / name).read_bytes()
     done = run(copy, copy, "--overwrite", "-q", "--tile-size", "45")
@@ -205,8 +206,10 @@ def test_bad_tiled_options_exit_2(scene_folder, tmp_path, args, message):
 
 def test_tiled_targets_are_checked_first(scene_folder, tmp_path):
     folder, _ = scene_folder
-    done = run(folder, tmp_path / "missing")
-    assert done.returncode == 2 and "need an existing output folder" in done.stderr
+    taken = tmp_path / "taken.txt"  # a missing folder is made; a file in the way is refused
+    taken.write_text("")
+    done = run(folder, taken)
+    assert done.returncode == 2 and "several inputs need an output folder" in done.stderr
     done = run(folder / "strip_0.laz", tmp_path / "x.laz", "--buffer", "5")
     assert done.returncode == 2 and "--buffer is for tiled runs" in done.stderr
     other = tmp_path / "other"
@@ -215,5 +218,5 @@ def test_tiled_targets_are_checked_first(scene_folder, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     done = run(folder / "strip_0.laz", other / "strip_0.laz", out)
-    assert done.returncode == 2 and "two inputs have this name" in done.stderr
+    assert done.returncode == 2 and "would both be written to" in done.stderr
     assert list(out.iterdir()) == []

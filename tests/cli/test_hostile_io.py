@@ -467,7 +467,11 @@ def _interrupted_run(
 def _assert_interrupted(done: subprocess.CompletedProcess) -> None:
     assert done.returncode == 130, done.stderr
     assert "Traceback" not in done.stderr and "initialization failed" not in done.stderr
-    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    lines = [
+        line
+        for line in done.stderr.splitlines()
+        if line.strip() and not line.startswith("compiling tin's kernels")
+    ]
     assert lines == [
         "error: interrupted; no outputs were written and earlier outputs are untouched"
     ], done.stderr

@@ -227,14 +227,14 @@ def _tiled_targets(args: argparse.Namespace) -> tuple[list[Path], list[Path]]:
         if output.suffix.lower() not in (".las", ".laz"):
             raise Failure(EXIT_CONFIG, f"{output}: the output must be a .las or .laz file")
         outputs = [output]
-    elif not output.is_dir():
-        raise Failure(EXIT_CONFIG, f"{output}: several inputs need an existing output folder")
-    else:
+    elif output.exists() and not output.is_dir():
+        raise Failure(EXIT_CONFIG, f"{output}: several inputs need an output folder")
+    else:  # a folder, made before the first file is written (as tin dem makes its folders)
         outputs = [output / p.name for p in inputs]
     names: dict[Path, Path] = {}
     for src, dst in zip(inputs, outputs, strict=True):
         if dst in names:
-            raise Failure(EXIT_CONFIG, f"{dst}: two inputs have this name ({names[dst]} and {src})")
+            raise Failure(EXIT_CONFIG, f"{src} and {names[dst]} would both be written to {dst}")
         names[dst] = src
         if dst.exists() and dst.resolve() == src.resolve() and not args.overwrite:
             raise Failure(
@@ -256,6 +256,8 @@ def _cmd_tiled(args: argparse.Namespace, params: dict[str, Any]) -> int:
         raise Failure(EXIT_CONFIG, "--scheduler needs --executor dask")
     if args.work_dir is not None and not Path(args.work_dir).is_dir():
         raise Failure(EXIT_CONFIG, f"--work-dir {args.work_dir}: no such folder")
+    for folder in {dst.parent for dst in outputs}:  # as tin dem makes its output's folder
+        folder.mkdir(parents=True, exist_ok=True)
     run = GroundTiled(
         inputs=tuple(inputs),
         outputs=tuple(outputs),
