@@ -103,7 +103,11 @@ def test_every_problem_is_listed(bad_files, sample_laz, no_reading, monkeypatch,
     assert "--breaklines: " in err and "--lakes: " in err and not Path("o.tif").exists()
 
 
-def test_tiled_dem_with_constraints_is_refused(tmp_path, sample_laz, no_reading, capsys):
+def test_tiled_dem_with_constraints_and_auto_max_edge_is_refused_first(
+    tmp_path, sample_laz, no_reading, capsys
+):
+    """Tiled runs take breaklines, but not the default max_edge = "auto" (it depends on
+    the clipped TIN's area): refused before any point is read."""
     out = tmp_path / "dem.tif"
     code = main(
         ["dem", str(sample_laz), str(out), "-r", "10", "--tile-size", "500"]
@@ -111,8 +115,8 @@ def test_tiled_dem_with_constraints_is_refused(tmp_path, sample_laz, no_reading,
     )
     err = capsys.readouterr().err
     assert code == 2
-    assert "error: tin dem: --breaklines: breaklines, boundaries, holes and lakes are not " in err
-    assert "available in a tiled run yet" in err and not out.exists()
+    assert 'max_edge = "auto" is not available with breaklines in a tiled run' in err
+    assert not out.exists()
 
 
 def test_through_a_subprocess(tmp_path, sample_laz):

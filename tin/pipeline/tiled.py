@@ -283,14 +283,24 @@ def _classify_unclassified(
     together in tiles with a buffer (:func:`tin.tiling.ground.classify_tiled`, the rules
     of ``tin ground``), into LAS copies in ``scratch`` that the run reads instead; the
     files with ground keep theirs. Returns the run and one note per classified file."""
+    from tin.errors import ReadError
     from tin.io.sources import expand_inputs, survey
     from tin.tiling.ground import GroundTiled, classify_tiled, has_class
 
     if run.reader_options.get("classes", "auto") != "auto":
         return run, []
     paths = expand_inputs(run.inputs)
-    counts = {info.path: info.point_count for info in survey(paths, run.crs)}
-    missing = [p for p in paths if counts[p] and not has_class(p)]  # empty files: nothing
+    counts: dict[Path, int] = {}
+    for path in paths:
+        try:
+            counts[path] = survey([path], run.crs)[0].point_count
+            if counts[path] and has_class(path):
+                counts[path] = 0  # it has ground: read as it is
+        except ReadError:
+            if run.on_error != "skip":
+                raise
+            counts[path] = 0  # left to the run, which skips it and says so
+    missing = [p for p in paths if counts[p]]  # empty files: nothing to classify
     if not missing:
         return run, []
     copies = [scratch / str(k) / f"{p.stem}.las" for k, p in enumerate(missing)]
