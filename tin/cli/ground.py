@@ -256,8 +256,8 @@ def _cmd_tiled(args: argparse.Namespace, params: dict[str, Any]) -> int:
         raise Failure(EXIT_CONFIG, "--scheduler needs --executor dask")
     if args.work_dir is not None and not Path(args.work_dir).is_dir():
         raise Failure(EXIT_CONFIG, f"--work-dir {args.work_dir}: no such folder")
-    for folder in {dst.parent for dst in outputs}:  # as tin dem makes its output's folder
-        folder.mkdir(parents=True, exist_ok=True)
+    for parent in {dst.parent for dst in outputs}:  # as tin dem makes its output's folder
+        parent.mkdir(parents=True, exist_ok=True)
     run = GroundTiled(
         inputs=tuple(inputs),
         outputs=tuple(outputs),
