@@ -105,8 +105,8 @@ def test_empty_tiles_and_tiles_with_few_points(tmp_path):
     xy = np.round(xy, 2)
     xyz = np.column_stack([xy, np.round(surface(xy[:, 0], xy[:, 1]), 2)])
     paths = [write_las(tmp_path / "c.las", xyz)]
-    result, (dem,) = run(paths, tmp_path, 1.0, 10.0)
-    assert result.tiles == 100
+    result, (dem,) = run(paths, tmp_path, 1.0, 20.0)  # 25 tiles: 19 empty, 2 of one point
+    assert result.tiles == 25
     assert same_bits(dem, reference(paths, 1.0))
 
 

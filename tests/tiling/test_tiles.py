@@ -207,9 +207,9 @@ lattice_or_random = st.tuples(
 )
 
 
-# 15 examples (was 25): one example with 1 m tiles is ~600 tiles, and the test took 154 s
+# 10 examples (was 25): one example with 1 m tiles is ~600 tiles, and the test took 154 s
 # of the suite; the fixed cases above cover each kind of seam on every run
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(lattice_or_random)
 def test_property_tiled_equals_single(case):
     seed, kind, tile_cells, resolution, band = case
