@@ -3,8 +3,6 @@ classification is unchanged, the classes are 2 or 1 (noise and water kept), erro
 
 from __future__ import annotations
 
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -15,21 +13,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import make_lidar  # noqa: E402
+from _ground_cli import assert_only_classes_changed, run  # noqa: E402
 
 from tin.ground import agreement  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def run(*args: object) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, "-m", "tin", "ground", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env=env,
-    )
 
 
 @pytest.fixture(scope="module")
@@ -64,30 +50,13 @@ def scene_laz(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, np.ndarra
     return path, truth
 
 
-def assert_only_classes_changed(src: Path, dst: Path) -> tuple[np.ndarray, np.ndarray]:
-    a, b = laspy.read(src), laspy.read(dst)
-    assert a.header.point_format.id == b.header.point_format.id
-    assert len(a.points) == len(b.points)
-    for name in a.point_format.dimension_names:
-        if name == "classification":
-            continue
-        assert np.array_equal(np.asarray(a[name]), np.asarray(b[name])), name
-    assert np.array_equal(a.header.scales, b.header.scales)
-    assert np.array_equal(a.header.offsets, b.header.offsets)
-    assert [(v.user_id, v.record_id, v.record_data_bytes()) for v in a.header.vlrs] == [
-        (v.user_id, v.record_id, v.record_data_bytes()) for v in b.header.vlrs
-    ]
-    assert a.header.parse_crs() == b.header.parse_crs()
-    return np.asarray(a.classification), np.asarray(b.classification)
-
-
 def test_every_attribute_but_the_class_is_unchanged(scene_laz, tmp_path):
     src, truth = scene_laz
     out = tmp_path / "out.laz"
     done = run(src, out)
     assert done.returncode == 0, done.stderr
     assert "points in" in done.stdout and "ground" in done.stdout
-    before, after = assert_only_classes_changed(src, out)
+    before, after = assert_only_classes_changed(src, out, bounds=False)
     special = np.isin(before, (7, 9, 18))
     assert np.array_equal(after[special], before[special])  # noise and water kept
     assert set(np.unique(after[~special])) <= {1, 2}
@@ -102,7 +71,7 @@ def test_reclassify_classifies_noise_and_water(scene_laz, tmp_path):
     done = run(src, out, "--reclassify", "--quiet")
     assert done.returncode == 0, done.stderr
     assert done.stdout == ""
-    _, after = assert_only_classes_changed(src, out)
+    _, after = assert_only_classes_changed(src, out, bounds=False)
     assert set(np.unique(after)) == {1, 2}
 
 
@@ -110,7 +79,7 @@ def test_autzen_format_3_round_trip(sample_laz, tmp_path):
     out = tmp_path / "autzen.laz"
     done = run(sample_laz, out)
     assert done.returncode == 0, done.stderr
-    _, after = assert_only_classes_changed(sample_laz, out)
+    _, after = assert_only_classes_changed(sample_laz, out, bounds=False)
     assert 0.6 < (after == 2).mean() < 0.85  # about 77,000 points lie at ground level
 
 
@@ -122,7 +91,7 @@ def test_output_equal_to_input_needs_overwrite(scene_laz, tmp_path):
     assert src.read_bytes() == scene_laz[0].read_bytes()
     done = run(src, src, "--overwrite", "-q")
     assert done.returncode == 0, done.stderr
-    assert_only_classes_changed(scene_laz[0], src)
+    assert_only_classes_changed(scene_laz[0], src, bounds=False)
 
 
 @pytest.mark.parametrize(
@@ -192,10 +161,10 @@ def test_outputs_in_a_missing_folder_are_written_there(tmp_path):
     done = run(a, b, tmp_path / "classified")
     assert done.returncode == 0, done.stderr
     for src in (a, b):
-        assert_only_classes_changed(src, tmp_path / "classified" / src.name)
+        assert_only_classes_changed(src, tmp_path / "classified" / src.name, bounds=False)
     done = run(a, tmp_path / "deep" / "er" / "a.laz")
     assert done.returncode == 0, done.stderr
-    assert_only_classes_changed(a, tmp_path / "deep" / "er" / "a.laz")
+    assert_only_classes_changed(a, tmp_path / "deep" / "er" / "a.laz", bounds=False)
 
 
 def test_two_inputs_of_one_name_are_refused_before_any_work(tmp_path):

@@ -4,8 +4,6 @@ classes those of one run over all the files, and the errors (exit 2, nothing wri
 
 from __future__ import annotations
 
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -17,21 +15,9 @@ from laspy.vlrs.vlrlist import VLRList
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import make_lidar  # noqa: E402
+from _ground_cli import assert_only_classes_changed, run  # noqa: E402
 
 from tin.ground import agreement  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def run(*args: object) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run(
-        [sys.executable, "-m", "tin", "ground", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env=env,
-    )
 
 
 @pytest.fixture(scope="module")
@@ -70,27 +56,6 @@ def scene_folder(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[s
         las.write(folder / f"strip_{k}.laz")
         labels[f"strip_{k}.laz"] = truth[part]
     return folder, labels
-
-
-def assert_only_classes_changed(src: Path, dst: Path) -> tuple[np.ndarray, np.ndarray]:
-    a, b = laspy.read(src), laspy.read(dst)
-    assert a.header.point_format.id == b.header.point_format.id
-    assert a.header.version == b.header.version
-    assert len(a.points) == len(b.points)
-    for name in a.point_format.dimension_names:
-        if name == "classification":
-            continue
-        assert np.array_equal(np.asarray(a[name]), np.asarray(b[name])), name
-    assert np.array_equal(a.header.scales, b.header.scales)
-    assert np.array_equal(a.header.offsets, b.header.offsets)
-    assert np.array_equal(a.header.mins, b.header.mins)
-    assert np.array_equal(a.header.maxs, b.header.maxs)
-    for old, new in ((a.header.vlrs, b.header.vlrs), (a.header.evlrs, b.header.evlrs)):
-        assert [(v.user_id, v.record_id, v.record_data_bytes()) for v in old or []] == [
-            (v.user_id, v.record_id, v.record_data_bytes()) for v in new or []
-        ]
-    assert a.header.parse_crs() == b.header.parse_crs()
-    return np.asarray(a.classification), np.asarray(b.classification)
 
 
 def test_a_folder_gives_one_file_per_input_with_only_the_class_changed(scene_folder, tmp_path):
