@@ -67,20 +67,30 @@ def leftovers(folder: Path) -> list[str]:
     )
 
 
-def test_local_pool_and_dask_equal_one_run(files, expected, expected_none, tmp_path):
+@pytest.fixture(scope="module")
+def local_cluster_dem(files, tmp_path_factory) -> Path:
+    """``tin dem --executor dask`` on its own LocalCluster, with the default max_edge."""
+    out = tmp_path_factory.mktemp("local-cluster") / "dask.tif"
+    code, text = finish(tin_dem(files, out, "--tile-size", "20", "--workers", "2",
+                                "--executor", "dask"))  # fmt: skip
+    assert code == 0, text
+    assert leftovers(out.parent) == [] and not list(out.parent.glob(".*.tin-work"))
+    return out
+
+
+def test_local_pool_and_dask_equal_one_run(
+    files, expected, expected_none, local_cluster_dem, tmp_path
+):
     """Each equals the in-memory run with the same max_edge: "auto" (the default, taken
-    from the whole run's points and hull) and "none"."""
+    from the whole run's points and hull; here on a LocalCluster) and "none" (here on
+    the local pool, given the folder)."""
     assert expected_none.tobytes() != expected.tobytes()  # auto removes triangles here
-    code, text = finish(tin_dem([files[0].parent], tmp_path / "pool.tif", "--tile-size", "12",
-                                "--workers", "2"))  # fmt: skip
+    code, text = finish(tin_dem([files[0].parent], tmp_path / "pool.tif", "--tile-size", "20",
+                                "--workers", "2", "--max-edge", "none"))  # fmt: skip
     assert code == 0, text
-    code, text = finish(tin_dem(files, tmp_path / "dask.tif", "--tile-size", "12",
-                                "--workers", "2", "--executor", "dask",
-                                "--max-edge", "none"))  # fmt: skip
-    assert code == 0, text
-    pool, dask = cells(tmp_path / "pool.tif"), cells(tmp_path / "dask.tif")
-    assert pool.tobytes() == expected.tobytes()
-    assert dask.tobytes() == expected_none.tobytes()
+    pool, dask = cells(tmp_path / "pool.tif"), cells(local_cluster_dem)
+    assert pool.tobytes() == expected_none.tobytes()
+    assert dask.tobytes() == expected.tobytes()
     assert leftovers(tmp_path) == []
     assert not list(tmp_path.glob(".*.tin-work"))  # resume state removed after success
 
@@ -101,9 +111,11 @@ def _scheduler_address(info: Path, scheduler: subprocess.Popen) -> str:
             time.sleep(0.05)
 
 
-def test_dask_scheduler_and_worker_processes_equal_the_local_pool(files, expected, tmp_path):
+def test_dask_scheduler_and_worker_processes_equal_a_local_cluster(
+    files, expected, local_cluster_dem, tmp_path
+):
     """``--scheduler`` with a ``dask scheduler`` and a ``dask worker`` (and its nanny)
-    started here with tin's rules: the DEM file is the local pool's, byte for byte."""
+    started here with tin's rules: the DEM file is the LocalCluster run's, byte for byte."""
     pytest.importorskip("distributed")
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).parents[2]))
     env["DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES"] = "1"
@@ -117,7 +129,7 @@ def test_dask_scheduler_and_worker_processes_equal_the_local_pool(files, expecte
         worker = _dask("worker", "--scheduler-file", str(info), "--nworkers", "1",
                        "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1",
                        env=env)  # fmt: skip
-        code, text = finish(tin_dem(files, tmp_path / "dask.tif", "--tile-size", "12",
+        code, text = finish(tin_dem(files, tmp_path / "dask.tif", "--tile-size", "20",
                                     "--executor", "dask", "--scheduler", address),
                             timeout=600)  # fmt: skip
         assert code == 0, text
@@ -131,10 +143,7 @@ def test_dask_scheduler_and_worker_processes_equal_the_local_pool(files, expecte
                 except subprocess.TimeoutExpired:
                     proc.kill()
                     proc.wait()
-    code, text = finish(tin_dem(files, tmp_path / "pool.tif", "--tile-size", "12",
-                                "--workers", "2"))  # fmt: skip
-    assert code == 0, text
-    assert (tmp_path / "dask.tif").read_bytes() == (tmp_path / "pool.tif").read_bytes()
+    assert (tmp_path / "dask.tif").read_bytes() == local_cluster_dem.read_bytes()
     assert cells(tmp_path / "dask.tif").tobytes() == expected.tobytes()
 
 
@@ -159,7 +168,7 @@ def _wait_for_tiles(work: Path, proc: subprocess.Popen, count: int = 1) -> None:
 
 def test_a_killed_worker_is_retried(files, expected, tmp_path):
     out = tmp_path / "dem.tif"
-    proc = tin_dem(files, out, "--tile-size", "12", "--workers", "2")
+    proc = tin_dem(files, out, "--tile-size", "20", "--workers", "2")
     _wait_for_tiles(tmp_path / ".dem.tif.tin-work", proc)
     victims = _workers_of(proc)
     assert victims, "no pool worker found"
@@ -194,7 +203,7 @@ def test_pipeline_writes_tile_meshes_and_rasters(files, expected, tmp_path):
     from tin.pipeline import pipeline_from_dict, run_pipeline
 
     data = {
-        "pipeline": {"tile_size": 12.0, "workers": 2, "output_dir": str(tmp_path)},
+        "pipeline": {"tile_size": 20.0, "workers": 2, "output_dir": str(tmp_path)},
         "stages": [
             {"type": "read.las", "path": [str(p) for p in files]},
             {"type": "triangulate"},
@@ -238,7 +247,7 @@ def test_layout_tiles_writes_a_geotiff_per_tile_and_a_vrt(files, expected, tmp_p
     from tin.pipeline import pipeline_from_dict, run_pipeline
 
     data = {
-        "pipeline": {"tile_size": 12.0, "workers": 2, "output_dir": str(tmp_path)},
+        "pipeline": {"tile_size": 20.0, "workers": 2, "output_dir": str(tmp_path)},
         "stages": [
             {"type": "read.las", "path": str(files[0].parent)},
             {"type": "triangulate"},

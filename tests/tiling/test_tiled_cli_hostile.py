@@ -125,7 +125,7 @@ def _wait_for(work: Path, proc: subprocess.Popen, tiles: int) -> None:
 
 
 def _dem(files: list[Path], out: Path, *extra: str, cwd: Path | None = None) -> subprocess.Popen:
-    argv = ("dem", *files, out, "-r", "1", "--tile-size", "10", "--dtype", "float64", *extra)
+    argv = ("dem", *files, out, "-r", "1", "--tile-size", "15", "--dtype", "float64", *extra)
     return tin(*argv, cwd=cwd)
 
 
@@ -255,7 +255,7 @@ def test_ctrl_c_prints_one_line_that_says_a_rerun_resumes(files, tmp_path, when)
     the fork server imports tin (before: its KeyboardInterrupt traceback), and while tiles
     run (before: "resource_tracker: There appear to be N leaked semaphore objects")."""
     out = tmp_path / "dem.tif"
-    argv = [*files, out, "-r", "1", "--tile-size", "10", "--workers", "2", "--quiet"]
+    argv = [*files, out, "-r", "1", "--tile-size", "15", "--workers", "2", "--quiet"]
     env = dict(os.environ, PYTHONPATH=str(_ROOT), COLUMNS="250")
     proc = subprocess.Popen(
         [sys.executable, "-m", "tin", "dem", *map(str, argv)], env=env,
