@@ -45,7 +45,7 @@ def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 
 def test_tiled_files_equal_one_run(tmp_path):
     paths = lidar_files(tmp_path, np.random.default_rng(1))
-    result, (dem, slope) = run(paths, tmp_path, 1.0, 12.0, bands=("elevation", "slope"))
+    result, (dem, slope) = run(paths, tmp_path, 1.0, 20.0, bands=("elevation", "slope"))
     assert result.tiles >= 30 and result.inputs == 6
     assert same_bits(dem, reference(paths, 1.0))
     assert same_bits(slope, reference(paths, 1.0, band="slope"))
@@ -58,7 +58,7 @@ def test_auto_max_edge_comes_from_the_whole_run(tmp_path):
     from tin.tiling.run import resolved_max_edge
 
     paths = lidar_files(tmp_path, np.random.default_rng(1))
-    _, (dem,) = run(paths, tmp_path, 1.0, 12.0, max_edge="auto")
+    _, (dem,) = run(paths, tmp_path, 1.0, 20.0, max_edge="auto")
     assert same_bits(dem, reference(paths, 1.0, max_edge="auto"))
     assert not same_bits(dem, reference(paths, 1.0))
     square_x, square_y = np.array([0.0, 8.0, 8.0, 0.0]), np.array([0.0, 0.0, 8.0, 8.0])
@@ -243,7 +243,7 @@ def test_tiled_point_bands_equal_one_run(tmp_path):
     every point of its core's cells. Empty cells stay 0 (count) or nodata (the others)."""
     paths = lidar_files(tmp_path, np.random.default_rng(4))
     bands = ("count", "density", "min", "max", "mean")
-    result, data = run(paths, tmp_path, 2.0, 12.0, bands=bands)
+    result, data = run(paths, tmp_path, 2.0, 20.0, bands=bands)
     assert result.tiles >= 9
     for band, tiled in zip(bands, data, strict=True):
         expected = reference(paths, 2.0, band=band)
@@ -259,7 +259,7 @@ def test_tiled_natural_neighbours_equal_one_run(tmp_path, method):
     """A natural-neighbour cell is certified when its cavity and the triangles around it
     are: the tiled DEM (and Horn's slope of it) has the bits of the in-memory one."""
     paths = lidar_files(tmp_path, np.random.default_rng(5))
-    result, (dem, slope) = run(paths, tmp_path, 1.0, 12.0, ("elevation", "slope"), method)
+    result, (dem, slope) = run(paths, tmp_path, 1.0, 20.0, ("elevation", "slope"), method)
     assert result.tiles >= 30
     xyz = np.concatenate([io.read_las(p).xyz for p in paths])
     surface_ = TIN.from_points(xyz)
