@@ -103,22 +103,6 @@ def test_every_problem_is_listed(bad_files, sample_laz, no_reading, monkeypatch,
     assert "--breaklines: " in err and "--lakes: " in err and not Path("o.tif").exists()
 
 
-def test_tiled_dem_with_constraints_and_auto_max_edge_is_refused_first(
-    tmp_path, sample_laz, no_reading, capsys
-):
-    """Tiled runs take breaklines, but not the default max_edge = "auto" (it depends on
-    the clipped TIN's area): refused before any point is read."""
-    out = tmp_path / "dem.tif"
-    code = main(
-        ["dem", str(sample_laz), str(out), "-r", "10", "--tile-size", "500"]
-        + ["--breaklines", str(BREAKLINES)]
-    )
-    err = capsys.readouterr().err
-    assert code == 2
-    assert 'max_edge = "auto" is not available with breaklines in a tiled run' in err
-    assert not out.exists()
-
-
 def test_through_a_subprocess(tmp_path, sample_laz):
     """The one-line error as a user sees it: exit 2, no traceback, nothing written."""
     out = tmp_path / "dem.tif"

@@ -206,18 +206,14 @@ def test_lines_that_cannot_be_reprojected(project):
     assert "wgs.gpkg: layer 'features', feature 0 (FID 1): vertex 0 cannot be reprojected" in found
 
 
-def test_a_tiled_run_takes_constraints_but_not_a_lake_without_z(project, sample_laz):
-    """Breaklines and a boundary pass in a tiled run; a lake without a z attribute and
-    max_edge = "auto" are refused, each with what to give instead."""
+def test_a_tiled_run_takes_constraints_a_lake_without_z_and_auto_max_edge(project, sample_laz):
+    """Breaklines, a boundary, a lake without a z attribute and max_edge = "auto" (both
+    refused before tin.tiling.lakes and tin.tiling.clipped) pass in a tiled run."""
     read = {"type": "read.las", "path": [str(sample_laz), str(sample_laz)]}
     data = stages({"breaklines": "lines.gpkg", "lakes": "outline.gpkg"}, read)
     data["stages"][2] = {"type": "write.raster", "path": "dem.tif", "resolution": 10.0}
-    found = problems_of(data, project)
-    assert len(found) == 2
-    (lake,) = [f for f in found if 'key "lakes"' in f]
-    assert "outline.gpkg" in lake and "give the lake a z attribute" in lake
-    (edge,) = [f for f in found if 'key "max_edge"' in f]
-    assert "give max_edge as a length, or none" in edge
+    pipe = pipeline_from_dict(data, base_dir=project)
+    assert pipe.stages[1].options["lakes"] == (VectorSource(project / "outline.gpkg"),)
     data = stages({"breaklines": "lines.gpkg", "boundary": "outline.gpkg"}, read)
     data["stages"][2] = {"type": "write.raster", "path": "dem.tif", "resolution": 10.0,
                          "max_edge": 60.0}  # fmt: skip

@@ -165,24 +165,8 @@ def test_cli_tiled_dem_with_breaklines_and_boundary(autzen, tmp_path):
     assert same_bits(dem, expected)
 
 
-def test_cli_refuses_a_tiled_lake_without_z_and_auto_max_edge(field, tmp_path):
-    """One line per problem, exit 2, no output file: what to give instead."""
-    paths, _, constraints, lake, _ = field
-    bare = write_vector(tmp_path / "bare.gpkg", [lake])
-    out = tmp_path / "dem.tif"
-    cmd = [sys.executable, "-m", "tin", "dem", *map(str, paths), str(out), "-r", "1",
-           "--tile-size", "25", "--lakes", str(bare)]  # fmt: skip
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=600)
-    assert proc.returncode == 2
-    assert "give the lake a z attribute" in proc.stderr
-    assert 'max_edge = "auto" is not available' in proc.stderr
-    assert not out.exists()
-
-
 def test_the_api_refuses_what_tiles_cannot_match(field, tmp_path):
     paths, _, constraints, _, _ = field
     lakes = {"lakes": constraints["lakes"]}
-    with pytest.raises(ValueError, match='max_edge = "auto"'):
-        tiled(paths, tmp_path, 1.0, 25.0, lakes, max_edge="auto")
     with pytest.raises(ValueError, match="points per cell"):
         tiled(paths, tmp_path, 1.0, 25.0, lakes, bands=("count",))

@@ -632,23 +632,12 @@ def _check_layouts(stages: list[Stage], out: _Collector, *, tiled: bool) -> None
 
 
 def _check_tiled_constraints(tri: Stage, stages: list[Stage], out: _Collector) -> None:
-    """What a tiled run with breaklines, boundaries, holes or lakes cannot do (yet): a lake
-    without a ``z`` level, ``max_edge = "auto"``, point bands, tile meshes."""
+    """What a tiled run with breaklines, boundaries, holes or lakes cannot do (yet): point
+    bands, tile meshes."""
     given = [k for k in CONSTRAINT_KEYS if tri.options.get(k)]
     if not given:
         return
     what = ", ".join(given)
-    for source in tri.options.get("lakes") or ():
-        for i, lake in enumerate(_lakes_of(source)):
-            if lake.z is None:
-                out.add(
-                    tri.label,
-                    "lakes",
-                    f"{source.path}: {lake.where or f'lake {i}'} has no z attribute; a "
-                    "tiled run cannot find the lowest height along a shoreline: give the "
-                    "lake a z attribute (its water level)",
-                )
-                break
     for stage in stages:
         if stage.type == "write.mesh":
             out.add(
@@ -659,13 +648,6 @@ def _check_tiled_constraints(tri: Stage, stages: list[Stage], out: _Collector) -
             )
         if stage.type not in ("write.raster", "write.png"):
             continue
-        if stage.options.get("max_edge") == "auto":
-            out.add(
-                stage.label,
-                "max_edge",
-                f'max_edge = "auto" is not available with {what} in a tiled run (it '
-                "depends on the clipped TIN's area); give max_edge as a length, or none",
-            )
         if stage.options.get("band") in POINT_BANDS:
             out.add(
                 stage.label,
@@ -673,25 +655,6 @@ def _check_tiled_constraints(tri: Stage, stages: list[Stage], out: _Collector) -
                 f"band {stage.options['band']!r} is not available with {what} in a tiled "
                 "run yet; remove tile_size and read one file to use it",
             )
-
-
-def _lakes_of(source: Any) -> list[Any]:
-    """The polygons of a lake file, each layer in its own CRS, or none when it cannot be
-    read (:func:`_check_constraints` reports that)."""
-    from tin.errors import ReadError
-    from tin.io.vectors import read_polygons, vector_layers
-
-    try:
-        layers = [x for x in vector_layers(source.path) if x.geometry_type is not None]
-        if source.layer is not None:
-            layers = [x for i, x in enumerate(layers) if source.layer in (i, x.name)]
-        return [
-            lake
-            for x in layers
-            for lake in read_polygons(source.path, crs=x.crs, layer=x.name, z_field="z")
-        ]
-    except (ReadError, ValueError, OSError):
-        return []
 
 
 def _check_constraints(stages: list[Stage], out: _Collector) -> None:

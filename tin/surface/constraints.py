@@ -17,7 +17,8 @@ Heights (z units) of the TIN's vertices
 * a vertex of a lake's shoreline, and every constraint vertex inside a lake: the lake's
   level, its ``z`` attribute if it has one, else the lowest height of the points' TIN
   along the whole shoreline (the minimum over the shoreline's vertices and its crossings
-  with the TIN's edges: the exact minimum of the piecewise-linear surface on it);
+  with the TIN's edges: the minimum of the piecewise-linear surface on it, each term from
+  one segment and one triangle, see :mod:`tin.surface.shoreline`);
 * a **crossing point** of two constraints (a row of the triangulation >= the input
   count): the lake level if it lies on a shoreline (within a few ulps: crossing points
   are rounded to the nearest double) or inside a lake; else, if it lies on a hard
@@ -220,11 +221,15 @@ def build_constrained(
     duplicate_policy: str,
     progress: Any = None,
     soft_z: SoftHeights | None = None,
+    lake_level: Callable[[int, Polygon], float] | None = None,
 ) -> Built:
     """The constrained triangulation of ``xyz`` (n, 3) and the heights of its rows (see
     the module notes). ``soft_z(xy, what)``, when given, stands for the points' TIN in
-    every height taken from it (a tile's certified heights; lakes then need a ``z``)."""
+    every height taken from it (a tile's certified heights; lakes then need a ``z``, or
+    ``lake_level(i, lake)``: the level of lake ``i`` found elsewhere, as
+    :func:`tin.surface.shoreline.lowest_on_segments` of the points' TIN gives it)."""
     from tin.delaunay import triangulate
+    from tin.surface.shoreline import lowest_on_segments, ring_segments
 
     lines: list[Polyline] = _read(breaklines, "line", crs, "breaklines")
     bounds: list[Polygon] = _read(boundary, "polygon", crs, "boundary")
@@ -264,21 +269,20 @@ def build_constrained(
             _check_finite(ring, what)
             _check_simple(ring, what)
         shore = np.vstack([r[:, :2] for r in lake.rings])
-        zs = base_z(shore, [f"{what}: shoreline vertex {k}" for k in range(len(shore))])
+        base_z(shore, [f"{what}: shoreline vertex {k}" for k in range(len(shore))])
         if lake.z is not None:
             if not math.isfinite(lake.z):
                 raise ValueError(f"{what}: its z attribute is not finite ({lake.z!r})")
             levels.append(float(lake.z))
+        elif lake_level is not None:
+            levels.append(float(lake_level(i, lake)))
         elif soft_z is not None:
             raise ValueError(
                 f"{what} has no z attribute: its level, the lowest height of the TIN on its "
                 "shoreline, needs every point at once; give the lake a z attribute"
             )
         else:
-            lows = [float(zs.min())]
-            for ring in lake.rings:
-                lows.append(_lowest_crossing(base(), ring[:, :2]))
-            levels.append(min(lows))
+            levels.append(lowest_on_segments(base().mesh, ring_segments(lake.rings)).level)
     lake_levels = np.asarray(levels, dtype=np.float64)
 
     verts = _Vertices([], [], [], [], [], [])
@@ -428,45 +432,6 @@ def _rows_in(xy: np.ndarray, table: np.ndarray) -> np.ndarray:
     b = np.ascontiguousarray(table, dtype=np.float64) + 0.0
     view = np.dtype((np.void, 16))
     return np.isin(a.view(view).ravel(), b.view(view).ravel())
-
-
-def _lowest_crossing(base: TIN, ring: np.ndarray) -> float:
-    """The lowest height of ``base`` where the closed ``ring`` crosses its edges (inf if
-    nowhere): with the ring's vertices, the minimum of the surface on the ring."""
-    xy, zv = base.vertices[:, :2], base.vertices[:, 2]
-    t = base.triangles
-    e = base.mesh.cached(
-        "unique_edges",
-        lambda: np.unique(
-            np.sort(np.vstack([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1), axis=0
-        ),
-    )
-    o = np.floor(ring.min(axis=0))
-    a, b = xy[e[:, 0]] - o, xy[e[:, 1]] - o
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    p0 = ring - o
-    p1 = np.roll(p0, -1, axis=0)
-    best = math.inf
-    for p, q in zip(p0, p1, strict=True):
-        s_lo, s_hi = np.minimum(p, q), np.maximum(p, q)
-        c = (lo[:, 0] <= s_hi[0]) & (hi[:, 0] >= s_lo[0]) & (lo[:, 1] <= s_hi[1])
-        c &= hi[:, 1] >= s_lo[1]
-        idx = np.flatnonzero(c)
-        if idx.size == 0:
-            continue
-        d = q - p
-        ea, eb = a[idx], b[idx]
-        f = eb - ea
-        denom = d[0] * f[:, 1] - d[1] * f[:, 0]
-        w = ea - p
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tt = (w[:, 0] * f[:, 1] - w[:, 1] * f[:, 0]) / denom
-            ss = (w[:, 0] * d[1] - w[:, 1] * d[0]) / denom
-        ok = (denom != 0) & (tt >= 0) & (tt <= 1) & (ss >= 0) & (ss <= 1)
-        if ok.any():
-            za, zb = zv[e[idx, 0]], zv[e[idx, 1]]
-            best = min(best, float((za + ss * (zb - za))[ok].min()))
-    return best
 
 
 def _near_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -33,8 +33,9 @@ certified triangle is then a global one:
   (the point's row comes first: its z is the vertex's); elsewhere the height is unknown
   in this tile (a stand-in of 0 that no certified cell uses: every triangle with such a
   vertex is left uncertified, and the tile grows). A lake's level without a ``z``
-  attribute (the lowest height of the TIN on its whole shoreline) is refused: it needs
-  every point at once.
+  attribute (the lowest height of the TIN on its whole shoreline) is found before the
+  tiles, from the points along the shoreline (:mod:`tin.tiling.lakes`), and the tiles
+  get it as the lake's ``z``.
 
 An in-memory constrained TIN takes its frame's origin and its default grid from the
 vertices of its mesh, clipped by the boundary (:func:`kept_corners`), and its hull from
@@ -51,8 +52,8 @@ until it holds every point, and uses its own walk's triangle.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -96,12 +97,15 @@ def read_tile_constraints(
     crs: Any,
     points_frame: LocalFrame,
     hull: tuple[np.ndarray, np.ndarray],
+    lake_level: Callable[[int, Polygon], float] | None = None,
 ) -> TileConstraints:
     """Read every ``(path, layer)`` of ``sources`` (key -> files) in the points' ``crs``
     and check them as the in-memory run would, before any tile runs: a soft vertex
     outside the points' convex hull ``hull`` (CCW, local coordinates of
-    ``points_frame``), two constraints at one XY at different heights, a lake without a
-    ``z``... raise the same ``ValueError``."""
+    ``points_frame``), two constraints at one XY at different heights... raise the same
+    ``ValueError``. A lake without a ``z`` takes ``lake_level(i, lake)``
+    (:class:`tin.tiling.lakes.LakeLevels`), and keeps it as its ``z`` for the tiles;
+    without ``lake_level`` it is refused."""
     read: dict[str, list[Any]] = {k: [] for k in _KEYS}
     for key in _KEYS:
         for path, layer in sources.get(key, ()):
@@ -126,8 +130,12 @@ def read_tile_constraints(
     kwargs = {k: v or None for k, v in read.items()}
     try:  # the constraints alone: their checks, vertices and crossings
         built = build_constrained(TIN, none, None, **kwargs, duplicate_policy="first",
-                                  soft_z=inside_hull)  # fmt: skip
+                                  soft_z=inside_hull, lake_level=lake_level)  # fmt: skip
         xy, z = built.triangulation.points, built.z
+        read["lakes"] = [
+            replace(p, z=float(level))
+            for p, level in zip(read["lakes"], built.lake_levels, strict=True)
+        ]
     except DegenerateInputError:  # collinear: no crossing to find
         rings = [p.rings for k in _KEYS[1:] for p in read[k]]
         parts = [ln.coords[:, :2] for ln in read["breaklines"]] + [

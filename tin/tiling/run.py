@@ -286,24 +286,35 @@ def _context(
     candidates = np.asarray(summary.hull_candidates, dtype=np.float64)
     frame = local_frame(corners, z_range, run.origin)
     hull_x, hull_y = hull_in_frame(candidates, frame)
-    max_edge = resolved_max_edge(
-        run.max_edge, store.distinct_xy() if run.max_edge == "auto" else summary.points,
-        hull_x, hull_y, frame.xy_scale,
-    )  # fmt: skip
+    bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins())
     constraints = None
     if run.constraints:  # the frame, grid and hull of the constrained TIN's vertices
+        from tin.tiling.clipped import constrained_auto_max_edge
         from tin.tiling.constrained import kept_corners, read_tile_constraints
+        from tin.tiling.lakes import LakeLevels
 
         points_frame = local_frame(corners, z_range)  # as TIN.from_points of the points
+        points_hull = hull_in_frame(candidates, points_frame)
+        levels = LakeLevels(_StoreSource(store), bins, points_frame, points_hull,
+                            run.duplicate_policy, summary.points)  # fmt: skip
         constraints = read_tile_constraints(
-            run.constraints, crs, points_frame, hull_in_frame(candidates, points_frame)
+            run.constraints, crs, points_frame, points_hull, lake_level=levels
         )
         corners = kept_corners(constraints, corners)
         frame = local_frame(corners, np.concatenate([z_range, constraints.z]), run.origin)
         hull_x, hull_y = hull_in_frame(np.vstack([candidates[:, :2], constraints.xy]), frame)
+        max_edge = (
+            constrained_auto_max_edge(constraints, store, candidates)
+            if run.max_edge == "auto"
+            else resolved_max_edge(run.max_edge, summary.points, hull_x, hull_y, frame.xy_scale)
+        )
+    else:
+        max_edge = resolved_max_edge(
+            run.max_edge, store.distinct_xy() if run.max_edge == "auto" else summary.points,
+            hull_x, hull_y, frame.xy_scale,
+        )  # fmt: skip
     grid = Grid.of(run.bounds, corners, xres, yres).bounds
     tiles = TileGrid.checked(grid, xres, yres, tile_size)
-    bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins())
     return TileContext(
         tiles, frame, bins, hull_x, hull_y, tuple(t.spec for t in targets), max_edge,
         run.duplicate_policy, summary.points, mesh=run.mesh is not None,
@@ -581,12 +592,6 @@ def _check_constrained(run: TiledRun, targets: Sequence[RasterTarget]) -> None:
         raise ValueError(
             "tile meshes are not available with breaklines, boundaries, holes or lakes in a "
             "tiled run yet; write the rasters only, or run in memory"
-        )
-    if run.max_edge == "auto":
-        raise ValueError(
-            'max_edge = "auto" is not available with breaklines, boundaries, holes or lakes '
-            "in a tiled run (it depends on the clipped TIN's area and vertices); give "
-            "max_edge as a length, or none"
         )
     for target in targets:
         if target.spec.point_band:

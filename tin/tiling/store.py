@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -180,17 +180,27 @@ class PointStore:
                 out.append(xyz[~((x >= left) & (x <= right) & (y >= bottom) & (y <= top))])
         return np.concatenate(out)
 
-    def distinct_xy(self) -> int:
+    def distinct_xy(self, keep: Callable[[np.ndarray], np.ndarray] | None = None) -> int:
         """How many distinct ``(x, y)`` the store holds: the vertices of one TIN of all
-        its points (points with the same XY are always in the same bin). Reads every bin
-        once, one at a time."""
+        its points (points with the same XY are always in the same bin); with ``keep``,
+        only among the points ``xyz`` (n, 3) of a bin where ``keep(xyz)`` (n,) is True.
+        Reads every bin once, one at a time."""
         total = 0
-        for (col, row), (_, held) in self._bins().items():
-            xyz = np.concatenate([self._read_bin_part(col, row, part) for part, _ in held])
+        for xyz in self.each_bin():
+            if keep is not None:
+                xyz = xyz[keep(xyz)]
+            if xyz.shape[0] == 0:
+                continue
             key = xyz[:, 0] + 1j * xyz[:, 1]  # sorts by x, then y; -0.0 equals 0.0
             key.sort()
-            total += 1 + int(np.count_nonzero(key[1:] != key[:-1]))  # no bin is empty
+            total += 1 + int(np.count_nonzero(key[1:] != key[:-1]))
         return total
+
+    def each_bin(self) -> Iterator[np.ndarray]:
+        """The points (n, 3) of every non-empty bin, one bin at a time (the order rules of
+        :meth:`read_box` hold within a bin)."""
+        for (col, row), (_, held) in self._bins().items():
+            yield np.concatenate([self._read_bin_part(col, row, part) for part, _ in held])
 
     def _read_bin_part(self, col: int, row: int, part: int) -> np.ndarray:
         path = self.part_dir(part) / f"{col}_{row}{_FINAL}"
