@@ -55,6 +55,51 @@ if "NUMBA_CACHE_DIR" not in os.environ and "numba" not in sys.modules:
     )
 
 
+# ---------------------------------------------------------------------------- kernels
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Before pytest-xdist starts its workers (its own hook runs last), compile the
+    kernels once into an empty session cache: the main pipeline's warm-up and the other
+    commands side by side (tests/_precompile.py). Not for a single process or a warm cache:
+    a test or two then compiles only what it calls."""
+    config = session.config
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    cache = Path(os.environ.get("NUMBA_CACHE_DIR", ""))
+    if not cache.name or (cache.is_dir() and any(cache.iterdir())):
+        return
+    import subprocess
+
+    from _precompile import WARMUP_SNAPSHOT_VAR
+
+    snapshot, others = (cache.with_name(f"{cache.name}-{s}") for s in ("warmup", "others"))
+    for folder in (snapshot, others):
+        shutil.rmtree(folder, ignore_errors=True)
+    work = Path(tempfile.mkdtemp(prefix="tin-precompile-"))
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": _REPO}
+    warm_up = subprocess.Popen(  # noqa: S603 - this interpreter, fixed arguments
+        [sys.executable, "-m", "tin._warmup"], env={**os.environ, "NUMBA_CACHE_DIR": str(cache)},
+        **quiet,
+    )  # fmt: skip
+    rest = subprocess.Popen(  # noqa: S603
+        [sys.executable, str(_REPO / "tests" / "_precompile.py"), "others", str(work)],
+        env={**os.environ, "NUMBA_CACHE_DIR": str(others)}, **quiet,
+    )  # fmt: skip
+    try:
+        if warm_up.wait(timeout=900) == 0:
+            shutil.copytree(cache, snapshot)
+            os.environ[WARMUP_SNAPSHOT_VAR] = str(snapshot)
+        rest.wait(timeout=900)
+    except subprocess.TimeoutExpired:
+        for proc in (warm_up, rest):
+            proc.kill()
+    for path in sorted(others.rglob("*")):
+        target = cache / path.relative_to(others)
+        if path.is_file() and not target.exists():  # the main pipeline's own compile wins
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(path, target)
+    shutil.rmtree(work, ignore_errors=True)
+
+
 # ---------------------------------------------------------------------------- open3d
 # Looked up, not imported: importing open3d takes seconds, and tin's own pipeline
 # validation decides the same way (importlib.util.find_spec).

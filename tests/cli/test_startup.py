@@ -10,12 +10,14 @@ from __future__ import annotations
 import io
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
 import pytest
+from _precompile import WARMUP_SNAPSHOT_VAR
 
 from tin import _warmup
 
@@ -239,14 +241,21 @@ _COUNT_COMPILES = """
 @pytest.mark.slow
 def test_warmup_compiles_everything_the_main_pipeline_uses(tmp_path: Path) -> None:
     """After ``python -m tin._warmup`` on an empty cache, the README's main command
-    compiles nothing and prints no notice (about 30 s: one cold compile)."""
+    compiles nothing and prints no notice (about 30 s: one cold compile). In a parallel
+    session that started cold, conftest.py has already run that warm-up into the empty
+    session cache and kept a copy of the result: the check runs on a copy of that."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     env["PYTHONPATH"] = str(REPO)
-    setup = subprocess.run(
-        [sys.executable, "-m", "tin._warmup"], capture_output=True, text=True, env=env, timeout=900
-    )
-    assert setup.returncode == 0, setup.stderr
-    assert "compiled and cached" in setup.stderr
+    snapshot = os.environ.get(WARMUP_SNAPSHOT_VAR)
+    if snapshot and Path(snapshot).is_dir():
+        shutil.copytree(snapshot, tmp_path / "cache")
+    else:
+        setup = subprocess.run(
+            [sys.executable, "-m", "tin._warmup"],
+            capture_output=True, text=True, env=env, timeout=900,
+        )  # fmt: skip
+        assert setup.returncode == 0, setup.stderr
+        assert "compiled and cached" in setup.stderr
     pipeline = str(REPO / "pipelines" / "lidar_to_dem.toml")
     done = _python(_COUNT_COMPILES.format(pipeline=pipeline, out=tmp_path / "out"), env)
     assert done.returncode == 0, done.stderr

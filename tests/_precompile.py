@@ -1,0 +1,112 @@
+"""Compile tin's numba kernels once before a parallel test session (``pytest -n 2``).
+
+With an empty kernel cache every pytest-xdist worker compiles each kernel the first time
+one of its tests calls it, and two workers often compile the same kernel at the same
+moment: the suite paid for most compiles twice. ``conftest.py`` runs this script in two
+processes side by side before the workers start, into two cache folders:
+
+* ``main``: ``python -m tin._warmup`` (the set-up's warm-up of the main pipeline) into the
+  session's cache, then a copy of that cache as it is right after the warm-up, which
+  ``test_warmup_compiles_everything_the_main_pipeline_uses`` checks instead of compiling
+  a cache of its own;
+* ``others``: the commands beyond the main pipeline (contours, Voronoi, meshes and
+  simplification, ground, natural/Laplace/IDW, breaklines, a tiled run) on the bundled
+  sample, into a second folder that is then merged into the session's cache.
+
+Nothing here is checked: a kernel this misses is compiled by the first test that calls
+it, as before.
+
+Usage: ``python tests/_precompile.py others WORK_DIR`` (``NUMBA_CACHE_DIR`` set by the
+caller).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import sys
+from pathlib import Path
+
+#: Set (in the workers' environment) to the copy of the kernel cache taken right after
+#: ``python -m tin._warmup`` compiled into the empty session cache.
+WARMUP_SNAPSHOT_VAR = "TIN_TEST_WARMUP_SNAPSHOT"
+
+_REPO = Path(__file__).resolve().parents[1]
+_SAMPLES = _REPO / "data_samples"
+
+
+def _commands(work: Path) -> list[list[str]]:
+    laz, dem = str(_SAMPLES / "autzen_trim.laz"), str(_SAMPLES / "autzen_dem_10ft.tif")
+    lines = str(_SAMPLES / "autzen_breaklines.gpkg")
+    boundary = str(_SAMPLES / "autzen_boundary.gpkg")
+    q = ["--quiet"]
+    return [
+        ["contours", laz, str(work / "c.gpkg"), "--interval", "5", *q],
+        ["voronoi", laz, str(work / "v.gpkg"), *q],
+        ["mesh", laz, str(work / "m.ply"), "--max-error", "1", *q],
+        ["mesh", dem, str(work / "g.ply"), "--max-error", "1", *q],
+        ["ground", laz, str(work / "g.laz"), *q],
+        *(
+            ["dem", laz, str(work / f"{m}.tif"), "-r", "10", "--method", m, *q]
+            for m in ("natural", "laplace", "idw", "nearest")
+        ),
+        [
+            "dem",
+            laz,
+            str(work / "b.tif"),
+            "-r",
+            "10",
+            "--breaklines",
+            lines,
+            "--boundary",
+            boundary,
+            *q,
+        ],  # fmt: skip
+        [
+            "dem",
+            laz,
+            str(work / "t.tif"),
+            "-r",
+            "10",
+            "--tile-size",
+            "500",
+            "--workers",
+            "1",
+            *q,
+        ],  # fmt: skip
+        [
+            "dem",
+            laz,
+            str(work / "tb.tif"),
+            "-r",
+            "10",
+            "--tile-size",
+            "500",
+            "--workers",
+            "1",
+            "--breaklines",
+            lines,
+            "--boundary",
+            boundary,
+            "--max-edge",
+            "none",
+            *q,
+        ],  # fmt: skip
+    ]
+
+
+def others(work: Path) -> None:
+    from tin.cli.main import main
+
+    for argv in _commands(work):
+        text = io.StringIO()
+        with contextlib.redirect_stdout(text), contextlib.redirect_stderr(text):
+            code = main(argv)
+        if code != 0:  # say, an option renamed: only leaves its kernels cold
+            print(f"precompile: tin {' '.join(argv[:2])} exited {code}: {text.getvalue()}")
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] != ["others"] or len(sys.argv) != 3:
+        sys.exit(__doc__)
+    others(Path(sys.argv[2]))
