@@ -10,7 +10,9 @@ with nothing else to show. So:
   elevation, slope and hillshade rasters, the PLY mesh and the PNG quicklook), so that
   the README's main command then runs warm;
 * :func:`compile_notice` wraps a CLI command: when the cache is cold it says so once on
-  stderr, before the stall, and afterwards records that the cache is warm. ``run`` and
+  stderr as the first kernel that is not cached starts compiling (numba's
+  ``numba:compile`` event; a command that fails before that says nothing), and after a
+  command that returned records that the cache is warm. ``run`` and
   ``dem`` share the main pipeline's stamp (the one the warm-up writes); ``contours``,
   ``voronoi``, ``mesh`` and ``ground`` call kernels the warm-up does not, so each has a
   stamp of its own and says so on its own first run.
@@ -33,7 +35,7 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from tin._version import __version__
 
@@ -188,26 +190,57 @@ def _stamp_group(args: argparse.Namespace) -> str | None:
     return COMPILING_COMMANDS.get(getattr(args, "command", None) or "")
 
 
+def _notice_on_compile(notice: str, stream: TextIO | None) -> Any:
+    """A numba ``numba:compile`` listener that prints ``notice`` once, as the first kernel
+    that is not in the cache starts compiling (numba fires the event on a cache miss
+    only), so a command that stops before any kernel runs says nothing."""
+    from numba.core import event
+
+    class NoticeOnCompile(event.Listener):
+        shown = False
+
+        def on_start(self, ev: event.Event) -> None:
+            if not self.shown:
+                self.shown = True
+                # sys.stderr as it is now: rich's live progress display redirects it,
+                # so the line is printed above the bars rather than through them.
+                out = stream if stream is not None else sys.stderr
+                print(notice, file=out, flush=True)
+
+        def on_end(self, ev: event.Event) -> None:
+            pass
+
+    return NoticeOnCompile()
+
+
 @contextmanager
 def compile_notice(args: argparse.Namespace, stream: TextIO | None = None) -> Iterator[None]:
-    """Around a CLI command: the cold-cache notice before it, the stamp after it.
+    """Around a CLI command: the cold-cache notice at its first compile, the stamp after.
 
-    Only commands that run kernels are checked; the notice is one line on ``stream``
-    (stderr by default), and the stamp is written only if the command returned.
+    Only commands that run kernels are checked. When the stamp says the cache is cold,
+    the notice (one line on ``stream``, stderr by default) is printed as the first kernel
+    that is not cached starts compiling, not before the command: a command that fails
+    before it runs a kernel (a missing file, a bad option) compiles nothing and says
+    nothing, so the run that does compile is the one that says so. The stamp is written
+    only if the command returned.
     """
     group = _stamp_group(args)
-    cold = group is not None and cache_is_cold(group)
-    if cold:
-        out = stream if stream is not None else sys.stderr
-        if group == "main":
-            notice = NOTICE.format(seconds=COMPILE_SECONDS)
-        else:
-            notice = COMMAND_NOTICE.format(command=args.command)
-        print(notice, file=out, flush=True)
-    yield
-    if cold:
-        assert group is not None
-        mark_warm(group)
+    if group is None or not cache_is_cold(group):
+        yield
+        return
+    from numba.core import event
+
+    if group == "main":
+        notice = NOTICE.format(seconds=COMPILE_SECONDS)
+    else:
+        notice = COMMAND_NOTICE.format(command=args.command)
+    listener = _notice_on_compile(notice, stream)
+    event.register("numba:compile", listener)
+    try:
+        yield
+    finally:
+        event.unregister("numba:compile", listener)
+    mark_warm(group)
 
 
 def _sample_points(n_side: int = 48) -> np.ndarray:

@@ -126,12 +126,27 @@ def _fake_index(cache_dir: Path) -> Path:
     return index
 
 
-def _notice(command: str, dry_run: bool = False) -> str:
+_COMPILED = 0
+
+
+def _compile_something() -> None:
+    """Compile a new numba kernel (a cache miss: numba fires ``numba:compile``)."""
+    import numba
+
+    global _COMPILED
+    _COMPILED += 1
+    kernel = numba.njit(eval(f"lambda x: x + {_COMPILED}"))  # a new function each time
+    assert kernel(1) == 1 + _COMPILED
+
+
+def _notice(command: str, dry_run: bool = False, compiles: bool = True) -> str:
+    """What ``compile_notice`` prints around a command that compiles a kernel (or not)."""
     import argparse
 
     out = io.StringIO()
     with _warmup.compile_notice(argparse.Namespace(command=command, dry_run=dry_run), out):
-        pass
+        if compiles:
+            _compile_something()
     return out.getvalue()
 
 
@@ -156,6 +171,39 @@ def test_commands_beyond_the_main_pipeline_have_their_own_stamp(empty_cache: Pat
         assert notice == _warmup.COMMAND_NOTICE.format(command=command) + "\n"
         assert _notice(command) == ""  # once: the command's stamp is written
     assert not _warmup.cache_is_cold()
+
+
+def test_a_command_that_compiles_nothing_prints_no_notice(empty_cache: Path) -> None:
+    """A cold cache and a command that stops before its first kernel (or finds them all
+    cached): no "compiling" line, and the next run that does compile says so."""
+    import argparse
+
+    _fake_index(empty_cache)
+    out = io.StringIO()
+    args = argparse.Namespace(command="voronoi", dry_run=False)
+    with pytest.raises(FileNotFoundError), _warmup.compile_notice(args, out):
+        raise FileNotFoundError("missing.laz")  # failed before its first kernel
+    assert out.getvalue() == ""
+    assert _warmup.cache_is_cold("voronoi")  # no stamp after a failure
+    assert _notice("voronoi") == _warmup.COMMAND_NOTICE.format(command="voronoi") + "\n"
+    assert _notice("voronoi") == ""  # once
+    assert _notice("mesh", compiles=False) == ""  # all cached: nothing to say
+
+
+def test_a_failed_first_command_says_nothing_then_the_next_run_says_it_once(
+    empty_cache: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """`tin voronoi missing.laz` on a cold cache failed at once (exit 2) yet said
+    "compiling tin's kernels ..., first run only", and said it again on the next run:
+    now a command that fails before compiling prints no notice."""
+    from tin.cli import main
+
+    out = str(tmp_path / "cells.gpkg")
+    assert main(["voronoi", str(tmp_path / "missing.laz"), out]) == 2
+    err = capsys.readouterr().err
+    assert "no such file" in err
+    assert "compiling" not in err
+    assert not Path(out).exists()
 
 
 def test_no_notice_for_commands_without_kernels(empty_cache: Path) -> None:
