@@ -7,6 +7,7 @@ silent loss of data, a traceback or a replaced file.
 
 from __future__ import annotations
 
+import json
 import os
 import struct
 import subprocess
@@ -582,3 +583,36 @@ def test_filters_keep_an_interrupted_open3d_import_an_interrupt(tmp_path, monkey
     with pytest.raises(KeyboardInterrupt):
         filters.statistical_outliers(_utm_points(50), neighbors=5)
     monkeypatch.delitem(sys.modules, "open3d", raising=False)
+
+
+def test_info_on_an_empty_las_shows_no_bounds_rather_than_zeros(tmp_path, capsys):
+    """A 0-point LAS has 0 .. 0 in its header bounds (laspy writes them so): `tin info`
+    printed "x 0.00 .. 0.00 ...", as if the points were at the origin."""
+    import laspy
+
+    empty = tmp_path / "empty.las"
+    laspy.LasData(laspy.LasHeader(point_format=3, version="1.2")).write(empty)
+    assert list(laspy.open(empty).header.maxs) == [0.0, 0.0, 0.0]
+    assert main(["info", str(empty)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(None, 1)[1] for line in lines if line.startswith("bounds")] == [
+        "none: the file holds no points"
+    ]
+    assert main(["info", str(empty), "--json"]) == 0
+    facts = json.loads(capsys.readouterr().out)
+    assert facts["points"] == 0 and facts["bounds"] is None
+
+
+@pytest.mark.parametrize("nodata", [float("nan"), -9999.0])
+def test_an_all_nodata_geotiff_is_named_not_blamed_on_classes(
+    tmp_path, capsys, write_geotiff, nodata
+):
+    """A GeoTIFF whose every cell is nodata: the message said "check classes, returns,
+    bbox, z_range and the filters", which a raster has none of."""
+    dem = write_geotiff(tmp_path / "blank.tif", np.full((4, 5), nodata), nodata=nodata)
+    out = tmp_path / "dem.tif"
+    assert main(["dem", str(dem), str(out), "-r", "2", "-q"]) == 1
+    err = capsys.readouterr().err
+    assert "blank.tif: 0 of its 20 cells hold data, the others are nodata" in err
+    assert "check classes" not in err and "Traceback" not in err
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["blank.tif"]

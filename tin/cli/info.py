@@ -83,7 +83,10 @@ def _las_facts(path: str) -> dict[str, Any]:
         "size": info.file_size,
         "software": info.software,
         "points": info.points,
-        "bounds": {"x": [xmin, xmax], "y": [ymin, ymax], "z": [zmin, zmax]},
+        # an empty file's header holds 0 .. 0 (laspy, PDAL) or garbage: no bounds at all
+        "bounds": {"x": [xmin, xmax], "y": [ymin, ymax], "z": [zmin, zmax]}
+        if info.points
+        else None,
         "scales": list(info.scales),
         "offsets": list(info.offsets),
         "crs": _crs_facts(info.crs),
@@ -283,9 +286,12 @@ def _size_rows(f: dict[str, Any]) -> list[tuple[str, str]]:
 def _place_rows(f: dict[str, Any]) -> list[tuple[str, str]]:
     """BoundingBox, CRS and units (with the unit mismatch warning, if any)."""
     b = f["bounds"]
-    bounds = f"x {b['x'][0]:,.2f} .. {b['x'][1]:,.2f}   y {b['y'][0]:,.2f} .. {b['y'][1]:,.2f}"
-    if b.get("z"):
-        bounds += f"   z {b['z'][0]:,.2f} .. {b['z'][1]:,.2f}"
+    if b is None:
+        bounds = "none: the file holds no points"
+    else:
+        bounds = f"x {b['x'][0]:,.2f} .. {b['x'][1]:,.2f}   y {b['y'][0]:,.2f} .. {b['y'][1]:,.2f}"
+        if b.get("z"):
+            bounds += f"   z {b['z'][0]:,.2f} .. {b['z'][1]:,.2f}"
     rows = [("bounds", bounds)]
     crs = f["crs"]
     if crs["name"]:

@@ -251,9 +251,17 @@ def triangulate_stage(stage: Stage, state: RunState) -> str:
 
     cloud = state.points
     if len(cloud) < 3:
+        name = Path(cloud.source).name
         if state.counts.get("points_in") == 0:  # not the filters: the file is empty
-            name = Path(cloud.source).name
             raise PipelineError(stage.label, f"{name} holds no points; a TIN needs at least 3")
+        cells = state.counts.get("points_in", 0)
+        nodata = cloud.stats.removed.get("nodata cells", 0) if cloud.stats else 0
+        if nodata and cells - nodata < 3:  # a raster of (nearly) nothing but nodata
+            raise PipelineError(
+                stage.label,
+                f"{name}: {cells - nodata:,} of its {cells:,} cells hold data, the others "
+                "are nodata; a TIN needs at least 3 (is the nodata value right?)",
+            )
         raise PipelineError(
             stage.label,
             f"only {len(cloud)} point(s) left after reading and "
