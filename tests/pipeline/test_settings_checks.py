@@ -11,9 +11,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pyproj
 import pytest
 import rasterio
-from _lidar import lidar_files, reference
+from _lidar import lidar_files, reference, write_las
 
 _REPO = Path(__file__).resolve().parents[2]
 
@@ -431,3 +432,39 @@ def test_auto_max_edge_does_not_count_duplicates(tmp_path, capsys, monkeypatch):
         assert code == 0, err
         with rasterio.open(tmp_path / "x.tif") as src:
             np.testing.assert_array_equal(src.read(1), want)
+
+
+# ---------------------------------------------------------------------------- wrong CRS
+@pytest.mark.parametrize("tiled", [False, True], ids=["one-file", "tiled"])
+def test_a_geographic_crs_on_projected_coordinates_is_rc_2_before_reading(
+    project, capsys, monkeypatch, tiled
+):
+    """`--crs EPSG:4326` on UTM metres (a latitude of 4,100,000 degrees) wrote a GeoTIFF
+    in EPSG:4326 with its corner at 500,000 degrees east, after one warning."""
+    folder, files = project
+    before = set(os.listdir(folder))
+    no_points_read(monkeypatch)
+    inputs = files if tiled else files[:1]
+    code, _, err = cli(capsys, "dem", *inputs, "x.tif", "-r", "1", "--crs", "EPSG:4326")
+    assert code == 2, err
+    line = only_error(err)
+    assert line.startswith(f"error: tin dem: --crs: {files[0]}: x 500,000.00 .. "), line
+    assert "cannot be degrees of WGS 84" in line
+    assert left(folder, before) == set()
+
+
+def test_a_file_whose_own_crs_is_geographic_but_not_its_coordinates(tmp_path, capsys):
+    """The same mistake in the file's header (a pipeline, no crs option): the message
+    names the file and says to assign the right CRS; real degrees are accepted."""
+    xyz = np.array(
+        [[500_000.0, 4_100_000.0, 1.0], [500_010, 4_100_000, 2], [500_000, 4_100_010, 3]]
+    )
+    wrong = write_las(tmp_path / "wrong.las", xyz, crs=pyproj.CRS.from_epsg(4326))
+    lonlat = xyz[:, :2] / [1e4, 1e5] - [173.0, 0.0]  # about 123 W, 41 N
+    right = write_las(tmp_path / "lonlat.las", np.column_stack([lonlat, xyz[:, 2]]), scale=1e-7)
+    code, _, err = cli(capsys, "contours", wrong, tmp_path / "c.geojson", "--interval", "1")
+    assert code == 2
+    assert f"INPUT: {wrong}: x 500,000.00 .. 500,010.00, y 4,100,000.00 .. " in only_error(err)
+    assert "the file's CRS is wrong; assign the right one with crs (--crs)" in err
+    code, out, err = cli(capsys, "contours", right, tmp_path / "c.geojson", "-i", "1", "--dry-run")
+    assert code == 0, err

@@ -168,10 +168,71 @@ def preflight(pipeline: Pipeline) -> Preflight:
     if pipeline.tiled:
         _check_scheduler(checks, pipeline)
         work_ok = _check_work_folder(checks, pipeline)
+    _check_degrees(checks, pipeline)
     _check_space(checks, pipeline, work_ok=work_ok)
     if checks.problems:
         raise ConfigError(checks.problems)
     return checks.report
+
+
+def _check_degrees(checks: _Checks, pipeline: Pipeline) -> None:
+    """A geographic CRS (given with ``crs`` or in the file) on coordinates that cannot be
+    degrees, such as a projected survey given ``crs = "EPSG:4326"``: a latitude beyond
+    ±90 or a longitude beyond ±360. From the headers; the first such file is named."""
+    reader = next((s for s in pipeline.stages if s.category == "read"), None)
+    if reader is None or reader.type not in ("read.las", "read.raster"):
+        return
+    try:
+        with warnings.catch_warnings():  # the run itself says what the headers lack
+            warnings.simplefilter("ignore")
+            boxes = _header_boxes(reader)
+    except (ReadError, OSError, ValueError):
+        return  # the run reports an unreadable input as it always has
+    for path, crs, (left, bottom, right, top) in boxes:
+        horizontal = crs
+        if crs is not None and crs.is_compound:
+            horizontal = next((c for c in crs.sub_crs_list if not c.is_vertical), crs)
+        if horizontal is None or not horizontal.is_geographic:
+            continue
+        if -360.0 <= left <= right <= 360.0 and -90.0 <= bottom <= top <= 90.0:
+            continue
+        given = reader.options.get("crs") is not None
+        checks.add(
+            reader.label,
+            "crs" if given else "path",
+            f"{path}: x {left:,.2f} .. {right:,.2f}, y {bottom:,.2f} .. {top:,.2f} cannot be "
+            f"degrees of {crs.name} (latitudes lie within ±90, longitudes within ±360): "
+            + (
+                "give the points' own CRS"
+                if given
+                else "the file's CRS is wrong; assign the right one with crs (--crs)"
+            ),
+        )
+        return
+
+
+def _header_boxes(reader: Stage) -> list[tuple[Path, Any, tuple[float, float, float, float]]]:
+    """``(file, CRS, (left, bottom, right, top))`` of each input of ``reader`` with points,
+    from the headers, with the CRS the ``crs`` option assigns."""
+    from tin.crs import as_crs
+
+    if reader.type == "read.las":
+        from tin.io.sources import expand_inputs, survey
+
+        infos = survey(expand_inputs(reader.options["path"]), crs=reader.options.get("crs"))
+        return [
+            (i.path, i.crs, (i.bounds[0], i.bounds[1], i.bounds[3], i.bounds[4]))
+            for i in infos
+            if i.point_count > 0
+        ]
+    import rasterio
+
+    path = reader.options["path"]
+    with rasterio.open(path) as src:
+        given = reader.options.get("crs")
+        crs = as_crs(given) if given is not None else as_crs(src.crs.to_wkt()) if src.crs else None
+        b = src.bounds
+        return [(Path(path), crs, (b.left, b.bottom, b.right, b.top))]
 
 
 def check_raster_space(
