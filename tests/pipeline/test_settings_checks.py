@@ -468,3 +468,20 @@ def test_a_file_whose_own_crs_is_geographic_but_not_its_coordinates(tmp_path, ca
     assert "the file's CRS is wrong; assign the right one with crs (--crs)" in err
     code, out, err = cli(capsys, "contours", right, tmp_path / "c.geojson", "-i", "1", "--dry-run")
     assert code == 0, err
+
+
+def test_bounds_that_miss_the_points_are_warned(project, capsys):
+    """`--bounds` in the wrong units or of another survey: rc 0 and a GeoTIFF of nodata
+    only, without a word; now one warning naming --bounds and the points' box."""
+    folder, files = project
+    code, _, err = cli(capsys, "dem", files[0], "far.tif", "-r", "1", "--bounds", 0, 0, 10, 10)
+    assert code == 0, err
+    warned = [line for line in err.splitlines() if line.startswith("warning:")]
+    head = "warning: tin dem: --bounds: [0.00, 0.00, 10.00, 10.00] do not overlap the points"
+    assert len(warned) == 1 and warned[0].startswith(f"{head} (x 500,000"), err
+    assert warned[0].endswith("every cell will be nodata")
+    with rasterio.open(folder / "far.tif") as src:
+        assert np.isnan(src.read(1)).all()
+    box = [500_010, 4_100_010, 500_020, 4_100_020]  # inside: no warning
+    code, _, err = cli(capsys, "dem", files[0], "near.tif", "-r", "1", "--bounds", *box, "-q")
+    assert code == 0 and "warning" not in err, err

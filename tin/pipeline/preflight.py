@@ -358,6 +358,7 @@ def _check_space(checks: _Checks, pipeline: Pipeline, *, work_ok: bool = True) -
     extent = _input_extent(pipeline)
     estimates: dict[int, RasterEstimate] = {}
     for stage in rasters:
+        _warn_bounds_apart(checks, stage, extent)
         estimate = _estimate_from(stage, extent)
         if estimate is None:
             checks.report.lines.append(
@@ -370,6 +371,25 @@ def _check_space(checks: _Checks, pipeline: Pipeline, *, work_ok: bool = True) -
     needs = _needs(pipeline, estimates, extent, work=work_ok)
     for need in needs:
         _refuse_if_full(checks, need, _free_space(need.where), lines=checks.report.lines)
+
+
+def _warn_bounds_apart(checks: _Checks, stage: Stage, extent: _Extent | None) -> None:
+    """A warning when a raster's ``bounds`` miss the points' box: every cell would be
+    nodata (``--bounds`` in the CRS units of another survey, or in the wrong order)."""
+    bounds = stage.options.get("bounds")
+    if bounds is None or extent is None:
+        return
+    left, bottom, right, top = (float(v) for v in bounds)
+    apart_x = left > extent.right or right < extent.left
+    if not (apart_x or bottom > extent.top or top < extent.bottom):
+        return
+    checks.warn(
+        stage.label,
+        "bounds",
+        f"[{left:,.2f}, {bottom:,.2f}, {right:,.2f}, {top:,.2f}] do not overlap the points "
+        f"(x {extent.left:,.2f} .. {extent.right:,.2f}, y {extent.bottom:,.2f} .. "
+        f"{extent.top:,.2f}): every cell will be nodata",
+    )
 
 
 def _needs(
