@@ -177,3 +177,20 @@ def test_two_inputs_of_one_name_are_refused_before_any_work(tmp_path):
         == f"error: {a2} and {a1} would both be written to {tmp_path / 'out' / 'a.laz'}"
     )
     assert not (tmp_path / "out").exists()
+
+
+def test_an_empty_file_is_named(tmp_path, capsys):
+    """A 0-point LAS: the message said "ground classification needs at least 3 points,
+    got 0" without the file; now it names it, as `tin dem` does (exit 1, no output)."""
+    from tin.cli import main
+
+    empty = tmp_path / "empty.las"
+    laspy.LasData(laspy.LasHeader(point_format=3, version="1.2")).write(empty)
+    out = tmp_path / "out.las"
+    assert main(["ground", str(empty), str(out), "-q"]) == 1
+    err = capsys.readouterr().err
+    assert err.splitlines() == [
+        f"error: {empty}: holds no points; ground classification needs at least 3",
+        "no outputs were written",
+    ]
+    assert not out.exists()

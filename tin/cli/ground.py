@@ -185,6 +185,8 @@ def classify_file(src: Path, dst: Path, params: dict[str, Any], args: argparse.N
         las = laspy.read(src)
     except Exception as exc:  # laspy raises its own errors for damaged files
         raise ReadError(src, f"cannot read as LAS/LAZ: {exc}") from None
+    if len(las.points) == 0:  # name the file, as tin dem does, rather than "got 0"
+        raise ReadError(src, "holds no points; ground classification needs at least 3")
     with warnings.catch_warnings():  # the readers' advice on a CRS does not apply here
         warnings.filterwarnings(
             "ignore", message=".*the header records no CRS", category=TinWarning
