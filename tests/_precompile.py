@@ -5,18 +5,20 @@ one of its tests calls it, and two workers often compile the same kernel at the 
 moment: the suite paid for most compiles twice. ``conftest.py`` runs this script in two
 processes side by side before the workers start, into two cache folders:
 
-* ``main``: ``python -m tin._warmup`` (the set-up's warm-up of the main pipeline) into the
-  session's cache, then a copy of that cache as it is right after the warm-up, which
+* first ``python -m tin._warmup`` (the set-up's warm-up of the main pipeline, which also
+  compiles the predicates and the triangulation every other command needs) into the
+  session's cache, and a copy of that cache as it is right after the warm-up, which
   ``test_warmup_compiles_everything_the_main_pipeline_uses`` checks instead of compiling
   a cache of its own;
-* ``others``: the commands beyond the main pipeline (contours, Voronoi, meshes and
-  simplification, ground, natural/Laplace/IDW, breaklines, a tiled run) on the bundled
-  sample, into a second folder that is then merged into the session's cache.
+* then the commands beyond the main pipeline on the bundled sample, in two halves side
+  by side (``a``: contours, Voronoi, natural/Laplace/IDW/nearest rasters, ground; ``b``:
+  point and grid simplification, breaklines and a boundary, tiled runs), each in a copy
+  of the warm cache that is then merged into the session's cache.
 
 Nothing here is checked: a kernel this misses is compiled by the first test that calls
 it, as before.
 
-Usage: ``python tests/_precompile.py others WORK_DIR`` (``NUMBA_CACHE_DIR`` set by the
+Usage: ``python tests/_precompile.py a|b WORK_DIR`` (``NUMBA_CACHE_DIR`` set by the
 caller).
 """
 
@@ -35,21 +37,25 @@ _REPO = Path(__file__).resolve().parents[1]
 _SAMPLES = _REPO / "data_samples"
 
 
-def _commands(work: Path) -> list[list[str]]:
+def _commands(half: str, work: Path) -> list[list[str]]:
     laz, dem = str(_SAMPLES / "autzen_trim.laz"), str(_SAMPLES / "autzen_dem_10ft.tif")
     lines = str(_SAMPLES / "autzen_breaklines.gpkg")
     boundary = str(_SAMPLES / "autzen_boundary.gpkg")
     q = ["--quiet"]
+    if half == "a":
+        return [
+            ["contours", laz, str(work / "c.gpkg"), "--interval", "5", *q],
+            ["voronoi", laz, str(work / "v.gpkg"), *q],
+            *(
+                ["dem", laz, str(work / f"{m}.tif"), "-r", "10", "--method", m, *q]
+                for m in ("natural", "laplace", "idw", "nearest")
+            ),
+            ["ground", laz, str(work / "g.laz"), *q],
+        ]
+    tiled = ["--tile-size", "500", "--workers", "1"]
     return [
-        ["contours", laz, str(work / "c.gpkg"), "--interval", "5", *q],
-        ["voronoi", laz, str(work / "v.gpkg"), *q],
         ["mesh", laz, str(work / "m.ply"), "--max-error", "1", *q],
         ["mesh", dem, str(work / "g.ply"), "--max-error", "1", *q],
-        ["ground", laz, str(work / "g.laz"), *q],
-        *(
-            ["dem", laz, str(work / f"{m}.tif"), "-r", "10", "--method", m, *q]
-            for m in ("natural", "laplace", "idw", "nearest")
-        ),
         [
             "dem",
             laz,
@@ -62,28 +68,14 @@ def _commands(work: Path) -> list[list[str]]:
             boundary,
             *q,
         ],  # fmt: skip
-        [
-            "dem",
-            laz,
-            str(work / "t.tif"),
-            "-r",
-            "10",
-            "--tile-size",
-            "500",
-            "--workers",
-            "1",
-            *q,
-        ],  # fmt: skip
+        ["dem", laz, str(work / "t.tif"), "-r", "10", *tiled, *q],
         [
             "dem",
             laz,
             str(work / "tb.tif"),
             "-r",
             "10",
-            "--tile-size",
-            "500",
-            "--workers",
-            "1",
+            *tiled,
             "--breaklines",
             lines,
             "--boundary",
@@ -95,10 +87,10 @@ def _commands(work: Path) -> list[list[str]]:
     ]
 
 
-def others(work: Path) -> None:
+def run_half(half: str, work: Path) -> None:
     from tin.cli.main import main
 
-    for argv in _commands(work):
+    for argv in _commands(half, work):
         text = io.StringIO()
         with contextlib.redirect_stdout(text), contextlib.redirect_stderr(text):
             code = main(argv)
@@ -107,6 +99,6 @@ def others(work: Path) -> None:
 
 
 if __name__ == "__main__":
-    if sys.argv[1:2] != ["others"] or len(sys.argv) != 3:
+    if len(sys.argv) != 3 or sys.argv[1] not in ("a", "b"):
         sys.exit(__doc__)
-    others(Path(sys.argv[2]))
+    run_half(sys.argv[1], Path(sys.argv[2]))

@@ -71,32 +71,37 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 
     from _precompile import WARMUP_SNAPSHOT_VAR
 
-    snapshot, others = (cache.with_name(f"{cache.name}-{s}") for s in ("warmup", "others"))
-    for folder in (snapshot, others):
+    snapshot = cache.with_name(f"{cache.name}-warmup")
+    halves = {h: cache.with_name(f"{cache.name}-{h}") for h in ("a", "b")}
+    for folder in (snapshot, *halves.values()):
         shutil.rmtree(folder, ignore_errors=True)
     work = Path(tempfile.mkdtemp(prefix="tin-precompile-"))
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": _REPO}
-    warm_up = subprocess.Popen(  # noqa: S603 - this interpreter, fixed arguments
-        [sys.executable, "-m", "tin._warmup"], env={**os.environ, "NUMBA_CACHE_DIR": str(cache)},
-        **quiet,
-    )  # fmt: skip
-    rest = subprocess.Popen(  # noqa: S603
-        [sys.executable, str(_REPO / "tests" / "_precompile.py"), "others", str(work)],
-        env={**os.environ, "NUMBA_CACHE_DIR": str(others)}, **quiet,
-    )  # fmt: skip
-    try:
-        if warm_up.wait(timeout=900) == 0:
-            shutil.copytree(cache, snapshot)
-            os.environ[WARMUP_SNAPSHOT_VAR] = str(snapshot)
-        rest.wait(timeout=900)
-    except subprocess.TimeoutExpired:
-        for proc in (warm_up, rest):
+    warm_up = [sys.executable, "-m", "tin._warmup"]
+    if subprocess.call(warm_up, env={**os.environ, "NUMBA_CACHE_DIR": str(cache)}, **quiet):
+        return  # the tests will say what is wrong
+    shutil.copytree(cache, snapshot)
+    os.environ[WARMUP_SNAPSHOT_VAR] = str(snapshot)
+    script = str(_REPO / "tests" / "_precompile.py")
+    procs = []
+    for half, folder in halves.items():
+        shutil.copytree(cache, folder)
+        (work / half).mkdir()
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(folder)}
+        procs.append(subprocess.Popen([sys.executable, script, half, str(work / half)], env=env,
+                                      **quiet))  # fmt: skip
+    for proc in procs:
+        try:
+            proc.wait(timeout=900)
+        except subprocess.TimeoutExpired:
             proc.kill()
-    for path in sorted(others.rglob("*")):
-        target = cache / path.relative_to(others)
-        if path.is_file() and not target.exists():  # the main pipeline's own compile wins
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(path, target)
+    for folder in halves.values():
+        for path in sorted(folder.rglob("*")):
+            target = cache / path.relative_to(folder)
+            if path.is_file() and not target.exists():  # the warm-up's own files stay
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(path, target)
+        shutil.rmtree(folder, ignore_errors=True)
     shutil.rmtree(work, ignore_errors=True)
 
 
