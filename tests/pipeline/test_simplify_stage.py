@@ -1,5 +1,5 @@
 """The ``simplify`` stage: up-front validation (key and value in the message), its place
-in the pipeline, the tiled-run refusal, and, through ``tin run`` in a real process with
+in the pipeline, what a tiled run refuses, and, through ``tin run`` in a real process with
 the outputs read back by rasterio and trimesh, which writers see the simplified TIN."""
 
 from __future__ import annotations
@@ -72,22 +72,52 @@ def test_simplify_goes_after_triangulate_and_before_the_writers(tmp_path, sample
     assert any("already simplified by stage 3" in p for p in found), found
 
 
-def test_a_tiled_run_refuses_simplify_up_front(tmp_path, sample_laz):
-    data = {
+def _tiled(laz: Path, simplify: dict, *writers: dict, **tri: object) -> dict:
+    return {
         "pipeline": {"tile_size": 500.0},
         "stages": [
-            {"type": "read.las", "path": str(sample_laz)},
-            {"type": "triangulate"},
-            {"type": "simplify", "max_error": 0.1},
-            {"type": "write.mesh", "path": "mesh/tin_{tile}.ply"},
+            {"type": "read.las", "path": str(laz)},
+            {"type": "triangulate", **tri},
+            {"type": "simplify", **simplify},
+            *writers,
         ],
     }
+
+
+_TILE_MESH = {"type": "write.mesh", "path": "mesh/tin_{tile}.ply"}
+
+
+@pytest.mark.parametrize(
+    ("simplify", "writers", "expected"),
+    [
+        ({"max_error": 0.1, "max_triangles": 100}, [_TILE_MESH],
+         'key "max_triangles": max_triangles is not available in a tiled run (each tile is '
+         "simplified to max_error on its own); give max_error only, or run in memory"),
+        ({"max_vertices": 100}, [_TILE_MESH],
+         'key "max_error": a tiled run simplifies each tile to max_error: give it'),
+        ({"max_error": 0.1, "apply_to": "all"}, [_TILE_MESH],
+         'key "apply_to": "all" is not available in a tiled run (its rasters come from the '
+         'full TIN); use "mesh", or run in memory'),
+        ({"max_error": 0.1}, [{"type": "write.raster", "path": "dem.tif", "resolution": 5.0}],
+         'key "type": a tiled run simplifies its tile meshes: add a write.mesh stage '
+         '(e.g. path = "mesh/tin_{tile}.ply"), or remove simplify'),
+    ],
+)  # fmt: skip
+def test_what_a_tiled_simplify_refuses_up_front(tmp_path, sample_laz, simplify, writers, expected):
+    found = problems(tmp_path, _tiled(sample_laz, simplify, *writers))
+    assert any(p.startswith("p.toml: stage 3 (simplify): ") and p.endswith(expected)
+               for p in found), found  # fmt: skip
+    if "max_vertices" in simplify:  # and the count limit itself
+        assert any('key "max_vertices": max_vertices is not available' in p for p in found)
+
+
+def test_a_tiled_simplify_with_constraints_is_still_refused(tmp_path, sample_laz):
+    """Tile meshes with breaklines, boundaries, holes or lakes are not available yet."""
+    lines = REPO / "data_samples" / "autzen_breaklines.gpkg"
+    data = _tiled(sample_laz, {"max_error": 0.1}, _TILE_MESH, breaklines=str(lines))
     found = problems(tmp_path, data)
-    assert found == [
-        'p.toml: stage 3 (simplify): key "type": simplify is not available in a tiled run '
-        "yet (tile meshes simplified on their own would not join watertight); read one file "
-        "and remove tile_size to use it"
-    ]
+    assert any("tile meshes are not available with breaklines in a tiled run yet" in p
+               for p in found), found  # fmt: skip
 
 
 def test_simplify_after_a_constrained_triangulate_keeps_the_breaklines(tmp_path, sample_dem):

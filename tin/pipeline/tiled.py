@@ -128,7 +128,7 @@ def _stage_quicklooks(
 
 
 def _run_settings(pipeline: Pipeline, read: Stage, first_raster: Stage | None) -> Any:
-    from tin.tiling.run import MeshTarget, TiledRun
+    from tin.tiling.run import TiledRun
 
     s, o = pipeline.settings, read.options
     w: dict[str, Any] = first_raster.options if first_raster else {"resolution": 1.0}
@@ -153,8 +153,41 @@ def _run_settings(pipeline: Pipeline, read: Stage, first_raster: Stage | None) -
         scheduler=s.get("scheduler"),
         on_error=s.get("on_error", "fail"),
         work_dir=None if work_dir is None else pipeline.output_dir / work_dir,
-        mesh=None if mesh is None else MeshTarget(mesh.options["path"], mesh.options["offset"]),
+        mesh=None if mesh is None else _mesh_target(pipeline, mesh),
         constraints=_constraints(tri),
+    )
+
+
+def _mesh_target(pipeline: Pipeline, mesh: Stage) -> Any:
+    """The tile meshes of write.mesh: simplified per tile with the simplify stage's
+    max_error (validation: a tiled simplify has max_error and no count limit)."""
+    from tin.tiling.run import MeshTarget
+
+    simplify = _stage(pipeline, "simplify")
+    error = None if simplify is None else simplify.options["max_error"]
+    return MeshTarget(mesh.options["path"], mesh.options["offset"], error)
+
+
+def _simplify_summary(done: TiledResult, state: RunState) -> str:
+    """The simplify stage's line: the tile meshes' sizes and the certified bound, the
+    largest of the tiles' (each in its PLY header, ``comment tin_max_error``)."""
+    from tin.tiling.run import mesh_error
+
+    worst, worst_key, vertices, triangles, source = 0.0, None, 0, 0, 0
+    for key, path in sorted(done.meshes.items()):
+        note = mesh_error(path)
+        if note is None:
+            continue
+        source += note.source_vertices
+        vertices, triangles = vertices + note.vertices, triangles + note.triangles
+        if worst_key is None or note.max_error > worst:
+            worst, worst_key = note.max_error, key
+    state.max_error = worst
+    state.counts.update(mesh_vertices=vertices, mesh_triangles=triangles)
+    where = f" (tile {worst_key})" if worst_key is not None else ""
+    return (
+        f"{len(done.meshes)} tile meshes: {vertices:,} of {source:,} vertices (the seams' "
+        f"in both tiles), {triangles:,} triangles, max error {worst:.6g}{where}"
     )
 
 
@@ -359,6 +392,7 @@ def _finish(
         "write.raster": done.seconds.get("mosaic", 0.0) / max(len(rasters), 1),
         "write.mesh": 0.0,
         "write.png": 0.0,
+        "simplify": 0.0,  # in the tiles' time
     }
     for stage in pipeline.stages:
         summary = lines.get(stage.type, "")
@@ -370,6 +404,8 @@ def _finish(
             state.outputs.append((stage, stage.options["path"]))
         if stage.type == "write.mesh":
             summary = _stage_meshes(stage, state, done)
+        if stage.type == "simplify":
+            summary = _simplify_summary(done, state)
         if stage.type == "write.png":
             summary = pngs[stage.number]
         result.stages.append(StageResult(stage, seconds[stage.type], summary))

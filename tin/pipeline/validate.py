@@ -496,7 +496,7 @@ def _is_tiled(stages: list[Stage], settings: dict) -> bool:
     return any(s.type == "read.las" and is_multi_input(s.options.get("path")) for s in stages)
 
 
-_TILED_STAGES = ("read.las", "triangulate", "write.raster", "write.mesh", "write.png")
+_TILED_STAGES = ("read.las", "triangulate", "simplify", "write.raster", "write.mesh", "write.png")
 _ONE_GRID = ("resolution", "bounds", "max_edge")  # write.raster options a tiled run shares
 
 
@@ -505,13 +505,7 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
     rasters = [s for s in stages if s.type in ("write.raster", "write.png")]
     for stage in stages:
         if stage.type == "simplify":
-            out.add(
-                stage.label,
-                "type",
-                "simplify is not available in a tiled run yet (tile meshes simplified on "
-                "their own would not join watertight); read one file and remove tile_size "
-                "to use it",
-            )
+            _check_tiled_simplify(stage, stages, out)
         elif stage.type not in _TILED_STAGES:
             out.add(
                 stage.label,
@@ -564,6 +558,39 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                     f"{rasters[0].label} ({stage.options.get(key)!r} vs "
                     f"{rasters[0].options.get(key)!r})",
                 )
+
+
+def _check_tiled_simplify(stage: Stage, stages: list[Stage], out: _Collector) -> None:
+    """A tiled run simplifies its tile meshes, each to ``max_error`` (seams shared by the
+    neighbours, :mod:`tin.tiling.seams`): it needs write.mesh and max_error, and takes
+    neither count limits nor ``apply_to = "all"`` (its rasters come from the full TIN)."""
+    o = stage.options
+    if not any(s.type == "write.mesh" for s in stages):
+        out.add(
+            stage.label,
+            "type",
+            "a tiled run simplifies its tile meshes: add a write.mesh stage "
+            '(e.g. path = "mesh/tin_{tile}.ply"), or remove simplify',
+        )
+    if o.get("max_error") is None and not any(o.get(k) is not None for k in _SIMPLIFY_LIMITS):
+        return  # reported already: simplify needs one of them
+    if o.get("max_error") is None:
+        out.add(stage.label, "max_error", "a tiled run simplifies each tile to max_error: give it")
+    for key in ("max_triangles", "max_vertices"):
+        if o.get(key) is not None:
+            out.add(
+                stage.label,
+                key,
+                f"{key} is not available in a tiled run (each tile is simplified to "
+                "max_error on its own); give max_error only, or run in memory",
+            )
+    if o.get("apply_to") == "all":
+        out.add(
+            stage.label,
+            "apply_to",
+            '"all" is not available in a tiled run (its rasters come from the full TIN); '
+            'use "mesh", or run in memory',
+        )
 
 
 _TILED_ONLY = ("buffer", "workers", "executor", "scheduler", "on_error", "work_dir")

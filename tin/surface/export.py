@@ -198,10 +198,12 @@ def write_ply(
     aspect: np.ndarray,
     crs: pyproj.CRS | None,
     shift: np.ndarray,
+    comments: tuple[str, ...] = (),
 ) -> None:
     """Write a binary PLY (the format of the module notes) of ``vertices`` (n, 3, CRS
     units), CCW ``triangles`` (m, 3) and their ``slope`` and ``aspect`` (degrees), with
-    ``shift`` (3,) subtracted from the coordinates."""
+    ``shift`` (3,) subtracted from the coordinates; ``comments``: more header comment
+    lines (ASCII, one line each)."""
     verts = np.empty(
         len(vertices), dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("elevation", "<f8")]
     )
@@ -223,6 +225,7 @@ def write_ply(
     ]
     if crs is not None:
         header.append(f"comment crs {ascii_wkt(crs)}")
+    header += [f"comment {c}" for c in comments]
     header += [
         f"element vertex {len(verts)}",
         "property double x",

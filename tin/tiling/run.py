@@ -84,6 +84,9 @@ class MeshTarget:
 
     pattern: Path
     offset: Any = "none"
+    # simplified within this vertical error (z units): each tile writes its square's
+    # simplified mesh, joined watertight to its neighbours' (tin.tiling.seams)
+    max_error: float | None = None
 
 
 @dataclass(frozen=True)
@@ -179,8 +182,45 @@ def _save_mesh(job: TileJob, mesh: TileMesh) -> None:
     final = mesh_file(job.out_dir, job.key)
     temp = final.with_name(f".{final.name}.{os.getpid()}.part")
     shift = np.asarray(job.mesh_shift, dtype=np.float64)
-    write_ply(temp, mesh.vertices, mesh.triangles, mesh.slope, mesh.aspect, crs, shift)
+    notes = ()
+    if mesh.max_error is not None:  # the tile's certified bound, read back by mesh_error
+        notes = (f"{_ERROR_NOTE} {mesh.max_error!r} of {mesh.source_vertices}",)
+    write_ply(
+        temp, mesh.vertices, mesh.triangles, mesh.slope, mesh.aspect, crs, shift, comments=notes
+    )
     os.replace(temp, final)
+
+
+_ERROR_NOTE = "tin_max_error"
+
+
+@dataclass(frozen=True)
+class MeshNote:
+    """What a simplified tile mesh's PLY header says: its certified ``max_error`` (z
+    units), the global vertices of its square, and its vertex and triangle counts."""
+
+    max_error: float
+    source_vertices: int
+    vertices: int
+    triangles: int
+
+
+def mesh_error(path: Path) -> MeshNote | None:
+    """The :class:`MeshNote` of a simplified tile mesh, from its PLY header (None if it
+    has no ``comment tin_max_error``)."""
+    error, source, counts = None, 0, {"vertex": 0, "face": 0}
+    with open(path, "rb") as fh:
+        for raw in fh:
+            words = raw.decode("ascii", "replace").split()
+            if words == ["end_header"]:
+                break
+            if len(words) == 5 and words[:2] == ["comment", _ERROR_NOTE]:
+                error, source = float(words[2]), int(words[4])
+            if len(words) == 3 and words[0] == "element" and words[1] in counts:
+                counts[words[1]] = int(words[2])
+    if error is None:
+        return None
+    return MeshNote(error, source, counts["vertex"], counts["face"])
 
 
 def run_tile(job: TileJob) -> TileDone:
@@ -194,7 +234,7 @@ def run_tile(job: TileJob) -> TileDone:
     final = tile_file(job.out_dir, job.key)
     temp = final.with_name(f".{final.name}.{os.getpid()}.part")
     with open(temp, "wb") as fh:
-        np.save(fh, np.stack(out.values))
+        np.save(fh, np.stack(out.values) if out.values else np.zeros((0, *job.window[2:])))
     os.replace(temp, final)
     return TileDone(
         job.key, out.growth_steps, out.buffer, out.most_points, out.core_points,
@@ -307,7 +347,7 @@ def _context(
     return TileContext(
         tiles, frame, bins, hull_x, hull_y, tuple(t.spec for t in targets), max_edge,
         run.duplicate_policy, summary.points, mesh=run.mesh is not None,
-        constraints=constraints,
+        constraints=constraints, mesh_error=None if run.mesh is None else run.mesh.max_error,
     )  # fmt: skip
 
 
@@ -394,9 +434,16 @@ def settings_record(
         "reader": {k: repr(v) for k, v in sorted(run.reader_options.items())},
         "crs": repr(run.crs),
         "bands": [repr(t.spec) for t in targets],
-        "mesh": None if run.mesh is None else repr(run.mesh.offset),
+        "mesh": None if run.mesh is None else _mesh_record(run.mesh),
         "constraints": _constraint_files(run.constraints),
     }
+
+
+def _mesh_record(mesh: MeshTarget) -> Any:
+    """The mesh settings in the manifest (a simplified run's its max_error too)."""
+    if mesh.max_error is None:
+        return repr(mesh.offset)
+    return [repr(mesh.offset), repr(mesh.max_error)]
 
 
 def _constraint_files(constraints: dict[str, Any] | None) -> Any:

@@ -72,18 +72,26 @@ class TileContext:
     certify: bool = True
     mesh: bool = False  # also the tile's share of the global mesh (TileMesh)
     constraints: TileConstraints | None = None
+    # with mesh: simplify it within this vertical error (z units), per tile square with
+    # seams shared by the neighbours (tin.tiling.seams); None: the global triangles
+    mesh_error: float | None = None
 
 
 @dataclass
 class TileMesh:
     """The global triangles whose lowest vertex lies in a tile's core: ``vertices`` (n, 3)
     in CRS units, ``triangles`` (m, 3) CCW indices into them, and per triangle ``slope``
-    and ``aspect`` (degrees), bit-identical to the global TIN's."""
+    and ``aspect`` (degrees), bit-identical to the global TIN's. Simplified
+    (``TileContext.mesh_error``): the tile square's simplified mesh
+    (:func:`tin.tiling.seams.simplified_square`), ``max_error`` its certified bound and
+    ``source_vertices`` the global vertices of its core (each in one tile)."""
 
     vertices: np.ndarray
     triangles: np.ndarray
     slope: np.ndarray
     aspect: np.ndarray
+    max_error: float | None = None
+    source_vertices: int = 0
 
 
 @dataclass
@@ -332,7 +340,11 @@ def _empty_mesh() -> TileMesh:
 def _try_mesh(
     ctx: TileContext, tin: TIN, out: TileOutput, held: Region, holds_all: bool, need: np.ndarray
 ) -> None:
-    """The tile's share of the global mesh, once every star of a core vertex is certified."""
+    """The tile's share of the global mesh, once every star of a core vertex is certified
+    (simplified: once every triangle meeting the closed core square is)."""
+    if ctx.mesh_error is not None:
+        _try_simplified_mesh(ctx, tin, out, held, holds_all, need)
+        return
     in_core = _in_core(ctx, out.window, tin.vertices)
     if not holds_all and ctx.certify:
         hull = (ctx.hull_x, ctx.hull_y)
@@ -344,6 +356,31 @@ def _try_mesh(
     out.mesh = TileMesh(
         tin.vertices[used], renumbered.reshape(faces.shape), tin.slope("degrees")[chosen],
         tin.aspect()[chosen],
+    )  # fmt: skip
+    out.mesh_pending = False
+
+
+def _try_simplified_mesh(
+    ctx: TileContext, tin: TIN, out: TileOutput, held: Region, holds_all: bool, need: np.ndarray
+) -> None:
+    from tin.tiling.seams import simplified_square, square_certified, triangles_meeting
+
+    assert ctx.mesh_error is not None
+    box = ctx.tiles.bounds_of(out.window)
+    mesh = tin.mesh
+    if not holds_all and ctx.certify:
+        used = square_certified(
+            mesh, box, held, frame=ctx.frame, hull=(ctx.hull_x, ctx.hull_y), need=need
+        )
+        if used is None:
+            return
+    else:  # the tile's TIN is the global one
+        used = triangles_meeting(mesh, box)
+    square = simplified_square(mesh, used, box, ctx.mesh_error)
+    in_core = int(np.count_nonzero(_in_core(ctx, out.window, tin.vertices)))
+    out.mesh = TileMesh(
+        square.vertices, square.triangles, square.slope, square.aspect, square.max_error,
+        in_core,
     )  # fmt: skip
     out.mesh_pending = False
 

@@ -1,0 +1,420 @@
+"""Simplified tile meshes that join watertight (a tiled ``write.mesh`` after ``simplify``).
+
+Each tile writes the greedy simplification (:func:`tin.delaunay.greedy.greedy_constrained`)
+of the global TIN *inside its core square*, with the square's four sides as seams whose
+vertices both neighbours decide alike, from the global TIN alone:
+
+* **Certified first.** A tile uses its TIN only when every triangle of it that meets the
+  closed square is certified (:func:`tin.tiling.certify.certified_triangles`: a triangle
+  of the global Delaunay triangulation) and every hull edge of those that meets the
+  square lies on the global hull. They are then exactly the global triangles meeting the
+  closed square (the argument of :func:`tin.tiling.certify.stars_certified`, over the
+  square), so two tiles know the same global triangles along the side they share.
+* **The section of a side.** Along a side (x = c or y = c, between two grid corners) the
+  global surface is piecewise linear; its breakpoints are the vertices on the side and
+  the crossings of the global edges with it. An edge crosses the open side when it
+  straddles the line and the side's ends lie strictly on either side of it (exact
+  predicates); its crossing is computed from its endpoints in a fixed order (the lower
+  across the line first), ``t = (c - u_a) / (u_b - u_a)``, ``s = s_a + t (s_b - s_a)``,
+  ``z = z_a + t (z_b - z_a)``, so both tiles get the same bits. A corner of the grid
+  inside the closed hull is a breakpoint of the sides through it; its z is that of the
+  global vertex there, else of the plane of the global triangle holding it whose sorted
+  vertex coordinates are smallest (evaluated in the run's frame, vertices in
+  lexicographic order): the same in the four tiles around it. A corner outside the hull
+  is not a vertex (a rounded crossing that lands on it is dropped from the seam).
+* **The seam.** Each section is simplified in 1D, deterministically (Douglas-Peucker on
+  the vertical distance: split at the first breakpoint farther than ``max_error`` from the
+  chord, its ends always kept), so the seam is within ``max_error`` of the global surface
+  at every breakpoint, hence along the whole side (both are linear between breakpoints).
+* **The tile.** Its mesh is the greedy insertion of the global vertices strictly inside
+  the square into the Delaunay triangulation of the four seams' vertices and the corners
+  of the convex hull of all of them (the global hull's corners inside the square): its
+  domain is the square clipped to the global hull, and its edges along a side are the
+  seam's consecutive vertices, shared with the neighbour: no T-junction, no gap.
+
+The bound is certified at every vertex of the global TIN in the closed square: those
+inside by the greedy loop, those on a side (and every crossing) by the seam. A tile's
+vertices are global vertices and seam vertices (crossings and corners: new vertices, as
+the constrained vertices of a constrained simplification).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numba import njit
+
+from tin.predicates import orient2d
+from tin.tiling.certify import _on_global_hull, certified_triangles, convex_hull
+
+if TYPE_CHECKING:
+    from tin.mesh.frame import LocalFrame
+    from tin.mesh.lifted import LiftedMesh
+    from tin.raster.raster import BoundingBox
+    from tin.tiling.certify import Region
+
+__all__ = [
+    "Seam",
+    "Side",
+    "SimplifiedSquare",
+    "seam",
+    "simplified_square",
+    "simplify_section",
+    "square_certified",
+    "square_sides",
+    "triangles_meeting",
+]
+
+
+# ---------------------------------------------------------------- exact box tests
+# (The numba kernels carry annotations for mypy only; numba ignores them.)
+@njit(cache=True)
+def _triangles_meet_box(x, y, tri, left, bottom, right, top, out):  # type: ignore[no-untyped-def]
+    """``out[t]``: the closed CCW triangle ``t`` meets the closed box (separating axes:
+    the box's, then each triangle edge with the four corners strictly outside it)."""
+    for t in range(tri.shape[0]):
+        a, b, c = tri[t, 0], tri[t, 1], tri[t, 2]
+        if max(x[a], x[b], x[c]) < left or min(x[a], x[b], x[c]) > right:
+            continue
+        if max(y[a], y[b], y[c]) < bottom or min(y[a], y[b], y[c]) > top:
+            continue
+        apart = False
+        for k in range(3):
+            p, q = tri[t, k], tri[t, (k + 1) % 3]
+            if (
+                orient2d(x[p], y[p], x[q], y[q], left, bottom) < 0.0
+                and orient2d(x[p], y[p], x[q], y[q], right, bottom) < 0.0
+                and orient2d(x[p], y[p], x[q], y[q], right, top) < 0.0
+                and orient2d(x[p], y[p], x[q], y[q], left, top) < 0.0
+            ):
+                apart = True
+                break
+        out[t] = not apart
+
+
+@njit(cache=True)
+def _segment_meets_box(ax, ay, bx, by, left, bottom, right, top):  # type: ignore[no-untyped-def]
+    """Whether the closed segment a-b meets the closed box (exact)."""
+    if max(ax, bx) < left or min(ax, bx) > right or max(ay, by) < bottom or min(ay, by) > top:
+        return False
+    o1 = orient2d(ax, ay, bx, by, left, bottom)
+    o2 = orient2d(ax, ay, bx, by, right, bottom)
+    o3 = orient2d(ax, ay, bx, by, right, top)
+    o4 = orient2d(ax, ay, bx, by, left, top)
+    if o1 > 0.0 and o2 > 0.0 and o3 > 0.0 and o4 > 0.0:
+        return False
+    return not (o1 < 0.0 and o2 < 0.0 and o3 < 0.0 and o4 < 0.0)
+
+
+def _box_outside_hull(box: BoundingBox, frame: LocalFrame, hx: np.ndarray, hy: np.ndarray) -> bool:
+    """Whether the closed box (CRS units) certainly misses the global hull (CCW corners
+    ``hx, hy`` in the local frame): the box, widened by far more than the rounding of
+    going local, lies strictly outside one hull edge or beyond the hull's extent."""
+    s = frame.xy_scale
+    xs = np.array([box.left - frame.origin_x, box.right - frame.origin_x]) * s
+    ys = np.array([box.bottom - frame.origin_y, box.top - frame.origin_y]) * s
+    pad = 1e-9 * (1.0 + float(np.abs(np.concatenate([xs, ys])).max()))
+    left, right, bottom, top = xs[0] - pad, xs[1] + pad, ys[0] - pad, ys[1] + pad
+    if hx.size == 0 or right < hx.min() or left > hx.max() or top < hy.min() or bottom > hy.max():
+        return True
+    m = hx.size
+    for k in range(m):
+        ax, ay, bx, by = hx[k], hy[k], hx[(k + 1) % m], hy[(k + 1) % m]
+        corners = ((left, bottom), (right, bottom), (right, top), (left, top))
+        if all(orient2d(ax, ay, bx, by, px, py) < 0.0 for px, py in corners):
+            return True
+    return False
+
+
+def triangles_meeting(mesh: LiftedMesh, box: BoundingBox) -> np.ndarray:
+    """The triangles of ``mesh`` that meet the closed ``box`` (CRS units; exact)."""
+    tri = np.ascontiguousarray(mesh.triangles)
+    x, y = np.ascontiguousarray(mesh.xy[:, 0]), np.ascontiguousarray(mesh.xy[:, 1])
+    meets = np.zeros(tri.shape[0], dtype=bool)
+    _triangles_meet_box(x, y, tri, box.left, box.bottom, box.right, box.top, meets)
+    return np.flatnonzero(meets)
+
+
+def square_certified(
+    mesh: LiftedMesh,
+    box: BoundingBox,
+    held: Region,
+    *,
+    frame: LocalFrame,
+    hull: tuple[np.ndarray, np.ndarray],
+    need: np.ndarray | None = None,
+) -> np.ndarray | None:
+    """The triangles of the tile's ``mesh`` that meet the closed ``box`` when they are
+    provably all the global triangles that do (see the module notes), else None (``need``
+    gets the bins their circumdisks may meet). No triangle meeting it: an empty array when
+    the box lies outside the global hull, else None (the tile grows)."""
+    tri = np.ascontiguousarray(mesh.triangles)
+    x, y = np.ascontiguousarray(mesh.xy[:, 0]), np.ascontiguousarray(mesh.xy[:, 1])
+    used = triangles_meeting(mesh, box)
+    if used.size == 0:
+        return used if _box_outside_hull(box, frame, hull[0], hull[1]) else None
+    if not certified_triangles(mesh.xy[tri[used]], held, need).all():
+        return None
+    nbr = mesh.neighbors
+    for t, k in zip(*np.nonzero(nbr[used] < 0), strict=True):
+        a, b = tri[used[t], (k + 1) % 3], tri[used[t], (k + 2) % 3]
+        if _segment_meets_box(
+            x[a], y[a], x[b], y[b], box.left, box.bottom, box.right, box.top
+        ) and not _on_global_hull(mesh.local_x, mesh.local_y, a, b, hull[0], hull[1]):
+            return None
+    return used
+
+
+# ---------------------------------------------------------------- sides and sections
+@dataclass(frozen=True)
+class Side:
+    """A side of a tile's square: the line ``x = c`` (``vertical``) or ``y = c``, from
+    ``lo`` to ``hi`` along it (CRS units); the same floats in both tiles beside it."""
+
+    vertical: bool
+    c: float
+    lo: float
+    hi: float
+
+    def point(self, s: float) -> tuple[float, float]:
+        return (self.c, s) if self.vertical else (s, self.c)
+
+
+def square_sides(box: BoundingBox) -> list[Side]:
+    """The four sides of a tile's square (left, right, bottom, top)."""
+    return [
+        Side(True, box.left, box.bottom, box.top),
+        Side(True, box.right, box.bottom, box.top),
+        Side(False, box.bottom, box.left, box.right),
+        Side(False, box.top, box.left, box.right),
+    ]
+
+
+def corner_height(mesh: LiftedMesh, used: np.ndarray, px: float, py: float) -> float | None:
+    """The global surface's z at the grid corner ``(px, py)`` (see the module notes), or
+    None outside the global hull. ``used``: the global triangles meeting the square."""
+    tri = mesh.triangles[used]
+    x, y = mesh.xy[:, 0], mesh.xy[:, 1]
+    holding = []
+    for t in range(tri.shape[0]):
+        a, b, c = (int(v) for v in tri[t])
+        if (
+            orient2d(x[a], y[a], x[b], y[b], px, py) >= 0.0
+            and orient2d(x[b], y[b], x[c], y[c], px, py) >= 0.0
+            and orient2d(x[c], y[c], x[a], y[a], px, py) >= 0.0
+        ):
+            holding.append(sorted((float(x[v]), float(y[v]), v) for v in (a, b, c)))
+    if not holding:
+        return None
+    for corners in holding:
+        for vx, vy, v in corners:
+            if vx == px and vy == py:
+                return float(mesh.z[v])
+    best = min(holding, key=lambda c: [(vx, vy) for vx, vy, _ in c])
+    a, b, d = (v for _, _, v in best)
+    lx, ly, lz = mesh.local_x, mesh.local_y, mesh.local_z
+    ux, uy, uz = lx[b] - lx[a], ly[b] - ly[a], lz[b] - lz[a]
+    wx, wy, wz = lx[d] - lx[a], ly[d] - ly[a], lz[d] - lz[a]
+    det = ux * wy - wx * uy
+    gx, gy = (uz * wy - wz * uy) / det, (wz * ux - uz * wx) / det
+    f = mesh.frame
+    qx, qy = (px - f.origin_x) * f.xy_scale, (py - f.origin_y) * f.xy_scale
+    return float((lz[a] + gx * (qx - lx[a]) + gy * (qy - ly[a])) / f.z_scale)
+
+
+def section(
+    mesh: LiftedMesh, used: np.ndarray, side: Side, z_lo: float | None, z_hi: float | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The global surface along ``side``: ``(s, z)`` of its breakpoints in order along it,
+    one per position (the corners first and last when in the hull: ``z_lo``, ``z_hi``),
+    and ``(s, z)`` of the crossings left out (rounded onto a corner or past it; their
+    distance to the seam still counts). ``used``: the global triangles meeting the
+    square (all those meeting the side)."""
+    tri = mesh.triangles[used].astype(np.int64)
+    x, y, z = mesh.xy[:, 0], mesh.xy[:, 1], mesh.z
+    u, s = (x, y) if side.vertical else (y, x)
+    pairs = np.vstack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    edges = np.unique(np.sort(pairs, axis=1), axis=0)
+    a, b = edges[:, 0], edges[:, 1]
+    swap = (u[a] > u[b]) | ((u[a] == u[b]) & (s[a] > s[b]))
+    a, b = np.where(swap, b, a), np.where(swap, a, b)
+    c = side.c
+    straddle = np.flatnonzero((u[a] < c) & (c < u[b]))
+    lo_pt, hi_pt = side.point(side.lo), side.point(side.hi)
+    cross = []
+    for k in straddle:
+        i, j = a[k], b[k]
+        o_lo = orient2d(x[i], y[i], x[j], y[j], lo_pt[0], lo_pt[1])
+        o_hi = orient2d(x[i], y[i], x[j], y[j], hi_pt[0], hi_pt[1])
+        if o_lo * o_hi < 0.0:  # the edge crosses the open side
+            cross.append(k)
+    ka = a[np.asarray(cross, dtype=np.int64)]
+    kb = b[np.asarray(cross, dtype=np.int64)]
+    t = (c - u[ka]) / (u[kb] - u[ka])
+    sc = s[ka] + t * (s[kb] - s[ka])
+    zc = z[ka] + t * (z[kb] - z[ka])
+    verts = np.unique(tri)
+    on = verts[(u[verts] == c) & (s[verts] > side.lo) & (s[verts] < side.hi)]
+    ss = np.concatenate([sc, s[on]])
+    zz = np.concatenate([zc, z[on]])
+    inner = (ss > side.lo) & (ss < side.hi)
+    order = np.lexsort((zz[inner], ss[inner]))
+    si, zi = ss[inner][order], zz[inner][order]
+    first = np.r_[True, si[1:] != si[:-1]] if si.size else np.zeros(0, dtype=bool)
+    out_s = [si[first]]
+    out_z = [zi[first]]
+    if z_lo is not None:
+        out_s.insert(0, np.array([side.lo]))
+        out_z.insert(0, np.array([z_lo]))
+    if z_hi is not None:
+        out_s.append(np.array([side.hi]))
+        out_z.append(np.array([z_hi]))
+    extra = ~first
+    left_s = np.concatenate([si[extra], np.clip(ss[~inner], side.lo, side.hi)])
+    left_z = np.concatenate([zi[extra], zz[~inner]])
+    return np.concatenate(out_s), np.concatenate(out_z), left_s, left_z
+
+
+def simplify_section(s: np.ndarray, z: np.ndarray, tolerance: float) -> np.ndarray:
+    """(k,) bool: the breakpoints ``(s, z)`` (increasing ``s``) a 1D Douglas-Peucker on
+    the vertical distance keeps: both ends, and then the first breakpoint farthest from
+    the chord of each interval farther than ``tolerance``, until none is."""
+    n = s.size
+    keep = np.zeros(n, dtype=bool)
+    if n == 0:
+        return keep
+    keep[0] = keep[-1] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        e = _chord_errors(s[i : j + 1], z[i : j + 1])
+        k = int(np.argmax(e))
+        if e[k] > tolerance:
+            keep[i + k] = True
+            stack.append((i + k, j))
+            stack.append((i, i + k))
+    return keep
+
+
+def _chord_errors(s: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """|z - chord| at each point of a run whose ends define the chord (0 at the ends)."""
+    w = (s - s[0]) / (s[-1] - s[0])
+    return np.abs(z - (z[0] + w * (z[-1] - z[0])))
+
+
+def seam_error(s: np.ndarray, z: np.ndarray, at: np.ndarray, zs: np.ndarray) -> float:
+    """The largest vertical distance between the points ``(at, zs)`` and the polyline of
+    the kept breakpoints ``(s, z)`` (increasing ``s``), linear between them."""
+    if at.size == 0:
+        return 0.0
+    if s.size == 1:
+        return float(np.abs(zs - z[0]).max())
+    k = np.clip(np.searchsorted(s, at, side="right") - 1, 0, s.size - 2)
+    w = (at - s[k]) / (s[k + 1] - s[k])
+    return float(np.abs(zs - (z[k] + w * (z[k + 1] - z[k]))).max())
+
+
+@dataclass(frozen=True)
+class Seam:
+    """A side's seam: its vertices ``xyz`` (k, 3) in order along it, and the largest
+    vertical distance (z units) of the global surface's breakpoints on it to the seam."""
+
+    xyz: np.ndarray
+    error: float
+
+
+def seam(
+    mesh: LiftedMesh,
+    used: np.ndarray,
+    side: Side,
+    z_lo: float | None,
+    z_hi: float | None,
+    max_error: float,
+) -> Seam:
+    """The simplified section of ``side`` (see the module notes), decided from the global
+    triangles ``used`` alone."""
+    s, z, left_s, left_z = section(mesh, used, side, z_lo, z_hi)
+    zs = mesh.frame.z_scale
+    keep = simplify_section(s, z * zs, max_error * zs)
+    error = seam_error(s[keep], z[keep] * zs, np.concatenate([s, left_s]),
+                       np.concatenate([z, left_z]) * zs) / zs  # fmt: skip
+    pts = [side.point(float(v)) for v in s[keep]]
+    xyz = np.column_stack([np.asarray(pts, dtype=np.float64).reshape(-1, 2), z[keep]])
+    return Seam(xyz, error)
+
+
+# ---------------------------------------------------------------- the tile's mesh
+@dataclass(frozen=True)
+class SimplifiedSquare:
+    """A tile's simplified mesh: ``vertices`` (n, 3) CRS units, CCW ``triangles``, per
+    triangle ``slope`` and ``aspect`` (degrees), and the certified ``max_error`` (z
+    units) at every global vertex of its closed square."""
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    slope: np.ndarray
+    aspect: np.ndarray
+    max_error: float
+
+
+def simplified_square(
+    mesh: LiftedMesh, used: np.ndarray, box: BoundingBox, max_error: float
+) -> SimplifiedSquare:
+    """The simplified mesh of the global TIN in the closed ``box`` (see the module
+    notes); ``mesh`` a tile TIN's mesh in the run's frame, ``used`` its triangles meeting
+    the box, all certified global ones (:func:`square_certified`)."""
+    from tin.delaunay import triangulate
+    from tin.delaunay.greedy import greedy_constrained
+    from tin.errors import DegenerateInputError
+    from tin.surface.model import TIN
+
+    frame = mesh.frame
+    sides = square_sides(box)
+    cz = {
+        (px, py): corner_height(mesh, used, px, py)
+        for px in (box.left, box.right)
+        for py in (box.bottom, box.top)
+    }
+    seams = [
+        seam(mesh, used, side, cz[side.point(side.lo)], cz[side.point(side.hi)], max_error)
+        for side in sides
+    ]
+    x, y = mesh.xy[:, 0], mesh.xy[:, 1]
+    verts = np.unique(mesh.triangles[used])
+    inside = verts[(x[verts] > box.left) & (x[verts] < box.right)
+                   & (y[verts] > box.bottom) & (y[verts] < box.top)]  # fmt: skip
+    border = np.unique(np.vstack([sm.xyz for sm in seams]), axis=0)
+    if border.shape[0] and np.unique(border[:, :2], axis=0).shape[0] != border.shape[0]:
+        raise RuntimeError("internal error: two seams give one corner two heights")
+    xyz = np.vstack([border, np.column_stack([mesh.xy[inside], mesh.z[inside]])])
+    error = max([0.0, *(sm.error for sm in seams)])
+    empty = SimplifiedSquare(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0),
+                             np.zeros(0), error)  # fmt: skip
+    if xyz.shape[0] < 3:
+        return empty
+    xy = np.ascontiguousarray(xyz[:, :2])
+    corners = convex_hull(xy[:, 0], xy[:, 1])
+    if corners.size < 3:
+        return empty
+    seeds = np.unique(np.concatenate([np.arange(border.shape[0]), corners]))
+    try:
+        seed = triangulate(xy[seeds])
+    except DegenerateInputError:
+        return empty
+    s = frame.xy_scale
+    local = (
+        (xy[:, 0] - frame.origin_x) * s,
+        (xy[:, 1] - frame.origin_y) * s,
+        xyz[:, 2] * frame.z_scale,
+    )
+    result = greedy_constrained(xy, local, seed, seeds, max_error * frame.z_scale)
+    tin = TIN(result.triangulation, xyz[result.kept, 2], frame=frame)
+    error = max(error, result.error / frame.z_scale)
+    return SimplifiedSquare(
+        tin.vertices, np.asarray(tin.triangles, dtype=np.int64),
+        tin.slope("degrees"), tin.aspect(), error,
+    )  # fmt: skip
