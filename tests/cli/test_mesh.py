@@ -185,7 +185,26 @@ def test_bad_output_suffix_and_tiled_input_exit_2(tmp_path, sample_laz):
     folder = tmp_path / "tiles"
     folder.mkdir()
     (folder / "a.laz").symlink_to(sample_laz)
-    done = tin_cli("mesh", folder, tmp_path / "m.ply", "--max-error", 0.1, cwd=tmp_path)
+    out = tmp_path / "tin_{tile}.ply"
+    done = tin_cli("mesh", folder, out, "--max-error", 0.1, "--max-triangles", 500, cwd=tmp_path)
     assert done.returncode == 2
-    assert "simplify is not available in a tiled run yet" in done.stderr
+    assert "--max-triangles" in done.stderr and "not available in a tiled run" in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tiles"]
+
+
+def test_a_tiled_mesh_is_simplified_per_tile(tmp_path):
+    """Several files: one simplified PLY per tile (the seams and the bound are checked in
+    tests/tiling/test_tiled_simplify.py); the closing line gives the certified bound."""
+    from _lidar import lidar_files
+
+    folder = tmp_path / "tiles"
+    folder.mkdir()
+    lidar_files(folder, np.random.default_rng(3), nx=2, ny=1, side=30.0, n=400)
+    done = tin_cli("mesh", folder, tmp_path / "m" / "tin_{tile}.ply", "--max-error", 0.2,
+                   cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    meshes = [trimesh.load(p, process=False) for p in (tmp_path / "m").glob("tin_*.ply")]
+    assert meshes and all(len(m.faces) > 0 for m in meshes)
+    error = reported_error(done.stdout)
+    assert 0.0 < error <= 0.2
+    assert sum(len(m.vertices) for m in meshes) < 400

@@ -217,3 +217,22 @@ def test_tile_vertices_are_global_vertices_or_on_the_tile_sides(files, run):
         assert side[new].all(), key
         added += int(new.sum())
     assert added > 0
+
+
+def test_a_tiled_run_writes_tile_meshes_without_a_raster(files, tmp_path):
+    """Regression: a tiled run of write.mesh alone (no write.raster, no simplify) failed
+    on stacking zero bands; its tiles hold each global triangle once."""
+    from tin.pipeline import load_pipeline, run_pipeline
+
+    run_pipeline(load_pipeline(write_pipeline(tmp_path, files, simplify=False)))
+    ref = global_tin(files)
+    got = []
+    for path in sorted((tmp_path / "mesh").glob("tin_*.ply")):
+        mesh = trimesh.load(path, process=False)
+        got += _canonical(np.asarray(mesh.vertices)[np.asarray(mesh.faces)])
+    assert sorted(got) == _canonical(ref.vertices[ref.triangles])
+
+
+def _canonical(triangles: np.ndarray) -> list[tuple]:
+    """Triangles (m, 3, 3) as sorted tuples of their sorted corners."""
+    return sorted(tuple(sorted(map(tuple, t.tolist()))) for t in triangles)

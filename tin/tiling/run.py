@@ -182,7 +182,7 @@ def _save_mesh(job: TileJob, mesh: TileMesh) -> None:
     final = mesh_file(job.out_dir, job.key)
     temp = final.with_name(f".{final.name}.{os.getpid()}.part")
     shift = np.asarray(job.mesh_shift, dtype=np.float64)
-    notes = ()
+    notes: tuple[str, ...] = ()
     if mesh.max_error is not None:  # the tile's certified bound, read back by mesh_error
         notes = (f"{_ERROR_NOTE} {mesh.max_error!r} of {mesh.source_vertices}",)
     write_ply(

@@ -197,6 +197,10 @@ def corner_height(mesh: LiftedMesh, used: np.ndarray, px: float, py: float) -> f
     None outside the global hull. ``used``: the global triangles meeting the square."""
     tri = mesh.triangles[used]
     x, y = mesh.xy[:, 0], mesh.xy[:, 1]
+    tx, ty = x[tri], y[tri]
+    near = (tx.min(axis=1) <= px) & (tx.max(axis=1) >= px)
+    near &= (ty.min(axis=1) <= py) & (ty.max(axis=1) >= py)
+    tri = tri[near]  # those whose box holds the corner: a few
     holding = []
     for t in range(tri.shape[0]):
         a, b, c = (int(v) for v in tri[t])
