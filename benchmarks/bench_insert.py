@@ -29,6 +29,8 @@ all see byte-identical points in one run on one machine. A tin worker
    single inserts again,
 
 and repeats 2-5 ``--repeats`` times, keeping the best (the machine may be shared). The
+single-call rows give wall and CPU time (``time.process_time``) per call: on a loaded
+machine the wall time is mostly waiting for a core, the CPU time is the work. The
 inserted points lie strictly inside the square [1, 999]^2, below the highest base point,
 so no insert takes the rebuild path (a point above p0).
 
@@ -79,16 +81,20 @@ def _local_points(n: int, seed: int, y_max: float) -> np.ndarray:
     return xy
 
 
-def _loop(fn, rows: list, max_seconds: float) -> tuple[float, int]:
-    """Mean seconds per ``fn(row)`` over ``rows``, stopping after ``max_seconds``."""
+def _loop(fn, rows: list, max_seconds: float) -> tuple[float, int, float]:
+    """Mean wall seconds per ``fn(row)`` over ``rows`` (stopping after ``max_seconds``),
+    the calls done, and the mean CPU seconds of this process per call (on a loaded
+    machine the wall time is mostly waiting for a core)."""
     done = 0
+    c0 = time.process_time()
     t0 = time.perf_counter()
     for row in rows:
         fn(row)
         done += 1
         if done % 8 == 0 and time.perf_counter() - t0 > max_seconds:
             break
-    return (time.perf_counter() - t0) / done, done
+    wall = time.perf_counter() - t0
+    return wall / done, done, (time.process_time() - c0) / done
 
 
 def _segments(base: np.ndarray) -> np.ndarray:
@@ -98,11 +104,17 @@ def _segments(base: np.ndarray) -> np.ndarray:
     return rows.astype(np.int64)
 
 
-def _best(store: dict, key: str, value: float, count: int | None = None) -> None:
+def _best(
+    store: dict, key: str, value: float, count: int | None = None, cpu: float | None = None
+) -> None:
     if value < store.get(key, np.inf):
         store[key] = value
         if count is not None:
             store[key + "_count"] = count
+        if cpu is not None:
+            store[key + "_cpu"] = cpu
+    if cpu is not None:  # the least CPU of the repeats, whichever had the least wall
+        store[key + "_cpu_best"] = min(cpu, store.get(key + "_cpu_best", np.inf))
 
 
 def worker(args: argparse.Namespace) -> dict:
@@ -132,14 +144,14 @@ def worker(args: argparse.Namespace) -> dict:
         t0 = time.perf_counter()
         tri.insert(first)
         _best(r, "first_ms", (time.perf_counter() - t0) * 1e3)
-        per, done = _loop(tri.insert, singles, args.max_seconds)
-        _best(r, "random_us", per * 1e6, done)
-        per, done = _loop(tri.insert, local, args.max_seconds)
-        _best(r, "local_us", per * 1e6, done)
+        per, done, cpu = _loop(tri.insert, singles, args.max_seconds)
+        _best(r, "random_us", per * 1e6, done, cpu * 1e6)
+        per, done, cpu = _loop(tri.insert, local, args.max_seconds)
+        _best(r, "local_us", per * 1e6, done, cpu * 1e6)
         assert tri.n_points == base.shape[0] + 1 + r["random_us_count"] + r["local_us_count"]
         tri.neighbors  # noqa: B018 - made once, then kept up to date: not timed below
-        per, done = _loop(lambda q, tri=tri: tri.locate(q[0], q[1]), list(queries), 10.0)
-        _best(r, "locate_one_us", per * 1e6, done)
+        per, done, cpu = _loop(lambda q, tri=tri: tri.locate(q[0], q[1]), list(queries), 10.0)
+        _best(r, "locate_one_us", per * 1e6, done, cpu * 1e6)
         t0 = time.perf_counter()
         tri.locate(queries[:, 0], queries[:, 1])
         _best(r, "locate_batch_us", (time.perf_counter() - t0) / queries.shape[0] * 1e6)
@@ -149,8 +161,8 @@ def worker(args: argparse.Namespace) -> dict:
         _best(r, "batch_us", (time.perf_counter() - t0) / batch.shape[0] * 1e6)
     tri = tin.triangulate(base, segments=segments)
     tri.insert(first)
-    per, done = _loop(tri.insert, singles, args.max_seconds)
-    r["constrained_us"], r["constrained_us_count"] = per * 1e6, done
+    per, done, cpu = _loop(tri.insert, singles, args.max_seconds)
+    _best(r, "constrained_us", per * 1e6, done, cpu * 1e6)
     return r
 
 
@@ -173,12 +185,12 @@ def startin_worker(args: argparse.Namespace) -> dict:
         dt = startinpy.DT()
         dt.jump_and_walk = jump
         dt.insert(xyz)
-        per, done = _loop(dt.insert_one_pt, singles, args.max_seconds)
-        r[f"{key}_random_us"], r[f"{key}_random_us_count"] = per * 1e6, done
-        per, done = _loop(dt.insert_one_pt, local, args.max_seconds)
-        r[f"{key}_local_us"], r[f"{key}_local_us_count"] = per * 1e6, done
-        per, done = _loop(dt.locate, queries, args.max_seconds)
-        r[f"{key}_locate_one_us"], r[f"{key}_locate_one_us_count"] = per * 1e6, done
+        per, done, cpu = _loop(dt.insert_one_pt, singles, args.max_seconds)
+        _best(r, f"{key}_random_us", per * 1e6, done, cpu * 1e6)
+        per, done, cpu = _loop(dt.insert_one_pt, local, args.max_seconds)
+        _best(r, f"{key}_local_us", per * 1e6, done, cpu * 1e6)
+        per, done, cpu = _loop(dt.locate, queries, args.max_seconds)
+        _best(r, f"{key}_locate_one_us", per * 1e6, done, cpu * 1e6)
     return r
 
 
@@ -197,7 +209,12 @@ def _us(r: dict, key: str) -> str:
     if key not in r:
         return "-"
     count = r.get(key + "_count")
-    return f"{r[key]:.1f}" + (f" ({count})" if count is not None else "")
+    cpu = r.get(key + "_cpu")
+    return (
+        f"{r[key]:.1f}"
+        + (f" / {cpu:.1f}" if cpu is not None else "")
+        + (f" ({count})" if count is not None else "")
+    )
 
 
 def report(results: dict[str, dict], peer: dict | None, args: argparse.Namespace) -> str:
@@ -249,8 +266,9 @@ def report(results: dict[str, dict], peer: dict | None, args: argparse.Namespace
         f"# Triangulation.insert and locate at n = {common.format_count(args.n)} (uniform, walk)",
         "",
         common.machine_summary(),
-        f"load average before the run: {args.load}; best of {args.repeats} (tin); "
-        "(count) = calls timed",
+        f"load average before the run: {args.load}, after: {args.load_after}; "
+        f"best of {args.repeats} (tin); "
+        "wall / CPU µs of the run with the least wall time; (count) = calls timed",
         "",
         table,
         "",
@@ -278,7 +296,13 @@ def report(results: dict[str, dict], peer: dict | None, args: argparse.Namespace
     lines.append(
         f"target single insert at a random position <= {TARGET_SINGLE_US:.0f} µs: "
         f"{this['random_us']:.1f} µs = {this['random_us'] / TARGET_SINGLE_US:.2f} x target, "
-        f"{verdict}"
+        f"{verdict} (wall)"
+    )
+    cpu = this["random_us_cpu_best"]
+    verdict = "PASS" if cpu <= TARGET_SINGLE_US else "FAIL"
+    lines.append(
+        f"the same in CPU time (least of the repeats): {cpu:.1f} µs = "
+        f"{cpu / TARGET_SINGLE_US:.2f} x target, {verdict}"
     )
     return "\n".join(lines)
 
@@ -309,6 +333,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.baseline:
         results["baseline"] = _run_worker(args.baseline, args, "--worker")
     peer = None if args.no_startinpy else _run_worker(this_tree, args, "--startin-worker")
+    args.load_after = " ".join(f"{v:.1f}" for v in os.getloadavg())
     text = report(results, peer, args)
     print(text)
     if args.out:

@@ -437,7 +437,10 @@ def can_extend(state: MeshState, new_xy: np.ndarray) -> bool:
         state.top = tuple(state.xy[state.p0].tolist())
     x0, y0 = state.top
     if new_xy.shape[0] <= FEW_ROWS:
-        return not any(y > y0 or (y == y0 and x > x0) for x, y in new_xy.tolist())
+        for x, y in new_xy.tolist():  # a loop, not any() of a generator: half the time
+            if y > y0 or (y == y0 and x > x0):
+                return False
+        return True
     return bool(no_row_above(new_xy, x0, y0))
 
 
