@@ -304,3 +304,39 @@ def test_insert_walk_terminates_on_a_cycling_mesh():
         assert counters[C_FALLBACKS] == 0
         if counters[C_STEPS] == 100:
             assert (t, kind) == (-1, OUTSIDE)
+
+
+def test_dag_descent_with_prefetching_changes_no_decision():
+    """The DAG descent prefetches its children's records (issue 19, item 5): a hint to
+    the CPU that must change nothing. Lemma 2's counters and the triangles of a dag
+    build are the ones recorded from the code before it (main at ab3aa2c), on points in
+    general position and on a cocircular lattice."""
+    rng = np.random.default_rng(19)
+    uniform = rng.uniform(0.0, 100.0, (3000, 2))
+    lattice = np.stack(np.meshgrid(np.arange(30.0), np.arange(30.0)), -1).reshape(-1, 2)
+    for pts, created, flips in ((uniform, 26932, 8967), (lattice, 7146, 1938)):
+        dag = tin.triangulate(pts, locate="dag", seed=5)
+        stats = dag.stats
+        assert (stats["triangles_created"], stats["flips"]) == (created, flips)
+        assert stats["dag_nodes"] == created
+        walk = tin.triangulate(pts[::-1], locate="walk")  # canonical: the same triangles
+        rows = pts.shape[0] - 1 - np.asarray(walk.triangles)
+        assert triangle_set(dag.triangles) == triangle_set(rows)
+
+
+def test_prefetch_past_the_end_of_an_array_is_harmless():
+    """``prefetch`` is a hint: it reads no value, so an index far past the end (a leaf's
+    child -1, the lines after the last record) neither faults nor changes anything."""
+    from numba import njit
+
+    from tin.delaunay._dag import prefetch
+
+    @njit
+    def touch(a, i):
+        prefetch(a, i)
+        return a.sum()
+
+    a = np.arange(16, dtype=np.int32)
+    for i in (0, 15, 16, 10**6, -8):
+        assert touch(a, i) == 120
+    np.testing.assert_array_equal(a, np.arange(16))

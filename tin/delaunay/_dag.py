@@ -11,6 +11,11 @@ The DAG is the tuple ``dag = (nodes, node_slot, leaf)`` of int32 arrays:
 
 * ``nodes`` - ``NODE_SIZE`` ints per node, one 32-byte record (a descent reads one cache
   line per level), with the fields below (absent ones are -1);
+  the children of a node are made together, so their records are adjacent, and the
+  nodes one insertion makes (its split and its flips, often several levels of one
+  descent) lie in a few cache lines after them: a descent asks for the children's
+  lines and the next :data:`PREFETCH_LINES` (:func:`prefetch`) before its orientation
+  tests, so the memory latency of the next level overlaps the tests of this one;
 * ``node_slot[k]`` - the triangle slot of node k while k is a leaf;
 * ``leaf[t]`` - the leaf node of the live triangle in slot t.
 
@@ -27,8 +32,15 @@ In walk mode the kernel keeps no DAG: the three arrays are empty (:func:`no_dag`
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, cast
+
 import numba as nb
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from tin.delaunay._mesh import _tri
 
@@ -46,6 +58,34 @@ NODE_SIZE = 8
 FIRST_VERTEX_FIELD = SEP_FROM  # fields SEP_FROM.. hold vertex ids (renumbered with points)
 
 DagArrays = tuple[np.ndarray, np.ndarray, np.ndarray]  # (nodes, node_slot, leaf)
+PREFETCH_LINES = 4  # cache lines after a child's record that a descent asks for early
+
+
+def _prefetch_typing(typingctx: Any, arr: Any, idx: Any) -> tuple[Any, Callable[..., Any]] | None:
+    """``prefetch(arr, i)``: ask the CPU to start loading the cache line of ``arr[i]``
+    (LLVM's ``llvm.prefetch``, a read, kept in all cache levels). A hint only: it
+    reads no value and never faults, so an index past the end is harmless."""
+    if not isinstance(arr, types.Array) or not isinstance(idx, types.Integer):
+        return None
+    sig = types.void(arr, types.intp)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(
+            context, builder, aryty, ary, [args[1]], wraparound=False, boundscheck=False
+        )
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+prefetch = cast(Callable[[Any, int], None], intrinsic(_prefetch_typing))
 
 
 def new_dag(n_points: int, slot_capacity: int, root_triangle: np.ndarray) -> DagArrays:

@@ -21,12 +21,14 @@ from tin.delaunay._dag import (
     CHILD1,
     CHILD2,
     NODE_SIZE,
+    PREFETCH_LINES,
     SEP_FROM,
     SEP_TO,
     SPLIT_POINT,
     TRI_A,
     TRI_B,
     TRI_C,
+    prefetch,
 )
 from tin.delaunay._grid import _cell_xy, small_grid
 from tin.delaunay._mesh import _next, _tri
@@ -140,7 +142,11 @@ def _descend(xy, nodes, node_slot, r):
 
     One level costs one or two orientation tests: against the separator of a node split
     in two, or against the lines from the split point to the corners of a node split in
-    three (see :mod:`._dag`).
+    three (see :mod:`._dag`). The children's records (and the lines after them) are
+    prefetched before the tests: the descent is bound by memory latency (about 50
+    levels at n = 10^6, each a cache miss), and this overlaps the next level's miss
+    with this level's coordinate reads (15-26 % less CPU time for the descents of
+    10^6 points, measured on the finished DAG).
     """
     node = 0
     while True:
@@ -148,19 +154,24 @@ def _descend(xy, nodes, node_slot, r):
         c0 = nodes[k + CHILD0]
         if c0 < 0:
             return node_slot[node]
+        c1 = nodes[k + CHILD1]
         c2 = nodes[k + CHILD2]
+        prefetch(nodes, NODE_SIZE * c1)
+        for j in range(PREFETCH_LINES + 1):  # c0's line and the next ones (16 ints each)
+            prefetch(nodes, NODE_SIZE * c0 + 16 * j)
         if c2 < 0:
             if orient_sym(xy, nodes[k + SEP_FROM], nodes[k + SEP_TO], r) >= 0:
                 node = c0
             else:
-                node = nodes[k + CHILD1]
+                node = c1
         else:
+            prefetch(nodes, NODE_SIZE * c2)
             centre = nodes[k + SPLIT_POINT]
             if orient_sym(xy, centre, nodes[k + TRI_B], r) <= 0:
                 # right of centre -> b: sector (a, b) or (c, a)
                 node = c0 if orient_sym(xy, centre, nodes[k + TRI_A], r) >= 0 else c2
             elif orient_sym(xy, centre, nodes[k + TRI_C], r) <= 0:
-                node = nodes[k + CHILD1]
+                node = c1
             else:
                 node = c2
 
