@@ -147,9 +147,8 @@ def _both_scans(z2d: np.ndarray, max_error: float) -> None:
     x = 500000.5 + np.arange(cols, dtype=np.float64)
     y = 4100000.5 + rows - np.arange(rows, dtype=np.float64)
     assert exact_grid_centres(x, y)
-    xy = np.column_stack([np.tile(x, rows), np.repeat(y, cols)])
     z = z2d.ravel()
-    out = [greedy_grid_triangulation(xy, z, cols, max_error, exact=e) for e in (True, False)]
+    out = [greedy_grid_triangulation(x, y, z, max_error, exact=e) for e in (True, False)]
     assert np.array_equal(out[0].order, out[1].order)
     assert out[0].error == out[1].error
     assert np.array_equal(out[0].triangulation.triangles, out[1].triangulation.triangles)
@@ -205,3 +204,35 @@ def test_random_nodata_masks(rows, cols, density, seed, max_error):
     elif t.simplification.stopped_by == "max_error":
         assert err[covered].max() <= max_error + 1e-9
         assert err[covered].max() == pytest.approx(t.max_error, rel=1e-9, abs=1e-12)
+
+
+def _exact_grid_reference(x: np.ndarray, y: np.ndarray) -> bool:
+    """exact_grid_centres in fractions, value by value."""
+    from fractions import Fraction
+
+    if x.size < 2 or y.size < 2:
+        return False
+    fx = [Fraction(float(v)) for v in x]
+    fy = [Fraction(float(v)) for v in y]
+    dx, dy = fx[1] - fx[0], fy[0] - fy[1]
+    if dx <= 0 or dy <= 0:
+        return False
+    return all(v == fx[0] + i * dx for i, v in enumerate(fx)) and all(
+        v == fy[0] - i * dy for i, v in enumerate(fy)
+    )
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    x0=st.sampled_from([0.0, 0.05, -3.25, 500000.5, 1e16, 2.0**-1070]),
+    step=st.sampled_from([1.0, 0.5, 2.0, 0.1, 1 / 3, 30.0, -1.0, 1e-300, 2.0**-60]),
+    nx=st.integers(1, 9),
+    ny=st.integers(1, 9),
+    nudge=st.integers(-1, 8),
+)
+def test_exact_grid_centres_agrees_with_fractions(x0, step, nx, ny, nudge):
+    x = x0 + step * np.arange(nx)
+    y = x0 + 7.0 - step * np.arange(ny)
+    if 0 <= nudge < nx:
+        x[nudge] = np.nextafter(x[nudge], np.inf)  # one ulp off the lattice
+    assert exact_grid_centres(x, y) == _exact_grid_reference(x, y)

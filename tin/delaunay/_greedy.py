@@ -387,14 +387,17 @@ def renumber_corners(V, n_corners, new_id):
 
 
 @nb.njit(cache=True, inline="always")
-def _in_triangle(xy, a, b, d, p):
-    """Point p in the closed CCW triangle (a, b, d): exact, as :func:`._locate._classify`."""
-    px = xy[p, 0]
-    py = xy[p, 1]
+def _in_triangle(xc, yr, ncols, a, b, d, p):
+    """Cell p in the closed CCW triangle of cells (a, b, d), their centres ``(xc[col],
+    yr[row])``: exact, as :func:`._locate._classify`."""
+    ax, ay = xc[a % ncols], yr[a // ncols]
+    bx, by = xc[b % ncols], yr[b // ncols]
+    dx, dy = xc[d % ncols], yr[d // ncols]
+    px, py = xc[p % ncols], yr[p // ncols]
     return (
-        orient2d(xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1], px, py) >= 0.0
-        and orient2d(xy[b, 0], xy[b, 1], xy[d, 0], xy[d, 1], px, py) >= 0.0
-        and orient2d(xy[d, 0], xy[d, 1], xy[a, 0], xy[a, 1], px, py) >= 0.0
+        orient2d(ax, ay, bx, by, px, py) >= 0.0
+        and orient2d(bx, by, dx, dy, px, py) >= 0.0
+        and orient2d(dx, dy, ax, ay, px, py) >= 0.0
     )
 
 
@@ -410,7 +413,7 @@ def _on_line(x0, y0, x1, y1, x2, y2, col, row):
 
 
 @nb.njit(cache=True)
-def _raster_best(xy, z, ncols, a, b, d, nodata):
+def _raster_best(xc, yr, z, ncols, a, b, d, nodata):
     """The cell of triangle (a, b, d) (cell ids row * ncols + col) farthest from its
     plane, that distance, and whether it holds a nodata cell (z NaN, looked for only if
     ``nodata``); (-1, -1.0, hole) if it holds no valid cell but its vertices (a Delaunay
@@ -420,7 +423,7 @@ def _raster_best(xy, z, ncols, a, b, d, nodata):
     The rows it covers are scanned; each row's run of columns comes from the edges in
     cell units, exactly (integer floor division). A cell on the line of an edge in cell
     units (at a run's end, or on a horizontal edge) is settled by the exact test on the
-    cell centres ``xy`` instead, so a cell is scanned exactly when
+    cell centres (``xc`` per column, ``yr`` per row) instead, so a cell is scanned exactly when
     :func:`._locate._classify` puts it in the closed triangle (the centres may be
     rounded, and no longer quite on the line)."""
     ra = a // ncols
@@ -481,11 +484,11 @@ def _raster_best(xy, z, ncols, a, b, d, nodata):
         c1 = hi
         base = row * ncols
         while c0 <= c1 and _on_line(x0, y0, x1, y1, x2, y2, c0, r64):
-            if _in_triangle(xy, a, b, d, base + c0):
+            if _in_triangle(xc, yr, ncols, a, b, d, base + c0):
                 break
             c0 += 1
         while c1 >= c0 and _on_line(x0, y0, x1, y1, x2, y2, c1, r64):
-            if _in_triangle(xy, a, b, d, base + c1):
+            if _in_triangle(xc, yr, ncols, a, b, d, base + c1):
                 break
             c1 -= 1
         if c0 > c1:
@@ -495,7 +498,7 @@ def _raster_best(xy, z, ncols, a, b, d, nodata):
             p = base + col
             if p == a or p == b or p == d:
                 continue
-            if flat and not _in_triangle(xy, a, b, d, p):
+            if flat and not _in_triangle(xc, yr, ncols, a, b, d, p):
                 continue
             zp = z[p]
             if nodata and zp != zp:
@@ -794,43 +797,66 @@ def _scan_scratch(z, ncols, exact):
 
 
 @nb.njit(cache=True)
-def _scan(xy, z, ncols, a, b, d, exact, nodata, blk, zabs, runs, ubs):
+def _scan(xc, yr, z, ncols, a, b, d, exact, nodata, blk, zabs, runs, ubs):
     """The scan of triangle (a, b, d): :func:`_scan_exact` or :func:`_raster_best`.
     Returns (cell, error, hole); a hole triangle that holds a valid cell gets error inf
     (it must be split before anything else)."""
     if exact:
         bp, best, hole = _scan_exact(z, ncols, a, b, d, nodata, blk, zabs, runs, ubs)
     else:
-        bp, best, hole = _raster_best(xy, z, ncols, a, b, d, nodata)
+        bp, best, hole = _raster_best(xc, yr, z, ncols, a, b, d, nodata)
     if hole and bp >= 0:
         best = np.inf
     return bp, best, hole
 
 
 @nb.njit(cache=True)
-def triangles_over_nodata(xy, z, ncols, tri, exact):
-    """(m,) bool: the triangles (rows of cell ids, CCW in xy) that hold a nodata cell
-    centre (z NaN) in their closure."""
+def triangles_over_nodata(xc, yr, z, ncols, tri, exact):
+    """(m,) bool: the triangles (rows of cell ids, CCW; cell centres ``(xc[col],
+    yr[row])``) that hold a nodata cell centre (z NaN) in their closure."""
     out = np.zeros(tri.shape[0], np.bool_)
     blk, zabs, runs, ubs = _scan_scratch(z, ncols, exact)
     for i in range(tri.shape[0]):
         _, _, hole = _scan(
-            xy, z, ncols, tri[i, 0], tri[i, 1], tri[i, 2], exact, True, blk, zabs, runs, ubs
+            xc, yr, z, ncols, tri[i, 0], tri[i, 1], tri[i, 2], exact, True, blk, zabs, runs, ubs
         )
         out[i] = hole
     return out
 
 
 @nb.njit(cache=True)
-def greedy_grid(xy, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag, exact, nodata):
+def _grow_slots(cand, hpos, he, hs, need):
+    """The per-slot arrays of :func:`greedy_grid` with room for ``need`` slots (copies,
+    doubled, if they have less; new entries -1)."""
+    if need <= cand.shape[0]:
+        return cand, hpos, he, hs
+    cap = max(need, 2 * cand.shape[0])
+    c2 = np.full(cap, -1, np.int32)
+    p2 = np.full(cap, -1, np.int32)
+    e2 = np.empty(cap, np.float64)
+    s2 = np.empty(cap, np.int32)
+    for i in range(cand.shape[0]):
+        c2[i] = cand[i]
+        p2[i] = hpos[i]
+        e2[i] = he[i]
+        s2[i] = hs[i]
+    return c2, p2, e2, s2
+
+
+@nb.njit(cache=True)
+def greedy_grid(xc, yr, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag, exact, nodata):
     """:func:`greedy_insert` for the cells of a full grid: cell ids ``row * ncols +
-    col``, ``xy`` their centres (exact predicates run on them; north up, so row grows
-    down), ``z`` (flat, local units) their values. Instead of buckets, each new triangle
-    is scanned over the cells it covers (:func:`_scan`: :func:`_scan_exact` if ``exact``,
-    the centres being an exact affine image of the cell indices, else
+    col``, centres ``(xc[col], yr[row])`` (exact predicates run on them; north up, so
+    row grows down), ``z`` (flat, local units) their values. Instead of buckets, each new
+    triangle is scanned over the cells it covers (:func:`_scan`: :func:`_scan_exact` if
+    ``exact``, the centres being an exact affine image of the cell indices, else
     :func:`_raster_best`). Same results as there. ``corners`` (the corners of the convex
     hull of the valid cells) go in first; ``corners[0]`` must be the lexicographically
-    highest valid cell (p0, already in slot 0).
+    highest valid cell (p0, vertex 0 in slot 0).
+
+    While it runs, the mesh ``V`` numbers its vertices in insertion order (``kept[i]``
+    is vertex i's cell), so the predicates read the centres of the vertices only, from
+    a small array; on return ``V`` holds cell ids, as :func:`greedy_insert`'s.
 
     ``nodata``: z is NaN at some cells. They are never candidates, and a triangle that
     holds one in its closure and also a valid cell that is not its vertex is split first
@@ -838,41 +864,58 @@ def greedy_grid(xy, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag, ex
     triangle over a nodata centre holds no valid cell but its vertices: dropping those
     (:func:`triangles_over_nodata`) leaves every valid cell in a kept triangle, within
     the bound returned."""
-    n = xy.shape[0]
+    status, stop, kept, n_kept, n_slots, n_tri, worst = _greedy_grid(
+        xc, yr, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag, exact, nodata
+    )
+    for i in range(3 * n_slots):
+        if V[i] >= 0:
+            V[i] = kept[V[i]]
+    return status, stop, kept, n_kept, n_slots, n_tri, worst
+
+
+@nb.njit(cache=True)
+def _greedy_grid(xc, yr, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag, exact, nodata):
+    """:func:`greedy_grid` with the mesh in vertex numbers (``kept``, ``vxy``)."""
+    n = z.shape[0]
     blk, zabs, runs, ubs = _scan_scratch(z, ncols, exact)
-    cand = np.full(V.shape[0] // 3, -1, np.int32)
+    cap = 2 * max(4 * corners.shape[0], 1024) + 1
+    cand = np.full(cap, -1, np.int32)
+    hpos = np.full(cap, -1, np.int32)
+    he = np.empty(cap, np.float64)
+    hs = np.empty(cap, np.int32)
     kept = np.empty(min(n, max(4 * corners.shape[0], 1024)), np.int32)
+    vxy = np.empty((kept.shape[0], 2), np.float64)
     counters = np.zeros(4, np.int64)
     stack = np.empty(64, np.int32)
     n_slots = 1
     n_kept = 1
     kept[0] = corners[0]
+    vxy[0, 0] = xc[corners[0] % ncols]
+    vxy[0, 1] = yr[corners[0] // ncols]
     t = 0
     limit = 4 * V.shape[0] + 64
     for i in range(1, corners.shape[0]):
         r = corners[i]
-        t, kind, c = _walk(xy, V, H, t, r, limit, counters)
+        kept[n_kept] = r
+        vxy[n_kept, 0] = xc[r % ncols]
+        vxy[n_kept, 1] = yr[r // ncols]
+        t, kind, c = _walk(vxy, V, H, t, n_kept, limit, counters)
         if kind == OUTSIDE:
             return ERR_LOCATE, r, kept, n_kept, n_slots, 0, 0.0
         if kind == ON_VERTEX:
             continue
-        n_slots, stack, _, _ = _insert_one(xy, V, H, t, kind, c, r, n_slots, stack, dag)
-        kept[n_kept] = r
+        n_slots, stack, _, _ = _insert_one(vxy, V, H, t, kind, c, n_kept, n_slots, stack, dag)
         n_kept += 1
     n_tri = 0
-    n_cap = V.shape[0] // 3
-    he = np.empty(n_cap, np.float64)
-    hs = np.empty(n_cap, np.int32)
-    hpos = np.full(n_cap, -1, np.int32)
     size = 0
     for s in range(n_slots):
         if not _real(V, s):
             continue
         n_tri += 1
-        a = V[3 * s]
-        b = V[3 * s + 1]
-        d = V[3 * s + 2]
-        bp, best, _ = _scan(xy, z, ncols, a, b, d, exact, nodata, blk, zabs, runs, ubs)
+        a = kept[V[3 * s]]
+        b = kept[V[3 * s + 1]]
+        d = kept[V[3 * s + 2]]
+        bp, best, _ = _scan(xc, yr, z, ncols, a, b, d, exact, nodata, blk, zabs, runs, ubs)
         if bp >= 0:
             cand[s] = bp
             size = _heap_set(he, hs, hpos, size, s, best)
@@ -886,7 +929,15 @@ def greedy_grid(xy, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag, ex
             worst = err
             break
         r = cand[s]
-        kind, c = _classify(xy, V, s, r)
+        if n_kept == kept.shape[0]:
+            kept = _grow_int32(kept, n_kept + 1)
+            v2 = np.empty((kept.shape[0], 2), np.float64)
+            v2[:n_kept] = vxy[:n_kept]
+            vxy = v2
+        kept[n_kept] = r
+        vxy[n_kept, 0] = xc[r % ncols]
+        vxy[n_kept, 1] = yr[r // ncols]
+        kind, c = _classify(vxy, V, s, n_kept)
         if kind == OUTSIDE or kind == ON_VERTEX:
             return ERR_LOCATE, r, kept, n_kept, n_slots, n_tri, err
         delta = 2
@@ -900,11 +951,10 @@ def greedy_grid(xy, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag, ex
             stop = STOP_TRIANGLES
             worst = err
             break
-        kept = _grow_int32(kept, n_kept + 1)
-        kept[n_kept] = r
-        n_kept += 1
         n_tri += delta
-        n_slots, stack, _, c0 = _insert_one(xy, V, H, s, kind, c, r, n_slots, stack, dag)
+        n_slots, stack, _, c0 = _insert_one(vxy, V, H, s, kind, c, n_kept, n_slots, stack, dag)
+        n_kept += 1
+        cand, hpos, he, hs = _grow_slots(cand, hpos, he, hs, n_slots)
         k = 0
         c = c0
         while True:
@@ -919,10 +969,10 @@ def greedy_grid(xy, z, ncols, corners, max_err, max_tri, max_vert, V, H, dag, ex
             cand[q] = -1
             bp = -1
             if _real(V, q):
-                a = V[3 * q]
-                b = V[3 * q + 1]
-                d = V[3 * q + 2]
-                bp, best, _ = _scan(xy, z, ncols, a, b, d, exact, nodata, blk, zabs, runs, ubs)
+                a = kept[V[3 * q]]
+                b = kept[V[3 * q + 1]]
+                d = kept[V[3 * q + 2]]
+                bp, best, _ = _scan(xc, yr, z, ncols, a, b, d, exact, nodata, blk, zabs, runs, ubs)
             if bp >= 0:
                 cand[q] = bp
                 size = _heap_set(he, hs, hpos, size, q, best)

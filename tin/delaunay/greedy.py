@@ -10,6 +10,7 @@ kept (in the order of their rows), the error it certifies and why it stopped.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -116,11 +117,12 @@ def greedy_triangulation(
         H,
         no_dag(),
     )
-    return _result(xy, p0, V, H, status, stop, order, n_kept, n_slots, worst)
+    return _result(n, lambda rows: xy[rows], p0, V, H, status, stop, order, n_kept, n_slots, worst)
 
 
 def _result(
-    xy: np.ndarray,
+    n: int,
+    xy_of: Callable[[np.ndarray], np.ndarray],
     p0: int,
     V: np.ndarray,
     H: np.ndarray,
@@ -131,8 +133,8 @@ def _result(
     n_slots: int,
     worst: float,
 ) -> GreedyResult:
-    """The kernel's mesh as a Triangulation of the rows kept (renumbered in row order)."""
-    n = xy.shape[0]
+    """The kernel's mesh as a Triangulation of the rows kept (renumbered in row order);
+    ``n`` rows in all, ``xy_of(rows)`` their points."""
     if status == ERR_LOCATE:
         raise RuntimeError(
             f"internal error: greedy insertion could not place row {stop}; please report this input"
@@ -143,7 +145,7 @@ def _result(
     new_id[kept] = np.arange(kept.size, dtype=np.int32)
     renumber_corners(V, 3 * n_slots, new_id)
     k = kept.size
-    sub_xy = np.ascontiguousarray(xy[kept])
+    sub_xy = np.ascontiguousarray(xy_of(kept), dtype=np.float64)
     state = MeshState(
         sub_xy,
         k,
@@ -189,25 +191,31 @@ def exact_grid_centres(x: np.ndarray, y: np.ndarray) -> bool:
     in rational arithmetic): then the grid kernel decides which cells a triangle holds
     in integers (:func:`._greedy._scan_exact`), with the same answers as the exact
     predicates on the centres."""
-    from fractions import Fraction
-
     if x.size < 2 or y.size < 2:
         return False
-    fx = [Fraction(float(v)) for v in x]
-    fy = [Fraction(float(v)) for v in y]
-    dx = fx[1] - fx[0]
-    dy = fy[0] - fy[1]
-    if dx <= 0 or dy <= 0:
+    return _lattice(x, 1) and _lattice(y, -1)
+
+
+def _lattice(v: np.ndarray, sign: int) -> bool:
+    """True if the floats ``v`` are exactly ``v[0] + sign * i * step``, ``step`` > 0: in
+    integers, each value an integer multiple of the smallest power of two among them
+    (a float is m * 2**e, so the common denominator is the largest one)."""
+    if not np.isfinite(v).all():
         return False
-    return all(v == fx[0] + i * dx for i, v in enumerate(fx)) and all(
-        v == fy[0] - i * dy for i, v in enumerate(fy)
-    )
+    ratios = [float(a).as_integer_ratio() for a in v]
+    den = max(d for _, d in ratios)  # each a power of two: their lcm is the largest
+    nums = [m * (den // d) for m, d in ratios]
+    step = sign * (nums[1] - nums[0])
+    if step <= 0:
+        return False
+    step *= sign
+    return all(b - a == step for a, b in zip(nums, nums[1:], strict=False))
 
 
 def greedy_grid_triangulation(
-    xy: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
     z: np.ndarray,
-    ncols: int,
     max_error: float,
     max_triangles: int | None = None,
     max_vertices: int | None = None,
@@ -216,20 +224,24 @@ def greedy_grid_triangulation(
     exact: bool = False,
 ) -> GreedyResult:
     """:func:`greedy_triangulation` of the cells of a north-up grid of ``ncols`` columns,
-    scanned on the grid (no buckets, no full triangulation): ``xy`` (n, 2) the cell
-    centres in row-major order (row 0 at the top), ``z`` (n,) their values in local
-    units, NaN at nodata cells. Starts from ``corners`` (the corners of the convex hull
-    of the valid cells, the lexicographically highest first; default: the four corner
-    cells of a grid without nodata). ``exact``: the centres are an exact affine image of
-    the cell indices (:func:`exact_grid_centres`), so the scan runs in integers.
+    scanned on the grid (no buckets, no full triangulation): the cell centres are
+    ``(x[col], y[row])`` (row 0 at the top; ``x`` has ``ncols`` values), ``z`` (n,) their
+    values in local units in row-major order, NaN at nodata cells; the rows of the
+    result are the cells' ids ``row * ncols + col``. Starts from ``corners`` (the
+    corners of the convex hull of the valid cells, the lexicographically highest first;
+    default: the four corner cells of a grid without nodata). ``exact``: the centres
+    are an exact affine image of the cell indices (:func:`exact_grid_centres`), so the
+    scan runs in integers.
 
     With nodata, no triangle of the result holds a nodata cell centre in its closure
     when it stops on ``max_error`` (see :func:`._greedy.greedy_grid`); the triangles that
     do are still in it (drop them with :func:`grid_triangles_over_nodata`)."""
-    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    y = np.ascontiguousarray(y, dtype=np.float64)
     z = np.ascontiguousarray(z, dtype=np.float64)
-    n = xy.shape[0]
+    n = z.shape[0]
     _check_size(n, False)
+    ncols = x.shape[0]
     nrows = n // ncols
     if corners is None:
         # the top-right cell is the lexicographically highest (largest y, then x): p0
@@ -237,9 +249,10 @@ def greedy_grid_triangulation(
     corners = np.ascontiguousarray(corners, dtype=np.int32)
     p0 = int(corners[0])
     slots = 2 * (n if max_vertices is None else min(n, max_vertices)) + 1
-    V, H = _fresh_mesh(n, p0, slots)
+    V, H = _fresh_mesh(n, 0, slots)  # vertex 0 (the kernel numbers vertices) is p0
     status, stop, order, n_kept, n_slots, _, worst = greedy_grid(
-        xy,
+        x,
+        y,
         z,
         ncols,
         corners,
@@ -252,20 +265,33 @@ def greedy_grid_triangulation(
         bool(exact),
         bool(np.isnan(z).any()),
     )
-    return _result(xy, p0, V, H, status, stop, order, n_kept, n_slots, worst)
+    return _result(
+        n,
+        lambda cells: np.column_stack([x[cells % ncols], y[cells // ncols]]),
+        p0,
+        V,
+        H,
+        status,
+        stop,
+        order,
+        n_kept,
+        n_slots,
+        worst,
+    )
 
 
 def grid_triangles_over_nodata(
-    xy: np.ndarray, z: np.ndarray, ncols: int, triangles: np.ndarray, exact: bool = False
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, triangles: np.ndarray, exact: bool = False
 ) -> np.ndarray:
     """(m,) bool: which ``triangles`` (rows of cell ids of a grid as in
     :func:`greedy_grid_triangulation`, CCW) hold a nodata cell centre (z NaN) in their
     closure, by the same scan as the grid kernel."""
     return np.asarray(
         triangles_over_nodata(
-            np.ascontiguousarray(xy, dtype=np.float64),
+            np.ascontiguousarray(x, dtype=np.float64),
+            np.ascontiguousarray(y, dtype=np.float64),
             np.ascontiguousarray(z, dtype=np.float64),
-            ncols,
+            x.shape[0],
             np.ascontiguousarray(triangles, dtype=np.int64),
             bool(exact),
         )

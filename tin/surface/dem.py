@@ -61,15 +61,6 @@ def dem_grid(source: str | os.PathLike[str] | Raster, crs: Any = None) -> Raster
     return Raster(data, Affine(g.xres, 0.0, g.left, 0.0, -g.yres, g.top), crs=cloud.crs)
 
 
-def _grid_centres(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """(rows * cols, 2): the centres of every cell in row-major order (x per column, y
-    per row)."""
-    out = np.empty((y.size, x.size, 2), np.float64)
-    out[:, :, 0] = x[None, :]
-    out[:, :, 1] = y[:, None]
-    return out.reshape(-1, 2)
-
-
 def _grid_frame(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> LocalFrame:
     """:func:`local_frame` of every cell centre (x per column, y per row) and ``z``, from
     the four corner centres and the extremes of z (the frame reads only the extremes of
@@ -164,11 +155,10 @@ def dem_triangulation(
         corners = np.roll(corners, -int(np.flatnonzero(corners == p0)[0]))
         n_corners = corners.size
     error, triangles, vertices = check_limits(max_error, max_triangles, max_vertices, n_corners)
-    xy = _grid_centres(x, y)
     result = greedy_grid_triangulation(
-        xy,
-        z * frame.z_scale,
-        cols,
+        x,
+        y,
+        z if frame.z_scale == 1.0 else z * frame.z_scale,
         error * frame.z_scale,
         triangles,
         vertices,
@@ -178,7 +168,7 @@ def dem_triangulation(
     region = None
     if corners is not None:
         cells = result.kept[np.asarray(result.triangulation.triangles)]
-        over = grid_triangles_over_nodata(xy, z, cols, cells, exact)
+        over = grid_triangles_over_nodata(x, y, z, cells, exact)
         if over.any():
             region = ~over
     record = Simplification(result.error / frame.z_scale, error, result.stopped_by, n_valid)
@@ -197,9 +187,7 @@ def full_triangles_over_nodata(grid: Raster, triangulation: Triangulation) -> np
     x, y = grid.cell_centers()
     ids = np.flatnonzero(valid.ravel())
     cells = ids[np.asarray(triangulation.triangles)]
-    over = grid_triangles_over_nodata(
-        _grid_centres(x, y), grid.data.ravel(), grid.shape[1], cells, exact_grid_centres(x, y)
-    )
+    over = grid_triangles_over_nodata(x, y, grid.data.ravel(), cells, exact_grid_centres(x, y))
     return ~over if over.any() else None
 
 
