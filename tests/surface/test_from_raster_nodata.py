@@ -236,3 +236,17 @@ def test_exact_grid_centres_agrees_with_fractions(x0, step, nx, ny, nudge):
     if 0 <= nudge < nx:
         x[nudge] = np.nextafter(x[nudge], np.inf)  # one ulp off the lattice
     assert exact_grid_centres(x, y) == _exact_grid_reference(x, y)
+
+
+def test_raster_nodata_value_and_source_left_alone():
+    grid = _dem(30, 36)
+    nan_data = grid.data.copy()
+    sentinel = np.where(np.isnan(nan_data), -9999.0, nan_data)
+    other = tin.Raster(sentinel.copy(), grid.transform, crs=grid.crs, nodata=-9999.0)
+    a = tin.TIN.from_raster(grid, 0.2)
+    b = tin.TIN.from_raster(other, 0.2)
+    assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.triangles, b.triangles)
+    assert a.max_error == b.max_error
+    # the sources are read, never written (the NaN one is not even copied)
+    assert np.array_equal(grid.data, nan_data, equal_nan=True)
+    assert np.array_equal(other.data, sentinel)

@@ -22,13 +22,40 @@ certified bound.
 
 from __future__ import annotations
 
+import llvmlite.ir as llir
 import numba as nb
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.core.extending import intrinsic
 
 from tin.delaunay._insert import _legalize, _split_edge, _split_triangle
 from tin.delaunay._locate import INSIDE, ON_EDGE, ON_VERTEX, OUTSIDE, _classify, _walk
 from tin.delaunay._mesh import _grow_int32, _next, _prev, _tri
 from tin.predicates import orient2d
+
+
+@intrinsic
+def _prefetch(typingctx, arr, idx):
+    """Hint the CPU to load the cache line of ``arr[idx]`` (``prefetcht0``; no effect on
+    any result: a hint, never a fault)."""
+    sig = types.void(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]], wraparound=False)
+        i8p = llir.IntType(8).as_pointer()
+        i32 = llir.IntType(32)
+        fnty = llir.FunctionType(llir.VoidType(), [i8p, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0i8")
+        # read, high locality, data cache
+        args_ = [builder.bitcast(ptr, i8p), llir.Constant(i32, 0), llir.Constant(i32, 3)]
+        builder.call(fn, [*args_, llir.Constant(i32, 1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
 
 # Why the loop stopped (``stop`` of :func:`greedy_insert`).
 STOP_ERROR = 0  # every point is within max_error (or is a vertex)
@@ -825,6 +852,30 @@ def triangles_over_nodata(xc, yr, z, ncols, tri, exact):
 
 
 @nb.njit(cache=True)
+def _prefetch_cells(z, ncols, a, b, d):
+    """Prefetch the cache lines of the bounding box of triangle (a, b, d) (cell ids) if
+    it is small (under BLOCK_MIN_AREA cells): the scans of a star then wait for memory
+    once, not triangle after triangle, row after row."""
+    ra = a // ncols
+    rb = b // ncols
+    rd = d // ncols
+    ca = a - ra * ncols
+    cb = b - rb * ncols
+    cd = d - rd * ncols
+    rlo = min(ra, rb, rd)
+    rhi = max(ra, rb, rd)
+    clo = min(ca, cb, cd)
+    chi = max(ca, cb, cd)
+    if (rhi - rlo + 1) * (chi - clo + 1) >= BLOCK_MIN_AREA:
+        return
+    for row in range(rlo, rhi + 1):
+        base = row * ncols
+        for col in range(clo, chi + 1, 8):
+            _prefetch(z, base + col)  # type: ignore[call-arg]  # typingctx is numba's
+        _prefetch(z, base + chi)  # type: ignore[call-arg]  # typingctx is numba's
+
+
+@nb.njit(cache=True)
 def _grow_slots(cand, hpos, he, hs, need):
     """The per-slot arrays of :func:`greedy_grid` with room for ``need`` slots (copies,
     doubled, if they have less; new entries -1)."""
@@ -964,6 +1015,10 @@ def _greedy_grid(xc, yr, z, ncols, corners, max_err, max_tri, max_vert, V, H, da
             c = H[_prev(c)]
             if c == c0:
                 break
+        for j in range(k):
+            q = _tri(star_c[j])
+            if _real(V, q):
+                _prefetch_cells(z, ncols, kept[V[3 * q]], kept[V[3 * q + 1]], kept[V[3 * q + 2]])
         for j in range(k):
             q = _tri(star_c[j])
             cand[q] = -1

@@ -42,7 +42,10 @@ def dem_grid(source: str | os.PathLike[str] | Raster, crs: Any = None) -> Raster
     nodata cells made NaN), or a DEM file read with :func:`tin.io.read_raster_points`
     (its checks and errors) and put back on its grid."""
     if isinstance(source, Raster):
-        data = np.where(source.valid, source.data, np.nan)
+        # NaN nodata: the data already is (read only from here on, so not copied)
+        data = source.data
+        if not np.isnan(source.nodata):
+            data = np.where(source.valid, data, np.nan)
         return Raster(data, source.transform, crs=source.crs if crs is None else crs)
     if not isinstance(source, (str, os.PathLike)):
         raise TypeError(f"source must be a DEM path or a tin.Raster, got {type(source).__name__}")
