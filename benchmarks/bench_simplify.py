@@ -8,7 +8,9 @@ Heightmap: a ``side`` x ``side`` grid of 1 m cells of the synthetic terrain of
 ``make_lidar.py`` (regional slope, 9-octave fBm, hills, valleys; in metres), no nodata.
 pydelatin (hmm's greedy insertion, C++) and ``tin.TIN.from_raster(raster, max_error)`` run
 on the same array in the same process, each warmed up on a small grid first (numba
-compiles once); the times are wall-clock of one call each. Ratios are tin / pydelatin.
+compiles once); the times are wall-clock and CPU time (``time.process_time``: on a
+loaded machine the wall time counts the waits for a core, the CPU time does not) of one
+call each. Ratios are tin / pydelatin. ``--points 0`` skips the scattered run.
 
 Scattered: ``points`` uniform random ground points over a square at 4 points/m^2 at UTM
 offsets, z = the same terrain + 3 cm of noise; ``TIN.from_points`` (timed apart) then
@@ -19,6 +21,7 @@ pydelatin takes heightmaps only, so it has no scattered row.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -51,20 +54,21 @@ def run_grid(side: int, errors: list[float]) -> None:
     raster = heightmap(side)
     print(f"heightmap {side} x {side}, z range {np.ptp(raster.data):.1f} m")
     print(
-        "max_error | pydelatin tri | pydelatin s | tin tri | tin s | tri ratio | time ratio"
-        " | tin certified error"
+        "max_error | pydelatin tri | pydelatin s (CPU s) | tin tri | tin s (CPU s) | tri ratio"
+        " | time ratio (CPU) | tin certified error | load"
     )
     for e in errors:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         d = Delatin(raster.data, max_error=e)
-        t_p = time.perf_counter() - t0
+        t_p, c_p = time.perf_counter() - t0, time.process_time() - c0
         n_p = len(d.triangles)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         s = tin.TIN.from_raster(raster, e)
-        t_t = time.perf_counter() - t0
+        t_t, c_t = time.perf_counter() - t0, time.process_time() - c0
         print(
-            f"{e} | {n_p} | {t_p:.2f} | {s.n_triangles} | {t_t:.2f} | "
-            f"{s.n_triangles / n_p:.3f} | {t_t / t_p:.2f} | {s.max_error:.4f}",
+            f"{e} | {n_p} | {t_p:.2f} ({c_p:.2f}) | {s.n_triangles} | {t_t:.2f} ({c_t:.2f}) | "
+            f"{s.n_triangles / n_p:.3f} | {t_t / t_p:.2f} ({c_t / c_p:.2f}) | "
+            f"{s.max_error:.4f} | {os.getloadavg()[0]:.1f}",
             flush=True,
         )
 
@@ -99,7 +103,8 @@ def main() -> None:
     args = ap.parse_args()
     print(time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), flush=True)
     run_grid(args.side, args.errors)
-    run_scattered(int(args.points))
+    if args.points > 0:
+        run_scattered(int(args.points))
 
 
 if __name__ == "__main__":
