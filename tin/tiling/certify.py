@@ -53,10 +53,11 @@ from numba import njit
 
 from tin.mesh.lifted import LiftedMesh
 from tin.mesh.scan import INSIDE, cell_centre, cell_cover, scan_edge
-from tin.predicates import orient2d
+from tin.predicates import incircle, orient2d
 from tin.raster.raster import BoundingBox
 
 __all__ = [
+    "Blockers",
     "certified_cells",
     "certified_triangles",
     "convex_hull",
@@ -281,22 +282,57 @@ def _meets_outside(ux, uy, r, err, bin_box, held):  # type: ignore[no-untyped-de
 
 @njit(cache=True)
 def _disks_clear(  # type: ignore[no-untyped-def]
-    ux, uy, r, eux, euy, er, good, ax, ay, box, x0, y0, size, col0, row0, counts, extra, ok, need
+    ux,
+    uy,
+    r,
+    eux,
+    euy,
+    er,
+    good,
+    tx,
+    ty,
+    box,
+    x0,
+    y0,
+    size,
+    col0,
+    row0,
+    counts,
+    extra,
+    ok,
+    need,
+    seg,
+    sx0,
+    sy0,
+    ssize,
+    start,
+    items,
+    sncols,
+    snrows,
 ):
-    """Per disk (relative to its triangle's first vertex ``ax, ay``): ``ok`` when it
-    misses every point the region does not hold, i.e. the part outside ``box`` of every
-    non-empty bin not in ``extra``; ``need`` flags the bins that it may meet."""
+    """Per disk (relative to its triangle's first vertex ``tx[i, 0], ty[i, 0]``): ``ok``
+    when it misses every point the region does not hold, i.e. the part outside ``box`` of
+    every non-empty bin not in ``extra``, or (with segments ``seg`` and their index, see
+    :class:`Blockers`) when each such part it may meet is hidden from the triangle's
+    inside; ``need`` flags the bins that it may meet and that are not hidden."""
     ncols, nrows = counts.shape
     left, bottom, right, top = box[0], box[1], box[2], box[3]
+    lines = np.empty((_MAX_BLOCKERS, 5))
+    near = np.empty(4)
+    stamp = np.zeros(seg.shape[0], dtype=np.int64)
+    stack = np.empty((4 * _SPLIT_DEPTH + 1, 5))
     for i in range(ux.shape[0]):
         if not good[i]:
             ok[i] = False
             continue
-        cx, cy, reach = ax[i] + ux[i], ay[i] + uy[i], r[i] + eux[i] + euy[i] + er[i]
+        ax, ay = tx[i, 0], ty[i, 0]
+        cx, cy, reach = ax + ux[i], ay + uy[i], r[i] + eux[i] + euy[i] + er[i]
+        err = eux[i] + euy[i] + er[i]
         c0 = max(int(math.floor((cx - reach - x0) / size)) - 1 - col0, 0)
         c1 = min(int(math.floor((cx + reach - x0) / size)) + 1 - col0, ncols - 1)
         r0 = max(int(math.floor((cy - reach - y0) / size)) - 1 - row0, 0)
         r1 = min(int(math.floor((cy + reach - y0) / size)) + 1 - row0, nrows - 1)
+        n_lines = -1  # the blockers of this triangle: found on the first bin they could hide
         for c in range(c0, c1 + 1):
             bl = x0 + (c + col0) * size
             pad = 8 * _U * (abs(bl) + abs(x0) + 2.0 * size)  # rounding of floor((x-x0)/size)
@@ -309,24 +345,407 @@ def _disks_clear(  # type: ignore[no-untyped-def]
                 bb, bt = bb - pady, bb + size + 2 * pady
                 if bl >= left and br <= right and bb >= bottom and bt <= top:
                     continue  # the whole bin is in the box
-                bin_box = (bl - ax[i], bb - ay[i], br - ax[i], bt - ay[i])
-                held = (left - ax[i], bottom - ay[i], right - ax[i], top - ay[i])
-                meets = _meets_outside(ux[i], uy[i], r[i], eux[i] + euy[i] + er[i], bin_box, held)
-                if meets:
-                    ok[i] = False
-                    need[c, rr] = True
+                bin_box = (bl - ax, bb - ay, br - ax, bt - ay)
+                held = (left - ax, bottom - ay, right - ax, top - ay)
+                if not _meets_outside(ux[i], uy[i], r[i], err, bin_box, held):
+                    continue
+                if seg.shape[0] > 0:
+                    if n_lines < 0:
+                        n_lines = _blockers_of(
+                            tx[i], ty[i], ux[i], uy[i], r[i], eux[i], euy[i], er[i], seg, sx0,
+                            sy0, ssize, start, items, sncols, snrows, stamp, i + 1, lines, near,
+                        )  # fmt: skip
+                    # the bin's exact extent: a segment on a bin's side hides all of it
+                    el, er_ = _bin_span(c + col0, x0, size, bl, br)
+                    eb, et = _bin_span(rr + row0, y0, size, bb, bt)
+                    if _outside_hidden(
+                        el, eb, er_, et, box, ax, ay, ux[i], uy[i], r[i], err, lines, n_lines,
+                        near, stack,
+                    ):  # fmt: skip
+                        continue
+                ok[i] = False
+                need[c, rr] = True
+
+
+# ---------------------------------------------------------------- visibility
+@njit(cache=True)
+def _bin_start(k, x0, size):  # type: ignore[no-untyped-def]
+    """The smallest double ``x`` with ``floor((x - x0) / size) >= k`` as the store computes
+    it (that expression only grows with ``x``), or NaN if it is not within 64 ulps of
+    ``x0 + k * size``."""
+    x = x0 + k * size
+    for _ in range(64):
+        if math.floor((x - x0) / size) >= k:
+            below = np.nextafter(x, -np.inf)
+            if math.floor((below - x0) / size) < k:
+                return x
+            x = below
+        else:
+            x = np.nextafter(x, np.inf)
+    return np.nan
+
+
+@njit(cache=True)
+def _bin_span(k, x0, size, lo, hi):  # type: ignore[no-untyped-def]
+    """The closed range of the doubles in bin ``k`` along one axis (the padded ``lo, hi``
+    if it cannot be found)."""
+    a, b = _bin_start(k, x0, size), _bin_start(k + 1, x0, size)
+    if math.isnan(a) or math.isnan(b):
+        return lo, hi
+    return a, np.nextafter(b, -np.inf)
+
+
+_MAX_BLOCKERS = 8  # segments kept per triangle
+_MAX_CANDIDATES = 256  # segments looked at per triangle, nearest cells first
+_SPLIT_DEPTH = 3  # a bin part is split in four up to this many times
+
+
+@dataclass(frozen=True)
+class Blockers:
+    """Segments that block visibility in a constrained Delaunay triangulation (CDT), for
+    :func:`certified_triangles`: ``segments`` (k, 4) rows ``x0, y0, x1, y1`` in input
+    coordinates, each a subset of the union of the global CDT's constrained edges (an
+    input breakline or ring edge is: the CDT splits it, never drops it), with a grid
+    index (``start``, ``items``: the segments near each of ``ncols * nrows`` square cells
+    of side ``size`` from ``(x0, y0)``) that only orders the search (nearest cells first)
+    and bounds its work: a segment it misses is only a segment not used.
+
+    Why a point hidden this way cannot break a triangle ``T`` of a tile's CDT (same
+    segments, a subset of the points): ``T`` is a global triangle when no point visible
+    from its inside lies in its closed circumdisk ``D`` (a CDT's triangles are exactly its
+    constrained Delaunay triangles; ties as in :mod:`tin.tiling.certify`). A segment
+    ``s = uv`` *hides* the part of ``D`` strictly beyond its line when ``T``'s corners
+    are all on the other closed side (exact orientation tests), neither ``u`` nor ``v``
+    lies inside ``D`` (exact in-circle tests) and the foot of ``D``'s centre on the line
+    lies strictly between ``u`` and ``v`` (with a bound on the rounding): the chord the
+    line cuts from ``D`` then lies in ``s``. For ``p`` inside ``T`` (inside ``D``) and
+    ``q`` in ``D`` beyond the line, the open segment ``pq`` lies inside ``D``, so it crosses
+    the line inside the chord, on ``s``: ``q`` is not visible from ``p``. (A constrained
+    edge of ``T`` itself hides everything beyond it; so does a long boundary side beside
+    the long, thin triangles along it.) A tile's point may be anywhere in its bin, so a
+    bin part outside the held region is hidden when it provably misses ``D``, or lies
+    strictly beyond one hiding line, or misses the bounding box of ``D`` and of each
+    cap ``D`` makes on ``T``'s side of a hiding line, or when each of its quarters is
+    hidden (up to :data:`_SPLIT_DEPTH` times). Such bins are not read for ``T``.
+    """
+
+    segments: np.ndarray
+    x0: float
+    y0: float
+    size: float
+    ncols: int
+    nrows: int
+    start: np.ndarray
+    items: np.ndarray
+
+    @classmethod
+    def of(cls, segments: np.ndarray, cells: int = 64) -> Blockers:
+        """The index of ``segments`` (k, 4) on at most ``cells`` by ``cells`` cells;
+        zero-length and non-finite rows are left out."""
+        seg = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
+        keep = np.isfinite(seg).all(axis=1) & ((seg[:, 0] != seg[:, 2]) | (seg[:, 1] != seg[:, 3]))
+        seg = np.ascontiguousarray(seg[keep])
+        if seg.shape[0] == 0:
+            empty = np.zeros(2, dtype=np.int64)
+            return cls(seg, 0.0, 0.0, 1.0, 1, 1, empty, np.zeros(0, dtype=np.int64))
+        xs, ys = seg[:, [0, 2]], seg[:, [1, 3]]
+        x0, y0 = float(xs.min()), float(ys.min())
+        extent = max(float(xs.max()) - x0, float(ys.max()) - y0)
+        size = extent / cells if extent > 0 else 1.0
+        ncols = min(int((float(xs.max()) - x0) / size) + 1, cells + 1)
+        nrows = min(int((float(ys.max()) - y0) / size) + 1, cells + 1)
+        start, items = _index_segments(seg, x0, y0, size, ncols, nrows)
+        return cls(seg, x0, y0, size, ncols, nrows, start, items)
+
+
+@njit(cache=True)
+def _index_segments(seg, x0, y0, size, ncols, nrows):  # type: ignore[no-untyped-def]
+    """The cells each segment passes near (two passes: count, then fill)."""
+    start = np.zeros(ncols * nrows + 1, dtype=np.int64)
+    for step in range(2):
+        if step == 1:
+            for k in range(ncols * nrows):
+                start[k + 1] += start[k]
+            items = np.empty(start[-1], dtype=np.int64)
+            fill = start[:-1].copy()
+        for k in range(seg.shape[0]):
+            px, py, qx, qy = seg[k, 0], seg[k, 1], seg[k, 2], seg[k, 3]
+            dx, dy = qx - px, qy - py
+            length = math.hypot(dx, dy)
+            c0 = min(max(int((min(px, qx) - x0) / size), 0), ncols - 1)
+            c1 = min(max(int((max(px, qx) - x0) / size), 0), ncols - 1)
+            r0 = min(max(int((min(py, qy) - y0) / size), 0), nrows - 1)
+            r1 = min(max(int((max(py, qy) - y0) / size), 0), nrows - 1)
+            for c in range(c0, c1 + 1):
+                for r in range(r0, r1 + 1):
+                    mx, my = x0 + (c + 0.5) * size, y0 + (r + 0.5) * size
+                    if abs(dx * (my - py) - dy * (mx - px)) > 0.75 * size * length:
+                        continue  # the line misses the cell
+                    cell = r * ncols + c
+                    if step == 0:
+                        start[cell + 1] += 1
+                    else:
+                        items[fill[cell]] = k
+                        fill[cell] += 1
+    return start, items
+
+
+@njit(cache=True)
+def _blocker(  # type: ignore[no-untyped-def]
+    tx, ty, ux, uy, r, eux, euy, er, px, py, qx, qy, out, near
+):
+    """Whether segment ``p q`` hides the part of the triangle's disk beyond its line (see
+    :class:`Blockers`); if so ``out`` gets ``(px, py, qx, qy, side)`` (the triangle's side
+    of the line: the sign of ``orient2d(p, q, corner)``) and ``near`` (left, bottom,
+    right, top, relative to the first corner) shrinks to the bounding box of the cap on
+    the triangle's side."""
+    ax, ay = tx[0], ty[0]
+    pu, pv = px - ax, py - ay  # the segment, the centre: relative to the first corner
+    qu, qv = qx - ax, qy - ay
+    du, dv = qx - px, qy - py  # from the inputs: one rounding each
+    scale = abs(pu) + abs(pv) + abs(qu) + abs(qv) + abs(ux) + abs(uy) + r
+    ec = eux + euy + 64 * _U * scale  # on each coordinate of the centre, relative
+    dsum = abs(du) + abs(dv)
+    # the centre's foot strictly between p and q
+    at_p = (ux - pu) * du + (uy - pv) * dv
+    at_q = (qu - ux) * du + (qv - uy) * dv
+    e_dot = ec * (dsum + 64 * _U * scale) + 8 * _U * scale * dsum + 1e-300
+    if not (at_p > e_dot and at_q > e_dot):
+        return False
+    cross = du * (uy - pv) - dv * (ux - pu)  # |d| times the centre's signed distance
+    length = math.hypot(du, dv)
+    dist = abs(cross) / length
+    e_dist = 2.0 * ec + 64 * _U * scale
+    if dist - r > e_dist + er:
+        return False  # the line misses the disk: nothing beyond it to hide
+    # exact: the corners on one closed side, p and q not inside the circle
+    o0 = orient2d(px, py, qx, qy, tx[0], ty[0])
+    o1 = orient2d(px, py, qx, qy, tx[1], ty[1])
+    o2 = orient2d(px, py, qx, qy, tx[2], ty[2])
+    if o0 >= 0.0 and o1 >= 0.0 and o2 >= 0.0:
+        side = 1.0
+    elif o0 <= 0.0 and o1 <= 0.0 and o2 <= 0.0:
+        side = -1.0
+    else:
+        return False
+    turn = orient2d(tx[0], ty[0], tx[1], ty[1], tx[2], ty[2])
+    if turn == 0.0:
+        return False
+    ccw = 1.0 if turn > 0.0 else -1.0
+    if ccw * incircle(tx[0], ty[0], tx[1], ty[1], tx[2], ty[2], px, py) > 0.0:
+        return False
+    if ccw * incircle(tx[0], ty[0], tx[1], ty[1], tx[2], ty[2], qx, qy) > 0.0:
+        return False
+    out[0], out[1], out[2], out[3], out[4] = px, py, qx, qy, side
+    # the cap on the triangle's side: its chord's ends and the circle's extreme points
+    # in that closed half-plane bound it
+    t = at_p / (length * length)
+    fu, fv = pu + t * du, pv + t * dv
+    e_f = ec + 64 * _U * scale
+    r_hi = r + er + 64 * _U * scale
+    low = max(dist - e_dist, 0.0)
+    w2 = r_hi * r_hi - low * low + 16 * _U * r_hi * r_hi
+    w = math.sqrt(max(w2, 0.0)) * (1.0 + 8 * _U)
+    hu, hv = abs(du) / length * w + e_f + 8 * _U * w, abs(dv) / length * w + e_f + 8 * _U * w
+    lo_u, hi_u, lo_v, hi_v = fu - hu, fu + hu, fv - hv, fv + hv
+    e_side = dsum * (ec + er + 64 * _U * scale) + 16 * _U * dsum * (scale + r)
+    reach = r + er + ec
+    for k in range(4):
+        eu = r if k == 0 else (-r if k == 1 else 0.0)
+        ev = r if k == 2 else (-r if k == 3 else 0.0)
+        s = side * (du * (uy + ev - pv) - dv * (ux + eu - pu))
+        if s >= -e_side:  # the extreme point may be on the triangle's side
+            if k == 0:
+                hi_u = max(hi_u, ux + reach)
+            elif k == 1:
+                lo_u = min(lo_u, ux - reach)
+            elif k == 2:
+                hi_v = max(hi_v, uy + reach)
+            else:
+                lo_v = min(lo_v, uy - reach)
+    near[0], near[1] = max(near[0], lo_u), max(near[1], lo_v)
+    near[2], near[3] = min(near[2], hi_u), min(near[3], hi_v)
+    return True
+
+
+@njit(cache=True)
+def _blockers_of(  # type: ignore[no-untyped-def]
+    tx,
+    ty,
+    ux,
+    uy,
+    r,
+    eux,
+    euy,
+    er,
+    seg,
+    x0,
+    y0,
+    size,
+    start,
+    items,
+    ncols,
+    nrows,
+    stamp,
+    mark,
+    lines,
+    near,
+):
+    """The hiding segments of one triangle (see :class:`Blockers`) into ``lines``, and
+    ``near`` (in input coordinates, with a margin for the rounding) the bounding box of
+    what the disk may show; returns their number. Cells nearest the triangle first."""
+    ax, ay = tx[0], ty[0]
+    reach = r + eux + euy + er
+    near[0], near[1], near[2], near[3] = ux - reach, uy - reach, ux + reach, uy + reach
+    lo_x, hi_x = min(tx[0], tx[1], tx[2]), max(tx[0], tx[1], tx[2])
+    lo_y, hi_y = min(ty[0], ty[1], ty[2]), max(ty[0], ty[1], ty[2])
+    c0 = min(max(int(math.floor((lo_x - x0) / size)), 0), ncols - 1)
+    c1 = min(max(int(math.floor((hi_x - x0) / size)), 0), ncols - 1)
+    r0 = min(max(int(math.floor((lo_y - y0) / size)), 0), nrows - 1)
+    r1 = min(max(int(math.floor((hi_y - y0) / size)), 0), nrows - 1)
+    dc0 = min(max(int(math.floor((ax + ux - reach - x0) / size)), 0), ncols - 1)
+    dc1 = min(max(int(math.floor((ax + ux + reach - x0) / size)), 0), ncols - 1)
+    dr0 = min(max(int(math.floor((ay + uy - reach - y0) / size)), 0), nrows - 1)
+    dr1 = min(max(int(math.floor((ay + uy + reach - y0) / size)), 0), nrows - 1)
+    rings = max(c0 - dc0, dc1 - c1, r0 - dr0, dr1 - r1, 0)
+    n = 0
+    seen = 0
+    for k in range(rings + 1):
+        for c in range(c0 - k, c1 + k + 1):
+            if c < 0 or c >= ncols:
+                continue
+            edge = c == c0 - k or c == c1 + k
+            rr = r0 - k
+            while rr <= r1 + k:
+                if 0 <= rr < nrows:
+                    cell = rr * ncols + c
+                    for m in range(start[cell], start[cell + 1]):
+                        s = items[m]
+                        if stamp[s] == mark:
+                            continue
+                        stamp[s] = mark
+                        seen += 1
+                        if _blocker(
+                            tx, ty, ux, uy, r, eux, euy, er, seg[s, 0], seg[s, 1], seg[s, 2],
+                            seg[s, 3], lines[n], near,
+                        ):  # fmt: skip
+                            n += 1
+                            if n == _MAX_BLOCKERS:
+                                break
+                        if seen >= _MAX_CANDIDATES:
+                            break
+                    if n == _MAX_BLOCKERS or seen >= _MAX_CANDIDATES:
+                        break
+                # on the ring: every row at its two edge columns, else the two end rows
+                rr = rr + 1 if edge or k == 0 or rr == r1 + k else r1 + k
+            if n == _MAX_BLOCKERS or seen >= _MAX_CANDIDATES:
+                break
+        if n == _MAX_BLOCKERS or seen >= _MAX_CANDIDATES:
+            break
+    # to input coordinates, widened by the rounding of that sum
+    for k in range(4):
+        base = ax if k % 2 == 0 else ay
+        v = base + near[k]
+        slack = 4 * _U * (abs(base) + abs(near[k])) + 1e-300
+        near[k] = v - slack if k < 2 else v + slack
+    return n
+
+
+@njit(cache=True)
+def _outside_hidden(  # type: ignore[no-untyped-def]
+    bl, bb, br, bt, box, ax, ay, ux, uy, r, err, lines, n_lines, near, stack
+):
+    """Whether every part of the bin ``[bl, br] x [bb, bt]`` outside the held ``box`` is
+    hidden from the triangle (input coordinates; see :class:`Blockers`)."""
+    left, bottom, right, top = box[0], box[1], box[2], box[3]
+    for k in range(4):
+        if k == 0 and bl < left:
+            part = (bl, bb, min(br, left), bt)
+        elif k == 1 and br > right:
+            part = (max(bl, right), bb, br, bt)
+        elif k == 2 and bb < bottom:
+            part = (bl, bb, br, min(bt, bottom))
+        elif k == 3 and bt > top:
+            part = (bl, max(bb, top), br, bt)
+        else:
+            continue
+        if not _part_hidden(part, ax, ay, ux, uy, r, err, lines, n_lines, near, stack):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _part_hidden(  # type: ignore[no-untyped-def]
+    part, ax, ay, ux, uy, r, err, lines, n_lines, near, stack
+):
+    """Whether the closed rectangle ``part`` (left, bottom, right, top) is hidden: each
+    piece of it (split in four where a hiding line crosses it) misses the bounding box
+    ``near``, or the disk, or lies strictly beyond a hiding line (exact)."""
+    stack[0, 0], stack[0, 1], stack[0, 2], stack[0, 3] = part
+    stack[0, 4] = _SPLIT_DEPTH
+    top = 1
+    while top > 0:
+        top -= 1
+        x0, y0, x1, y1, depth = (
+            stack[top, 0],
+            stack[top, 1],
+            stack[top, 2],
+            stack[top, 3],
+            stack[top, 4],
+        )
+        if x0 > near[2] or x1 < near[0] or y0 > near[3] or y1 < near[1]:
+            continue
+        if _clear_of(ux, uy, r, err, x0 - ax, x1 - ax, y0 - ay, y1 - ay):
+            continue
+        beyond = False
+        partly = False
+        for j in range(n_lines):
+            px, py, qx, qy, side = lines[j, 0], lines[j, 1], lines[j, 2], lines[j, 3], lines[j, 4]
+            count = 0
+            if side * orient2d(px, py, qx, qy, x0, y0) < 0.0:
+                count += 1
+            if side * orient2d(px, py, qx, qy, x1, y0) < 0.0:
+                count += 1
+            if side * orient2d(px, py, qx, qy, x0, y1) < 0.0:
+                count += 1
+            if side * orient2d(px, py, qx, qy, x1, y1) < 0.0:
+                count += 1
+            if count == 4:
+                beyond = True
+                break
+            partly = partly or count > 0
+        if beyond:
+            continue
+        if not partly or depth <= 0:
+            return False
+        xm, ym = 0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1
+        for q in range(4):
+            stack[top, 0] = x0 if q % 2 == 0 else xm
+            stack[top, 2] = xm if q % 2 == 0 else x1
+            stack[top, 1] = y0 if q < 2 else ym
+            stack[top, 3] = ym if q < 2 else y1
+            stack[top, 4] = depth - 1
+            top += 1
+    return True
 
 
 def certified_triangles(
-    p: np.ndarray, region: Region, need: np.ndarray | None = None
+    p: np.ndarray,
+    region: Region,
+    need: np.ndarray | None = None,
+    blockers: Blockers | None = None,
 ) -> np.ndarray:
     """Whether the closed circumdisk of each triangle ``p`` (m, 3, 2), in input
-    coordinates, provably holds no point that ``region`` does not hold.
+    coordinates, provably holds no point that ``region`` does not hold; with
+    ``blockers`` (the triangles are those of a constrained Delaunay triangulation with
+    those segments), no such point that may be visible from the triangle's inside (see
+    :class:`Blockers`).
 
     Decided in floating point with a forward error bound (:func:`_circumcentres`): True
     only when the disk clears, by more than twice the bound on the rounding, every
-    non-empty bin's part outside the region; undecidable cases are False. ``need``, a
-    mask like ``region.grid.counts``, gets the bins the uncertified disks may meet.
+    non-empty bin's part outside the region (or, with ``blockers``, every such part is
+    provably hidden); undecidable cases are False. ``need``, a mask like
+    ``region.grid.counts``, gets the bins the uncertified triangles may need.
     """
     m = p.shape[0]
     ok = np.ones(m, dtype=bool)
@@ -336,10 +755,12 @@ def certified_triangles(
     ux, uy, r, eux, euy, er, good = _circumcentres(p)
     box = np.array(region.box, dtype=np.float64)
     scratch = np.zeros(grid.counts.shape, dtype=bool) if need is None else need
+    b = Blockers.of(np.zeros((0, 4))) if blockers is None else blockers
     _disks_clear(
-        ux, uy, r, eux, euy, er, good, np.ascontiguousarray(p[:, 0, 0]),
-        np.ascontiguousarray(p[:, 0, 1]), box, grid.x0, grid.y0, grid.size, grid.col0,
+        ux, uy, r, eux, euy, er, good, np.ascontiguousarray(p[:, :, 0]),
+        np.ascontiguousarray(p[:, :, 1]), box, grid.x0, grid.y0, grid.size, grid.col0,
         grid.row0, grid.counts, region.extra, ok, scratch,
+        b.segments, b.x0, b.y0, b.size, b.start, b.items, b.ncols, b.nrows,
     )  # fmt: skip
     return ok
 
@@ -510,6 +931,7 @@ def certified_cells(
     local_grid: tuple[float, float, float, float],
     hull: tuple[np.ndarray, np.ndarray],
     need: np.ndarray | None = None,
+    blockers: Blockers | None = None,
 ) -> np.ndarray:
     """Per scanned cell: is its value (and owner) certified? (See the module notes.)
 
@@ -517,7 +939,9 @@ def certified_cells(
     ``owner`` the scan's owner of each cell of the window ``scanned`` (row_off, col_off,
     rows, cols), ``local_grid`` the grid's ``(left, top, xres, yres)`` in the run's local
     frame, ``hull`` the CCW convex hull of all the run's points in that frame. ``need``
-    gets the bins that the uncertified triangles' circumdisks may meet.
+    gets the bins that the uncertified triangles' circumdisks may meet. ``blockers``:
+    the mesh is a constrained Delaunay one with those segments (see
+    :func:`certified_triangles`).
     """
     left, top, xres, yres = local_grid
     row_off, col_off = scanned[0], scanned[1]
@@ -538,7 +962,7 @@ def certified_cells(
     seen[tri[tri >= 0]] = True
     used = np.flatnonzero(seen)
     good = np.zeros(mesh.n_triangles, dtype=bool)
-    good[used] = certified_triangles(mesh.xy[mesh.triangles[used]], held, need)
+    good[used] = certified_triangles(mesh.xy[mesh.triangles[used]], held, need, blockers)
     return ok | (by_rule & (tri >= 0) & good[np.maximum(tri, 0)])
 
 

@@ -63,9 +63,16 @@ from tin.mesh.frame import LocalFrame
 from tin.predicates import orient2d
 from tin.surface.constraints import build_constrained, constrained_tin, polygon_side
 from tin.surface.model import TIN
-from tin.tiling.certify import Region, certified_triangles
+from tin.tiling.certify import Blockers, Region, certified_triangles
 
-__all__ = ["TileConstraints", "kept_corners", "outside_kept", "read_tile_constraints", "tile_tin"]
+__all__ = [
+    "TileConstraints",
+    "blocking_segments",
+    "kept_corners",
+    "outside_kept",
+    "read_tile_constraints",
+    "tile_tin",
+]
 
 _KEYS = ("breaklines", "boundary", "holes", "lakes")
 
@@ -279,3 +286,26 @@ def outside_kept(tc: TileConstraints, cx: np.ndarray, cy: np.ndarray, cell: floa
             here |= polygon_side(xy, p) > 0
         out = here if k == 0 else out & here
     return out
+
+
+_BLOCKERS: dict[int, tuple[TileConstraints, Blockers]] = {}  # id -> (the constraints, theirs)
+
+
+def blocking_segments(tc: TileConstraints) -> Blockers:
+    """Every edge of every breakline and ring of ``tc``, indexed once per process: each is
+    a union of constrained edges of the global CDT (which splits them at crossings and
+    at points on them, and drops none), so it blocks visibility in it."""
+    hit = _BLOCKERS.get(id(tc))
+    if hit is not None and hit[0] is tc:
+        return hit[1]
+    parts = [line.coords[:, :2] for line in tc.breaklines]
+    pieces = [np.hstack([p[:-1], p[1:]]) for p in parts]
+    for poly in (*tc.boundary, *tc.holes, *tc.lakes):
+        for ring in poly.rings:
+            xy = ring[:, :2]
+            pieces.append(np.hstack([xy, np.roll(xy, -1, axis=0)]))
+    blockers = Blockers.of(np.vstack(pieces) if pieces else np.zeros((0, 4)))
+    if len(_BLOCKERS) >= 4:
+        _BLOCKERS.clear()
+    _BLOCKERS[id(tc)] = (tc, blockers)
+    return blockers

@@ -23,6 +23,7 @@ from tin.surface.cells import band_cells
 from tin.surface.model import TIN
 from tin.tiling.certify import (
     BinGrid,
+    Blockers,
     Region,
     certified_cells,
     lowest_vertex_in,
@@ -164,15 +165,28 @@ def _certified(
         far = _far_cells(ctx, held, owner, scanned, points, need)
     if far.any():  # nodata in both runs: their triangles need no certificate
         owner = np.where(far, np.int32(-1), owner)
-    natural = spec.method in ("natural", "laplace")
-    ok = (natural_cells_certified if natural else certified_cells)(
-        None if tin is None else tin.mesh, held, owner, scanned,
-        local_grid=ctx.tiles.local(ctx.frame), hull=(ctx.hull_x, ctx.hull_y), need=need,
-    )  # fmt: skip
+    mesh = None if tin is None else tin.mesh
+    grid, hull = ctx.tiles.local(ctx.frame), (ctx.hull_x, ctx.hull_y)
+    if spec.method in ("natural", "laplace"):  # refused with constraints
+        ok = natural_cells_certified(mesh, held, owner, scanned, local_grid=grid, hull=hull,
+                                     need=need)  # fmt: skip
+    else:
+        ok = certified_cells(mesh, held, owner, scanned, local_grid=grid, hull=hull, need=need,
+                             blockers=_blockers(ctx))  # fmt: skip
     if unsure is not None:
         tri = np.where(owner <= -2, -2 - owner, owner)
         ok &= ~((tri >= 0) & unsure[np.maximum(tri, 0)])
     return window_certified(ok | far, scanned, window, spec.horn)
+
+
+def _blockers(ctx: TileContext) -> Blockers | None:
+    """With constraints, the segments that hide points from a tile's triangles (see
+    :class:`tin.tiling.certify.Blockers`)."""
+    if ctx.constraints is None:
+        return None
+    from tin.tiling.constrained import blocking_segments
+
+    return blocking_segments(ctx.constraints)
 
 
 def _centres(
