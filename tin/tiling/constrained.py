@@ -11,11 +11,12 @@ certified triangle is then a global one:
   by the constrained segments. The tile has every segment and every constraint vertex;
   crossing points are computed from the two input segments' endpoints alone
   (:mod:`tin.delaunay._constrain`), so they are the global ones too. A point the tile
-  does not hold and whose bin the circumdisk misses (the certificate of
-  :mod:`tin.tiling.certify`, unchanged) cannot break ``T``, visible or not; an unheld
-  point exactly on a segment (which splits the segment globally) lies in the closed
-  circumdisk of every triangle with that piece of segment as an edge, so those are not
-  certified. The CDT with its simulation-of-simplicity ties is unique, so ``T`` is a
+  does not hold and whose bin the circumdisk misses, or is hidden from ``T`` behind a
+  segment (the certificate of :mod:`tin.tiling.certify` with
+  :class:`~tin.tiling.certify.Blockers`), cannot break ``T``; an unheld point exactly
+  on a segment (which splits the segment globally) lies on the chord, in the closed
+  visible part of the circumdisk of every triangle with that piece of segment as an
+  edge, so those are not certified. The CDT with its simulation-of-simplicity ties is unique, so ``T`` is a
   triangle of the global CDT.
 * Boundary and hole classification is per region bounded by constrained edges, from a
   representative triangle's centroid tested against the polygons: every point of one such
@@ -42,8 +43,12 @@ the points and the constraint vertices together; the run's context does the same
 frame's scales, powers of two, may differ when a point dropped in a lake has the run's
 largest ``|z|``: a power-of-two scale changes no bit of a result.)
 
-Limits: a tile along a long constrained edge holds the points along all of it (its
-triangles' circumdisks are as wide as the edge). Where a soft vertex lies exactly on an
+The certificate of a tile's triangles is restricted to what they can see
+(:class:`tin.tiling.certify.Blockers`, from :func:`blocking_segments`): a bin part
+strictly beyond a segment that cuts the triangle's circumdisk in a chord lying in the
+segment is hidden from the triangle, so a tile along a long boundary side or lake shore
+no longer reads the bins beyond it. Limits: a tile along a long constrained edge still
+holds the points along all of it on its own side (the thin cap of the disk). Where a soft vertex lies exactly on an
 edge of the points' TIN, the in-memory height is that of whichever of the two triangles
 its walk finds (the same value but perhaps not the same last bit); a tile then waits
 until it holds every point, and uses its own walk's triangle.
