@@ -16,8 +16,8 @@ certified triangle is then a global one:
   :class:`~tin.tiling.certify.Blockers`), cannot break ``T``; an unheld point exactly
   on a segment (which splits the segment globally) lies on the chord, in the closed
   visible part of the circumdisk of every triangle with that piece of segment as an
-  edge, so those are not certified. The CDT with its simulation-of-simplicity ties is unique, so ``T`` is a
-  triangle of the global CDT.
+  edge, so those are not certified. The CDT with its simulation-of-simplicity ties is
+  unique, so ``T`` is a triangle of the global CDT.
 * Boundary and hole classification is per region bounded by constrained edges, from a
   representative triangle's centroid tested against the polygons: every point of one such
   region is on the same side of every ring (the rings are constrained edges), so a tile
@@ -48,8 +48,8 @@ The certificate of a tile's triangles is restricted to what they can see
 strictly beyond a segment that cuts the triangle's circumdisk in a chord lying in the
 segment is hidden from the triangle, so a tile along a long boundary side or lake shore
 no longer reads the bins beyond it. Limits: a tile along a long constrained edge still
-holds the points along all of it on its own side (the thin cap of the disk). Where a soft vertex lies exactly on an
-edge of the points' TIN, the in-memory height is that of whichever of the two triangles
+holds the points along all of it on its own side (the thin cap of the disk). Where a
+soft vertex lies exactly on an edge of the points' TIN, the in-memory height is that of whichever of the two triangles
 its walk finds (the same value but perhaps not the same last bit); a tile then waits
 until it holds every point, and uses its own walk's triangle.
 """
