@@ -49,8 +49,8 @@ strictly beyond a segment that cuts the triangle's circumdisk in a chord lying i
 segment is hidden from the triangle, so a tile along a long boundary side or lake shore
 no longer reads the bins beyond it. Limits: a tile along a long constrained edge still
 holds the points along all of it on its own side (the thin cap of the disk). Where a
-soft vertex lies exactly on an edge of the points' TIN, the in-memory height is that of whichever of the two triangles
-its walk finds (the same value but perhaps not the same last bit); a tile then waits
+soft vertex lies exactly on an edge of the points' TIN, the in-memory height is that of
+whichever of the two triangles its walk finds (the same value but perhaps not the same last bit); a tile then waits
 until it holds every point, and uses its own walk's triangle.
 """
 
