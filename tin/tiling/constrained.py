@@ -50,8 +50,9 @@ segment is hidden from the triangle, so a tile along a long boundary side or lak
 no longer reads the bins beyond it. Limits: a tile along a long constrained edge still
 holds the points along all of it on its own side (the thin cap of the disk). Where a
 soft vertex lies exactly on an edge of the points' TIN, the in-memory height is that of
-whichever of the two triangles its walk finds (the same value but perhaps not the same last bit); a tile then waits
-until it holds every point, and uses its own walk's triangle.
+whichever of the two triangles its walk finds (the same value but perhaps not the same
+last bit); a tile then waits until it holds every point, and uses its own walk's
+triangle.
 """
 
 from __future__ import annotations
