@@ -11,12 +11,13 @@ certified triangle is then a global one:
   by the constrained segments. The tile has every segment and every constraint vertex;
   crossing points are computed from the two input segments' endpoints alone
   (:mod:`tin.delaunay._constrain`), so they are the global ones too. A point the tile
-  does not hold and whose bin the circumdisk misses (the certificate of
-  :mod:`tin.tiling.certify`, unchanged) cannot break ``T``, visible or not; an unheld
-  point exactly on a segment (which splits the segment globally) lies in the closed
-  circumdisk of every triangle with that piece of segment as an edge, so those are not
-  certified. The CDT with its simulation-of-simplicity ties is unique, so ``T`` is a
-  triangle of the global CDT.
+  does not hold and whose bin the circumdisk misses, or is hidden from ``T`` behind a
+  segment (the certificate of :mod:`tin.tiling.certify` with
+  :class:`~tin.tiling.certify.Blockers`), cannot break ``T``; an unheld point exactly
+  on a segment (which splits the segment globally) lies on the chord, in the closed
+  visible part of the circumdisk of every triangle with that piece of segment as an
+  edge, so those are not certified. The CDT with its simulation-of-simplicity ties is
+  unique, so ``T`` is a triangle of the global CDT.
 * Boundary and hole classification is per region bounded by constrained edges, from a
   representative triangle's centroid tested against the polygons: every point of one such
   region is on the same side of every ring (the rings are constrained edges), so a tile
@@ -43,11 +44,16 @@ the points and the constraint vertices together; the run's context does the same
 frame's scales, powers of two, may differ when a point dropped in a lake has the run's
 largest ``|z|``: a power-of-two scale changes no bit of a result.)
 
-Limits: a tile along a long constrained edge holds the points along all of it (its
-triangles' circumdisks are as wide as the edge). Where a soft vertex lies exactly on an
-edge of the points' TIN, the in-memory height is that of whichever of the two triangles
-its walk finds (the same value but perhaps not the same last bit); a tile then waits
-until it holds every point, and uses its own walk's triangle.
+The certificate of a tile's triangles is restricted to what they can see
+(:class:`tin.tiling.certify.Blockers`, from :func:`blocking_segments`): a bin part
+strictly beyond a segment that cuts the triangle's circumdisk in a chord lying in the
+segment is hidden from the triangle, so a tile along a long boundary side or lake shore
+no longer reads the bins beyond it. Limits: a tile along a long constrained edge still
+holds the points along all of it on its own side (the thin cap of the disk). Where a
+soft vertex lies exactly on an edge of the points' TIN, the in-memory height is that of
+whichever of the two triangles its walk finds (the same value but perhaps not the same
+last bit); a tile then waits until it holds every point, and uses its own walk's
+triangle.
 """
 
 from __future__ import annotations
@@ -64,9 +70,16 @@ from tin.mesh.frame import LocalFrame
 from tin.predicates import orient2d
 from tin.surface.constraints import build_constrained, constrained_tin, polygon_side
 from tin.surface.model import TIN
-from tin.tiling.certify import Region, certified_triangles
+from tin.tiling.certify import Blockers, Region, certified_triangles
 
-__all__ = ["TileConstraints", "kept_corners", "outside_kept", "read_tile_constraints", "tile_tin"]
+__all__ = [
+    "TileConstraints",
+    "blocking_segments",
+    "kept_corners",
+    "outside_kept",
+    "read_tile_constraints",
+    "tile_tin",
+]
 
 _KEYS = ("breaklines", "boundary", "holes", "lakes")
 
@@ -287,3 +300,26 @@ def outside_kept(tc: TileConstraints, cx: np.ndarray, cy: np.ndarray, cell: floa
             here |= polygon_side(xy, p) > 0
         out = here if k == 0 else out & here
     return out
+
+
+_BLOCKERS: dict[int, tuple[TileConstraints, Blockers]] = {}  # id -> (the constraints, theirs)
+
+
+def blocking_segments(tc: TileConstraints) -> Blockers:
+    """Every edge of every breakline and ring of ``tc``, indexed once per process: each is
+    a union of constrained edges of the global CDT (which splits them at crossings and
+    at points on them, and drops none), so it blocks visibility in it."""
+    hit = _BLOCKERS.get(id(tc))
+    if hit is not None and hit[0] is tc:
+        return hit[1]
+    parts = [line.coords[:, :2] for line in tc.breaklines]
+    pieces = [np.hstack([p[:-1], p[1:]]) for p in parts]
+    for poly in (*tc.boundary, *tc.holes, *tc.lakes):
+        for ring in poly.rings:
+            xy = ring[:, :2]
+            pieces.append(np.hstack([xy, np.roll(xy, -1, axis=0)]))
+    blockers = Blockers.of(np.vstack(pieces) if pieces else np.zeros((0, 4)))
+    if len(_BLOCKERS) >= 4:
+        _BLOCKERS.clear()
+    _BLOCKERS[id(tc)] = (tc, blockers)
+    return blockers
