@@ -2,6 +2,7 @@
 
 import json
 import pickle
+import shutil
 import struct
 import warnings
 
@@ -96,10 +97,60 @@ def test_parts_read_in_part_order_and_index_totals(tmp_path):
     index = json.loads((store.root / "index.json").read_text())
     assert index["points"] == 5 and index["bytes"] == 5 * POINT_BYTES
     assert index["parts"] == 2
-    assert {"col": 0, "row": 0, "count": 3, "parts": [[0, 2], [1, 1]]} in index["bins"]
+    bin00 = {"col": 0, "row": 0, "count": 3, "parts": [[0, 2], [1, 1]], "box": [1.0] * 4}
+    assert bin00 in index["bins"]
     assert store.nbytes() >= 5 * POINT_BYTES
     clone = pickle.loads(pickle.dumps(store))
     assert clone.read_box(-1e300, -1e300, 1e300, 1e300).shape == (5, 3)
+
+
+def test_bin_boxes_hold_every_point_of_every_part(tmp_path):
+    """Each bin's box is the bounding box of its points over all parts, tentative ones
+    kept or discarded included (a larger box is still a box holding every point)."""
+    store = PointStore(tmp_path / "s", 0.0, 0.0, 10.0)
+    rng = np.random.default_rng(3)
+    xyz = rng.uniform(-15, 25, (400, 3))
+    with store.writer(0) as w:
+        w.append(xyz[:150])
+        w.append(np.array([[9.5, 9.5, 0.0]]), tentative=True)
+        w.discard_tentative()
+        w.append(xyz[150:250])
+    with store.writer(1) as w:
+        w.append(xyz[250:])
+    store.finalize()
+    boxes = store.boxes()
+    assert set(boxes) == {(c, r) for c, r, _ in store.bins()}
+    for (c, r), (left, bottom, right, top) in boxes.items():
+        pts = store.read_region((np.inf, np.inf, -np.inf, -np.inf), [(c, r)])
+        assert pts.shape[0] == store.count(c, r)
+        expect = [pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max()]
+        if (c, r) == (0, 0):  # the discarded tentative point widens its box only
+            expect = [min(expect[0], 9.5), min(expect[1], 9.5), max(expect[2], 9.5),
+                      max(expect[3], 9.5)]  # fmt: skip
+        assert [left, bottom, right, top] == expect
+
+
+def test_bins_without_a_record_have_no_box(tmp_path):
+    """A part written before (without a box record), or by a writer that failed, gives
+    its bins no box: certification then uses their squares."""
+    store = PointStore(tmp_path / "s", 0.0, 0.0, 10.0)
+    with store.writer(0) as w:
+        w.append(np.array([[1.0, 1.0, 0.0], [21.0, 1.0, 0.0]]))
+    (store.part_dir(0) / "boxes.json").unlink()
+    with store.writer(0) as w:  # the part's earlier points have no box: none is recorded
+        w.append(np.array([[2.0, 2.0, 0.0]]))
+    with pytest.raises(RuntimeError), store.writer(1) as w:
+        w.append(np.array([[31.0, 1.0, 0.0]]))
+        w.flush()
+        raise RuntimeError("a read error")
+    with store.writer(2) as w:
+        w.append(np.array([[3.0, 3.0, 0.0], [4.0, 5.0, 0.0]]))
+    store.finalize()
+    assert store.boxes() == {}  # bin (0, 0) is in part 0 too; (2, 0) and (3, 0) unknown
+    shutil.rmtree(store.part_dir(0))
+    shutil.rmtree(store.part_dir(1))
+    store.finalize()
+    assert store.boxes() == {(0, 0): (3.0, 3.0, 4.0, 5.0)}
 
 
 def test_tentative_points_are_discarded_or_committed(tmp_path):

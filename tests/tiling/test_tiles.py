@@ -358,3 +358,15 @@ def test_an_empty_part_of_the_hull_needs_no_tile_of_all_points():
     xyz = np.column_stack([xy, terrain(xy)])
     _, report = assert_seamless(xyz, 2.0, 40.0)
     assert report.max_points < 0.6 * len(xyz), report
+
+
+def test_tiles_on_the_data_edge_need_no_growth():
+    """Points filling a square: the slivers along its sides have huge circumdisks that
+    meet the squares of the edge bins beyond the held box, but not the points in them.
+    With each bin's bounding box of points no tile grows (the squares alone grew 4 of
+    the 25 tiles here), and the cells are still the global ones."""
+    rng = np.random.default_rng(2)
+    xy = np.round(rng.uniform(0.0, 200.0, (40000, 2)) * 100.0) / 100.0 + UTM
+    xyz = np.column_stack([xy, terrain(xy)])
+    _, report = assert_seamless(xyz, 1.0, 40.0, max_edge=8.0)
+    assert report.tiles == 25 and report.tiles_grown == 0, report

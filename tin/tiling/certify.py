@@ -45,7 +45,7 @@ its 3x3 window certified.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -195,7 +195,13 @@ class BinGrid:
     """Where a run's points are, to the precision of square bins: ``counts[c, r]`` points
     have ``floor((x - x0) / size) == col0 + c`` and ``floor((y - y0) / size) == row0 + r``
     (rows count up in y; CRS units). Only non-empty bins can hold a point that breaks a
-    tile's triangle, so certification tests circumdisks against them."""
+    tile's triangle, so certification tests circumdisks against them.
+
+    ``boxes[c, r]`` is a closed box ``(left, bottom, right, top)`` that holds every point
+    of the bin: the bounding box of its points where the store recorded it, else the bin's
+    square widened by the rounding of ``floor`` (the points of a bin along the data's
+    edge fill only part of its square: a disk that meets the square only beyond them
+    meets no point)."""
 
     x0: float
     y0: float
@@ -203,10 +209,39 @@ class BinGrid:
     col0: int
     row0: int
     counts: np.ndarray  # (ncols, nrows) int64
+    boxes: np.ndarray | None = None  # (ncols, nrows, 4) float64; None: the squares
+
+    def __post_init__(self) -> None:
+        if self.boxes is None:
+            object.__setattr__(self, "boxes", self._squares())
+
+    def _squares(self) -> np.ndarray:
+        """Each bin's square, widened by the rounding of ``floor((x - x0) / size)``."""
+        ncols, nrows = self.counts.shape
+        size = self.size
+        bl = self.x0 + (np.arange(ncols) + self.col0) * size
+        pad = 8 * _U * (np.abs(bl) + abs(self.x0) + 2.0 * size)
+        bb = self.y0 + (np.arange(nrows) + self.row0) * size
+        pady = 8 * _U * (np.abs(bb) + abs(self.y0) + 2.0 * size)
+        out = np.empty((ncols, nrows, 4), dtype=np.float64)
+        out[:, :, 0] = (bl - pad)[:, None]
+        out[:, :, 1] = (bb - pady)[None, :]
+        out[:, :, 2] = (bl + size + 2 * pad)[:, None]
+        out[:, :, 3] = (bb + size + 2 * pady)[None, :]
+        return out
 
     @classmethod
-    def of(cls, x0: float, y0: float, size: float, bins: Iterable[tuple[int, int, int]]) -> BinGrid:
-        """The grid of ``(col, row, count)`` for every non-empty bin."""
+    def of(
+        cls,
+        x0: float,
+        y0: float,
+        size: float,
+        bins: Iterable[tuple[int, int, int]],
+        boxes: Mapping[tuple[int, int], tuple[float, float, float, float]] | None = None,
+    ) -> BinGrid:
+        """The grid of ``(col, row, count)`` for every non-empty bin; ``boxes`` maps
+        ``(col, row)`` to a closed box holding every point of that bin (the others get
+        their square)."""
         table = np.array([b for b in bins if b[2] > 0], dtype=np.int64).reshape(-1, 3)
         if table.shape[0] == 0:
             return cls(x0, y0, size, 0, 0, np.zeros((0, 0), dtype=np.int64))
@@ -214,7 +249,13 @@ class BinGrid:
         shape = (int(table[:, 0].max()) - col0 + 1, int(table[:, 1].max()) - row0 + 1)
         counts = np.zeros(shape, dtype=np.int64)
         counts[table[:, 0] - col0, table[:, 1] - row0] = table[:, 2]
-        return cls(x0, y0, size, col0, row0, counts)
+        grid = cls(x0, y0, size, col0, row0, counts)
+        assert grid.boxes is not None
+        for (col, row), box in (boxes or {}).items():
+            c, r = col - col0, row - row0
+            if 0 <= c < shape[0] and 0 <= r < shape[1] and counts[c, r] > 0:
+                grid.boxes[c, r] = box
+        return grid
 
     def meeting(self, box: BoundingBox) -> tuple[slice, slice]:
         """Index ranges of ``counts`` for the bins that meet the closed ``box``."""
@@ -281,11 +322,31 @@ def _meets_outside(ux, uy, r, err, bin_box, held):  # type: ignore[no-untyped-de
 
 @njit(cache=True)
 def _disks_clear(  # type: ignore[no-untyped-def]
-    ux, uy, r, eux, euy, er, good, ax, ay, box, x0, y0, size, col0, row0, counts, extra, ok, need
+    ux,
+    uy,
+    r,
+    eux,
+    euy,
+    er,
+    good,
+    ax,
+    ay,
+    box,
+    x0,
+    y0,
+    size,
+    col0,
+    row0,
+    counts,
+    boxes,
+    extra,
+    ok,
+    need,
 ):
     """Per disk (relative to its triangle's first vertex ``ax, ay``): ``ok`` when it
-    misses every point the region does not hold, i.e. the part outside ``box`` of every
-    non-empty bin not in ``extra``; ``need`` flags the bins that it may meet."""
+    misses every point the region does not hold, i.e. the part outside ``box`` of the box
+    ``boxes[c, r]`` of every non-empty bin not in ``extra``; ``need`` flags the bins that
+    it may meet."""
     ncols, nrows = counts.shape
     left, bottom, right, top = box[0], box[1], box[2], box[3]
     for i in range(ux.shape[0]):
@@ -298,15 +359,10 @@ def _disks_clear(  # type: ignore[no-untyped-def]
         r0 = max(int(math.floor((cy - reach - y0) / size)) - 1 - row0, 0)
         r1 = min(int(math.floor((cy + reach - y0) / size)) + 1 - row0, nrows - 1)
         for c in range(c0, c1 + 1):
-            bl = x0 + (c + col0) * size
-            pad = 8 * _U * (abs(bl) + abs(x0) + 2.0 * size)  # rounding of floor((x-x0)/size)
-            bl, br = bl - pad, bl + size + 2 * pad
             for rr in range(r0, r1 + 1):
                 if counts[c, rr] == 0 or extra[c, rr]:
                     continue
-                bb = y0 + (rr + row0) * size
-                pady = 8 * _U * (abs(bb) + abs(y0) + 2.0 * size)
-                bb, bt = bb - pady, bb + size + 2 * pady
+                bl, bb, br, bt = boxes[c, rr, 0], boxes[c, rr, 1], boxes[c, rr, 2], boxes[c, rr, 3]
                 if bl >= left and br <= right and bb >= bottom and bt <= top:
                     continue  # the whole bin is in the box
                 bin_box = (bl - ax[i], bb - ay[i], br - ax[i], bt - ay[i])
@@ -339,7 +395,7 @@ def certified_triangles(
     _disks_clear(
         ux, uy, r, eux, euy, er, good, np.ascontiguousarray(p[:, 0, 0]),
         np.ascontiguousarray(p[:, 0, 1]), box, grid.x0, grid.y0, grid.size, grid.col0,
-        grid.row0, grid.counts, region.extra, ok, scratch,
+        grid.row0, grid.counts, grid.boxes, region.extra, ok, scratch,
     )  # fmt: skip
     return ok
 
@@ -354,7 +410,7 @@ _FAR_ABSOLUTE = 1e-12
 
 @njit(cache=True)
 def _disk_held(  # type: ignore[no-untyped-def]
-    x, y, reach, box, x0, y0, size, col0, row0, counts, extra, need, mark
+    x, y, reach, box, x0, y0, size, col0, row0, counts, boxes, extra, need, mark
 ):
     """Whether the disk of radius ``reach`` around ``(x, y)`` misses the part outside the
     held ``box`` of every non-empty bin not in ``extra`` (so the region holds every point
@@ -371,15 +427,10 @@ def _disk_held(  # type: ignore[no-untyped-def]
     r0 = max(int(math.floor((y - reach - y0) / size)) - 1 - row0, 0)
     r1 = min(int(math.floor((y + reach - y0) / size)) + 1 - row0, nrows - 1)
     for c in range(c0, c1 + 1):
-        bl = x0 + (c + col0) * size
-        pad = 8 * _U * (abs(bl) + abs(x0) + 2.0 * size)  # rounding of floor((x-x0)/size)
-        bl, br = bl - pad, bl + size + 2 * pad
         for rr in range(r0, r1 + 1):
             if counts[c, rr] == 0 or extra[c, rr]:
                 continue
-            bb = y0 + (rr + row0) * size
-            pady = 8 * _U * (abs(bb) + abs(y0) + 2.0 * size)
-            bb, bt = bb - pady, bb + size + 2 * pady
+            bl, bb, br, bt = boxes[c, rr, 0], boxes[c, rr, 1], boxes[c, rr, 2], boxes[c, rr, 3]
             if bl >= left and br <= right and bb >= bottom and bt <= top:
                 continue  # the whole bin is in the box: its points are held
             bin_box = (bl - x, bb - y, br - x, bt - y)
@@ -394,7 +445,7 @@ def _disk_held(  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def _nodata_kernel(  # type: ignore[no-untyped-def]
-    px, py, cx, cy, max_edge, box, x0, y0, size, col0, row0, counts, extra, out, need
+    px, py, cx, cy, max_edge, box, x0, y0, size, col0, row0, counts, boxes, extra, out, need
 ):
     """``out[k]`` = True when centre ``k`` provably has no kept triangle in the global run
     (see :func:`nodata_cells`); ``need`` gets the bins that would decide the others."""
@@ -432,7 +483,9 @@ def _nodata_kernel(  # type: ignore[no-untyped-def]
             fill[bucket[i]] += 1
     for k in range(n):
         x, y = cx[k], cy[k]
-        if _disk_held(x, y, whole, box, x0, y0, size, col0, row0, counts, extra, need, False):
+        if _disk_held(
+            x, y, whole, box, x0, y0, size, col0, row0, counts, boxes, extra, need, False
+        ):
             out[k] = True
             continue
         far = True
@@ -451,9 +504,11 @@ def _nodata_kernel(  # type: ignore[no-untyped-def]
             if not far:
                 break
         if far:  # the points the tile does not hold: the bins they may be in
-            far = _disk_held(x, y, reach, box, x0, y0, size, col0, row0, counts, extra, need, False)
+            far = _disk_held(
+                x, y, reach, box, x0, y0, size, col0, row0, counts, boxes, extra, need, False
+            )
         if not far:
-            _disk_held(x, y, whole, box, x0, y0, size, col0, row0, counts, extra, need, True)
+            _disk_held(x, y, whole, box, x0, y0, size, col0, row0, counts, boxes, extra, need, True)
         out[k] = far
 
 
@@ -487,15 +542,16 @@ def nodata_cells(
     grid = held.grid
     if grid.counts.size == 0:
         counts, extra = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1), dtype=bool)
+        boxes = np.zeros((1, 1, 4))
     else:
-        counts, extra = grid.counts, held.extra
+        counts, extra, boxes = grid.counts, held.extra, grid.boxes
     scratch = np.zeros(counts.shape, dtype=bool) if need is None or need.size == 0 else need
     _nodata_kernel(
         np.ascontiguousarray(xy[:, 0], dtype=np.float64),
         np.ascontiguousarray(xy[:, 1], dtype=np.float64),
         np.ascontiguousarray(cx, dtype=np.float64), np.ascontiguousarray(cy, dtype=np.float64),
         float(max_edge), np.array(held.box, dtype=np.float64), grid.x0, grid.y0, grid.size,
-        grid.col0, grid.row0, counts, extra, out, scratch,
+        grid.col0, grid.row0, counts, boxes, extra, out, scratch,
     )  # fmt: skip
     return out
 

@@ -101,8 +101,12 @@ class ArraySource:
         order = np.lexsort((row, col))  # rows grouped by (col, row), as ``keys``
         starts = np.concatenate([[0], np.cumsum(self._counts)])
         self._rows = {k: order[starts[i] : starts[i + 1]] for i, k in enumerate(self._keys)}
+        boxes = {}
+        for key, rows in self._rows.items():
+            x, y = xyz[rows, 0], xyz[rows, 1]
+            boxes[key] = (float(x.min()), float(y.min()), float(x.max()), float(y.max()))
         self.grid = BinGrid.of(x0, y0, bin_size, ((c, r, int(n)) for (c, r), n in zip(
-            self._keys, self._counts, strict=True)))  # fmt: skip
+            self._keys, self._counts, strict=True)), boxes)  # fmt: skip
 
     def _in_box(self, box: BoundingBox) -> np.ndarray:
         lo = np.searchsorted(self.x_sorted, box.left, side="left")

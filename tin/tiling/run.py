@@ -303,7 +303,7 @@ def _context(
         hull_x, hull_y = hull_in_frame(np.vstack([candidates[:, :2], constraints.xy]), frame)
     grid = Grid.of(run.bounds, corners, xres, yres).bounds
     tiles = TileGrid.checked(grid, xres, yres, tile_size)
-    bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins())
+    bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins(), store.boxes())
     return TileContext(
         tiles, frame, bins, hull_x, hull_y, tuple(t.spec for t in targets), max_edge,
         run.duplicate_policy, summary.points, mesh=run.mesh is not None,

@@ -5,7 +5,9 @@ file's index); tiles then read back only the bins their box meets. On disk::
 
     root/part_00000/<col>_<row>.f64    raw little-endian float64 x, y, z triples
     root/part_00001/...                (24 bytes a point)
-    root/index.json                    per bin: its point count and the parts holding it
+    root/part_00000/boxes.json         per bin: the bounding box of the points appended
+    root/index.json                    per bin: its point count, the parts holding it and
+                                       the bounding box of its points
 
 A :class:`PointStore` holds only its root path and the bin grid, so it pickles to worker
 processes, which write their own parts (one writer per part) or read bins.
@@ -30,6 +32,7 @@ _DTYPE = np.dtype("<f8")
 _FINAL = ".f64"
 _TENTATIVE = ".tentative"
 _INDEX = "index.json"
+_BOXES = "boxes.json"  # a part's bounding boxes of its bins' points
 _MiB = 1 << 20
 
 
@@ -53,9 +56,10 @@ class PointStore:
         self.y0 = float(y0)
         self.bin_size = float(bin_size)
         self._index: dict[tuple[int, int], tuple[int, list[tuple[int, int]]]] | None = None
+        self._boxes: dict[tuple[int, int], tuple[float, float, float, float]] | None = None
 
     def __getstate__(self) -> dict[str, Any]:
-        return {**self.__dict__, "_index": None}  # the index is re-read where needed
+        return {**self.__dict__, "_index": None, "_boxes": None}  # re-read where needed
 
     def __repr__(self) -> str:
         return f"PointStore({str(self.root)!r}, x0={self.x0}, y0={self.y0}, bin={self.bin_size})"
@@ -79,16 +83,21 @@ class PointStore:
 
     # ------------------------------------------------------------ the index
     def finalize(self) -> None:
-        """Write ``root/index.json`` from the part files: per bin its count and parts.
+        """Write ``root/index.json`` from the part files: per bin its count and parts, and
+        the bounding box of its points when every part holding it recorded one.
 
         Raises :class:`RuntimeError` if a part still holds tentative points (a writer
         that was not closed) or a file whose size is not a whole number of points.
         """
         bins: dict[tuple[int, int], list[tuple[int, int]]] = {}
+        boxes: dict[tuple[int, int], list[list[float]]] = {}
         parts = sorted(self.root.glob("part_*")) if self.root.is_dir() else []
         for folder in parts:
             part = int(folder.name.removeprefix("part_"))
+            recorded = _read_boxes(folder / _BOXES)
             for entry in os.scandir(folder):
+                if entry.name == _BOXES:
+                    continue
                 if not entry.name.endswith(_FINAL):
                     raise RuntimeError(f"{entry.path}: left by a writer that was not closed")
                 size = entry.stat().st_size
@@ -96,6 +105,7 @@ class PointStore:
                     raise RuntimeError(f"{entry.path}: {size} bytes is not whole points")
                 col, row = (int(v) for v in entry.name.removesuffix(_FINAL).split("_"))
                 bins.setdefault((col, row), []).append((part, size // POINT_BYTES))
+                boxes.setdefault((col, row), []).append(recorded.get((col, row), []))
         index = {
             "x0": self.x0,
             "y0": self.y0,
@@ -104,7 +114,13 @@ class PointStore:
             "points": sum(n for held in bins.values() for _, n in held),
             "bytes": sum(n for held in bins.values() for _, n in held) * POINT_BYTES,
             "bins": [
-                {"col": c, "row": r, "count": sum(n for _, n in held), "parts": sorted(held)}
+                {
+                    "col": c,
+                    "row": r,
+                    "count": sum(n for _, n in held),
+                    "parts": sorted(held),
+                    "box": _union(boxes[(c, r)]),
+                }  # fmt: skip
                 for (c, r), held in sorted(bins.items())
             ],
         }
@@ -113,6 +129,7 @@ class PointStore:
         tmp.write_text(json.dumps(index))
         os.replace(tmp, self.root / _INDEX)
         self._index = None
+        self._boxes = None
 
     def _bins(self) -> dict[tuple[int, int], tuple[int, list[tuple[int, int]]]]:
         if self._index is None:
@@ -124,6 +141,9 @@ class PointStore:
                 (b["col"], b["row"]): (b["count"], [(p, n) for p, n in b["parts"]])
                 for b in index["bins"]
             }
+            self._boxes = {
+                (b["col"], b["row"]): tuple(b["box"]) for b in index["bins"] if b.get("box")
+            }
         return self._index
 
     def count(self, col: int, row: int) -> int:
@@ -134,6 +154,14 @@ class PointStore:
         """``(col, row, count)`` of every non-empty bin, sorted by ``(col, row)``."""
         for (col, row), (count, _) in self._bins().items():
             yield col, row, count
+
+    def boxes(self) -> dict[tuple[int, int], tuple[float, float, float, float]]:
+        """``(col, row) -> (xmin, ymin, xmax, ymax)``: a closed box holding every point of
+        the bin (the bounding box of the points appended to it, tentative ones included),
+        for the non-empty bins that have one."""
+        self._bins()
+        assert self._boxes is not None
+        return self._boxes
 
     def read_box(self, left: float, bottom: float, right: float, top: float) -> np.ndarray:
         """Every stored point with ``left <= x <= right`` and ``bottom <= y <= top``, as an
@@ -234,6 +262,23 @@ def _group(col: np.ndarray, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return order, np.flatnonzero((np.diff(col) != 0) | (np.diff(row) != 0)) + 1
 
 
+def _read_boxes(path: Path) -> dict[tuple[int, int], list[float]]:
+    """A part's recorded boxes (none when the part has no record)."""
+    try:
+        rows = json.loads(path.read_text())
+    except FileNotFoundError:
+        return {}
+    return {(int(r[0]), int(r[1])): [float(v) for v in r[2:]] for r in rows}
+
+
+def _union(boxes: list[list[float]]) -> list[float] | None:
+    """The box holding every box of the list; None when one is missing (no record)."""
+    if not boxes or any(len(b) != 4 for b in boxes):
+        return None
+    return [min(b[0] for b in boxes), min(b[1] for b in boxes),
+            max(b[2] for b in boxes), max(b[3] for b in boxes)]  # fmt: skip
+
+
 def _to_int(values: np.ndarray) -> np.ndarray:
     """Floats to int64, infinite ones clipped to +-2**62 (a box may be unbounded)."""
     return np.clip(values, -(2.0**62), 2.0**62).astype(np.int64)
@@ -259,6 +304,14 @@ class StoreWriter:
         self.buffer_bytes = int(buffer_bytes)
         self.folder.mkdir(parents=True, exist_ok=True)
         self._buffers: dict[bool, dict[tuple[int, int], list[np.ndarray]]] = {False: {}, True: {}}
+        # The box of every point appended per bin, with the part's earlier record; None
+        # when the part holds points of a writer that left no record (boxes unknown).
+        self._boxes: dict[tuple[int, int], list[float]] | None = None
+        record = self.folder / _BOXES
+        if record.exists():
+            self._boxes = _read_boxes(record)
+        elif not any(e.name.endswith(_FINAL) for e in os.scandir(self.folder)):
+            self._boxes = {}
         self._buffered = 0
         self.points = 0  # points appended and not discarded
         self._tentative_points = 0
@@ -274,8 +327,9 @@ class StoreWriter:
     ) -> None:
         if kind is None:
             self.close()
-        else:
+        else:  # the part's record of boxes no longer holds: none is better than wrong
             self._buffers = {False: {}, True: {}}
+            (self.folder / _BOXES).unlink(missing_ok=True)
 
     def append(self, xyz: np.ndarray, *, tentative: bool = False) -> None:
         """Add the ``(n, 3)`` points ``xyz`` (float64), in their order."""
@@ -289,8 +343,21 @@ class StoreWriter:
         order, starts = _group(col, row)
         col, row, xyz = col[order], row[order], xyz[order]
         buffers = self._buffers[tentative]
-        for a, b in zip(np.r_[0, starts], np.r_[starts, n], strict=True):
-            buffers.setdefault((int(col[a]), int(row[a])), []).append(xyz[a:b])
+        firsts = np.r_[0, starts]
+        lo = np.minimum.reduceat(xyz[:, :2], firsts, axis=0).tolist()
+        hi = np.maximum.reduceat(xyz[:, :2], firsts, axis=0).tolist()
+        boxes = self._boxes
+        for k, (a, b) in enumerate(zip(firsts, np.r_[starts, n], strict=True)):
+            key = (int(col[a]), int(row[a]))
+            buffers.setdefault(key, []).append(xyz[a:b])
+            if boxes is None:
+                continue
+            box = boxes.get(key)
+            if box is None:
+                boxes[key] = [lo[k][0], lo[k][1], hi[k][0], hi[k][1]]
+            else:
+                box[:] = [min(box[0], lo[k][0]), min(box[1], lo[k][1]),
+                          max(box[2], hi[k][0]), max(box[3], hi[k][1])]  # fmt: skip
         self._buffered += xyz.nbytes
         self.points += n
         if tentative:
@@ -332,5 +399,12 @@ class StoreWriter:
         self._tentative_points = 0
 
     def close(self) -> None:
-        """Write what is buffered; tentative points still pending are kept."""
+        """Write what is buffered and the bins' boxes; tentative points still pending are
+        kept."""
         self.commit_tentative()
+        if self._boxes is None:
+            return
+        rows = [[c, r, *box] for (c, r), box in sorted(self._boxes.items())]
+        temp = self.folder / f".{_BOXES}.tmp"
+        temp.write_text(json.dumps(rows))
+        os.replace(temp, self.folder / _BOXES)
