@@ -17,7 +17,7 @@ out.tif -r 1 --workers N`` does (one elevation band, ``max_edge="auto"``), taken
    first, as ``tin dem`` orders them; ``--grid-order`` for the grid's order), each
    tile's start and end recorded by its worker: per worker the busy time, and the idle
    time from the first tile's start to the last tile's end (the tail where one worker
-   waits for the other).
+   waits for the other), and the CPU seconds of its tiles (``time.process_time``).
 
 Decoding alone (laspy, every file, one process) is timed first as the decode-only
 reference of the same run.
@@ -78,9 +78,9 @@ def _timed_tile(job: Any) -> Any:
     it pickles by name)."""
     from tin.tiling.run import run_tile
 
-    began = time.time()
+    began, cpu = time.time(), time.process_time()
     done = run_tile(job)
-    return (os.getpid(), began, time.time(), done)
+    return (os.getpid(), began, time.time(), done, time.process_time() - cpu)
 
 
 def main() -> None:
@@ -228,8 +228,9 @@ def main() -> None:
         by_pid[r[0]].append(r)
     for pid, rs in sorted(by_pid.items()):
         busy = sum(r[2] - r[1] for r in rs)
-        print(f"  worker {pid}: {len(rs)} tiles, busy {busy:.2f} s, idle {t1 - t0 - busy:.2f} s "
-              f"(ends {max(r[2] for r in rs) - t0:.2f} s)")  # fmt: skip
+        cpu = sum(r[4] for r in rs)
+        print(f"  worker {pid}: {len(rs)} tiles, busy {busy:.2f} s wall ({cpu:.2f} s CPU), "
+              f"idle {t1 - t0 - busy:.2f} s (ends {max(r[2] for r in rs) - t0:.2f} s)")  # fmt: skip
 
     print(f"\njob pickle: {min(sizes):,}-{max(sizes):,} bytes (TileContext alone {ctx_bytes:,})")
     if dask_rows:

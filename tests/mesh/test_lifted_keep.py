@@ -34,6 +34,9 @@ def test_keep_matches_edge_lengths(seed: int, n: int, scale: float, offset: floa
     mesh = tin.mesh
     lengths = np.unique(mesh.edge_lengths())
     limits = [lengths[0], lengths[len(lengths) // 2], lengths[-1], np.nextafter(lengths[1], 0)]
+    mid = lengths[len(lengths) // 2]  # either side of the kernel's squared-length margin
+    limits += [np.nextafter(mid, np.inf), mid * (1 - 5e-10), mid * (1 + 5e-10)]
+    limits += [mid * (1 - 3e-9), mid * (1 + 3e-9)]
     for limit in limits:
         fresh = TIN.from_points(xyz).mesh  # no lengths cached: the kernel runs
         got = fresh.keep(float(limit))

@@ -270,17 +270,34 @@ class LiftedMesh:
 def _keep_kernel(x, y, tri, scale, max_edge):  # type: ignore[no-untyped-def]
     """:meth:`LiftedMesh.keep` in one pass without the (m, 3) lengths: the same lengths
     (``hypot`` of the local differences, divided by ``scale`` unless it is 1), so the
-    same triangles (a NaN length keeps none, as ``max`` then gives NaN)."""
+    same triangles (a NaN length keeps none, as ``max`` then gives NaN).
+
+    The squared local length decides first where it is below or above the squared limit
+    by a relative 1e-9, far beyond its rounding and that of ``hypot`` and the division
+    (a few units of 2**-53): those edges get the same answer as ``hypot`` would give
+    them, which decides only the edges within that margin (and NaN ones)."""
     m = tri.shape[0]
     out = np.empty(m, dtype=np.bool_)
+    limit = max_edge * scale
+    lo, hi = -1.0, np.inf  # no shortcut unless the squared limit is a normal number
+    if 1e-290 < limit * limit < 1e290:
+        lo, hi = limit * limit * (1.0 - 1e-9), limit * limit * (1.0 + 1e-9)
     for t in range(m):
         ok = True
         for k in range(3):
             a, b = tri[t, (k + 1) % 3], tri[t, (k + 2) % 3]
-            length = np.hypot(x[b] - x[a], y[b] - y[a])
+            dx, dy = x[b] - x[a], y[b] - y[a]
+            squared = dx * dx + dy * dy
+            if squared < lo:
+                continue
+            if squared > hi:
+                ok = False
+                break
+            length = np.hypot(dx, dy)
             if scale != 1.0:
                 length = length / scale
             if not length <= max_edge:
                 ok = False
+                break
         out[t] = ok
     return out
