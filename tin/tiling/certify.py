@@ -540,6 +540,7 @@ def nodata_cells(
     if cx.shape[0] == 0 or not (max_edge > 0 and math.isfinite(max_edge)):
         return out
     grid = held.grid
+    boxes: np.ndarray | None
     if grid.counts.size == 0:
         counts, extra = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1), dtype=bool)
         boxes = np.zeros((1, 1, 4))
