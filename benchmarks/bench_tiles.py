@@ -42,8 +42,11 @@ the output excepted, is listed as leftover.
 
 CPU seconds (user + system, every thread): the decode workers' own ``process_time``; for
 ``tin dem`` the ``RUSAGE_CHILDREN`` delta of this process (the tin process and every
-descendant it reaped). On a shared machine points per CPU second say more than the wall
-time, which other load inflates.
+descendant it reaped), or the sum of every process's own CPU time as the memory sampler
+last read it, when that is larger (the local pool's workers are forked by a forkserver,
+not by tin: a 10^7 run's RUSAGE_CHILDREN held 6 s where its tiles alone took 11 s).
+On a shared machine points per CPU second say more than the wall time, which other load
+inflates.
 
 Repeats: the time and CPU are the minimum of ``--repeat`` runs, the peaks their maximum.
 
@@ -157,6 +160,7 @@ class Sampler:
         self.peak_processes = 0
         self.samples = 0
         self.cpu = 0.0  # CPU seconds of the tree, when the caller measures them
+        self.seen_cpu: dict[int, float] = {}  # pid -> its own user + system, last sampled
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -166,11 +170,16 @@ class Sampler:
 
         self.peak_rss = max(self.peak_rss, tree_rss(self.root))
         try:
-            self.peak_processes = max(
-                self.peak_processes, 1 + len(self.root.children(recursive=True))
-            )
+            procs = [self.root, *self.root.children(recursive=True)]
+            self.peak_processes = max(self.peak_processes, len(procs))
         except psutil.Error:
-            pass
+            procs = []
+        for proc in procs:
+            try:
+                t = proc.cpu_times()
+                self.seen_cpu[proc.pid] = t.user + t.system
+            except psutil.Error:  # ended between the listing and the read
+                pass
         if self.disk is not None:
             self.peak_disk = max(self.peak_disk, int(self.disk()))
         self.samples += 1
@@ -458,7 +467,11 @@ def run_dem(cmd: list[str], run_dir: Path, out: Path) -> tuple[float, Sampler, l
             raise RuntimeError(f"timeout (> {TIMEOUT:g} s)") from None
         elapsed = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    sampler.cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    reaped = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    # Pool workers forked by a forkserver are not tin's children: their CPU did not reach
+    # RUSAGE_CHILDREN. The sampler's last reading of every process of the tree counts
+    # them (less their last 0.1 s); the larger of the two is the tree's CPU.
+    sampler.cpu = max(reaped, sum(sampler.seen_cpu.values()))
     sampler.sample()  # the state after the end: the leftover disk use
     if proc.returncode != 0:
         text = (stderr.decode(errors="replace") or stdout.decode(errors="replace")).strip()
