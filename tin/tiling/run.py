@@ -326,7 +326,7 @@ def _context(
     candidates = np.asarray(summary.hull_candidates, dtype=np.float64)
     frame = local_frame(corners, z_range, run.origin)
     hull_x, hull_y = hull_in_frame(candidates, frame)
-    bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins())
+    bins = BinGrid.of(store.x0, store.y0, store.bin_size, store.bins(), store.boxes())
     constraints = None
     if run.constraints:  # the frame, grid and hull of the constrained TIN's vertices
         from tin.tiling.clipped import constrained_auto_max_edge
