@@ -104,6 +104,7 @@ _SLOTS = 13  # the crossed triangles' slots
 _TU, _TV, _TC = 14, 15, 16  # the task stack of _fill_polygon
 _DI, _DH, _DN = 17, 18, 19  # deferred boundary edges (a polygon wrapping around a vertex)
 _N_ROWS = 20
+SMALL_CAVITY = 8  # crossed triangles up to which _in_cavity searches the list (no marks)
 # a boundary edge of the cavity: its old inner half-edge (I), that half-edge's outer twin
 # (H) and constraint (S), and the new inner half-edge made for it (N)
 
@@ -430,8 +431,20 @@ def _fill_polygon(xy, V, H, S, vcorner, sc, k, slot_pos):
     return seg_corner, slot_pos
 
 
+@nb.njit(cache=True, inline="always")
+def _in_cavity(sc, n_crossed, mark, stamp, t):
+    """Is slot t one of the ``n_crossed`` crossed slots ``sc[_SLOTS]``? (A short list is
+    searched; a long one is marked ``stamp`` in ``mark``: :func:`_insert_piece`.)"""
+    if n_crossed > SMALL_CAVITY:
+        return mark[t] == stamp
+    for i in range(n_crossed):
+        if sc[_SLOTS, i] == t:
+            return True
+    return False
+
+
 @nb.njit(cache=True)
-def _link_boundary(H, S, sc, k, mark, stamp, n_def):
+def _link_boundary(H, S, sc, k, n_crossed, mark, stamp, n_def):
     """Link the new boundary half-edges of one polygon (:func:`_fill_polygon`) to their
     outer twins. A twin inside the cavity (a wrapped vertex) is deferred: entry
     ``n_def`` of the ``_D*`` rows. Returns the new n_def."""
@@ -439,7 +452,7 @@ def _link_boundary(H, S, sc, k, mark, stamp, n_def):
         pc = sc[_EXT_N, j]
         out = sc[_EXT_H, j]
         S[pc] = sc[_EXT_O, j]
-        if out >= 0 and mark[_tri(out)] == stamp:
+        if out >= 0 and _in_cavity(sc, n_crossed, mark, stamp, _tri(out)):
             sc[_DI, n_def] = sc[_EXT_I, j]
             sc[_DH, n_def] = out
             sc[_DN, n_def] = pc
@@ -504,11 +517,12 @@ def _retriangulate(xy, V, H, S, vcorner, sc, n_left, n_right, a, b, o, seg_xy, m
     # left: a, L in walk order, b; boundary edge j is L[j] -> L[j-1] as walked
     _copy_polygon(sc, a, n_left, _LV, _LH, _LO, _LI, False, b)
     left, slot_pos = _fill_polygon(xy, V, H, S, vcorner, sc, n_left, 0)
-    n_def = _link_boundary(H, S, sc, n_left, mark, stamp, 0)
+    n_crossed = n_left + n_right  # the crossed triangles (one per chain vertex)
+    n_def = _link_boundary(H, S, sc, n_left, n_crossed, mark, stamp, 0)
     # right: b, R backwards, a
     _copy_polygon(sc, b, n_right, _RV, _RH, _RO, _RI, True, a)
     right, slot_pos = _fill_polygon(xy, V, H, S, vcorner, sc, n_right, slot_pos)
-    n_def = _link_boundary(H, S, sc, n_right, mark, stamp, n_def)
+    n_def = _link_boundary(H, S, sc, n_right, n_crossed, mark, stamp, n_def)
     _link(H, left, right)
     S[left] = -1
     S[right] = -1
@@ -533,34 +547,39 @@ def _find_wedge(xy, V, H, c, a, b):
     Returns (kind, corner): kind 0 - the triangle of corner c (a, p, q) has b strictly
     inside its angle at a; kind 1 - the edge of corner c (a -> p) runs along the ray a -> b
     (p == b, or p on the segment); kind -1 - not found (never expected).
+
+    The answer is unique, so the turning direction is free: clockwise when b is right
+    of a -> p in the first triangle, else counter-clockwise (fewer triangles visited;
+    each is a cache miss in a large mesh). The outer boundary (p0 only) turns the
+    search back from the start.
     """
     first = c
     backwards = False
-    for _ in range(1 << 20):
+    turned = False  # the search went back from the start at the outer boundary
+    for step in range(1 << 20):
         p = V[_next(c)]
-        q = V[_prev(c)]
         if p == b:
             return 1, c
         op = orient_sym(xy, a, p, b)
         if op == 0 and p >= 0 and _on_ray(xy, a, b, p):
             return 1, c
-        if op > 0 and orient_sym(xy, a, q, b) < 0:
+        if op > 0 and orient_sym(xy, a, V[_prev(c)], b) < 0:
             return 0, c
+        if step == 0 and op < 0:
+            backwards = True
         if backwards:
             h = H[c]  # clockwise: the twin of a -> p, then its next corner (at a)
-            if h < 0:
-                return -1, first
-            c = _next(h)
         else:
             h = H[_prev(c)]  # counter-clockwise
-            if h < 0:  # the outer boundary (p0 only): go clockwise from the start
-                backwards = True
-                h = H[first]
-                if h < 0:
-                    return -1, first
-                c = _next(h)
-            else:
-                c = h
+        if h < 0:
+            if turned:
+                return -1, first
+            turned = True  # the outer boundary: go the other way from the start
+            backwards = not backwards
+            h = H[first] if backwards else H[_prev(first)]
+            if h < 0:
+                return -1, first
+        c = _next(h) if backwards else h
         if c == first:
             return -1, first
     return -1, first
@@ -599,7 +618,7 @@ def _insert_piece(xy, V, H, S, vcorner, c, a, b, o, bent, sc, seg_xy, mark, stam
     rounding: nothing changed, the caller cuts the piece there, so that every vertex
     on an input segment is on its chain whatever the order of insertion); _ROOM
     (nothing changed: grow ``sc``); _NO_WEDGE. The crossed slots are marked ``stamp``
-    in ``mark``.
+    in ``mark`` when there are more than SMALL_CAVITY of them.
     """
     kind, c = _find_wedge(xy, V, H, c, a, b)
     if kind < 0:
@@ -637,8 +656,9 @@ def _insert_piece(xy, V, H, S, vcorner, c, a, b, o, bent, sc, seg_xy, mark, stam
         if os_ == 0:  # s is b, or a vertex on the segment: the cavity closes at s
             _record(sc, _RH, _RO, _RI, n_right, H, S, _next(h))  # p -> s
             _record(sc, _LH, _LO, _LI, n_left, H, S, _prev(h))  # s -> q
-            for i in range(n_slots):
-                mark[sc[_SLOTS, i]] = stamp
+            if n_slots > SMALL_CAVITY:  # else _in_cavity searches the list
+                for i in range(n_slots):
+                    mark[sc[_SLOTS, i]] = stamp
             stack = _retriangulate(
                 xy, V, H, S, vcorner, sc, n_left, n_right, a, s, o, seg_xy, mark, stamp, stack
             )
@@ -914,6 +934,111 @@ def _constrained_edges(V, S, m):
     return out[:n]
 
 
+@nb.njit(cache=True)
+def _internal_vertices(perm, dup_of, pairs):
+    """The mesh vertex of each endpoint of ``pairs`` (input rows) in a fresh build's
+    internal numbering (id i is input row ``perm[i]``): the id of its row, or of the
+    vertex that row met as a duplicate (``dup_of``). (k, 2) int64."""
+    n = perm.shape[0]
+    inverse = np.empty(n, np.int64)
+    for i in range(n):
+        inverse[perm[i]] = i
+    out = np.empty((pairs.shape[0], 2), np.int64)
+    for j in range(pairs.shape[0]):
+        for e in range(2):
+            v = inverse[pairs[j, e]]
+            met = dup_of[v]
+            out[j, e] = met if met >= 0 else v
+    return out
+
+
+@nb.njit(cache=True)
+def _key_argsort(keys):
+    """Stable argsort (int64) of non-negative int64 keys: counting-sort passes of 16 bits,
+    as many as the largest key needs (O(n) each)."""
+    n = keys.shape[0]
+    perm = np.arange(n)
+    top = np.int64(0)
+    for i in range(n):
+        top = max(top, keys[i])
+    shift = np.int64(0)
+    spare = np.empty(n, np.int64)
+    count = np.empty(1 << 16, np.int64)
+    while shift == 0 or (top >> shift) > 0:
+        count[:] = 0
+        for i in range(n):
+            count[(keys[i] >> shift) & 0xFFFF] += 1
+        total = np.int64(0)
+        for d in range(1 << 16):
+            c = count[d]
+            count[d] = total
+            total += c
+        for i in range(n):
+            p = perm[i]
+            d = (keys[p] >> shift) & 0xFFFF
+            spare[count[d]] = p
+            count[d] += 1
+        perm, spare = spare, perm
+        shift += 16
+    return perm
+
+
+@nb.njit(cache=True)
+def _distinct_kernel(vertex):
+    """The distinct segments of ``vertex`` ((k, 2) int64 mesh vertices), zero-length
+    ones dropped: ((s, 3) int32 rows (a, b, id), a < b, sorted by (a, b), id = row;
+    the first row of ``vertex`` giving each, int64)."""
+    k = vertex.shape[0]
+    keys = np.empty(k, np.int64)
+    rows = np.empty(k, np.int64)
+    m = 0
+    for i in range(k):
+        a = vertex[i, 0]
+        b = vertex[i, 1]
+        if a != b:
+            keys[m] = (min(a, b) << 32) | max(a, b)
+            rows[m] = i
+            m += 1
+    keys = keys[:m]
+    order = _key_argsort(keys)  # stable: the first row of a repeated segment comes first
+    segs = np.empty((m, 3), np.int32)
+    first = np.empty(m, np.int64)
+    n = 0
+    last = np.int64(-1)
+    for j in range(m):
+        r = order[j]
+        key = keys[r]
+        if key == last:
+            continue
+        last = key
+        segs[n, 0] = key >> 32
+        segs[n, 1] = key & 0xFFFFFFFF
+        segs[n, 2] = n
+        first[n] = rows[r]
+        n += 1
+    return segs[:n], first[:n]
+
+
+@nb.njit(cache=True)
+def _segment_xy(xy, segs):
+    """:func:`segment_coordinates` in one pass."""
+    out = np.empty((segs.shape[0], 4), np.float64)
+    for i in range(segs.shape[0]):
+        p = segs[i, 0]
+        q = segs[i, 1]
+        px = xy[p, 0]
+        py = xy[p, 1]
+        qx = xy[q, 0]
+        qy = xy[q, 1]
+        if qx < px or (qx == px and qy < py):
+            px, py, qx, qy = qx, qy, px, py
+        out[i, 0] = px
+        out[i, 1] = py
+        out[i, 2] = qx
+        out[i, 3] = qy
+    return out
+
+
 # ---------------------------------------------------------------- from Python
 _ERRORS = {
     ERR_LOCATE: "a point location failed",
@@ -936,12 +1061,8 @@ def canonical_segments(state: MeshState, pairs: np.ndarray) -> tuple[np.ndarray,
 def segment_coordinates(xy: np.ndarray, segs: np.ndarray) -> np.ndarray:
     """(s, 4) float64: each segment's endpoints, the lexicographically smaller (x, then
     y) first - the canonical form its crossings are computed from."""
-    p = xy[segs[:, 0]]
-    q = xy[segs[:, 1]]
-    swap = (q[:, 0] < p[:, 0]) | ((q[:, 0] == p[:, 0]) & (q[:, 1] < p[:, 1]))
-    first = np.where(swap[:, None], q, p)
-    second = np.where(swap[:, None], p, q)
-    return np.ascontiguousarray(np.hstack([first, second]))
+    result: np.ndarray = _segment_xy(xy, segs)
+    return result
 
 
 def _run_kernel(
@@ -1010,11 +1131,7 @@ def constrain_fresh(
     n = perm.shape[0]
     if not _has_real_triangle(state.V, state.n_slots):
         return work_xy, perm  # collinear points: the build raises DegenerateInputError
-    inverse = np.empty(n, np.int64)
-    inverse[perm] = np.arange(n)
-    ids = inverse[pairs]
-    met = state.dup_of[:n][ids]
-    vertex = np.where(met >= 0, met, ids)
+    vertex = _internal_vertices(perm, state.dup_of, pairs)
     segs, first_row, dropped = _distinct_segments(vertex, pairs.shape[0])
     state.seg_xy = segment_coordinates(work_xy, segs)
     work_xy, n_points = _run_kernel(state, work_xy, segs, first_row, 0)  # p0 is id 0
@@ -1058,17 +1175,8 @@ def canonical_rows(state: MeshState, first: int) -> None:
 def _distinct_segments(vertex: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, int]:
     """Segments between the mesh vertices ``vertex`` ((k, 2)), zero-length and repeated
     ones dropped: (segs, first_row, dropped) as in :func:`canonical_segments`."""
-    a = vertex[:, 0].astype(np.int64)
-    b = vertex[:, 1].astype(np.int64)
-    keep = np.flatnonzero(a != b)
-    lo = np.minimum(a[keep], b[keep])
-    hi = np.maximum(a[keep], b[keep])
-    keys, first = np.unique((lo << 32) | hi, return_index=True)
-    segs = np.empty((keys.shape[0], 3), np.int32)
-    segs[:, 0] = keys >> 32
-    segs[:, 1] = keys & 0xFFFFFFFF
-    segs[:, 2] = np.arange(keys.shape[0], dtype=np.int32)
-    return segs, keep[first], int(k - keys.shape[0])
+    segs, first = _distinct_kernel(np.ascontiguousarray(vertex, dtype=np.int64))
+    return segs, first, int(k - segs.shape[0])
 
 
 def extend_constrained(state: MeshState, new_xy: np.ndarray, seed: int) -> None:
