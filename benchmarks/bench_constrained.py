@@ -32,7 +32,8 @@ compile excluded):
   ``insert_edges``, ``erase_super_triangle`` (what leaves the CDT of the hull).
 
 Each case is timed ``--repeats`` times per library, the libraries taking turns, and the
-best time is reported. The report (markdown, on stdout and in ``--out``) has the times,
+best wall time (and, separately, the best CPU time: process time, all threads) is
+reported. The report (markdown, on stdout and in ``--out``) has the times,
 the ratios, tin's cost per short segment over its own unconstrained build, the
 triangle and vertex counts, and the targets with PASS/FAIL.
 """
@@ -140,13 +141,16 @@ RUNNERS: dict[str, Callable[[np.ndarray, np.ndarray | None], tuple[int, int]]] =
 def measure(
     libs: list[str], data: dict[str, tuple[np.ndarray, np.ndarray | None]], repeats: int
 ) -> dict[tuple[str, str], dict]:
-    """Best wall time and the counts of every (library, case); libraries take turns."""
+    """Best wall and CPU time (process time: all threads) and the counts of every
+    (library, case); libraries take turns."""
     results: dict[tuple[str, str], dict] = {}
     for case, (xy, segs) in data.items():
         for _ in range(repeats):
             for lib in libs:
                 try:
+                    cpu0 = time.process_time()
                     seconds, (triangles, vertices) = common.timed(RUNNERS[lib], xy, segs)
+                    cpu = time.process_time() - cpu0
                 except Exception as exc:  # a peer that fails is reported, not fatal
                     results[(lib, case)] = {"error": f"{type(exc).__name__}: {exc}"}
                     continue
@@ -154,9 +158,12 @@ def measure(
                 if best is None or "error" in best or seconds < best["time"]:
                     results[(lib, case)] = {
                         "time": seconds,
+                        "cpu": min(cpu, best.get("cpu", cpu)) if best else cpu,
                         "triangles": triangles,
                         "vertices": vertices,
                     }
+                elif "cpu" in best:
+                    best["cpu"] = min(best["cpu"], cpu)
     return results
 
 
@@ -194,6 +201,20 @@ def render(results: dict, libs: list[str], args: argparse.Namespace, load: str) 
             ratio = _ratio(_time(results, "tin", case), _time(results, peer, case))
             row.append(f"{ratio:.2f}×" if ratio is not None else "–")
         rows.append(row)
+    cpu_rows = []
+    for case in CASES:
+        cells = [case]
+        for lib in libs:
+            r = results.get((lib, case), {})
+            cells.append(f"{r['cpu']:.3f}" if "cpu" in r else "–")
+        cpu_rows.append(cells)
+    cpu_short = results.get(("tin", "short"), {}).get("cpu")
+    cpu_points = results.get(("tin", "points"), {}).get("cpu")
+    cpu_us = (
+        None
+        if cpu_short is None or cpu_points is None
+        else 1e6 * (cpu_short - cpu_points) / float(args.short)
+    )
     sanity_rows = []
     for case in CASES:
         cells = [case]
@@ -231,6 +252,10 @@ def render(results: dict, libs: list[str], args: argparse.Namespace, load: str) 
                 f"{common.format_count(args.n)} uniform points; best of {args.repeats}.",
                 "## Times",
                 common.markdown_table(headers, rows, "lr" + "r" * (len(headers) - 2)),
+                "## CPU time (s, best)",
+                common.markdown_table(["case"] + [LABELS[lib] for lib in libs], cpu_rows),
+                "tin's CPU time per short segment over its unconstrained build: "
+                + ("–" if cpu_us is None else f"{cpu_us:.2f} µs"),
                 "## Sanity: triangles / vertices",
                 common.markdown_table(["case"] + [LABELS[lib] for lib in libs], sanity_rows),
                 "## Targets",
