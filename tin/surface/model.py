@@ -656,11 +656,17 @@ class TIN:
 
     def voronoi(self, bounds: tuple[float, float, float, float] | None = None) -> VoronoiDiagram:
         """The Voronoi cells of the TIN's vertices (``sites`` are rows of
-        :attr:`vertices`), clipped to ``bounds``; see :meth:`tin.Triangulation.voronoi`."""
-        from tin.delaunay.voronoi import voronoi_cells
+        :attr:`vertices`), clipped to ``bounds``; see :meth:`tin.Triangulation.voronoi`.
 
-        sites = np.arange(self.n_vertices)
-        return voronoi_cells(self.mesh.xy, self.triangles, self.neighbors, sites, bounds)
+        A constrained TIN gives the ordinary Voronoi diagram of its vertices (breaklines do
+        not bend cells), and a TIN clipped by a boundary or holes gives those cells
+        intersected with its triangles' union: none reaches outside the boundary or into
+        a hole; a cell may then be non-convex, and a cell the clip cuts apart is one entry
+        per part with the same site. See :mod:`tin.surface.voronoi`.
+        """
+        from tin.surface.voronoi import tin_voronoi
+
+        return tin_voronoi(self, bounds)
 
     # ------------------------------------------------------------------ simplification
     def simplify(
