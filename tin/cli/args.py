@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import os
+import re
 
-__all__ = ["add_constraint_options", "classes_arg", "max_edge_arg", "triangulate_stage"]
+__all__ = [
+    "add_constraint_options",
+    "classes_arg",
+    "max_edge_arg",
+    "triangulate_stage",
+    "vector_source_arg",
+]
 
 CONSTRAINT_FLAGS = {
     "breaklines": "line file whose edges become TIN edges (3D lines keep their z); repeatable",
@@ -20,10 +28,44 @@ def add_constraint_options(parser: argparse.ArgumentParser) -> None:
     """``--breaklines``, ``--boundary``, ``--holes`` and ``--lakes`` (vector files)."""
     group = parser.add_argument_group(
         "constraints (vector files: .gpkg, .shp, .geojson, .fgb; reprojected to the points' "
-        "CRS; checked before any point is read)"
+        "CRS; checked before any point is read; every layer of a file is read, one with "
+        "'FILE|layername=NAME' or 'FILE|layerid=N', quoted)"
     )
     for key, text in CONSTRAINT_FLAGS.items():
-        group.add_argument(f"--{key}", action="append", metavar="FILE", help=text)
+        group.add_argument(
+            f"--{key}", action="append", metavar="FILE", type=vector_source_arg, help=text
+        )
+
+
+_LAYER_SUFFIX = re.compile(r"^(?P<path>.+?)\|(?P<key>[A-Za-z_]+)=(?P<value>.*)$", re.DOTALL)
+
+
+def vector_source_arg(text: str) -> str | dict[str, object]:
+    """A constraint flag's value: a vector file, or a file and one of its layers in the
+    form QGIS writes data sources, ``FILE|layername=NAME`` or ``FILE|layerid=N`` (0-based
+    index). ``|`` cannot be part of a Windows path, and a drive letter's ``:`` stays
+    unambiguous. An existing file whose name holds ``|`` is taken as it is.
+
+    Returns the path, or ``{"path": ..., "layer": ...}`` (the ``triangulate`` stage's
+    table form, :class:`tin.pipeline.spec.VectorSource`)."""
+    match = _LAYER_SUFFIX.match(text)
+    if match is None or os.path.lexists(text):
+        return text
+    path, key, value = match["path"], match["key"], match["value"]
+    if key == "layername":
+        if not value:
+            raise argparse.ArgumentTypeError(f"{text!r}: the layer name after layername= is empty")
+        return {"path": path, "layer": value}
+    if key == "layerid":
+        if not value.isdigit():
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: layerid must be a 0-based layer index, got {value!r}"
+            )
+        return {"path": path, "layer": int(value)}
+    raise argparse.ArgumentTypeError(
+        f"{text!r}: unknown {key!r} after '|' (choose a layer with FILE|layername=NAME or "
+        "FILE|layerid=N)"
+    )
 
 
 def triangulate_stage(args: argparse.Namespace) -> dict[str, object]:

@@ -60,6 +60,7 @@ def add_vector_commands(sub: _Subparsers, parents: list[argparse.ArgumentParser]
         metavar=("LEFT", "BOTTOM", "RIGHT", "TOP"),
         help="clip box; default: the points' box grown by 10 %%",
     )
+    add_constraint_options(voronoi)  # a boundary and holes clip the cells too
     voronoi.set_defaults(func=cmd_voronoi)
 
 

@@ -87,6 +87,7 @@ def check_sources(key: str, sources: tuple[Any, ...], crs: Any) -> list[str]:
                 f"read from {known})"
             )
             continue
+        names: list[str] = []
         try:
             layers = {layer.name: layer for layer in vector_layers(path)}
             names = _layers_read(path, source.layer, layers)
@@ -95,12 +96,12 @@ def check_sources(key: str, sources: tuple[Any, ...], crs: Any) -> list[str]:
                 if key == "lakes" and source.layer is not None:
                     problem = problem or _lake_level_problem(path, name, layers[name].fields)
                 if problem:
-                    problems.append(problem)
+                    problems.append(problem + _choose_layer_hint(source.layer, names))
                     continue
                 target = layers[name].crs if crs is _UNKNOWN else crs
                 _read(key, path, name, target)
         except ReadError as exc:
-            problems.append(str(exc))
+            problems.append(str(exc) + _choose_layer_hint(source.layer, names))
         except ValueError as exc:  # pyproj: no transformation between the two CRS
             problems.append(f"{path}: {exc}")
     return problems
@@ -121,6 +122,17 @@ def _layers_read(path: Path, layer: str | int | None, layers: dict[str, Any]) ->
         hint = did_you_mean(layer, names)
         raise ReadError(path, f"no layer {layer!r} (layers: {', '.join(names)}){hint}")
     return [layer]
+
+
+def _choose_layer_hint(layer: str | int | None, names: list[str]) -> str:
+    """For a problem in a file of several layers read whole (no layer chosen): how to
+    read one of them only."""
+    if layer is not None or len(names) < 2:
+        return ""
+    return (
+        f"; every layer of the file is read ({', '.join(names)}): choose one with "
+        'layer = "NAME" in a pipeline, FILE|layername=NAME on the command line'
+    )
 
 
 def _crs_problem(path: Path, layer: str, layer_crs: Any, crs: Any) -> str | None:
