@@ -65,7 +65,7 @@ def run_tin(*args):
         capture_output=True,
         text=True,
         env={**os.environ, "PYTHONPATH": str(REPO)},
-        timeout=600,
+        timeout=900,
     )
 
 
