@@ -68,8 +68,11 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     if not cache.name or (cache.is_dir() and any(cache.iterdir())):
         return
     import subprocess
+    import time
 
     from _precompile import WARMUP_SNAPSHOT_VAR
+
+    began = time.monotonic()
 
     snapshot = cache.with_name(f"{cache.name}-warmup")
     halves = {h: cache.with_name(f"{cache.name}-{h}") for h in ("a", "b")}
@@ -103,6 +106,9 @@ def pytest_sessionstart(session: pytest.Session) -> None:
                 shutil.copy2(path, target)
         shutil.rmtree(folder, ignore_errors=True)
     shutil.rmtree(work, ignore_errors=True)
+    reporter = config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:  # pytest's own time below starts after this
+        reporter.write_line(f"tin kernels precompiled in {time.monotonic() - began:.0f} s")
 
 
 # ---------------------------------------------------------------------------- open3d
