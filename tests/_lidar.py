@@ -30,6 +30,25 @@ def write_las(
     return path
 
 
+def write_vector(path: Path, geometries, crs=CRS, fields=None) -> Path:
+    """A one-layer GeoPackage (layer ``features``) of shapely ``geometries``, all of the
+    first one's type, with optional attribute ``fields`` (name -> values)."""
+    import warnings
+
+    import pyogrio.raw
+    import shapely
+
+    fields = fields or {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        pyogrio.raw.write(
+            str(path), shapely.to_wkb(np.array(geometries, dtype=object)),
+            [np.asarray(v) for v in fields.values()], list(fields), layer="features",
+            driver="GPKG", geometry_type=geometries[0].geom_type, crs=crs.to_wkt(),
+        )  # fmt: skip
+    return path
+
+
 def surface(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     u, v = (x - X0) / 37.0, (y - Y0) / 23.0
     return 120.0 + 8.0 * np.sin(u) * np.cos(v) + 0.05 * (x - X0)

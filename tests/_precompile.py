@@ -53,21 +53,11 @@ def _commands(half: str, work: Path) -> list[list[str]]:
             ["ground", laz, str(work / "g.laz"), *q],
         ]
     tiled = ["--tile-size", "500", "--workers", "1"]
+    constrained = ["--breaklines", lines, "--boundary", boundary]
     return [
         ["mesh", laz, str(work / "m.ply"), "--max-error", "1", *q],
         ["mesh", dem, str(work / "g.ply"), "--max-error", "1", *q],
-        [
-            "dem",
-            laz,
-            str(work / "b.tif"),
-            "-r",
-            "10",
-            "--breaklines",
-            lines,
-            "--boundary",
-            boundary,
-            *q,
-        ],  # fmt: skip
+        ["dem", laz, str(work / "b.tif"), "-r", "10", *constrained, *q],
         ["dem", laz, str(work / "t.tif"), "-r", "10", *tiled, *q],
         [
             "dem",
@@ -76,10 +66,7 @@ def _commands(half: str, work: Path) -> list[list[str]]:
             "-r",
             "10",
             *tiled,
-            "--breaklines",
-            lines,
-            "--boundary",
-            boundary,
+            *constrained,
             "--max-edge",
             "none",
             *q,

@@ -6,15 +6,13 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
-import pyogrio.raw
 import pytest
 import rasterio
 import shapely
-from _lidar import CRS, X0, Y0, surface, write_las
+from _lidar import CRS, X0, Y0, surface, write_las, write_vector
 
 from tin import io
 from tin.surface import TIN
@@ -22,18 +20,6 @@ from tin.surface.bands import RasterSpec
 from tin.tiling.run import RasterTarget, TiledRun, run_tiled
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def write_vector(path, geometries, fields=None):
-    fields = fields or {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        pyogrio.raw.write(
-            str(path), shapely.to_wkb(np.array(geometries, dtype=object)),
-            [np.asarray(v) for v in fields.values()], list(fields), layer="features",
-            driver="GPKG", geometry_type=geometries[0].geom_type, crs=CRS.to_wkt(),
-        )  # fmt: skip
-    return path
 
 
 def tiled(paths, tmp_path, tile_size, constraints, max_edge=None):
