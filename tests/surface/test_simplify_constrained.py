@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import tin
@@ -226,6 +226,16 @@ segments_case = st.tuples(
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(segments_case)
+# three segments crossing near (131/19, 124/19): two crossing points one unit in the last
+# place apart, a sliver whose float plane missed its vertices by 0.0175 (tin.mesh.gradients)
+@example(
+    (
+        [(0, 5, 0), (1, 0, 0), (1, 4, 1), (8, 7, 0), (11, 12, 0), (6, 11, 0), (0, 0, 0),
+         (7, 6, 0), (2, 0, 0)],
+        [(0, 1), (13, 26), (29, 39), (43, 59)],
+        0.01,
+    )
+)  # fmt: skip
 def test_hypothesis_grids_with_segments(case):
     """Integer grids (collinear points, cocircular ties) with crossing, touching and
     collinear segments: the bound holds and the mesh is tin.triangulate's CDT of the
