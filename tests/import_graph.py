@@ -201,7 +201,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("raster",),
     ("ordering", "predicates"),
     (
-        "_arrays", "_checks", "_files", "_slices", "_version", "crs", "errors",
+        "_arrays", "_checks", "_files", "_slices", "_threads", "_version", "crs", "errors",
         "progress", "suggest", "units",
     ),
 )  # fmt: skip

@@ -251,6 +251,18 @@ def _radix_argsort(keys):
     return perm
 
 
+#: Below this many keys numpy's stable sort is faster than the two radix passes, whose
+#: two 65,537-slot counts cost about half a millisecond whatever the size.
+_RADIX_MIN_KEYS = 4096
+
+
+def _stable_argsort(keys: np.ndarray) -> np.ndarray:
+    """Stable argsort (int32) of uint32 keys: the same permutation by either method."""
+    if keys.shape[0] < _RADIX_MIN_KEYS:
+        return np.argsort(keys, kind="stable").astype(np.int32)
+    return _radix_argsort(keys)
+
+
 def _sample_positions(n: int) -> np.ndarray:
     """Up to SAMPLE_SIZE evenly strided positions in range(n) (deterministic)."""
     m = min(n, SAMPLE_SIZE)
@@ -301,7 +313,7 @@ def brio_order(xy: np.ndarray, rows: np.ndarray, seed: int) -> np.ndarray:
     n_rounds = min(32, max(1, int(np.log2(n)) - 5))
     keys_of = _brio_keys if n >= MIN_PARALLEL_QUERIES else _brio_keys_serial
     keys = keys_of(xy, rows, knots_x, knots_y, bits, n_rounds, seed)
-    order = _radix_argsort(keys)
+    order = _stable_argsort(keys)
     del keys
     return rows[order]
 
@@ -319,7 +331,7 @@ def query_order(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
     knots_y = _quantile_knots(qy[pos])
     keys_of = _query_keys if n >= MIN_PARALLEL_QUERIES else _query_keys_serial
     keys = keys_of(qx, qy, knots_x, knots_y, _grid_bits(n, 16))
-    return _radix_argsort(keys)
+    return _stable_argsort(keys)
 
 
 def in_query_order(

@@ -28,6 +28,7 @@ import numba
 import numpy as np
 
 from tin._slices import in_slices
+from tin._threads import one_thread
 from tin.mesh import scan as _scan_kernel
 from tin.mesh._canonical import canonical_mesh
 from tin.mesh.frame import LocalFrame, check_frame, local_frame
@@ -239,23 +240,13 @@ class LiftedMesh:
         threads = numba.get_num_threads()
 
         def run(r0: int, r1: int) -> None:  # bands of rows of about 0.3 s: Ctrl-C is answered
-            _scan_kernel.scan_window(
-                self.local_x,
-                self.local_y,
-                self.local_z,
-                self.triangles,
-                self.neighbors,
-                keep,
-                left,
-                top,
-                xres,
-                yres,
-                row_off + r0,
-                col_off,
-                owner[r0:r1],
+            common = (
+                self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors,
+                keep, left, top, xres, yres, row_off + r0, col_off, owner[r0:r1],
                 elevation[r0:r1],
-                max(1, min(threads, r1 - r0)),
-            )
+            )  # fmt: skip
+            with one_thread((r1 - r0) * ncols <= _ONE_THREAD_CELLS):
+                _scan_kernel.scan_window(*common, max(1, min(threads, r1 - r0)))
 
         # Each call tests every triangle's box, so slices are large: the first of 2**22
         # cells (a 2048 x 2048 window is one call, about 0.3 s at 10 M cells/s), the next
@@ -264,6 +255,10 @@ class LiftedMesh:
         if self.frame.z_scale != 1.0:
             elevation /= self.frame.z_scale
         return owner, elevation
+
+
+#: A scan of at most this many cells runs on the calling thread (:mod:`tin._threads`).
+_ONE_THREAD_CELLS = 1 << 14
 
 
 @numba.njit(cache=True)

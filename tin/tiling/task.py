@@ -327,23 +327,30 @@ def _note_uncovered(
 
 def _bins_seen_from(held: Region, centres: list[tuple[float, float]], rays: int = 16) -> np.ndarray:
     """The first non-empty bins not yet held along ``rays`` directions from each centre,
-    and their non-empty neighbours: the points whose triangles cover an empty area."""
+    and their non-empty neighbours: the points whose triangles cover an empty area.
+
+    Each ray is stepped by half a bin until it leaves the grid (it never comes back: the
+    grid is a rectangle); all the steps of a centre's rays are computed at once."""
     grid = held.grid
     ncols, nrows = grid.counts.shape
     found = np.zeros(grid.counts.shape, dtype=bool)
     step = 0.5 * grid.size
-    reach = int(2 * (ncols + nrows)) + 2
+    k = np.arange(1, int(2 * (ncols + nrows)) + 2, dtype=np.float64)
+    angles = np.linspace(0.0, 2 * np.pi, rays, endpoint=False)
+    dx, dy = step * np.cos(angles)[:, None], step * np.sin(angles)[:, None]
+    wanted = (grid.counts > 0) & ~held.extra
     for cx, cy in centres:
-        for angle in np.linspace(0.0, 2 * np.pi, rays, endpoint=False):
-            dx, dy = step * np.cos(angle), step * np.sin(angle)
-            for k in range(1, reach):
-                c = int(np.floor((cx + k * dx - grid.x0) / grid.size)) - grid.col0
-                r = int(np.floor((cy + k * dy - grid.y0) / grid.size)) - grid.row0
-                if not (0 <= c < ncols and 0 <= r < nrows):
-                    break
-                if grid.counts[c, r] > 0 and not held.extra[c, r]:
-                    found[max(c - 1, 0) : c + 2, max(r - 1, 0) : r + 2] = True
-                    break
+        c = np.floor((cx + k * dx - grid.x0) / grid.size).astype(np.int64) - grid.col0
+        r = np.floor((cy + k * dy - grid.y0) / grid.size).astype(np.int64) - grid.row0
+        inside = (c >= 0) & (c < ncols) & (r >= 0) & (r < nrows)
+        left = np.where(inside.all(axis=1), k.size, np.argmin(inside, axis=1))
+        hit = np.zeros(inside.shape, dtype=bool)
+        hit[inside] = wanted[c[inside], r[inside]]
+        hit &= np.arange(k.size) < left[:, None]  # steps after the ray left the grid
+        for ray in np.flatnonzero(hit.any(axis=1)):
+            first = int(np.argmax(hit[ray]))
+            hc, hr = int(c[ray, first]), int(r[ray, first])
+            found[max(hc - 1, 0) : hc + 2, max(hr - 1, 0) : hr + 2] = True
     return found & (grid.counts > 0)
 
 
