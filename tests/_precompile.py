@@ -11,8 +11,9 @@ processes side by side before the workers start, into two cache folders:
   ``test_warmup_compiles_everything_the_main_pipeline_uses`` checks instead of compiling
   a cache of its own;
 * then the commands beyond the main pipeline on the bundled sample, in two halves side
-  by side (``a``: contours, Voronoi, natural/Laplace/IDW/nearest rasters, ground; ``b``:
-  point and grid simplification, breaklines and a boundary, tiled runs), each in a copy
+  by side (``a``: contours, Voronoi, natural/Laplace/IDW/nearest rasters, ground, point
+  simplification; ``b``: grid simplification, breaklines and a boundary, tiled runs:
+  halves of about the same compile time), each in a copy
   of the warm cache that is then merged into the session's cache.
 
 Nothing here is checked: a kernel this misses is compiled by the first test that calls
@@ -51,11 +52,11 @@ def _commands(half: str, work: Path) -> list[list[str]]:
                 for m in ("natural", "laplace", "idw", "nearest")
             ),
             ["ground", laz, str(work / "g.laz"), *q],
+            ["mesh", laz, str(work / "m.ply"), "--max-error", "1", *q],
         ]
     tiled = ["--tile-size", "500", "--workers", "1"]
     constrained = ["--breaklines", lines, "--boundary", boundary]
     return [
-        ["mesh", laz, str(work / "m.ply"), "--max-error", "1", *q],
         ["mesh", dem, str(work / "g.ply"), "--max-error", "1", *q],
         ["dem", laz, str(work / "b.tif"), "-r", "10", *constrained, *q],
         ["dem", laz, str(work / "t.tif"), "-r", "10", *tiled, *q],

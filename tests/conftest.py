@@ -56,6 +56,18 @@ if "NUMBA_CACHE_DIR" not in os.environ and "numba" not in sys.modules:
 
 
 # ---------------------------------------------------------------------------- kernels
+def pytest_configure(config: pytest.Config) -> None:
+    """In a pytest-xdist worker, numba's parallel kernels run on one thread: each core
+    already runs a worker, and a kernel's second thread would wait for a core (a parallel
+    region on a few cells then costs a millisecond, not a tenth of one). Tests that check
+    a kernel against other thread counts set them (up to ``NUMBA_NUM_THREADS``, which
+    stays the machine's); command-line runs in subprocesses keep numba's default."""
+    if hasattr(config, "workerinput"):
+        import numba
+
+        numba.set_num_threads(1)
+
+
 def pytest_sessionstart(session: pytest.Session) -> None:
     """Before pytest-xdist starts its workers (its own hook runs last), compile the
     kernels once into an empty session cache: the main pipeline's warm-up and the other
@@ -83,6 +95,7 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     warm_up = [sys.executable, "-m", "tin._warmup"]
     if subprocess.call(warm_up, env={**os.environ, "NUMBA_CACHE_DIR": str(cache)}, **quiet):
         return  # the tests will say what is wrong
+    warmed = time.monotonic()
     shutil.copytree(cache, snapshot)
     os.environ[WARMUP_SNAPSHOT_VAR] = str(snapshot)
     script = str(_REPO / "tests" / "_precompile.py")
@@ -93,11 +106,15 @@ def pytest_sessionstart(session: pytest.Session) -> None:
         env = {**os.environ, "NUMBA_CACHE_DIR": str(folder)}
         procs.append(subprocess.Popen([sys.executable, script, half, str(work / half)], env=env,
                                       **quiet))  # fmt: skip
-    for proc in procs:
-        try:
-            proc.wait(timeout=900)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    took = [0.0] * len(procs)  # seconds after the warm-up at which each half ended
+    while not all(took):
+        time.sleep(0.2)
+        for k, proc in enumerate(procs):
+            spent = time.monotonic() - warmed
+            if not took[k] and (proc.poll() is not None or spent > 900):
+                proc.kill()  # no-op once it has ended
+                proc.wait()
+                took[k] = spent
     for folder in halves.values():
         for path in sorted(folder.rglob("*")):
             target = cache / path.relative_to(folder)
@@ -108,7 +125,11 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     shutil.rmtree(work, ignore_errors=True)
     reporter = config.pluginmanager.get_plugin("terminalreporter")
     if reporter is not None:  # pytest's own time below starts after this
-        reporter.write_line(f"tin kernels precompiled in {time.monotonic() - began:.0f} s")
+        reporter.write_line(
+            f"tin kernels precompiled in {time.monotonic() - began:.0f} s (warm-up "
+            f"{warmed - began:.0f} s, then the halves side by side: {took[0]:.0f} s and "
+            f"{took[1]:.0f} s)"
+        )
 
 
 # ---------------------------------------------------------------------------- open3d

@@ -237,7 +237,12 @@ def test_same_bits_whatever_the_split(search):
     tree = InverseDistance(xy, z)
     gx, gy = np.meshgrid(500_000.0 + np.arange(130) * 0.93, 5_000_119.0 - np.arange(70) * 1.7)
     qx, qy = gx.ravel(), gy.ravel()
-    whole = tree(qx, qy, **search)
+    saved = numba.get_num_threads()
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)  # every thread there is
+    try:
+        whole = tree(qx, qy, **search)
+    finally:
+        numba.set_num_threads(saved)
     cuts = [0, 1, 777, 778, 3001, 5003, qx.size]
     parts = [tree(qx[a:b], qy[a:b], **search) for a, b in zip(cuts, cuts[1:], strict=False)]
     pieces = np.concatenate(parts)
