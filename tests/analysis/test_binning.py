@@ -42,7 +42,8 @@ def _reference(x, y, z, g, band):
     else:
         size = g["nrows"] * g["ncols"]
         count = np.bincount(flat, minlength=size).reshape(shape)
-        total = np.bincount(flat, weights=z[inside], minlength=size).reshape(shape)
+        order = np.argsort(z[inside], kind="stable")  # summed by increasing z
+        total = np.bincount(flat[order], weights=z[inside][order], minlength=size).reshape(shape)
         with np.errstate(invalid="ignore"):
             out = total / count
     out[~np.isfinite(out)] = np.nan
@@ -113,7 +114,28 @@ def test_z_statistics_equal_numpy(g, band):
     assert (np.isnan(got) == np.isnan(expected)).all()
     assert np.isnan(got[:, 1]).all() and not np.isnan(got).all()
     ok = ~np.isnan(got)
-    assert (got[ok] == expected[ok]).all()  # mean: one sum in point order, as bincount
+    assert (got[ok] == expected[ok]).all()  # mean: one sum by increasing z, as bincount
+
+
+def test_the_mean_does_not_depend_on_the_points_order():
+    """The same points shuffled (as a tile reads them) give the same bits of mean; in
+    point order the sums of many z would differ in their last bits."""
+    g = _grid(0.0, 4.0, 1.0, 1.0, 4, 4)
+    rng = np.random.default_rng(3)
+    x, y = 4.0 * rng.random(20_000), 4.0 * rng.random(20_000)
+    z = rng.normal(100.0, 20.0, x.size)
+    mean = bin_points(x, y, z, band="mean", **g)
+    shuffled = rng.permutation(x.size)
+    again = bin_points(x[shuffled], y[shuffled], z[shuffled], band="mean", **g)
+    assert mean.tobytes() == again.tobytes()
+    in_order = np.bincount(
+        np.floor(4.0 - y).astype(int) * 4 + np.floor(x).astype(int), weights=z, minlength=16
+    )
+    in_shuffled = np.bincount(
+        (np.floor(4.0 - y).astype(int) * 4 + np.floor(x).astype(int))[shuffled],
+        weights=z[shuffled], minlength=16,
+    )  # fmt: skip
+    assert in_order.tobytes() != in_shuffled.tobytes()  # the order does matter to a sum
 
 
 def test_empty_cells():

@@ -112,11 +112,12 @@ def test_what_a_tiled_simplify_refuses_up_front(tmp_path, sample_laz, simplify, 
 
 
 def test_a_tiled_simplify_with_constraints_is_still_refused(tmp_path, sample_laz):
-    """Tile meshes with breaklines, boundaries, holes or lakes are not available yet."""
+    """Simplified tile meshes with breaklines, boundaries, holes or lakes are not
+    available yet (the full ones are)."""
     lines = REPO / "data_samples" / "autzen_breaklines.gpkg"
     data = _tiled(sample_laz, {"max_error": 0.1}, _TILE_MESH, breaklines=str(lines))
     found = problems(tmp_path, data)
-    assert any("tile meshes are not available with breaklines in a tiled run yet" in p
+    assert any("simplified tile meshes are not available with breaklines in a tiled run yet" in p
                for p in found), found  # fmt: skip
 
 

@@ -12,12 +12,13 @@ import numpy as np
 import pytest
 import rasterio
 import shapely
+import trimesh
 from _lidar import CRS, X0, Y0, surface, write_las, write_vector
 
 from tin import io
 from tin.surface import TIN
 from tin.surface.bands import RasterSpec
-from tin.tiling.run import RasterTarget, TiledRun, run_tiled
+from tin.tiling.run import MeshTarget, RasterTarget, TiledRun, run_tiled
 
 REPO = Path(__file__).resolve().parents[2]
 LAZ = REPO / "data_samples" / "autzen_trim.laz"
@@ -151,8 +152,115 @@ def test_cli_tiled_dem_with_breaklines_and_boundary(autzen, tmp_path):
     assert same_bits(dem, expected)
 
 
-def test_the_api_refuses_what_tiles_cannot_match(field, tmp_path):
+@pytest.fixture(scope="module")
+def clipped(field, tmp_path_factory):
+    """The field's constraints and a boundary with a notch (cut across tiles), tiled in
+    40 m tiles with the full tile meshes and the point bands count and mean; the PLYs
+    read back with trimesh, and the in-memory constrained TIN."""
+    paths, xyz, constraints, _, _ = field
+    folder = tmp_path_factory.mktemp("clipped")
+    outline = shapely.Polygon([(X0 + 2.1, Y0 + 3.3), (X0 + 117.2, Y0 + 1.9), (X0 + 80.3, Y0 + 40.2),
+                               (X0 + 115.4, Y0 + 77.9), (X0 + 3.7, Y0 + 76.6)])  # fmt: skip
+    constraints = {**constraints, "boundary": [write_vector(folder / "b.gpkg", [outline])]}
+    bands = ("count", "mean")
+    targets = [RasterTarget(folder / f"{b}.tif", RasterSpec(band=b), dtype="float64")
+               for b in bands]  # fmt: skip
+    given = {k: tuple((str(p), None) for p in v) for k, v in constraints.items()}
+    run = TiledRun(paths, 1.0, tile_size=40.0, executor="serial", workers=1, constraints=given,
+                   mesh=MeshTarget(folder / "tin_{tile}.ply"))  # fmt: skip
+    result = run_tiled(run, targets)
+    meshes = {k: trimesh.load(p, process=False) for k, p in result.meshes.items()}
+    slopes = {k: _ply_faces(p)["slope"] for k, p in result.meshes.items()}
+    result.remove_work()
+    rasters = []
+    for t in targets:
+        with rasterio.open(t.path) as src:
+            rasters.append(src.read(1))
+    return result, meshes, slopes, rasters, in_memory(xyz, constraints, CRS), xyz
+
+
+def _ply_faces(path: Path) -> np.ndarray:
+    """The face records of a PLY written by tin (numpy, independent of tin's reader)."""
+    data = path.read_bytes()
+    head, body = data.split(b"end_header\n", 1)
+    counts = {w[1]: int(w[2]) for w in (ln.split() for ln in head.decode().splitlines())
+              if w[0] == "element"}  # fmt: skip
+    verts = counts["vertex"] * 32
+    face = np.dtype([("n", "u1"), ("v", "<i4", (3,)), ("slope", "<f8"), ("aspect", "<f8")])
+    return np.frombuffer(body[verts:], dtype=face, count=counts["face"])
+
+
+def _canonical(triangles: np.ndarray) -> list[tuple]:
+    """Triangles (m, 3, 3) as sorted tuples of their sorted corners."""
+    return sorted(tuple(sorted(map(tuple, t.tolist()))) for t in triangles)
+
+
+def test_tile_meshes_with_constraints_hold_each_global_triangle_once(clipped):
+    """(Refused before.) The union of the tile PLYs is the in-memory constrained TIN's
+    triangles, each in one tile, with its slope's bits; the boundary, hole and lake cut
+    it, and every constrained edge of that TIN is an edge of a tile mesh."""
+    result, meshes, slopes, _, ref, _ = clipped
+    assert result.tiles == 6 and len(meshes) == 6
+    got, slope = [], {}
+    for key, mesh in meshes.items():
+        corners = np.asarray(mesh.vertices)[np.asarray(mesh.faces)]
+        got += _canonical(corners)
+        for t, s in zip(corners, slopes[key], strict=True):
+            slope[tuple(sorted(map(tuple, t.tolist())))] = s
+    expected = _canonical(ref.vertices[ref.triangles])
+    assert sorted(got) == expected  # each once (sorted lists, duplicates kept)
+    ref_slope = ref.slope("degrees")
+    for t, s in zip(ref.vertices[ref.triangles], ref_slope, strict=True):
+        assert slope[tuple(sorted(map(tuple, t.tolist())))].tobytes() == s.tobytes()
+    plain = TIN.from_points(clipped[5], crs=CRS)
+    assert ref.n_triangles < 0.8 * plain.n_triangles
+    edges = {tuple(sorted(map(tuple, e.tolist()))) for t in ref.vertices[ref.triangles]
+             for e in (t[[0, 1]], t[[1, 2]], t[[2, 0]])}  # fmt: skip
+    seg = ref.vertices[np.asarray(ref.segments)]
+    assert seg.shape[0] >= 15
+    assert all(tuple(sorted(map(tuple, e.tolist()))) in edges for e in seg)
+
+
+def test_point_bands_with_constraints_equal_one_run(clipped):
+    """(Refused before.) count and mean per cell count the points the constrained TIN
+    keeps (none in the lake, the hole or outside the boundary): the in-memory bits."""
+    _, _, _, (count, mean), ref, xyz = clipped
+    assert same_bits(count, ref.rasterize(1.0, band="count").data)
+    assert same_bits(mean, ref.rasterize(1.0, band="mean").data)
+    assert 0 < count.sum() < 0.8 * xyz.shape[0]
+
+
+def test_simplified_tile_meshes_with_constraints_are_still_refused(field, tmp_path):
     paths, _, constraints, _, _ = field
-    lakes = {"lakes": constraints["lakes"]}
-    with pytest.raises(ValueError, match="points per cell"):
-        tiled(paths, tmp_path, 1.0, 25.0, lakes, bands=("count",))
+    given = {"lakes": ((str(constraints["lakes"][0]), None),)}
+    run = TiledRun(paths, 1.0, tile_size=40.0, executor="serial", constraints=given,
+                   mesh=MeshTarget(tmp_path / "tin_{tile}.ply", max_error=0.1))  # fmt: skip
+    with pytest.raises(ValueError, match="simplified tile meshes are not available with"):
+        run_tiled(run, [])
+
+
+def test_cli_tiled_count_and_tile_meshes_with_a_lake(field, tmp_path):
+    """``tin dem FOLDER --tile-size --band count --lakes`` and ``tin mesh FOLDER
+    mesh/tin_{tile}.ply --lakes --holes`` (both refused before), in process: the count
+    GeoTIFF has the in-memory bits, the tile PLYs hold its triangles once."""
+    from tin.cli import main
+
+    paths, xyz, constraints, _, _ = field
+    folder = paths[0].parent
+    lake, hole = str(constraints["lakes"][0]), str(constraints["holes"][0])
+    ref = in_memory(xyz, {"lakes": [lake], "holes": [hole]}, CRS)
+    out = tmp_path / "count.tif"
+    code = main(["dem", str(folder), str(out), "-r", "1", "--tile-size", "40", "--workers", "1",
+                 "--band", "count", "--lakes", lake, "--holes", hole, "--dtype", "float64",
+                 "--quiet"])  # fmt: skip
+    assert code == 0
+    with rasterio.open(out) as src:
+        assert same_bits(src.read(1), ref.rasterize(1.0, band="count").data)
+    pattern = tmp_path / "mesh" / "tin_{tile}.ply"
+    code = main(["mesh", str(folder), str(pattern), "--lakes", lake, "--holes", hole, "--quiet"])
+    assert code == 0
+    got = []
+    for path in sorted((tmp_path / "mesh").glob("tin_*.ply")):
+        mesh = trimesh.load(path, process=False)
+        got += _canonical(np.asarray(mesh.vertices)[np.asarray(mesh.faces)])
+    assert got and sorted(got) == _canonical(ref.vertices[ref.triangles])

@@ -246,12 +246,8 @@ def test_tiled_point_bands_equal_one_run(tmp_path):
     result, data = run(paths, tmp_path, 2.0, 20.0, bands=bands)
     assert result.tiles >= 9
     for band, tiled in zip(bands, data, strict=True):
-        expected = reference(paths, 2.0, band=band)
-        if band == "mean":  # summed in the order a tile reads its points: last bits
-            assert np.allclose(tiled, expected, rtol=1e-13, atol=0.0, equal_nan=True)
-            assert np.array_equal(np.isnan(tiled), np.isnan(expected))
-        else:
-            assert same_bits(tiled, expected), band
+        # mean too: summed by increasing z, whatever order a tile reads its points in
+        assert same_bits(tiled, reference(paths, 2.0, band=band)), band
 
 
 @pytest.mark.parametrize("method", ["natural", "laplace"])

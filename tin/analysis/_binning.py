@@ -56,7 +56,8 @@ def bin_stats(x, y, z, left, top, xres, yres, nrows, ncols, r0, c0, kind, count,
 
     ``count`` (zeros) takes the number of points of each window cell. ``kind`` COUNT:
     nothing else (``z`` and ``out`` unused); MIN / MAX: ``out`` (+inf / -inf, the window's
-    shape) takes the extreme z; SUM: ``out`` (zeros) takes the sum of z, in point order."""
+    shape) takes the extreme z; SUM: ``out`` (zeros) takes the sum of z, in point order
+    (:func:`~tin.analysis.binning.bin_points` sorts them by z first)."""
     rows, cols = count.shape
     for i in range(x.shape[0]):
         c = _column(x[i], left, xres, ncols) - c0

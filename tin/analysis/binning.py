@@ -19,7 +19,8 @@ Conventions
 * Bands: ``count`` (points per cell), ``density`` (``count / (xres * yres)``, points per
   square CRS unit), ``min``, ``max`` and ``mean`` of ``z`` (z units). Empty cells are 0 for
   ``count`` and ``density``, NaN for ``min``, ``max`` and ``mean``. ``mean`` is the sum of
-  z in point order divided by the count.
+  z in increasing order of z divided by the count: the same bits for the same points in
+  any order (a tile of a tiled run reads them in another order than a file holds them).
 * ``window=(row_off, col_off, rows, cols)`` computes only those cells of the grid; they
   equal the same cells of the whole grid exactly (the rule above is applied with the
   whole grid's edges). Each call is one pass over all the points: O(n) time, O(cells of
@@ -87,6 +88,9 @@ def bin_points(
     xs, ys = _coordinates(x, y)
     kind = _KIND[band]
     zs = _values(z, xs.shape[0], band) if kind != _binning.COUNT else xs[:0]
+    if kind == _binning.SUM:  # summed by increasing z: independent of the points' order
+        order = np.argsort(zs, kind="stable")
+        xs, ys, zs = xs[order], ys[order], zs[order]
     count = np.zeros((rows, cols))
     start = {_binning.MIN: np.inf, _binning.MAX: -np.inf}.get(kind, 0.0)
     out = np.full((rows, cols) if kind != _binning.COUNT else (0, 0), start)

@@ -34,7 +34,6 @@ from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES, StageSpec
 from tin.raster.grid import is_whole_cells
 from tin.suggest import closest, did_you_mean
-from tin.surface.bands import POINT_BANDS
 
 __all__ = ["build_pipeline"]
 
@@ -659,28 +658,19 @@ def _check_layouts(stages: list[Stage], out: _Collector, *, tiled: bool) -> None
 
 
 def _check_tiled_constraints(tri: Stage, stages: list[Stage], out: _Collector) -> None:
-    """What a tiled run with breaklines, boundaries, holes or lakes cannot do (yet): point
-    bands, tile meshes."""
+    """What a tiled run with breaklines, boundaries, holes or lakes cannot do (yet):
+    simplified tile meshes."""
     given = [k for k in CONSTRAINT_KEYS if tri.options.get(k)]
     if not given:
         return
     what = ", ".join(given)
     for stage in stages:
-        if stage.type == "write.mesh":
+        if stage.type == "simplify" and any(s.type == "write.mesh" for s in stages):
             out.add(
                 stage.label,
                 "type",
-                f"tile meshes are not available with {what} in a tiled run yet; remove "
-                "write.mesh, or remove tile_size and read one file",
-            )
-        if stage.type not in ("write.raster", "write.png"):
-            continue
-        if stage.options.get("band") in POINT_BANDS:
-            out.add(
-                stage.label,
-                "band",
-                f"band {stage.options['band']!r} is not available with {what} in a tiled "
-                "run yet; remove tile_size and read one file to use it",
+                f"simplified tile meshes are not available with {what} in a tiled run yet; "
+                "remove simplify (full tile meshes), or remove tile_size and read one file",
             )
 
 

@@ -540,7 +540,7 @@ class TIN:
             hint="TIN.write_raster() writes a GeoTIFF of any size in blocks of rows",
         )
         limit = self.max_edge_length(spec)
-        data = band_cells(self.mesh, spec, grid, grid.full, limit, self._points()).values
+        data = band_cells(self.mesh, spec, grid, grid.full, limit, self.band_points).values
         data = np.where(np.isnan(data), spec.nodata, data)
         return Raster(
             data, grid.transform, crs=self.crs, nodata=spec.nodata, band=spec.band, units=spec.unit
@@ -591,7 +591,7 @@ class TIN:
             cog=cog,
             overwrite=overwrite,
         ) as writer:
-            points = self._points()
+            points = self.band_points
             for window in grid.blocks(spec.bytes_per_cell + WRITER_BYTES_PER_CELL, BLOCK_BYTES):
                 data = band_cells(self.mesh, spec, grid, window, limit, points).values
                 writer.write(window.row_off, window.col_off, data)
@@ -608,8 +608,12 @@ class TIN:
             constraints.refuse_method(spec.method, "method")
         return spec
 
-    def _points(self) -> tuple[np.ndarray, np.ndarray]:
-        """The input rows (duplicates included): what the point bands bin."""
+    @property
+    def band_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the point bands (``count``, ``density``, ``min``, ``max``, ``mean``) bin:
+        the input rows' XY (n, 2, CRS units) and z (n,, z units), duplicates included; for
+        a constrained TIN the rows it kept (inside the boundary, outside the holes and
+        lakes, not under a hard or lake vertex)."""
         return self._input_xy, self._input_z
 
     def grid(

@@ -58,6 +58,7 @@ from tin.raster.raster import BoundingBox
 
 __all__ = [
     "Blockers",
+    "HullEdges",
     "certified_cells",
     "certified_triangles",
     "convex_hull",
@@ -1071,6 +1072,40 @@ def _on_global_hull(x, y, a, b, hx, hy):  # type: ignore[no-untyped-def]
     return True
 
 
+@dataclass(frozen=True)
+class HullEdges:
+    """The hull edges ``a -> b`` (the triangulation on their left) of a tile's *whole*
+    triangulation: ``xy`` (k, 2, 2) in input coordinates, ``local`` (k, 2, 2) in the
+    run's frame. For a mesh clipped by a boundary or holes, its open edges are those
+    and the cut edges, which :func:`stars_certified` must not take for hull edges."""
+
+    xy: np.ndarray
+    local: np.ndarray
+
+    @classmethod
+    def of(cls, xy: np.ndarray, triangles: np.ndarray, neighbors: np.ndarray,
+           frame: tuple[float, float, float, float]) -> HullEdges:  # fmt: skip
+        """The edges without a neighbour of ``triangles`` (CCW) over the vertices ``xy``
+        (input coordinates), going local in ``frame`` (a LocalFrame) as a mesh does."""
+        t, k = np.nonzero(np.asarray(neighbors) < 0)
+        tri = np.asarray(triangles)
+        ends = np.stack([tri[t, (k + 1) % 3], tri[t, (k + 2) % 3]], axis=1)
+        pts = np.asarray(xy, dtype=np.float64)[ends].reshape(-1, 2, 2)
+        ox, oy, s = frame[0], frame[1], frame[2]
+        local = np.stack([(pts[:, :, 0] - ox) * s, (pts[:, :, 1] - oy) * s], axis=2)
+        return cls(pts, local)
+
+    @classmethod
+    def of_mesh(cls, mesh: LiftedMesh) -> HullEdges:
+        """The open edges of ``mesh`` (its whole triangulation: not clipped)."""
+        return cls.of(mesh.xy, mesh.triangles, mesh.neighbors, mesh.frame)
+
+    def on_global_hull(self, k: int, hull: tuple[np.ndarray, np.ndarray]) -> bool:
+        """Whether edge ``k`` lies on the hull of all points (CCW corners ``hull``)."""
+        e = self.local[k]
+        return bool(_on_global_hull(e[:, 0], e[:, 1], 0, 1, hull[0], hull[1]))
+
+
 def stars_certified(
     mesh: LiftedMesh,
     in_core: np.ndarray,
@@ -1078,6 +1113,9 @@ def stars_certified(
     *,
     hull: tuple[np.ndarray, np.ndarray],
     need: np.ndarray | None = None,
+    blockers: Blockers | None = None,
+    unsure: np.ndarray | None = None,
+    outline: tuple[HullEdges, np.ndarray] | None = None,
 ) -> bool:
     """Whether the tile's star of every vertex flagged ``in_core`` is its global star.
 
@@ -1085,22 +1123,30 @@ def stars_certified(
     and every hull edge of the tile's triangulation at such a vertex is an edge of the
     global hull: the triangles around the vertex then close a full cycle, or run from one
     global hull edge to the other, exactly as in the global triangulation.
+
+    A constrained tile (``blockers``: see :func:`certified_triangles`) gives its kept
+    triangles as ``mesh``, ``unsure`` (per triangle: a vertex of unknown height, never
+    certified) and ``outline``: the hull edges of its whole triangulation with which of
+    them have an end in the core. Its kept star of a core vertex is then the global one:
+    every direction from the vertex that the global triangulation covers the tile's
+    covers too, and a triangle there is kept in both or in neither (kept or removed by
+    the side of the rings it lies on, see :mod:`tin.tiling.constrained`).
     """
-    tri, nbr = mesh.triangles, mesh.neighbors
+    tri = mesh.triangles
     touches = np.asarray(in_core[tri].any(axis=1), dtype=bool)
-    if not touches.any():
-        return True
     used = np.flatnonzero(touches)
-    p = mesh.xy[tri[used]]
-    if not certified_triangles(p, held, need).all():
+    if unsure is not None and unsure[used].any():
         return False
-    for t, k in zip(*np.nonzero((nbr < 0) & touches[:, None]), strict=True):
+    if used.size and not certified_triangles(mesh.xy[tri[used]], held, need, blockers).all():
+        return False
+    if outline is None:
+        edges = HullEdges.of_mesh(mesh)
+        t, k = np.nonzero(mesh.neighbors < 0)
         a, b = tri[t, (k + 1) % 3], tri[t, (k + 2) % 3]
-        if (in_core[a] or in_core[b]) and not _on_global_hull(
-            mesh.local_x, mesh.local_y, a, b, hull[0], hull[1]
-        ):
-            return False
-    return True
+        at_core = in_core[a] | in_core[b]
+    else:
+        edges, at_core = outline
+    return all(edges.on_global_hull(int(k), hull) for k in np.flatnonzero(at_core))
 
 
 def lowest_vertex_in(mesh: LiftedMesh, in_core: np.ndarray) -> np.ndarray:

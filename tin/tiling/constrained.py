@@ -70,7 +70,7 @@ from tin.mesh.frame import LocalFrame
 from tin.predicates import orient2d
 from tin.surface.constraints import build_constrained, constrained_tin, polygon_side
 from tin.surface.model import TIN
-from tin.tiling.certify import Blockers, Region, certified_triangles
+from tin.tiling.certify import Blockers, HullEdges, Region, certified_triangles
 
 __all__ = [
     "TileConstraints",
@@ -79,6 +79,7 @@ __all__ = [
     "outside_kept",
     "read_tile_constraints",
     "tile_tin",
+    "whole_hull_edges",
 ]
 
 _KEYS = ("breaklines", "boundary", "holes", "lakes")
@@ -264,6 +265,17 @@ def tile_tin(
     unknown = np.vstack(soft.unknown) if soft.unknown else np.zeros((0, 2))
     bad = _rows_in(tin.vertices[:, :2], unknown)
     return tin, np.asarray(bad[tin.triangles].any(axis=1), dtype=bool)
+
+
+def whole_hull_edges(tin: TIN) -> HullEdges:
+    """The hull edges of a tile's whole constrained triangulation, before the boundary
+    and holes clip it (the open edges of a clipped mesh are those and its cut edges)."""
+    mesh = tin.mesh
+    locator = getattr(mesh, "locator", None)  # a ConstrainedMesh clipped: the whole CDT
+    if locator is None:
+        return HullEdges.of_mesh(mesh)
+    points, triangles, neighbors, _ = locator
+    return HullEdges.of(points, triangles, neighbors, mesh.frame)
 
 
 def _rows_in(xy: np.ndarray, table: np.ndarray) -> np.ndarray:

@@ -635,17 +635,11 @@ def _plan(run: TiledRun, targets: Sequence[RasterTarget], progress: Any = None) 
 
 def _check_constrained(run: TiledRun, targets: Sequence[RasterTarget]) -> None:
     """``ValueError`` for what a tiled run with constraints cannot do (yet)."""
-    if run.mesh is not None:
+    if run.mesh is not None and run.mesh.max_error is not None:
         raise ValueError(
-            "tile meshes are not available with breaklines, boundaries, holes or lakes in a "
-            "tiled run yet; write the rasters only, or run in memory"
+            "simplified tile meshes are not available with breaklines, boundaries, holes or "
+            "lakes in a tiled run yet; write the full tile meshes, or run in memory"
         )
-    for target in targets:
-        if target.spec.point_band:
-            raise ValueError(
-                f"band {target.spec.band!r} (points per cell) is not available with "
-                "breaklines, boundaries, holes or lakes in a tiled run yet; run in memory"
-            )
 
 
 _MANY_TILES = 1_000  # warn above this many tiles ...

@@ -143,9 +143,14 @@ def _band_cells(
     """Values of one band on ``window``, the owner of every scanned cell and the scanned
     window (see :func:`tin.surface.cells.band_cells`); without a TIN, NaN and no owner.
     A point band counts the tile's ``points`` (x, y, z rows) in each cell: the points of
-    the core's cells are all held."""
+    the core's cells are all held. With constraints it counts those the tile's TIN keeps
+    (inside the boundary, outside holes and lakes, not under a hard vertex): a rule per
+    point and the rings, the same in every tile and in the global TIN."""
     mesh = None if tin is None else tin.mesh
-    cells = band_cells(mesh, spec, ctx.tiles.output, window, ctx.max_edge, (points, points[:, 2]))
+    binned = (points, points[:, 2])
+    if spec.point_band and ctx.constraints is not None and tin is not None:
+        binned = tin.band_points  # those the constrained TIN keeps, by the same rule
+    cells = band_cells(mesh, spec, ctx.tiles.output, window, ctx.max_edge, binned)
     return cells.values, cells.owner, cells.scanned
 
 
@@ -165,8 +170,11 @@ def _certified(
     """Which cells of ``window`` have certified values of this band (``need`` gets the
     bins the uncertified triangles may need; ``unsure`` flags the triangles that never
     certify a cell)."""
-    if holds_all or not ctx.certify or spec.point_band:
-        return np.ones(window[2:], dtype=bool)  # a point band's cells hold held points only
+    if holds_all or not ctx.certify:
+        return np.ones(window[2:], dtype=bool)
+    if spec.point_band:  # a point band's cells hold held points only
+        constrained = ctx.constraints is not None
+        return np.full(window[2:], tin is not None or not constrained, dtype=bool)
     if ctx.constraints is not None:
         far = _outside_boundary(ctx, owner, scanned)
     else:
@@ -275,8 +283,9 @@ def _attempt(
     if out.attempts == 0:
         out.core_points = int(np.count_nonzero(_in_core(ctx, out.window, points)))
     surface_pending = any(
-        not o.point_band and p.any() for o, p in zip(ctx.bands, out.pending, strict=True)
-    )  # point bands count the points: no TIN for a run of those alone
+        (ctx.constraints is not None or not o.point_band) and p.any()
+        for o, p in zip(ctx.bands, out.pending, strict=True)
+    )  # point bands count the points: no TIN for a run of those alone, unless constrained
     holds_all = points.shape[0] >= ctx.total_points
     tin, unsure = (
         _tile_tin(ctx, points, held, holds_all, need)
@@ -297,7 +306,7 @@ def _attempt(
         sub &= ~ok
         _note_uncovered(ctx, out, sub, owner, scanned, window)
     if out.mesh_pending and tin is not None:
-        _try_mesh(ctx, tin, out, held, holds_all, need)
+        _try_mesh(ctx, tin, out, held, holds_all, need, unsure)
     elif out.mesh_pending and holds_all:  # no triangle at all: an empty share
         out.mesh, out.mesh_pending = _empty_mesh(), False
     return int(points.shape[0])
@@ -352,17 +361,37 @@ def _empty_mesh() -> TileMesh:
 
 
 def _try_mesh(
-    ctx: TileContext, tin: TIN, out: TileOutput, held: Region, holds_all: bool, need: np.ndarray
+    ctx: TileContext,
+    tin: TIN,
+    out: TileOutput,
+    held: Region,
+    holds_all: bool,
+    need: np.ndarray,
+    unsure: np.ndarray | None = None,
 ) -> None:
     """The tile's share of the global mesh, once every star of a core vertex is certified
-    (simplified: once every triangle meeting the closed core square is)."""
+    (simplified: once every triangle meeting the closed core square is). With constraints
+    the stars of the kept triangles, with the hull edges of the tile's whole CDT
+    (:func:`tin.tiling.certify.stars_certified`); ``unsure`` flags the triangles with a
+    vertex of unknown height."""
     if ctx.mesh_error is not None:
         _try_simplified_mesh(ctx, tin, out, held, holds_all, need)
         return
     in_core = _in_core(ctx, out.window, tin.vertices)
     if not holds_all and ctx.certify:
         hull = (ctx.hull_x, ctx.hull_y)
-        if not stars_certified(tin.mesh, in_core, held, hull=hull, need=need):
+        outline = None
+        if ctx.constraints is not None:
+            from tin.tiling.constrained import whole_hull_edges
+
+            edges = whole_hull_edges(tin)
+            at_core = _in_core(ctx, out.window, edges.xy[:, 0]) | _in_core(
+                ctx, out.window, edges.xy[:, 1]
+            )
+            outline = (edges, at_core)
+        if not stars_certified(tin.mesh, in_core, held, hull=hull, need=need,
+                               blockers=_blockers(ctx), unsure=unsure,
+                               outline=outline):  # fmt: skip
             return
     chosen = lowest_vertex_in(tin.mesh, in_core)
     faces = tin.triangles[chosen]
