@@ -111,14 +111,13 @@ def test_what_a_tiled_simplify_refuses_up_front(tmp_path, sample_laz, simplify, 
         assert any('key "max_vertices": max_vertices is not available' in p for p in found)
 
 
-def test_a_tiled_simplify_with_constraints_is_still_refused(tmp_path, sample_laz):
-    """Simplified tile meshes with breaklines, boundaries, holes or lakes are not
-    available yet (the full ones are)."""
+def test_a_tiled_simplify_with_constraints_is_accepted(tmp_path, sample_laz):
+    """Simplified tile meshes with breaklines (refused before) pass the checks: the
+    pipeline is tiled, with the breaklines and the max_error of its tile meshes."""
     lines = REPO / "data_samples" / "autzen_breaklines.gpkg"
     data = _tiled(sample_laz, {"max_error": 0.1}, _TILE_MESH, breaklines=str(lines))
-    found = problems(tmp_path, data)
-    assert any("simplified tile meshes are not available with breaklines in a tiled run yet" in p
-               for p in found), found  # fmt: skip
+    pipeline = pipeline_from_dict(data, base_dir=tmp_path, source="p.toml")
+    assert pipeline.tiled
 
 
 def test_simplify_after_a_constrained_triangulate_keeps_the_breaklines(tmp_path, sample_dem):

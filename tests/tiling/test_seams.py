@@ -56,6 +56,29 @@ def test_the_1d_seam_is_within_the_tolerance_at_every_breakpoint(s, z, tol):
     assert (simplify_section(s, z, tol) == keep).all()  # deterministic
 
 
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=3, max_size=30, unique=True),
+    st.lists(st.floats(-50, 50, allow_nan=False), min_size=30, max_size=30),
+    st.lists(st.booleans(), min_size=30, max_size=30),
+    st.sampled_from([1e-3, 0.1, 10.0]),
+)
+def test_forced_breakpoints_are_kept_and_the_tolerance_holds(s, z, forced, tol):
+    """The crossings of constrained edges (forced) stay seam vertices; the seam is still
+    within the tolerance at every breakpoint (exact), and a large tolerance keeps
+    nothing else."""
+    s = np.sort(np.asarray(s))
+    z, forced = np.asarray(z[: s.size]), np.asarray(forced[: s.size])
+    keep = simplify_section(s, z, tol, forced)
+    assert keep[forced].all() and keep[0] and keep[-1]
+    errors = _exact_errors(s, z, keep)
+    assert max(errors) <= Fraction(tol) + Fraction(1e-9) * (1 + max(abs(z)))
+    if tol == 10.0 and max(abs(z)) < 4.0:
+        ends = forced.copy()
+        ends[[0, -1]] = True
+        assert (keep == ends).all()
+
+
 def _plane_tin(rng, n=300):
     xy = rng.uniform(0, 100, (n, 2)).round(2)
     xy = np.vstack([xy, [[0, 0], [100, 0], [100, 100], [0, 100], [50, 20], [20, 50]]])

@@ -157,7 +157,7 @@ def clipped(field, tmp_path_factory):
     """The field's constraints and a boundary with a notch (cut across tiles), tiled in
     40 m tiles with the full tile meshes and the point bands count and mean; the PLYs
     read back with trimesh, and the in-memory constrained TIN."""
-    paths, xyz, constraints, _, _ = field
+    paths, xyz, constraints, lake, _ = field
     folder = tmp_path_factory.mktemp("clipped")
     outline = shapely.Polygon([(X0 + 2.1, Y0 + 3.3), (X0 + 117.2, Y0 + 1.9), (X0 + 80.3, Y0 + 40.2),
                                (X0 + 115.4, Y0 + 77.9), (X0 + 3.7, Y0 + 76.6)])  # fmt: skip
@@ -176,7 +176,7 @@ def clipped(field, tmp_path_factory):
     for t in targets:
         with rasterio.open(t.path) as src:
             rasters.append(src.read(1))
-    return result, meshes, slopes, rasters, in_memory(xyz, constraints, CRS), xyz
+    return result, meshes, slopes, rasters, in_memory(xyz, constraints, CRS), xyz, run, lake
 
 
 def _ply_faces(path: Path) -> np.ndarray:
@@ -199,7 +199,7 @@ def test_tile_meshes_with_constraints_hold_each_global_triangle_once(clipped):
     """(Refused before.) The union of the tile PLYs is the in-memory constrained TIN's
     triangles, each in one tile, with its slope's bits; the boundary, hole and lake cut
     it, and every constrained edge of that TIN is an edge of a tile mesh."""
-    result, meshes, slopes, _, ref, _ = clipped
+    result, meshes, slopes, _, ref, *_ = clipped
     assert result.tiles == 6 and len(meshes) == 6
     got, slope = [], {}
     for key, mesh in meshes.items():
@@ -224,25 +224,103 @@ def test_tile_meshes_with_constraints_hold_each_global_triangle_once(clipped):
 def test_point_bands_with_constraints_equal_one_run(clipped):
     """(Refused before.) count and mean per cell count the points the constrained TIN
     keeps (none in the lake, the hole or outside the boundary): the in-memory bits."""
-    _, _, _, (count, mean), ref, xyz = clipped
+    _, _, _, (count, mean), ref, xyz, _, _ = clipped
     assert same_bits(count, ref.rasterize(1.0, band="count").data)
     assert same_bits(mean, ref.rasterize(1.0, band="mean").data)
     assert 0 < count.sum() < 0.8 * xyz.shape[0]
 
 
-def test_simplified_tile_meshes_with_constraints_are_still_refused(field, tmp_path):
-    paths, _, constraints, _, _ = field
-    given = {"lakes": ((str(constraints["lakes"][0]), None),)}
-    run = TiledRun(paths, 1.0, tile_size=40.0, executor="serial", constraints=given,
-                   mesh=MeshTarget(tmp_path / "tin_{tile}.ply", max_error=0.1))  # fmt: skip
-    with pytest.raises(ValueError, match="simplified tile meshes are not available with"):
-        run_tiled(run, [])
+def test_simplified_tile_meshes_with_constraints_join_watertight(clipped, tmp_path):
+    """(Refused before.) ``max_error`` 0.05 over the clipped field in 40 m tiles, the PLYs
+    read back with trimesh: shared vertices bit-identical, every edge in one tile or two,
+    no T-junction, every unshared edge on the in-memory TIN's outline and the union its
+    area (nothing in the hole or outside the boundary); every constrained vertex kept and
+    every constrained edge a chain of mesh edges; the bound each header certifies holds
+    at every vertex of the in-memory TIN, and the lake is flat."""
+    from dataclasses import replace
+
+    from tin.tiling.run import mesh_error
+
+    _, _, _, _, ref, _, full, lake = clipped
+    run = replace(full, mesh=MeshTarget(tmp_path / "tin_{tile}.ply", max_error=0.05))
+    simplified = run_tiled(run, [])
+    tiles = {
+        k: (trimesh.load(p, process=False), mesh_error(p)) for k, p in simplified.meshes.items()
+    }
+    simplified.remove_work()
+    assert len(tiles) == 6
+    ids: dict[bytes, int] = {}
+    coords, edges, faces = [], {}, []
+    for key, (mesh, _) in tiles.items():
+        g = []
+        for row in np.asarray(mesh.vertices, dtype=np.float64):
+            g.append(ids.setdefault(row.tobytes(), len(ids)))
+            if g[-1] == len(coords):
+                coords.append(row)
+        for f in np.asarray(g)[np.asarray(mesh.faces)]:
+            faces.append(f)
+            for a, b in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0])):
+                edges.setdefault((min(a, b), max(a, b)), []).append(key)
+    xyz = np.asarray(coords)
+    assert np.unique(xyz[:, :2], axis=0).shape[0] == xyz.shape[0]  # one height per XY
+    assert all(len(owners) <= 2 for owners in edges.values())
+    assert sum(len(set(o)) == 2 for o in edges.values()) > 10  # the tiles share sides
+    domain = shapely.unary_union(
+        [shapely.Polygon(t) for t in ref.vertices[ref.triangles][:, :, :2]]
+    )
+    polys = [shapely.Polygon(xyz[f, :2]) for f in faces]
+    assert all(p.exterior.is_ccw for p in polys)
+    assert abs(sum(p.area for p in polys) - domain.area) < 1e-9 * domain.area
+    assert shapely.unary_union(polys).symmetric_difference(domain).area < 1e-9 * domain.area
+    for (a, b), owners in edges.items():
+        if len(owners) == 1:
+            mid = shapely.Point((xyz[a, :2] + xyz[b, :2]) / 2)
+            assert domain.boundary.distance(mid) < 1e-6, (a, b)
+        lo, hi = np.minimum(xyz[a, :2], xyz[b, :2]), np.maximum(xyz[a, :2], xyz[b, :2])
+        for v in np.flatnonzero(((xyz[:, :2] >= lo) & (xyz[:, :2] <= hi)).all(axis=1)):
+            assert v in (a, b) or not _inside_segment(xyz[v, :2], xyz[a, :2], xyz[b, :2])
+    seg = np.asarray(ref.segments)
+    assert all(ref.vertices[v].tobytes() in ids for v in np.unique(seg))
+    for a, b in ref.vertices[seg][:, :, :2]:  # a chain of edges from a to b
+        d = b - a
+        t = ((xyz[:, :2] - a) @ d) / (d @ d)
+        off = np.abs((xyz[:, 0] - a[0]) * d[1] - (xyz[:, 1] - a[1]) * d[0]) / np.hypot(*d)
+        on = np.flatnonzero((off < 1e-6) & (t > -1e-9) & (t < 1 + 1e-9))
+        on = on[np.argsort(t[on])]
+        assert len(on) >= 2 and all(
+            (min(u, v), max(u, v)) in edges for u, v in zip(on[:-1], on[1:], strict=True)
+        )
+    pts = ref.vertices
+    for key, (mesh, note) in tiles.items():
+        assert 0.0 <= note.max_error <= 0.05, key
+        for a, b, c in np.asarray(mesh.vertices)[np.asarray(mesh.faces)]:
+            det = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])
+            l1 = ((pts[:, 0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (pts[:, 1] - a[1])) / det
+            l2 = ((b[0] - a[0]) * (pts[:, 1] - a[1]) - (pts[:, 0] - a[0]) * (b[1] - a[1])) / det
+            inside = (l1 >= -1e-12) & (l2 >= -1e-12) & (l1 + l2 <= 1 + 1e-12)
+            z = a[2] + l1 * (b[2] - a[2]) + l2 * (c[2] - a[2])
+            assert (np.abs(pts[inside, 2] - z[inside]) <= note.max_error + 1e-9).all(), key
+    assert xyz.shape[0] < 0.4 * pts.shape[0]  # it did simplify
+    corners = xyz[np.asarray(faces)]
+    wet = shapely.contains(lake, shapely.points(corners.mean(axis=1)[:, :2]))
+    assert wet.sum() >= 2 and (corners[wet][:, :, 2] == 119.25).all()
+
+
+def _inside_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """p lies strictly inside the segment a-b (exact, in rationals)."""
+    from fractions import Fraction as F
+
+    px, py, ax, ay, bx, by = (F(float(v)) for v in (*p, *a, *b))
+    if (bx - ax) * (py - ay) != (by - ay) * (px - ax):
+        return False
+    dot = (px - ax) * (bx - ax) + (py - ay) * (by - ay)
+    return 0 < dot < (bx - ax) ** 2 + (by - ay) ** 2
 
 
 def test_cli_tiled_count_and_tile_meshes_with_a_lake(field, tmp_path):
     """``tin dem FOLDER --tile-size --band count --lakes`` and ``tin mesh FOLDER
-    mesh/tin_{tile}.ply --lakes --holes`` (both refused before), in process: the count
-    GeoTIFF has the in-memory bits, the tile PLYs hold its triangles once."""
+    mesh/tin_{tile}.ply --lakes --holes [--max-error]`` (refused before), in process: the
+    count GeoTIFF has the in-memory bits, the tile PLYs hold its triangles once."""
     from tin.cli import main
 
     paths, xyz, constraints, _, _ = field
@@ -264,3 +342,18 @@ def test_cli_tiled_count_and_tile_meshes_with_a_lake(field, tmp_path):
         mesh = trimesh.load(path, process=False)
         got += _canonical(np.asarray(mesh.vertices)[np.asarray(mesh.faces)])
     assert got and sorted(got) == _canonical(ref.vertices[ref.triangles])
+    # and simplified (refused before): each PLY certifies its bound, and keeps every
+    # vertex of the lake's and the hole's rings
+    from tin.tiling.run import mesh_error
+
+    pattern = tmp_path / "simple" / "tin_{tile}.ply"
+    code = main(["mesh", str(folder), str(pattern), "--max-error", "0.1", "--lakes", lake,
+                 "--holes", hole, "--quiet"])  # fmt: skip
+    assert code == 0
+    kept = set()
+    for path in sorted((tmp_path / "simple").glob("tin_*.ply")):
+        assert 0.0 <= mesh_error(path).max_error <= 0.1
+        kept |= {row.tobytes() for row in np.asarray(trimesh.load(path, process=False).vertices)}
+    rings = np.unique(np.asarray(ref.segments))
+    assert all(ref.vertices[v].tobytes() in kept for v in rings)
+    assert len(kept) < 0.5 * ref.n_vertices

@@ -530,9 +530,6 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                 "the facets and natural neighbours only); use linear, natural or laplace, "
                 "or remove tile_size to run in memory",
             )
-    for stage in stages:
-        if stage.type == "triangulate":
-            _check_tiled_constraints(stage, stages, out)
     meshes = [s for s in stages if s.type == "write.mesh"]
     for stage in meshes:
         path = stage.options.get("path")
@@ -654,23 +651,6 @@ def _check_layouts(stages: list[Stage], out: _Collector, *, tiled: bool) -> None
                 "path",
                 'layout = "tiles" writes a .vrt (with a GeoTIFF per tile beside it); '
                 "a mosaic is a .tif",
-            )
-
-
-def _check_tiled_constraints(tri: Stage, stages: list[Stage], out: _Collector) -> None:
-    """What a tiled run with breaklines, boundaries, holes or lakes cannot do (yet):
-    simplified tile meshes."""
-    given = [k for k in CONSTRAINT_KEYS if tri.options.get(k)]
-    if not given:
-        return
-    what = ", ".join(given)
-    for stage in stages:
-        if stage.type == "simplify" and any(s.type == "write.mesh" for s in stages):
-            out.add(
-                stage.label,
-                "type",
-                f"simplified tile meshes are not available with {what} in a tiled run yet; "
-                "remove simplify (full tile meshes), or remove tile_size and read one file",
             )
 
 

@@ -80,6 +80,7 @@ __all__ = [
     "read_tile_constraints",
     "tile_tin",
     "whole_hull_edges",
+    "whole_triangulation",
 ]
 
 _KEYS = ("breaklines", "boundary", "holes", "lakes")
@@ -267,15 +268,21 @@ def tile_tin(
     return tin, np.asarray(bad[tin.triangles].any(axis=1), dtype=bool)
 
 
-def whole_hull_edges(tin: TIN) -> HullEdges:
-    """The hull edges of a tile's whole constrained triangulation, before the boundary
-    and holes clip it (the open edges of a clipped mesh are those and its cut edges)."""
+def whole_triangulation(tin: TIN) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(xy, triangles, neighbors)`` of a tile's whole constrained triangulation, before
+    the boundary and holes clip it (XY in CRS units)."""
     mesh = tin.mesh
     locator = getattr(mesh, "locator", None)  # a ConstrainedMesh clipped: the whole CDT
     if locator is None:
-        return HullEdges.of_mesh(mesh)
+        return mesh.xy, mesh.triangles, mesh.neighbors
     points, triangles, neighbors, _ = locator
-    return HullEdges.of(points, triangles, neighbors, mesh.frame)
+    return points, triangles, neighbors
+
+
+def whole_hull_edges(tin: TIN) -> HullEdges:
+    """The hull edges of a tile's whole constrained triangulation (the open edges of a
+    clipped mesh are those and its cut edges)."""
+    return HullEdges.of(*whole_triangulation(tin), tin.mesh.frame)
 
 
 def _rows_in(xy: np.ndarray, table: np.ndarray) -> np.ndarray:

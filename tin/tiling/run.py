@@ -615,8 +615,6 @@ def _plan(run: TiledRun, targets: Sequence[RasterTarget], progress: Any = None) 
 
     for target in targets:  # what tiles cannot certify is refused before anything is read
         check_tileable(target.spec)
-    if run.constraints:
-        _check_constrained(run, targets)
     infos, unreadable = _survey(run)
     crs = common_crs(infos)
     corners = np.array(
@@ -631,15 +629,6 @@ def _plan(run: TiledRun, targets: Sequence[RasterTarget], progress: Any = None) 
         tile_size = float(run.tile_size)
         _warn_small_tiles(infos, tile_size, run.bounds, progress)
     return _Plan(infos, crs, tile_size, _work_dir(run, targets), unreadable)
-
-
-def _check_constrained(run: TiledRun, targets: Sequence[RasterTarget]) -> None:
-    """``ValueError`` for what a tiled run with constraints cannot do (yet)."""
-    if run.mesh is not None and run.mesh.max_error is not None:
-        raise ValueError(
-            "simplified tile meshes are not available with breaklines, boundaries, holes or "
-            "lakes in a tiled run yet; write the full tile meshes, or run in memory"
-        )
 
 
 _MANY_TILES = 1_000  # warn above this many tiles ...

@@ -36,6 +36,23 @@ The bound is certified at every vertex of the global TIN in the closed square: t
 inside by the greedy loop, those on a side (and every crossing) by the seam. A tile's
 vertices are global vertices and seam vertices (crossings and corners: new vertices, as
 the constrained vertices of a constrained simplification).
+
+**Constraints** (breaklines, boundary, holes, lakes): the global TIN is a clipped
+constrained one and a tile uses its kept triangles meeting the square, certified as
+:func:`tin.tiling.certify.stars_certified` certifies a constrained star, over the square.
+Each crossing of a constrained edge with a side, and each end of one on a side, is a
+breakpoint the seam keeps (the 1D simplification runs between them), so both tiles split
+the edge at the same vertex. The tile's mesh starts from the constrained Delaunay
+triangulation of the seams, the constrained vertices in the square, the hull corners and
+the *pieces* of the constrained edges in the square (from vertex or crossing to vertex or
+crossing, on the edge: the same line), and inserts with flips that never remove a
+constrained edge (as :meth:`tin.TIN.simplify` of a constrained TIN does). A region of it
+bounded by those pieces is kept when a global kept triangle lies on the same side of the
+edge of one of its pieces (:func:`tin.surface.constraints.kept_faces`, exact), so the
+boundary, holes and lakes clip it as they clip the global TIN; a lake's vertices are all
+constrained, at its level, so it stays flat. Along a side the seam leaves out what the
+clip removes (no kept triangle meets it there): the ends of such a gap are crossings of
+ring edges, kept by both tiles, and the triangles over the gap are removed in both.
 """
 
 from __future__ import annotations
@@ -47,19 +64,21 @@ import numpy as np
 from numba import njit
 
 from tin.predicates import orient2d
-from tin.tiling.certify import _on_global_hull, certified_triangles, convex_hull
+from tin.tiling.certify import HullEdges, certified_triangles, convex_hull
 
 if TYPE_CHECKING:
     from tin.mesh.frame import LocalFrame
     from tin.mesh.lifted import LiftedMesh
     from tin.raster.raster import BoundingBox
-    from tin.tiling.certify import Region
+    from tin.tiling.certify import Blockers, Region
 
 __all__ = [
     "Seam",
     "Side",
     "SimplifiedSquare",
+    "meets_box",
     "seam",
+    "side_crossings",
     "simplified_square",
     "simplify_section",
     "square_certified",
@@ -145,26 +164,46 @@ def square_certified(
     frame: LocalFrame,
     hull: tuple[np.ndarray, np.ndarray],
     need: np.ndarray | None = None,
+    blockers: Blockers | None = None,
+    unsure: np.ndarray | None = None,
+    outline: tuple[HullEdges, bool] | None = None,
 ) -> np.ndarray | None:
     """The triangles of the tile's ``mesh`` that meet the closed ``box`` when they are
     provably all the global triangles that do (see the module notes), else None (``need``
     gets the bins their circumdisks may meet). No triangle meeting it: an empty array when
-    the box lies outside the global hull, else None (the tile grows)."""
+    the box lies outside the global hull, else None (the tile grows).
+
+    A constrained tile gives its kept triangles as ``mesh``, ``blockers`` and ``unsure``
+    as :func:`tin.tiling.certify.stars_certified` takes them, and ``outline``: the hull
+    edges of its whole triangulation and whether that meets the box (the argument of
+    ``stars_certified``, over the square: what the global triangulation covers of the
+    square the tile's covers, and a triangle there is kept in both or in neither)."""
     tri = np.ascontiguousarray(mesh.triangles)
-    x, y = np.ascontiguousarray(mesh.xy[:, 0]), np.ascontiguousarray(mesh.xy[:, 1])
     used = triangles_meeting(mesh, box)
-    if used.size == 0:
+    edges, covered = (HullEdges.of_mesh(mesh), used.size > 0) if outline is None else outline
+    if not covered:
         return used if _box_outside_hull(box, frame, hull[0], hull[1]) else None
-    if not certified_triangles(mesh.xy[tri[used]], held, need).all():
+    if unsure is not None and unsure[used].any():
         return None
-    nbr = mesh.neighbors
-    for t, k in zip(*np.nonzero(nbr[used] < 0), strict=True):
-        a, b = tri[used[t], (k + 1) % 3], tri[used[t], (k + 2) % 3]
+    if used.size and not certified_triangles(mesh.xy[tri[used]], held, need, blockers).all():
+        return None
+    for k in range(edges.xy.shape[0]):
+        (ax, ay), (bx, by) = edges.xy[k]
         if _segment_meets_box(
-            x[a], y[a], x[b], y[b], box.left, box.bottom, box.right, box.top
-        ) and not _on_global_hull(mesh.local_x, mesh.local_y, a, b, hull[0], hull[1]):
+            ax, ay, bx, by, box.left, box.bottom, box.right, box.top
+        ) and not edges.on_global_hull(k, hull):
             return None
     return used
+
+
+def meets_box(xy: np.ndarray, triangles: np.ndarray, box: BoundingBox) -> bool:
+    """Whether a triangle of ``triangles`` over the vertices ``xy`` (CRS units) meets the
+    closed ``box`` (exact)."""
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+    tri = np.ascontiguousarray(triangles)
+    meets = np.zeros(tri.shape[0], dtype=bool)
+    _triangles_meet_box(x, y, tri, box.left, box.bottom, box.right, box.top, meets)
+    return bool(meets.any())
 
 
 # ---------------------------------------------------------------- sides and sections
@@ -228,20 +267,15 @@ def corner_height(mesh: LiftedMesh, used: np.ndarray, px: float, py: float) -> f
     return float((lz[a] + gx * (qx - lx[a]) + gy * (qy - ly[a])) / f.z_scale)
 
 
-def section(
-    mesh: LiftedMesh, used: np.ndarray, side: Side, z_lo: float | None, z_hi: float | None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The global surface along ``side``: ``(s, z)`` of its breakpoints in order along it,
-    one per position (the corners first and last when in the hull: ``z_lo``, ``z_hi``),
-    and ``(s, z)`` of the crossings left out (rounded onto a corner or past it; their
-    distance to the seam still counts). ``used``: the global triangles meeting the
-    square (all those meeting the side)."""
-    tri = mesh.triangles[used].astype(np.int64)
+def side_crossings(
+    mesh: LiftedMesh, edges: np.ndarray, side: Side
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which of ``edges`` (k, 2) vertex pairs cross the open ``side`` (exact), and where:
+    ``(rows, s, z)``, each crossing computed from the endpoints in a fixed order (the
+    lower across the line first), so that every tile gets the same bits."""
     x, y, z = mesh.xy[:, 0], mesh.xy[:, 1], mesh.z
     u, s = (x, y) if side.vertical else (y, x)
-    pairs = np.vstack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-    edges = np.unique(np.sort(pairs, axis=1), axis=0)
-    a, b = edges[:, 0], edges[:, 1]
+    a, b = edges[:, 0].astype(np.int64), edges[:, 1].astype(np.int64)
     swap = (u[a] > u[b]) | ((u[a] == u[b]) & (s[a] > s[b]))
     a, b = np.where(swap, b, a), np.where(swap, a, b)
     c = side.c
@@ -254,11 +288,26 @@ def section(
         o_hi = orient2d(x[i], y[i], x[j], y[j], hi_pt[0], hi_pt[1])
         if o_lo * o_hi < 0.0:  # the edge crosses the open side
             cross.append(k)
-    ka = a[np.asarray(cross, dtype=np.int64)]
-    kb = b[np.asarray(cross, dtype=np.int64)]
+    rows = np.asarray(cross, dtype=np.int64)
+    ka, kb = a[rows], b[rows]
     t = (c - u[ka]) / (u[kb] - u[ka])
-    sc = s[ka] + t * (s[kb] - s[ka])
-    zc = z[ka] + t * (z[kb] - z[ka])
+    return rows, s[ka] + t * (s[kb] - s[ka]), z[ka] + t * (z[kb] - z[ka])
+
+
+def section(
+    mesh: LiftedMesh, used: np.ndarray, side: Side, z_lo: float | None, z_hi: float | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The global surface along ``side``: ``(s, z)`` of its breakpoints in order along it,
+    one per position (the corners first and last when in the hull: ``z_lo``, ``z_hi``),
+    and ``(s, z)`` of the crossings left out (rounded onto a corner or past it; their
+    distance to the seam still counts). ``used``: the global triangles meeting the
+    square (all those meeting the side)."""
+    tri = mesh.triangles[used].astype(np.int64)
+    x, y, z = mesh.xy[:, 0], mesh.xy[:, 1], mesh.z
+    u, s = (x, y) if side.vertical else (y, x)
+    pairs = np.vstack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    _, sc, zc = side_crossings(mesh, np.unique(np.sort(pairs, axis=1), axis=0), side)
+    c = side.c
     verts = np.unique(tri)
     on = verts[(u[verts] == c) & (s[verts] > side.lo) & (s[verts] < side.hi)]
     ss = np.concatenate([sc, s[on]])
@@ -281,16 +330,22 @@ def section(
     return np.concatenate(out_s), np.concatenate(out_z), left_s, left_z
 
 
-def simplify_section(s: np.ndarray, z: np.ndarray, tolerance: float) -> np.ndarray:
+def simplify_section(
+    s: np.ndarray, z: np.ndarray, tolerance: float, forced: np.ndarray | None = None
+) -> np.ndarray:
     """(k,) bool: the breakpoints ``(s, z)`` (increasing ``s``) a 1D Douglas-Peucker on
-    the vertical distance keeps: both ends, and then the first breakpoint farthest from
-    the chord of each interval farther than ``tolerance``, until none is."""
+    the vertical distance keeps: both ends and the ``forced`` ones, and then the first
+    breakpoint farthest from the chord of each interval between kept ones farther than
+    ``tolerance``, until none is."""
     n = s.size
     keep = np.zeros(n, dtype=bool)
     if n == 0:
         return keep
     keep[0] = keep[-1] = True
-    stack = [(0, n - 1)]
+    if forced is not None:
+        keep |= forced
+    ends = np.flatnonzero(keep)
+    stack = [(int(i), int(j)) for i, j in zip(ends[:-1], ends[1:], strict=True)]
     while stack:
         i, j = stack.pop()
         if j - i < 2:
@@ -338,12 +393,22 @@ def seam(
     z_lo: float | None,
     z_hi: float | None,
     max_error: float,
+    segments: np.ndarray | None = None,
 ) -> Seam:
     """The simplified section of ``side`` (see the module notes), decided from the global
-    triangles ``used`` alone."""
+    triangles ``used`` alone; with ``segments`` (k, 2), the constrained edges among their
+    edges, every crossing of one and every end of one on the side is kept."""
     s, z, left_s, left_z = section(mesh, used, side, z_lo, z_hi)
     zs = mesh.frame.z_scale
-    keep = simplify_section(s, z * zs, max_error * zs)
+    forced = None
+    if segments is not None and segments.shape[0]:
+        _, sc, _ = side_crossings(mesh, segments, side)
+        x, y = mesh.xy[:, 0], mesh.xy[:, 1]
+        u, sv = (x, y) if side.vertical else (y, x)
+        ends = np.unique(segments)
+        on = ends[u[ends] == side.c]
+        forced = np.isin(s, np.concatenate([sc, sv[on]]))
+    keep = simplify_section(s, z * zs, max_error * zs, forced)
     error = seam_error(s[keep], z[keep] * zs, np.concatenate([s, left_s]),
                        np.concatenate([z, left_z]) * zs) / zs  # fmt: skip
     pts = [side.point(float(v)) for v in s[keep]]
@@ -366,11 +431,17 @@ class SimplifiedSquare:
 
 
 def simplified_square(
-    mesh: LiftedMesh, used: np.ndarray, box: BoundingBox, max_error: float
+    mesh: LiftedMesh,
+    used: np.ndarray,
+    box: BoundingBox,
+    max_error: float,
+    constrained: np.ndarray | None = None,
 ) -> SimplifiedSquare:
     """The simplified mesh of the global TIN in the closed ``box`` (see the module
     notes); ``mesh`` a tile TIN's mesh in the run's frame, ``used`` its triangles meeting
-    the box, all certified global ones (:func:`square_certified`)."""
+    the box, all certified global ones (:func:`square_certified`). ``constrained``
+    (m, 3) flags the constrained edges of a constrained mesh (the edge opposite each
+    corner): see :func:`_constrained_square`."""
     from tin.delaunay import triangulate
     from tin.delaunay.greedy import greedy_constrained
     from tin.errors import DegenerateInputError
@@ -378,13 +449,16 @@ def simplified_square(
 
     frame = mesh.frame
     sides = square_sides(box)
+    segments = None if constrained is None else _segments_of(mesh, used, constrained)
     cz = {
         (px, py): corner_height(mesh, used, px, py)
         for px in (box.left, box.right)
         for py in (box.bottom, box.top)
     }
     seams = [
-        seam(mesh, used, side, cz[side.point(side.lo)], cz[side.point(side.hi)], max_error)
+        seam(
+            mesh, used, side, cz[side.point(side.lo)], cz[side.point(side.hi)], max_error, segments
+        )  # fmt: skip
         for side in sides
     ]
     x, y = mesh.xy[:, 0], mesh.xy[:, 1]
@@ -404,11 +478,21 @@ def simplified_square(
     corners = convex_hull(xy[:, 0], xy[:, 1])
     if corners.size < 3:
         return empty
-    seeds = np.unique(np.concatenate([np.arange(border.shape[0]), corners]))
+    pieces, kept_sides = (None, None)
+    if segments is not None and segments.shape[0]:
+        pieces, kept_sides = _constrained_square(mesh, used, box, segments, xy)
+    ends = np.zeros(0, np.int64) if pieces is None else pieces.ravel()
+    seeds = np.unique(np.concatenate([np.arange(border.shape[0]), corners, ends]))
+    seed_id = np.full(xy.shape[0], -1, np.int64)
+    seed_id[seeds] = np.arange(seeds.size)
     try:
-        seed = triangulate(xy[seeds])
+        seed = triangulate(xy[seeds], None if pieces is None else seed_id[pieces])
     except DegenerateInputError:
         return empty
+    if pieces is not None and (
+        seed.points.shape[0] != seeds.size or seed.segments.shape[0] != pieces.shape[0]
+    ):
+        raise RuntimeError("internal error: a tile's constrained edges do not form a CDT")
     s = frame.xy_scale
     local = (
         (xy[:, 0] - frame.origin_x) * s,
@@ -416,9 +500,86 @@ def simplified_square(
         xyz[:, 2] * frame.z_scale,
     )
     result = greedy_constrained(xy, local, seed, seeds, max_error * frame.z_scale)
-    tin = TIN(result.triangulation, xyz[result.kept, 2], frame=frame)
     error = max(error, result.error / frame.z_scale)
+    if pieces is None:
+        tin = TIN(result.triangulation, xyz[result.kept, 2], frame=frame)
+    else:
+        from tin.surface.constraints import clipped_tin, kept_faces
+
+        assert kept_sides is not None
+        rows = result.kept[np.asarray(result.triangulation.triangles, dtype=np.int64)]
+        region = kept_faces(rows, result.triangulation.neighbors, pieces, xy.shape[0],
+                            kept_sides)  # fmt: skip
+        if not region.any():
+            return empty
+        tin = clipped_tin(TIN, result.triangulation, xyz[result.kept, 2], region, crs=None,
+                          frame=frame)  # fmt: skip
     return SimplifiedSquare(
         tin.vertices, np.asarray(tin.triangles, dtype=np.int64),
         tin.slope("degrees"), tin.aspect(), error,
     )  # fmt: skip
+
+
+def _segments_of(mesh: LiftedMesh, used: np.ndarray, constrained: np.ndarray) -> np.ndarray:
+    """(k, 2) the constrained edges of the triangles ``used`` (vertex pairs, sorted)."""
+    tri = mesh.triangles[used].astype(np.int64)
+    flags = constrained[used]
+    pairs = [tri[flags[:, k]][:, [(k + 1) % 3, (k + 2) % 3]] for k in range(3)]
+    both = np.vstack(pairs) if pairs else np.zeros((0, 2), np.int64)
+    return np.unique(np.sort(both, axis=1), axis=0) if both.size else both.reshape(0, 2)
+
+
+def _constrained_square(
+    mesh: LiftedMesh, used: np.ndarray, box: BoundingBox, segments: np.ndarray, xy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The constrained edges ``segments`` of the global TIN cut to the closed ``box``, as
+    rows of ``xy`` (the square's vertices: seams first): ``(pieces, kept_sides)``, the
+    sorted keys ``u * n + v`` (``n`` rows) of the pieces' directions with a kept
+    triangle on their left in the global TIN (what
+    :func:`tin.surface.constraints.kept_faces` reads: a removed region of the square
+    stays removed). A piece's ends are its global vertices in the square and its
+    crossings with the sides (those of :func:`side_crossings`, seam vertices kept by
+    :func:`seam`); the piece lies on its edge, so the sides of the two agree."""
+    x, y = mesh.xy[:, 0], mesh.xy[:, 1]
+    found: list[list[tuple[float, float]]] = [[] for _ in range(segments.shape[0])]
+    for k, (i, j) in enumerate(segments):
+        for v in (i, j):
+            if box.left <= x[v] <= box.right and box.bottom <= y[v] <= box.top:
+                found[k].append((float(x[v]), float(y[v])))
+        for px in (box.left, box.right):  # an edge through a grid corner
+            for py in (box.bottom, box.top):
+                if (px, py) in found[k] or orient2d(x[i], y[i], x[j], y[j], px, py) != 0.0:
+                    continue
+                if min(x[i], x[j]) <= px <= max(x[i], x[j]) and min(y[i], y[j]) <= py <= max(
+                    y[i], y[j]
+                ):
+                    found[k].append((px, py))
+    for side in square_sides(box):
+        rows, sc, _ = side_crossings(mesh, segments, side)
+        for k, sv in zip(rows, sc, strict=True):
+            found[int(k)].append(side.point(float(sv)))
+    row_of = {(float(a), float(b)): r for r, (a, b) in enumerate(xy)}
+    tri = mesh.triangles[used].astype(np.int64)
+    directed = {(int(t[m]), int(t[(m + 1) % 3])) for t in tri for m in range(3)}
+    n = xy.shape[0]
+    pieces, keys = [], []
+    for k, (i, j) in enumerate(segments):
+        ends = list(dict.fromkeys(found[k]))
+        if len(ends) < 2:
+            continue  # the edge only touches the square
+        if len(ends) > 2 or any(e not in row_of for e in ends):
+            raise RuntimeError(
+                "internal error: a constrained edge meets a tile side where its seam has no "
+                "vertex (a crossing rounded onto a tile corner)"
+            )
+        p, q = ends  # ordered from i to j along the edge
+        if (p[0] - x[i]) ** 2 + (p[1] - y[i]) ** 2 > (q[0] - x[i]) ** 2 + (q[1] - y[i]) ** 2:
+            p, q = q, p
+        rp, rq = row_of[p], row_of[q]
+        pieces.append((rp, rq))
+        if (int(i), int(j)) in directed:
+            keys.append(rp * n + rq)
+        if (int(j), int(i)) in directed:
+            keys.append(rq * n + rp)
+    out = np.asarray(pieces, dtype=np.int64).reshape(-1, 2)
+    return out, np.sort(np.asarray(keys, dtype=np.int64))

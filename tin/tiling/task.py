@@ -24,6 +24,7 @@ from tin.surface.model import TIN
 from tin.tiling.certify import (
     BinGrid,
     Blockers,
+    HullEdges,
     Region,
     certified_cells,
     lowest_vertex_in,
@@ -375,16 +376,14 @@ def _try_mesh(
     (:func:`tin.tiling.certify.stars_certified`); ``unsure`` flags the triangles with a
     vertex of unknown height."""
     if ctx.mesh_error is not None:
-        _try_simplified_mesh(ctx, tin, out, held, holds_all, need)
+        _try_simplified_mesh(ctx, tin, out, held, holds_all, need, unsure)
         return
     in_core = _in_core(ctx, out.window, tin.vertices)
     if not holds_all and ctx.certify:
         hull = (ctx.hull_x, ctx.hull_y)
         outline = None
         if ctx.constraints is not None:
-            from tin.tiling.constrained import whole_hull_edges
-
-            edges = whole_hull_edges(tin)
+            edges = _whole_hull_edges(tin)
             at_core = _in_core(ctx, out.window, edges.xy[:, 0]) | _in_core(
                 ctx, out.window, edges.xy[:, 1]
             )
@@ -403,23 +402,49 @@ def _try_mesh(
     out.mesh_pending = False
 
 
+def _whole_hull_edges(tin: TIN) -> HullEdges:
+    """The hull edges of a constrained tile's whole CDT (see
+    :func:`tin.tiling.constrained.whole_hull_edges`)."""
+    from tin.tiling.constrained import whole_hull_edges
+
+    return whole_hull_edges(tin)
+
+
 def _try_simplified_mesh(
-    ctx: TileContext, tin: TIN, out: TileOutput, held: Region, holds_all: bool, need: np.ndarray
+    ctx: TileContext,
+    tin: TIN,
+    out: TileOutput,
+    held: Region,
+    holds_all: bool,
+    need: np.ndarray,
+    unsure: np.ndarray | None = None,
 ) -> None:
-    from tin.tiling.seams import simplified_square, square_certified, triangles_meeting
+    """The simplified mesh of the tile's square, once every triangle meeting the closed
+    square is certified (with constraints: every kept one, with its heights, and the hull
+    of the tile's whole CDT there is the global one; see
+    :func:`tin.tiling.seams.square_certified`)."""
+    from tin.tiling.seams import meets_box, simplified_square, square_certified, triangles_meeting
 
     assert ctx.mesh_error is not None
     box = ctx.tiles.bounds_of(out.window)
     mesh = tin.mesh
+    constrained = getattr(mesh, "constrained", None) if ctx.constraints is not None else None
     if not holds_all and ctx.certify:
+        outline = None
+        if ctx.constraints is not None:
+            from tin.tiling.constrained import whole_triangulation
+
+            xy, triangles, _ = whole_triangulation(tin)
+            outline = (_whole_hull_edges(tin), meets_box(xy, triangles, box))
         used = square_certified(
-            mesh, box, held, frame=ctx.frame, hull=(ctx.hull_x, ctx.hull_y), need=need
-        )
+            mesh, box, held, frame=ctx.frame, hull=(ctx.hull_x, ctx.hull_y), need=need,
+            blockers=_blockers(ctx), unsure=unsure, outline=outline,
+        )  # fmt: skip
         if used is None:
             return
     else:  # the tile's TIN is the global one
         used = triangles_meeting(mesh, box)
-    square = simplified_square(mesh, used, box, ctx.mesh_error)
+    square = simplified_square(mesh, used, box, ctx.mesh_error, constrained)
     in_core = int(np.count_nonzero(_in_core(ctx, out.window, tin.vertices)))
     out.mesh = TileMesh(
         square.vertices, square.triangles, square.slope, square.aspect, square.max_error,
