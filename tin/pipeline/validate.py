@@ -34,7 +34,6 @@ from tin.pipeline.model import Pipeline, Stage
 from tin.pipeline.spec import INHERITED, PIPELINE_OPTIONS, REQUIRED, STAGES, StageSpec
 from tin.raster.grid import is_whole_cells
 from tin.suggest import closest, did_you_mean
-from tin.surface.bands import POINT_BANDS
 
 __all__ = ["build_pipeline"]
 
@@ -531,9 +530,6 @@ def _check_tiled(stages: list[Stage], out: _Collector) -> None:
                 "the facets and natural neighbours only); use linear, natural or laplace, "
                 "or remove tile_size to run in memory",
             )
-    for stage in stages:
-        if stage.type == "triangulate":
-            _check_tiled_constraints(stage, stages, out)
     meshes = [s for s in stages if s.type == "write.mesh"]
     for stage in meshes:
         path = stage.options.get("path")
@@ -655,32 +651,6 @@ def _check_layouts(stages: list[Stage], out: _Collector, *, tiled: bool) -> None
                 "path",
                 'layout = "tiles" writes a .vrt (with a GeoTIFF per tile beside it); '
                 "a mosaic is a .tif",
-            )
-
-
-def _check_tiled_constraints(tri: Stage, stages: list[Stage], out: _Collector) -> None:
-    """What a tiled run with breaklines, boundaries, holes or lakes cannot do (yet): point
-    bands, tile meshes."""
-    given = [k for k in CONSTRAINT_KEYS if tri.options.get(k)]
-    if not given:
-        return
-    what = ", ".join(given)
-    for stage in stages:
-        if stage.type == "write.mesh":
-            out.add(
-                stage.label,
-                "type",
-                f"tile meshes are not available with {what} in a tiled run yet; remove "
-                "write.mesh, or remove tile_size and read one file",
-            )
-        if stage.type not in ("write.raster", "write.png"):
-            continue
-        if stage.options.get("band") in POINT_BANDS:
-            out.add(
-                stage.label,
-                "band",
-                f"band {stage.options['band']!r} is not available with {what} in a tiled "
-                "run yet; remove tile_size and read one file to use it",
             )
 
 
