@@ -86,6 +86,22 @@ def test_long_segment_across_many_triangles_matches_triangle() -> None:
         assert info["covered_pieces"] == 1
 
 
+def test_segments_between_vertices_above_65536_match_triangle() -> None:
+    # the segment keys are (min << 32) | max: from vertex 2^16 on they need all four
+    # 16-bit passes of the radix sort (a fifth, shifting by 64 bits, never ended)
+    pytest.importorskip("triangle")
+    rng = np.random.default_rng(11)
+    xy = rng.uniform(0.0, 1000.0, (70_000, 2))
+    plain = tin.triangulate(xy)
+    t = np.asarray(plain.triangles)
+    segments = np.unique(np.sort(t[::7, :2], axis=1), axis=0)  # Delaunay edges: no crossings
+    assert segments.min(axis=1).max() >= 1 << 16
+    tri = tin.triangulate(xy, segments)
+    assert triangle_set(tri) == triangle_cdt(xy, segments) == triangle_set(plain)
+    got = {tuple(sorted(map(int, e))) for e in np.asarray(tri.segments)}
+    assert got == {tuple(map(int, e)) for e in segments}
+
+
 # ------------------------------------------------------------------ exact checks
 def test_grid_with_segments_is_a_cdt() -> None:
     g = np.array([(i, j) for i in range(15) for j in range(15)], float)

@@ -955,7 +955,8 @@ def _internal_vertices(perm, dup_of, pairs):
 @nb.njit(cache=True)
 def _key_argsort(keys):
     """Stable argsort (int64) of non-negative int64 keys: counting-sort passes of 16 bits,
-    as many as the largest key needs (O(n) each)."""
+    as many as the largest key needs (O(n) each, at most 4: a shift of 64 bits is
+    undefined, and on x86 it shifts by 0, so the loop stops at 64)."""
     n = keys.shape[0]
     perm = np.arange(n)
     top = np.int64(0)
@@ -964,7 +965,7 @@ def _key_argsort(keys):
     shift = np.int64(0)
     spare = np.empty(n, np.int64)
     count = np.empty(1 << 16, np.int64)
-    while shift == 0 or (top >> shift) > 0:
+    while shift < 64 and (shift == 0 or (top >> shift) > 0):
         count[:] = 0
         for i in range(n):
             count[(keys[i] >> shift) & 0xFFFF] += 1
