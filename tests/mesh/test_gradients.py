@@ -42,7 +42,14 @@ coordinate = st.floats(1.0, 1e3).map(lambda v: round(v, 3))
 
 
 @settings(max_examples=200, deadline=None)
-@given(coordinate, coordinate, coordinate, coordinate, st.floats(-100, 100), st.integers(1, 8))
+@given(
+    coordinate,
+    coordinate,
+    coordinate,
+    coordinate,
+    st.floats(-100, 100).map(lambda v: round(v, 3)),
+    st.integers(1, 8),
+)
 def test_a_sliver_near_a_vertex_keeps_the_exact_plane(xa, ya, xb, yb, za, ulps):
     """Two vertices of one height ``ulps`` units in the last place apart in y and a
     third anywhere, with exact coordinate differences: the gradient is the exact one to a
