@@ -474,7 +474,16 @@ _CRS_OUT = Option(
     None,
     'reproject XY to this CRS (e.g. "EPSG:32632"), Z kept; needed for slope of lon/lat points',
 )
+# the options read.text and read.raster share, in the order they list them
+_POINT_READ = {
+    "crs": _CRS,
+    "crs_out": _CRS_OUT,
+    "z_factor": _Z_FACTOR,
+    "bbox": _BBOX,
+    "z_range": _Z_RANGE,
+}
 _RESOLUTION = Option(number(positive=True), INHERITED, "cell size in CRS units")
+_GRID_BOUNDS = numbers(4, "[left, bottom, right, top]", ((0, 2), (1, 3)))
 _MAX_EDGE = Option(
     max_edge,
     INHERITED,
@@ -485,6 +494,13 @@ _MAX_EDGE = Option(
 # vector outputs (tin.analysis.vector.VECTOR_SUFFIXES; a Shapefile's sidecars are staged
 # and committed with its .shp by tin.pipeline.outputs)
 _VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json", ".shp", ".fgb")
+_VECTOR_PATH = Option(
+    string,
+    REQUIRED,
+    "output .gpkg/.geojson/.shp/.fgb (in output_dir; .geojson needs no pyogrio)",
+    path="output",
+    suffixes=_VECTOR_SUFFIXES,
+)
 SIMPLIFY_APPLY_TO = ("mesh", "all")
 
 STAGES: dict[str, StageSpec] = {
@@ -544,11 +560,7 @@ STAGES: dict[str, StageSpec] = {
                     columns, None, "map x, y, z to 0-based field indices or header names"
                 ),
                 comment=Option(string, "#", "lines starting with this are skipped"),
-                crs=_CRS,
-                crs_out=_CRS_OUT,
-                z_factor=_Z_FACTOR,
-                bbox=_BBOX,
-                z_range=_Z_RANGE,
+                **_POINT_READ,
             ),
             runner="tin.pipeline.stages:read_text_stage",
         ),
@@ -565,11 +577,7 @@ STAGES: dict[str, StageSpec] = {
                     suffixes=RASTER_SUFFIXES,
                 ),
                 band_index=Option(integer(1), 1, "band number (1-based)"),
-                crs=_CRS,
-                crs_out=_CRS_OUT,
-                z_factor=_Z_FACTOR,
-                bbox=_BBOX,
-                z_range=_Z_RANGE,
+                **_POINT_READ,
             ),
             runner="tin.pipeline.stages:read_raster_stage",
         ),
@@ -763,7 +771,7 @@ STAGES: dict[str, StageSpec] = {
                 ),
                 resolution=_RESOLUTION,
                 bounds=Option(
-                    numbers(4, "[left, bottom, right, top]", ((0, 2), (1, 3))),
+                    _GRID_BOUNDS,
                     None,
                     "outer edges of the grid; default: the hull aligned to the resolution, or "
                     "the grid of a read.raster input (the same cells at its resolution)",
@@ -861,15 +869,9 @@ STAGES: dict[str, StageSpec] = {
             "write",
             "the Voronoi cells of the TIN's vertices (site, z, area): .gpkg, .geojson, .shp, .fgb",
             _opts(
-                path=Option(
-                    string,
-                    REQUIRED,
-                    "output .gpkg/.geojson/.shp/.fgb (in output_dir; .geojson needs no pyogrio)",
-                    path="output",
-                    suffixes=_VECTOR_SUFFIXES,
-                ),
+                path=_VECTOR_PATH,
                 bounds=Option(
-                    numbers(4, "[left, bottom, right, top]", ((0, 2), (1, 3))),
+                    _GRID_BOUNDS,
                     None,
                     "clip box of the cells; default: the points' box grown by 10 %",
                 ),
@@ -882,13 +884,7 @@ STAGES: dict[str, StageSpec] = {
             "write",
             "contour lines of the TIN (elevation, closed, length): .gpkg, .geojson, .shp, .fgb",
             _opts(
-                path=Option(
-                    string,
-                    REQUIRED,
-                    "output .gpkg/.geojson/.shp/.fgb (in output_dir; .geojson needs no pyogrio)",
-                    path="output",
-                    suffixes=_VECTOR_SUFFIXES,
-                ),
+                path=_VECTOR_PATH,
                 interval=Option(number(positive=True), REQUIRED, "vertical spacing, z units"),
                 base=Option(number(), 0.0, "a level every interval from this one"),
                 max_edge=_MAX_EDGE,
