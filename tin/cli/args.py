@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import os
 import re
+from collections.abc import Callable
 
 __all__ = [
     "add_constraint_options",
+    "add_tiling_options",
     "classes_arg",
     "max_edge_arg",
     "triangulate_stage",
@@ -35,6 +37,37 @@ def add_constraint_options(parser: argparse.ArgumentParser) -> None:
         group.add_argument(
             f"--{key}", action="append", metavar="FILE", type=vector_source_arg, help=text
         )
+
+
+def add_tiling_options(
+    parser: argparse.ArgumentParser,
+    title: str,
+    *,
+    length: Callable[[str], float | str],
+    buffer_help: str,
+    work_dir_help: str,
+    on_error: bool,
+) -> None:
+    """The group of tiled-run flags of ``tin dem`` and ``tin ground``: ``--tile-size``,
+    ``--buffer`` (``length``: their argparse type, CRS units or ``auto``), ``--workers``,
+    ``--executor``, ``--scheduler``, ``--on-error`` (only if ``on_error``) and
+    ``--work-dir``; their dests are the tiled settings of the same names."""
+    tiled = parser.add_argument_group(title)
+    tiled.add_argument(
+        "--tile-size", dest="tile_size", type=length, help="tile side in CRS units, or auto"
+    )
+    tiled.add_argument("--buffer", type=length, help=buffer_help)
+    tiled.add_argument("--workers", type=int, help="worker processes (default: every core)")
+    tiled.add_argument("--executor", choices=("local", "dask"), help="local pool (default) or Dask")
+    tiled.add_argument("--scheduler", help="Dask scheduler address tcp://host:port")
+    if on_error:
+        tiled.add_argument(
+            "--on-error",
+            dest="on_error",
+            choices=("fail", "skip"),
+            help="a failed tile: stop or skip",
+        )
+    tiled.add_argument("--work-dir", dest="work_dir", help=work_dir_help)
 
 
 _LAYER_SUFFIX = re.compile(r"^(?P<path>.+?)\|(?P<key>[A-Za-z_]+)=(?P<value>.*)$", re.DOTALL)

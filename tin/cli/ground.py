@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from tin.cli import console
+from tin.cli.args import add_tiling_options
 from tin.cli.exits import EXIT_CONFIG, EXIT_OK, Failure
 
 __all__ = ["add_ground_command", "cmd_ground"]
@@ -59,19 +60,15 @@ def add_ground_command(sub: Any, parents: list[argparse.ArgumentParser]) -> None
     ground.add_argument(
         "--tolerance", type=float, help="metres above the ground TIN still ground (0.15)"
     )
-    tiled = ground.add_argument_group("tiled runs (several files, a folder, or --tile-size)")
-    tiled.add_argument(
-        "--tile-size", dest="tile_size", type=_length_arg, help="tile side in CRS units, or auto"
+    add_tiling_options(
+        ground,
+        "tiled runs (several files, a folder, or --tile-size)",
+        length=_length_arg,
+        buffer_help="points around each tile classified with it, CRS units (default auto: 2 "
+        "seed cells)",
+        work_dir_help="folder for the temporary point store",
+        on_error=False,
     )
-    tiled.add_argument(
-        "--buffer",
-        type=_length_arg,
-        help="points around each tile classified with it, CRS units (default auto: 2 seed cells)",
-    )
-    tiled.add_argument("--workers", type=int, help="worker processes (default: every core)")
-    tiled.add_argument("--executor", choices=("local", "dask"), help="local pool (default) or Dask")
-    tiled.add_argument("--scheduler", help="Dask scheduler address tcp://host:port")
-    tiled.add_argument("--work-dir", dest="work_dir", help="folder for the temporary point store")
     ground.set_defaults(func=cmd_ground)
 
 

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NoReturn, cast
 
 from tin.cli import console
-from tin.cli.args import add_constraint_options, classes_arg, max_edge_arg
+from tin.cli.args import add_constraint_options, add_tiling_options, classes_arg, max_edge_arg
 from tin.cli.exits import EXIT_BROKEN_PIPE, EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED, Failure
 from tin.cli.ground import add_ground_command
 from tin.cli.info import cmd_info
@@ -296,25 +296,15 @@ def _add_dem(sub: _Subparsers, parents: list[argparse.ArgumentParser]) -> None:
     dem.add_argument("--z-factor", dest="z_factor", type=float, help="multiply z (unit fix)")
     _add_dem_grid_options(dem, SLOPE_UNITS)
     add_constraint_options(dem)
-    _add_tiling(dem)
+    add_tiling_options(
+        dem,
+        "tiled runs (many files, or larger than memory)",
+        length=_length_arg,
+        buffer_help="first buffer around each tile (default: auto)",
+        work_dir_help="folder for the store and resume state",
+        on_error=True,
+    )
     dem.set_defaults(func=cmd_dem)
-
-
-def _add_tiling(parser: argparse.ArgumentParser) -> None:
-    tiled = parser.add_argument_group("tiled runs (many files, or larger than memory)")
-    tiled.add_argument(
-        "--tile-size", dest="tile_size", type=_length_arg, help="tile side in CRS units, or auto"
-    )
-    tiled.add_argument(
-        "--buffer", type=_length_arg, help="first buffer around each tile (default: auto)"
-    )
-    tiled.add_argument("--workers", type=int, help="worker processes (default: every core)")
-    tiled.add_argument("--executor", choices=("local", "dask"), help="local pool (default) or Dask")
-    tiled.add_argument("--scheduler", help="Dask scheduler address tcp://host:port")
-    tiled.add_argument(
-        "--on-error", dest="on_error", choices=("fail", "skip"), help="a failed tile: stop or skip"
-    )
-    tiled.add_argument("--work-dir", dest="work_dir", help="folder for the store and resume state")
 
 
 def _add_dem_grid_options(dem: argparse.ArgumentParser, slope_units: tuple[str, ...]) -> None:
