@@ -1,7 +1,8 @@
 """Shared helpers for the benchmarks: test data, peak-RSS measurement, timing, output.
 
 Everything here is deterministic and has no dependency beyond numpy and the standard
-library (psutil is used only as a fallback for reading the current RSS).
+library (psutil is used only as a fallback for reading the current RSS; pyogrio and
+shapely only by :func:`write_vector`).
 
 Data sets
 ---------
@@ -160,6 +161,27 @@ def load_points(path: Path) -> np.ndarray:
     return np.load(path)
 
 
+def write_vector(path: Path, geometries, crs, fields: dict | None = None) -> Path:
+    """A one-layer GeoPackage (layer ``features``) of shapely ``geometries``, all of the
+    first one's type, in ``crs`` (a :class:`pyproj.CRS`), with optional attribute
+    ``fields`` (name -> values). Also the constraint files of the tiled-run tests
+    (``tests/_lidar.py``)."""
+    import warnings
+
+    import pyogrio.raw
+    import shapely
+
+    fields = fields or {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        pyogrio.raw.write(
+            str(path), shapely.to_wkb(np.array(geometries, dtype=object)),
+            [np.asarray(v) for v in fields.values()], list(fields), layer="features",
+            driver="GPKG", geometry_type=geometries[0].geom_type, crs=crs.to_wkt(),
+        )  # fmt: skip
+    return path
+
+
 # ------------------------------------------------------------------------- memory
 def _proc_status_kib(field: str) -> int | None:
     """A ``kB`` field of /proc/self/status (e.g. VmRSS, VmHWM), or None if unavailable."""
@@ -231,6 +253,16 @@ def timed(fn, *args):
     t0 = time.perf_counter()
     result = fn(*args)
     return time.perf_counter() - t0, result
+
+
+def timed_cpu(fn, *args, **kwargs):
+    """Run ``fn(*args, **kwargs)``; return (wall seconds, CPU seconds, result). CPU time is
+    ``time.process_time`` (this process, all threads): on a loaded machine the wall time
+    is mostly waiting for a core."""
+    c0 = time.process_time()
+    t0 = time.perf_counter()
+    result = fn(*args, **kwargs)
+    return time.perf_counter() - t0, time.process_time() - c0, result
 
 
 def default_repeats(n: int) -> int:

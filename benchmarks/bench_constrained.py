@@ -148,9 +148,7 @@ def measure(
         for _ in range(repeats):
             for lib in libs:
                 try:
-                    cpu0 = time.process_time()
-                    seconds, (triangles, vertices) = common.timed(RUNNERS[lib], xy, segs)
-                    cpu = time.process_time() - cpu0
+                    seconds, cpu, (triangles, vertices) = common.timed_cpu(RUNNERS[lib], xy, segs)
                 except Exception as exc:  # a peer that fails is reported, not fatal
                     results[(lib, case)] = {"error": f"{type(exc).__name__}: {exc}"}
                     continue
@@ -187,6 +185,21 @@ def _ratio(a: float | None, b: float | None) -> float | None:
     return None if a is None or b is None or b == 0 else a / b
 
 
+def _case_rows(results: dict, libs: list[str], cell: Callable[[dict], str]) -> list[list[str]]:
+    """A table row per case: the case, then ``cell`` of each library's result ({} if none)."""
+    return [[case] + [cell(results.get((lib, case), {})) for lib in libs] for case in CASES]
+
+
+def _per_short_segment(results: dict, key: str, short: int) -> float | None:
+    """Seconds (``key``: "time", wall, or "cpu") per short segment that tin's ``short``
+    case takes over its unconstrained build; None when either is missing or no segment."""
+    constrained = results.get(("tin", "short"), {}).get(key)
+    points = results.get(("tin", "points"), {}).get(key)
+    if constrained is None or points is None or short == 0:
+        return None
+    return (constrained - points) / short
+
+
 def render(results: dict, libs: list[str], args: argparse.Namespace, load: str) -> str:
     headers = ["case", "segments"] + [f"{LABELS[lib]} (s)" for lib in libs]
     headers += ["tin / Triangle", "tin / pythoncdt"]
@@ -201,33 +214,13 @@ def render(results: dict, libs: list[str], args: argparse.Namespace, load: str) 
             ratio = _ratio(_time(results, "tin", case), _time(results, peer, case))
             row.append(f"{ratio:.2f}×" if ratio is not None else "–")
         rows.append(row)
-    cpu_rows = []
-    for case in CASES:
-        cells = [case]
-        for lib in libs:
-            r = results.get((lib, case), {})
-            cells.append(f"{r['cpu']:.3f}" if "cpu" in r else "–")
-        cpu_rows.append(cells)
-    cpu_short = results.get(("tin", "short"), {}).get("cpu")
-    cpu_points = results.get(("tin", "points"), {}).get("cpu")
-    cpu_us = (
-        None
-        if cpu_short is None or cpu_points is None
-        else 1e6 * (cpu_short - cpu_points) / float(args.short)
+    cpu_rows = _case_rows(results, libs, lambda r: f"{r['cpu']:.3f}" if "cpu" in r else "–")
+    cpu_per_segment = _per_short_segment(results, "cpu", args.short)
+    cpu_us = None if cpu_per_segment is None else 1e6 * cpu_per_segment
+    sanity_rows = _case_rows(
+        results, libs, lambda r: f"{r['triangles']} / {r['vertices']}" if "time" in r else "–"
     )
-    sanity_rows = []
-    for case in CASES:
-        cells = [case]
-        for lib in libs:
-            r = results.get((lib, case), {})
-            cells.append(f"{r['triangles']} / {r['vertices']}" if "time" in r else "–")
-        sanity_rows.append(cells)
-    per_segment = _ratio(
-        None
-        if _time(results, "tin", "short") is None or _time(results, "tin", "points") is None
-        else (_time(results, "tin", "short") or 0.0) - (_time(results, "tin", "points") or 0.0),
-        float(args.short),
-    )
+    per_segment = _per_short_segment(results, "time", args.short)
     targets = []
     for case in ("short", "long"):
         for peer, limit in (("triangle", 0.6), ("pythoncdt", 0.5)):

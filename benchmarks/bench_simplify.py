@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as common  # noqa: E402
 from make_lidar import surfaces  # noqa: E402
 
 import tin  # noqa: E402
@@ -58,13 +59,9 @@ def run_grid(side: int, errors: list[float]) -> None:
         " | time ratio (CPU) | tin certified error | load"
     )
     for e in errors:
-        t0, c0 = time.perf_counter(), time.process_time()
-        d = Delatin(raster.data, max_error=e)
-        t_p, c_p = time.perf_counter() - t0, time.process_time() - c0
+        t_p, c_p, d = common.timed_cpu(Delatin, raster.data, max_error=e)
         n_p = len(d.triangles)
-        t0, c0 = time.perf_counter(), time.process_time()
-        s = tin.TIN.from_raster(raster, e)
-        t_t, c_t = time.perf_counter() - t0, time.process_time() - c0
+        t_t, c_t, s = common.timed_cpu(tin.TIN.from_raster, raster, e)
         print(
             f"{e} | {n_p} | {t_p:.2f} ({c_p:.2f}) | {s.n_triangles} | {t_t:.2f} ({c_t:.2f}) | "
             f"{s.n_triangles / n_p:.3f} | {t_t / t_p:.2f} ({c_t / c_p:.2f}) | "

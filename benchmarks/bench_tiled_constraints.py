@@ -35,15 +35,17 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-import time
-import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as common  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 X0, Y0 = 500_000.0, 4_100_000.0
+EPSG = 32610  # of the synthetic field's points and constraints
 
 
 def _counting_reads(stats: dict[str, int]) -> Any:
@@ -74,28 +76,11 @@ def _write_las(path: Path, xyz: np.ndarray) -> Path:
     header = laspy.LasHeader(point_format=6, version="1.4")
     header.scales = np.array([0.01, 0.01, 0.01])
     header.offsets = np.array([X0, Y0, 0.0])
-    header.add_crs(pyproj.CRS.from_epsg(32610))
+    header.add_crs(pyproj.CRS.from_epsg(EPSG))
     las = laspy.LasData(header)
     las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
     las.classification = np.full(len(xyz), 2, np.uint8)
     las.write(path)
-    return path
-
-
-def _write_vector(path: Path, geometries: list[Any], fields: dict[str, Any] | None = None) -> Path:
-    import pyogrio.raw
-    import pyproj
-    import shapely
-
-    fields = fields or {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        pyogrio.raw.write(
-            str(path), shapely.to_wkb(np.array(geometries, dtype=object)),
-            [np.asarray(v) for v in fields.values()], list(fields), layer="features",
-            driver="GPKG", geometry_type=geometries[0].geom_type,
-            crs=pyproj.CRS.from_epsg(32610).to_wkt(),
-        )  # fmt: skip
     return path
 
 
@@ -125,22 +110,26 @@ def _case(name: str, folder: Path) -> tuple[list[Path], Any, dict[str, list[Path
         }
         opts = {"resolution": 10.0, "tile_size": 250.0, "max_edge": 60.0}
         return [laz], io.read(laz), constraints, opts
+    import pyproj
+
     las, xyz = _field(folder)
+    crs = pyproj.CRS.from_epsg(EPSG)
     opts = {"resolution": 1.0, "tile_size": 40.0}
     if name == "boundary":
         ring = shapely.Polygon([(X0 + 20.0, Y0 + 20.0), (X0 + 460.0, Y0 + 20.0),
                                 (X0 + 460.0, Y0 + 460.0), (X0 + 20.0, Y0 + 460.0)])  # fmt: skip
-        return [las], xyz, {"boundary": [_write_vector(folder / "b.gpkg", [ring])]}, opts
+        boundary = common.write_vector(folder / "b.gpkg", [ring], crs)
+        return [las], xyz, {"boundary": [boundary]}, opts
     soft = shapely.LineString([(X0 + 5.3, Y0 + 30.1), (X0 + 470.7, Y0 + 440.4)])
     hard = shapely.LineString([(X0 + 10.2, Y0 + 400.9, 118.0), (X0 + 300.9, Y0 + 470.3, 126.0)])
     lake = shapely.Polygon([(X0 + 200.3, Y0 + 60.7), (X0 + 420.1, Y0 + 70.2),
                             (X0 + 410.4, Y0 + 200.9), (X0 + 210.6, Y0 + 190.3)])  # fmt: skip
     constraints = {
         "breaklines": [
-            _write_vector(folder / "soft.gpkg", [soft]),
-            _write_vector(folder / "hard.gpkg", [hard]),
+            common.write_vector(folder / "soft.gpkg", [soft], crs),
+            common.write_vector(folder / "hard.gpkg", [hard], crs),
         ],  # fmt: skip
-        "lakes": [_write_vector(folder / "lake.gpkg", [lake], {"z": [119.25]})],
+        "lakes": [common.write_vector(folder / "lake.gpkg", [lake], crs, {"z": [119.25]})],
     }
     return [las], xyz, constraints, opts
 
@@ -163,9 +152,7 @@ def run_case(name: str, folder: Path) -> dict[str, Any]:
         run = TiledRun(inputs, opts["resolution"], tile_size=opts["tile_size"],
                        max_edge=opts.get("max_edge"), executor="serial", constraints=given,
                        work_dir=folder / f"work-{name}")  # fmt: skip
-        cpu, wall = time.process_time(), time.perf_counter()
-        result = run_tiled(run, [target])
-        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+        wall, cpu, result = common.timed_cpu(run_tiled, run, [target])
         result.remove_work()
     finally:
         run_mod._StoreSource.read_region = original

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import laspy
@@ -10,6 +11,9 @@ import pyproj
 
 from tin import io
 from tin.surface import TIN
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import _common as common  # noqa: E402
 
 X0, Y0 = 500_000.0, 4_100_000.0
 CRS = pyproj.CRS.from_epsg(32610)
@@ -32,21 +36,9 @@ def write_las(
 
 def write_vector(path: Path, geometries, crs=CRS, fields=None) -> Path:
     """A one-layer GeoPackage (layer ``features``) of shapely ``geometries``, all of the
-    first one's type, with optional attribute ``fields`` (name -> values)."""
-    import warnings
-
-    import pyogrio.raw
-    import shapely
-
-    fields = fields or {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        pyogrio.raw.write(
-            str(path), shapely.to_wkb(np.array(geometries, dtype=object)),
-            [np.asarray(v) for v in fields.values()], list(fields), layer="features",
-            driver="GPKG", geometry_type=geometries[0].geom_type, crs=crs.to_wkt(),
-        )  # fmt: skip
-    return path
+    first one's type, with optional attribute ``fields`` (name -> values): the writer of
+    the benchmarks (``benchmarks/_common.py``), in :data:`CRS` by default."""
+    return common.write_vector(path, geometries, crs, fields)
 
 
 def surface(x: np.ndarray, y: np.ndarray) -> np.ndarray:
