@@ -10,8 +10,54 @@ from pathlib import Path
 
 import laspy
 import numpy as np
+import pyproj
+from laspy.vlrs.vlrlist import VLRList
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def write_attributed_las(
+    path: Path,
+    xyz: np.ndarray,
+    classes: np.ndarray,
+    rng: np.random.Generator,
+    *,
+    offsets: np.ndarray,
+    noise_and_water: int,
+    user_data: bool = False,
+    evlr: bool = False,
+) -> None:
+    """A LAS 1.4 point format 7 file of ``xyz`` (EPSG:32610, 1 cm scales, ``offsets``)
+    with every kind of attribute ``tin ground`` must keep: an extra-bytes dimension
+    (``reflectance``), a VLR of its own (and an EVLR if ``evlr``), and intensity, returns,
+    GPS time, red, ``user_data`` if asked and the withheld flag drawn from ``rng``.
+    ``classes`` (changed in place) gets ``noise_and_water`` random points each of class
+    7, 18 and 9."""
+    n = len(xyz)
+    header = laspy.LasHeader(point_format=7, version="1.4")
+    header.scales = np.array([0.01, 0.01, 0.01])
+    header.offsets = offsets
+    header.add_crs(pyproj.CRS.from_epsg(32610))
+    header.add_extra_dim(laspy.ExtraBytesParams(name="reflectance", type=np.float32))
+    header.vlrs.append(laspy.VLR("tin_test", 42, "a VLR of our own", b"\x01\x02\x03"))
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    k = noise_and_water
+    special = rng.choice(n, 3 * k, replace=False)
+    classes[special[:k]], classes[special[k : 2 * k]], classes[special[2 * k :]] = 7, 18, 9
+    las.classification = classes
+    las.intensity = rng.integers(0, 65535, n, dtype=np.uint16)
+    las.return_number = rng.integers(1, 4, n)
+    las.number_of_returns = np.full(n, 3, np.uint8)
+    las.gps_time = np.sort(rng.uniform(0, 1e5, n))
+    las.red = rng.integers(0, 65535, n, dtype=np.uint16)
+    if user_data:
+        las.user_data = rng.integers(0, 255, n, dtype=np.uint8)
+    las.reflectance = rng.random(n).astype(np.float32)
+    las.withheld = rng.random(n) < 0.01
+    if evlr:
+        las.evlrs = VLRList([laspy.VLR("tin_test", 7, "an EVLR", b"evlr bytes")])
+    las.write(path)
 
 
 def run(*args: object) -> subprocess.CompletedProcess:

@@ -13,7 +13,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import make_lidar  # noqa: E402
-from _ground_cli import assert_only_classes_changed, run  # noqa: E402
+from _ground_cli import assert_only_classes_changed, run, write_attributed_las  # noqa: E402
 
 from tin.ground import agreement  # noqa: E402
 
@@ -23,30 +23,18 @@ def scene_laz(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, np.ndarra
     """A LAS 1.4 format 7 file (RGB, GPS time) with an extra-bytes dimension and a VLR of
     its own: the mixed scene, classes 6/5 for the non-ground, some noise and water."""
     xyz, truth = make_lidar.scene("mixed", side=80.0, seed=2)
-    n = len(xyz)
     rng = np.random.default_rng(5)
-    header = laspy.LasHeader(point_format=7, version="1.4")
-    header.scales = np.array([0.01, 0.01, 0.01])
-    header.offsets = np.floor(xyz.min(axis=0))
-    header.add_crs(pyproj.CRS.from_epsg(32610))
-    header.add_extra_dim(laspy.ExtraBytesParams(name="reflectance", type=np.float32))
-    header.vlrs.append(laspy.VLR("tin_test", 42, "a VLR of our own", b"\x01\x02\x03"))
-    las = laspy.LasData(header)
-    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
-    classes = np.where(truth, 2, rng.choice([1, 5, 6], n)).astype(np.uint8)
-    special = rng.choice(n, 60, replace=False)
-    classes[special[:20]], classes[special[20:40]], classes[special[40:]] = 7, 18, 9
-    las.classification = classes
-    las.intensity = rng.integers(0, 65535, n, dtype=np.uint16)
-    las.return_number = rng.integers(1, 4, n)
-    las.number_of_returns = np.full(n, 3, np.uint8)
-    las.gps_time = np.sort(rng.uniform(0, 1e5, n))
-    las.red = rng.integers(0, 65535, n, dtype=np.uint16)
-    las.user_data = rng.integers(0, 255, n, dtype=np.uint8)
-    las.reflectance = rng.random(n).astype(np.float32)
-    las.withheld = rng.random(n) < 0.01
+    classes = np.where(truth, 2, rng.choice([1, 5, 6], len(xyz))).astype(np.uint8)
     path = tmp_path_factory.mktemp("ground") / "scene.laz"
-    las.write(path)
+    write_attributed_las(
+        path,
+        xyz,
+        classes,
+        rng,
+        offsets=np.floor(xyz.min(axis=0)),
+        noise_and_water=20,
+        user_data=True,
+    )
     return path, truth
 
 

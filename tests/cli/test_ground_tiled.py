@@ -9,13 +9,11 @@ from pathlib import Path
 
 import laspy
 import numpy as np
-import pyproj
 import pytest
-from laspy.vlrs.vlrlist import VLRList
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import make_lidar  # noqa: E402
-from _ground_cli import assert_only_classes_changed, run  # noqa: E402
+from _ground_cli import assert_only_classes_changed, run, write_attributed_las  # noqa: E402
 
 from tin.ground import agreement  # noqa: E402
 
@@ -32,28 +30,16 @@ def scene_folder(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[s
     labels = {}
     for k in range(3):
         part = (xyz[:, 0] - xyz[:, 0].min()) // 30.0 == k
-        n = int(part.sum())
-        header = laspy.LasHeader(point_format=7, version="1.4")
-        header.scales = np.array([0.01, 0.01, 0.01])
-        header.offsets = np.floor(xyz.min(axis=0))
-        header.add_crs(pyproj.CRS.from_epsg(32610))
-        header.add_extra_dim(laspy.ExtraBytesParams(name="reflectance", type=np.float32))
-        header.vlrs.append(laspy.VLR("tin_test", 42, "a VLR of our own", b"\x01\x02\x03"))
-        las = laspy.LasData(header)
-        las.x, las.y, las.z = xyz[part, 0], xyz[part, 1], xyz[part, 2]
-        classes = rng.choice([1, 2, 5], n).astype(np.uint8)
-        special = rng.choice(n, 30, replace=False)
-        classes[special[:10]], classes[special[10:20]], classes[special[20:]] = 7, 18, 9
-        las.classification = classes
-        las.intensity = rng.integers(0, 65535, n, dtype=np.uint16)
-        las.return_number = rng.integers(1, 4, n)
-        las.number_of_returns = np.full(n, 3, np.uint8)
-        las.gps_time = np.sort(rng.uniform(0, 1e5, n))
-        las.red = rng.integers(0, 65535, n, dtype=np.uint16)
-        las.reflectance = rng.random(n).astype(np.float32)
-        las.withheld = rng.random(n) < 0.01
-        las.evlrs = VLRList([laspy.VLR("tin_test", 7, "an EVLR", b"evlr bytes")])
-        las.write(folder / f"strip_{k}.laz")
+        classes = rng.choice([1, 2, 5], int(part.sum())).astype(np.uint8)
+        write_attributed_las(
+            folder / f"strip_{k}.laz",
+            xyz[part],
+            classes,
+            rng,
+            offsets=np.floor(xyz.min(axis=0)),
+            noise_and_water=10,
+            evlr=True,
+        )
         labels[f"strip_{k}.laz"] = truth[part]
     return folder, labels
 

@@ -16,7 +16,6 @@ elevations (with the cells on vertices, edges and hull vertices of the integer g
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -140,15 +139,8 @@ def cases() -> Iterator[tuple[str, Callable[[], np.ndarray]]]:
     )
 
 
-def main() -> None:
-    commit = subprocess.run(
-        ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-    ).stdout.strip()
-    arrays = {key: np.asarray(compute()) for key, compute in cases()}
-    DATA.parent.mkdir(exist_ok=True)
-    np.savez_compressed(DATA, __commit__=np.array(commit), **arrays)
-    print(f"{len(arrays)} arrays from {commit} into {DATA}", file=sys.stderr)
-
-
 if __name__ == "__main__":
-    main()
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from _bits import save_reference
+
+    save_reference(DATA, cases())

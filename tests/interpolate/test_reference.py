@@ -23,9 +23,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numba
 import numpy as np
 import pytest
+from _bits import mismatch, numba_threads
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference import DATA, cases  # noqa: E402
@@ -34,17 +34,6 @@ REFERENCE = np.load(DATA)
 ORDER_DEPENDENT = ("/idw5",)  # radius only: summation order follows the time-sized slices
 RELATIVE = 1e-12
 CASES = list(cases())
-
-
-def _same_bits(ours: np.ndarray, ref: np.ndarray) -> bool:
-    """Equal shapes, NaN at the same places and every other value the same float64 bits."""
-    ours = np.asarray(ours, dtype=np.float64)
-    if ours.shape != ref.shape:
-        return False
-    nan = np.isnan(ref)
-    if not (np.isnan(ours) == nan).all():
-        return False
-    return bool((ours[~nan].view(np.int64) == ref[~nan].view(np.int64)).all())
 
 
 def _close(ours: np.ndarray, ref: np.ndarray) -> bool:
@@ -65,22 +54,15 @@ def test_reference_covers_every_case():
 
 @pytest.mark.parametrize("threads", [0, 1])
 def test_same_bits_as_before(threads):
-    saved = numba.get_num_threads()
-    numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
-    try:
-        bad = []
+    bad = []
+    with numba_threads(threads):
         for key, compute in CASES:
             ours = compute()
             if key.endswith(ORDER_DEPENDENT) and _close(ours, REFERENCE[key]):
                 continue
-            if not _same_bits(ours, REFERENCE[key]):
-                ref = REFERENCE[key]
-                both = ~np.isnan(ref) & ~np.isnan(ours)
-                worst = float(np.abs(ours[both] - ref[both]).max()) if both.any() else 0.0
-                nan = int((np.isnan(ours) != np.isnan(ref)).sum())
-                bad.append(f"{key}: max |diff| {worst:.3g}, {nan} NaN mismatches")
-    finally:
-        numba.set_num_threads(saved)
+            why = mismatch(ours, REFERENCE[key])
+            if why:
+                bad.append(f"{key}: {why}")
     assert not bad, "\n".join(bad)
 
 
@@ -89,10 +71,10 @@ def test_same_bits_detects_a_change():
     changed = ref.copy()
     k = int(np.flatnonzero(~np.isnan(ref.ravel()))[0])
     changed.ravel()[k] = np.nextafter(changed.ravel()[k], np.inf)
-    assert _same_bits(ref, ref)
-    assert not _same_bits(changed, ref)
+    assert mismatch(ref, ref) is None
+    assert mismatch(changed, ref) is not None
     moved = ref.copy()
     moved.ravel()[k] = np.nan
-    assert not _same_bits(moved, ref)
+    assert mismatch(moved, ref) is not None
     assert _close(ref * (1 + 1e-13), ref)
     assert not _close(ref * (1 + 1e-11), ref)

@@ -12,34 +12,15 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numba
 import numpy as np
 import pytest
+from _bits import mismatch, numba_threads
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _reference_sweep import DATA, cases  # noqa: E402
 
 REFERENCE = np.load(DATA)
 CASES = list(cases())
-
-
-def _mismatch(ours: np.ndarray, ref: np.ndarray) -> str | None:
-    """None for the same shape, NaN places and float64 (or integer) bits; else why."""
-    ours = np.asarray(ours)
-    if ours.shape != ref.shape:
-        return f"shape {ours.shape} != {ref.shape}"
-    if ref.dtype.kind != "f":
-        bad = int((ours != ref).sum())
-        return f"{bad} values differ" if bad else None
-    ours = ours.astype(np.float64)
-    nan = np.isnan(ref)
-    if not (np.isnan(ours) == nan).all():
-        return f"{int((np.isnan(ours) != nan).sum())} NaN mismatches"
-    differ = ours[~nan].view(np.int64) != ref[~nan].view(np.int64)
-    if differ.any():
-        worst = float(np.abs(ours[~nan] - ref[~nan]).max())
-        return f"{int(differ.sum())} values differ, max |diff| {worst:.3g}"
-    return None
 
 
 def test_reference_covers_every_case():
@@ -50,16 +31,12 @@ def test_reference_covers_every_case():
 
 @pytest.mark.parametrize("threads", [0, 1])
 def test_same_bits_as_before(threads):
-    saved = numba.get_num_threads()
-    numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
-    try:
-        bad = []
+    bad = []
+    with numba_threads(threads):
         for key, compute in CASES:
-            why = _mismatch(compute(), REFERENCE[key])
+            why = mismatch(compute(), REFERENCE[key])
             if why:
                 bad.append(f"{key}: {why}")
-    finally:
-        numba.set_num_threads(saved)
     assert not bad, "\n".join(bad)
 
 
@@ -68,9 +45,9 @@ def test_mismatch_detects_a_change():
     changed = ref.copy()
     k = int(np.flatnonzero(~np.isnan(ref.ravel()))[0])
     changed.ravel()[k] = np.nextafter(changed.ravel()[k], np.inf)
-    assert _mismatch(ref, ref) is None
-    assert _mismatch(changed, ref) is not None
+    assert mismatch(ref, ref) is None
+    assert mismatch(changed, ref) is not None
     owner = REFERENCE["grid/scan0_all/owner"]
     moved = owner.copy()
     moved.ravel()[0] += 1
-    assert _mismatch(moved, owner) is not None
+    assert mismatch(moved, owner) is not None

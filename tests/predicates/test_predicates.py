@@ -63,29 +63,29 @@ def incircle_naive(ax, ay, bx, by, cx, cy, dx, dy) -> int:
     )
 
 
-def check_orient(*p) -> int:
-    """Assert both orient2d and orient2d_exact agree with the exact sign; return it."""
+def _check_signs(filtered, exact, reference, p) -> int:
+    """Assert that the ``filtered`` predicate and its ``exact`` version both give the sign
+    of ``reference`` (fractions) at the float coordinates ``p``, and exactly 0.0 where
+    it is 0; return that sign."""
     p = tuple(float(v) for v in p)
-    want = orient_ref(*p)
-    got, got_exact = orient2d(*p), orient2d_exact(*p)
+    want = reference(*p)
+    got, got_exact = filtered(*p), exact(*p)
     assert isinstance(got, float)
     assert sgn(got) == want, (p, got, want)
     assert sgn(got_exact) == want, (p, got_exact, want)
     if want == 0:
         assert got == 0.0 and got_exact == 0.0
     return want
+
+
+def check_orient(*p) -> int:
+    """Assert both orient2d and orient2d_exact agree with the exact sign; return it."""
+    return _check_signs(orient2d, orient2d_exact, orient_ref, p)
 
 
 def check_incircle(*p) -> int:
-    p = tuple(float(v) for v in p)
-    want = incircle_ref(*p)
-    got, got_exact = incircle(*p), incircle_exact(*p)
-    assert isinstance(got, float)
-    assert sgn(got) == want, (p, got, want)
-    assert sgn(got_exact) == want, (p, got_exact, want)
-    if want == 0:
-        assert got == 0.0 and got_exact == 0.0
-    return want
+    """Assert both incircle and incircle_exact agree with the exact sign; return it."""
+    return _check_signs(incircle, incircle_exact, incircle_ref, p)
 
 
 def ulp_neighbours(v):
