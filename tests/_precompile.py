@@ -11,9 +11,9 @@ processes side by side before the workers start, into two cache folders:
   ``test_warmup_compiles_everything_the_main_pipeline_uses`` checks instead of compiling
   a cache of its own;
 * then the commands beyond the main pipeline on the bundled sample, in two halves side
-  by side (``a``: contours, Voronoi, natural/Laplace/IDW/nearest rasters, ground, point
-  simplification; ``b``: grid simplification, breaklines and a boundary, tiled runs:
-  halves of about the same compile time), each in a copy
+  by side (``a``: contours, Voronoi, natural/Laplace/nearest rasters, ground, point and
+  grid simplification; ``b``: IDW, breaklines and a boundary, tiled runs: split by
+  their compile times, which the session's precompile line prints), each in a copy
   of the warm cache that is then merged into the session's cache.
 
 Nothing here is checked: a kernel this misses is compiled by the first test that calls
@@ -49,15 +49,16 @@ def _commands(half: str, work: Path) -> list[list[str]]:
             ["voronoi", laz, str(work / "v.gpkg"), *q],
             *(
                 ["dem", laz, str(work / f"{m}.tif"), "-r", "10", "--method", m, *q]
-                for m in ("natural", "laplace", "idw", "nearest")
+                for m in ("natural", "laplace", "nearest")
             ),
             ["ground", laz, str(work / "g.laz"), *q],
             ["mesh", laz, str(work / "m.ply"), "--max-error", "1", *q],
+            ["mesh", dem, str(work / "g.ply"), "--max-error", "1", *q],
         ]
     tiled = ["--tile-size", "500", "--workers", "1"]
     constrained = ["--breaklines", lines, "--boundary", boundary]
     return [
-        ["mesh", dem, str(work / "g.ply"), "--max-error", "1", *q],
+        ["dem", laz, str(work / "i.tif"), "-r", "10", "--method", "idw", *q],
         ["dem", laz, str(work / "b.tif"), "-r", "10", *constrained, *q],
         ["dem", laz, str(work / "t.tif"), "-r", "10", *tiled, *q],
         [
