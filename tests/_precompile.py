@@ -11,8 +11,8 @@ processes side by side before the workers start, into two cache folders:
   ``test_warmup_compiles_everything_the_main_pipeline_uses`` checks instead of compiling
   a cache of its own;
 * then the commands beyond the main pipeline on the bundled sample, in two halves side
-  by side (``a``: contours, Voronoi, natural/Laplace/nearest rasters, ground, point and
-  grid simplification; ``b``: IDW, breaklines and a boundary, tiled runs: split by
+  by side (``a``: contours, Voronoi, natural/Laplace/nearest rasters, point and grid
+  simplification; ``b``: IDW, ground, breaklines and a boundary, tiled runs: split by
   their compile times, which the session's precompile line prints), each in a copy
   of the warm cache that is then merged into the session's cache.
 
@@ -51,7 +51,6 @@ def _commands(half: str, work: Path) -> list[list[str]]:
                 ["dem", laz, str(work / f"{m}.tif"), "-r", "10", "--method", m, *q]
                 for m in ("natural", "laplace", "nearest")
             ),
-            ["ground", laz, str(work / "g.laz"), *q],
             ["mesh", laz, str(work / "m.ply"), "--max-error", "1", *q],
             ["mesh", dem, str(work / "g.ply"), "--max-error", "1", *q],
         ]
@@ -59,6 +58,7 @@ def _commands(half: str, work: Path) -> list[list[str]]:
     constrained = ["--breaklines", lines, "--boundary", boundary]
     return [
         ["dem", laz, str(work / "i.tif"), "-r", "10", "--method", "idw", *q],
+        ["ground", laz, str(work / "g.laz"), *q],
         ["dem", laz, str(work / "b.tif"), "-r", "10", *constrained, *q],
         ["dem", laz, str(work / "t.tif"), "-r", "10", *tiled, *q],
         [
