@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import sys
 
-import numba
 import numpy as np
 import pytest
+from _bits import numba_threads
 from exact import check_delaunay
 
 import tin
@@ -75,14 +75,10 @@ def test_brio_order_is_a_permutation_of_the_rows(n):
 def test_brio_order_is_deterministic_for_a_seed_and_any_thread_count():
     xy = with_outliers(lidar_like(30_000, 1), "far", 2)
     rows = np.arange(xy.shape[0], dtype=np.int32)
-    threads = numba.get_num_threads()
-    try:
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)  # every thread there is
+    with numba_threads(0):  # every thread there is
         a = brio_order(xy, rows, seed=7)
-        numba.set_num_threads(1)
+    with numba_threads(1):
         single = brio_order(xy, rows, seed=7)
-    finally:
-        numba.set_num_threads(threads)
     assert np.array_equal(a, brio_order(xy, rows, seed=7))
     assert not np.array_equal(a, brio_order(xy, rows, seed=8))
     assert np.array_equal(a, single)

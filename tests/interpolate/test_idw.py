@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _bits import numba_threads
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -229,29 +230,19 @@ def test_same_bits_whatever_the_split(search):
     pieces that start mid-row. (Radius-only sums used to run in the order of columns
     placed from each block's first query, which moved with the slices: last-bit
     differences from run to run.)"""
-    import numba
-
     rng = np.random.default_rng(8)
     xy = np.round(rng.uniform(0.0, 120.0, (12_000, 2)) + (500_000.0, 5_000_000.0), 2)
     z = 80.0 + np.sin(xy[:, 0] / 9.0) + rng.normal(0.0, 0.05, xy.shape[0])
     tree = InverseDistance(xy, z)
     gx, gy = np.meshgrid(500_000.0 + np.arange(130) * 0.93, 5_000_119.0 - np.arange(70) * 1.7)
     qx, qy = gx.ravel(), gy.ravel()
-    saved = numba.get_num_threads()
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)  # every thread there is
-    try:
+    with numba_threads(0):  # every thread there is
         whole = tree(qx, qy, **search)
-    finally:
-        numba.set_num_threads(saved)
     cuts = [0, 1, 777, 778, 3001, 5003, qx.size]
     parts = [tree(qx[a:b], qy[a:b], **search) for a, b in zip(cuts, cuts[1:], strict=False)]
     pieces = np.concatenate(parts)
-    saved = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
+    with numba_threads(1):
         one_thread = tree(qx, qy, **search)
-    finally:
-        numba.set_num_threads(saved)
     ok = ~np.isnan(whole)
     assert ok.sum() > 8000
     for other in (pieces, one_thread):

@@ -24,7 +24,6 @@ from tin.surface.model import TIN
 from tin.tiling.certify import (
     BinGrid,
     Blockers,
-    HullEdges,
     Region,
     certified_cells,
     lowest_vertex_in,
@@ -390,7 +389,9 @@ def _try_mesh(
         hull = (ctx.hull_x, ctx.hull_y)
         outline = None
         if ctx.constraints is not None:
-            edges = _whole_hull_edges(tin)
+            from tin.tiling.constrained import whole_hull_edges
+
+            edges = whole_hull_edges(tin)
             at_core = _in_core(ctx, out.window, edges.xy[:, 0]) | _in_core(
                 ctx, out.window, edges.xy[:, 1]
             )
@@ -407,14 +408,6 @@ def _try_mesh(
         tin.aspect()[chosen],
     )  # fmt: skip
     out.mesh_pending = False
-
-
-def _whole_hull_edges(tin: TIN) -> HullEdges:
-    """The hull edges of a constrained tile's whole CDT (see
-    :func:`tin.tiling.constrained.whole_hull_edges`)."""
-    from tin.tiling.constrained import whole_hull_edges
-
-    return whole_hull_edges(tin)
 
 
 def _try_simplified_mesh(
@@ -439,10 +432,10 @@ def _try_simplified_mesh(
     if not holds_all and ctx.certify:
         outline = None
         if ctx.constraints is not None:
-            from tin.tiling.constrained import whole_triangulation
+            from tin.tiling.constrained import whole_hull_edges, whole_triangulation
 
             xy, triangles, _ = whole_triangulation(tin)
-            outline = (_whole_hull_edges(tin), meets_box(xy, triangles, box))
+            outline = (whole_hull_edges(tin), meets_box(xy, triangles, box))
         used = square_certified(
             mesh, box, held, frame=ctx.frame, hull=(ctx.hull_x, ctx.hull_y), need=need,
             blockers=_blockers(ctx), unsure=unsure, outline=outline,
