@@ -20,10 +20,13 @@ For every worker count N of ``--workers``, in the same run (peers):
   indices: a worker seeks into a file it shares) with laspy in chunks of 500 000 points
   and do nothing else; timed from the start signal to the last worker's end. Decoded
   with each of ``--backends``: ``lazrs`` (one thread per process) and ``lazrs-parallel``
-  (the backend ``tin`` reads with, which decompresses LAZ chunks on several threads).
+  (the backend ``tin`` reads with, which decompresses LAZ chunks on several threads) and
+  ``lazrs-xyz`` (one thread, only the LAZ 1.4 layers tin's stream decodes: XY with the
+  returns, Z, the classes and their flags; tin's pool workers decode that way).
 * **end to end**: ``python -m tin dem DATA_DIR OUT.tif --resolution 1 --cog --workers N
   --executor local --quiet`` in a subprocess (and ``--executor dask`` at the largest N
-  with ``--dask on``), timed as a whole (start-up, reading, tiling, writing the COG).
+  with ``--dask on``), timed as a whole (start-up, reading, tiling, writing the COG),
+  after one untimed run on the first file that fills numba's cache (``warm_up``).
 
 Points/s are the input points (the sum of the LAS header point counts) over the wall time.
 The ground points tin keeps (class 2, not withheld) are counted once per data set (a
@@ -97,7 +100,10 @@ xyz = np.concatenate([c.xyz for c in clouds])
 TIN.from_points(xyz, crs=clouds[0].crs).write_raster(sys.argv[2], 1.0, cog=True, max_edge="auto")
 """
 TIMEOUT = 3 * 3600.0  # s, per end-to-end run
-BACKENDS = {"lazrs": "Lazrs", "lazrs-parallel": "LazrsParallel"}
+BACKENDS = {"lazrs": "Lazrs", "lazrs-parallel": "LazrsParallel", "lazrs-xyz": "Lazrs"}
+# backends that decompress only the LAZ 1.4 layers tin reads (XY with the returns, Z,
+# classes and flags: tin.io.las.open_las(xyz_only=True)); older formats decode all
+SELECTIVE = {"lazrs-xyz"}
 GIB = 2**30
 DEFAULT_POINTS = 100_000_000
 SEAMS_POINTS = 10_000_000  # the issue's seams target is at 10^7 points
@@ -293,12 +299,16 @@ def _decode_worker(ranges: list[tuple], backend: str, ready: Any, go: Any, resul
     import laspy
 
     laz_backend = getattr(laspy.LazBackend, BACKENDS[backend])
+    layers = laspy.DecompressionSelection.all()
+    if backend in SELECTIVE:
+        layers = laspy.DecompressionSelection.XY_RETURNS_CHANNEL | laspy.DecompressionSelection.Z
+        layers |= laspy.DecompressionSelection.CLASSIFICATION | laspy.DecompressionSelection.FLAGS
     ready.put(os.getpid())
     go.wait()
     t0, cpu0 = time.perf_counter(), time.process_time()
     points = 0
     for path, start, stop in ranges:
-        with laspy.open(path, laz_backend=laz_backend) as reader:
+        with laspy.open(path, laz_backend=laz_backend, decompression_selection=layers) as reader:
             if start:
                 reader.seek(start)
             left = stop - start
@@ -828,7 +838,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--workers", type=_int_list, default=[1, 2], help="default 1,2")
     parser.add_argument("--dask", choices=("on", "off"), default="on")
     parser.add_argument("--repeat", type=int, default=1, help="runs per configuration")
-    parser.add_argument("--backends", default="lazrs,lazrs-parallel", help="decode-only")
+    parser.add_argument("--backends", default="lazrs,lazrs-parallel,lazrs-xyz", help="decode-only")
     parser.add_argument("--decode-only", action="store_true", help="skip tin dem")
     parser.add_argument("--seams", action="store_true", help="tiled vs single run only")
     parser.add_argument("--self-test", action="store_true", help="check the tools, ~30 s")
@@ -862,6 +872,8 @@ def measure_size(
     counts = header_points(files)
     points = sum(counts)
     size = common.format_count(points)
+    if not args.decode_only:
+        warm_up(files[0], max(args.workers), scratch)
     for n in args.workers:
         for backend in args.backends:
             print(f"[{size}] decode only, {backend}, {n} workers ...", end=" ", file=sys.stderr)
@@ -873,6 +885,24 @@ def measure_size(
     if not args.decode_only and args.dask == "on":
         n = max(args.workers)
         measures.append(_dem_case(data_dir, points, n, "dask", args.repeat, scratch))
+
+
+def warm_up(first_file: Path, workers: int, scratch: Path) -> None:
+    """One untimed ``tin dem`` of the first file: numba compiles each kernel on its first
+    call and caches it, and a cold run would time that compile (60 s of a 10^7 run
+    with one worker), not the run."""
+    folder = scratch / "warm-up-input"
+    folder.mkdir(parents=True, exist_ok=True)
+    link = folder / first_file.name
+    if not link.exists():
+        link.symlink_to(first_file.resolve())
+    print(f"warm-up: tin dem {first_file.name} (untimed) ...", end=" ", file=sys.stderr)
+    started = time.perf_counter()
+    out = scratch / "warm-up" / "out" / "dem.tif"
+    run_dem(dem_command(folder, out, workers, "local"), scratch / "warm-up", out)
+    shutil.rmtree(scratch / "warm-up", ignore_errors=True)
+    shutil.rmtree(folder, ignore_errors=True)
+    print(f"{time.perf_counter() - started:.1f} s", file=sys.stderr, flush=True)
 
 
 def _dem_case(

@@ -155,6 +155,45 @@ def test_chunks_equal_read_las_on_the_sample(sample_laz, options):
     assert stats == ref.stats
 
 
+@pytest.mark.parametrize("point_format", [6, 7, 8])
+def test_streaming_decodes_only_the_fields_it_reads(tmp_path, point_format):
+    """LAZ 1.4 point formats compress each field apart; the stream decodes XY with the
+    returns, Z, the classes and their flags only, and keeps exactly the points a full
+    decode keeps, with every filter (every other field is random, so a missing layer
+    would show)."""
+    import laspy
+
+    from tin.io.las import open_las
+
+    n = 30_000
+    rng = np.random.default_rng(point_format)
+    returns = rng.integers(1, 4, n).astype(np.uint8)
+    path = make_las(
+        tmp_path / f"layers{point_format}.laz",
+        grid_xyz(n, point_format),
+        point_format=point_format,
+        classification=rng.choice(np.array([1, 2, 2, 5, 7, 18], np.uint8), n),
+        return_number=returns,
+        number_of_returns=np.maximum(returns, rng.integers(1, 4, n)).astype(np.uint8),
+        withheld=rng.random(n) < 0.1,
+    )
+    las = laspy.read(str(path))
+    las.intensity = rng.integers(0, 65535, n)
+    las.gps_time = rng.random(n) * 1e6
+    las.point_source_id = rng.integers(0, 65535, n)
+    las.user_data = rng.integers(0, 255, n)
+    las.write(str(path))
+    with open_las(path, xyz_only=True) as reader:  # the selection is really in use
+        assert len(np.unique(reader.read_points(1000).intensity)) == 1  # not decoded
+    for options in [{}, {"classes": "all", "exclude_noise": False, "exclude_withheld": False},
+                    {"classes": [1, 2], "returns": "last", "chunk_size": 4096},
+                    {"returns": "first", "exclude_withheld": True, "chunk_size": 7000}]:  # fmt: skip
+        ref = read_las(path, **options)
+        stats = ReadStats(0)
+        assert streamed(path, stats=stats, **options).tobytes() == ref.xyz.tobytes()
+        assert stats == ref.stats
+
+
 def synthetic(tmp_path, name, classes, seed=1):
     n = len(classes)
     rng = np.random.default_rng(seed)

@@ -80,7 +80,28 @@ def class_name(code: int) -> str:
     return CLASS_NAMES.get(code, "user defined" if code > 63 else "reserved")
 
 
-def open_las(path: Path) -> Any:
+def use_decoder_threads(on: bool) -> None:
+    """Whether LAZ files are decoded by lazrs's thread pool (the default) or on the
+    calling thread only: a worker process of a pool that already fills the cores turns
+    it off."""
+    global _LAZ_THREADS
+    _LAZ_THREADS = on
+
+
+def _xyz_fields() -> Any:
+    """The LAZ 1.4 layers the point filters and the coordinates read: XY with the return
+    numbers, Z, the classification and its flags (withheld). Intensity, scan angle, user
+    data, point source, GPS time, colours and extra bytes stay compressed, which halves
+    the decoding of a point format 6-10 file; older formats decode every field anyway."""
+    from laspy import DecompressionSelection as Layer
+
+    return Layer.XY_RETURNS_CHANNEL | Layer.Z | Layer.CLASSIFICATION | Layer.FLAGS
+
+
+def open_las(path: Path, *, xyz_only: bool = False) -> Any:
+    """A laspy reader of ``path`` (checked first, see :func:`check_las_header`); with
+    ``xyz_only`` only the fields :func:`iter_las_xyz` reads are decompressed (the others
+    hold no data: use it only where no other field is read)."""
     import laspy
 
     require_input_file(path)
@@ -88,8 +109,9 @@ def open_las(path: Path) -> Any:
     backends = laspy.LazBackend.detect_available()
     parallel = laspy.LazBackend.LazrsParallel in backends and _LAZ_THREADS
     backend = laspy.LazBackend.LazrsParallel if parallel else None
+    selection = _xyz_fields() if xyz_only else laspy.DecompressionSelection.all()
     try:
-        return laspy.open(str(path), laz_backend=backend)
+        return laspy.open(str(path), laz_backend=backend, decompression_selection=selection)
     except Exception as exc:  # laspy raises many types for a bad header
         raise ReadError(path, f"not a readable LAS/LAZ file ({_reason(exc)})") from None
 
@@ -375,7 +397,7 @@ def _iter_xyz(
     stats: ReadStats | None,
     progress: ProgressCallback | None,
 ) -> Iterator[tuple[np.ndarray, bool]]:
-    with open_las(path) as reader:
+    with open_las(path, xyz_only=True) as reader:
         header = reader.header
         stats = ReadStats(0) if stats is None else stats
         stats.points_in_file = int(header.point_count)

@@ -406,10 +406,10 @@ def _stop(pool: ProcessPoolExecutor) -> None:
 def _one_thread_each() -> None:
     """Worker set-up: one decoding thread per worker, as the workers fill the cores; no
     named semaphore (:func:`tin.tiling.executors.no_named_semaphores`)."""
-    from tin.io import las
+    from tin.io.las import use_decoder_threads
     from tin.tiling.executors import no_named_semaphores
 
-    las._LAZ_THREADS = False
+    use_decoder_threads(False)
     no_named_semaphores()
 
 
