@@ -185,9 +185,9 @@ def test_streaming_decodes_only_the_fields_it_reads(tmp_path, point_format):
     las.write(str(path))
     with open_las(path, xyz_only=True) as reader:  # the selection is really in use
         assert len(np.unique(reader.read_points(1000).intensity)) == 1  # not decoded
-    for options in [{}, {"classes": "all", "exclude_noise": False, "exclude_withheld": False},
-                    {"classes": [1, 2], "returns": "last", "chunk_size": 4096},
-                    {"returns": "first", "exclude_withheld": True, "chunk_size": 7000}]:  # fmt: skip
+    every = {"classes": "all", "exclude_noise": False, "exclude_withheld": False}
+    last = {"classes": [1, 2], "returns": "last", "chunk_size": 4096}
+    for options in [{}, every, last, {"returns": "first", "chunk_size": 7000}]:
         ref = read_las(path, **options)
         stats = ReadStats(0)
         assert streamed(path, stats=stats, **options).tobytes() == ref.xyz.tobytes()

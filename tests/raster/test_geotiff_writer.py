@@ -515,3 +515,19 @@ def test_a_small_cog_still_has_overviews(tmp_path):
     with rasterio.open(path) as src:
         assert src.overviews(1) == [2, 4]
         assert src.tags(ns="IMAGE_STRUCTURE").get("LAYOUT") == "COG"
+
+
+@pytest.mark.parametrize("cog", [False, True])
+def test_threaded_deflate_writes_the_same_bytes(tmp_path, monkeypatch, cog):
+    """GDAL compresses the blocks on every core (NUM_THREADS): the file must be the one a
+    single thread writes, byte for byte, overviews included."""
+    rng = np.random.default_rng(4)
+    values = np.cumsum(rng.normal(size=(700, 900)), axis=1)
+    values[100:180, 200:450] = np.nan
+    files = []
+    for threads in ("1", "ALL_CPUS"):
+        monkeypatch.setattr(geotiff, "_DEFLATE_THREADS", threads)
+        path = tmp_path / f"out-{threads}.tif"
+        write_in_windows(path, values, step=(256, 300), dtype="float32", block=128, cog=cog)
+        files.append(path.read_bytes())
+    assert files[0] == files[1]

@@ -96,9 +96,8 @@ def test_parts_read_in_part_order_and_index_totals(tmp_path):
     assert list(store.bins()) == [(-1, -1, 1), (0, 0, 3), (1, 0, 1)]
     index = json.loads((store.root / "index.json").read_text())
     assert index["points"] == 5 and index["bytes"] == 5 * POINT_BYTES
-    assert index["parts"] == 2
-    bin00 = {"col": 0, "row": 0, "count": 3, "parts": [[0, 2], [1, 1]], "box": [1.0] * 4}
-    assert bin00 in index["bins"]
+    assert index["parts"] == 2 and index["bins"] == 3
+    assert store.boxes()[(0, 0)] == (1.0, 1.0, 1.0, 1.0)
     assert store.nbytes() >= 5 * POINT_BYTES
     clone = pickle.loads(pickle.dumps(store))
     assert clone.read_box(-1e300, -1e300, 1e300, 1e300).shape == (5, 3)
@@ -136,7 +135,7 @@ def test_bins_without_a_record_have_no_box(tmp_path):
     store = PointStore(tmp_path / "s", 0.0, 0.0, 10.0)
     with store.writer(0) as w:
         w.append(np.array([[1.0, 1.0, 0.0], [21.0, 1.0, 0.0]]))
-    (store.part_dir(0) / "boxes.json").unlink()
+    (store.part_dir(0) / "boxes.npy").unlink()
     with store.writer(0) as w:  # the part's earlier points have no box: none is recorded
         w.append(np.array([[2.0, 2.0, 0.0]]))
     with pytest.raises(RuntimeError), store.writer(1) as w:

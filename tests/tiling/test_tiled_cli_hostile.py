@@ -157,7 +157,11 @@ def test_a_second_run_onto_the_same_output_is_refused(files, clean_run, tmp_path
     work = tmp_path / ".dem.tif.tin-work"
     first = _dem(files, out, "--workers", "1", "--quiet")
     _wait_for(work, first, tiles=1)
-    code, text = finish(_dem(files, out, "--workers", "1"))
+    first.send_signal(signal.SIGSTOP)  # holds its lock, however fast its tiles go
+    try:
+        code, text = finish(_dem(files, out, "--workers", "1"))
+    finally:
+        first.send_signal(signal.SIGCONT)
     assert code == 2, text
     assert f"pid {first.pid}" in text and "another tin run" in text
     assert len(text.strip().splitlines()) == 2, text  # the error and "nothing was written"

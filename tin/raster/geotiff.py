@@ -72,6 +72,10 @@ def geotiff_dtype(dtype: DTypeLike) -> np.dtype:
 
 _CLASSIC_TIFF_LIMIT = 2**32  # bytes a classic TIFF can address (32-bit offsets)
 _TIFF_HEADROOM = 2**20  # header, tags and metadata, beyond the tiles and their tables
+# GDAL deflates blocks on this many threads: each block is compressed alone and written
+# in order, so the file has the same bytes as with one (a 2000 x 1500 COG copy: 1.23-1.47
+# s on one thread, 0.90-0.97 s on two)
+_DEFLATE_THREADS = "ALL_CPUS"
 _COG_OVERVIEW_SHARE = 1 / 3  # overviews (each level a quarter of the one above) add <= 1/3
 
 
@@ -304,6 +308,7 @@ class GeoTiffWriter:
             "compress": "deflate",
             "predictor": 3 if self.dtype.kind == "f" else 2,
             "BIGTIFF": bigtiff_option(self.width, self.height, self.dtype),
+            "NUM_THREADS": _DEFLATE_THREADS,
         }
         if self.cog:
             profile["zlevel"] = 1  # an intermediate file: compress it fast
@@ -388,6 +393,7 @@ class GeoTiffWriter:
             RESAMPLING="AVERAGE" if self.dtype.kind == "f" else "NEAREST",
             OVERVIEWS="AUTO",
             BIGTIFF=bigtiff_option(self.width, self.height, self.dtype, cog=True),
+            NUM_THREADS=_DEFLATE_THREADS,
             **extra,
         )
         self._remove(self._tiff)

@@ -3,14 +3,22 @@
 The streaming pass appends each input file's points to the store as *part* ``k`` (the
 file's index); tiles then read back only the bins their box meets. On disk::
 
-    root/part_00000/<col>_<row>.f64    raw little-endian float64 x, y, z triples
-    root/part_00001/...                (24 bytes a point)
-    root/part_00000/boxes.json         per bin: the bounding box of the points appended
-    root/index.json                    per bin: its point count, the parts holding it and
-                                       the bounding box of its points
+    root/part_00000/points.f64     raw little-endian float64 x, y, z triples (24 bytes a
+                                   point), written a buffer at a time: each flush sorted
+                                   by bin, each bin's points in append order
+    root/part_00000/bins.npy       int64 (m, 4): col, row, first point, points -- one row
+                                   per bin and flush, in file order
+    root/part_00000/boxes.npy      float64 (b, 6): col, row and the bounding box of the
+                                   points appended to the bin (absent: boxes unknown)
+    root/part_00000/tentative.f64  (+ tentative.npy) points appended as tentative
+    root/index.json, index.npz     per bin: its point count, the (part, first, points)
+                                   runs holding it and the box of its points
 
-A :class:`PointStore` holds only its root path and the bin grid, so it pickles to worker
-processes, which write their own parts (one writer per part) or read bins.
+A part is one data file whatever its area: a run of 10^8 points writes a few files per
+input instead of one per bin and input (400,000 of them), and a tile reads its bins as
+slices of a memory map. A :class:`PointStore` holds only its root path and the bin grid,
+so it pickles to worker processes, which write their own parts (one writer per part) or
+read bins.
 """
 
 from __future__ import annotations
@@ -19,6 +27,7 @@ import json
 import os
 import shutil
 from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -29,10 +38,14 @@ __all__ = ["POINT_BYTES", "PointStore", "StoreWriter"]
 
 POINT_BYTES = 24  # three float64 a point
 _DTYPE = np.dtype("<f8")
-_FINAL = ".f64"
-_TENTATIVE = ".tentative"
+_DATA = "points.f64"
+_TABLE = "bins.npy"
+_TENTATIVE = "tentative.f64"
+_TENTATIVE_TABLE = "tentative.npy"
+_BOXES = "boxes.npy"
+_OPEN = ".writing"  # present while a writer has the part open
 _INDEX = "index.json"
-_BOXES = "boxes.json"  # a part's bounding boxes of its bins' points
+_ARRAYS = "index.npz"
 _MiB = 1 << 20
 
 
@@ -55,11 +68,10 @@ class PointStore:
         self.x0 = float(x0)
         self.y0 = float(y0)
         self.bin_size = float(bin_size)
-        self._index: dict[tuple[int, int], tuple[int, list[tuple[int, int]]]] | None = None
-        self._boxes: dict[tuple[int, int], tuple[float, float, float, float]] | None = None
+        self._index: _Index | None = None
 
     def __getstate__(self) -> dict[str, Any]:
-        return {**self.__dict__, "_index": None, "_boxes": None}  # re-read where needed
+        return {**self.__dict__, "_index": None}  # re-read where needed
 
     def __repr__(self) -> str:
         return f"PointStore({str(self.root)!r}, x0={self.x0}, y0={self.y0}, bin={self.bin_size})"
@@ -83,85 +95,70 @@ class PointStore:
 
     # ------------------------------------------------------------ the index
     def finalize(self) -> None:
-        """Write ``root/index.json`` from the part files: per bin its count and parts, and
-        the bounding box of its points when every part holding it recorded one.
+        """Write the index (``root/index.json`` and ``index.npz``) from the parts: per bin
+        its count and runs, and the bounding box of its points when every part holding it
+        recorded one.
 
-        Raises :class:`RuntimeError` if a part still holds tentative points (a writer
-        that was not closed) or a file whose size is not a whole number of points.
+        Raises :class:`RuntimeError` if a part was left by a writer that was not closed
+        (still open, or holding tentative points) or its data file does not hold the
+        points its table lists.
         """
-        bins: dict[tuple[int, int], list[tuple[int, int]]] = {}
-        boxes: dict[tuple[int, int], list[list[float]]] = {}
         parts = sorted(self.root.glob("part_*")) if self.root.is_dir() else []
+        tables, boxes = [], {}
         for folder in parts:
             part = int(folder.name.removeprefix("part_"))
-            recorded = _read_boxes(folder / _BOXES)
-            for entry in os.scandir(folder):
-                if entry.name == _BOXES:
-                    continue
-                if not entry.name.endswith(_FINAL):
-                    raise RuntimeError(f"{entry.path}: left by a writer that was not closed")
-                size = entry.stat().st_size
-                if size % POINT_BYTES:
-                    raise RuntimeError(f"{entry.path}: {size} bytes is not whole points")
-                col, row = (int(v) for v in entry.name.removesuffix(_FINAL).split("_"))
-                bins.setdefault((col, row), []).append((part, size // POINT_BYTES))
-                boxes.setdefault((col, row), []).append(recorded.get((col, row), []))
-        index = {
+            table, boxes[part] = _closed_part(folder)
+            tables.append(np.column_stack([table, np.full(len(table), part, np.int64)]))
+        index = _Index.build(tables, boxes)
+        self.root.mkdir(parents=True, exist_ok=True)
+        meta = {
             "x0": self.x0,
             "y0": self.y0,
             "bin_size": self.bin_size,
             "parts": len(parts),
-            "points": sum(n for held in bins.values() for _, n in held),
-            "bytes": sum(n for held in bins.values() for _, n in held) * POINT_BYTES,
-            "bins": [
-                {
-                    "col": c,
-                    "row": r,
-                    "count": sum(n for _, n in held),
-                    "parts": sorted(held),
-                    "box": _union(boxes[(c, r)]),
-                }  # fmt: skip
-                for (c, r), held in sorted(bins.items())
-            ],
+            "bins": len(index.keys),
+            "points": int(index.counts.sum()),
+            "bytes": int(index.counts.sum()) * POINT_BYTES,
         }
-        self.root.mkdir(parents=True, exist_ok=True)
+        with open(self.root / f".{_ARRAYS}.tmp", "wb") as handle:
+            np.savez(handle, allow_pickle=False, **index.arrays())
+        os.replace(self.root / f".{_ARRAYS}.tmp", self.root / _ARRAYS)
         tmp = self.root / f".{_INDEX}.tmp"
-        tmp.write_text(json.dumps(index))
+        tmp.write_text(json.dumps(meta))
         os.replace(tmp, self.root / _INDEX)
         self._index = None
-        self._boxes = None
 
-    def _bins(self) -> dict[tuple[int, int], tuple[int, list[tuple[int, int]]]]:
+    def _bins(self) -> _Index:
         if self._index is None:
             try:
-                index = json.loads((self.root / _INDEX).read_text())
+                with np.load(self.root / _ARRAYS) as arrays:
+                    self._index = _Index(**{k: arrays[k] for k in arrays.files})
             except FileNotFoundError:
                 raise RuntimeError(f"{self.root}: the store is not finalized") from None
-            self._index = {
-                (b["col"], b["row"]): (b["count"], [(p, n) for p, n in b["parts"]])
-                for b in index["bins"]
-            }
-            self._boxes = {
-                (b["col"], b["row"]): tuple(b["box"]) for b in index["bins"] if b.get("box")
-            }
         return self._index
 
     def count(self, col: int, row: int) -> int:
         """Points in bin ``(col, row)`` (0 for a bin never written)."""
-        return self._bins().get((int(col), int(row)), (0, []))[0]
+        index = self._bins()
+        at = index.find(int(col), int(row))
+        return 0 if at < 0 else int(index.counts[at])
 
     def bins(self) -> Iterator[tuple[int, int, int]]:
         """``(col, row, count)`` of every non-empty bin, sorted by ``(col, row)``."""
-        for (col, row), (count, _) in self._bins().items():
-            yield col, row, count
+        index = self._bins()
+        yield from zip(index.keys[:, 0].tolist(), index.keys[:, 1].tolist(),
+                       index.counts.tolist(), strict=True)  # fmt: skip
 
     def boxes(self) -> dict[tuple[int, int], tuple[float, float, float, float]]:
         """``(col, row) -> (xmin, ymin, xmax, ymax)``: a closed box holding every point of
         the bin (the bounding box of the points appended to it, tentative ones included),
         for the non-empty bins that have one."""
-        self._bins()
-        assert self._boxes is not None
-        return self._boxes
+        index = self._bins()
+        known = ~np.isnan(index.boxes[:, 0])
+        keys = index.keys[known].tolist()
+        return {
+            (c, r): tuple(b) for (c, r), b in zip(keys, index.boxes[known].tolist(), strict=True)
+        }
 
     def read_box(self, left: float, bottom: float, right: float, top: float) -> np.ndarray:
         """Every stored point with ``left <= x <= right`` and ``bottom <= y <= top``, as an
@@ -171,20 +168,12 @@ class PointStore:
         within a bin, parts in increasing order and each part in append order, so points
         with the same XY (always in one bin) keep their input order.
         """
-        bins = self._bins()
+        index = self._bins()
         (c0, c1), (r0, r1) = (v.tolist() for v in self.bin_of([left, right], [bottom, top]))
-        if (c1 - c0 + 1) * (r1 - r0 + 1) <= len(bins):  # Python ints: no overflow
-            keys = [(c, r) for c in range(c0, c1 + 1) for r in range(r0, r1 + 1) if (c, r) in bins]
-        else:
-            keys = sorted(k for k in bins if c0 <= k[0] <= c1 and r0 <= k[1] <= r1)
-        out = []
-        for col, row in keys:
-            for part, _ in bins[(col, row)][1]:
-                xyz = self._read_bin_part(col, row, part)
-                x, y = xyz[:, 0], xyz[:, 1]
-                inside = (x >= left) & (x <= right) & (y >= bottom) & (y <= top)
-                out.append(xyz if inside.all() else xyz[inside])
-        return np.concatenate(out) if out else np.empty((0, 3), dtype=np.float64)
+        col, row = index.keys[:, 0], index.keys[:, 1]
+        chosen = np.flatnonzero((col >= c0) & (col <= c1) & (row >= r0) & (row <= r1))
+        xyz = self._gather(chosen)
+        return xyz[_inside(xyz, left, bottom, right, top)]
 
     def read_region(
         self, box: tuple[float, float, float, float], extra: Iterable[tuple[int, int]] = ()
@@ -192,29 +181,29 @@ class PointStore:
         """Every stored point in the closed ``box`` (left, bottom, right, top) or in one of
         the bins ``extra`` (each point once), as an ``(n, 3)`` float64 array; the order
         rules of :meth:`read_box` hold."""
-        bins = self._bins()
-        whole = {(int(c), int(r)) for c, r in extra if (int(c), int(r)) in bins}
+        index = self._bins()
         left, bottom, right, top = box
-        out = [self.read_box(left, bottom, right, top)]
-        for col, row in sorted(whole):
+        chosen = []
+        for col, row in sorted({(int(c), int(r)) for c, r in extra}):
             x0 = self.x0 + col * self.bin_size
             y0 = self.y0 + row * self.bin_size
             x1, y1 = x0 + self.bin_size, y0 + self.bin_size
             if left <= x0 and x1 <= right and bottom <= y0 and y1 <= top:
                 continue  # read whole with the box
-            for part, _ in bins[(col, row)][1]:
-                xyz = self._read_bin_part(col, row, part)
-                x, y = xyz[:, 0], xyz[:, 1]  # points in the box were read with it
-                out.append(xyz[~((x >= left) & (x <= right) & (y >= bottom) & (y <= top))])
-        return np.concatenate(out)
+            at = index.find(col, row)
+            if at >= 0:
+                chosen.append(at)
+        rest = self._gather(np.array(chosen, dtype=np.int64))
+        rest = rest[~_inside(rest, left, bottom, right, top)]  # the box's ones come with it
+        return np.concatenate([self.read_box(left, bottom, right, top), rest])
 
     def distinct_xy(self, keep: Callable[[np.ndarray], np.ndarray] | None = None) -> int:
         """How many distinct ``(x, y)`` the store holds: the vertices of one TIN of all
         its points (points with the same XY are always in the same bin); with ``keep``,
-        only among the points ``xyz`` (n, 3) of a bin where ``keep(xyz)`` (n,) is True.
-        Reads every bin once, one at a time."""
+        only among the points ``xyz`` (n, 3) where ``keep(xyz)`` (n,) is True. Reads the
+        bins a batch of about a million points at a time."""
         total = 0
-        for xyz in self.each_bin():
+        for xyz in self._batches():
             if keep is not None:
                 xyz = xyz[keep(xyz)]
             if xyz.shape[0] == 0:
@@ -225,14 +214,36 @@ class PointStore:
         return total
 
     def each_bin(self) -> Iterator[np.ndarray]:
-        """The points (n, 3) of every non-empty bin, one bin at a time (the order rules of
-        :meth:`read_box` hold within a bin)."""
-        for (col, row), (_, held) in self._bins().items():
-            yield np.concatenate([self._read_bin_part(col, row, part) for part, _ in held])
+        """The points (n, 3) of every non-empty bin, one bin at a time, in ``(col, row)``
+        order (the order rules of :meth:`read_box` hold within a bin)."""
+        for at in range(len(self._bins().keys)):
+            yield self._gather(np.array([at], dtype=np.int64))
 
-    def _read_bin_part(self, col: int, row: int, part: int) -> np.ndarray:
-        path = self.part_dir(part) / f"{col}_{row}{_FINAL}"
-        return np.fromfile(path, dtype=_DTYPE).astype(np.float64, copy=False).reshape(-1, 3)
+    def _batches(self, points: int = 1 << 20) -> Iterator[np.ndarray]:
+        """The points of whole bins, about ``points`` at a time, every bin once."""
+        counts = self._bins().counts
+        ends = np.cumsum(counts)
+        first = 0
+        while first < len(counts):
+            last = int(np.searchsorted(ends, ends[first] - counts[first] + points, "right"))
+            last = max(last, first + 1)
+            yield self._gather(np.arange(first, last, dtype=np.int64))
+            first = last
+
+    def _gather(self, bins: np.ndarray) -> np.ndarray:
+        """The points of the index's bins ``bins`` (in that order; each bin's runs in
+        part, then append order), as an (n, 3) float64 array."""
+        index = self._bins()
+        runs = _ranges(index.first[bins], index.first[bins + 1] - index.first[bins])
+        part, start, size = index.run_part[runs], index.run_start[runs], index.run_size[runs]
+        out = np.empty((int(size.sum()), 3), dtype=np.float64)
+        placed = np.cumsum(size) - size
+        for p in np.unique(part).tolist():
+            mine = part == p
+            data = np.memmap(self.part_dir(p) / _DATA, dtype=_DTYPE, mode="r").reshape(-1, 3)
+            out[_ranges(placed[mine], size[mine])] = data[_ranges(start[mine], size[mine])]
+            del data
+        return out
 
     # ------------------------------------------------------------ disk
     def nbytes(self) -> int:
@@ -256,10 +267,138 @@ class PointStore:
         shutil.rmtree(self.root)  # raise what keeps it
 
 
+@dataclass
+class _Index:
+    """The finalized store: bins sorted by ``(col, row)`` (``keys`` (n, 2), ``counts``,
+    ``boxes`` (n, 4) with NaN where unknown) and their runs, bin ``i``'s being
+    ``first[i]:first[i + 1]`` of ``run_part``, ``run_start`` (first point in the part's
+    data file) and ``run_size``, in part then append order."""
+
+    keys: np.ndarray
+    counts: np.ndarray
+    boxes: np.ndarray
+    first: np.ndarray
+    run_part: np.ndarray
+    run_start: np.ndarray
+    run_size: np.ndarray
+
+    @classmethod
+    def build(cls, tables: list[np.ndarray], boxes: dict[int, np.ndarray | None]) -> _Index:
+        """From each part's table (m, 5: col, row, start, size, part) and boxes by part
+        (b, 6, or None when the part has no record)."""
+        runs = np.concatenate(tables) if tables else np.empty((0, 5), np.int64)
+        runs = runs[np.lexsort((runs[:, 2], runs[:, 4], runs[:, 1], runs[:, 0]))]
+        runs = runs[runs[:, 3] > 0]
+        new = np.r_[True, (np.diff(runs[:, 0]) != 0) | (np.diff(runs[:, 1]) != 0)]
+        starts = np.flatnonzero(new[: len(runs)])
+        keys = runs[starts, :2]
+        counts = np.add.reduceat(runs[:, 3], starts) if len(runs) else np.empty(0, np.int64)
+        return cls(
+            keys=np.ascontiguousarray(keys),
+            counts=counts,
+            boxes=_bin_boxes(keys, runs, starts, boxes),
+            first=np.r_[starts, len(runs)].astype(np.int64),
+            run_part=runs[:, 4].copy(),
+            run_start=runs[:, 2].copy(),
+            run_size=runs[:, 3].copy(),
+        )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return dict(self.__dict__)
+
+    def find(self, col: int, row: int) -> int:
+        """The position of bin ``(col, row)`` in ``keys``, -1 when it is empty."""
+        lo = int(np.searchsorted(self.keys[:, 0], col, "left"))
+        hi = int(np.searchsorted(self.keys[:, 0], col, "right"))
+        at = lo + int(np.searchsorted(self.keys[lo:hi, 1], row))
+        return at if at < hi and self.keys[at, 1] == row else -1
+
+
+def _bin_boxes(
+    keys: np.ndarray, runs: np.ndarray, starts: np.ndarray, boxes: dict[int, np.ndarray | None]
+) -> np.ndarray:
+    """(n, 4) boxes of the bins ``keys``: the union of the boxes their parts recorded, NaN
+    where a part holding the bin has no record."""
+    out = np.full((len(keys), 4), np.nan)
+    if not len(keys):
+        return out
+    lo = np.full((len(runs), 2), np.inf)
+    hi = np.full((len(runs), 2), -np.inf)
+    known = np.ones(len(runs), dtype=bool)
+    for part, record in boxes.items():
+        mine = np.flatnonzero(runs[:, 4] == part)
+        if record is None:
+            known[mine] = False
+            continue
+        at = _rows_of(record[:, :2].astype(np.int64), runs[mine, :2])
+        found = at >= 0
+        known[mine[~found]] = False
+        lo[mine[found]] = record[at[found], 2:4]
+        hi[mine[found]] = record[at[found], 4:6]
+    every = np.logical_and.reduceat(known, starts)
+    out[:, :2] = np.minimum.reduceat(lo, starts, axis=0)
+    out[:, 2:] = np.maximum.reduceat(hi, starts, axis=0)
+    out[~every] = np.nan
+    return out
+
+
+def _rows_of(table: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """For each ``(col, row)`` of ``keys``, its row in ``table`` (m, 2), else -1."""
+    if not len(table):
+        return np.full(len(keys), -1, dtype=np.int64)
+    order = np.lexsort((table[:, 1], table[:, 0]))
+    packed, wanted = _pack(table[order]), _pack(keys)
+    at = np.minimum(np.searchsorted(packed, wanted), len(packed) - 1)
+    return np.where(packed[at] == wanted, order[at], -1)
+
+
+def _pack(keys: np.ndarray) -> np.ndarray:
+    """``(col, row)`` int64 pairs as sortable complex numbers (exact below 2**53)."""
+    return keys[:, 0].astype(np.float64) + 1j * keys[:, 1].astype(np.float64)
+
+
+def _closed_part(folder: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """A part's table (m, 4) and boxes (b, 6, or None), checked: closed by its writer,
+    the data file holding every point the table lists."""
+    if (folder / _OPEN).exists() or (folder / _TENTATIVE).exists():
+        raise RuntimeError(f"{folder}: left by a writer that was not closed")
+    table = _load_table(folder / _TABLE)
+    size = (folder / _DATA).stat().st_size if (folder / _DATA).exists() else 0
+    if size % POINT_BYTES or size // POINT_BYTES != int(table[:, 3].sum()):
+        raise RuntimeError(
+            f"{folder / _DATA}: {size} bytes do not hold the {int(table[:, 3].sum())} points "
+            "its table lists"
+        )
+    recorded = np.load(folder / _BOXES) if (folder / _BOXES).exists() else None
+    return table, recorded
+
+
+def _load_table(path: Path) -> np.ndarray:
+    try:
+        return np.load(path).astype(np.int64, copy=False).reshape(-1, 4)
+    except FileNotFoundError:
+        return np.empty((0, 4), dtype=np.int64)
+
+
+def _ranges(starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """The concatenated ``arange(start, start + size)`` of every pair, int64."""
+    sizes = np.asarray(sizes, dtype=np.int64)
+    total = int(sizes.sum())
+    if total == 0:
+        return np.empty(0, dtype=np.int64)
+    offsets = np.cumsum(sizes) - sizes
+    return np.repeat(np.asarray(starts, dtype=np.int64) - offsets, sizes) + np.arange(total)
+
+
+def _inside(xyz: np.ndarray, left: float, bottom: float, right: float, top: float) -> np.ndarray:
+    x, y = xyz[:, 0], xyz[:, 1]
+    return (x >= left) & (x <= right) & (y >= bottom) & (y <= top)
+
+
 def _group(col: np.ndarray, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A stable order that groups equal ``(col, row)`` pairs, and where each new group
-    starts in it. A chunk meets few bins: their key fits 16 bits, which numpy sorts by
-    radix (linear time); else a lexicographic sort."""
+    """A stable order that groups equal ``(col, row)`` pairs in ``(col, row)`` order, and
+    where each new group starts in it. A chunk meets few bins: their key fits 16 bits,
+    which numpy sorts by radix (linear time); else a lexicographic sort."""
     c0, r0 = col.min(), row.min()
     rows = int(row.max()) - int(r0) + 1
     if (int(col.max()) - int(c0) + 1) * rows <= 1 << 16:
@@ -272,37 +411,29 @@ def _group(col: np.ndarray, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return order, np.flatnonzero((np.diff(col) != 0) | (np.diff(row) != 0)) + 1
 
 
-def _read_boxes(path: Path) -> dict[tuple[int, int], list[float]]:
-    """A part's recorded boxes (none when the part has no record)."""
-    try:
-        rows = json.loads(path.read_text())
-    except FileNotFoundError:
-        return {}
-    return {(int(r[0]), int(r[1])): [float(v) for v in r[2:]] for r in rows}
-
-
-def _union(boxes: list[list[float]]) -> list[float] | None:
-    """The box holding every box of the list; None when one is missing (no record)."""
-    if not boxes or any(len(b) != 4 for b in boxes):
-        return None
-    return [min(b[0] for b in boxes), min(b[1] for b in boxes),
-            max(b[2] for b in boxes), max(b[3] for b in boxes)]  # fmt: skip
-
-
 def _to_int(values: np.ndarray) -> np.ndarray:
     """Floats to int64, infinite ones clipped to +-2**62 (a box may be unbounded)."""
     return np.clip(values, -(2.0**62), 2.0**62).astype(np.int64)
 
 
-class StoreWriter:
-    """Appends points to one part of a :class:`PointStore`, buffering per bin.
+@dataclass
+class _Buffered:
+    """Appended points not yet written: sorted by bin, with one (col, row, size) row per
+    bin in ``table``."""
 
-    Buffers are written to ``root/part_{part:05d}/{col}_{row}.f64`` (appending) when they
-    exceed ``buffer_bytes`` in all, and on :meth:`close`. Points appended with
-    ``tentative=True`` go to separate files until :meth:`discard_tentative` drops them
-    or :meth:`commit_tentative` (or a normal close) adds them to the part, after the
-    points already there. Leaving the ``with`` block by an exception writes nothing
-    more (the caller removes the store).
+    xyz: np.ndarray
+    table: np.ndarray
+
+
+class StoreWriter:
+    """Appends points to one part of a :class:`PointStore`, buffering them.
+
+    When the buffers exceed ``buffer_bytes``, and on :meth:`close`, they are sorted by
+    bin (each bin's points in append order) and appended to the part's data file, with
+    a row per bin in its table. Points appended with ``tentative=True`` go to a separate
+    file until :meth:`discard_tentative` drops them or :meth:`commit_tentative` (or a
+    normal close) adds them to the part, after the points already there. Leaving the
+    ``with`` block by an exception writes nothing more (the caller removes the store).
     """
 
     def __init__(self, store: PointStore, part: int, *, buffer_bytes: int = 32 * _MiB):
@@ -313,15 +444,20 @@ class StoreWriter:
         self.folder = store.part_dir(self.part)
         self.buffer_bytes = int(buffer_bytes)
         self.folder.mkdir(parents=True, exist_ok=True)
-        self._buffers: dict[bool, dict[tuple[int, int], list[np.ndarray]]] = {False: {}, True: {}}
-        # The box of every point appended per bin, with the part's earlier record; None
-        # when the part holds points of a writer that left no record (boxes unknown).
-        self._boxes: dict[tuple[int, int], list[float]] | None = None
-        record = self.folder / _BOXES
-        if record.exists():
-            self._boxes = _read_boxes(record)
-        elif not any(e.name.endswith(_FINAL) for e in os.scandir(self.folder)):
-            self._boxes = {}
+        (self.folder / _OPEN).touch()
+        self._buffers: dict[bool, list[_Buffered]] = {False: [], True: []}
+        self._tables = {
+            False: [_load_table(self.folder / _TABLE)],
+            True: [_load_table(self.folder / _TENTATIVE_TABLE)],
+        }
+        # Per append, the box of its points per bin (col, row, xmin, ymin, xmax, ymax),
+        # with the part's earlier record; None when the part holds points of a writer
+        # that left no record (boxes unknown).
+        self._boxes: list[np.ndarray] | None = None
+        if (self.folder / _BOXES).exists():
+            self._boxes = [np.load(self.folder / _BOXES)]
+        elif not self._tables[False][0].size:
+            self._boxes = []
         self._buffered = 0
         self.points = 0  # points appended and not discarded
         self._tentative_points = 0
@@ -338,8 +474,9 @@ class StoreWriter:
         if kind is None:
             self.close()
         else:  # the part's record of boxes no longer holds: none is better than wrong
-            self._buffers = {False: {}, True: {}}
+            self._buffers = {False: [], True: []}
             (self.folder / _BOXES).unlink(missing_ok=True)
+            (self.folder / _OPEN).unlink(missing_ok=True)
 
     def append(self, xyz: np.ndarray, *, tentative: bool = False) -> None:
         """Add the ``(n, 3)`` points ``xyz`` (float64), in their order."""
@@ -352,22 +489,16 @@ class StoreWriter:
         col, row = self.store.bin_of(xyz[:, 0], xyz[:, 1])
         order, starts = _group(col, row)
         col, row, xyz = col[order], row[order], xyz[order]
-        buffers = self._buffers[tentative]
         firsts = np.r_[0, starts]
-        lo = np.minimum.reduceat(xyz[:, :2], firsts, axis=0).tolist()
-        hi = np.maximum.reduceat(xyz[:, :2], firsts, axis=0).tolist()
-        boxes = self._boxes
-        for k, (a, b) in enumerate(zip(firsts, np.r_[starts, n], strict=True)):
-            key = (int(col[a]), int(row[a]))
-            buffers.setdefault(key, []).append(xyz[a:b])
-            if boxes is None:
-                continue
-            box = boxes.get(key)
-            if box is None:
-                boxes[key] = [lo[k][0], lo[k][1], hi[k][0], hi[k][1]]
-            else:
-                box[:] = [min(box[0], lo[k][0]), min(box[1], lo[k][1]),
-                          max(box[2], hi[k][0]), max(box[3], hi[k][1])]  # fmt: skip
+        sizes = np.diff(np.r_[firsts, n])
+        table = np.column_stack([col[firsts], row[firsts], sizes])
+        self._buffers[tentative].append(_Buffered(xyz, table))
+        if self._boxes is not None:
+            lo = np.minimum.reduceat(xyz[:, :2], firsts, axis=0)
+            hi = np.maximum.reduceat(xyz[:, :2], firsts, axis=0)
+            self._boxes.append(np.column_stack([table[:, :2].astype(np.float64), lo, hi]))
+            if len(self._boxes) > 64:
+                self._boxes = [_merged_boxes(self._boxes)]
         self._buffered += xyz.nbytes
         self.points += n
         if tentative:
@@ -376,45 +507,95 @@ class StoreWriter:
             self.flush()
 
     def flush(self) -> None:
-        """Write every buffered point to its file."""
+        """Write every buffered point to the part's files (sorted by bin)."""
         for tentative, buffers in self._buffers.items():
-            suffix = _TENTATIVE if tentative else _FINAL
-            for (col, row), arrays in buffers.items():
-                with open(self.folder / f"{col}_{row}{suffix}", "ab") as handle:
-                    for array in arrays:
-                        handle.write(array.astype(_DTYPE, copy=False).data)
+            if not buffers:
+                continue
+            data, table = _sorted_by_bin(buffers)
+            path = self.folder / (_TENTATIVE if tentative else _DATA)
+            first = path.stat().st_size // POINT_BYTES if path.exists() else 0
+            with open(path, "ab") as handle:
+                handle.write(data.astype(_DTYPE, copy=False).data)
+            rows = np.column_stack([table[:, :2], first + np.cumsum(table[:, 2]) - table[:, 2],
+                                    table[:, 2]])  # fmt: skip
+            self._tables[tentative].append(rows)
+            self._save_table(tentative)
             buffers.clear()
         self._buffered = 0
 
+    def _save_table(self, tentative: bool) -> None:
+        tables = self._tables[tentative]
+        tables[:] = [np.concatenate(tables)]
+        name = _TENTATIVE_TABLE if tentative else _TABLE
+        with open(self.folder / f".{name}.tmp", "wb") as handle:
+            np.save(handle, tables[0])
+        os.replace(self.folder / f".{name}.tmp", self.folder / name)
+
     def discard_tentative(self) -> None:
         """Drop every tentative point (buffered or written)."""
-        self._buffered -= sum(a.nbytes for arrays in self._buffers[True].values() for a in arrays)
+        self._buffered -= sum(b.xyz.nbytes for b in self._buffers[True])
         self._buffers[True].clear()
-        for path in self.folder.glob(f"*{_TENTATIVE}"):
-            path.unlink()
+        self._tables[True] = [np.empty((0, 4), dtype=np.int64)]
+        (self.folder / _TENTATIVE).unlink(missing_ok=True)
+        (self.folder / _TENTATIVE_TABLE).unlink(missing_ok=True)
         self.points -= self._tentative_points
         self._tentative_points = 0
 
     def commit_tentative(self) -> None:
         """Make the tentative points ordinary ones, after those already in the part."""
         self.flush()
-        for path in sorted(self.folder.glob(f"*{_TENTATIVE}")):
-            final = path.with_suffix(_FINAL)
-            if final.exists():
-                with open(final, "ab") as handle, open(path, "rb") as held:
-                    shutil.copyfileobj(held, handle)
-                path.unlink()
-            else:
-                os.replace(path, final)
+        held = self.folder / _TENTATIVE
+        if held.exists():
+            data = self.folder / _DATA
+            first = data.stat().st_size // POINT_BYTES if data.exists() else 0
+            with open(data, "ab") as handle, open(held, "rb") as source:
+                shutil.copyfileobj(source, handle)
+            rows = np.concatenate(self._tables[True])
+            rows[:, 2] += first
+            self._tables[False].append(rows)
+            self._save_table(False)
+            held.unlink()
+        self._tables[True] = [np.empty((0, 4), dtype=np.int64)]
+        (self.folder / _TENTATIVE_TABLE).unlink(missing_ok=True)
         self._tentative_points = 0
 
     def close(self) -> None:
         """Write what is buffered and the bins' boxes; tentative points still pending are
         kept."""
         self.commit_tentative()
-        if self._boxes is None:
-            return
-        rows = [[c, r, *box] for (c, r), box in sorted(self._boxes.items())]
-        temp = self.folder / f".{_BOXES}.tmp"
-        temp.write_text(json.dumps(rows))
-        os.replace(temp, self.folder / _BOXES)
+        self._save_table(False)
+        if self._boxes is not None:
+            with open(self.folder / f".{_BOXES}.tmp", "wb") as handle:
+                np.save(handle, _merged_boxes(self._boxes))
+            os.replace(self.folder / f".{_BOXES}.tmp", self.folder / _BOXES)
+        (self.folder / _OPEN).unlink(missing_ok=True)
+
+
+def _sorted_by_bin(buffers: list[_Buffered]) -> tuple[np.ndarray, np.ndarray]:
+    """The buffered points sorted by bin, each bin's points in append order, and the
+    table (col, row, size) of their bins in that order (one row per bin)."""
+    table = np.concatenate([b.table for b in buffers])
+    starts = np.concatenate([np.cumsum(b.table[:, 2]) - b.table[:, 2] for b in buffers])
+    starts += np.repeat(np.cumsum([0] + [len(b.xyz) for b in buffers[:-1]]),
+                        [len(b.table) for b in buffers])  # fmt: skip
+    order = np.lexsort((table[:, 1], table[:, 0]))  # stable: appends stay in order
+    table, starts = table[order], starts[order]
+    xyz = np.concatenate([b.xyz for b in buffers])[_ranges(starts, table[:, 2])]
+    new = np.r_[True, (np.diff(table[:, 0]) != 0) | (np.diff(table[:, 1]) != 0)]
+    firsts = np.flatnonzero(new)
+    merged = np.column_stack([table[firsts, :2], np.add.reduceat(table[:, 2], firsts)])
+    return xyz, merged
+
+
+def _merged_boxes(boxes: list[np.ndarray]) -> np.ndarray:
+    """One row per bin (col, row, xmin, ymin, xmax, ymax) from rows of many appends."""
+    rows = np.concatenate(boxes) if boxes else np.empty((0, 6))
+    if not len(rows):
+        return rows.reshape(0, 6)
+    rows = rows[np.lexsort((rows[:, 1], rows[:, 0]))]
+    firsts = np.flatnonzero(np.r_[True, (np.diff(rows[:, 0]) != 0) | (np.diff(rows[:, 1]) != 0)])
+    out = np.empty((len(firsts), 6))
+    out[:, :2] = rows[firsts, :2]
+    out[:, 2:4] = np.minimum.reduceat(rows[:, 2:4], firsts, axis=0)
+    out[:, 4:6] = np.maximum.reduceat(rows[:, 4:6], firsts, axis=0)
+    return out
