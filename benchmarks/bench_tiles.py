@@ -671,7 +671,9 @@ def _target(label: str, goal: str, value: float | None, text: str, ok: bool) -> 
 
 
 def targets_table(measures: list[Measure], seams: dict | None, workers: list[int]) -> str:
-    """Issue 9's targets beside the measured figures (at the largest size and worker count)."""
+    """Issue 19's targets (issue 9's where 19 has none) beside the measured figures (at the
+    largest size and worker count); the decode-only ratio also against the full decode
+    (every LAZ field), the reference issue 19 was written against."""
     big = max((m.points for m in measures), default=0)
     small = min((m.points for m in measures), default=0)
     n, size = max(workers), common.format_count(big)
@@ -679,6 +681,8 @@ def targets_table(measures: list[Measure], seams: dict | None, workers: list[int
     rate = e2e.rate if e2e else None
     ceiling = _ceiling(measures, big, n)
     vs_decode = _ratio(rate, _rate(ceiling))
+    full = _full_decode(measures, big, n)
+    vs_full = _ratio(rate, _rate(full))
     peak = e2e.peak_rss / GIB if e2e else None
     e2e_small = _find(measures, "tin dem, local", small, n) if small != big else None
     growth = _ratio(_peak(e2e), _peak(e2e_small))
@@ -690,10 +694,13 @@ def targets_table(measures: list[Measure], seams: dict | None, workers: list[int
     vs_local = _ratio(_time(dask), _time(e2e))
     cells = seams["differing_cells"] if seams else None
     rows = [
-        _target(f"end to end, {n} workers, {size} points", "≥ 0.8 M points/s", rate,
-                f"{(rate or 0) / 1e6:.3f} M points/s", (rate or 0) >= 0.8e6),
-        _target(f"end to end / decode-only, {n} workers", "≥ 0.5×", vs_decode,
-                f"{vs_decode or 0:.2f}×", (vs_decode or 0) >= 0.5),
+        _target(f"end to end, {n} workers, {size} points", "≥ 1.0 M points/s", rate,
+                f"{(rate or 0) / 1e6:.3f} M points/s", (rate or 0) >= 1.0e6),
+        _target(f"end to end / fastest decode-only ({ceiling.label if ceiling else '-'}), "
+                f"{n} workers", "≥ 0.25×", vs_decode, f"{vs_decode or 0:.2f}×",
+                (vs_decode or 0) >= 0.25),
+        _target(f"end to end / full decode-only ({full.label if full else '-'}), {n} workers",
+                "≥ 0.25×", vs_full, f"{vs_full or 0:.2f}×", (vs_full or 0) >= 0.25),
         _target(f"peak memory, all processes, {size} points", "≤ 2 GiB", peak,
                 f"{peak or 0:.3f} GiB", (peak or 0) <= 2.0),
         _target(f"peak memory {size} / {common.format_count(small)} points" if small != big
@@ -714,9 +721,20 @@ def targets_table(measures: list[Measure], seams: dict | None, workers: list[int
         "Figures at the largest size and worker count measured; *decode-only* is the faster "
         "backend's ceiling; the memory ratio needs two sizes (`--points 1e7,1e8`)."
     )
-    return common.markdown_table(["target", "issue 9", "measured", ""], rows, "llrl") + (
+    return common.markdown_table(["target", "issue 19 (9)", "measured", ""], rows, "llrl") + (
         "\n\n" + note
     )
+
+
+def _full_decode(measures: list[Measure], points: int, workers: int) -> Measure | None:
+    """The fastest decode-only run of that size and worker count that decodes every field."""
+    decodes = [
+        m
+        for m in measures
+        if m.label.startswith("decode") and m.points == points and m.workers == workers
+        and m.time and not any(b in m.label for b in SELECTIVE)
+    ]  # fmt: skip
+    return max(decodes, key=lambda m: m.rate or 0.0, default=None)
 
 
 def decode_section(measures: list[Measure]) -> str:

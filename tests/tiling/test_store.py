@@ -103,6 +103,30 @@ def test_parts_read_in_part_order_and_index_totals(tmp_path):
     assert clone.read_box(-1e300, -1e300, 1e300, 1e300).shape == (5, 3)
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_parts_count_their_distinct_xy(tmp_path, seed):
+    """Writers that count their part's distinct XY give the store's count without
+    reading it again; XY repeated within a part (across flushes) and across parts (in
+    the bins they share) count once: checked against numpy over every point."""
+    rng = np.random.default_rng(seed)
+    xyz = np.column_stack([rng.integers(0, 40, 3000) * 0.25, rng.integers(0, 30, 3000) * 0.5,
+                           rng.random(3000)])  # fmt: skip
+    counted = PointStore(tmp_path / "counted", 0.0, 0.0, 1.5)
+    plain = PointStore(tmp_path / "plain", 0.0, 0.0, 1.5)
+    cuts = np.sort(rng.integers(0, 3000, 2))
+    for store, distinct in ((counted, True), (plain, False)):
+        for part, rows in enumerate(np.split(xyz, cuts)):
+            with store.writer(part, buffer_bytes=100 * POINT_BYTES, distinct=distinct) as w:
+                for chunk in np.array_split(rows, 7):
+                    w.append(chunk)
+        store.finalize()
+    want = len(np.unique(xyz[:, :2], axis=0))
+    assert json.loads((counted.root / "index.json").read_text())["distinct"] == want
+    assert json.loads((plain.root / "index.json").read_text())["distinct"] is None
+    assert counted.distinct_xy() == plain.distinct_xy() == want
+    assert counted.distinct_xy(lambda p: p[:, 2] < 2.0) == want  # keep reads the bins
+
+
 def test_bin_boxes_hold_every_point_of_every_part(tmp_path):
     """Each bin's box is the bounding box of its points over all parts, tentative ones
     kept or discarded included (a larger box is still a box holding every point)."""

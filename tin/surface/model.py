@@ -25,6 +25,7 @@ Conventions
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -168,7 +169,6 @@ class TIN:
         )
         self.triangles = self.mesh.triangles
         self.neighbors = self.mesh.neighbors
-        self.vertices = np.column_stack([self.mesh.xy, self.mesh.z])
         self.frame = self.mesh.frame
         self.origin = (self.frame.origin_x, self.frame.origin_y)
         self.duplicates_merged = int(np.count_nonzero(kept != np.arange(kept.size)))
@@ -354,6 +354,12 @@ class TIN:
         return self._segments.shape[0] > 0 or isinstance(self.mesh, constraints.ConstrainedMesh)
 
     # ------------------------------------------------------------------ sizes
+    @functools.cached_property
+    def vertices(self) -> np.ndarray:
+        """(v, 3) float64: each vertex's x, y (CRS units) and z, in the mesh's order; made
+        on first use (a tiled run's tiles never ask for it)."""
+        return np.column_stack([self.mesh.xy, self.mesh.z])
+
     @property
     def n_vertices(self) -> int:
         return self.mesh.n_vertices

@@ -11,6 +11,7 @@ file's index); tiles then read back only the bins their box meets. On disk::
     root/part_00000/boxes.npy      float64 (b, 6): col, row and the bounding box of the
                                    points appended to the bin (absent: boxes unknown)
     root/part_00000/tentative.f64  (+ tentative.npy) points appended as tentative
+    root/part_00000/distinct.json  the part's count of distinct XY (optional)
     root/index.json, index.npz     per bin: its point count, the (part, first, points)
                                    runs holding it and the box of its points
 
@@ -43,6 +44,7 @@ _TABLE = "bins.npy"
 _TENTATIVE = "tentative.f64"
 _TENTATIVE_TABLE = "tentative.npy"
 _BOXES = "boxes.npy"
+_DISTINCT = "distinct.json"  # the part's count of distinct XY, when its writer made one
 _OPEN = ".writing"  # present while a writer has the part open
 _INDEX = "index.json"
 _ARRAYS = "index.npz"
@@ -89,9 +91,13 @@ class PointStore:
     def part_dir(self, part: int) -> Path:
         return self.root / f"part_{part:05d}"
 
-    def writer(self, part: int, *, buffer_bytes: int = 32 * _MiB) -> StoreWriter:
-        """A :class:`StoreWriter` appending to part ``part`` (a context manager)."""
-        return StoreWriter(self, part, buffer_bytes=buffer_bytes)
+    def writer(
+        self, part: int, *, buffer_bytes: int = 32 * _MiB, distinct: bool = False
+    ) -> StoreWriter:
+        """A :class:`StoreWriter` appending to part ``part`` (a context manager); with
+        ``distinct`` it counts the part's distinct XY when it closes (in its own process:
+        :meth:`distinct_xy` then reads only the bins that parts share)."""
+        return StoreWriter(self, part, buffer_bytes=buffer_bytes, distinct=distinct)
 
     # ------------------------------------------------------------ the index
     def finalize(self) -> None:
@@ -104,11 +110,12 @@ class PointStore:
         points its table lists.
         """
         parts = sorted(self.root.glob("part_*")) if self.root.is_dir() else []
-        tables, boxes = [], {}
+        tables, boxes, counted = [], {}, {}
         for folder in parts:
             part = int(folder.name.removeprefix("part_"))
             table, boxes[part] = _closed_part(folder)
             tables.append(np.column_stack([table, np.full(len(table), part, np.int64)]))
+            counted[part] = _recorded_distinct(folder)
         index = _Index.build(tables, boxes)
         self.root.mkdir(parents=True, exist_ok=True)
         meta = {
@@ -119,6 +126,7 @@ class PointStore:
             "bins": len(index.keys),
             "points": int(index.counts.sum()),
             "bytes": int(index.counts.sum()) * POINT_BYTES,
+            "distinct": _distinct_of_parts(self.root, index, counted),
         }
         with open(self.root / f".{_ARRAYS}.tmp", "wb") as handle:
             np.savez(handle, allow_pickle=False, **index.arrays())
@@ -164,9 +172,10 @@ class PointStore:
         """Every stored point with ``left <= x <= right`` and ``bottom <= y <= top``, as an
         ``(n, 3)`` float64 array.
 
-        Only the bins that meet the box are read. Bins come in ``(col, row)`` order;
-        within a bin, parts in increasing order and each part in append order, so points
-        with the same XY (always in one bin) keep their input order.
+        Only the bins that meet the box are read. Within a bin, points come in part
+        order and each part's in append order, so points with the same XY (always in one
+        bin) keep their input order; the order across bins is fixed by the store (parts
+        in turn, each in its file's order) and means nothing else.
         """
         index = self._bins()
         (c0, c1), (r0, r1) = (v.tolist() for v in self.bin_of([left, right], [bottom, top]))
@@ -201,49 +210,35 @@ class PointStore:
         """How many distinct ``(x, y)`` the store holds: the vertices of one TIN of all
         its points (points with the same XY are always in the same bin); with ``keep``,
         only among the points ``xyz`` (n, 3) where ``keep(xyz)`` (n,) is True. Reads the
-        bins a batch of about a million points at a time."""
+        bins a batch of about a million points at a time, unless every writer counted
+        its part (``writer(..., distinct=True)``): then :meth:`finalize` has the count."""
+        if keep is None:
+            recorded = json.loads((self.root / _INDEX).read_text()).get("distinct")
+            if recorded is not None:
+                return int(recorded)
         total = 0
         for xyz in self._batches():
-            if keep is not None:
-                xyz = xyz[keep(xyz)]
-            if xyz.shape[0] == 0:
-                continue
-            key = xyz[:, 0] + 1j * xyz[:, 1]  # sorts by x, then y; -0.0 equals 0.0
-            key.sort()
-            total += 1 + int(np.count_nonzero(key[1:] != key[:-1]))
+            total += _distinct(xyz if keep is None else xyz[keep(xyz)])
         return total
 
     def each_bin(self) -> Iterator[np.ndarray]:
         """The points (n, 3) of every non-empty bin, one bin at a time, in ``(col, row)``
-        order (the order rules of :meth:`read_box` hold within a bin)."""
+        order of the bins (the order rules of :meth:`read_box` hold within a bin)."""
         for at in range(len(self._bins().keys)):
             yield self._gather(np.array([at], dtype=np.int64))
 
     def _batches(self, points: int = 1 << 20) -> Iterator[np.ndarray]:
         """The points of whole bins, about ``points`` at a time, every bin once."""
-        counts = self._bins().counts
-        ends = np.cumsum(counts)
-        first = 0
-        while first < len(counts):
-            last = int(np.searchsorted(ends, ends[first] - counts[first] + points, "right"))
-            last = max(last, first + 1)
+        for first, last in _bin_batches(self._bins().counts, points):
             yield self._gather(np.arange(first, last, dtype=np.int64))
-            first = last
 
     def _gather(self, bins: np.ndarray) -> np.ndarray:
-        """The points of the index's bins ``bins`` (in that order; each bin's runs in
-        part, then append order), as an (n, 3) float64 array."""
+        """The points of the index's bins ``bins`` as an (n, 3) float64 array (see
+        :func:`_read_runs`: each bin's points in part, then append order)."""
         index = self._bins()
         runs = _ranges(index.first[bins], index.first[bins + 1] - index.first[bins])
-        part, start, size = index.run_part[runs], index.run_start[runs], index.run_size[runs]
-        out = np.empty((int(size.sum()), 3), dtype=np.float64)
-        placed = np.cumsum(size) - size
-        for p in np.unique(part).tolist():
-            mine = part == p
-            data = np.memmap(self.part_dir(p) / _DATA, dtype=_DTYPE, mode="r").reshape(-1, 3)
-            out[_ranges(placed[mine], size[mine])] = data[_ranges(start[mine], size[mine])]
-            del data
-        return out
+        return _read_runs(self.root, index.run_part[runs], index.run_start[runs],
+                          index.run_size[runs])  # fmt: skip
 
     # ------------------------------------------------------------ disk
     def nbytes(self) -> int:
@@ -265,6 +260,87 @@ class PointStore:
             if not self.root.exists():
                 return
         shutil.rmtree(self.root)  # raise what keeps it
+
+
+def _read_runs(root: Path, part: np.ndarray, start: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """The points of the runs ``(part, start, size)`` of the store at ``root`` as an (n, 3)
+    float64 array: part by part, each part in file order (its flushes in turn, each
+    sorted by bin), so each bin's points come in part, then append order. Runs that
+    follow each other in a part's file are read as one slice of its memory map."""
+    order = np.lexsort((start, part))
+    part, start, size = part[order], start[order], size[order]
+    joined = np.r_[True, (part[1:] != part[:-1]) | (start[1:] != start[:-1] + size[:-1])]
+    heads = np.flatnonzero(joined[: len(part)])
+    sizes = np.add.reduceat(size, heads) if len(heads) else heads
+    out = np.empty((int(size.sum()), 3), dtype=np.float64)
+    at = 0
+    data = None
+    for k, head in enumerate(heads.tolist()):
+        if k == 0 or part[head] != part[heads[k - 1]]:
+            path = root / f"part_{int(part[head]):05d}" / _DATA
+            data = np.memmap(path, dtype=_DTYPE, mode="r").reshape(-1, 3)
+        first, n = int(start[head]), int(sizes[k])
+        out[at : at + n] = data[first : first + n]  # type: ignore[index]
+        at += n
+    del data
+    return out
+
+
+def _distinct(xyz: np.ndarray) -> int:
+    """How many distinct ``(x, y)`` the points (n, 3) have (-0.0 equals 0.0)."""
+    if xyz.shape[0] == 0:
+        return 0
+    key = xyz[:, 0] + 1j * xyz[:, 1]  # sorts by x, then y
+    key.sort()
+    return 1 + int(np.count_nonzero(key[1:] != key[:-1]))
+
+
+def _bin_batches(sizes: np.ndarray, points: int = 1 << 20) -> Iterator[tuple[int, int]]:
+    """``(first, last)`` ranges of consecutive groups of ``sizes`` points, about
+    ``points`` in all each (a group is never split)."""
+    ends = np.cumsum(sizes)
+    first = 0
+    while first < len(sizes):
+        last = int(np.searchsorted(ends, ends[first] - sizes[first] + points, "right"))
+        last = max(last, first + 1)
+        yield first, last
+        first = last
+
+
+def _part_distinct(root: Path, part: int, table: np.ndarray) -> int:
+    """Distinct ``(x, y)`` of one part, whose table (m, 4) lists its runs."""
+    table = table[np.lexsort((table[:, 2], table[:, 1], table[:, 0]))]
+    heads = np.flatnonzero(np.r_[True, (np.diff(table[:, 0]) != 0) | (np.diff(table[:, 1]) != 0)])
+    heads = heads[: len(table)]
+    bounds = np.r_[heads, len(table)]
+    total = 0
+    for first, last in _bin_batches(np.add.reduceat(table[:, 3], heads) if len(heads) else heads):
+        rows = table[bounds[first] : bounds[last]]
+        total += _distinct(_read_runs(root, np.full(len(rows), part), rows[:, 2], rows[:, 3]))
+    return total
+
+
+def _distinct_of_parts(root: Path, index: _Index, counted: dict[int, int | None]) -> int | None:
+    """Distinct ``(x, y)`` of the store from each part's count (None when a part has
+    none): the sum, corrected in the bins several parts share (the same XY in two
+    parts is one vertex), which are read again."""
+    if any(n is None for n in counted.values()):
+        return None
+    total = sum(n for n in counted.values() if n is not None)
+    new_part = np.r_[True, index.run_part[1:] != index.run_part[:-1]].astype(np.int64)
+    new_part[index.first[:-1]] = 1
+    parts_held = np.add.reduceat(new_part, index.first[:-1]) if len(index.keys) else new_part
+    shared = np.flatnonzero(parts_held > 1)
+    sizes = index.counts[shared]
+    for first, last in _bin_batches(sizes):
+        bins = shared[first:last]
+        runs = _ranges(index.first[bins], index.first[bins + 1] - index.first[bins])
+        part, start, size = index.run_part[runs], index.run_start[runs], index.run_size[runs]
+        total += _distinct(_read_runs(root, part, start, size))
+        for p in np.unique(part).tolist():
+            mine = part == p
+            total -= _distinct(_read_runs(root, part[mine], start[mine], size[mine]))
+    return total
 
 
 @dataclass
@@ -373,6 +449,13 @@ def _closed_part(folder: Path) -> tuple[np.ndarray, np.ndarray | None]:
     return table, recorded
 
 
+def _recorded_distinct(folder: Path) -> int | None:
+    try:
+        return int(json.loads((folder / _DISTINCT).read_text())["distinct"])
+    except FileNotFoundError:
+        return None
+
+
 def _load_table(path: Path) -> np.ndarray:
     try:
         return np.load(path).astype(np.int64, copy=False).reshape(-1, 4)
@@ -436,7 +519,10 @@ class StoreWriter:
     ``with`` block by an exception writes nothing more (the caller removes the store).
     """
 
-    def __init__(self, store: PointStore, part: int, *, buffer_bytes: int = 32 * _MiB):
+    def __init__(
+        self, store: PointStore, part: int, *, buffer_bytes: int = 32 * _MiB,
+        distinct: bool = False,
+    ) -> None:  # fmt: skip
         if part < 0:
             raise ValueError(f"part must be >= 0, got {part}")
         self.store = store
@@ -445,6 +531,8 @@ class StoreWriter:
         self.buffer_bytes = int(buffer_bytes)
         self.folder.mkdir(parents=True, exist_ok=True)
         (self.folder / _OPEN).touch()
+        (self.folder / _DISTINCT).unlink(missing_ok=True)  # counted again at close
+        self.distinct = distinct
         self._buffers: dict[bool, list[_Buffered]] = {False: [], True: []}
         self._tables = {
             False: [_load_table(self.folder / _TABLE)],
@@ -568,6 +656,11 @@ class StoreWriter:
             with open(self.folder / f".{_BOXES}.tmp", "wb") as handle:
                 np.save(handle, _merged_boxes(self._boxes))
             os.replace(self.folder / f".{_BOXES}.tmp", self.folder / _BOXES)
+        if self.distinct:
+            table = np.concatenate(self._tables[False])
+            count = _part_distinct(self.store.root, self.part, table)
+            (self.folder / f".{_DISTINCT}.tmp").write_text(json.dumps({"distinct": count}))
+            os.replace(self.folder / f".{_DISTINCT}.tmp", self.folder / _DISTINCT)
         (self.folder / _OPEN).unlink(missing_ok=True)
 
 

@@ -182,7 +182,7 @@ def _stream_file(
         stats = ReadStats(points_in_file=info.point_count)
         kept, tentative = _Extent(), _Extent()
         pending = True
-        with store.writer(part) as writer:
+        with store.writer(part, distinct=True) as writer:  # max_edge="auto" counts them
             chunks = iter_las_xyz(info.path, stats=stats, progress=progress, **reader_options)
             for xyz, is_tentative in chunks:
                 if is_tentative:
