@@ -136,10 +136,11 @@ def _kth(bd, k, heap):
 @numba.njit(cache=True, inline="always")
 def _insert(bd, bi, pid, m, k, d2, p):
     """Insert point ``p`` at squared distance ``d2`` into the ranked ``bd``/``bi`` of
-    ``m`` entries (at most ``k``: the last drops out, or ``p`` if it ranks after it);
-    the new count."""
-    if m == k and (bd[k - 1] < d2 or (bd[k - 1] == d2 and pid[bi[k - 1]] < pid[p])):
-        return k
+    ``m`` entries (at most ``k``: the last drops out); the new count. With ``m == k``
+    the caller has made sure that ``p`` ranks before the last (``d2 < bound``, or
+    ``d2 == bound`` and a smaller ``pid``): that test in here, or one in the caller on
+    ``bd[k - 1]`` rather than the ``bound`` it holds in a register, measured 20 to 40 %
+    slower at k = 12 (2026-12-18)."""
     s = m if m < k else k - 1
     while s > 0 and (bd[s - 1] > d2 or (bd[s - 1] == d2 and pid[bi[s - 1]] > pid[p])):
         bd[s] = bd[s - 1]
@@ -248,8 +249,8 @@ def _knn(depth, boxes, px, py, pid, qx, qy, k, r2, bd, bi, m0, stack, stack_d2, 
             for p in range((j * n) >> depth, ((j + 1) * n) >> depth):
                 dx, dy = px[p] - qx, py[p] - qy
                 d2 = dx * dx + dy * dy
-                if d2 > bound:
-                    continue
+                if d2 > bound or (not heap and m == k and d2 == bound and pid[p] > pid[bi[k - 1]]):
+                    continue  # see _insert; the heap's _push tests ties itself
                 m = _offer(bd, bi, pid, m, k, d2, p, heap)
                 if m == k:
                     bound = _kth(bd, k, heap)
@@ -511,8 +512,8 @@ def _scan_column(cs, b, qx, qy, k, r2, m, bd, bi, pid, heap):
     for s in range(start[b], start[b + 1]):
         dx, dy = cx[s] - qx, cy[s] - qy
         d2 = dx * dx + dy * dy
-        if d2 > bound:
-            continue
+        if d2 > bound or (m == k and d2 == bound and pid[cp[s]] > pid[bi[k - 1]]):
+            continue  # beyond the k-th, or tied with it and ranked after (see _insert)
         m = _insert(bd, bi, pid, m, k, d2, cp[s])
         if m == k:
             bound = bd[k - 1]
