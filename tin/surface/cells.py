@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from tin.raster.grid import Grid
     from tin.surface.bands import RasterSpec
 
-__all__ = ["BandCells", "band_cells", "no_cells"]
+__all__ = ["BandCells", "band_cells", "band_values", "no_cells"]
 
 
 class BandCells(NamedTuple):
@@ -71,6 +71,27 @@ def band_cells(
     return BandCells(np.ascontiguousarray(inner), owner, scanned)
 
 
+def band_values(
+    mesh: LiftedMesh | None,
+    spec: RasterSpec,
+    grid: Grid,
+    window: tuple[int, int, int, int],
+    max_edge: float | None,
+    points: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """``band_cells(...).values``, the same bits, for callers that need no owners. The
+    elevation by ``idw`` skips the exact scan: the cells inside the TIN are those of
+    :func:`tin.mesh.footprint.footprint` (``owner >= 0`` of the scan, exactly, at a
+    few ns per cell against the scan's 250) and IDW needs no triangle."""
+    if mesh is not None and spec.method == "idw" and spec.band == "elevation":
+        from tin.mesh.footprint import footprint
+
+        window = Window(*window)
+        inside = footprint(mesh, grid, window, mesh.keep(max_edge))
+        return _idw_cells(mesh, spec, grid, window, inside)
+    return band_cells(mesh, spec, grid, window, max_edge, points).values
+
+
 def no_cells(spec: RasterSpec, grid: Grid, window: tuple[int, int, int, int]) -> BandCells:
     """What :func:`band_cells` gives where there is no mesh: NaN and no owner."""
     window = Window(*window)
@@ -94,19 +115,37 @@ def _interpolated(
         left, top, xres, yres = grid.local(mesh.frame)
         local = (left, top, xres, yres, scanned.row_off, scanned.col_off)
         return natural_cells(mesh, spec.method, owner, linear, local)
-    rows, cols = np.nonzero(owner >= 0)
-    out = np.full(owner.shape, np.nan)
-    b = grid.bounds
-    cx = b.left + (cols + scanned.col_off + 0.5) * grid.xres
-    cy = b.top - (rows + scanned.row_off + 0.5) * grid.yres
     if spec.method == "idw":
-        from tin.interpolate.idw import mesh_idw
+        return _idw_cells(mesh, spec, grid, scanned, owner >= 0)
+    rows, cols, cx, cy = _centres(grid, scanned, owner >= 0)
+    from tin.interpolate.linear import nearest
 
-        out[rows, cols] = mesh_idw(mesh, cx, cy, spec.idw)
-    else:
-        from tin.interpolate.linear import nearest
+    out = np.full(owner.shape, np.nan)
+    out[rows, cols] = nearest(mesh, cx, cy)
+    return out
 
-        out[rows, cols] = nearest(mesh, cx, cy)
+
+def _centres(
+    grid: Grid, window: Window, inside: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rows, columns (of ``window``) and centres (CRS units) of the cells ``inside``."""
+    rows, cols = np.nonzero(inside)
+    b = grid.bounds
+    cx = b.left + (cols + window.col_off + 0.5) * grid.xres
+    cy = b.top - (rows + window.row_off + 0.5) * grid.yres
+    return rows, cols, cx, cy
+
+
+def _idw_cells(
+    mesh: LiftedMesh, spec: RasterSpec, grid: Grid, window: Window, inside: np.ndarray
+) -> np.ndarray:
+    """IDW of the mesh's vertices at the centres of the cells ``inside`` (a bool mask of
+    ``window``), NaN elsewhere."""
+    from tin.interpolate.idw import mesh_idw
+
+    rows, cols, cx, cy = _centres(grid, window, inside)
+    out = np.full(inside.shape, np.nan)
+    out[rows, cols] = mesh_idw(mesh, cx, cy, spec.idw)
     return out
 
 

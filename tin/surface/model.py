@@ -39,7 +39,7 @@ from tin.raster.grid import Grid, resolution_pair
 from tin.raster.raster import BoundingBox, Raster
 from tin.surface import constraints, export
 from tin.surface.bands import IDW_DEFAULTS, POINT_BANDS, RasterSpec, auto_max_edge
-from tin.surface.cells import band_cells
+from tin.surface.cells import band_values
 from tin.surface.duplicates import check_policy, resolve_duplicates
 
 if TYPE_CHECKING:
@@ -540,7 +540,7 @@ class TIN:
             hint="TIN.write_raster() writes a GeoTIFF of any size in blocks of rows",
         )
         limit = self.max_edge_length(spec)
-        data = band_cells(self.mesh, spec, grid, grid.full, limit, self.band_points).values
+        data = band_values(self.mesh, spec, grid, grid.full, limit, self.band_points)
         data = np.where(np.isnan(data), spec.nodata, data)
         return Raster(
             data, grid.transform, crs=self.crs, nodata=spec.nodata, band=spec.band, units=spec.unit
@@ -593,7 +593,7 @@ class TIN:
         ) as writer:
             points = self.band_points
             for window in grid.blocks(spec.bytes_per_cell + WRITER_BYTES_PER_CELL, BLOCK_BYTES):
-                data = band_cells(self.mesh, spec, grid, window, limit, points).values
+                data = band_values(self.mesh, spec, grid, window, limit, points)
                 writer.write(window.row_off, window.col_off, data)
                 if progress is not None and window.col_off + window.cols == ncols:
                     progress(window.row_off + window.rows, nrows)
