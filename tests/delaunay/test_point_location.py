@@ -28,7 +28,7 @@ from scipy.spatial import Delaunay
 import tin
 from tin.delaunay import _grid
 from tin.delaunay._counters import C_FALLBACKS, C_STEPS, new_counters
-from tin.delaunay._locate import OUTSIDE, _locate_many, _walk
+from tin.delaunay._locate import OUTSIDE, _descend_ahead, _locate_many, _walk
 
 SETTINGS = dict(
     max_examples=60,
@@ -307,10 +307,11 @@ def test_insert_walk_terminates_on_a_cycling_mesh():
 
 
 def test_dag_descent_with_prefetching_changes_no_decision():
-    """The DAG descent prefetches its children's records (issue 19, item 5): a hint to
-    the CPU that must change nothing. Lemma 2's counters and the triangles of a dag
-    build are the ones recorded from the code before it (main at ab3aa2c), on points in
-    general position and on a cocircular lattice."""
+    """The DAG descent prefetches its children's records and runs the descents of the
+    next points alongside (issue 19, item 5): neither may change a decision. Lemma 2's
+    counters and the triangles of a dag build are the ones recorded from the code
+    before both (main at ab3aa2c), on points in general position and on a cocircular
+    lattice."""
     rng = np.random.default_rng(19)
     uniform = rng.uniform(0.0, 100.0, (3000, 2))
     lattice = np.stack(np.meshgrid(np.arange(30.0), np.arange(30.0)), -1).reshape(-1, 2)
@@ -322,6 +323,36 @@ def test_dag_descent_with_prefetching_changes_no_decision():
         walk = tin.triangulate(pts[::-1], locate="walk")  # canonical: the same triangles
         rows = pts.shape[0] - 1 - np.asarray(walk.triangles)
         assert triangle_set(dag.triangles) == triangle_set(rows)
+
+
+def test_interleaved_descents_end_in_the_leaf_holding_each_point():
+    """However many descents run together (``len(ahead)``, one to more than the points
+    left), each ends in the same leaf, and that leaf's triangle holds its point (exact
+    orientation tests in fractions; a point on the hull may end in a triangle touching
+    p-1 or p-2, which are not checked here)."""
+    rng = np.random.default_rng(23)
+    pts = rng.uniform(0.0, 10.0, (400, 2))
+    state = tin.triangulate(pts, locate="dag", seed=3)._state
+    nodes, node_slot, _ = state.dag
+    order = rng.permutation(pts.shape[0]).astype(np.int32)
+    found = []
+    for width in (1, 3, 8, 1000):
+        ahead = np.zeros(width, np.int32)
+        slots = []
+        for i in range(order.shape[0]):
+            slots.append(int(_descend_ahead(state.xy, nodes, node_slot, order, i, ahead)))
+            ahead[i % width] = 0
+        found.append(slots)
+    assert found[1:] == found[:1] * 3
+    exact_xy = [(Fraction(x), Fraction(y)) for x, y in pts.tolist()]
+    checked = 0
+    for r, s in zip(order.tolist(), found[0], strict=True):
+        if s < state.m:
+            a, b, c = state.V[3 * s : 3 * s + 3].tolist()
+            for u, v in ((a, b), (b, c), (c, a)):
+                assert orient(exact_xy[u], exact_xy[v], exact_xy[r]) >= 0
+            checked += 1
+    assert checked > 300
 
 
 def test_prefetch_past_the_end_of_an_array_is_harmless():

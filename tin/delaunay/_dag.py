@@ -5,17 +5,13 @@ triangulation, its inner nodes the triangles destroyed on the way; D starts as a
 leaf for the outer triangle p0 p-1 p-2 (:func:`new_dag`). Each split or flip turns the
 leaves of the triangles it destroys into inner nodes pointing at the new leaves
 (:func:`_dag_split_triangle`, :func:`_dag_split_edge`, :func:`_dag_flip`). The descent that
-uses D is :func:`tin.delaunay._locate._descend`.
+uses D is :func:`tin.delaunay._locate._descend_ahead`.
 
 The DAG is the tuple ``dag = (nodes, node_slot, leaf)`` of int32 arrays:
 
-* ``nodes`` - ``NODE_SIZE`` ints per node, one 32-byte record (a descent reads one cache
-  line per level), with the fields below (absent ones are -1);
-  the children of a node are made together, so their records are adjacent, and the
-  nodes one insertion makes (its split and its flips, often several levels of one
-  descent) lie in a few cache lines after them: a descent asks for the children's
-  lines and the next :data:`PREFETCH_LINES` (:func:`prefetch`) before its orientation
-  tests, so the memory latency of the next level overlaps the tests of this one;
+* ``nodes`` - ``NODE_SIZE`` ints per node, one 32-byte record (a descent reads one or
+  two cache lines per level), with the fields below (absent ones are -1); the
+  children of a node are made together, so their records are adjacent;
 * ``node_slot[k]`` - the triangle slot of node k while k is a leaf;
 * ``leaf[t]`` - the leaf node of the live triangle in slot t.
 
@@ -58,13 +54,14 @@ NODE_SIZE = 8
 FIRST_VERTEX_FIELD = SEP_FROM  # fields SEP_FROM.. hold vertex ids (renumbered with points)
 
 DagArrays = tuple[np.ndarray, np.ndarray, np.ndarray]  # (nodes, node_slot, leaf)
-PREFETCH_LINES = 4  # cache lines after a child's record that a descent asks for early
+LINE_INTS = 16  # int32s per 64-byte cache line
 
 
 def _prefetch_typing(typingctx: Any, arr: Any, idx: Any) -> tuple[Any, Callable[..., Any]] | None:
     """``prefetch(arr, i)``: ask the CPU to start loading the cache line of ``arr[i]``
-    (LLVM's ``llvm.prefetch``, a read, kept in all cache levels). A hint only: it
-    reads no value and never faults, so an index past the end is harmless."""
+    (of ``arr[i, 0, ...]``, the start of row i, for an array of more dimensions; LLVM's
+    ``llvm.prefetch``, a read, kept in all cache levels). A hint only: it reads no
+    value and never faults, so an index past the end is harmless."""
     if not isinstance(arr, types.Array) or not isinstance(idx, types.Integer):
         return None
     sig = types.void(arr, types.intp)
@@ -72,8 +69,15 @@ def _prefetch_typing(typingctx: Any, arr: Any, idx: Any) -> tuple[Any, Callable[
     def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
         aryty = signature.args[0]
         ary = context.make_array(aryty)(context, builder, args[0])
+        zero = context.get_constant(types.intp, 0)
         ptr = cgutils.get_item_pointer(
-            context, builder, aryty, ary, [args[1]], wraparound=False, boundscheck=False
+            context,
+            builder,
+            aryty,
+            ary,
+            [args[1]] + [zero] * (aryty.ndim - 1),
+            wraparound=False,
+            boundscheck=False,
         )
         i8p = ir.IntType(8).as_pointer()
         i32 = ir.IntType(32)
@@ -88,10 +92,19 @@ def _prefetch_typing(typingctx: Any, arr: Any, idx: Any) -> tuple[Any, Callable[
 prefetch = cast(Callable[[Any, int], None], intrinsic(_prefetch_typing))
 
 
+def _line_aligned_empty(size: int) -> np.ndarray:
+    """An uninitialised int32 array of ``size`` that starts on a cache line (64 bytes):
+    a descent then reads one line per 32-byte record, not two for half of them."""
+    buf = np.empty(size + LINE_INTS, np.int32)
+    skip = (-buf.ctypes.data % (4 * LINE_INTS)) // 4
+    return buf[skip : skip + size]
+
+
 def new_dag(n_points: int, slot_capacity: int, root_triangle: np.ndarray) -> DagArrays:
     """D for the outer triangle alone: one leaf, node 0 in slot 0 (room for ~9n nodes)."""
     node_capacity = 9 * n_points + 16
-    nodes = np.full(NODE_SIZE * node_capacity, -1, np.int32)
+    nodes = _line_aligned_empty(NODE_SIZE * node_capacity)  # _new_node writes each record
+    nodes[:TRI_A] = -1
     node_slot = np.empty(node_capacity, np.int32)
     leaf = np.empty(slot_capacity, np.int32)
     nodes[TRI_A : TRI_C + 1] = root_triangle

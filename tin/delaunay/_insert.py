@@ -25,14 +25,21 @@ import numba as nb
 import numpy as np
 
 from tin.delaunay._counters import C_CREATED, C_FLIPS
-from tin.delaunay._dag import DagArrays, _dag_flip, _dag_split_edge, _dag_split_triangle, _grow_dag
+from tin.delaunay._dag import (
+    DagArrays,
+    _dag_flip,
+    _dag_split_edge,
+    _dag_split_triangle,
+    _grow_dag,
+    prefetch,
+)
 from tin.delaunay._grid import NO_FRAME, NO_GRID, _cell_xy
 from tin.delaunay._locate import (
     INSIDE,
     ON_VERTEX,
     OUTSIDE,
     _classify,
-    _descend,
+    _descend_ahead,
     _locate_by_scan,
     _walk,
 )
@@ -43,6 +50,7 @@ from tin.delaunay._symbolic import _is_illegal
 OK = 0
 ERR_WALK = 1  # a walk and the exhaustive fallback both failed to locate a point
 ERR_DAG = 2  # a DAG descent and the exhaustive fallback both failed to locate a point
+LOOKAHEAD = 16  # dag mode: descents of this many points run interleaved (_descend_ahead)
 
 
 @nb.njit(cache=True, inline="always")
@@ -166,6 +174,22 @@ def _flip(V, H, a):
 
 
 @nb.njit(cache=True, inline="always")
+def _prefetch_beyond(V, H, leaf, a):
+    """Ask for what testing (and flipping) the edge of corner a reads beyond it: the
+    twin triangle's corners and twins and its DAG leaf (a hint: see :func:`prefetch`).
+
+    In dag mode the points go in in random order, so the triangle beyond an edge is
+    rarely in cache; asking for all the edges on the stack at once lets their misses
+    overlap instead of waiting for one after the other.
+    """
+    b = H[a]
+    if b >= 0:
+        prefetch(V, _prev(b))
+        prefetch(H, _prev(b))
+        prefetch(leaf, _tri(b))
+
+
+@nb.njit(cache=True, inline="always")
 def _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes):
     """Flip every illegal edge around the new point r, the seed's recursive LegalizeEdge.
 
@@ -178,6 +202,9 @@ def _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes):
     ry = xy[r, 1]
     flips = 0
     node_room = dag[1].shape[0]
+    if use_dag:
+        for j in range(sp):
+            _prefetch_beyond(V, H, dag[2], stack[j])
     while sp > 0:
         sp -= 1
         a = stack[sp]
@@ -197,6 +224,9 @@ def _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes):
         stack[sp] = a
         stack[sp + 1] = _next(b)
         sp += 2
+        if use_dag:
+            _prefetch_beyond(V, H, dag[2], a)
+            _prefetch_beyond(V, H, dag[2], _next(b))
     return sp, n_nodes, flips
 
 
@@ -278,9 +308,11 @@ def _insert_loop_body(
     (the explicit stack is empty between points, the flips are summed per call).
     """
     stack = np.empty(64, np.int32)
+    ahead = np.zeros(LOOKAHEAD, np.int32)  # dag mode: the nodes the next descents reached
     n_flips = 0
     t = walk_from
     use_grid = not use_dag and grid.shape[0] > 0
+    next_node = 0
     last_ix = -2
     last_iy = -2
     cell = 0
@@ -294,7 +326,12 @@ def _insert_loop_body(
             last_ix = ix
             last_iy = iy
         if use_dag:
-            t = _descend(xy, dag[0], dag[1], r)
+            t = _descend_ahead(xy, dag[0], dag[1], order, i, ahead)
+            ahead[i % LOOKAHEAD] = 0  # now point i + LOOKAHEAD's: it starts at the root
+            # the node point i + 1's descent reached, most often its leaf already: ask
+            # for its slot now and for the slot's corners after the split (hints only)
+            next_node = ahead[(i + 1) % LOOKAHEAD]
+            prefetch(dag[1], next_node)
             kind, c = _classify(xy, V, t, r)
         else:
             t, kind, c = _walk(xy, V, H, t, r, 4 * n_slots + 64, counters)
@@ -328,6 +365,12 @@ def _insert_loop_body(
             if use_dag:
                 n_nodes = _dag_split_edge(dag, n_nodes, V, t, tb, r, n_slots)
         n_slots += 2
+        if use_dag:
+            s_next = 3 * dag[1][next_node]
+            prefetch(V, s_next)
+            prefetch(V, s_next + 2)
+            prefetch(H, s_next)
+            prefetch(H, s_next + 2)
         while True:
             sp, n_nodes, flips = _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes)
             n_flips += flips

@@ -1,7 +1,7 @@
 """Point location: which triangle holds the next point, and where in it.
 
 Seed step: *find the triangle containing the new point* - by descending the history DAG
-D (:func:`_descend`, the seed's way, ``locate="dag"``) or by a visibility walk from the
+D (:func:`_descend_ahead`, the seed's way, ``locate="dag"``) or by a visibility walk from the
 last triangle touched (:func:`_walk`, ``locate="walk"``, fast in BRIO order). Either is
 checked, and in the never-expected case that it fails, replaced by an exhaustive scan
 (:func:`_locate_by_scan`); :func:`_classify` then tells the seed's two cases apart - inside the
@@ -21,7 +21,6 @@ from tin.delaunay._dag import (
     CHILD1,
     CHILD2,
     NODE_SIZE,
-    PREFETCH_LINES,
     SEP_FROM,
     SEP_TO,
     SPLIT_POINT,
@@ -136,44 +135,75 @@ def _walk(xy, V, H, t, r, limit, counters):
     return -1, OUTSIDE, 0
 
 
-@nb.njit(cache=True)
-def _descend(xy, nodes, node_slot, r):
-    """Descend the history DAG from the root to the leaf containing r; return its slot.
+@nb.njit(cache=True, inline="always")
+def _child(xy, nodes, k, r):
+    """The child of the inner node whose record starts at ``nodes[k]`` that holds point r.
 
-    One level costs one or two orientation tests: against the separator of a node split
-    in two, or against the lines from the split point to the corners of a node split in
-    three (see :mod:`._dag`). The children's records (and the lines after them) are
-    prefetched before the tests: the descent is bound by memory latency (about 50
-    levels at n = 10^6, each a cache miss), and this overlaps the next level's miss
-    with this level's coordinate reads (15-26 % less CPU time for the descents of
-    10^6 points, measured on the finished DAG).
+    One or two orientation tests: against the separator of a node split in two, or
+    against the lines from the split point to the corners of a node split in three
+    (see :mod:`._dag`).
     """
-    node = 0
+    c0 = nodes[k + CHILD0]
+    c2 = nodes[k + CHILD2]
+    if c2 < 0:
+        if orient_sym(xy, nodes[k + SEP_FROM], nodes[k + SEP_TO], r) >= 0:
+            return c0
+        return nodes[k + CHILD1]
+    centre = nodes[k + SPLIT_POINT]
+    if orient_sym(xy, centre, nodes[k + TRI_B], r) <= 0:
+        # right of centre -> b: sector (a, b) or (c, a)
+        return c0 if orient_sym(xy, centre, nodes[k + TRI_A], r) >= 0 else c2
+    if orient_sym(xy, centre, nodes[k + TRI_C], r) <= 0:
+        return nodes[k + CHILD1]
+    return c2
+
+
+@nb.njit(cache=True)
+def _descend_ahead(xy, nodes, node_slot, order, i, cur):
+    """Descend the history DAG to the leaf holding point ``order[i]``; return its slot.
+
+    The descents of the next points, ``order[i + 1 : i + L]`` (L = ``len(cur)``), run
+    alongside: ``cur[j % L]`` is the node the descent of ``order[j]`` has reached (0,
+    the root, for one not begun). Each round moves every descent not at a leaf one
+    level down (:func:`_child`), until point i's is at a leaf. A descent that stopped
+    at a leaf goes on from there once an insertion has split it: inner nodes never
+    change, so its path, and the leaf it ends in, are those of a descent from the root
+    made just before its point is inserted (the seed's descent, unchanged).
+
+    Why: one descent is a chain of about 50 dependent loads at n = 10^6 (a node's
+    record, then the points it tests), most of them cache misses; L independent chains
+    let the CPU wait for L misses at once. A round first asks for the points each
+    node tests (:func:`prefetch`), then makes the tests and asks for the record of
+    each child reached, which the next round reads.
+    """
+    L = cur.shape[0]
+    hi = min(i + L, order.shape[0])
+    h = i % L
     while True:
-        k = NODE_SIZE * node
-        c0 = nodes[k + CHILD0]
-        if c0 < 0:
-            return node_slot[node]
-        c1 = nodes[k + CHILD1]
-        c2 = nodes[k + CHILD2]
-        prefetch(nodes, NODE_SIZE * c1)
-        for j in range(PREFETCH_LINES + 1):  # c0's line and the next ones (16 ints each)
-            prefetch(nodes, NODE_SIZE * c0 + 16 * j)
-        if c2 < 0:
-            if orient_sym(xy, nodes[k + SEP_FROM], nodes[k + SEP_TO], r) >= 0:
-                node = c0
-            else:
-                node = c1
-        else:
-            prefetch(nodes, NODE_SIZE * c2)
-            centre = nodes[k + SPLIT_POINT]
-            if orient_sym(xy, centre, nodes[k + TRI_B], r) <= 0:
-                # right of centre -> b: sector (a, b) or (c, a)
-                node = c0 if orient_sym(xy, centre, nodes[k + TRI_A], r) >= 0 else c2
-            elif orient_sym(xy, centre, nodes[k + TRI_C], r) <= 0:
-                node = c1
-            else:
-                node = c2
+        head = cur[h]
+        if nodes[NODE_SIZE * head + CHILD0] < 0:
+            return node_slot[head]
+        q = h
+        for _ in range(i, hi):  # the points each descent tests next
+            k = NODE_SIZE * cur[q]
+            if nodes[k + CHILD0] >= 0:
+                prefetch(xy, nodes[k + SEP_FROM])
+                if nodes[k + CHILD2] < 0:
+                    prefetch(xy, nodes[k + SEP_TO])
+                else:
+                    prefetch(xy, nodes[k + TRI_A])
+                    prefetch(xy, nodes[k + TRI_B])
+                    prefetch(xy, nodes[k + TRI_C])
+            q = q + 1 if q + 1 < L else 0
+        q = h
+        for j in range(i, hi):  # one level down, and the child's record asked for
+            k = NODE_SIZE * cur[q]
+            if nodes[k + CHILD0] >= 0:
+                c = _child(xy, nodes, k, order[j])
+                cur[q] = c
+                prefetch(nodes, NODE_SIZE * c)
+                prefetch(nodes, NODE_SIZE * c + NODE_SIZE - 1)  # a record may span 2 lines
+            q = q + 1 if q + 1 < L else 0
 
 
 @nb.njit(cache=True)
