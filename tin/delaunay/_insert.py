@@ -173,14 +173,16 @@ def _flip(V, H, a):
     _link(H, ar, bp)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _prefetch_beyond(V, H, leaf, a):
     """Ask for what testing (and flipping) the edge of corner a reads beyond it: the
     twin triangle's corners and twins and its DAG leaf (a hint: see :func:`prefetch`).
 
     In dag mode the points go in in random order, so the triangle beyond an edge is
     rarely in cache; asking for all the edges on the stack at once lets their misses
-    overlap instead of waiting for one after the other.
+    overlap instead of waiting for one after the other. Not ``inline="always"``: numba
+    would inline it into the walk loop's :func:`_legalize` before dropping the dag
+    branches, 1.6 s more of cold compile for the main pipeline (measured).
     """
     b = H[a]
     if b >= 0:
@@ -308,11 +310,12 @@ def _insert_loop_body(
     (the explicit stack is empty between points, the flips are summed per call).
     """
     stack = np.empty(64, np.int32)
-    ahead = np.zeros(LOOKAHEAD, np.int32)  # dag mode: the nodes the next descents reached
     n_flips = 0
     t = walk_from
     use_grid = not use_dag and grid.shape[0] > 0
-    next_node = 0
+    if use_dag:  # (pruned from the walk loop, which compiles no more than before)
+        ahead = np.zeros(LOOKAHEAD, np.int32)  # the nodes the next descents reached
+        next_node = 0
     last_ix = -2
     last_iy = -2
     cell = 0
