@@ -182,7 +182,7 @@ def _prefetch_beyond(V, H, leaf, a):
     rarely in cache; asking for all the edges on the stack at once lets their misses
     overlap instead of waiting for one after the other. Not ``inline="always"``: numba
     would inline it into the walk loop's :func:`_legalize` before dropping the dag
-    branches, 1.6 s more of cold compile for the main pipeline (measured).
+    branches: about 2 s more of the main pipeline's cold compile (measured).
     """
     b = H[a]
     if b >= 0:
