@@ -225,6 +225,32 @@ class LiftedMesh:
         return Queries(x, y, where, qx, qy)
 
     # ---------------------------------------------------------------- the raster scan
+    def scan_layout(self, *, make: bool = True) -> _scan_kernel.ScanLayout | None:
+        """The mesh as the raster scan reads it (:class:`tin.mesh.scan.ScanLayout`).
+
+        The first call gives the mesh in its own order (:func:`~tin.mesh.scan.plain_layout`,
+        almost free); a later one makes the layout of :func:`~tin.mesh.scan.scan_layout`
+        (triangles in stripes of rows, vertices renumbered for them: about 40 bytes per
+        triangle, and about the cost of one scan to make, which each later scan saves
+        about half of), kept for the mesh's life. With ``make=False``: that layout if it
+        was made, else None. The scan's result is the same bits with either layout."""
+        memo = self._memo
+        if "scan_layout" in memo or not make:
+            return memo.get("scan_layout")
+        if "scan_layout_plain" not in memo:
+            return self.cached(
+                "scan_layout_plain",
+                lambda: _scan_kernel.plain_layout(
+                    self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors
+                ),
+            )
+        layout = _scan_kernel.scan_layout(
+            self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors
+        )
+        memo["scan_layout"] = layout
+        memo.pop("scan_layout_plain", None)
+        return layout
+
     def scan(
         self, grid: Grid, window: tuple[int, int, int, int], keep: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -234,19 +260,21 @@ class LiftedMesh:
         :mod:`tin.mesh.scan` for the ownership rule; a window's cells are bit-identical
         to the same cells of the whole grid."""
         row_off, col_off, nrows, ncols = window
-        owner = np.full((nrows, ncols), -1, dtype=np.int32)
-        elevation = np.full((nrows, ncols), np.nan)
+        owner = np.empty((nrows, ncols), dtype=np.int32)  # the kernel fills every cell
+        elevation = np.empty((nrows, ncols))
         left, top, xres, yres = grid.local(self.frame)
         threads = numba.get_num_threads()
 
+        layout = self.scan_layout()
+        assert layout is not None
+
         def run(r0: int, r1: int) -> None:  # bands of rows of about 0.3 s: Ctrl-C is answered
             common = (
-                self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors,
-                keep, left, top, xres, yres, row_off + r0, col_off, owner[r0:r1],
+                *layout, keep, left, top, xres, yres, row_off + r0, col_off, owner[r0:r1],
                 elevation[r0:r1],
             )  # fmt: skip
             with one_thread((r1 - r0) * ncols <= _ONE_THREAD_CELLS):
-                _scan_kernel.scan_window(*common, max(1, min(threads, r1 - r0)))
+                _scan_kernel.scan_layout_window(*common, max(1, min(threads, r1 - r0)))
 
         # Each call tests every triangle's box, so slices are large: the first of 2**22
         # cells (a 2048 x 2048 window is one call, about 0.3 s at 10 M cells/s), the next

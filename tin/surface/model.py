@@ -541,7 +541,7 @@ class TIN:
         )
         limit = self.max_edge_length(spec)
         data = band_cells(self.mesh, spec, grid, grid.full, limit, self.band_points).values
-        data = np.where(np.isnan(data), spec.nodata, data)
+        np.copyto(data, spec.nodata, where=np.isnan(data))  # a new array: in place
         return Raster(
             data, grid.transform, crs=self.crs, nodata=spec.nodata, band=spec.band, units=spec.unit
         )
