@@ -163,9 +163,10 @@ def test_scan_windows_equal_the_whole_grid() -> None:
 
 @pytest.mark.parametrize("method", ["linear", "natural", "laplace"])
 def test_rasterize_same_bits_before_and_after_the_layout(method: str) -> None:
-    """A mesh's first scan reads it in its own order, later ones in the scan layout
-    (:meth:`tin.mesh.LiftedMesh.scan_layout`); natural neighbours read that layout
-    once it exists. Every call gives the same bits."""
+    """The first scan of a mesh makes its layout (:meth:`tin.mesh.LiftedMesh.scan_layout`),
+    later ones reuse it; natural neighbours read it too. Every call gives the same bits,
+    and the same as the kernels in the mesh's own order (``interpolate`` at the cell
+    centres: natural neighbours by point location, linear by the facet plane)."""
     rng = np.random.default_rng(5)
     tin = TIN.from_points(_random(rng, 3000, 5e5))
     assert tin.mesh.scan_layout(make=False) is None
@@ -174,3 +175,9 @@ def test_rasterize_same_bits_before_and_after_the_layout(method: str) -> None:
     assert np.isfinite(runs[0]).mean() > 0.5 and np.isnan(runs[0]).any()
     for data in runs[1:]:
         np.testing.assert_array_equal(data.view(np.int64), runs[0].view(np.int64))
+    r = tin.rasterize(0.13, method=method)
+    xs, ys = r.cell_centers()
+    cx, cy = np.meshgrid(xs, ys)
+    inside = np.isfinite(r.data)
+    direct = tin.interpolate(cx[inside], cy[inside], method)
+    np.testing.assert_allclose(r.data[inside], direct, rtol=0, atol=1e-6)  # CRS vs local centres

@@ -226,30 +226,20 @@ class LiftedMesh:
 
     # ---------------------------------------------------------------- the raster scan
     def scan_layout(self, *, make: bool = True) -> _scan_kernel.ScanLayout | None:
-        """The mesh as the raster scan reads it (:class:`tin.mesh.scan.ScanLayout`).
-
-        The first call gives the mesh in its own order (:func:`~tin.mesh.scan.plain_layout`,
-        almost free); a later one makes the layout of :func:`~tin.mesh.scan.scan_layout`
-        (triangles in stripes of rows, vertices renumbered for them: about 40 bytes per
-        triangle, and about the cost of one scan to make, which each later scan saves
-        about half of), kept for the mesh's life. With ``make=False``: that layout if it
-        was made, else None. The scan's result is the same bits with either layout."""
-        memo = self._memo
-        if "scan_layout" in memo or not make:
-            return memo.get("scan_layout")
-        if "scan_layout_plain" not in memo:
-            return self.cached(
-                "scan_layout_plain",
-                lambda: _scan_kernel.plain_layout(
-                    self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors
-                ),
-            )
-        layout = _scan_kernel.scan_layout(
-            self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors
+        """The mesh as the raster scan reads it (:func:`tin.mesh.scan.scan_layout`:
+        triangles in stripes of rows, vertices renumbered for them), made at the first
+        scan and kept for the mesh's life: about 40 bytes per triangle and 90 ns of CPU
+        per triangle to make (a scan at 10^6 points on 10^6 cells then costs about 0.65
+        times what it does in the mesh's own order). With ``make=False``: the layout if
+        it was made, else None. The scan's result is the same bits in any order."""
+        if not make:
+            return self._memo.get("scan_layout")
+        return self.cached(
+            "scan_layout",
+            lambda: _scan_kernel.scan_layout(
+                self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors
+            ),
         )
-        memo["scan_layout"] = layout
-        memo.pop("scan_layout_plain", None)
-        return layout
 
     def scan(
         self, grid: Grid, window: tuple[int, int, int, int], keep: np.ndarray

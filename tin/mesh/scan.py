@@ -35,8 +35,9 @@ Order and speed
 The kernel reads the mesh as a :class:`ScanLayout`: its triangles in stripes of rows
 (each from west to east) and its vertices renumbered for them (:func:`scan_layout`), so
 the cells and vertices a triangle touches are near those of the triangle before (the
-mesh's own order costs about 1.5 times as much at 10^6 points); or, before that layout
-is made, the mesh in its own order (:func:`plain_layout`). Each candidate centre is
+mesh's own order costs about 1.5 times as much at 10^6 points; :meth:`LiftedMesh.scan_layout
+<tin.mesh.LiftedMesh.scan_layout>` makes it once per mesh). :func:`plain_layout` gives
+the same kernel the mesh in its own order. Each candidate centre is
 tested by three float filters and one branch (:func:`quick_cover`), the exact predicate
 only where they cannot decide. The result is the same bits in any layout.
 
@@ -236,8 +237,8 @@ def _hull_bits(nbr):
 
 def plain_layout(x, y, z, tri, nbr):
     """The mesh in its own order as a :class:`ScanLayout` (one stripe, no copies but
-    the hull flags): what a mesh's first scan reads, as the layout of
-    :func:`scan_layout` costs about one scan to make."""
+    the hull flags): the kernel's result is the same bits as on :func:`scan_layout`'s,
+    which costs about one scan to make."""
     x, y, z = (np.ascontiguousarray(a, dtype=np.float64) for a in (x, y, z))
     tri = np.ascontiguousarray(tri, dtype=np.int32)
     hull, hull_rows = _hull_bits(np.ascontiguousarray(nbr, dtype=np.int32))
