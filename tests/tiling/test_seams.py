@@ -10,7 +10,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from tin.raster.raster import BoundingBox
@@ -135,8 +135,16 @@ def lattice_terrains(draw):
     return np.column_stack([xy, np.asarray(levels)])
 
 
+# a seam crossing rounds onto the top side of square (0, 20)-(20, 40): a triangle flat in
+# the local frame, whose plane divided by zero inside the greedy kernel
+_FLAT_IN_FRAME = np.array([[0, 0, 0], [0, 5, 0], [0, 10, 0], [5, 0, 0], [5, 5, 0], [5, 10, 0],
+                           [5, 15, 0], [5, 25, 0], [10, 0, 0], [10, 5, 0], [10, 10, 0],
+                           [10, 40, 0.5]], dtype=np.float64)  # fmt: skip
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(lattice_terrains(), st.sampled_from([0.01, 0.3, 1.0]))
+@example(_FLAT_IN_FRAME, 0.01)
 def test_squares_of_a_lattice_terrain_join_watertight(xyz, max_error):
     from tin.errors import DegenerateInputError
 

@@ -38,7 +38,10 @@ from tin.predicates import orient2d
 
 @nb.njit(cache=True, inline="always")
 def _gradient(lx, ly, lz, V, q):
-    """The facet gradient (gx, gy) of slot q's plane in the local frame."""
+    """The facet gradient (gx, gy) of slot q's plane in the local frame; NaN for a
+    triangle that is flat in it (its corners collinear after rounding to the frame: a
+    seam's crossing a unit in the last place off a square's side), whose points then
+    get an infinite error (:func:`_error`) and are inserted first."""
     a = V[3 * q]
     b = V[3 * q + 1]
     d = V[3 * q + 2]
@@ -49,7 +52,17 @@ def _gradient(lx, ly, lz, V, q):
     wy = ly[d] - ly[a]
     wz = lz[d] - lz[a]
     det = ux * wy - wx * uy
+    if det == 0.0:
+        return np.nan, np.nan
     return (uz * wy - wz * uy) / det, (wz * ux - uz * wx) / det
+
+
+@nb.njit(cache=True, inline="always")
+def _error(lx, ly, lz, a, gx, gy, p):
+    """|z - plane| of row ``p`` against the plane of gradient (gx, gy) through vertex
+    ``a`` (local frame); infinite for a NaN plane (see :func:`_gradient`)."""
+    e = abs(lz[p] - (lz[a] + gx * (lx[p] - lx[a]) + gy * (ly[p] - ly[a])))
+    return e if e >= 0.0 else np.inf
 
 
 @nb.njit(cache=True)
@@ -107,7 +120,7 @@ def greedy_cdt(xy, lx, ly, lz, points, V, H, S, n_slots, max_err, max_tri, max_v
         bp = -1
         p = head[s]
         while p >= 0:
-            e = abs(lz[p] - (lz[a] + gx * (lx[p] - lx[a]) + gy * (ly[p] - ly[a])))
+            e = _error(lx, ly, lz, a, gx, gy, p)
             if e > best:
                 best = e
                 bp = p
@@ -212,7 +225,7 @@ def greedy_cdt(xy, lx, ly, lz, points, V, H, S, n_slots, max_err, max_tri, max_v
                 return ERR_LOCATE, p, kept, n_kept, n_slots, 0.0
             q = _tri(star_c[found])
             a = V[3 * q]
-            e = abs(lz[p] - (lz[a] + sgx[found] * (lx[p] - lx[a]) + sgy[found] * (ly[p] - ly[a])))
+            e = _error(lx, ly, lz, a, sgx[found], sgy[found], p)
             nxt[p] = head[q]
             head[q] = p
             if e > sbest[found]:
