@@ -227,7 +227,7 @@ class LiftedMesh:
     # ---------------------------------------------------------------- the raster scan
     def scan_layout(self, *, make: bool = True) -> _scan_kernel.ScanLayout | None:
         """The mesh as the raster scan reads it (:func:`tin.mesh.scan.scan_layout`:
-        triangles in stripes of rows, vertices renumbered for them), made at the second
+        triangles in stripes of rows, vertices renumbered for them), made at the first
         scan and kept for the mesh's life: about 40 bytes per triangle and 90 ns of CPU
         per triangle to make (a scan at 10^6 points on 10^6 cells then costs about 0.65
         times what it does in the mesh's own order). With ``make=False``: the layout if
@@ -240,23 +240,6 @@ class LiftedMesh:
                 self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors
             ),
         )
-
-    def _scan_order(self) -> _scan_kernel.ScanLayout:
-        """The layout the next scan reads: the mesh's own order for its first scan (a
-        tile, or a DEM made once, scans once: making the stripes would cost more than they
-        save), the stripes of :meth:`scan_layout` from the second on."""
-        scans = self._memo.get("scans", 0)
-        self._memo["scans"] = scans + 1
-        if scans == 0 and "scan_layout" not in self._memo:
-            return self.cached(
-                "plain_layout",
-                lambda: _scan_kernel.plain_layout(
-                    self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors
-                ),
-            )
-        layout = self.scan_layout()
-        assert layout is not None
-        return layout
 
     def scan(
         self, grid: Grid, window: tuple[int, int, int, int], keep: np.ndarray
@@ -272,7 +255,8 @@ class LiftedMesh:
         left, top, xres, yres = grid.local(self.frame)
         threads = numba.get_num_threads()
 
-        layout = self._scan_order()
+        layout = self.scan_layout()
+        assert layout is not None
 
         def run(r0: int, r1: int) -> None:  # bands of rows of about 0.3 s: Ctrl-C is answered
             common = (

@@ -236,12 +236,11 @@ def _hull_bits(nbr):
 
 
 def plain_layout(x, y, z, tri, nbr):
-    """The mesh in its own order as a :class:`ScanLayout` (one stripe): the kernel's result is the same bits as on :func:`scan_layout`'s,
-    which costs about one scan to make. The arrays are writable copies, so the kernel
-    sees the same array types as on :func:`scan_layout`'s (a read-only mesh array would
-    make numba compile it a second time)."""
-    x, y, z = (np.array(a, dtype=np.float64, order="C") for a in (x, y, z))
-    tri = np.array(tri, dtype=np.int32, order="C")
+    """The mesh in its own order as a :class:`ScanLayout` (one stripe, no copies but
+    the hull flags): the kernel's result is the same bits as on :func:`scan_layout`'s,
+    which costs about one scan to make."""
+    x, y, z = (np.ascontiguousarray(a, dtype=np.float64) for a in (x, y, z))
+    tri = np.ascontiguousarray(tri, dtype=np.int32)
     hull, hull_rows = _hull_bits(np.ascontiguousarray(nbr, dtype=np.int32))
     m = tri.shape[0]
     low, high = (float(y.min()), float(y.max())) if y.shape[0] else (0.0, 0.0)
