@@ -311,35 +311,14 @@ between the two on a 1000-column grid). Every cell's value is its own, so the or
 does not change a bit."""
 
 
-@numba.njit(cache=True)
-def relabel(neighbors, ids):
-    """The mesh's ``neighbors`` for its triangles renumbered: row ``p`` of the result is
-    triangle ``ids[p]``'s, with each neighbour's new number (-1 stays); and ``position``,
-    the new number of every triangle (the inverse of ``ids``)."""
-    m = ids.shape[0]
-    position = np.empty(m, dtype=np.int32)
-    for p in range(m):
-        position[ids[p]] = p
-    out = np.empty((m, 3), dtype=np.int32)
-    for p in range(m):
-        for k in range(3):
-            u = neighbors[ids[p], k]
-            out[p, k] = position[u] if u >= 0 else -1
-    return out, position
-
-
 @numba.njit(parallel=True, cache=True, error_model="numpy")
-def natural_window(
-    x, y, z, triangles, neighbors, circles, position, owner, grid, method, out, n_bands
-):
+def natural_window(x, y, z, triangles, neighbors, circles, owner, grid, method, out, n_bands):
     """Natural-neighbour values at the cell centres of a raster window, in raster order.
 
     ``owner[i, j] >= 0`` is the triangle holding the centre (from the exact scan of
-    :mod:`tin.mesh.scan`), ``position[owner[i, j]]`` its number in the mesh the kernel
-    reads (the same mesh renumbered, see :func:`relabel`: the values do not depend on
-    the numbers); other cells are left as they are. ``grid`` is ``(left, top, xres,
-    yres, row_off, col_off)`` in local units, centres computed as the scan does. Cells
-    on the hull boundary get NaN. Bands of rows run in parallel."""
+    :mod:`tin.mesh.scan`); other cells are left as they are. ``grid`` is ``(left,
+    top, xres, yres, row_off, col_off)`` in local units, centres computed as the scan
+    does. Cells on the hull boundary get NaN. Bands of rows run in parallel."""
     left, top, xres, yres, row_off, col_off = grid
     rows, cols = owner.shape
     for band in numba.prange(n_bands):
@@ -356,9 +335,8 @@ def natural_window(
                     status = FULL
                     while status != 0:
                         stamp = i * cols + j
-                        t0 = position[owner[i, j]]
                         out[i, j], status = _one_query(x, y, z, triangles, neighbors, circles,
-                            t0, cx, cy, method, stamp, mark, cavity, lists)  # fmt: skip
+                            owner[i, j], cx, cy, method, stamp, mark, cavity, lists)  # fmt: skip
                         if status != 0:
                             m = triangles.shape[0]
                             mark, cavity, lists = _retry(status, m, mark, cavity, lists)

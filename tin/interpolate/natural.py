@@ -57,36 +57,12 @@ def circumcircles(mesh: LiftedMesh) -> np.ndarray:
 
 _Arrays5 = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 _Arrays6 = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-_Arrays7 = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 def _kernel_mesh(mesh: LiftedMesh) -> _Arrays6:
     """The arrays the value kernels take: local x, y, z, triangles, neighbours, circles."""
     m = mesh
     return (m.local_x, m.local_y, m.local_z, m.triangles, m.neighbors, circumcircles(m))
-
-
-def _raster_mesh(mesh: LiftedMesh) -> _Arrays7:
-    """What :func:`natural_cells` reads: the mesh as the raster scan reads it
-    (:meth:`LiftedMesh.scan_layout`, once the scan has made its layout: triangles in
-    stripes of rows, vertices renumbered for them), its neighbours and circumcircles in
-    that order, and the layout's number of each of the mesh's triangles. The cavities of
-    nearby cells then lie in nearby memory (at 10^6 points the kernel costs about 15 %
-    less than in the mesh's order); the values are the same bits (they depend on the
-    geometry, not on numbers). Before that layout exists: the mesh itself."""
-    layout = mesh.scan_layout(make=False)
-    if layout is None:
-        identity = mesh.cached(
-            "natural_identity", lambda: np.arange(mesh.n_triangles, dtype=np.int32)
-        )
-        return (*_kernel_mesh(mesh), identity)
-
-    def compute() -> _Arrays7:
-        neighbors, position = _natural.relabel(mesh.neighbors, layout.ids)
-        circles = _natural.circumcircles(layout.x, layout.y, layout.tri)
-        return (layout.x, layout.y, layout.z, layout.tri, neighbors, circles, position)
-
-    return mesh.cached("natural_raster_mesh", compute)
 
 
 def _kernel_plane(mesh: LiftedMesh) -> _Arrays5:
@@ -165,7 +141,7 @@ def natural_cells(
     linear value (the limit of natural-neighbour coordinates there)."""
     code = _code(method)
     out = np.full(owner.shape, np.nan)
-    arrays = _raster_mesh(mesh)
+    arrays = _kernel_mesh(mesh)
     threads, cols = numba.get_num_threads(), max(owner.shape[1], 1)
     left, top, xres, yres, row_off, col_off = grid
 

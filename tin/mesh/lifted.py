@@ -225,22 +225,6 @@ class LiftedMesh:
         return Queries(x, y, where, qx, qy)
 
     # ---------------------------------------------------------------- the raster scan
-    def scan_layout(self, *, make: bool = True) -> _scan_kernel.ScanLayout | None:
-        """The mesh as the raster scan reads it (:func:`tin.mesh.scan.scan_layout`:
-        triangles in stripes of rows, vertices renumbered for them), made at the first
-        scan and kept for the mesh's life: about 40 bytes per triangle and 90 ns of CPU
-        per triangle to make (a scan at 10^6 points on 10^6 cells then costs about 0.65
-        times what it does in the mesh's own order). With ``make=False``: the layout if
-        it was made, else None. The scan's result is the same bits in any order."""
-        if not make:
-            return self._memo.get("scan_layout")
-        return self.cached(
-            "scan_layout",
-            lambda: _scan_kernel.scan_layout(
-                self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors
-            ),
-        )
-
     def scan(
         self, grid: Grid, window: tuple[int, int, int, int], keep: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -250,21 +234,19 @@ class LiftedMesh:
         :mod:`tin.mesh.scan` for the ownership rule; a window's cells are bit-identical
         to the same cells of the whole grid."""
         row_off, col_off, nrows, ncols = window
-        owner = np.empty((nrows, ncols), dtype=np.int32)  # the kernel fills every cell
-        elevation = np.empty((nrows, ncols))
+        owner = np.full((nrows, ncols), -1, dtype=np.int32)
+        elevation = np.full((nrows, ncols), np.nan)
         left, top, xres, yres = grid.local(self.frame)
         threads = numba.get_num_threads()
 
-        layout = self.scan_layout()
-        assert layout is not None
-
         def run(r0: int, r1: int) -> None:  # bands of rows of about 0.3 s: Ctrl-C is answered
             common = (
-                *layout, keep, left, top, xres, yres, row_off + r0, col_off, owner[r0:r1],
+                self.local_x, self.local_y, self.local_z, self.triangles, self.neighbors,
+                keep, left, top, xres, yres, row_off + r0, col_off, owner[r0:r1],
                 elevation[r0:r1],
             )  # fmt: skip
             with one_thread((r1 - r0) * ncols <= _ONE_THREAD_CELLS):
-                _scan_kernel.scan_layout_window(*common, max(1, min(threads, r1 - r0)))
+                _scan_kernel.scan_window(*common, max(1, min(threads, r1 - r0)))
 
         # Each call tests every triangle's box, so slices are large: the first of 2**22
         # cells (a 2048 x 2048 window is one call, about 0.3 s at 10 M cells/s), the next

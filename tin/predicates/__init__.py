@@ -21,9 +21,6 @@ called from Python or from other njit code; ints are converted to float64):
     If a, b, c are clockwise the sign is reversed. The value approximates the lifted
     determinant ``det[[adx, ady, adx**2+ady**2], [bdx, ...], [cdx, ...]]`` with
     ``adx = ax - dx`` etc.
-``orient2d_filter(ax, ay, bx, by, cx, cy) -> (float, bool)``
-    orient2d's float filter alone: its value and whether the filter decided it (then
-    it is orient2d's value, bit for bit); for kernels that test several signs at once.
 ``orient2d_exact``, ``incircle_exact``
     Same signatures and conventions, but always take the exact path (no float filter).
     They are the fallbacks of the two above and are used by the tests.
@@ -65,8 +62,8 @@ All functions are pure (no global state) and thread-safe.
 Modules
 -------
 ``_filter``
-    ``orient2d``, ``incircle``, ``orient2d_filter``: the float filters (error bounds,
-    underflow allowance), the integer shortcut of their slow paths.
+    ``orient2d``, ``incircle``: the float filters (error bounds, underflow allowance),
+    the integer shortcut of their slow paths.
 ``_exact``
     ``orient2d_exact``, ``incircle_exact``: rescaled expansion arithmetic.
 ``_expansion``
@@ -83,6 +80,6 @@ Modules
 from __future__ import annotations
 
 from tin.predicates._exact import incircle_exact, orient2d_exact
-from tin.predicates._filter import incircle, orient2d, orient2d_filter
+from tin.predicates._filter import incircle, orient2d
 
-__all__ = ["orient2d", "incircle", "orient2d_exact", "incircle_exact", "orient2d_filter"]
+__all__ = ["orient2d", "incircle", "orient2d_exact", "incircle_exact"]

@@ -115,23 +115,6 @@ def orient2d(ax, ay, bx, by, cx, cy):
     return _orient2d_slow_call(ax, ay, bx, by, cx, cy, det)
 
 
-@numba.njit(cache=True, inline="always")
-def orient2d_filter(ax, ay, bx, by, cx, cy):
-    """orient2d's float filter alone: ``(det, certain)``. When ``certain``, ``det`` is
-    what :func:`orient2d` returns (same formula, same bits; nonzero, of the exact sign);
-    otherwise the caller must ask :func:`orient2d`. For kernels that combine several
-    tests without a branch each (the raster scan's three edges)."""
-    acx = ax - cx
-    bcx = bx - cx
-    acy = ay - cy
-    bcy = by - cy
-    detleft = acx * bcy
-    detright = acy * bcx
-    det = detleft - detright
-    detsum = abs(detleft) + abs(detright)
-    return det, abs(det) > CCW_ERRBOUND_A * detsum + _UF_FILTER
-
-
 def _incircle_slow(ax, ay, bx, by, cx, cy, dx, dy, det):
     """incircle once the filter could not decide (kept out of line, see orient2d)."""
     if _small_integer_differences(ax, ay, bx, by, cx, cy, dx, dy, _IC_INT_SPAN):

@@ -547,7 +547,7 @@ class TIN:
         )
         limit = self.max_edge_length(spec)
         data = band_values(self.mesh, spec, grid, grid.full, limit, self.band_points)
-        np.copyto(data, spec.nodata, where=np.isnan(data))  # a new array: in place
+        data = np.where(np.isnan(data), spec.nodata, data)
         return Raster(
             data, grid.transform, crs=self.crs, nodata=spec.nodata, band=spec.band, units=spec.unit
         )
