@@ -566,6 +566,13 @@ def _bar(progress: Any, description: str) -> Callable[[int, int], None] | None:
     return progress.callback(description) if progress is not None else None
 
 
+def _remove_partial_tiles(tiles_dir: Path) -> None:
+    """Remove the temporary files of tiles that were being written when the run stopped
+    (a worker terminated between writing a tile's ``.part`` file and renaming it)."""
+    for path in tiles_dir.glob(".*.part"):
+        path.unlink(missing_ok=True)
+
+
 def _fresh_tiles(tiles_dir: Path, manifest: Any) -> None:
     """Start the tile folder afresh unless the manifest holds finished tiles to reuse."""
     if not manifest.done_keys:
@@ -788,7 +795,11 @@ def _locked_run(
             jobs = _jobs(run, ctx, store, first, plan)
             runnable, lost = _without_failed_inputs(jobs, summary.failed)
             clock = time.perf_counter()
-            outcome, done = _run_tiles(run, runnable, manifest, progress)
+            try:
+                outcome, done = _run_tiles(run, runnable, manifest, progress)
+            except BaseException:  # Ctrl-C, a failed tile: the workers are gone by now
+                _remove_partial_tiles(plan.tiles_dir)
+                raise
             outcome.failures[:0] = lost
             seconds["tiles"] = time.perf_counter() - clock
         finally:
