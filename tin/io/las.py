@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 __all__ = [
     "read_las",
     "iter_las_xyz",
+    "point_ranges",
     "write_las",
     "las_info",
     "LasInfo",
@@ -363,6 +364,7 @@ def iter_las_xyz(
     check_bounds: bool = True,
     stats: ReadStats | None = None,
     progress: ProgressCallback | None = None,
+    points: tuple[int, int] | None = None,
 ) -> Iterator[tuple[np.ndarray, bool]]:
     """The points :func:`read_las` keeps, chunk by chunk: ``(xyz, tentative)`` pairs.
 
@@ -381,11 +383,21 @@ def iter_las_xyz(
     ``stats``, if given, is filled in when the file is done (points in the file, points
     removed per filter, notes), as ``read_las`` fills ``cloud.stats``. Options are
     checked at the call; file errors (:class:`ReadError`) come from the iteration.
+
+    ``points=(start, stop)`` reads only the points ``start <= i < stop`` of the file (in
+    file order; :func:`point_ranges` cuts a file into ranges that decode without waste).
+    Everything above then holds for the range as if it were the file: ``classes="auto"``
+    decides on ground within the range, ``stats.points_in_file`` is ``stop - start`` and
+    ``progress(done, total)`` counts the range's points. Chunks stay on the file's grid
+    of ``chunk_size`` points (the first one is cut at ``start``), and error messages
+    count points from the file's start, as for the whole file.
     """
     filters = point_filters(
         classes, returns, exclude_noise, exclude_withheld, bbox, z_range, chunk_size
     )
-    return _iter_xyz(Path(path), filters, z_factor, chunk_size, check_bounds, stats, progress)
+    return _iter_xyz(
+        Path(path), filters, z_factor, chunk_size, check_bounds, stats, progress, points
+    )
 
 
 def _iter_xyz(
@@ -396,12 +408,17 @@ def _iter_xyz(
     check_bounds: bool,
     stats: ReadStats | None,
     progress: ProgressCallback | None,
+    points: tuple[int, int] | None = None,
 ) -> Iterator[tuple[np.ndarray, bool]]:
     with open_las(path, xyz_only=True) as reader:
         header = reader.header
+        start, stop = _checked_range(points, int(header.point_count))
         stats = ReadStats(0) if stats is None else stats
-        stats.points_in_file = int(header.point_count)
-        chunks = _chunks(reader, path, chunk_size, check_bounds=check_bounds, progress=progress)
+        stats.points_in_file = stop - start
+        chunks = _chunks(
+            reader, path, chunk_size, check_bounds=check_bounds, progress=progress,
+            start=start, stop=stop,
+        )  # fmt: skip
         for array, mask, tentative in _filtered_records(chunks, path, filters, stats):
             yield _scaled_xyz(array, header, z_factor, mask), tentative
 
@@ -436,33 +453,124 @@ def _chunks(
     *,
     check_bounds: bool = True,
     progress: ProgressCallback | None = None,
+    start: int = 0,
+    stop: int | None = None,
 ) -> Iterator[Any]:
-    """Every chunk of points of ``reader``, checked.
+    """Every chunk of points of ``reader`` (of the points ``start <= i < stop`` only,
+    the first chunk cut at ``start``: chunks stay on the file's grid of ``chunk_size``
+    points), checked.
 
     Raises :class:`ReadError` for points outside the header bounds (``check_bounds``), a
     chunk that fails to decode, or fewer points than the header declares. Only decoding
     errors become "corrupt" errors: an exception the consumer throws in passes through.
     """
     total = int(reader.header.point_count)
+    stop = total if stop is None else stop
     limits = _int_bounds(reader.header) if check_bounds else None
     if progress:
-        progress(0, total)
-    done = 0
-    decoded = iter(reader.chunk_iterator(chunk_size))
-    while True:
+        progress(0, stop - start)
+    done = asked = start  # points delivered; points asked of the reader
+    if start:
         try:
-            chunk = next(decoded, None)
+            reader.seek(start)
         except Exception as exc:
             raise _corrupt(path, done, total, exc) from None
-        if chunk is None or len(chunk) == 0:
+    while asked < stop:
+        n = min(chunk_size - asked % chunk_size, stop - asked)
+        try:
+            chunk = reader.read_points(n)
+        except Exception as exc:
+            raise _corrupt(path, done, total, exc) from None
+        asked += n
+        if len(chunk) == 0:
             break
         if limits is not None:
             _check_bounds(chunk.array, limits, path, done)
         yield chunk
         done += len(chunk)
         if progress:
-            progress(done, total)
-    _check_complete(path, done, total)
+            progress(done - start, stop - start)
+    if done != stop:
+        _check_complete(path, done, total)
+
+
+def _checked_range(points: tuple[int, int] | None, total: int) -> tuple[int, int]:
+    """``(start, stop)`` of ``points`` (the whole file for None), checked against the
+    file's ``total`` points."""
+    if points is None:
+        return 0, total
+    start, stop = (int(v) for v in points)
+    if not 0 <= start <= stop <= total:
+        raise ValueError(f"points must be a range within the file's {total:,} points, got {points}")
+    return start, stop
+
+
+def point_ranges(
+    path: str | os.PathLike[str], parts: int, *, align: int = DEFAULT_CHUNK
+) -> list[tuple[int, int]]:
+    """Up to ``parts`` consecutive ``(start, stop)`` ranges of about equal point counts that
+    cover the points of a LAS/LAZ file, for :func:`iter_las_xyz`'s ``points``.
+
+    Each range starts where decoding can start without decoding points before it: at the
+    first point of a LAZ chunk (fixed-size chunks, checked against the file's chunk
+    table), at a multiple of ``align`` in a LAS file. Starts that are multiples of
+    ``align`` (the reader's ``chunk_size``) are taken when the file has any, so that the
+    ranges' chunks are the whole file's. ``[(0, n)]`` when the file cannot be cut: one
+    LAZ chunk, fewer than two ``align`` steps in a LAS file, no chunk table to read (a
+    damaged file is then read, and fails, as one range), or variable-size LAZ chunks
+    (COPC files: lazrs 0.8 seeks to the wrong points in them).
+    """
+    if parts < 1:
+        raise ValueError(f"parts must be >= 1, got {parts}")
+    if align < 1:
+        raise ValueError(f"align must be >= 1, got {align}")
+    path = Path(path)
+    try:
+        total, starts = _decode_starts(path)
+    except Exception:  # any fault in the header or the chunk table: do not cut
+        return [(0, _point_count(path))]
+    if starts is None:  # LAS: every point is a start
+        starts = np.arange(align, total, align, dtype=np.int64)
+    starts = starts[(starts > 0) & (starts < total)]
+    aligned = starts[starts % align == 0]
+    starts = aligned if len(aligned) else starts
+    cuts: list[int] = []
+    if len(starts):
+        wanted = np.arange(1, parts) * (total / parts)
+        at = np.clip(np.searchsorted(starts, wanted), 1, len(starts)) - 1
+        nearer = np.minimum(at + 1, len(starts) - 1)
+        pick = np.where(np.abs(starts[nearer] - wanted) < np.abs(starts[at] - wanted), nearer, at)
+        cuts = sorted(set(starts[pick].tolist()))
+    bounds = [0, *cuts, total]
+    return list(zip(bounds[:-1], bounds[1:], strict=True))
+
+
+def _point_count(path: Path) -> int:
+    with open_las(path) as reader:
+        return int(reader.header.point_count)
+
+
+def _decode_starts(path: Path) -> tuple[int, np.ndarray | None]:
+    """The file's point count and the first point of each LAZ chunk (int64, from 0; none
+    for variable-size chunks); ``None`` for the starts of an uncompressed file."""
+    import laspy
+    import lazrs
+
+    check_las_header(path)
+    with open(path, "rb") as handle:
+        header = laspy.LasHeader.read_from(handle, read_evlrs=False)
+        total = int(header.point_count)
+        if not header.are_points_compressed:
+            return total, None
+        vlr = lazrs.LazVlr(header.vlrs[header.vlrs.index("LasZipVlr")].record_data)
+        handle.seek(header.offset_to_point_data)
+        table = lazrs.read_chunk_table(handle, vlr)
+    if vlr.uses_variable_size_chunks():  # lazrs 0.8 seeks to wrong points in such files
+        return total, np.empty(0, dtype=np.int64)
+    starts = np.arange(0, total, vlr.chunk_size(), dtype=np.int64)
+    if len(table) != len(starts):  # the table lists chunk_size for every chunk
+        raise ValueError("the chunk table does not fit the header's point count")
+    return total, starts
 
 
 class _ClassFilter:
