@@ -179,14 +179,15 @@ def test_bins_without_a_record_have_no_box(tmp_path):
 def test_tentative_points_are_discarded_or_committed(tmp_path):
     store = PointStore(tmp_path / "s", 0.0, 0.0, 1.0)
     with store.writer(0, buffer_bytes=POINT_BYTES) as w:  # the tentative points hit the disk
-        w.append(np.array([[0.5, 0.5, 1.0], [3.5, 0.5, 1.0]]), tentative=True)
+        w.append(np.array([[0.2, 0.9, 1.0], [3.5, 0.5, 1.0]]), tentative=True)
         w.discard_tentative()
         w.append(np.array([[0.5, 0.5, 2.0]]))
         assert w.points == 1
     with store.writer(1, buffer_bytes=POINT_BYTES) as w:  # never confirmed: kept at close
-        w.append(np.array([[0.5, 0.5, 3.0]]), tentative=True)
+        w.append(np.array([[0.5, 0.4, 3.0]]), tentative=True)
     store.finalize()
     assert store.read_box(0, 0, 4, 1)[:, 2].tolist() == [2.0, 3.0]
+    assert store.boxes() == {(0, 0): (0.5, 0.4, 0.5, 0.5)}  # the discarded points left out
 
 
 def test_unclosed_writer_and_unfinalized_store_are_refused(tmp_path):

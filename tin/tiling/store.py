@@ -159,8 +159,8 @@ class PointStore:
 
     def boxes(self) -> dict[tuple[int, int], tuple[float, float, float, float]]:
         """``(col, row) -> (xmin, ymin, xmax, ymax)``: a closed box holding every point of
-        the bin (the bounding box of the points appended to it, tentative ones included),
-        for the non-empty bins that have one."""
+        the bin (the bounding box of the points appended to it, tentative points that
+        were discarded left out), for the non-empty bins that have one."""
         index = self._bins()
         known = ~np.isnan(index.boxes[:, 0])
         keys = index.keys[known].tolist()
@@ -540,7 +540,9 @@ class StoreWriter:
         }
         # Per append, the box of its points per bin (col, row, xmin, ymin, xmax, ymax),
         # with the part's earlier record; None when the part holds points of a writer
-        # that left no record (boxes unknown).
+        # that left no record (boxes unknown). Tentative appends' boxes are held apart
+        # until they are committed (or discarded with their points).
+        self._held_boxes: list[np.ndarray] = []
         self._boxes: list[np.ndarray] | None = None
         if (self.folder / _BOXES).exists():
             self._boxes = [np.load(self.folder / _BOXES)]
@@ -584,9 +586,10 @@ class StoreWriter:
         if self._boxes is not None:
             lo = np.minimum.reduceat(xyz[:, :2], firsts, axis=0)
             hi = np.maximum.reduceat(xyz[:, :2], firsts, axis=0)
-            self._boxes.append(np.column_stack([table[:, :2].astype(np.float64), lo, hi]))
-            if len(self._boxes) > 64:
-                self._boxes = [_merged_boxes(self._boxes)]
+            boxes = self._held_boxes if tentative else self._boxes
+            boxes.append(np.column_stack([table[:, :2].astype(np.float64), lo, hi]))
+            if len(boxes) > 64:
+                boxes[:] = [_merged_boxes(boxes)]
         self._buffered += xyz.nbytes
         self.points += n
         if tentative:
@@ -623,6 +626,7 @@ class StoreWriter:
         """Drop every tentative point (buffered or written)."""
         self._buffered -= sum(b.xyz.nbytes for b in self._buffers[True])
         self._buffers[True].clear()
+        self._held_boxes = []
         self._tables[True] = [np.empty((0, 4), dtype=np.int64)]
         (self.folder / _TENTATIVE).unlink(missing_ok=True)
         (self.folder / _TENTATIVE_TABLE).unlink(missing_ok=True)
@@ -646,6 +650,9 @@ class StoreWriter:
         self._tables[True] = [np.empty((0, 4), dtype=np.int64)]
         (self.folder / _TENTATIVE_TABLE).unlink(missing_ok=True)
         self._tentative_points = 0
+        if self._boxes is not None:
+            self._boxes += self._held_boxes
+        self._held_boxes = []
 
     def close(self) -> None:
         """Write what is buffered and the bins' boxes; tentative points still pending are
