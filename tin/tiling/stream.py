@@ -1,9 +1,17 @@
 """The one streaming pass of a tiled run: decode, filter and spill every input point.
 
 :func:`stream_to_store` reads each input file chunk by chunk with the reader's filters
-(:func:`tin.io.las.iter_las_xyz`) and appends the points to a :class:`PointStore`,
-file ``k`` as part ``k``; it is the only time a point is decoded. Memory stays at about
-one chunk plus the store writer's buffers per worker, whatever the input size.
+(:func:`tin.io.las.iter_las_xyz`) and appends the points to a :class:`PointStore`; it is
+the only time a point is decoded. Memory stays at about one chunk plus the store
+writer's buffers per worker, whatever the input size.
+
+With several workers a large file is cut into ranges of points that start at LAZ chunks
+(:func:`tin.io.las.point_ranges`), so that the tasks are of about equal size whatever
+the files' sizes; each range streams into its own part. Parts are numbered file by file,
+each file's ranges in order, so the store reads back each bin's points in file order,
+then point order: the order of one part per file, and the tiles' bytes do not depend on
+the cut. The ranges' results are merged per file (counts, filters' statistics, the
+``classes="auto"`` choice of ground, warnings) before anything else sees them.
 
 Workers are processes of a ``forkserver`` (else ``spawn``) context, not ``fork``: the
 parent may run threads (the LAZ decoder's pool, numba, a Dask client) and forking a
@@ -15,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import os
 import shutil
 import signal
 import threading
@@ -22,7 +31,7 @@ import time
 import warnings
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_EXCEPTION, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,10 +39,12 @@ import numpy as np
 
 from tin.errors import ReadError
 from tin.io.las import (
+    DEFAULT_CHUNK,
     GROUND_CLASS,
     iter_las_xyz,
     open_las,
     point_filters,
+    point_ranges,
     vertical_from_geokeys,
     warn_units,
 )
@@ -44,7 +55,7 @@ from tin.tiling._hull import hull_corners
 from tin.tiling.store import PointStore
 from tin.units import Units, units_of
 
-__all__ = ["READER_OPTIONS", "StreamSummary", "stream_to_store"]
+__all__ = ["READER_OPTIONS", "StreamSummary", "StreamTask", "stream_to_store"]
 
 READER_OPTIONS = (
     "classes",
@@ -60,6 +71,8 @@ READER_OPTIONS = (
 _NO_GROUND = f"no ground (class {GROUND_CLASS}) points in the file"  # las.py's warning
 _NOT_GROUND = f"not ground (class {GROUND_CLASS})"  # las.py's ReadStats.removed reason
 _HULL_REDUCE = 1 << 16  # candidates kept before they are reduced to their own hull
+_TASKS_PER_WORKER = 4  # with several workers: tasks of about total / (workers * this)
+_MIN_RANGE = 1_000_000  # points: no file is cut into ranges smaller than this
 
 
 @dataclass
@@ -88,6 +101,8 @@ class StreamSummary:
     no_ground : list of paths
         With ``classes="auto"``, the files that hold points but no ground (class 2) while
         other files do: ground is used everywhere, so none of their points is kept.
+    tasks : list of StreamTask
+        What each task (a file, or a range of one) did and when, in part order.
     """
 
     points: int
@@ -102,6 +117,23 @@ class StreamSummary:
     bytes_spilled: int
     failed: list[tuple[Path, str]] = field(default_factory=list)
     no_ground: list[Path] = field(default_factory=list)
+    tasks: list[StreamTask] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class StreamTask:
+    """One task of the streaming pass: points ``start <= i < stop`` of input ``file``
+    (its index), spilled to store part ``part`` by process ``pid``, from ``began`` to
+    ``ended`` (wall clock, seconds since the epoch) using ``cpu`` CPU seconds of it."""
+
+    file: int
+    part: int
+    start: int
+    stop: int
+    pid: int = 0
+    began: float = 0.0
+    ended: float = 0.0
+    cpu: float = 0.0
 
 
 @dataclass
@@ -144,12 +176,17 @@ class _Extent:
 
 @dataclass
 class _FileResult:
+    """What streaming a file, or a range of one, gave. ``warnings`` are the reader's;
+    ``late`` those of the units check that follows it (the first range's only)."""
+
     extent: _Extent
     stats: ReadStats
     units: Units
     warnings: list[tuple[str, type[Warning]]]
     failure: str | None = None  # on_error="skip": why the file was left out
     ground: bool = False  # classes="auto": the file has ground points
+    late: list[tuple[str, type[Warning]]] = field(default_factory=list)
+    task: StreamTask | None = None
 
 
 def _check_options(reader_options: dict[str, Any]) -> None:
@@ -171,19 +208,25 @@ def _check_options(reader_options: dict[str, Any]) -> None:
 
 def _stream_file(
     info: SourceInfo,
-    part: int,
+    task: StreamTask,
     store: PointStore,
     reader_options: dict[str, Any],
     progress: ProgressCallback | None = None,
 ) -> _FileResult:
-    """Spill one file's kept points to part ``part``; warnings are returned, not shown."""
+    """Spill the task's points of one file to its part; warnings are returned, not
+    shown. The units check is the first range's (or the whole file's) only."""
+    began, cpu = time.time(), time.process_time()
+    whole = task.start == 0 and task.stop == info.point_count
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        stats = ReadStats(points_in_file=info.point_count)
+        stats = ReadStats(points_in_file=task.stop - task.start)
         kept, tentative = _Extent(), _Extent()
         pending = True
-        with store.writer(part, distinct=True) as writer:  # max_edge="auto" counts them
-            chunks = iter_las_xyz(info.path, stats=stats, progress=progress, **reader_options)
+        with store.writer(task.part, distinct=True) as writer:  # max_edge="auto" counts
+            points = None if whole else (task.start, task.stop)
+            chunks = iter_las_xyz(
+                info.path, stats=stats, progress=progress, points=points, **reader_options
+            )
             for xyz, is_tentative in chunks:
                 if is_tentative:
                     tentative.add(xyz)
@@ -194,20 +237,28 @@ def _stream_file(
                     tentative, pending = _Extent(), False
                 kept.add(xyz)
                 writer.append(xyz)
-            kept.merge(tentative)  # empty unless the file had no ground
+            kept.merge(tentative)  # empty unless the range had no ground
             writer.commit_tentative()
         kept.reduce()
-        with open_las(info.path) as reader:
-            vertical = vertical_from_geokeys(reader.header)
-        units = units_of(info.crs, vertical=vertical, z_factor=reader_options.get("z_factor", 1.0))
-        warn_units(units, info.path)
+        read = len(caught)
+        units = units_of(info.crs)
+        if task.start == 0:
+            with open_las(info.path) as reader:
+                vertical = vertical_from_geokeys(reader.header)
+            z_factor = reader_options.get("z_factor", 1.0)
+            units = units_of(info.crs, vertical=vertical, z_factor=z_factor)
+            warn_units(units, info.path)
     shown = [(str(w.message), w.category) for w in caught]
-    return _FileResult(kept, stats, units, shown, ground=not pending)
+    clock = replace(task, pid=os.getpid(), began=began, ended=time.time(),
+                    cpu=time.process_time() - cpu)  # fmt: skip
+    return _FileResult(
+        kept, stats, units, shown[:read], ground=not pending, late=shown[read:], task=clock
+    )
 
 
 def _stream_or_skip(
     info: SourceInfo,
-    part: int,
+    task: StreamTask,
     store: PointStore,
     reader_options: dict[str, Any],
     progress: ProgressCallback | None = None,
@@ -217,13 +268,84 @@ def _stream_or_skip(
     :class:`ReadError`: corrupt, truncated) is left out: its part is removed and the
     result says why."""
     try:
-        return _stream_file(info, part, store, reader_options, progress)
+        return _stream_file(info, task, store, reader_options, progress)
     except ReadError as exc:
         if not skip:
             raise
-        shutil.rmtree(store.part_dir(part), ignore_errors=True)
+        shutil.rmtree(store.part_dir(task.part), ignore_errors=True)
         return _FileResult(_Extent(), ReadStats(points_in_file=info.point_count),
-                           units_of(info.crs), [], str(exc))  # fmt: skip
+                           units_of(info.crs), [], str(exc), task=task)  # fmt: skip
+
+
+def _plan(
+    infos: Sequence[SourceInfo], workers: int, chunk_size: int, range_points: int | None
+) -> list[list[StreamTask]]:
+    """Per file, its tasks (parts numbered file by file, ranges in order): one task a
+    file with one worker; with several, a file of more than ``range_points`` points
+    (default: about total / (workers * 4), at least a million) is cut into ranges of
+    about that many points, so that the workers' shares end close together."""
+    total = sum(info.point_count for info in infos)
+    if range_points is None:
+        range_points = max(_MIN_RANGE, -(-total // (workers * _TASKS_PER_WORKER)))
+    if range_points < 1:
+        raise ValueError(f"range_points must be >= 1, got {range_points}")
+    plan, part = [], 0
+    for k, info in enumerate(infos):
+        ranges = [(0, info.point_count)]
+        if workers > 1 and info.point_count > range_points:
+            wanted = -(-info.point_count // range_points)
+            with contextlib.suppress(ReadError):  # a bad file fails in its task, as one
+                ranges = point_ranges(info.path, wanted, align=chunk_size)
+        plan.append([StreamTask(k, part + j, a, b) for j, (a, b) in enumerate(ranges)])
+        part += len(ranges)
+    return plan
+
+
+def _merge_ranges(info: SourceInfo, results: list[_FileResult], store: PointStore) -> _FileResult:
+    """One file's result from its ranges' (in order): as if the file were one range.
+
+    A range that failed fails the file (every part of it is removed). With
+    ``classes="auto"``, ground in any range means ground for the whole file: the
+    ranges that had none are dropped (their parts removed, their points counted as not
+    ground, their "no ground" warnings and notes dropped)."""
+    if len(results) == 1:
+        return results[0]
+    failed = [r for r in results if r.failure is not None]
+    if failed:
+        for r in results:
+            assert r.task is not None
+            shutil.rmtree(store.part_dir(r.task.part), ignore_errors=True)
+        return _FileResult(_Extent(), ReadStats(points_in_file=info.point_count),
+                           units_of(info.crs), [], failed[0].failure)  # fmt: skip
+    ground = any(r.ground for r in results)
+    extent, removed = _Extent(), dict[str, int]()
+    notes: list[str] = []
+    shown: list[tuple[str, type[Warning]]] = []
+    for r in results:
+        dropped = ground and not r.ground
+        for reason, count in r.stats.removed.items():
+            removed[reason] = removed.get(reason, 0) + count
+        if dropped:
+            assert r.task is not None
+            shutil.rmtree(store.part_dir(r.task.part), ignore_errors=True)
+            if r.extent.points:
+                removed[_NOT_GROUND] = removed.get(_NOT_GROUND, 0) + r.extent.points
+        else:
+            extent.merge(r.extent)
+            notes += [n for n in r.stats.notes if n not in notes]
+        shown += [w for w in r.warnings if w not in shown and not (dropped and _NO_GROUND in w[0])]
+    if ground:
+        shown = [w for w in shown if _NO_GROUND not in w[0]]
+    extent.reduce()
+    held = [r.stats.ground_class for r in results]
+    stats = ReadStats(
+        points_in_file=sum(r.stats.points_in_file for r in results),
+        removed=removed,
+        notes=notes,
+        ground_class=True if True in held else (False if False in held else None),
+    )
+    first = results[0]
+    return _FileResult(extent, stats, first.units, shown, ground=ground, late=first.late)
 
 
 def stream_to_store(
@@ -234,17 +356,22 @@ def stream_to_store(
     workers: int = 1,
     progress: ProgressCallback | None = None,
     on_error: str = "fail",
+    range_points: int | None = None,
 ) -> StreamSummary:
     """Decode, filter and spill every file of ``infos`` to ``store``, then finalize it.
 
-    File ``k`` becomes part ``k``, so the store reads back in file order. With
-    ``workers > 1`` files are decoded in parallel, one file per worker process at a
-    time (largest first); results are merged in file order, so the summary does not
-    depend on ``workers``. ``reader_options`` are :func:`tin.io.las.iter_las_xyz`'s
+    Each file becomes one part, or with ``workers > 1`` and more than ``range_points``
+    points (default: about total / (workers * 4), at least 10^6) several: it is cut
+    into ranges of about that many points at LAZ chunk starts
+    (:func:`tin.io.las.point_ranges`), each decoded by its own task into its own part.
+    Parts are numbered file by file, ranges in order, so the store reads back in file
+    order. Tasks run on the worker processes largest first; results are merged per
+    file and in file order, so neither the summary nor the store's contents depend on
+    ``workers`` or the cut. ``reader_options`` are :func:`tin.io.las.iter_las_xyz`'s
     (``READER_OPTIONS``). Warnings from the files are re-issued here, in file order.
 
     ``progress(done, total)`` counts points read, of the headers' total: per chunk with
-    one worker, per finished file with several.
+    one worker, per finished task with several.
 
     On any exception (a :class:`ReadError` from a file, Ctrl-C) the store is removed
     before the exception propagates: no half-written store is left. With
@@ -258,27 +385,36 @@ def stream_to_store(
         raise FileExistsError(f"{store.root}: the store folder is not empty")
     started = time.perf_counter()
     crs = common_crs(infos)
+    plan = _plan(infos, workers, reader_options.get("chunk_size", DEFAULT_CHUNK), range_points)
+    tasks = [task for file in plan for task in file]
+    skip = on_error == "skip"
     try:
-        if workers == 1 or len(infos) <= 1:
-            results = _run_here(infos, store, reader_options, progress, on_error == "skip")
+        if workers == 1 or len(tasks) <= 1:
+            done = _run_here(infos, tasks, store, reader_options, progress, skip)
         else:
-            results = _run_pool(infos, store, reader_options, workers, progress, on_error == "skip")
-        no_ground = _ground_everywhere(infos, results, store, reader_options)
+            done = _run_pool(infos, tasks, store, reader_options, workers, progress, skip)
+        results = [
+            _merge_ranges(info, [done[t.part] for t in file], store)
+            for info, file in zip(infos, plan, strict=True)
+        ]
+        no_ground = _ground_everywhere(infos, results, plan, store, reader_options)
         store.finalize()
     except BaseException:
         store.cleanup()
         raise
     for result in results:
-        for message, category in result.warnings:
+        for message, category in result.warnings + result.late:
             warnings.warn(message, category, stacklevel=2)
     summary = _summary(infos, results, crs, store, time.perf_counter() - started)
     summary.no_ground = no_ground
+    summary.tasks = [r.task or t for t, r in zip(tasks, done, strict=True)]
     return summary
 
 
 def _ground_everywhere(
     infos: Sequence[SourceInfo],
     results: list[_FileResult],
+    plan: list[list[StreamTask]],
     store: PointStore,
     reader_options: dict[str, Any],
 ) -> list[Path]:
@@ -289,10 +425,11 @@ def _ground_everywhere(
     if reader_options.get("classes", "auto") != "auto" or not any(r.ground for r in results):
         return []
     left_out = []
-    for part, (info, result) in enumerate(zip(infos, results, strict=True)):
+    for info, result, tasks in zip(infos, results, plan, strict=True):
         if result.ground or result.failure is not None:
             continue
-        shutil.rmtree(store.part_dir(part), ignore_errors=True)
+        for task in tasks:
+            shutil.rmtree(store.part_dir(task.part), ignore_errors=True)
         kept = result.extent.points
         result.extent = _Extent()
         result.warnings = [w for w in result.warnings if _NO_GROUND not in w[0]]
@@ -310,64 +447,69 @@ def _ground_everywhere(
 
 def _run_here(
     infos: Sequence[SourceInfo],
+    tasks: Sequence[StreamTask],
     store: PointStore,
     reader_options: dict[str, Any],
     progress: ProgressCallback | None,
     skip: bool = False,
 ) -> list[_FileResult]:
+    """The tasks in turn, in this process; the results in part order."""
     total = sum(info.point_count for info in infos)
     results = []
     before = 0
-    for part, info in enumerate(infos):
+    for task in tasks:
         report = None
         if progress is not None:
 
             def report(done: int, _: int, before: int = before) -> None:
                 progress(before + done, total)
 
-        results.append(_stream_or_skip(info, part, store, reader_options, report, skip))
-        before += info.point_count
+        info = infos[task.file]
+        results.append(_stream_or_skip(info, task, store, reader_options, report, skip))
+        before += task.stop - task.start
     return results
 
 
 def _run_pool(
     infos: Sequence[SourceInfo],
+    tasks: Sequence[StreamTask],
     store: PointStore,
     reader_options: dict[str, Any],
     workers: int,
     progress: ProgressCallback | None,
     skip: bool = False,
 ) -> list[_FileResult]:
+    """The tasks on ``workers`` processes, largest first; the results in part order."""
     context = _context()
     total = sum(info.point_count for info in infos)
     done = 0
     if progress:
         progress(0, total)
     results: dict[int, _FileResult] = {}
-    biggest_first = sorted(range(len(infos)), key=lambda k: -infos[k].point_count)
+    biggest_first = sorted(tasks, key=lambda t: (t.start - t.stop, t.part))
     pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(infos)), mp_context=context, initializer=_one_thread_each
+        max_workers=min(workers, len(tasks)), mp_context=context, initializer=_one_thread_each
     )
     try:
         with _sigint_held():  # each worker is in pool._processes before a Ctrl-C counts
-            futures: dict[Future[_FileResult], int] = {
-                pool.submit(_stream_or_skip, infos[k], k, store, reader_options, None, skip): k
-                for k in biggest_first
+            futures: dict[Future[_FileResult], StreamTask] = {
+                pool.submit(_stream_or_skip, infos[t.file], t, store, reader_options, None, skip): t
+                for t in biggest_first
             }
         waiting = set(futures)
         while waiting:
             finished, waiting = wait(waiting, return_when=FIRST_EXCEPTION)
             for future in finished:
-                part = futures[future]
-                results[part] = future.result()  # raises the worker's exception
-                done += infos[part].point_count
+                task = futures[future]
+                results[task.part] = future.result()  # raises the worker's exception
+                done += task.stop - task.start
                 if progress:
                     progress(done, total)
     except BaseException:
         _stop(pool)
         raise
     pool.shutdown(wait=True)
-    return [results[k] for k in range(len(infos))]
+    return [results[t.part] for t in tasks]
 
 
 @contextlib.contextmanager
