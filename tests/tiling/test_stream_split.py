@@ -177,7 +177,7 @@ def test_a_split_run_writes_the_dem_of_an_unsplit_one(tmp_path, files, monkeypat
     assert cuts == []
     monkeypatch.setattr(stream, "_MIN_RANGE", 20_000)  # cut these small files too
     split, split_done = dem(files, tmp_path, "split", workers=2)
-    assert [len(c) for c in cuts] == [3, 3, 2]
+    assert [len(c) for c in cuts] == [3, 3, 3]
     assert split.tobytes() == whole.tobytes()
     assert np.isfinite(whole).mean() > 0.5
     assert (split_done.points, split_done.no_ground) == (done.points, done.no_ground)

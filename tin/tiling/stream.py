@@ -71,7 +71,7 @@ READER_OPTIONS = (
 _NO_GROUND = f"no ground (class {GROUND_CLASS}) points in the file"  # las.py's warning
 _NOT_GROUND = f"not ground (class {GROUND_CLASS})"  # las.py's ReadStats.removed reason
 _HULL_REDUCE = 1 << 16  # candidates kept before they are reduced to their own hull
-_TASKS_PER_WORKER = 4  # with several workers: tasks of about total / (workers * this)
+_TASKS_PER_WORKER = 16  # with several workers: tasks of about total / (workers * this)
 _MIN_RANGE = 1_000_000  # points: no file is cut into ranges smaller than this
 
 
@@ -282,7 +282,7 @@ def _plan(
 ) -> list[list[StreamTask]]:
     """Per file, its tasks (parts numbered file by file, ranges in order): one task a
     file with one worker; with several, a file of more than ``range_points`` points
-    (default: about total / (workers * 4), at least a million) is cut into ranges of
+    (default: about total / (workers * 16), at least a million) is cut into ranges of
     about that many points, so that the workers' shares end close together."""
     total = sum(info.point_count for info in infos)
     if range_points is None:
@@ -361,7 +361,7 @@ def stream_to_store(
     """Decode, filter and spill every file of ``infos`` to ``store``, then finalize it.
 
     Each file becomes one part, or with ``workers > 1`` and more than ``range_points``
-    points (default: about total / (workers * 4), at least 10^6) several: it is cut
+    points (default: about total / (workers * 16), at least 10^6) several: it is cut
     into ranges of about that many points at LAZ chunk starts
     (:func:`tin.io.las.point_ranges`), each decoded by its own task into its own part.
     Parts are numbered file by file, ranges in order, so the store reads back in file
