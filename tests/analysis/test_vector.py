@@ -292,3 +292,26 @@ def test_shapefile_parts_replace_together_and_fail_together(surface, tmp_path, m
     with pytest.raises(KeyboardInterrupt):
         vector.write_tin_contours(surface, path, interval=5.0, overwrite=True)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+# ------------------------------------------------------- a CRS without an authority code
+@pytest.mark.parametrize("command", ["contours", "voronoi"])
+def test_geojson_keeps_a_crs_without_epsg_code(sample_laz, tmp_path, monkeypatch, command):
+    """The Autzen LAS holds its own WKT (no EPSG code): GDAL's GeoJSON driver wrote no
+    ``crs`` member for it, so GDAL, QGIS and ``tin --breaklines`` read the feet as WGS 84
+    degrees. The member now holds the WKT; GDAL reads back the LAS file's CRS."""
+    pyogrio = pytest.importorskip("pyogrio")
+    import laspy
+    import pyproj
+
+    monkeypatch.chdir(tmp_path)
+    extra = ["--interval", "5"] if command == "contours" else []
+    assert main([command, str(sample_laz), "out.geojson", *extra, "-q"]) == 0
+    las_crs = laspy.read(sample_laz).header.parse_crs()
+    assert las_crs.to_authority() is None  # what makes the case
+    info = pyogrio.read_info(tmp_path / "out.geojson")
+    assert info["features"] > 20
+    written = pyproj.CRS(info["crs"])
+    assert not written.is_geographic
+    assert written.equals(las_crs, ignore_axis_order=True)
+    assert json.loads((tmp_path / "out.geojson").read_text())["name"] == "out"

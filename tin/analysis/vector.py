@@ -13,7 +13,8 @@ in one call, so a million Voronoi cells cost one pass of GDAL, not a million Pyt
 feature dicts as with fiona; and it needs no shapely - the WKB is encoded here. pyogrio is
 the optional ``vector`` extra (``pip install tin[vector]``). GeoJSON needs nothing: without
 pyogrio it is written by :func:`write_geojson` (the CRS as the legacy ``crs`` member, which
-GDAL and QGIS read; RFC 7946 readers assume WGS 84).
+GDAL and QGIS read; RFC 7946 readers assume WGS 84), and so it is, pyogrio or not, when the
+CRS has no authority code: GDAL's driver would drop it.
 
 Layers
 ------
@@ -157,6 +158,8 @@ def _write_layer(
 ) -> Path:
     driver = vector_driver(path)
     layer = layer_name(path, driver) if layer is None else layer
+    if driver == "GeoJSON" and _needs_wkt_member(crs):
+        return write_geojson(path, kind, parts, fields, crs, overwrite=overwrite, layer=layer)
     try:
         from pyogrio.raw import write
     except ImportError:
@@ -175,6 +178,14 @@ def _write_layer(
         write(str(tmp), geometry, values, names, driver=driver, geometry_type=kind, crs=wkt,
               layer=layer, **_creation_options(driver))  # fmt: skip
     return output_target(path, overwrite=True)
+
+
+def _needs_wkt_member(crs: Any) -> bool:
+    """Whether a CRS has no authority code (a LAS file's own WKT, as the Autzen sample's):
+    GDAL's GeoJSON driver then writes no ``crs`` member at all, and every reader takes the
+    projected coordinates for WGS 84 degrees, so :func:`write_geojson` writes its WKT."""
+    resolved = as_crs(crs)
+    return resolved is not None and resolved.to_authority() is None
 
 
 def _creation_options(driver: str) -> dict[str, str]:
