@@ -136,9 +136,16 @@ def no_points_read(monkeypatch):
         (["--tile-size", "2.5"],
          "--tile-size: 2.5 is not a whole number of cells of resolution 1 (2.5 cells); use 2 or 3"),
         (["--method", "idw", "--idw-power", "-2"], "--idw-power: must be at least 0, got -2"),
+        # were rc 1 once every point was read and triangulated
+        (["--band", "hillshade", "--altitude", "100"], "--altitude: must be at most 90, got 100"),
+        (["--dtype", "int16", "--nodata", "40000"],
+         "--nodata: 40000 is beyond the range of int16 (-32768 to 32767)"),
+        (["--dtype", "uint8", "--nodata", "-1"],
+         "--nodata: -1 is beyond the range of uint8 (0 to 255)"),
     ],
     ids=["scheduler-with-local", "scheduler-not-an-address", "tile-below-a-cell",
-         "tile-not-whole-cells", "negative-idw-power"],
+         "tile-not-whole-cells", "negative-idw-power", "altitude-above-90",
+         "nodata-beyond-int16", "nodata-below-uint8"],
 )  # fmt: skip
 @pytest.mark.parametrize("dry_run", [False, True], ids=["run", "dry-run"])
 def test_bad_setting_is_rc_2_before_reading(project, capsys, monkeypatch, extra, message, dry_run):

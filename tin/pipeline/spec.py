@@ -112,7 +112,10 @@ def integer(minimum: int | None = None) -> Checker:
 
 
 def number(
-    positive: bool = False, allow_nan: bool = False, minimum: float | None = None
+    positive: bool = False,
+    allow_nan: bool = False,
+    minimum: float | None = None,
+    maximum: float | None = None,
 ) -> Checker:
     def check(value: Any) -> tuple[Any, str | None]:
         if allow_nan and isinstance(value, str) and value.strip().lower() == "nan":
@@ -128,12 +131,16 @@ def number(
             return value, f"must be greater than 0, got {value:g}"
         if minimum is not None and value < minimum:
             return value, f"must be at least {minimum:g}, got {value:g}"
+        if maximum is not None and value > maximum:
+            return value, f"must be at most {maximum:g}, got {value:g}"
         return value, None
 
     check.__doc__ = (
         "number"
         + (" > 0" if positive else "")
-        + (f" >= {minimum:g}" if minimum is not None else "")
+        + (f" >= {minimum:g}" if minimum is not None and maximum is None else "")
+        + (f" <= {maximum:g}" if maximum is not None and minimum is None else "")
+        + (f" in [{minimum:g}, {maximum:g}]" if None not in (minimum, maximum) else "")
         + (" or nan" if allow_nan else "")
     )
     return check
@@ -790,7 +797,11 @@ STAGES: dict[str, StageSpec] = {
                     HILLSHADE_AZIMUTH,
                     "hillshade sun azimuth (degrees clockwise from north)",
                 ),
-                altitude=Option(number(), HILLSHADE_ALTITUDE, "hillshade sun altitude (degrees)"),
+                altitude=Option(
+                    number(minimum=0.0, maximum=90.0),
+                    HILLSHADE_ALTITUDE,
+                    "hillshade sun altitude (degrees above the horizon)",
+                ),
                 cog=Option(
                     boolean,
                     True,

@@ -376,6 +376,12 @@ def _check_combinations(
                 )
             elif not nodata.is_integer():
                 out.add(label, "nodata", f"{nodata:g} is not an integer, which {dtype} needs")
+            elif (span := _integer_range(dtype)) and not span[0] <= nodata <= span[1]:
+                out.add(
+                    label,
+                    "nodata",
+                    f"{nodata:g} is beyond the range of {dtype} ({span[0]} to {span[1]})",
+                )
         bounds, res = options.get("bounds"), options.get("resolution")
         if isinstance(bounds, tuple) and isinstance(res, float):
             for what, span in (("width", bounds[2] - bounds[0]), ("height", bounds[3] - bounds[1])):
@@ -393,6 +399,18 @@ _SIMPLIFY_LIMITS = ("max_error", "max_triangles", "max_vertices")
 
 
 # ---------------------------------------------------------------------------- pipeline
+def _integer_range(dtype: str) -> tuple[int, int] | None:
+    """The smallest and largest value of an integer sample type (``"uint8"``...), else
+    ``None``: a nodata outside it could not be written once the raster is computed."""
+    import numpy as np
+
+    try:
+        info = np.iinfo(dtype)
+    except (TypeError, ValueError):
+        return None
+    return int(info.min), int(info.max)
+
+
 def _check_names(stages: list[Stage], out: _Collector) -> None:
     seen: dict[str, Stage] = {}
     for stage in stages:
