@@ -164,6 +164,9 @@ def test_read_dispatches_by_suffix(tmp_path):
     np.testing.assert_array_equal(io.read(path).xyz, ROWS)
     with pytest.raises(io.ReadError, match=r"unknown file type '.dat'"):
         io.read(tmp_path / "p.dat")
+    (tmp_path / "tiles").mkdir()  # was "unknown file type ''"
+    with pytest.raises(io.ReadError, match=r"tiles: is a folder, not a file; tin.read reads"):
+        io.read(tmp_path / "tiles")
 
 
 def test_every_reader_checks_the_input_file_the_same_way(tmp_path):

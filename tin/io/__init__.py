@@ -100,5 +100,11 @@ def read(path: str | os.PathLike[str], **options: Any) -> PointCloud:
         return read_text(path, **options)
     if kind == "raster":
         return read_raster_points(path, **options)
+    if os.path.isdir(path):  # its "suffix" says nothing: say what it is
+        raise ReadError(
+            path,
+            "is a folder, not a file; tin.read reads one file (a folder of LAS/LAZ tiles "
+            "is read by a read.las stage or tin dem FOLDER)",
+        )
     known = ", ".join(s for group in SUFFIXES.values() for s in group)
     raise ReadError(path, f"unknown file type {Path(path).suffix!r} (known: {known})")
