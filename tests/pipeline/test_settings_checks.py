@@ -173,6 +173,35 @@ def test_idw_options_with_another_method_are_a_warning(project, capsys):
     np.testing.assert_array_equal(dem, reference(files[:1], 1.0, max_edge="auto").astype("f4"))
 
 
+@pytest.mark.parametrize(
+    ("extra", "flag", "bands", "band"),
+    [
+        (["--units", "percent"], "--units", 'band "slope"', "elevation"),
+        (["--band", "aspect", "--units", "percent"], "--units", 'band "slope"', "aspect"),
+        (["--band", "slope", "--azimuth", "90"], "--azimuth", 'band "hillshade"', "slope"),
+        (["--altitude", "30"], "--altitude", 'band "hillshade"', "elevation"),
+        (["--slope-method", "horn"], "--slope-method",
+         'bands "slope", "aspect" and "hillshade"', "elevation"),
+    ],
+    ids=["units-elevation", "units-aspect", "azimuth-slope", "altitude-elevation",
+         "slope-method-elevation"],
+)  # fmt: skip
+def test_band_options_for_another_band_are_a_warning(project, capsys, extra, flag, bands, band):
+    """``tin dem --band aspect --units percent`` wrote degrees without a word: an option
+    that the band does not read is a warning naming the flag, and the raster is the one
+    written without it."""
+    folder, files = project
+    code, out, err = cli(capsys, "dem", files[0], "x.tif", "-r", "1", *extra, "-q")
+    assert code == 0, err
+    want = f'warning: tin dem: {flag}: applies to {bands} only; ignored with band "{band}"'
+    assert [line for line in err.splitlines() if line.startswith("warning:")] == [want]
+    at = extra.index(flag)
+    without = extra[:at] + extra[at + 2 :]
+    assert cli(capsys, "dem", files[0], "y.tif", "-r", "1", *without, "-q")[0] == 0
+    with rasterio.open(folder / "x.tif") as a, rasterio.open(folder / "y.tif") as b:
+        np.testing.assert_array_equal(a.read(1), b.read(1))
+
+
 def test_tiled_settings_in_a_run_that_is_not_tiled_are_warned(project, capsys):
     folder, files = project
     (folder / "p.toml").write_text(

@@ -364,6 +364,16 @@ def _check_combinations(
                 out.warn(
                     label, key, f'applies to method "idw" only; ignored with method "{method}"'
                 )
+        band = options.get("band")
+        for key in sorted(given & set(_BAND_OPTIONS)):
+            if isinstance(band, str) and band not in _BAND_OPTIONS[key]:
+                names = [f'"{b}"' for b in _BAND_OPTIONS[key]]
+                bands = (
+                    f"band {names[0]}"
+                    if len(names) == 1
+                    else (f"bands {', '.join(names[:-1])} and {names[-1]}")
+                )
+                out.warn(label, key, f'applies to {bands} only; ignored with band "{band}"')
         dtype = options.get("dtype", "float32")
         nodata = options.get("nodata")
         if isinstance(dtype, str) and not dtype.startswith("float") and isinstance(nodata, float):
@@ -399,6 +409,15 @@ _SIMPLIFY_LIMITS = ("max_error", "max_triangles", "max_vertices")
 
 
 # ---------------------------------------------------------------------------- pipeline
+# write.raster options that only some bands read: set for another band, they do nothing
+_BAND_OPTIONS = {
+    "units": ("slope",),
+    "azimuth": ("hillshade",),
+    "altitude": ("hillshade",),
+    "slope_method": ("slope", "aspect", "hillshade"),
+}
+
+
 def _integer_range(dtype: str) -> tuple[int, int] | None:
     """The smallest and largest value of an integer sample type (``"uint8"``...), else
     ``None``: a nodata outside it could not be written once the raster is computed."""
