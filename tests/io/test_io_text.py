@@ -181,3 +181,27 @@ def test_every_reader_checks_the_input_file_the_same_way(tmp_path):
         io.las_info(tmp_path / "empty.laz")
     with pytest.raises(io.ReadError, match=r"nowhere/x.las: no such file$"):
         io.read_las(tmp_path / "nowhere" / "x.las")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        # x and y without z: was "cannot detect the layout ... (>= 3) of numeric fields"
+        ("x,y\n1,2\n3,4\n5,6\n", "the lines hold 2 numeric fields (comma-delimited), not 3"),
+        ("1 2\n3 4\n5 6\n", "the lines hold 2 numeric fields (whitespace-delimited), not 3"),
+        # the command line has no option for these: say where they are set
+        ("X_coord,Y_coord,H\n1,2,3\n4,5,6\n",
+         "set columns = {x = ..., y = ..., z = ...} in a read.text stage of a pipeline file"),
+        ("one two\nthree four five\n",
+         "set delimiter (and header) in a read.text stage of a pipeline file (tin run)"),
+    ],
+    ids=["csv-without-z", "xyz-without-z", "unknown-names", "no-layout"],
+)  # fmt: skip
+def test_tin_dem_on_a_text_file_it_cannot_map_says_what_to_do(tmp_path, capsys, text, message):
+    from tin.cli import main
+
+    (tmp_path / "points.csv").write_text(text)
+    assert main(["dem", str(tmp_path / "points.csv"), str(tmp_path / "dem.tif"), "-r", "1"]) == 1
+    errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and message in errors[0] and "points.csv" in errors[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["points.csv"]

@@ -43,6 +43,9 @@ _NAMES = {
     "z": ("z", "elevation", "elev", "height", "h", "alt", "altitude"),
 }
 _SAMPLE_LINES = 50
+# where a layout that cannot be detected is given (the tin dem/mesh/... flags have none)
+_WHERE = "in a read.text stage of a pipeline file (tin run) or in read_text()"
+_DELIMITER_NAMES = {None: "whitespace", "\t": "tab", ",": "comma", ";": "semicolon", "|": "pipe"}
 _BATCH_LINES = 200_000
 
 
@@ -57,9 +60,7 @@ class TextFormat:
 
     @property
     def delimiter_name(self) -> str:
-        return {None: "whitespace", "\t": "tab", ",": "comma", ";": "semicolon", "|": "pipe"}.get(
-            self.delimiter, repr(self.delimiter)
-        )
+        return _DELIMITER_NAMES.get(self.delimiter, repr(self.delimiter))
 
 
 def _split(line: str, delimiter: str | None) -> list[str]:
@@ -119,11 +120,14 @@ def detect_format(
         raise ReadError(path, "no data rows")
     candidates = DELIMITERS if delimiter == "auto" else (delimiter,)
     chosen, best_good = None, 0
+    two_fields = ""  # the name of a delimiter giving rows of 2 numbers (x, y without z)
     for cand in candidates:
         rows = [_split(line, cand) for line in sample]
         counts = Counter(len(r) for r in rows)
         n_fields = counts.most_common(1)[0][0]
         if n_fields < 3:
+            if n_fields == 2 and not two_fields and _mostly_numbers(rows, header):
+                two_fields = _DELIMITER_NAMES[cand]
             continue
         has_header = _header_flag(rows[0], header)
         body = rows[1:] if has_header else rows
@@ -135,12 +139,18 @@ def detect_format(
         elif not body and has_header and chosen is None:
             raise ReadError(path, "no data rows (only a header line)")
     if chosen is None:
+        if two_fields:
+            raise ReadError(
+                path,
+                f"the lines hold 2 numeric fields ({two_fields}-delimited), not 3: "
+                "x, y and a z column are needed",
+            )
         if delimiter == "auto":
             raise ReadError(
                 path,
                 "cannot detect the layout: no delimiter (comma, tab, semicolon, "
                 "pipe, whitespace) splits most of the first lines into the same number "
-                "(>= 3) of numeric fields; set delimiter (and header) explicitly",
+                f"(>= 3) of numeric fields; set delimiter (and header) {_WHERE}",
             )
         raise ReadError(
             path,
@@ -153,6 +163,12 @@ def detect_format(
         raise ReadError(path, f"the header has {len(names)} names but rows have {n_fields} fields")
     cols = _map_columns(names, n_fields, columns, path)
     return TextFormat(delimiter=cand, header=names, n_fields=n_fields, columns=cols)
+
+
+def _mostly_numbers(rows: list[list[str]], header: bool | str) -> bool:
+    """Whether most rows after a header line (if any) are all numbers."""
+    body = rows[1:] if _header_flag(rows[0], header) else rows
+    return 2 * sum(1 for r in body if all(_is_number(f) for f in r)) > len(body) > 0
 
 
 def _header_flag(first: list[str], header: bool | str) -> bool:
@@ -195,7 +211,7 @@ def _map_columns(
                 raise ReadError(
                     path,
                     f"no {axis} column among the header names "
-                    f"({', '.join(names)}); set columns = {{x = ..., y = ..., z = ...}}",
+                    f"({', '.join(names)}); set columns = {{x = ..., y = ..., z = ...}} " + _WHERE,
                 )
             index = found[0]
         else:
