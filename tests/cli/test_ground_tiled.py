@@ -135,6 +135,26 @@ def test_a_damaged_input_writes_nothing(scene_folder, tmp_path):
     assert list(out.iterdir()) == []  # no output, no temporary, no work folder
 
 
+def test_a_failed_run_leaves_no_output_folder_it_made(scene_folder, tmp_path):
+    """OUTPUT is made when missing; a run that fails (a damaged input, a setting found
+    bad once the files are surveyed) left it behind empty, unlike tin dem."""
+    folder, labels = scene_folder
+    bad = tmp_path / "in"
+    bad.mkdir()
+    for name in labels:
+        (bad / name).write_bytes((folder / name).read_bytes())
+    data = (bad / "strip_1.laz").read_bytes()
+    (bad / "strip_1.laz").write_bytes(data[: len(data) // 2])
+    done = run(bad, tmp_path / "made" / "out", "--workers", "1")
+    assert done.returncode in (1, 2) and "strip_1.laz" in done.stderr, done.stderr
+    done = run(folder, tmp_path / "made" / "out", "--tile-size", "0")
+    assert done.returncode == 2 and "tile_size must be a positive length" in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in"]
+    (tmp_path / "kept").mkdir()  # a folder that was there stays
+    done = run(folder, tmp_path / "kept" / "new", "--tile-size", "0")
+    assert done.returncode == 2 and list((tmp_path / "kept").iterdir()) == []
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

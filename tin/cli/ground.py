@@ -15,6 +15,7 @@ input is refused unless ``--overwrite``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 import warnings
 from pathlib import Path
@@ -245,9 +246,6 @@ def _tiled_targets(args: argparse.Namespace) -> tuple[list[Path], list[Path]]:
 
 
 def _cmd_tiled(args: argparse.Namespace, params: dict[str, Any]) -> int:
-    from tin.progress import Progress
-    from tin.tiling.ground import GroundTiled, classify_tiled
-
     inputs, outputs = _tiled_targets(args)
     if args.workers is not None and args.workers < 1:
         raise Failure(EXIT_CONFIG, f"--workers must be 1 or more, got {args.workers}")
@@ -255,8 +253,37 @@ def _cmd_tiled(args: argparse.Namespace, params: dict[str, Any]) -> int:
         raise Failure(EXIT_CONFIG, "--scheduler needs --executor dask")
     if args.work_dir is not None and not Path(args.work_dir).is_dir():
         raise Failure(EXIT_CONFIG, f"--work-dir {args.work_dir}: no such folder")
-    for parent in {dst.parent for dst in outputs}:  # as tin dem makes its output's folder
-        parent.mkdir(parents=True, exist_ok=True)
+    made = _missing_folders({dst.parent for dst in outputs})
+    for folder in made:  # as tin dem makes its output's folder (the default work folder)
+        folder.mkdir(exist_ok=True)
+    try:
+        return _run_tiled(args, params, inputs, outputs)
+    except BaseException:  # nothing written: no empty output folder left behind either
+        for folder in reversed(made):
+            with contextlib.suppress(OSError):  # not empty: something else is in it
+                folder.rmdir()
+        raise
+
+
+def _missing_folders(parents: set[Path]) -> list[Path]:
+    """The folders that do not exist yet on the way to each of ``parents``, outermost
+    first: what ``mkdir(parents=True)`` would make."""
+    missing: list[Path] = []
+    for parent in sorted(parents):
+        chain = []
+        while not parent.exists() and parent not in missing and parent != parent.parent:
+            chain.append(parent)
+            parent = parent.parent
+        missing += reversed(chain)
+    return missing
+
+
+def _run_tiled(
+    args: argparse.Namespace, params: dict[str, Any], inputs: list[Path], outputs: list[Path]
+) -> int:
+    from tin.progress import Progress
+    from tin.tiling.ground import GroundTiled, classify_tiled
+
     run = GroundTiled(
         inputs=tuple(inputs),
         outputs=tuple(outputs),
