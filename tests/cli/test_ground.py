@@ -182,3 +182,30 @@ def test_an_empty_file_is_named(tmp_path, capsys):
         "no outputs were written",
     ]
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("xyz", "message"),
+    [
+        ([[0.0, 0.0, 1.0], [5.0, 0.0, 2.0]], "needs at least 3 points, got 2"),
+        ([[0.0, 0.0, 7.0], [5.0, 0.0, 7.0], [0.0, 5.0, 7.0], [5.0, 5.0, 7.0]], "one height"),
+    ],
+    ids=["two-points", "flat"],
+)
+def test_points_that_cannot_be_classified_name_the_file(tmp_path, capsys, xyz, message):
+    """Two points, or all at one height: the message did not say which file (only the
+    0-point file was named)."""
+    from tin.cli import main
+
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.scales = np.array([0.01, 0.01, 0.01])
+    las = laspy.LasData(header)
+    xyz = np.array(xyz)
+    las.x, las.y, las.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    src = tmp_path / "few.las"
+    las.write(src)
+    out = tmp_path / "out.las"
+    assert main(["ground", str(src), str(out), "-q"]) == 1
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and lines[0].startswith(f"error: {src}: ") and message in lines[0]
+    assert not out.exists()

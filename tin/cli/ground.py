@@ -173,7 +173,7 @@ def classify_file(src: Path, dst: Path, params: dict[str, Any], args: argparse.N
     import numpy as np
 
     from tin._files import atomic_output
-    from tin.errors import ReadError, TinWarning
+    from tin.errors import DegenerateInputError, ReadError, TinWarning
     from tin.ground import classify
     from tin.io import read_las
     from tin.progress import Progress
@@ -196,8 +196,11 @@ def classify_file(src: Path, dst: Path, params: dict[str, Any], args: argparse.N
         raise ReadError(src, f"{len(las.points)} points but {len(cloud)} read")
     classes = np.asarray(las.classification)
     kept = np.zeros(len(classes), bool) if args.reclassify else np.isin(classes, KEPT_CLASSES)
-    with Progress(enabled=None if not args.quiet else False) as progress:
-        result = classify(cloud, exclude=kept, progress=progress.callback("ground"), **params)
+    try:
+        with Progress(enabled=None if not args.quiet else False) as progress:
+            result = classify(cloud, exclude=kept, progress=progress.callback("ground"), **params)
+    except DegenerateInputError as exc:  # too few points, all at one height: name the file
+        raise ReadError(src, str(exc)) from None
     new = np.where(result.ground, GROUND, UNCLASSIFIED).astype(classes.dtype)
     new[kept] = classes[kept]
     las.classification = new
