@@ -1,8 +1,9 @@
 """Point filters: grid thinning, outlier removal and voxel downsampling.
 
-Each filter takes an ``(n, 3)`` array (or a :class:`~tin.io.PointCloud`, see
-:func:`apply`) and returns a :class:`FilterResult`: the rows kept, and so how many were
-removed. Filters that move points (voxel downsampling) also return the new coordinates.
+Each filter takes an ``(n, 3)`` array or a :class:`~tin.io.PointCloud` and returns a
+:class:`FilterResult`: the rows kept, and so how many were removed (:func:`apply` gives
+the cloud of those rows). Filters that move points (voxel downsampling) also return the
+new coordinates.
 
 Outlier removal and voxel downsampling use open3d, imported only when they run. The
 points are handed to open3d relative to their minimum corner, so large projected
@@ -63,9 +64,11 @@ class FilterResult:
         return f"{self.name}: removed {self.removed:,} of {self.n_in:,} points ({share:.1f}%)"
 
 
-def _points(xyz: ArrayLike) -> np.ndarray:
-    """``xyz`` as an ``(n, 3)`` float64 array of finite real numbers, or ``ValueError``."""
-    given = np.asarray(xyz)
+def _points(xyz: ArrayLike | PointCloud) -> np.ndarray:
+    """``xyz`` (or a point cloud's ``xyz``) as an ``(n, 3)`` float64 array of finite real
+    numbers, or ``ValueError``."""
+    cloud_xyz = getattr(xyz, "xyz", None)  # a PointCloud (tin.io sits above this module)
+    given = np.asarray(cloud_xyz if isinstance(cloud_xyz, np.ndarray) else xyz)
     if np.iscomplexobj(given):  # float64 would drop the imaginary part with a warning
         raise ValueError(f"points must be real numbers, got {given.dtype} values")
     arr = np.asarray(given, dtype=np.float64)
@@ -87,7 +90,7 @@ def _positive(name: str, value: float) -> float:
 
 # ---------------------------------------------------------------------------- thinning
 def thin_grid(
-    xyz: ArrayLike, cell_size: float, mode: str = "lowest", *, seed: int = 0
+    xyz: ArrayLike | PointCloud, cell_size: float, mode: str = "lowest", *, seed: int = 0
 ) -> FilterResult:
     """Keep one point per square XY cell of ``cell_size``: the lowest, highest or a random one.
 
@@ -166,7 +169,7 @@ def _interrupted(exc: BaseException) -> bool:
 
 
 def statistical_outliers(
-    xyz: ArrayLike, neighbors: int = 20, std_ratio: float = 2.0
+    xyz: ArrayLike | PointCloud, neighbors: int = 20, std_ratio: float = 2.0
 ) -> FilterResult:
     """Remove points whose mean distance to their ``neighbors`` nearest points is more than
     ``std_ratio`` standard deviations above the average (open3d ``remove_statistical_outlier``)."""
@@ -183,7 +186,9 @@ def statistical_outliers(
     return FilterResult(name, pts.shape[0], np.sort(np.asarray(index, dtype=np.int64)))
 
 
-def radius_outliers(xyz: ArrayLike, radius: float, min_points: int = 2) -> FilterResult:
+def radius_outliers(
+    xyz: ArrayLike | PointCloud, radius: float, min_points: int = 2
+) -> FilterResult:
     """Remove points with fewer than ``min_points`` other points within ``radius`` (3D)
     (open3d ``remove_radius_outlier``)."""
     pts = _points(xyz)
@@ -200,7 +205,7 @@ def radius_outliers(xyz: ArrayLike, radius: float, min_points: int = 2) -> Filte
     return FilterResult(name, pts.shape[0], np.sort(np.asarray(index, dtype=np.int64)))
 
 
-def voxel_downsample(xyz: ArrayLike, voxel_size: float) -> FilterResult:
+def voxel_downsample(xyz: ArrayLike | PointCloud, voxel_size: float) -> FilterResult:
     """One point per cubic voxel of ``voxel_size``: the centroid of the voxel's points
     (open3d ``voxel_down_sample``). ``index`` gives, per voxel, its first input row, whose
     attributes the new point carries."""

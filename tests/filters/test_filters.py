@@ -89,6 +89,24 @@ def test_apply_keeps_las_attributes_and_moves_points(sample_laz):
     np.testing.assert_array_equal(out.xyz, res.xyz)
 
 
+def test_filters_take_the_cloud_that_tin_read_returns(sample_laz):
+    """``filters.thin_grid(tin.read(...), 5.0)`` failed with "float() argument must be a
+    string or a real number, not 'PointCloud'"; a cloud now stands for its ``xyz``."""
+    cloud = io.read(sample_laz)
+    for run in (
+        lambda pts: filters.thin_grid(pts, 5.0),
+        lambda pts: filters.statistical_outliers(pts, 12, 3.0),
+        lambda pts: filters.radius_outliers(pts, 10.0, 3),
+        lambda pts: filters.voxel_downsample(pts, 10.0),
+    ):
+        from_cloud, from_array = run(cloud), run(cloud.xyz)
+        np.testing.assert_array_equal(from_cloud.index, from_array.index)
+        assert 0 < from_cloud.kept < len(cloud)
+        if from_array.xyz is not None:
+            np.testing.assert_array_equal(from_cloud.xyz, from_array.xyz)
+        assert len(filters.apply(cloud, from_cloud)) == from_cloud.kept
+
+
 def test_apply_keeps_the_records_of_the_kept_points(sample_laz):
     cloud = io.read_las(sample_laz, classes="all", bbox=(636_500, 849_100, 636_600, 849_200))
     thinned = filters.apply(cloud, filters.thin_grid(cloud.xyz, 5.0))
