@@ -205,3 +205,24 @@ def test_tin_dem_on_a_text_file_it_cannot_map_says_what_to_do(tmp_path, capsys, 
     errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and message in errors[0] and "points.csv" in errors[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["points.csv"]
+
+
+@pytest.mark.parametrize("sample", ["sample_laz", "sample_ground_csv", "sample_dem"])
+@pytest.mark.parametrize(
+    ("window", "message"),
+    [
+        ({"bbox": (637000, 849400, 636000, 848900)}, r"bbox must be .* with xmin <= xmax"),
+        ({"bbox": (636000, 848900, np.nan, 849400)}, r"bbox must be 4 finite numbers"),
+        ({"bbox": (636000, 848900, 637000)}, r"bbox must be 4 finite numbers"),
+        ({"z_range": (430, 410)}, r"z_range must be \(zmin, zmax\) with zmin <= zmax"),
+    ],
+    ids=["bbox-inverted", "bbox-nan", "bbox-three", "z-range-inverted"],
+)
+def test_an_inverted_window_is_refused_by_every_reader(request, sample, window, message):
+    """``tin.read(path, bbox=(xmax, ymax, xmin, ymin))`` returned no point without a word
+    (a pipeline's read stage refuses it); the three readers now raise naming the key."""
+    path = request.getfixturevalue(sample)
+    with pytest.raises(ValueError, match=message):
+        io.read(path, **window)
+    kept = io.read(path, bbox=(636000, 848900, 636600, 849400), z_range=(400, 430))
+    assert 0 < len(kept) and kept.xyz[:, 0].max() <= 636600 and kept.xyz[:, 2].max() <= 430

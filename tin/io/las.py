@@ -22,7 +22,13 @@ import numpy as np
 from tin.crs import as_crs
 from tin.errors import ReadError, TinWarning
 from tin.io._las_header import check_las_header
-from tin.io.points import PointCloud, ReadStats, reproject_xy, require_input_file
+from tin.io.points import (
+    PointCloud,
+    ReadStats,
+    check_window,
+    reproject_xy,
+    require_input_file,
+)
 from tin.progress import ProgressCallback
 from tin.units import Units, linear_unit_from_epsg, units_of
 
@@ -224,6 +230,7 @@ def point_filters(
         raise ValueError(f"returns must be one of {RETURNS}, got {returns!r}")
     if chunk_size < 1:
         raise ValueError("chunk_size must be positive")
+    check_window(bbox, z_range)
     return _Filters(wanted, returns, exclude_noise, exclude_withheld, bbox, z_range)
 
 

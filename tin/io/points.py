@@ -191,6 +191,37 @@ class PointCloud:
         return f"PointCloud(points={len(self)}, crs={crs}, source={self.source!r})"
 
 
+def check_window(
+    bbox: tuple[float, float, float, float] | None, z_range: tuple[float, float] | None
+) -> None:
+    """Raise ``ValueError`` for a ``bbox`` that is not four finite numbers with
+    xmin <= xmax and ymin <= ymax, or a ``z_range`` not two with zmin <= zmax: an inverted
+    window removed every point without a word (a read.* stage refuses it too)."""
+    if bbox is not None:
+        box = _finite_numbers("bbox", bbox, 4, "(xmin, ymin, xmax, ymax)")
+        if not (box[0] <= box[2] and box[1] <= box[3]):
+            raise ValueError(
+                f"bbox must be (xmin, ymin, xmax, ymax) with xmin <= xmax and ymin <= ymax, "
+                f"got {tuple(bbox)!r}"
+            )
+    if z_range is not None:
+        span = _finite_numbers("z_range", z_range, 2, "(zmin, zmax)")
+        if not span[0] <= span[1]:
+            raise ValueError(
+                f"z_range must be (zmin, zmax) with zmin <= zmax, got {tuple(z_range)!r}"
+            )
+
+
+def _finite_numbers(name: str, values: Any, count: int, what: str) -> list[float]:
+    try:
+        numbers = [float(v) for v in values]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {count} numbers {what}, got {values!r}") from None
+    if len(numbers) != count or not all(np.isfinite(numbers)):
+        raise ValueError(f"{name} must be {count} finite numbers {what}, got {values!r}")
+    return numbers
+
+
 def crop_and_scale(
     xyz: np.ndarray,
     stats: ReadStats,

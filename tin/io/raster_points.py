@@ -22,6 +22,7 @@ from tin.io.points import (
     PointCloud,
     ReadStats,
     SourceGrid,
+    check_window,
     crop_and_scale,
     reproject_xy,
     require_input_file,
@@ -68,6 +69,7 @@ def read_raster_points(
     from rasterio.errors import RasterioIOError
 
     path = Path(path)
+    check_window(bbox, z_range)
     require_input_file(path)
     try:
         src = rasterio.open(path)

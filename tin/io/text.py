@@ -24,6 +24,7 @@ from tin.errors import ReadError, TinWarning
 from tin.io.points import (
     PointCloud,
     ReadStats,
+    check_window,
     crop_and_scale,
     reproject_xy,
     require_input_file,
@@ -251,6 +252,7 @@ def read_text(
     path = Path(path)
     if delimiter == " ":
         delimiter = None
+    check_window(bbox, z_range)
     require_input_file(path)
     size = path.stat().st_size
     _refuse_binary(path)
