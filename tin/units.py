@@ -121,7 +121,7 @@ class Units:
         return (
             f"XY are in {self.horizontal} but Z is in {self.vertical} ({self.vertical_source}); "
             f"slope would be off by a factor {want:.6g}. Set z_factor = {want:.6g} "
-            f"to convert Z to {self.horizontal}"
+            f"(--z-factor {want:.6g} on the command line) to convert Z to {self.horizontal}"
         )
 
     def describe(self) -> str:

@@ -226,3 +226,16 @@ def test_an_inverted_window_is_refused_by_every_reader(request, sample, window, 
         io.read(path, **window)
     kept = io.read(path, bbox=(636000, 848900, 636600, 849400), z_range=(400, 430))
     assert 0 < len(kept) and kept.xyz[:, 0].max() <= 636600 and kept.xyz[:, 2].max() <= 430
+
+
+def test_the_z_factor_advice_names_the_flag_too(tmp_path, capsys, sample_ground_csv):
+    """``tin dem`` on feet reprojected to metres warned "Set z_factor = 0.3048", a key
+    the command line spells --z-factor; the advice gives both."""
+    from tin.cli import main
+
+    out = tmp_path / "dem.tif"
+    args = ["dem", str(sample_ground_csv), str(out), "-r", "10", "-q"]
+    assert main([*args, "--crs", "EPSG:2994", "--crs-out", "EPSG:32610"]) == 0
+    warned = [line for line in capsys.readouterr().err.splitlines() if "z_factor" in line]
+    assert len(warned) == 1 and "--z-factor 0.3048 on the command line" in warned[0]
+    assert out.exists()
