@@ -164,6 +164,9 @@ def test_read_dispatches_by_suffix(tmp_path):
     np.testing.assert_array_equal(io.read(path).xyz, ROWS)
     with pytest.raises(io.ReadError, match=r"unknown file type '.dat'"):
         io.read(tmp_path / "p.dat")
+    (tmp_path / "tiles").mkdir()  # was "unknown file type ''"
+    with pytest.raises(io.ReadError, match=r"tiles: is a folder, not a file; tin.read reads"):
+        io.read(tmp_path / "tiles")
 
 
 def test_every_reader_checks_the_input_file_the_same_way(tmp_path):
@@ -178,3 +181,61 @@ def test_every_reader_checks_the_input_file_the_same_way(tmp_path):
         io.las_info(tmp_path / "empty.laz")
     with pytest.raises(io.ReadError, match=r"nowhere/x.las: no such file$"):
         io.read_las(tmp_path / "nowhere" / "x.las")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        # x and y without z: was "cannot detect the layout ... (>= 3) of numeric fields"
+        ("x,y\n1,2\n3,4\n5,6\n", "the lines hold 2 numeric fields (comma-delimited), not 3"),
+        ("1 2\n3 4\n5 6\n", "the lines hold 2 numeric fields (whitespace-delimited), not 3"),
+        # the command line has no option for these: say where they are set
+        ("X_coord,Y_coord,H\n1,2,3\n4,5,6\n",
+         "set columns = {x = ..., y = ..., z = ...} in a read.text stage of a pipeline file"),
+        ("one two\nthree four five\n",
+         "set delimiter (and header) in a read.text stage of a pipeline file (tin run)"),
+    ],
+    ids=["csv-without-z", "xyz-without-z", "unknown-names", "no-layout"],
+)  # fmt: skip
+def test_tin_dem_on_a_text_file_it_cannot_map_says_what_to_do(tmp_path, capsys, text, message):
+    from tin.cli import main
+
+    (tmp_path / "points.csv").write_text(text)
+    assert main(["dem", str(tmp_path / "points.csv"), str(tmp_path / "dem.tif"), "-r", "1"]) == 1
+    errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and message in errors[0] and "points.csv" in errors[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["points.csv"]
+
+
+@pytest.mark.parametrize("sample", ["sample_laz", "sample_ground_csv", "sample_dem"])
+@pytest.mark.parametrize(
+    ("window", "message"),
+    [
+        ({"bbox": (637000, 849400, 636000, 848900)}, r"bbox must be .* with xmin <= xmax"),
+        ({"bbox": (636000, 848900, np.nan, 849400)}, r"bbox must be 4 finite numbers"),
+        ({"bbox": (636000, 848900, 637000)}, r"bbox must be 4 finite numbers"),
+        ({"z_range": (430, 410)}, r"z_range must be \(zmin, zmax\) with zmin <= zmax"),
+    ],
+    ids=["bbox-inverted", "bbox-nan", "bbox-three", "z-range-inverted"],
+)
+def test_an_inverted_window_is_refused_by_every_reader(request, sample, window, message):
+    """``tin.read(path, bbox=(xmax, ymax, xmin, ymin))`` returned no point without a word
+    (a pipeline's read stage refuses it); the three readers now raise naming the key."""
+    path = request.getfixturevalue(sample)
+    with pytest.raises(ValueError, match=message):
+        io.read(path, **window)
+    kept = io.read(path, bbox=(636000, 848900, 636600, 849400), z_range=(400, 430))
+    assert 0 < len(kept) and kept.xyz[:, 0].max() <= 636600 and kept.xyz[:, 2].max() <= 430
+
+
+def test_the_z_factor_advice_names_the_flag_too(tmp_path, capsys, sample_ground_csv):
+    """``tin dem`` on feet reprojected to metres warned "Set z_factor = 0.3048", a key
+    the command line spells --z-factor; the advice gives both."""
+    from tin.cli import main
+
+    out = tmp_path / "dem.tif"
+    args = ["dem", str(sample_ground_csv), str(out), "-r", "10", "-q"]
+    assert main([*args, "--crs", "EPSG:2994", "--crs-out", "EPSG:32610"]) == 0
+    warned = [line for line in capsys.readouterr().err.splitlines() if "z_factor" in line]
+    assert len(warned) == 1 and "--z-factor 0.3048 on the command line" in warned[0]
+    assert out.exists()
