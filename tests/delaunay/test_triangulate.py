@@ -154,14 +154,15 @@ def test_duplicate_of_the_highest_point():
 def test_nan_names_the_row():
     pts = random_points(10, 0)
     pts[6, 1] = np.nan
-    with pytest.raises(ValueError, match=r"row 6 is not finite"):
+    x = float(pts[6, 0])  # the plain number, not numpy's repr np.float64(...)
+    with pytest.raises(ValueError, match=rf"row 6 is not finite: x={x!r}, y=nan \("):
         tin.triangulate(pts)
 
 
 def test_inf_names_the_row():
     pts = random_points(10, 0)
     pts[3, 0] = np.inf
-    with pytest.raises(ValueError, match=r"row 3 is not finite"):
+    with pytest.raises(ValueError, match=r"row 3 is not finite: x=inf, y=\d"):
         tin.triangulate(pts)
 
 

@@ -86,7 +86,7 @@ def _as_xy(points: ArrayLike, what: str = "points") -> np.ndarray:
     row = first_non_finite_row(xy) if xy.shape[0] else -1
     if row >= 0:
         raise ValueError(
-            f"{what} row {row} is not finite: x={xy[row, 0]!r}, y={xy[row, 1]!r} "
+            f"{what} row {row} is not finite: x={float(xy[row, 0])!r}, y={float(xy[row, 1])!r} "
             "(NaN and inf cannot be triangulated)"
         )
     return xy
