@@ -864,7 +864,7 @@ def _canonical_new_rows(xy, first, n_points, V, n_slots):
 def _cinsert_all(xy, order, V, H, S, n_slots, dup_of, counters, start, grid, frame):
     """``insert()`` into a constrained mesh: the points ``order`` one at a time
     (:func:`_cinsert_point`); a duplicate is recorded in ``dup_of`` as in
-    :func:`tin.delaunay._insert._insert_loop_body`, and the walks start as there (from
+    :func:`tin.delaunay._insert._make_insert_loop`, and the walks start as there (from
     the last point, or after a jump from the slot ``grid`` holds for the point's cell:
     :mod:`._grid`). ``V``, ``H``, ``S`` have room for two more slots per point.
     Returns (status, bad point, n_slots, start)."""

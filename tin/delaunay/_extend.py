@@ -197,7 +197,7 @@ def extend_points(
     few rows), and finish the mesh again; ``dag`` is the history DAG (None in walk mode).
 
     ``V``, ``H`` (room for two more slots per point), ``dag``, ``dup_of``,
-    ``duplicates`` and ``counters`` as in :func:`tin.delaunay._insert._insert_loop_body`;
+    ``duplicates`` and ``counters`` as in :func:`tin.delaunay._insert._make_insert_loop`;
     ``grid`` / ``frame`` (:mod:`._grid`; an empty ``grid`` for none) choose where the
     walks start. ``neighbors`` is the neighbour table to bring up to date (0 rows for
     none); ``scratch`` counters for the walks that find the stars. ``n_slots``, ``m``,

@@ -4,9 +4,9 @@ Seed steps: *point g lies inside a triangle* - draw edges to its three vertices
 (:func:`_split_triangle`, 1 -> 3); *g falls on an edge* - connect it to the opposite
 vertices of the two triangles sharing the edge (:func:`_split_edge`, 2 -> 4); then
 *legalize the edges recursively by flipping* (:func:`_legalize`, :func:`_flip`) until no
-illegal edge is left (Lemma 1: every edge created is Delaunay). :func:`_insert_loop_body` runs
-these steps for each point in turn, after locating it (:mod:`._locate`), and keeps the
-history DAG up to date (:mod:`._dag`) in dag mode.
+illegal edge is left (Lemma 1: every edge created is Delaunay). The loop of
+:func:`_make_insert_loop` runs these steps for each point in turn, after locating it
+(:mod:`._locate`), and keeps the history DAG up to date (:mod:`._dag`) in dag mode.
 
 Corners and half-edges are those of :mod:`._mesh`: corner c is the half-edge
 ``V[c] -> V[_next(c)]`` and ``H[c]`` its twin. In the diagrams each corner's label sits
@@ -14,8 +14,8 @@ inside its triangle, beside the half-edge it names.
 
 Speed (numba): the helpers the loop calls per point take arrays and return only integers.
 Helpers numba inlines (``inline="always"``) are only the ones without array results, and
-the locate step is spelled out in :func:`_insert_loop_body` with direct calls: an inlined
-``_locate`` helper (or helpers returning the grown stack/DAG) cost 10-25 % in walk mode
+the locate step is spelled out in the loop (:func:`_make_insert_loop`) with direct calls:
+an inlined ``_locate`` helper (or helpers returning the grown stack/DAG) cost 10-25 % in walk mode
 through the reference counting of the arrays passed in and out.
 """
 
@@ -259,134 +259,118 @@ def _make_insert_loop(use_dag):
 
     ``use_dag`` is a constant of the closure, so numba drops the branches of the other
     mode before typing them: the walk loop never compiles the DAG descent or the DAG
-    updates (and the DAG loop never compiles the walk). One signature each.
+    updates (and the DAG loop never compiles the walk). One signature each. The loop is
+    written in the closure itself, not in an ``inline="always"`` helper taking
+    ``use_dag``: numba copies an inlined function's IR block by block, each copy with the
+    whole variable scope, which cost about 2 s of the main pipeline's cold compile
+    (measured) for a body this size.
     """
 
     @nb.njit(cache=True)
     def insert_loop(
         xy, order, V, H, n_slots, dag, n_nodes, dup_of, counters, start, walk_from, grid, frame
     ):
-        return _insert_loop_body(
-            xy,
-            order,
-            V,
-            H,
-            n_slots,
-            use_dag,
-            dag,
-            n_nodes,
-            dup_of,
-            counters,
-            start,
-            walk_from,
-            grid,
-            frame,
-        )
+        """Insert the points ``order`` one at a time: locate, split, legalize.
+
+        ``V``, ``H`` (with room for two more slots per point), ``dag`` (see :mod:`._dag`;
+        ``use_dag``, the factory's argument, says whether it is kept and used to locate)
+        and ``counters`` are updated in place; a point equal to a vertex v is not
+        inserted but recorded as ``dup_of[r] = v`` (or, if r < v, v is renamed r and
+        ``dup_of[v] = r``: a group keeps its first row). The walk of walk mode starts
+        from slot ``walk_from``; with a ``grid`` of walk starts (:mod:`._grid`; empty for
+        none, as in a fresh build) a point whose cell is not the previous point's or next
+        to it starts from its cell's slot instead, and each point's slot is recorded in
+        its cell.
+
+        Returns (status, bad_point, n_slots, n_nodes, dag, start, walk_from): ``dag`` may
+        have been grown; ``start`` is the slot of the last point inserted (``start`` as
+        given if none was: all duplicates), where a later ``insert()`` starts;
+        ``walk_from`` is the slot the next walk of this run starts from (the last
+        point's, duplicate or not). Calling the loop on consecutive slices of ``order``,
+        each with the ``start`` and ``walk_from`` the previous one returned, gives the
+        same mesh and counters as one call (the explicit stack is empty between points,
+        the flips are summed per call).
+        """
+        stack = np.empty(64, np.int32)
+        n_flips = 0
+        t = walk_from
+        use_grid = not use_dag and grid.shape[0] > 0
+        if use_dag:  # (pruned from the walk loop, which compiles no more than before)
+            ahead = np.zeros(LOOKAHEAD, np.int32)  # the nodes the next descents reached
+            next_node = 0
+        last_ix = -2
+        last_iy = -2
+        cell = 0
+        for i in range(order.shape[0]):
+            r = order[i]
+            if use_grid:
+                ix, iy = _cell_xy(frame, xy[r, 0], xy[r, 1])
+                cell = iy * int(frame[4]) + ix
+                if (abs(ix - last_ix) > 1 or abs(iy - last_iy) > 1) and grid[cell] >= 0:
+                    t = grid[cell]
+                last_ix = ix
+                last_iy = iy
+            if use_dag:
+                t = _descend_ahead(xy, dag[0], dag[1], order, i, ahead)
+                ahead[i % LOOKAHEAD] = 0  # now point i + LOOKAHEAD's: it starts at the root
+                # the node point i + 1's descent reached, most often its leaf already: ask
+                # for its slot now and for the slot's corners after the split (hints only)
+                next_node = ahead[(i + 1) % LOOKAHEAD]
+                prefetch(dag[1], next_node)
+                kind, c = _classify(xy, V, t, r)
+            else:
+                t, kind, c = _walk(xy, V, H, t, r, 4 * n_slots + 64, counters)
+            if kind == OUTSIDE:
+                t, kind, c = _locate_by_scan(xy, V, n_slots, r, counters)
+                if t < 0:
+                    return ERR_DAG if use_dag else ERR_WALK, r, n_slots, n_nodes, dag, start, t
+            if use_grid:
+                grid[cell] = t  # a slot at r (after the split too: it keeps a corner at r)
+            if kind == ON_VERTEX:
+                g = V[c]
+                if r < g:  # only in an insert(): a new vertex meets an earlier row of the batch
+                    _rename_vertex(V, H, c, r)
+                    dup_of[g] = r
+                else:
+                    dup_of[r] = g
+                continue
+            if use_dag and n_nodes + 4 > dag[1].shape[0]:
+                dag = _grow_dag(dag, n_nodes + 4)
+            if kind == INSIDE:
+                _split_triangle(V, H, t, r, n_slots, stack)
+                sp = 3
+                counters[C_CREATED] += 3
+                if use_dag:
+                    n_nodes = _dag_split_triangle(dag, n_nodes, V, t, r, n_slots)
+            else:
+                tb = _tri(H[c])  # the twin's slot, read before the split rewrites H[c]
+                _split_edge(V, H, c, r, n_slots, stack)
+                sp = 4
+                counters[C_CREATED] += 4
+                if use_dag:
+                    n_nodes = _dag_split_edge(dag, n_nodes, V, t, tb, r, n_slots)
+            n_slots += 2
+            if use_dag:
+                s_next = 3 * dag[1][next_node]
+                prefetch(V, s_next)
+                prefetch(V, s_next + 2)
+                prefetch(H, s_next)
+                prefetch(H, s_next + 2)
+            while True:
+                sp, n_nodes, flips = _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes)
+                n_flips += flips
+                if sp == 0:
+                    break
+                # no room for the next flip (rare): grow, carry on
+                stack = _grow_int32(stack, sp + 1)
+                if use_dag:
+                    dag = _grow_dag(dag, n_nodes + 2)
+            start = t
+        counters[C_FLIPS] += n_flips
+        counters[C_CREATED] += 2 * n_flips
+        return OK, -1, n_slots, n_nodes, dag, start, t
 
     return insert_loop
-
-
-@nb.njit(cache=True, inline="always")
-def _insert_loop_body(
-    xy, order, V, H, n_slots, use_dag, dag, n_nodes, dup_of, counters, start, walk_from, grid, frame
-):
-    """Insert the points ``order`` one at a time: locate, split, legalize.
-
-    ``V``, ``H`` (with room for two more slots per point), ``dag`` (see :mod:`._dag`;
-    ``use_dag`` says whether it is kept and used to locate) and ``counters`` are updated
-    in place; a point equal to a vertex v is not inserted but recorded as ``dup_of[r] =
-    v`` (or, if r < v, v is renamed r and ``dup_of[v] = r``: a group keeps its first
-    row). The walk of walk mode starts from slot ``walk_from``; with a ``grid`` of walk
-    starts (:mod:`._grid`; empty for none, as in a fresh build) a point whose cell is
-    not the previous point's or next to it starts from its cell's slot instead, and
-    each point's slot is recorded in its cell.
-
-    Returns (status, bad_point, n_slots, n_nodes, dag, start, walk_from): ``dag`` may
-    have been grown; ``start`` is the slot of the last point inserted (``start`` as given
-    if none was: all duplicates), where a later ``insert()`` starts; ``walk_from`` is the
-    slot the next walk of this run starts from (the last point's, duplicate or not).
-    Calling the loop on consecutive slices of ``order``, each with the ``start`` and
-    ``walk_from`` the previous one returned, gives the same mesh and counters as one call
-    (the explicit stack is empty between points, the flips are summed per call).
-    """
-    stack = np.empty(64, np.int32)
-    n_flips = 0
-    t = walk_from
-    use_grid = not use_dag and grid.shape[0] > 0
-    if use_dag:  # (pruned from the walk loop, which compiles no more than before)
-        ahead = np.zeros(LOOKAHEAD, np.int32)  # the nodes the next descents reached
-        next_node = 0
-    last_ix = -2
-    last_iy = -2
-    cell = 0
-    for i in range(order.shape[0]):
-        r = order[i]
-        if use_grid:
-            ix, iy = _cell_xy(frame, xy[r, 0], xy[r, 1])
-            cell = iy * int(frame[4]) + ix
-            if (abs(ix - last_ix) > 1 or abs(iy - last_iy) > 1) and grid[cell] >= 0:
-                t = grid[cell]
-            last_ix = ix
-            last_iy = iy
-        if use_dag:
-            t = _descend_ahead(xy, dag[0], dag[1], order, i, ahead)
-            ahead[i % LOOKAHEAD] = 0  # now point i + LOOKAHEAD's: it starts at the root
-            # the node point i + 1's descent reached, most often its leaf already: ask
-            # for its slot now and for the slot's corners after the split (hints only)
-            next_node = ahead[(i + 1) % LOOKAHEAD]
-            prefetch(dag[1], next_node)
-            kind, c = _classify(xy, V, t, r)
-        else:
-            t, kind, c = _walk(xy, V, H, t, r, 4 * n_slots + 64, counters)
-        if kind == OUTSIDE:
-            t, kind, c = _locate_by_scan(xy, V, n_slots, r, counters)
-            if t < 0:
-                return ERR_DAG if use_dag else ERR_WALK, r, n_slots, n_nodes, dag, start, t
-        if use_grid:
-            grid[cell] = t  # a slot at r (after the split too: it keeps a corner at r)
-        if kind == ON_VERTEX:
-            g = V[c]
-            if r < g:  # only in an insert(): a new vertex meets an earlier row of the batch
-                _rename_vertex(V, H, c, r)
-                dup_of[g] = r
-            else:
-                dup_of[r] = g
-            continue
-        if use_dag and n_nodes + 4 > dag[1].shape[0]:
-            dag = _grow_dag(dag, n_nodes + 4)
-        if kind == INSIDE:
-            _split_triangle(V, H, t, r, n_slots, stack)
-            sp = 3
-            counters[C_CREATED] += 3
-            if use_dag:
-                n_nodes = _dag_split_triangle(dag, n_nodes, V, t, r, n_slots)
-        else:
-            tb = _tri(H[c])  # the twin's slot, read before the split rewrites H[c]
-            _split_edge(V, H, c, r, n_slots, stack)
-            sp = 4
-            counters[C_CREATED] += 4
-            if use_dag:
-                n_nodes = _dag_split_edge(dag, n_nodes, V, t, tb, r, n_slots)
-        n_slots += 2
-        if use_dag:
-            s_next = 3 * dag[1][next_node]
-            prefetch(V, s_next)
-            prefetch(V, s_next + 2)
-            prefetch(H, s_next)
-            prefetch(H, s_next + 2)
-        while True:
-            sp, n_nodes, flips = _legalize(xy, V, H, r, stack, sp, use_dag, dag, n_nodes)
-            n_flips += flips
-            if sp == 0:
-                break
-            # no room for the next flip (rare): grow, carry on
-            stack = _grow_int32(stack, sp + 1)
-            if use_dag:
-                dag = _grow_dag(dag, n_nodes + 2)
-        start = t
-    counters[C_FLIPS] += n_flips
-    counters[C_CREATED] += 2 * n_flips
-    return OK, -1, n_slots, n_nodes, dag, start, t
 
 
 _insert_walk = _make_insert_loop(False)
@@ -407,8 +391,9 @@ def insert_points(
     start: int,
     walk_from: int,
 ) -> tuple[int, int, int, int, DagArrays, int, int]:
-    """:func:`_insert_loop_body` of a fresh build, called from Python: only the loop of
-    ``use_dag``'s mode is compiled (the arguments and the result as there; no grid)."""
+    """The insertion loop (:func:`_make_insert_loop`) of a fresh build, called from
+    Python: only the loop of ``use_dag``'s mode is compiled (the arguments and the
+    result as there; no grid)."""
     loop = _insert_dag if use_dag else _insert_walk
     result: tuple[int, int, int, int, DagArrays, int, int] = loop(
         xy,
