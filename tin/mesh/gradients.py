@@ -46,7 +46,7 @@ def _det2(a, b, c, d):
     return (p - q) + (e - f)
 
 
-@njit(inline="always", cache=True)
+@njit(cache=True)
 def plane_gradient(xa, ya, za, xb, yb, zb, xc, yc, zc):
     """Gradient ``(dz/dx, dz/dy)`` of the plane through three points; NaN if collinear.
 
@@ -55,6 +55,9 @@ def plane_gradient(xa, ya, za, xb, yb, zb, xc, yc, zc):
     cancels (a sliver, say two vertices a unit in the last place apart, where the float
     determinant can be wrong by its own size): those are computed from exact products,
     so the plane still passes through the vertices to rounding.
+
+    A plain call (once per triangle), not ``inline="always"``: its callers then share
+    one compile of it instead of typing and lowering it each.
     """
     dx1, dy1, dz1 = xb - xa, yb - ya, zb - za
     dx2, dy2, dz2 = xc - xa, yc - ya, zc - za
