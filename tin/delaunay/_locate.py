@@ -31,7 +31,7 @@ from tin.delaunay._dag import (
 )
 from tin.delaunay._grid import _cell_xy, small_grid
 from tin.delaunay._mesh import _next, _tri
-from tin.delaunay._symbolic import _orient_symbolic, orient_sym
+from tin.delaunay._symbolic import _orient_symbolic, orient_sym, orient_sym_call
 from tin.predicates import orient2d
 
 # Where a point is with respect to a triangle (the ``kind`` of :func:`_classify`).
@@ -49,9 +49,9 @@ def _classify(xy, V, t, r):
     to ``V[corner]``; or OUTSIDE.
     """
     base = 3 * t
-    o0 = orient_sym(xy, V[base], V[base + 1], r)
-    o1 = orient_sym(xy, V[base + 1], V[base + 2], r)
-    o2 = orient_sym(xy, V[base + 2], V[base], r)
+    o0 = orient_sym_call(xy, V[base], V[base + 1], r)
+    o1 = orient_sym_call(xy, V[base + 1], V[base + 2], r)
+    o2 = orient_sym_call(xy, V[base + 2], V[base], r)
     if o0 < 0 or o1 < 0 or o2 < 0:
         return OUTSIDE, base
     z0 = o0 == 0

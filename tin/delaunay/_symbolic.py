@@ -55,6 +55,17 @@ def orient_sym(xy, a, b, c):
 
 
 @nb.njit(cache=True)
+def orient_sym_call(xy, a, b, c):
+    """:func:`orient_sym` as a plain call, for callers off the hot paths.
+
+    Each ``inline="always"`` use is typed and lowered again inside its caller; the
+    callers that test a triangle's three edges or a quadrilateral's convexity (rare in
+    walk mode) share this one compile instead: about 0.5 s less of a cold compile.
+    """
+    return orient_sym(xy, a, b, c)
+
+
+@nb.njit(cache=True)
 def _orient_symbolic(xy, a, b, c):
     """orient_sym when at least one of a, b, c is p-1 or p-2 (the rules above)."""
     n_sym = (a < 0) + (b < 0) + (c < 0)
@@ -128,7 +139,7 @@ def _cocircular_tie_is_illegal(xy, u, v, p, q):
 def _is_illegal_symbolic(xy, u, v, p, q):
     """_is_illegal for an edge that touches p-1 or p-2 (de Berg's index rule)."""
     # flippable only if the quadrilateral is strictly convex
-    if orient_sym(xy, p, u, q) <= 0 or orient_sym(xy, p, q, v) <= 0:
+    if orient_sym_call(xy, p, u, q) <= 0 or orient_sym_call(xy, p, q, v) <= 0:
         return False
     return min(p, q) > min(u, v)
 
