@@ -29,7 +29,7 @@ def _is_real(V, t):
     return V[3 * t] >= 0 and V[3 * t + 1] >= 0 and V[3 * t + 2] >= 0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _swapped_corner(h, i, j):
     """Corner h after slots i and j exchange contents."""
     if h < 0:
@@ -47,33 +47,34 @@ def _swap_slots(V, H, i, j, leaf, use_dag, S):
     """Exchange the contents of triangle slots i and j, keeping all twin links valid.
 
     ``S`` is the per-corner constraint array of a constrained mesh (:mod:`._constrain`),
-    swapped along with ``V``; an empty array for an unconstrained mesh."""
+    swapped along with ``V``; an empty array for an unconstrained mesh.
+
+    Loops rather than six spelled-out corners and an inlined :func:`_swapped_corner`
+    (half the cold compile, the same writes): a twin inside slot i or j moves with it,
+    and every twin then points back at the corner's new place (a twin inside i or j
+    already does, twins being symmetric).
+    """
     if i == j:
         return
-    # where each twin lives after the swap (a twin inside i or j moves with it)
-    hi0 = _swapped_corner(H[3 * i], i, j)
-    hi1 = _swapped_corner(H[3 * i + 1], i, j)
-    hi2 = _swapped_corner(H[3 * i + 2], i, j)
-    hj0 = _swapped_corner(H[3 * j], i, j)
-    hj1 = _swapped_corner(H[3 * j + 1], i, j)
-    hj2 = _swapped_corner(H[3 * j + 2], i, j)
     for k in range(3):
-        vi = V[3 * i + k]
-        V[3 * i + k] = V[3 * j + k]
-        V[3 * j + k] = vi
+        ci = 3 * i + k
+        cj = 3 * j + k
+        hi = _swapped_corner(H[ci], i, j)
+        H[ci] = _swapped_corner(H[cj], i, j)
+        H[cj] = hi
+        vi = V[ci]
+        V[ci] = V[cj]
+        V[cj] = vi
     if S.shape[0] > 0:
         for k in range(3):
             oi = S[3 * i + k]
             S[3 * i + k] = S[3 * j + k]
             S[3 * j + k] = oi
-    H[3 * j], H[3 * j + 1], H[3 * j + 2] = hi0, hi1, hi2
-    H[3 * i], H[3 * i + 1], H[3 * i + 2] = hj0, hj1, hj2
-    for k, h in ((0, hi0), (1, hi1), (2, hi2)):
+    for k in range(6):
+        c = 3 * j + k if k < 3 else 3 * i + k - 3
+        h = H[c]
         if h >= 0:
-            H[h] = 3 * j + k
-    for k, h in ((0, hj0), (1, hj1), (2, hj2)):
-        if h >= 0:
-            H[h] = 3 * i + k
+            H[h] = c
     if use_dag:
         li = leaf[i]
         leaf[i] = leaf[j]
