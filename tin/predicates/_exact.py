@@ -30,7 +30,16 @@ from tin.predicates._expansion import (
     _two_diff,
     _unscale,
 )
-from tin.predicates._stack import _F8, _FP, _IC_SIG, _IP, _O2_SIG, _make_stack_buffer, _ptr_add
+from tin.predicates._stack import (
+    _F8,
+    _FP,
+    _IC_SIG,
+    _IP,
+    _O2_SIG,
+    _external_call,
+    _make_stack_buffer,
+    _ptr_add,
+)
 
 # Exact-path ranges for difference components. If every nonzero component c of every
 # difference has its lowest set bit >= 2**LOWBIT and |c| < 2**EMAX, all two_product /
@@ -55,13 +64,8 @@ _buf1536 = _make_stack_buffer(1536)
 _ibuf8 = _make_stack_buffer(8, types.int64)
 
 
-@numba.njit(_O2_SIG, cache=True)
-def orient2d_exact(ax, ay, bx, by, cx, cy):
-    """Exact orient2d, without the float filter.
-
-    > 0 if a, b, c are counter-clockwise, < 0 if clockwise, exactly 0.0 if collinear;
-    the sign is exact for all finite inputs (see :mod:`tin.predicates`).
-    """
+def _orient2d_exact(ax, ay, bx, by, cx, cy):
+    """The body of :func:`orient2d_exact`, compiled once as a C function (see below)."""
     # the differences as rows of one buffer: 0 acx, 1 acy, 2 bcx, 3 bcy (row r at 2r)
     dif = _buf8()
     dif[0], dif[1] = _two_diff(ax, cx)
@@ -141,14 +145,8 @@ def _lifted_determinant(dif, dlen):
     return _expansion_value(acc, n_acc)
 
 
-@numba.njit(_IC_SIG, cache=True)
-def incircle_exact(ax, ay, bx, by, cx, cy, dx, dy):
-    """Exact incircle, without the float filter.
-
-    For a, b, c counter-clockwise: > 0 if d is strictly inside their circumcircle, < 0 if
-    outside, exactly 0.0 if cocircular (the sign flips if a, b, c are clockwise); the
-    sign is exact for all finite inputs (see :mod:`tin.predicates`).
-    """
+def _incircle_exact(ax, ay, bx, by, cx, cy, dx, dy):
+    """The body of :func:`incircle_exact`, compiled once as a C function (see below)."""
     # the differences as rows of one buffer: 0 adx, 1 ady, 2 bdx, 3 bdy, 4 cdx, 5 cdy
     # (row r at 2r)
     dif = _buf16()
@@ -164,3 +162,33 @@ def incircle_exact(ax, ay, bx, by, cx, cy, dx, dy):
     dlen = _ibuf8()
     _rows_as_expansions(dif, 6, k, dlen)
     return _unscale(_lifted_determinant(dif, dlen), -4 * k)
+
+
+# The exact paths are compiled once each, as C functions reached by name (see
+# _stack._external_call), and orient2d_exact / incircle_exact call them. As njit
+# functions called by the filters' C functions, the whole expansion and big-integer code
+# was optimized by LLVM twice, once in each (about 1 s of a cold compile, measured); the
+# code and its results are the same.
+_orient2d_exact_call = _external_call("tin_orient2d_exact", _O2_SIG, _orient2d_exact)
+_incircle_exact_call = _external_call("tin_incircle_exact", _IC_SIG, _incircle_exact)
+
+
+@numba.njit(_O2_SIG, cache=True)
+def orient2d_exact(ax, ay, bx, by, cx, cy):
+    """Exact orient2d, without the float filter.
+
+    > 0 if a, b, c are counter-clockwise, < 0 if clockwise, exactly 0.0 if collinear;
+    the sign is exact for all finite inputs (see :mod:`tin.predicates`).
+    """
+    return _orient2d_exact_call(ax, ay, bx, by, cx, cy)
+
+
+@numba.njit(_IC_SIG, cache=True)
+def incircle_exact(ax, ay, bx, by, cx, cy, dx, dy):
+    """Exact incircle, without the float filter.
+
+    For a, b, c counter-clockwise: > 0 if d is strictly inside their circumcircle, < 0 if
+    outside, exactly 0.0 if cocircular (the sign flips if a, b, c are clockwise); the
+    sign is exact for all finite inputs (see :mod:`tin.predicates`).
+    """
+    return _incircle_exact_call(ax, ay, bx, by, cx, cy, dx, dy)
