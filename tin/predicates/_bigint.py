@@ -23,7 +23,17 @@ import numpy as np
 from numba import types
 
 from tin.predicates._expansion import _exp_lowbit
-from tin.predicates._stack import _F8, _FP, _I8, _IC_SIG, _IP, _O2_SIG, _make_stack_buffer, _ptr_add
+from tin.predicates._stack import (
+    _F8,
+    _FP,
+    _I8,
+    _IC_SIG,
+    _IP,
+    _O2_SIG,
+    _external_call,
+    _make_stack_buffer,
+    _ptr_add,
+)
 
 _LIMB = 30
 _LMASK = (1 << _LIMB) - 1
@@ -240,8 +250,7 @@ def _big_differences(ax, ay, bx, by, cx, cy, dx, dy, drows, dsg, dln):
     return lmin
 
 
-@numba.njit(_O2_SIG, cache=True)
-def _orient2d_big(ax, ay, bx, by, cx, cy):
+def _orient2d_big_body(ax, ay, bx, by, cx, cy):
     """orient2d evaluated with big integers (see the module docstring)."""
     # d = c: rows 0 acx, 1 acy, 2 bcx, 3 bcy (4, 5 are zero);  det = acx*bcy - acy*bcx
     drows = _ibuf_rows()
@@ -263,8 +272,7 @@ def _orient2d_big(ax, ay, bx, by, cx, cy):
     return _big_value(s, det, m, 2 * lmin)
 
 
-@numba.njit(_IC_SIG, cache=True)
-def _incircle_big(ax, ay, bx, by, cx, cy, dx, dy):
+def _incircle_big_body(ax, ay, bx, by, cx, cy, dx, dy):
     """incircle evaluated with big integers (see the module docstring)."""
     # rows 0 adx, 1 ady, 2 bdx, 3 bdy, 4 cdx, 5 cdy
     drows = _ibuf_rows()
@@ -305,3 +313,22 @@ def _incircle_big(ax, ay, bx, by, cx, cy, dx, dy):
         s_acc, n_acc = _big_add(s_acc, acc, n_acc, sl * sc, term, nt, nxt)
         acc, nxt = nxt, acc
     return _big_value(s_acc, acc, n_acc, 4 * lmin)
+
+
+# Compiled once each as C functions reached by name (see _stack._external_call), which
+# the exact paths and the njit entry points below call: linked into the exact paths, the
+# big-integer code was optimized by LLVM again in each of them.
+_orient2d_big_call = _external_call("tin_orient2d_big", _O2_SIG, _orient2d_big_body)
+_incircle_big_call = _external_call("tin_incircle_big", _IC_SIG, _incircle_big_body)
+
+
+@numba.njit(_O2_SIG, cache=True)
+def _orient2d_big(ax, ay, bx, by, cx, cy):
+    """orient2d evaluated with big integers (see the module docstring)."""
+    return _orient2d_big_call(ax, ay, bx, by, cx, cy)
+
+
+@numba.njit(_IC_SIG, cache=True)
+def _incircle_big(ax, ay, bx, by, cx, cy, dx, dy):
+    """incircle evaluated with big integers (see the module docstring)."""
+    return _incircle_big_call(ax, ay, bx, by, cx, cy, dx, dy)
