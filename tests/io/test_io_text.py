@@ -239,3 +239,30 @@ def test_the_z_factor_advice_names_the_flag_too(tmp_path, capsys, sample_ground_
     warned = [line for line in capsys.readouterr().err.splitlines() if "z_factor" in line]
     assert len(warned) == 1 and "--z-factor 0.3048 on the command line" in warned[0]
     assert out.exists()
+
+
+@pytest.mark.parametrize(
+    ("fixture", "tiled"),
+    [
+        ("sample_ground_csv", False),
+        ("sample_laz", False),
+        ("sample_dem", False),
+        ("sample_laz", True),
+    ],
+)
+def test_a_z_factor_that_overflows_z_names_the_file(tmp_path, capsys, request, fixture, tiled):
+    """``--z-factor 1e308`` turned z into inf, and the run ended in "internal error:
+    ValueError" from the TIN; the reader now names the file and the factor."""
+    from tin.cli import main
+
+    source = request.getfixturevalue(fixture)
+    out = tmp_path / "dem.tif"
+    extra = ["--tile-size", "500", "--workers", "1"] if tiled else []
+    rc = main(["dem", str(source), str(out), "-r", "10", "-q", "--z-factor", "1e308", *extra])
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert f"{source}: z times z_factor 1e+308 is beyond the largest float" in err
+    assert "internal error" not in err
+    assert not out.exists()
+    # Nothing half-written; a tiled run keeps its (resumable) work folder, as on Ctrl-C.
+    assert [p.name for p in tmp_path.iterdir() if p.name != ".dem.tif.tin-work"] == []

@@ -25,6 +25,7 @@ from tin.io._las_header import check_las_header
 from tin.io.points import (
     PointCloud,
     ReadStats,
+    check_scaled_z,
     check_window,
     reproject_xy,
     require_input_file,
@@ -294,6 +295,7 @@ def read_las(
         if records.shape[0] == 0:
             _check_not_emptied(path, stats, filters, chunk_size)
         xyz = _scaled_xyz(records, header, z_factor)
+        check_scaled_z(xyz, z_factor, path)
         return _las_cloud(xyz, records, header, file_crs, crs_out, z_factor, path, stats)
 
 
@@ -427,7 +429,9 @@ def _iter_xyz(
             start=start, stop=stop,
         )  # fmt: skip
         for array, mask, tentative in _filtered_records(chunks, path, filters, stats):
-            yield _scaled_xyz(array, header, z_factor, mask), tentative
+            xyz = _scaled_xyz(array, header, z_factor, mask)
+            check_scaled_z(xyz, z_factor, path)
+            yield xyz, tentative
 
 
 def _filtered_records(

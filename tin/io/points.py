@@ -229,10 +229,12 @@ def crop_and_scale(
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
     z_factor: float = 1.0,
+    path: object = None,
 ) -> np.ndarray:
     """The rows of ``xyz`` inside ``bbox`` (xmin, ymin, xmax, ymax) and ``z_range``
     (zmin, zmax), both inclusive and in the file's units, with Z then multiplied by
-    ``z_factor``. The rows removed are counted in ``stats.removed``."""
+    ``z_factor``. The rows removed are counted in ``stats.removed``. With ``path``, a z
+    that the factor made infinite is a :class:`ReadError` (:func:`check_scaled_z`)."""
     keep = np.ones(xyz.shape[0], dtype=bool)
     if bbox is not None:
         inside = (
@@ -249,7 +251,20 @@ def crop_and_scale(
         keep &= inside
     xyz = np.ascontiguousarray(xyz[keep])
     xyz[:, 2] *= z_factor
+    if path is not None:
+        check_scaled_z(xyz, z_factor, path)
     return xyz
+
+
+def check_scaled_z(xyz: np.ndarray, z_factor: float, path: object) -> None:
+    """Raise :class:`ReadError` if ``z_factor`` turned a finite z of ``path``'s points
+    (``xyz``, z already multiplied) into infinity: a factor meant for units, too large."""
+    if z_factor != 1.0 and xyz.shape[0] and not np.isfinite(xyz[:, 2]).all():
+        raise ReadError(
+            path,
+            f"z times z_factor {z_factor:g} is beyond the largest float; z_factor turns "
+            "the Z unit into the XY unit (0.3048 for feet to metres)",
+        )
 
 
 def from_array(xyz: Any, *, crs: Any = None, z_factor: float = 1.0) -> PointCloud:

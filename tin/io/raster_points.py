@@ -94,7 +94,7 @@ def read_raster_points(
         grid = _source_grid(src.transform, width, height, bbox) if crs_out is None else None
     stats = ReadStats(points_in_file=height * width)
     stats.removed["nodata cells"] = height * width - xyz.shape[0]
-    xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor)
+    xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor, path=path)
     stats.notes.append(f"raster {width} x {height} cells, band {band_index}")
     xyz, the_crs, vertical = reproject_xy(xyz, the_crs, crs_out, path, stats, vertical)
     units = units_of(the_crs, vertical=vertical, z_factor=z_factor)

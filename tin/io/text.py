@@ -292,7 +292,7 @@ def read_text(
         f"{'header ' + ', '.join(fmt.header) if fmt.header else 'no header'}, "
         f"x/y/z = fields {list(fmt.columns)}"
     )
-    xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor)
+    xyz = crop_and_scale(xyz, stats, bbox=bbox, z_range=z_range, z_factor=z_factor, path=path)
     xyz, crs, vertical = reproject_xy(xyz, as_crs(crs), crs_out, path, stats)
     units = units_of(crs, vertical=vertical, z_factor=z_factor)
     problem = units.mismatch() if crs_out is not None else None
