@@ -279,3 +279,22 @@ def test_ctrl_c_prints_one_line_that_says_a_rerun_resumes(files, tmp_path, when)
         "error: interrupted; no outputs were written and earlier outputs are untouched; "
         "run the same command again to resume (finished tiles are kept)"
     ], text
+
+
+@pytest.mark.parametrize("classes", [None, "auto"])
+def test_a_truncated_laz_is_named_not_an_internal_error(tmp_path, capsys, sample_laz, classes):
+    """A tiled run's look for ground classes (``has_class``) decoded the file without the
+    reader's checks: a truncated LAZ ended in "internal error: LazrsError"."""
+    from tin.cli import main
+
+    data = sample_laz.read_bytes()
+    bad = tmp_path / "bad.laz"
+    bad.write_bytes(data[: len(data) // 3])
+    out = tmp_path / "dem.tif"
+    extra = [] if classes is None else ["--classes", classes]
+    rc = main(["dem", str(bad), str(out), "-r", "10", "-q", "--tile-size", "500", *extra])
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert f"{bad}: corrupt or truncated point data" in err
+    assert "internal error" not in err
+    assert not out.exists()

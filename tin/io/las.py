@@ -40,6 +40,7 @@ __all__ = [
     "read_las",
     "iter_las_xyz",
     "point_ranges",
+    "has_class",
     "write_las",
     "las_info",
     "LasInfo",
@@ -503,6 +504,20 @@ def _chunks(
             progress(done - start, stop - start)
     if done != stop:
         _check_complete(path, done, total)
+
+
+def has_class(
+    path: str | os.PathLike[str], value: int = GROUND_CLASS, *, chunk_size: int = DEFAULT_CHUNK
+) -> bool:
+    """Whether any point of the LAS/LAZ file ``path`` has class ``value``: read chunk by
+    chunk, stopping at the first such point. A file that fails to decode is a
+    :class:`ReadError`, as for :func:`read_las`."""
+    path = Path(path)
+    with open_las(path) as reader:
+        for chunk in _chunks(reader, path, chunk_size, check_bounds=False):
+            if np.any(np.asarray(chunk.classification) == value):
+                return True
+    return False
 
 
 def _checked_range(points: tuple[int, int] | None, total: int) -> tuple[int, int]:

@@ -51,6 +51,7 @@ import numpy as np
 
 from tin._files import output_target
 from tin.errors import DegenerateInputError, ReadError
+from tin.io.las import has_class as las_has_class
 from tin.io.las import open_las
 from tin.io.sources import SourceInfo, common_crs, survey
 from tin.tiling.executors import run_jobs
@@ -679,9 +680,5 @@ def classify_tiled(
 
 def has_class(path: Path, value: int = GROUND) -> bool:
     """Whether any point of the LAS/LAZ file ``path`` has class ``value`` (reads chunk by
-    chunk and stops at the first)."""
-    with open_las(Path(path)) as reader:
-        for chunk in reader.chunk_iterator(CHUNK):
-            if np.any(np.asarray(chunk.classification) == value):
-                return True
-    return False
+    chunk and stops at the first; :class:`ReadError` for a damaged file)."""
+    return las_has_class(path, value, chunk_size=CHUNK)
