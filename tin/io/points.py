@@ -229,12 +229,12 @@ def crop_and_scale(
     bbox: tuple[float, float, float, float] | None = None,
     z_range: tuple[float, float] | None = None,
     z_factor: float = 1.0,
-    path: object = None,
+    path: object,
 ) -> np.ndarray:
     """The rows of ``xyz`` inside ``bbox`` (xmin, ymin, xmax, ymax) and ``z_range``
     (zmin, zmax), both inclusive and in the file's units, with Z then multiplied by
-    ``z_factor``. The rows removed are counted in ``stats.removed``. With ``path``, a z
-    that the factor made infinite is a :class:`ReadError` (:func:`check_scaled_z`)."""
+    ``z_factor``. The rows removed are counted in ``stats.removed``; a z that the factor
+    made infinite is a :class:`ReadError` naming ``path`` (:func:`check_scaled_z`)."""
     keep = np.ones(xyz.shape[0], dtype=bool)
     if bbox is not None:
         inside = (
@@ -251,8 +251,7 @@ def crop_and_scale(
         keep &= inside
     xyz = np.ascontiguousarray(xyz[keep])
     xyz[:, 2] *= z_factor
-    if path is not None:
-        check_scaled_z(xyz, z_factor, path)
+    check_scaled_z(xyz, z_factor, path)
     return xyz
 
 

@@ -317,8 +317,9 @@ def _classify_unclassified(
     of ``tin ground``), into LAS copies in ``scratch`` that the run reads instead; the
     files with ground keep theirs. Returns the run and one note per classified file."""
     from tin.errors import ReadError
+    from tin.io.las import has_class
     from tin.io.sources import expand_inputs, survey
-    from tin.tiling.ground import GroundTiled, classify_tiled, has_class
+    from tin.tiling.ground import GroundTiled, classify_tiled
 
     if run.reader_options.get("classes", "auto") != "auto":
         return run, []

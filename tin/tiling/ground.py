@@ -51,7 +51,6 @@ import numpy as np
 
 from tin._files import output_target
 from tin.errors import DegenerateInputError, ReadError
-from tin.io.las import has_class as las_has_class
 from tin.io.las import open_las
 from tin.io.sources import SourceInfo, common_crs, survey
 from tin.tiling.executors import run_jobs
@@ -67,7 +66,6 @@ __all__ = [
     "GroundTiledResult",
     "aligned_cell",
     "classify_tiled",
-    "has_class",
     "seed_angle",
     "survey_angle",
     "survey_spacing",
@@ -676,9 +674,3 @@ def classify_tiled(
         files, len(tiles), size, buffer, spacing, cell, max_angle,
         time.perf_counter() - started, notes,
     )  # fmt: skip
-
-
-def has_class(path: Path, value: int = GROUND) -> bool:
-    """Whether any point of the LAS/LAZ file ``path`` has class ``value`` (reads chunk by
-    chunk and stops at the first; :class:`ReadError` for a damaged file)."""
-    return las_has_class(path, value, chunk_size=CHUNK)
