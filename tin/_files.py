@@ -7,7 +7,7 @@ import glob
 import os
 import stat
 import uuid
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 __all__ = [
@@ -15,13 +15,36 @@ __all__ = [
     "atomic_output",
     "input_file_problem",
     "link_target",
+    "make_folders",
     "output_parts",
     "output_target",
+    "remove_empty_folders",
     "user_writable",
 ]
 
 SHAPEFILE_PARTS = (".shp", ".shx", ".dbf", ".prj", ".cpg")
 """The files of one ESRI Shapefile, the ``.shp`` first: GDAL writes them side by side."""
+
+
+def make_folders(folder: Path) -> list[Path]:
+    """Create ``folder`` and the folders missing on the way to it (``mkdir -p``); return
+    the ones this made, outermost first, for :func:`remove_empty_folders`."""
+    missing = []
+    while not folder.exists():
+        missing.append(folder)
+        folder = folder.parent
+    made = missing[::-1]
+    for path in made:
+        path.mkdir()
+    return made
+
+
+def remove_empty_folders(made: Sequence[Path]) -> None:
+    """Remove the folders :func:`make_folders` made (``made``, outermost first), innermost
+    first; a folder something else was put in stays."""
+    for folder in reversed(made):
+        with contextlib.suppress(OSError):
+            folder.rmdir()
 
 
 def output_parts(path: Path) -> list[Path]:

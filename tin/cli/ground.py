@@ -15,7 +15,6 @@ input is refused unless ``--overwrite``.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import time
 import warnings
 from pathlib import Path
@@ -256,29 +255,15 @@ def _cmd_tiled(args: argparse.Namespace, params: dict[str, Any]) -> int:
         raise Failure(EXIT_CONFIG, "--scheduler needs --executor dask")
     if args.work_dir is not None and not Path(args.work_dir).is_dir():
         raise Failure(EXIT_CONFIG, f"--work-dir {args.work_dir}: no such folder")
-    made = _missing_folders({dst.parent for dst in outputs})
-    for folder in made:  # as tin dem makes its output's folder (the default work folder)
-        folder.mkdir(exist_ok=True)
+    from tin._files import make_folders, remove_empty_folders
+
+    # as tin dem makes its output's folder (the default work folder)
+    made = [f for parent in sorted({dst.parent for dst in outputs}) for f in make_folders(parent)]
     try:
         return _run_tiled(args, params, inputs, outputs)
     except BaseException:  # nothing written: no empty output folder left behind either
-        for folder in reversed(made):
-            with contextlib.suppress(OSError):  # not empty: something else is in it
-                folder.rmdir()
+        remove_empty_folders(made)
         raise
-
-
-def _missing_folders(parents: set[Path]) -> list[Path]:
-    """The folders that do not exist yet on the way to each of ``parents``, outermost
-    first: what ``mkdir(parents=True)`` would make."""
-    missing: list[Path] = []
-    for parent in sorted(parents):
-        chain = []
-        while not parent.exists() and parent not in missing and parent != parent.parent:
-            chain.append(parent)
-            parent = parent.parent
-        missing += reversed(chain)
-    return missing
 
 
 def _run_tiled(

@@ -23,7 +23,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from tin._files import link_target, output_parts
+from tin._files import link_target, make_folders, output_parts, remove_empty_folders
 
 __all__ = ["OutputStaging"]
 
@@ -54,13 +54,7 @@ class OutputStaging:
         return tmp
 
     def _make_folder(self, folder: Path) -> None:
-        missing = []
-        while not folder.exists():
-            missing.append(folder)
-            folder = folder.parent
-        for path in reversed(missing):
-            path.mkdir()
-            self._made_dirs.append(path)
+        self._made_dirs += make_folders(folder)
 
     def commit(self) -> list[Path]:
         """Rename every temporary file over its target: all of them, or none.
@@ -128,9 +122,7 @@ class OutputStaging:
                     stray.unlink()
         self._staged.clear()
         self._targets.clear()
-        for folder in reversed(self._made_dirs):
-            with contextlib.suppress(OSError):
-                folder.rmdir()
+        remove_empty_folders(self._made_dirs)
         self._made_dirs.clear()
 
 
